@@ -1,0 +1,47 @@
+# vel_gripper: every target installs what it needs into .venv (idempotent).
+SHELL := /bin/bash
+PYTHON_BOOT ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+PACKAGES := src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim
+
+.PHONY: install test lint typecheck colcon pytest demo bench clean
+
+install: $(STAMP)
+
+# Reinstall only when a requirement or package manifest changes.
+$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+	@test -x $(PY) || $(PYTHON_BOOT) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e $(p))
+	@touch $(STAMP)
+
+lint: install
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+typecheck: install
+	$(VENV)/bin/mypy --strict src/vel_gripper_model/vel_gripper_model
+
+# Prove the ROS-native ament_python build works; the output is thrown away.
+colcon: install
+	@d=$$(mktemp -d) && trap 'rm -rf "$$d"' EXIT && \
+	  $(VENV)/bin/colcon --log-base "$$d/log" build --base-paths src \
+	    --build-base "$$d/build" --install-base "$$d/install" \
+	    >"$$d/colcon.out" 2>&1 \
+	  || { cat "$$d/colcon.out"; exit 1; }; grep -E "^Summary" "$$d/colcon.out"
+
+pytest: install
+	$(PY) -m pytest
+
+test: lint typecheck colcon pytest
+
+demo: install
+	$(PY) -m vel_gripper_model.demo --out out
+
+bench: install
+	$(PY) benchmarks/model.py
+
+clean:
+	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache

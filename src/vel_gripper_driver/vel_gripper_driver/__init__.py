@@ -1,0 +1,5 @@
+"""vel_gripper_driver."""
+
+from importlib.metadata import version as _version
+
+__version__ = _version("vel_gripper_driver")

@@ -1,0 +1,72 @@
+"""Smoke test: real rclpy on Fast DDS from the venv (pub/sub and a service)."""
+
+import threading
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import String
+from std_srvs.srv import SetBool
+
+pytestmark = pytest.mark.node
+
+READY_TIMEOUT_S = 10.0
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_rmw_is_fast_dds(context):
+    assert rclpy.get_rmw_implementation_identifier() == "rmw_fastrtps_cpp"
+
+
+def test_two_nodes_pub_sub_and_service(context):
+    talker = rclpy.create_node("smoke_talker", context=context)
+    listener = rclpy.create_node("smoke_listener", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(talker)
+    executor.add_node(listener)
+    spin = threading.Thread(target=executor.spin, daemon=True)
+    spin.start()
+    try:
+        got = threading.Event()
+        received: list[str] = []
+
+        def on_msg(msg: String) -> None:
+            received.append(msg.data)
+            got.set()
+
+        listener.create_subscription(String, "smoke_chatter", on_msg, 10)
+        pub = talker.create_publisher(String, "smoke_chatter", 10)
+        # Publish until the subscriber has matched and received one message.
+        deadline_polls = int(READY_TIMEOUT_S / 0.05)
+        for _ in range(deadline_polls):
+            pub.publish(String(data="hello"))
+            if got.wait(0.05):
+                break
+        assert received and received[0] == "hello", "no message within timeout"
+
+        def on_request(req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
+            resp.success = req.data
+            resp.message = f"echo {req.data}"
+            return resp
+
+        talker.create_service(SetBool, "smoke_echo", on_request)
+        client = listener.create_client(SetBool, "smoke_echo")
+        assert client.wait_for_service(timeout_sec=READY_TIMEOUT_S), "service never appeared"
+        future = client.call_async(SetBool.Request(data=True))
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        assert done.wait(READY_TIMEOUT_S), "service reply timed out"
+        assert future.result().success is True
+        assert future.result().message == "echo True"
+    finally:
+        executor.shutdown()
+        spin.join(timeout=READY_TIMEOUT_S)
+        talker.destroy_node()
+        listener.destroy_node()
