@@ -1,0 +1,571 @@
+"""Pure controller: mode state machine, setpoint limits, watchdog and latched faults.
+
+No ROS and no threads here. One owner (the node's hardware worker) calls the methods; each
+returns a :class:`Result` (or ``None`` for a motion that has started and finishes in a later
+:meth:`Controller.step`). Backend I/O happens only inside these calls.
+
+Mode switch while pressurised: **refused** with the measured pressure, the setpoint and the
+limit in the reason. Moving the clamp under pressure either drops a held object (if the
+driver vented on its own) or drags the clamp along a loaded tendon (stall, wear, an
+uncontrolled jump of the finger). Only the caller knows whether releasing the object is
+safe, so the driver asks for an explicit ``vent`` first.
+
+Faults latch with a code, a cause and a time; any fault vents and aborts the motion in
+progress. ``recover`` clears them only after the checks for every latched fault pass
+(device self-tests, a valid vented pressure reading, the lock in a known position).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import enum
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from vel_gripper_driver.hal import (
+    CommError,
+    HalError,
+    LimitError,
+    LockStatus,
+    PressureRegulator,
+    SensorError,
+    TendonLock,
+)
+
+LOCK_POLL_PERIOD_S = 0.5  # how often an idle lock is polled for diagnostics
+
+
+class Mode(enum.Enum):
+    FULL = "full"
+    TIP = "tip"
+
+
+class Activity(enum.Enum):
+    IDLE = "idle"
+    SWITCHING = "switching"
+    HOMING = "homing"
+
+
+class FaultCode(enum.Enum):
+    COMM_LOSS = "comm_loss"
+    SENSOR = "pressure_sensor"
+    TRACKING = "pressure_tracking"
+    OVERPRESSURE = "overpressure"
+    STEPPER_STALL = "stepper_stall"
+    MISSED_STEPS = "missed_steps"
+    LOCK_FAILURE = "lock_failure"
+    WATCHDOG = "setpoint_watchdog"
+
+
+REGULATOR_FAULTS = frozenset(
+    {FaultCode.COMM_LOSS, FaultCode.SENSOR, FaultCode.TRACKING, FaultCode.OVERPRESSURE}
+)
+LOCK_FAULTS = frozenset({FaultCode.STEPPER_STALL, FaultCode.MISSED_STEPS, FaultCode.LOCK_FAILURE})
+
+
+@dataclass(frozen=True)
+class Fault:
+    code: FaultCode
+    cause: str
+    stamp_s: float  # controller clock (monotonic) when it latched
+
+
+@dataclass(frozen=True)
+class Result:
+    ok: bool
+    message: str
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Limits and timing. Pressures in kPa, times in s, lengths in mm."""
+
+    max_pressure_kpa: float = 130.0
+    n_folds: int = 10
+    tip_free_folds: int = 3
+    setpoint_timeout_s: float = 0.5  # 0 disables the stream watchdog
+    mode_switch_max_kpa: float = 3.0  # "vented" for mode switches, homing and recover
+    tracking_tolerance_kpa: float = 5.0
+    tracking_timeout_s: float = 1.5
+    overpressure_margin_kpa: float = 10.0
+    position_tolerance_mm: float = 0.5
+    motion_timeout_s: float = 5.0  # per phase (move, clamp, homing)
+    sensor_fail_limit: int = 3  # consecutive failed reads before a sensor fault
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_pressure_kpa) and self.max_pressure_kpa > 0):
+            raise ValueError(f"max_pressure_kpa must be > 0, got {self.max_pressure_kpa!r}")
+        if self.n_folds < 2:
+            raise ValueError(f"n_folds must be >= 2, got {self.n_folds!r}")
+        if not 1 <= self.tip_free_folds < self.n_folds:
+            raise ValueError(
+                f"tip_free_folds {self.tip_free_folds!r} must be in [1, {self.n_folds - 1}] "
+                f"(n_folds {self.n_folds})"
+            )
+        if not (math.isfinite(self.setpoint_timeout_s) and self.setpoint_timeout_s >= 0):
+            raise ValueError(f"setpoint_timeout_s must be >= 0, got {self.setpoint_timeout_s!r}")
+
+    @property
+    def constrained_folds(self) -> int:
+        """Proximal folds the lock constrains in tip mode."""
+        return self.n_folds - self.tip_free_folds
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Everything the node publishes, copied out of the controller after each call."""
+
+    stamp_s: float
+    mode: Mode
+    activity: Activity
+    target_mode: Mode | None
+    free_folds: int
+    setpoint_kpa: float
+    setpoint_source: str
+    pressure_kpa: float  # last measurement; NaN when unavailable
+    faults: tuple[Fault, ...]
+    lock: LockStatus | None
+    watchdog_armed: bool
+    stream_age_s: float | None
+    last_rejection: str
+    config: ControllerConfig
+
+
+class Controller:
+    """The gripper's logic over one regulator and one tendon lock."""
+
+    def __init__(
+        self,
+        regulator: PressureRegulator,
+        lock: TendonLock,
+        config: ControllerConfig,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
+        self._reg = regulator
+        self._lock = lock
+        self.config = config
+        self._clock = clock or time.monotonic
+        self._mode = Mode.FULL
+        self._activity = Activity.IDLE
+        self._target_mode: Mode | None = None
+        self._phase = ""
+        self._phase_t = 0.0
+        self._motion_result: Result | None = None
+        self._setpoint_kpa = 0.0
+        self._source = "none"
+        self._pressure_kpa = math.nan
+        self._sensor_failures = 0
+        self._faults: dict[FaultCode, Fault] = {}
+        self._lock_status: LockStatus | None = None
+        self._lock_polled_t = -math.inf
+        self._stream_t: float | None = None
+        self._track_since: float | None = None
+        self._last_rejection = ""
+
+    # -- read-only views -------------------------------------------------------------
+    @property
+    def faults(self) -> tuple[Fault, ...]:
+        return tuple(self._faults.values())
+
+    @property
+    def mode(self) -> Mode:
+        return self._mode
+
+    @property
+    def activity(self) -> Activity:
+        return self._activity
+
+    @property
+    def setpoint_kpa(self) -> float:
+        return self._setpoint_kpa
+
+    def free_folds(self, mode: Mode | None = None) -> int:
+        mode = mode or self._mode
+        return self.config.tip_free_folds if mode is Mode.TIP else self.config.n_folds
+
+    def snapshot(self) -> Snapshot:
+        now = self._clock()
+        return Snapshot(
+            stamp_s=now,
+            mode=self._mode,
+            activity=self._activity,
+            target_mode=self._target_mode,
+            free_folds=self.free_folds(),
+            setpoint_kpa=self._setpoint_kpa,
+            setpoint_source=self._source,
+            pressure_kpa=self._pressure_kpa,
+            faults=self.faults,
+            lock=self._lock_status,
+            watchdog_armed=self._watchdog_armed(),
+            stream_age_s=None if self._stream_t is None else now - self._stream_t,
+            last_rejection=self._last_rejection,
+            config=self.config,
+        )
+
+    # -- validation (no side effects) ------------------------------------------------
+    def check_setpoint(self, pressure_kpa: object) -> str | None:
+        """Why ``pressure_kpa`` would be refused now, or None if it is acceptable."""
+        if isinstance(pressure_kpa, bool) or not isinstance(pressure_kpa, int | float):
+            return (
+                f"pressure setpoint {pressure_kpa!r} is a {type(pressure_kpa).__name__}, "
+                "not a number in kPa"
+            )
+        value = float(pressure_kpa)
+        cap = self.config.max_pressure_kpa
+        if not math.isfinite(value):
+            return f"pressure setpoint {value!r} kPa is not finite"
+        if value < 0.0:
+            return f"pressure setpoint {value!r} kPa is negative (range [0, {cap}] kPa)"
+        if value > cap:
+            return f"pressure setpoint {value!r} kPa is above max_pressure_kpa {cap} kPa"
+        if value > 0.0 and self._faults:
+            return (
+                f"pressure setpoint {value!r} kPa refused: latched fault(s) "
+                f"{self._fault_names()}; call recover first"
+            )
+        if value > 0.0 and self._activity is not Activity.IDLE:
+            return f"pressure setpoint {value!r} kPa refused: busy {self._busy_text()}"
+        return None
+
+    def check_config(self, **changes: object) -> str | None:
+        """Why a run-time change of ``tip_free_folds``/``setpoint_timeout_s`` would be refused."""
+        try:
+            new = dataclasses.replace(self.config, **changes)  # type: ignore[arg-type]
+        except (TypeError, ValueError) as exc:
+            return str(exc)
+        if new.tip_free_folds != self.config.tip_free_folds and (
+            self._mode is Mode.TIP or self._activity is not Activity.IDLE
+        ):
+            return (
+                f"tip_free_folds {new.tip_free_folds} refused: the lock is in use "
+                f"({self._mode.value} mode, {self._activity.value}); switch to full mode first"
+            )
+        return None
+
+    def reconfigure(self, **changes: object) -> Result:
+        reason = self.check_config(**changes)
+        if reason:
+            return Result(False, reason)
+        self.config = dataclasses.replace(self.config, **changes)  # type: ignore[arg-type]
+        return Result(True, "configured")
+
+    # -- commands --------------------------------------------------------------------
+    def set_setpoint(self, pressure_kpa: object, source: str = "param") -> Result:
+        """Apply a setpoint from ``source`` (``param`` or ``stream``)."""
+        reason = self.check_setpoint(pressure_kpa)
+        if reason:
+            self._last_rejection = reason
+            return Result(False, reason)
+        value = float(pressure_kpa)  # type: ignore[arg-type]
+        now = self._clock()
+        self._stream_t = now if source == "stream" else None
+        if value != self._setpoint_kpa:
+            self._track_since = None
+        self._setpoint_kpa = value
+        self._source = source
+        if not self._io(lambda: self._reg.set_target_kpa(value), FaultCode.OVERPRESSURE):
+            return Result(False, f"setpoint {value} kPa not applied: {self._fault_names()}")
+        return Result(True, f"setpoint {value} kPa")
+
+    def vent(self, why: str = "vent requested") -> Result:
+        """Pressure to 0 now. Always accepted; the message says if the device did not answer."""
+        was = self._pressure_kpa
+        self._setpoint_kpa = 0.0
+        self._source = "vent"
+        self._stream_t = None
+        self._track_since = None
+        try:
+            self._reg.vent()
+        except HalError as exc:
+            self._latch(FaultCode.COMM_LOSS, f"vent command failed: {exc}")
+            return Result(
+                True, f"{why}: vent command failed ({exc}); the device watchdog vents on its own"
+            )
+        return Result(True, f"{why}: venting from {was:.1f} kPa")
+
+    def request_mode(self, tip: bool) -> Result | None:
+        """Start a switch to tip (True) or full (False) mode.
+
+        Returns a Result at once if the request is refused or already satisfied, else None;
+        the outcome then comes from :meth:`take_motion_result`.
+        """
+        target = Mode.TIP if tip else Mode.FULL
+        refusal = self._motion_refusal(f"switch to {target.value} mode")
+        if refusal:
+            return refusal
+        if target is self._mode:
+            return Result(True, self._mode_text("already in"))
+        self._activity = Activity.SWITCHING
+        self._target_mode = target
+        if target is Mode.TIP:
+            self._start_phase("move", lambda: self._lock.lock(self.config.constrained_folds))
+        else:
+            self._start_phase("release", self._lock.release)
+        return None
+
+    def home(self) -> Result | None:
+        """Start homing the lock (allowed with latched faults: it is a recovery step)."""
+        refusal = self._motion_refusal("home the tendon lock", allow_faults=True)
+        if refusal:
+            return refusal
+        self._activity = Activity.HOMING
+        self._target_mode = Mode.FULL
+        self._start_phase("home", self._lock.home)
+        return None
+
+    def take_motion_result(self) -> Result | None:
+        """The outcome of the last motion once it has finished (returned once)."""
+        result, self._motion_result = self._motion_result, None
+        return result
+
+    def recover(self) -> Result:
+        """Clear all latched faults if the cause of every one of them is gone."""
+        if not self._faults:
+            return Result(True, "no latched faults")
+        if self._activity is not Activity.IDLE:
+            return Result(False, f"recover refused: busy {self._busy_text()}")
+        names = self._fault_names()
+        try:
+            problems = list(self._reg.self_test().problems) + list(self._lock.self_test().problems)
+            pressure = self._reg.read_pressure_kpa()
+            status = self._lock.status()
+        except HalError as exc:
+            return Result(False, f"recover refused ({names}): device check failed: {exc}")
+        if not math.isfinite(pressure):
+            problems.append(f"pressure reading {pressure!r} is not valid")
+        elif pressure > self.config.mode_switch_max_kpa:
+            problems.append(
+                f"pressure {pressure:.1f} kPa has not vented below "
+                f"{self.config.mode_switch_max_kpa} kPa"
+            )
+        drift = abs(status.position_mm - status.encoder_mm)
+        if drift > self.config.position_tolerance_mm or not status.homed:
+            problems.append(
+                f"lock position unknown (encoder off by {drift:.2f} mm or not homed); "
+                "call home_tendon"
+            )
+        if status.stalled:
+            problems.append("stepper reports a stall")
+        if problems:
+            return Result(False, f"recover refused ({names}): {'; '.join(problems)}")
+        self._faults.clear()
+        self._sensor_failures = 0
+        self._pressure_kpa = pressure
+        self._lock_status = status
+        return Result(True, f"recovered from {names}")
+
+    # -- periodic update -------------------------------------------------------------
+    def step(self) -> Snapshot:
+        """Read the devices, run the watchdog and fault checks, advance any motion."""
+        now = self._clock()
+        self._read_pressure()
+        self._check_watchdog(now)
+        self._check_pressure(now)
+        if self._activity is not Activity.IDLE or now - self._lock_polled_t > LOCK_POLL_PERIOD_S:
+            status = self._poll_lock(now)
+            if status is not None and self._activity is not Activity.IDLE:
+                self._advance_motion(now, status)
+        return self.snapshot()
+
+    # -- internals -------------------------------------------------------------------
+    def _io(
+        self, action: Callable[[], object], refused: FaultCode = FaultCode.LOCK_FAILURE
+    ) -> bool:
+        """Run one backend call; latch a fault (and vent) if it fails.
+
+        ``refused`` is the fault for a command the device refuses (LimitError).
+        """
+        try:
+            action()
+        except CommError as exc:
+            self._latch(FaultCode.COMM_LOSS, str(exc))
+            return False
+        except LimitError as exc:
+            self._latch(refused, f"device refused a command: {exc}")
+            return False
+        except HalError as exc:
+            self._latch(FaultCode.COMM_LOSS, f"device error: {exc}")
+            return False
+        return True
+
+    def _latch(self, code: FaultCode, cause: str) -> None:
+        if code not in self._faults:
+            self._faults[code] = Fault(code, cause, self._clock())
+        if self._activity is not Activity.IDLE or code in LOCK_FAULTS:
+            # The lock's safe state is open (full mode): never leave a half-done clamp.
+            with contextlib.suppress(HalError):
+                self._lock.release()
+                self._mode = Mode.FULL
+        if self._activity is not Activity.IDLE:
+            self._finish_motion(Result(False, f"aborted by fault {code.value}: {cause}"))
+        self._setpoint_kpa = 0.0
+        self._source = "fault"
+        self._stream_t = None
+        self._track_since = None
+        # If this fails the fault is already latched; the device's own watchdog vents.
+        with contextlib.suppress(HalError):
+            self._reg.vent()
+
+    def _fault_names(self) -> str:
+        return ", ".join(f.value for f in self._faults) or "none"
+
+    def _busy_text(self) -> str:
+        if self._activity is Activity.SWITCHING and self._target_mode:
+            return f"switching to {self._target_mode.value} mode"
+        return self._activity.value
+
+    def _mode_text(self, prefix: str, mode: Mode | None = None) -> str:
+        mode = mode or self._mode
+        return f"{prefix} {mode.value} mode ({self.free_folds(mode)} free folds)"
+
+    def _motion_refusal(self, what: str, allow_faults: bool = False) -> Result | None:
+        if self._faults and not allow_faults:
+            return Result(
+                False, f"{what} refused: latched fault(s) {self._fault_names()}; recover first"
+            )
+        if self._activity is not Activity.IDLE:
+            return Result(False, f"{what} refused: busy {self._busy_text()}")
+        pressure, setpoint = self._pressure_kpa, self._setpoint_kpa
+        limit = self.config.mode_switch_max_kpa
+        if not math.isfinite(pressure):
+            return Result(False, f"{what} refused: pressure unknown (reading {pressure!r} kPa)")
+        if setpoint > limit or pressure > limit:
+            return Result(
+                False,
+                f"{what} refused: pressurised (measured {pressure:.1f} kPa, setpoint "
+                f"{setpoint:.1f} kPa, limit {limit} kPa); call vent first, since moving the "
+                "lock under pressure drops a held object or drags the clamp on a loaded tendon",
+            )
+        return None
+
+    def _start_phase(self, phase: str, action: Callable[[], object]) -> None:
+        self._phase = phase
+        self._phase_t = self._clock()
+        self._io(action)
+
+    def _finish_motion(self, result: Result) -> None:
+        self._activity = Activity.IDLE
+        self._target_mode = None
+        self._phase = ""
+        self._motion_result = result
+
+    def _poll_lock(self, now: float) -> LockStatus | None:
+        try:
+            status = self._lock.status()
+        except HalError as exc:
+            self._latch(FaultCode.COMM_LOSS, f"lock status failed: {exc}")
+            return None
+        self._lock_status = status
+        self._lock_polled_t = now
+        return status
+
+    def _advance_motion(self, now: float, status: LockStatus) -> None:
+        cfg = self.config
+        if status.stalled:
+            self._latch(FaultCode.STEPPER_STALL, f"stepper stalled during {self._phase}")
+            return
+        elapsed = now - self._phase_t
+        if status.moving:
+            if elapsed > cfg.motion_timeout_s:
+                self._latch(
+                    FaultCode.STEPPER_STALL,
+                    f"{self._phase} did not finish within {cfg.motion_timeout_s} s",
+                )
+            return
+        if self._phase == "home" and not status.homed:
+            if elapsed > cfg.motion_timeout_s:
+                self._latch(FaultCode.STEPPER_STALL, "homing never reached the home switch")
+            return
+        drift = abs(status.position_mm - status.encoder_mm)
+        if drift > cfg.position_tolerance_mm:
+            self._latch(
+                FaultCode.MISSED_STEPS,
+                f"encoder {status.encoder_mm:.2f} mm vs commanded {status.position_mm:.2f} mm "
+                f"after {self._phase} (tolerance {cfg.position_tolerance_mm} mm)",
+            )
+            return
+        if self._phase == "move":
+            self._start_phase("engage", self._lock.engage)
+        elif self._phase == "engage":
+            if not status.engaged:
+                self._latch(FaultCode.LOCK_FAILURE, "clamp did not close on the tendon")
+                return
+            self._mode = Mode.TIP
+            self._finish_motion(Result(True, self._mode_text("now in")))
+        elif self._phase == "release":
+            if status.engaged:
+                self._latch(FaultCode.LOCK_FAILURE, "clamp did not open")
+                return
+            self._mode = Mode.FULL
+            self._finish_motion(Result(True, self._mode_text("now in")))
+        elif self._phase == "home":
+            self._mode = Mode.FULL
+            self._finish_motion(Result(True, self._mode_text("homed; now in")))
+
+    def _read_pressure(self) -> None:
+        try:
+            value = self._reg.read_pressure_kpa()
+        except SensorError as exc:
+            self._pressure_kpa = math.nan
+            self._sensor_failures += 1
+            if self._sensor_failures >= self.config.sensor_fail_limit:
+                self._latch(
+                    FaultCode.SENSOR, f"{self._sensor_failures} reads failed in a row: {exc}"
+                )
+            return
+        except HalError as exc:
+            self._pressure_kpa = math.nan
+            self._latch(FaultCode.COMM_LOSS, str(exc))
+            return
+        self._pressure_kpa = value
+        if not math.isfinite(value):
+            self._latch(FaultCode.SENSOR, f"pressure reading {value!r} is not finite")
+            return
+        self._sensor_failures = 0
+
+    def _watchdog_armed(self) -> bool:
+        return (
+            self._stream_t is not None
+            and self._setpoint_kpa > 0.0
+            and self.config.setpoint_timeout_s > 0.0
+        )
+
+    def _check_watchdog(self, now: float) -> None:
+        if self._watchdog_armed() and self._stream_t is not None:
+            age = now - self._stream_t
+            if age > self.config.setpoint_timeout_s:
+                self._latch(
+                    FaultCode.WATCHDOG,
+                    f"no pressure_setpoint for {age:.2f} s "
+                    f"(setpoint_timeout_s {self.config.setpoint_timeout_s} s)",
+                )
+
+    def _check_pressure(self, now: float) -> None:
+        pressure, cfg = self._pressure_kpa, self.config
+        if not math.isfinite(pressure):
+            return
+        limit = cfg.max_pressure_kpa + cfg.overpressure_margin_kpa
+        if pressure > limit:
+            self._latch(
+                FaultCode.OVERPRESSURE, f"pressure {pressure:.1f} kPa above {limit:.1f} kPa"
+            )
+            return
+        if self._faults:
+            return
+        error = pressure - self._setpoint_kpa
+        tolerance = max(cfg.tracking_tolerance_kpa, 0.05 * self._setpoint_kpa)
+        if abs(error) <= tolerance:
+            self._track_since = None
+            return
+        if self._track_since is None:
+            self._track_since = now
+        elif now - self._track_since > cfg.tracking_timeout_s:
+            hint = "leak or low supply" if error < 0 else "stuck valve, cannot vent"
+            self._latch(
+                FaultCode.TRACKING,
+                f"pressure {pressure:.1f} kPa vs setpoint {self._setpoint_kpa:.1f} kPa for "
+                f"more than {cfg.tracking_timeout_s} s ({hint})",
+            )

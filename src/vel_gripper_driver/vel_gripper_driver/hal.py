@@ -1,0 +1,162 @@
+"""Hardware abstraction layer: the interfaces every backend implements, and the factory.
+
+Two devices make up the gripper's actuation:
+
+* a ``PressureRegulator`` (an electro-pneumatic regulator feeding both fingers);
+* a ``TendonLock`` (a stepper that carries a clamp along the tendon and engages it, so that
+  the proximal folds are constrained).
+
+Backends raise :class:`CommError` when the device cannot be reached, :class:`SensorError`
+when the pressure reading is missing, and :class:`LimitError` for a command outside the
+device's limits. The pressure cap is checked here too (``check_target_kpa``), so a bug above
+the HAL can never command more than ``max_pressure_kpa``.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any
+
+BACKENDS = ("sim", "serial")
+
+
+class HalError(Exception):
+    """Base class for every backend error."""
+
+
+class CommError(HalError):
+    """The device did not answer (unplugged, silent, or replies kept failing their checks)."""
+
+
+class SensorError(HalError):
+    """The pressure sensor gave no reading."""
+
+
+class LimitError(HalError, ValueError):
+    """A command outside the device limits; nothing was sent."""
+
+
+def check_target_kpa(target_kpa: float, max_pressure_kpa: float) -> float:
+    """Return ``target_kpa`` as float if it is finite and in [0, max_pressure_kpa], else raise."""
+    value = float(target_kpa)
+    if not math.isfinite(value) or value < 0.0 or value > max_pressure_kpa:
+        raise LimitError(
+            f"pressure target {value!r} kPa is outside [0, {max_pressure_kpa}] kPa (HAL cap)"
+        )
+    return value
+
+
+@dataclass(frozen=True)
+class LockStatus:
+    """What the stepper/clamp reports.
+
+    ``position_mm`` is the commanded (step counter) position; ``encoder_mm`` is the measured
+    one. They differ after missed steps until the next homing.
+    """
+
+    homed: bool
+    moving: bool
+    engaged: bool
+    stalled: bool
+    position_mm: float
+    encoder_mm: float
+    target_mm: float
+
+
+@dataclass(frozen=True)
+class SelfTest:
+    """Result of a device built-in test: an empty ``problems`` tuple means healthy."""
+
+    problems: tuple[str, ...] = field(default_factory=tuple)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+class PressureRegulator(ABC):
+    """An electro-pneumatic regulator. Pressures are gauge, in kPa."""
+
+    max_pressure_kpa: float
+
+    @abstractmethod
+    def set_target_kpa(self, target_kpa: float) -> None:
+        """Command a new output pressure; raises LimitError above the cap."""
+
+    @abstractmethod
+    def read_pressure_kpa(self) -> float:
+        """Measured output pressure in kPa (may be NaN if the sensor is faulty)."""
+
+    @abstractmethod
+    def vent(self) -> None:
+        """Open to atmosphere: target 0 kPa."""
+
+    @abstractmethod
+    def self_test(self) -> SelfTest:
+        """Run the device's built-in test."""
+
+
+class TendonLock(ABC):
+    """A stepper-driven clamp on the tendon. Motion calls start a move and return at once."""
+
+    fold_pitch_mm: float
+
+    @abstractmethod
+    def lock(self, constrained_folds: int) -> None:
+        """Start moving the clamp so that ``constrained_folds`` proximal folds are constrained."""
+
+    @abstractmethod
+    def engage(self) -> None:
+        """Close the clamp on the tendon at the current position."""
+
+    @abstractmethod
+    def release(self) -> None:
+        """Open the clamp: the tendon runs free (full mode)."""
+
+    @abstractmethod
+    def home(self) -> None:
+        """Start homing: open the clamp, run to the home switch, zero the position."""
+
+    @abstractmethod
+    def status(self) -> LockStatus:
+        """Current stepper and clamp state."""
+
+    @abstractmethod
+    def self_test(self) -> SelfTest:
+        """Run the device's built-in test."""
+
+
+class Backend(ABC):
+    """A connected pair of devices. ``close`` releases the transport."""
+
+    name: str
+    regulator: PressureRegulator
+    lock: TendonLock
+
+    @abstractmethod
+    def close(self) -> None:
+        """Release the transport (idempotent)."""
+
+    def hardware_id(self) -> str:
+        """A string naming the device, for diagnostics."""
+        return self.name
+
+
+def make_backend(kind: str, max_pressure_kpa: float, **options: Any) -> Backend:
+    """Build the backend named by ``kind`` (``sim`` or ``serial``).
+
+    ``options`` go to the backend: for ``sim`` a :class:`~.sim.SimConfig` field set plus
+    ``clock``; for ``serial`` ``port`` plus :class:`~.serial_backend.SerialConfig` fields.
+    """
+    if kind == "sim":
+        from vel_gripper_driver.sim import SimBackend, SimConfig  # noqa: PLC0415
+
+        clock = options.pop("clock", None)
+        return SimBackend(SimConfig(max_pressure_kpa=max_pressure_kpa, **options), clock=clock)
+    if kind == "serial":
+        from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig  # noqa: PLC0415
+
+        return SerialBackend(SerialConfig(max_pressure_kpa=max_pressure_kpa, **options))
+    raise ValueError(f"backend {kind!r} is not one of {', '.join(BACKENDS)}")

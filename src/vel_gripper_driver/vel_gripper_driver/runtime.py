@@ -1,0 +1,135 @@
+"""The hardware worker: one thread owns the controller and all backend I/O.
+
+ROS callbacks never touch the backend. They submit a command (a function of the
+controller) and, if they need the outcome, wait on its :class:`Ticket` with a timeout.
+Between commands the worker calls :meth:`Controller.step` every ``period_s``. Each command
+and step publishes a fresh immutable :class:`~.controller.Snapshot` for the node to read.
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+import time
+from collections.abc import Callable
+
+from vel_gripper_driver.controller import Controller, Result, Snapshot
+
+STOP_TIMEOUT_S = 5.0
+_LOG = logging.getLogger(__name__)
+
+Command = Callable[[Controller], Result | None]
+
+
+class Ticket:
+    """The outcome of one submitted command, set by the worker thread."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self.result: Result | None = None
+
+    def resolve(self, result: Result) -> None:
+        self.result = result
+        self._event.set()
+
+    def wait(self, timeout_s: float) -> Result | None:
+        """The result, or None if the worker did not answer within ``timeout_s``."""
+        return self.result if self._event.wait(timeout_s) else None
+
+
+class HardwareWorker:
+    """Runs ``controller`` on its own thread at ``period_s``."""
+
+    def __init__(self, controller: Controller, period_s: float) -> None:
+        self._controller = controller
+        self.period_s = period_s
+        self._queue: queue.Queue[tuple[Command, Ticket] | None] = queue.Queue()
+        self._thread = threading.Thread(target=self._run, name="vel_gripper_hw", daemon=True)
+        self._motion_ticket: Ticket | None = None
+        self._snapshot = controller.snapshot()
+        self._changed = threading.Condition()
+        self._running = False
+        self.errors = 0  # unexpected exceptions caught in commands or steps
+
+    @property
+    def snapshot(self) -> Snapshot:
+        return self._snapshot
+
+    def wait_snapshot(self, predicate: Callable[[Snapshot], bool], timeout_s: float) -> bool:
+        """Block until a snapshot satisfies ``predicate`` (True) or ``timeout_s`` passes."""
+        with self._changed:
+            return self._changed.wait_for(lambda: predicate(self._snapshot), timeout_s)
+
+    def start(self) -> None:
+        self._running = True
+        self._thread.start()
+
+    def submit(self, command: Command) -> Ticket:
+        ticket = Ticket()
+        if not self._running:
+            ticket.resolve(Result(False, "driver is shutting down"))
+            return ticket
+        self._queue.put((command, ticket))
+        return ticket
+
+    def call(self, command: Command, timeout_s: float) -> Result:
+        """Submit and wait; a timeout becomes a refusal naming the timeout."""
+        result = self.submit(command).wait(timeout_s)
+        if result is None:
+            return Result(False, f"no answer from the hardware worker within {timeout_s} s")
+        return result
+
+    def stop(self, final: Command | None = None) -> Result | None:
+        """Run ``final`` (e.g. vent) as the last command, then stop the thread."""
+        ticket = self.submit(final) if final else None
+        self._running = False
+        self._queue.put(None)
+        self._thread.join(STOP_TIMEOUT_S)
+        if ticket is None:
+            return None
+        return ticket.wait(0.0)
+
+    def _run(self) -> None:
+        next_step = time.monotonic()
+        while True:
+            try:
+                item = self._queue.get(timeout=max(0.0, next_step - time.monotonic()))
+            except queue.Empty:
+                item = ()  # type: ignore[assignment]
+            if item is None:
+                return
+            if item:
+                command, ticket = item
+                self._execute(command, ticket)
+            now = time.monotonic()
+            if now >= next_step:
+                self._guarded(self._controller.step)
+                next_step = max(next_step + self.period_s, now)
+            self._publish()
+
+    def _execute(self, command: Command, ticket: Ticket) -> None:
+        result = self._guarded(lambda: command(self._controller))
+        if isinstance(result, Result):
+            ticket.resolve(result)
+        elif self._motion_ticket is not None:
+            ticket.resolve(Result(False, "another motion is already waiting"))
+        else:
+            self._motion_ticket = ticket  # resolved when the controller reports the end
+
+    def _guarded(self, fn: Callable[[], object]) -> object:
+        try:
+            return fn()
+        except Exception as exc:  # a bug must not kill the only thread that can vent
+            self.errors += 1
+            _LOG.exception("hardware worker: unexpected error")
+            return Result(False, f"internal error: {type(exc).__name__}: {exc}")
+
+    def _publish(self) -> None:
+        done = self._controller.take_motion_result()
+        if done is not None and self._motion_ticket is not None:
+            self._motion_ticket.resolve(done)
+            self._motion_ticket = None
+        with self._changed:
+            self._snapshot = self._controller.snapshot()
+            self._changed.notify_all()

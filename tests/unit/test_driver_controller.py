@@ -1,0 +1,261 @@
+"""Controller over the sim backend with a fake clock: state machine, limits, faults."""
+
+import math
+
+import pytest
+
+from vel_gripper_driver.controller import (
+    Activity,
+    Controller,
+    ControllerConfig,
+    FaultCode,
+    Mode,
+)
+from vel_gripper_driver.sim import SimBackend, SimConfig, SimFault
+
+DT_S = 0.01
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def make(sim: SimConfig | None = None, **cfg):
+    clock = FakeClock()
+    backend = SimBackend(sim or SimConfig(tau_s=0.05), clock=clock)
+    ctrl = Controller(backend.regulator, backend.lock, ControllerConfig(**cfg), clock=clock)
+    return ctrl, backend, clock
+
+
+def run(ctrl, clock, seconds):
+    for _ in range(round(seconds / DT_S)):
+        clock.t += DT_S
+        ctrl.step()
+    return ctrl.snapshot()
+
+
+def run_motion(ctrl, clock, started, limit_s=10.0):
+    """Step until the motion started by ``started`` (None) finishes; return its result."""
+    assert started is None, started
+    for _ in range(round(limit_s / DT_S)):
+        clock.t += DT_S
+        ctrl.step()
+        result = ctrl.take_motion_result()
+        if result is not None:
+            return result
+    raise AssertionError(f"motion did not finish within {limit_s} s")
+
+
+def homed(**cfg):
+    ctrl, backend, clock = make(**cfg)
+    ctrl.step()  # a first pressure reading: motion needs a known, vented pressure
+    result = run_motion(ctrl, clock, ctrl.home())
+    assert result.ok, result.message
+    return ctrl, backend, clock
+
+
+def test_home_then_tip_and_full_take_simulated_time():
+    ctrl, backend, clock = homed()
+    assert ctrl.mode is Mode.FULL
+    t0 = clock.t
+    result = run_motion(ctrl, clock, ctrl.request_mode(True))
+    assert result.ok and "tip mode (3 free folds)" in result.message
+    # 7 folds x 6 mm at 60 mm/s = 0.7 s, plus 0.15 s to engage.
+    assert 0.8 <= clock.t - t0 <= 1.0
+    assert ctrl.mode is Mode.TIP and backend.device.lock_status().engaged
+    result = run_motion(ctrl, clock, ctrl.request_mode(False))
+    assert result.ok and "full mode (10 free folds)" in result.message
+    assert not backend.device.lock_status().engaged
+
+
+def test_same_mode_is_answered_without_motion():
+    ctrl, _, _ = homed()
+    result = ctrl.request_mode(False)
+    assert result is not None and result.ok and "already in full mode" in result.message
+
+
+def test_mode_switch_while_pressurised_is_refused_and_state_unchanged():
+    ctrl, _, clock = homed()
+    assert ctrl.set_setpoint(60.0).ok
+    run(ctrl, clock, 0.5)
+    result = ctrl.request_mode(True)
+    assert result is not None and not result.ok
+    assert "pressurised" in result.message and "60.0 kPa" in result.message
+    assert "vent" in result.message
+    assert ctrl.mode is Mode.FULL and ctrl.activity is Activity.IDLE
+    assert ctrl.setpoint_kpa == 60.0
+    ctrl.vent()
+    run(ctrl, clock, 0.5)
+    assert run_motion(ctrl, clock, ctrl.request_mode(True)).ok
+
+
+@pytest.mark.parametrize(
+    ("value", "words"),
+    [
+        (math.nan, "nan"),
+        (math.inf, "inf"),
+        (-1.0, "-1.0"),
+        (130.5, "130.5"),
+        ("80", "'80'"),
+        (True, "True"),
+    ],
+)
+def test_bad_setpoints_are_refused_naming_the_value(value, words):
+    ctrl, _, _ = homed()
+    assert ctrl.set_setpoint(40.0).ok
+    result = ctrl.set_setpoint(value)
+    assert not result.ok and words in result.message
+    assert ctrl.setpoint_kpa == 40.0 and not ctrl.faults
+
+
+def test_setpoint_reached_and_cap_is_accepted():
+    ctrl, backend, clock = homed()
+    assert ctrl.set_setpoint(130.0).ok
+    snap = run(ctrl, clock, 1.0)
+    assert snap.pressure_kpa == pytest.approx(130.0, abs=0.5)
+    assert not snap.faults
+    assert backend.device.true_pressure_kpa() <= 130.0
+
+
+def test_setpoint_refused_while_switching():
+    ctrl, _, clock = homed()
+    assert ctrl.request_mode(True) is None
+    run(ctrl, clock, 0.1)
+    result = ctrl.set_setpoint(20.0)
+    assert not result.ok and "switching to tip mode" in result.message
+    assert ctrl.set_setpoint(0.0).ok
+
+
+def test_watchdog_trips_vents_and_recover_clears():
+    ctrl, backend, clock = homed(setpoint_timeout_s=0.3)
+    for _ in range(20):
+        assert ctrl.set_setpoint(50.0, source="stream").ok
+        run(ctrl, clock, 0.05)
+    assert not ctrl.faults
+    snap = run(ctrl, clock, 0.4)
+    assert [f.code for f in snap.faults] == [FaultCode.WATCHDOG]
+    assert "setpoint_timeout_s 0.3" in snap.faults[0].cause
+    assert snap.setpoint_kpa == 0.0
+    run(ctrl, clock, 0.5)
+    assert backend.device.true_pressure_kpa() < 1.0
+    assert ctrl.recover().ok and not ctrl.faults
+
+
+def test_watchdog_not_armed_by_parameter_setpoint():
+    ctrl, _, clock = homed(setpoint_timeout_s=0.2)
+    assert ctrl.set_setpoint(50.0).ok
+    assert not run(ctrl, clock, 1.0).faults
+
+
+def latch(ctrl, backend, clock, fault, action=None, seconds=3.0):
+    backend.device.inject(fault)
+    if action:
+        action()
+    snap = run(ctrl, clock, seconds)
+    assert snap.faults, f"{fault} did not latch"
+    return snap
+
+
+@pytest.mark.parametrize(
+    ("fault", "code"),
+    [
+        (SimFault.LEAK, FaultCode.TRACKING),
+        (SimFault.SENSOR_DROPOUT, FaultCode.SENSOR),
+        (SimFault.SENSOR_NAN, FaultCode.SENSOR),
+        (SimFault.COMM_LOSS, FaultCode.COMM_LOSS),
+    ],
+)
+def test_regulator_faults_latch_vent_and_recover_only_when_gone(fault, code):
+    ctrl, backend, clock = homed()
+    assert ctrl.set_setpoint(80.0).ok
+    run(ctrl, clock, 0.5)
+    snap = latch(ctrl, backend, clock, fault)
+    assert snap.faults[0].code is code and snap.faults[0].stamp_s > 100.0
+    assert snap.setpoint_kpa == 0.0
+    # Safe state: a new setpoint and a mode switch are refused while latched.
+    assert not ctrl.set_setpoint(10.0).ok
+    refused = ctrl.request_mode(True)
+    assert refused is not None and not refused.ok and code.value in refused.message
+    result = ctrl.recover()
+    assert not result.ok and code.value in result.message
+    assert ctrl.faults
+    backend.device.clear()
+    run(ctrl, clock, 1.0)
+    assert backend.device.true_pressure_kpa() < 1.0
+    result = ctrl.recover()
+    assert result.ok, result.message
+    assert not ctrl.faults
+    assert ctrl.set_setpoint(30.0).ok
+
+
+def test_stuck_valve_cannot_vent_and_blocks_recover():
+    ctrl, backend, clock = homed()
+    assert ctrl.set_setpoint(80.0).ok
+    run(ctrl, clock, 0.5)
+    backend.device.inject(SimFault.STUCK_VALVE)
+    assert ctrl.set_setpoint(20.0).ok
+    snap = run(ctrl, clock, 2.0)
+    assert snap.faults[0].code is FaultCode.TRACKING
+    assert "stuck valve" in snap.faults[0].cause
+    backend.device.clear()
+    result = ctrl.recover()
+    assert not result.ok and "has not vented" in result.message
+    ctrl.vent()
+    run(ctrl, clock, 1.0)
+    assert ctrl.recover().ok
+
+
+@pytest.mark.parametrize(
+    ("fault", "code", "needs_home"),
+    [
+        (SimFault.STEPPER_STALL, FaultCode.STEPPER_STALL, False),
+        (SimFault.MISSED_STEPS, FaultCode.MISSED_STEPS, True),
+        (SimFault.LOCK_FAILURE, FaultCode.LOCK_FAILURE, False),
+    ],
+)
+def test_lock_faults_abort_the_switch(fault, code, needs_home):
+    ctrl, backend, clock = homed()
+    backend.device.inject(fault)
+    result = run_motion(ctrl, clock, ctrl.request_mode(True))
+    assert not result.ok and code.value in result.message
+    assert ctrl.mode is Mode.FULL and ctrl.activity is Activity.IDLE
+    assert [f.code for f in ctrl.faults] == [code]
+    assert not ctrl.recover().ok
+    backend.device.clear()
+    if needs_home:
+        result = ctrl.recover()
+        assert not result.ok and "home_tendon" in result.message
+        assert run_motion(ctrl, clock, ctrl.home()).ok
+    assert ctrl.recover().ok
+    assert not ctrl.faults
+    # The fault released the clamp, so the lock is usable again.
+    assert not backend.device.lock_status().engaged
+    assert run_motion(ctrl, clock, ctrl.request_mode(True)).ok
+
+
+def test_tip_free_folds_change_refused_in_tip_mode():
+    ctrl, _, clock = homed()
+    assert ctrl.reconfigure(tip_free_folds=4).ok
+    assert run_motion(ctrl, clock, ctrl.request_mode(True)).ok
+    assert ctrl.free_folds() == 4
+    result = ctrl.reconfigure(tip_free_folds=2)
+    assert not result.ok and "full mode first" in result.message
+    assert ctrl.config.tip_free_folds == 4
+    assert "tip_free_folds 10" in (ctrl.check_config(tip_free_folds=10) or "")
+
+
+def test_vent_is_always_accepted_and_device_watchdog_vents_without_contact():
+    ctrl, backend, clock = homed()
+    assert ctrl.set_setpoint(80.0).ok
+    run(ctrl, clock, 0.5)
+    backend.device.inject(SimFault.COMM_LOSS)
+    result = ctrl.vent()
+    assert result.ok and "failed" in result.message
+    assert [f.code for f in ctrl.faults] == [FaultCode.COMM_LOSS]
+    assert backend.device.true_pressure_kpa() > 70.0
+    clock.t += 2.0  # the device's own watchdog vents once contact is lost
+    assert backend.device.true_pressure_kpa() < 1.0
