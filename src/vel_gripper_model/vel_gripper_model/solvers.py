@@ -112,7 +112,7 @@ def newton(
     load_pa: ArrayLike,
     energy: PlanarEnergy,
     stretch_max: float,
-    start: str = "series",
+    start: str | float = "series",
     safeguard: bool = True,
     max_iter: int = NEWTON_MAX_ITER,
 ) -> tuple[FloatArray, int]:
@@ -121,8 +121,8 @@ def newton(
     With ``safeguard`` each point keeps a bracket [lo, hi] (W' - q changes
     sign across it, since q is checked against W'(stretch_max)), and a step
     that leaves it becomes a bisection, so the iteration cannot diverge.
-    ``start`` is "series" (:func:`series_start`), "linear" (first term only)
-    or "one" (l = 1, the poorest start).
+    ``start`` is "series" (:func:`series_start`), "linear" (first term only),
+    "one" (l = 1) or a stretch to start every point from.
     Raises SolverError if it has not converged after ``max_iter`` steps.
     """
     q = np.asarray(load_pa, dtype=float)
@@ -133,8 +133,10 @@ def newton(
         lam = 1.0 + q / a1 if a1 > 0 else np.ones_like(q)
     elif start == "one":
         lam = np.ones_like(q)
+    elif isinstance(start, float | int) and not isinstance(start, bool):
+        lam = np.full_like(q, float(start))
     else:
-        raise ValueError(f"start = {start!r}: expected 'series', 'linear' or 'one'")
+        raise ValueError(f"start = {start!r}: expected 'series', 'linear', 'one' or a stretch")
     lo = np.ones_like(q)
     hi = np.full_like(q, stretch_max)
     lam = np.clip(lam, lo, hi)
