@@ -1,0 +1,310 @@
+"""A VELG device emulator on a pseudo-terminal: bring up and test without hardware.
+
+The emulator speaks the line protocol of :mod:`vel_gripper_driver.protocol` on the slave
+side of a pty and runs the same physics as the sim backend (:class:`~.sim.SimDevice`), so
+fault injection works over serial too. Tests also use its transport misbehaviours:
+``silent``, ``garbage``, ``partial`` and ``oversized`` replies, ``reply_delay_s``, and
+:meth:`Emulator.disconnect` / :meth:`Emulator.reconnect` (a new pty behind the same link).
+
+Run it::
+
+    python -m vel_gripper_driver.emulator --link /tmp/vel_gripper_tty
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import os
+import select
+import signal
+import sys
+import threading
+import time
+import tty
+from dataclasses import fields
+
+from vel_gripper_driver import protocol as p
+from vel_gripper_driver.hal import CommError, LimitError, SensorError
+from vel_gripper_driver.sim import SimConfig, SimDevice, SimFault, parse_faults
+
+POLL_S = 0.02
+TRANSPORT_MODES = ("normal", "silent", "garbage", "partial", "oversized")
+
+
+class RefusalError(Exception):
+    """A request the device answers with ``ERR <code>``."""
+
+    def __init__(self, code: str) -> None:
+        super().__init__(code)
+        self.code = code
+
+
+class DeviceLogic:
+    """Executes decoded requests against a SimDevice; returns the reply words."""
+
+    def __init__(self, device: SimDevice) -> None:
+        self.device = device
+        self.cap_counts = 0  # nothing above 0 until the host sends CAP
+
+    def handle(self, words: tuple[str, ...]) -> list[str]:
+        name, args = words[0], words[1:]
+        if name not in p.COMMANDS:
+            return ["ERR", "CMD"]
+        if len(args) != p.COMMANDS[name] or not all(a.isdigit() for a in args):
+            return ["ERR", "ARG"]
+        values = [int(a) for a in args]
+        try:
+            return ["OK", *getattr(self, f"_cmd_{name.lower()}")(*values)]
+        except RefusalError as exc:
+            return ["ERR", exc.code]
+        except SensorError:
+            return ["ERR", "SENSOR"]
+        except LimitError:
+            return ["ERR", "STATE"]
+
+    def _steps_per_mm(self) -> float:
+        return self.device.config.steps_per_mm
+
+    def _cmd_ping(self) -> list[str]:
+        self.device.lock_status()  # counts as contact for the device watchdog
+        return list(p.FIRMWARE_ID)
+
+    def _cmd_cap(self, counts: int) -> list[str]:
+        hardware = p.kpa_to_counts(self.device.config.max_pressure_kpa)
+        if counts > hardware:
+            raise RefusalError("RANGE")
+        self.cap_counts = counts
+        return [str(counts)]
+
+    def _cmd_setp(self, counts: int) -> list[str]:
+        if counts > self.cap_counts:
+            raise RefusalError("RANGE")
+        self.device.set_target_kpa(p.counts_to_kpa(counts))
+        return [str(counts)]
+
+    def _cmd_getp(self) -> list[str]:
+        value = self.device.read_pressure_kpa()
+        if not math.isfinite(value):
+            return [p.NAN_TOKEN]
+        return [str(p.kpa_to_counts(value + 0.5 * p.FULL_SCALE_KPA / p.ADC_COUNTS))]
+
+    def _cmd_vent(self) -> list[str]:
+        self.device.set_target_kpa(0.0)
+        return []
+
+    def _cmd_home(self) -> list[str]:
+        self.device.home()
+        return []
+
+    def _cmd_move(self, steps: int) -> list[str]:
+        self.device.move_to_mm(steps / self._steps_per_mm())
+        return [str(steps)]
+
+    def _cmd_clamp(self, closed: int) -> list[str]:
+        if closed not in (0, 1):
+            raise RefusalError("ARG")
+        self.device.set_clamp(bool(closed))
+        return [str(closed)]
+
+    def _cmd_stat(self) -> list[str]:
+        s = self.device.lock_status()
+        flags = (
+            (p.FLAG_HOMED if s.homed else 0)
+            | (p.FLAG_MOVING if s.moving else 0)
+            | (p.FLAG_ENGAGED if s.engaged else 0)
+            | (p.FLAG_STALLED if s.stalled else 0)
+        )
+        spm = self._steps_per_mm()
+        return [str(round(v * spm)) for v in (s.position_mm, s.encoder_mm, s.target_mm)] + [
+            str(flags)
+        ]
+
+    def _cmd_test(self) -> list[str]:
+        faults = self.device.faults
+        self.device.lock_status()
+        reg = (
+            (p.REG_LEAK if SimFault.LEAK in faults else 0)
+            | (p.REG_VALVE if SimFault.STUCK_VALVE in faults else 0)
+            | (p.REG_SENSOR if faults & {SimFault.SENSOR_DROPOUT, SimFault.SENSOR_NAN} else 0)
+        )
+        lock = (
+            (p.LOCK_STALL if SimFault.STEPPER_STALL in faults else 0)
+            | (p.LOCK_STEPS if SimFault.MISSED_STEPS in faults else 0)
+            | (p.LOCK_CLAMP if SimFault.LOCK_FAILURE in faults else 0)
+        )
+        return [str(reg), str(lock)]
+
+
+class Emulator:
+    """Serve a DeviceLogic on a pty from a background thread."""
+
+    def __init__(self, config: SimConfig | None = None, link: str | None = None) -> None:
+        self.device = SimDevice(config or SimConfig())
+        self.logic = DeviceLogic(self.device)
+        self.link = link
+        self.mode = "normal"
+        self.reply_delay_s = 0.0
+        self.frames_rejected = 0
+        self.frames_executed = 0
+        self._fds: tuple[int, int] | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._io_lock = threading.Lock()
+        self._open_pty()
+
+    @property
+    def port(self) -> str:
+        """The path a client opens (the link if one was given)."""
+        if self.link:
+            return self.link
+        assert self._fds is not None, "emulator is disconnected"
+        return os.ttyname(self._fds[1])
+
+    def _open_pty(self) -> None:
+        master, slave = os.openpty()
+        tty.setraw(slave)
+        with self._io_lock:
+            self._fds = (master, slave)
+        if self.link:
+            tmp = f"{self.link}.tmp"
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+            os.symlink(os.ttyname(slave), tmp)
+            os.replace(tmp, self.link)
+
+    def disconnect(self) -> None:
+        """Close the pty, as if the USB cable were pulled."""
+        with self._io_lock:
+            fds, self._fds = self._fds, None
+        if fds:
+            for fd in fds:
+                os.close(fd)
+
+    def reconnect(self) -> None:
+        """A fresh pty behind the same link, as if the cable were plugged back in."""
+        self.disconnect()
+        self.logic.cap_counts = 0  # a re-enumerated device has rebooted
+        self._open_pty()
+
+    def start(self) -> Emulator:
+        self._thread = threading.Thread(target=self._serve, name="velg_emulator", daemon=True)
+        self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread:
+            self._thread.join(2.0)
+        self.disconnect()
+        if self.link:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(self.link)
+
+    def __enter__(self) -> Emulator:
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    def _serve(self) -> None:
+        buffer = b""
+        while not self._stop.is_set():
+            fds = self._fds
+            if fds is None:
+                time.sleep(POLL_S)  # unplugged: nothing to read until reconnect()
+                buffer = b""
+                continue
+            try:
+                ready, _, _ = select.select([fds[0]], [], [], POLL_S)
+                chunk = os.read(fds[0], 4096) if ready else b""
+            except OSError:
+                buffer = b""
+                continue  # the pty was closed under us (disconnect)
+            if not chunk:
+                self.device.true_pressure_kpa()  # keep the physics and watchdog running
+                continue
+            buffer += chunk
+            while True:
+                line, newline, rest = buffer.partition(b"\n")
+                if not newline:
+                    if len(buffer) > p.MAX_LINE_BYTES:
+                        buffer = b""  # oversized: drop, and reply when its newline comes
+                        self._reject("LONG")
+                    break
+                buffer = rest
+                self._handle_line(line + b"\n")
+
+    def _reject(self, code: str) -> None:
+        self.frames_rejected += 1
+        self._reply(p.NO_SEQ, ["ERR", code])
+
+    def _handle_line(self, line: bytes) -> None:
+        try:
+            frame = p.decode(line)
+        except p.FrameError as exc:
+            self._reject(exc.code)
+            return
+        if frame.start != p.REQUEST or frame.seq == p.NO_SEQ:
+            self._reject("FRAME")
+            return
+        self.frames_executed += 1
+        try:
+            words = self.logic.handle(frame.words)
+        except CommError:
+            return  # comm_loss injected: the device says nothing
+        self._reply(frame.seq, words)
+
+    def _reply(self, seq: str, words: list[str]) -> None:
+        if self.mode == "silent":
+            return
+        if self.reply_delay_s:
+            time.sleep(self.reply_delay_s)  # a slow device, on the emulator's own thread
+        line = p.encode(p.REPLY, seq, words)
+        if self.mode == "garbage":
+            line = b"\x00\xffnoise~~\n" + line[:-5] + b"0000\n"  # junk, then a bad CRC
+        elif self.mode == "partial":
+            line = line[: len(line) // 2]
+        elif self.mode == "oversized":
+            line = line[:-1] + b"X" * p.MAX_LINE_BYTES + b"\n"
+        with self._io_lock:
+            if self._fds:
+                with contextlib.suppress(OSError):
+                    os.write(self._fds[0], line)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m vel_gripper_driver.emulator",
+        description="VELG regulator and tendon-lock emulator on a pseudo-terminal.",
+    )
+    parser.add_argument("--link", help="create this symlink to the pty (stable port path)")
+    parser.add_argument("--faults", default="none", help="comma-separated faults to inject")
+    for f in fields(SimConfig):
+        parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=None)
+    args = parser.parse_args(argv)
+    overrides = {
+        f.name: getattr(args, f.name)
+        for f in fields(SimConfig)
+        if getattr(args, f.name) is not None
+    }
+    try:
+        faults = parse_faults(args.faults)
+        emulator = Emulator(SimConfig(**overrides), link=args.link)
+    except (ValueError, OSError) as exc:
+        print(f"emulator: {exc}", file=sys.stderr)
+        return 2
+    emulator.device.set_faults(faults)
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    with emulator:
+        print(f"vel_gripper emulator listening on {emulator.port}", flush=True)
+        stop.wait()
+    print("vel_gripper emulator stopped", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

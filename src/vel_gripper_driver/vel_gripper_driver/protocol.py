@@ -1,0 +1,122 @@
+"""The VELG line protocol: framing, checksums and value scaling (pure, no I/O).
+
+A frame is one ASCII line::
+
+    <start><seq> <body>*<crc>\\n
+
+* ``start`` is ``>`` for a host request and ``<`` for a device reply;
+* ``seq`` is two hex digits (``00``-``ff``) chosen by the host and echoed by the device, or
+  ``--`` in a device reply to a frame it could not read;
+* ``body`` is a command or reply: uppercase words and decimal integers separated by single
+  spaces;
+* ``crc`` is CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF) of every byte before the ``*``,
+  as four uppercase hex digits;
+* a line is at most ``MAX_LINE_BYTES`` bytes including the newline, and only printable
+  ASCII (0x20-0x7E) is allowed before the newline.
+
+Anything else (bad CRC, wrong start, non-ASCII, missing newline, too long) is rejected as a
+whole and never executed. See the package README for the command set.
+"""
+
+from __future__ import annotations
+
+import binascii
+from dataclasses import dataclass
+
+MAX_LINE_BYTES = 64
+ADC_COUNTS = 4095  # 12-bit setpoint and monitor, as on an SMC ITV-type regulator
+FULL_SCALE_KPA = 500.0  # regulator span that 4095 counts maps to
+NAN_TOKEN = "NAN"  # the device's GETP value when its ADC conversion is invalid
+REQUEST = ">"
+REPLY = "<"
+NO_SEQ = "--"
+FIRMWARE_ID = ("VELG", "1")  # PING reply: device family, protocol version
+
+# Commands and the number of integer arguments each takes.
+COMMANDS: dict[str, int] = {
+    "PING": 0,
+    "CAP": 1,
+    "SETP": 1,
+    "GETP": 0,
+    "VENT": 0,
+    "HOME": 0,
+    "MOVE": 1,
+    "CLAMP": 1,
+    "STAT": 0,
+    "TEST": 0,
+}
+ERRORS = ("CRC", "FRAME", "LONG", "CMD", "ARG", "RANGE", "STATE", "SENSOR")
+
+# STAT flag bits.
+FLAG_HOMED, FLAG_MOVING, FLAG_ENGAGED, FLAG_STALLED = 1, 2, 4, 8
+# TEST problem bits: regulator, then lock.
+REG_LEAK, REG_VALVE, REG_SENSOR = 1, 2, 4
+LOCK_STALL, LOCK_STEPS, LOCK_CLAMP = 1, 2, 4
+
+
+class FrameError(ValueError):
+    """A line that is not a valid frame; ``code`` is the protocol error name."""
+
+    def __init__(self, code: str, detail: str) -> None:
+        super().__init__(f"{code}: {detail}")
+        self.code = code
+
+
+@dataclass(frozen=True)
+class Frame:
+    start: str
+    seq: str
+    words: tuple[str, ...]
+
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE: ``crc16(b"123456789") == 0x29B1``."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+def encode(start: str, seq: str, words: list[str] | tuple[str, ...]) -> bytes:
+    """Build one frame; raises FrameError if it would exceed MAX_LINE_BYTES."""
+    head = f"{start}{seq} {' '.join(words)}".encode("ascii")
+    line = head + f"*{crc16(head):04X}\n".encode("ascii")
+    if len(line) > MAX_LINE_BYTES:
+        raise FrameError("LONG", f"frame of {len(line)} bytes exceeds {MAX_LINE_BYTES}")
+    return line
+
+
+def decode(line: bytes) -> Frame:
+    """Parse and check one line (with its newline); raise FrameError on any defect."""
+    if len(line) > MAX_LINE_BYTES:
+        raise FrameError("LONG", f"line of {len(line)} bytes exceeds {MAX_LINE_BYTES}")
+    if not line.endswith(b"\n"):
+        raise FrameError("FRAME", "partial line (no newline)")
+    body = line[:-1]
+    if any(b < 0x20 or b > 0x7E for b in body):
+        raise FrameError("FRAME", "non-printable byte in line")
+    head, star, crc_text = body.rpartition(b"*")
+    if not star or len(crc_text) != 4:
+        raise FrameError("FRAME", "no '*XXXX' checksum")
+    try:
+        crc = int(crc_text, 16)
+    except ValueError:
+        raise FrameError("FRAME", f"checksum {crc_text!r} is not hex") from None
+    if crc != crc16(head):
+        raise FrameError("CRC", f"checksum {crc:04X} != {crc16(head):04X}")
+    text = head.decode("ascii")
+    if len(text) < 4 or text[0] not in (REQUEST, REPLY) or text[3] != " ":
+        raise FrameError("FRAME", f"bad header in {text!r}")
+    seq = text[1:3]
+    if seq != NO_SEQ and not all(c in "0123456789abcdef" for c in seq):
+        raise FrameError("FRAME", f"bad sequence {seq!r}")
+    words = tuple(text[4:].split(" "))
+    if not words[0]:
+        raise FrameError("FRAME", "empty body")
+    return Frame(text[0], seq, words)
+
+
+def kpa_to_counts(pressure_kpa: float) -> int:
+    """Setpoint counts, rounded down so a converted cap is never exceeded."""
+    return max(0, min(ADC_COUNTS, int(pressure_kpa / FULL_SCALE_KPA * ADC_COUNTS)))
+
+
+def counts_to_kpa(counts: int) -> float:
+    return counts * FULL_SCALE_KPA / ADC_COUNTS

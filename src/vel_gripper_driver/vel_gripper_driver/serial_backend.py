@@ -1,0 +1,285 @@
+"""Serial backend: the VELG line protocol over pyserial, with retries and reconnect.
+
+:class:`SerialLink` is the transport and the protocol client: one request at a time, each
+waiting at most ``reply_timeout_s`` for a valid reply with its sequence number, repeated up
+to ``retries`` more times. Every command is idempotent (absolute setpoints and positions),
+so a retry after a lost reply is safe. Lines that fail framing, checksum, length or
+sequence checks are counted and dropped, never acted on. A vanished port is closed and
+reopened (at most every ``reconnect_interval_s``); after a reconnect the pressure cap is
+sent again before anything else, because the device may have rebooted.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import serial
+
+from vel_gripper_driver import protocol as p
+from vel_gripper_driver.hal import (
+    Backend,
+    CommError,
+    HalError,
+    LimitError,
+    LockStatus,
+    PressureRegulator,
+    SelfTest,
+    SensorError,
+    TendonLock,
+    check_target_kpa,
+)
+
+REG_PROBLEMS = {
+    p.REG_LEAK: "pressure decay test failed: leak",
+    p.REG_VALVE: "valve does not follow its command: stuck valve",
+    p.REG_SENSOR: "pressure sensor gives no valid reading",
+}
+LOCK_PROBLEMS = {
+    p.LOCK_STALL: "stepper stalls (stall detection)",
+    p.LOCK_STEPS: "stepper loses steps (encoder mismatch)",
+    p.LOCK_CLAMP: "clamp does not close (engage sensor)",
+}
+
+
+class DeviceError(HalError):
+    """The device answered ``ERR <code>``."""
+
+    def __init__(self, command: str, code: str) -> None:
+        super().__init__(f"device answered ERR {code} to {command}")
+        self.code = code
+
+
+@dataclass(frozen=True)
+class SerialConfig:
+    """Port settings and the host's knowledge of the mechanism."""
+
+    port: str = "/dev/ttyACM0"
+    baudrate: int = 115200
+    reply_timeout_s: float = 0.1
+    retries: int = 2
+    reconnect_interval_s: float = 0.5
+    max_pressure_kpa: float = 130.0
+    steps_per_mm: float = 80.0
+    fold_pitch_mm: float = 6.0
+
+
+class SerialLink:
+    """Request/reply client for one VELG device (thread-safe)."""
+
+    def __init__(self, config: SerialConfig) -> None:
+        self.config = config
+        self.cap_counts = p.kpa_to_counts(config.max_pressure_kpa)
+        self.stats: Counter[str] = Counter()  # rejected lines, retries, reconnects
+        self._serial: serial.Serial | None = None
+        self._seq = 0
+        self._last_open_attempt = -math.inf
+        self._lock = threading.Lock()
+
+    def open(self) -> None:
+        """Open the port and handshake (PING, CAP); raise CommError with the reason."""
+        with self._lock:
+            self._connect()
+
+    def close(self) -> None:
+        with self._lock:
+            self._drop()
+
+    def request(self, *words: str) -> list[str]:
+        """Send one command; return the words after ``OK``."""
+        with self._lock:
+            if self._serial is None:
+                self._reconnect()
+            return self._transact(list(words))
+
+    # -- internals (called with the lock held) ---------------------------------------
+    def _reconnect(self) -> None:
+        wait = self._last_open_attempt + self.config.reconnect_interval_s - time.monotonic()
+        if wait > 0:
+            raise CommError(
+                f"serial port {self.config.port} is disconnected; next reconnect in {wait:.2f} s"
+            )
+        self._connect()
+        self.stats["reconnects"] += 1
+
+    def _connect(self) -> None:
+        self._last_open_attempt = time.monotonic()
+        try:
+            self._serial = serial.Serial(
+                self.config.port, self.config.baudrate, timeout=self.config.reply_timeout_s
+            )
+        except (serial.SerialException, OSError, ValueError) as exc:
+            self._serial = None
+            raise CommError(f"cannot open serial port {self.config.port}: {exc}") from None
+        reply = self._transact(["PING"])
+        if tuple(reply[:1]) != p.FIRMWARE_ID[:1]:
+            self._drop()
+            raise CommError(f"{self.config.port}: not a VELG device (PING answered {reply})")
+        self._transact(["CAP", str(self.cap_counts)])
+
+    def _drop(self) -> None:
+        if self._serial is not None:
+            # Closing a vanished port is best effort: it is already gone.
+            with contextlib.suppress(serial.SerialException, OSError):
+                self._serial.close()
+            self._serial = None
+
+    def _transact(self, words: list[str]) -> list[str]:
+        command = " ".join(words)
+        attempts = 1 + self.config.retries
+        last = "no reply"
+        for attempt in range(attempts):
+            if attempt:
+                self.stats["retries"] += 1
+            self._seq = (self._seq + 1) % 256
+            seq = f"{self._seq:02x}"
+            reply, last = self._attempt(p.encode(p.REQUEST, seq, words), seq)
+            if reply is not None:
+                if reply[0] == "ERR":
+                    code = reply[1] if len(reply) > 1 else "?"
+                    if code in ("CRC", "FRAME", "LONG"):
+                        last = f"device rejected the request frame ({code})"
+                        continue
+                    raise DeviceError(command, code)
+                return reply[1:]
+        raise CommError(
+            f"no valid reply to {command!r} on {self.config.port} after {attempts} attempts "
+            f"of {self.config.reply_timeout_s} s ({last})"
+        )
+
+    def _attempt(self, request: bytes, seq: str) -> tuple[list[str] | None, str]:
+        """Write one request and read until a reply with ``seq`` or the timeout."""
+        link = self._serial
+        if link is None:
+            raise CommError(f"serial port {self.config.port} is disconnected")
+        deadline = time.monotonic() + self.config.reply_timeout_s
+        last = "no reply"
+        try:
+            link.reset_input_buffer()
+            link.write(request)
+            while (remaining := deadline - time.monotonic()) > 0:
+                link.timeout = remaining
+                line = link.read_until(b"\n", p.MAX_LINE_BYTES + 1)
+                if not line:
+                    break
+                try:
+                    frame = p.decode(line)
+                except p.FrameError as exc:
+                    self.stats[f"rejected_{exc.code.lower()}"] += 1
+                    last = f"rejected reply: {exc}"
+                    if exc.code == "LONG":
+                        link.reset_input_buffer()
+                    continue
+                if frame.start != p.REPLY:
+                    self.stats["rejected_frame"] += 1
+                    continue
+                if frame.seq == seq:
+                    return list(frame.words), ""
+                if frame.seq == p.NO_SEQ and frame.words[:1] == ("ERR",):
+                    return list(frame.words), ""
+                self.stats["rejected_stale"] += 1  # a late reply to an earlier attempt
+        except (serial.SerialException, OSError) as exc:
+            self._drop()
+            raise CommError(f"serial port {self.config.port} lost: {exc}") from None
+        return None, last
+
+
+class SerialRegulator(PressureRegulator):
+    def __init__(self, link: SerialLink) -> None:
+        self._link = link
+        self.max_pressure_kpa = link.config.max_pressure_kpa
+
+    def set_target_kpa(self, target_kpa: float) -> None:
+        value = check_target_kpa(target_kpa, self.max_pressure_kpa)
+        counts = min(p.kpa_to_counts(value), self._link.cap_counts)
+        _call(self._link, "SETP", str(counts))
+
+    def read_pressure_kpa(self) -> float:
+        try:
+            (value,) = _call(self._link, "GETP")[:1]
+        except DeviceError as exc:
+            if exc.code == "SENSOR":
+                raise SensorError(f"pressure sensor: {exc}") from None
+            raise
+        if value == p.NAN_TOKEN:
+            return math.nan
+        return p.counts_to_kpa(int(value))
+
+    def vent(self) -> None:
+        _call(self._link, "VENT")
+
+    def self_test(self) -> SelfTest:
+        bits = int(_call(self._link, "TEST")[0])
+        return SelfTest(tuple(text for bit, text in REG_PROBLEMS.items() if bits & bit))
+
+
+class SerialTendonLock(TendonLock):
+    def __init__(self, link: SerialLink) -> None:
+        self._link = link
+        self.fold_pitch_mm = link.config.fold_pitch_mm
+        self._spm = link.config.steps_per_mm
+
+    def lock(self, constrained_folds: int) -> None:
+        steps = round(constrained_folds * self.fold_pitch_mm * self._spm)
+        _call(self._link, "MOVE", str(steps))
+
+    def engage(self) -> None:
+        _call(self._link, "CLAMP", "1")
+
+    def release(self) -> None:
+        _call(self._link, "CLAMP", "0")
+
+    def home(self) -> None:
+        _call(self._link, "HOME")
+
+    def status(self) -> LockStatus:
+        pos, enc, target, flags = (int(w) for w in _call(self._link, "STAT")[:4])
+        return LockStatus(
+            homed=bool(flags & p.FLAG_HOMED),
+            moving=bool(flags & p.FLAG_MOVING),
+            engaged=bool(flags & p.FLAG_ENGAGED),
+            stalled=bool(flags & p.FLAG_STALLED),
+            position_mm=pos / self._spm,
+            encoder_mm=enc / self._spm,
+            target_mm=target / self._spm,
+        )
+
+    def self_test(self) -> SelfTest:
+        bits = int(_call(self._link, "TEST")[1])
+        return SelfTest(tuple(text for bit, text in LOCK_PROBLEMS.items() if bits & bit))
+
+
+def _call(link: SerialLink, *words: str) -> list[str]:
+    """One request; device refusals become LimitError, malformed OK replies CommError."""
+    try:
+        reply = link.request(*words)
+    except DeviceError as exc:
+        if exc.code in ("RANGE", "STATE", "ARG"):
+            raise LimitError(str(exc)) from None
+        raise
+    expected = {"GETP": 1, "STAT": 4, "TEST": 2}.get(words[0], 0)
+    if len(reply) < expected or not all(w.isdigit() or w == p.NAN_TOKEN for w in reply):
+        raise CommError(f"malformed reply to {words[0]}: {reply}")
+    return reply
+
+
+class SerialBackend(Backend):
+    """A VELG device on a serial port; opening fails with CommError if it does not answer."""
+
+    name = "serial"
+
+    def __init__(self, config: SerialConfig) -> None:
+        self.link = SerialLink(config)
+        self.link.open()
+        self.regulator = SerialRegulator(self.link)
+        self.lock = SerialTendonLock(self.link)
+
+    def close(self) -> None:
+        self.link.close()
+
+    def hardware_id(self) -> str:
+        return f"serial {self.link.config.port}"

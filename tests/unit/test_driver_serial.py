@@ -1,0 +1,235 @@
+"""Serial backend against the pty emulator: protocol, bad lines, silence, slow, unplug."""
+
+import math
+import time
+
+import pytest
+import serial
+from hypothesis import given
+from hypothesis import strategies as st
+
+from vel_gripper_driver import protocol as p
+from vel_gripper_driver.controller import Controller, ControllerConfig, FaultCode, Mode
+from vel_gripper_driver.emulator import Emulator
+from vel_gripper_driver.hal import CommError, LimitError, SensorError
+from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
+from vel_gripper_driver.sim import SimConfig, SimFault
+
+FAST_SIM = SimConfig(
+    tau_s=0.02, speed_mm_s=400.0, homing_speed_mm_s=400.0, engage_time_s=0.02, seed=1
+)
+REPLY_TIMEOUT_S = 0.05
+WAIT_S = 5.0
+
+
+@pytest.fixture
+def emulator(tmp_path):
+    with Emulator(FAST_SIM, link=str(tmp_path / "velg")) as emu:
+        yield emu
+
+
+@pytest.fixture
+def backend(emulator):
+    b = SerialBackend(
+        SerialConfig(port=emulator.port, reply_timeout_s=REPLY_TIMEOUT_S, reconnect_interval_s=0.1)
+    )
+    yield b
+    b.close()
+
+
+def wait_for(predicate, timeout_s=WAIT_S, what="condition"):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(0.01)
+    raise AssertionError(f"{what} not met within {timeout_s} s")
+
+
+# -- protocol ------------------------------------------------------------------------
+def test_crc_check_value_and_round_trip():
+    assert p.crc16(b"123456789") == 0x29B1
+    line = p.encode(p.REQUEST, "1f", ["SETP", "1064"])
+    assert line == b">1f SETP 1064*" + f"{p.crc16(b'>1f SETP 1064'):04X}".encode() + b"\n"
+    assert p.decode(line) == p.Frame(">", "1f", ("SETP", "1064"))
+
+
+@pytest.mark.parametrize(
+    ("line", "code"),
+    [
+        (b">01 GETP*0000\n", "CRC"),
+        (p.encode(">", "01", ["GETP"])[:-1], "FRAME"),  # partial: no newline
+        (b">01 " + b"A" * 70 + b"\n", "LONG"),
+        (b">01 G\xe9TP*1234\n", "FRAME"),
+        (b"GETP\n", "FRAME"),
+    ],
+)
+def test_decode_rejects_bad_lines(line, code):
+    with pytest.raises(p.FrameError) as info:
+        p.decode(line)
+    assert info.value.code == code
+
+
+def test_encode_refuses_oversized_frames():
+    with pytest.raises(p.FrameError, match="exceeds 64"):
+        p.encode(">", "01", ["X" * 80])
+
+
+@given(st.binary(max_size=100))
+def test_decode_of_arbitrary_bytes_only_raises_frame_error(data):
+    try:
+        frame = p.decode(data)
+    except p.FrameError:
+        return
+    assert p.encode(frame.start, frame.seq, frame.words) == data
+
+
+def test_counts_never_exceed_the_converted_cap():
+    for kpa in (0.0, 0.06, 64.99, 130.0, 499.9, 500.0):
+        assert p.counts_to_kpa(p.kpa_to_counts(kpa)) <= kpa
+
+
+# -- the device emulator, raw ----------------------------------------------------------
+def raw_request(port, body):
+    with serial.Serial(port, 115200, timeout=1.0) as link:
+        link.write(body)
+        return link.read_until(b"\n", 200)
+
+
+@pytest.mark.parametrize(
+    ("body", "reply"),
+    [
+        (p.encode(">", "07", ["FLY"]), ("07", ("ERR", "CMD"))),
+        (p.encode(">", "08", ["SETP", "x"]), ("08", ("ERR", "ARG"))),
+        (p.encode(">", "09", ["SETP", "5"]), ("09", ("ERR", "RANGE"))),  # no CAP sent yet
+        (p.encode(">", "0a", ["MOVE", "100"]), ("0a", ("ERR", "STATE"))),  # not homed
+        (b">0b GETP*0000\n", ("--", ("ERR", "CRC"))),
+        (b">0c " + b"Z" * 80 + b"\n", ("--", ("ERR", "LONG"))),
+        (p.encode(">", "0d", ["PING"]), ("0d", ("OK", "VELG", "1"))),
+    ],
+)
+def test_emulator_answers_every_error(emulator, body, reply):
+    frame = p.decode(raw_request(emulator.port, body))
+    assert (frame.seq, frame.words) == reply
+    assert emulator.device.true_pressure_kpa() == 0.0
+
+
+# -- backend ---------------------------------------------------------------------------
+def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(emulator, backend):
+    assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)
+    backend.regulator.set_target_kpa(80.0)
+    wait_for(lambda: abs(backend.regulator.read_pressure_kpa() - 80.0) < 0.3, what="80 kPa")
+    executed = emulator.frames_executed
+    with pytest.raises(LimitError, match=r"130.5 kPa is outside \[0, 130.0\]"):
+        backend.regulator.set_target_kpa(130.5)
+    assert emulator.frames_executed == executed  # nothing was sent
+    body = p.encode(">", "10", ["SETP", str(p.kpa_to_counts(131.0))])
+    backend.link.close()
+    assert p.decode(raw_request(emulator.port, body)).words == ("ERR", "RANGE")
+    assert emulator.device.true_pressure_kpa() < 80.5
+
+
+def test_lock_commands_over_serial(emulator, backend):
+    backend.lock.home()
+    wait_for(lambda: backend.lock.status().homed, what="homed")
+    backend.lock.lock(7)
+    wait_for(lambda: not backend.lock.status().moving, what="move done")
+    assert backend.lock.status().position_mm == pytest.approx(42.0)
+    backend.lock.engage()
+    wait_for(lambda: backend.lock.status().engaged, what="engaged")
+    emulator.device.inject(SimFault.LOCK_FAILURE)
+    assert backend.lock.self_test().problems == ("clamp does not close (engage sensor)",)
+
+
+def test_sensor_faults_over_serial(emulator, backend):
+    emulator.device.inject(SimFault.SENSOR_NAN)
+    assert math.isnan(backend.regulator.read_pressure_kpa())
+    emulator.device.set_faults([SimFault.SENSOR_DROPOUT])
+    with pytest.raises(SensorError, match="ERR SENSOR"):
+        backend.regulator.read_pressure_kpa()
+    assert backend.regulator.self_test().problems == ("pressure sensor gives no valid reading",)
+
+
+@pytest.mark.parametrize(
+    ("mode", "stat"),
+    [("garbage", "rejected_frame"), ("partial", None), ("oversized", "rejected_long")],
+)
+def test_bad_replies_are_rejected_never_used(emulator, backend, mode, stat):
+    backend.regulator.set_target_kpa(50.0)
+    emulator.mode = mode
+    with pytest.raises(CommError, match="after 3 attempts"):
+        backend.regulator.read_pressure_kpa()
+    if stat:
+        assert backend.link.stats[stat] >= 3
+    assert backend.link.stats["retries"] == 2
+    emulator.mode = "normal"
+    wait_for(lambda: abs(backend.regulator.read_pressure_kpa() - 50.0) < 0.3, what="50 kPa")
+
+
+def test_silence_times_out_within_the_retry_budget(emulator, backend):
+    emulator.mode = "silent"
+    t0 = time.monotonic()
+    with pytest.raises(CommError, match="no reply"):
+        backend.lock.status()
+    elapsed = time.monotonic() - t0
+    assert 3 * REPLY_TIMEOUT_S <= elapsed < 3 * REPLY_TIMEOUT_S + 0.5
+
+
+def test_slow_replies_within_timeout_work_and_late_ones_are_discarded(emulator, backend):
+    emulator.reply_delay_s = REPLY_TIMEOUT_S / 3
+    assert backend.link.request("PING") == ["VELG", "1"]
+    emulator.reply_delay_s = REPLY_TIMEOUT_S * 1.5
+    with pytest.raises(CommError):
+        backend.link.request("PING")
+    emulator.reply_delay_s = 0.0
+    time.sleep(REPLY_TIMEOUT_S * 3)  # let the late replies arrive; they must be ignored
+    assert backend.lock.status().homed is False
+    assert backend.regulator.read_pressure_kpa() == 0.0
+
+
+def test_unplug_and_replug(emulator, backend):
+    backend.regulator.set_target_kpa(40.0)
+    emulator.disconnect()
+    with pytest.raises(CommError, match=r"lost|disconnected|no valid reply"):
+        backend.regulator.read_pressure_kpa()
+    with pytest.raises(CommError, match="disconnected"):
+        backend.regulator.read_pressure_kpa()
+    emulator.reconnect()
+    wait_for(lambda: _reads(backend), what="reconnect")
+    assert backend.link.stats["reconnects"] >= 1
+    assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)  # cap re-sent after replug
+
+
+def _reads(backend):
+    try:
+        backend.regulator.read_pressure_kpa()
+    except CommError:
+        return False
+    return True
+
+
+def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
+    cfg = ControllerConfig(tracking_timeout_s=0.3)
+    ctrl = Controller(backend.regulator, backend.lock, cfg)
+    ctrl.step()
+
+    def finish(started):
+        assert started is None, started
+        deadline = time.monotonic() + WAIT_S
+        while time.monotonic() < deadline:
+            ctrl.step()
+            if (result := ctrl.take_motion_result()) is not None:
+                return result
+            time.sleep(0.005)
+        raise AssertionError("motion did not finish")
+
+    assert finish(ctrl.home()).ok
+    assert finish(ctrl.request_mode(True)).ok and ctrl.mode is Mode.TIP
+    assert ctrl.set_setpoint(70.0).ok
+    emulator.device.inject(SimFault.LEAK)
+    wait_for(lambda: ctrl.step().faults, what="leak fault")
+    assert ctrl.faults[0].code is FaultCode.TRACKING
+    assert "leak" in ctrl.recover().message
+    emulator.device.clear()
+    wait_for(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
+    assert ctrl.recover().ok
