@@ -28,9 +28,11 @@ typecheck: install
 colcon: install
 	@d=$$(mktemp -d) && trap 'rm -rf "$$d"' EXIT && \
 	  $(VENV)/bin/colcon --log-base "$$d/log" build --base-paths src \
-	    --build-base "$$d/build" --install-base "$$d/install" \
-	    >"$$d/colcon.out" 2>&1 \
-	  || { cat "$$d/colcon.out"; exit 1; }; grep -E "^Summary" "$$d/colcon.out"
+	    --build-base "$$d/build" --install-base "$$d/install" >"$$d/colcon.out" 2>&1 \
+	  || { cat "$$d/colcon.out"; exit 1; }; \
+	  for p in $(notdir $(PACKAGES)); do \
+	    test -f "$$d/install/$$p/share/$$p/package.xml" || { echo "colcon: $$p not installed"; exit 1; }; \
+	  done; grep "^Finished <<<" "$$d/colcon.out"
 
 pytest: install
 	$(PY) -m pytest
