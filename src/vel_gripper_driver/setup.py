@@ -24,5 +24,5 @@ setup(
     description="ROS 2 driver for the two-mode VEL soft gripper (regulator and tendon lock HAL).",
     license="Apache-2.0",
     python_requires=">=3.10",
-    entry_points={"console_scripts": []},
+    entry_points={"console_scripts": ["driver = vel_gripper_driver.node:main"]},
 )

@@ -134,6 +134,52 @@ class Snapshot:
     config: ControllerConfig
 
 
+def _busy_text(activity: Activity, target_mode: Mode | None) -> str:
+    if activity is Activity.SWITCHING and target_mode:
+        return f"switching to {target_mode.value} mode"
+    return activity.value
+
+
+def check_setpoint(pressure_kpa: object, state: Snapshot) -> str | None:
+    """Why ``pressure_kpa`` would be refused in ``state``, or None (no side effects)."""
+    if isinstance(pressure_kpa, bool) or not isinstance(pressure_kpa, int | float):
+        return (
+            f"pressure setpoint {pressure_kpa!r} is a {type(pressure_kpa).__name__}, "
+            "not a number in kPa"
+        )
+    value = float(pressure_kpa)
+    cap = state.config.max_pressure_kpa
+    if not math.isfinite(value):
+        return f"pressure setpoint {value!r} kPa is not finite"
+    if value < 0.0:
+        return f"pressure setpoint {value!r} kPa is negative (range [0, {cap}] kPa)"
+    if value > cap:
+        return f"pressure setpoint {value!r} kPa is above max_pressure_kpa {cap} kPa"
+    if value > 0.0 and state.faults:
+        names = ", ".join(f.code.value for f in state.faults)
+        return f"pressure setpoint {value!r} kPa refused: latched fault(s) {names}; recover first"
+    if value > 0.0 and state.activity is not Activity.IDLE:
+        busy = _busy_text(state.activity, state.target_mode)
+        return f"pressure setpoint {value!r} kPa refused: busy {busy}"
+    return None
+
+
+def check_config(state: Snapshot, **changes: object) -> str | None:
+    """Why a run-time change of ``tip_free_folds``/``setpoint_timeout_s`` would be refused."""
+    try:
+        new = dataclasses.replace(state.config, **changes)  # type: ignore[arg-type]
+    except (TypeError, ValueError) as exc:
+        return str(exc)
+    if new.tip_free_folds != state.config.tip_free_folds and (
+        state.mode is Mode.TIP or state.activity is not Activity.IDLE
+    ):
+        return (
+            f"tip_free_folds {new.tip_free_folds} refused: the lock is in use "
+            f"({state.mode.value} mode, {state.activity.value}); switch to full mode first"
+        )
+    return None
+
+
 class Controller:
     """The gripper's logic over one regulator and one tendon lock."""
 
@@ -208,42 +254,11 @@ class Controller:
     # -- validation (no side effects) ------------------------------------------------
     def check_setpoint(self, pressure_kpa: object) -> str | None:
         """Why ``pressure_kpa`` would be refused now, or None if it is acceptable."""
-        if isinstance(pressure_kpa, bool) or not isinstance(pressure_kpa, int | float):
-            return (
-                f"pressure setpoint {pressure_kpa!r} is a {type(pressure_kpa).__name__}, "
-                "not a number in kPa"
-            )
-        value = float(pressure_kpa)
-        cap = self.config.max_pressure_kpa
-        if not math.isfinite(value):
-            return f"pressure setpoint {value!r} kPa is not finite"
-        if value < 0.0:
-            return f"pressure setpoint {value!r} kPa is negative (range [0, {cap}] kPa)"
-        if value > cap:
-            return f"pressure setpoint {value!r} kPa is above max_pressure_kpa {cap} kPa"
-        if value > 0.0 and self._faults:
-            return (
-                f"pressure setpoint {value!r} kPa refused: latched fault(s) "
-                f"{self._fault_names()}; call recover first"
-            )
-        if value > 0.0 and self._activity is not Activity.IDLE:
-            return f"pressure setpoint {value!r} kPa refused: busy {self._busy_text()}"
-        return None
+        return check_setpoint(pressure_kpa, self.snapshot())
 
     def check_config(self, **changes: object) -> str | None:
         """Why a run-time change of ``tip_free_folds``/``setpoint_timeout_s`` would be refused."""
-        try:
-            new = dataclasses.replace(self.config, **changes)  # type: ignore[arg-type]
-        except (TypeError, ValueError) as exc:
-            return str(exc)
-        if new.tip_free_folds != self.config.tip_free_folds and (
-            self._mode is Mode.TIP or self._activity is not Activity.IDLE
-        ):
-            return (
-                f"tip_free_folds {new.tip_free_folds} refused: the lock is in use "
-                f"({self._mode.value} mode, {self._activity.value}); switch to full mode first"
-            )
-        return None
+        return check_config(self.snapshot(), **changes)
 
     def reconfigure(self, **changes: object) -> Result:
         reason = self.check_config(**changes)
@@ -413,9 +428,7 @@ class Controller:
         return ", ".join(f.value for f in self._faults) or "none"
 
     def _busy_text(self) -> str:
-        if self._activity is Activity.SWITCHING and self._target_mode:
-            return f"switching to {self._target_mode.value} mode"
-        return self._activity.value
+        return _busy_text(self._activity, self._target_mode)
 
     def _mode_text(self, prefix: str, mode: Mode | None = None) -> str:
         mode = mode or self._mode
