@@ -241,3 +241,20 @@ def test_lookup_table_refuses_a_non_monotonic_energy():
     model = FingerModel(material=soft)
     with pytest.raises(SolverError, match="not increasing"):
         LookupTable(model.energy, 3.0)
+
+
+def test_top_of_the_domain_solves_for_a_stiff_material():
+    # The domain's top pressure must round so that its load stays inside the bracket.
+    stiff = MooneyRivlin({(1, 0): 0.5e6, (2, 0): 20e6, (0, 2): 20e6})
+    model = FingerModel(material=stiff)
+    q = model.load(np.array([model.domain.max_pressure_pa]))
+    lam, iterations = newton(q, model.energy, model.domain.max_stretch)
+    ref = brentq_loop(q, model.energy, model.domain.max_stretch)
+    assert float(lam[0]) == pytest.approx(float(ref[0]), abs=1e-13)
+    assert iterations < 15
+
+
+def test_lookup_table_refuses_loads_outside_it():
+    table = LookupTable(MODEL.energy, 1.2, size=64)
+    with pytest.raises(ValueError, match="outside the table"):
+        table(np.array([0.0, 10 * float(table.load[-1])]))

@@ -100,7 +100,11 @@ class FingerModel:
             lam_max, why = 1.0 + (unstable - 1.0) * (1.0 - 1e-6), "material stability"
         else:
             lam_max, why = angle_limit, "fold angle"
-        p_max = float(self.energy.rate(lam_max)) / self.load_per_pa
+        q_max = float(self.energy.rate(lam_max))
+        p_max = q_max / self.load_per_pa
+        # Round down so that load(p_max) never lands above W'(lam_max), outside the bracket.
+        while p_max * self.load_per_pa > q_max:
+            p_max = math.nextafter(p_max, 0.0)
         if not p_max > 0.0:
             raise ValueError(
                 f"material {self.material.name!r} gives no stable equilibrium under pressure "

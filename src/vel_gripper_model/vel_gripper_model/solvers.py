@@ -25,6 +25,11 @@ FloatArray = NDArray[np.float64]
 
 #: Newton stops once every step is below this (stretch is ~1, so ~1e-13 rad of angle).
 NEWTON_STEP_TOL = 1e-14
+#: ... or once every step is below this and shrank quadratically (step <= C prev^2),
+#: since the error left after such a step is ~C step^2 < 1e-13: this saves the last,
+#: confirming iteration.
+NEWTON_QUADRATIC_STEP = 1e-7
+_NEWTON_QUADRATIC_C = 10.0
 #: Enough for quadratic convergence from any start inside the bracket; hitting it is an error.
 NEWTON_MAX_ITER = 60
 #: brentq tolerance for the reference solution.
@@ -140,22 +145,35 @@ def newton(
     lo = np.ones_like(q)
     hi = np.full_like(q, stretch_max)
     lam = np.clip(lam, lo, hi)
+    prev_step = np.full_like(q, np.inf)
+    top_tried = np.zeros_like(q, dtype=bool)
     for iteration in range(1, max_iter + 1):
         w1, w2 = energy.rate_and_curvature(lam)
         f = w1 - q
         with np.errstate(divide="ignore", invalid="ignore"):
             nxt = lam - f / w2
+        newton_step = np.ones_like(q, dtype=bool)
         if safeguard:
             lo = np.where(f < 0.0, lam, lo)
             hi = np.where(f > 0.0, lam, hi)
-            outside = ~((nxt >= lo) & (nxt <= hi))
-            nxt = np.where(outside, 0.5 * (lo + hi), nxt)
+            newton_step = (nxt >= lo) & (nxt <= hi)
+            # The first overshoot past the top goes to the top itself: the root may sit
+            # there (P at the domain's limit), where bisection would only creep up on it.
+            to_top = (nxt > hi) & ~top_tried
+            top_tried |= to_top
+            nxt = np.where(newton_step, nxt, np.where(to_top, hi, 0.5 * (lo + hi)))
         step = np.abs(nxt - lam)
         lam = nxt
         if not np.all(np.isfinite(lam)):
             raise SolverError(f"Newton diverged to a non-finite stretch at iteration {iteration}")
-        if float(step.max(initial=0.0)) <= NEWTON_STEP_TOL:
+        quadratic = (
+            newton_step
+            & (step <= NEWTON_QUADRATIC_STEP)
+            & (step <= _NEWTON_QUADRATIC_C * prev_step * prev_step)
+        )
+        if np.all((step <= NEWTON_STEP_TOL) | quadratic):
             return lam, iteration
+        prev_step = step
     raise SolverError(f"Newton did not converge in {max_iter} iterations")
 
 
@@ -207,6 +225,12 @@ class LookupTable:
 
     def __call__(self, load_pa: ArrayLike) -> FloatArray:
         q = np.asarray(load_pa, dtype=float)
+        inside = (q >= self.load[0]) & (q <= self.load[-1])
+        if not np.all(inside):
+            bad = float(q[~inside].ravel()[0])
+            raise ValueError(
+                f"load {bad!r} Pa is outside the table [{self.load[0]:.6g}, {self.load[-1]:.6g}] Pa"
+            )
         if self._spline is not None:
             out: FloatArray = self._spline(q)
             return out
