@@ -1,0 +1,191 @@
+"""How finely to resolve a scene: segments per fold, time step, solver iterations.
+
+"Model no more than a scene needs". The rule, derived here and measured in
+``benchmarks/sim.py``:
+
+* **Segments per fold.** A fold concentrates its bending in one place, so in
+  free bending one rigid segment per fold reproduces the model's fold angles
+  exactly: ``segments_per_fold = 1``. Against an object of radius of curvature
+  ``r`` a chain of chords of length ``L`` leaves a gap (sagitta) ``L^2/(8 r)``;
+  keeping it below ``gap_tol_m`` needs ``L <= sqrt(8 r gap_tol_m)``, so
+  ``segments_per_fold = ceil(pitch / sqrt(8 r gap_tol_m))``, capped at
+  :data:`MAX_SEGMENTS_PER_FOLD`. Flat faces and corners need one.
+* **Time step.** pymunk integrates a joint spring explicitly and the
+  velocity damping implicitly (exact exponential decay). With
+  mass-proportional damping of rate ``alpha = 2 zeta_1 omega_1`` mode ``i``
+  has damping ratio ``zeta_i = zeta_1 omega_1 / omega_i``, and symplectic Euler
+  with implicit damping is stable while
+  ``omega_i dt < 2 zeta_i + 2 sqrt(zeta_i^2 + 1)`` (about 2 for the stiff
+  high modes). The modes come
+  from the linearised chain (:func:`chain_modes`); ``dt`` is
+  :data:`DT_SAFETY` times the smallest bound, and at most
+  ``DT_ACCURACY / omega_1`` so the first bending mode is resolved, and at most
+  :data:`MAX_DT_S`.
+* **Solver iterations.** Pivot joints alone converge in few iterations; stacked
+  contacts need more: :data:`FREE_ITERATIONS` without an object,
+  :data:`CONTACT_ITERATIONS` with one.
+
+This module imports no ROS and no pymunk.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from vel_gripper_sim.fold_law import FingerDims, FoldLaw
+
+MAX_SEGMENTS_PER_FOLD = 4
+#: Allowed gap between a straight segment and a curved object (m).
+GAP_TOL_M = 0.5e-3
+#: Fraction of the stability bound used as the time step.
+DT_SAFETY = 0.8
+#: omega_1 * dt at most this, so the first bending mode is well resolved.
+DT_ACCURACY = 0.1
+#: Largest time step (s): contacts and the 1 kHz state stream need at least this.
+MAX_DT_S = 2e-3
+FREE_ITERATIONS = 10
+CONTACT_ITERATIONS = 20
+#: Damping ratio of the first bending mode (NinjaFlex is strongly viscoelastic).
+DEFAULT_DAMPING_RATIO = 0.7
+
+
+@dataclass(frozen=True)
+class Resolution:
+    """Discretisation of a scene.
+
+    segments_per_fold: rigid segments (joints) per fold; dt_s: time step (s);
+    iterations: pymunk solver iterations.
+    """
+
+    segments_per_fold: int = 1
+    dt_s: float = 1e-3
+    iterations: int = FREE_ITERATIONS
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.segments_per_fold <= MAX_SEGMENTS_PER_FOLD:
+            raise ValueError(
+                f"segments_per_fold = {self.segments_per_fold} must be in "
+                f"[1, {MAX_SEGMENTS_PER_FOLD}]"
+            )
+        if not (math.isfinite(self.dt_s) and 0.0 < self.dt_s <= 0.01):
+            raise ValueError(f"dt_s = {self.dt_s!r} s must be in (0, 0.01] s")
+        if not 1 <= self.iterations <= 200:
+            raise ValueError(f"iterations = {self.iterations} must be in [1, 200]")
+
+
+@dataclass(frozen=True)
+class ChainLayout:
+    """One finger chain: joint arc positions and segment lengths along the finger (m)."""
+
+    joint_s_m: np.ndarray  # arc position of every joint, proximal first
+    segment_lengths_m: np.ndarray  # length of the body distal to each joint
+    segments_per_fold: int
+
+
+def chain_layout(dims: FingerDims, segments_per_fold: int) -> ChainLayout:
+    """Place ``segments_per_fold`` joints evenly across each fold's pitch.
+
+    Fold ``i`` sits at ``s_i = base_length + i pitch``; its joints at
+    ``s_i + (j - (k-1)/2) pitch/k``, so ``k = 1`` puts one joint on the fold.
+    """
+    k = segments_per_fold
+    pitch = dims.fold_pitch_m
+    offsets = (np.arange(k) - (k - 1) / 2.0) * pitch / k
+    folds = dims.base_length_m + pitch * np.arange(dims.n_folds)
+    joint_s = (folds[:, None] + offsets[None, :]).ravel()
+    if joint_s[0] <= 0.0 or joint_s[-1] >= dims.length_m:
+        raise ValueError(
+            f"segments_per_fold = {k}: the joints of the first or last fold would leave "
+            f"the finger (base {dims.base_length_m} m, tip {dims.tip_length_m} m)"
+        )
+    ends = np.append(joint_s[1:], dims.length_m)
+    return ChainLayout(joint_s_m=joint_s, segment_lengths_m=ends - joint_s, segments_per_fold=k)
+
+
+def segment_inertia(
+    dims: FingerDims, length_m: np.ndarray, inertia_scale: float = 1.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Mass (kg) and moment about the centre of mass (kg m^2) of box segments.
+
+    ``inertia_scale`` multiplies the moment only (rotational inertia
+    augmentation, see the package README); 1 is the physical finger.
+    """
+    mass = dims.mass_per_length_kg_m * length_m
+    moment = inertia_scale * mass * (length_m**2 + dims.height_m**2) / 12.0
+    return mass, moment
+
+
+def chain_modes(
+    dims: FingerDims,
+    layout: ChainLayout,
+    joint_stiffness: np.ndarray,
+    inertia_scale: float = 1.0,
+) -> np.ndarray:
+    """Natural frequencies (rad/s, ascending) of the straight chain on joint springs.
+
+    The mass matrix is built in joint coordinates from each segment's Jacobian;
+    segments hang on their inner (strain-limiting) edge, so the centre of mass
+    sits ``H_1/2`` off the joint line.
+    """
+    s = layout.joint_s_m
+    lengths = layout.segment_lengths_m
+    mass, moment = segment_inertia(dims, lengths, inertia_scale)
+    n = len(s)
+    com_x = s + lengths / 2.0
+    com_y = -dims.height_m / 2.0
+    m_mat = np.zeros((n, n))
+    for b in range(n):
+        # d(com_b)/dq_j for every joint j <= b: perpendicular of (com_b - p_j).
+        jac = np.zeros((n, 2))
+        jac[: b + 1, 0] = -com_y
+        jac[: b + 1, 1] = com_x[b] - s[: b + 1]
+        rot = np.zeros(n)
+        rot[: b + 1] = 1.0
+        m_mat += mass[b] * jac @ jac.T + moment[b] * np.outer(rot, rot)
+    omega2 = scipy.linalg.eigh(np.diag(joint_stiffness), m_mat, eigvals_only=True)
+    return np.sqrt(np.clip(omega2, 0.0, None))
+
+
+def stable_dt_s(omega: np.ndarray, damping_ratio: float) -> float:
+    """Largest stable step (s): explicit springs, implicit mass-proportional damping."""
+    zeta = damping_ratio * omega[0] / omega
+    return float(np.min((2.0 * zeta + 2.0 * np.sqrt(zeta**2 + 1.0)) / omega))
+
+
+def joint_stiffness_scale(law: FoldLaw, segments_per_fold: int) -> float:
+    """Largest joint stiffness (N m/rad): k joints in series share one fold's angle."""
+    return segments_per_fold * law.max_stiffness()
+
+
+def segments_for_curvature(dims: FingerDims, radius_m: float, gap_tol_m: float = GAP_TOL_M) -> int:
+    """Segments per fold so chords on a radius ``radius_m`` leave a gap below ``gap_tol_m``."""
+    if not math.isfinite(radius_m):
+        return 1
+    chord_m = math.sqrt(8.0 * radius_m * gap_tol_m)
+    return int(min(MAX_SEGMENTS_PER_FOLD, max(1, math.ceil(dims.fold_pitch_m / chord_m))))
+
+
+def choose_resolution(
+    law: FoldLaw,
+    dims: FingerDims,
+    object_radius_m: float | None,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    gap_tol_m: float = GAP_TOL_M,
+    inertia_scale: float = 1.0,
+) -> Resolution:
+    """Apply the rule in the module docstring.
+
+    object_radius_m: the object's smallest radius of curvature (m), ``inf``
+    for flat faces, None for free bending.
+    """
+    k = 1 if object_radius_m is None else segments_for_curvature(dims, object_radius_m, gap_tol_m)
+    layout = chain_layout(dims, k)
+    stiff = np.full(len(layout.joint_s_m), joint_stiffness_scale(law, k))
+    omega = chain_modes(dims, layout, stiff, inertia_scale)
+    dt = min(DT_SAFETY * stable_dt_s(omega, damping_ratio), DT_ACCURACY / omega[0], MAX_DT_S)
+    iterations = FREE_ITERATIONS if object_radius_m is None else CONTACT_ITERATIONS
+    return Resolution(segments_per_fold=k, dt_s=float(dt), iterations=iterations)

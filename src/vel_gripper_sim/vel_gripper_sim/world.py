@@ -1,0 +1,742 @@
+"""The planar pymunk world: two VEL fingers on a palm and an optional object.
+
+Frames and conventions (world frame, metres, radians):
+
+* the palm is at y = 0, the fingers point down (-y), gravity is along -y;
+* the left finger's mount is at x = -opening/2, the right one's at +opening/2,
+  ``opening`` being the gap between the fingers' inner (contact) faces;
+* fold angles follow the model: positive closes the finger (bends it toward
+  the other finger), for both fingers.
+
+Each finger is ``n_folds * segments_per_fold`` rigid box segments hinged on
+their inner edge, which is the inextensible strain-limiting layer: the fold
+walls on the outer side open up as the finger bends, as on the printed finger.
+The rigid mount from the finger base to the first joint belongs to the palm.
+Every joint is a pymunk ``PivotJoint`` and a ``DampedRotarySpring`` driven by
+:class:`~vel_gripper_sim.fold_law.FoldLaw` (rest angle at the model
+equilibrium, secant stiffness). The springs carry no damping: pymunk applies a
+rotary spring's damping to the relative spin about the bodies' centres of
+gravity, which fights the pivots and tears the chain apart (measured). The
+fingers are damped mass-proportionally through ``Space.damping`` instead,
+with the object exempt. The tendon lock
+of tip mode is a ``RotaryLimitJoint`` with min = max = 0 on every joint of the
+``n_folds - tip_free_folds`` proximal folds, present exactly while tip mode is
+set; a locked joint's spring is slack, because an internal torque between
+rigidly locked bodies does no work and only fights the constraint solver.
+
+This module imports no ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+import pymunk
+from pymunk.autogeometry import convex_decomposition
+
+from vel_gripper_sim.fold_law import FingerDims, FloatArray, FoldLaw, finger_dims
+from vel_gripper_sim.objects import BOX_SHAPES, ROUND_SHAPES, ObjectSpec, polygon_area
+from vel_gripper_sim.resolution import (
+    DEFAULT_DAMPING_RATIO,
+    Resolution,
+    chain_layout,
+    chain_modes,
+    choose_resolution,
+    segment_inertia,
+)
+
+MODES = ("full", "tip")
+INSTABILITY_POLICIES = ("substep", "raise")
+#: Health check and secant refresh interval (s of sim time).
+CHECK_INTERVAL_S = 0.01
+#: Refresh a joint's secant stiffness once its fold angle moved this far (rad).
+RELIN_TOL_RAD = 0.01
+#: A pivot whose anchors drift apart by more than this has come apart (m).
+JOINT_SEPARATION_TOL_M = 1e-3
+#: Kinetic energy above this multiple of the actuators' stored energy is blow-up.
+ENERGY_BLOWUP_FACTOR = 10.0
+#: Substep doubling stops here; beyond it the world raises SimulationUnstableError.
+MAX_SUBSTEPS = 16
+#: Speed the tendon lock may straighten a bent fold at (rad/s).
+RELOCK_RATE_RAD_S = 2.0
+#: Finger friction coefficient; pymunk multiplies it with the object's.
+FINGER_FRICTION = 1.0
+#: A finger surface point closer to the object than this is in contact (m).
+CONTACT_GAP_M = 0.5e-3
+#: Spacing of the points that measure contact length (m).
+CONTACT_SAMPLE_M = 0.5e-3
+#: Clearance between the palm and the top of a default-placed object (m).
+OBJECT_CLEARANCE_M = 2e-3
+MAX_OPENING_M = 0.3
+MAX_GRAVITY_M_S2 = 50.0
+MAX_INERTIA_SCALE = 100.0
+#: A fold turning slower than this is at rest (rad/s).
+SETTLED_RATE_RAD_S = 1e-3
+SETTLE_CHUNK_S = 0.05
+
+_CAT_FINGER, _CAT_PALM, _CAT_OBJECT = 0b001, 0b010, 0b100
+_FINGER_NAMES = ("left", "right")
+
+
+class SimulationUnstableError(RuntimeError):
+    """The integration blew up and substepping could not recover it."""
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """What the world contains.
+
+    opening_m: gap between the finger faces (m); gravity_m_s2: gravity along
+    -y (m/s^2), 0 for the paper's horizontal bending test; tip_free_folds:
+    folds left free in tip mode; obj: the object, None for free bending;
+    damping_ratio: of the first bending mode; resolution: None to apply the
+    rule of :mod:`vel_gripper_sim.resolution`; on_instability: ``substep``
+    (restore the last healthy state and halve the step) or ``raise``;
+    inertia_scale: multiplies the segments' rotational inertia (1: physical;
+    larger trades first-mode fidelity for a longer stable step, statics are
+    unchanged).
+    """
+
+    opening_m: float = 0.06
+    gravity_m_s2: float = 9.81
+    tip_free_folds: int = 3
+    obj: ObjectSpec | None = None
+    damping_ratio: float = DEFAULT_DAMPING_RATIO
+    resolution: Resolution | None = None
+    on_instability: str = "substep"
+    inertia_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (
+            math.isfinite(self.inertia_scale) and 1.0 <= self.inertia_scale <= MAX_INERTIA_SCALE
+        ):
+            raise ValueError(
+                f"inertia_scale = {self.inertia_scale!r} must be in [1, {MAX_INERTIA_SCALE}]"
+            )
+        if not (math.isfinite(self.opening_m) and 0.0 < self.opening_m <= MAX_OPENING_M):
+            raise ValueError(f"opening_m = {self.opening_m!r} must be in (0, {MAX_OPENING_M}] m")
+        if not (math.isfinite(self.gravity_m_s2) and 0.0 <= self.gravity_m_s2 <= MAX_GRAVITY_M_S2):
+            raise ValueError(
+                f"gravity_m_s2 = {self.gravity_m_s2!r} must be in [0, {MAX_GRAVITY_M_S2}] m/s^2"
+            )
+        if not (math.isfinite(self.damping_ratio) and 0.05 <= self.damping_ratio <= 5.0):
+            raise ValueError(f"damping_ratio = {self.damping_ratio!r} must be in [0.05, 5]")
+        if self.on_instability not in INSTABILITY_POLICIES:
+            raise ValueError(
+                f"on_instability = {self.on_instability!r} must be one of {INSTABILITY_POLICIES}"
+            )
+
+
+@dataclass
+class FingerState:
+    """One finger, per fold (proximal first); angles in rad, efforts in N m."""
+
+    fold_angle_rad: FloatArray
+    fold_velocity_rad_s: FloatArray
+    fold_effort_nm: FloatArray
+    tip_xy_m: tuple[float, float]
+    contact_length_m: float = 0.0
+    normal_force_n: float = 0.0
+    friction_force_n: float = 0.0
+
+    @property
+    def bend_angle_rad(self) -> float:
+        """Tip angle relative to the base, theta = sum of the fold angles (rad)."""
+        return float(np.sum(self.fold_angle_rad))
+
+
+@dataclass
+class WorldState:
+    """A snapshot of the world. Forces on the object in N, torque in N m about its centre."""
+
+    time_s: float
+    pressure_pa: float
+    mode: str
+    fingers: tuple[FingerState, FingerState]
+    object_pose: tuple[float, float, float] | None = None  # x (m), y (m), angle (rad)
+    object_velocity: tuple[float, float, float] | None = None  # m/s, m/s, rad/s
+    grasp_wrench: tuple[float, float, float] = (0.0, 0.0, 0.0)  # fx, fy (N), tz (N m)
+    substeps: int = 1
+    instability_events: int = 0
+    contacts: list[dict[str, Any]] = field(default_factory=list)
+
+
+class _Finger:
+    """One finger chain in the space (pymunk plumbing only)."""
+
+    def __init__(
+        self,
+        space: pymunk.Space,
+        dims: FingerDims,
+        res: Resolution,
+        sign: int,
+        opening_m: float,
+        group: int,
+        inertia_scale: float,
+    ) -> None:
+        self.sign = sign  # +1 left (closes counter-clockwise), -1 right
+        self.layout = chain_layout(dims, res.segments_per_fold)
+        outer_y = -sign * dims.height_m  # the outer (fold wall) side in body coords
+        self.base_xy = (-sign * opening_m / 2.0, 0.0)
+        self.base_angle = -math.pi / 2.0
+        filt = pymunk.ShapeFilter(
+            group=group, categories=_CAT_FINGER, mask=_CAT_FINGER | _CAT_OBJECT
+        )
+        self.mount = pymunk.Body(body_type=pymunk.Body.STATIC)
+        self.mount.angle = self.base_angle
+        self.mount.position = self.base_xy
+        s0 = float(self.layout.joint_s_m[0])
+        mount_shape = pymunk.Poly(self.mount, [(0, 0), (s0, 0), (s0, outer_y), (0, outer_y)])
+        mount_shape.filter = filt
+        mount_shape.friction = FINGER_FRICTION
+        space.add(self.mount, mount_shape)
+
+        masses, moments = segment_inertia(dims, self.layout.segment_lengths_m, inertia_scale)
+        self.bodies: list[pymunk.Body] = []
+        self.shapes: list[pymunk.Shape] = []
+        self.pivots: list[pymunk.PivotJoint] = []
+        self.springs: list[pymunk.DampedRotarySpring] = []
+        parent: pymunk.Body = self.mount
+        for s, length, mass, moment in zip(
+            self.layout.joint_s_m, self.layout.segment_lengths_m, masses, moments, strict=True
+        ):
+            body = pymunk.Body(float(mass), float(moment))
+            body.center_of_gravity = (float(length) / 2.0, outer_y / 2.0)
+            # Angle before position: pymunk rotates a body about its centre of gravity.
+            body.angle = self.base_angle
+            body.position = (self.base_xy[0], -float(s))
+            shape = pymunk.Poly(
+                body, [(0, 0), (float(length), 0), (float(length), outer_y), (0, outer_y)]
+            )
+            shape.filter = filt
+            shape.friction = FINGER_FRICTION
+            pivot = pymunk.PivotJoint(parent, body, (self.base_xy[0], -float(s)))
+            pivot.collide_bodies = False
+            spring = pymunk.DampedRotarySpring(parent, body, 0.0, 0.0, 0.0)
+            space.add(body, shape, pivot, spring)
+            self.bodies.append(body)
+            self.shapes.append(shape)
+            self.pivots.append(pivot)
+            self.springs.append(spring)
+            parent = body
+        self.locks: list[pymunk.RotaryLimitJoint] = []
+        for i, body in enumerate(self.bodies):
+            lock = pymunk.RotaryLimitJoint(self.bodies[i - 1] if i else self.mount, body, 0.0, 0.0)
+            lock.max_bias = RELOCK_RATE_RAD_S
+            self.locks.append(lock)
+        # Pivot anchors on the parent, in the parent's frame (for the separation check).
+        self._anchor_x = np.concatenate(([s0], self.layout.segment_lengths_m[:-1]))
+        self._edge_points = [
+            [(float(x), 0.0) for x in np.arange(CONTACT_SAMPLE_M / 2, float(ln), CONTACT_SAMPLE_M)]
+            for ln in self.layout.segment_lengths_m
+        ]
+
+    def read(self) -> np.ndarray:
+        """Body states as rows (x, y, angle, vx, vy, w)."""
+        return np.array(
+            [(*b.position, b.angle, *b.velocity, b.angular_velocity) for b in self.bodies]
+        )
+
+    def write(self, state: np.ndarray) -> None:
+        for b, row in zip(self.bodies, state, strict=True):
+            b.angle = row[2]
+            b.position = (row[0], row[1])
+            b.velocity = (row[3], row[4])
+            b.angular_velocity = row[5]
+
+    def joint_angles(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (rad) and rates (rad/s) in the model's sign convention."""
+        parent_angle = np.concatenate(([self.base_angle], state[:-1, 2]))
+        parent_w = np.concatenate(([0.0], state[:-1, 5]))
+        return self.sign * (state[:, 2] - parent_angle), self.sign * (state[:, 5] - parent_w)
+
+    def joint_separation_m(self, state: np.ndarray) -> float:
+        """Largest distance between the two anchors of any pivot (m)."""
+        px = np.concatenate(([self.base_xy[0]], state[:-1, 0]))
+        py = np.concatenate(([self.base_xy[1]], state[:-1, 1]))
+        pa = np.concatenate(([self.base_angle], state[:-1, 2]))
+        ax = px + self._anchor_x * np.cos(pa)
+        ay = py + self._anchor_x * np.sin(pa)
+        return float(np.max(np.hypot(state[:, 0] - ax, state[:, 1] - ay)))
+
+    def tip_xy(self, state: np.ndarray) -> tuple[float, float]:
+        ln = float(self.layout.segment_lengths_m[-1])
+        x, y, a = state[-1, :3]
+        return float(x + ln * math.cos(a)), float(y + ln * math.sin(a))
+
+    def kinetic_energy_j(self) -> float:
+        return float(sum(b.kinetic_energy for b in self.bodies))
+
+
+class GripperWorld:
+    """Two-finger VEL gripper in pymunk, driven by pressure and mode.
+
+    ``model`` is a ``vel_gripper_model.FingerModel``; ``law`` may be shared
+    between worlds of the same model (it tabulates the model once).
+    """
+
+    def __init__(
+        self, model: Any, config: SceneConfig | None = None, law: FoldLaw | None = None
+    ) -> None:
+        self.model = model
+        self.config = config or SceneConfig()
+        self.law = law or FoldLaw(model)
+        self.dims = finger_dims(model)
+        cfg = self.config
+        if not 1 <= cfg.tip_free_folds <= self.dims.n_folds:
+            raise ValueError(
+                f"tip_free_folds = {cfg.tip_free_folds} must be in [1, {self.dims.n_folds}]"
+            )
+        if cfg.obj is not None and cfg.obj.extent_m[0] >= cfg.opening_m:
+            raise ValueError(
+                f"object width {cfg.obj.extent_m[0]:.4g} m does not fit the opening "
+                f"{cfg.opening_m:.4g} m"
+            )
+        self.resolution = cfg.resolution or choose_resolution(
+            self.law,
+            self.dims,
+            None if cfg.obj is None else cfg.obj.min_radius_m,
+            cfg.damping_ratio,
+            inertia_scale=cfg.inertia_scale,
+        )
+        self._k = self.resolution.segments_per_fold
+        layout = chain_layout(self.dims, self._k)
+        k_min = self._k * float(self.law.stiffness(0.0))
+        omega_1 = chain_modes(
+            self.dims, layout, np.full(len(layout.joint_s_m), k_min), cfg.inertia_scale
+        )[0]
+        #: Mass-proportional damping rate (1/s) giving the first bending mode
+        #: ``damping_ratio``; pymunk's rotary-spring damping fights the pivots.
+        self.damping_rate_s = 2.0 * cfg.damping_ratio * float(omega_1)
+        n_fingers = 2
+        self._energy_bound_j = (
+            ENERGY_BLOWUP_FACTOR * n_fingers * self.dims.n_folds * self.law.stored_energy_j()
+        )
+        self._build()
+
+    # -- construction ----------------------------------------------------------
+    def _build(self) -> None:
+        cfg = self.config
+        self.space = pymunk.Space()
+        self.space.iterations = self.resolution.iterations
+        self.space.gravity = (0.0, -cfg.gravity_m_s2)
+        self.space.sleep_time_threshold = float("inf")
+        # Velocity kept per second: exp(-rate). The object is exempt (no air drag).
+        self.space.damping = math.exp(-self.damping_rate_s)
+        self.fingers = tuple(
+            _Finger(
+                self.space,
+                self.dims,
+                self.resolution,
+                sign,
+                cfg.opening_m,
+                group,
+                cfg.inertia_scale,
+            )
+            for group, sign in ((1, 1), (2, -1))
+        )
+        palm = pymunk.Segment(
+            self.space.static_body,
+            (-cfg.opening_m / 2.0, 0.0),
+            (cfg.opening_m / 2.0, 0.0),
+            1e-3,
+        )
+        palm.filter = pymunk.ShapeFilter(categories=_CAT_PALM, mask=_CAT_OBJECT)
+        self.space.add(palm)
+        self._shape_owner: dict[pymunk.Shape, tuple[int, int]] = {
+            shape: (f, i)
+            for f, finger in enumerate(self.fingers)
+            for i, shape in enumerate(finger.shapes)
+        }
+        self.object_body: pymunk.Body | None = None
+        self.object_shapes: list[pymunk.Shape] = []
+        self._support: list[pymunk.Constraint] = []
+        if cfg.obj is not None:
+            self._add_object(cfg.obj)
+        n = len(self.fingers[0].bodies)
+        self._phi_lin = np.zeros((2, n))
+        self._pressure_pa = 0.0
+        self._tip = False
+        self._object_force = (0.0, 0.0)
+        self._steps = 0
+        self._substeps = 1
+        self.instability_events = 0
+        self._snapshot = self._read_all()
+        self._update_springs(all_joints=True)
+
+    def _add_object(self, spec: ObjectSpec) -> None:
+        body = pymunk.Body()
+        width, height = spec.extent_m
+        if spec.shape in ROUND_SHAPES:
+            shapes: list[pymunk.Shape] = [pymunk.Circle(body, width / 2.0)]
+        elif spec.shape in BOX_SHAPES:
+            shapes = [pymunk.Poly.create_box(body, (width, height))]
+        else:
+            shapes = [pymunk.Poly(body, part) for part in _convex_parts(spec.vertices_m)]
+        total_area = sum(s.area for s in shapes)
+        for s in shapes:
+            s.mass = spec.mass_kg * s.area / total_area
+            s.friction = spec.friction / FINGER_FRICTION
+            s.filter = pymunk.ShapeFilter(categories=_CAT_OBJECT)
+        depth = (
+            spec.depth_m
+            if spec.depth_m is not None
+            else self.dims.base_length_m + height / 2.0 + OBJECT_CLEARANCE_M
+        )
+        body.position = (0.0, -depth)
+        body.velocity_func = _undamped_velocity
+        self.space.add(body, *shapes)
+        self.object_body = body
+        self.object_shapes = shapes
+        self._object_home = (0.0, -depth)
+        # Held in place (as if resting on a table) until release_object().
+        self._support = [
+            pymunk.PivotJoint(self.space.static_body, body, body.position),
+            pymunk.GearJoint(self.space.static_body, body, 0.0, 1.0),
+        ]
+        self.space.add(*self._support)
+
+    # -- commands --------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        """Simulated time since construction or reset (s)."""
+        return self._steps * self.resolution.dt_s
+
+    @property
+    def pressure_pa(self) -> float:
+        return self._pressure_pa
+
+    @property
+    def mode(self) -> str:
+        return "tip" if self._tip else "full"
+
+    @property
+    def locked_folds(self) -> int:
+        """Proximal folds the tendon holds straight now."""
+        return self.dims.n_folds - self.config.tip_free_folds if self._tip else 0
+
+    @property
+    def substeps(self) -> int:
+        return self._substeps
+
+    def set_pressure(self, p_pa: float) -> None:
+        """Set the finger pressure (Pa); ValueError outside the model range, state unchanged."""
+        p = self.law.check_pressure(p_pa)
+        if p != self._pressure_pa:
+            self._pressure_pa = p
+            self._update_springs(all_joints=True)
+
+    def set_mode(self, mode: str) -> None:
+        """``full`` frees every fold; ``tip`` locks the proximal ones straight."""
+        if mode not in MODES:
+            raise ValueError(f"mode {mode!r} must be one of {MODES}")
+        tip = mode == "tip"
+        if tip == self._tip:
+            return
+        self._tip = tip
+        n_locked_joints = (self.dims.n_folds - self.config.tip_free_folds) * self._k
+        for finger in self.fingers:
+            locks = finger.locks[:n_locked_joints]
+            if tip:
+                self.space.add(*locks)
+            else:
+                self.space.remove(*locks)
+        self._update_springs(all_joints=True)
+
+    def release_object(self) -> None:
+        """Let go of the object's support: from now gravity and the fingers act on it."""
+        if self._support:
+            self.space.remove(*self._support)
+            self._support = []
+
+    def set_object_force(self, fx_n: float, fy_n: float) -> None:
+        """Constant external force on the object's centre (N), e.g. a pull-out load."""
+        if self.object_body is None:
+            raise ValueError("the scene has no object to apply a force to")
+        if not (math.isfinite(fx_n) and math.isfinite(fy_n)):
+            raise ValueError(f"object force ({fx_n!r}, {fy_n!r}) N must be finite")
+        self._object_force = (float(fx_n), float(fy_n))
+
+    def reset(self) -> None:
+        """Straight fingers at rest, zero pressure, full mode, the object back in place."""
+        self._build()
+
+    # -- stepping --------------------------------------------------------------
+    def step(self, duration_s: float) -> None:
+        """Advance by ``duration_s`` (s), rounded to whole time steps.
+
+        Every :data:`CHECK_INTERVAL_S` the world checks its health and
+        refreshes the secant springs of joints that moved.
+        """
+        if not (math.isfinite(duration_s) and duration_s >= 0.0):
+            raise ValueError(f"duration_s = {duration_s!r} must be finite and >= 0")
+        dt = self.resolution.dt_s
+        remaining = round(duration_s / dt)
+        per_check = max(1, round(CHECK_INTERVAL_S / dt))
+        while remaining > 0:
+            n = min(per_check, remaining)
+            self._run_chunk(n)
+            remaining -= n
+
+    def settle(self, timeout_s: float = 3.0, tol_rad_s: float = SETTLED_RATE_RAD_S) -> bool:
+        """Step until every fold turns slower than ``tol_rad_s``; False on ``timeout_s``."""
+        deadline = self.time_s + timeout_s
+        while self.time_s < deadline:
+            self.step(SETTLE_CHUNK_S)
+            st = self.state(with_contacts=False)
+            rates = np.concatenate([f.fold_velocity_rad_s for f in st.fingers])
+            if np.max(np.abs(rates)) < tol_rad_s:
+                return True
+        return False
+
+    def _run_chunk(self, n_steps: int) -> None:
+        while True:
+            h = self.resolution.dt_s / self._substeps
+            body = self.object_body
+            force = self._object_force
+            if body is not None and force != (0.0, 0.0):
+                for _ in range(n_steps * self._substeps):
+                    body.force = force
+                    self.space.step(h)
+            else:
+                for _ in range(n_steps * self._substeps):
+                    self.space.step(h)
+            state = self._read_all()
+            problem = self._health(state)
+            if problem is None:
+                break
+            self._recover(problem)
+        self._snapshot = state
+        self._steps += n_steps
+        self._update_springs(all_joints=False, state=state)
+
+    def _read_all(self) -> dict[str, np.ndarray]:
+        out = {name: f.read() for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)}
+        if self.object_body is not None:
+            b = self.object_body
+            out["object"] = np.array([[*b.position, b.angle, *b.velocity, b.angular_velocity]])
+        return out
+
+    def _health(self, state: dict[str, np.ndarray]) -> str | None:
+        """None if healthy, else what went wrong."""
+        for name, arr in state.items():
+            if not np.all(np.isfinite(arr)):
+                return f"non-finite state in {name}"
+        for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
+            sep = finger.joint_separation_m(state[name])
+            if sep > JOINT_SEPARATION_TOL_M:
+                return f"{name} finger joint separated by {sep * 1e3:.2f} mm"
+        energy = sum(f.kinetic_energy_j() for f in self.fingers)
+        if energy > self._energy_bound_j:
+            return (
+                f"finger kinetic energy {energy:.3g} J exceeds the physical bound "
+                f"{self._energy_bound_j:.3g} J"
+            )
+        return None
+
+    def _recover(self, problem: str) -> None:
+        dt = self.resolution.dt_s
+        if self.config.on_instability == "raise" or self._substeps >= MAX_SUBSTEPS:
+            raise SimulationUnstableError(
+                f"simulation blew up at t = {self.time_s:.4f} s ({problem}) with dt = "
+                f"{dt / self._substeps:.3g} s ({self._substeps} substeps, "
+                f"policy {self.config.on_instability!r}); use a smaller dt_s than "
+                f"{dt:.3g} s or the automatic resolution"
+            )
+        self.instability_events += 1
+        self._substeps *= 2
+        for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
+            finger.write(self._snapshot[name])
+        if self.object_body is not None:
+            row = self._snapshot["object"][0]
+            self.object_body.angle = row[2]
+            self.object_body.position = (row[0], row[1])
+            self.object_body.velocity = (row[3], row[4])
+            self.object_body.angular_velocity = row[5]
+
+    # -- the fold law on the springs -------------------------------------------
+    def _update_springs(self, all_joints: bool, state: dict[str, np.ndarray] | None = None) -> None:
+        """Set rest angle, secant stiffness and damping from the fold law.
+
+        With ``all_joints`` False only joints whose fold angle moved more than
+        :data:`RELIN_TOL_RAD` since their last refresh are touched.
+        """
+        state = state or self._read_all()
+        k = self._k
+        p = self._pressure_pa
+        rest = self.law.equilibrium_angle(p) / k
+        n_locked = self.locked_folds * k
+        for f, (name, finger) in enumerate(zip(_FINGER_NAMES, self.fingers, strict=True)):
+            q, _ = finger.joint_angles(state[name])
+            phi = k * q
+            if all_joints:
+                idx = np.arange(n_locked, len(q))
+            else:
+                idx = np.flatnonzero(np.abs(phi - self._phi_lin[f]) > RELIN_TOL_RAD)
+                idx = idx[idx >= n_locked]
+            if all_joints:
+                for spring in finger.springs[:n_locked]:
+                    spring.rest_angle = spring.stiffness = 0.0
+            if idx.size == 0:
+                continue
+            stiff = k * self.law.secant_stiffness(p, phi[idx])
+            for i, kj in zip(idx, stiff, strict=True):
+                spring = finger.springs[i]
+                spring.rest_angle = -finger.sign * rest  # pymunk: a.angle - b.angle
+                spring.stiffness = float(kj)
+            self._phi_lin[f, idx] = phi[idx]
+
+    # -- outputs ---------------------------------------------------------------
+    def state(self, with_contacts: bool = True) -> WorldState:
+        """Joint states, object pose and (optionally) contact forces now."""
+        raw = self._read_all()
+        k = self._k
+        n = self.dims.n_folds
+        finger_states = []
+        for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
+            q, qd = finger.joint_angles(raw[name])
+            phi = q.reshape(n, k).sum(axis=1)
+            finger_states.append(
+                FingerState(
+                    fold_angle_rad=phi,
+                    fold_velocity_rad_s=qd.reshape(n, k).sum(axis=1),
+                    fold_effort_nm=self.law.moment(self._pressure_pa, phi),
+                    tip_xy_m=finger.tip_xy(raw[name]),
+                )
+            )
+        ws = WorldState(
+            time_s=self.time_s,
+            pressure_pa=self._pressure_pa,
+            mode=self.mode,
+            fingers=(finger_states[0], finger_states[1]),
+            substeps=self._substeps,
+            instability_events=self.instability_events,
+        )
+        if self.object_body is not None:
+            row = raw["object"][0]
+            ws.object_pose = (float(row[0]), float(row[1]), float(row[2]))
+            ws.object_velocity = (float(row[3]), float(row[4]), float(row[5]))
+            if with_contacts:
+                self._fill_contacts(ws)
+        return ws
+
+    def _fill_contacts(self, ws: WorldState) -> None:
+        """Contact forces on the object from pymunk's arbiters, per finger."""
+        body = self.object_body
+        assert body is not None
+        h = self.resolution.dt_s / self._substeps
+        centre = body.local_to_world(body.center_of_gravity)
+        touching: list[set[int]] = [set(), set()]
+        fx = fy = tz = 0.0
+
+        def visit(arb: pymunk.Arbiter) -> None:
+            nonlocal fx, fy, tz
+            owner = self._shape_owner.get(arb.shapes[1])
+            if owner is None:
+                return
+            f_idx, seg = owner
+            force = arb.total_impulse / h  # on the object
+            normal = arb.normal  # from the object toward the finger
+            f_n = -force.dot(normal)
+            f_t = (force + normal * f_n).length
+            points = arb.contact_point_set.points
+            if not points:
+                return
+            at = sum((p.point_a for p in points), pymunk.Vec2d(0, 0)) / len(points)
+            fs = ws.fingers[f_idx]
+            fs.normal_force_n += f_n
+            fs.friction_force_n += f_t
+            fx += force.x
+            fy += force.y
+            tz += (at - centre).cross(force)
+            touching[f_idx].add(seg)
+            ws.contacts.append(
+                {
+                    "finger": _FINGER_NAMES[f_idx],
+                    "segment": seg,
+                    "point_m": (float(at.x), float(at.y)),
+                    "normal_force_n": float(f_n),
+                    "friction_force_n": float(f_t),
+                }
+            )
+
+        body.each_arbiter(visit)
+        ws.grasp_wrench = (float(fx), float(fy), float(tz))
+        for f_idx, finger in enumerate(self.fingers):
+            ws.fingers[f_idx].contact_length_m = self._contact_length(finger, touching[f_idx])
+
+    def _contact_length(self, finger: _Finger, segments: set[int]) -> float:
+        """Length of the finger's inner face lying within CONTACT_GAP_M of the object (m)."""
+        hits = 0
+        for seg in segments:
+            b = finger.bodies[seg]
+            for pt in finger._edge_points[seg]:
+                world = b.local_to_world(pt)
+                if min(s.point_query(world).distance for s in self.object_shapes) < CONTACT_GAP_M:
+                    hits += 1
+        return hits * CONTACT_SAMPLE_M
+
+    def finger_outline(self, finger_index: int) -> list[list[tuple[float, float]]]:
+        """World-frame polygons of one finger's segments (m), for plots and markers."""
+        finger = self.fingers[finger_index]
+        return [
+            [tuple(b.local_to_world(v)) for v in s.get_vertices()]
+            for b, s in zip(finger.bodies, finger.shapes, strict=True)
+        ]
+
+    def object_outline(self) -> list[list[tuple[float, float]]]:
+        """World-frame outline(s) of the object (m); circles as 32-gons."""
+        body = self.object_body
+        if body is None:
+            return []
+        out = []
+        for s in self.object_shapes:
+            if isinstance(s, pymunk.Circle):
+                c = body.local_to_world(s.offset)
+                out.append(
+                    [
+                        (c.x + s.radius * math.cos(a), c.y + s.radius * math.sin(a))
+                        for a in np.linspace(0, 2 * math.pi, 33)
+                    ]
+                )
+            else:
+                out.append([tuple(body.local_to_world(v)) for v in s.get_vertices()])
+        return out
+
+    def with_config(self, **changes: Any) -> GripperWorld:
+        """A fresh world of the same model with some config fields changed."""
+        return GripperWorld(self.model, replace(self.config, **changes), self.law)
+
+
+def _undamped_velocity(
+    body: pymunk.Body, gravity: tuple[float, float], _damping: float, dt: float
+) -> None:
+    pymunk.Body.update_velocity(body, gravity, 1.0, dt)
+
+
+def _convex_parts(vertices: tuple[tuple[float, float], ...]) -> list[list[tuple[float, float]]]:
+    """Convex pieces of a simple contour, centred on its area centroid."""
+    pts = list(vertices)
+    if polygon_area(pts) < 0:
+        pts.reverse()
+    cx, cy = _centroid(pts)
+    centred = [(x - cx, y - cy) for x, y in pts]
+    closed = [*centred, centred[0]]
+    parts = convex_decomposition(closed, 1e-5)
+    return [[(float(v.x), float(v.y)) for v in part] for part in parts]
+
+
+def _centroid(pts: list[tuple[float, float]]) -> tuple[float, float]:
+    n = len(pts)
+    a = polygon_area(pts)
+    cx = cy = 0.0
+    for i in range(n):
+        x0, y0 = pts[i]
+        x1, y1 = pts[(i + 1) % n]
+        c = x0 * y1 - x1 * y0
+        cx += (x0 + x1) * c
+        cy += (y0 + y1) * c
+    return cx / (6.0 * a), cy / (6.0 * a)
