@@ -57,7 +57,11 @@ PINCH_SQUEEZE_M = 0.003
 PULL_RATE_N_S = 5.0
 PULL_MAX_N = 40.0
 PULL_SLIP_M = 0.01
-PULL_OPENING_M = 0.07
+#: Pull-out: the fingers start this far clear of the cylinder on each side (m).
+PULL_CLEARANCE_M = 0.0005
+#: Pull-out: the cylinder's bottom sits this far above the straight fingertips (m),
+#: where both modes bend.
+PULL_TIP_INSET_M = 0.005
 PULL_DIAMETERS_M = (0.03, 0.04, 0.05, 0.06)
 PULL_PRESSURES_PA = (40e3, 70e3, 100e3, 130e3)
 CONFORMITY_PRESSURE_PA = 100e3
@@ -157,7 +161,7 @@ class GraspPlan:
 #: in the README; sizes are placeholders, masses the paper's).
 GRASP_PLANS = (
     GraspPlan("plate_22g", "tip", 60e3, "pinch"),
-    GraspPlan("knife_78g", "full", 130e3, "pinch", depth_m=0.09),
+    GraspPlan("knife_78g", "full", 100e3, "pinch", depth_m=0.11),
     GraspPlan("block_202g", "full", 100e3, "power", 0.06),
     GraspPlan("block_207g", "full", 100e3, "power", 0.055),
     GraspPlan("spray_bottle_435g", "full", 120e3, "power", 0.066),
@@ -353,31 +357,32 @@ def pull_out_force(
     diameter_m: float,
     pressure_pa: float,
     mode: str,
-    opening_m: float = PULL_OPENING_M,
     friction: float = 0.8,
     law: FoldLaw | None = None,
 ) -> dict[str, Any]:
     """Ramp a pull along -y (out of the hand) until the cylinder slips PULL_SLIP_M.
 
-    Gravity is off so the pull is the only load; the cylinder sits at mid-finger.
-    Returns the critical force (N), or None if it held up to PULL_MAX_N.
+    Gravity is off so the pull is the only load; the cylinder sits near the
+    fingertips (PULL_TIP_INSET_M) with the fingers PULL_CLEARANCE_M clear of it. The critical
+    force is 0 if the fingers never touched it, None if it held up to PULL_MAX_N.
     """
     length = finger_dims(model).length_m
-    depth = max(0.5 * length, diameter_m / 2.0 + 0.01)
+    depth = length - diameter_m / 2.0 - PULL_TIP_INSET_M
     spec = ObjectSpec("cylinder", 0.1, friction, diameter_m=diameter_m, depth_m=depth)
-    world = GripperWorld(model, SceneConfig(opening_m=opening_m, gravity_m_s2=0.0, obj=spec), law)
+    opening = diameter_m + 2.0 * PULL_CLEARANCE_M
+    world = GripperWorld(model, SceneConfig(opening_m=opening, gravity_m_s2=0.0, obj=spec), law)
     world.set_mode(mode)
     close_on(world, pressure_pa)
+    start = world.state()  # still on its support: the grasp before any load
     world.release_object()
-    world.settle(SETTLE_TIMEOUT_S)
-    start = world.state()
     assert start.object_pose is not None
     y0 = start.object_pose[1]
     contact = float(np.mean([f.contact_length_m for f in start.fingers]))
+    touching = all(f.normal_force_n > 0.0 for f in start.fingers)
     chunk_s = 0.01
     force = 0.0
-    critical = None
-    while force < PULL_MAX_N:
+    critical: float | None = None if touching else 0.0
+    while touching and force < PULL_MAX_N:
         force += PULL_RATE_N_S * chunk_s
         world.set_object_force(0.0, -force)
         world.step(chunk_s)
@@ -390,7 +395,9 @@ def pull_out_force(
         "diameter_mm": diameter_m * 1e3,
         "pressure_kpa": pressure_pa / KPA,
         "mode": mode,
-        "touching": contact > 0.0,
+        "opening_mm": opening * 1e3,
+        "touching": touching,
+        "normal_force_n": [f.normal_force_n for f in start.fingers],
         "contact_length_mm": contact * 1e3,
         "pull_out_force_n": critical,
     }
@@ -411,7 +418,7 @@ def pull_out(
     ]
     return {
         "experiment": "pullout",
-        "opening_mm": PULL_OPENING_M * 1e3,
+        "clearance_mm": PULL_CLEARANCE_M * 1e3,
         "pull_rate_n_s": PULL_RATE_N_S,
         "max_pull_n": PULL_MAX_N,
         "rows": rows,

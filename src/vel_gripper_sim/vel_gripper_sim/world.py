@@ -62,6 +62,9 @@ ENERGY_BLOWUP_FACTOR = 10.0
 MAX_SUBSTEPS = 16
 #: Speed the tendon lock may straighten a bent fold at (rad/s).
 RELOCK_RATE_RAD_S = 2.0
+#: Fraction of a lock's angle error left after 1 s (pymunk error_bias); the
+#: default (0.0018) lets a loaded lock give way ~0.6 degree, this ~0.17 (measured).
+LOCK_ERROR_BIAS = 1e-12
 #: Finger friction coefficient; pymunk multiplies it with the object's.
 FINGER_FRICTION = 1.0
 #: A finger surface point closer to the object than this is in contact (m).
@@ -226,6 +229,7 @@ class _Finger:
         for i, body in enumerate(self.bodies):
             lock = pymunk.RotaryLimitJoint(self.bodies[i - 1] if i else self.mount, body, 0.0, 0.0)
             lock.max_bias = RELOCK_RATE_RAD_S
+            lock.error_bias = LOCK_ERROR_BIAS
             self.locks.append(lock)
         # Pivot anchors on the parent, in the parent's frame (for the separation check).
         self._anchor_x = np.concatenate(([s0], self.layout.segment_lengths_m[:-1]))
@@ -242,10 +246,7 @@ class _Finger:
 
     def write(self, state: np.ndarray) -> None:
         for b, row in zip(self.bodies, state, strict=True):
-            b.angle = row[2]
-            b.position = (row[0], row[1])
-            b.velocity = (row[3], row[4])
-            b.angular_velocity = row[5]
+            _write_body(b, row)
 
     def joint_angles(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Joint angles (rad) and rates (rad/s) in the model's sign convention."""
@@ -387,6 +388,12 @@ class GripperWorld:
             else self.dims.base_length_m + height / 2.0 + OBJECT_CLEARANCE_M
         )
         body.position = (0.0, -depth)
+        top = max(sh.cache_bb().top for sh in shapes)
+        if top >= 0.0:
+            raise ValueError(
+                f"object at depth_m = {depth:.4g} m reaches {top * 1e3:.1f} mm above the palm; "
+                "place it deeper"
+            )
         body.velocity_func = _undamped_velocity
         self.space.add(body, *shapes)
         self.object_body = body
@@ -546,16 +553,24 @@ class GripperWorld:
                 f"policy {self.config.on_instability!r}); use a smaller dt_s than "
                 f"{dt:.3g} s or the automatic resolution"
             )
-        self.instability_events += 1
-        self._substeps *= 2
+        # A fresh space: pymunk warm-starts constraints from the blown-up impulses.
+        snapshot, steps, events = self._snapshot, self._steps, self.instability_events
+        pressure, tip, force = self._pressure_pa, self._tip, self._object_force
+        supported = bool(self._support)
+        substeps = 2 * self._substeps
+        self._build()
+        self._steps, self.instability_events, self._substeps = steps, events + 1, substeps
         for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
-            finger.write(self._snapshot[name])
+            finger.write(snapshot[name])
         if self.object_body is not None:
-            row = self._snapshot["object"][0]
-            self.object_body.angle = row[2]
-            self.object_body.position = (row[0], row[1])
-            self.object_body.velocity = (row[3], row[4])
-            self.object_body.angular_velocity = row[5]
+            _write_body(self.object_body, snapshot["object"][0])
+            if not supported:
+                self.release_object()
+        self._object_force = force
+        self.set_mode("tip" if tip else "full")
+        self._pressure_pa = pressure
+        self._snapshot = snapshot
+        self._update_springs(all_joints=True)
 
     # -- the fold law on the springs -------------------------------------------
     def _update_springs(self, all_joints: bool, state: dict[str, np.ndarray] | None = None) -> None:
@@ -709,6 +724,14 @@ class GripperWorld:
     def with_config(self, **changes: Any) -> GripperWorld:
         """A fresh world of the same model with some config fields changed."""
         return GripperWorld(self.model, replace(self.config, **changes), self.law)
+
+
+def _write_body(body: pymunk.Body, row: np.ndarray) -> None:
+    """Set a body from a row (x, y, angle, vx, vy, w); angle first (pymunk turns about the COG)."""
+    body.angle = float(row[2])
+    body.position = (float(row[0]), float(row[1]))
+    body.velocity = (float(row[3]), float(row[4]))
+    body.angular_velocity = float(row[5])
 
 
 def _undamped_velocity(

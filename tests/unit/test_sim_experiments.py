@@ -1,0 +1,61 @@
+"""Experiments: the CLI writes JSON and PNG; pull-out force follows the physics."""
+
+import json
+
+import pytest
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.experiments import main, pull_out_force, pull_out_trends
+from vel_gripper_sim.fold_law import FoldLaw
+
+MODEL = FingerModel()
+LAW = FoldLaw(MODEL)
+
+
+def test_cli_bending_writes_json_and_png(tmp_path):
+    assert main(["bending", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "sim_bending.json").read_text())
+    assert data["experiment"] == "bending"
+    assert data["max_abs_error_pct"] < 1.0
+    png = (tmp_path / "sim_bending.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 10_000
+
+
+def test_cli_rejects_unknown_experiment(capsys):
+    with pytest.raises(SystemExit):
+        main(["levitation"])
+    assert "invalid choice" in capsys.readouterr().err
+
+
+def test_pull_out_force_rises_with_pressure():
+    low = pull_out_force(MODEL, 0.04, 40e3, "full", law=LAW)
+    high = pull_out_force(MODEL, 0.04, 130e3, "full", law=LAW)
+    assert low["touching"] and high["touching"]
+    assert 0.0 < low["pull_out_force_n"] < high["pull_out_force_n"]
+    assert high["pull_out_force_n"] > 2.0 * low["pull_out_force_n"]
+
+
+def test_tip_mode_cannot_reach_a_large_cylinder():
+    r = pull_out_force(MODEL, 0.06, 100e3, "tip", law=LAW)
+    assert not r["touching"] and r["pull_out_force_n"] == 0.0
+
+
+def test_trend_summary():
+    rows = [
+        {"mode": m, "diameter_mm": d, "pressure_kpa": p, "pull_out_force_n": f}
+        for m, d, p, f in [
+            ("full", 30, 40, 1.0),
+            ("full", 30, 130, 3.0),
+            ("full", 60, 40, 2.0),
+            ("full", 60, 130, 4.0),
+            ("tip", 30, 40, 2.0),
+            ("tip", 30, 130, 4.0),
+            ("tip", 60, 40, 0.0),
+            ("tip", 60, 130, None),
+        ]
+    ]
+    t = pull_out_trends(rows)
+    assert t["full_rises_with_pressure_fraction"] == 1.0
+    assert t["full_rises_with_diameter_fraction"] == 1.0
+    assert t["small_cylinder_tip_over_full"] == pytest.approx(1.5)
+    assert t["large_cylinder_tip_over_full"] == pytest.approx(20.0 / 3.0)
