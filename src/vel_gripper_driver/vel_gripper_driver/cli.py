@@ -1,0 +1,183 @@
+"""``vel-gripper``: the gripper's command line, on rclpy, for machines without ``ros2``.
+
+Exit codes: 0 done, 1 refused by the node (the reason is printed),
+2 usage error or the nodes are not reachable within the timeout.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from vel_gripper_driver import launcher
+from vel_gripper_driver.client import (
+    DEFAULT_NAMESPACE,
+    SERVICE_TIMEOUT_S,
+    GripperClient,
+    GripperUnavailableError,
+    Reply,
+)
+from vel_gripper_driver.grasp import GraspSettings, degrees, grasp
+
+EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
+#: Parameter sets timed by ``vel-gripper bench``.
+BENCH_CALLS = 200
+#: Refresh period of ``vel-gripper state --watch``.
+WATCH_PERIOD_S = 0.5
+
+
+def _reply(reply: Reply) -> int:
+    print(reply.message or ("ok" if reply.success else "refused"))
+    return EXIT_OK if reply.success else EXIT_REFUSED
+
+
+def cmd_mode(c: GripperClient, a: argparse.Namespace) -> int:
+    return _reply(c.set_tip_mode(a.mode == "tip", timeout_s=a.timeout))
+
+
+def cmd_pressure(c: GripperClient, a: argparse.Namespace) -> int:
+    return _reply(c.set_pressure_kpa(a.kpa, timeout_s=a.timeout))
+
+
+def cmd_trigger(service: str) -> Callable[[GripperClient, argparse.Namespace], int]:
+    def run(c: GripperClient, a: argparse.Namespace) -> int:
+        return _reply(c.trigger(service, timeout_s=a.timeout))
+
+    return run
+
+
+def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
+    def show() -> None:
+        s = c.snapshot()
+        p = "-" if s.pressure_kpa is None else f"{s.pressure_kpa:6.1f}"
+        print(
+            f"pressure {p} kPa  mode {s.mode or '-'}  "
+            f"tip angle left {degrees(s.finger_angle_rad('left'))} deg  "
+            f"right {degrees(s.finger_angle_rad('right'))} deg",
+            flush=True,
+        )
+
+    c.wait_for(lambda s: s.pressure_kpa is not None, a.timeout, "driver topic pressure")
+    c.wait_for(lambda s: s.mode is not None, a.timeout, "driver topic mode")
+    try:
+        c.wait_for(lambda s: s.joint_state_count > 0, a.timeout, "sim topic joint_states")
+    except GripperUnavailableError as exc:
+        print(f"(no tip angles: {exc})", file=sys.stderr)
+    show()
+    end = time.monotonic() + a.watch
+    while time.monotonic() < end:
+        time.sleep(WATCH_PERIOD_S)  # the display's refresh rate
+        show()
+    return EXIT_OK
+
+
+def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
+    if a.object:
+        reply = c.set_parameter("sim", "object", a.object, timeout_s=a.timeout)
+        if not reply.success:
+            print(f"object {a.object!r} refused: {reply.message}")
+            return EXIT_REFUSED
+        c.trigger("reset", timeout_s=a.timeout)
+    settings = GraspSettings(mode=a.mode, max_pressure_kpa=a.max_kpa, timeout_s=a.timeout * 6)
+    result = grasp(c, settings)
+    print(
+        f"{'grasped' if result.success else 'FAILED'}: {result.reason} "
+        f"(tip angles {degrees(result.left_angle_rad)} / {degrees(result.right_angle_rad)} deg, "
+        f"{result.elapsed_s:.1f} s)"
+    )
+    if result.success and a.release:
+        c.trigger("vent", timeout_s=a.timeout)
+    return EXIT_OK if result.success else EXIT_REFUSED
+
+
+def cmd_bench(c: GripperClient, a: argparse.Namespace) -> int:
+    """Live latency of a pressure_kpa parameter set against the running driver."""
+    latencies_ms = []
+    for i in range(a.calls):
+        t0 = time.perf_counter()
+        reply = c.set_pressure_kpa(10.0 * (i % 2), timeout_s=a.timeout)
+        latencies_ms.append((time.perf_counter() - t0) * 1e3)
+        if not reply.success:
+            print(f"refused: {reply.message}")
+            return EXIT_REFUSED
+    c.trigger("vent", timeout_s=a.timeout)
+    q = statistics.quantiles(latencies_ms, n=100)
+    print(f"pressure_kpa parameter set, {a.calls} calls: p50 {q[49]:.2f} ms, p99 {q[98]:.2f} ms")
+    return EXIT_OK
+
+
+def cmd_map(a: argparse.Namespace) -> int:
+    from vel_gripper_model import demo  # noqa: PLC0415 - matplotlib only for this command
+
+    return demo.main(["--out", str(a.out)])
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vel-gripper", description=__doc__.split("\n")[0])
+    parser.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="gripper namespace")
+    parser.add_argument(
+        "--timeout", type=float, default=SERVICE_TIMEOUT_S, help="seconds to wait for each reply"
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("launch", help="start the driver and the sim and supervise them")
+    launcher.add_arguments(p)
+    p = sub.add_parser("mode", help="set full or tip mode")
+    p.add_argument("mode", choices=["full", "tip"])
+    p.set_defaults(run=cmd_mode)
+    p = sub.add_parser("pressure", help="set the pressure setpoint")
+    p.add_argument("kpa", type=float, help="setpoint in kPa")
+    p.set_defaults(run=cmd_pressure)
+    for name, service, text in (
+        ("vent", "vent", "pressure to 0 now"),
+        ("recover", "recover", "clear latched faults once their cause is gone"),
+        ("home", "home_tendon", "re-home the tendon lock"),
+    ):
+        p = sub.add_parser(name, help=text)
+        p.set_defaults(run=cmd_trigger(service))
+    p = sub.add_parser("state", help="live pressure, mode and tip angles")
+    p.add_argument("--watch", type=float, default=0.0, metavar="S", help="keep printing S seconds")
+    p.set_defaults(run=cmd_state)
+    p = sub.add_parser("grasp", help="closed-loop grasp: ramp until contact, then hold")
+    p.add_argument("object", nargs="?", default=None, help="sim object spec to load first")
+    p.add_argument("--mode", choices=["full", "tip"], default="full")
+    p.add_argument("--max-kpa", type=float, default=130.0)
+    p.add_argument("--release", action="store_true", help="vent after a successful grasp")
+    p.set_defaults(run=cmd_grasp)
+    p = sub.add_parser("map", help="the model's pressure-to-angle table and chart")
+    p.add_argument("--out", type=Path, default=Path("out"))
+    p = sub.add_parser("bench", help="latency of parameter sets against the running driver")
+    p.add_argument("--calls", type=int, default=BENCH_CALLS)
+    p.set_defaults(run=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command == "launch":
+        try:
+            return launcher.run(launcher.config_from_args(args))
+        except launcher.LaunchError as exc:
+            print(f"launch: {exc}", file=sys.stderr)
+            return EXIT_UNAVAILABLE
+    if args.command == "map":
+        return cmd_map(args)
+    if not (math.isfinite(args.timeout) and args.timeout > 0):
+        print(f"--timeout {args.timeout!r} must be a positive number of seconds", file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    with GripperClient(args.namespace) as client:
+        try:
+            code: int = args.run(client, args)
+        except GripperUnavailableError as exc:
+            print(f"vel-gripper {args.command}: {exc}", file=sys.stderr)
+            return EXIT_UNAVAILABLE
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

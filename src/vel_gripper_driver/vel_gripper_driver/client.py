@@ -1,0 +1,271 @@
+"""A blocking rclpy client for the gripper: what the CLI, the demo and the tests use.
+
+It owns a private context, one node and an executor on a background thread, so
+calls from the caller's thread never spin and never block a callback. Every
+call waits with a timeout and raises :class:`GripperUnavailableError` naming what
+did not answer, instead of hanging.
+
+Service calls use ``call_async`` plus a threading.Event: the reply wakes the
+caller directly, which is several times faster here than
+``spin_until_future_complete`` (see ``benchmarks/driver.py``).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import String
+from std_srvs.srv import SetBool, Trigger
+
+DEFAULT_NAMESPACE = "/vel_gripper"
+#: How long a call waits for a service to appear, then for its reply.
+SERVICE_TIMEOUT_S = 5.0
+#: How long a read waits for the first message of a stream.
+TOPIC_TIMEOUT_S = 5.0
+_PA_PER_KPA = 1e3
+_HINT = "is the gripper running (`vel-gripper launch`)?"
+
+
+class GripperUnavailableError(RuntimeError):
+    """A node, service or topic did not answer within its timeout."""
+
+
+@dataclass(frozen=True)
+class Reply:
+    """Outcome of a command: accepted or not, and the node's reason."""
+
+    success: bool
+    message: str
+
+
+@dataclass
+class GripperState:
+    """The latest of every stream the client follows (None until first received)."""
+
+    pressure_kpa: float | None = None
+    mode: str | None = None
+    joint_names: list[str] = field(default_factory=list)
+    joint_positions_rad: list[float] = field(default_factory=list)
+    joint_velocities_rad_s: list[float] = field(default_factory=list)
+    joint_efforts_nm: list[float] = field(default_factory=list)
+    joint_stamp_s: float | None = None
+    joint_state_count: int = 0
+    diagnostics: dict[str, tuple[int, str]] = field(default_factory=dict)
+
+    def finger_angle_rad(self, finger: str) -> float | None:
+        """Sum of the fold angles of ``finger`` ("left" or "right"): its tip angle."""
+        values = [
+            pos
+            for name, pos in zip(self.joint_names, self.joint_positions_rad, strict=False)
+            if name.startswith(f"{finger}_fold_")
+        ]
+        return sum(values) if values else None
+
+    def fold_angles_rad(self, finger: str) -> list[float]:
+        """Fold angles of ``finger``, proximal first."""
+        pairs = [
+            (int(name.rsplit("_", 1)[1]), pos)
+            for name, pos in zip(self.joint_names, self.joint_positions_rad, strict=False)
+            if name.startswith(f"{finger}_fold_")
+        ]
+        return [pos for _, pos in sorted(pairs)]
+
+    def worst_diagnostic_level(self) -> int:
+        """Highest level over the diagnostics seen (0 OK, 1 WARN, 2 ERROR, 3 STALE)."""
+        return max((level for level, _ in self.diagnostics.values()), default=0)
+
+
+def _parameter(name: str, value: bool | int | float | str) -> ParameterMsg:
+    """A parameter message typed after the Python value (bool before int: bool is an int)."""
+    if isinstance(value, bool):
+        v = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
+    elif isinstance(value, int):
+        v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    elif isinstance(value, float):
+        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    elif isinstance(value, str):
+        v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    else:
+        raise TypeError(f"parameter {name}: unsupported value type {type(value).__name__}")
+    return ParameterMsg(name=name, value=v)
+
+
+class GripperClient:
+    """Blocking client of the driver (and, when present, the sim) in ``namespace``."""
+
+    def __init__(self, namespace: str = DEFAULT_NAMESPACE, node_name: str | None = None) -> None:
+        self.namespace = namespace.rstrip("/") or ""
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        name = node_name or f"vel_gripper_client_{os.getpid()}"
+        self.node = rclpy.create_node(name, context=self._context)
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self.node)
+        self._lock = threading.Lock()
+        self._changed = threading.Condition(self._lock)
+        self.state = GripperState()
+        latched = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
+        n = self.node
+        n.create_subscription(
+            FluidPressure, self._name("pressure"), self._on_pressure, qos_profile_sensor_data
+        )
+        n.create_subscription(String, self._name("mode"), self._on_mode, latched)
+        n.create_subscription(
+            JointState, self._name("joint_states"), self._on_joints, qos_profile_sensor_data
+        )
+        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        self._clients: dict[str, Any] = {}
+        self._thread = threading.Thread(target=self._spin, name="vel_gripper_client", daemon=True)
+        self._thread.start()
+
+    # -- lifecycle ----------------------------------------------------------------
+    def _spin(self) -> None:
+        try:
+            self._executor.spin()
+        except ExternalShutdownException:
+            return
+
+    def close(self) -> None:
+        """Stop spinning and release the node and context."""
+        self._executor.shutdown(timeout_sec=1.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self._context)
+        self._thread.join(timeout=2.0)
+
+    def __enter__(self) -> GripperClient:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+    def _name(self, relative: str) -> str:
+        return f"{self.namespace}/{relative}"
+
+    # -- subscriptions ------------------------------------------------------------
+    def _update(self, apply: Callable[[GripperState], None]) -> None:
+        with self._changed:
+            apply(self.state)
+            self._changed.notify_all()
+
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        self._update(lambda s: setattr(s, "pressure_kpa", msg.fluid_pressure / _PA_PER_KPA))
+
+    def _on_mode(self, msg: String) -> None:
+        self._update(lambda s: setattr(s, "mode", msg.data))
+
+    def _on_joints(self, msg: JointState) -> None:
+        def apply(s: GripperState) -> None:
+            s.joint_names = list(msg.name)
+            s.joint_positions_rad = list(msg.position)
+            s.joint_velocities_rad_s = list(msg.velocity)
+            s.joint_efforts_nm = list(msg.effort)
+            s.joint_stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            s.joint_state_count += 1
+
+        self._update(apply)
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        def apply(s: GripperState) -> None:
+            for status in msg.status:
+                s.diagnostics[status.name] = (_level(status), status.message)
+
+        self._update(apply)
+
+    def wait_for(
+        self, predicate: Callable[[GripperState], bool], timeout_s: float, what: str
+    ) -> GripperState:
+        """Block until ``predicate(state)`` holds, else raise naming ``what``."""
+        deadline = time.monotonic() + timeout_s
+        with self._changed:
+            while not predicate(self.state):
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    msg = f"{what} not seen within {timeout_s:g} s; {_HINT}"
+                    raise GripperUnavailableError(msg)
+                self._changed.wait(left)
+            return self.state
+
+    def snapshot(self) -> GripperState:
+        """A copy of the latest state."""
+        with self._lock:
+            return GripperState(**{k: _copy(v) for k, v in vars(self.state).items()})
+
+    # -- services -----------------------------------------------------------------
+    def _client(self, srv_type: Any, name: str) -> Any:
+        if name not in self._clients:
+            self._clients[name] = self.node.create_client(srv_type, name)
+        return self._clients[name]
+
+    def call(self, srv_type: Any, relative: str, request: Any, timeout_s: float) -> Any:
+        """Call a service and return its response, waiting at most ``timeout_s`` in all."""
+        name = self._name(relative)
+        client = self._client(srv_type, name)
+        deadline = time.monotonic() + timeout_s
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise GripperUnavailableError(
+                f"service {name} not available after {timeout_s:g} s; {_HINT}"
+            )
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(max(deadline - time.monotonic(), 0.0)):
+            client.remove_pending_request(future)
+            raise GripperUnavailableError(f"service {name} did not reply within {timeout_s:g} s")
+        return future.result()
+
+    def set_tip_mode(self, tip: bool, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
+        """``set_tip_mode``: True for tip mode, False for full mode."""
+        resp = self.call(SetBool, "set_tip_mode", SetBool.Request(data=bool(tip)), timeout_s)
+        return Reply(resp.success, resp.message)
+
+    def trigger(self, relative: str, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
+        """A Trigger service such as ``vent``, ``recover``, ``home_tendon`` or ``reset``."""
+        resp = self.call(Trigger, relative, Trigger.Request(), timeout_s)
+        return Reply(resp.success, resp.message)
+
+    def set_parameter(
+        self,
+        node: str,
+        name: str,
+        value: bool | int | float | str,
+        timeout_s: float = SERVICE_TIMEOUT_S,
+    ) -> Reply:
+        """Set one parameter of ``node`` as ``ros2 param set`` does; the reply has the reason."""
+        req = SetParameters.Request(parameters=[_parameter(name, value)])
+        resp = self.call(SetParameters, f"{node}/set_parameters", req, timeout_s)
+        result = resp.results[0]
+        return Reply(result.successful, result.reason)
+
+    def set_pressure_kpa(self, pressure_kpa: float, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
+        """Set the driver's ``pressure_kpa`` setpoint; the driver refuses a bad value (NaN too)."""
+        return self.set_parameter("driver", "pressure_kpa", float(pressure_kpa), timeout_s)
+
+
+def _level(status: DiagnosticStatus) -> int:
+    level = status.level
+    return int.from_bytes(level, "little") if isinstance(level, bytes) else int(level)
+
+
+def _copy(value: Any) -> Any:
+    if isinstance(value, list):
+        return list(value)
+    if isinstance(value, dict):
+        return dict(value)
+    return value

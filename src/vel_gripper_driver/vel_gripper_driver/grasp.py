@@ -1,0 +1,181 @@
+"""Closed-loop grasp: ramp the pressure until the fingers stall on the object, then hold.
+
+Contact is read from the joint states: a free finger bends as the model
+predicts for the measured pressure, so when both fingers fall short of that
+by :attr:`GraspSettings.contact_deficit_rad` (and by a fraction of the free
+angle) for a few samples in a row, they are pressing on something. The ramp
+streams ``pressure_setpoint`` (so the driver's watchdog vents if this client
+dies mid-ramp); the hold is a ``pressure_kpa`` parameter set, which the driver
+keeps without a stream. Any latched driver fault (an ERROR on
+``/diagnostics``) ends the grasp with a failure instead of a hang.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+from std_msgs.msg import Float64
+
+from vel_gripper_driver.client import GripperClient, GripperState, GripperUnavailableError
+from vel_gripper_model import FingerModel
+
+#: Stream rate of the ramp's setpoints; well inside the driver's 0.5 s watchdog.
+STREAM_RATE_HZ = 50.0
+#: How long a mode switch may take (vent, move the lock, restore).
+MODE_TIMEOUT_S = 10.0
+_DIAG_ERROR = 2
+
+
+@dataclass(frozen=True)
+class GraspSettings:
+    mode: str = "full"  # "full" or "tip"
+    tip_free_folds: int = 3
+    max_pressure_kpa: float = 130.0
+    ramp_kpa_per_s: float = 25.0
+    squeeze_kpa: float = 15.0  # added to the contact pressure for the hold
+    contact_deficit_rad: float = 0.08
+    contact_fraction: float = 0.1
+    contact_samples: int = 5
+    settle_s: float = 1.0  # after reaching the hold pressure
+    timeout_s: float = 30.0
+
+
+@dataclass(frozen=True)
+class GraspResult:
+    success: bool
+    reason: str
+    contact_pressure_kpa: float | None
+    hold_pressure_kpa: float | None
+    left_angle_rad: float | None
+    right_angle_rad: float | None
+    elapsed_s: float
+
+
+def _locked_folds(model: FingerModel, settings: GraspSettings) -> int:
+    n = model.geometry.n_folds
+    return n - settings.tip_free_folds if settings.mode == "tip" else 0
+
+
+def _deficits(state: GripperState, model: FingerModel, locked: int) -> tuple[float, float] | None:
+    """(free angle - measured angle) per finger for the measured pressure, rad."""
+    left, right = state.finger_angle_rad("left"), state.finger_angle_rad("right")
+    if left is None or right is None or state.pressure_kpa is None:
+        return None
+    p_pa = min(max(state.pressure_kpa, 0.0), 130.0) * 1e3
+    free = float(model.angle(p_pa, locked))
+    return free - left, free - right
+
+
+def _fault(state: GripperState) -> str | None:
+    bad = [f"{n}: {m}" for n, (lvl, m) in state.diagnostics.items() if lvl >= _DIAG_ERROR]
+    return "; ".join(bad) if bad else None
+
+
+def grasp(
+    client: GripperClient, settings: GraspSettings | None = None, model: FingerModel | None = None
+) -> GraspResult:
+    """Run one grasp; a failed grasp is a result with its reason, not an exception."""
+    return _Grasp(client, settings or GraspSettings(), model or FingerModel()).run()
+
+
+class _Grasp:
+    def __init__(self, client: GripperClient, settings: GraspSettings, model: FingerModel) -> None:
+        self.client, self.s, self.model = client, settings, model
+        self.locked = _locked_folds(model, settings)
+        self.start = time.monotonic()
+        self.contact_kpa: float | None = None
+        self.hold_kpa: float | None = None
+        self.why = ""  # why the ramp stopped without contact
+
+    def result(self, ok: bool, why: str) -> GraspResult:
+        if not ok:
+            self.client.trigger("vent")
+        snap = self.client.snapshot()
+        return GraspResult(
+            ok,
+            why,
+            self.contact_kpa,
+            self.hold_kpa,
+            snap.finger_angle_rad("left"),
+            snap.finger_angle_rad("right"),
+            time.monotonic() - self.start,
+        )
+
+    def run(self) -> GraspResult:
+        c, s = self.client, self.s
+        try:
+            c.trigger("vent")
+            reply = c.set_tip_mode(s.mode == "tip", timeout_s=MODE_TIMEOUT_S)
+            if not reply.success:
+                return self.result(False, f"mode {s.mode} refused: {reply.message}")
+            c.wait_for(lambda st: st.mode == s.mode, MODE_TIMEOUT_S, f"mode {s.mode}")
+            c.wait_for(lambda st: st.joint_state_count > 0, MODE_TIMEOUT_S, "joint_states")
+            pub = c.node.create_publisher(Float64, f"{c.namespace}/pressure_setpoint", 10)
+            try:
+                if not self.ramp_to_contact(pub):
+                    return self.result(False, self.why)
+            finally:
+                c.node.destroy_publisher(pub)
+            return self.hold()
+        except GripperUnavailableError as exc:
+            fault = _fault(c.snapshot())
+            return self.result(False, f"driver fault: {fault}" if fault else str(exc))
+
+    def ramp_to_contact(self, pub: Any) -> bool:
+        """Stream a rising setpoint until contact; False (with ``self.why``) if none."""
+        s, period = self.s, 1.0 / STREAM_RATE_HZ
+        in_contact, command, next_t = 0, 0.0, time.monotonic()
+        while in_contact < s.contact_samples:
+            state = self.client.snapshot()
+            fault = _fault(state)
+            if fault:
+                self.why = f"driver fault: {fault}"
+                return False
+            if time.monotonic() - self.start > s.timeout_s:
+                self.why = f"no contact within {s.timeout_s:g} s"
+                return False
+            measured = state.pressure_kpa or 0.0
+            if command >= s.max_pressure_kpa and measured >= 0.95 * command:
+                self.why = f"no contact up to {s.max_pressure_kpa:g} kPa"
+                return False
+            deficits = _deficits(state, self.model, self.locked)
+            if deficits and measured > 2.0:
+                free = float(self.model.angle(measured * 1e3, self.locked))
+                limit = max(s.contact_deficit_rad, s.contact_fraction * free)
+                in_contact = in_contact + 1 if min(deficits) > limit else 0
+            command = min(command + s.ramp_kpa_per_s * period, s.max_pressure_kpa)
+            pub.publish(Float64(data=command))
+            next_t += period
+            time.sleep(max(next_t - time.monotonic(), 0.0))  # pacing the stream, not waiting
+        self.contact_kpa = float(self.client.snapshot().pressure_kpa or 0.0)
+        return True
+
+    def hold(self) -> GraspResult:
+        """Hold at contact + squeeze with a parameter set, and wait until it is reached."""
+        assert self.contact_kpa is not None
+        s = self.s
+        self.hold_kpa = hold = min(self.contact_kpa + s.squeeze_kpa, s.max_pressure_kpa)
+        reply = self.client.set_pressure_kpa(hold)
+        if not reply.success:
+            return self.result(False, f"hold refused: {reply.message}")
+        self.client.wait_for(
+            lambda st: st.pressure_kpa is not None and st.pressure_kpa >= 0.95 * hold,
+            s.settle_s + hold / s.ramp_kpa_per_s,
+            f"pressure {hold:.1f} kPa",
+        )
+        fault = _fault(self.client.snapshot())
+        if fault:
+            return self.result(False, f"driver fault: {fault}")
+        return self.result(True, f"contact at {self.contact_kpa:.1f} kPa, holding {hold:.1f} kPa")
+
+
+def release(client: GripperClient) -> bool:
+    """Vent: the fingers open. True if the driver accepted."""
+    return client.trigger("vent").success
+
+
+def degrees(angle_rad: float | None) -> str:
+    return "-" if angle_rad is None or math.isnan(angle_rad) else f"{math.degrees(angle_rad):.1f}"

@@ -1,0 +1,462 @@
+"""Bring-up without ``ros2 launch``: the driver and the sim as separate processes.
+
+``launch_ros`` is not installable from PyPI, so this is the launcher for pip
+installs (``docker/`` and ``launch/`` hold the ``ros2 launch`` equivalent). It
+
+- reads one YAML config (``config/gripper.yaml``): namespace, ROS domain,
+  readiness timeout, and per node its module, parameters file, parameter
+  overrides and what "ready" means (services, topics, a first message);
+- starts each node as ``python -m <module> --ros-args ...`` in its own
+  process group, prefixing its output with ``[name]``;
+- waits until every node is ready, or fails naming exactly what is missing;
+- forwards SIGINT and SIGTERM, tears everything down (SIGINT, then SIGTERM,
+  then SIGKILL, each after a timeout), and exits non-zero if a node died
+  unexpectedly, saying which.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import yaml
+
+#: Default readiness timeout; the config may override it.
+READY_TIMEOUT_S = 30.0
+#: After SIGINT a node gets this long to vent and exit, then SIGTERM, then SIGKILL.
+STOP_TIMEOUT_S = 10.0
+#: Graph polling interval while waiting for readiness.
+_POLL_S = 0.1
+
+
+def _default_config() -> Path:
+    """The source tree's config in an editable install, else the installed share copy."""
+    source = Path(__file__).resolve().parent.parent / "config" / "gripper.yaml"
+    installed = Path(sys.prefix) / "share" / "vel_gripper_driver" / "config" / "gripper.yaml"
+    return source if source.is_file() else installed
+
+
+DEFAULT_CONFIG = _default_config()
+_NODE_KEYS = {"module", "params_file", "parameters", "ready", "enabled"}
+_READY_KEYS = {"services", "topics", "first_message"}
+_TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes"}
+
+
+class LaunchError(RuntimeError):
+    """The config is invalid, a node failed to start, or it never became ready."""
+
+
+@dataclass(frozen=True)
+class Readiness:
+    """What must exist, relative to the namespace, before a node counts as ready."""
+
+    services: tuple[str, ...] = ()
+    topics: tuple[str, ...] = ()
+    first_message: str | None = None  # a topic whose first message must arrive
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    name: str
+    module: str
+    params_file: Path | None = None
+    parameters: dict[str, Any] = field(default_factory=dict)
+    ready: Readiness = Readiness()
+    enabled: bool = True
+
+    def command(self, namespace: str) -> list[str]:
+        """The node's command line."""
+        cmd = [sys.executable, "-m", self.module, "--ros-args"]
+        cmd += ["-r", f"__ns:={namespace}", "-r", f"__node:={self.name}"]
+        if self.params_file is not None:
+            cmd += ["--params-file", str(self.params_file)]
+        for key, value in self.parameters.items():
+            cmd += ["-p", f"{key}:={_ros_arg_value(value)}"]
+        return cmd
+
+
+def _ros_arg_value(value: Any) -> str:
+    """Render a YAML value for ``-p name:=value`` (which is parsed as YAML again)."""
+    return yaml.safe_dump(value, default_flow_style=True).strip().removesuffix("...").strip()
+
+
+@dataclass(frozen=True)
+class LaunchConfig:
+    namespace: str
+    nodes: tuple[NodeSpec, ...]
+    ros_domain_id: int | None = None
+    ready_timeout_s: float = READY_TIMEOUT_S
+
+    @classmethod
+    def load(cls, path: str | Path = DEFAULT_CONFIG, overrides: Sequence[str] = ()) -> LaunchConfig:
+        """Read a launch config; ``overrides`` are ``node.param=value`` strings."""
+        path = Path(path)
+        try:
+            doc = yaml.safe_load(path.read_text())
+        except (OSError, yaml.YAMLError) as exc:
+            raise LaunchError(f"cannot read launch config {path}: {exc}") from exc
+        if not isinstance(doc, dict):
+            raise LaunchError(f"{path}: expected a mapping at the top level")
+        _check_keys(doc, _TOP_KEYS, str(path))
+        namespace = str(doc.get("namespace", "/vel_gripper"))
+        if not namespace.startswith("/"):
+            raise LaunchError(f"{path}: namespace {namespace!r} must be absolute (start with /)")
+        nodes_doc = doc.get("nodes")
+        if not isinstance(nodes_doc, dict) or not nodes_doc:
+            raise LaunchError(f"{path}: 'nodes' must map node names to their settings")
+        extra: dict[str, dict[str, Any]] = {}
+        for item in overrides:
+            key, sep, raw = item.partition("=")
+            node, dot, param = key.partition(".")
+            if not (sep and dot and param):
+                raise LaunchError(f"override {item!r} is not of the form node.param=value")
+            if node not in nodes_doc:
+                raise LaunchError(f"override {item!r} names unknown node {node!r}")
+            extra.setdefault(node, {})[param] = yaml.safe_load(raw)
+        nodes = tuple(
+            _node_spec(name, spec, path.parent, extra.get(name, {}))
+            for name, spec in nodes_doc.items()
+        )
+        domain = doc.get("ros_domain_id")
+        if domain is not None and not (isinstance(domain, int) and 0 <= domain <= 232):
+            raise LaunchError(f"{path}: ros_domain_id {domain!r} must be an int in [0, 232]")
+        timeout = float(doc.get("ready_timeout_s", READY_TIMEOUT_S))
+        if not timeout > 0.0:
+            raise LaunchError(f"{path}: ready_timeout_s {timeout!r} must be > 0")
+        return cls(namespace.rstrip("/") or "/", nodes, domain, timeout)
+
+    def node(self, name: str) -> NodeSpec:
+        for spec in self.nodes:
+            if spec.name == name:
+                return spec
+        raise LaunchError(f"no node {name!r} in the launch config")
+
+
+def _check_keys(doc: dict[str, Any], allowed: set[str], where: str) -> None:
+    unknown = set(doc) - allowed
+    if unknown:
+        raise LaunchError(f"{where}: unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}")
+
+
+def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeSpec:
+    where = f"node {name!r}"
+    if not isinstance(spec, dict) or "module" not in spec:
+        raise LaunchError(f"{where}: needs at least 'module'")
+    _check_keys(spec, _NODE_KEYS, where)
+    params_file = None
+    if spec.get("params_file"):
+        params_file = (base / str(spec["params_file"])).resolve()
+        if not params_file.is_file():
+            raise LaunchError(f"{where}: params_file {params_file} does not exist")
+    ready_doc = spec.get("ready") or {}
+    _check_keys(ready_doc, _READY_KEYS, f"{where} ready")
+    ready = Readiness(
+        tuple(ready_doc.get("services", ())),
+        tuple(ready_doc.get("topics", ())),
+        ready_doc.get("first_message"),
+    )
+    parameters = {**(spec.get("parameters") or {}), **extra}
+    return NodeSpec(
+        name, str(spec["module"]), params_file, parameters, ready, bool(spec.get("enabled", True))
+    )
+
+
+# -- processes ----------------------------------------------------------------------
+class NodeProcess:
+    """One running node and the thread that relays its output."""
+
+    def __init__(self, spec: NodeSpec, namespace: str, env: dict[str, str], out: TextIO) -> None:
+        self.spec = spec
+        self.stopping = False
+        self.popen = subprocess.Popen(
+            spec.command(namespace),
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            bufsize=1,
+            start_new_session=True,  # we forward signals ourselves
+        )
+        self._relay = threading.Thread(target=self._pump, args=(out,), daemon=True)
+        self._relay.start()
+
+    def _pump(self, out: TextIO) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            out.write(f"[{self.spec.name}] {line}")
+            out.flush()
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def exit_code(self) -> int | None:
+        return self.popen.poll()
+
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
+        self.stopping = True
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            if self.popen.poll() is not None:
+                break
+            self.popen.send_signal(sig)
+            try:
+                self.popen.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                continue
+        code = self.popen.wait()
+        self._relay.join(timeout=1.0)
+        return code
+
+
+class Launch:
+    """Start, check and stop the nodes of a :class:`LaunchConfig`."""
+
+    def __init__(self, config: LaunchConfig, out: TextIO = sys.stdout) -> None:
+        self.config = config
+        self.out = out
+        self.processes: dict[str, NodeProcess] = {}
+        self.env = dict(os.environ, PYTHONUNBUFFERED="1")
+        if config.ros_domain_id is not None:
+            self.env["ROS_DOMAIN_ID"] = str(config.ros_domain_id)
+
+    @property
+    def domain_id(self) -> int:
+        return int(self.env.get("ROS_DOMAIN_ID", "0"))
+
+    def start(self, name: str | None = None) -> None:
+        """Start every enabled node, or just ``name`` (e.g. to restart it)."""
+        specs = [self.config.node(name)] if name else [s for s in self.config.nodes if s.enabled]
+        for spec in specs:
+            self.processes[spec.name] = NodeProcess(spec, self.config.namespace, self.env, self.out)
+
+    def dead(self) -> list[tuple[str, int, int]]:
+        """(name, pid, exit code) of every node that exited without being told to."""
+        return [
+            (name, p.pid, code)
+            for name, p in self.processes.items()
+            if not p.stopping and (code := p.exit_code()) is not None
+        ]
+
+    def wait_ready(
+        self, names: Sequence[str] | None = None, timeout_s: float | None = None
+    ) -> None:
+        """Block until the nodes are ready; LaunchError naming what is missing, or who died."""
+        timeout = self.config.ready_timeout_s if timeout_s is None else timeout_s
+        specs = [self.config.node(n) for n in (names or list(self.processes))]
+        with _probe(self.domain_id) as probe:
+            pending = {s.name: probe.expectations(s, self.config.namespace) for s in specs}
+            deadline = time.monotonic() + timeout
+            while True:
+                for name in list(pending):
+                    pending[name] = probe.missing(pending[name])
+                    if not pending[name]:
+                        del pending[name]
+                if not pending:
+                    return
+                died = [d for d in self.dead() if d[0] in pending]
+                if died:
+                    raise LaunchError(
+                        "; ".join(
+                            f"node {n!r} (pid {pid}) exited with code {c}" for n, pid, c in died
+                        )
+                        + " before it was ready"
+                    )
+                if time.monotonic() > deadline:
+                    missing = "; ".join(f"{n}: {', '.join(m)}" for n, m in pending.items())
+                    raise LaunchError(f"not ready after {timeout:g} s, missing {missing}")
+                probe.wait(_POLL_S)
+
+    def stop(self, names: Sequence[str] | None = None) -> dict[str, int]:
+        """Stop nodes (all by default), last started first; returns their exit codes."""
+        codes = {}
+        for name in reversed(list(names or self.processes)):
+            codes[name] = self.processes[name].stop()
+        return codes
+
+    def __enter__(self) -> Launch:
+        self.start()
+        try:
+            self.wait_ready()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+
+# -- readiness probe (rclpy is imported only here) -----------------------------------
+class _Probe:
+    def __init__(self, domain_id: int) -> None:
+        import rclpy  # noqa: PLC0415 - keep the config half importable without ROS
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.node = rclpy.create_node(f"vel_gripper_launcher_{os.getpid()}", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._got: set[str] = set()
+        self._subscribed: set[str] = set()
+
+    def expectations(self, spec: NodeSpec, namespace: str) -> list[str]:
+        ns = namespace.rstrip("/")
+        full = lambda rel: rel if rel.startswith("/") else f"{ns}/{rel}"  # noqa: E731
+        wanted = [f"service {full(s)}" for s in spec.ready.services]
+        wanted += [f"topic {full(t)}" for t in spec.ready.topics]
+        if spec.ready.first_message:
+            wanted.append(f"first message on {full(spec.ready.first_message)}")
+        return wanted
+
+    def missing(self, wanted: list[str]) -> list[str]:
+        services = {n for n, _ in self.node.get_service_names_and_types()}
+        topics = dict(self.node.get_topic_names_and_types())
+        left = []
+        for item in wanted:
+            kind, _, name = item.rpartition(" ")
+            if kind == "service" and name in services:
+                continue
+            if kind == "topic" and name in topics:
+                continue
+            if kind == "first message on":
+                if name in self._got:
+                    continue
+                if name in topics and name not in self._subscribed:
+                    self._subscribe(name, topics[name][0])
+            left.append(item)
+        return left
+
+    def _subscribe(self, topic: str, type_name: str) -> None:
+        from rclpy.qos import qos_profile_sensor_data  # noqa: PLC0415
+
+        package, _, message = type_name.split("/")
+        msg_type = getattr(importlib.import_module(f"{package}.msg"), message)
+        self.node.create_subscription(
+            msg_type, topic, lambda _m, t=topic: self._got.add(t), qos_profile_sensor_data
+        )
+        self._subscribed.add(topic)
+
+    def wait(self, seconds: float) -> None:
+        self.executor.spin_once(timeout_sec=seconds)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+@contextmanager
+def _probe(domain_id: int) -> Iterator[_Probe]:
+    probe = _Probe(domain_id)
+    try:
+        yield probe
+    finally:
+        probe.close()
+
+
+# -- command line -------------------------------------------------------------------
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Launch options, shared with ``vel-gripper launch``."""
+    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="launch YAML")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NODE.PARAM=VALUE",
+        help="override a node parameter, e.g. driver.backend=sim or sim.object=plate",
+    )
+    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to use")
+    parser.add_argument("--namespace", default=None, help="namespace, default from the config")
+    parser.add_argument("--no-sim", action="store_true", help="start the driver only")
+
+
+def config_from_args(args: argparse.Namespace) -> LaunchConfig:
+    config = LaunchConfig.load(args.config, args.set)
+    nodes = tuple(
+        NodeSpec(s.name, s.module, s.params_file, s.parameters, s.ready, False)
+        if args.no_sim and s.name == "sim"
+        else s
+        for s in config.nodes
+    )
+    return LaunchConfig(
+        args.namespace or config.namespace,
+        nodes,
+        args.domain_id if args.domain_id is not None else config.ros_domain_id,
+        config.ready_timeout_s,
+    )
+
+
+def run(config: LaunchConfig, out: TextIO = sys.stdout) -> int:
+    """Launch, wait until ready, supervise until a signal or a death; the exit code."""
+    stop = threading.Event()
+    received: list[int] = []
+
+    def on_signal(signum: int, _frame: object) -> None:
+        received.append(signum)
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    launch = Launch(config, out)
+    try:
+        launch.start()
+        try:
+            launch.wait_ready()
+        except LaunchError as exc:
+            if not stop.is_set():
+                print(f"launch: {exc}", file=sys.stderr)
+                launch.stop()
+                return 1
+        if not stop.is_set():
+            names = ", ".join(f"{n} (pid {p.pid})" for n, p in launch.processes.items())
+            print(f"launch: ready in {config.namespace} on ROS domain {launch.domain_id}: {names}")
+        while not stop.wait(_POLL_S):
+            died = launch.dead()
+            if died:
+                for name, pid, code in died:
+                    print(
+                        f"launch: node {name!r} (pid {pid}) exited unexpectedly with code {code}",
+                        file=sys.stderr,
+                    )
+                launch.stop()
+                return 1
+        codes = launch.stop()
+        why = signal.Signals(received[0]).name if received else "stop"
+        bad = {n: c for n, c in codes.items() if c != 0}
+        if bad:
+            print(f"launch: on {why}, nodes exited non-zero: {bad}", file=sys.stderr)
+            return 1
+        print(f"launch: on {why}, all nodes stopped cleanly")
+        return 0
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="vel-gripper launch", description=__doc__.split("\n")[0])
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run(config_from_args(args))
+    except LaunchError as exc:
+        print(f"launch: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,198 @@
+"""Shared harness for driver node tests: a private context, the driver, a client node."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from sensor_msgs.msg import FluidPressure
+from std_msgs.msg import Float64, String
+from std_srvs.srv import SetBool, Trigger
+
+from vel_gripper_driver.node import DriverNode
+
+WAIT_S = 10.0
+NS = "/vel_gripper"
+NODE = f"{NS}/driver"
+
+# A fast sim so that motions and lags take tens of milliseconds.
+FAST = {
+    "sim.tau_s": 0.02,
+    "sim.speed_mm_s": 800.0,
+    "sim.homing_speed_mm_s": 800.0,
+    "sim.engage_time_s": 0.02,
+    "tracking_timeout_s": 0.3,
+    "setpoint_timeout_s": 0.3,
+    "motion_timeout_s": 1.0,
+}
+
+LATCHED = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+class Harness:
+    """The driver and a client node spinning on one executor thread, in a private context."""
+
+    def __init__(self, **overrides: Any) -> None:
+        params = {**FAST, **overrides}
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        try:
+            self.node = DriverNode(
+                context=self.context,
+                parameter_overrides=[Parameter(k, value=v) for k, v in params.items()],
+            )
+        except BaseException:
+            rclpy.try_shutdown(context=self.context)
+            raise
+        self.client = rclpy.create_node("driver_test_client", context=self.context)
+        # The driver runs on a multi-threaded executor as in main(); the client gets its own
+        # single-threaded one (sharing an rclpy MultiThreadedExecutor halves its throughput).
+        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        self.executor.add_node(self.node)
+        self.client_executor = SingleThreadedExecutor(context=self.context)
+        self.client_executor.add_node(self.client)
+        self._cond = threading.Condition()
+        self.pressure: list[FluidPressure] = []
+        self.modes: list[str] = []
+        self.diagnostics: DiagnosticArray | None = None
+        self.client.create_subscription(
+            FluidPressure, f"{NS}/pressure", self._store("pressure"), qos_profile_sensor_data
+        )
+        self.client.create_subscription(String, f"{NS}/mode", self._store("modes"), LATCHED)
+        self.client.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        self.setpoint_pub = self.client.create_publisher(Float64, f"{NS}/pressure_setpoint", 10)
+        self._clients: dict[str, Any] = {}
+        self._threads = [
+            threading.Thread(target=ex.spin, daemon=True)
+            for ex in (self.executor, self.client_executor)
+        ]
+        for thread in self._threads:
+            thread.start()
+
+    # -- plumbing ----------------------------------------------------------------------
+    def _store(self, attr: str) -> Callable[[Any], None]:
+        def callback(msg: Any) -> None:
+            with self._cond:
+                getattr(self, attr).append(msg.data if isinstance(msg, String) else msg)
+                self._cond.notify_all()
+
+        return callback
+
+    def _on_diag(self, msg: DiagnosticArray) -> None:
+        with self._cond:
+            self.diagnostics = msg
+            self._cond.notify_all()
+
+    def wait_for(self, predicate: Callable[[], Any], what: str, timeout_s: float = WAIT_S) -> Any:
+        """Wait (woken by every message, or every 50 ms) until ``predicate()`` is truthy.
+
+        The predicate runs without the lock held, so it may call services.
+        """
+        deadline = time.monotonic() + timeout_s
+        while True:
+            value = predicate()
+            if value:
+                return value
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+            with self._cond:
+                self._cond.wait(min(remaining, 0.05))
+
+    def call(self, srv_type: Any, name: str, request: Any, timeout_s: float = WAIT_S) -> Any:
+        client = self._clients.get(name)
+        if client is None:
+            client = self.client.create_client(srv_type, name)
+            assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not found"
+            self._clients[name] = client
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        assert done.wait(timeout_s), f"no reply from {name} within {timeout_s} s"
+        return future.result()
+
+    def trigger(self, name: str) -> Trigger.Response:
+        return self.call(Trigger, f"{NS}/{name}", Trigger.Request())
+
+    def set_tip_mode(self, tip: bool) -> SetBool.Response:
+        return self.call(SetBool, f"{NS}/set_tip_mode", SetBool.Request(data=tip))
+
+    def set_params(self, **values: Any) -> list[Any]:
+        """Set parameters through the node's SetParameters service (like `ros2 param set`)."""
+        request = SetParameters.Request(
+            parameters=[Parameter(k, value=v).to_parameter_msg() for k, v in values.items()]
+        )
+        return list(self.call(SetParameters, f"{NODE}/set_parameters", request).results)
+
+    def set_param(self, name: str, value: Any) -> Any:
+        (result,) = self.set_params(**{name: value})
+        return result
+
+    def get_param(self, name: str) -> Any:
+        reply = self.call(
+            GetParameters, f"{NODE}/get_parameters", GetParameters.Request(names=[name])
+        )
+        (value,) = reply.values
+        return parameter_value_to_python(value)
+
+    # -- state ---------------------------------------------------------------------------
+    @property
+    def snapshot(self):
+        worker = self.node._worker
+        assert worker is not None
+        return worker.snapshot
+
+    @property
+    def device(self):
+        return self.node.backend.device
+
+    def latest_pressure_kpa(self) -> float | None:
+        return self.pressure[-1].fluid_pressure / 1000.0 if self.pressure else None
+
+    def wait_pressure(self, target_kpa: float, tol_kpa: float = 1.0) -> float:
+        def near():
+            p = self.latest_pressure_kpa()
+            return p is not None and abs(p - target_kpa) <= tol_kpa
+
+        self.wait_for(near, f"pressure {target_kpa} ± {tol_kpa} kPa")
+        return self.latest_pressure_kpa()
+
+    def diag_status(self, suffix: str) -> DiagnosticStatus | None:
+        if self.diagnostics is None:
+            return None
+        for status in self.diagnostics.status:
+            if status.name.endswith(suffix):
+                return status
+        return None
+
+    def diag_level(self) -> int | None:
+        """The worst level in the latest /diagnostics message (0 OK, 1 WARN, 2 ERROR)."""
+        if self.diagnostics is None:
+            return None
+        return max(level_of(s) for s in self.diagnostics.status)
+
+    def wait_diag_level(self, level: int, what: str) -> None:
+        self.wait_for(lambda: self.diag_level() == level, what)
+
+    def close(self) -> None:
+        for ex, thread in zip((self.executor, self.client_executor), self._threads, strict=True):
+            ex.shutdown()
+            thread.join(WAIT_S)
+        self.node.destroy_node()
+        self.client.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def level_of(status: DiagnosticStatus) -> int:
+    """DiagnosticStatus.level is a one-byte ``bytes`` in rclpy."""
+    return status.level[0]
