@@ -24,5 +24,10 @@ setup(
     description="ROS 2 driver for the two-mode VEL soft gripper (regulator and tendon lock HAL).",
     license="Apache-2.0",
     python_requires=">=3.10",
-    entry_points={"console_scripts": ["driver = vel_gripper_driver.node:main"]},
+    entry_points={
+        "console_scripts": [
+            "driver = vel_gripper_driver.node:main",
+            "vel-gripper = vel_gripper_driver.cli:main",
+        ]
+    },
 )

@@ -35,6 +35,9 @@ DEFAULT_NAMESPACE = "/vel_gripper"
 SERVICE_TIMEOUT_S = 5.0
 #: How long a read waits for the first message of a stream.
 TOPIC_TIMEOUT_S = 5.0
+#: An idempotent request with no reply after this is sent once more.
+RESEND_AFTER_S = 1.0
+_IDEMPOTENT_TRIGGERS = frozenset({"vent", "recover"})
 _PA_PER_KPA = 1e3
 _HINT = "is the gripper running (`vel-gripper launch`)?"
 
@@ -213,8 +216,20 @@ class GripperClient:
             self._clients[name] = self.node.create_client(srv_type, name)
         return self._clients[name]
 
-    def call(self, srv_type: Any, relative: str, request: Any, timeout_s: float) -> Any:
-        """Call a service and return its response, waiting at most ``timeout_s`` in all."""
+    def call(
+        self,
+        srv_type: Any,
+        relative: str,
+        request: Any,
+        timeout_s: float,
+        resend_after_s: float | None = None,
+    ) -> Any:
+        """Call a service and return its response, waiting at most ``timeout_s`` in all.
+
+        With ``resend_after_s`` an idempotent request is sent once more if no
+        reply came by then: on Fast DDS the first request of a brand-new client
+        can be lost while discovery completes, even after wait_for_service.
+        """
         name = self._name(relative)
         client = self._client(srv_type, name)
         deadline = time.monotonic() + timeout_s
@@ -223,12 +238,21 @@ class GripperClient:
                 f"service {name} not available after {timeout_s:g} s; {_HINT}"
             )
         done = threading.Event()
-        future = client.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(max(deadline - time.monotonic(), 0.0)):
+        futures = []
+        attempts = [resend_after_s, None] if resend_after_s else [None]
+        for wait_s in attempts:
+            future = client.call_async(request)
+            future.add_done_callback(lambda _f: done.set())
+            futures.append(future)
+            left = max(deadline - time.monotonic(), 0.0)
+            if done.wait(left if wait_s is None else min(wait_s, left)):
+                break
+        for future in futures:
+            if future.done():
+                return future.result()
+        for future in futures:
             client.remove_pending_request(future)
-            raise GripperUnavailableError(f"service {name} did not reply within {timeout_s:g} s")
-        return future.result()
+        raise GripperUnavailableError(f"service {name} did not reply within {timeout_s:g} s")
 
     def set_tip_mode(self, tip: bool, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
         """``set_tip_mode``: True for tip mode, False for full mode."""
@@ -236,8 +260,12 @@ class GripperClient:
         return Reply(resp.success, resp.message)
 
     def trigger(self, relative: str, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
-        """A Trigger service such as ``vent``, ``recover``, ``home_tendon`` or ``reset``."""
-        resp = self.call(Trigger, relative, Trigger.Request(), timeout_s)
+        """A Trigger service such as ``vent``, ``recover``, ``home_tendon`` or ``reset``.
+
+        ``vent`` and ``recover`` are idempotent, so they are resent if the first is lost.
+        """
+        resend = RESEND_AFTER_S if relative in _IDEMPOTENT_TRIGGERS else None
+        resp = self.call(Trigger, relative, Trigger.Request(), timeout_s, resend)
         return Reply(resp.success, resp.message)
 
     def set_parameter(
@@ -249,7 +277,7 @@ class GripperClient:
     ) -> Reply:
         """Set one parameter of ``node`` as ``ros2 param set`` does; the reply has the reason."""
         req = SetParameters.Request(parameters=[_parameter(name, value)])
-        resp = self.call(SetParameters, f"{node}/set_parameters", req, timeout_s)
+        resp = self.call(SetParameters, f"{node}/set_parameters", req, timeout_s, RESEND_AFTER_S)
         result = resp.results[0]
         return Reply(result.successful, result.reason)
 
