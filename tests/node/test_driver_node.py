@@ -4,10 +4,10 @@ import math
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
+from driver_helpers import LATCHED, NODE, NS, Harness, level_of
 from rcl_interfaces.srv import DescribeParameters
 from std_msgs.msg import Float64, String
 
-from driver_helpers import LATCHED, NODE, NS, Harness, level_of
 from vel_gripper_driver.controller import Mode
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.node import DriverNode, DriverStartupError
