@@ -1,0 +1,194 @@
+"""Integration: the launcher starts real node processes; the CLI and client talk over DDS.
+
+These tests need only the driver, so they run whether or not a sim is configured.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import textwrap
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from vel_gripper_driver.client import GripperClient
+from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig, LaunchError
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(90)]
+
+#: Fast simulated hardware so mode switches take tens of milliseconds.
+FAST_DRIVER = [
+    "driver.sim.tau_s=0.05",
+    "driver.sim.speed_mm_s=800.0",
+    "driver.sim.homing_speed_mm_s=800.0",
+    "driver.sim.engage_time_s=0.02",
+]
+CLI_TIMEOUT_S = 3.0
+
+
+def driver_only(overrides=FAST_DRIVER) -> LaunchConfig:
+    config = LaunchConfig.load(DEFAULT_CONFIG, overrides)
+    nodes = tuple(replace(n, enabled=n.name == "driver") for n in config.nodes)
+    return replace(config, nodes=nodes)
+
+
+@pytest.fixture(scope="module")
+def driver():
+    launch = Launch(driver_only())
+    with launch:
+        yield launch
+
+
+@pytest.fixture(scope="module")
+def client(driver):
+    with GripperClient(driver.config.namespace) as c:
+        yield c
+
+
+def test_launch_is_ready_with_every_service(driver, client):
+    assert driver.dead() == []
+    reply = client.set_tip_mode(True)
+    assert reply.success, reply.message
+    assert "tip" in reply.message
+    client.wait_for(lambda s: s.mode == "tip", 5.0, "mode tip")
+    reply = client.set_tip_mode(False)
+    assert reply.success, reply.message
+    client.wait_for(lambda s: s.mode == "full", 5.0, "mode full")
+
+
+@pytest.mark.parametrize(
+    ("value", "words"),
+    [(math.nan, "nan"), (-5.0, "-5.0"), (131.0, "131.0"), (math.inf, "inf")],
+)
+def test_bad_pressure_over_ros_is_refused_and_the_driver_lives(driver, client, value, words):
+    before = client.snapshot().pressure_kpa
+    reply = client.set_pressure_kpa(value)
+    assert not reply.success
+    assert words in reply.message.lower()
+    assert driver.dead() == []
+    # Still alive and responsive, and the setpoint did not move.
+    assert client.trigger("recover").success
+    after = client.wait_for(lambda s: s.pressure_kpa is not None, 5.0, "pressure").pressure_kpa
+    assert before is None or abs(after - before) < 5.0
+
+
+def test_wrong_type_over_ros_is_refused(driver, client):
+    reply = client.set_parameter("driver", "pressure_kpa", "eighty")
+    assert not reply.success
+    assert reply.message
+    assert client.set_pressure_kpa(20.0).success
+    client.wait_for(lambda s: (s.pressure_kpa or 0.0) > 15.0, 10.0, "pressure near 20 kPa")
+    assert client.trigger("vent").success
+    client.wait_for(lambda s: (s.pressure_kpa or 99.0) < 2.0, 10.0, "vented pressure")
+
+
+def run_cli(*args: str, timeout_s: float = 30.0) -> subprocess.CompletedProcess[str]:
+    cmd = [sys.executable, "-m", "vel_gripper_driver.cli", "--timeout", str(CLI_TIMEOUT_S)]
+    return subprocess.run(
+        [*cmd, *args], capture_output=True, text=True, timeout=timeout_s, check=False
+    )
+
+
+def test_cli_drives_the_running_driver(driver):
+    out = run_cli("pressure", "30")
+    assert out.returncode == 0, out.stderr
+    out = run_cli("pressure", "500")
+    assert out.returncode == 1
+    assert "500" in out.stdout
+    out = run_cli("vent")
+    assert out.returncode == 0, out.stderr
+    out = run_cli("state")
+    assert out.returncode == 0, out.stderr
+    assert "mode full" in out.stdout
+
+
+def test_cli_without_nodes_fails_fast_and_says_so():
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vel_gripper_driver.cli",
+            "--namespace",
+            "/nobody",
+            "--timeout",
+            "1.5",
+            "vent",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=30,
+        check=False,
+    )
+    assert out.returncode == 2
+    assert "/nobody/vent not available after 1.5 s" in out.stderr
+    assert "vel-gripper launch" in out.stderr
+
+
+def test_sigterm_vents_and_exits_zero():
+    launch = Launch(driver_only())
+    with launch:
+        with GripperClient(launch.config.namespace) as c:
+            assert c.set_pressure_kpa(40.0).success
+            c.wait_for(lambda s: (s.pressure_kpa or 0.0) > 30.0, 10.0, "pressure near 40 kPa")
+        proc = launch.processes["driver"].popen
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=15) == 0
+
+
+def test_readiness_timeout_names_what_is_missing(tmp_path: Path):
+    cfg = tmp_path / "launch.yaml"
+    cfg.write_text(
+        textwrap.dedent(
+            f"""
+            namespace: /vel_gripper_probe
+            ready_timeout_s: 4.0
+            nodes:
+              driver:
+                module: vel_gripper_driver
+                params_file: {DEFAULT_CONFIG.parent / "driver.yaml"}
+                ready:
+                  services: [set_tip_mode, no_such_service]
+                  topics: [pressure]
+            """
+        )
+    )
+    missing = r"missing driver: service /vel_gripper_probe/no_such_service$"
+    with pytest.raises(LaunchError, match=missing), Launch(LaunchConfig.load(cfg)):
+        pass
+
+
+def test_a_node_that_dies_at_start_is_named(tmp_path: Path):
+    cfg = tmp_path / "launch.yaml"
+    cfg.write_text(
+        "nodes:\n  ghost:\n    module: vel_gripper_no_such_module\n    ready: {topics: [chatter]}\n"
+    )
+    died = r"node 'ghost' \(pid \d+\) exited with code 1"
+    with pytest.raises(LaunchError, match=died), Launch(LaunchConfig.load(cfg)):
+        pass
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("nodes: {}\n", "'nodes' must map"),
+        ("nodes:\n  d: {module: x, colour: red}\n", "unknown keys"),
+        ("namespace: relative\nnodes:\n  d: {module: x}\n", "must be absolute"),
+        ("nodes:\n  d: {module: x, params_file: nope.yaml}\n", "does not exist"),
+    ],
+)
+def test_bad_launch_config_is_rejected(tmp_path: Path, text, match):
+    cfg = tmp_path / "launch.yaml"
+    cfg.write_text(text)
+    with pytest.raises(LaunchError, match=match):
+        LaunchConfig.load(cfg)
+
+
+def test_bad_override_is_rejected():
+    with pytest.raises(LaunchError, match="unknown node 'robot'"):
+        LaunchConfig.load(DEFAULT_CONFIG, ["robot.speed=1"])
+    with pytest.raises(LaunchError, match="not of the form"):
+        LaunchConfig.load(DEFAULT_CONFIG, ["driver"])
