@@ -702,6 +702,20 @@ class GripperWorld:
             for b, s in zip(finger.bodies, finger.shapes, strict=True)
         ]
 
+    def segment_boxes(self) -> list[tuple[int, int, float, float, float, float]]:
+        """Every finger segment as (finger, index, centre x, centre y, angle, length) in m, rad.
+
+        Each box is ``length`` by ``dims.height_m`` in the plane, ``dims.width_m`` deep.
+        """
+        out = []
+        for f, finger in enumerate(self.fingers):
+            for i, (b, length) in enumerate(
+                zip(finger.bodies, finger.layout.segment_lengths_m, strict=True)
+            ):
+                c = b.local_to_world((float(length) / 2.0, -finger.sign * self.dims.height_m / 2.0))
+                out.append((f, i, float(c.x), float(c.y), float(b.angle), float(length)))
+        return out
+
     def object_outline(self) -> list[list[tuple[float, float]]]:
         """World-frame outline(s) of the object (m); circles as 32-gons."""
         body = self.object_body

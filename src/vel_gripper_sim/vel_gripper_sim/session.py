@@ -1,0 +1,141 @@
+"""A running simulation as the node sees it: inputs, pacing, faults. No ROS.
+
+:class:`SimSession` owns a :class:`~vel_gripper_sim.world.GripperWorld`, keeps
+the latest pressure and mode across scene changes and resets, paces sim time
+against a wall clock at a real-time factor, and latches a fault when the world
+blows up beyond recovery (cleared by :meth:`reset`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError, WorldState
+
+#: Most sim time one tick may advance (s of sim time); beyond it the session
+#: falls behind the real-time factor instead of freezing the executor.
+MAX_ADVANCE_PER_TICK_S = 0.05
+MAX_REAL_TIME_FACTOR = 1000.0
+
+
+@dataclass(frozen=True)
+class Pacing:
+    """How sim time follows the wall clock: sim_s = anchor_sim + rtf (wall - anchor_wall)."""
+
+    real_time_factor: float = 1.0
+
+    def __post_init__(self) -> None:
+        rtf = self.real_time_factor
+        if not (math.isfinite(rtf) and 0.0 < rtf <= MAX_REAL_TIME_FACTOR):
+            raise ValueError(f"real_time_factor = {rtf!r} must be in (0, {MAX_REAL_TIME_FACTOR}]")
+
+
+class SimSession:
+    """The world plus its inputs, pacing and fault latch."""
+
+    def __init__(self, model: Any, config: SceneConfig, pacing: Pacing | None = None) -> None:
+        self.model = model
+        self.law = FoldLaw(model)
+        self.pacing = pacing or Pacing()
+        self._pressure_pa = 0.0
+        self._mode = "full"
+        self.fault = ""
+        self._time_offset_s = 0.0
+        self._anchor: tuple[float, float] | None = None  # (wall_s, sim_s)
+        self.behind_s = 0.0
+        self.world = self._make_world(config)
+
+    # -- configuration ---------------------------------------------------------
+    def _make_world(self, config: SceneConfig) -> GripperWorld:
+        world = GripperWorld(self.model, config, self.law)
+        world.set_mode(self._mode)
+        world.set_pressure(self._pressure_pa)
+        return world
+
+    @property
+    def config(self) -> SceneConfig:
+        return self.world.config
+
+    def check(self, config: SceneConfig) -> None:
+        """Raise ValueError if ``config`` cannot be built; no side effects."""
+        GripperWorld(self.model, config, self.law)
+
+    def reconfigure(self, config: SceneConfig) -> None:
+        """Rebuild the scene (the object back on its support) keeping pressure and mode."""
+        self._time_offset_s = self.sim_time_s
+        self.world = self._make_world(config)
+        self._anchor = None
+        self.fault = ""
+
+    def with_changes(self, **changes: Any) -> SceneConfig:
+        """The current scene config with some fields changed (validated by SceneConfig)."""
+        return replace(self.config, **changes)
+
+    # -- inputs ----------------------------------------------------------------
+    def set_pressure(self, p_pa: float) -> None:
+        """ValueError outside the model range; the previous pressure then stays."""
+        self.world.set_pressure(p_pa)
+        self._pressure_pa = self.world.pressure_pa
+
+    def set_mode(self, mode: str) -> None:
+        self.world.set_mode(mode)
+        self._mode = mode
+
+    def release_object(self) -> bool:
+        """Take away the object's support; False if the scene has no object."""
+        if self.world.object_body is None:
+            return False
+        self.world.release_object()
+        return True
+
+    def reset(self) -> None:
+        """Fresh scene, same inputs; clears a latched fault; sim time keeps counting."""
+        self.reconfigure(self.config)
+
+    # -- time ------------------------------------------------------------------
+    @property
+    def sim_time_s(self) -> float:
+        """Sim time (s), monotonic across resets and scene changes."""
+        return self._time_offset_s + self.world.time_s
+
+    def tick(self, wall_s: float) -> float:
+        """Advance sim time toward the pacing target at wall time ``wall_s`` (s).
+
+        Returns the sim time advanced (s). A latched fault stops the clock.
+        """
+        if self.fault:
+            return 0.0
+        if self._anchor is None:
+            self._anchor = (wall_s, self.sim_time_s)
+            return 0.0
+        wall0, sim0 = self._anchor
+        target = sim0 + self.pacing.real_time_factor * (wall_s - wall0)
+        due = target - self.sim_time_s
+        if due > MAX_ADVANCE_PER_TICK_S:
+            # Too slow for this factor: step the cap and re-anchor (no spiral).
+            self.behind_s += due - MAX_ADVANCE_PER_TICK_S
+            due = MAX_ADVANCE_PER_TICK_S
+            self._anchor = None
+        dt = self.world.resolution.dt_s
+        steps = math.floor(due / dt + 1e-9)
+        if steps <= 0:
+            return 0.0
+        before = self.sim_time_s
+        try:
+            self.world.step(steps * dt)
+        except SimulationUnstableError as exc:
+            self.fault = str(exc)
+            return 0.0
+        if self._anchor is None:
+            self._anchor = (wall_s, self.sim_time_s)
+        return self.sim_time_s - before
+
+    def set_pacing(self, pacing: Pacing) -> None:
+        self.pacing = pacing
+        self._anchor = None
+
+    def state(self) -> WorldState:
+        return self.world.state()

@@ -1,0 +1,273 @@
+"""The sim node in-process on real rclpy/Fast DDS: topics, rates, inputs, parameters, services."""
+
+import math
+import threading
+import time
+
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped, WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.node import SimNode, SimStartupError
+
+pytestmark = pytest.mark.node
+
+READY_TIMEOUT_S = 10.0
+SETTLE_TIMEOUT_S = 15.0
+NS = "/vel_gripper"
+MODEL = FingerModel()
+FREE = [
+    Parameter("gravity_m_s2", value=0.0),
+    Parameter("opening_m", value=0.25),
+    Parameter("real_time_factor", value=5.0),
+]
+
+
+class Harness:
+    """The sim node plus a probe node on one executor in a background thread."""
+
+    def __init__(self, context, overrides):
+        self.node = SimNode(context=context, parameter_overrides=overrides)
+        self.probe = rclpy.create_node("probe", namespace=NS, context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.executor.add_node(self.probe)
+        self.joints: list[tuple[float, JointState]] = []
+        self.clock: list[Clock] = []
+        self.lock = threading.Lock()
+        self.probe.create_subscription(
+            JointState, "joint_states", self._on_js, qos_profile_sensor_data
+        )
+        self.probe.create_subscription(Clock, "/clock", self._on_clock, 10)
+        self.pressure = self.probe.create_publisher(
+            FluidPressure, "pressure", qos_profile_sensor_data
+        )
+        latched = QoSProfile(
+            depth=1,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+            reliability=ReliabilityPolicy.RELIABLE,
+        )
+        self.mode = self.probe.create_publisher(String, "mode", latched)
+        self.params = AsyncParameterClient(self.probe, f"{NS}/sim")
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def _on_js(self, msg):
+        with self.lock:
+            self.joints.append((time.monotonic(), msg))
+
+    def _on_clock(self, msg):
+        with self.lock:
+            self.clock.append(msg)
+
+    def latest(self) -> JointState:
+        assert self.wait_for(lambda: self.joints, READY_TIMEOUT_S), "no joint_states"
+        with self.lock:
+            return self.joints[-1][1]
+
+    @staticmethod
+    def wait_for(predicate, timeout_s):
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            time.sleep(0.02)
+        return False
+
+    def send_pressure(self, p_pa):
+        self.pressure.publish(FluidPressure(fluid_pressure=float(p_pa)))
+
+    def set_params(self, params):
+        """Set atomically through the parameter service (as ros2 param would); one result."""
+        assert self.params.wait_for_services(timeout_sec=READY_TIMEOUT_S), "no parameter services"
+        future = self.params.set_parameters_atomically(params)
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        assert done.wait(READY_TIMEOUT_S), "set_parameters timed out"
+        return [future.result().result]
+
+    def call(self, name):
+        client = self.probe.create_client(Trigger, name)
+        assert client.wait_for_service(timeout_sec=READY_TIMEOUT_S), f"no {name} service"
+        future = client.call_async(Trigger.Request())
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        assert done.wait(READY_TIMEOUT_S), f"{name} timed out"
+        return future.result()
+
+    def bend(self, side="left"):
+        js = self.latest()
+        n = MODEL.geometry.n_folds
+        pos = js.position[:n] if side == "left" else js.position[n:]
+        return sum(pos), list(pos)
+
+    def close(self):
+        self.executor.shutdown()
+        self.thread.join(timeout=READY_TIMEOUT_S)
+        self.node.destroy_node()
+        self.probe.destroy_node()
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def sim(context):
+    h = Harness(context, FREE)
+    yield h
+    h.close()
+
+
+def test_joint_states_names_units_and_rate(context):
+    h = Harness(context, [])  # the default scene, real time
+    try:
+        assert h.wait_for(lambda: len(h.joints) > 5, READY_TIMEOUT_S)
+        n = MODEL.geometry.n_folds
+        js = h.latest()
+        assert js.name == [f"left_fold_{i}" for i in range(1, n + 1)] + [
+            f"right_fold_{i}" for i in range(1, n + 1)
+        ]
+        assert len(js.position) == len(js.velocity) == len(js.effort) == 2 * n
+        with h.lock:
+            start = len(h.joints)
+        time.sleep(2.0)
+        with h.lock:
+            stamps = [t for t, _ in h.joints[start:]]
+        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+        assert rate >= 95.0, f"joint_states at {rate:.1f} Hz"
+        # Sim time on /clock follows wall time at the default real-time factor 1.
+        with h.lock:
+            c0, c1 = h.clock[start], h.clock[-1]
+        sim_dt = (c1.clock.sec - c0.clock.sec) + (c1.clock.nanosec - c0.clock.nanosec) * 1e-9
+        assert 0.8 < sim_dt / (stamps[-1] - stamps[0]) < 1.2
+    finally:
+        h.close()
+
+
+def test_pressure_bends_to_the_model_angle(sim):
+    sim.send_pressure(80e3)
+    target = float(MODEL.angle(80e3))
+
+    def settled():
+        sim.send_pressure(80e3)
+        at_rest = max(abs(v) for v in sim.latest().velocity) < 1e-3
+        return at_rest and abs(sim.bend("left")[0] - target) < 0.01 * target
+
+    assert sim.wait_for(settled, SETTLE_TIMEOUT_S), f"bend {sim.bend()[0]:.4f} vs {target:.4f}"
+    assert sim.bend("right")[0] == pytest.approx(target, rel=0.01)
+    js = sim.latest()
+    # Free bending at rest: efforts (model moment at the fold angle) near zero.
+    assert max(abs(e) for e in js.effort) < 0.02 * float(MODEL.fold_moment(80e3, 0.0))
+
+
+def test_tip_mode_from_latched_topic(sim):
+    sim.mode.publish(String(data="tip"))
+    locked = MODEL.geometry.n_folds - 3
+    target = float(MODEL.angle(100e3, locked))
+
+    def settled():
+        sim.send_pressure(100e3)
+        return abs(sim.bend()[0] - target) < 0.01 * target
+
+    assert sim.wait_for(settled, SETTLE_TIMEOUT_S)
+    _, folds = sim.bend()
+    assert max(abs(f) for f in folds[:locked]) < 1e-3
+    assert min(folds[locked:]) > 0.1
+
+
+def test_bad_inputs_are_ignored(sim):
+    sim.send_pressure(50e3)
+    target = float(MODEL.angle(50e3))
+    assert sim.wait_for(lambda: abs(sim.bend()[0] - target) < 0.01 * target, SETTLE_TIMEOUT_S)
+    for _ in range(10):
+        sim.send_pressure(-20e3)
+        sim.send_pressure(math.nan)
+        sim.mode.publish(String(data="half"))
+        time.sleep(0.02)
+    time.sleep(0.3)
+    assert sim.bend()[0] == pytest.approx(target, rel=0.01)
+    assert sim.node.session.world.mode == "full"
+    assert sim.node.session.world.pressure_pa == 50e3
+
+
+def test_parameter_validation_names_the_value(sim):
+    results = sim.set_params([Parameter("object", value="banana")])
+    assert not results[0].successful and "'banana'" in results[0].reason
+    results = sim.set_params(
+        [Parameter("object", value="{shape: cylinder, mass_kg: 0.1, diameter_m: 2}")]
+    )
+    assert (
+        not results[0].successful and "diameter_m = 2 is outside [0.001, 0.5]" in results[0].reason
+    )
+    # An object wider than the opening: the combination is checked.
+    results = sim.set_params(
+        [Parameter("opening_m", value=0.04), Parameter("object", value="spray_bottle_435g")]
+    )
+    assert not results[0].successful and "does not fit the opening" in results[0].reason
+    results = sim.set_params([Parameter("opening_m", value=0.5)])  # descriptor range
+    assert not results[0].successful
+    results = sim.set_params([Parameter("publish_rate_hz", value=50.0)])  # read-only
+    assert not results[0].successful
+    results = sim.set_params([Parameter("real_time_factor", value=-1.0)])
+    assert not results[0].successful
+    # Nothing changed.
+    assert sim.node.get_parameter("object").value == "none"
+    assert sim.node.get_parameter("opening_m").value == 0.25
+    assert sim.node.session.world.config.obj is None
+    # A good spec is applied.
+    results = sim.set_params(
+        [Parameter("opening_m", value=0.07), Parameter("object", value="spray_bottle_435g")]
+    )
+    assert results[0].successful
+    assert sim.node.session.world.config.obj.mass_kg == pytest.approx(0.435)
+
+
+def test_startup_rejects_bad_object(context):
+    with pytest.raises(SimStartupError, match="'banana'"):
+        SimNode(context=context, parameter_overrides=[Parameter("object", value="banana")])
+
+
+def test_object_pose_wrench_release_and_reset(context):
+    overrides = [Parameter("object", value="block_202g"), Parameter("real_time_factor", value=5.0)]
+    h = Harness(context, overrides)
+    poses: list[PoseStamped] = []
+    wrenches: list[WrenchStamped] = []
+    h.probe.create_subscription(PoseStamped, "object_pose", poses.append, qos_profile_sensor_data)
+    h.probe.create_subscription(
+        WrenchStamped, "grasp_wrench", wrenches.append, qos_profile_sensor_data
+    )
+    try:
+        assert h.wait_for(lambda: poses, READY_TIMEOUT_S), "no object_pose"
+        y0 = poses[-1].pose.position.y
+        assert poses[-1].header.frame_id == "vel_gripper_palm"
+
+        def squeezed():
+            h.send_pressure(100e3)
+            return wrenches and wrenches[-1].wrench.force.y > 0.0 and h.bend()[0] > 0.3
+
+        assert h.wait_for(squeezed, SETTLE_TIMEOUT_S)
+        resp = h.call("release_object")
+        assert resp.success
+        time.sleep(1.0)  # 5 s of sim time
+        weight = 0.202 * 9.81
+        assert wrenches[-1].wrench.force.y == pytest.approx(weight, rel=0.1)
+        assert abs(poses[-1].pose.position.y - y0) < 0.01  # held
+        resp = h.call("reset")
+        assert resp.success and "reset" in resp.message
+        assert h.wait_for(lambda: abs(poses[-1].pose.position.y - y0) < 1e-4, READY_TIMEOUT_S)
+    finally:
+        h.close()

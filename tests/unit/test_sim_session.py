@@ -1,0 +1,80 @@
+"""SimSession: pacing against a wall clock, inputs kept across rebuilds, fault latch."""
+
+import pytest
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.objects import PRESETS
+from vel_gripper_sim.resolution import Resolution
+from vel_gripper_sim.session import MAX_ADVANCE_PER_TICK_S, Pacing, SimSession
+from vel_gripper_sim.world import SceneConfig
+
+MODEL = FingerModel()
+FREE = SceneConfig(opening_m=0.25, gravity_m_s2=0.0)
+
+
+def test_tick_follows_the_real_time_factor():
+    s = SimSession(MODEL, FREE, Pacing(2.0))
+    assert s.tick(100.0) == 0.0  # anchors
+    for i in range(1, 101):
+        s.tick(100.0 + 0.01 * i)
+    assert s.sim_time_s == pytest.approx(2.0, abs=s.world.resolution.dt_s)
+    assert s.behind_s == 0.0
+
+
+def test_tick_caps_a_long_stall_and_reports_it():
+    s = SimSession(MODEL, FREE)
+    s.tick(0.0)
+    advanced = s.tick(5.0)
+    assert advanced <= MAX_ADVANCE_PER_TICK_S
+    assert s.behind_s == pytest.approx(5.0 - MAX_ADVANCE_PER_TICK_S, abs=1e-3)
+
+
+def test_inputs_survive_reconfigure_and_time_is_monotonic():
+    s = SimSession(MODEL, FREE, Pacing(10.0))
+    s.set_pressure(60e3)
+    s.set_mode("tip")
+    s.tick(0.0)
+    s.tick(0.05)
+    t = s.sim_time_s
+    assert t > 0.0
+    s.reconfigure(s.with_changes(opening_m=0.2))
+    assert s.world.pressure_pa == 60e3 and s.world.mode == "tip"
+    assert s.world.config.opening_m == 0.2
+    assert s.sim_time_s == pytest.approx(t)
+    with pytest.raises(ValueError, match="outside the model range"):
+        s.set_pressure(1e9)
+    assert s.world.pressure_pa == 60e3
+
+
+def test_blow_up_latches_a_fault_until_reset():
+    cfg = SceneConfig(
+        opening_m=0.25,
+        gravity_m_s2=0.0,
+        resolution=Resolution(1, 1.5e-3, 10),
+        on_instability="raise",
+    )
+    s = SimSession(MODEL, cfg, Pacing(10.0))
+    s.set_pressure(130e3)
+    s.tick(0.0)
+    for i in range(1, 20):
+        s.tick(0.01 * i)
+    assert "blew up" in s.fault
+    frozen = s.sim_time_s
+    assert s.tick(1.0) == 0.0 and s.sim_time_s == frozen
+    s.reset()
+    assert s.fault == ""
+
+
+def test_pacing_validation():
+    with pytest.raises(ValueError, match="real_time_factor = 0"):
+        Pacing(0)
+    with pytest.raises(ValueError, match="real_time_factor = 5000"):
+        Pacing(5000)
+
+
+def test_check_has_no_side_effects():
+    s = SimSession(MODEL, FREE)
+    world = s.world
+    with pytest.raises(ValueError, match="does not fit"):
+        s.check(SceneConfig(opening_m=0.01, obj=PRESETS["block_202g"]))
+    assert s.world is world
