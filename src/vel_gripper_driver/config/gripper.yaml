@@ -5,7 +5,8 @@ ros_domain_id: null      # null: inherit ROS_DOMAIN_ID from the environment
 ready_timeout_s: 30.0
 nodes:
   driver:
-    module: vel_gripper_driver
+    module: vel_gripper_driver   # python -m MODULE; also the ROS package
+    executable: driver           # the ros2 run / ros2 launch executable
     params_file: driver.yaml
     parameters:
       backend: sim
@@ -14,6 +15,7 @@ nodes:
       topics: [pressure, mode]
   sim:
     module: vel_gripper_sim
+    executable: sim
     parameters: {}
     ready:
       services: [reset]

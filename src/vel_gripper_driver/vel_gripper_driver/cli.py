@@ -161,7 +161,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "launch":
         try:
-            return launcher.run(launcher.config_from_args(args))
+            return launcher.run(launcher.config_from_args(args), mode=args.mode)
         except launcher.LaunchError as exc:
             print(f"launch: {exc}", file=sys.stderr)
             return EXIT_UNAVAILABLE

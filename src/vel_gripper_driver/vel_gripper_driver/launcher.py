@@ -26,7 +26,7 @@ import threading
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -48,7 +48,7 @@ def _default_config() -> Path:
 
 
 DEFAULT_CONFIG = _default_config()
-_NODE_KEYS = {"module", "params_file", "parameters", "ready", "enabled"}
+_NODE_KEYS = {"module", "executable", "params_file", "parameters", "ready", "enabled"}
 _READY_KEYS = {"services", "topics", "first_message"}
 _TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes"}
 
@@ -69,7 +69,8 @@ class Readiness:
 @dataclass(frozen=True)
 class NodeSpec:
     name: str
-    module: str
+    module: str  # run as ``python -m module``; also the ROS package name
+    executable: str  # the console script for ``ros2 run`` / ``ros2 launch``
     params_file: Path | None = None
     parameters: dict[str, Any] = field(default_factory=dict)
     ready: Readiness = Readiness()
@@ -168,7 +169,13 @@ def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeS
     )
     parameters = {**(spec.get("parameters") or {}), **extra}
     return NodeSpec(
-        name, str(spec["module"]), params_file, parameters, ready, bool(spec.get("enabled", True))
+        name,
+        str(spec["module"]),
+        str(spec.get("executable", name)),
+        params_file,
+        parameters,
+        ready,
+        bool(spec.get("enabled", True)),
     )
 
 
@@ -383,15 +390,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to use")
     parser.add_argument("--namespace", default=None, help="namespace, default from the config")
     parser.add_argument("--no-sim", action="store_true", help="start the driver only")
+    parser.add_argument(
+        "--mode", choices=["full", "tip"], default=None, help="mode to set once the driver is up"
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> LaunchConfig:
     config = LaunchConfig.load(args.config, args.set)
     nodes = tuple(
-        NodeSpec(s.name, s.module, s.params_file, s.parameters, s.ready, False)
-        if args.no_sim and s.name == "sim"
-        else s
-        for s in config.nodes
+        replace(s, enabled=False) if args.no_sim and s.name == "sim" else s for s in config.nodes
     )
     return LaunchConfig(
         args.namespace or config.namespace,
@@ -401,7 +408,19 @@ def config_from_args(args: argparse.Namespace) -> LaunchConfig:
     )
 
 
-def run(config: LaunchConfig, out: TextIO = sys.stdout) -> int:
+def _set_mode(namespace: str, mode: str) -> str | None:
+    """Ask the driver for ``mode``; None if done, else why not."""
+    from vel_gripper_driver.client import GripperClient, GripperUnavailableError  # noqa: PLC0415
+
+    try:
+        with GripperClient(namespace) as client:
+            reply = client.set_tip_mode(mode == "tip")
+    except GripperUnavailableError as exc:
+        return str(exc)
+    return None if reply.success else reply.message
+
+
+def run(config: LaunchConfig, out: TextIO = sys.stdout, mode: str | None = None) -> int:
     """Launch, wait until ready, supervise until a signal or a death; the exit code."""
     stop = threading.Event()
     received: list[int] = []
@@ -424,6 +443,10 @@ def run(config: LaunchConfig, out: TextIO = sys.stdout) -> int:
         if not stop.is_set():
             names = ", ".join(f"{n} (pid {p.pid})" for n, p in launch.processes.items())
             print(f"launch: ready in {config.namespace} on ROS domain {launch.domain_id}: {names}")
+            if mode is not None and (why := _set_mode(config.namespace, mode)):
+                print(f"launch: mode {mode} not set: {why}", file=sys.stderr)
+                launch.stop()
+                return 1
         while not stop.wait(_POLL_S):
             died = launch.dead()
             if died:
@@ -452,7 +475,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     add_arguments(parser)
     args = parser.parse_args(argv)
     try:
-        return run(config_from_args(args))
+        return run(config_from_args(args), mode=args.mode)
     except LaunchError as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2

@@ -1,0 +1,33 @@
+# vel_gripper on a full ROS 2 Jazzy install: colcon build, then ros2 launch.
+# Build from the repository root:  docker build -f docker/Dockerfile -t vel_gripper .
+FROM ros:jazzy-ros-base
+
+SHELL ["/bin/bash", "-o", "pipefail", "-c"]
+ENV DEBIAN_FRONTEND=noninteractive \
+    PYTHONUNBUFFERED=1
+
+# Runtime and test dependencies from Debian/ROS packages; pymunk is not packaged, so pip.
+# hadolint ignore=DL3008
+RUN apt-get update \
+    && apt-get install -y --no-install-recommends \
+        python3-pip python3-numpy python3-scipy python3-yaml python3-serial \
+        python3-matplotlib python3-pytest python3-hypothesis python3-colcon-common-extensions \
+        ros-jazzy-diagnostic-msgs ros-jazzy-visualization-msgs ros-jazzy-std-srvs \
+        ros-jazzy-rosgraph-msgs \
+    && rm -rf /var/lib/apt/lists/* \
+    && pip3 install --no-cache-dir --break-system-packages pymunk==7.4.0 pytest-timeout==2.4.0
+
+WORKDIR /ws
+COPY src/ src/
+RUN . /opt/ros/jazzy/setup.bash \
+    && colcon build --event-handlers console_direct- \
+    && rm -rf build log
+
+# Tests run from the image too (the compose `test` service).
+COPY tests/ tests/
+COPY pyproject.toml ./
+COPY docker/entrypoint.sh /entrypoint.sh
+
+ENV ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+ENTRYPOINT ["/entrypoint.sh"]
+CMD ["ros2", "launch", "vel_gripper_driver", "gripper.launch.py", "backend:=sim"]
