@@ -131,6 +131,7 @@ class Snapshot:
     watchdog_armed: bool
     stream_age_s: float | None
     last_rejection: str
+    forced_vent_s: float  # clock time of the last vent or fault that forced the setpoint to 0
     config: ControllerConfig
 
 
@@ -210,6 +211,7 @@ class Controller:
         self._stream_t: float | None = None
         self._track_since: float | None = None
         self._last_rejection = ""
+        self._forced_vent_s = -math.inf
 
     # -- read-only views -------------------------------------------------------------
     @property
@@ -248,6 +250,7 @@ class Controller:
             watchdog_armed=self._watchdog_armed(),
             stream_age_s=None if self._stream_t is None else now - self._stream_t,
             last_rejection=self._last_rejection,
+            forced_vent_s=self._forced_vent_s,
             config=self.config,
         )
 
@@ -290,6 +293,7 @@ class Controller:
         was = self._pressure_kpa
         self._setpoint_kpa = 0.0
         self._source = "vent"
+        self._forced_vent_s = self._clock()
         self._stream_t = None
         self._track_since = None
         try:
@@ -418,6 +422,7 @@ class Controller:
             self._finish_motion(Result(False, f"aborted by fault {code.value}: {cause}"))
         self._setpoint_kpa = 0.0
         self._source = "fault"
+        self._forced_vent_s = self._clock()
         self._stream_t = None
         self._track_since = None
         # If this fails the fault is already latched; the device's own watchdog vents.

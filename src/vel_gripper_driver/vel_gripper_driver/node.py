@@ -114,6 +114,7 @@ class DriverNode(Node):
         self._published_mode = ""
         self._diag_key: tuple[object, ...] = ()
         self._diag_t = -math.inf
+        self._pressure_param_s = -math.inf  # when pressure_kpa was last applied
         self._logged_faults: set[Fault] = set()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
@@ -303,6 +304,7 @@ class DriverNode(Node):
         for prm in params:
             value = prm.value
             if prm.name == "pressure_kpa":
+                self._pressure_param_s = time.monotonic()
                 worker.submit(lambda c, v=value: c.set_setpoint(v, "param"))
             elif prm.name in ("tip_free_folds", "setpoint_timeout_s"):
                 worker.submit(lambda c, n=prm.name, v=value: c.reconfigure(**{n: v}))
@@ -431,8 +433,9 @@ class DriverNode(Node):
         msg.header.frame_id = FRAME_ID
         self._pressure_pub.publish(msg)
         self._publish(snap)
-        # Keep the parameter honest after a vent or a fault forced the setpoint to 0.
-        if snap.setpoint_source in ("vent", "fault") and self._param("pressure_kpa") != 0.0:
+        # Keep the parameter honest when a vent or fault forced the setpoint to 0 after the
+        # parameter was last set (both times are time.monotonic, the controller's clock).
+        if snap.forced_vent_s > self._pressure_param_s and self._param("pressure_kpa") != 0.0:
             self.set_parameters([Parameter("pressure_kpa", value=0.0)])
 
     def _variance(self) -> float:
@@ -552,9 +555,14 @@ def main(args: list[str] | None = None) -> int:
     node: DriverNode | None = None
     code = 0
     try:
-        node = DriverNode()
-        executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
-        executor.add_node(node)
+        # Hold signals until node and executor exist, so a signal during start-up still vents.
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
+            node = DriverNode()
+            executor.add_node(node)
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
         executor.spin()
     except DriverStartupError as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))

@@ -1,0 +1,148 @@
+"""The driver and emulator as real processes: start-up, signals, exit codes, a serial chain."""
+
+import os
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from std_srvs.srv import SetBool
+
+pytestmark = pytest.mark.integration
+
+CONFIG = Path(__file__).parents[2] / "src/vel_gripper_driver/config/driver.yaml"
+READY_TIMEOUT_S = 20.0
+EXIT_TIMEOUT_S = 10.0
+FAST = ["-p", "sim.speed_mm_s:=600.0", "-p", "sim.homing_speed_mm_s:=600.0"]
+
+
+class Proc:
+    """A child process whose merged output is read on a thread."""
+
+    def __init__(self, *args: str) -> None:
+        self.popen = subprocess.Popen(
+            [sys.executable, *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str] = queue.Queue()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            self._queue.put(line)
+
+    def wait_line(self, text: str, timeout_s: float = READY_TIMEOUT_S) -> str:
+        deadline = time.monotonic() + timeout_s
+        while (remaining := deadline - time.monotonic()) > 0:
+            try:
+                line = self._queue.get(timeout=remaining)
+            except queue.Empty:
+                break
+            self.lines.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"no line with {text!r} within {timeout_s} s: {self.lines}")
+
+    def finish(self, sig: int | None = None) -> int:
+        if sig is not None:
+            self.popen.send_signal(sig)
+        try:
+            code = self.popen.wait(EXIT_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            raise
+        self._reader.join(EXIT_TIMEOUT_S)  # EOF after exit: the tail of the output is in
+        while not self._queue.empty():
+            self.lines.append(self._queue.get())
+        return code
+
+    @property
+    def output(self) -> str:
+        return "".join(self.lines)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_driver_runs_from_the_params_file_and_vents_on_signal(sig):
+    proc = Proc("-m", "vel_gripper_driver", "--ros-args", "--params-file", str(CONFIG), *FAST)
+    proc.wait_line("ready: backend sim")
+    assert proc.finish(sig) == 0, proc.output
+    assert "shutting down: shutdown: venting" in proc.output
+    assert "Traceback" not in proc.output
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["-p", "backend:=can"], "backend 'can' is not one of sim, serial"),
+        (["-p", "backend:=serial", "-p", "serial_port:=/nonexistent"], "cannot open serial port"),
+        (["-p", "max_pressure_kpa:=900.0"], "max_pressure_kpa out of range"),
+    ],
+)
+def test_startup_failure_exits_non_zero_without_traceback(args, message):
+    proc = Proc("-m", "vel_gripper_driver", "--ros-args", *args)
+    assert proc.finish() == 1
+    assert message in proc.output and "Traceback" not in proc.output
+
+
+def test_driver_process_over_serial_to_the_emulator_process(tmp_path):
+    link = str(tmp_path / "velg")
+    emu = Proc(
+        "-m",
+        "vel_gripper_driver.emulator",
+        "--link",
+        link,
+        "--speed-mm-s",
+        "600",
+        "--homing-speed-mm-s",
+        "600",
+    )
+    emu.wait_line("listening on")
+    driver = Proc(
+        "-m",
+        "vel_gripper_driver",
+        "--ros-args",
+        "-p",
+        "backend:=serial",
+        "-p",
+        f"serial_port:={link}",
+        "-r",
+        "__ns:=/proc_test",
+    )
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    client_node = rclpy.create_node("process_test_client", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(client_node)
+    spin = threading.Thread(target=executor.spin, daemon=True)
+    spin.start()
+    try:
+        driver.wait_line("ready: backend serial")
+        client = client_node.create_client(SetBool, "/proc_test/set_tip_mode")
+        assert client.wait_for_service(timeout_sec=READY_TIMEOUT_S)
+        done = threading.Event()
+        future = client.call_async(SetBool.Request(data=True))
+        future.add_done_callback(lambda _f: done.set())
+        assert done.wait(READY_TIMEOUT_S), "set_tip_mode timed out"
+        assert future.result().success, future.result().message
+        assert future.result().message == "now in tip mode (3 free folds)"
+    finally:
+        executor.shutdown()
+        spin.join(EXIT_TIMEOUT_S)
+        client_node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        code = driver.finish(signal.SIGTERM)
+        emu_code = emu.finish(signal.SIGTERM)
+    assert code == 0, driver.output
+    assert emu_code == 0 and "emulator stopped" in emu.output
