@@ -23,7 +23,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
@@ -54,6 +54,15 @@ class Reply:
     message: str
 
 
+@dataclass(frozen=True)
+class DiagnosticEntry:
+    """The latest status of one diagnostic name (level 0 OK, 1 WARN, 2 ERROR, 3 STALE)."""
+
+    level: int
+    message: str
+    values: dict[str, str]
+
+
 @dataclass
 class GripperState:
     """The latest of every stream the client follows (None until first received)."""
@@ -66,7 +75,7 @@ class GripperState:
     joint_efforts_nm: list[float] = field(default_factory=list)
     joint_stamp_s: float | None = None
     joint_state_count: int = 0
-    diagnostics: dict[str, tuple[int, str]] = field(default_factory=dict)
+    diagnostics: dict[str, DiagnosticEntry] = field(default_factory=dict)
 
     def finger_angle_rad(self, finger: str) -> float | None:
         """Sum of the fold angles of ``finger`` ("left" or "right"): its tip angle."""
@@ -88,7 +97,14 @@ class GripperState:
 
     def worst_diagnostic_level(self) -> int:
         """Highest level over the diagnostics seen (0 OK, 1 WARN, 2 ERROR, 3 STALE)."""
-        return max((level for level, _ in self.diagnostics.values()), default=0)
+        return max((d.level for d in self.diagnostics.values()), default=0)
+
+    def diagnostic_value(self, key: str) -> str | None:
+        """A key's value from whichever diagnostic status reports it (None if none does)."""
+        for entry in self.diagnostics.values():
+            if key in entry.values:
+                return entry.values[key]
+        return None
 
 
 def _parameter(name: str, value: bool | int | float | str) -> ParameterMsg:
@@ -187,7 +203,8 @@ class GripperClient:
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         def apply(s: GripperState) -> None:
             for status in msg.status:
-                s.diagnostics[status.name] = (_level(status), status.message)
+                values = {kv.key: kv.value for kv in status.values}
+                s.diagnostics[status.name] = DiagnosticEntry(_level(status), status.message, values)
 
         self._update(apply)
 
@@ -267,6 +284,25 @@ class GripperClient:
         resend = RESEND_AFTER_S if relative in _IDEMPOTENT_TRIGGERS else None
         resp = self.call(Trigger, relative, Trigger.Request(), timeout_s, resend)
         return Reply(resp.success, resp.message)
+
+    def set_parameters(
+        self,
+        node: str,
+        values: dict[str, bool | int | float | str],
+        timeout_s: float = SERVICE_TIMEOUT_S,
+    ) -> Reply:
+        """Set parameters of ``node`` together (SetParametersAtomically): all or none."""
+        req = SetParametersAtomically.Request(
+            parameters=[_parameter(k, v) for k, v in values.items()]
+        )
+        resp = self.call(
+            SetParametersAtomically,
+            f"{node}/set_parameters_atomically",
+            req,
+            timeout_s,
+            RESEND_AFTER_S,
+        )
+        return Reply(resp.result.successful, resp.result.reason)
 
     def set_parameter(
         self,

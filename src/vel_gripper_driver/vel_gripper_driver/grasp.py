@@ -70,7 +70,7 @@ def _deficits(state: GripperState, model: FingerModel, locked: int) -> tuple[flo
 
 
 def _fault(state: GripperState) -> str | None:
-    bad = [f"{n}: {m}" for n, (lvl, m) in state.diagnostics.items() if lvl >= _DIAG_ERROR]
+    bad = [f"{n}: {d.message}" for n, d in state.diagnostics.items() if d.level >= _DIAG_ERROR]
     return "; ".join(bad) if bad else None
 
 

@@ -1,0 +1,306 @@
+"""The two-mode demo (``make demo``): driver and sim as real processes, driven over ROS.
+
+1. power grasp of a cylinder in full mode (a ``pressure_kpa`` parameter set);
+2. pinch of the 22 g plate in tip mode;
+3. the closed-loop grasp of a wooden block: ramp until the fingers stall on it.
+
+Each grasp is then tested: the object's support is taken away and gravity
+acts; the object is "held" if it drops less than :data:`HELD_DROP_M`. The
+demo prints a results table and writes charts under ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+from geometry_msgs.msg import PoseStamped
+from rclpy.qos import qos_profile_sensor_data
+from visualization_msgs.msg import Marker, MarkerArray
+
+from vel_gripper_driver.client import GripperClient, GripperState
+from vel_gripper_driver.grasp import GraspSettings, grasp
+from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+
+#: An object that sinks less than this after its support is removed is held.
+HELD_DROP_M = 0.01
+#: Longest wait for the fingers to settle; how long a grasp must hold under gravity.
+SETTLE_TIMEOUT_S = 10.0
+HOLD_S = 2.0
+MODE_TIMEOUT_S = 10.0
+SAMPLE_PERIOD_S = 0.05
+#: Faster simulated hardware than the defaults, so the demo takes seconds, not minutes.
+DEMO_OVERRIDES = [
+    "driver.sim.speed_mm_s=200.0",
+    "driver.sim.homing_speed_mm_s=200.0",
+]
+
+
+@dataclass(frozen=True)
+class Step:
+    title: str
+    object_spec: str
+    opening_m: float  # gap between the finger faces
+    mode: str
+    pressure_kpa: float | None  # None: the closed-loop grasp chooses it
+
+
+STEPS = (
+    Step("power grasp, full mode", "spray_bottle_435g", 0.07, "full", 110.0),
+    Step("pinch, tip mode", "plate_22g", 0.03, "tip", 100.0),
+    Step("closed-loop grasp, full mode", "block_202g", 0.06, "full", None),
+)
+
+
+@dataclass
+class Row:
+    step: str
+    obj: str
+    mode: str
+    pressure_kpa: float
+    left_deg: float
+    right_deg: float
+    contact_mm: float | None
+    drop_mm: float | None
+    held: bool
+    note: str = ""
+
+
+class Recorder:
+    """Samples pressure and tip angles at :data:`SAMPLE_PERIOD_S` on its own thread, and
+    keeps the latest object pose and markers."""
+
+    def __init__(self, client: GripperClient) -> None:
+        self.client = client
+        self.t0 = time.monotonic()
+        self.samples: list[tuple[float, float, float, float]] = []
+        self.events: list[tuple[float, str]] = []
+        self.pose: tuple[float, float] | None = None
+        self.markers: list[Marker] = []
+        self._lock = threading.Lock()
+        ns = client.namespace
+        client.node.create_subscription(
+            PoseStamped, f"{ns}/object_pose", self._on_pose, qos_profile_sensor_data
+        )
+        client.node.create_subscription(
+            MarkerArray, f"{ns}/markers", self._on_markers, qos_profile_sensor_data
+        )
+
+    def _on_pose(self, msg: PoseStamped) -> None:
+        with self._lock:
+            self.pose = (msg.pose.position.x, msg.pose.position.y)
+
+    def _on_markers(self, msg: MarkerArray) -> None:
+        with self._lock:
+            self.markers = list(msg.markers)
+
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._sample, daemon=True)
+        self._thread.start()
+
+    def _sample(self) -> None:
+        while not self._stop.wait(SAMPLE_PERIOD_S):
+            state = self.client.snapshot()
+            left, right = state.finger_angle_rad("left"), state.finger_angle_rad("right")
+            if state.pressure_kpa is not None and left is not None and right is not None:
+                self.samples.append((time.monotonic() - self.t0, state.pressure_kpa, left, right))
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1.0)
+
+    def mark(self, label: str) -> None:
+        self.events.append((time.monotonic() - self.t0, label))
+
+
+def _settle(client: GripperClient, target_kpa: float) -> GripperState:
+    """Wait until the pressure is on target and every fold has stopped moving."""
+
+    def settled(s: GripperState) -> bool:
+        on_target = s.pressure_kpa is not None and abs(s.pressure_kpa - target_kpa) < 2.0
+        still = bool(s.joint_velocities_rad_s) and max(map(abs, s.joint_velocities_rad_s)) < 0.05
+        return on_target and still
+
+    return client.wait_for(settled, SETTLE_TIMEOUT_S, f"settling at {target_kpa:.0f} kPa")
+
+
+def _hold(client: GripperClient) -> GripperState:
+    """Observe the grasp under gravity for HOLD_S: the test itself is the elapsed time."""
+    time.sleep(HOLD_S)
+    return client.snapshot()
+
+
+def _contact_mm(state: GripperState) -> float | None:
+    values = [state.diagnostic_value(f"{f}_contact_length_m") for f in ("left", "right")]
+    if any(v is None for v in values):
+        return None
+    return 1e3 * sum(float(v) for v in values if v is not None)
+
+
+def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
+    c = client
+    rec.mark(step.title)
+    c.trigger("vent")
+    c.wait_for(lambda s: (s.pressure_kpa or 0.0) < 2.0, 10.0, "vented")
+    reply = c.set_parameters("sim", {"object": step.object_spec, "opening_m": step.opening_m})
+    if not reply.success:
+        raise RuntimeError(f"sim refused object {step.object_spec!r}: {reply.message}")
+    c.trigger("reset")
+    note = ""
+    if step.pressure_kpa is None:
+        result = grasp(c, GraspSettings(mode=step.mode))
+        note = result.reason
+        if not result.success:
+            return _row(step, c.snapshot(), None, False, f"grasp failed: {result.reason}")
+        _settle(c, result.hold_pressure_kpa or 0.0)
+    else:
+        reply = c.set_tip_mode(step.mode == "tip", timeout_s=MODE_TIMEOUT_S)
+        if not reply.success:
+            raise RuntimeError(f"mode {step.mode} refused: {reply.message}")
+        c.wait_for(lambda s: s.mode == step.mode, MODE_TIMEOUT_S, f"mode {step.mode}")
+        reply = c.set_pressure_kpa(step.pressure_kpa)
+        if not reply.success:
+            raise RuntimeError(f"pressure refused: {reply.message}")
+        _settle(c, step.pressure_kpa)
+    before = rec.pose
+    rec.mark("support removed")
+    c.trigger("release_object")
+    state = _hold(c)
+    after = rec.pose
+    drop = None if before is None or after is None else before[1] - after[1]
+    held = drop is not None and drop < HELD_DROP_M
+    return _row(step, state, drop, held, note)
+
+
+def _row(step: Step, state: GripperState, drop: float | None, held: bool, note: str) -> Row:
+    return Row(
+        step.title,
+        step.object_spec,
+        step.mode,
+        state.pressure_kpa or 0.0,
+        math.degrees(state.finger_angle_rad("left") or 0.0),
+        math.degrees(state.finger_angle_rad("right") or 0.0),
+        _contact_mm(state),
+        None if drop is None else drop * 1e3,
+        held,
+        note,
+    )
+
+
+def table(rows: list[Row]) -> str:
+    head = (
+        f"{'step':<30} {'object':<18} {'mode':<5} {'P [kPa]':>7} {'tip L/R [deg]':>14} "
+        f"{'contact [mm]':>12} {'drop [mm]':>9}  result"
+    )
+    lines = [head, "-" * len(head)]
+    for r in rows:
+        contact = "-" if r.contact_mm is None else f"{r.contact_mm:.1f}"
+        drop = "-" if r.drop_mm is None else f"{r.drop_mm:.1f}"
+        lines.append(
+            f"{r.step:<30} {r.obj:<18} {r.mode:<5} {r.pressure_kpa:7.1f} "
+            f"{r.left_deg:6.1f}/{r.right_deg:<7.1f} {contact:>12} {drop:>9}  "
+            f"{'HELD' if r.held else 'DROPPED'}"
+        )
+    return "\n".join(lines)
+
+
+def chart_time_series(rec: Recorder, path: Path) -> None:
+    fig, (ax_p, ax_a) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    if rec.samples:
+        t, p, left, right = zip(*rec.samples, strict=True)
+        ax_p.plot(t, p, color="C3")
+        ax_a.plot(t, [math.degrees(x) for x in left], label="left finger")
+        ax_a.plot(t, [math.degrees(x) for x in right], "--", label="right finger")
+    for t_event, label in rec.events:
+        for ax in (ax_p, ax_a):
+            ax.axvline(t_event, color="0.7", lw=0.8)
+        ax_p.text(t_event, ax_p.get_ylim()[1], f" {label}", fontsize=7, va="top", rotation=90)
+    ax_p.set(ylabel="measured pressure [kPa]", title="vel_gripper demo (sim backend, measured)")
+    ax_a.set(xlabel="time [s]", ylabel="tip angle [deg]")
+    ax_a.legend(fontsize=8)
+    for ax in (ax_p, ax_a):
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def chart_pose(markers: list[Marker], title: str, path: Path) -> None:
+    """Draw the sim's markers (finger segments and object) in the plane, mm."""
+    from matplotlib.patches import Circle, Polygon  # noqa: PLC0415
+
+    fig, ax = plt.subplots(figsize=(5, 5))
+    for m in markers:
+        x, y = m.pose.position.x * 1e3, m.pose.position.y * 1e3
+        yaw = 2.0 * math.atan2(m.pose.orientation.z, m.pose.orientation.w)
+        if m.type == Marker.CUBE:
+            hx, hy = m.scale.x * 500.0, m.scale.y * 500.0
+            c, s = math.cos(yaw), math.sin(yaw)
+            corners = [
+                (x + c * u - s * v, y + s * u + c * v)
+                for u, v in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
+            ]
+            color = "tab:blue" if m.ns.endswith("finger") else "tab:brown"
+            ax.add_patch(Polygon(corners, closed=True, fc=color, alpha=0.6, ec="k", lw=0.3))
+        elif m.type == Marker.CYLINDER:
+            ax.add_patch(Circle((x, y), m.scale.x * 500.0, fc="tab:brown", alpha=0.6, ec="k"))
+        elif m.type == Marker.LINE_STRIP:
+            ax.plot([p.x * 1e3 for p in m.points], [p.y * 1e3 for p in m.points], color="tab:brown")
+    ax.set(title=title, xlabel="x [mm]", ylabel="y [mm]", aspect="equal")
+    ax.autoscale_view()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, default=Path("out"))
+    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    config = LaunchConfig.load(args.config, DEMO_OVERRIDES)
+    print(f"[1/{len(STEPS) + 2}] launching driver and sim ...", flush=True)
+    t0 = time.monotonic()
+    log = (args.out / "demo_nodes.log").open("w")
+    with Launch(config, out=log) as launch, GripperClient(config.namespace) as client:
+        print(f"      ready in {time.monotonic() - t0:.1f} s (node output: {log.name})", flush=True)
+        rec = Recorder(client)
+        rows = []
+        for i, step in enumerate(STEPS, start=2):
+            print(f"[{i}/{len(STEPS) + 2}] {step.title}: {step.object_spec} ...", flush=True)
+            rows.append(run_step(client, rec, step))
+            chart_pose(
+                rec.markers,
+                f"{step.title}: {step.object_spec}",
+                args.out / f"demo_pose_{i - 1}.png",
+            )
+            r = rows[-1]
+            print(
+                f"      {'held' if r.held else 'DROPPED'} at {r.pressure_kpa:.1f} kPa"
+                + (f" ({r.note})" if r.note else ""),
+                flush=True,
+            )
+        client.trigger("vent")
+        rec.stop()
+        died = launch.dead()
+    log.close()
+    print(f"[{len(STEPS) + 2}/{len(STEPS) + 2}] results\n")
+    print(table(rows))
+    chart_time_series(rec, args.out / "demo_timeline.png")
+    print(f"\ncharts: {args.out}/demo_timeline.png, {args.out}/demo_pose_*.png")
+    if died:
+        print(f"nodes died during the demo: {died}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
