@@ -10,14 +10,14 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
-from vel_gripper_driver.node import DriverNode
+from vel_gripper_driver.node import DriverExecutor, DriverNode
 
 WAIT_S = 10.0
 NS = "/vel_gripper"
@@ -55,9 +55,8 @@ class Harness:
             rclpy.try_shutdown(context=self.context)
             raise
         self.client = rclpy.create_node("driver_test_client", context=self.context)
-        # The driver runs on a multi-threaded executor as in main(); the client gets its own
-        # single-threaded one (sharing an rclpy MultiThreadedExecutor halves its throughput).
-        self.executor = MultiThreadedExecutor(num_threads=4, context=self.context)
+        # The driver runs on its own executor as in main(); the client gets a separate one.
+        self.executor = DriverExecutor(self.node.service_group, context=self.context)
         self.executor.add_node(self.node)
         self.client_executor = SingleThreadedExecutor(context=self.context)
         self.client_executor.add_node(self.client)

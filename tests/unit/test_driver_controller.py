@@ -88,6 +88,8 @@ def test_mode_switch_while_pressurised_is_refused_and_state_unchanged():
     assert "vent" in result.message
     assert ctrl.mode is Mode.FULL and ctrl.activity is Activity.IDLE
     assert ctrl.setpoint_kpa == 60.0
+    same = ctrl.request_mode(False)  # no motion needed: answered even under pressure
+    assert same is not None and same.ok and "already in full mode" in same.message
     ctrl.vent()
     run(ctrl, clock, 0.5)
     assert run_motion(ctrl, clock, ctrl.request_mode(True)).ok

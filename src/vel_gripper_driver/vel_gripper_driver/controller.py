@@ -181,6 +181,19 @@ def check_config(state: Snapshot, **changes: object) -> str | None:
     return None
 
 
+def already_in_mode(tip: bool, state: Snapshot) -> Result | None:
+    """The answer to a mode request that needs no motion in ``state``, else None.
+
+    Idle, no latched faults and already in the requested mode: nothing moves, so the request
+    succeeds whatever the pressure. The node answers such requests from a snapshot.
+    """
+    target = Mode.TIP if tip else Mode.FULL
+    if state.faults or state.activity is not Activity.IDLE or target is not state.mode:
+        return None
+    folds = state.config.tip_free_folds if target is Mode.TIP else state.config.n_folds
+    return Result(True, f"already in {target.value} mode ({folds} free folds)")
+
+
 class Controller:
     """The gripper's logic over one regulator and one tendon lock."""
 
@@ -312,11 +325,12 @@ class Controller:
         the outcome then comes from :meth:`take_motion_result`.
         """
         target = Mode.TIP if tip else Mode.FULL
+        same = already_in_mode(tip, self.snapshot())
+        if same:
+            return same
         refusal = self._motion_refusal(f"switch to {target.value} mode")
         if refusal:
             return refusal
-        if target is self._mode:
-            return Result(True, self._mode_text("already in"))
         self._activity = Activity.SWITCHING
         self._target_mode = target
         if target is Mode.TIP:

@@ -5,9 +5,9 @@ ROS API (DESIGN.md): services ``set_tip_mode`` (SetBool), ``vent``, ``home_tendo
 parameters; ``pressure_setpoint`` (Float64, kPa) in; ``pressure`` (FluidPressure, Pa),
 ``mode`` (String, transient local) and ``/diagnostics`` out.
 
-All backend I/O runs on the worker thread. Service callbacks (a reentrant group on a
-multi-threaded executor) wait for the worker with a timeout; parameter and topic callbacks
-never wait.
+All backend I/O runs on the worker thread. Service callbacks (a reentrant group that
+:class:`DriverExecutor` runs on pool threads) wait for the worker with a timeout; parameter,
+timer and topic callbacks run inline and never wait.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import signal
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import fields
 from typing import Any
 
@@ -28,9 +29,15 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import CallbackGroup, ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ConditionReachedException,
+    Executor,
+    ExternalShutdownException,
+    ShutdownException,
+    TimeoutException,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import (
@@ -53,6 +60,7 @@ from vel_gripper_driver.controller import (
     FaultCode,
     Result,
     Snapshot,
+    already_in_mode,
     check_config,
     check_setpoint,
 )
@@ -79,6 +87,51 @@ SIM_FIELDS = [
 ]
 SERIAL_OPTIONS = ("baudrate", "reply_timeout_s", "retries", "reconnect_interval_s")
 SERIAL_FIELDS = [f for f in fields(SerialConfig) if f.name in SERIAL_OPTIONS]
+
+
+class DriverExecutor(Executor):
+    """Runs callbacks inline, like SingleThreadedExecutor, except those of ``offload``.
+
+    Callbacks in the ``offload`` group (the services that wait for the hardware worker) go to a
+    small thread pool, so a mode switch never stalls the pressure topic or parameter sets. This
+    keeps the fast paths at single-threaded latency: a stock MultiThreadedExecutor hands every
+    callback to a pool thread, which measured about 2x slower for SetParameters here.
+    """
+
+    def __init__(
+        self, offload: CallbackGroup, threads: int = EXECUTOR_THREADS, **kwargs: Any
+    ) -> None:
+        super().__init__(**kwargs)
+        self._offload = offload
+        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="driver_service")
+        self._offloaded: list[Any] = []
+
+    def _spin_once_impl(
+        self, timeout_sec: float | None = None, wait_condition: Any = lambda: False
+    ) -> None:
+        try:
+            handler, entity, _node = self.wait_for_ready_callbacks(
+                timeout_sec, None, wait_condition
+            )
+        except (ShutdownException, TimeoutException, ConditionReachedException):
+            return
+        if getattr(entity, "callback_group", None) is self._offload:
+            self._pool.submit(handler)
+            self._offloaded.append(handler)
+        else:
+            handler()
+            handler.result()  # raise any exception from the callback
+        for task in [t for t in self._offloaded if t.done()]:
+            self._offloaded.remove(task)
+            task.result()
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        self._spin_once_impl(timeout_sec)
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        done = super().shutdown(timeout_sec)
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        return done
 
 
 class DriverStartupError(RuntimeError):
@@ -128,7 +181,7 @@ class DriverNode(Node):
             self.shutdown_hardware()
             raise
 
-        services = ReentrantCallbackGroup()
+        services = self.service_group = ReentrantCallbackGroup()
         self.create_service(SetBool, "set_tip_mode", self._on_set_tip_mode, callback_group=services)
         self.create_service(Trigger, "vent", self._on_vent, callback_group=services)
         self.create_service(Trigger, "home_tendon", self._on_home, callback_group=services)
@@ -389,7 +442,11 @@ class DriverNode(Node):
 
     def _on_set_tip_mode(self, req: SetBool.Request, resp: SetBool.Response) -> SetBool.Response:
         tip = bool(req.data)
-        result = self._run(lambda c: c.request_mode(tip), self._motion_timeout())
+        worker = self._worker
+        # No motion needed: answer from the snapshot, without a round trip to the worker.
+        result = (already_in_mode(tip, worker.snapshot) if worker else None) or self._run(
+            lambda c: c.request_mode(tip), self._motion_timeout()
+        )
         resp.success, resp.message = result.ok, result.message
         return resp
 
@@ -558,8 +615,8 @@ def main(args: list[str] | None = None) -> int:
         # Hold signals until node and executor exist, so a signal during start-up still vents.
         signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:
-            executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
             node = DriverNode()
+            executor = DriverExecutor(node.service_group)
             executor.add_node(node)
         finally:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
