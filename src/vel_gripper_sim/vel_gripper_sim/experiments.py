@@ -47,8 +47,8 @@ FREE_OPENING_M = 0.25
 RAMP_STEP_PA = 10e3
 RAMP_STEP_S = 0.05
 SETTLE_TIMEOUT_S = 3.0
-#: After release the object is held if, HOLD_S later, it has come to rest
-#: (slower than HELD_SPEED_M_S) and the fingers still press on it.
+#: After release the object is held if, over the second half of HOLD_S, it
+#: moved slower than HELD_SPEED_M_S on average and the fingers still press on it.
 HOLD_S = 1.0
 HELD_SPEED_M_S = 0.005
 #: Pinch grasps: how far the free-bending fingertips would pass into the object (m).
@@ -65,6 +65,8 @@ PULL_TIP_INSET_M = 0.005
 PULL_DIAMETERS_M = (0.03, 0.04, 0.05, 0.06)
 PULL_PRESSURES_PA = (40e3, 70e3, 100e3, 130e3)
 CONFORMITY_PRESSURE_PA = 100e3
+#: Conformity: the straight fingers start this far clear of the sample (m).
+CONFORMITY_CLEARANCE_M = 0.0005
 
 
 def default_model() -> Any:
@@ -160,7 +162,7 @@ class GraspPlan:
 #: The paper's objects and the grasps the sim holds them with (documented
 #: in the README; sizes are placeholders, masses the paper's).
 GRASP_PLANS = (
-    GraspPlan("plate_22g", "tip", 60e3, "pinch"),
+    GraspPlan("plate_22g", "tip", 100e3, "pinch"),
     GraspPlan("knife_78g", "full", 100e3, "pinch", depth_m=0.11),
     GraspPlan("block_202g", "full", 100e3, "power", 0.06),
     GraspPlan("block_207g", "full", 100e3, "power", 0.055),
@@ -206,14 +208,18 @@ def grasp(
     close_on(world, plan.pressure_pa)
     before = world.state()
     world.release_object()
-    world.step(HOLD_S)
+    world.step(HOLD_S / 2.0)
+    mid = world.state(with_contacts=False).object_pose
+    world.step(HOLD_S / 2.0)
     after = world.state()
-    assert before.object_pose is not None and after.object_pose is not None
-    assert after.object_velocity is not None
+    assert before.object_pose is not None and after.object_pose is not None and mid is not None
     drop = math.hypot(
         after.object_pose[0] - before.object_pose[0], after.object_pose[1] - before.object_pose[1]
     )
-    speed = math.hypot(after.object_velocity[0], after.object_velocity[1])
+    # Mean speed over the second half: contact chatter does not count as sliding.
+    speed = math.hypot(after.object_pose[0] - mid[0], after.object_pose[1] - mid[1]) / (
+        HOLD_S / 2.0
+    )
     touching = all(f.normal_force_n > 0.0 for f in after.fingers)
     held = speed < HELD_SPEED_M_S and touching
     return {
@@ -293,7 +299,7 @@ def conformity_objects() -> dict[str, ObjectSpec]:
 def conformity(
     model: Any,
     pressure_pa: float = CONFORMITY_PRESSURE_PA,
-    depths_frac: Sequence[float] = (0.3, 0.45, 0.6, 0.75),
+    depths_frac: Sequence[float] = (0.3, 0.45, 0.6, 0.75, 0.9),
     law: FoldLaw | None = None,
 ) -> dict[str, Any]:
     """Contact length on fixed samples, full vs tip, at the best of a few depths.
@@ -313,7 +319,9 @@ def conformity(
                 placed = ObjectSpec(**{**spec.__dict__, "depth_m": depth})
                 world = GripperWorld(
                     model,
-                    SceneConfig(opening_m=width + 0.004, gravity_m_s2=0.0, obj=placed),
+                    SceneConfig(
+                        opening_m=width + 2.0 * CONFORMITY_CLEARANCE_M, gravity_m_s2=0.0, obj=placed
+                    ),
                     law,
                 )
                 world.set_mode(mode)

@@ -42,7 +42,7 @@ MAX_SEGMENTS_PER_FOLD = 4
 #: Allowed gap between a straight segment and a curved object (m).
 GAP_TOL_M = 0.5e-3
 #: Fraction of the stability bound used as the time step.
-DT_SAFETY = 0.8
+DT_SAFETY = 0.6
 #: omega_1 * dt at most this, so the first bending mode is well resolved.
 DT_ACCURACY = 0.1
 #: Largest time step (s): contacts and the 1 kHz state stream need at least this.

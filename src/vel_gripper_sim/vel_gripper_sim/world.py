@@ -51,7 +51,7 @@ from vel_gripper_sim.resolution import (
 MODES = ("full", "tip")
 INSTABILITY_POLICIES = ("substep", "raise")
 #: Health check and secant refresh interval (s of sim time).
-CHECK_INTERVAL_S = 0.01
+CHECK_INTERVAL_S = 0.02
 #: Refresh a joint's secant stiffness once its fold angle moved this far (rad).
 RELIN_TOL_RAD = 0.01
 #: A pivot whose anchors drift apart by more than this has come apart (m).
@@ -198,6 +198,7 @@ class _Finger:
         space.add(self.mount, mount_shape)
 
         masses, moments = segment_inertia(dims, self.layout.segment_lengths_m, inertia_scale)
+        self._masses, self._moments = masses, moments
         self.bodies: list[pymunk.Body] = []
         self.shapes: list[pymunk.Shape] = []
         self.pivots: list[pymunk.PivotJoint] = []
@@ -268,8 +269,12 @@ class _Finger:
         x, y, a = state[-1, :3]
         return float(x + ln * math.cos(a)), float(y + ln * math.sin(a))
 
-    def kinetic_energy_j(self) -> float:
-        return float(sum(b.kinetic_energy for b in self.bodies))
+    def kinetic_energy_j(self, state: np.ndarray) -> float:
+        """Kinetic energy (J) of the segments from a state read (COG velocities)."""
+        return float(
+            0.5 * np.sum(self._masses * (state[:, 3] ** 2 + state[:, 4] ** 2))
+            + 0.5 * np.sum(self._moments * state[:, 5] ** 2)
+        )
 
 
 class GripperWorld:
@@ -536,7 +541,10 @@ class GripperWorld:
             sep = finger.joint_separation_m(state[name])
             if sep > JOINT_SEPARATION_TOL_M:
                 return f"{name} finger joint separated by {sep * 1e3:.2f} mm"
-        energy = sum(f.kinetic_energy_j() for f in self.fingers)
+        energy = sum(
+            f.kinetic_energy_j(state[name])
+            for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)
+        )
         if energy > self._energy_bound_j:
             return (
                 f"finger kinetic energy {energy:.3g} J exceeds the physical bound "
@@ -579,7 +587,8 @@ class GripperWorld:
         With ``all_joints`` False only joints whose fold angle moved more than
         :data:`RELIN_TOL_RAD` since their last refresh are touched.
         """
-        state = state or self._read_all()
+        # Between chunks the last healthy snapshot is the current state.
+        state = state or self._snapshot
         k = self._k
         p = self._pressure_pa
         rest = self.law.equilibrium_angle(p) / k

@@ -1,0 +1,476 @@
+"""Speed against accuracy of the planar pymunk gripper (issue 4), with a MuJoCo peer.
+
+Run with ``.venv/bin/python benchmarks/sim.py``. Writes
+``benchmarks/results/sim.json`` (every figure below) and ``sim.png`` (wall time
+per simulated second against error).
+
+All in one run, on this machine:
+
+1. **Free bending** (gravity off, two fingers, no object): a pressure protocol
+   0 -> 130 -> 50 kPa, error of the settled bending angle against
+   ``FingerModel.angle``, across segments per fold, time step (fractions of the
+   predicted stability bound), solver iterations and inertia scale.
+2. **Baselines**: the bare pymunk loop on the same space (``Space.step`` only)
+   shows what the world's health checks and spring refreshes cost; real time
+   is 1 s per simulated second.
+3. **The default gripper scene** (the node's defaults: 60 mm opening, gravity
+   on, automatic resolution) under a closing ramp, and the same with
+   ``inertia_scale`` 16, against the goal: >= 100x real time with free-bending
+   error <= 1 %.
+4. **A contact scene** (the 435 g bottle held under gravity) at a few
+   resolutions against a finely resolved reference (4 segments per fold, a
+   quarter of the automatic step, 40 iterations): error in the object's
+   resting height and in the finger normal force.
+5. **The peer engine**: the same two planar chains (same segment masses and
+   inertias, the same secant fold springs refreshed every 10 ms, Rayleigh joint
+   damping, contacts off) in MuJoCo, stepped in C with ``mj_step(nstep)``;
+   speed and error side by side and their ratio.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import mujoco
+import numpy as np
+import pymunk
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.experiments import GRASP_PLANS, close_on
+from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.objects import PRESETS
+from vel_gripper_sim.resolution import (
+    Resolution,
+    chain_layout,
+    chain_modes,
+    choose_resolution,
+    joint_stiffness_scale,
+    segment_inertia,
+    stable_dt_s,
+)
+from vel_gripper_sim.world import (
+    CHECK_INTERVAL_S,
+    GripperWorld,
+    SceneConfig,
+    SimulationUnstableError,
+)
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+RESULTS = Path(__file__).resolve().parent / "results"
+GOAL_SPEEDUP = 100.0
+GOAL_ERROR_PCT = 1.0
+#: (pressure Pa, hold s) of the free-bending protocol, reached through a
+#: first-order lag like the driver's regulator (REGULATOR_TAU_S, updated every
+#: INPUT_PERIOD_S).
+PROTOCOL = ((130e3, 1.0), (50e3, 1.0))
+REGULATOR_TAU_S = 0.15
+INPUT_PERIOD_S = 0.01
+FINAL_HOLD_S = 0.3
+#: Timings that the summary quotes are the best of this many runs (the box is shared).
+REPEATS = 3
+SEGMENTS = (1, 2, 3)
+DT_FRACTIONS = (0.25, 0.5, 0.8, 1.2)
+ITERATIONS = (3, 5, 10, 20)
+INERTIA_SCALES = (1.0, 4.0, 16.0, 32.0)
+DEFAULT_SCENE_SIM_S = 5.0
+CONTACT_HOLD_S = 1.0
+ERROR_FLOOR_PCT = 1e-4
+DAMPING_RATIO = SceneConfig().damping_ratio
+
+
+def stable_bound_s(law: FoldLaw, k: int, inertia_scale: float) -> float:
+    dims = finger_dims(law.model)
+    layout = chain_layout(dims, k)
+    omega = chain_modes(
+        dims, layout, np.full(len(layout.joint_s_m), joint_stiffness_scale(law, k)), inertia_scale
+    )
+    return stable_dt_s(omega, DAMPING_RATIO)
+
+
+def free_bending_run(
+    model: Any, law: FoldLaw, res: Resolution, inertia_scale: float
+) -> dict[str, Any]:
+    cfg = SceneConfig(
+        opening_m=0.25,
+        gravity_m_s2=0.0,
+        resolution=res,
+        inertia_scale=inertia_scale,
+        on_instability="raise",
+    )
+    world = GripperWorld(model, cfg, law)
+    errors = []
+    sim_s = 0.0
+    pressure = 0.0
+    gain = 1.0 - math.exp(-INPUT_PERIOD_S / REGULATOR_TAU_S)
+    start = time.perf_counter()
+    try:
+        for p, hold in PROTOCOL:
+            for _ in range(round(hold / INPUT_PERIOD_S)):
+                pressure += gain * (p - pressure)
+                world.set_pressure(pressure)
+                world.step(INPUT_PERIOD_S)
+            world.set_pressure(p)  # the regulator's last 0.1 %
+            world.step(FINAL_HOLD_S)
+            sim_s += hold + FINAL_HOLD_S
+            theta = world.state(with_contacts=False).fingers[0].bend_angle_rad
+            ref = float(model.angle(p))
+            errors.append(100.0 * abs(theta - ref) / ref)
+    except SimulationUnstableError as exc:
+        return {"stable": False, "reason": str(exc)[:120]}
+    wall = time.perf_counter() - start
+    return {"stable": True, "wall_per_sim_s": wall / sim_s, "error_pct": max(errors)}
+
+
+def bare_pymunk_per_sim_s(model: Any, law: FoldLaw, res: Resolution) -> float:
+    """Space.step alone on the world's own space: the floor the world's loop adds to."""
+    world = GripperWorld(model, SceneConfig(opening_m=0.25, gravity_m_s2=0.0, resolution=res), law)
+    world.set_pressure(130e3)
+    n = round(1.0 / res.dt_s)
+    space: pymunk.Space = world.space
+    start = time.perf_counter()
+    for _ in range(n):
+        space.step(res.dt_s)
+    return time.perf_counter() - start
+
+
+def best_of(func: Any, key: str) -> dict[str, Any]:
+    """The run with the smallest ``key`` of REPEATS runs of ``func()``."""
+    runs = [func() for _ in range(REPEATS)]
+    return min(runs, key=lambda r: r.get(key, math.inf))
+
+
+def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, Any]:
+    """The node's default scene under a closing ramp, then the free-bending error."""
+    walls = []
+    for _ in range(REPEATS):
+        world = GripperWorld(model, SceneConfig(inertia_scale=inertia_scale), law)
+        steps = 20
+        start = time.perf_counter()
+        for i in range(steps):
+            world.set_pressure(100e3 * min(1.0, (i + 1) / 10))
+            world.step(DEFAULT_SCENE_SIM_S / steps)
+        walls.append(time.perf_counter() - start)
+    wall = min(walls)
+    free = free_bending_run(model, law, world.resolution, inertia_scale)
+    return {
+        "inertia_scale": inertia_scale,
+        "resolution": vars(world.resolution),
+        "wall_per_sim_s": wall / DEFAULT_SCENE_SIM_S,
+        "speedup_vs_real_time": DEFAULT_SCENE_SIM_S / wall,
+        "free_bending_error_pct": free["error_pct"],
+        "meets_goal": DEFAULT_SCENE_SIM_S / wall >= GOAL_SPEEDUP
+        and free["error_pct"] <= GOAL_ERROR_PCT,
+    }
+
+
+def contact_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, Any]:
+    plan = next(p for p in GRASP_PLANS if p.obj == "spray_bottle_435g")
+    cfg = SceneConfig(opening_m=plan.opening_m or 0.066, obj=PRESETS[plan.obj], resolution=res)
+    world = GripperWorld(model, cfg, law)
+    world.set_mode(plan.mode)
+    start = time.perf_counter()
+    t0 = world.time_s
+    close_on(world, plan.pressure_pa)
+    world.release_object()
+    world.step(CONTACT_HOLD_S)
+    wall = time.perf_counter() - start
+    st = world.state()
+    assert st.object_pose is not None
+    return {
+        "resolution": vars(world.resolution),
+        "wall_per_sim_s": wall / (world.time_s - t0),
+        "object_y_m": st.object_pose[1],
+        "normal_force_n": float(np.mean([f.normal_force_n for f in st.fingers])),
+    }
+
+
+# -- MuJoCo peer ---------------------------------------------------------------------
+def mujoco_chains_xml(model: Any, k: int, dt: float) -> str:
+    dims = finger_dims(model)
+    layout = chain_layout(dims, k)
+    mass, moment = segment_inertia(dims, layout.segment_lengths_m)
+    chains = []
+    for f, x0 in enumerate((-0.1, 0.1)):
+        xml = ""
+        for i in reversed(range(len(layout.joint_s_m))):
+            ln = float(layout.segment_lengths_m[i])
+            pos = float(layout.joint_s_m[0]) if i == 0 else float(layout.segment_lengths_m[i - 1])
+            xml = (
+                f'<body pos="{pos} 0 0"><joint name="f{f}j{i}" type="hinge" axis="0 0 1"/>'
+                f'<inertial pos="{ln / 2} {-dims.height_m / 2} 0" mass="{mass[i]}" '
+                f'diaginertia="{moment[i]} {moment[i]} {moment[i]}"/>{xml}</body>'
+            )
+        chains.append(f'<body pos="{x0} 0 0">{xml}</body>')
+    return (
+        '<mujoco><compiler angle="radian"/>'
+        f'<option timestep="{dt}" gravity="0 0 0" integrator="implicitfast">'
+        '<flag contact="disable"/></option>'
+        f"<worldbody>{''.join(chains)}</worldbody></mujoco>"
+    )
+
+
+def mujoco_run(model: Any, law: FoldLaw, k: int, dt: float) -> dict[str, Any]:
+    """The free-bending protocol in MuJoCo with the world's secant spring scheme."""
+    mj = mujoco.MjModel.from_xml_string(mujoco_chains_xml(model, k, dt))
+    data = mujoco.MjData(mj)
+    dims = finger_dims(model)
+    layout = chain_layout(dims, k)
+    k_min = k * float(law.stiffness(0.0))
+    omega_1 = chain_modes(dims, layout, np.full(len(layout.joint_s_m), k_min))[0]
+    beta = 2.0 * DAMPING_RATIO / float(omega_1)
+    per_refresh = max(1, round(CHECK_INTERVAL_S / dt))
+    errors = []
+    sim_s = 0.0
+    start = time.perf_counter()
+    pressure = 0.0
+    gain = 1.0 - math.exp(-per_refresh * dt / REGULATOR_TAU_S)
+    for p, hold in PROTOCOL:
+        for _ in range(round(hold / (per_refresh * dt))):
+            pressure += gain * (p - pressure)
+            mj.qpos_spring[:] = law.equilibrium_angle(pressure) / k
+            stiff = k * law.secant_stiffness(pressure, k * data.qpos)
+            mj.jnt_stiffness[:] = stiff
+            mj.dof_damping[:] = beta * stiff
+            mujoco.mj_step(mj, data, nstep=per_refresh)
+            if not np.all(np.isfinite(data.qpos)) or np.max(np.abs(data.qvel)) > 1e4:
+                return {"stable": False}
+        mj.qpos_spring[:] = law.equilibrium_angle(p) / k
+        for _ in range(round(FINAL_HOLD_S / (per_refresh * dt))):
+            stiff = k * law.secant_stiffness(p, k * data.qpos)
+            mj.jnt_stiffness[:] = stiff
+            mj.dof_damping[:] = beta * stiff
+            mujoco.mj_step(mj, data, nstep=per_refresh)
+        sim_s += hold + FINAL_HOLD_S
+        n = len(layout.joint_s_m)
+        theta = float(np.sum(data.qpos[:n]))
+        ref = float(model.angle(p))
+        errors.append(100.0 * abs(theta - ref) / ref)
+    wall = time.perf_counter() - start
+    return {"stable": True, "wall_per_sim_s": wall / sim_s, "error_pct": max(errors)}
+
+
+def main() -> int:
+    model = FingerModel()
+    law = FoldLaw(model)
+    dims = finger_dims(model)
+    out: dict[str, Any] = {
+        "machine": {"python": sys.version.split()[0], "platform": platform.platform()},
+        "versions": {"pymunk": pymunk.version, "mujoco": mujoco.__version__},
+        "goal": {"speedup": GOAL_SPEEDUP, "free_bending_error_pct": GOAL_ERROR_PCT},
+    }
+
+    sweep = []
+    for k in SEGMENTS:
+        for scale in INERTIA_SCALES:
+            bound = stable_bound_s(law, k, scale)
+            for frac in DT_FRACTIONS:
+                for it in ITERATIONS:
+                    res = Resolution(k, min(frac * bound, 0.01), it)
+                    row = {
+                        "segments_per_fold": k,
+                        "inertia_scale": scale,
+                        "dt_s": res.dt_s,
+                        "dt_fraction_of_bound": frac,
+                        "iterations": it,
+                    }
+                    row.update(free_bending_run(model, law, res, scale))
+                    sweep.append(row)
+    out["free_bending_sweep"] = sweep
+
+    auto = choose_resolution(law, dims, None)
+    bare = min(bare_pymunk_per_sim_s(model, law, auto) for _ in range(REPEATS))
+    world_run = best_of(lambda: free_bending_run(model, law, auto, 1.0), "wall_per_sim_s")
+    out["baselines"] = {
+        "real_time_wall_per_sim_s": 1.0,
+        "bare_pymunk_wall_per_sim_s": bare,
+        "world_wall_per_sim_s": world_run["wall_per_sim_s"],
+        "world_overhead_ratio": world_run["wall_per_sim_s"] / bare,
+        "resolution": vars(auto),
+    }
+    out["default_scene"] = [default_scene(model, law, s) for s in (1.0, 16.0, 32.0)]
+
+    ref = contact_run(model, law, None)
+    fine = Resolution(4, ref["resolution"]["dt_s"] / 4.0, 40)  # the finely resolved reference
+    reference = contact_run(model, law, fine)
+    contact = []
+    for res in (
+        None,
+        Resolution(1, auto.dt_s, 10),
+        Resolution(1, auto.dt_s, 20),
+        Resolution(2, auto.dt_s / 2.0, 20),
+        Resolution(3, auto.dt_s / 3.0, 20),
+    ):
+        r = ref if res is None else contact_run(model, law, res)
+        r["auto"] = res is None
+        r["object_y_error_mm"] = 1e3 * abs(r["object_y_m"] - reference["object_y_m"])
+        r["normal_force_error_pct"] = 100.0 * abs(
+            r["normal_force_n"] / reference["normal_force_n"] - 1.0
+        )
+        contact.append(r)
+    out["contact_scene"] = {"reference": reference, "runs": contact}
+
+    peer = []
+    for k in (1, 2):
+        bound = stable_bound_s(law, k, 1.0)
+        for frac in (0.5, 0.8, 1.2, 2.0):
+            dt = frac * bound
+            mj_row = {"segments_per_fold": k, "dt_s": dt, "dt_fraction_of_bound": frac}
+            mj = best_of(lambda k=k, dt=dt: mujoco_run(model, law, k, dt), "wall_per_sim_s")
+            mj_row.update({f"mujoco_{a}": b for a, b in mj.items()})
+            pm = best_of(
+                lambda k=k, dt=dt: free_bending_run(model, law, Resolution(k, dt, 10), 1.0),
+                "wall_per_sim_s",
+            )
+            mj_row.update({f"pymunk_{a}": b for a, b in pm.items() if a != "reason"})
+            if mj_row.get("mujoco_stable") and mj_row.get("pymunk_stable"):
+                mj_row["pymunk_over_mujoco_time"] = (
+                    mj_row["pymunk_wall_per_sim_s"] / mj_row["mujoco_wall_per_sim_s"]
+                )
+            peer.append(mj_row)
+    out["peer_mujoco"] = peer
+
+    def fastest(prefix: str) -> float:
+        ok = [
+            r[f"{prefix}_wall_per_sim_s"]
+            for r in peer
+            if r.get(f"{prefix}_stable") and r[f"{prefix}_error_pct"] <= GOAL_ERROR_PCT
+        ]
+        return min(ok) if ok else math.nan
+
+    out["peer_best"] = {
+        "pymunk_wall_per_sim_s": fastest("pymunk"),
+        "mujoco_wall_per_sim_s": fastest("mujoco"),
+        "pymunk_over_mujoco_time": fastest("pymunk") / fastest("mujoco"),
+        "note": "each engine at its fastest stable step with error <= 1 %",
+    }
+
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "sim.json").write_text(json.dumps(out, indent=1, default=float))
+    chart(out, RESULTS / "sim.png")
+    summary(out)
+    return 0
+
+
+def chart(out: dict[str, Any], path: Path) -> None:
+    fig, (ax, ax_c) = plt.subplots(1, 2, figsize=(12, 5))
+    markers = {1.0: "o", 4.0: "s", 16.0: "^", 32.0: "v"}
+    colors = {1: "tab:blue", 2: "tab:orange", 3: "tab:green"}
+    for row in out["free_bending_sweep"]:
+        if not row["stable"]:
+            continue
+        ax.scatter(
+            max(row["error_pct"], ERROR_FLOOR_PCT),
+            row["wall_per_sim_s"] * 1e3,
+            marker=markers[row["inertia_scale"]],
+            color=colors[row["segments_per_fold"]],
+            s=10 + 4 * row["iterations"],
+            alpha=0.6,
+        )
+    for k, c in colors.items():
+        ax.scatter([], [], color=c, label=f"{k} segment(s)/fold")
+    for s, m in markers.items():
+        ax.scatter([], [], marker=m, color="k", label=f"inertia x{s:g}")
+    for d in out["default_scene"]:
+        ax.scatter(
+            max(d["free_bending_error_pct"], ERROR_FLOOR_PCT),
+            d["wall_per_sim_s"] * 1e3,
+            marker="*",
+            s=250,
+            color="red",
+            edgecolor="k",
+            label=f"default scene, inertia x{d['inertia_scale']:g}",
+        )
+    for row in out["peer_mujoco"]:
+        if row.get("mujoco_stable"):
+            ax.scatter(
+                max(row["mujoco_error_pct"], ERROR_FLOOR_PCT),
+                row["mujoco_wall_per_sim_s"] * 1e3,
+                marker="D",
+                color="purple",
+                s=40,
+            )
+    ax.scatter([], [], marker="D", color="purple", label="MuJoCo peer")
+    ax.axhline(1e3 / GOAL_SPEEDUP, color="k", ls="--", lw=1, label="100x real time")
+    ax.axvline(GOAL_ERROR_PCT, color="k", ls=":", lw=1, label="1 % error")
+    ax.set(
+        xscale="log",
+        yscale="log",
+        xlabel="free-bending angle error vs model (%)",
+        ylabel="wall time per simulated second (ms)",
+        title="Free bending (marker size: iterations)",
+    )
+    ax.legend(fontsize=7)
+    runs = out["contact_scene"]["runs"]
+    for r in runs:
+        res = r["resolution"]
+        label = f"k={res['segments_per_fold']}, it={res['iterations']}" + (
+            " (auto)" if r["auto"] else ""
+        )
+        ax_c.scatter(max(r["normal_force_error_pct"], ERROR_FLOOR_PCT), r["wall_per_sim_s"] * 1e3)
+        ax_c.annotate(
+            label,
+            (max(r["normal_force_error_pct"], ERROR_FLOOR_PCT), r["wall_per_sim_s"] * 1e3),
+            fontsize=7,
+        )
+    ax_c.set(
+        xscale="log",
+        yscale="log",
+        xlabel="normal force error vs fine reference (%)",
+        ylabel="wall time per simulated second (ms)",
+        title="Contact: 435 g bottle held under gravity",
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def summary(out: dict[str, Any]) -> None:
+    b = out["baselines"]
+    print(
+        f"bare pymunk {b['bare_pymunk_wall_per_sim_s'] * 1e3:.1f} ms/sim-s, world "
+        f"{b['world_wall_per_sim_s'] * 1e3:.1f} ms/sim-s (x{b['world_overhead_ratio']:.2f})"
+    )
+    for d in out["default_scene"]:
+        print(
+            f"default scene, inertia x{d['inertia_scale']:g}: {d['speedup_vs_real_time']:.0f}x "
+            f"real time, free-bending error {d['free_bending_error_pct']:.4f} %, "
+            f"goal {'met' if d['meets_goal'] else 'NOT met'}"
+        )
+    for r in out["peer_mujoco"]:
+        ratio = r.get("pymunk_over_mujoco_time")
+        print(
+            f"k={r['segments_per_fold']} dt={r['dt_s'] * 1e3:.3f} ms: mujoco "
+            f"{'stable' if r.get('mujoco_stable') else 'UNSTABLE'}"
+            + (
+                f" {r['mujoco_wall_per_sim_s'] * 1e3:.1f} ms/sim-s"
+                if r.get("mujoco_stable")
+                else ""
+            )
+            + f", pymunk {'stable' if r.get('pymunk_stable') else 'UNSTABLE'}"
+            + (f", pymunk/mujoco time {ratio:.1f}" if ratio else "")
+        )
+    pb = out["peer_best"]
+    print(
+        f"peer, each at its fastest stable step: pymunk {pb['pymunk_wall_per_sim_s'] * 1e3:.1f}, "
+        f"mujoco {pb['mujoco_wall_per_sim_s'] * 1e3:.1f} ms/sim-s "
+        f"(pymunk/mujoco {pb['pymunk_over_mujoco_time']:.1f})"
+    )
+    for r in out["contact_scene"]["runs"]:
+        print(
+            f"contact {r['resolution']}: {r['wall_per_sim_s'] * 1e3:.1f} ms/sim-s, "
+            f"y error {r['object_y_error_mm']:.2f} mm, "
+            f"force error {r['normal_force_error_pct']:.1f} %"
+        )
+
+
+if __name__ == "__main__":
+    sys.exit(main())
