@@ -79,6 +79,7 @@ class Bench:
         )
         self.echo = rclpy.create_node("bench_echo", context=self.context)
         self.echo.create_service(SetBool, "bench_echo", self._echo)
+        self.echo.declare_parameter("x_kpa", 0.0)  # a bare node's SetParameters, for context
         self.client = rclpy.create_node("bench_client", context=self.context)
         self.sync_client = rclpy.create_node("bench_sync_client", context=self.context)
         self.executors = [
@@ -159,24 +160,40 @@ class Bench:
         rclpy.try_shutdown(context=self.context)
 
 
+Case = tuple[Any, Callable[[int], Any], Callable[[Any], bool]]  # client, request, check
+
+
 def measure(
-    call: Callable[[Any, Any], Any],
-    client: Any,
-    make_request: Callable[[int], Any],
-    check: Callable[[Any], bool],
-    samples: int,
-) -> dict[str, float]:
-    times = []
+    call: Callable[[Any, Any], Any], cases: dict[str, Case], samples: int
+) -> dict[str, dict[str, float]]:
+    """Round trips of each case, interleaved call by call so that all cases see the same
+    machine load (this box's latency drifts between runs by 3x)."""
+    times: dict[str, list[float]] = {name: [] for name in cases}
     for i in range(WARMUP + samples):
-        request = make_request(i)
-        t0 = time.perf_counter()
-        reply = call(client, request)
-        elapsed = time.perf_counter() - t0
-        if not check(reply):
-            raise RuntimeError(f"unexpected reply {reply}")
-        if i >= WARMUP:
-            times.append(elapsed)
-    return percentiles(times)
+        for name, (client, make_request, check) in cases.items():
+            request = make_request(i)
+            t0 = time.perf_counter()
+            reply = call(client, request)
+            elapsed = time.perf_counter() - t0
+            if not check(reply):
+                raise RuntimeError(f"{name}: unexpected reply {reply}")
+            if i >= WARMUP:
+                times[name].append(elapsed)
+    return {name: percentiles(t) for name, t in times.items()}
+
+
+def ok(reply: Any) -> bool:
+    return bool(reply.success)
+
+
+def results_ok(reply: Any) -> bool:
+    return bool(reply.results[0].successful)
+
+
+def bare_request(i: int) -> SetParameters.Request:
+    return SetParameters.Request(
+        parameters=[Parameter("x_kpa", value=10.0 + (i % 2) * 10.0).to_parameter_msg()]
+    )
 
 
 def param_request(i: int) -> SetParameters.Request:
@@ -231,6 +248,7 @@ def main() -> int:
         echo = bench.clients(SetBool, "/bench_echo")
         mode = bench.clients(SetBool, "/vel_gripper/set_tip_mode")
         params = bench.clients(SetParameters, "/vel_gripper/driver/set_parameters")
+        bare = bench.clients(SetParameters, "/bench_echo/set_parameters")
         cases: dict[str, dict[str, Any]] = {}
         styles = {"event_thread": (bench.call_event, 0), "spin_until_future_complete": (None, 1)}
         vent = bench.clients(Trigger, "/vel_gripper/vent")[0]
@@ -238,52 +256,48 @@ def main() -> int:
             call = fn or bench.call_spin
             bench.call_event(vent, Trigger.Request())  # mode switches need a vented gripper
             bench.wait_pressure(lambda kpa: kpa < 2.0, "vent")
-            cases[f"baseline_echo/{style}"] = measure(
-                call,
-                echo[idx],
-                lambda i: SetBool.Request(data=True),
-                lambda r: r.success,
-                args.samples,
-            )
-            cases[f"set_tip_mode_no_motion/{style}"] = measure(
-                call,
-                mode[idx],
-                lambda i: SetBool.Request(data=False),
-                lambda r: r.success and "already" in r.message,
-                args.samples,
-            )
-            cases[f"set_tip_mode_toggle_fast_stepper/{style}"] = measure(
-                call,
-                mode[idx],
-                lambda i: SetBool.Request(data=i % 2 == 0),
-                lambda r: r.success and "now in" in r.message,
-                args.samples // 3,
-            )
+            fast = {
+                "baseline_echo": (echo[idx], lambda i: SetBool.Request(data=True), ok),
+                "baseline_set_parameters_bare_node": (bare[idx], bare_request, results_ok),
+                "set_tip_mode_no_motion": (
+                    mode[idx],
+                    lambda i: SetBool.Request(data=False),
+                    lambda r: r.success and "already" in r.message,
+                ),
+                "pressure_kpa_set_parameters": (params[idx], param_request, results_ok),
+            }
+            for name, value in measure(call, fast, args.samples).items():
+                cases[f"{name}/{style}"] = value
+            bench.call_event(vent, Trigger.Request())
+            bench.wait_pressure(lambda kpa: kpa < 2.0, "vent")
+            toggle = {
+                "set_tip_mode_toggle_fast_stepper": (
+                    mode[idx],
+                    lambda i: SetBool.Request(data=i % 2 == 0),
+                    lambda r: r.success and "now in" in r.message,
+                )
+            }
+            for name, value in measure(call, toggle, args.samples // 3).items():
+                cases[f"{name}/{style}"] = value
             bench.call_event(mode[0], SetBool.Request(data=False))
-            cases[f"pressure_kpa_set_parameters/{style}"] = measure(
-                call,
-                params[idx],
-                param_request,
-                lambda r: r.results[0].successful,
-                args.samples,
-            )
         step = step_response(bench, params[0])
     finally:
         bench.close()
 
-    base = cases["baseline_echo/event_thread"]["p50_ms"]
     ratios = {
-        name: round(c["p50_ms"] / base, 2)
+        name: round(c["p50_ms"] / cases[f"baseline_echo/{name.split('/')[1]}"]["p50_ms"], 2)
         for name, c in cases.items()
-        if name.endswith("/event_thread") and not name.startswith("baseline")
+        if not name.startswith("baseline_echo")
     }
     result = {
         "benchmark": "vel_gripper_driver service and parameter latency",
         "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
         "what": {
             "baseline_echo": "bare rclpy SetBool echo on a SingleThreadedExecutor",
-            "set_tip_mode_no_motion": "request for the current mode: answered by the hardware "
-            "worker without moving the lock",
+            "baseline_set_parameters_bare_node": "SetParameters on that bare node (1 double "
+            "parameter, no callbacks), for context",
+            "set_tip_mode_no_motion": "request for the current mode: answered on a service "
+            "pool thread from the worker's snapshot, no lock motion",
             "set_tip_mode_toggle_fast_stepper": "real tip/full switches with a 5000 mm/s stepper "
             "and 0 s engage time; dominated by the 100 Hz control loop polling the lock",
             "pressure_kpa_set_parameters": "rcl_interfaces/SetParameters on the driver "
@@ -293,8 +307,11 @@ def main() -> int:
         },
         "samples": args.samples,
         "cases": {k: {kk: round(vv, 3) for kk, vv in v.items()} for k, v in cases.items()},
-        "p50_ratio_to_baseline_event_thread": ratios,
-        "goal": f"p50 <= {GOAL_RATIO}x baseline for set_tip_mode (no motion) and pressure_kpa",
+        "p50_ratio_to_baseline_echo_same_client_style": ratios,
+        "method": "cases of one client style interleaved call by call (same load); "
+        f"{WARMUP} warm-up calls dropped",
+        "goal": f"p50 <= {GOAL_RATIO}x baseline_echo (event_thread client) for set_tip_mode "
+        "(no motion) and pressure_kpa",
         "goal_met": all(
             ratios[k] <= GOAL_RATIO
             for k in (
@@ -306,7 +323,11 @@ def main() -> int:
     }
     (RESULTS / "driver.json").write_text(json.dumps(result, indent=2) + "\n")
     plot(cases, step, RESULTS / "driver.png")
-    print(json.dumps({k: result[k] for k in ("p50_ratio_to_baseline_event_thread", "goal_met")}))
+    print(
+        json.dumps(
+            {k: result[k] for k in ("p50_ratio_to_baseline_echo_same_client_style", "goal_met")}
+        )
+    )
     for name, c in cases.items():
         print(f"{name:55s} p50 {c['p50_ms']:7.3f} ms  p99 {c['p99_ms']:7.3f} ms")
     print(
