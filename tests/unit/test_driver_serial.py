@@ -112,6 +112,16 @@ def test_emulator_answers_every_error(emulator, body, reply):
     frame = p.decode(raw_request(emulator.port, body))
     assert (frame.seq, frame.words) == reply
     assert emulator.device.true_pressure_kpa() == 0.0
+    # Unreadable frames are counted and never executed.
+    assert emulator.frames_rejected == (1 if reply[0] == "--" else 0)
+    assert emulator.frames_executed == (0 if reply[0] == "--" else 1)
+
+
+def test_serial_config_is_validated():
+    with pytest.raises(ValueError, match=r"reply_timeout_s must be finite and > 0, got -1\.0"):
+        SerialConfig(reply_timeout_s=-1.0)
+    with pytest.raises(ValueError, match="retries 50"):
+        SerialConfig(retries=50)
 
 
 # -- backend ---------------------------------------------------------------------------

@@ -333,9 +333,10 @@ class DriverNode(Node):
             return f"backend {value!r} is not one of {', '.join(BACKENDS)}"
         if name == "sim_faults":
             return self._check_faults(value)
-        if name.startswith(("sim.", "lock.")):
+        if name.startswith(("sim.", "lock.", "serial.")):
+            config = SerialConfig if name.startswith("serial.") else SimConfig
             try:
-                SimConfig(**{name.partition(".")[2]: value})
+                config(**{name.partition(".")[2]: value})
             except (TypeError, ValueError) as exc:
                 return f"{name} {value!r}: {exc}"
         return None

@@ -45,7 +45,6 @@ COMMANDS: dict[str, int] = {
     "STAT": 0,
     "TEST": 0,
 }
-ERRORS = ("CRC", "FRAME", "LONG", "CMD", "ARG", "RANGE", "STATE", "SENSOR")
 
 # STAT flag bits.
 FLAG_HOMED, FLAG_MOVING, FLAG_ENGAGED, FLAG_STALLED = 1, 2, 4, 8

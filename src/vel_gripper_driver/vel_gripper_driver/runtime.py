@@ -48,18 +48,12 @@ class HardwareWorker:
         self._thread = threading.Thread(target=self._run, name="vel_gripper_hw", daemon=True)
         self._motion_ticket: Ticket | None = None
         self._snapshot = controller.snapshot()
-        self._changed = threading.Condition()
         self._running = False
         self.errors = 0  # unexpected exceptions caught in commands or steps
 
     @property
     def snapshot(self) -> Snapshot:
         return self._snapshot
-
-    def wait_snapshot(self, predicate: Callable[[Snapshot], bool], timeout_s: float) -> bool:
-        """Block until a snapshot satisfies ``predicate`` (True) or ``timeout_s`` passes."""
-        with self._changed:
-            return self._changed.wait_for(lambda: predicate(self._snapshot), timeout_s)
 
     def start(self) -> None:
         self._running = True
@@ -130,6 +124,4 @@ class HardwareWorker:
         if done is not None and self._motion_ticket is not None:
             self._motion_ticket.resolve(done)
             self._motion_ticket = None
-        with self._changed:
-            self._snapshot = self._controller.snapshot()
-            self._changed.notify_all()
+        self._snapshot = self._controller.snapshot()  # one reference swap: readers never lock

@@ -34,6 +34,8 @@ from vel_gripper_driver.hal import (
     check_target_kpa,
 )
 
+MAX_RETRIES = 10  # bounded: a call never blocks longer than (1 + 10) reply timeouts
+
 REG_PROBLEMS = {
     p.REG_LEAK: "pressure decay test failed: leak",
     p.REG_VALVE: "valve does not follow its command: stuck valve",
@@ -66,6 +68,21 @@ class SerialConfig:
     max_pressure_kpa: float = 130.0
     steps_per_mm: float = 80.0
     fold_pitch_mm: float = 6.0
+
+    def __post_init__(self) -> None:
+        for name in ("reply_timeout_s", "steps_per_mm", "fold_pitch_mm", "max_pressure_kpa"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"serial {name} must be finite and > 0, got {value!r}")
+        if not (math.isfinite(self.reconnect_interval_s) and self.reconnect_interval_s >= 0):
+            raise ValueError(
+                f"serial reconnect_interval_s must be >= 0, got {self.reconnect_interval_s!r}"
+            )
+        if self.baudrate <= 0 or not 0 <= self.retries <= MAX_RETRIES:
+            raise ValueError(
+                f"serial baudrate {self.baudrate!r} must be > 0 and retries {self.retries!r} "
+                f"in [0, {MAX_RETRIES}]"
+            )
 
 
 class SerialLink:
