@@ -7,6 +7,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from driver_helpers import LATCHED, NODE, NS, Harness, level_of
 from rcl_interfaces.srv import DescribeParameters
 from std_msgs.msg import Float64, String
+from std_srvs.srv import SetBool
 
 from vel_gripper_driver.controller import Mode
 from vel_gripper_driver.emulator import Emulator
@@ -292,3 +293,31 @@ def test_serial_backend_node_against_the_emulator(tmp_path):
             h.wait_for(lambda: h.trigger("recover").success, "recover over serial", 5.0)
         finally:
             h.close()
+
+
+def test_driver_executor_supports_spin_until_future_complete():
+    import rclpy  # noqa: PLC0415
+    from rclpy.parameter import Parameter  # noqa: PLC0415
+
+    from vel_gripper_driver.node import DriverExecutor  # noqa: PLC0415
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = DriverNode(
+            context=context, parameter_overrides=[Parameter("sim.homing_speed_mm_s", value=500.0)]
+        )
+        client_node = rclpy.create_node("executor_test_client", context=context)
+        executor = DriverExecutor(node.service_group, context=context)
+        executor.add_node(node)
+        executor.add_node(client_node)
+        client = client_node.create_client(SetBool, f"{NS}/set_tip_mode")
+        assert client.wait_for_service(timeout_sec=10.0)
+        future = client.call_async(SetBool.Request(data=False))  # offloaded to the pool
+        executor.spin_until_future_complete(future, timeout_sec=10.0)
+        assert future.done() and future.result().message == "already in full mode (10 free folds)"
+        executor.shutdown()
+        client_node.destroy_node()
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

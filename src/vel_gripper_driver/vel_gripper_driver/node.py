@@ -128,6 +128,12 @@ class DriverExecutor(Executor):
     def spin_once(self, timeout_sec: float | None = None) -> None:
         self._spin_once_impl(timeout_sec)
 
+    def spin_once_until_future_complete(
+        self, future: Any, timeout_sec: float | None = None
+    ) -> None:
+        future.add_done_callback(lambda _f: self.wake())
+        self._spin_once_impl(timeout_sec, future.done)
+
     def shutdown(self, timeout_sec: float | None = None) -> bool:
         done = super().shutdown(timeout_sec)
         self._pool.shutdown(wait=False, cancel_futures=True)
