@@ -6,6 +6,7 @@ import time
 
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -269,5 +270,30 @@ def test_object_pose_wrench_release_and_reset(context):
         resp = h.call("reset")
         assert resp.success and "reset" in resp.message
         assert h.wait_for(lambda: abs(poses[-1].pose.position.y - y0) < 1e-4, READY_TIMEOUT_S)
+    finally:
+        h.close()
+
+
+def test_fast_real_time_factor_and_diagnostics(context):
+    h = Harness(context, [Parameter("real_time_factor", value=8.0)])
+    diags: list[DiagnosticArray] = []
+    h.probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+    try:
+        assert h.wait_for(lambda: len(h.clock) > 5, READY_TIMEOUT_S)
+        with h.lock:
+            c0, t0 = h.clock[-1], time.monotonic()
+        time.sleep(1.5)
+        with h.lock:
+            c1, t1 = h.clock[-1], time.monotonic()
+        sim_dt = (c1.clock.sec - c0.clock.sec) + (c1.clock.nanosec - c0.clock.nanosec) * 1e-9
+        # 8x requested (the free scene runs ~25x at most here); 5x on a shared box.
+        assert sim_dt / (t1 - t0) > 5.0
+        assert h.wait_for(lambda: diags, READY_TIMEOUT_S), "no /diagnostics"
+        status = diags[-1].status[0]
+        values = {kv.key: kv.value for kv in status.values}
+        assert "physics" in status.name
+        assert values["real_time_factor_requested"] == "8.0"
+        assert float(values["real_time_factor_measured"]) > 5.0
+        assert values["mode"] == "full" and values["object"] == "none"
     finally:
         h.close()

@@ -1,11 +1,13 @@
 """SimSession: pacing against a wall clock, inputs kept across rebuilds, fault latch."""
 
+import time
+
 import pytest
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import Resolution
-from vel_gripper_sim.session import MAX_ADVANCE_PER_TICK_S, Pacing, SimSession
+from vel_gripper_sim.session import Pacing, SimSession
 from vel_gripper_sim.world import SceneConfig
 
 MODEL = FingerModel()
@@ -21,12 +23,17 @@ def test_tick_follows_the_real_time_factor():
     assert s.behind_s == 0.0
 
 
-def test_tick_caps_a_long_stall_and_reports_it():
+def test_tick_keeps_to_its_wall_budget_and_reports_falling_behind():
     s = SimSession(MODEL, FREE)
     s.tick(0.0)
-    advanced = s.tick(5.0)
-    assert advanced <= MAX_ADVANCE_PER_TICK_S
-    assert s.behind_s == pytest.approx(5.0 - MAX_ADVANCE_PER_TICK_S, abs=1e-3)
+    start = time.perf_counter()
+    advanced = s.tick(5.0, budget_s=0.005)  # a 5 s stall; 5 ms to catch up
+    spent = time.perf_counter() - start
+    assert 0.0 < advanced < 1.0
+    assert spent < 0.1
+    assert s.behind_s == pytest.approx(5.0 - advanced, abs=1e-3)
+    # Re-anchored: the next tick only owes the time since.
+    assert s.tick(5.01) == pytest.approx(0.01, abs=s.world.resolution.dt_s)
 
 
 def test_inputs_survive_reconfigure_and_time_is_monotonic():

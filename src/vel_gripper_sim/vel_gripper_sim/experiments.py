@@ -565,10 +565,13 @@ def plot_stability(result: dict[str, Any], path: Path) -> None:
         ]
         ax.plot(scales, np.array(pred) * 1e3, "k--", label="predicted bound")
         ax.set(xscale="log", yscale="log", xlabel="stiffness x model", title=f"{k} segment(s)/fold")
-        ax.legend(fontsize=8)
+        ax.set_xticks(scales, [f"{x:g}" for x in scales], minor=False)
+        ax.set_xticks([], minor=True)
     axes[0][0].set_ylabel("time step (ms)")
-    fig.suptitle("Stability map (free bending to 130 kPa)")
-    _save(fig, path)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8)
+    fig.suptitle("Stability map (free bending, a step from 0 to 130 kPa)")
+    _save(fig, path, rect=(0, 0.08, 1, 1))
 
 
 # -- plumbing -----------------------------------------------------------------------
@@ -586,8 +589,8 @@ def _figure(nrows: int, ncols: int, figsize: tuple[float, float], **kw: Any) -> 
     return fig, fig.subplots(nrows, ncols, **kw)
 
 
-def _save(fig: Figure, path: Path) -> None:
-    fig.tight_layout()
+def _save(fig: Figure, path: Path, rect: tuple[float, float, float, float] = (0, 0, 1, 1)) -> None:
+    fig.tight_layout(rect=rect)
     fig.savefig(path, dpi=110)
 
 

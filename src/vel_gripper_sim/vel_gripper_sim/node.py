@@ -18,9 +18,10 @@ The world frame ``frame_id`` is the sim plane: x across the gripper, y up
 (the fingers point to -y), z out of the plane.
 
 One timer at ``publish_rate_hz`` advances the physics by the sim time due at
-the real-time factor (in whole time steps, at most
-:data:`~vel_gripper_sim.session.MAX_ADVANCE_PER_TICK_S` per tick) and
-publishes; subscriptions and services run between ticks.
+the real-time factor (in whole time steps, within
+:data:`TICK_BUDGET_FRACTION` of the period, so a machine too slow for the factor
+falls behind and says so on ``/diagnostics``) and publishes; subscriptions and
+services run between ticks.
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ DIAGNOSTICS_PERIOD_S = 1.0
 LOG_THROTTLE_S = 2.0
 #: Sim slower than this fraction of the requested real-time factor is a warning.
 RTF_WARN_FRACTION = 0.9
+#: Share of a timer period the physics may use, leaving the rest for callbacks.
+TICK_BUDGET_FRACTION = 0.7
 SCENE_PARAMS = ("object", "opening_m", "gravity_m_s2", "tip_free_folds", "inertia_scale")
 
 
@@ -140,7 +143,8 @@ class SimNode(Node):
         self._ticks = 0
         self._wall_start = time.monotonic()
         self._sim_start = 0.0
-        self._timer = self.create_timer(1.0 / rate, self._on_tick)
+        self._timer_period_s = 1.0 / rate
+        self._timer = self.create_timer(self._timer_period_s, self._on_tick)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
         res = self._session.world.resolution
         self.get_logger().info(
@@ -293,7 +297,7 @@ class SimNode(Node):
     # -- output ----------------------------------------------------------------
     def _on_tick(self) -> None:
         session = self.session
-        session.tick(time.monotonic())
+        session.tick(time.monotonic(), TICK_BUDGET_FRACTION * self._timer_period_s)
         st = session.state()
         stamp = _stamp(session.sim_time_s)
         frame = self._param("frame_id")

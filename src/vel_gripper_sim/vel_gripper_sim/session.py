@@ -9,15 +9,16 @@ blows up beyond recovery (cleared by :meth:`reset`).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, replace
 from typing import Any
 
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError, WorldState
 
-#: Most sim time one tick may advance (s of sim time); beyond it the session
-#: falls behind the real-time factor instead of freezing the executor.
-MAX_ADVANCE_PER_TICK_S = 0.05
+#: A tick steps the world in chunks of this much sim time (s), checking its
+#: wall-time budget between chunks.
+TICK_CHUNK_S = 0.005
 MAX_REAL_TIME_FACTOR = 1000.0
 
 
@@ -101,10 +102,14 @@ class SimSession:
         """Sim time (s), monotonic across resets and scene changes."""
         return self._time_offset_s + self.world.time_s
 
-    def tick(self, wall_s: float) -> float:
+    def tick(self, wall_s: float, budget_s: float | None = None) -> float:
         """Advance sim time toward the pacing target at wall time ``wall_s`` (s).
 
-        Returns the sim time advanced (s). A latched fault stops the clock.
+        Stepping stops once it has used ``budget_s`` of wall time (None: no
+        limit); the rest is dropped, counted in ``behind_s`` and the clock
+        re-anchored, so a machine too slow for the real-time factor falls
+        behind instead of freezing its caller. Returns the sim time advanced
+        (s). A latched fault stops the clock.
         """
         if self.fault:
             return 0.0
@@ -113,23 +118,23 @@ class SimSession:
             return 0.0
         wall0, sim0 = self._anchor
         target = sim0 + self.pacing.real_time_factor * (wall_s - wall0)
-        due = target - self.sim_time_s
-        if due > MAX_ADVANCE_PER_TICK_S:
-            # Too slow for this factor: step the cap and re-anchor (no spiral).
-            self.behind_s += due - MAX_ADVANCE_PER_TICK_S
-            due = MAX_ADVANCE_PER_TICK_S
-            self._anchor = None
         dt = self.world.resolution.dt_s
-        steps = math.floor(due / dt + 1e-9)
-        if steps <= 0:
-            return 0.0
+        steps = math.floor((target - self.sim_time_s) / dt + 1e-9)
+        chunk = max(1, round(TICK_CHUNK_S / dt))
         before = self.sim_time_s
+        start = time.perf_counter()
+        done = 0
         try:
-            self.world.step(steps * dt)
+            while done < steps:
+                n = min(chunk, steps - done)
+                self.world.step(n * dt)
+                done += n
+                if budget_s is not None and time.perf_counter() - start > budget_s:
+                    break
         except SimulationUnstableError as exc:
             self.fault = str(exc)
-            return 0.0
-        if self._anchor is None:
+        if done < steps:
+            self.behind_s += (steps - done) * dt
             self._anchor = (wall_s, self.sim_time_s)
         return self.sim_time_s - before
 

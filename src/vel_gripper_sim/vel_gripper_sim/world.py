@@ -54,6 +54,8 @@ INSTABILITY_POLICIES = ("substep", "raise")
 CHECK_INTERVAL_S = 0.02
 #: Refresh a joint's secant stiffness once its fold angle moved this far (rad).
 RELIN_TOL_RAD = 0.01
+#: ...and write it to pymunk only if it changed by more than this fraction.
+SECANT_RTOL = 0.01
 #: A pivot whose anchors drift apart by more than this has come apart (m).
 JOINT_SEPARATION_TOL_M = 1e-3
 #: Kinetic energy above this multiple of the actuators' stored energy is blow-up.
@@ -364,6 +366,8 @@ class GripperWorld:
             self._add_object(cfg.obj)
         n = len(self.fingers[0].bodies)
         self._phi_lin = np.zeros((2, n))
+        self._stiff = np.zeros((2, n))  # what the pymunk springs hold now
+        self._rest = np.zeros((2, n))
         self._pressure_pa = 0.0
         self._tip = False
         self._object_force = (0.0, 0.0)
@@ -582,36 +586,42 @@ class GripperWorld:
 
     # -- the fold law on the springs -------------------------------------------
     def _update_springs(self, all_joints: bool, state: dict[str, np.ndarray] | None = None) -> None:
-        """Set rest angle, secant stiffness and damping from the fold law.
+        """Set rest angles and secant stiffnesses from the fold law.
 
-        With ``all_joints`` False only joints whose fold angle moved more than
-        :data:`RELIN_TOL_RAD` since their last refresh are touched.
+        The rest angle is always the exact model equilibrium. A joint's secant is
+        recomputed when ``all_joints`` (pressure or mode changed) or when its fold
+        angle moved more than RELIN_TOL_RAD since its last refresh, and written to
+        pymunk only if it changed by more than SECANT_RTOL (attribute writes are
+        the costly part).
         """
         # Between chunks the last healthy snapshot is the current state.
         state = state or self._snapshot
         k = self._k
         p = self._pressure_pa
-        rest = self.law.equilibrium_angle(p) / k
-        n_locked = self.locked_folds * k
-        for f, (name, finger) in enumerate(zip(_FINGER_NAMES, self.fingers, strict=True)):
-            q, _ = finger.joint_angles(state[name])
-            phi = k * q
-            if all_joints:
-                idx = np.arange(n_locked, len(q))
-            else:
-                idx = np.flatnonzero(np.abs(phi - self._phi_lin[f]) > RELIN_TOL_RAD)
-                idx = idx[idx >= n_locked]
-            if all_joints:
-                for spring in finger.springs[:n_locked]:
-                    spring.rest_angle = spring.stiffness = 0.0
-            if idx.size == 0:
-                continue
-            stiff = k * self.law.secant_stiffness(p, phi[idx])
-            for i, kj in zip(idx, stiff, strict=True):
-                spring = finger.springs[i]
-                spring.rest_angle = -finger.sign * rest  # pymunk: a.angle - b.angle
-                spring.stiffness = float(kj)
-            self._phi_lin[f, idx] = phi[idx]
+        n = self._stiff.shape[1]
+        free = np.arange(n) >= self.locked_folds * k
+        phi = k * np.vstack(
+            [
+                f.joint_angles(state[name])[0]
+                for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)
+            ]
+        )
+        signs = np.array([[f.sign] for f in self.fingers])
+        rest = np.where(free, -signs * (self.law.equilibrium_angle(p) / k), 0.0)
+        moved = np.abs(phi - self._phi_lin) > RELIN_TOL_RAD
+        due = free[None, :] & (np.ones_like(moved) if all_joints else moved)
+        stiff = np.where(free, self._stiff, 0.0)
+        if due.any():
+            stiff[due] = k * self.law.secant_stiffness(p, phi[due])
+        changed = np.abs(stiff - self._stiff) > SECANT_RTOL * np.abs(self._stiff)
+        changed |= (stiff == 0.0) != (self._stiff == 0.0)
+        for f, i in zip(*np.nonzero(changed), strict=True):
+            self.fingers[f].springs[i].stiffness = float(stiff[f, i])
+        for f, i in zip(*np.nonzero(rest != self._rest), strict=True):
+            self.fingers[f].springs[i].rest_angle = float(rest[f, i])  # pymunk: a.angle - b.angle
+        self._stiff[changed] = stiff[changed]
+        self._rest = rest
+        self._phi_lin[changed] = phi[changed]
 
     # -- outputs ---------------------------------------------------------------
     def state(self, with_contacts: bool = True) -> WorldState:
