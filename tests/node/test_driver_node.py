@@ -1,6 +1,7 @@
 """Driver node in-process: every service and parameter, bad input, watchdog, diagnostics."""
 
 import math
+import threading
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -9,7 +10,7 @@ from rcl_interfaces.srv import DescribeParameters
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool
 
-from vel_gripper_driver.controller import Mode
+from vel_gripper_driver.controller import Mode, Result
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.node import DriverNode, DriverStartupError
 from vel_gripper_driver.sim import SimConfig, SimFault
@@ -17,6 +18,7 @@ from vel_gripper_driver.sim import SimConfig, SimFault
 pytestmark = pytest.mark.node
 
 OK = DiagnosticStatus.OK[0]
+_none = DiagnosticStatus(message="")
 ERROR = DiagnosticStatus.ERROR[0]
 
 
@@ -246,7 +248,7 @@ def test_each_injected_fault_reaches_error_and_clears_after_recover(h, fault):
     assert h.diag_level() == ERROR
     assert h.set_param("sim_faults", "none").successful
     h.device.clear()
-    if fault == "missed_steps":
+    if fault in ("missed_steps", "stepper_stall"):  # the lock position is lost: re-home
         assert h.trigger("home_tendon").success
     if fault == "stuck_valve":
         assert h.trigger("vent").success
@@ -321,3 +323,19 @@ def test_driver_executor_supports_spin_until_future_complete():
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_a_stalled_hardware_loop_is_reported(h):
+    h.wait_diag_level(OK, "diagnostics OK")
+    release = threading.Event()
+    # Block the worker thread inside a command, as a hung port would.
+    h.node._worker.submit(lambda c: Result(release.wait(10.0), "blocked by the test"))
+    try:
+        h.wait_for(
+            lambda: "hardware loop stalled" in h.diag_status("regulator").message,
+            "stale-loop ERROR",
+        )
+        assert h.diag_level() == ERROR
+    finally:
+        release.set()
+    h.wait_diag_level(OK, "OK once the loop runs again")

@@ -129,14 +129,18 @@ def test_faults_change_the_behaviour():
     assert lock.status().stalled and not lock.status().homed
     dev.set_faults([SimFault.MISSED_STEPS])
     clock.t = 11.0
-    assert lock.status().homed
+    s = lock.status()
+    assert s.stalled and not s.moving and not s.homed  # the stall aborted the homing
+    lock.home()
+    clock.t = 12.0
+    assert lock.status().homed and not lock.status().stalled
     lock.lock(5)  # 30 mm, a quarter of the steps lost
-    clock.t = 13.0
+    clock.t = 14.0
     s = lock.status()
     assert s.position_mm == pytest.approx(30.0) and s.encoder_mm == pytest.approx(22.5)
     dev.set_faults([SimFault.LOCK_FAILURE])
     lock.engage()
-    clock.t = 14.0
+    clock.t = 15.0
     assert not lock.status().engaged
     assert lock.self_test().problems == ("clamp does not close (engage sensor)",)
 

@@ -75,6 +75,7 @@ DEFAULT_NAMESPACE = "/vel_gripper"
 COMMAND_TIMEOUT_S = 3.0  # vent, recover (self-tests: a few serial round trips, with retries)
 STARTUP_TIMEOUT_S = 30.0  # connect, vent and home the lock
 DIAGNOSTICS_PERIOD_S = 0.5  # plus an immediate message on any state change
+WORKER_STALE_S = 2.0  # > worst-case step: a few serial calls x (1 + retries) x reply timeout
 EXECUTOR_THREADS = 4
 LOG_THROTTLE_S = 1.0
 FRAME_ID = "vel_gripper_regulator"
@@ -594,6 +595,11 @@ class DriverNode(Node):
         if isinstance(self._backend, SerialBackend):
             fault_values.update(self._backend.link.stats)
         statuses.append(status("faults", frozenset(codes), "no latched faults", fault_values))
+        # A hung hardware loop (a blocked port, a bug) must not look healthy.
+        age_s = time.monotonic() - snap.stamp_s
+        if age_s > WORKER_STALE_S:
+            statuses[0].level = DiagnosticStatus.ERROR
+            statuses[0].message = f"hardware loop stalled: no update for {age_s:.1f} s"
         arr = DiagnosticArray(status=statuses)
         arr.header.stamp = self.get_clock().now().to_msg()
         return arr

@@ -19,6 +19,7 @@ from vel_gripper_driver.controller import Controller, Result, Snapshot
 STOP_TIMEOUT_S = 5.0
 _LOG = logging.getLogger(__name__)
 
+# A command returns a Result, or None when it started a motion whose Result comes later.
 Command = Callable[[Controller], Result | None]
 
 

@@ -139,6 +139,7 @@ class SimDevice:
         self._target_mm = 0.0
         self._homed = False
         self._homing = False
+        self._stall_flag = False  # latched by a stall, cleared by the next motion command
         self._clamp_cmd = False
         self._engaged = False
         self._clamp_done_t = self._t
@@ -197,7 +198,8 @@ class SimDevice:
         goal = drive / gain
         delta = (goal - self._pressure_kpa) * (1.0 - math.exp(-dt * gain / cfg.tau_s))
         limit = cfg.slew_kpa_per_s * dt
-        self._pressure_kpa = max(0.0, self._pressure_kpa + max(-limit, min(limit, delta)))
+        pressure = self._pressure_kpa + max(-limit, min(limit, delta))
+        self._pressure_kpa = pressure if pressure > 1e-9 else 0.0  # no denormal tails
 
     def _step_stepper(self, dt: float) -> None:
         cfg = self.config
@@ -205,6 +207,11 @@ class SimDevice:
         if self._t >= self._clamp_done_t:
             self._engaged = self._clamp_cmd and SimFault.LOCK_FAILURE not in self._faults
         if stalled:
+            if self._homing or self._target_mm != self._counter_mm:
+                # Stall detection stops the driver and aborts the move, as TMC drivers do.
+                self._homing = False
+                self._target_mm = self._counter_mm
+                self._stall_flag = True
             return
         if self._homing:
             self._actual_mm = max(0.0, self._actual_mm - cfg.homing_speed_mm_s * dt)
@@ -276,6 +283,7 @@ class SimDevice:
                     f"lock position {position_mm!r} mm is outside [0, {self.config.travel_mm}] mm"
                 )
             self._target_mm = self._quantise_mm(position_mm)
+            self._stall_flag = False
 
     def set_clamp(self, closed: bool) -> None:
         with self._lock:
@@ -291,18 +299,18 @@ class SimDevice:
             self._engaged = False
             self._homing = True
             self._homed = False
+            self._stall_flag = False
 
     def lock_status(self) -> LockStatus:
         with self._lock:
             self._contact()
-            stalled = SimFault.STEPPER_STALL in self._faults
             motion_pending = self._homing or self._target_mm != self._counter_mm
             clamp_busy = self._t < self._clamp_done_t
             return LockStatus(
                 homed=self._homed,
-                moving=(motion_pending and not stalled) or clamp_busy,
+                moving=motion_pending or clamp_busy,
                 engaged=self._engaged,
-                stalled=stalled and motion_pending,
+                stalled=self._stall_flag,
                 position_mm=self._counter_mm,
                 encoder_mm=self._actual_mm,
                 target_mm=self._target_mm,
