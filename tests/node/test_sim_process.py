@@ -1,0 +1,95 @@
+"""Smoke: ``python -m vel_gripper_sim`` as a real process, probed over DDS, stopped by SIGINT."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(60)]
+
+FIRST_MESSAGE_TIMEOUT_S = 20.0
+EXIT_TIMEOUT_S = 10.0
+NS = f"/sim_smoke_{os.getpid()}"
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def test_process_publishes_and_exits_cleanly_on_sigint(context):
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "vel_gripper_sim",
+            "--ros-args",
+            "-r",
+            f"__ns:={NS}",
+            "-p",
+            "object:=block_202g",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    probe = rclpy.create_node("sim_smoke_probe", namespace=NS, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(probe)
+    got = threading.Event()
+    names: list[str] = []
+
+    def on_js(msg: JointState) -> None:
+        names[:] = list(msg.name)
+        got.set()
+
+    probe.create_subscription(JointState, "joint_states", on_js, qos_profile_sensor_data)
+    spin = threading.Thread(target=executor.spin, daemon=True)
+    spin.start()
+    try:
+        assert got.wait(FIRST_MESSAGE_TIMEOUT_S), "no joint_states from the sim process"
+        assert names[0] == "left_fold_1" and names[-1].startswith("right_fold_")
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=EXIT_TIMEOUT_S)
+        assert proc.returncode == 0, out
+        assert "ready: object 'block_202g'" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate(timeout=EXIT_TIMEOUT_S)
+        executor.shutdown()
+        spin.join(timeout=EXIT_TIMEOUT_S)
+        probe.destroy_node()
+
+
+def test_process_refuses_a_bad_scene_with_exit_code_1():
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vel_gripper_sim",
+            "--ros-args",
+            "-r",
+            f"__ns:={NS}_bad",
+            "-p",
+            "object:=spray_bottle_435g",
+            "-p",
+            "opening_m:=0.03",
+        ],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=FIRST_MESSAGE_TIMEOUT_S,
+    )
+    assert proc.returncode == 1
+    assert "does not fit the opening 0.03 m" in proc.stdout + proc.stderr
