@@ -37,6 +37,7 @@ from rclpy.executors import (
     ExternalShutdownException,
     ShutdownException,
     TimeoutException,
+    TimeoutObject,
 )
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -66,7 +67,7 @@ from vel_gripper_driver.controller import (
 )
 from vel_gripper_driver.hal import BACKENDS, Backend, HalError, make_backend
 from vel_gripper_driver.protocol import FULL_SCALE_KPA
-from vel_gripper_driver.runtime import HardwareWorker
+from vel_gripper_driver.runtime import Command, HardwareWorker
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
 from vel_gripper_driver.sim import SimBackend, SimConfig, parse_faults
 
@@ -108,14 +109,15 @@ class DriverExecutor(Executor):
         self._offloaded: list[Any] = []
 
     def _spin_once_impl(
-        self, timeout_sec: float | None = None, wait_condition: Any = lambda: False
+        self, timeout_sec: float | TimeoutObject | None = None, wait_condition: Any = lambda: False
     ) -> None:
         try:
-            handler, entity, _node = self.wait_for_ready_callbacks(
+            ready: tuple[Any, Any, Any] = self.wait_for_ready_callbacks(
                 timeout_sec, None, wait_condition
             )
         except (ShutdownException, TimeoutException, ConditionReachedException):
             return
+        handler, entity = ready[0], ready[1]
         if getattr(entity, "callback_group", None) is self._offload:
             self._pool.submit(handler)
             self._offloaded.append(handler)
@@ -130,7 +132,7 @@ class DriverExecutor(Executor):
         self._spin_once_impl(timeout_sec)
 
     def spin_once_until_future_complete(
-        self, future: Any, timeout_sec: float | None = None
+        self, future: Any, timeout_sec: float | TimeoutObject | None = None
     ) -> None:
         future.add_done_callback(lambda _f: self.wake())
         self._spin_once_impl(timeout_sec, future.done)
@@ -139,6 +141,14 @@ class DriverExecutor(Executor):
         done = super().shutdown(timeout_sec)
         self._pool.shutdown(wait=False, cancel_futures=True)
         return done
+
+
+def _setpoint_command(value: object, source: str) -> Command:
+    return lambda c: c.set_setpoint(value, source)
+
+
+def _reconfigure_command(name: str, value: object) -> Command:
+    return lambda c: c.reconfigure(**{name: value})
 
 
 class DriverStartupError(RuntimeError):
@@ -366,9 +376,9 @@ class DriverNode(Node):
             value = prm.value
             if prm.name == "pressure_kpa":
                 self._pressure_param_s = time.monotonic()
-                worker.submit(lambda c, v=value: c.set_setpoint(v, "param"))
+                worker.submit(_setpoint_command(value, "param"))
             elif prm.name in ("tip_free_folds", "setpoint_timeout_s"):
-                worker.submit(lambda c, n=prm.name, v=value: c.reconfigure(**{n: v}))
+                worker.submit(_reconfigure_command(prm.name, value))
             elif prm.name == "publish_rate_hz":
                 self._timer.timer_period_ns = int(1e9 / value)
                 self._timer.reset()
@@ -486,7 +496,7 @@ class DriverNode(Node):
                 f"pressure_setpoint rejected: {reason}", throttle_duration_sec=LOG_THROTTLE_S
             )
         # The controller validates again and records the rejection for diagnostics.
-        worker.submit(lambda c, v=msg.data: c.set_setpoint(v, "stream"))
+        worker.submit(_setpoint_command(msg.data, "stream"))
 
     def _on_timer(self) -> None:
         worker = self._worker
@@ -593,7 +603,7 @@ class DriverNode(Node):
         }
         fault_values["last_rejection"] = snap.last_rejection or "none"
         if isinstance(self._backend, SerialBackend):
-            fault_values.update(self._backend.link.stats)
+            fault_values.update({k: str(v) for k, v in self._backend.link.stats.items()})
         statuses.append(status("faults", frozenset(codes), "no latched faults", fault_values))
         # A hung hardware loop (a blocked port, a bug) must not look healthy.
         age_s = time.monotonic() - snap.stamp_s
