@@ -56,7 +56,6 @@ from vel_gripper_sim.resolution import (
     stable_dt_s,
 )
 from vel_gripper_sim.world import (
-    CHECK_INTERVAL_S,
     GripperWorld,
     SceneConfig,
     SimulationUnstableError,
@@ -87,6 +86,11 @@ ERROR_FLOOR_PCT = 1e-4
 DAMPING_RATIO = SceneConfig().damping_ratio
 
 
+def divisor_dt(dt_s: float) -> float:
+    """The largest step <= dt_s that divides INPUT_PERIOD_S (histories share a time grid)."""
+    return INPUT_PERIOD_S / math.ceil(INPUT_PERIOD_S / dt_s - 1e-9)
+
+
 def stable_bound_s(law: FoldLaw, k: int, inertia_scale: float) -> float:
     dims = finger_dims(law.model)
     layout = chain_layout(dims, k)
@@ -108,6 +112,7 @@ def free_bending_run(
     )
     world = GripperWorld(model, cfg, law)
     errors = []
+    trajectory: list[float] = []
     sim_s = 0.0
     pressure = 0.0
     gain = 1.0 - math.exp(-INPUT_PERIOD_S / REGULATOR_TAU_S)
@@ -118,6 +123,7 @@ def free_bending_run(
                 pressure += gain * (p - pressure)
                 world.set_pressure(pressure)
                 world.step(INPUT_PERIOD_S)
+                trajectory.append(world.state(with_contacts=False).fingers[0].bend_angle_rad)
             world.set_pressure(p)  # the regulator's last 0.1 %
             world.step(FINAL_HOLD_S)
             sim_s += hold + FINAL_HOLD_S
@@ -127,7 +133,19 @@ def free_bending_run(
     except SimulationUnstableError as exc:
         return {"stable": False, "reason": str(exc)[:120]}
     wall = time.perf_counter() - start
-    return {"stable": True, "wall_per_sim_s": wall / sim_s, "error_pct": max(errors)}
+    return {
+        "stable": True,
+        "wall_per_sim_s": wall / sim_s,
+        "error_pct": max(errors),
+        "trajectory_rad": trajectory,
+    }
+
+
+def trajectory_error_pct(run: dict[str, Any], reference: dict[str, Any]) -> float:
+    """RMS difference of the bending-angle history from the reference's, % of its peak."""
+    a = np.array(run["trajectory_rad"])
+    b = np.array(reference["trajectory_rad"])
+    return float(100.0 * np.sqrt(np.mean((a - b) ** 2)) / np.max(np.abs(b)))
 
 
 def bare_pymunk_per_sim_s(model: Any, law: FoldLaw, res: Resolution) -> float:
@@ -162,6 +180,7 @@ def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, A
     wall = min(walls)
     free = free_bending_run(model, law, world.resolution, inertia_scale)
     return {
+        "trajectory_rad": free["trajectory_rad"],
         "inertia_scale": inertia_scale,
         "resolution": vars(world.resolution),
         "wall_per_sim_s": wall / DEFAULT_SCENE_SIM_S,
@@ -227,35 +246,42 @@ def mujoco_run(model: Any, law: FoldLaw, k: int, dt: float) -> dict[str, Any]:
     k_min = k * float(law.stiffness(0.0))
     omega_1 = chain_modes(dims, layout, np.full(len(layout.joint_s_m), k_min))[0]
     beta = 2.0 * DAMPING_RATIO / float(omega_1)
-    per_refresh = max(1, round(CHECK_INTERVAL_S / dt))
+    per_refresh = max(1, round(INPUT_PERIOD_S / dt))
+    n = len(layout.joint_s_m)
     errors = []
+    trajectory: list[float] = []
     sim_s = 0.0
     start = time.perf_counter()
     pressure = 0.0
     gain = 1.0 - math.exp(-per_refresh * dt / REGULATOR_TAU_S)
+
+    def advance(p_pa: float) -> bool:
+        mj.qpos_spring[:] = law.equilibrium_angle(p_pa) / k
+        stiff = k * law.secant_stiffness(p_pa, k * data.qpos)
+        mj.jnt_stiffness[:] = stiff
+        mj.dof_damping[:] = beta * stiff
+        mujoco.mj_step(mj, data, nstep=per_refresh)
+        return bool(np.all(np.isfinite(data.qpos)) and np.max(np.abs(data.qvel)) < 1e4)
+
     for p, hold in PROTOCOL:
-        for _ in range(round(hold / (per_refresh * dt))):
+        for _ in range(round(hold / INPUT_PERIOD_S)):
             pressure += gain * (p - pressure)
-            mj.qpos_spring[:] = law.equilibrium_angle(pressure) / k
-            stiff = k * law.secant_stiffness(pressure, k * data.qpos)
-            mj.jnt_stiffness[:] = stiff
-            mj.dof_damping[:] = beta * stiff
-            mujoco.mj_step(mj, data, nstep=per_refresh)
-            if not np.all(np.isfinite(data.qpos)) or np.max(np.abs(data.qvel)) > 1e4:
+            if not advance(pressure):
                 return {"stable": False}
-        mj.qpos_spring[:] = law.equilibrium_angle(p) / k
-        for _ in range(round(FINAL_HOLD_S / (per_refresh * dt))):
-            stiff = k * law.secant_stiffness(p, k * data.qpos)
-            mj.jnt_stiffness[:] = stiff
-            mj.dof_damping[:] = beta * stiff
-            mujoco.mj_step(mj, data, nstep=per_refresh)
+            trajectory.append(float(np.sum(data.qpos[:n])))
+        for _ in range(round(FINAL_HOLD_S / INPUT_PERIOD_S)):
+            if not advance(p):
+                return {"stable": False}
         sim_s += hold + FINAL_HOLD_S
-        n = len(layout.joint_s_m)
-        theta = float(np.sum(data.qpos[:n]))
         ref = float(model.angle(p))
-        errors.append(100.0 * abs(theta - ref) / ref)
+        errors.append(100.0 * abs(float(np.sum(data.qpos[:n])) - ref) / ref)
     wall = time.perf_counter() - start
-    return {"stable": True, "wall_per_sim_s": wall / sim_s, "error_pct": max(errors)}
+    return {
+        "stable": True,
+        "wall_per_sim_s": wall / sim_s,
+        "error_pct": max(errors),
+        "trajectory_rad": trajectory,
+    }
 
 
 def main() -> int:
@@ -268,13 +294,17 @@ def main() -> int:
         "goal": {"speedup": GOAL_SPEEDUP, "free_bending_error_pct": GOAL_ERROR_PCT},
     }
 
+    # The dynamic reference: physical inertia, an eighth of the bound, 40 iterations.
+    reference = free_bending_run(
+        model, law, Resolution(1, divisor_dt(stable_bound_s(law, 1, 1.0) / 8.0), 40), 1.0
+    )
     sweep = []
     for k in SEGMENTS:
         for scale in INERTIA_SCALES:
             bound = stable_bound_s(law, k, scale)
             for frac in DT_FRACTIONS:
                 for it in ITERATIONS:
-                    res = Resolution(k, min(frac * bound, 0.01), it)
+                    res = Resolution(k, divisor_dt(frac * bound), it)
                     row = {
                         "segments_per_fold": k,
                         "inertia_scale": scale,
@@ -283,12 +313,16 @@ def main() -> int:
                         "iterations": it,
                     }
                     row.update(free_bending_run(model, law, res, scale))
+                    if row["stable"]:
+                        row["trajectory_error_pct"] = trajectory_error_pct(row, reference)
+                        del row["trajectory_rad"]
                     sweep.append(row)
     out["free_bending_sweep"] = sweep
 
     auto = choose_resolution(law, dims, None)
     bare = min(bare_pymunk_per_sim_s(model, law, auto) for _ in range(REPEATS))
     world_run = best_of(lambda: free_bending_run(model, law, auto, 1.0), "wall_per_sim_s")
+    del world_run["trajectory_rad"]
     out["baselines"] = {
         "real_time_wall_per_sim_s": 1.0,
         "bare_pymunk_wall_per_sim_s": bare,
@@ -297,10 +331,13 @@ def main() -> int:
         "resolution": vars(auto),
     }
     out["default_scene"] = [default_scene(model, law, s) for s in (1.0, 16.0, 32.0)]
+    for d in out["default_scene"]:
+        d["trajectory_error_pct"] = trajectory_error_pct(d, reference)
+        del d["trajectory_rad"]
 
     ref = contact_run(model, law, None)
     fine = Resolution(4, ref["resolution"]["dt_s"] / 4.0, 40)  # the finely resolved reference
-    reference = contact_run(model, law, fine)
+    contact_ref = contact_run(model, law, fine)
     contact = []
     for res in (
         None,
@@ -311,26 +348,33 @@ def main() -> int:
     ):
         r = ref if res is None else contact_run(model, law, res)
         r["auto"] = res is None
-        r["object_y_error_mm"] = 1e3 * abs(r["object_y_m"] - reference["object_y_m"])
+        r["object_y_error_mm"] = 1e3 * abs(r["object_y_m"] - contact_ref["object_y_m"])
         r["normal_force_error_pct"] = 100.0 * abs(
-            r["normal_force_n"] / reference["normal_force_n"] - 1.0
+            r["normal_force_n"] / contact_ref["normal_force_n"] - 1.0
         )
         contact.append(r)
-    out["contact_scene"] = {"reference": reference, "runs": contact}
+    out["contact_scene"] = {"reference": contact_ref, "runs": contact}
 
     peer = []
     for k in (1, 2):
         bound = stable_bound_s(law, k, 1.0)
         for frac in (0.5, 0.8, 1.2, 2.0):
-            dt = frac * bound
+            dt = divisor_dt(frac * bound)
             mj_row = {"segments_per_fold": k, "dt_s": dt, "dt_fraction_of_bound": frac}
             mj = best_of(lambda k=k, dt=dt: mujoco_run(model, law, k, dt), "wall_per_sim_s")
+            if mj["stable"]:
+                mj["trajectory_error_pct"] = trajectory_error_pct(mj, reference)
+                del mj["trajectory_rad"]
             mj_row.update({f"mujoco_{a}": b for a, b in mj.items()})
             pm = best_of(
                 lambda k=k, dt=dt: free_bending_run(model, law, Resolution(k, dt, 10), 1.0),
                 "wall_per_sim_s",
             )
-            mj_row.update({f"pymunk_{a}": b for a, b in pm.items() if a != "reason"})
+            if pm["stable"]:
+                pm["trajectory_error_pct"] = trajectory_error_pct(pm, reference)
+            mj_row.update(
+                {f"pymunk_{a}": b for a, b in pm.items() if a not in ("reason", "trajectory_rad")}
+            )
             if mj_row.get("mujoco_stable") and mj_row.get("pymunk_stable"):
                 mj_row["pymunk_over_mujoco_time"] = (
                     mj_row["pymunk_wall_per_sim_s"] / mj_row["mujoco_wall_per_sim_s"]
@@ -361,70 +405,82 @@ def main() -> int:
 
 
 def chart(out: dict[str, Any], path: Path) -> None:
-    fig, (ax, ax_c) = plt.subplots(1, 2, figsize=(12, 5))
+    fig, (ax_s, ax_d, ax_c) = plt.subplots(1, 3, figsize=(17, 5.5))
     markers = {1.0: "o", 4.0: "s", 16.0: "^", 32.0: "v"}
     colors = {1: "tab:blue", 2: "tab:orange", 3: "tab:green"}
-    for row in out["free_bending_sweep"]:
-        if not row["stable"]:
-            continue
-        ax.scatter(
-            max(row["error_pct"], ERROR_FLOOR_PCT),
-            row["wall_per_sim_s"] * 1e3,
-            marker=markers[row["inertia_scale"]],
-            color=colors[row["segments_per_fold"]],
-            s=10 + 4 * row["iterations"],
-            alpha=0.6,
-        )
-    for k, c in colors.items():
-        ax.scatter([], [], color=c, label=f"{k} segment(s)/fold")
-    for s, m in markers.items():
-        ax.scatter([], [], marker=m, color="k", label=f"inertia x{s:g}")
-    for d in out["default_scene"]:
-        ax.scatter(
-            max(d["free_bending_error_pct"], ERROR_FLOOR_PCT),
-            d["wall_per_sim_s"] * 1e3,
-            marker="*",
-            s=250,
-            color="red",
-            edgecolor="k",
-            label=f"default scene, inertia x{d['inertia_scale']:g}",
-        )
-    for row in out["peer_mujoco"]:
-        if row.get("mujoco_stable"):
+    for ax, key in ((ax_s, "error_pct"), (ax_d, "trajectory_error_pct")):
+        for row in out["free_bending_sweep"]:
+            if row["stable"]:
+                ax.scatter(
+                    max(row[key], ERROR_FLOOR_PCT),
+                    row["wall_per_sim_s"] * 1e3,
+                    marker=markers[row["inertia_scale"]],
+                    color=colors[row["segments_per_fold"]],
+                    s=10 + 4 * row["iterations"],
+                    alpha=0.6,
+                )
+        for d in out["default_scene"]:
             ax.scatter(
-                max(row["mujoco_error_pct"], ERROR_FLOOR_PCT),
-                row["mujoco_wall_per_sim_s"] * 1e3,
-                marker="D",
-                color="purple",
-                s=40,
+                max(d["free_bending_error_pct" if key == "error_pct" else key], ERROR_FLOOR_PCT),
+                d["wall_per_sim_s"] * 1e3,
+                marker="*",
+                s=250,
+                color="red",
+                edgecolor="k",
             )
-    ax.scatter([], [], marker="D", color="purple", label="MuJoCo peer")
-    ax.axhline(1e3 / GOAL_SPEEDUP, color="k", ls="--", lw=1, label="100x real time")
-    ax.axvline(GOAL_ERROR_PCT, color="k", ls=":", lw=1, label="1 % error")
-    ax.set(
-        xscale="log",
-        yscale="log",
-        xlabel="free-bending angle error vs model (%)",
-        ylabel="wall time per simulated second (ms)",
-        title="Free bending (marker size: iterations)",
+            ax.annotate(
+                f"default x{d['inertia_scale']:g}",
+                (
+                    max(
+                        d["free_bending_error_pct" if key == "error_pct" else key], ERROR_FLOOR_PCT
+                    ),
+                    d["wall_per_sim_s"] * 1e3,
+                ),
+                fontsize=7,
+                xytext=(6, -10),
+                textcoords="offset points",
+            )
+        for row in out["peer_mujoco"]:
+            if row.get("mujoco_stable"):
+                ax.scatter(
+                    max(row[f"mujoco_{key}"], ERROR_FLOOR_PCT),
+                    row["mujoco_wall_per_sim_s"] * 1e3,
+                    marker="D",
+                    color="purple",
+                    s=40,
+                )
+        ax.axhline(1e3 / GOAL_SPEEDUP, color="k", ls="--", lw=1)
+        ax.axvline(GOAL_ERROR_PCT, color="k", ls=":", lw=1)
+        ax.set(xscale="log", yscale="log", ylabel="wall time per simulated second (ms)")
+    for k, c in colors.items():
+        ax_s.scatter([], [], color=c, label=f"{k} segment(s)/fold")
+    for sc, m in markers.items():
+        ax_s.scatter([], [], marker=m, color="k", label=f"inertia x{sc:g}")
+    ax_s.scatter([], [], marker="*", s=120, color="red", edgecolor="k", label="default scene")
+    ax_s.scatter([], [], marker="D", color="purple", label="MuJoCo peer")
+    ax_s.plot([], [], "k--", lw=1, label="100x real time")
+    ax_s.plot([], [], "k:", lw=1, label="1 % error")
+    ax_s.legend(fontsize=7, loc="upper right")
+    ax_s.set(
+        xlabel=f"settled angle error vs FingerModel.angle (%, floor {ERROR_FLOOR_PCT:g})",
+        title="Free bending: statics (marker size: iterations)",
     )
-    ax.legend(fontsize=7)
-    runs = out["contact_scene"]["runs"]
-    for r in runs:
+    ax_d.set(
+        xlabel="RMS angle-history error vs fine reference (% of peak)",
+        title="Free bending: dynamics (closing through the regulator lag)",
+    )
+    for r in out["contact_scene"]["runs"]:
         res = r["resolution"]
         label = f"k={res['segments_per_fold']}, it={res['iterations']}" + (
             " (auto)" if r["auto"] else ""
         )
-        ax_c.scatter(max(r["normal_force_error_pct"], ERROR_FLOOR_PCT), r["wall_per_sim_s"] * 1e3)
-        ax_c.annotate(
-            label,
-            (max(r["normal_force_error_pct"], ERROR_FLOOR_PCT), r["wall_per_sim_s"] * 1e3),
-            fontsize=7,
-        )
+        xy = (max(r["normal_force_error_pct"], ERROR_FLOOR_PCT), r["wall_per_sim_s"] * 1e3)
+        ax_c.scatter(*xy)
+        ax_c.annotate(label, xy, fontsize=7, xytext=(4, 4), textcoords="offset points")
     ax_c.set(
         xscale="log",
         yscale="log",
-        xlabel="normal force error vs fine reference (%)",
+        xlabel="mean finger normal force error vs fine reference (%)",
         ylabel="wall time per simulated second (ms)",
         title="Contact: 435 g bottle held under gravity",
     )
@@ -443,6 +499,7 @@ def summary(out: dict[str, Any]) -> None:
         print(
             f"default scene, inertia x{d['inertia_scale']:g}: {d['speedup_vs_real_time']:.0f}x "
             f"real time, free-bending error {d['free_bending_error_pct']:.4f} %, "
+            f"history error {d['trajectory_error_pct']:.2f} %, "
             f"goal {'met' if d['meets_goal'] else 'NOT met'}"
         )
     for r in out["peer_mujoco"]:
