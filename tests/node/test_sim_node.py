@@ -16,6 +16,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.node import SimNode, SimStartupError
@@ -247,12 +248,20 @@ def test_object_pose_wrench_release_and_reset(context):
     h = Harness(context, overrides)
     poses: list[PoseStamped] = []
     wrenches: list[WrenchStamped] = []
+    markers: list[MarkerArray] = []
+    h.probe.create_subscription(MarkerArray, "markers", markers.append, 10)
     h.probe.create_subscription(PoseStamped, "object_pose", poses.append, qos_profile_sensor_data)
     h.probe.create_subscription(
         WrenchStamped, "grasp_wrench", wrenches.append, qos_profile_sensor_data
     )
     try:
         assert h.wait_for(lambda: poses, READY_TIMEOUT_S), "no object_pose"
+        assert h.wait_for(lambda: markers, READY_TIMEOUT_S), "no markers"
+        kinds = [(m.ns, m.type) for m in markers[-1].markers]
+        n = MODEL.geometry.n_folds
+        assert kinds.count(("left_finger", Marker.CUBE)) == n
+        assert kinds.count(("right_finger", Marker.CUBE)) == n
+        assert ("object", Marker.CUBE) in kinds
         y0 = poses[-1].pose.position.y
         assert poses[-1].header.frame_id == "vel_gripper_palm"
 

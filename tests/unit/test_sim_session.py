@@ -85,3 +85,13 @@ def test_check_has_no_side_effects():
     with pytest.raises(ValueError, match="does not fit"):
         s.check(SceneConfig(opening_m=0.01, obj=PRESETS["block_202g"]))
     assert s.world is world
+
+
+def test_measured_pressure_noise_about_zero_reads_as_zero():
+    s = SimSession(MODEL, FREE)
+    s.set_pressure(1e3)
+    s.set_measured_pressure(-500.0)
+    assert s.world.pressure_pa == 0.0
+    with pytest.raises(ValueError, match="-5000"):
+        s.set_measured_pressure(-5000.0)
+    assert s.world.pressure_pa == 0.0

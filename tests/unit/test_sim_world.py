@@ -222,3 +222,17 @@ def test_object_overlapping_the_palm_rejected():
     spec = ObjectSpec("knife", 0.078, width_m=0.012, height_m=0.2, depth_m=0.09)
     with pytest.raises(ValueError, match="above the palm"):
         GripperWorld(MODEL, SceneConfig(opening_m=0.05, obj=spec), LAW)
+
+
+def test_switching_to_tip_while_bent_straightens_the_locked_folds():
+    """The tendon relocks: bent proximal folds are pulled straight, the tip folds stay bent."""
+    world = GripperWorld(MODEL, FREE, LAW)
+    world.set_pressure(80e3)
+    world.settle()
+    assert np.min(world.state().fingers[0].fold_angle_rad) > 0.1
+    world.set_mode("tip")
+    world.step(0.5)
+    folds = world.state().fingers[0].fold_angle_rad
+    locked = world.locked_folds
+    assert np.max(np.abs(folds[:locked])) < 5e-3
+    assert np.sum(folds[locked:]) == pytest.approx(float(MODEL.angle(80e3, locked)), rel=0.01)

@@ -266,7 +266,7 @@ class SimNode(Node):
     # -- inputs ----------------------------------------------------------------
     def _on_pressure(self, msg: FluidPressure) -> None:
         try:
-            self.session.set_pressure(msg.fluid_pressure)
+            self.session.set_measured_pressure(msg.fluid_pressure)
         except ValueError as exc:
             self.get_logger().warning(
                 f"ignored pressure: {exc}", throttle_duration_sec=LOG_THROTTLE_S

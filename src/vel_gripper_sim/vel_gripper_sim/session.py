@@ -20,6 +20,9 @@ from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableE
 #: wall-time budget between chunks.
 TICK_CHUNK_S = 0.005
 MAX_REAL_TIME_FACTOR = 1000.0
+#: A measured pressure this far below zero (Pa) is sensor noise about vent:
+#: read as 0. Further below, it is rejected.
+ZERO_NOISE_PA = 2000.0
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,12 @@ class SimSession:
         """ValueError outside the model range; the previous pressure then stays."""
         self.world.set_pressure(p_pa)
         self._pressure_pa = self.world.pressure_pa
+
+    def set_measured_pressure(self, p_pa: float) -> None:
+        """A sensor reading (Pa): noise just below zero reads as 0, the rest as set_pressure."""
+        if -ZERO_NOISE_PA <= p_pa < 0.0:
+            p_pa = 0.0
+        self.set_pressure(p_pa)
 
     def set_mode(self, mode: str) -> None:
         self.world.set_mode(mode)
