@@ -46,6 +46,9 @@ demo: install
 
 bench: install
 	$(PY) benchmarks/model.py
+	$(PY) benchmarks/driver.py
+	$(PY) benchmarks/sim.py
+	$(PY) benchmarks/load.py
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,225 @@
+"""Load: concurrent clients, parameter sets and a 500 Hz setpoint stream against driver + sim.
+
+Starts the driver and the sim as real processes (the launcher), then for a
+bounded time runs, all at once:
+
+- ``--clients`` clients, each in its own context, alternating ``pressure_kpa``
+  parameter sets and ``recover`` calls at ``--call-rate`` Hz each (0: as fast
+  as replies come);
+- one publisher streaming ``pressure_setpoint`` at 500 Hz;
+- a counter of ``joint_states`` messages.
+
+Reports lost or failed replies (goal: none), service latency under load
+(p50/p99), and the joint_states rate held against its nominal rate (goal:
+>= 95 %), to ``benchmarks/results/load.json`` and ``load.png``. The same
+calls are timed on the idle system first, as the baseline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import threading
+import time
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from vel_gripper_driver.client import GripperClient, GripperUnavailableError
+from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+
+RESULTS = Path(__file__).parent / "results"
+STREAM_RATE_HZ = 500.0
+NOMINAL_JOINT_RATE_HZ = 100.0  # the sim's publish_rate_hz default
+CALL_TIMEOUT_S = 2.0
+BASELINE_CALLS = 100
+
+
+def _quantiles_ms(samples_s: list[float]) -> dict[str, float]:
+    if len(samples_s) < 2:
+        return {"p50_ms": float("nan"), "p99_ms": float("nan"), "n": len(samples_s)}
+    q = statistics.quantiles([s * 1e3 for s in samples_s], n=100)
+    return {"p50_ms": q[49], "p99_ms": q[98], "max_ms": max(samples_s) * 1e3, "n": len(samples_s)}
+
+
+class Worker(threading.Thread):
+    """One client hammering the driver until ``stop`` is set."""
+
+    def __init__(self, index: int, namespace: str, stop: threading.Event, rate_hz: float) -> None:
+        super().__init__(daemon=True)
+        self.index, self.namespace, self.stop = index, namespace, stop
+        self.period_s = 1.0 / rate_hz if rate_hz > 0 else 0.0
+        self.latencies: dict[str, list[float]] = {"pressure_kpa": [], "recover": []}
+        self.sent = self.replied = self.failed = self.refused = 0
+        self.errors: list[str] = []
+
+    def run(self) -> None:
+        with GripperClient(self.namespace, node_name=f"load_client_{self.index}") as c:
+            c.wait_for(lambda s: s.pressure_kpa is not None, 10.0, "pressure")
+            i = 0
+            next_t = time.monotonic()
+            while not self.stop.wait(max(next_t - time.monotonic(), 0.0)):
+                next_t += self.period_s
+                i += 1
+                kind = "recover" if i % 4 == 0 else "pressure_kpa"
+                t0 = time.perf_counter()
+                self.sent += 1
+                try:
+                    if kind == "recover":
+                        reply = c.trigger("recover", timeout_s=CALL_TIMEOUT_S)
+                    else:
+                        reply = c.set_pressure_kpa(10.0 + 5.0 * (i % 7), timeout_s=CALL_TIMEOUT_S)
+                except GripperUnavailableError as exc:
+                    self.failed += 1
+                    self.errors.append(str(exc))
+                    continue
+                self.latencies[kind].append(time.perf_counter() - t0)
+                self.replied += 1
+                self.refused += not reply.success
+
+
+def baseline(namespace: str) -> dict[str, dict[str, float]]:
+    """The same calls on the idle system, one client, no stream."""
+    out: dict[str, list[float]] = {"pressure_kpa": [], "recover": []}
+    with GripperClient(namespace, node_name="load_baseline") as c:
+        c.wait_for(lambda s: s.pressure_kpa is not None, 10.0, "pressure")
+        for i in range(BASELINE_CALLS):
+            t0 = time.perf_counter()
+            c.set_pressure_kpa(10.0 + 5.0 * (i % 7), timeout_s=CALL_TIMEOUT_S)
+            out["pressure_kpa"].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            c.trigger("recover", timeout_s=CALL_TIMEOUT_S)
+            out["recover"].append(time.perf_counter() - t0)
+        c.trigger("vent")
+    return {k: _quantiles_ms(v) for k, v in out.items()}
+
+
+def run(duration_s: float, clients: int, call_rate_hz: float) -> dict:
+    config = LaunchConfig.load(DEFAULT_CONFIG, ["driver.setpoint_timeout_s=0.5"])
+    log = (RESULTS / "load_nodes.log").open("w")
+    with Launch(config, out=log):
+        base = baseline(config.namespace)
+        stop = threading.Event()
+        workers = [Worker(i, config.namespace, stop, call_rate_hz) for i in range(clients)]
+        with GripperClient(config.namespace, node_name="load_stream") as streamer:
+            joint_times: list[float] = []
+            streamer.node.create_subscription(
+                JointState,
+                f"{config.namespace}/joint_states",
+                lambda _m: joint_times.append(time.monotonic()),
+                qos_profile_sensor_data,
+            )
+            pub = streamer.node.create_publisher(
+                Float64, f"{config.namespace}/pressure_setpoint", 10
+            )
+            streamer.wait_for(lambda s: s.joint_state_count > 0, 10.0, "joint_states")
+            for w in workers:
+                w.start()
+            published = 0
+            t_start = time.monotonic()
+            next_t = t_start
+            while time.monotonic() - t_start < duration_s:
+                pub.publish(Float64(data=20.0 + 10.0 * ((published // 250) % 2)))
+                published += 1
+                next_t += 1.0 / STREAM_RATE_HZ
+                time.sleep(max(next_t - time.monotonic(), 0.0))  # pacing the stream
+            t_end = time.monotonic()
+            stop.set()
+            for w in workers:
+                w.join(timeout=CALL_TIMEOUT_S * 3)
+            streamer.trigger("vent")
+        window = [t for t in joint_times if t_start <= t <= t_end]
+    log.close()
+    joint_rate = len(window) / (t_end - t_start)
+    all_lat = {k: [x for w in workers for x in w.latencies[k]] for k in ("pressure_kpa", "recover")}
+    sent = sum(w.sent for w in workers)
+    replied = sum(w.replied for w in workers)
+    failed = sum(w.failed for w in workers)
+    # Rate over 1 s bins, for the chart.
+    bins = [0] * max(int(t_end - t_start), 1)
+    for t in window:
+        bins[min(int(t - t_start), len(bins) - 1)] += 1
+    return {
+        "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
+        "duration_s": t_end - t_start,
+        "clients": clients,
+        "call_rate_hz_per_client": call_rate_hz,
+        "stream": {
+            "rate_hz_requested": STREAM_RATE_HZ,
+            "rate_hz_achieved": published / (t_end - t_start),
+            "published": published,
+        },
+        "calls": {
+            "sent": sent,
+            "replied": replied,
+            "failed_or_lost": failed,
+            "refused_with_reason": sum(w.refused for w in workers),
+            "error_samples": [e for w in workers for e in w.errors][:5],
+        },
+        "latency_under_load": {k: _quantiles_ms(v) for k, v in all_lat.items()},
+        "latency_idle_baseline": base,
+        "joint_states": {
+            "nominal_hz": NOMINAL_JOINT_RATE_HZ,
+            "measured_hz": joint_rate,
+            "fraction_of_nominal": joint_rate / NOMINAL_JOINT_RATE_HZ,
+            "per_second": bins,
+        },
+        "goals": {
+            "no_lost_or_failed_replies": failed == 0 and replied == sent,
+            "joint_states_rate_ge_95pct": joint_rate >= 0.95 * NOMINAL_JOINT_RATE_HZ,
+        },
+    }
+
+
+def chart(result: dict, path: Path) -> None:
+    fig, (ax_lat, ax_rate) = plt.subplots(1, 2, figsize=(11, 4))
+    names = ["pressure_kpa", "recover"]
+    x = range(len(names))
+    for offset, (key, label) in enumerate(
+        (("latency_idle_baseline", "idle"), ("latency_under_load", "under load"))
+    ):
+        for q, hatch in (("p50_ms", ""), ("p99_ms", "//")):
+            ax_lat.bar(
+                [i + 0.2 * (2 * offset + (q == "p99_ms")) - 0.3 for i in x],
+                [result[key][n][q] for n in names],
+                width=0.2,
+                hatch=hatch,
+                color=f"C{offset}",
+                label=f"{label} {q[:3]}",
+            )
+    ax_lat.set_xticks(list(x), names)
+    ax_lat.set(ylabel="round trip [ms]", title=f"service latency, {result['clients']} clients")
+    ax_lat.legend(fontsize=8)
+    js = result["joint_states"]
+    ax_rate.plot(js["per_second"], marker=".")
+    ax_rate.axhline(js["nominal_hz"], color="k", lw=0.8, label="nominal")
+    ax_rate.axhline(0.95 * js["nominal_hz"], color="r", lw=0.8, ls="--", label="95 %")
+    ax_rate.set(xlabel="time [s]", ylabel="joint_states [Hz]", title="rate held under load")
+    ax_rate.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--duration", type=float, default=20.0, help="seconds under load")
+    parser.add_argument("--clients", type=int, default=4)
+    parser.add_argument("--call-rate", type=float, default=50.0, help="Hz per client, 0: max")
+    args = parser.parse_args()
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    result = run(args.duration, args.clients, args.call_rate)
+    (RESULTS / "load.json").write_text(json.dumps(result, indent=2))
+    chart(result, RESULTS / "load.png")
+    print(json.dumps({k: result[k] for k in ("calls", "joint_states", "goals")}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
