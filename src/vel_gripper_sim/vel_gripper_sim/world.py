@@ -67,6 +67,8 @@ RELOCK_RATE_RAD_S = 2.0
 #: Fraction of a lock's angle error left after 1 s (pymunk error_bias); the
 #: default (0.0018) lets a loaded lock give way ~0.6 degree, this ~0.17 (measured).
 LOCK_ERROR_BIAS = 1e-12
+#: Overlap the contact solver leaves uncorrected (m).
+COLLISION_SLOP_M = 1e-4
 #: Finger friction coefficient; pymunk multiplies it with the object's.
 FINGER_FRICTION = 1.0
 #: A finger surface point closer to the object than this is in contact (m).
@@ -332,6 +334,8 @@ class GripperWorld:
         self.space.iterations = self.resolution.iterations
         self.space.gravity = (0.0, -cfg.gravity_m_s2)
         self.space.sleep_time_threshold = float("inf")
+        # pymunk's defaults are in pixels: a 0.1 slop would let shapes overlap 10 cm.
+        self.space.collision_slop = COLLISION_SLOP_M
         # Velocity kept per second: exp(-rate). The object is exempt (no air drag).
         self.space.damping = math.exp(-self.damping_rate_s)
         self.fingers = tuple(
