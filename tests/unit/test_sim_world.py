@@ -180,11 +180,31 @@ def test_blow_up_recovers_by_substepping():
     )
     world = GripperWorld(MODEL, cfg, LAW)
     world.set_pressure(130e3)
-    world.settle()
+    world.step(0.1)
+    assert world.instability_events >= 1 and world.substeps >= 4
+    world.step(2.5)
     st = world.state()
-    assert st.instability_events >= 1 and st.substeps >= 4
+    # The substeps relax after a healthy second; this step is too coarse, so
+    # the world blows up again and refines again instead of running garbage.
+    assert st.instability_events >= 2
     assert np.all(np.isfinite(st.fingers[0].fold_angle_rad))
     assert st.fingers[0].bend_angle_rad == pytest.approx(float(MODEL.angle(130e3)), rel=0.01)
+
+
+def test_substeps_relax_after_a_transient():
+    """A violent step at a marginal dt substeps once, then returns to the base step."""
+    cfg = SceneConfig(
+        opening_m=FREE_OPENING_M, gravity_m_s2=0.0, resolution=Resolution(1, 0.4e-3, 10)
+    )
+    world = GripperWorld(MODEL, cfg, LAW)
+    world.set_pressure(130e3)  # 0 -> 130 kPa at once: the free tips whip
+    world.step(0.2)
+    assert world.instability_events >= 1
+    world.step(2.5)
+    assert world.substeps == 1
+    assert world.state().fingers[0].bend_angle_rad == pytest.approx(
+        float(MODEL.angle(130e3)), rel=0.01
+    )
 
 
 def test_resolution_rule():

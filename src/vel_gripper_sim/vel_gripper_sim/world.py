@@ -60,6 +60,8 @@ SECANT_RTOL = 0.01
 JOINT_SEPARATION_TOL_M = 1e-3
 #: Kinetic energy above this multiple of the actuators' stored energy is blow-up.
 ENERGY_BLOWUP_FACTOR = 10.0
+#: Healthy sim time (s) after which substeps are halved again.
+SUBSTEP_RELAX_S = 1.0
 #: Substep doubling stops here; beyond it the world raises SimulationUnstableError.
 MAX_SUBSTEPS = 16
 #: Speed the tendon lock may straighten a bent fold at (rad/s).
@@ -377,6 +379,7 @@ class GripperWorld:
         self._object_force = (0.0, 0.0)
         self._steps = 0
         self._substeps = 1
+        self._healthy_steps = 0  # since the last substep change
         self.instability_events = 0
         self._snapshot = self._read_all()
         self._update_springs(all_joints=True)
@@ -531,7 +534,21 @@ class GripperWorld:
             self._recover(problem)
         self._snapshot = state
         self._steps += n_steps
+        self._relax_substeps(n_steps)
         self._update_springs(all_joints=False, state=state)
+
+    def _relax_substeps(self, n_steps: int) -> None:
+        """Halve the substeps again after SUBSTEP_RELAX_S of healthy sim time.
+
+        A transient (a pressure step, an impact) should not slow the rest of the
+        session; if the coarser step blows up again it is simply refined again.
+        """
+        if self._substeps == 1:
+            return
+        self._healthy_steps += n_steps
+        if self._healthy_steps * self.resolution.dt_s >= SUBSTEP_RELAX_S:
+            self._substeps //= 2
+            self._healthy_steps = 0
 
     def _read_all(self) -> dict[str, np.ndarray]:
         out = {name: f.read() for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)}
@@ -576,6 +593,7 @@ class GripperWorld:
         substeps = 2 * self._substeps
         self._build()
         self._steps, self.instability_events, self._substeps = steps, events + 1, substeps
+        self._healthy_steps = 0
         for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
             finger.write(snapshot[name])
         if self.object_body is not None:
