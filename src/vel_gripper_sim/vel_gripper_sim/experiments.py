@@ -115,7 +115,7 @@ def bending_sweep(
                     "settled": settled,
                 }
             )
-    errors = [abs(r["error_pct"]) for r in rows]
+    errors = [abs(float(r["error_pct"])) for r in rows]
     return {
         "experiment": "bending",
         "tip_free_folds": tip_free_folds,
@@ -502,6 +502,7 @@ def stability_map(
     """
     dims = finger_dims(model)
     cells = []
+    verdicts: list[tuple[float, float, bool]] = []
     for scale in stiffness_scales:
         law = FoldLaw(model, stiffness_scale=scale)
         for k in segments:
@@ -524,6 +525,7 @@ def stability_map(
                     stable, reason = True, ""
                 except SimulationUnstableError as exc:
                     stable, reason = False, str(exc)
+                verdicts.append((dt, predicted, stable))
                 cells.append(
                     {
                         "stiffness_scale": scale,
@@ -534,7 +536,7 @@ def stability_map(
                         "reason": reason[:160],
                     }
                 )
-    agree = sum((c["dt_s"] <= c["predicted_stable_dt_s"]) == c["stable"] for c in cells)
+    agree = sum((dt <= bound) == stable for dt, bound, stable in verdicts)
     return {
         "experiment": "stability",
         "probe_s": probe_s,

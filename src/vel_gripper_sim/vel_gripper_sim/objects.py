@@ -15,6 +15,7 @@ This module imports no ROS and no pymunk.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -112,7 +113,7 @@ def _check_range(name: str, value: Any, lo: float, hi: float) -> None:
         raise ValueError(f"object {name} = {value!r} is outside [{lo}, {hi}]")
 
 
-def polygon_area(vertices: tuple[tuple[float, float], ...]) -> float:
+def polygon_area(vertices: Sequence[tuple[float, float]]) -> float:
     """Signed shoelace area (m^2), positive counter-clockwise."""
     n = len(vertices)
     return 0.5 * sum(

@@ -739,7 +739,7 @@ class GripperWorld:
         """World-frame polygons of one finger's segments (m), for plots and markers."""
         finger = self.fingers[finger_index]
         return [
-            [tuple(b.local_to_world(v)) for v in s.get_vertices()]
+            [_xy(b.local_to_world(v)) for v in s.get_vertices()]
             for b, s in zip(finger.bodies, finger.shapes, strict=True)
         ]
 
@@ -773,12 +773,16 @@ class GripperWorld:
                     ]
                 )
             else:
-                out.append([tuple(body.local_to_world(v)) for v in s.get_vertices()])
+                out.append([_xy(body.local_to_world(v)) for v in s.get_vertices()])
         return out
 
     def with_config(self, **changes: Any) -> GripperWorld:
         """A fresh world of the same model with some config fields changed."""
         return GripperWorld(self.model, replace(self.config, **changes), self.law)
+
+
+def _xy(v: pymunk.Vec2d) -> tuple[float, float]:
+    return float(v.x), float(v.y)
 
 
 def _write_body(body: pymunk.Body, row: np.ndarray) -> None:
