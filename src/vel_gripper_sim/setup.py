@@ -19,7 +19,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
-    install_requires=["vel_gripper_model", "pymunk"],
+    install_requires=["vel_gripper_model", "pymunk", "numpy", "scipy", "PyYAML", "matplotlib"],
     zip_safe=True,
     description="Planar pymunk simulation of the two-mode VEL soft gripper and its ROS 2 node.",
     license="Apache-2.0",
