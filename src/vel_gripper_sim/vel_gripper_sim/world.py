@@ -30,7 +30,7 @@ This module imports no ROS.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -775,10 +775,6 @@ class GripperWorld:
             else:
                 out.append([_xy(body.local_to_world(v)) for v in s.get_vertices()])
         return out
-
-    def with_config(self, **changes: Any) -> GripperWorld:
-        """A fresh world of the same model with some config fields changed."""
-        return GripperWorld(self.model, replace(self.config, **changes), self.law)
 
 
 def _xy(v: pymunk.Vec2d) -> tuple[float, float]:
