@@ -400,6 +400,10 @@ class SimNode(Node):
                 ("pressure_pa", world.pressure_pa),
                 ("mode", world.mode),
                 ("object", self._param("object")),
+                *(
+                    (f"{side}_contact_length_m", f"{finger.contact_length_m:.5f}")
+                    for side, finger in zip(("left", "right"), session.state().fingers, strict=True)
+                ),
             )
         ]
         arr = DiagnosticArray(status=[status])
