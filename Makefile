@@ -42,7 +42,7 @@ pytest: install
 test: lint typecheck colcon pytest
 
 demo: install
-	$(PY) -m vel_gripper_model.demo --out out
+	$(PY) -m vel_gripper_sim.demo --out out
 
 bench: install
 	$(PY) benchmarks/model.py

@@ -7,6 +7,8 @@
   <maintainer email="dev@vel-gripper.invalid">vel_gripper developers</maintainer>
   <license>Apache-2.0</license>
   <depend>vel_gripper_model</depend>
+  <!-- the closed-loop demo drives the real driver over ROS -->
+  <exec_depend>vel_gripper_driver</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

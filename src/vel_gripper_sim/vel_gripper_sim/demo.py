@@ -1,12 +1,19 @@
 """The two-mode demo (``make demo``): driver and sim as real processes, driven over ROS.
 
-1. power grasp of a cylinder in full mode (a ``pressure_kpa`` parameter set);
+1. power grasp of a cylinder (the 435 g spray bottle) in full mode, by a
+   ``pressure_kpa`` parameter set;
 2. pinch of the 22 g plate in tip mode;
-3. the closed-loop grasp of a wooden block: ramp until the fingers stall on it.
+3. the closed-loop grasp of the 202 g wooden block: ramp until the fingers
+   stall on it, then hold.
 
-Each grasp is then tested: the object's support is taken away and gravity
-acts; the object is "held" if it drops less than :data:`HELD_DROP_M`. The
-demo prints a results table and writes charts under ``--out``.
+Objects, openings and pressures are the sim's documented grasp plans
+(``experiments.GRASP_PLANS``). Each grasp is then tested as the sim's grasp
+experiment does: the object's support is taken away, gravity acts for
+``HOLD_S``, and the object is held if its mean speed over the second half is
+below ``HELD_SPEED_M_S`` and it sank less than :data:`MAX_SAG_M` (still in the
+hand). Contact lengths come from the sim's 1 Hz diagnostics, so they are shown,
+not used to judge. The demo prints a results table and writes charts under
+``--out``.
 """
 
 from __future__ import annotations
@@ -27,12 +34,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 from vel_gripper_driver.client import GripperClient, GripperState
 from vel_gripper_driver.grasp import GraspSettings, grasp
 from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.experiments import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, pinch_opening_m
+from vel_gripper_sim.objects import PRESETS
 
-#: An object that sinks less than this after its support is removed is held.
-HELD_DROP_M = 0.01
-#: Longest wait for the fingers to settle; how long a grasp must hold under gravity.
+#: An object that sank more than this has slipped out of the grasp.
+MAX_SAG_M = 0.03
+#: Longest wait for the fingers to settle after a pressure step.
 SETTLE_TIMEOUT_S = 10.0
-HOLD_S = 2.0
 MODE_TIMEOUT_S = 10.0
 SAMPLE_PERIOD_S = 0.05
 #: Faster simulated hardware than the defaults, so the demo takes seconds, not minutes.
@@ -51,10 +60,19 @@ class Step:
     pressure_kpa: float | None  # None: the closed-loop grasp chooses it
 
 
+def _step(title: str, obj: str, closed_loop: bool = False) -> Step:
+    plan = next(p for p in GRASP_PLANS if p.obj == obj)
+    opening = plan.opening_m or pinch_opening_m(
+        FingerModel(), PRESETS[obj], plan.mode, plan.pressure_pa
+    )
+    pressure = None if closed_loop else plan.pressure_pa / 1e3
+    return Step(title, obj, opening, plan.mode, pressure)
+
+
 STEPS = (
-    Step("power grasp, full mode", "spray_bottle_435g", 0.07, "full", 110.0),
-    Step("pinch, tip mode", "plate_22g", 0.03, "tip", 100.0),
-    Step("closed-loop grasp, full mode", "block_202g", 0.06, "full", None),
+    _step("power grasp, full mode", "spray_bottle_435g"),
+    _step("pinch, tip mode", "plate_22g"),
+    _step("closed-loop grasp, full mode", "block_202g", closed_loop=True),
 )
 
 
@@ -68,6 +86,7 @@ class Row:
     right_deg: float
     contact_mm: float | None
     drop_mm: float | None
+    speed_mm_s: float | None
     held: bool
     note: str = ""
 
@@ -130,17 +149,23 @@ def _settle(client: GripperClient, target_kpa: float) -> GripperState:
     return client.wait_for(settled, SETTLE_TIMEOUT_S, f"settling at {target_kpa:.0f} kPa")
 
 
-def _hold(client: GripperClient) -> GripperState:
-    """Observe the grasp under gravity for HOLD_S: the test itself is the elapsed time."""
-    time.sleep(HOLD_S)
-    return client.snapshot()
+def _hold(rec: Recorder) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+    """Object positions at half and the end of HOLD_S under gravity (the test is the time)."""
+    time.sleep(HOLD_S / 2.0)
+    mid = rec.pose
+    time.sleep(HOLD_S / 2.0)
+    return mid, rec.pose
+
+
+def _contact(state: GripperState, finger: str) -> float | None:
+    """A finger's contact length in m, from the sim's diagnostics."""
+    value = state.diagnostic_value(f"{finger}_contact_length_m")
+    return None if value is None else float(value)
 
 
 def _contact_mm(state: GripperState) -> float | None:
-    values = [state.diagnostic_value(f"{f}_contact_length_m") for f in ("left", "right")]
-    if any(v is None for v in values):
-        return None
-    return 1e3 * sum(float(v) for v in values if v is not None)
+    lengths = [_contact(state, f) for f in ("left", "right")]
+    return None if None in lengths else 1e3 * sum(x for x in lengths if x is not None)
 
 
 def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
@@ -157,7 +182,7 @@ def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
         result = grasp(c, GraspSettings(mode=step.mode))
         note = result.reason
         if not result.success:
-            return _row(step, c.snapshot(), None, False, f"grasp failed: {result.reason}")
+            return _row(step, c.snapshot(), None, None, False, f"grasp failed: {result.reason}")
         _settle(c, result.hold_pressure_kpa or 0.0)
     else:
         reply = c.set_tip_mode(step.mode == "tip", timeout_s=MODE_TIMEOUT_S)
@@ -171,14 +196,23 @@ def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
     before = rec.pose
     rec.mark("support removed")
     c.trigger("release_object")
-    state = _hold(c)
-    after = rec.pose
-    drop = None if before is None or after is None else before[1] - after[1]
-    held = drop is not None and drop < HELD_DROP_M
-    return _row(step, state, drop, held, note)
+    mid, after = _hold(rec)
+    state = c.snapshot()
+    if before is None or mid is None or after is None:
+        return _row(step, state, None, None, False, "no object_pose received")
+    drop = math.dist(before, after)
+    speed = math.dist(mid, after) / (HOLD_S / 2.0)
+    return _row(step, state, drop, speed, speed < HELD_SPEED_M_S and drop < MAX_SAG_M, note)
 
 
-def _row(step: Step, state: GripperState, drop: float | None, held: bool, note: str) -> Row:
+def _row(
+    step: Step,
+    state: GripperState,
+    drop: float | None,
+    speed: float | None,
+    held: bool,
+    note: str,
+) -> Row:
     return Row(
         step.title,
         step.object_spec,
@@ -188,6 +222,7 @@ def _row(step: Step, state: GripperState, drop: float | None, held: bool, note: 
         math.degrees(state.finger_angle_rad("right") or 0.0),
         _contact_mm(state),
         None if drop is None else drop * 1e3,
+        None if speed is None else speed * 1e3,
         held,
         note,
     )
@@ -196,15 +231,16 @@ def _row(step: Step, state: GripperState, drop: float | None, held: bool, note: 
 def table(rows: list[Row]) -> str:
     head = (
         f"{'step':<30} {'object':<18} {'mode':<5} {'P [kPa]':>7} {'tip L/R [deg]':>14} "
-        f"{'contact [mm]':>12} {'drop [mm]':>9}  result"
+        f"{'contact [mm]':>12} {'sag [mm]':>8} {'creep [mm/s]':>12}  result"
     )
     lines = [head, "-" * len(head)]
     for r in rows:
         contact = "-" if r.contact_mm is None else f"{r.contact_mm:.1f}"
         drop = "-" if r.drop_mm is None else f"{r.drop_mm:.1f}"
+        creep = "-" if r.speed_mm_s is None else f"{r.speed_mm_s:.2f}"
         lines.append(
             f"{r.step:<30} {r.obj:<18} {r.mode:<5} {r.pressure_kpa:7.1f} "
-            f"{r.left_deg:6.1f}/{r.right_deg:<7.1f} {contact:>12} {drop:>9}  "
+            f"{r.left_deg:6.1f}/{r.right_deg:<7.1f} {contact:>12} {drop:>8} {creep:>12}  "
             f"{'HELD' if r.held else 'DROPPED'}"
         )
     return "\n".join(lines)

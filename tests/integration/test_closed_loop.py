@@ -1,0 +1,179 @@
+"""Closed loop over DDS with real processes: driver (sim backend) + sim, driven like a user.
+
+Free space (no object, gravity off, fingers far apart), so the joint states
+must follow the model; then faults: a dead sim, an unknown object, a leak.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+from dataclasses import replace
+
+import pytest
+
+from vel_gripper_driver.client import GripperClient, GripperState
+from vel_gripper_driver.grasp import GraspSettings, grasp
+from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_model import FingerModel
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
+
+MODEL = FingerModel()
+N = MODEL.geometry.n_folds
+TIP_FREE = 3
+#: Free-space tolerance of the tip angle against the model at the measured pressure.
+ANGLE_TOLERANCE = 0.02
+SETTLE_TIMEOUT_S = 20.0
+NAMESPACE = "/closed_loop_it"
+FREE_SPACE = [
+    "sim.object=none",
+    "sim.gravity_m_s2=0.0",
+    "sim.opening_m=0.25",
+    "driver.sim.speed_mm_s=400.0",
+    "driver.sim.homing_speed_mm_s=400.0",
+]
+
+
+@pytest.fixture(scope="module")
+def launch():
+    config = replace(LaunchConfig.load(DEFAULT_CONFIG, FREE_SPACE), namespace=NAMESPACE)
+    with Launch(config) as running:
+        yield running
+
+
+@pytest.fixture(scope="module")
+def client(launch):
+    with GripperClient(NAMESPACE) as c:
+        c.wait_for(lambda s: s.joint_state_count > 0, 10.0, "joint_states")
+        yield c
+
+
+def model_match(locked: int, kpa: float):
+    """Predicate: pressure near ``kpa``, both fingers on the model at the measured pressure."""
+
+    def ok(s: GripperState) -> bool:
+        if s.pressure_kpa is None or abs(s.pressure_kpa - kpa) > 2.0:
+            return False
+        target = float(MODEL.angle(s.pressure_kpa * 1e3, locked))
+        angles = [s.finger_angle_rad(f) for f in ("left", "right")]
+        return all(a is not None and abs(a - target) <= ANGLE_TOLERANCE * target for a in angles)
+
+    return ok
+
+
+def set_mode_vented(client: GripperClient, tip: bool) -> None:
+    assert client.trigger("vent").success
+    client.wait_for(lambda s: (s.pressure_kpa or 9.0) < 1.0, 10.0, "vented")
+    reply = client.set_tip_mode(tip, timeout_s=10.0)
+    assert reply.success, reply.message
+    mode = "tip" if tip else "full"
+    client.wait_for(lambda s: s.mode == mode, 10.0, f"mode {mode}")
+
+
+def test_bending_rises_with_pressure_and_matches_the_model(client):
+    set_mode_vented(client, tip=False)
+    angles = []
+    for kpa in (40.0, 80.0, 120.0):
+        assert client.set_pressure_kpa(kpa).success
+        state = client.wait_for(
+            model_match(0, kpa), SETTLE_TIMEOUT_S, f"full-mode bend at {kpa} kPa on the model"
+        )
+        angles.append(state.finger_angle_rad("left"))
+    assert angles == sorted(angles)
+    assert angles[0] > 0.3  # visibly bent at 40 kPa
+
+
+def test_a_mode_switch_changes_which_folds_move(client):
+    set_mode_vented(client, tip=True)
+    assert client.set_pressure_kpa(80.0).success
+    locked = N - TIP_FREE
+
+    def straight(s: GripperState) -> bool:
+        # The tendon holds the proximal folds straight (relocked within its settle time).
+        return all(max(map(abs, s.fold_angles_rad(f)[:locked])) < 1e-3 for f in ("left", "right"))
+
+    state = client.wait_for(
+        lambda s: model_match(locked, 80.0)(s) and straight(s), SETTLE_TIMEOUT_S, "tip-mode bend"
+    )
+    for finger in ("left", "right"):
+        assert min(state.fold_angles_rad(finger)[locked:]) > 0.1
+    set_mode_vented(client, tip=False)
+    assert client.set_pressure_kpa(80.0).success
+    state = client.wait_for(model_match(0, 80.0), SETTLE_TIMEOUT_S, "full-mode bend")
+    assert min(state.fold_angles_rad("left")) > 0.1  # now every fold bends
+    assert client.trigger("vent").success
+
+
+def test_bad_inputs_over_ros_leave_both_nodes_alive(launch, client):
+    reply = client.set_parameter("sim", "object", "teapot")
+    assert not reply.success
+    assert "teapot" in reply.message
+    reply = client.set_parameter("sim", "opening_m", -0.1)
+    assert not reply.success
+    assert "-0.1" in reply.message
+    reply = client.set_pressure_kpa(float("nan"))
+    assert not reply.success
+    assert "nan" in reply.message.lower()
+    assert launch.dead() == []
+    assert client.trigger("reset").success
+    assert client.trigger("recover").success
+
+
+def test_a_leak_reaches_diagnostics_and_the_grasp_fails_instead_of_hanging(client):
+    set_mode_vented(client, tip=False)
+    assert client.set_parameter("driver", "sim_faults", "leak").success
+    result = grasp(client, GraspSettings(timeout_s=30.0))
+    assert not result.success
+    assert "fault" in result.reason
+    state = client.wait_for(lambda s: s.worst_diagnostic_level() >= 2, 5.0, "diagnostics ERROR")
+    assert any(
+        "leak" in d.message.lower() or "track" in d.message.lower()
+        for d in state.diagnostics.values()
+        if d.level >= 2
+    )
+    assert client.set_parameter("driver", "sim_faults", "none").success
+    # recover succeeds only once the cause is gone: the fault vented the fingers.
+    client.wait_for(lambda s: (s.pressure_kpa or 9.0) < 2.0, 10.0, "vented after the fault")
+    reply = client.trigger("recover")
+    assert reply.success, reply.message
+    client.wait_for(lambda s: s.worst_diagnostic_level() < 2, 10.0, "diagnostics back to OK")
+
+
+def test_kill_the_sim_the_driver_lives_a_restarted_sim_recovers(launch, client):
+    set_mode_vented(client, tip=True)
+    sim = launch.processes["sim"].popen
+    sim.send_signal(signal.SIGKILL)
+    sim.wait(timeout=10)
+    dead = launch.dead()
+    assert [d[0] for d in dead] == ["sim"]  # named by the launcher
+    assert client.trigger("recover").success  # the driver still answers
+    launch.start("sim")
+    launch.wait_ready(["sim"], timeout_s=30.0)
+    assert launch.dead() == []
+    # The new sim picks up the latched mode and the live pressure.
+    assert client.set_pressure_kpa(60.0).success
+    client.wait_for(model_match(N - TIP_FREE, 60.0), SETTLE_TIMEOUT_S, "restarted sim, tip mode")
+    assert client.trigger("vent").success
+
+
+def test_demo_runs_end_to_end(tmp_path):
+    out = subprocess.run(
+        [sys.executable, "-m", "vel_gripper_sim.demo", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
+    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
+    rows = [line for line in out.stdout.splitlines() if line.endswith(("HELD", "DROPPED"))]
+    assert len(rows) == 3
+    power, pinch, closed_loop = rows
+    assert power.endswith("HELD") and closed_loop.endswith("HELD"), "\n".join(rows)
+    # The tip pinch of the 4 mm plate chatters at the fingertips (a sim limit, see the sim
+    # README), so its creep can cross the held threshold; it must still be in the hand.
+    sag_mm = float(pinch.split()[-3])
+    assert sag_mm < 30.0, pinch
+    for name in ("demo_timeline.png", "demo_pose_1.png", "demo_pose_3.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
