@@ -16,7 +16,12 @@ nodes:
   sim:
     module: vel_gripper_sim
     executable: sim
-    parameters: {}
+    parameters:
+      object: none           # a preset (plate_22g, block_202g, spray_bottle_435g, ...) or YAML
+      opening_m: 0.06        # gap between the finger faces
+      gravity_m_s2: 9.81     # 0 for the paper's horizontal bending test
+      tip_free_folds: 3      # must match the driver's
+      real_time_factor: 1.0
     ready:
       services: [reset]
       topics: [joint_states]

@@ -1,0 +1,67 @@
+"""Every parameter the shipped YAML files set is declared by its node, with that type."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+import rclpy
+import yaml
+from rclpy.parameter import Parameter
+
+from vel_gripper_driver.launcher import DEFAULT_CONFIG, LaunchConfig
+from vel_gripper_driver.node import DriverNode
+from vel_gripper_sim.node import SimNode
+
+pytestmark = pytest.mark.node
+
+NODE_CLASSES = {"driver": DriverNode, "sim": SimNode}
+
+
+def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            out.update(flatten(value, f"{name}."))
+        else:
+            out[name] = value
+    return out
+
+
+def configured_parameters(node_name: str) -> dict[str, Any]:
+    """What the launch config gives ``node_name``: its params file, then its overrides."""
+    spec = LaunchConfig.load(DEFAULT_CONFIG).node(node_name)
+    values: dict[str, Any] = {}
+    if spec.params_file is not None:
+        doc = yaml.safe_load(spec.params_file.read_text())
+        for key, section in doc.items():
+            if key.split("/")[-1] in (node_name, "**"):
+                values.update(flatten(section["ros__parameters"]))
+    values.update(flatten(spec.parameters))
+    return values
+
+
+@pytest.mark.parametrize("node_name", sorted(NODE_CLASSES))
+def test_every_configured_parameter_is_declared(node_name):
+    values = configured_parameters(node_name)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = NODE_CLASSES[node_name](context=context)
+        try:
+            undeclared = sorted(k for k in values if not node.has_parameter(k))
+            assert not undeclared, f"{node_name}: {undeclared} set in YAML but not declared"
+            for name, value in values.items():
+                declared = node.get_parameter(name).type_
+                assert declared == Parameter.Type.from_parameter_value(value), name
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_the_configs_set_a_real_set_of_parameters():
+    # Guard against the check above passing vacuously.
+    assert len(configured_parameters("driver")) > 10
+    assert {"object", "opening_m", "tip_free_folds"} <= set(configured_parameters("sim"))
