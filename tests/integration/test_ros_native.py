@@ -7,7 +7,6 @@ and its references checked; the install tree's executables are run for real.
 from __future__ import annotations
 
 import ast
-import os
 import py_compile
 import signal
 import subprocess
@@ -71,16 +70,27 @@ def test_launch_file_compiles_and_names_real_files():
     assert {"driver", "sim"} <= set(config["nodes"])
 
 
-def test_installed_driver_executable_starts_and_answers(install):
-    env = dict(os.environ)
+def _answers(package: str, client: GripperClient) -> None:
+    if package == "vel_gripper_driver":
+        reply = client.trigger("recover", timeout_s=20.0)
+        assert reply.success, reply.message
+        assert client.wait_for(lambda s: s.mode is not None, 10.0, "mode").mode == "full"
+    else:
+        reply = client.trigger("reset", timeout_s=20.0)
+        assert reply.success, reply.message
+        client.wait_for(lambda s: s.joint_state_count > 2, 10.0, "joint_states")
+
+
+@pytest.mark.parametrize(
+    ("package", "executable"), [("vel_gripper_driver", "driver"), ("vel_gripper_sim", "sim")]
+)
+def test_installed_executable_starts_and_answers(install, package, executable):
     script = (
-        f". {install}/setup.sh && exec {install}/vel_gripper_driver/lib/"
-        f"vel_gripper_driver/driver --ros-args -r __ns:={NAMESPACE} "
-        f"-p sim.engage_time_s:=0.02"
+        f". {install}/setup.sh && exec {install}/{package}/lib/{package}/{executable} "
+        f"--ros-args -r __ns:={NAMESPACE}"
     )
     proc = subprocess.Popen(
         ["sh", "-c", script],
-        env=env,
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -88,14 +98,11 @@ def test_installed_driver_executable_starts_and_answers(install):
     )
     try:
         with GripperClient(NAMESPACE) as client:
-            reply = client.trigger("recover", timeout_s=20.0)
-            assert reply.success, reply.message
-            state = client.wait_for(lambda s: s.mode is not None, 10.0, "mode")
-            assert state.mode == "full"
+            _answers(package, client)
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=15) == 0
     finally:
         if proc.poll() is None:
             proc.kill()
         output = proc.communicate(timeout=5)[0]
-    assert "vel_gripper_colcon.driver" in output
+    assert f"vel_gripper_colcon.{executable}" in output
