@@ -177,3 +177,18 @@ def test_demo_runs_end_to_end(tmp_path):
     assert sag_mm < 30.0, pinch
     for name in ("demo_timeline.png", "demo_pose_1.png", "demo_pose_3.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_cli_grasp_reports_refusal_and_failure(launch):
+    def cli(*args: str) -> subprocess.CompletedProcess[str]:
+        cmd = [sys.executable, "-m", "vel_gripper_driver.cli", "--namespace", NAMESPACE, *args]
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
+
+    out = cli("grasp", "teapot")
+    assert out.returncode == 1
+    assert "teapot" in out.stdout
+    # Free space: nothing to grasp, so the ramp reaches its limit and says so.
+    out = cli("grasp", "none", "--opening", "0.25", "--max-kpa", "40")
+    assert out.returncode == 1
+    assert "no contact up to 40 kPa" in out.stdout
+    assert launch.dead() == []

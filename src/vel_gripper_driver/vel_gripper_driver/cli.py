@@ -78,9 +78,12 @@ def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
 
 def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
     if a.object:
-        reply = c.set_parameter("sim", "object", a.object, timeout_s=a.timeout)
+        scene: dict[str, str | float] = {"object": a.object}
+        if a.opening is not None:
+            scene["opening_m"] = a.opening
+        reply = c.set_parameters("sim", scene, timeout_s=a.timeout)
         if not reply.success:
-            print(f"object {a.object!r} refused: {reply.message}")
+            print(f"scene {scene} refused: {reply.message}")
             return EXIT_REFUSED
         c.trigger("reset", timeout_s=a.timeout)
     settings = GraspSettings(mode=a.mode, max_pressure_kpa=a.max_kpa, timeout_s=a.timeout * 6)
@@ -144,7 +147,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--watch", type=float, default=0.0, metavar="S", help="keep printing S seconds")
     p.set_defaults(run=cmd_state)
     p = sub.add_parser("grasp", help="closed-loop grasp: ramp until contact, then hold")
-    p.add_argument("object", nargs="?", default=None, help="sim object spec to load first")
+    p.add_argument(
+        "object", nargs="?", default=None, help="sim object to load first, e.g. block_202g"
+    )
+    p.add_argument("--opening", type=float, default=None, metavar="M", help="sim finger gap, m")
     p.add_argument("--mode", choices=["full", "tip"], default="full")
     p.add_argument("--max-kpa", type=float, default=130.0)
     p.add_argument("--release", action="store_true", help="vent after a successful grasp")
