@@ -193,11 +193,12 @@ class SimNode(Node):
         )
         d(
             "inertia_scale",
-            1.0,
+            0.0,
             _descriptor(
                 "multiplies the segments' rotational inertia (1: physical); larger allows a "
-                "longer time step, statics unchanged",
-                float_range=(1.0, MAX_INERTIA_SCALE),
+                "longer time step, statics and gravity unchanged; 0: automatic (the "
+                "quasi-static rule: scaled without an object, physical with one)",
+                float_range=(0.0, MAX_INERTIA_SCALE),
             ),
         )
         d(
@@ -395,6 +396,7 @@ class SimNode(Node):
                 ("real_time_factor_requested", wanted),
                 ("dt_s", world.resolution.dt_s),
                 ("segments_per_fold", world.resolution.segments_per_fold),
+                ("inertia_scale", world.inertia_scale),
                 ("substeps", world.substeps),
                 ("instability_events", world.instability_events),
                 ("pressure_pa", world.pressure_pa),

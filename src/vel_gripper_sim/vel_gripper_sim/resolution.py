@@ -21,8 +21,25 @@
   :data:`DT_SAFETY` times the smallest bound, and at most
   ``DT_ACCURACY / omega_1`` so the first bending mode is resolved, and at most
   :data:`MAX_DT_S`.
+* **Inertia scale (quasi-static mass scaling).** The finger never sees a
+  faster input than the pressure regulator delivers: a first-order lag of
+  :data:`INPUT_TAU_S` (the driver's sim backend, ``tau_s`` 0.15 s). A chain
+  whose first bending mode sits well above that bandwidth follows its input
+  quasi-statically, so its stiff high modes (which alone set the explicit
+  step) carry no information and can be slowed down, as Abaqus/Explicit does
+  with mass scaling. Only the segments' *rotational* inertia is scaled: their
+  mass, hence gravity, weight and every static force, stays physical. In a
+  scene without an object and with the automatic resolution,
+  :func:`quasi_static_inertia_scale` picks the largest scale of
+  :data:`QS_SCALES` whose first mode stays at least :data:`QS_MODE_RATIO`
+  times the input corner ``1/tau`` and whose predicted trajectory error
+  (:func:`predicted_trajectory_error_pct`: RMS difference of the first-mode
+  response to a regulator-filtered 0 -> 130 -> 50 kPa protocol from the
+  physical chain's, in % of its peak) is at most :data:`QS_ERROR_MARGIN`
+  times :data:`QS_TRAJECTORY_TARGET_PCT`. With an object the scale is 1:
+  contact and impact dynamics are not quasi-static.
 * **Solver iterations.** Pivot joints alone converge in few iterations; stacked
-  contacts need more: :data:`FREE_ITERATIONS` without an object,
+  contacts need more: :data:`FREE_ITERATIONS` (5) without an object,
   :data:`CONTACT_ITERATIONS` with one.
 
 This module imports no ROS and no pymunk.
@@ -30,11 +47,13 @@ This module imports no ROS and no pymunk.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
+import scipy.signal
 
 from vel_gripper_sim.fold_law import FingerDims, FoldLaw
 
@@ -47,7 +66,23 @@ DT_SAFETY = 0.6
 DT_ACCURACY = 0.1
 #: Largest time step (s): contacts and the 1 kHz state stream need at least this.
 MAX_DT_S = 2e-3
-FREE_ITERATIONS = 10
+#: Without an object the solver only holds pivots (and finger-on-finger
+#: contact): 5 iterations keep them within 0.04 mm (1 mm is a blow-up).
+FREE_ITERATIONS = 5
+#: Time constant of the pressure regulator the finger is driven through (s):
+#: the driver's sim backend (``vel_gripper_driver.sim``, ``tau_s``).
+INPUT_TAU_S = 0.15
+#: The scaled first bending mode must stay this many times above ``1/tau``.
+QS_MODE_RATIO = 10.0
+#: Trajectory error allowed for mass scaling (RMS, % of peak) ...
+QS_TRAJECTORY_TARGET_PCT = 1.0
+#: ... of which the single-mode prediction may use this fraction (margin for
+#: the higher modes and the integration error, measured in benchmarks/sim.py).
+QS_ERROR_MARGIN = 0.5
+#: Candidate inertia scales.
+QS_SCALES = (1.0, 2.0, 4.0, 8.0, 16.0, 24.0, 32.0, 48.0, 64.0)
+#: The protocol of the prediction: (pressure fraction of the maximum, hold s).
+QS_PROTOCOL = ((1.0, 1.3), (50.0 / 130.0, 1.3))
 CONTACT_ITERATIONS = 20
 #: Damping ratio of the first bending mode (NinjaFlex is strongly viscoelastic).
 DEFAULT_DAMPING_RATIO = 0.7
@@ -189,3 +224,69 @@ def choose_resolution(
     dt = min(DT_SAFETY * stable_dt_s(omega, damping_ratio), DT_ACCURACY / omega[0], MAX_DT_S)
     iterations = FREE_ITERATIONS if object_radius_m is None else CONTACT_ITERATIONS
     return Resolution(segments_per_fold=k, dt_s=float(dt), iterations=iterations)
+
+
+def first_mode_rad_s(
+    law: FoldLaw, dims: FingerDims, segments_per_fold: int = 1, inertia_scale: float = 1.0
+) -> float:
+    """First bending mode (rad/s) of the straight chain at the softest fold stiffness."""
+    layout = chain_layout(dims, segments_per_fold)
+    k_min = segments_per_fold * float(law.stiffness(0.0))
+    return float(chain_modes(dims, layout, np.full(len(layout.joint_s_m), k_min), inertia_scale)[0])
+
+
+@functools.lru_cache(maxsize=256)
+def predicted_trajectory_error_pct(
+    omega_physical: float,
+    omega_scaled: float,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    input_tau_s: float = INPUT_TAU_S,
+) -> float:
+    """RMS difference (% of peak) of two first-mode responses to the regulated protocol.
+
+    Each is ``omega^2 / ((tau s + 1)(s^2 + 2 zeta omega s + omega^2))`` driven by
+    the :data:`QS_PROTOCOL` steps: the finger's first bending mode behind the
+    regulator's lag, physical against scaled.
+    """
+    h = 1e-3
+    t = np.arange(0.0, sum(hold for _, hold in QS_PROTOCOL), h)
+    u = np.zeros_like(t)
+    t0 = 0.0
+    for level, hold in QS_PROTOCOL:
+        u[t >= t0] = level
+        t0 += hold
+
+    def response(omega: float) -> np.ndarray:
+        den = np.polymul([input_tau_s, 1.0], [1.0, 2.0 * damping_ratio * omega, omega**2])
+        return scipy.signal.lsim((np.array([omega**2]), den), u, t)[1]
+
+    ref = response(omega_physical)
+    err = response(omega_scaled) - ref
+    return float(100.0 * np.sqrt(np.mean(err**2)) / np.max(np.abs(ref)))
+
+
+def quasi_static_inertia_scale(
+    law: FoldLaw,
+    dims: FingerDims,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+    input_tau_s: float = INPUT_TAU_S,
+) -> float:
+    """The largest scale of :data:`QS_SCALES` the quasi-static rule allows (module docstring)."""
+    omega_1 = first_mode_rad_s(law, dims)
+    omegas = tuple(first_mode_rad_s(law, dims, 1, s) for s in QS_SCALES)
+    return _largest_quasi_static_scale(omega_1, omegas, damping_ratio, input_tau_s)
+
+
+@functools.lru_cache(maxsize=64)
+def _largest_quasi_static_scale(
+    omega_1: float, omegas: tuple[float, ...], damping_ratio: float, input_tau_s: float
+) -> float:
+    best = 1.0
+    for scale, omega_s in zip(QS_SCALES, omegas, strict=True):
+        if omega_s * input_tau_s < QS_MODE_RATIO:
+            break
+        predicted = predicted_trajectory_error_pct(omega_1, omega_s, damping_ratio, input_tau_s)
+        if predicted > QS_ERROR_MARGIN * QS_TRAJECTORY_TARGET_PCT:
+            break
+        best = scale
+    return best

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 import pymunk
+from pymunk._chipmunk_cffi import lib as _cp
 from pymunk.autogeometry import convex_decomposition
 
 from vel_gripper_sim.fold_law import FingerDims, FloatArray, FoldLaw, finger_dims
@@ -45,13 +46,17 @@ from vel_gripper_sim.resolution import (
     chain_layout,
     chain_modes,
     choose_resolution,
+    quasi_static_inertia_scale,
     segment_inertia,
 )
 
 MODES = ("full", "tip")
 INSTABILITY_POLICIES = ("substep", "raise")
-#: Health check and secant refresh interval (s of sim time).
-CHECK_INTERVAL_S = 0.02
+#: Health check and secant refresh interval (s of sim time), counted across
+#: step() calls, so callers stepping in small slices do not check more often.
+CHECK_INTERVAL_S = 0.05
+#: ``SceneConfig.inertia_scale`` value selecting the quasi-static rule.
+AUTO_INERTIA_SCALE = 0.0
 #: Refresh a joint's secant stiffness once its fold angle moved this far (rad).
 RELIN_TOL_RAD = 0.01
 #: ...and write it to pymunk only if it changed by more than this fraction.
@@ -105,8 +110,11 @@ class SceneConfig:
     rule of :mod:`vel_gripper_sim.resolution`; on_instability: ``substep``
     (restore the last healthy state and halve the step) or ``raise``;
     inertia_scale: multiplies the segments' rotational inertia (1: physical;
-    larger trades first-mode fidelity for a longer stable step, statics are
-    unchanged).
+    larger trades first-mode fidelity for a longer stable step, statics and
+    gravity, which act on the unscaled mass, are unchanged);
+    :data:`AUTO_INERTIA_SCALE` (0, the default) applies the quasi-static rule
+    of :mod:`vel_gripper_sim.resolution`: scaled in a scene without an object
+    and with the automatic resolution, physical (1) otherwise.
     """
 
     opening_m: float = 0.06
@@ -116,14 +124,18 @@ class SceneConfig:
     damping_ratio: float = DEFAULT_DAMPING_RATIO
     resolution: Resolution | None = None
     on_instability: str = "substep"
-    inertia_scale: float = 1.0
+    inertia_scale: float = AUTO_INERTIA_SCALE
 
     def __post_init__(self) -> None:
         if not (
-            math.isfinite(self.inertia_scale) and 1.0 <= self.inertia_scale <= MAX_INERTIA_SCALE
+            self.inertia_scale == AUTO_INERTIA_SCALE
+            or (
+                math.isfinite(self.inertia_scale) and 1.0 <= self.inertia_scale <= MAX_INERTIA_SCALE
+            )
         ):
             raise ValueError(
-                f"inertia_scale = {self.inertia_scale!r} must be in [1, {MAX_INERTIA_SCALE}]"
+                f"inertia_scale = {self.inertia_scale!r} must be in [1, {MAX_INERTIA_SCALE}] "
+                f"or {AUTO_INERTIA_SCALE:g} (automatic)"
             )
         if not (math.isfinite(self.opening_m) and 0.0 < self.opening_m <= MAX_OPENING_M):
             raise ValueError(f"opening_m = {self.opening_m!r} must be in (0, {MAX_OPENING_M}] m")
@@ -232,6 +244,7 @@ class _Finger:
             self.pivots.append(pivot)
             self.springs.append(spring)
             parent = body
+        self._ptrs = [b._body for b in self.bodies]  # Chipmunk handles, for fast reads
         self.locks: list[pymunk.RotaryLimitJoint] = []
         for i, body in enumerate(self.bodies):
             lock = pymunk.RotaryLimitJoint(self.bodies[i - 1] if i else self.mount, body, 0.0, 0.0)
@@ -247,9 +260,7 @@ class _Finger:
 
     def read(self) -> np.ndarray:
         """Body states as rows (x, y, angle, vx, vy, w)."""
-        return np.array(
-            [(*b.position, b.angle, *b.velocity, b.angular_velocity) for b in self.bodies]
-        )
+        return _read_bodies(self._ptrs)
 
     def write(self, state: np.ndarray) -> None:
         for b, row in zip(self.bodies, state, strict=True):
@@ -307,18 +318,26 @@ class GripperWorld:
                 f"object width {cfg.obj.extent_m[0]:.4g} m does not fit the opening "
                 f"{cfg.opening_m:.4g} m"
             )
+        if cfg.inertia_scale != AUTO_INERTIA_SCALE:
+            scale = cfg.inertia_scale
+        elif cfg.obj is None and cfg.resolution is None:
+            scale = quasi_static_inertia_scale(self.law, self.dims, cfg.damping_ratio)
+        else:
+            scale = 1.0
+        #: The rotational-inertia scale in use (1: physical).
+        self.inertia_scale = float(scale)
         self.resolution = cfg.resolution or choose_resolution(
             self.law,
             self.dims,
             None if cfg.obj is None else cfg.obj.min_radius_m,
             cfg.damping_ratio,
-            inertia_scale=cfg.inertia_scale,
+            inertia_scale=self.inertia_scale,
         )
         self._k = self.resolution.segments_per_fold
         layout = chain_layout(self.dims, self._k)
         k_min = self._k * float(self.law.stiffness(0.0))
         omega_1 = chain_modes(
-            self.dims, layout, np.full(len(layout.joint_s_m), k_min), cfg.inertia_scale
+            self.dims, layout, np.full(len(layout.joint_s_m), k_min), self.inertia_scale
         )[0]
         #: Mass-proportional damping rate (1/s) giving the first bending mode
         #: ``damping_ratio``; pymunk's rotary-spring damping fights the pivots.
@@ -348,7 +367,7 @@ class GripperWorld:
                 sign,
                 cfg.opening_m,
                 group,
-                cfg.inertia_scale,
+                self.inertia_scale,
             )
             for group, sign in ((1, 1), (2, -1))
         )
@@ -377,7 +396,8 @@ class GripperWorld:
         self._pressure_pa = 0.0
         self._tip = False
         self._object_force = (0.0, 0.0)
-        self._steps = 0
+        self._steps = 0  # up to the last health check
+        self._since_check = 0  # steps since then
         self._substeps = 1
         self._healthy_steps = 0  # since the last substep change
         self.instability_events = 0
@@ -426,7 +446,7 @@ class GripperWorld:
     @property
     def time_s(self) -> float:
         """Simulated time since construction or reset (s)."""
-        return self._steps * self.resolution.dt_s
+        return (self._steps + self._since_check) * self.resolution.dt_s
 
     @property
     def pressure_pa(self) -> float:
@@ -491,18 +511,22 @@ class GripperWorld:
     def step(self, duration_s: float) -> None:
         """Advance by ``duration_s`` (s), rounded to whole time steps.
 
-        Every :data:`CHECK_INTERVAL_S` the world checks its health and
-        refreshes the secant springs of joints that moved.
+        Every :data:`CHECK_INTERVAL_S` of sim time (counted across calls) the
+        world checks its health and refreshes the secant springs of joints that
+        moved; between checks pymunk steps in C with no Python work per step.
+        :meth:`state` checks the state it reads as well, so no output is ever
+        taken from a blown-up world.
         """
         if not (math.isfinite(duration_s) and duration_s >= 0.0):
             raise ValueError(f"duration_s = {duration_s!r} must be finite and >= 0")
-        dt = self.resolution.dt_s
-        remaining = round(duration_s / dt)
-        per_check = max(1, round(CHECK_INTERVAL_S / dt))
+        remaining = round(duration_s / self.resolution.dt_s)
         while remaining > 0:
-            n = min(per_check, remaining)
-            self._run_chunk(n)
+            n = min(self._per_check - self._since_check, remaining)
+            self._advance(n)
+            self._since_check += n
             remaining -= n
+            if self._since_check >= self._per_check:
+                self._check()
 
     def settle(self, timeout_s: float = 3.0, tol_rad_s: float = SETTLED_RATE_RAD_S) -> bool:
         """Step until every fold turns slower than ``tol_rad_s``; False on ``timeout_s``."""
@@ -515,26 +539,48 @@ class GripperWorld:
                 return True
         return False
 
-    def _run_chunk(self, n_steps: int) -> None:
-        while True:
-            h = self.resolution.dt_s / self._substeps
-            body = self.object_body
-            force = self._object_force
-            if body is not None and force != (0.0, 0.0):
-                for _ in range(n_steps * self._substeps):
-                    body.force = force
-                    self.space.step(h)
-            else:
-                for _ in range(n_steps * self._substeps):
-                    self.space.step(h)
+    @property
+    def _per_check(self) -> int:
+        return max(1, round(CHECK_INTERVAL_S / self.resolution.dt_s))
+
+    def _advance(self, n_steps: int) -> None:
+        """``n_steps`` time steps of pymunk (each ``substeps`` substeps), no checks."""
+        total = n_steps * self._substeps
+        if total <= 0:
+            return
+        h = self.resolution.dt_s / self._substeps
+        space = self.space
+        body = self.object_body
+        force = self._object_force
+        if body is not None and force != (0.0, 0.0):
+            for _ in range(total):
+                body.force = force  # pymunk clears forces every step
+                space.step(h)
+            return
+        # pymunk's Space.step does its bookkeeping (pending adds and removes,
+        # mass checks) around cpSpaceStep; nothing is added or removed and no
+        # post-step callback is registered between checks, so after one full
+        # step the rest go straight to Chipmunk.
+        space.step(h)
+        cp_step, ptr = _cp.cpSpaceStep, space._space
+        for _ in range(total - 1):
+            cp_step(ptr, h)
+
+    def _check(self) -> None:
+        """Health check at the end of an interval: recover or raise; then refresh springs."""
+        state = self._read_all()
+        problem = self._health(state)
+        while problem is not None:
+            n = self._since_check
+            self._recover(problem)  # back to the last healthy snapshot, finer substeps
+            self._advance(n)
+            self._since_check = n
             state = self._read_all()
             problem = self._health(state)
-            if problem is None:
-                break
-            self._recover(problem)
         self._snapshot = state
-        self._steps += n_steps
-        self._relax_substeps(n_steps)
+        self._steps += self._since_check
+        self._relax_substeps(self._since_check)
+        self._since_check = 0
         self._update_springs(all_joints=False, state=state)
 
     def _relax_substeps(self, n_steps: int) -> None:
@@ -553,8 +599,7 @@ class GripperWorld:
     def _read_all(self) -> dict[str, np.ndarray]:
         out = {name: f.read() for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)}
         if self.object_body is not None:
-            b = self.object_body
-            out["object"] = np.array([[*b.position, b.angle, *b.velocity, b.angular_velocity]])
+            out["object"] = _read_bodies([self.object_body._body])
         return out
 
     def _health(self, state: dict[str, np.ndarray]) -> str | None:
@@ -616,7 +661,7 @@ class GripperWorld:
         pymunk only if it changed by more than SECANT_RTOL (attribute writes are
         the costly part).
         """
-        # Between chunks the last healthy snapshot is the current state.
+        # Between checks the last healthy snapshot stands in for the current state.
         state = state or self._snapshot
         k = self._k
         p = self._pressure_pa
@@ -628,27 +673,37 @@ class GripperWorld:
                 for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)
             ]
         )
-        signs = np.array([[f.sign] for f in self.fingers])
-        rest = np.where(free, -signs * (self.law.equilibrium_angle(p) / k), 0.0)
-        moved = np.abs(phi - self._phi_lin) > RELIN_TOL_RAD
-        due = free[None, :] & (np.ones_like(moved) if all_joints else moved)
+        if all_joints:
+            due = np.broadcast_to(free, phi.shape)
+        else:
+            due = free[None, :] & (np.abs(phi - self._phi_lin) > RELIN_TOL_RAD)
+            if not due.any():
+                return  # same pressure and mode, no joint moved: nothing to refresh
         stiff = np.where(free, self._stiff, 0.0)
-        if due.any():
-            stiff[due] = k * self.law.secant_stiffness(p, phi[due])
+        stiff[due] = k * self.law.secant_stiffness(p, phi[due])
         changed = np.abs(stiff - self._stiff) > SECANT_RTOL * np.abs(self._stiff)
         changed |= (stiff == 0.0) != (self._stiff == 0.0)
-        for f, i in zip(*np.nonzero(changed), strict=True):
-            self.fingers[f].springs[i].stiffness = float(stiff[f, i])
-        for f, i in zip(*np.nonzero(rest != self._rest), strict=True):
-            self.fingers[f].springs[i].rest_angle = float(rest[f, i])  # pymunk: a.angle - b.angle
-        self._stiff[changed] = stiff[changed]
-        self._rest = rest
-        self._phi_lin[changed] = phi[changed]
+        if changed.any():
+            for f, i in zip(*np.nonzero(changed), strict=True):
+                self.fingers[f].springs[i].stiffness = float(stiff[f, i])
+            self._stiff[changed] = stiff[changed]
+        # Linearised at phi now; the spring keeps a value within SECANT_RTOL of it.
+        self._phi_lin[due] = phi[due]
+        if all_joints:
+            signs = np.array([[f.sign] for f in self.fingers])
+            rest = np.where(free, -signs * (self.law.equilibrium_angle(p) / k), 0.0)
+            for f, i in zip(*np.nonzero(rest != self._rest), strict=True):
+                # pymunk: a.angle - b.angle
+                self.fingers[f].springs[i].rest_angle = float(rest[f, i])
+            self._rest = rest
 
     # -- outputs ---------------------------------------------------------------
     def state(self, with_contacts: bool = True) -> WorldState:
         """Joint states, object pose and (optionally) contact forces now."""
         raw = self._read_all()
+        if self._since_check and self._health(raw) is not None:
+            self._check()  # recovers (or raises) before anything is reported
+            raw = self._read_all()
         k = self._k
         n = self.dims.n_folds
         finger_states = []
@@ -779,6 +834,20 @@ class GripperWorld:
 
 def _xy(v: pymunk.Vec2d) -> tuple[float, float]:
     return float(v.x), float(v.y)
+
+
+_GET_POS, _GET_VEL = _cp.cpBodyGetPosition, _cp.cpBodyGetVelocity
+_GET_ANGLE, _GET_W = _cp.cpBodyGetAngle, _cp.cpBodyGetAngularVelocity
+
+
+def _read_bodies(ptrs: list[Any]) -> np.ndarray:
+    """Rows (x, y, angle, vx, vy, w) read straight from Chipmunk (3x faster than the
+    pymunk properties, which build a Vec2d per read)."""
+    rows = []
+    for p in ptrs:
+        q, v = _GET_POS(p), _GET_VEL(p)
+        rows.append((q.x, q.y, _GET_ANGLE(p), v.x, v.y, _GET_W(p)))
+    return np.array(rows)
 
 
 def _write_body(body: pymunk.Body, row: np.ndarray) -> None:
