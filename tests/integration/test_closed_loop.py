@@ -192,3 +192,23 @@ def test_cli_grasp_reports_refusal_and_failure(launch):
     assert out.returncode == 1
     assert "no contact up to 40 kPa" in out.stdout
     assert launch.dead() == []
+
+
+def test_closed_loop_grasp_in_tip_mode_finds_contact_and_holds(launch, client):
+    scene = {"object": "plate_22g", "opening_m": 0.0188, "gravity_m_s2": 9.81}
+    assert client.set_parameters("sim", scene).success
+    try:
+        result = grasp(client, GraspSettings(mode="tip", timeout_s=40.0))
+        assert result.success, result.reason
+        assert result.contact_pressure_kpa is not None and result.contact_pressure_kpa > 20.0
+        assert result.hold_pressure_kpa == pytest.approx(result.contact_pressure_kpa + 15.0)
+        state = client.snapshot()
+        locked = N - TIP_FREE
+        assert max(abs(x) for x in state.fold_angles_rad("left")[:locked]) < 5e-3
+        # The fingers stalled on the plate: short of their free-space bend.
+        free = float(MODEL.angle((state.pressure_kpa or 0.0) * 1e3, locked))
+        assert (state.finger_angle_rad("left") or 0.0) < 0.9 * free
+    finally:
+        client.trigger("vent")
+        free_space = {"object": "none", "opening_m": 0.25, "gravity_m_s2": 0.0}
+        assert client.set_parameters("sim", free_space).success
