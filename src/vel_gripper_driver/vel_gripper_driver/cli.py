@@ -22,13 +22,18 @@ from vel_gripper_driver.client import (
     GripperUnavailableError,
     Reply,
 )
-from vel_gripper_driver.grasp import GraspSettings, degrees, grasp
+from vel_gripper_driver.grasp import GraspSettings, grasp
 
 EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
 #: Parameter sets timed by ``vel-gripper bench``.
 BENCH_CALLS = 200
 #: Refresh period of ``vel-gripper state --watch``.
 WATCH_PERIOD_S = 0.5
+
+
+def degrees(angle_rad: float | None) -> str:
+    """An angle for display: degrees with one decimal, or '-' if unknown."""
+    return "-" if angle_rad is None or math.isnan(angle_rad) else f"{math.degrees(angle_rad):.1f}"
 
 
 def _reply(reply: Reply) -> int:

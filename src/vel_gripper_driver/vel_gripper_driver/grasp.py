@@ -12,7 +12,6 @@ keeps without a stream. Any latched driver fault (an ERROR on
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -170,12 +169,3 @@ class _Grasp:
         if fault:
             return self.result(False, f"driver fault: {fault}")
         return self.result(True, f"contact at {self.contact_kpa:.1f} kPa, holding {hold:.1f} kPa")
-
-
-def release(client: GripperClient) -> bool:
-    """Vent: the fingers open. True if the driver accepted."""
-    return client.trigger("vent").success
-
-
-def degrees(angle_rad: float | None) -> str:
-    return "-" if angle_rad is None or math.isnan(angle_rad) else f"{math.degrees(angle_rad):.1f}"
