@@ -13,10 +13,17 @@ All in one run, on this machine:
 2. **Baselines**: the bare pymunk loop on the same space (``Space.step`` only)
    shows what the world's health checks and spring refreshes cost; real time
    is 1 s per simulated second.
-3. **The default gripper scene** (the node's defaults: 60 mm opening, gravity
-   on, automatic resolution) under a closing ramp, and the same with
-   ``inertia_scale`` 16, against the goal: >= 100x real time with free-bending
-   error <= 1 %.
+3. **The default gripper scene** (``SceneConfig()``, the node's defaults: 60 mm
+   opening, gravity on, no object, automatic resolution and the automatic,
+   quasi-static inertia scale) under a closing ramp to 100 kPa (the fingertips
+   meet and press on each other from about 70 kPa), against the goal: >= 100x
+   real time with free-bending error <= 1 %. Free-bending error: the same
+   resolution and inertia scale in the free-bending protocol (fingers 250 mm
+   apart) against ``FingerModel.angle``; trajectory error: its angle history
+   against a physical (inertia x1), finely stepped reference. The same scene
+   with physical inertia (x1) and x16 is timed alongside, and the C floor
+   (``cpSpaceStep`` alone on the same space) shows what is left of the
+   wrapper's overhead.
 4. **A contact scene** (the 435 g bottle held under gravity) at a few
    resolutions against a finely resolved reference (4 segments per fold, a
    quarter of the automatic step, 40 iterations): error in the object's
@@ -29,6 +36,7 @@ All in one run, on this machine:
 
 from __future__ import annotations
 
+import gc
 import json
 import math
 import platform
@@ -41,21 +49,30 @@ import matplotlib
 import mujoco
 import numpy as np
 import pymunk
+from pymunk._chipmunk_cffi import lib as chipmunk
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.experiments import GRASP_PLANS, close_on
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import (
+    INPUT_TAU_S,
+    QS_ERROR_MARGIN,
+    QS_MODE_RATIO,
+    QS_TRAJECTORY_TARGET_PCT,
     Resolution,
     chain_layout,
     chain_modes,
     choose_resolution,
+    first_mode_rad_s,
     joint_stiffness_scale,
+    predicted_trajectory_error_pct,
+    quasi_static_inertia_scale,
     segment_inertia,
     stable_dt_s,
 )
 from vel_gripper_sim.world import (
+    AUTO_INERTIA_SCALE,
     GripperWorld,
     SceneConfig,
     SimulationUnstableError,
@@ -80,6 +97,19 @@ SEGMENTS = (1, 2, 3)
 DT_FRACTIONS = (0.25, 0.5, 0.8, 1.2)
 ITERATIONS = (3, 5, 10, 20)
 INERTIA_SCALES = (1.0, 4.0, 16.0, 32.0)
+#: The default scene is timed at these scales (0: automatic, what SceneConfig() does).
+DEFAULT_SCENE_SCALES = (AUTO_INERTIA_SCALE, 1.0, 16.0)
+#: The figures of the previous version (commit 794915d, same benchmark, this box),
+#: quoted for comparison; not measured in this run.
+BEFORE = {
+    "commit": "794915d",
+    "default_scene_wall_per_sim_s": 0.0399,
+    "default_scene_speedup_vs_real_time": 25.0,
+    "inertia_scale": 1.0,
+    "resolution": {"segments_per_fold": 1, "dt_s": 0.000249, "iterations": 10},
+    "bare_pymunk_wall_per_sim_s": 0.0311,
+    "note": "inertia x32 (opt-in then) gave 55x at 0.51 % trajectory error",
+}
 DEFAULT_SCENE_SIM_S = 5.0
 CONTACT_HOLD_S = 1.0
 ERROR_FLOOR_PCT = 1e-4
@@ -148,6 +178,13 @@ def trajectory_error_pct(run: dict[str, Any], reference: dict[str, Any]) -> floa
     return float(100.0 * np.sqrt(np.mean((a - b) ** 2)) / np.max(np.abs(b)))
 
 
+def trajectory_max_error_pct(run: dict[str, Any], reference: dict[str, Any]) -> float:
+    """Largest difference of the bending-angle history from the reference's, % of its peak."""
+    a = np.array(run["trajectory_rad"])
+    b = np.array(reference["trajectory_rad"])
+    return float(100.0 * np.max(np.abs(a - b)) / np.max(np.abs(b)))
+
+
 def bare_pymunk_per_sim_s(model: Any, law: FoldLaw, res: Resolution) -> float:
     """Space.step alone on the world's own space: the floor the world's loop adds to."""
     world = GripperWorld(model, SceneConfig(opening_m=0.25, gravity_m_s2=0.0, resolution=res), law)
@@ -172,22 +209,66 @@ def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, A
     for _ in range(REPEATS):
         world = GripperWorld(model, SceneConfig(inertia_scale=inertia_scale), law)
         steps = 20
+        # Collect the earlier runs' garbage (pymunk spaces hold reference
+        # cycles) now, not in the middle of the timed loop; gc stays enabled.
+        gc.collect()
         start = time.perf_counter()
         for i in range(steps):
             world.set_pressure(100e3 * min(1.0, (i + 1) / 10))
             world.step(DEFAULT_SCENE_SIM_S / steps)
         walls.append(time.perf_counter() - start)
     wall = min(walls)
-    free = free_bending_run(model, law, world.resolution, inertia_scale)
+    assert world.instability_events == 0
+    # The C floor: cpSpaceStep alone for 1 s on the same (bent, touching) space.
+    n = round(1.0 / world.resolution.dt_s)
+    space_ptr, h = world.space._space, world.resolution.dt_s
+    floors = []
+    for _ in range(REPEATS):
+        start = time.perf_counter()
+        for _ in range(n):
+            chipmunk.cpSpaceStep(space_ptr, h)
+        floors.append(time.perf_counter() - start)
+    free = free_bending_run(model, law, world.resolution, world.inertia_scale)
     return {
         "trajectory_rad": free["trajectory_rad"],
-        "inertia_scale": inertia_scale,
+        "inertia_scale_requested": "auto" if inertia_scale == AUTO_INERTIA_SCALE else inertia_scale,
+        "inertia_scale": world.inertia_scale,
         "resolution": vars(world.resolution),
         "wall_per_sim_s": wall / DEFAULT_SCENE_SIM_S,
+        "c_floor_wall_per_sim_s": min(floors),
+        "wrapper_overhead_ratio": wall / DEFAULT_SCENE_SIM_S / min(floors),
         "speedup_vs_real_time": DEFAULT_SCENE_SIM_S / wall,
         "free_bending_error_pct": free["error_pct"],
-        "meets_goal": DEFAULT_SCENE_SIM_S / wall >= GOAL_SPEEDUP
-        and free["error_pct"] <= GOAL_ERROR_PCT,
+    }
+
+
+def inertia_rule(model: Any, law: FoldLaw) -> dict[str, Any]:
+    """The quasi-static rule's inputs and verdict for the default finger."""
+    dims = finger_dims(model)
+    omega_1 = first_mode_rad_s(law, dims)
+    scale = quasi_static_inertia_scale(law, dims)
+    omega_s = first_mode_rad_s(law, dims, 1, scale)
+    return {
+        "chosen_inertia_scale": scale,
+        "why": (
+            "largest candidate scale whose first bending mode stays >= "
+            f"{QS_MODE_RATIO:g}/tau above the regulator lag (tau = {INPUT_TAU_S} s) and whose "
+            "predicted trajectory error (first mode behind the lag, 0 -> 130 -> 50 kPa) is "
+            f"<= {QS_ERROR_MARGIN:g} x the {QS_TRAJECTORY_TARGET_PCT:g} % target; only the "
+            "rotational inertia is scaled (mass, gravity and statics are physical), and only "
+            "in scenes without an object (with one, held/dropped outcomes are unchanged at "
+            "x32 but the sag changes by up to 3.9 mm)"
+        ),
+        "regulator_tau_s": INPUT_TAU_S,
+        "first_mode_physical_rad_s": omega_1,
+        "first_mode_scaled_rad_s": omega_s,
+        "first_mode_times_tau": omega_s * INPUT_TAU_S,
+        "predicted_trajectory_error_pct": predicted_trajectory_error_pct(omega_1, omega_s),
+        "trajectory_error_target_pct": QS_TRAJECTORY_TARGET_PCT,
+        "next_scale_predicted_error_pct": {
+            str(s): predicted_trajectory_error_pct(omega_1, first_mode_rad_s(law, dims, 1, s))
+            for s in (48.0, 64.0)
+        },
     }
 
 
@@ -213,10 +294,10 @@ def contact_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, A
 
 
 # -- MuJoCo peer ---------------------------------------------------------------------
-def mujoco_chains_xml(model: Any, k: int, dt: float) -> str:
+def mujoco_chains_xml(model: Any, k: int, dt: float, inertia_scale: float = 1.0) -> str:
     dims = finger_dims(model)
     layout = chain_layout(dims, k)
-    mass, moment = segment_inertia(dims, layout.segment_lengths_m)
+    mass, moment = segment_inertia(dims, layout.segment_lengths_m, inertia_scale)
     chains = []
     for f, x0 in enumerate((-0.1, 0.1)):
         xml = ""
@@ -237,14 +318,16 @@ def mujoco_chains_xml(model: Any, k: int, dt: float) -> str:
     )
 
 
-def mujoco_run(model: Any, law: FoldLaw, k: int, dt: float) -> dict[str, Any]:
+def mujoco_run(
+    model: Any, law: FoldLaw, k: int, dt: float, inertia_scale: float = 1.0
+) -> dict[str, Any]:
     """The free-bending protocol in MuJoCo with the world's secant spring scheme."""
-    mj = mujoco.MjModel.from_xml_string(mujoco_chains_xml(model, k, dt))
+    mj = mujoco.MjModel.from_xml_string(mujoco_chains_xml(model, k, dt, inertia_scale))
     data = mujoco.MjData(mj)
     dims = finger_dims(model)
     layout = chain_layout(dims, k)
     k_min = k * float(law.stiffness(0.0))
-    omega_1 = chain_modes(dims, layout, np.full(len(layout.joint_s_m), k_min))[0]
+    omega_1 = chain_modes(dims, layout, np.full(len(layout.joint_s_m), k_min), inertia_scale)[0]
     beta = 2.0 * DAMPING_RATIO / float(omega_1)
     per_refresh = max(1, round(INPUT_PERIOD_S / dt))
     n = len(layout.joint_s_m)
@@ -328,12 +411,35 @@ def main() -> int:
         "bare_pymunk_wall_per_sim_s": bare,
         "world_wall_per_sim_s": world_run["wall_per_sim_s"],
         "world_overhead_ratio": world_run["wall_per_sim_s"] / bare,
+        "note": (
+            "physical inertia, the automatic free-bending resolution; the world figure is the "
+            "free-bending protocol, which sets the pressure and reads the full state every "
+            "10 ms (100 Hz, like the node), so it costs more than the default scene's loop"
+        ),
         "resolution": vars(auto),
     }
-    out["default_scene"] = [default_scene(model, law, s) for s in (1.0, 16.0, 32.0)]
+    out["inertia_rule"] = inertia_rule(model, law)
+    out["default_scene"] = [default_scene(model, law, s) for s in DEFAULT_SCENE_SCALES]
     for d in out["default_scene"]:
         d["trajectory_error_pct"] = trajectory_error_pct(d, reference)
+        d["trajectory_max_error_pct"] = trajectory_max_error_pct(d, reference)
+        d["meets_goal"] = bool(
+            d["speedup_vs_real_time"] >= GOAL_SPEEDUP
+            and d["free_bending_error_pct"] <= GOAL_ERROR_PCT
+            and d["trajectory_error_pct"] <= QS_TRAJECTORY_TARGET_PCT
+        )
         del d["trajectory_rad"]
+    default = out["default_scene"][0]
+    out["goal_verdict"] = {
+        "default_scene_wall_per_sim_s": default["wall_per_sim_s"],
+        "speedup_vs_real_time": default["speedup_vs_real_time"],
+        "free_bending_error_pct": default["free_bending_error_pct"],
+        "trajectory_error_pct": default["trajectory_error_pct"],
+        "trajectory_max_error_pct": default["trajectory_max_error_pct"],
+        "inertia_scale": default["inertia_scale"],
+        "met": default["meets_goal"],
+        "before": BEFORE,
+    }
 
     ref = contact_run(model, law, None)
     fine = Resolution(4, ref["resolution"]["dt_s"] / 4.0, 40)  # the finely resolved reference
@@ -390,6 +496,30 @@ def main() -> int:
         ]
         return min(ok) if ok else math.nan
 
+    # The default scene's chain (its inertia scale) in both engines, free bending.
+    scale = out["default_scene"][0]["inertia_scale"]
+    pm_default = out["default_scene"][0]
+    peer_scaled = []
+    for frac in (0.6, 1.2, 2.0, 3.0):
+        dt = divisor_dt(frac * stable_bound_s(law, 1, scale))
+        mj = best_of(lambda dt=dt: mujoco_run(model, law, 1, dt, scale), "wall_per_sim_s")
+        row = {"inertia_scale": scale, "dt_s": dt, "dt_fraction_of_bound": frac}
+        if mj["stable"]:
+            mj["trajectory_error_pct"] = trajectory_error_pct(mj, reference)
+            del mj["trajectory_rad"]
+        row.update({f"mujoco_{a}": b for a, b in mj.items()})
+        peer_scaled.append(row)
+    out["peer_mujoco_scaled_chain"] = {
+        "pymunk_default_scene_wall_per_sim_s": pm_default["wall_per_sim_s"],
+        "pymunk_free_bending_error_pct": pm_default["free_bending_error_pct"],
+        "pymunk_trajectory_error_pct": pm_default["trajectory_error_pct"],
+        "mujoco": peer_scaled,
+        "note": (
+            "MuJoCo runs the free-bending protocol (no contacts); pymunk's figure is the "
+            "default scene (fingertips touching from ~70 kPa)"
+        ),
+    }
+
     out["peer_best"] = {
         "pymunk_wall_per_sim_s": fastest("pymunk"),
         "mujoco_wall_per_sim_s": fastest("mujoco"),
@@ -429,7 +559,8 @@ def chart(out: dict[str, Any], path: Path) -> None:
                 edgecolor="k",
             )
             ax.annotate(
-                f"default x{d['inertia_scale']:g}",
+                f"default x{d['inertia_scale']:g}"
+                + (" (auto)" if d["inertia_scale_requested"] == "auto" else ""),
                 (
                     max(
                         d["free_bending_error_pct" if key == "error_pct" else key], ERROR_FLOOR_PCT
@@ -497,9 +628,12 @@ def summary(out: dict[str, Any]) -> None:
     )
     for d in out["default_scene"]:
         print(
-            f"default scene, inertia x{d['inertia_scale']:g}: {d['speedup_vs_real_time']:.0f}x "
-            f"real time, free-bending error {d['free_bending_error_pct']:.4f} %, "
-            f"history error {d['trajectory_error_pct']:.2f} %, "
+            f"default scene, inertia {d['inertia_scale_requested']} (x{d['inertia_scale']:g}): "
+            f"{d['wall_per_sim_s'] * 1e3:.2f} ms/sim-s, {d['speedup_vs_real_time']:.0f}x "
+            f"real time (C floor {d['c_floor_wall_per_sim_s'] * 1e3:.2f} ms, wrapper "
+            f"x{d['wrapper_overhead_ratio']:.2f}), free-bending error "
+            f"{d['free_bending_error_pct']:.4f} %, history error {d['trajectory_error_pct']:.2f} % "
+            f"(max {d['trajectory_max_error_pct']:.2f} %), "
             f"goal {'met' if d['meets_goal'] else 'NOT met'}"
         )
     for r in out["peer_mujoco"]:
