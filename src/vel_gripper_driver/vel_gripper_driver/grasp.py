@@ -25,6 +25,10 @@ from vel_gripper_model import FingerModel
 STREAM_RATE_HZ = 50.0
 #: How long a mode switch may take (vent, move the lock, restore).
 MODE_TIMEOUT_S = 10.0
+#: Vented enough for the driver to move the tendon lock (its limit is 3 kPa).
+VENTED_KPA = 2.0
+#: Below this the fingers barely move, so a shortfall says nothing about contact.
+MIN_CONTACT_PRESSURE_KPA = 2.0
 _DIAG_ERROR = 2
 
 
@@ -58,14 +62,15 @@ def _locked_folds(model: FingerModel, settings: GraspSettings) -> int:
     return n - settings.tip_free_folds if settings.mode == "tip" else 0
 
 
-def _deficits(state: GripperState, model: FingerModel, locked: int) -> tuple[float, float] | None:
-    """(free angle - measured angle) per finger for the measured pressure, rad."""
+def _shortfall(state: GripperState, model: FingerModel, locked: int) -> tuple[float, float] | None:
+    """(free-bending angle at the measured pressure, smaller finger shortfall from it), rad."""
     left, right = state.finger_angle_rad("left"), state.finger_angle_rad("right")
     if left is None or right is None or state.pressure_kpa is None:
         return None
-    p_pa = min(max(state.pressure_kpa, 0.0), 130.0) * 1e3
+    # Sensor noise may read slightly outside the model's domain; clamp it in.
+    p_pa = min(max(state.pressure_kpa * 1e3, 0.0), model.domain.max_pressure_pa)
     free = float(model.angle(p_pa, locked))
-    return free - left, free - right
+    return free, min(free - left, free - right)
 
 
 def _fault(state: GripperState) -> str | None:
@@ -106,7 +111,13 @@ class _Grasp:
     def run(self) -> GraspResult:
         c, s = self.client, self.s
         try:
+            # The lock moves only vented (the driver refuses otherwise), so vent and wait.
             c.trigger("vent")
+            c.wait_for(
+                lambda st: st.pressure_kpa is not None and st.pressure_kpa < VENTED_KPA,
+                MODE_TIMEOUT_S,
+                f"pressure below {VENTED_KPA:g} kPa after vent",
+            )
             reply = c.set_tip_mode(s.mode == "tip", timeout_s=MODE_TIMEOUT_S)
             if not reply.success:
                 return self.result(False, f"mode {s.mode} refused: {reply.message}")
@@ -140,11 +151,11 @@ class _Grasp:
             if command >= s.max_pressure_kpa and measured >= 0.95 * command:
                 self.why = f"no contact up to {s.max_pressure_kpa:g} kPa"
                 return False
-            deficits = _deficits(state, self.model, self.locked)
-            if deficits and measured > 2.0:
-                free = float(self.model.angle(measured * 1e3, self.locked))
+            shortfall = _shortfall(state, self.model, self.locked)
+            if shortfall and measured > MIN_CONTACT_PRESSURE_KPA:
+                free, short = shortfall
                 limit = max(s.contact_deficit_rad, s.contact_fraction * free)
-                in_contact = in_contact + 1 if min(deficits) > limit else 0
+                in_contact = in_contact + 1 if short > limit else 0
             command = min(command + s.ramp_kpa_per_s * period, s.max_pressure_kpa)
             pub.publish(Float64(data=command))
             next_t += period
