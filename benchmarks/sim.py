@@ -93,6 +93,8 @@ INPUT_PERIOD_S = 0.01
 FINAL_HOLD_S = 0.3
 #: Timings that the summary quotes are the best of this many runs (the box is shared).
 REPEATS = 3
+#: The default scene (the goal's figure) is timed more often: best of this many.
+DEFAULT_SCENE_REPEATS = 5
 SEGMENTS = (1, 2, 3)
 DT_FRACTIONS = (0.25, 0.5, 0.8, 1.2)
 ITERATIONS = (3, 5, 10, 20)
@@ -109,6 +111,7 @@ BEFORE = {
     "resolution": {"segments_per_fold": 1, "dt_s": 0.000249, "iterations": 10},
     "bare_pymunk_wall_per_sim_s": 0.0311,
     "note": "inertia x32 (opt-in then) gave 55x at 0.51 % trajectory error",
+    "measured": "no: quoted from the earlier results file",
 }
 DEFAULT_SCENE_SIM_S = 5.0
 CONTACT_HOLD_S = 1.0
@@ -206,7 +209,7 @@ def best_of(func: Any, key: str) -> dict[str, Any]:
 def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, Any]:
     """The node's default scene under a closing ramp, then the free-bending error."""
     walls = []
-    for _ in range(REPEATS):
+    for _ in range(DEFAULT_SCENE_REPEATS):
         world = GripperWorld(model, SceneConfig(inertia_scale=inertia_scale), law)
         steps = 20
         # Collect the earlier runs' garbage (pymunk spaces hold reference
@@ -223,7 +226,7 @@ def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, A
     n = round(1.0 / world.resolution.dt_s)
     space_ptr, h = world.space._space, world.resolution.dt_s
     floors = []
-    for _ in range(REPEATS):
+    for _ in range(DEFAULT_SCENE_REPEATS):
         start = time.perf_counter()
         for _ in range(n):
             chipmunk.cpSpaceStep(space_ptr, h)
@@ -580,6 +583,15 @@ def chart(out: dict[str, Any], path: Path) -> None:
                     color="purple",
                     s=40,
                 )
+        for row in out["peer_mujoco_scaled_chain"]["mujoco"]:
+            if row.get("mujoco_stable"):
+                ax.scatter(
+                    max(row[f"mujoco_{key}"], ERROR_FLOOR_PCT),
+                    row["mujoco_wall_per_sim_s"] * 1e3,
+                    marker="P",
+                    color="purple",
+                    s=50,
+                )
         ax.axhline(1e3 / GOAL_SPEEDUP, color="k", ls="--", lw=1)
         ax.axvline(GOAL_ERROR_PCT, color="k", ls=":", lw=1)
         ax.set(xscale="log", yscale="log", ylabel="wall time per simulated second (ms)")
@@ -589,6 +601,7 @@ def chart(out: dict[str, Any], path: Path) -> None:
         ax_s.scatter([], [], marker=m, color="k", label=f"inertia x{sc:g}")
     ax_s.scatter([], [], marker="*", s=120, color="red", edgecolor="k", label="default scene")
     ax_s.scatter([], [], marker="D", color="purple", label="MuJoCo peer")
+    ax_s.scatter([], [], marker="P", color="purple", label="MuJoCo peer, x32 chain")
     ax_s.plot([], [], "k--", lw=1, label="100x real time")
     ax_s.plot([], [], "k:", lw=1, label="1 % error")
     ax_s.legend(fontsize=7, loc="upper right")

@@ -258,10 +258,6 @@ class _Finger:
             for ln in self.layout.segment_lengths_m
         ]
 
-    def read(self) -> np.ndarray:
-        """Body states as rows (x, y, angle, vx, vy, w)."""
-        return _read_bodies(self._ptrs)
-
     def write(self, state: np.ndarray) -> None:
         for b, row in zip(self.bodies, state, strict=True):
             _write_body(b, row)
@@ -272,26 +268,10 @@ class _Finger:
         parent_w = np.concatenate(([0.0], state[:-1, 5]))
         return self.sign * (state[:, 2] - parent_angle), self.sign * (state[:, 5] - parent_w)
 
-    def joint_separation_m(self, state: np.ndarray) -> float:
-        """Largest distance between the two anchors of any pivot (m)."""
-        px = np.concatenate(([self.base_xy[0]], state[:-1, 0]))
-        py = np.concatenate(([self.base_xy[1]], state[:-1, 1]))
-        pa = np.concatenate(([self.base_angle], state[:-1, 2]))
-        ax = px + self._anchor_x * np.cos(pa)
-        ay = py + self._anchor_x * np.sin(pa)
-        return float(np.max(np.hypot(state[:, 0] - ax, state[:, 1] - ay)))
-
     def tip_xy(self, state: np.ndarray) -> tuple[float, float]:
         ln = float(self.layout.segment_lengths_m[-1])
         x, y, a = state[-1, :3]
         return float(x + ln * math.cos(a)), float(y + ln * math.sin(a))
-
-    def kinetic_energy_j(self, state: np.ndarray) -> float:
-        """Kinetic energy (J) of the segments from a state read (COG velocities)."""
-        return float(
-            0.5 * np.sum(self._masses * (state[:, 3] ** 2 + state[:, 4] ** 2))
-            + 0.5 * np.sum(self._moments * state[:, 5] ** 2)
-        )
 
 
 class GripperWorld:
@@ -379,6 +359,7 @@ class GripperWorld:
         )
         palm.filter = pymunk.ShapeFilter(categories=_CAT_PALM, mask=_CAT_OBJECT)
         self.space.add(palm)
+        self._init_vector_checks()
         self._shape_owner: dict[pymunk.Shape, tuple[int, int]] = {
             shape: (f, i)
             for f, finger in enumerate(self.fingers)
@@ -597,23 +578,51 @@ class GripperWorld:
             self._healthy_steps = 0
 
     def _read_all(self) -> dict[str, np.ndarray]:
-        out = {name: f.read() for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)}
+        both = _read_bodies(self._finger_ptrs)
+        out = {"left": both[: self._n_seg], "right": both[self._n_seg :]}
         if self.object_body is not None:
             out["object"] = _read_bodies([self.object_body._body])
         return out
 
+    def _init_vector_checks(self) -> None:
+        """Both fingers' constants stacked, so a check is a few numpy calls, not a loop."""
+        n = len(self.fingers[0].bodies)
+        self._n_seg = n
+        self._finger_ptrs = [p for f in self.fingers for p in f._ptrs]
+        # Rows of [mount 0, mount 1, every segment]: each joint's parent body.
+        self._mount_rows = np.array([[*f.base_xy, f.base_angle] for f in self.fingers])
+        parent = []
+        for f in range(len(self.fingers)):
+            parent += [f, *(2 + f * n + np.arange(n - 1))]
+        self._parent_idx = np.array(parent)
+        self._anchor_all = np.concatenate([f._anchor_x for f in self.fingers])
+        self._mass_all = np.concatenate([f._masses for f in self.fingers])
+        self._moment_all = np.concatenate([f._moments for f in self.fingers])
+        self._sign_all = np.repeat([float(f.sign) for f in self.fingers], n)
+
+    def _joint_angles_all(self, fingers: np.ndarray) -> np.ndarray:
+        """Joint angles (rad, model sign), both fingers stacked as rows (2, joints)."""
+        parent_angle = np.concatenate((self._mount_rows[:, 2], fingers[:, 2]))[self._parent_idx]
+        return (self._sign_all * (fingers[:, 2] - parent_angle)).reshape(2, self._n_seg)
+
     def _health(self, state: dict[str, np.ndarray]) -> str | None:
-        """None if healthy, else what went wrong."""
+        """None if healthy, else what went wrong (vectorised over both fingers)."""
         for name, arr in state.items():
-            if not np.all(np.isfinite(arr)):
+            if not np.isfinite(arr).all():
                 return f"non-finite state in {name}"
-        for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
-            sep = finger.joint_separation_m(state[name])
-            if sep > JOINT_SEPARATION_TOL_M:
-                return f"{name} finger joint separated by {sep * 1e3:.2f} mm"
-        energy = sum(
-            f.kinetic_energy_j(state[name])
-            for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)
+        fingers = np.vstack((state["left"], state["right"]))
+        ext = np.vstack((self._mount_rows, fingers[:, :3]))
+        par = ext[self._parent_idx]
+        ax = par[:, 0] + self._anchor_all * np.cos(par[:, 2])
+        ay = par[:, 1] + self._anchor_all * np.sin(par[:, 2])
+        sep = np.hypot(fingers[:, 0] - ax, fingers[:, 1] - ay)
+        worst = int(np.argmax(sep))
+        if sep[worst] > JOINT_SEPARATION_TOL_M:
+            name = _FINGER_NAMES[worst // self._n_seg]
+            return f"{name} finger joint separated by {sep[worst] * 1e3:.2f} mm"
+        energy = 0.5 * float(
+            self._mass_all @ (fingers[:, 3] ** 2 + fingers[:, 4] ** 2)
+            + self._moment_all @ fingers[:, 5] ** 2
         )
         if energy > self._energy_bound_j:
             return (
@@ -667,12 +676,7 @@ class GripperWorld:
         p = self._pressure_pa
         n = self._stiff.shape[1]
         free = np.arange(n) >= self.locked_folds * k
-        phi = k * np.vstack(
-            [
-                f.joint_angles(state[name])[0]
-                for name, f in zip(_FINGER_NAMES, self.fingers, strict=True)
-            ]
-        )
+        phi = k * self._joint_angles_all(np.vstack((state["left"], state["right"])))
         if all_joints:
             due = np.broadcast_to(free, phi.shape)
         else:
