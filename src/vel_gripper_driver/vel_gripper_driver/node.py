@@ -24,9 +24,6 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
     SetParametersResult,
 )
 from rclpy.callback_groups import CallbackGroup, ReentrantCallbackGroup
@@ -66,6 +63,7 @@ from vel_gripper_driver.controller import (
     check_setpoint,
 )
 from vel_gripper_driver.hal import BACKENDS, Backend, HalError, make_backend
+from vel_gripper_driver.parameters import descriptor
 from vel_gripper_driver.protocol import FULL_SCALE_KPA
 from vel_gripper_driver.runtime import Command, HardwareWorker
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
@@ -155,23 +153,6 @@ class DriverStartupError(RuntimeError):
     """The backend could not be brought up; the message says why."""
 
 
-def _descriptor(
-    description: str,
-    *,
-    read_only: bool = False,
-    float_range: tuple[float, float] | None = None,
-    int_range: tuple[int, int] | None = None,
-) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if float_range:
-        d.floating_point_range = [
-            FloatingPointRange(from_value=float_range[0], to_value=float_range[1], step=0.0)
-        ]
-    if int_range:
-        d.integer_range = [IntegerRange(from_value=int_range[0], to_value=int_range[1], step=1)]
-    return d
-
-
 class DriverNode(Node):
     """The ``driver`` node. Raises DriverStartupError if the backend cannot start."""
 
@@ -232,7 +213,7 @@ class DriverNode(Node):
         d(
             "max_pressure_kpa",
             130.0,
-            _descriptor(
+            descriptor(
                 "hard pressure cap in kPa, enforced in the node, the controller and the HAL",
                 read_only=True,
                 float_range=(1.0, FULL_SCALE_KPA),
@@ -242,57 +223,57 @@ class DriverNode(Node):
         d(
             "n_folds",
             10,
-            _descriptor(
+            descriptor(
                 "folds per finger (the model's default geometry)", read_only=True, int_range=(2, 30)
             ),
         )
         d(
             "tip_free_folds",
             3,
-            _descriptor(
+            descriptor(
                 "folds left free in tip mode (the paper locks at the third-last)", int_range=(1, 29)
             ),
         )
         d(
             "pressure_kpa",
             0.0,
-            _descriptor(
+            descriptor(
                 "pressure setpoint in kPa; the driver always starts vented", float_range=(0.0, cap)
             ),
         )
         d(
             "backend",
             "sim",
-            _descriptor(f"hardware backend: {' | '.join(BACKENDS)}", read_only=True),
+            descriptor(f"hardware backend: {' | '.join(BACKENDS)}", read_only=True),
         )
         d(
             "serial_port",
             "/dev/ttyACM0",
-            _descriptor("serial device of the VELG controller", read_only=True),
+            descriptor("serial device of the VELG controller", read_only=True),
         )
         d(
             "publish_rate_hz",
             50.0,
-            _descriptor("rate of the pressure topic in Hz", float_range=(1.0, 500.0)),
+            descriptor("rate of the pressure topic in Hz", float_range=(1.0, 500.0)),
         )
         d(
             "control_rate_hz",
             100.0,
-            _descriptor(
+            descriptor(
                 "rate of the hardware loop in Hz", read_only=True, float_range=(1.0, 1000.0)
             ),
         )
         d(
             "setpoint_timeout_s",
             0.5,
-            _descriptor(
+            descriptor(
                 "pressure_setpoint stream watchdog in s (0 disables)", float_range=(0.0, 60.0)
             ),
         )
         d(
             "tracking_timeout_s",
             1.5,
-            _descriptor(
+            descriptor(
                 "how long pressure may miss its setpoint before a tracking fault, s",
                 read_only=True,
                 float_range=(0.05, 60.0),
@@ -301,7 +282,7 @@ class DriverNode(Node):
         d(
             "motion_timeout_s",
             5.0,
-            _descriptor(
+            descriptor(
                 "time limit for each lock motion phase in s",
                 read_only=True,
                 float_range=(0.1, 120.0),
@@ -310,21 +291,21 @@ class DriverNode(Node):
         d(
             "sim_faults",
             "none",
-            _descriptor(
+            descriptor(
                 "sim fault injection: none or a comma list of "
                 "leak, stuck_valve, sensor_dropout, sensor_nan, stepper_stall, "
                 "missed_steps, lock_failure, comm_loss"
             ),
         )
         for f in MECHANISM_FIELDS:
-            d(f"lock.{f.name}", f.default, _descriptor(f"tendon lock: {f.name}", read_only=True))
+            d(f"lock.{f.name}", f.default, descriptor(f"tendon lock: {f.name}", read_only=True))
         for f in SIM_FIELDS:
-            d(f"sim.{f.name}", f.default, _descriptor(f"sim backend: {f.name}", read_only=True))
+            d(f"sim.{f.name}", f.default, descriptor(f"sim backend: {f.name}", read_only=True))
         for f in SERIAL_FIELDS:
             d(
                 f"serial.{f.name}",
                 f.default,
-                _descriptor(f"serial backend: {f.name}", read_only=True),
+                descriptor(f"serial backend: {f.name}", read_only=True),
             )
 
     def _param(self, name: str) -> Any:

@@ -36,9 +36,6 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
     SetParametersResult,
 )
 from rclpy.exceptions import ParameterException
@@ -52,6 +49,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from vel_gripper_driver.parameters import descriptor
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.objects import BOX_SHAPES, ROUND_SHAPES, ObjectSpec, parse_object_spec
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, Pacing, SimSession
@@ -66,23 +64,6 @@ RTF_WARN_FRACTION = 0.9
 #: Share of a timer period the physics may use, leaving the rest for callbacks.
 TICK_BUDGET_FRACTION = 0.7
 SCENE_PARAMS = ("object", "opening_m", "gravity_m_s2", "tip_free_folds", "inertia_scale")
-
-
-def _descriptor(
-    description: str,
-    *,
-    read_only: bool = False,
-    float_range: tuple[float, float] | None = None,
-    int_range: tuple[int, int] | None = None,
-) -> ParameterDescriptor:
-    d = ParameterDescriptor(description=description, read_only=read_only)
-    if float_range:
-        d.floating_point_range = [
-            FloatingPointRange(from_value=float_range[0], to_value=float_range[1], step=0.0)
-        ]
-    if int_range:
-        d.integer_range = [IntegerRange(from_value=int_range[0], to_value=int_range[1], step=1)]
-    return d
 
 
 def _stamp(sim_s: float) -> Time:
@@ -164,7 +145,7 @@ class SimNode(Node):
         d(
             "object",
             "none",
-            _descriptor(
+            descriptor(
                 "object spec: none, a preset (plate_22g, knife_78g, block_202g, block_207g, "
                 "spray_bottle_435g, ball_60mm, cylinder_40mm) or a YAML mapping like "
                 "{shape: cylinder, diameter_m: 0.05, mass_kg: 0.2, friction: 0.8}"
@@ -173,12 +154,12 @@ class SimNode(Node):
         d(
             "opening_m",
             0.06,
-            _descriptor("gap between the finger faces in m", float_range=(0.005, MAX_OPENING_M)),
+            descriptor("gap between the finger faces in m", float_range=(0.005, MAX_OPENING_M)),
         )
         d(
             "gravity_m_s2",
             9.81,
-            _descriptor(
+            descriptor(
                 "gravity along -y (fingers point down) in m/s^2; 0 for a horizontal test",
                 float_range=(0.0, MAX_GRAVITY_M_S2),
             ),
@@ -186,7 +167,7 @@ class SimNode(Node):
         d(
             "tip_free_folds",
             3,
-            _descriptor(
+            descriptor(
                 "folds left free in tip mode (match the driver's)",
                 int_range=(1, self._n_folds),
             ),
@@ -194,7 +175,7 @@ class SimNode(Node):
         d(
             "inertia_scale",
             0.0,
-            _descriptor(
+            descriptor(
                 "multiplies the segments' rotational inertia (1: physical); larger allows a "
                 "longer time step, statics and gravity unchanged; 0: automatic (the "
                 "quasi-static rule: scaled without an object, physical with one)",
@@ -204,12 +185,12 @@ class SimNode(Node):
         d(
             "real_time_factor",
             1.0,
-            _descriptor("sim seconds per wall second", float_range=(0.01, MAX_REAL_TIME_FACTOR)),
+            descriptor("sim seconds per wall second", float_range=(0.01, MAX_REAL_TIME_FACTOR)),
         )
         d(
             "publish_rate_hz",
             100.0,
-            _descriptor(
+            descriptor(
                 "rate of stepping and of the state topics in Hz (wall clock)",
                 read_only=True,
                 float_range=(10.0, 1000.0),
@@ -218,11 +199,9 @@ class SimNode(Node):
         d(
             "marker_rate_hz",
             10.0,
-            _descriptor(
-                "rate of the markers topic in Hz", read_only=True, float_range=(0.1, 100.0)
-            ),
+            descriptor("rate of the markers topic in Hz", read_only=True, float_range=(0.1, 100.0)),
         )
-        d("frame_id", "vel_gripper_palm", _descriptor("frame of the sim plane", read_only=True))
+        d("frame_id", "vel_gripper_palm", descriptor("frame of the sim plane", read_only=True))
 
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
