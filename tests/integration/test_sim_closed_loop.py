@@ -25,14 +25,6 @@ SETTLE_TIMEOUT_S = 20.0
 MODEL = FingerModel()
 
 
-@pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def test_driver_pressure_and_tip_mode_drive_the_sim(context):
     config = LaunchConfig.load(DEFAULT_CONFIG, ["sim.gravity_m_s2=0.0", "sim.opening_m=0.25"])
     config = replace(config, namespace=f"/closed_loop_{os.getpid()}")

@@ -19,14 +19,6 @@ EXIT_TIMEOUT_S = 10.0
 NS = f"/sim_smoke_{os.getpid()}"
 
 
-@pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def test_process_publishes_and_exits_cleanly_on_sigint(context):
     proc = subprocess.Popen(
         [

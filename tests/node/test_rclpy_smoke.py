@@ -13,14 +13,6 @@ pytestmark = pytest.mark.node
 READY_TIMEOUT_S = 10.0
 
 
-@pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
 def test_rmw_is_fast_dds(context):
     assert rclpy.get_rmw_implementation_identifier() == "rmw_fastrtps_cpp"
 

@@ -120,14 +120,6 @@ class Harness:
 
 
 @pytest.fixture
-def context():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
-
-
-@pytest.fixture
 def sim(context):
     h = Harness(context, FREE)
     yield h
