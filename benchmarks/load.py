@@ -60,7 +60,9 @@ class Worker(threading.Thread):
         self.errors: list[str] = []
 
     def run(self) -> None:
-        with GripperClient(self.namespace, node_name=f"load_client_{self.index}") as c:
+        # Service callers follow only the pressure: the load is the calls, not our own reading.
+        name = f"load_client_{self.index}"
+        with GripperClient(self.namespace, name, follow=frozenset({"pressure"})) as c:
             c.wait_for(lambda s: s.pressure_kpa is not None, 10.0, "pressure")
             i = 0
             next_t = time.monotonic()
@@ -87,7 +89,7 @@ class Worker(threading.Thread):
 def baseline(namespace: str) -> dict[str, dict[str, float]]:
     """The same calls on the idle system, one client, no stream."""
     out: dict[str, list[float]] = {"pressure_kpa": [], "recover": []}
-    with GripperClient(namespace, node_name="load_baseline") as c:
+    with GripperClient(namespace, "load_baseline", follow=frozenset({"pressure"})) as c:
         c.wait_for(lambda s: s.pressure_kpa is not None, 10.0, "pressure")
         for i in range(BASELINE_CALLS):
             t0 = time.perf_counter()
@@ -107,18 +109,22 @@ def run(duration_s: float, clients: int, call_rate_hz: float) -> dict:
         base = baseline(config.namespace)
         stop = threading.Event()
         workers = [Worker(i, config.namespace, stop, call_rate_hz) for i in range(clients)]
-        with GripperClient(config.namespace, node_name="load_stream") as streamer:
+        with GripperClient(config.namespace, "load_stream", follow=frozenset()) as streamer:
             joint_times: list[float] = []
+            joints_seen = threading.Event()
+
+            def on_joints(_msg: JointState) -> None:
+                joint_times.append(time.monotonic())
+                joints_seen.set()
+
             streamer.node.create_subscription(
-                JointState,
-                f"{config.namespace}/joint_states",
-                lambda _m: joint_times.append(time.monotonic()),
-                qos_profile_sensor_data,
+                JointState, f"{config.namespace}/joint_states", on_joints, qos_profile_sensor_data
             )
             pub = streamer.node.create_publisher(
                 Float64, f"{config.namespace}/pressure_setpoint", 10
             )
-            streamer.wait_for(lambda s: s.joint_state_count > 0, 10.0, "joint_states")
+            if not joints_seen.wait(10.0):
+                raise RuntimeError("no joint_states within 10 s")
             for w in workers:
                 w.start()
             published = 0

@@ -38,6 +38,8 @@ TOPIC_TIMEOUT_S = 5.0
 #: An idempotent request with no reply after this is sent once more.
 RESEND_AFTER_S = 1.0
 _IDEMPOTENT_TRIGGERS = frozenset({"vent", "recover"})
+#: The streams a client can follow.
+ALL_STREAMS = frozenset({"pressure", "mode", "joint_states", "diagnostics"})
 _PA_PER_KPA = 1e3
 _HINT = "is the gripper running (`vel-gripper launch`)?"
 
@@ -125,7 +127,19 @@ def _parameter(name: str, value: bool | int | float | str) -> ParameterMsg:
 class GripperClient:
     """Blocking client of the driver (and, when present, the sim) in ``namespace``."""
 
-    def __init__(self, namespace: str = DEFAULT_NAMESPACE, node_name: str | None = None) -> None:
+    def __init__(
+        self,
+        namespace: str = DEFAULT_NAMESPACE,
+        node_name: str | None = None,
+        follow: frozenset[str] = ALL_STREAMS,
+    ) -> None:
+        """``follow`` names the streams to subscribe to (a subset of :data:`ALL_STREAMS`);
+        a client that only calls services can skip the 100 Hz joint states."""
+        unknown = set(follow) - ALL_STREAMS
+        if unknown:
+            raise ValueError(
+                f"follow: unknown streams {sorted(unknown)}; known {sorted(ALL_STREAMS)}"
+            )
         self.namespace = namespace.rstrip("/") or ""
         self._context = rclpy.Context()
         rclpy.init(context=self._context)
@@ -136,20 +150,21 @@ class GripperClient:
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
         self.state = GripperState()
+        sensor = qos_profile_sensor_data
         latched = QoSProfile(
             depth=1,
             reliability=ReliabilityPolicy.RELIABLE,
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
         n = self.node
-        n.create_subscription(
-            FluidPressure, self._name("pressure"), self._on_pressure, qos_profile_sensor_data
-        )
-        n.create_subscription(String, self._name("mode"), self._on_mode, latched)
-        n.create_subscription(
-            JointState, self._name("joint_states"), self._on_joints, qos_profile_sensor_data
-        )
-        n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 10)
+        streams = {
+            "pressure": (FluidPressure, self._name("pressure"), self._on_pressure, sensor),
+            "mode": (String, self._name("mode"), self._on_mode, latched),
+            "joint_states": (JointState, self._name("joint_states"), self._on_joints, sensor),
+            "diagnostics": (DiagnosticArray, "/diagnostics", self._on_diagnostics, 10),
+        }
+        for stream in follow:
+            n.create_subscription(*streams[stream])
         self._clients: dict[str, Any] = {}
         self._thread = threading.Thread(target=self._spin, name="vel_gripper_client", daemon=True)
         self._thread.start()
