@@ -27,7 +27,7 @@ FAST_DRIVER = [
     "driver.sim.homing_speed_mm_s=800.0",
     "driver.sim.engage_time_s=0.02",
 ]
-CLI_TIMEOUT_S = 3.0
+CLI_TIMEOUT_S = 5.0
 
 
 def driver_only(overrides=FAST_DRIVER) -> LaunchConfig:

@@ -22,7 +22,6 @@ from vel_gripper_driver.client import (
     GripperUnavailableError,
     Reply,
 )
-from vel_gripper_driver.grasp import GraspSettings, grasp
 
 EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
 #: Parameter sets timed by ``vel-gripper bench``.
@@ -82,6 +81,9 @@ def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
 
 
 def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
+    # The grasp needs the model (scipy): imported here so the other commands start fast.
+    from vel_gripper_driver.grasp import GraspSettings, grasp  # noqa: PLC0415
+
     if a.object:
         scene: dict[str, str | float] = {"object": a.object}
         if a.opening is not None:

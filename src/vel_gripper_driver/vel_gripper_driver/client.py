@@ -258,9 +258,10 @@ class GripperClient:
     ) -> Any:
         """Call a service and return its response, waiting at most ``timeout_s`` in all.
 
-        With ``resend_after_s`` an idempotent request is sent once more if no
-        reply came by then: on Fast DDS the first request of a brand-new client
-        can be lost while discovery completes, even after wait_for_service.
+        With ``resend_after_s`` an idempotent request is sent again every
+        ``resend_after_s`` until a reply comes: on Fast DDS the first requests of a
+        brand-new client can be lost while discovery completes, even after
+        wait_for_service.
         """
         name = self._name(relative)
         client = self._client(srv_type, name)
@@ -271,13 +272,13 @@ class GripperClient:
             )
         done = threading.Event()
         futures = []
-        attempts = [resend_after_s, None] if resend_after_s else [None]
-        for wait_s in attempts:
+        while True:
             future = client.call_async(request)
             future.add_done_callback(lambda _f: done.set())
             futures.append(future)
-            left = max(deadline - time.monotonic(), 0.0)
-            if done.wait(left if wait_s is None else min(wait_s, left)):
+            left = deadline - time.monotonic()
+            wait_s = left if resend_after_s is None else min(resend_after_s, left)
+            if done.wait(max(wait_s, 0.0)) or time.monotonic() >= deadline:
                 break
         for future in futures:
             if future.done():
