@@ -26,6 +26,8 @@ TIP_FREE = 3
 #: Free-space tolerance of the tip angle against the model at the measured pressure.
 ANGLE_TOLERANCE = 0.02
 SETTLE_TIMEOUT_S = 20.0
+#: Fast DDS forgets a killed participant when its lease (20 s by default) runs out.
+DDS_LEASE_S = 30.0
 #: How far a locked fold may give while the fingers press on an object.
 LOCK_UNDER_LOAD_RAD = 0.015
 NAMESPACE = "/closed_loop_it"
@@ -151,9 +153,18 @@ def test_kill_the_sim_the_driver_lives_a_restarted_sim_recovers(launch, client):
     dead = launch.dead()
     assert [d[0] for d in dead] == ["sim"]  # named by the launcher
     assert client.trigger("recover").success  # the driver still answers
+    sim_name = f"{NAMESPACE}/sim"
+
+    def consumers(s: GripperState) -> str:
+        return s.diagnostic_value("subscriber_nodes") or ""
+
+    # ... and reports on /diagnostics that the sim no longer consumes its pressure, once
+    # DDS notices: a killed process says no goodbye, so it takes the participant lease.
+    client.wait_for(lambda s: sim_name not in consumers(s), DDS_LEASE_S, "sim gone from consumers")
     launch.start("sim")
     launch.wait_ready(["sim"], timeout_s=30.0)
     assert launch.dead() == []
+    client.wait_for(lambda s: sim_name in consumers(s), 10.0, "sim back among consumers")
     # The new sim picks up the latched mode and the live pressure.
     assert client.set_pressure_kpa(60.0).success
     client.wait_for(model_match(N - TIP_FREE, 60.0), SETTLE_TIMEOUT_S, "restarted sim, tip mode")

@@ -193,6 +193,7 @@ class DriverNode(Node):
             FluidPressure, "pressure", qos_profile_sensor_data
         )
         self._mode_pub = self.create_publisher(String, "mode", latched)
+        self._pressure_subscribers_seen = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(
             Float64,
@@ -517,6 +518,30 @@ class DriverNode(Node):
                 self._diag_key, self._diag_t = key, now
                 self._diag_pub.publish(self._diagnostics(snap))
 
+    def _consumers_status(self, hardware_id: str) -> DiagnosticStatus:
+        """Who subscribes to ``pressure`` (the sim, controllers); WARN once all have gone.
+
+        No subscriber since start-up is normal (nothing asked yet); losing all of
+        them is worth telling, and it clears when one comes back. The node names
+        show which consumer left (e.g. a crashed sim).
+        """
+        infos = self.get_subscriptions_info_by_topic(self._pressure_pub.topic_name)
+        nodes = sorted({f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos})
+        self._pressure_subscribers_seen = max(self._pressure_subscribers_seen, len(nodes))
+        lost = not nodes and self._pressure_subscribers_seen > 0
+        return DiagnosticStatus(
+            level=DiagnosticStatus.WARN if lost else DiagnosticStatus.OK,
+            name=f"{self.get_name()}: consumers",
+            message="every subscriber of pressure went away"
+            if lost
+            else f"{len(nodes)} on pressure",
+            hardware_id=hardware_id,
+            values=[
+                KeyValue(key="pressure_subscribers", value=str(len(nodes))),
+                KeyValue(key="subscriber_nodes", value=", ".join(nodes) or "none"),
+            ],
+        )
+
     def _diagnostics(self, snap: Snapshot) -> DiagnosticArray:
         hw = self._backend.hardware_id() if self._backend else "none"
         codes = {f.code for f in snap.faults}
@@ -586,6 +611,7 @@ class DriverNode(Node):
         if isinstance(self._backend, SerialBackend):
             fault_values.update({k: str(v) for k, v in self._backend.link.stats.items()})
         statuses.append(status("faults", frozenset(codes), "no latched faults", fault_values))
+        statuses.append(self._consumers_status(hw))
         # A hung hardware loop (a blocked port, a bug) must not look healthy.
         age_s = time.monotonic() - snap.stamp_s
         if age_s > WORKER_STALE_S:
