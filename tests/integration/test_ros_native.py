@@ -106,3 +106,19 @@ def test_installed_executable_starts_and_answers(install, package, executable):
             proc.kill()
         output = proc.communicate(timeout=5)[0]
     assert f"vel_gripper_colcon.{executable}" in output
+
+
+def test_installed_launcher_finds_its_config_through_the_ament_index(install):
+    probe = "import vel_gripper_driver.launcher as l; print(l.DEFAULT_CONFIG)"
+    out = subprocess.run(
+        ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=True,
+    )
+    config = Path(out.stdout.strip())
+    assert config == install / "vel_gripper_driver" / "share" / "vel_gripper_driver" / "config" / (
+        "gripper.yaml"
+    )
+    assert config.is_file()

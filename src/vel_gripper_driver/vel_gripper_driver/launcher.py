@@ -41,10 +41,20 @@ _POLL_S = 0.1
 
 
 def _default_config() -> Path:
-    """The source tree's config in an editable install, else the installed share copy."""
+    """The source tree's config (editable install), else the installed share copy.
+
+    The share folder is found through the ament index in a colcon/ROS install,
+    and under the interpreter's prefix in a pip install.
+    """
     source = Path(__file__).resolve().parent.parent / "config" / "gripper.yaml"
-    installed = Path(sys.prefix) / "share" / "vel_gripper_driver" / "config" / "gripper.yaml"
-    return source if source.is_file() else installed
+    if source.is_file():
+        return source
+    try:
+        from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
+
+        return Path(get_package_share_directory("vel_gripper_driver")) / "config" / "gripper.yaml"
+    except (ImportError, LookupError, ValueError):
+        return Path(sys.prefix) / "share" / "vel_gripper_driver" / "config" / "gripper.yaml"
 
 
 DEFAULT_CONFIG = _default_config()
