@@ -177,11 +177,12 @@ def test_tip_mode_from_latched_topic(sim):
         sim.send_pressure(100e3)
         return abs(sim.bend()[0] - target) < 0.01 * target
 
-    assert sim.wait_for(settled, SETTLE_TIMEOUT_S)
     # The tendon pulls the proximal folds straight at RELOCK_RATE_RAD_S; the
-    # total angle is within 1 % while they still carry ~2 mrad, so look again
-    # once the relock is over (0.3 s wall is 1.5 s of sim time at rtf 5).
-    time.sleep(0.3)
+    # total angle is within 1 % while they still carry ~2 mrad, so wait for both.
+    def relocked():
+        return settled() and max(abs(f) for f in sim.bend()[1][:locked]) < 1e-3
+
+    assert sim.wait_for(relocked, SETTLE_TIMEOUT_S)
     total, folds = sim.bend()
     assert total == pytest.approx(target, rel=0.01)
     assert max(abs(f) for f in folds[:locked]) < 1e-3
