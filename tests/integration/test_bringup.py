@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import math
 import signal
-import subprocess
-import sys
 import textwrap
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from cli_helpers import run_cli
 
 from vel_gripper_driver.client import GripperClient
 from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig, LaunchError
@@ -27,7 +26,6 @@ FAST_DRIVER = [
     "driver.sim.homing_speed_mm_s=800.0",
     "driver.sim.engage_time_s=0.02",
 ]
-CLI_TIMEOUT_S = 5.0
 
 
 def driver_only(overrides=FAST_DRIVER) -> LaunchConfig:
@@ -86,13 +84,6 @@ def test_wrong_type_over_ros_is_refused(driver, client):
     client.wait_for(lambda s: (s.pressure_kpa or 99.0) < 2.0, 10.0, "vented pressure")
 
 
-def run_cli(*args: str, timeout_s: float = 30.0) -> subprocess.CompletedProcess[str]:
-    cmd = [sys.executable, "-m", "vel_gripper_driver.cli", "--timeout", str(CLI_TIMEOUT_S)]
-    return subprocess.run(
-        [*cmd, *args], capture_output=True, text=True, timeout=timeout_s, check=False
-    )
-
-
 def test_cli_drives_the_running_driver(driver):
     out = run_cli("pressure", "30")
     assert out.returncode == 0, out.stderr
@@ -107,22 +98,7 @@ def test_cli_drives_the_running_driver(driver):
 
 
 def test_cli_without_nodes_fails_fast_and_says_so():
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "vel_gripper_driver.cli",
-            "--namespace",
-            "/nobody",
-            "--timeout",
-            "1.5",
-            "vent",
-        ],
-        capture_output=True,
-        text=True,
-        timeout=30,
-        check=False,
-    )
+    out = run_cli("vent", namespace="/nobody", timeout_s=1.5)
     assert out.returncode == 2
     assert "/nobody/vent not available after 1.5 s" in out.stderr
     assert "vel-gripper launch" in out.stderr

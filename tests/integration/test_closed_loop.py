@@ -12,6 +12,7 @@ import sys
 from dataclasses import replace
 
 import pytest
+from cli_helpers import run_cli
 
 from vel_gripper_driver.client import GripperClient, GripperState
 from vel_gripper_driver.grasp import GraspSettings, grasp
@@ -193,15 +194,11 @@ def test_demo_runs_end_to_end(tmp_path):
 
 
 def test_cli_grasp_reports_refusal_and_failure(launch):
-    def cli(*args: str) -> subprocess.CompletedProcess[str]:
-        cmd = [sys.executable, "-m", "vel_gripper_driver.cli", "--namespace", NAMESPACE, *args]
-        return subprocess.run(cmd, capture_output=True, text=True, timeout=60, check=False)
-
-    out = cli("grasp", "teapot")
+    out = run_cli("grasp", "teapot", namespace=NAMESPACE)
     assert out.returncode == 1
     assert "teapot" in out.stdout
     # Free space: nothing to grasp, so the ramp reaches its limit and says so.
-    out = cli("grasp", "none", "--opening", "0.25", "--max-kpa", "40")
+    out = run_cli("grasp", "none", "--opening", "0.25", "--max-kpa", "40", namespace=NAMESPACE)
     assert out.returncode == 1
     assert "no contact up to 40 kPa" in out.stdout
     assert launch.dead() == []
