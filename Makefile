@@ -4,7 +4,7 @@ PYTHON_BOOT ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-PACKAGES := src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim
+PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim
 
 .PHONY: install test lint typecheck colcon pytest demo bench clean
 

@@ -7,6 +7,7 @@
   <maintainer email="dev@vel-gripper.invalid">vel_gripper developers</maintainer>
   <license>Apache-2.0</license>
   <depend>vel_gripper_model</depend>
+  <exec_depend>vel_gripper_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

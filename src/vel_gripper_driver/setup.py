@@ -20,7 +20,7 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["vel_gripper_model", "pyserial"],
+    install_requires=["vel_gripper_common", "vel_gripper_model", "pyserial"],
     zip_safe=True,
     description="ROS 2 driver for the two-mode VEL soft gripper (regulator and tendon lock HAL).",
     license="Apache-2.0",

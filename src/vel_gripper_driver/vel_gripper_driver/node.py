@@ -49,6 +49,7 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
+from vel_gripper_common.parameters import descriptor
 from vel_gripper_driver.controller import (
     LOCK_FAULTS,
     REGULATOR_FAULTS,
@@ -63,7 +64,6 @@ from vel_gripper_driver.controller import (
     check_setpoint,
 )
 from vel_gripper_driver.hal import BACKENDS, Backend, HalError, make_backend
-from vel_gripper_driver.parameters import descriptor
 from vel_gripper_driver.protocol import FULL_SCALE_KPA
 from vel_gripper_driver.runtime import Command, HardwareWorker
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig

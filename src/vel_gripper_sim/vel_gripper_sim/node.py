@@ -49,7 +49,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from vel_gripper_driver.parameters import descriptor
+from vel_gripper_common.parameters import descriptor
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.objects import BOX_SHAPES, ROUND_SHAPES, ObjectSpec, parse_object_spec
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, Pacing, SimSession

@@ -1,0 +1,56 @@
+"""ROS names: the default namespace, node, topic and service names, and the joint names.
+
+Every topic and service name is relative (except ``/diagnostics`` and ``/clock``, which
+are global by ROS convention), so ``__ns`` and remapping work.
+"""
+
+from __future__ import annotations
+
+DEFAULT_NAMESPACE = "/vel_gripper"
+
+DRIVER_NODE = "driver"
+SIM_NODE = "sim"
+
+# Driver topics and services.
+PRESSURE_TOPIC = "pressure"  # sensor_msgs/FluidPressure, Pa
+PRESSURE_SETPOINT_TOPIC = "pressure_setpoint"  # std_msgs/Float64, kPa
+MODE_TOPIC = "mode"  # std_msgs/String, latched
+DIAGNOSTICS_TOPIC = "/diagnostics"
+SET_TIP_MODE_SERVICE = "set_tip_mode"
+VENT_SERVICE = "vent"
+HOME_TENDON_SERVICE = "home_tendon"
+RECOVER_SERVICE = "recover"
+
+# Sim topics and services.
+JOINT_STATES_TOPIC = "joint_states"
+OBJECT_POSE_TOPIC = "object_pose"
+GRASP_WRENCH_TOPIC = "grasp_wrench"
+MARKERS_TOPIC = "markers"
+CLOCK_TOPIC = "/clock"
+RESET_SERVICE = "reset"
+RELEASE_OBJECT_SERVICE = "release_object"
+
+FINGERS = ("left", "right")
+
+
+def joint_name(finger: str, fold: int) -> str:
+    """``<finger>_fold_<fold>``, with folds numbered 1 (proximal) to n (distal)."""
+    return f"{finger}_fold_{fold}"
+
+
+def joint_names(n_folds: int) -> list[str]:
+    """Every joint of the gripper: the left finger's folds, then the right finger's."""
+    return [joint_name(finger, i + 1) for finger in FINGERS for i in range(n_folds)]
+
+
+def parse_joint_name(name: str) -> tuple[str, int] | None:
+    """``(finger, fold)`` of a joint name from :func:`joint_names`, or None for any other."""
+    finger, sep, fold = name.partition("_fold_")
+    if not sep or finger not in FINGERS or not fold.isdigit() or int(fold) < 1:
+        return None
+    return finger, int(fold)
+
+
+def service_path(namespace: str, name: str) -> str:
+    """The absolute name of a relative ``name`` in ``namespace``."""
+    return name if name.startswith("/") else f"{namespace.rstrip('/')}/{name}"

@@ -1,0 +1,19 @@
+"""QoS profiles, one per kind of stream (see the ROS API table in the README).
+
+- state streams (pressure, joint states, object pose, wrench): sensor data, best effort;
+  a subscriber with the default RELIABLE profile does not match them;
+- latched status (mode): reliable, transient local, depth 1 (nav2's ``amcl_pose`` pattern);
+- commands (``pressure_setpoint``): reliable, depth 10;
+- diagnostics and markers: reliable, depth 10, as ``diagnostic_updater`` does.
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
+
+SENSOR_STREAM: QoSProfile = qos_profile_sensor_data
+LATCHED_STATE = QoSProfile(
+    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
+)
+COMMAND_STREAM = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+DIAGNOSTICS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
