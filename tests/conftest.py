@@ -1,14 +1,13 @@
 """Session-wide test setup: isolate ROS traffic before anything imports rclpy."""
 
-import os
-
 import pytest
+from harness import FakeClock
 
-# A private DDS domain per test session, localhost only, so parallel runs
-# (CI, a developer's shell, helpers) never see each other's nodes.
-os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+from vel_gripper_common.domains import isolate_ros_domain
+
+# A domain ID reserved for this session (unless ROS_DOMAIN_ID is inherited: then the
+# caller isolates), localhost only, so parallel runs never see each other's nodes.
+isolate_ros_domain()
 
 
 @pytest.fixture
@@ -20,3 +19,9 @@ def context():
     rclpy.init(context=ctx)
     yield ctx
     rclpy.try_shutdown(context=ctx)
+
+
+@pytest.fixture
+def fake_clock():
+    """A monotonic clock the test advances by hand (``clock.t += dt``)."""
+    return FakeClock()

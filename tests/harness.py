@@ -1,0 +1,68 @@
+"""The one set of test helpers: a fake clock, a bounded wait, and a service call."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+#: Default bound of every wait in the tests.
+WAIT_S = 10.0
+POLL_S = 0.01
+
+
+class FakeClock:
+    """A clock for injected ``clock=`` arguments: it moves only when the test moves it."""
+
+    def __init__(self, t: float = 100.0) -> None:
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+    def advance(self, dt_s: float) -> float:
+        self.t += dt_s
+        return self.t
+
+
+def wait_until(
+    predicate: Callable[[], Any],
+    timeout_s: float = WAIT_S,
+    what: str = "condition",
+    *,
+    condition: threading.Condition | None = None,
+) -> Any:
+    """Wait until ``predicate()`` is truthy and return its value; AssertionError naming ``what``.
+
+    With ``condition``, a notify wakes the wait early; the predicate runs without it held.
+    """
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value:
+            return value
+        remaining = deadline - time.monotonic()
+        if remaining <= 0:
+            raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
+        if condition is None:
+            time.sleep(min(remaining, POLL_S))
+        else:
+            with condition:
+                condition.wait(min(remaining, 5 * POLL_S))
+
+
+def call_service(
+    node: Any, srv_type: Any, name: str, request: Any, timeout_s: float = WAIT_S
+) -> Any:
+    """Call ``name`` from ``node`` (spun elsewhere) and return the reply, or AssertionError."""
+    client = node.create_client(srv_type, name)
+    try:
+        assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not found"
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: done.set())
+        assert done.wait(timeout_s), f"no reply from {name} within {timeout_s} s"
+        return future.result()
+    finally:
+        node.destroy_client(client)
