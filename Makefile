@@ -4,7 +4,8 @@ PYTHON_BOOT ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim
+PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim \
+	src/vel_gripper_bringup
 
 .PHONY: install test lint typecheck colcon pytest demo bench clean
 
@@ -42,7 +43,7 @@ pytest: install
 test: lint typecheck colcon pytest
 
 demo: install
-	$(PY) -m vel_gripper_sim.demo --out out
+	$(PY) -m vel_gripper_bringup.demo --out out
 
 bench: install
 	$(PY) benchmarks/model.py

@@ -31,8 +31,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from vel_gripper_driver.client import GripperClient, GripperUnavailableError
-from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_bringup.client import GripperClient, GripperUnavailableError
+from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 
 RESULTS = Path(__file__).parent / "results"
 STREAM_RATE_HZ = 500.0

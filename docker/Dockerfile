@@ -30,4 +30,4 @@ COPY docker/entrypoint.sh /entrypoint.sh
 
 ENV ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
 ENTRYPOINT ["/entrypoint.sh"]
-CMD ["ros2", "launch", "vel_gripper_driver", "gripper.launch.py", "backend:=sim"]
+CMD ["ros2", "launch", "vel_gripper_bringup", "gripper.launch.py"]

@@ -6,7 +6,6 @@
   <description>ROS 2 driver for the two-mode VEL soft gripper: pressure regulator and tendon lock over a HAL.</description>
   <maintainer email="dev@vel-gripper.invalid">vel_gripper developers</maintainer>
   <license>Apache-2.0</license>
-  <depend>vel_gripper_model</depend>
   <exec_depend>vel_gripper_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
@@ -15,7 +14,10 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-serial</exec_depend>
-  <test_depend>python3-pytest</test_depend>
+  <!-- launch/driver.launch.py -->
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

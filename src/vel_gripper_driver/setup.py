@@ -13,14 +13,15 @@ VERSION = re.search(r"<version>([^<]+)</version>", (HERE / "package.xml").read_t
 setup(
     name=PACKAGE,
     version=VERSION,
-    packages=find_packages(exclude=["test"]),
+    packages=find_packages(),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
-    install_requires=["vel_gripper_common", "vel_gripper_model", "pyserial"],
+    # launch, launch_ros and ament_index_python (driver.launch.py) come from ROS (package.xml).
+    install_requires=["vel_gripper_common", "pyserial"],
     zip_safe=True,
     description="ROS 2 driver for the two-mode VEL soft gripper (regulator and tendon lock HAL).",
     license="Apache-2.0",
@@ -28,7 +29,6 @@ setup(
     entry_points={
         "console_scripts": [
             "driver = vel_gripper_driver.node:main",
-            "vel-gripper = vel_gripper_driver.cli:main",
         ]
     },
 )

@@ -19,7 +19,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
-    install_requires=["numpy", "scipy", "PyYAML"],
+    install_requires=["numpy", "scipy", "PyYAML", "matplotlib"],
     zip_safe=True,
     description="Energy-based bending model of a fold-based NinjaFlex pneumatic finger (no ROS).",
     license="Apache-2.0",

@@ -8,8 +8,6 @@
   <license>Apache-2.0</license>
   <depend>vel_gripper_model</depend>
   <exec_depend>vel_gripper_common</exec_depend>
-  <!-- the closed-loop demo drives the real driver over ROS -->
-  <exec_depend>vel_gripper_driver</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
@@ -25,7 +23,6 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- pymunk has no rosdep key: pip install pymunk (pinned in requirements.txt) -->
-  <test_depend>python3-pytest</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

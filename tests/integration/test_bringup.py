@@ -14,8 +14,8 @@ from pathlib import Path
 import pytest
 from cli_helpers import run_cli
 
-from vel_gripper_driver.client import GripperClient
-from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig, LaunchError
+from vel_gripper_bringup.client import GripperClient
+from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig, LaunchError
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(90)]
 
@@ -119,13 +119,13 @@ def test_readiness_timeout_names_what_is_missing(tmp_path: Path):
     cfg = tmp_path / "launch.yaml"
     cfg.write_text(
         textwrap.dedent(
-            f"""
+            """
             namespace: /vel_gripper_probe
             ready_timeout_s: 4.0
             nodes:
               driver:
                 module: vel_gripper_driver
-                params_file: {DEFAULT_CONFIG.parent / "driver.yaml"}
+                params_file: $(find-pkg-share vel_gripper_driver)/config/driver.yaml
                 ready:
                   services: [set_tip_mode, no_such_service]
                   topics: [pressure]

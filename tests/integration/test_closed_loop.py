@@ -14,9 +14,9 @@ from dataclasses import replace
 import pytest
 from cli_helpers import run_cli
 
-from vel_gripper_driver.client import GripperClient, GripperState
-from vel_gripper_driver.grasp import GraspSettings, grasp
-from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_bringup.client import GripperClient, GripperState
+from vel_gripper_bringup.grasp import GraspSettings, grasp
+from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_model import FingerModel
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
@@ -174,7 +174,7 @@ def test_kill_the_sim_the_driver_lives_a_restarted_sim_recovers(launch, client):
 
 def test_demo_runs_end_to_end(tmp_path):
     out = subprocess.run(
-        [sys.executable, "-m", "vel_gripper_sim.demo", "--out", str(tmp_path)],
+        [sys.executable, "-m", "vel_gripper_bringup.demo", "--out", str(tmp_path)],
         capture_output=True,
         text=True,
         timeout=180,

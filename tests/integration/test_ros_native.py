@@ -6,6 +6,7 @@ and its references checked; the install tree's executables are run for real.
 
 from __future__ import annotations
 
+import argparse
 import ast
 import py_compile
 import signal
@@ -16,14 +17,21 @@ from pathlib import Path
 import pytest
 import yaml
 
-from vel_gripper_driver.client import GripperClient
-from vel_gripper_driver.launcher import DEFAULT_CONFIG, LaunchConfig
+from vel_gripper_bringup.client import GripperClient
+from vel_gripper_bringup.launcher import ARGUMENTS, DEFAULT_CONFIG, LaunchConfig, add_arguments
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
 
 REPO = Path(__file__).resolve().parents[2]
-PACKAGES = ("vel_gripper_model", "vel_gripper_driver", "vel_gripper_sim")
-LAUNCH_FILE = REPO / "src" / "vel_gripper_driver" / "launch" / "gripper.launch.py"
+PACKAGES = (
+    "vel_gripper_common",
+    "vel_gripper_model",
+    "vel_gripper_driver",
+    "vel_gripper_sim",
+    "vel_gripper_bringup",
+)
+LAUNCH_FILE = REPO / "src" / "vel_gripper_bringup" / "launch" / "gripper.launch.py"
+DRIVER_LAUNCH_FILE = REPO / "src" / "vel_gripper_driver" / "launch" / "driver.launch.py"
 COLCON = Path(sys.executable).parent / "colcon"
 NAMESPACE = "/vel_gripper_colcon"
 
@@ -38,13 +46,15 @@ def install(tmp_path_factory) -> Path:
     return base / "install"
 
 
-def test_install_tree_holds_every_file_the_launch_paths_reference(install):
-    share = install / "vel_gripper_driver" / "share" / "vel_gripper_driver"
+def test_install_tree_holds_every_file_the_launch_paths_reference(install, monkeypatch):
+    share = install / "vel_gripper_bringup" / "share" / "vel_gripper_bringup"
     assert (share / "launch" / "gripper.launch.py").is_file()
+    driver_share = install / "vel_gripper_driver" / "share" / "vel_gripper_driver"
+    assert (driver_share / "launch" / "driver.launch.py").is_file()
+    assert (driver_share / "config" / "driver.yaml").is_file()
     config = LaunchConfig.load(share / "config" / "gripper.yaml")  # checks params_file exists
+    assert any(node.params_file for node in config.nodes)
     for node in config.nodes:
-        if node.params_file:
-            assert node.params_file.is_relative_to(share)
         executable = install / node.module / "lib" / node.module / node.executable
         assert executable.is_file(), f"{node.name}: {executable} not installed"
     for pkg in PACKAGES:
@@ -53,19 +63,27 @@ def test_install_tree_holds_every_file_the_launch_paths_reference(install):
         assert (install / pkg / "share" / pkg / "package.xml").is_file()
 
 
-def test_launch_file_compiles_and_names_real_files():
-    py_compile.compile(str(LAUNCH_FILE), doraise=True)
-    tree = ast.parse(LAUNCH_FILE.read_text())
-    strings = {n.value for n in ast.walk(tree) if isinstance(n, ast.Constant)}
-    assert "gripper.yaml" in strings
-    assert (DEFAULT_CONFIG.parent / "gripper.yaml").is_file()
-    # Every launch argument the launcher script also offers.
-    declared = {
-        n.args[0].value
+def _declared_launch_arguments(path: Path) -> set[str]:
+    """Names of the DeclareLaunchArgument calls, or of ARGUMENTS if declared from the table."""
+    tree = ast.parse(path.read_text())
+    calls = [
+        n
         for n in ast.walk(tree)
         if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "DeclareLaunchArgument"
-    }
-    assert declared == {"config", "namespace", "backend", "object", "mode"}
+    ]
+    literal = {c.args[0].value for c in calls if isinstance(c.args[0], ast.Constant)}
+    from_table = any(isinstance(c.args[0], ast.Attribute) for c in calls)
+    return literal | ({a.name for a in ARGUMENTS} if from_table else set())
+
+
+def test_launch_file_and_launcher_offer_the_same_arguments():
+    py_compile.compile(str(LAUNCH_FILE), doraise=True)
+    py_compile.compile(str(DRIVER_LAUNCH_FILE), doraise=True)
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    launcher_options = {a.dest for a in parser._actions if a.dest not in ("help", "no_sim")}
+    assert _declared_launch_arguments(LAUNCH_FILE) == launcher_options
+    assert "ARGUMENTS" in LAUNCH_FILE.read_text()  # declared from the launcher's own table
     config = yaml.safe_load(DEFAULT_CONFIG.read_text())
     assert {"driver", "sim"} <= set(config["nodes"])
 
@@ -109,7 +127,7 @@ def test_installed_executable_starts_and_answers(install, package, executable):
 
 
 def test_installed_launcher_finds_its_config_through_the_ament_index(install):
-    probe = "import vel_gripper_driver.launcher as l; print(l.DEFAULT_CONFIG)"
+    probe = "import vel_gripper_bringup.launcher as l; print(l.DEFAULT_CONFIG)"
     out = subprocess.run(
         ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
         capture_output=True,
@@ -118,7 +136,6 @@ def test_installed_launcher_finds_its_config_through_the_ament_index(install):
         check=True,
     )
     config = Path(out.stdout.strip())
-    assert config == install / "vel_gripper_driver" / "share" / "vel_gripper_driver" / "config" / (
-        "gripper.yaml"
-    )
+    share = install / "vel_gripper_bringup" / "share" / "vel_gripper_bringup"
+    assert config == share / "config" / "gripper.yaml"
     assert config.is_file()

@@ -9,7 +9,7 @@ import rclpy
 import yaml
 from rclpy.parameter import Parameter
 
-from vel_gripper_driver.launcher import DEFAULT_CONFIG, LaunchConfig
+from vel_gripper_bringup.launcher import DEFAULT_CONFIG, LaunchConfig
 from vel_gripper_driver.node import DriverNode
 from vel_gripper_sim.node import SimNode
 

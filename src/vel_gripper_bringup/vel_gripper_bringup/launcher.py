@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -40,24 +41,39 @@ STOP_TIMEOUT_S = 10.0
 _POLL_S = 0.1
 
 
-def _default_config() -> Path:
-    """The source tree's config (editable install), else the installed share copy.
+def package_share(package: str) -> Path:
+    """The share folder of ``package``: its source folder, the ament index, or the prefix.
 
-    The share folder is found through the ament index in a colcon/ROS install,
-    and under the interpreter's prefix in a pip install.
+    An editable (pip) install runs from the source tree, where ``src/<package>/config``
+    sits next to the Python package; a colcon/ROS install has the ament index; a plain
+    pip install keeps data files under the interpreter's prefix.
     """
-    source = Path(__file__).resolve().parent.parent / "config" / "gripper.yaml"
-    if source.is_file():
-        return source
+    try:
+        module = importlib.import_module(package)
+    except ImportError:
+        module = None
+    if module is not None and module.__file__:
+        source = Path(module.__file__).resolve().parent.parent
+        if (source / "package.xml").is_file():
+            return source
     try:
         from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
 
-        return Path(get_package_share_directory("vel_gripper_driver")) / "config" / "gripper.yaml"
+        return Path(get_package_share_directory(package))
     except (ImportError, LookupError, ValueError):
-        return Path(sys.prefix) / "share" / "vel_gripper_driver" / "config" / "gripper.yaml"
+        return Path(sys.prefix) / "share" / package
 
 
-DEFAULT_CONFIG = _default_config()
+def resolve_path(text: str, base: Path) -> Path:
+    """A config path: ``$(find-pkg-share PKG)/...`` (as in ROS launch files) or relative to base."""
+    match = _FIND_PKG_SHARE.fullmatch(text)
+    if match:
+        return package_share(match["package"]) / (match["rest"] or "").lstrip("/")
+    return (base / text).resolve()
+
+
+_FIND_PKG_SHARE = re.compile(r"\$\(find-pkg-share (?P<package>[A-Za-z0-9_]+)\)(?P<rest>/.*)?")
+DEFAULT_CONFIG = package_share("vel_gripper_bringup") / "config" / "gripper.yaml"
 _NODE_KEYS = {"module", "executable", "params_file", "parameters", "ready", "enabled"}
 _READY_KEYS = {"services", "topics", "first_message"}
 _TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes"}
@@ -167,7 +183,7 @@ def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeS
     _check_keys(spec, _NODE_KEYS, where)
     params_file = None
     if spec.get("params_file"):
-        params_file = (base / str(spec["params_file"])).resolve()
+        params_file = resolve_path(str(spec["params_file"]), base)
         if not params_file.is_file():
             raise LaunchError(f"{where}: params_file {params_file} does not exist")
     ready_doc = spec.get("ready") or {}
@@ -387,40 +403,84 @@ def _probe(domain_id: int) -> Iterator[_Probe]:
 
 
 # -- command line -------------------------------------------------------------------
+@dataclass(frozen=True)
+class Argument:
+    """One launch option, offered as ``--name`` here and as ``name:=`` by the launch file."""
+
+    name: str
+    help: str
+    choices: tuple[str, ...] | None = None
+
+
+#: The launch options of both front ends; "" (the default) keeps the config's value.
+ARGUMENTS = (
+    Argument("config", "launch YAML (default: the installed config/gripper.yaml)"),
+    Argument("namespace", "namespace (default: the config's)"),
+    Argument("domain_id", "ROS_DOMAIN_ID (default: the config's, else inherited)"),
+    Argument("backend", "the driver's hardware backend, e.g. mock or serial"),
+    Argument("object", "the sim's object spec: a preset name or a YAML mapping"),
+    Argument("mode", "mode to set once the driver is up", choices=("full", "tip")),
+    Argument("disable", "comma-separated nodes not to start, e.g. sim"),
+    Argument("set", "space-separated NODE.PARAM=VALUE parameter overrides"),
+)
+#: Shorthand options: each sets one node parameter.
+_SHORTHANDS = {"backend": "driver.backend", "object": "sim.object"}
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Launch options, shared with ``vel-gripper launch``."""
-    parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG, help="launch YAML")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="NODE.PARAM=VALUE",
-        help="override a node parameter, e.g. driver.backend=sim or sim.object=plate",
-    )
-    parser.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID to use")
-    parser.add_argument("--namespace", default=None, help="namespace, default from the config")
-    parser.add_argument("--no-sim", action="store_true", help="start the driver only")
-    parser.add_argument(
-        "--mode", choices=["full", "tip"], default=None, help="mode to set once the driver is up"
-    )
+    """The options of :data:`ARGUMENTS`, for ``vel-gripper launch``."""
+    for arg in ARGUMENTS:
+        flag = f"--{arg.name.replace('_', '-')}"
+        if arg.name == "set":
+            parser.add_argument(
+                flag, action="append", default=[], metavar="NODE.PARAM=VALUE", help=arg.help
+            )
+        else:
+            parser.add_argument(flag, default="", choices=arg.choices, help=arg.help)
+    parser.add_argument("--no-sim", action="store_true", help="shorthand for --disable sim")
 
 
-def config_from_args(args: argparse.Namespace) -> LaunchConfig:
-    config = LaunchConfig.load(args.config, args.set)
-    nodes = tuple(
-        replace(s, enabled=False) if args.no_sim and s.name == "sim" else s for s in config.nodes
-    )
+def config_from_options(options: dict[str, Any]) -> LaunchConfig:
+    """The config that :data:`ARGUMENTS` values select; LaunchError naming a bad one.
+
+    ``options`` maps argument names to strings ("" for unset); ``set`` may be a list or
+    one space-separated string (as a launch argument is).
+    """
+    sets = options.get("set") or []
+    overrides = list(sets.split() if isinstance(sets, str) else sets)
+    for name, target in _SHORTHANDS.items():
+        if options.get(name):
+            overrides.append(f"{target}={options[name]}")
+    config = LaunchConfig.load(options.get("config") or DEFAULT_CONFIG, overrides)
+    disabled = {n.strip() for n in str(options.get("disable") or "").split(",") if n.strip()}
+    for name in disabled:
+        config.node(name)  # LaunchError naming an unknown node
+    domain = options.get("domain_id")
+    if domain not in (None, ""):
+        try:
+            domain_id: int | None = int(domain)
+        except ValueError:
+            raise LaunchError(f"domain_id {domain!r} is not an integer") from None
+    else:
+        domain_id = config.ros_domain_id
     return LaunchConfig(
-        args.namespace or config.namespace,
-        nodes,
-        args.domain_id if args.domain_id is not None else config.ros_domain_id,
+        options.get("namespace") or config.namespace,
+        tuple(replace(s, enabled=False) if s.name in disabled else s for s in config.nodes),
+        domain_id,
         config.ready_timeout_s,
     )
 
 
+def config_from_args(args: argparse.Namespace) -> LaunchConfig:
+    options = {arg.name: getattr(args, arg.name) for arg in ARGUMENTS}
+    if args.no_sim:
+        options["disable"] = ",".join(filter(None, [options["disable"], "sim"]))
+    return config_from_options(options)
+
+
 def _set_mode(namespace: str, mode: str) -> str | None:
     """Ask the driver for ``mode``; None if done, else why not."""
-    from vel_gripper_driver.client import GripperClient, GripperUnavailableError  # noqa: PLC0415
+    from vel_gripper_bringup.client import GripperClient, GripperUnavailableError  # noqa: PLC0415
 
     try:
         with GripperClient(namespace) as client:
@@ -485,7 +545,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     add_arguments(parser)
     args = parser.parse_args(argv)
     try:
-        return run(config_from_args(args), mode=args.mode)
+        return run(config_from_args(args), mode=args.mode or None)
     except LaunchError as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2

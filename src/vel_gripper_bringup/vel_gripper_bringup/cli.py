@@ -14,8 +14,8 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from vel_gripper_driver import launcher
-from vel_gripper_driver.client import (
+from vel_gripper_bringup import launcher
+from vel_gripper_bringup.client import (
     DEFAULT_NAMESPACE,
     SERVICE_TIMEOUT_S,
     GripperClient,
@@ -82,7 +82,7 @@ def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
 
 def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
     # The grasp needs the model (scipy): imported here so the other commands start fast.
-    from vel_gripper_driver.grasp import GraspSettings, grasp  # noqa: PLC0415
+    from vel_gripper_bringup.grasp import GraspSettings, grasp  # noqa: PLC0415
 
     if a.object:
         scene: dict[str, str | float] = {"object": a.object}
@@ -174,7 +174,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "launch":
         try:
-            return launcher.run(launcher.config_from_args(args), mode=args.mode)
+            return launcher.run(launcher.config_from_args(args), mode=args.mode or None)
         except launcher.LaunchError as exc:
             print(f"launch: {exc}", file=sys.stderr)
             return EXIT_UNAVAILABLE

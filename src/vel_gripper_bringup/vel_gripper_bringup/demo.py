@@ -31,9 +31,9 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.qos import qos_profile_sensor_data
 from visualization_msgs.msg import Marker, MarkerArray
 
-from vel_gripper_driver.client import GripperClient, GripperState
-from vel_gripper_driver.grasp import GraspSettings, grasp
-from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_bringup.client import GripperClient, GripperState
+from vel_gripper_bringup.grasp import GraspSettings, grasp
+from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.experiments import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, pinch_opening_m
 from vel_gripper_sim.objects import PRESETS

@@ -18,7 +18,7 @@ from typing import Any
 
 from std_msgs.msg import Float64
 
-from vel_gripper_driver.client import GripperClient, GripperState, GripperUnavailableError
+from vel_gripper_bringup.client import GripperClient, GripperState, GripperUnavailableError
 from vel_gripper_model import FingerModel
 
 #: Stream rate of the ramp's setpoints; well inside the driver's 0.5 s watchdog.

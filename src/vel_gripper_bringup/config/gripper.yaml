@@ -1,5 +1,6 @@
-# The gripper bring-up: `vel-gripper launch` (or python -m vel_gripper_driver.launcher)
-# starts these nodes as separate processes. Paths are relative to this file.
+# The gripper bring-up: `vel-gripper launch` (or python -m vel_gripper_bringup.launcher)
+# and `ros2 launch vel_gripper_bringup gripper.launch.py` start these nodes as separate
+# processes. Paths are relative to this file, or $(find-pkg-share PKG)/... as in ROS launch.
 namespace: /vel_gripper
 ros_domain_id: null      # null: inherit ROS_DOMAIN_ID from the environment
 ready_timeout_s: 30.0
@@ -7,7 +8,7 @@ nodes:
   driver:
     module: vel_gripper_driver   # python -m MODULE; also the ROS package
     executable: driver           # the ros2 run / ros2 launch executable
-    params_file: driver.yaml
+    params_file: $(find-pkg-share vel_gripper_driver)/config/driver.yaml
     parameters:
       backend: sim
     ready:
