@@ -66,3 +66,13 @@ def call_service(
         return future.result()
     finally:
         node.destroy_client(client)
+
+
+def pressure_below(kpa: float) -> Callable[[Any], bool]:
+    """Predicate on a GripperState: a reading exists and is below ``kpa`` (None is not 0)."""
+    return lambda s: s.pressure_kpa is not None and s.pressure_kpa < kpa
+
+
+def pressure_above(kpa: float) -> Callable[[Any], bool]:
+    """Predicate on a GripperState: a reading exists and is above ``kpa``."""
+    return lambda s: s.pressure_kpa is not None and s.pressure_kpa > kpa

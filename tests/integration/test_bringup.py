@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from cli_helpers import run_cli
+from harness import pressure_above, pressure_below
 
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig, LaunchError
@@ -63,25 +64,27 @@ def test_launch_is_ready_with_every_service(driver, client):
     [(math.nan, "nan"), (-5.0, "-5.0"), (131.0, "131.0"), (math.inf, "inf")],
 )
 def test_bad_pressure_over_ros_is_refused_and_the_driver_lives(driver, client, value, words):
-    before = client.snapshot().pressure_kpa
+    assert client.set_pressure_kpa(12.5).success
     reply = client.set_pressure_kpa(value)
     assert not reply.success
     assert words in reply.message.lower()
     assert driver.dead() == []
     # Still alive and responsive, and the setpoint did not move.
     assert client.trigger("recover").success
-    after = client.wait_for(lambda s: s.pressure_kpa is not None, 5.0, "pressure").pressure_kpa
-    assert before is None or abs(after - before) < 5.0
+    assert client.get_parameter("driver", "pressure_kpa") == 12.5
+    assert client.trigger("vent").success
 
 
 def test_wrong_type_over_ros_is_refused(driver, client):
+    assert client.set_pressure_kpa(7.5).success
     reply = client.set_parameter("driver", "pressure_kpa", "eighty")
     assert not reply.success
-    assert reply.message
+    assert "DOUBLE" in reply.message and "STRING" in reply.message, reply.message
+    assert client.get_parameter("driver", "pressure_kpa") == 7.5
     assert client.set_pressure_kpa(20.0).success
-    client.wait_for(lambda s: (s.pressure_kpa or 0.0) > 15.0, 10.0, "pressure near 20 kPa")
+    client.wait_for(pressure_above(15.0), 10.0, "pressure near 20 kPa")
     assert client.trigger("vent").success
-    client.wait_for(lambda s: (s.pressure_kpa or 99.0) < 2.0, 10.0, "vented pressure")
+    client.wait_for(pressure_below(2.0), 10.0, "vented pressure")
 
 
 def test_cli_drives_the_running_driver(driver):
@@ -109,7 +112,7 @@ def test_sigterm_vents_and_exits_zero():
     with launch:
         with GripperClient(launch.config.namespace) as c:
             assert c.set_pressure_kpa(40.0).success
-            c.wait_for(lambda s: (s.pressure_kpa or 0.0) > 30.0, 10.0, "pressure near 40 kPa")
+            c.wait_for(pressure_above(30.0), 10.0, "pressure near 40 kPa")
         proc = launch.processes["driver"].popen
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=15) == 0

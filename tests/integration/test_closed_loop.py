@@ -6,6 +6,7 @@ must follow the model; then faults: a dead sim, an unknown object, a leak.
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -13,8 +14,10 @@ from dataclasses import replace
 
 import pytest
 from cli_helpers import run_cli
+from harness import pressure_below
 
 from vel_gripper_bringup.client import GripperClient, GripperState
+from vel_gripper_bringup.demo import MAX_SAG_M
 from vel_gripper_bringup.grasp import GraspSettings, grasp
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_model import FingerModel
@@ -32,6 +35,7 @@ DDS_LEASE_S = 30.0
 #: Under load a locked fold may bend at most this fraction of the least-bent free fold.
 LOCKED_FRACTION_UNDER_LOAD = 0.2
 NAMESPACE = "/closed_loop_it"
+
 FREE_SPACE = [
     "sim.object=none",
     "sim.gravity_m_s2=0.0",
@@ -70,7 +74,7 @@ def model_match(locked: int, kpa: float):
 
 def set_mode_vented(client: GripperClient, tip: bool) -> None:
     assert client.trigger("vent").success
-    client.wait_for(lambda s: (s.pressure_kpa or 9.0) < 1.0, 10.0, "vented")
+    client.wait_for(pressure_below(1.0), 10.0, "vented")
     reply = client.set_tip_mode(tip, timeout_s=10.0)
     assert reply.success, reply.message
     mode = "tip" if tip else "full"
@@ -140,7 +144,7 @@ def test_a_leak_reaches_diagnostics_and_the_grasp_fails_instead_of_hanging(clien
     )
     assert client.set_parameter("driver", "sim_faults", "none").success
     # recover succeeds only once the cause is gone: the fault vented the fingers.
-    client.wait_for(lambda s: (s.pressure_kpa or 9.0) < 2.0, 10.0, "vented after the fault")
+    client.wait_for(pressure_below(2.0), 10.0, "vented after the fault")
     reply = client.trigger("recover")
     assert reply.success, reply.message
     client.wait_for(lambda s: s.worst_diagnostic_level() < 2, 10.0, "diagnostics back to OK")
@@ -181,14 +185,24 @@ def test_demo_runs_end_to_end(tmp_path):
         check=False,
     )
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    rows = [line for line in out.stdout.splitlines() if line.endswith(("HELD", "DROPPED"))]
-    assert len(rows) == 3
-    power, pinch, closed_loop = rows
-    assert power.endswith("HELD") and closed_loop.endswith("HELD"), "\n".join(rows)
+    printed = [line for line in out.stdout.splitlines() if line.endswith(("HELD", "DROPPED"))]
+    results = json.loads((tmp_path / "demo_results.json").read_text())
+    rows = {r["step"]: r for r in results["rows"]}
+    assert len(printed) == len(rows) == 3, out.stdout
+    power, pinch, closed_loop = (
+        rows[t]
+        for t in ("power grasp, full mode", "pinch, tip mode", "closed-loop grasp, full mode")
+    )
+    assert power["held"] and closed_loop["held"], "\n".join(printed)
+    assert power["mode"] == closed_loop["mode"] == "full" and pinch["mode"] == "tip"
     # The tip pinch of the 4 mm plate chatters at the fingertips (a sim limit, see the sim
-    # README), so its creep can cross the held threshold; it must still be in the hand.
-    sag_mm = float(pinch.split()[-3])
-    assert sag_mm < 30.0, pinch
+    # README), so its creep can cross the held threshold; it must still be in the hand,
+    # pinched by bent tips.
+    assert pinch["drop_mm"] is not None and pinch["drop_mm"] < MAX_SAG_M * 1e3, pinch
+    assert min(pinch["left_deg"], pinch["right_deg"]) > 10.0, pinch
+    assert power["pressure_kpa"] > closed_loop["pressure_kpa"] > 5.0
+    # One sampler thread: at most one sample per period over the run.
+    assert 0 < results["samples"] <= results["duration_s"] / results["sample_period_s"] + 1
     for name in ("demo_timeline.png", "demo_pose_1.png", "demo_pose_3.png"):
         assert (tmp_path / name).stat().st_size > 10_000
 
@@ -221,8 +235,10 @@ def test_closed_loop_grasp_in_tip_mode_finds_contact_and_holds(launch, client):
         folds = state.fold_angles_rad("left")
         assert max(map(abs, folds[:locked])) < LOCKED_FRACTION_UNDER_LOAD * min(folds[locked:])
         # The fingers stalled on the plate: short of their free-space bend.
-        free = float(MODEL.angle((state.pressure_kpa or 0.0) * 1e3, locked))
-        assert (state.finger_angle_rad("left") or 0.0) < 0.9 * free
+        assert state.pressure_kpa is not None
+        free = float(MODEL.angle(state.pressure_kpa * 1e3, locked))
+        left = state.finger_angle_rad("left")
+        assert left is not None and left < 0.9 * free
     finally:
         client.trigger("vent")
         free_space = {"object": "none", "opening_m": 0.25, "gravity_m_s2": 0.0}

@@ -23,29 +23,34 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-DEFAULT_NAMESPACE = "/vel_gripper"
+from vel_gripper_common import names, qos
+from vel_gripper_common.names import DEFAULT_NAMESPACE, parse_joint_name
+from vel_gripper_common.units import PA_PER_KPA
+
 #: How long a call waits for a service to appear, then for its reply.
 SERVICE_TIMEOUT_S = 5.0
 #: How long a read waits for the first message of a stream.
 TOPIC_TIMEOUT_S = 5.0
 #: An idempotent request with no reply after this is sent once more.
 RESEND_AFTER_S = 1.0
-_IDEMPOTENT_TRIGGERS = frozenset({"vent", "recover"})
+_IDEMPOTENT_TRIGGERS = frozenset({names.VENT_SERVICE, names.RECOVER_SERVICE})
 #: The streams a client can follow.
 ALL_STREAMS = frozenset({"pressure", "mode", "joint_states", "diagnostics"})
-_PA_PER_KPA = 1e3
 _HINT = "is the gripper running (`vel-gripper launch`)?"
 
 
 class GripperUnavailableError(RuntimeError):
     """A node, service or topic did not answer within its timeout."""
+
+
+class GripperTimeoutError(GripperUnavailableError):
+    """The gripper answers, but a state it was waited for did not come in time."""
 
 
 @dataclass(frozen=True)
@@ -81,20 +86,16 @@ class GripperState:
 
     def finger_angle_rad(self, finger: str) -> float | None:
         """Sum of the fold angles of ``finger`` ("left" or "right"): its tip angle."""
-        values = [
-            pos
-            for name, pos in zip(self.joint_names, self.joint_positions_rad, strict=False)
-            if name.startswith(f"{finger}_fold_")
-        ]
+        values = self.fold_angles_rad(finger)
         return sum(values) if values else None
 
     def fold_angles_rad(self, finger: str) -> list[float]:
         """Fold angles of ``finger``, proximal first."""
-        pairs = [
-            (int(name.rsplit("_", 1)[1]), pos)
-            for name, pos in zip(self.joint_names, self.joint_positions_rad, strict=False)
-            if name.startswith(f"{finger}_fold_")
-        ]
+        pairs = []
+        for name, pos in zip(self.joint_names, self.joint_positions_rad, strict=False):
+            parsed = parse_joint_name(name)
+            if parsed is not None and parsed[0] == finger:
+                pairs.append((parsed[1], pos))
         return [pos for _, pos in sorted(pairs)]
 
     def worst_diagnostic_level(self) -> int:
@@ -150,18 +151,27 @@ class GripperClient:
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
         self.state = GripperState()
-        sensor = qos_profile_sensor_data
-        latched = QoSProfile(
-            depth=1,
-            reliability=ReliabilityPolicy.RELIABLE,
-            durability=DurabilityPolicy.TRANSIENT_LOCAL,
-        )
         n = self.node
         streams = {
-            "pressure": (FluidPressure, self._name("pressure"), self._on_pressure, sensor),
-            "mode": (String, self._name("mode"), self._on_mode, latched),
-            "joint_states": (JointState, self._name("joint_states"), self._on_joints, sensor),
-            "diagnostics": (DiagnosticArray, "/diagnostics", self._on_diagnostics, 10),
+            "pressure": (
+                FluidPressure,
+                self._name(names.PRESSURE_TOPIC),
+                self._on_pressure,
+                qos.SENSOR_STREAM,
+            ),
+            "mode": (String, self._name(names.MODE_TOPIC), self._on_mode, qos.LATCHED_STATE),
+            "joint_states": (
+                JointState,
+                self._name(names.JOINT_STATES_TOPIC),
+                self._on_joints,
+                qos.SENSOR_STREAM,
+            ),
+            "diagnostics": (
+                DiagnosticArray,
+                names.DIAGNOSTICS_TOPIC,
+                self._on_diagnostics,
+                qos.DIAGNOSTICS,
+            ),
         }
         for stream in follow:
             n.create_subscription(*streams[stream])
@@ -190,7 +200,7 @@ class GripperClient:
         self.close()
 
     def _name(self, relative: str) -> str:
-        return f"{self.namespace}/{relative}"
+        return names.service_path(self.namespace or "/", relative)
 
     # -- subscriptions ------------------------------------------------------------
     def _update(self, apply: Callable[[GripperState], None]) -> None:
@@ -199,7 +209,7 @@ class GripperClient:
             self._changed.notify_all()
 
     def _on_pressure(self, msg: FluidPressure) -> None:
-        self._update(lambda s: setattr(s, "pressure_kpa", msg.fluid_pressure / _PA_PER_KPA))
+        self._update(lambda s: setattr(s, "pressure_kpa", msg.fluid_pressure / PA_PER_KPA))
 
     def _on_mode(self, msg: String) -> None:
         self._update(lambda s: setattr(s, "mode", msg.data))
@@ -226,14 +236,17 @@ class GripperClient:
     def wait_for(
         self, predicate: Callable[[GripperState], bool], timeout_s: float, what: str
     ) -> GripperState:
-        """Block until ``predicate(state)`` holds, else raise naming ``what``."""
+        """Block until ``predicate(state)`` holds, else GripperTimeoutError naming ``what``.
+
+        A timeout here means the state did not come (a stuck valve, say), not that the
+        gripper is missing: the error names ``what`` and gives no start-up hint.
+        """
         deadline = time.monotonic() + timeout_s
         with self._changed:
             while not predicate(self.state):
                 left = deadline - time.monotonic()
                 if left <= 0.0:
-                    msg = f"{what} not seen within {timeout_s:g} s; {_HINT}"
-                    raise GripperUnavailableError(msg)
+                    raise GripperTimeoutError(f"{what} not seen within {timeout_s:g} s")
                 self._changed.wait(left)
             return self.state
 
@@ -289,7 +302,9 @@ class GripperClient:
 
     def set_tip_mode(self, tip: bool, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
         """``set_tip_mode``: True for tip mode, False for full mode."""
-        resp = self.call(SetBool, "set_tip_mode", SetBool.Request(data=bool(tip)), timeout_s)
+        resp = self.call(
+            SetBool, names.SET_TIP_MODE_SERVICE, SetBool.Request(data=bool(tip)), timeout_s
+        )
         return Reply(resp.success, resp.message)
 
     def trigger(self, relative: str, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
@@ -333,9 +348,31 @@ class GripperClient:
         result = resp.results[0]
         return Reply(result.successful, result.reason)
 
+    def get_parameter(
+        self, node: str, name: str, timeout_s: float = SERVICE_TIMEOUT_S
+    ) -> bool | int | float | str | None:
+        """The current value of one parameter of ``node`` (None if it is not set)."""
+        req = GetParameters.Request(names=[name])
+        resp = self.call(GetParameters, f"{node}/get_parameters", req, timeout_s, RESEND_AFTER_S)
+        return _value(resp.values[0]) if resp.values else None
+
     def set_pressure_kpa(self, pressure_kpa: float, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
         """Set the driver's ``pressure_kpa`` setpoint; the driver refuses a bad value (NaN too)."""
         return self.set_parameter("driver", "pressure_kpa", float(pressure_kpa), timeout_s)
+
+
+_VALUE_FIELDS = {
+    ParameterType.PARAMETER_BOOL: "bool_value",
+    ParameterType.PARAMETER_INTEGER: "integer_value",
+    ParameterType.PARAMETER_DOUBLE: "double_value",
+    ParameterType.PARAMETER_STRING: "string_value",
+}
+
+
+def _value(value: ParameterValue) -> bool | int | float | str | None:
+    """The Python value of a scalar ParameterValue (None for unset or array types)."""
+    field_name = _VALUE_FIELDS.get(value.type)
+    return None if field_name is None else getattr(value, field_name)
 
 
 def _level(status: DiagnosticStatus) -> int:

@@ -19,21 +19,24 @@ not used to judge. The demo prints a results table and writes charts under
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 from geometry_msgs.msg import PoseStamped
-from rclpy.qos import qos_profile_sensor_data
 from visualization_msgs.msg import Marker, MarkerArray
 
 from vel_gripper_bringup.client import GripperClient, GripperState
 from vel_gripper_bringup.grasp import GraspSettings, grasp
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_common import names, qos
+from vel_gripper_common.names import service_path
+from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.experiments import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, pinch_opening_m
 from vel_gripper_sim.objects import PRESETS
@@ -42,7 +45,15 @@ from vel_gripper_sim.objects import PRESETS
 MAX_SAG_M = 0.03
 #: Longest wait for the fingers to settle after a pressure step.
 SETTLE_TIMEOUT_S = 10.0
+#: Settled: pressure within this of its target, and every fold slower than STILL_RAD_S.
+SETTLED_KPA = 2.0
+STILL_RAD_S = 0.05
 MODE_TIMEOUT_S = 10.0
+#: Below this the driver may move the tendon lock (its own limit is 3 kPa).
+VENTED_KPA = 2.0
+VENT_TIMEOUT_S = 10.0
+#: Wall-clock bound on HOLD_S of sim time (the sim may run behind real time).
+HOLD_WALL_TIMEOUT_S = 10.0 * HOLD_S + 10.0
 SAMPLE_PERIOD_S = 0.05
 #: Faster simulated hardware than the defaults, so the demo takes seconds, not minutes.
 DEMO_OVERRIDES = [
@@ -65,7 +76,7 @@ def _step(title: str, obj: str, closed_loop: bool = False) -> Step:
     opening = plan.opening_m or pinch_opening_m(
         FingerModel(), PRESETS[obj], plan.mode, plan.pressure_pa
     )
-    pressure = None if closed_loop else plan.pressure_pa / 1e3
+    pressure = None if closed_loop else plan.pressure_pa / PA_PER_KPA
     return Step(title, obj, opening, plan.mode, pressure)
 
 
@@ -92,8 +103,9 @@ class Row:
 
 
 class Recorder:
-    """Samples pressure and tip angles at :data:`SAMPLE_PERIOD_S` on its own thread, and
-    keeps the latest object pose and markers."""
+    """Samples pressure and tip angles every :data:`SAMPLE_PERIOD_S` on one thread of its
+    own (started here, stopped by :meth:`stop`), and keeps the latest object pose, with
+    its sim-time stamp, and the latest markers."""
 
     def __init__(self, client: GripperClient) -> None:
         self.client = client
@@ -101,27 +113,33 @@ class Recorder:
         self.samples: list[tuple[float, float, float, float]] = []
         self.events: list[tuple[float, str]] = []
         self.pose: tuple[float, float] | None = None
+        self.pose_stamp_s: float | None = None  # sim time of ``pose``
         self.markers: list[Marker] = []
         self._lock = threading.Lock()
-        ns = client.namespace
+        self._pose_changed = threading.Condition(self._lock)
+        ns = client.namespace or "/"
         client.node.create_subscription(
-            PoseStamped, f"{ns}/object_pose", self._on_pose, qos_profile_sensor_data
+            PoseStamped,
+            service_path(ns, names.OBJECT_POSE_TOPIC),
+            self._on_pose,
+            qos.SENSOR_STREAM,
         )
         client.node.create_subscription(
-            MarkerArray, f"{ns}/markers", self._on_markers, qos_profile_sensor_data
+            MarkerArray, service_path(ns, names.MARKERS_TOPIC), self._on_markers, 10
         )
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._sample, name="demo_recorder", daemon=True)
+        self._thread.start()
 
     def _on_pose(self, msg: PoseStamped) -> None:
-        with self._lock:
+        with self._pose_changed:
             self.pose = (msg.pose.position.x, msg.pose.position.y)
+            self.pose_stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+            self._pose_changed.notify_all()
 
     def _on_markers(self, msg: MarkerArray) -> None:
         with self._lock:
             self.markers = list(msg.markers)
-
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._sample, daemon=True)
-        self._thread.start()
 
     def _sample(self) -> None:
         while not self._stop.wait(SAMPLE_PERIOD_S):
@@ -129,6 +147,21 @@ class Recorder:
             left, right = state.finger_angle_rad("left"), state.finger_angle_rad("right")
             if state.pressure_kpa is not None and left is not None and right is not None:
                 self.samples.append((time.monotonic() - self.t0, state.pressure_kpa, left, right))
+
+    def pose_at(self, sim_time_s: float, timeout_s: float) -> tuple[float, float] | None:
+        """The first object pose stamped at or after ``sim_time_s``; None after ``timeout_s``.
+
+        Waiting on the sim's own stamps keeps a sim-time criterion (HOLD_S, HELD_SPEED_M_S)
+        in sim time even when the sim runs behind the wall clock.
+        """
+        deadline = time.monotonic() + timeout_s
+        with self._pose_changed:
+            while self.pose_stamp_s is None or self.pose_stamp_s < sim_time_s:
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    return None
+                self._pose_changed.wait(left)
+            return self.pose
 
     def stop(self) -> None:
         self._stop.set()
@@ -142,19 +175,21 @@ def _settle(client: GripperClient, target_kpa: float) -> GripperState:
     """Wait until the pressure is on target and every fold has stopped moving."""
 
     def settled(s: GripperState) -> bool:
-        on_target = s.pressure_kpa is not None and abs(s.pressure_kpa - target_kpa) < 2.0
-        still = bool(s.joint_velocities_rad_s) and max(map(abs, s.joint_velocities_rad_s)) < 0.05
+        on_target = s.pressure_kpa is not None and abs(s.pressure_kpa - target_kpa) < SETTLED_KPA
+        still = bool(s.joint_velocities_rad_s) and max(map(abs, s.joint_velocities_rad_s)) < (
+            STILL_RAD_S
+        )
         return on_target and still
 
     return client.wait_for(settled, SETTLE_TIMEOUT_S, f"settling at {target_kpa:.0f} kPa")
 
 
-def _hold(rec: Recorder) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
-    """Object positions at half and the end of HOLD_S under gravity (the test is the time)."""
-    time.sleep(HOLD_S / 2.0)
-    mid = rec.pose
-    time.sleep(HOLD_S / 2.0)
-    return mid, rec.pose
+def _hold(
+    rec: Recorder, released_s: float
+) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
+    """Object positions at half and the end of HOLD_S of sim time after ``released_s``."""
+    mid = rec.pose_at(released_s + HOLD_S / 2.0, HOLD_WALL_TIMEOUT_S)
+    return mid, rec.pose_at(released_s + HOLD_S, HOLD_WALL_TIMEOUT_S)
 
 
 def _contact(state: GripperState, finger: str) -> float | None:
@@ -171,19 +206,24 @@ def _contact_mm(state: GripperState) -> float | None:
 def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
     c = client
     rec.mark(step.title)
-    c.trigger("vent")
-    c.wait_for(lambda s: (s.pressure_kpa or 0.0) < 2.0, 10.0, "vented")
+    c.trigger(names.VENT_SERVICE)
+    c.wait_for(
+        lambda s: s.pressure_kpa is not None and s.pressure_kpa < VENTED_KPA,
+        VENT_TIMEOUT_S,
+        f"pressure below {VENTED_KPA:g} kPa",
+    )
     reply = c.set_parameters("sim", {"object": step.object_spec, "opening_m": step.opening_m})
     if not reply.success:
         raise RuntimeError(f"sim refused object {step.object_spec!r}: {reply.message}")
-    c.trigger("reset")
+    c.trigger(names.RESET_SERVICE)
     note = ""
     if step.pressure_kpa is None:
         result = grasp(c, GraspSettings(mode=step.mode))
         note = result.reason
         if not result.success:
             return _row(step, c.snapshot(), None, None, False, f"grasp failed: {result.reason}")
-        _settle(c, result.hold_pressure_kpa or 0.0)
+        assert result.hold_pressure_kpa is not None  # set by every successful grasp
+        _settle(c, result.hold_pressure_kpa)
     else:
         reply = c.set_tip_mode(step.mode == "tip", timeout_s=MODE_TIMEOUT_S)
         if not reply.success:
@@ -193,13 +233,13 @@ def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
         if not reply.success:
             raise RuntimeError(f"pressure refused: {reply.message}")
         _settle(c, step.pressure_kpa)
-    before = rec.pose
+    before, released_s = rec.pose, rec.pose_stamp_s
     rec.mark("support removed")
-    c.trigger("release_object")
-    mid, after = _hold(rec)
+    c.trigger(names.RELEASE_OBJECT_SERVICE)
+    mid, after = (None, None) if released_s is None else _hold(rec, released_s)
     state = c.snapshot()
     if before is None or mid is None or after is None:
-        return _row(step, state, None, None, False, "no object_pose received")
+        return _row(step, state, None, None, False, f"no object_pose over {HOLD_S:g} s sim time")
     drop = math.dist(before, after)
     speed = math.dist(mid, after) / (HOLD_S / 2.0)
     return _row(step, state, drop, speed, speed < HELD_SPEED_M_S and drop < MAX_SAG_M, note)
@@ -217,15 +257,20 @@ def _row(
         step.title,
         step.object_spec,
         step.mode,
-        state.pressure_kpa or 0.0,
-        math.degrees(state.finger_angle_rad("left") or 0.0),
-        math.degrees(state.finger_angle_rad("right") or 0.0),
+        math.nan if state.pressure_kpa is None else state.pressure_kpa,
+        math.degrees(_or_nan(state.finger_angle_rad("left"))),
+        math.degrees(_or_nan(state.finger_angle_rad("right"))),
         _contact_mm(state),
         None if drop is None else drop * 1e3,
         None if speed is None else speed * 1e3,
         held,
         note,
     )
+
+
+def _or_nan(value: float | None) -> float:
+    """A missing reading shows as nan, never as a plausible 0."""
+    return math.nan if value is None else value
 
 
 def table(rows: list[Row]) -> str:
@@ -244,6 +289,18 @@ def table(rows: list[Row]) -> str:
             f"{'HELD' if r.held else 'DROPPED'}"
         )
     return "\n".join(lines)
+
+
+def write_results(rows: list[Row], rec: Recorder, path: Path) -> None:
+    """The table and the sampler's figures as JSON, for tests and scripts."""
+    duration_s = time.monotonic() - rec.t0
+    doc = {
+        "rows": [asdict(r) for r in rows],
+        "samples": len(rec.samples),
+        "duration_s": duration_s,
+        "sample_period_s": SAMPLE_PERIOD_S,
+    }
+    path.write_text(json.dumps(doc, indent=2, allow_nan=True))
 
 
 def chart_time_series(rec: Recorder, path: Path) -> None:
@@ -305,9 +362,13 @@ def main(argv: list[str] | None = None) -> int:
     config = LaunchConfig.load(args.config, DEMO_OVERRIDES)
     print(f"[1/{len(STEPS) + 2}] launching driver and sim ...", flush=True)
     t0 = time.monotonic()
-    log = (args.out / "demo_nodes.log").open("w")
-    with Launch(config, out=log) as launch, GripperClient(config.namespace) as client:
-        print(f"      ready in {time.monotonic() - t0:.1f} s (node output: {log.name})", flush=True)
+    log_path = args.out / "demo_nodes.log"
+    with (
+        log_path.open("w") as log,
+        Launch(config, out=log) as launch,
+        GripperClient(config.namespace) as client,
+    ):
+        print(f"      ready in {time.monotonic() - t0:.1f} s (node output: {log_path})", flush=True)
         rec = Recorder(client)
         rows = []
         for i, step in enumerate(STEPS, start=2):
@@ -324,10 +385,10 @@ def main(argv: list[str] | None = None) -> int:
                 + (f" ({r.note})" if r.note else ""),
                 flush=True,
             )
-        client.trigger("vent")
+        client.trigger(names.VENT_SERVICE)
         rec.stop()
         died = launch.dead()
-    log.close()
+    write_results(rows, rec, args.out / "demo_results.json")
     print(f"[{len(STEPS) + 2}/{len(STEPS) + 2}] results\n")
     print(table(rows))
     chart_time_series(rec, args.out / "demo_timeline.png")

@@ -6,8 +6,9 @@ by :attr:`GraspSettings.contact_deficit_rad` (and by a fraction of the free
 angle) for a few samples in a row, they are pressing on something. The ramp
 streams ``pressure_setpoint`` (so the driver's watchdog vents if this client
 dies mid-ramp); the hold is a ``pressure_kpa`` parameter set, which the driver
-keeps without a stream. Any latched driver fault (an ERROR on
-``/diagnostics``) ends the grasp with a failure instead of a hang.
+keeps without a stream. Any ERROR on ``/diagnostics`` in this gripper's namespace
+(a latched driver fault, a sim blow-up) ends the grasp with a failure naming the
+status, instead of a hang.
 """
 
 from __future__ import annotations
@@ -19,7 +20,10 @@ from typing import Any
 from std_msgs.msg import Float64
 
 from vel_gripper_bringup.client import GripperClient, GripperState, GripperUnavailableError
-from vel_gripper_model import FingerModel
+from vel_gripper_common import names, qos
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked_folds
+from vel_gripper_common.units import PA_PER_KPA
+from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
 
 #: Stream rate of the ramp's setpoints; well inside the driver's 0.5 s watchdog.
 STREAM_RATE_HZ = 50.0
@@ -29,14 +33,16 @@ MODE_TIMEOUT_S = 10.0
 VENTED_KPA = 2.0
 #: Below this the fingers barely move, so a shortfall says nothing about contact.
 MIN_CONTACT_PRESSURE_KPA = 2.0
+#: A pressure within this fraction of its command counts as reached (the regulator's lag).
+REACHED_FRACTION = 0.95
 _DIAG_ERROR = 2
 
 
 @dataclass(frozen=True)
 class GraspSettings:
-    mode: str = "full"  # "full" or "tip"
-    tip_free_folds: int = 3
-    max_pressure_kpa: float = 130.0
+    mode: GripperMode = GripperMode.FULL
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
+    max_pressure_kpa: float = PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA
     ramp_kpa_per_s: float = 25.0
     squeeze_kpa: float = 15.0  # added to the contact pressure for the hold
     contact_deficit_rad: float = 0.08
@@ -44,6 +50,10 @@ class GraspSettings:
     contact_samples: int = 5
     settle_s: float = 1.0  # after reaching the hold pressure
     timeout_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        # Accept "full"/"tip" strings too; ValueError names a bad one.
+        object.__setattr__(self, "mode", GripperMode(self.mode))
 
 
 @dataclass(frozen=True)
@@ -57,25 +67,21 @@ class GraspResult:
     elapsed_s: float
 
 
-def _locked_folds(model: FingerModel, settings: GraspSettings) -> int:
-    n = model.geometry.n_folds
-    return n - settings.tip_free_folds if settings.mode == "tip" else 0
-
-
 def _shortfall(state: GripperState, model: FingerModel, locked: int) -> tuple[float, float] | None:
     """(free-bending angle at the measured pressure, smaller finger shortfall from it), rad."""
     left, right = state.finger_angle_rad("left"), state.finger_angle_rad("right")
     if left is None or right is None or state.pressure_kpa is None:
         return None
     # Sensor noise may read slightly outside the model's domain; clamp it in.
-    p_pa = min(max(state.pressure_kpa * 1e3, 0.0), model.domain.max_pressure_pa)
+    p_pa = min(max(state.pressure_kpa * PA_PER_KPA, 0.0), model.domain.max_pressure_pa)
     free = float(model.angle(p_pa, locked))
     return free, min(free - left, free - right)
 
 
 def _fault(state: GripperState) -> str | None:
+    """The ERROR statuses on /diagnostics, each named as its node reports it, or None."""
     bad = [f"{n}: {d.message}" for n, d in state.diagnostics.items() if d.level >= _DIAG_ERROR]
-    return "; ".join(bad) if bad else None
+    return "fault on /diagnostics: " + "; ".join(bad) if bad else None
 
 
 def grasp(
@@ -88,7 +94,7 @@ def grasp(
 class _Grasp:
     def __init__(self, client: GripperClient, settings: GraspSettings, model: FingerModel) -> None:
         self.client, self.s, self.model = client, settings, model
-        self.locked = _locked_folds(model, settings)
+        self.locked = locked_folds(model.geometry.n_folds, settings.tip_free_folds, settings.mode)
         self.start = time.monotonic()
         self.contact_kpa: float | None = None
         self.hold_kpa: float | None = None
@@ -96,7 +102,7 @@ class _Grasp:
 
     def result(self, ok: bool, why: str) -> GraspResult:
         if not ok:
-            self.client.trigger("vent")
+            self.client.trigger(names.VENT_SERVICE)
         snap = self.client.snapshot()
         return GraspResult(
             ok,
@@ -112,18 +118,19 @@ class _Grasp:
         c, s = self.client, self.s
         try:
             # The lock moves only vented (the driver refuses otherwise), so vent and wait.
-            c.trigger("vent")
+            c.trigger(names.VENT_SERVICE)
             c.wait_for(
                 lambda st: st.pressure_kpa is not None and st.pressure_kpa < VENTED_KPA,
                 MODE_TIMEOUT_S,
                 f"pressure below {VENTED_KPA:g} kPa after vent",
             )
-            reply = c.set_tip_mode(s.mode == "tip", timeout_s=MODE_TIMEOUT_S)
+            reply = c.set_tip_mode(s.mode is GripperMode.TIP, timeout_s=MODE_TIMEOUT_S)
             if not reply.success:
                 return self.result(False, f"mode {s.mode} refused: {reply.message}")
             c.wait_for(lambda st: st.mode == s.mode, MODE_TIMEOUT_S, f"mode {s.mode}")
             c.wait_for(lambda st: st.joint_state_count > 0, MODE_TIMEOUT_S, "joint_states")
-            pub = c.node.create_publisher(Float64, f"{c.namespace}/pressure_setpoint", 10)
+            topic = names.service_path(c.namespace or "/", names.PRESSURE_SETPOINT_TOPIC)
+            pub = c.node.create_publisher(Float64, topic, qos.COMMAND_STREAM)
             try:
                 if not self.ramp_to_contact(pub):
                     return self.result(False, self.why)
@@ -132,27 +139,30 @@ class _Grasp:
             return self.hold()
         except GripperUnavailableError as exc:
             fault = _fault(c.snapshot())
-            return self.result(False, f"driver fault: {fault}" if fault else str(exc))
+            return self.result(False, fault or str(exc))
 
     def ramp_to_contact(self, pub: Any) -> bool:
         """Stream a rising setpoint until contact; False (with ``self.why``) if none."""
         s, period = self.s, 1.0 / STREAM_RATE_HZ
         in_contact, command, next_t = 0, 0.0, time.monotonic()
+        last_kpa = 0.0  # the last reading that counted towards contact
         while in_contact < s.contact_samples:
             state = self.client.snapshot()
             fault = _fault(state)
             if fault:
-                self.why = f"driver fault: {fault}"
+                self.why = fault
                 return False
             if time.monotonic() - self.start > s.timeout_s:
                 self.why = f"no contact within {s.timeout_s:g} s"
                 return False
-            measured = state.pressure_kpa or 0.0
-            if command >= s.max_pressure_kpa and measured >= 0.95 * command:
+            measured = state.pressure_kpa  # None until the first reading: no evidence yet
+            reached = measured is not None and measured >= REACHED_FRACTION * command
+            if command >= s.max_pressure_kpa and reached:
                 self.why = f"no contact up to {s.max_pressure_kpa:g} kPa"
                 return False
             shortfall = _shortfall(state, self.model, self.locked)
-            if shortfall and measured > MIN_CONTACT_PRESSURE_KPA:
+            if shortfall and measured is not None and measured > MIN_CONTACT_PRESSURE_KPA:
+                last_kpa = measured
                 free, short = shortfall
                 limit = max(s.contact_deficit_rad, s.contact_fraction * free)
                 in_contact = in_contact + 1 if short > limit else 0
@@ -160,7 +170,7 @@ class _Grasp:
             pub.publish(Float64(data=command))
             next_t += period
             time.sleep(max(next_t - time.monotonic(), 0.0))  # pacing the stream, not waiting
-        self.contact_kpa = float(self.client.snapshot().pressure_kpa or 0.0)
+        self.contact_kpa = last_kpa
         return True
 
     def hold(self) -> GraspResult:
@@ -172,7 +182,7 @@ class _Grasp:
         if not reply.success:
             return self.result(False, f"hold refused: {reply.message}")
         self.client.wait_for(
-            lambda st: st.pressure_kpa is not None and st.pressure_kpa >= 0.95 * hold,
+            lambda st: st.pressure_kpa is not None and st.pressure_kpa >= REACHED_FRACTION * hold,
             s.settle_s + hold / s.ramp_kpa_per_s,
             f"pressure {hold:.1f} kPa",
         )

@@ -1,0 +1,82 @@
+"""The demo's Recorder: one sampler thread whatever arrives, and holds judged in sim time."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from harness import wait_until
+from visualization_msgs.msg import Marker, MarkerArray
+
+from vel_gripper_bringup.client import GripperState
+from vel_gripper_bringup.demo import SAMPLE_PERIOD_S, Recorder
+
+pytestmark = pytest.mark.node
+
+
+class FakeNode:
+    def __init__(self) -> None:
+        self.callbacks: dict[str, object] = {}
+
+    def create_subscription(self, _type, topic, callback, _qos):
+        self.callbacks[topic.rsplit("/", 1)[1]] = callback
+
+
+class FakeClient:
+    namespace = "/ns"
+
+    def __init__(self) -> None:
+        self.node = FakeNode()
+
+    def snapshot(self) -> GripperState:
+        return GripperState(
+            pressure_kpa=10.0,
+            joint_names=["left_fold_1", "right_fold_1"],
+            joint_positions_rad=[0.1, 0.2],
+        )
+
+
+def _pose(sim_s: float, y: float) -> PoseStamped:
+    msg = PoseStamped()
+    msg.header.stamp = Time(sec=int(sim_s), nanosec=round((sim_s % 1) * 1e9))
+    msg.pose.position.y = y
+    return msg
+
+
+def test_markers_never_start_another_sampler():
+    client = FakeClient()
+    before = threading.active_count()
+    rec = Recorder(client)
+    try:
+        for _ in range(50):
+            client.node.callbacks["markers"](MarkerArray(markers=[Marker()]))
+        assert threading.active_count() == before + 1
+        wait_until(lambda: len(rec.samples) >= 5, 5.0, "five samples")
+        n, t = len(rec.samples), rec.samples[-1][0]
+        # One sampler: about one sample per period (50 samplers would give 50x).
+        assert n <= 2.0 * t / SAMPLE_PERIOD_S + 2
+        assert rec.samples[-1][1:] == (10.0, 0.1, 0.2)
+    finally:
+        rec.stop()
+    assert threading.active_count() == before
+
+
+def test_stop_works_when_no_markers_ever_came():
+    rec = Recorder(FakeClient())
+    rec.stop()
+    assert rec.markers == []
+
+
+def test_pose_at_waits_for_the_sim_stamp_not_the_wall_clock():
+    client = FakeClient()
+    rec = Recorder(client)
+    try:
+        on_pose = client.node.callbacks["object_pose"]
+        on_pose(_pose(1.0, 0.0))
+        assert rec.pose_at(1.5, timeout_s=0.05) is None  # sim time has not reached 1.5 s
+        threading.Timer(0.05, lambda: on_pose(_pose(1.6, -0.01))).start()
+        assert rec.pose_at(1.5, timeout_s=5.0) == (0.0, -0.01)
+    finally:
+        rec.stop()
