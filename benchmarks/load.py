@@ -10,21 +10,29 @@ bounded time runs, all at once:
 - a counter of ``joint_states`` messages.
 
 Reports lost or failed replies (goal: none), service latency under load
-(p50/p99), and the joint_states rate held against its nominal rate (goal:
->= 95 %), to ``benchmarks/results/load.json`` and ``load.png``. The same
-calls are timed on the idle system first, as the baseline.
+(p50/p90/p99, ``_common.percentiles``), and the joint_states rate held against its
+nominal rate (goal: >= 95 %), to ``benchmarks/results/load.json`` and ``load.png``. The
+same calls are timed on the idle system first, as the baseline.
+
+The run reserves its own ROS domain (``_common.ros_isolation``; the nodes inherit it), so
+it never talks to a test or another benchmark. ``--quick`` runs every part for 2 s with 2
+clients and 10 baseline calls, writing to ``out/bench-quick/``.
 """
+
+# The ROS domain must be reserved before rclpy is imported, so imports follow a call:
+# ruff: noqa: E402
 
 from __future__ import annotations
 
-import argparse
 import json
-import os
-import platform
-import statistics
 import threading
 import time
 from pathlib import Path
+from typing import Any
+
+from _common import argument_parser, latency_ms, parse_args, ros_isolation, write_results
+
+DOMAIN_ID = ros_isolation()
 
 import matplotlib.pyplot as plt
 from rclpy.qos import qos_profile_sensor_data
@@ -34,18 +42,12 @@ from std_msgs.msg import Float64
 from vel_gripper_driver.client import GripperClient, GripperUnavailableError
 from vel_gripper_driver.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 
-RESULTS = Path(__file__).parent / "results"
 STREAM_RATE_HZ = 500.0
 NOMINAL_JOINT_RATE_HZ = 100.0  # the sim's publish_rate_hz default
 CALL_TIMEOUT_S = 2.0
-BASELINE_CALLS = 100
-
-
-def _quantiles_ms(samples_s: list[float]) -> dict[str, float]:
-    if len(samples_s) < 2:
-        return {"p50_ms": float("nan"), "p99_ms": float("nan"), "n": len(samples_s)}
-    q = statistics.quantiles([s * 1e3 for s in samples_s], n=100)
-    return {"p50_ms": q[49], "p99_ms": q[98], "max_ms": max(samples_s) * 1e3, "n": len(samples_s)}
+#: The sizes of a run, unless given on the command line; --quick runs every part briefly.
+FULL = {"duration": 20.0, "clients": 4, "baseline_calls": 100}
+QUICK = {"duration": 2.0, "clients": 2, "baseline_calls": 10}
 
 
 class Worker(threading.Thread):
@@ -86,12 +88,12 @@ class Worker(threading.Thread):
                 self.refused += not reply.success
 
 
-def baseline(namespace: str) -> dict[str, dict[str, float]]:
+def baseline(namespace: str, calls: int) -> dict[str, dict[str, float]]:
     """The same calls on the idle system, one client, no stream."""
     out: dict[str, list[float]] = {"pressure_kpa": [], "recover": []}
     with GripperClient(namespace, "load_baseline", follow=frozenset({"pressure"})) as c:
         c.wait_for(lambda s: s.pressure_kpa is not None, 10.0, "pressure")
-        for i in range(BASELINE_CALLS):
+        for i in range(calls):
             t0 = time.perf_counter()
             c.set_pressure_kpa(10.0 + 5.0 * (i % 7), timeout_s=CALL_TIMEOUT_S)
             out["pressure_kpa"].append(time.perf_counter() - t0)
@@ -99,14 +101,16 @@ def baseline(namespace: str) -> dict[str, dict[str, float]]:
             c.trigger("recover", timeout_s=CALL_TIMEOUT_S)
             out["recover"].append(time.perf_counter() - t0)
         c.trigger("vent")
-    return {k: _quantiles_ms(v) for k, v in out.items()}
+    return {k: latency_ms(v) for k, v in out.items()}
 
 
-def run(duration_s: float, clients: int, call_rate_hz: float) -> dict:
+def run(
+    duration_s: float, clients: int, call_rate_hz: float, baseline_calls: int, log_path: Path
+) -> dict[str, Any]:
     config = LaunchConfig.load(DEFAULT_CONFIG, ["driver.setpoint_timeout_s=0.5"])
-    log = (RESULTS / "load_nodes.log").open("w")
+    log = log_path.open("w")
     with Launch(config, out=log):
-        base = baseline(config.namespace)
+        base = baseline(config.namespace, baseline_calls)
         stop = threading.Event()
         workers = [Worker(i, config.namespace, stop, call_rate_hz) for i in range(clients)]
         with GripperClient(config.namespace, "load_stream", follow=frozenset()) as streamer:
@@ -152,7 +156,7 @@ def run(duration_s: float, clients: int, call_rate_hz: float) -> dict:
     for t in window:
         bins[min(int(t - t_start), len(bins) - 1)] += 1
     return {
-        "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count()},
+        "ros_domain_id": DOMAIN_ID,
         "duration_s": t_end - t_start,
         "clients": clients,
         "call_rate_hz_per_client": call_rate_hz,
@@ -168,7 +172,7 @@ def run(duration_s: float, clients: int, call_rate_hz: float) -> dict:
             "refused_with_reason": sum(w.refused for w in workers),
             "error_samples": [e for w in workers for e in w.errors][:5],
         },
-        "latency_under_load": {k: _quantiles_ms(v) for k, v in all_lat.items()},
+        "latency_under_load": {k: latency_ms(v) for k, v in all_lat.items()},
         "latency_idle_baseline": base,
         "joint_states": {
             "nominal_hz": NOMINAL_JOINT_RATE_HZ,
@@ -183,7 +187,8 @@ def run(duration_s: float, clients: int, call_rate_hz: float) -> dict:
     }
 
 
-def chart(result: dict, path: Path) -> None:
+def chart(result: dict[str, Any]) -> plt.Figure:
+    """Left: latency idle and under load (p50, p99). Right: joint_states rate per second."""
     fig, (ax_lat, ax_rate) = plt.subplots(1, 2, figsize=(11, 4))
     names = ["pressure_kpa", "recover"]
     x = range(len(names))
@@ -209,20 +214,28 @@ def chart(result: dict, path: Path) -> None:
     ax_rate.set(xlabel="time [s]", ylabel="joint_states [Hz]", title="rate held under load")
     ax_rate.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    return fig
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--duration", type=float, default=20.0, help="seconds under load")
-    parser.add_argument("--clients", type=int, default=4)
+def main(argv: list[str] | None = None) -> int:
+    parser = argument_parser(__doc__)
+    parser.add_argument("--duration", type=float, help=f"seconds under load ({FULL['duration']})")
+    parser.add_argument("--clients", type=int, help=f"concurrent clients ({FULL['clients']})")
     parser.add_argument("--call-rate", type=float, default=50.0, help="Hz per client, 0: max")
-    args = parser.parse_args()
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    result = run(args.duration, args.clients, args.call_rate)
-    (RESULTS / "load.json").write_text(json.dumps(result, indent=2))
-    chart(result, RESULTS / "load.png")
+    parser.add_argument("--baseline-calls", type=int, help=f"idle calls ({FULL['baseline_calls']})")
+    args = parse_args(parser, argv)
+    for key, value in (QUICK if args.quick else FULL).items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
+    args.out.mkdir(parents=True, exist_ok=True)
+    result = run(
+        args.duration,
+        args.clients,
+        args.call_rate,
+        args.baseline_calls,
+        args.out / "load_nodes.log",
+    )
+    write_results("load", result, chart(result), args.out, quick=args.quick, dpi=120)
     print(json.dumps({k: result[k] for k in ("calls", "joint_states", "goals")}, indent=2))
     return 0
 
