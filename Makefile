@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim
 
-.PHONY: install test lint typecheck colcon pytest demo bench clean
+.PHONY: install test lint typecheck colcon pytest demo bench bench-quick clean
 
 install: $(STAMP)
 
@@ -39,16 +39,27 @@ colcon: install
 pytest: install
 	$(PY) -m pytest
 
-test: lint typecheck colcon pytest
+test: lint typecheck colcon pytest bench-quick
 
 demo: install
 	$(PY) -m vel_gripper_sim.demo --out out
 
+# The full benchmarks: rewrite benchmarks/results/*.json and *.png (minutes).
 bench: install
 	$(PY) benchmarks/model.py
+	$(PY) benchmarks/model_failures.py
 	$(PY) benchmarks/driver.py
 	$(PY) benchmarks/sim.py
 	$(PY) benchmarks/load.py
+
+# Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
+# silently; writes to out/bench-quick/, never to benchmarks/results/.
+# TODO(merge): add driver.py and sim.py here once their --quick lands.
+bench-quick: install
+	rm -rf out/bench-quick
+	$(PY) benchmarks/model.py --quick
+	$(PY) benchmarks/model_failures.py --quick
+	$(PY) benchmarks/load.py --quick
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache
