@@ -27,7 +27,7 @@ import math
 import os
 import platform
 import sys
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +36,7 @@ import matplotlib
 matplotlib.use("Agg")  # benchmarks run headless; works before or after pyplot's import
 
 from vel_gripper_common.domains import isolate_ros_domain
+from vel_gripper_common.stats import percentiles
 
 ROOT = Path(__file__).resolve().parent.parent
 #: Where the full runs write: the figures the READMEs cite.
@@ -44,32 +45,6 @@ RESULTS = ROOT / "benchmarks" / "results"
 QUICK_OUT = ROOT / "out" / "bench-quick"
 #: Modules whose version can change a benchmark's figures.
 VERSIONED = ("numpy", "scipy", "matplotlib", "pymunk", "mujoco", "rclpy")
-
-
-def percentiles(samples: Iterable[float], qs: Sequence[float] = (50, 90, 99)) -> dict[str, float]:
-    """``{"p50": .., "p90": .., "p99": ..}``: THE percentile definition of every benchmark.
-
-    Linear interpolation between closest ranks: the value at rank ``q / 100 * (n - 1)`` of
-    the sorted samples, i.e. numpy's default ``percentile`` method and
-    ``statistics.quantiles(method="inclusive")`` (Hyndman & Fan type 7). It is continuous in
-    ``q`` and p0/p100 are the min/max; nearest-rank and ``statistics.quantiles``' default
-    ("exclusive") give different p99s on the same data, which is why there is only this one.
-    ``vel_gripper_bringup.cli``'s ``bench`` command should report through it too. NaN for
-    no samples. Pure Python, so it can move into a package unchanged.
-    """
-    xs = sorted(float(s) for s in samples)
-    out = {}
-    for q in qs:
-        if not 0.0 <= q <= 100.0:
-            raise ValueError(f"percentile {q} is outside [0, 100]")
-        if not xs:
-            out[f"p{q:g}"] = math.nan
-            continue
-        rank = q / 100.0 * (len(xs) - 1)
-        lo = math.floor(rank)
-        hi = min(lo + 1, len(xs) - 1)
-        out[f"p{q:g}"] = xs[lo] + (rank - lo) * (xs[hi] - xs[lo])
-    return out
 
 
 def latency_ms(samples_s: Sequence[float]) -> dict[str, float]:

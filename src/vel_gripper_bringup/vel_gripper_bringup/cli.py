@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -22,6 +21,7 @@ from vel_gripper_bringup.client import (
     GripperUnavailableError,
     Reply,
 )
+from vel_gripper_common.stats import percentiles
 
 EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
 #: Parameter sets timed by ``vel-gripper bench``.
@@ -116,8 +116,10 @@ def cmd_bench(c: GripperClient, a: argparse.Namespace) -> int:
             print(f"refused: {reply.message}")
             return EXIT_REFUSED
     c.trigger("vent", timeout_s=a.timeout)
-    q = statistics.quantiles(latencies_ms, n=100)
-    print(f"pressure_kpa parameter set, {a.calls} calls: p50 {q[49]:.2f} ms, p99 {q[98]:.2f} ms")
+    q = percentiles(latencies_ms, (50, 99))
+    print(
+        f"pressure_kpa parameter set, {a.calls} calls: p50 {q['p50']:.2f} ms, p99 {q['p99']:.2f} ms"
+    )
     return EXIT_OK
 
 
