@@ -21,6 +21,7 @@ from vel_gripper_bringup.client import (
     GripperUnavailableError,
     Reply,
 )
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.stats import percentiles
 
 EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
@@ -41,7 +42,7 @@ def _reply(reply: Reply) -> int:
 
 
 def cmd_mode(c: GripperClient, a: argparse.Namespace) -> int:
-    return _reply(c.set_tip_mode(a.mode == "tip", timeout_s=a.timeout))
+    return _reply(c.set_tip_mode(a.mode == GripperMode.TIP, timeout_s=a.timeout))
 
 
 def cmd_pressure(c: GripperClient, a: argparse.Namespace) -> int:
@@ -93,7 +94,8 @@ def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
             print(f"scene {scene} refused: {reply.message}")
             return EXIT_REFUSED
         c.trigger("reset", timeout_s=a.timeout)
-    settings = GraspSettings(mode=a.mode, max_pressure_kpa=a.max_kpa, timeout_s=a.timeout * 6)
+    limits = {"max_pressure_kpa": a.max_kpa, "timeout_s": a.grasp_timeout}
+    settings = GraspSettings(mode=a.mode, **{k: v for k, v in limits.items() if v is not None})
     result = grasp(c, settings)
     print(
         f"{'grasped' if result.success else 'FAILED'}: {result.reason} "
@@ -140,7 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("launch", help="start the driver and the sim and supervise them")
     launcher.add_arguments(p)
     p = sub.add_parser("mode", help="set full or tip mode")
-    p.add_argument("mode", choices=["full", "tip"])
+    p.add_argument("mode", choices=[m.value for m in GripperMode])
     p.set_defaults(run=cmd_mode)
     p = sub.add_parser("pressure", help="set the pressure setpoint")
     p.add_argument("kpa", type=float, help="setpoint in kPa")
@@ -160,8 +162,13 @@ def build_parser() -> argparse.ArgumentParser:
         "object", nargs="?", default=None, help="sim object to load first, e.g. block_202g"
     )
     p.add_argument("--opening", type=float, default=None, metavar="M", help="sim finger gap, m")
-    p.add_argument("--mode", choices=["full", "tip"], default="full")
-    p.add_argument("--max-kpa", type=float, default=130.0)
+    p.add_argument("--mode", choices=[m.value for m in GripperMode], default=GripperMode.FULL)
+    p.add_argument(
+        "--max-kpa", type=float, default=None, help="ramp limit, kPa (default: the paper's 130)"
+    )
+    p.add_argument(
+        "--grasp-timeout", type=float, default=None, metavar="S", help="whole grasp (default 30)"
+    )
     p.add_argument("--release", action="store_true", help="vent after a successful grasp")
     p.set_defaults(run=cmd_grasp)
     p = sub.add_parser("map", help="the model's pressure-to-angle table and chart")

@@ -35,6 +35,7 @@ from vel_gripper_bringup.client import GripperClient, GripperState
 from vel_gripper_bringup.grasp import GraspSettings, grasp
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common import names, qos
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.names import service_path
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_model import FingerModel
@@ -225,7 +226,7 @@ def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
         assert result.hold_pressure_kpa is not None  # set by every successful grasp
         _settle(c, result.hold_pressure_kpa)
     else:
-        reply = c.set_tip_mode(step.mode == "tip", timeout_s=MODE_TIMEOUT_S)
+        reply = c.set_tip_mode(step.mode == GripperMode.TIP, timeout_s=MODE_TIMEOUT_S)
         if not reply.success:
             raise RuntimeError(f"mode {step.mode} refused: {reply.message}")
         c.wait_for(lambda s: s.mode == step.mode, MODE_TIMEOUT_S, f"mode {step.mode}")

@@ -33,6 +33,8 @@ from typing import Any, TextIO
 
 import yaml
 
+from vel_gripper_common.modes import GripperMode
+
 #: Default readiness timeout; the config may override it.
 READY_TIMEOUT_S = 30.0
 #: After SIGINT a node gets this long to vent and exit, then SIGTERM, then SIGKILL.
@@ -419,9 +421,9 @@ ARGUMENTS = (
     Argument("domain_id", "ROS_DOMAIN_ID (default: the config's, else inherited)"),
     Argument("backend", "the driver's hardware backend, e.g. mock or serial"),
     Argument("object", "the sim's object spec: a preset name or a YAML mapping"),
-    Argument("mode", "mode to set once the driver is up", choices=("full", "tip")),
+    Argument("mode", "mode to set once the driver is up", choices=tuple(GripperMode)),
     Argument("disable", "comma-separated nodes not to start, e.g. sim"),
-    Argument("set", "space-separated NODE.PARAM=VALUE parameter overrides"),
+    Argument("set", "NODE.PARAM=VALUE overrides (repeat --set; space-separated as set:=)"),
 )
 #: Shorthand options: each sets one node parameter.
 _SHORTHANDS = {"backend": "driver.backend", "object": "sim.object"}
@@ -484,7 +486,7 @@ def _set_mode(namespace: str, mode: str) -> str | None:
 
     try:
         with GripperClient(namespace) as client:
-            reply = client.set_tip_mode(mode == "tip")
+            reply = client.set_tip_mode(mode == GripperMode.TIP)
     except GripperUnavailableError as exc:
         return str(exc)
     return None if reply.success else reply.message
