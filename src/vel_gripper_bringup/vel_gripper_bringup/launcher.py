@@ -34,6 +34,7 @@ from typing import Any, TextIO
 import yaml
 
 from vel_gripper_common.modes import GripperMode
+from vel_gripper_common.names import service_path
 
 #: Default readiness timeout; the config may override it.
 READY_TIMEOUT_S = 30.0
@@ -310,7 +311,9 @@ class Launch:
                         + " before it was ready"
                     )
                 if time.monotonic() > deadline:
-                    missing = "; ".join(f"{n}: {', '.join(m)}" for n, m in pending.items())
+                    missing = "; ".join(
+                        f"{n}: {', '.join(map(str, m))}" for n, m in pending.items()
+                    )
                     raise LaunchError(f"not ready after {timeout:g} s, missing {missing}")
                 probe.wait(_POLL_S)
 
@@ -335,6 +338,17 @@ class Launch:
 
 
 # -- readiness probe (rclpy is imported only here) -----------------------------------
+@dataclass(frozen=True)
+class Expectation:
+    """One thing a ready node provides: a service, a topic, or a first message on a topic."""
+
+    kind: str  # "service", "topic" or "first message on"
+    name: str  # absolute
+
+    def __str__(self) -> str:
+        return f"{self.kind} {self.name}"
+
+
 class _Probe:
     def __init__(self, domain_id: int) -> None:
         import rclpy  # noqa: PLC0415 - keep the config half importable without ROS
@@ -349,30 +363,30 @@ class _Probe:
         self._got: set[str] = set()
         self._subscribed: set[str] = set()
 
-    def expectations(self, spec: NodeSpec, namespace: str) -> list[str]:
-        ns = namespace.rstrip("/")
-        full = lambda rel: rel if rel.startswith("/") else f"{ns}/{rel}"  # noqa: E731
-        wanted = [f"service {full(s)}" for s in spec.ready.services]
-        wanted += [f"topic {full(t)}" for t in spec.ready.topics]
-        if spec.ready.first_message:
-            wanted.append(f"first message on {full(spec.ready.first_message)}")
+    def expectations(self, spec: NodeSpec, namespace: str) -> list[Expectation]:
+        ready = spec.ready
+        wanted = [Expectation("service", service_path(namespace, s)) for s in ready.services]
+        wanted += [Expectation("topic", service_path(namespace, t)) for t in ready.topics]
+        if ready.first_message:
+            wanted.append(
+                Expectation("first message on", service_path(namespace, ready.first_message))
+            )
         return wanted
 
-    def missing(self, wanted: list[str]) -> list[str]:
+    def missing(self, wanted: list[Expectation]) -> list[Expectation]:
         services = {n for n, _ in self.node.get_service_names_and_types()}
         topics = dict(self.node.get_topic_names_and_types())
         left = []
         for item in wanted:
-            kind, _, name = item.rpartition(" ")
-            if kind == "service" and name in services:
+            if item.kind == "service" and item.name in services:
                 continue
-            if kind == "topic" and name in topics:
+            if item.kind == "topic" and item.name in topics:
                 continue
-            if kind == "first message on":
-                if name in self._got:
+            if item.kind == "first message on":
+                if item.name in self._got:
                     continue
-                if name in topics and name not in self._subscribed:
-                    self._subscribe(name, topics[name][0])
+                if item.name in topics and item.name not in self._subscribed:
+                    self._subscribe(item.name, topics[item.name][0])
             left.append(item)
         return left
 
