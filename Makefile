@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim
 
-.PHONY: install test lint typecheck colcon pytest demo bench clean
+.PHONY: install test lint typecheck colcon pytest bench-quick demo bench clean
 
 install: $(STAMP)
 
@@ -39,7 +39,12 @@ colcon: install
 pytest: install
 	$(PY) -m pytest
 
-test: lint typecheck colcon pytest
+# A short run of each benchmark's code path (output under out/), so a refactor cannot
+# silently break a benchmark.
+bench-quick: install
+	$(PY) benchmarks/sim.py --quick
+
+test: lint typecheck colcon pytest bench-quick
 
 demo: install
 	$(PY) -m vel_gripper_sim.demo --out out

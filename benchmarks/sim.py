@@ -2,7 +2,10 @@
 
 Run with ``.venv/bin/python benchmarks/sim.py``. Writes
 ``benchmarks/results/sim.json`` (every figure below) and ``sim.png`` (wall time
-per simulated second against error).
+per simulated second against error). ``--quick`` runs the same code path on a
+few points of each sweep, once each, and writes to ``out/bench_quick`` (or
+``--out``), never to ``benchmarks/results``: ``make test`` runs it so that a
+refactor cannot silently break the benchmark.
 
 All in one run, on this machine:
 
@@ -36,12 +39,14 @@ All in one run, on this machine:
 
 from __future__ import annotations
 
+import argparse
 import gc
 import json
 import math
 import platform
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -91,16 +96,6 @@ PROTOCOL = ((130e3, 1.0), (50e3, 1.0))
 REGULATOR_TAU_S = 0.15
 INPUT_PERIOD_S = 0.01
 FINAL_HOLD_S = 0.3
-#: Timings that the summary quotes are the best of this many runs (the box is shared).
-REPEATS = 3
-#: The default scene (the goal's figure) is timed more often: best of this many.
-DEFAULT_SCENE_REPEATS = 5
-SEGMENTS = (1, 2, 3)
-DT_FRACTIONS = (0.25, 0.5, 0.8, 1.2)
-ITERATIONS = (3, 5, 10, 20)
-INERTIA_SCALES = (1.0, 4.0, 16.0, 32.0)
-#: The default scene is timed at these scales (0: automatic, what SceneConfig() does).
-DEFAULT_SCENE_SCALES = (AUTO_INERTIA_SCALE, 1.0, 16.0)
 #: The figures of the previous version (commit 794915d, same benchmark, this box),
 #: quoted for comparison; not measured in this run.
 BEFORE = {
@@ -113,10 +108,56 @@ BEFORE = {
     "note": "inertia x32 (opt-in then) gave 55x at 0.51 % trajectory error",
     "measured": "no: quoted from the earlier results file",
 }
-DEFAULT_SCENE_SIM_S = 5.0
 CONTACT_HOLD_S = 1.0
 ERROR_FLOOR_PCT = 1e-4
 DAMPING_RATIO = SceneConfig().damping_ratio
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """How much of each experiment to run: the full benchmark or the ``--quick`` check."""
+
+    #: Timings that the summary quotes are the best of this many runs (the box is shared).
+    repeats: int = 3
+    #: The default scene (the goal's figure) is timed more often: best of this many.
+    default_scene_repeats: int = 5
+    default_scene_sim_s: float = 5.0
+    segments: tuple[int, ...] = (1, 2, 3)
+    dt_fractions: tuple[float, ...] = (0.25, 0.5, 0.8, 1.2)
+    iterations: tuple[int, ...] = (3, 5, 10, 20)
+    inertia_scales: tuple[float, ...] = (1.0, 4.0, 16.0, 32.0)
+    #: The default scene is timed at these scales (0: automatic, what SceneConfig() does).
+    default_scene_scales: tuple[float, ...] = (AUTO_INERTIA_SCALE, 1.0, 16.0)
+    #: Contact runs besides the automatic one and the fine reference:
+    #: (segments per fold, auto dt divided by, iterations).
+    contact_resolutions: tuple[tuple[int, float, int], ...] = (
+        (1, 1.0, 10),
+        (1, 1.0, 20),
+        (2, 2.0, 20),
+        (3, 3.0, 20),
+    )
+    peer_segments: tuple[int, ...] = (1, 2)
+    peer_dt_fractions: tuple[float, ...] = (0.5, 0.8, 1.2, 2.0)
+    peer_scaled_dt_fractions: tuple[float, ...] = (0.6, 1.2, 2.0, 3.0)
+
+
+FULL = Sweep()
+#: A point or two of every sweep, each run once: seconds, not minutes.
+QUICK = Sweep(
+    repeats=1,
+    default_scene_repeats=1,
+    default_scene_sim_s=1.0,
+    segments=(1,),
+    dt_fractions=(0.5,),
+    iterations=(5,),
+    inertia_scales=(1.0, 32.0),
+    default_scene_scales=(AUTO_INERTIA_SCALE,),
+    contact_resolutions=(),
+    peer_segments=(1,),
+    peer_dt_fractions=(0.8,),
+    peer_scaled_dt_fractions=(1.2,),
+)
+QUICK_OUT = Path("out") / "bench_quick"
 
 
 def divisor_dt(dt_s: float) -> float:
@@ -200,16 +241,19 @@ def bare_pymunk_per_sim_s(model: Any, law: FoldLaw, res: Resolution) -> float:
     return time.perf_counter() - start
 
 
-def best_of(func: Any, key: str) -> dict[str, Any]:
-    """The run with the smallest ``key`` of REPEATS runs of ``func()``."""
-    runs = [func() for _ in range(REPEATS)]
+def best_of(func: Any, key: str, repeats: int) -> dict[str, Any]:
+    """The run with the smallest ``key`` of ``repeats`` runs of ``func()``."""
+    runs = [func() for _ in range(repeats)]
     return min(runs, key=lambda r: r.get(key, math.inf))
 
 
-def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, Any]:
+def default_scene(
+    model: Any, law: FoldLaw, inertia_scale: float, scope: Sweep = FULL
+) -> dict[str, Any]:
     """The node's default scene under a closing ramp, then the free-bending error."""
     walls = []
-    for _ in range(DEFAULT_SCENE_REPEATS):
+    sim_s = scope.default_scene_sim_s
+    for _ in range(scope.default_scene_repeats):
         world = GripperWorld(model, SceneConfig(inertia_scale=inertia_scale), law)
         steps = 20
         # Collect the earlier runs' garbage (pymunk spaces hold reference
@@ -218,7 +262,7 @@ def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, A
         start = time.perf_counter()
         for i in range(steps):
             world.set_pressure(100e3 * min(1.0, (i + 1) / 10))
-            world.step(DEFAULT_SCENE_SIM_S / steps)
+            world.step(sim_s / steps)
         walls.append(time.perf_counter() - start)
     wall = min(walls)
     assert world.instability_events == 0
@@ -226,7 +270,7 @@ def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, A
     n = round(1.0 / world.resolution.dt_s)
     space_ptr, h = world.space._space, world.resolution.dt_s
     floors = []
-    for _ in range(DEFAULT_SCENE_REPEATS):
+    for _ in range(scope.default_scene_repeats):
         start = time.perf_counter()
         for _ in range(n):
             chipmunk.cpSpaceStep(space_ptr, h)
@@ -237,10 +281,10 @@ def default_scene(model: Any, law: FoldLaw, inertia_scale: float) -> dict[str, A
         "inertia_scale_requested": "auto" if inertia_scale == AUTO_INERTIA_SCALE else inertia_scale,
         "inertia_scale": world.inertia_scale,
         "resolution": vars(world.resolution),
-        "wall_per_sim_s": wall / DEFAULT_SCENE_SIM_S,
+        "wall_per_sim_s": wall / sim_s,
         "c_floor_wall_per_sim_s": min(floors),
-        "wrapper_overhead_ratio": wall / DEFAULT_SCENE_SIM_S / min(floors),
-        "speedup_vs_real_time": DEFAULT_SCENE_SIM_S / wall,
+        "wrapper_overhead_ratio": wall / sim_s / min(floors),
+        "speedup_vs_real_time": sim_s / wall,
         "free_bending_error_pct": free["error_pct"],
     }
 
@@ -370,7 +414,13 @@ def mujoco_run(
     }
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help="a short run of the same code")
+    parser.add_argument("--out", type=Path, help=f"output directory (default {RESULTS})")
+    args = parser.parse_args(argv)
+    scope = QUICK if args.quick else FULL
+    out_dir = args.out or (QUICK_OUT if args.quick else RESULTS)
     model = FingerModel()
     law = FoldLaw(model)
     dims = finger_dims(model)
@@ -385,11 +435,11 @@ def main() -> int:
         model, law, Resolution(1, divisor_dt(stable_bound_s(law, 1, 1.0) / 8.0), 40), 1.0
     )
     sweep = []
-    for k in SEGMENTS:
-        for scale in INERTIA_SCALES:
+    for k in scope.segments:
+        for scale in scope.inertia_scales:
             bound = stable_bound_s(law, k, scale)
-            for frac in DT_FRACTIONS:
-                for it in ITERATIONS:
+            for frac in scope.dt_fractions:
+                for it in scope.iterations:
                     res = Resolution(k, divisor_dt(frac * bound), it)
                     row = {
                         "segments_per_fold": k,
@@ -406,8 +456,10 @@ def main() -> int:
     out["free_bending_sweep"] = sweep
 
     auto = choose_resolution(law, dims, None)
-    bare = min(bare_pymunk_per_sim_s(model, law, auto) for _ in range(REPEATS))
-    world_run = best_of(lambda: free_bending_run(model, law, auto, 1.0), "wall_per_sim_s")
+    bare = min(bare_pymunk_per_sim_s(model, law, auto) for _ in range(scope.repeats))
+    world_run = best_of(
+        lambda: free_bending_run(model, law, auto, 1.0), "wall_per_sim_s", scope.repeats
+    )
     del world_run["trajectory_rad"]
     out["baselines"] = {
         "real_time_wall_per_sim_s": 1.0,
@@ -422,7 +474,7 @@ def main() -> int:
         "resolution": vars(auto),
     }
     out["inertia_rule"] = inertia_rule(model, law)
-    out["default_scene"] = [default_scene(model, law, s) for s in DEFAULT_SCENE_SCALES]
+    out["default_scene"] = [default_scene(model, law, s, scope) for s in scope.default_scene_scales]
     for d in out["default_scene"]:
         d["trajectory_error_pct"] = trajectory_error_pct(d, reference)
         d["trajectory_max_error_pct"] = trajectory_max_error_pct(d, reference)
@@ -450,10 +502,7 @@ def main() -> int:
     contact = []
     for res in (
         None,
-        Resolution(1, auto.dt_s, 10),
-        Resolution(1, auto.dt_s, 20),
-        Resolution(2, auto.dt_s / 2.0, 20),
-        Resolution(3, auto.dt_s / 3.0, 20),
+        *(Resolution(k, auto.dt_s / d, it) for k, d, it in scope.contact_resolutions),
     ):
         r = ref if res is None else contact_run(model, law, res)
         r["auto"] = res is None
@@ -465,12 +514,14 @@ def main() -> int:
     out["contact_scene"] = {"reference": contact_ref, "runs": contact}
 
     peer = []
-    for k in (1, 2):
+    for k in scope.peer_segments:
         bound = stable_bound_s(law, k, 1.0)
-        for frac in (0.5, 0.8, 1.2, 2.0):
+        for frac in scope.peer_dt_fractions:
             dt = divisor_dt(frac * bound)
             mj_row = {"segments_per_fold": k, "dt_s": dt, "dt_fraction_of_bound": frac}
-            mj = best_of(lambda k=k, dt=dt: mujoco_run(model, law, k, dt), "wall_per_sim_s")
+            mj = best_of(
+                lambda k=k, dt=dt: mujoco_run(model, law, k, dt), "wall_per_sim_s", scope.repeats
+            )
             if mj["stable"]:
                 mj["trajectory_error_pct"] = trajectory_error_pct(mj, reference)
                 del mj["trajectory_rad"]
@@ -478,6 +529,7 @@ def main() -> int:
             pm = best_of(
                 lambda k=k, dt=dt: free_bending_run(model, law, Resolution(k, dt, 10), 1.0),
                 "wall_per_sim_s",
+                scope.repeats,
             )
             if pm["stable"]:
                 pm["trajectory_error_pct"] = trajectory_error_pct(pm, reference)
@@ -503,9 +555,11 @@ def main() -> int:
     scale = out["default_scene"][0]["inertia_scale"]
     pm_default = out["default_scene"][0]
     peer_scaled = []
-    for frac in (0.6, 1.2, 2.0, 3.0):
+    for frac in scope.peer_scaled_dt_fractions:
         dt = divisor_dt(frac * stable_bound_s(law, 1, scale))
-        mj = best_of(lambda dt=dt: mujoco_run(model, law, 1, dt, scale), "wall_per_sim_s")
+        mj = best_of(
+            lambda dt=dt: mujoco_run(model, law, 1, dt, scale), "wall_per_sim_s", scope.repeats
+        )
         row = {"inertia_scale": scale, "dt_s": dt, "dt_fraction_of_bound": frac}
         if mj["stable"]:
             mj["trajectory_error_pct"] = trajectory_error_pct(mj, reference)
@@ -530,9 +584,10 @@ def main() -> int:
         "note": "each engine at its fastest stable step with error <= 1 %",
     }
 
-    RESULTS.mkdir(exist_ok=True)
-    (RESULTS / "sim.json").write_text(json.dumps(out, indent=1, default=float))
-    chart(out, RESULTS / "sim.png")
+    out["quick"] = args.quick
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "sim.json").write_text(json.dumps(out, indent=1, default=float))
+    chart(out, out_dir / "sim.png")
     summary(out)
     return 0
 
