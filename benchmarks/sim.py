@@ -54,9 +54,9 @@ import matplotlib
 import mujoco
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import lib as chipmunk
 
 from vel_gripper_model import FingerModel
+from vel_gripper_sim._chipmunk import step_raw
 from vel_gripper_sim.experiments import GRASP_PLANS, close_on
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS
@@ -268,12 +268,10 @@ def default_scene(
     assert world.instability_events == 0
     # The C floor: cpSpaceStep alone for 1 s on the same (bent, touching) space.
     n = round(1.0 / world.resolution.dt_s)
-    space_ptr, h = world.space._space, world.resolution.dt_s
     floors = []
     for _ in range(scope.default_scene_repeats):
         start = time.perf_counter()
-        for _ in range(n):
-            chipmunk.cpSpaceStep(space_ptr, h)
+        step_raw(world.space, world.resolution.dt_s, n)
         floors.append(time.perf_counter() - start)
     free = free_bending_run(model, law, world.resolution, world.inertia_scale)
     return {

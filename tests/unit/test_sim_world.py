@@ -112,9 +112,17 @@ def test_object_wider_than_opening_rejected():
         GripperWorld(MODEL, SceneConfig(opening_m=0.03, obj=PRESETS["block_202g"]), LAW)
 
 
-def test_tip_free_folds_out_of_range_rejected():
-    with pytest.raises(ValueError, match="tip_free_folds = 11"):
-        GripperWorld(MODEL, SceneConfig(tip_free_folds=11), LAW)
+@pytest.mark.parametrize("free", [0, 10, 11])
+def test_tip_free_folds_out_of_range_rejected(free):
+    """The driver's range, [1, n_folds - 1]: tip mode must lock at least one fold."""
+    with pytest.raises(ValueError, match=rf"tip_free_folds {free} must be in \[1, 9\]"):
+        GripperWorld(MODEL, SceneConfig(tip_free_folds=free), LAW)
+
+
+def test_all_but_one_fold_free_is_accepted_and_locks_one():
+    world = GripperWorld(MODEL, SceneConfig(tip_free_folds=9), LAW)
+    world.set_mode("tip")
+    assert world.locked_folds == 1
 
 
 def test_grasp_wrench_carries_the_weight():
@@ -132,7 +140,7 @@ def test_grasp_wrench_carries_the_weight():
     for f in st.fingers:
         assert f.normal_force_n > 0.5
         assert f.contact_length_m > 0.0
-    assert st.contacts and {c["finger"] for c in st.contacts} == {"left", "right"}
+    assert st.contacts and {c.finger for c in st.contacts} == {"left", "right"}
     # Symmetric scene, symmetric squeeze.
     left, right = st.fingers
     assert left.normal_force_n == pytest.approx(right.normal_force_n, rel=0.1)

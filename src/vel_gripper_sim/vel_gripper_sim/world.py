@@ -24,33 +24,42 @@ of tip mode is a ``RotaryLimitJoint`` with min = max = 0 on every joint of the
 set; a locked joint's spring is slack, because an internal torque between
 rigidly locked bodies does no work and only fights the constraint solver.
 
-This module imports no ROS.
+The chain itself is :mod:`vel_gripper_sim.chain`, contact measurement
+:mod:`vel_gripper_sim.contacts`, plot and marker geometry
+:mod:`vel_gripper_sim.outlines`, and the fast stepping and reads that use
+pymunk's private API :mod:`vel_gripper_sim._chipmunk`. This module imports no ROS.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import pymunk
-from pymunk._chipmunk_cffi import lib as _cp
-from pymunk.autogeometry import convex_decomposition
 
-from vel_gripper_sim.fold_law import FingerDims, FloatArray, FoldLaw, finger_dims
-from vel_gripper_sim.objects import BOX_SHAPES, ROUND_SHAPES, ObjectSpec, polygon_area
+from vel_gripper_common.modes import (
+    DEFAULT_TIP_FREE_FOLDS,
+    GripperMode,
+    check_tip_free_folds,
+    locked_folds,
+)
+from vel_gripper_model import FingerModel
+from vel_gripper_sim import outlines
+from vel_gripper_sim._chipmunk import read_bodies, step_many
+from vel_gripper_sim.chain import CAT_OBJECT, CAT_PALM, FINGER_FRICTION, FingerChain
+from vel_gripper_sim.chain import write_body as _write_body
+from vel_gripper_sim.contacts import FINGER_NAMES, Contact, measure_contacts
+from vel_gripper_sim.fold_law import FloatArray, FoldLaw, finger_dims
+from vel_gripper_sim.objects import BOX_SHAPES, ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.resolution import (
     DEFAULT_DAMPING_RATIO,
     Resolution,
-    chain_layout,
-    chain_modes,
     choose_resolution,
+    first_mode_rad_s,
     quasi_static_inertia_scale,
-    segment_inertia,
 )
 
-MODES = ("full", "tip")
 INSTABILITY_POLICIES = ("substep", "raise")
 #: Health check and secant refresh interval (s of sim time), counted across
 #: step() calls, so callers stepping in small slices do not check more often.
@@ -69,30 +78,22 @@ ENERGY_BLOWUP_FACTOR = 10.0
 SUBSTEP_RELAX_S = 1.0
 #: Substep doubling stops here; beyond it the world raises SimulationUnstableError.
 MAX_SUBSTEPS = 16
-#: Speed the tendon lock may straighten a bent fold at (rad/s).
-RELOCK_RATE_RAD_S = 2.0
-#: Fraction of a lock's angle error left after 1 s (pymunk error_bias); the
-#: default (0.0018) lets a loaded lock give way ~0.6 degree, this ~0.17 (measured).
-LOCK_ERROR_BIAS = 1e-12
 #: Overlap the contact solver leaves uncorrected (m).
 COLLISION_SLOP_M = 1e-4
-#: Finger friction coefficient; pymunk multiplies it with the object's.
-FINGER_FRICTION = 1.0
-#: A finger surface point closer to the object than this is in contact (m).
-CONTACT_GAP_M = 0.5e-3
-#: Spacing of the points that measure contact length (m).
-CONTACT_SAMPLE_M = 0.5e-3
+#: Radius of the palm segment between the finger mounts (m): thin, so an object
+#: pressed up against it stops where the palm face is.
+PALM_RADIUS_M = 1e-3
 #: Clearance between the palm and the top of a default-placed object (m).
 OBJECT_CLEARANCE_M = 2e-3
 MAX_OPENING_M = 0.3
 MAX_GRAVITY_M_S2 = 50.0
 MAX_INERTIA_SCALE = 100.0
+#: Damping ratios of the first bending mode the scene accepts: below, the
+#: fingers ring for many seconds; above, the step response is far too slow.
+DAMPING_RATIO_RANGE = (0.05, 5.0)
 #: A fold turning slower than this is at rest (rad/s).
 SETTLED_RATE_RAD_S = 1e-3
 SETTLE_CHUNK_S = 0.05
-
-_CAT_FINGER, _CAT_PALM, _CAT_OBJECT = 0b001, 0b010, 0b100
-_FINGER_NAMES = ("left", "right")
 
 
 class SimulationUnstableError(RuntimeError):
@@ -119,7 +120,7 @@ class SceneConfig:
 
     opening_m: float = 0.06
     gravity_m_s2: float = 9.81
-    tip_free_folds: int = 3
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
     obj: ObjectSpec | None = None
     damping_ratio: float = DEFAULT_DAMPING_RATIO
     resolution: Resolution | None = None
@@ -143,8 +144,11 @@ class SceneConfig:
             raise ValueError(
                 f"gravity_m_s2 = {self.gravity_m_s2!r} must be in [0, {MAX_GRAVITY_M_S2}] m/s^2"
             )
-        if not (math.isfinite(self.damping_ratio) and 0.05 <= self.damping_ratio <= 5.0):
-            raise ValueError(f"damping_ratio = {self.damping_ratio!r} must be in [0.05, 5]")
+        low, high = DAMPING_RATIO_RANGE
+        if not (math.isfinite(self.damping_ratio) and low <= self.damping_ratio <= high):
+            raise ValueError(
+                f"damping_ratio = {self.damping_ratio!r} must be in [{low:g}, {high:g}]"
+            )
         if self.on_instability not in INSTABILITY_POLICIES:
             raise ValueError(
                 f"on_instability = {self.on_instability!r} must be one of {INSTABILITY_POLICIES}"
@@ -175,124 +179,51 @@ class WorldState:
 
     time_s: float
     pressure_pa: float
-    mode: str
+    mode: GripperMode
     fingers: tuple[FingerState, FingerState]
     object_pose: tuple[float, float, float] | None = None  # x (m), y (m), angle (rad)
     object_velocity: tuple[float, float, float] | None = None  # m/s, m/s, rad/s
     grasp_wrench: tuple[float, float, float] = (0.0, 0.0, 0.0)  # fx, fy (N), tz (N m)
     substeps: int = 1
     instability_events: int = 0
-    contacts: list[dict[str, Any]] = field(default_factory=list)
+    contacts: list[Contact] = field(default_factory=list)
 
 
-class _Finger:
-    """One finger chain in the space (pymunk plumbing only)."""
+@dataclass(frozen=True)
+class WorldCheckpoint:
+    """What recovery carries from the blown-up space into a fresh one.
 
-    def __init__(
-        self,
-        space: pymunk.Space,
-        dims: FingerDims,
-        res: Resolution,
-        sign: int,
-        opening_m: float,
-        group: int,
-        inertia_scale: float,
-    ) -> None:
-        self.sign = sign  # +1 left (closes counter-clockwise), -1 right
-        self.layout = chain_layout(dims, res.segments_per_fold)
-        outer_y = -sign * dims.height_m  # the outer (fold wall) side in body coords
-        self.base_xy = (-sign * opening_m / 2.0, 0.0)
-        self.base_angle = -math.pi / 2.0
-        filt = pymunk.ShapeFilter(
-            group=group, categories=_CAT_FINGER, mask=_CAT_FINGER | _CAT_OBJECT
-        )
-        self.mount = pymunk.Body(body_type=pymunk.Body.STATIC)
-        self.mount.angle = self.base_angle
-        self.mount.position = self.base_xy
-        s0 = float(self.layout.joint_s_m[0])
-        mount_shape = pymunk.Poly(self.mount, [(0, 0), (s0, 0), (s0, outer_y), (0, outer_y)])
-        mount_shape.filter = filt
-        mount_shape.friction = FINGER_FRICTION
-        space.add(self.mount, mount_shape)
+    Everything else is rebuilt from the config; a field left out here would be
+    silently reset by a recovery, so every input and counter belongs here.
+    """
 
-        masses, moments = segment_inertia(dims, self.layout.segment_lengths_m, inertia_scale)
-        self._masses, self._moments = masses, moments
-        self.bodies: list[pymunk.Body] = []
-        self.shapes: list[pymunk.Shape] = []
-        self.pivots: list[pymunk.PivotJoint] = []
-        self.springs: list[pymunk.DampedRotarySpring] = []
-        parent: pymunk.Body = self.mount
-        for s, length, mass, moment in zip(
-            self.layout.joint_s_m, self.layout.segment_lengths_m, masses, moments, strict=True
-        ):
-            body = pymunk.Body(float(mass), float(moment))
-            body.center_of_gravity = (float(length) / 2.0, outer_y / 2.0)
-            # Angle before position: pymunk rotates a body about its centre of gravity.
-            body.angle = self.base_angle
-            body.position = (self.base_xy[0], -float(s))
-            shape = pymunk.Poly(
-                body, [(0, 0), (float(length), 0), (float(length), outer_y), (0, outer_y)]
-            )
-            shape.filter = filt
-            shape.friction = FINGER_FRICTION
-            pivot = pymunk.PivotJoint(parent, body, (self.base_xy[0], -float(s)))
-            pivot.collide_bodies = False
-            spring = pymunk.DampedRotarySpring(parent, body, 0.0, 0.0, 0.0)
-            space.add(body, shape, pivot, spring)
-            self.bodies.append(body)
-            self.shapes.append(shape)
-            self.pivots.append(pivot)
-            self.springs.append(spring)
-            parent = body
-        self._ptrs = [b._body for b in self.bodies]  # Chipmunk handles, for fast reads
-        self.locks: list[pymunk.RotaryLimitJoint] = []
-        for i, body in enumerate(self.bodies):
-            lock = pymunk.RotaryLimitJoint(self.bodies[i - 1] if i else self.mount, body, 0.0, 0.0)
-            lock.max_bias = RELOCK_RATE_RAD_S
-            lock.error_bias = LOCK_ERROR_BIAS
-            self.locks.append(lock)
-        # Pivot anchors on the parent, in the parent's frame (for the separation check).
-        self._anchor_x = np.concatenate(([s0], self.layout.segment_lengths_m[:-1]))
-        self._edge_points = [
-            [(float(x), 0.0) for x in np.arange(CONTACT_SAMPLE_M / 2, float(ln), CONTACT_SAMPLE_M)]
-            for ln in self.layout.segment_lengths_m
-        ]
-
-    def write(self, state: np.ndarray) -> None:
-        for b, row in zip(self.bodies, state, strict=True):
-            _write_body(b, row)
-
-    def joint_angles(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Joint angles (rad) and rates (rad/s) in the model's sign convention."""
-        parent_angle = np.concatenate(([self.base_angle], state[:-1, 2]))
-        parent_w = np.concatenate(([0.0], state[:-1, 5]))
-        return self.sign * (state[:, 2] - parent_angle), self.sign * (state[:, 5] - parent_w)
-
-    def tip_xy(self, state: np.ndarray) -> tuple[float, float]:
-        ln = float(self.layout.segment_lengths_m[-1])
-        x, y, a = state[-1, :3]
-        return float(x + ln * math.cos(a)), float(y + ln * math.sin(a))
+    snapshot: dict[str, np.ndarray]  # the last healthy body rows
+    steps: int
+    instability_events: int
+    pressure_pa: float
+    mode: GripperMode
+    object_force: tuple[float, float]
+    object_supported: bool
 
 
 class GripperWorld:
     """Two-finger VEL gripper in pymunk, driven by pressure and mode.
 
-    ``model`` is a ``vel_gripper_model.FingerModel``; ``law`` may be shared
-    between worlds of the same model (it tabulates the model once).
+    ``law`` may be shared between worlds of the same model (it tabulates the
+    model once).
     """
 
     def __init__(
-        self, model: Any, config: SceneConfig | None = None, law: FoldLaw | None = None
+        self, model: FingerModel, config: SceneConfig | None = None, law: FoldLaw | None = None
     ) -> None:
         self.model = model
         self.config = config or SceneConfig()
         self.law = law or FoldLaw(model)
         self.dims = finger_dims(model)
         cfg = self.config
-        if not 1 <= cfg.tip_free_folds <= self.dims.n_folds:
-            raise ValueError(
-                f"tip_free_folds = {cfg.tip_free_folds} must be in [1, {self.dims.n_folds}]"
-            )
+        problem = check_tip_free_folds(cfg.tip_free_folds, self.dims.n_folds)
+        if problem is not None:
+            raise ValueError(problem)
         if cfg.obj is not None and cfg.obj.extent_m[0] >= cfg.opening_m:
             raise ValueError(
                 f"object width {cfg.obj.extent_m[0]:.4g} m does not fit the opening "
@@ -314,14 +245,10 @@ class GripperWorld:
             inertia_scale=self.inertia_scale,
         )
         self._k = self.resolution.segments_per_fold
-        layout = chain_layout(self.dims, self._k)
-        k_min = self._k * float(self.law.stiffness(0.0))
-        omega_1 = chain_modes(
-            self.dims, layout, np.full(len(layout.joint_s_m), k_min), self.inertia_scale
-        )[0]
+        omega_1 = first_mode_rad_s(self.law, self.dims, self._k, self.inertia_scale)
         #: Mass-proportional damping rate (1/s) giving the first bending mode
         #: ``damping_ratio``; pymunk's rotary-spring damping fights the pivots.
-        self.damping_rate_s = 2.0 * cfg.damping_ratio * float(omega_1)
+        self.damping_rate_per_s = 2.0 * cfg.damping_ratio * omega_1
         n_fingers = 2
         self._energy_bound_j = (
             ENERGY_BLOWUP_FACTOR * n_fingers * self.dims.n_folds * self.law.stored_energy_j()
@@ -338,9 +265,9 @@ class GripperWorld:
         # pymunk's defaults are in pixels: a 0.1 slop would let shapes overlap 10 cm.
         self.space.collision_slop = COLLISION_SLOP_M
         # Velocity kept per second: exp(-rate). The object is exempt (no air drag).
-        self.space.damping = math.exp(-self.damping_rate_s)
+        self.space.damping = math.exp(-self.damping_rate_per_s)
         self.fingers = tuple(
-            _Finger(
+            FingerChain(
                 self.space,
                 self.dims,
                 self.resolution,
@@ -355,9 +282,9 @@ class GripperWorld:
             self.space.static_body,
             (-cfg.opening_m / 2.0, 0.0),
             (cfg.opening_m / 2.0, 0.0),
-            1e-3,
+            PALM_RADIUS_M,
         )
-        palm.filter = pymunk.ShapeFilter(categories=_CAT_PALM, mask=_CAT_OBJECT)
+        palm.filter = pymunk.ShapeFilter(categories=CAT_PALM, mask=CAT_OBJECT)
         self.space.add(palm)
         self._init_vector_checks()
         self._shape_owner: dict[pymunk.Shape, tuple[int, int]] = {
@@ -375,7 +302,7 @@ class GripperWorld:
         self._stiff = np.zeros((2, n))  # what the pymunk springs hold now
         self._rest = np.zeros((2, n))
         self._pressure_pa = 0.0
-        self._tip = False
+        self._mode = GripperMode.FULL
         self._object_force = (0.0, 0.0)
         self._steps = 0  # up to the last health check
         self._since_check = 0  # steps since then
@@ -393,12 +320,12 @@ class GripperWorld:
         elif spec.shape in BOX_SHAPES:
             shapes = [pymunk.Poly.create_box(body, (width, height))]
         else:
-            shapes = [pymunk.Poly(body, part) for part in _convex_parts(spec.vertices_m)]
+            shapes = [pymunk.Poly(body, part) for part in outlines.convex_parts(spec.vertices_m)]
         total_area = sum(s.area for s in shapes)
         for s in shapes:
             s.mass = spec.mass_kg * s.area / total_area
             s.friction = spec.friction / FINGER_FRICTION
-            s.filter = pymunk.ShapeFilter(categories=_CAT_OBJECT)
+            s.filter = pymunk.ShapeFilter(categories=CAT_OBJECT)
         depth = (
             spec.depth_m
             if spec.depth_m is not None
@@ -434,13 +361,13 @@ class GripperWorld:
         return self._pressure_pa
 
     @property
-    def mode(self) -> str:
-        return "tip" if self._tip else "full"
+    def mode(self) -> GripperMode:
+        return self._mode
 
     @property
     def locked_folds(self) -> int:
         """Proximal folds the tendon holds straight now."""
-        return self.dims.n_folds - self.config.tip_free_folds if self._tip else 0
+        return locked_folds(self.dims.n_folds, self.config.tip_free_folds, self._mode)
 
     @property
     def substeps(self) -> int:
@@ -453,15 +380,20 @@ class GripperWorld:
             self._pressure_pa = p
             self._update_springs(all_joints=True)
 
-    def set_mode(self, mode: str) -> None:
+    def set_mode(self, mode: GripperMode | str) -> None:
         """``full`` frees every fold; ``tip`` locks the proximal ones straight."""
-        if mode not in MODES:
-            raise ValueError(f"mode {mode!r} must be one of {MODES}")
-        tip = mode == "tip"
-        if tip == self._tip:
+        try:
+            new = GripperMode(mode)
+        except ValueError:
+            names = tuple(m.value for m in GripperMode)
+            raise ValueError(f"mode {mode!r} must be one of {names}") from None
+        if new is self._mode:
             return
-        self._tip = tip
-        n_locked_joints = (self.dims.n_folds - self.config.tip_free_folds) * self._k
+        self._mode = new
+        tip = new is GripperMode.TIP
+        n_locked_joints = (
+            locked_folds(self.dims.n_folds, self.config.tip_free_folds, GripperMode.TIP) * self._k
+        )
         for finger in self.fingers:
             locks = finger.locks[:n_locked_joints]
             if tip:
@@ -538,14 +470,9 @@ class GripperWorld:
                 body.force = force  # pymunk clears forces every step
                 space.step(h)
             return
-        # pymunk's Space.step does its bookkeeping (pending adds and removes,
-        # mass checks) around cpSpaceStep; nothing is added or removed and no
-        # post-step callback is registered between checks, so after one full
-        # step the rest go straight to Chipmunk.
-        space.step(h)
-        cp_step, ptr = _cp.cpSpaceStep, space._space
-        for _ in range(total - 1):
-            cp_step(ptr, h)
+        # Nothing is added or removed and no post-step callback is registered
+        # between checks, which is what step_many needs.
+        step_many(space, h, total)
 
     def _check(self) -> None:
         """Health check at the end of an interval: recover or raise; then refresh springs."""
@@ -578,32 +505,35 @@ class GripperWorld:
             self._healthy_steps = 0
 
     def _read_all(self) -> dict[str, np.ndarray]:
-        both = _read_bodies(self._finger_ptrs)
+        both = read_bodies(self._finger_bodies)
         out = {"left": both[: self._n_seg], "right": both[self._n_seg :]}
         if self.object_body is not None:
-            out["object"] = _read_bodies([self.object_body._body])
+            out["object"] = read_bodies([self.object_body])
         return out
 
     def _init_vector_checks(self) -> None:
         """Both fingers' constants stacked, so a check is a few numpy calls, not a loop."""
         n = len(self.fingers[0].bodies)
         self._n_seg = n
-        self._finger_ptrs = [p for f in self.fingers for p in f._ptrs]
+        self._finger_bodies = [b for f in self.fingers for b in f.bodies]
         # Rows of [mount 0, mount 1, every segment]: each joint's parent body.
         self._mount_rows = np.array([[*f.base_xy, f.base_angle] for f in self.fingers])
         parent = []
         for f in range(len(self.fingers)):
             parent += [f, *(2 + f * n + np.arange(n - 1))]
         self._parent_idx = np.array(parent)
-        self._anchor_all = np.concatenate([f._anchor_x for f in self.fingers])
-        self._mass_all = np.concatenate([f._masses for f in self.fingers])
-        self._moment_all = np.concatenate([f._moments for f in self.fingers])
-        self._sign_all = np.repeat([float(f.sign) for f in self.fingers], n)
+        self._anchor_all = np.concatenate([f.anchor_x for f in self.fingers])
+        self._mass_all = np.concatenate([f.masses for f in self.fingers])
+        self._moment_all = np.concatenate([f.moments for f in self.fingers])
 
-    def _joint_angles_all(self, fingers: np.ndarray) -> np.ndarray:
+    def _joint_angles_all(self, state: dict[str, np.ndarray]) -> np.ndarray:
         """Joint angles (rad, model sign), both fingers stacked as rows (2, joints)."""
-        parent_angle = np.concatenate((self._mount_rows[:, 2], fingers[:, 2]))[self._parent_idx]
-        return (self._sign_all * (fingers[:, 2] - parent_angle)).reshape(2, self._n_seg)
+        return np.vstack(
+            [
+                f.joint_angles(state[name])[0]
+                for name, f in zip(FINGER_NAMES, self.fingers, strict=True)
+            ]
+        )
 
     def _health(self, state: dict[str, np.ndarray]) -> str | None:
         """None if healthy, else what went wrong (vectorised over both fingers)."""
@@ -618,7 +548,7 @@ class GripperWorld:
         sep = np.hypot(fingers[:, 0] - ax, fingers[:, 1] - ay)
         worst = int(np.argmax(sep))
         if sep[worst] > JOINT_SEPARATION_TOL_M:
-            name = _FINGER_NAMES[worst // self._n_seg]
+            name = FINGER_NAMES[worst // self._n_seg]
             return f"{name} finger joint separated by {sep[worst] * 1e3:.2f} mm"
         energy = 0.5 * float(
             self._mass_all @ (fingers[:, 3] ** 2 + fingers[:, 4] ** 2)
@@ -641,23 +571,39 @@ class GripperWorld:
                 f"{dt:.3g} s or the automatic resolution"
             )
         # A fresh space: pymunk warm-starts constraints from the blown-up impulses.
-        snapshot, steps, events = self._snapshot, self._steps, self.instability_events
-        pressure, tip, force = self._pressure_pa, self._tip, self._object_force
-        supported = bool(self._support)
+        checkpoint = self._checkpoint()
         substeps = 2 * self._substeps
         self._build()
-        self._steps, self.instability_events, self._substeps = steps, events + 1, substeps
+        self._restore(checkpoint)
+        self.instability_events += 1
+        self._substeps = substeps
+
+    def _checkpoint(self) -> WorldCheckpoint:
+        """The last healthy state and every input, as recovery must carry them over."""
+        return WorldCheckpoint(
+            snapshot=self._snapshot,
+            steps=self._steps,
+            instability_events=self.instability_events,
+            pressure_pa=self._pressure_pa,
+            mode=self._mode,
+            object_force=self._object_force,
+            object_supported=bool(self._support),
+        )
+
+    def _restore(self, cp: WorldCheckpoint) -> None:
+        """Put a freshly built space back at ``cp`` (substeps and their relaxation restart)."""
+        self._steps, self.instability_events = cp.steps, cp.instability_events
         self._healthy_steps = 0
-        for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
-            finger.write(snapshot[name])
+        for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
+            finger.write(cp.snapshot[name])
         if self.object_body is not None:
-            _write_body(self.object_body, snapshot["object"][0])
-            if not supported:
+            _write_body(self.object_body, cp.snapshot["object"][0])
+            if not cp.object_supported:
                 self.release_object()
-        self._object_force = force
-        self.set_mode("tip" if tip else "full")
-        self._pressure_pa = pressure
-        self._snapshot = snapshot
+        self._object_force = cp.object_force
+        self.set_mode(cp.mode)
+        self._pressure_pa = cp.pressure_pa
+        self._snapshot = cp.snapshot
         self._update_springs(all_joints=True)
 
     # -- the fold law on the springs -------------------------------------------
@@ -676,7 +622,7 @@ class GripperWorld:
         p = self._pressure_pa
         n = self._stiff.shape[1]
         free = np.arange(n) >= self.locked_folds * k
-        phi = k * self._joint_angles_all(np.vstack((state["left"], state["right"])))
+        phi = k * self._joint_angles_all(state)
         if all_joints:
             due = np.broadcast_to(free, phi.shape)
         else:
@@ -711,7 +657,7 @@ class GripperWorld:
         k = self._k
         n = self.dims.n_folds
         finger_states = []
-        for name, finger in zip(_FINGER_NAMES, self.fingers, strict=True):
+        for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
             q, qd = finger.joint_angles(raw[name])
             phi = q.reshape(n, k).sum(axis=1)
             finger_states.append(
@@ -735,159 +681,38 @@ class GripperWorld:
             ws.object_pose = (float(row[0]), float(row[1]), float(row[2]))
             ws.object_velocity = (float(row[3]), float(row[4]), float(row[5]))
             if with_contacts:
-                self._fill_contacts(ws)
+                report = measure_contacts(
+                    self.object_body,
+                    self.object_shapes,
+                    self.fingers,
+                    self._shape_owner,
+                    self.resolution.dt_s / self._substeps,
+                )
+                ws.contacts = report.contacts
+                ws.grasp_wrench = report.wrench
+                for i, fs in enumerate(ws.fingers):
+                    fs.normal_force_n = report.normal_force_n[i]
+                    fs.friction_force_n = report.friction_force_n[i]
+                    fs.contact_length_m = report.contact_length_m[i]
         return ws
-
-    def _fill_contacts(self, ws: WorldState) -> None:
-        """Contact forces on the object from pymunk's arbiters, per finger."""
-        body = self.object_body
-        assert body is not None
-        h = self.resolution.dt_s / self._substeps
-        centre = body.local_to_world(body.center_of_gravity)
-        touching: list[set[int]] = [set(), set()]
-        fx = fy = tz = 0.0
-
-        def visit(arb: pymunk.Arbiter) -> None:
-            nonlocal fx, fy, tz
-            owner = self._shape_owner.get(arb.shapes[1])
-            if owner is None:
-                return
-            f_idx, seg = owner
-            force = arb.total_impulse / h  # on the object
-            normal = arb.normal  # from the object toward the finger
-            f_n = -force.dot(normal)
-            f_t = (force + normal * f_n).length
-            points = arb.contact_point_set.points
-            if not points:
-                return
-            at = sum((p.point_a for p in points), pymunk.Vec2d(0, 0)) / len(points)
-            fs = ws.fingers[f_idx]
-            fs.normal_force_n += f_n
-            fs.friction_force_n += f_t
-            fx += force.x
-            fy += force.y
-            tz += (at - centre).cross(force)
-            touching[f_idx].add(seg)
-            ws.contacts.append(
-                {
-                    "finger": _FINGER_NAMES[f_idx],
-                    "segment": seg,
-                    "point_m": (float(at.x), float(at.y)),
-                    "normal_force_n": float(f_n),
-                    "friction_force_n": float(f_t),
-                }
-            )
-
-        body.each_arbiter(visit)
-        ws.grasp_wrench = (float(fx), float(fy), float(tz))
-        for f_idx, finger in enumerate(self.fingers):
-            ws.fingers[f_idx].contact_length_m = self._contact_length(finger, touching[f_idx])
-
-    def _contact_length(self, finger: _Finger, segments: set[int]) -> float:
-        """Length of the finger's inner face lying within CONTACT_GAP_M of the object (m)."""
-        hits = 0
-        for seg in segments:
-            b = finger.bodies[seg]
-            for pt in finger._edge_points[seg]:
-                world = b.local_to_world(pt)
-                if min(s.point_query(world).distance for s in self.object_shapes) < CONTACT_GAP_M:
-                    hits += 1
-        return hits * CONTACT_SAMPLE_M
 
     def finger_outline(self, finger_index: int) -> list[list[tuple[float, float]]]:
         """World-frame polygons of one finger's segments (m), for plots and markers."""
-        finger = self.fingers[finger_index]
-        return [
-            [_xy(b.local_to_world(v)) for v in s.get_vertices()]
-            for b, s in zip(finger.bodies, finger.shapes, strict=True)
-        ]
+        return outlines.finger_outline(self.fingers[finger_index])
 
-    def segment_boxes(self) -> list[tuple[int, int, float, float, float, float]]:
+    def segment_boxes(self) -> list[outlines.SegmentBox]:
         """Every finger segment as (finger, index, centre x, centre y, angle, length) in m, rad.
 
         Each box is ``length`` by ``dims.height_m`` in the plane, ``dims.width_m`` deep.
         """
-        out = []
-        for f, finger in enumerate(self.fingers):
-            for i, (b, length) in enumerate(
-                zip(finger.bodies, finger.layout.segment_lengths_m, strict=True)
-            ):
-                c = b.local_to_world((float(length) / 2.0, -finger.sign * self.dims.height_m / 2.0))
-                out.append((f, i, float(c.x), float(c.y), float(b.angle), float(length)))
-        return out
+        return outlines.segment_boxes(self.fingers, self.dims.height_m)
 
     def object_outline(self) -> list[list[tuple[float, float]]]:
         """World-frame outline(s) of the object (m); circles as 32-gons."""
-        body = self.object_body
-        if body is None:
-            return []
-        out = []
-        for s in self.object_shapes:
-            if isinstance(s, pymunk.Circle):
-                c = body.local_to_world(s.offset)
-                out.append(
-                    [
-                        (c.x + s.radius * math.cos(a), c.y + s.radius * math.sin(a))
-                        for a in np.linspace(0, 2 * math.pi, 33)
-                    ]
-                )
-            else:
-                out.append([_xy(body.local_to_world(v)) for v in s.get_vertices()])
-        return out
-
-
-def _xy(v: pymunk.Vec2d) -> tuple[float, float]:
-    return float(v.x), float(v.y)
-
-
-_GET_POS, _GET_VEL = _cp.cpBodyGetPosition, _cp.cpBodyGetVelocity
-_GET_ANGLE, _GET_W = _cp.cpBodyGetAngle, _cp.cpBodyGetAngularVelocity
-
-
-def _read_bodies(ptrs: list[Any]) -> np.ndarray:
-    """Rows (x, y, angle, vx, vy, w) read straight from Chipmunk (3x faster than the
-    pymunk properties, which build a Vec2d per read)."""
-    rows = []
-    for p in ptrs:
-        q, v = _GET_POS(p), _GET_VEL(p)
-        rows.append((q.x, q.y, _GET_ANGLE(p), v.x, v.y, _GET_W(p)))
-    return np.array(rows)
-
-
-def _write_body(body: pymunk.Body, row: np.ndarray) -> None:
-    """Set a body from a row (x, y, angle, vx, vy, w); angle first (pymunk turns about the COG)."""
-    body.angle = float(row[2])
-    body.position = (float(row[0]), float(row[1]))
-    body.velocity = (float(row[3]), float(row[4]))
-    body.angular_velocity = float(row[5])
+        return outlines.object_outline(self.object_body, self.object_shapes)
 
 
 def _undamped_velocity(
     body: pymunk.Body, gravity: tuple[float, float], _damping: float, dt: float
 ) -> None:
     pymunk.Body.update_velocity(body, gravity, 1.0, dt)
-
-
-def _convex_parts(vertices: tuple[tuple[float, float], ...]) -> list[list[tuple[float, float]]]:
-    """Convex pieces of a simple contour, centred on its area centroid."""
-    pts = list(vertices)
-    if polygon_area(pts) < 0:
-        pts.reverse()
-    cx, cy = _centroid(pts)
-    centred = [(x - cx, y - cy) for x, y in pts]
-    closed = [*centred, centred[0]]
-    parts = convex_decomposition(closed, 1e-5)
-    return [[(float(v.x), float(v.y)) for v in part] for part in parts]
-
-
-def _centroid(pts: list[tuple[float, float]]) -> tuple[float, float]:
-    n = len(pts)
-    a = polygon_area(pts)
-    cx = cy = 0.0
-    for i in range(n):
-        x0, y0 = pts[i]
-        x1, y1 = pts[(i + 1) % n]
-        c = x0 * y1 - x1 * y0
-        cx += (x0 + x1) * c
-        cy += (y0 + y1) * c
-    return cx / (6.0 * a), cy / (6.0 * a)

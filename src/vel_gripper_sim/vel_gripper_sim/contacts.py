@@ -1,0 +1,112 @@
+"""What the fingers do to the object, read from pymunk's arbiters after a step.
+
+:func:`measure_contacts` turns the contact impulses of the last step into
+forces (impulse / step), per contact, per finger and as the wrench on the
+object, and measures how much of each finger's inner face lies on the object.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import pymunk
+
+from vel_gripper_sim.chain import CONTACT_SAMPLE_M, FingerChain
+
+#: A finger surface point closer to the object than this is in contact (m).
+CONTACT_GAP_M = 0.5e-3
+FINGER_NAMES = ("left", "right")
+
+
+@dataclass(frozen=True)
+class Contact:
+    """One finger segment touching the object: mean contact point (m) and forces on it (N)."""
+
+    finger: str
+    segment: int
+    point_m: tuple[float, float]
+    normal_force_n: float
+    friction_force_n: float
+
+
+@dataclass
+class ContactReport:
+    """Every contact, the per-finger sums, and the wrench on the object.
+
+    Per-finger lists are indexed like :data:`FINGER_NAMES`; forces in N, lengths
+    in m, the wrench (fx, fy, tz) in N and N m about the object's centre.
+    """
+
+    contacts: list[Contact] = field(default_factory=list)
+    normal_force_n: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    friction_force_n: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    contact_length_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    wrench: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+def measure_contacts(
+    body: pymunk.Body,
+    object_shapes: Sequence[pymunk.Shape],
+    fingers: Sequence[FingerChain],
+    shape_owner: Mapping[pymunk.Shape, tuple[int, int]],
+    step_s: float,
+) -> ContactReport:
+    """Contact forces on the object from the last step of ``step_s`` seconds.
+
+    ``shape_owner`` maps a finger segment's shape to (finger index, segment index).
+    """
+    report = ContactReport()
+    centre = body.local_to_world(body.center_of_gravity)
+    touching: list[set[int]] = [set() for _ in fingers]
+    fx = fy = tz = 0.0
+
+    def visit(arb: pymunk.Arbiter) -> None:
+        nonlocal fx, fy, tz
+        owner = shape_owner.get(arb.shapes[1])
+        if owner is None:
+            return
+        f_idx, seg = owner
+        force = arb.total_impulse / step_s  # on the object
+        normal = arb.normal  # from the object toward the finger
+        f_n = -force.dot(normal)
+        f_t = (force + normal * f_n).length
+        points = arb.contact_point_set.points
+        if not points:
+            return
+        at = sum((p.point_a for p in points), pymunk.Vec2d(0, 0)) / len(points)
+        report.normal_force_n[f_idx] += f_n
+        report.friction_force_n[f_idx] += f_t
+        fx += force.x
+        fy += force.y
+        tz += (at - centre).cross(force)
+        touching[f_idx].add(seg)
+        report.contacts.append(
+            Contact(
+                finger=FINGER_NAMES[f_idx],
+                segment=seg,
+                point_m=(float(at.x), float(at.y)),
+                normal_force_n=float(f_n),
+                friction_force_n=float(f_t),
+            )
+        )
+
+    body.each_arbiter(visit)
+    report.wrench = (float(fx), float(fy), float(tz))
+    for f_idx, finger in enumerate(fingers):
+        report.contact_length_m[f_idx] = contact_length(finger, touching[f_idx], object_shapes)
+    return report
+
+
+def contact_length(
+    finger: FingerChain, segments: set[int], object_shapes: Sequence[pymunk.Shape]
+) -> float:
+    """Length of the finger's inner face lying within CONTACT_GAP_M of the object (m)."""
+    hits = 0
+    for seg in segments:
+        b = finger.bodies[seg]
+        for pt in finger.edge_points[seg]:
+            world = b.local_to_world(pt)
+            if min(s.point_query(world).distance for s in object_shapes) < CONTACT_GAP_M:
+                hits += 1
+    return hits * CONTACT_SAMPLE_M
