@@ -70,7 +70,7 @@ from vel_gripper_sim.resolution import (
     chain_modes,
     choose_resolution,
     first_mode_rad_s,
-    joint_stiffness_scale,
+    max_joint_stiffness,
     predicted_trajectory_error_pct,
     quasi_static_inertia_scale,
     segment_inertia,
@@ -169,7 +169,7 @@ def stable_bound_s(law: FoldLaw, k: int, inertia_scale: float) -> float:
     dims = finger_dims(law.model)
     layout = chain_layout(dims, k)
     omega = chain_modes(
-        dims, layout, np.full(len(layout.joint_s_m), joint_stiffness_scale(law, k)), inertia_scale
+        dims, layout, np.full(len(layout.joint_s_m), max_joint_stiffness(law, k)), inertia_scale
     )
     return stable_dt_s(omega, DAMPING_RATIO)
 

@@ -224,6 +224,11 @@ def test_parameter_validation_names_the_value(sim):
     assert not results[0].successful
     results = sim.set_params([Parameter("real_time_factor", value=-1.0)])
     assert not results[0].successful
+    # Tip mode must lock a fold: n_folds free folds is refused, as the driver does.
+    n = MODEL.geometry.n_folds
+    results = sim.set_params([Parameter("tip_free_folds", value=n)])
+    assert not results[0].successful
+    assert sim.node.get_parameter("tip_free_folds").value == 3
     # Nothing changed.
     assert sim.node.get_parameter("object").value == "none"
     assert sim.node.get_parameter("opening_m").value == 0.25

@@ -3,7 +3,7 @@
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import GRASP_PLANS, GraspPlan, grasp
+from vel_gripper_sim.experiments import GRASP_PLANS, GraspPlan, grasp_experiment
 from vel_gripper_sim.fold_law import FoldLaw
 
 MODEL = FingerModel()
@@ -12,7 +12,7 @@ LAW = FoldLaw(MODEL)
 
 @pytest.mark.parametrize("plan", GRASP_PLANS, ids=lambda p: p.obj)
 def test_paper_object_is_held(plan):
-    r = grasp(MODEL, plan, law=LAW)
+    r = grasp_experiment(MODEL, plan, law=LAW)
     assert r["held"], r
     assert r["final_speed_m_s"] < 0.005
     assert r["displacement_mm"] < 25.0  # settles into the grasp, does not slide out
@@ -22,6 +22,6 @@ def test_paper_object_is_held(plan):
 
 def test_too_little_pressure_drops_the_bottle():
     plan = GraspPlan("spray_bottle_435g", "full", 10e3, "power", 0.066)
-    r = grasp(MODEL, plan, law=LAW)
+    r = grasp_experiment(MODEL, plan, law=LAW)
     assert not r["held"]
     assert r["displacement_mm"] > 100.0

@@ -14,7 +14,7 @@ from vel_gripper_sim.resolution import (
     chain_layout,
     chain_modes,
     choose_resolution,
-    joint_stiffness_scale,
+    max_joint_stiffness,
     segments_for_curvature,
     stable_dt_s,
 )
@@ -230,7 +230,7 @@ def test_resolution_rule():
         omega = chain_modes(
             dims,
             layout,
-            np.full(len(layout.joint_s_m), joint_stiffness_scale(LAW, res.segments_per_fold)),
+            np.full(len(layout.joint_s_m), max_joint_stiffness(LAW, res.segments_per_fold)),
         )
         assert res.dt_s < stable_dt_s(omega, 0.7)
 

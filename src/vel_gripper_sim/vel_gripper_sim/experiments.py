@@ -19,28 +19,33 @@ import math
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from vel_gripper_model import FingerModel
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked_folds
+from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS, ObjectSpec
 from vel_gripper_sim.resolution import (
     Resolution,
     chain_layout,
     chain_modes,
-    joint_stiffness_scale,
+    max_joint_stiffness,
     stable_dt_s,
 )
 from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError
 
 KPA = 1e3
 #: The paper's bending test: 0-130 kPa in 10 kPa steps.
-BENDING_PRESSURES_PA = tuple(float(p) for p in np.arange(0.0, 131e3, 10e3))
+BENDING_STEP_PA = 10e3
+BENDING_PRESSURES_PA = tuple(
+    float(p)
+    for p in np.arange(0.0, PAPER_TESTED_MAX_PRESSURE_PA + BENDING_STEP_PA / 2, BENDING_STEP_PA)
+)
 #: Wide enough that the two curled fingers never touch (m).
 FREE_OPENING_M = 0.25
 #: Pressure ramp used to close on objects (Pa per step, s per step).
@@ -54,7 +59,7 @@ HELD_SPEED_M_S = 0.005
 #: Pinch grasps: how far the free-bending fingertips would pass into the object (m).
 PINCH_SQUEEZE_M = 0.003
 #: Pull-out: ramp rate (N/s), give-up force (N) and slip distance (m).
-PULL_RATE_N_S = 5.0
+PULL_RATE_N_PER_S = 5.0
 PULL_MAX_N = 40.0
 PULL_SLIP_M = 0.01
 #: Pull-out: the fingers start this far clear of the cylinder on each side (m).
@@ -69,22 +74,22 @@ CONFORMITY_PRESSURE_PA = 100e3
 CONFORMITY_CLEARANCE_M = 0.0005
 
 
-def default_model() -> Any:
+def default_model() -> FingerModel:
     return FingerModel()
 
 
 # -- bending sweep ------------------------------------------------------------------
 def bending_sweep(
-    model: Any,
+    model: FingerModel,
     pressures_pa: Sequence[float] = BENDING_PRESSURES_PA,
-    tip_free_folds: int = 3,
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
     resolution: Resolution | None = None,
     law: FoldLaw | None = None,
 ) -> dict[str, Any]:
     """Free bending, gravity off (the paper's horizontal test), sim against model."""
     law = law or FoldLaw(model)
     rows = []
-    for mode in ("full", "tip"):
+    for mode in GripperMode:
         world = GripperWorld(
             model,
             SceneConfig(
@@ -152,7 +157,7 @@ class GraspPlan:
     """
 
     obj: str
-    mode: str
+    mode: GripperMode
     pressure_pa: float
     kind: str  # pinch (fingertips) or power (wrapped)
     opening_m: float | None = None
@@ -162,19 +167,23 @@ class GraspPlan:
 #: The paper's objects and the grasps the sim holds them with (documented
 #: in the README; sizes are placeholders, masses the paper's).
 GRASP_PLANS = (
-    GraspPlan("plate_22g", "tip", 100e3, "pinch"),
-    GraspPlan("knife_78g", "full", 100e3, "pinch", depth_m=0.11),
-    GraspPlan("block_202g", "full", 100e3, "power", 0.06),
-    GraspPlan("block_207g", "full", 100e3, "power", 0.055),
-    GraspPlan("spray_bottle_435g", "full", 120e3, "power", 0.066),
+    GraspPlan("plate_22g", GripperMode.TIP, 100e3, "pinch"),
+    GraspPlan("knife_78g", GripperMode.FULL, 100e3, "pinch", depth_m=0.11),
+    GraspPlan("block_202g", GripperMode.FULL, 100e3, "power", 0.06),
+    GraspPlan("block_207g", GripperMode.FULL, 100e3, "power", 0.055),
+    GraspPlan("spray_bottle_435g", GripperMode.FULL, 120e3, "power", 0.066),
 )
 
 
 def pinch_opening_m(
-    model: Any, spec: ObjectSpec, mode: str, pressure_pa: float, tip_free_folds: int = 3
+    model: FingerModel,
+    spec: ObjectSpec,
+    mode: GripperMode | str,
+    pressure_pa: float,
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
 ) -> float:
     """Opening at which free fingertips would squeeze PINCH_SQUEEZE_M into the object."""
-    locked = model.geometry.n_folds - tip_free_folds if mode == "tip" else 0
+    locked = locked_folds(model.geometry.n_folds, tip_free_folds, mode)
     reach = float(np.max(model.centerline(pressure_pa, locked)[:, 1]))
     return spec.extent_m[0] + 2.0 * max(reach - PINCH_SQUEEZE_M, 0.001)
 
@@ -189,8 +198,8 @@ def close_on(world: GripperWorld, pressure_pa: float) -> None:
     world.settle(SETTLE_TIMEOUT_S)
 
 
-def grasp(
-    model: Any,
+def grasp_experiment(
+    model: FingerModel,
     plan: GraspPlan,
     spec: ObjectSpec | None = None,
     gravity_m_s2: float = 9.81,
@@ -199,7 +208,7 @@ def grasp(
     """Close on the object at its support, release it under gravity, hold HOLD_S."""
     spec = spec or PRESETS[plan.obj]
     if plan.depth_m is not None:
-        spec = ObjectSpec(**{**spec.__dict__, "depth_m": plan.depth_m})
+        spec = replace(spec, depth_m=plan.depth_m)
     opening = plan.opening_m or pinch_opening_m(model, spec, plan.mode, plan.pressure_pa)
     world = GripperWorld(
         model, SceneConfig(opening_m=opening, gravity_m_s2=gravity_m_s2, obj=spec), law
@@ -244,9 +253,9 @@ def grasp(
     }
 
 
-def grasp_all(model: Any, law: FoldLaw | None = None) -> dict[str, Any]:
+def grasp_all(model: FingerModel, law: FoldLaw | None = None) -> dict[str, Any]:
     law = law or FoldLaw(model)
-    rows = [grasp(model, plan, law=law) for plan in GRASP_PLANS]
+    rows = [grasp_experiment(model, plan, law=law) for plan in GRASP_PLANS]
     return {
         "experiment": "grasp",
         "hold_s": HOLD_S,
@@ -297,7 +306,7 @@ def conformity_objects() -> dict[str, ObjectSpec]:
 
 
 def conformity(
-    model: Any,
+    model: FingerModel,
     pressure_pa: float = CONFORMITY_PRESSURE_PA,
     depths_frac: Sequence[float] = (0.3, 0.45, 0.6, 0.75, 0.9),
     law: FoldLaw | None = None,
@@ -312,11 +321,11 @@ def conformity(
     rows = []
     for name, spec in conformity_objects().items():
         width, height = spec.extent_m
-        for mode in ("full", "tip"):
+        for mode in GripperMode:
             best: dict[str, Any] | None = None
             for frac in depths_frac:
                 depth = max(frac * length, height / 2.0 + 0.01)
-                placed = ObjectSpec(**{**spec.__dict__, "depth_m": depth})
+                placed = replace(spec, depth_m=depth)
                 world = GripperWorld(
                     model,
                     SceneConfig(
@@ -361,10 +370,10 @@ def plot_conformity(result: dict[str, Any], path: Path) -> None:
 
 # -- pull-out -----------------------------------------------------------------------
 def pull_out_force(
-    model: Any,
+    model: FingerModel,
     diameter_m: float,
     pressure_pa: float,
-    mode: str,
+    mode: GripperMode | str,
     friction: float = 0.8,
     law: FoldLaw | None = None,
 ) -> dict[str, Any]:
@@ -391,7 +400,7 @@ def pull_out_force(
     force = 0.0
     critical: float | None = None if touching else 0.0
     while touching and force < PULL_MAX_N:
-        force += PULL_RATE_N_S * chunk_s
+        force += PULL_RATE_N_PER_S * chunk_s
         world.set_object_force(0.0, -force)
         world.step(chunk_s)
         pose = world.state(with_contacts=False).object_pose
@@ -412,7 +421,7 @@ def pull_out_force(
 
 
 def pull_out(
-    model: Any,
+    model: FingerModel,
     diameters_m: Sequence[float] = PULL_DIAMETERS_M,
     pressures_pa: Sequence[float] = PULL_PRESSURES_PA,
     law: FoldLaw | None = None,
@@ -420,14 +429,14 @@ def pull_out(
     law = law or FoldLaw(model)
     rows = [
         pull_out_force(model, d, p, mode, law=law)
-        for mode in ("full", "tip")
+        for mode in GripperMode
         for d in diameters_m
         for p in pressures_pa
     ]
     return {
         "experiment": "pullout",
         "clearance_mm": PULL_CLEARANCE_M * 1e3,
-        "pull_rate_n_s": PULL_RATE_N_S,
+        "pull_rate_n_per_s": PULL_RATE_N_PER_S,
         "max_pull_n": PULL_MAX_N,
         "rows": rows,
         "trends": pull_out_trends(rows),
@@ -489,7 +498,7 @@ def plot_pull_out(result: dict[str, Any], path: Path) -> None:
 
 # -- stability map ------------------------------------------------------------------
 def stability_map(
-    model: Any,
+    model: FingerModel,
     dts_s: Sequence[float] = (1e-4, 2e-4, 3e-4, 4e-4, 5e-4, 7e-4, 1e-3, 1.5e-3),
     stiffness_scales: Sequence[float] = (0.25, 0.5, 1.0, 2.0, 4.0),
     segments: Sequence[int] = (1, 2, 3),
@@ -508,7 +517,7 @@ def stability_map(
         for k in segments:
             layout = chain_layout(dims, k)
             omega = chain_modes(
-                dims, layout, np.full(len(layout.joint_s_m), joint_stiffness_scale(law, k))
+                dims, layout, np.full(len(layout.joint_s_m), max_joint_stiffness(law, k))
             )
             predicted = stable_dt_s(omega, SceneConfig().damping_ratio)
             for dt in dts_s:
@@ -519,7 +528,7 @@ def stability_map(
                     on_instability="raise",
                 )
                 world = GripperWorld(model, cfg, law)
-                world.set_pressure(130e3)
+                world.set_pressure(PAPER_TESTED_MAX_PRESSURE_PA)
                 try:
                     world.step(probe_s)
                     stable, reason = True, ""
@@ -597,7 +606,7 @@ def _save(fig: Figure, path: Path, rect: tuple[float, float, float, float] = (0,
 
 
 EXPERIMENTS: dict[
-    str, tuple[Callable[[Any], dict[str, Any]], Callable[[dict[str, Any], Path], None]]
+    str, tuple[Callable[[FingerModel], dict[str, Any]], Callable[[dict[str, Any], Path], None]]
 ] = {
     "bending": (bending_sweep, plot_bending),
     "conformity": (conformity, plot_conformity),
@@ -607,7 +616,7 @@ EXPERIMENTS: dict[
 }
 
 
-def run(name: str, out_dir: Path, model: Any | None = None) -> dict[str, Any]:
+def run(name: str, out_dir: Path, model: FingerModel | None = None) -> dict[str, Any]:
     """Run one experiment and write ``sim_<name>.json`` and ``sim_<name>.png``."""
     if name not in EXPERIMENTS:
         raise ValueError(f"experiment {name!r} is not one of {', '.join(EXPERIMENTS)}")

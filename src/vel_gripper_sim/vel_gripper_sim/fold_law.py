@@ -22,10 +22,11 @@ This module imports no ROS and no pymunk.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from vel_gripper_model import FingerModel
 
 FloatArray = NDArray[np.float64]
 
@@ -67,7 +68,7 @@ class FingerDims:
         return self.base_length_m + (self.n_folds - 1) * self.fold_pitch_m + self.tip_length_m
 
 
-def finger_dims(model: Any) -> FingerDims:
+def finger_dims(model: FingerModel) -> FingerDims:
     """Read the dimensions from ``model.geometry``.
 
     The mass uses the hollow rectangular cross-section: outer ``b x H_1`` minus
@@ -89,7 +90,7 @@ def finger_dims(model: Any) -> FingerDims:
 class FoldLaw:
     """Tabulated, vectorised fold law of one :class:`FingerModel` (see module doc)."""
 
-    def __init__(self, model: Any, stiffness_scale: float = 1.0) -> None:
+    def __init__(self, model: FingerModel, stiffness_scale: float = 1.0) -> None:
         """``stiffness_scale`` multiplies every moment (the equilibria stay); for
         stability studies only, 1 is the model."""
         if not (np.isfinite(stiffness_scale) and stiffness_scale > 0.0):

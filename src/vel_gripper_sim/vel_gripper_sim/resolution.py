@@ -23,7 +23,7 @@
   :data:`MAX_DT_S`.
 * **Inertia scale (quasi-static mass scaling).** The finger never sees a
   faster input than the pressure regulator delivers: a first-order lag of
-  :data:`INPUT_TAU_S` (the driver's sim backend, ``tau_s`` 0.15 s). A chain
+  :data:`INPUT_TAU_S` (0.15 s, the default lag of the driver's mock regulator). A chain
   whose first bending mode sits well above that bandwidth follows its input
   quasi-statically, so its stiff high modes (which alone set the explicit
   step) carry no information and can be slowed down, as Abaqus/Explicit does
@@ -64,13 +64,16 @@ GAP_TOL_M = 0.5e-3
 DT_SAFETY = 0.6
 #: omega_1 * dt at most this, so the first bending mode is well resolved.
 DT_ACCURACY = 0.1
-#: Largest time step (s): contacts and the 1 kHz state stream need at least this.
+#: Largest time step (s), whatever the stability bound allows: contacts need at
+#: least 500 Hz to stay resolved (the state topics run at 100 Hz, far coarser).
 MAX_DT_S = 2e-3
 #: Without an object the solver only holds pivots (and finger-on-finger
 #: contact): 5 iterations keep them within 0.04 mm (1 mm is a blow-up).
 FREE_ITERATIONS = 5
-#: Time constant of the pressure regulator the finger is driven through (s):
-#: the driver's sim backend (``vel_gripper_driver.sim``, ``tau_s``).
+#: Time constant of the pressure regulator the finger is driven through (s): the
+#: sim's assumption about its input bandwidth, equal to the default lag of the
+#: driver's mock regulator. The sim may not import the driver; the README says
+#: why this stays a sim constant.
 INPUT_TAU_S = 0.15
 #: The scaled first bending mode must stay this many times above ``1/tau``.
 QS_MODE_RATIO = 10.0
@@ -191,7 +194,7 @@ def stable_dt_s(omega: np.ndarray, damping_ratio: float) -> float:
     return float(np.min((2.0 * zeta + 2.0 * np.sqrt(zeta**2 + 1.0)) / omega))
 
 
-def joint_stiffness_scale(law: FoldLaw, segments_per_fold: int) -> float:
+def max_joint_stiffness(law: FoldLaw, segments_per_fold: int) -> float:
     """Largest joint stiffness (N m/rad): k joints in series share one fold's angle."""
     return segments_per_fold * law.max_stiffness()
 
@@ -219,7 +222,7 @@ def choose_resolution(
     """
     k = 1 if object_radius_m is None else segments_for_curvature(dims, object_radius_m, gap_tol_m)
     layout = chain_layout(dims, k)
-    stiff = np.full(len(layout.joint_s_m), joint_stiffness_scale(law, k))
+    stiff = np.full(len(layout.joint_s_m), max_joint_stiffness(law, k))
     omega = chain_modes(dims, layout, stiff, inertia_scale)
     dt = min(DT_SAFETY * stable_dt_s(omega, damping_ratio), DT_ACCURACY / omega[0], MAX_DT_S)
     iterations = FREE_ITERATIONS if object_radius_m is None else CONTACT_ITERATIONS

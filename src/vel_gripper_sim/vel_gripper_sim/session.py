@@ -13,6 +13,8 @@ import time
 from dataclasses import dataclass, replace
 from typing import Any
 
+from vel_gripper_common.modes import GripperMode
+from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError, WorldState
 
@@ -40,12 +42,14 @@ class Pacing:
 class SimSession:
     """The world plus its inputs, pacing and fault latch."""
 
-    def __init__(self, model: Any, config: SceneConfig, pacing: Pacing | None = None) -> None:
+    def __init__(
+        self, model: FingerModel, config: SceneConfig, pacing: Pacing | None = None
+    ) -> None:
         self.model = model
         self.law = FoldLaw(model)
         self.pacing = pacing or Pacing()
         self._pressure_pa = 0.0
-        self._mode = "full"
+        self._mode = GripperMode.FULL
         self.fault = ""
         self._time_offset_s = 0.0
         self._anchor: tuple[float, float] | None = None  # (wall_s, sim_s)
@@ -90,9 +94,10 @@ class SimSession:
             p_pa = 0.0
         self.set_pressure(p_pa)
 
-    def set_mode(self, mode: str) -> None:
+    def set_mode(self, mode: GripperMode | str) -> None:
+        """ValueError for an unknown mode; the previous mode then stays."""
         self.world.set_mode(mode)
-        self._mode = mode
+        self._mode = self.world.mode
 
     def release_object(self) -> bool:
         """Take away the object's support; False if the scene has no object."""

@@ -1,0 +1,58 @@
+"""The sim's ``/diagnostics`` status, built from a session: pure, no node.
+
+OK while running; WARN after a recovered blow-up (substepping) or when the sim
+runs slower than :data:`RTF_WARN_FRACTION` of the requested real-time factor;
+ERROR while a blow-up is latched (until ``reset``).
+"""
+
+from __future__ import annotations
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from vel_gripper_common.names import FINGERS
+from vel_gripper_sim.session import SimSession
+
+#: Sim slower than this fraction of the requested real-time factor is a warning.
+RTF_WARN_FRACTION = 0.9
+HARDWARE_ID = "pymunk"
+
+
+def physics_status(
+    name: str, session: SimSession, rtf_measured: float, object_param: str
+) -> DiagnosticStatus:
+    """The physics status: level, message and the figures behind them."""
+    world = session.world
+    wanted = session.pacing.real_time_factor
+    status = DiagnosticStatus(name=name, hardware_id=HARDWARE_ID)
+    if session.fault:
+        status.level = DiagnosticStatus.ERROR
+        status.message = f"latched: {session.fault} (call reset)"
+    elif world.substeps > 1:
+        status.level = DiagnosticStatus.WARN
+        status.message = f"recovered from {world.instability_events} blow-up(s) by substepping"
+    elif rtf_measured < RTF_WARN_FRACTION * wanted:
+        status.level = DiagnosticStatus.WARN
+        status.message = f"running at {rtf_measured:.2f}x real time, {wanted}x requested"
+    else:
+        status.level, status.message = DiagnosticStatus.OK, "running"
+    status.values = [
+        KeyValue(key=k, value=str(v))
+        for k, v in (
+            ("sim_time_s", f"{session.sim_time_s:.3f}"),
+            ("real_time_factor_measured", f"{rtf_measured:.3f}"),
+            ("real_time_factor_requested", wanted),
+            ("dt_s", world.resolution.dt_s),
+            ("segments_per_fold", world.resolution.segments_per_fold),
+            ("inertia_scale", world.inertia_scale),
+            ("substeps", world.substeps),
+            ("instability_events", world.instability_events),
+            ("pressure_pa", world.pressure_pa),
+            ("mode", world.mode.value),
+            ("object", object_param),
+            *(
+                (f"{side}_contact_length_m", f"{finger.contact_length_m:.5f}")
+                for side, finger in zip(FINGERS, session.state().fingers, strict=True)
+            ),
+        )
+    ]
+    return status
