@@ -1,7 +1,6 @@
 """ament_python package vel_gripper_sim; its version lives only in package.xml."""
 
 import re
-from glob import glob
 from pathlib import Path
 
 from setuptools import find_packages, setup
@@ -13,11 +12,10 @@ VERSION = re.search(r"<version>([^<]+)</version>", (HERE / "package.xml").read_t
 setup(
     name=PACKAGE,
     version=VERSION,
-    packages=find_packages(exclude=["test"]),
+    packages=find_packages(),
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
     ],
     install_requires=[
         "vel_gripper_common",

@@ -1,7 +1,6 @@
-"""Geometry validation, the bending map, its inverse, the domain and the solvers."""
+"""The bending map, its inverse and the domain (geometry and solvers have their own files)."""
 
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,50 +8,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from vel_gripper_model import NINJAFLEX, FingerGeometry, FingerModel, MooneyRivlin
-from vel_gripper_model.solvers import LookupTable, SolverError, bisection, brentq_loop, newton
+from vel_gripper_model import NINJAFLEX, FingerModel, MooneyRivlin
 
 MODEL = FingerModel()
 N = MODEL.geometry.n_folds
 PRESSURES = np.linspace(0.0, 130e3, 1301)
 
 
-# -- geometry -----------------------------------------------------------------------
-def test_default_geometry_symbols_are_consistent():
-    g = FingerGeometry()
-    assert g.x_e == pytest.approx(g.a / 2 + g.l_c)
-    assert g.t_e == pytest.approx((g.t_w + g.t_c) / 2)
-    assert g.V_tt == pytest.approx(2 * g.v_s + g.v_t + g.v_b)
-    assert g.d == pytest.approx((g.H_1 - g.h_e) / 2)
-    # Eq 5 corrected: a height between the bottom layer and the top of the connector.
-    assert g.t_b / 2 < g.h_ee < g.h_e
-    assert g.length == pytest.approx(g.n_folds * g.fold_pitch)
-
-
-def test_h_e_follows_eq_2_in_millimetres():
-    g = FingerGeometry()
-    expected_mm = (g.a / g.b) * (g.h_1 * 1e3 + (g.a * 1e3 / 2) ** g.alpha)
-    assert g.h_e * 1e3 == pytest.approx(expected_mm)
-
-
-@pytest.mark.parametrize(
-    ("field", "value", "match"),
-    [
-        ("n_folds", 0, "n_folds = 0"),
-        ("n_folds", 2.5, "n_folds"),
-        ("a", -1e-3, "a = -0.001"),
-        ("b", 0.0, "b = 0.0"),
-        ("t_w", math.nan, "t_w = nan"),
-        ("t_w", 0.011, "thinner than the width"),
-        ("t_c", 9e-3, "thinner than the connector"),
-        ("H_1", 4e-3, "H_1"),
-    ],
-)
-def test_invalid_geometry_names_the_field(field, value, match):
-    with pytest.raises(ValueError, match=match):
-        replace(FingerGeometry(), **{field: value})
-
-
+# -- the default finger -------------------------------------------------------------
 def test_default_finger_wraps_a_40_to_80_mm_object():
     # Free bending radius at 130 kPa: the finger curls tighter than a 40 mm object's radius
     # plus half the finger, and bends enough to reach halfway round an 80 mm one.
@@ -198,63 +161,3 @@ def test_bad_angle_or_lock_raises(angle, locked):
 def test_bad_locked_folds_raises(locked):
     with pytest.raises(ValueError, match="locked_folds"):
         MODEL.angle(10e3, locked)
-
-
-# -- solvers ------------------------------------------------------------------------
-def test_all_solvers_agree_with_brentq():
-    q = MODEL.load(PRESSURES)
-    lam_max = MODEL.domain.max_stretch
-    ref = brentq_loop(q, MODEL.energy, lam_max)
-    for start in ("series", "linear", "one"):
-        lam, iterations = newton(q, MODEL.energy, lam_max, start=start)
-        assert np.max(np.abs(lam - ref)) < 1e-13
-        assert iterations <= 8
-    lam, _ = bisection(q, MODEL.energy, lam_max)
-    assert np.max(np.abs(lam - ref)) < 1e-13
-    table = LookupTable(MODEL.energy, lam_max, size=4096)
-    assert np.max(np.abs(table(q) - ref)) < 1e-8
-
-
-def test_plain_newton_from_a_poor_start_finds_the_wrong_root_safeguarded_does_not():
-    # A softening material: W' rises, turns over at the domain's end, and falls again,
-    # so a pressure has a second, unstable equilibrium beyond the turning point.
-    soft = MooneyRivlin({(1, 0): 0.5e6, (2, 0): -0.3e6})
-    model = FingerModel(material=soft)
-    lam_top = model.domain.max_stretch
-    q = model.load(np.array([model.domain.max_pressure_pa * 0.5]))
-    wrong, _ = newton(q, model.energy, 50.0, start=lam_top + 0.2, safeguard=False)
-    right, _ = newton(q, model.energy, lam_top, start=lam_top + 0.2)
-    assert float(wrong[0]) > lam_top  # converged, but to the unstable branch
-    assert 1.0 < float(right[0]) < lam_top
-    for lam in (wrong, right):
-        assert float(model.energy.rate(lam)[0]) == pytest.approx(float(q[0]), rel=1e-9)
-
-
-def test_newton_that_cannot_converge_raises():
-    q = MODEL.load(np.array([100e3]))
-    with pytest.raises(SolverError, match="did not converge"):
-        newton(q, MODEL.energy, MODEL.domain.max_stretch, start="one", max_iter=1)
-
-
-def test_lookup_table_refuses_a_non_monotonic_energy():
-    soft = MooneyRivlin({(1, 0): 0.5e6, (2, 0): -0.3e6})
-    model = FingerModel(material=soft)
-    with pytest.raises(SolverError, match="not increasing"):
-        LookupTable(model.energy, 3.0)
-
-
-def test_top_of_the_domain_solves_for_a_stiff_material():
-    # The domain's top pressure must round so that its load stays inside the bracket.
-    stiff = MooneyRivlin({(1, 0): 0.5e6, (2, 0): 20e6, (0, 2): 20e6})
-    model = FingerModel(material=stiff)
-    q = model.load(np.array([model.domain.max_pressure_pa]))
-    lam, iterations = newton(q, model.energy, model.domain.max_stretch)
-    ref = brentq_loop(q, model.energy, model.domain.max_stretch)
-    assert float(lam[0]) == pytest.approx(float(ref[0]), abs=1e-13)
-    assert iterations < 15
-
-
-def test_lookup_table_refuses_loads_outside_it():
-    table = LookupTable(MODEL.energy, 1.2, size=64)
-    with pytest.raises(ValueError, match="outside the table"):
-        table(np.array([0.0, 10 * float(table.load[-1])]))

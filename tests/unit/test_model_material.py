@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from vel_gripper_model import NINJAFLEX, Mode, MooneyRivlin
+from vel_gripper_model import NINJAFLEX, LoadCase, MooneyRivlin
 
 STRETCHES = np.linspace(0.5, 3.0, 51)
 
@@ -50,10 +50,10 @@ def test_initial_shear_modulus_and_small_strain_stress():
     assert mu == pytest.approx(2 * (2.898e6 - 0.045e6))
     # Uniaxial small strain: T ~ E e with E = 3 mu for an incompressible solid.
     e = 1e-5
-    t = float(NINJAFLEX.nominal_stress(Mode.UNIAXIAL, 1.0 + e))
+    t = float(NINJAFLEX.nominal_stress(LoadCase.UNIAXIAL, 1.0 + e))
     assert t == pytest.approx(3 * mu * e, rel=1e-3)
     # Planar (pure shear) small strain: T ~ 4 mu e.
-    t = float(NINJAFLEX.nominal_stress(Mode.PLANAR, 1.0 + e))
+    t = float(NINJAFLEX.nominal_stress(LoadCase.PLANAR, 1.0 + e))
     assert t == pytest.approx(4 * mu * e, rel=1e-3)
 
 
@@ -62,9 +62,9 @@ def test_nominal_stress_is_energy_derivative_along_each_path():
     lam = np.linspace(0.6, 2.5, 20)
     h = 1e-6
     paths = {
-        Mode.UNIAXIAL: (lambda x: (x**2 + 2 / x, 2 * x + x**-2), 1.0),
-        Mode.PLANAR: (lambda x: (x**2 + x**-2 + 1, x**2 + x**-2 + 1), 1.0),
-        Mode.EQUIBIAXIAL: (lambda x: (2 * x**2 + x**-4, x**4 + 2 * x**-2), 2.0),
+        LoadCase.UNIAXIAL: (lambda x: (x**2 + 2 / x, 2 * x + x**-2), 1.0),
+        LoadCase.PLANAR: (lambda x: (x**2 + x**-2 + 1, x**2 + x**-2 + 1), 1.0),
+        LoadCase.EQUIBIAXIAL: (lambda x: (2 * x**2 + x**-4, x**4 + 2 * x**-2), 2.0),
     }
     for mode, (inv, factor) in paths.items():
         w = lambda x, inv=inv: mat.strain_energy(*inv(x))  # noqa: E731
@@ -100,7 +100,7 @@ def test_stability_names_first_unstable_stretch_and_mode():
 
 def test_fit_recovers_constants_from_uniaxial_data():
     lam = np.linspace(1.01, 6.0, 80)
-    stress = NINJAFLEX.nominal_stress(Mode.UNIAXIAL, lam)
+    stress = NINJAFLEX.nominal_stress(LoadCase.UNIAXIAL, lam)
     fitted = MooneyRivlin.fit(lam, stress)
     for pq, c in NINJAFLEX.constants_pa.items():
         assert fitted.constants_pa[pq] == pytest.approx(c, rel=1e-6, abs=10.0)
@@ -108,7 +108,7 @@ def test_fit_recovers_constants_from_uniaxial_data():
 
 def test_fit_accepts_mixed_modes():
     lam = np.linspace(1.05, 3.0, 30)
-    modes = [Mode.UNIAXIAL, Mode.PLANAR, Mode.EQUIBIAXIAL] * 10
+    modes = [LoadCase.UNIAXIAL, LoadCase.PLANAR, LoadCase.EQUIBIAXIAL] * 10
     stress = np.array([NINJAFLEX.nominal_stress(m, x) for m, x in zip(modes, lam, strict=True)])
     fitted = MooneyRivlin.fit(lam, stress, modes, terms=((1, 0), (0, 1), (0, 2), (1, 1), (2, 0)))
     assert fitted.initial_shear_modulus_pa == pytest.approx(NINJAFLEX.initial_shear_modulus_pa)

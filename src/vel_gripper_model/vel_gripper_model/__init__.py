@@ -12,7 +12,7 @@ from importlib.metadata import version as _version
 
 from .bending import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel, ModelDomain
 from .geometry import FingerGeometry
-from .material import NINJAFLEX, Mode, MooneyRivlin, StabilityReport
+from .material import NINJAFLEX, LoadCase, MooneyRivlin, StabilityReport
 from .solvers import SolverError
 
 __version__ = _version("vel_gripper_model")
@@ -22,7 +22,7 @@ __all__ = [
     "PAPER_TESTED_MAX_PRESSURE_PA",
     "FingerGeometry",
     "FingerModel",
-    "Mode",
+    "LoadCase",
     "ModelDomain",
     "MooneyRivlin",
     "SolverError",

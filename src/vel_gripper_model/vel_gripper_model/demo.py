@@ -1,6 +1,9 @@
 """Print the model's pressure-to-angle table for full and tip mode and chart the VEL maps.
 
-Run: ``python -m vel_gripper_model.demo --out out`` (``make demo`` does).
+Run: ``python -m vel_gripper_model.demo --out out``. (``make demo`` runs the
+closed-loop bring-up demo instead.) The chart needs matplotlib, an optional
+dependency: ``pip install 'vel_gripper_model[demo]'``; without it the table is
+still printed.
 """
 
 from __future__ import annotations
@@ -9,15 +12,18 @@ import argparse
 import math
 from pathlib import Path
 
-import matplotlib.pyplot as plt
 import numpy as np
 
-from .bending import FingerModel
+from .bending import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
+from .geometry import PAPER_TIP_FREE_FOLDS
 
-#: The paper's tip mode locks at the third-last fold.
-TIP_FREE_FOLDS = 3
+TIP_FREE_FOLDS = PAPER_TIP_FREE_FOLDS
 #: The paper's operating range and step.
-TABLE_PRESSURES_PA = np.arange(0.0, 130e3 + 1.0, 10e3)
+TABLE_STEP_PA = 10e3
+TABLE_PRESSURES_PA = np.arange(0.0, PAPER_TESTED_MAX_PRESSURE_PA + 1.0, TABLE_STEP_PA)
+#: Points of the chart's pressure axis.
+CHART_POINTS = 261
+MATPLOTLIB_HINT = "pip install 'vel_gripper_model[demo]'"
 
 
 def table(model: FingerModel, tip_free_folds: int = TIP_FREE_FOLDS) -> str:
@@ -37,9 +43,16 @@ def table(model: FingerModel, tip_free_folds: int = TIP_FREE_FOLDS) -> str:
 
 
 def chart(model: FingerModel, path: Path, tip_free_folds: int = TIP_FREE_FOLDS) -> None:
-    """Two panels: theta(P) for every locked-fold count, and the shapes in both modes."""
+    """Two panels: theta(P) for every locked-fold count, and the shapes in both modes.
+
+    ImportError (with the install hint) if matplotlib is missing.
+    """
+    try:
+        import matplotlib.pyplot as plt  # noqa: PLC0415 (optional dependency, demo extra)
+    except ImportError as exc:
+        raise ImportError(f"the chart needs matplotlib: {MATPLOTLIB_HINT}") from exc
     n = model.geometry.n_folds
-    pressures = np.linspace(0.0, 130e3, 261)
+    pressures = np.linspace(0.0, PAPER_TESTED_MAX_PRESSURE_PA, CHART_POINTS)
     theta = model.angle_map(pressures)
     fig, (ax_map, ax_shape) = plt.subplots(1, 2, figsize=(11, 4.5))
     for locked in range(n + 1):
@@ -80,10 +93,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"domain: {model.domain}")
     print(f"tip mode: {TIP_FREE_FOLDS} free folds ({g.n_folds - TIP_FREE_FOLDS} locked)\n")
     print(table(model))
-    full_130 = float(model.angle(130e3))
-    print(f"\nfull finger at 130 kPa: {math.degrees(full_130):.1f} deg")
+    p_max = PAPER_TESTED_MAX_PRESSURE_PA
+    full_max = float(model.angle(p_max))
+    print(f"\nfull finger at {p_max / 1e3:.0f} kPa: {math.degrees(full_max):.1f} deg")
     path = args.out / "model_map.png"
-    chart(model, path)
+    try:
+        chart(model, path)
+    except ImportError as exc:
+        print(f"chart skipped: {exc}")
+        return 0
     print(f"chart: {path}")
     return 0
 

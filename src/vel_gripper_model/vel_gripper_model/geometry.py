@@ -23,6 +23,10 @@ import math
 from dataclasses import dataclass, fields
 
 _MM_PER_M = 1e3
+#: Folds left free in the paper's tip mode: it locks the tendon at the third-last
+#: fold. ``vel_gripper_common.modes.DEFAULT_TIP_FREE_FOLDS`` mirrors it for the
+#: nodes; the model stays free of ROS packages, so it keeps its own copy.
+PAPER_TIP_FREE_FOLDS = 3
 
 
 @dataclass(frozen=True)

@@ -43,38 +43,41 @@ FloatArray = NDArray[np.float64]
 _TANGENT_STEP = 1e-6
 
 
-class Mode(StrEnum):
-    """Homogeneous test modes of an incompressible material."""
+class LoadCase(StrEnum):
+    """Homogeneous load cases (test deformations) of an incompressible material.
+
+    Not the gripper's full/tip mode: that is ``vel_gripper_common.modes.GripperMode``.
+    """
 
     UNIAXIAL = "uniaxial"
     PLANAR = "planar"
     EQUIBIAXIAL = "equibiaxial"
 
 
-def _invariants(mode: Mode, stretch: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """(I1, I2) and their stretch derivatives are what every stress needs."""
+def _invariants(mode: LoadCase, stretch: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """(I1, I2) along the load case's path (their stretch derivatives: _invariant_rates)."""
     lam = stretch
-    if mode is Mode.UNIAXIAL:
+    if mode is LoadCase.UNIAXIAL:
         return lam**2 + 2.0 / lam, 2.0 * lam + lam**-2
-    if mode is Mode.PLANAR:
+    if mode is LoadCase.PLANAR:
         i = lam**2 + lam**-2 + 1.0
         return i, i.copy()
     return 2.0 * lam**2 + lam**-4, lam**4 + 2.0 * lam**-2
 
 
-def _invariant_rates(mode: Mode, stretch: FloatArray) -> tuple[FloatArray, FloatArray]:
+def _invariant_rates(mode: LoadCase, stretch: FloatArray) -> tuple[FloatArray, FloatArray]:
     """dI1/dl, dI2/dl along the mode's path."""
     lam = stretch
-    if mode is Mode.UNIAXIAL:
+    if mode is LoadCase.UNIAXIAL:
         return 2.0 * lam - 2.0 * lam**-2, 2.0 - 2.0 * lam**-3
-    if mode is Mode.PLANAR:
+    if mode is LoadCase.PLANAR:
         r = 2.0 * lam - 2.0 * lam**-3
         return r, r.copy()
     return 4.0 * lam - 4.0 * lam**-5, 4.0 * lam**3 - 4.0 * lam**-3
 
 
 #: The nominal stress is dW/dl divided by this (two stretches move in equibiaxial).
-_PATH_FACTOR = {Mode.UNIAXIAL: 1.0, Mode.PLANAR: 1.0, Mode.EQUIBIAXIAL: 2.0}
+_PATH_FACTOR = {LoadCase.UNIAXIAL: 1.0, LoadCase.PLANAR: 1.0, LoadCase.EQUIBIAXIAL: 2.0}
 
 
 def _term_rate(
@@ -95,7 +98,7 @@ class StabilityReport:
 
     stable: bool
     first_unstable_stretch: float | None = None
-    mode: Mode | None = None
+    mode: LoadCase | None = None
     stretch_range: tuple[float, float] = (0.0, 0.0)
 
     def __str__(self) -> str:
@@ -164,9 +167,9 @@ class MooneyRivlin:
         return 2.0 * (self.constants_pa.get((1, 0), 0.0) + self.constants_pa.get((0, 1), 0.0))
 
     # -- stress -----------------------------------------------------------------
-    def nominal_stress(self, mode: Mode | str, stretch: ArrayLike) -> FloatArray:
+    def nominal_stress(self, mode: LoadCase | str, stretch: ArrayLike) -> FloatArray:
         """Nominal (engineering) stress in Pa for homogeneous ``mode`` at ``stretch``."""
-        m = Mode(mode)
+        m = LoadCase(mode)
         lam = _positive_stretch(stretch)
         i1, i2 = _invariants(m, lam)
         di1, di2 = _invariant_rates(m, lam)
@@ -176,7 +179,7 @@ class MooneyRivlin:
             rate += c * _term_rate(a, b, di1, di2, p, q)
         return rate / _PATH_FACTOR[m]
 
-    def tangent(self, mode: Mode | str, stretch: ArrayLike) -> FloatArray:
+    def tangent(self, mode: LoadCase | str, stretch: ArrayLike) -> FloatArray:
         """dT/dl in Pa: positive means the material is stable there (Drucker)."""
         lam = _positive_stretch(stretch)
         h = _TANGENT_STEP * lam
@@ -197,8 +200,8 @@ class MooneyRivlin:
             )
         tension = np.geomspace(1.0, stretch_max, samples)
         compression = np.geomspace(1.0, stretch_min, samples)
-        worst: tuple[float, float, Mode] | None = None  # (log distance from 1, stretch, mode)
-        for mode in Mode:
+        worst: tuple[float, float, LoadCase] | None = None  # (log distance from 1, stretch, mode)
+        for mode in LoadCase:
             for grid in (tension, compression):
                 bad = np.flatnonzero(self.tangent(mode, grid) <= 0.0)
                 if bad.size:
@@ -217,7 +220,7 @@ class MooneyRivlin:
         cls,
         stretch: ArrayLike,
         nominal_stress_pa: ArrayLike,
-        mode: Mode | str | ArrayLike = Mode.UNIAXIAL,
+        mode: LoadCase | str | ArrayLike = LoadCase.UNIAXIAL,
         terms: tuple[tuple[int, int], ...] = ((1, 0), (0, 1), (1, 1), (2, 0), (0, 2)),
         name: str = "fitted",
     ) -> MooneyRivlin:
@@ -240,8 +243,8 @@ class MooneyRivlin:
             raise ValueError("nominal_stress_pa holds non-finite values")
         modes = np.broadcast_to(np.asarray(mode, dtype=object), lam.shape)
         basis = np.zeros((lam.size, len(terms)))
-        for m in Mode:
-            sel = np.array([Mode(x) is m for x in modes])
+        for m in LoadCase:
+            sel = np.array([LoadCase(x) is m for x in modes])
             if not sel.any():
                 continue
             i1, i2 = _invariants(m, lam[sel])
