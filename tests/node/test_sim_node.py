@@ -8,6 +8,7 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
+from harness import call_service, wait_until
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
@@ -18,6 +19,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.node import SimNode, SimStartupError
 
@@ -72,18 +74,20 @@ class Harness:
             self.clock.append(msg)
 
     def latest(self) -> JointState:
-        assert self.wait_for(lambda: self.joints, READY_TIMEOUT_S), "no joint_states"
+        wait_until(lambda: self.joints, READY_TIMEOUT_S, "joint_states")
         with self.lock:
             return self.joints[-1][1]
 
     @staticmethod
-    def wait_for(predicate, timeout_s):
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            time.sleep(0.02)
-        return False
+    def wait_for(predicate, timeout_s, what="condition"):
+        return wait_until(predicate, timeout_s, what)
+
+    def clock_s(self) -> float:
+        """The latest /clock reading (s of sim time)."""
+        wait_until(lambda: self.clock, READY_TIMEOUT_S, "/clock")
+        with self.lock:
+            c = self.clock[-1].clock
+        return c.sec + c.nanosec * 1e-9
 
     def send_pressure(self, p_pa):
         self.pressure.publish(FluidPressure(fluid_pressure=float(p_pa)))
@@ -98,13 +102,7 @@ class Harness:
         return [future.result().result]
 
     def call(self, name):
-        client = self.probe.create_client(Trigger, name)
-        assert client.wait_for_service(timeout_sec=READY_TIMEOUT_S), f"no {name} service"
-        future = client.call_async(Trigger.Request())
-        done = threading.Event()
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(READY_TIMEOUT_S), f"{name} timed out"
-        return future.result()
+        return call_service(self.probe, Trigger, name, Trigger.Request(), READY_TIMEOUT_S)
 
     def bend(self, side="left"):
         js = self.latest()
@@ -129,7 +127,7 @@ def sim(context):
 def test_joint_states_names_units_and_rate(context):
     h = Harness(context, [])  # the default scene, real time
     try:
-        assert h.wait_for(lambda: len(h.joints) > 5, READY_TIMEOUT_S)
+        h.wait_for(lambda: len(h.joints) > 5, READY_TIMEOUT_S)
         n = MODEL.geometry.n_folds
         js = h.latest()
         assert js.name == [f"left_fold_{i}" for i in range(1, n + 1)] + [
@@ -161,7 +159,7 @@ def test_pressure_bends_to_the_model_angle(sim):
         at_rest = max(abs(v) for v in sim.latest().velocity) < 1e-3
         return at_rest and abs(sim.bend("left")[0] - target) < 0.01 * target
 
-    assert sim.wait_for(settled, SETTLE_TIMEOUT_S), f"bend {sim.bend()[0]:.4f} vs {target:.4f}"
+    sim.wait_for(settled, SETTLE_TIMEOUT_S, f"the left finger at rest at {target:.4f} rad")
     assert sim.bend("right")[0] == pytest.approx(target, rel=0.01)
     js = sim.latest()
     # Free bending at rest: efforts (model moment at the fold angle) near zero.
@@ -182,26 +180,54 @@ def test_tip_mode_from_latched_topic(sim):
     def relocked():
         return settled() and max(abs(f) for f in sim.bend()[1][:locked]) < 1e-3
 
-    assert sim.wait_for(relocked, SETTLE_TIMEOUT_S)
+    sim.wait_for(relocked, SETTLE_TIMEOUT_S)
     total, folds = sim.bend()
     assert total == pytest.approx(target, rel=0.01)
     assert max(abs(f) for f in folds[:locked]) < 1e-3
     assert min(folds[locked:]) > 0.1
 
 
-def test_bad_inputs_are_ignored(sim):
-    sim.send_pressure(50e3)
-    target = float(MODEL.angle(50e3))
-    assert sim.wait_for(lambda: abs(sim.bend()[0] - target) < 0.01 * target, SETTLE_TIMEOUT_S)
-    for _ in range(10):
+def test_bad_inputs_are_ignored(sim, monkeypatch):
+    """Bad readings and modes reach the node and change nothing; a sentinel shows they were read.
+
+    Each topic gets a good sentinel after its bad messages, on the same publisher
+    (delivered in order), so once the sentinel took effect the bad ones were handled.
+    """
+    session = sim.node.session
+    received, applied = [], []
+    for name, log in (("set_measured_pressure", received), ("set_mode", received)):
+        original = getattr(session, name)
+
+        def spy(value, _original=original, _log=log):
+            _log.append(value)
+            _original(value)
+            applied.append(value)  # only reached if the session accepted it
+
+        monkeypatch.setattr(session, name, spy)
+    sentinel_pa = 51e3
+
+    def bad_inputs_arrived():
+        # Best-effort pressure may drop a message: resend until each kind was read.
         sim.send_pressure(-20e3)
         sim.send_pressure(math.nan)
-        sim.mode.publish(String(data="half"))
-        time.sleep(0.02)
-    time.sleep(0.3)
-    assert sim.bend()[0] == pytest.approx(target, rel=0.01)
-    assert sim.node.session.world.mode == "full"
-    assert sim.node.session.world.pressure_pa == 50e3
+        if "half" not in received:
+            sim.mode.publish(String(data="half"))
+        return (
+            -20e3 in received
+            and "half" in received
+            and any(isinstance(v, float) and math.isnan(v) for v in received)
+        )
+
+    sim.wait_for(bad_inputs_arrived, READY_TIMEOUT_S, "the bad inputs to reach the node")
+    sim.send_pressure(sentinel_pa)
+    sim.mode.publish(String(data="tip"))
+    sim.wait_for(
+        lambda: session.world.pressure_pa == sentinel_pa and session.world.mode == "tip",
+        READY_TIMEOUT_S,
+        "the sentinel pressure and mode",
+    )
+    assert applied in ([sentinel_pa, "tip"], ["tip", sentinel_pa])
+    assert session.world.mode is GripperMode.TIP
 
 
 def test_parameter_validation_names_the_value(sim):
@@ -258,8 +284,8 @@ def test_object_pose_wrench_release_and_reset(context):
         WrenchStamped, "grasp_wrench", wrenches.append, qos_profile_sensor_data
     )
     try:
-        assert h.wait_for(lambda: poses, READY_TIMEOUT_S), "no object_pose"
-        assert h.wait_for(lambda: markers, READY_TIMEOUT_S), "no markers"
+        h.wait_for(lambda: poses, READY_TIMEOUT_S, "no object_pose")
+        h.wait_for(lambda: markers, READY_TIMEOUT_S, "no markers")
         kinds = [(m.ns, m.type) for m in markers[-1].markers]
         n = MODEL.geometry.n_folds
         assert kinds.count(("left_finger", Marker.CUBE)) == n
@@ -272,16 +298,25 @@ def test_object_pose_wrench_release_and_reset(context):
             h.send_pressure(100e3)
             return wrenches and wrenches[-1].wrench.force.y > 0.0 and h.bend()[0] > 0.3
 
-        assert h.wait_for(squeezed, SETTLE_TIMEOUT_S)
+        h.wait_for(squeezed, SETTLE_TIMEOUT_S)
+        released_at = h.clock_s()
         resp = h.call("release_object")
         assert resp.success
-        time.sleep(1.0)  # 5 s of sim time
+        h.wait_for(lambda: h.clock_s() - released_at >= 5.0, 3 * READY_TIMEOUT_S, "5 s of sim time")
+        h.wait_for(
+            lambda: (
+                wrenches[-1].header.stamp.sec + 1e-9 * wrenches[-1].header.stamp.nanosec
+                >= released_at + 5.0
+            ),
+            READY_TIMEOUT_S,
+            "a wrench stamped 5 s after release",
+        )
         weight = 0.202 * 9.81
         assert wrenches[-1].wrench.force.y == pytest.approx(weight, rel=0.1)
         assert abs(poses[-1].pose.position.y - y0) < 0.01  # held
         resp = h.call("reset")
         assert resp.success and "reset" in resp.message
-        assert h.wait_for(lambda: abs(poses[-1].pose.position.y - y0) < 1e-4, READY_TIMEOUT_S)
+        h.wait_for(lambda: abs(poses[-1].pose.position.y - y0) < 1e-4, READY_TIMEOUT_S)
     finally:
         h.close()
 
@@ -291,7 +326,7 @@ def test_fast_real_time_factor_and_diagnostics(context):
     diags: list[DiagnosticArray] = []
     h.probe.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
     try:
-        assert h.wait_for(lambda: len(h.clock) > 5, READY_TIMEOUT_S)
+        h.wait_for(lambda: len(h.clock) > 5, READY_TIMEOUT_S)
         with h.lock:
             c0, t0 = h.clock[-1], time.monotonic()
         time.sleep(1.5)
@@ -300,7 +335,7 @@ def test_fast_real_time_factor_and_diagnostics(context):
         sim_dt = (c1.clock.sec - c0.clock.sec) + (c1.clock.nanosec - c0.clock.nanosec) * 1e-9
         # 8x requested (the free scene runs ~25x at most here); 5x on a shared box.
         assert sim_dt / (t1 - t0) > 5.0
-        assert h.wait_for(lambda: diags, READY_TIMEOUT_S), "no /diagnostics"
+        h.wait_for(lambda: diags, READY_TIMEOUT_S, "no /diagnostics")
         status = diags[-1].status[0]
         values = {kv.key: kv.value for kv in status.values}
         assert "physics" in status.name

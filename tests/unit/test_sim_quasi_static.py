@@ -123,21 +123,22 @@ def test_state_between_checks_never_reports_a_blown_up_world():
     world = GripperWorld(MODEL, cfg, LAW)
     world.set_pressure(130e3)
     world.step(0.045)  # 30 steps, short of the 33-step check interval
-    assert world._since_check == 30
+    assert world.steps_since_check == 30
     with pytest.raises(SimulationUnstableError):
         world.state()
 
 
-def test_checks_keep_their_cadence_when_stepped_in_slices(monkeypatch):
+def test_checks_keep_their_cadence_when_stepped_in_slices():
     world = GripperWorld(MODEL, SceneConfig(), LAW)
     world.set_pressure(100e3)
     calls = []
-    original = world._check
-    monkeypatch.setattr(world, "_check", lambda: (calls.append(world.time_s), original())[1])
     dt = world.resolution.dt_s
     n_steps = round(0.5 / dt)
     per_check = round(CHECK_INTERVAL_S / dt)
     for _ in range(n_steps):
+        before = world.health_checks
         world.step(dt)  # one step at a time, as a slow caller would
-    assert len(calls) == n_steps // per_check == 9
+        if world.health_checks > before:
+            calls.append(world.time_s)
+    assert world.health_checks == len(calls) == n_steps // per_check == 9
     assert np.diff(calls) == pytest.approx(per_check * dt)

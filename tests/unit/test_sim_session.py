@@ -1,7 +1,5 @@
 """SimSession: pacing against a wall clock, inputs kept across rebuilds, fault latch."""
 
-import time
-
 import pytest
 
 from vel_gripper_model import FingerModel
@@ -24,13 +22,16 @@ def test_tick_follows_the_real_time_factor():
 
 
 def test_tick_keeps_to_its_wall_budget_and_reports_falling_behind():
+    """Behaviour, not timing (that is the benchmark's job): a budget stops the catch-up."""
+    unbounded = SimSession(MODEL, FREE)
+    unbounded.tick(0.0)
+    assert unbounded.tick(5.0) == pytest.approx(5.0, abs=unbounded.world.resolution.dt_s)
+    assert unbounded.behind_s == 0.0
     s = SimSession(MODEL, FREE)
     s.tick(0.0)
-    start = time.perf_counter()
     advanced = s.tick(5.0, budget_s=0.005)  # a 5 s stall; 5 ms to catch up
-    spent = time.perf_counter() - start
+    # 5 s of this scene costs ~0.2 s of wall time, 40x the budget.
     assert 0.0 < advanced < 1.0
-    assert spent < 0.1
     assert s.behind_s == pytest.approx(5.0 - advanced, abs=1e-3)
     # Re-anchored: the next tick only owes the time since.
     assert s.tick(5.01) == pytest.approx(0.01, abs=s.world.resolution.dt_s)

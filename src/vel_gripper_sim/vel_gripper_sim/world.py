@@ -199,6 +199,7 @@ class WorldCheckpoint:
 
     snapshot: dict[str, np.ndarray]  # the last healthy body rows
     steps: int
+    health_checks: int
     instability_events: int
     pressure_pa: float
     mode: GripperMode
@@ -306,6 +307,7 @@ class GripperWorld:
         self._object_force = (0.0, 0.0)
         self._steps = 0  # up to the last health check
         self._since_check = 0  # steps since then
+        self._checks = 0  # health checks run since construction or reset
         self._substeps = 1
         self._healthy_steps = 0  # since the last substep change
         self.instability_events = 0
@@ -372,6 +374,16 @@ class GripperWorld:
     @property
     def substeps(self) -> int:
         return self._substeps
+
+    @property
+    def steps_since_check(self) -> int:
+        """Time steps taken since the last health check (state() checks them itself)."""
+        return self._since_check
+
+    @property
+    def health_checks(self) -> int:
+        """Health checks run since construction or the last reset (one per CHECK_INTERVAL_S)."""
+        return self._checks
 
     def set_pressure(self, p_pa: float) -> None:
         """Set the finger pressure (Pa); ValueError outside the model range, state unchanged."""
@@ -476,6 +488,7 @@ class GripperWorld:
 
     def _check(self) -> None:
         """Health check at the end of an interval: recover or raise; then refresh springs."""
+        self._checks += 1
         state = self._read_all()
         problem = self._health(state)
         while problem is not None:
@@ -583,6 +596,7 @@ class GripperWorld:
         return WorldCheckpoint(
             snapshot=self._snapshot,
             steps=self._steps,
+            health_checks=self._checks,
             instability_events=self.instability_events,
             pressure_pa=self._pressure_pa,
             mode=self._mode,
@@ -593,6 +607,7 @@ class GripperWorld:
     def _restore(self, cp: WorldCheckpoint) -> None:
         """Put a freshly built space back at ``cp`` (substeps and their relaxation restart)."""
         self._steps, self.instability_events = cp.steps, cp.instability_events
+        self._checks = cp.health_checks
         self._healthy_steps = 0
         for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
             finger.write(cp.snapshot[name])
