@@ -25,6 +25,8 @@ lint: install
 
 typecheck: install
 	$(VENV)/bin/mypy --strict src/vel_gripper_model/vel_gripper_model
+	# Non-strict (relaxations in pyproject.toml); demo.py is leaving for the bring-up package.
+	$(VENV)/bin/mypy src/vel_gripper_sim/vel_gripper_sim --exclude 'vel_gripper_sim/demo\.py$$'
 
 # Prove the ROS-native ament_python build works; the output is thrown away.
 colcon: install

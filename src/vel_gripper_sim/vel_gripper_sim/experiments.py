@@ -88,7 +88,7 @@ def bending_sweep(
 ) -> dict[str, Any]:
     """Free bending, gravity off (the paper's horizontal test), sim against model."""
     law = law or FoldLaw(model)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for mode in GripperMode:
         world = GripperWorld(
             model,
