@@ -26,6 +26,8 @@ lint: install
 
 typecheck: install
 	$(VENV)/bin/mypy --strict src/vel_gripper_model/vel_gripper_model
+	# Non-strict (relaxations in pyproject.toml).
+	$(VENV)/bin/mypy src/vel_gripper_sim/vel_gripper_sim
 
 # Prove the ROS-native ament_python build works; the output is thrown away.
 colcon: install
@@ -55,11 +57,12 @@ bench: install
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
 # silently; writes to out/bench-quick/, never to benchmarks/results/.
-# TODO(merge): add driver.py and sim.py here once their --quick lands.
+# TODO(merge): add driver.py here once its --quick lands.
 bench-quick: install
 	rm -rf out/bench-quick
 	$(PY) benchmarks/model.py --quick
 	$(PY) benchmarks/model_failures.py --quick
+	$(PY) benchmarks/sim.py --quick --out out/bench-quick
 	$(PY) benchmarks/load.py --quick
 
 clean:

@@ -21,6 +21,8 @@ THIRD_PARTY = {
     "serial": ("python3-serial", "pyserial"),
     "pymunk": (None, "pymunk"),  # no rosdep key: pip only (see package.xml comment)
 }
+#: Optional imports (imported lazily, a setup.py extra; package.xml says so in a comment).
+OPTIONAL = {("vel_gripper_model", "matplotlib")}
 #: ROS packages: declared in package.xml; pip gets them from the ros-jazzy-* wheels or ROS.
 ROS = {
     "rclpy", "rcl_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs",
@@ -58,11 +60,15 @@ def package_xml_keys(package: str) -> set[str]:
 
 
 def install_requires(package: str) -> set[str]:
+    """install_requires plus every extras_require list (an optional import is declared too)."""
     tree = ast.parse((SRC / package / "setup.py").read_text())
+    found: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.keyword) and node.arg == "install_requires":
-            return {elt.value for elt in node.value.elts}
-    return set()
+            found |= {elt.value for elt in node.value.elts}
+        if isinstance(node, ast.keyword) and node.arg == "extras_require":
+            found |= {elt.value for lst in node.value.values for elt in lst.elts}
+    return found
 
 
 def test_every_package_is_found():
@@ -80,7 +86,8 @@ def test_imports_are_declared_in_package_xml_and_setup_py(package):
             assert root in xml, f"{package}: imports {root}, not in package.xml"
         elif root in THIRD_PARTY:
             key, requirement = THIRD_PARTY[root]
-            assert key is None or key in xml, f"{package}: imports {root}, no {key} in package.xml"
+            optional = (package, root) in OPTIONAL
+            assert key is None or optional or key in xml, f"{package}: no {key} in package.xml"
             assert requirement in pip, f"{package}: imports {root}, no {requirement} in setup.py"
         else:
             assert root in xml, f"{package}: imports {root}, not in package.xml"
