@@ -28,6 +28,7 @@ typecheck: install
 	$(VENV)/bin/mypy --strict src/vel_gripper_model/vel_gripper_model
 	# Non-strict (relaxations in pyproject.toml).
 	$(VENV)/bin/mypy src/vel_gripper_sim/vel_gripper_sim
+	$(VENV)/bin/mypy src/vel_gripper_common/vel_gripper_common src/vel_gripper_bringup/vel_gripper_bringup
 
 # Prove the ROS-native ament_python build works; the output is thrown away.
 colcon: install

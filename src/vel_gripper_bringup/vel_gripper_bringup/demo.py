@@ -68,7 +68,7 @@ class Step:
     title: str
     object_spec: str
     opening_m: float  # gap between the finger faces
-    mode: str
+    mode: GripperMode
     pressure_kpa: float | None  # None: the closed-loop grasp chooses it
 
 

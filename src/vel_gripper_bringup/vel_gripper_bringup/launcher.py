@@ -395,9 +395,11 @@ class _Probe:
 
         package, _, message = type_name.split("/")
         msg_type = getattr(importlib.import_module(f"{package}.msg"), message)
-        self.node.create_subscription(
-            msg_type, topic, lambda _m, t=topic: self._got.add(t), qos_profile_sensor_data
-        )
+
+        def on_message(_msg: object, t: str = topic) -> None:
+            self._got.add(t)
+
+        self.node.create_subscription(msg_type, topic, on_message, qos_profile_sensor_data)
         self._subscribed.add(topic)
 
     def wait(self, seconds: float) -> None:
