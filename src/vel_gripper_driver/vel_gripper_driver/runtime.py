@@ -17,6 +17,7 @@ from collections.abc import Callable
 from vel_gripper_driver.controller import Controller, Result, Snapshot
 
 STOP_TIMEOUT_S = 5.0
+SHUTTING_DOWN = "driver is shutting down"
 _LOG = logging.getLogger(__name__)
 
 # A command returns a Result, or None when it started a motion whose Result comes later.
@@ -28,11 +29,16 @@ class Ticket:
 
     def __init__(self) -> None:
         self._event = threading.Event()
+        self._lock = threading.Lock()
         self.result: Result | None = None
 
     def resolve(self, result: Result) -> None:
-        self.result = result
-        self._event.set()
+        """Set the outcome; the first one wins (stop() and the worker may race)."""
+        with self._lock:
+            if self._event.is_set():
+                return
+            self.result = result
+            self._event.set()
 
     def wait(self, timeout_s: float) -> Result | None:
         """The result, or None if the worker did not answer within ``timeout_s``."""
@@ -63,7 +69,7 @@ class HardwareWorker:
     def submit(self, command: Command) -> Ticket:
         ticket = Ticket()
         if not self._running:
-            ticket.resolve(Result(False, "driver is shutting down"))
+            ticket.resolve(Result(False, SHUTTING_DOWN))
             return ticket
         self._queue.put((command, ticket))
         return ticket
@@ -76,14 +82,32 @@ class HardwareWorker:
         return result
 
     def stop(self, final: Command | None = None) -> Result | None:
-        """Run ``final`` (e.g. vent) as the last command, then stop the thread."""
-        ticket = self.submit(final) if final else None
+        """Refuse what is pending, run ``final`` (e.g. vent) as the last command, stop the thread.
+
+        The waiting motion and every queued command are answered "driver is shutting down"
+        at once, so no caller waits out its timeout (a mode switch waits up to 18 s).
+        """
         self._running = False
+        self._refuse_pending()
+        ticket = Ticket()
+        if final is not None:
+            self._queue.put((final, ticket))
         self._queue.put(None)
         self._thread.join(STOP_TIMEOUT_S)
-        if ticket is None:
-            return None
-        return ticket.wait(0.0)
+        self._refuse_pending()  # a motion the worker started while we drained
+        return ticket.wait(0.0) if final is not None else None
+
+    def _refuse_pending(self) -> None:
+        motion, self._motion_ticket = self._motion_ticket, None
+        if motion is not None:
+            motion.resolve(Result(False, SHUTTING_DOWN))
+        while True:
+            try:
+                item = self._queue.get_nowait()
+            except queue.Empty:
+                return
+            if item is not None:
+                item[1].resolve(Result(False, SHUTTING_DOWN))
 
     def _run(self) -> None:
         next_step = time.monotonic()
@@ -122,7 +146,8 @@ class HardwareWorker:
 
     def _publish(self) -> None:
         done = self._controller.take_motion_result()
-        if done is not None and self._motion_ticket is not None:
-            self._motion_ticket.resolve(done)
+        ticket = self._motion_ticket  # stop() may clear it from another thread
+        if done is not None and ticket is not None:
+            ticket.resolve(done)
             self._motion_ticket = None
         self._snapshot = self._controller.snapshot()  # one reference swap: readers never lock

@@ -1,0 +1,112 @@
+"""The hardware worker with a stub controller: tickets, timeouts, one motion, and stop."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+from harness import WAIT_S, wait_until
+
+from vel_gripper_driver.controller import Result
+from vel_gripper_driver.runtime import HardwareWorker
+
+PERIOD_S = 0.005
+#: A wait that must not be reached: far shorter than any timeout the worker could wait out.
+PROMPT_S = 1.0
+
+
+class StubController:
+    """Just what the worker calls; a motion ends when the test sets ``motion_result``."""
+
+    def __init__(self) -> None:
+        self.steps = 0
+        self.motion_result: Result | None = None
+        self.ran: list[str] = []
+
+    def snapshot(self) -> int:
+        return self.steps
+
+    def step(self) -> None:
+        self.steps += 1
+
+    def take_motion_result(self) -> Result | None:
+        result, self.motion_result = self.motion_result, None
+        return result
+
+
+def start_motion(c: StubController) -> None:
+    c.ran.append("motion")  # returns None: the result comes later
+
+
+@pytest.fixture
+def worker():
+    stub = StubController()
+    w = HardwareWorker(stub, PERIOD_S)  # type: ignore[arg-type]
+    w.start()
+    yield w, stub
+    w.stop()
+
+
+def test_a_command_result_comes_back_on_its_ticket(worker):
+    w, _ = worker
+    assert w.call(lambda c: Result(True, "done"), WAIT_S) == Result(True, "done")
+    wait_until(lambda: w.snapshot > 0, what="the worker steps the controller")
+
+
+def test_a_motion_resolves_when_the_controller_reports_its_end(worker):
+    w, stub = worker
+    ticket = w.submit(start_motion)
+    wait_until(lambda: stub.ran == ["motion"], what="motion started")
+    assert ticket.wait(0.0) is None
+    stub.motion_result = Result(True, "now in tip mode")
+    assert ticket.wait(WAIT_S) == Result(True, "now in tip mode")
+
+
+def test_a_silent_worker_becomes_a_refusal_naming_the_timeout(worker):
+    w, _ = worker
+    release = threading.Event()
+    w.submit(lambda c: Result(release.wait(WAIT_S), "blocked"))
+    try:
+        result = w.call(lambda c: Result(True, "never"), 0.05)
+    finally:
+        release.set()
+    assert result == Result(False, "no answer from the hardware worker within 0.05 s")
+
+
+def test_a_second_motion_is_refused_while_one_is_waiting(worker):
+    w, stub = worker
+    first = w.submit(start_motion)
+    second = w.call(start_motion, WAIT_S)
+    assert second == Result(False, "another motion is already waiting")
+    stub.motion_result = Result(True, "first done")
+    assert first.wait(WAIT_S) == Result(True, "first done")
+
+
+def test_stop_answers_the_waiting_motion_and_the_queue_at_once():
+    stub = StubController()
+    w = HardwareWorker(stub, PERIOD_S)  # type: ignore[arg-type]
+    w.start()
+    motion = w.submit(start_motion)
+    wait_until(lambda: stub.ran == ["motion"], what="motion started")
+    release = threading.Event()
+    w.submit(lambda c: Result(release.wait(WAIT_S), "blocked"))
+    queued = w.submit(lambda c: c.ran.append("queued") or Result(True, "queued ran"))
+    final: list[Result | None] = []
+    stopper = threading.Thread(
+        target=lambda: final.append(w.stop(final=lambda c: Result(True, "vented")))
+    )
+    t0 = time.monotonic()
+    stopper.start()
+    try:
+        assert motion.wait(PROMPT_S) == Result(False, "driver is shutting down")
+        assert queued.wait(PROMPT_S) == Result(False, "driver is shutting down")
+        assert time.monotonic() - t0 < PROMPT_S
+    finally:
+        release.set()
+        stopper.join(WAIT_S)
+    assert final == [Result(True, "vented")]  # the final command still runs
+    assert "queued" not in stub.ran
+    assert w.submit(lambda c: Result(True, "late")).wait(0.0) == Result(
+        False, "driver is shutting down"
+    )
