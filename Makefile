@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim
 
-.PHONY: install test lint typecheck colcon pytest demo bench clean
+.PHONY: install test lint typecheck colcon pytest bench-quick demo bench clean
 
 install: $(STAMP)
 
@@ -39,7 +39,11 @@ colcon: install
 pytest: install
 	$(PY) -m pytest
 
-test: lint typecheck colcon pytest
+# Every benchmark's code path, a few iterations, output to a temp dir (not benchmarks/results).
+bench-quick: install
+	$(PY) benchmarks/driver.py --quick
+
+test: lint typecheck colcon pytest bench-quick
 
 demo: install
 	$(PY) -m vel_gripper_sim.demo --out out

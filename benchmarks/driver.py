@@ -13,7 +13,9 @@ completed into a ``threading.Event`` (the fast path), and ``rclpy.spin_until_fut
 It also times a sim pressure step 0 -> 80 kPa (default dynamics) until the ``pressure`` topic
 reads 95 % of the step. Writes ``benchmarks/results/driver.json`` and ``driver.png``.
 
-Run: ``.venv/bin/python benchmarks/driver.py [--samples N]``
+Run: ``.venv/bin/python benchmarks/driver.py [--samples N] [--quick] [--out DIR]``.
+``--quick`` runs a few iterations of the same code path and writes to a temporary directory
+(unless ``--out`` is given), so ``make test`` proves the benchmark still runs.
 """
 
 from __future__ import annotations
@@ -24,14 +26,12 @@ import math
 import os
 import platform
 import statistics
+import tempfile
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
-
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(101 + os.getpid() % 100))
 
 import matplotlib
 
@@ -45,7 +45,9 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure
 from std_srvs.srv import SetBool, Trigger
 
-from vel_gripper_driver.node import DriverExecutor, DriverNode
+from vel_gripper_common.domains import isolate_ros_domain
+from vel_gripper_driver.executor import DriverExecutor
+from vel_gripper_driver.node import DriverNode
 
 RESULTS = Path(__file__).parent / "results"
 CALL_TIMEOUT_S = 10.0
@@ -53,10 +55,17 @@ STEP_TIMEOUT_S = 10.0
 WARMUP = 20
 STEP_KPA = 80.0
 STEP_REPEATS = 5
+QUICK_SAMPLES = 6  # --quick: enough to run every case, too few to mean anything
+QUICK_WARMUP = 2
+QUICK_STEP_REPEATS = 1
 GOAL_RATIO = 2.0  # driver p50 at most 2x the bare baseline
 
 # Fast stepper for the motion case: the lock still moves, engages and is polled.
-FAST_LOCK = {"sim.speed_mm_s": 5000.0, "sim.homing_speed_mm_s": 5000.0, "sim.engage_time_s": 0.0}
+FAST_LOCK = {
+    "mock.speed_mm_per_s": 5000.0,
+    "mock.homing_speed_mm_per_s": 5000.0,
+    "mock.engage_time_s": 0.0,
+}
 
 
 def percentiles(samples_s: list[float]) -> dict[str, float]:
@@ -164,12 +173,12 @@ Case = tuple[Any, Callable[[int], Any], Callable[[Any], bool]]  # client, reques
 
 
 def measure(
-    call: Callable[[Any, Any], Any], cases: dict[str, Case], samples: int
+    call: Callable[[Any, Any], Any], cases: dict[str, Case], samples: int, warmup: int = WARMUP
 ) -> dict[str, dict[str, float]]:
     """Round trips of each case, interleaved call by call so that all cases see the same
     machine load (this box's latency drifts between runs by 3x)."""
     times: dict[str, list[float]] = {name: [] for name in cases}
-    for i in range(WARMUP + samples):
+    for i in range(warmup + samples):
         for name, (client, make_request, check) in cases.items():
             request = make_request(i)
             t0 = time.perf_counter()
@@ -177,7 +186,7 @@ def measure(
             elapsed = time.perf_counter() - t0
             if not check(reply):
                 raise RuntimeError(f"{name}: unexpected reply {reply}")
-            if i >= WARMUP:
+            if i >= warmup:
                 times[name].append(elapsed)
     return {name: percentiles(t) for name, t in times.items()}
 
@@ -203,13 +212,13 @@ def param_request(i: int) -> SetParameters.Request:
     )
 
 
-def step_response(bench: Bench, set_client: Any) -> dict[str, Any]:
+def step_response(bench: Bench, set_client: Any, repeats: int = STEP_REPEATS) -> dict[str, Any]:
     """Time from a pressure_kpa set (0 -> STEP_KPA) until the topic reads 95 % of the step."""
-    tau = bench.driver.get_parameter("sim.tau_s").value
+    tau = bench.driver.get_parameter("mock.tau_s").value
     results = []
     trace: list[tuple[float, float]] = []
     threshold = 0.95 * STEP_KPA
-    for _ in range(STEP_REPEATS):
+    for _ in range(repeats):
         bench.call_event(set_client, _pressure_request(0.0))
         bench.wait_pressure(lambda kpa: kpa < 0.5, "vent")
         t0 = time.perf_counter()
@@ -241,8 +250,15 @@ def _pressure_request(value: float) -> SetParameters.Request:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=300)
+    parser.add_argument("--quick", action="store_true", help="a few iterations, temp output")
+    parser.add_argument("--out", type=Path, default=None, help=f"output dir (default {RESULTS})")
     args = parser.parse_args()
-    RESULTS.mkdir(parents=True, exist_ok=True)
+    warmup, repeats = WARMUP, STEP_REPEATS
+    if args.quick:
+        args.samples, warmup, repeats = QUICK_SAMPLES, QUICK_WARMUP, QUICK_STEP_REPEATS
+    out = args.out or (Path(tempfile.mkdtemp(prefix="bench_driver_")) if args.quick else RESULTS)
+    out.mkdir(parents=True, exist_ok=True)
+    isolate_ros_domain()  # before rclpy.init: a reserved domain ID, localhost only
     bench = Bench()
     try:
         echo = bench.clients(SetBool, "/bench_echo")
@@ -266,7 +282,7 @@ def main() -> int:
                 ),
                 "pressure_kpa_set_parameters": (params[idx], param_request, results_ok),
             }
-            for name, value in measure(call, fast, args.samples).items():
+            for name, value in measure(call, fast, args.samples, warmup).items():
                 cases[f"{name}/{style}"] = value
             bench.call_event(vent, Trigger.Request())
             bench.wait_pressure(lambda kpa: kpa < 2.0, "vent")
@@ -277,10 +293,10 @@ def main() -> int:
                     lambda r: r.success and "now in" in r.message,
                 )
             }
-            for name, value in measure(call, toggle, args.samples // 3).items():
+            for name, value in measure(call, toggle, max(1, args.samples // 3), warmup).items():
                 cases[f"{name}/{style}"] = value
             bench.call_event(mode[0], SetBool.Request(data=False))
-        step = step_response(bench, params[0])
+        step = step_response(bench, params[0], repeats)
     finally:
         bench.close()
 
@@ -309,7 +325,7 @@ def main() -> int:
         "cases": {k: {kk: round(vv, 3) for kk, vv in v.items()} for k, v in cases.items()},
         "p50_ratio_to_baseline_echo_same_client_style": ratios,
         "method": "cases of one client style interleaved call by call (same load); "
-        f"{WARMUP} warm-up calls dropped",
+        f"{warmup} warm-up calls dropped",
         "goal": f"p50 <= {GOAL_RATIO}x baseline_echo (event_thread client) for set_tip_mode "
         "(no motion) and pressure_kpa",
         "goal_met": all(
@@ -321,8 +337,9 @@ def main() -> int:
         ),
         "pressure_step": {k: v for k, v in step.items() if k != "trace"},
     }
-    (RESULTS / "driver.json").write_text(json.dumps(result, indent=2) + "\n")
-    plot(cases, step, RESULTS / "driver.png")
+    (out / "driver.json").write_text(json.dumps(result, indent=2) + "\n")
+    plot(cases, step, out / "driver.png")
+    print(f"wrote {out / 'driver.json'} and driver.png")
     print(
         json.dumps(
             {k: result[k] for k in ("p50_ratio_to_baseline_echo_same_client_style", "goal_met")}

@@ -3,40 +3,41 @@
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable
 from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from harness import WAIT_S, wait_until
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
-from vel_gripper_driver.node import DriverExecutor, DriverNode
+from vel_gripper_common.names import DEFAULT_NAMESPACE, DRIVER_NODE
+from vel_gripper_common.qos import DIAGNOSTICS, LATCHED_STATE, SENSOR_STREAM
+from vel_gripper_driver.controller import Snapshot
+from vel_gripper_driver.executor import DriverExecutor
+from vel_gripper_driver.mock import MockDevice
+from vel_gripper_driver.node import DriverNode
 
-WAIT_S = 10.0
-NS = "/vel_gripper"
-NODE = f"{NS}/driver"
+NS = DEFAULT_NAMESPACE
+NODE = f"{NS}/{DRIVER_NODE}"
 
-# A fast sim so that motions and lags take tens of milliseconds.
+# A fast mock so that motions and lags take tens of milliseconds.
 FAST = {
-    "sim.tau_s": 0.02,
-    "sim.speed_mm_s": 800.0,
-    "sim.homing_speed_mm_s": 800.0,
-    "sim.engage_time_s": 0.02,
+    "mock.tau_s": 0.02,
+    "mock.speed_mm_per_s": 800.0,
+    "mock.homing_speed_mm_per_s": 800.0,
+    "mock.engage_time_s": 0.02,
     "tracking_timeout_s": 0.3,
     "setpoint_timeout_s": 0.3,
     "motion_timeout_s": 1.0,
 }
 
-LATCHED = QoSProfile(
-    depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE
-)
+LATCHED = LATCHED_STATE
 
 
 class Harness:
@@ -65,10 +66,10 @@ class Harness:
         self.modes: list[str] = []
         self.diagnostics: DiagnosticArray | None = None
         self.client.create_subscription(
-            FluidPressure, f"{NS}/pressure", self._store("pressure"), qos_profile_sensor_data
+            FluidPressure, f"{NS}/pressure", self._store("pressure"), SENSOR_STREAM
         )
         self.client.create_subscription(String, f"{NS}/mode", self._store("modes"), LATCHED)
-        self.client.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, 10)
+        self.client.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, DIAGNOSTICS)
         self.setpoint_pub = self.client.create_publisher(Float64, f"{NS}/pressure_setpoint", 10)
         self._clients: dict[str, Any] = {}
         self._threads = [
@@ -93,20 +94,11 @@ class Harness:
             self._cond.notify_all()
 
     def wait_for(self, predicate: Callable[[], Any], what: str, timeout_s: float = WAIT_S) -> Any:
-        """Wait (woken by every message, or every 50 ms) until ``predicate()`` is truthy.
+        """Wait (woken by every message) until ``predicate()`` is truthy; return its value.
 
         The predicate runs without the lock held, so it may call services.
         """
-        deadline = time.monotonic() + timeout_s
-        while True:
-            value = predicate()
-            if value:
-                return value
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                raise AssertionError(f"timed out after {timeout_s} s waiting for {what}")
-            with self._cond:
-                self._cond.wait(min(remaining, 0.05))
+        return wait_until(predicate, timeout_s, what, condition=self._cond)
 
     def call(self, srv_type: Any, name: str, request: Any, timeout_s: float = WAIT_S) -> Any:
         client = self._clients.get(name)
@@ -146,14 +138,14 @@ class Harness:
 
     # -- state ---------------------------------------------------------------------------
     @property
-    def snapshot(self):
-        worker = self.node._worker
-        assert worker is not None
-        return worker.snapshot
+    def snapshot(self) -> Snapshot:
+        return self.node.snapshot
 
     @property
-    def device(self):
-        return self.node.backend.device
+    def device(self) -> MockDevice:
+        device = getattr(self.node.backend, "device", None)
+        assert isinstance(device, MockDevice), "this test needs backend mock"
+        return device
 
     def latest_pressure_kpa(self) -> float | None:
         return self.pressure[-1].fluid_pressure / 1000.0 if self.pressure else None

@@ -2,23 +2,25 @@
 
 import math
 import threading
+from typing import Any
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from driver_helpers import LATCHED, NODE, NS, Harness, level_of
+from harness import WAIT_S
 from rcl_interfaces.srv import DescribeParameters
+from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool
 
-from vel_gripper_driver.controller import Mode, Result
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.emulator import Emulator
+from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.node import DriverNode, DriverStartupError
-from vel_gripper_driver.sim import SimConfig, SimFault
 
 pytestmark = pytest.mark.node
 
 OK = DiagnosticStatus.OK[0]
-_none = DiagnosticStatus(message="")
 ERROR = DiagnosticStatus.ERROR[0]
 
 
@@ -119,7 +121,9 @@ def test_read_only_parameters_are_refused(h, name, value):
 
 def test_tip_free_folds_and_other_runtime_parameters(h):
     result = h.set_param("tip_free_folds", 10)
-    assert not result.successful and "tip_free_folds 10" in result.reason
+    # The range derives from n_folds 10: tip mode must lock at least one fold.
+    assert not result.successful and "tip_free_folds" in result.reason
+    assert "Max: 9, value: 10" in result.reason
     assert h.set_param("tip_free_folds", 4).successful
     assert h.set_tip_mode(True).message == "now in tip mode (4 free folds)"
     result = h.set_param("tip_free_folds", 2)
@@ -127,7 +131,7 @@ def test_tip_free_folds_and_other_runtime_parameters(h):
     assert h.get_param("tip_free_folds") == 4
     assert h.set_param("setpoint_timeout_s", 2.0).successful
     h.wait_for(lambda: h.snapshot.config.setpoint_timeout_s == 2.0, "setpoint_timeout_s applied")
-    result = h.set_param("sim_faults", "leek")
+    result = h.set_param("mock_faults", "leek")
     assert not result.successful and "'leek'" in result.reason
     result = h.set_param("publish_rate_hz", 5000.0)
     assert not result.successful and "5000.0" in result.reason
@@ -151,7 +155,7 @@ def test_mode_switch_while_pressurised_is_refused(h):
     assert not reply.success
     assert "pressurised" in reply.message and "setpoint 60.0 kPa" in reply.message
     assert "vent" in reply.message
-    assert h.snapshot.mode is Mode.FULL and h.modes[-1] == "full"
+    assert h.snapshot.mode is GripperMode.FULL and h.modes[-1] == "full"
     vent = h.trigger("vent")
     assert vent.success and "venting" in vent.message
     h.wait_pressure(0.0)
@@ -204,7 +208,7 @@ def _trigger_leak(h):
 def _trigger_stuck(h):
     assert h.set_param("pressure_kpa", 60.0).successful
     h.wait_pressure(60.0)
-    h.device.inject(SimFault.STUCK_VALVE)
+    h.device.inject(MockFault.STUCK_VALVE)
     assert h.set_param("pressure_kpa", 10.0).successful
 
 
@@ -230,7 +234,7 @@ def test_each_injected_fault_reaches_error_and_clears_after_recover(h, fault):
     status_name, trigger = FAULTS[fault]
     h.wait_diag_level(OK, "diagnostics OK at start")
     if fault != "stuck_valve":
-        result = h.set_param("sim_faults", fault)
+        result = h.set_param("mock_faults", fault)
         assert result.successful, result.reason
     if trigger:
         trigger(h)
@@ -246,7 +250,7 @@ def test_each_injected_fault_reaches_error_and_clears_after_recover(h, fault):
     reply = h.trigger("recover")
     assert not reply.success and "recover refused" in reply.message
     assert h.diag_level() == ERROR
-    assert h.set_param("sim_faults", "none").successful
+    assert h.set_param("mock_faults", "none").successful
     h.device.clear()
     if fault in ("missed_steps", "stepper_stall"):  # the lock position is lost: re-home
         assert h.trigger("home_tendon").success
@@ -261,7 +265,6 @@ def test_each_injected_fault_reaches_error_and_clears_after_recover(h, fault):
 
 def test_startup_failure_is_a_clear_error():
     import rclpy  # noqa: PLC0415
-    from rclpy.parameter import Parameter  # noqa: PLC0415
 
     context = rclpy.Context()
     rclpy.init(context=context)
@@ -279,16 +282,18 @@ def test_startup_failure_is_a_clear_error():
 
 
 def test_serial_backend_node_against_the_emulator(tmp_path):
-    sim = SimConfig(tau_s=0.02, speed_mm_s=800.0, homing_speed_mm_s=800.0, engage_time_s=0.02)
+    sim = MockConfig(
+        tau_s=0.02, speed_mm_per_s=800.0, homing_speed_mm_per_s=800.0, engage_time_s=0.02
+    )
     with Emulator(sim, link=str(tmp_path / "velg")) as emu:
         h = Harness(backend="serial", serial_port=emu.port)
         try:
             assert h.set_tip_mode(True).success
             assert h.set_param("pressure_kpa", 70.0).successful
             h.wait_pressure(70.0, tol_kpa=0.5)
-            result = h.set_param("sim_faults", "leak")
-            assert not result.successful and "needs backend sim" in result.reason
-            emu.device.inject(SimFault.COMM_LOSS)
+            result = h.set_param("mock_faults", "leak")
+            assert not result.successful and "needs backend mock" in result.reason
+            emu.device.inject(MockFault.COMM_LOSS)
             h.wait_diag_level(ERROR, "comm loss over serial")
             assert "comm_loss" in h.diag_status("regulator").message
             emu.device.clear()
@@ -299,15 +304,15 @@ def test_serial_backend_node_against_the_emulator(tmp_path):
 
 def test_driver_executor_supports_spin_until_future_complete():
     import rclpy  # noqa: PLC0415
-    from rclpy.parameter import Parameter  # noqa: PLC0415
 
-    from vel_gripper_driver.node import DriverExecutor  # noqa: PLC0415
+    from vel_gripper_driver.executor import DriverExecutor  # noqa: PLC0415
 
     context = rclpy.Context()
     rclpy.init(context=context)
     try:
         node = DriverNode(
-            context=context, parameter_overrides=[Parameter("sim.homing_speed_mm_s", value=500.0)]
+            context=context,
+            parameter_overrides=[Parameter("mock.homing_speed_mm_per_s", value=500.0)],
         )
         client_node = rclpy.create_node("executor_test_client", context=context)
         executor = DriverExecutor(node.service_group, context=context)
@@ -328,8 +333,14 @@ def test_driver_executor_supports_spin_until_future_complete():
 def test_a_stalled_hardware_loop_is_reported(h):
     h.wait_diag_level(OK, "diagnostics OK")
     release = threading.Event()
-    # Block the worker thread inside a command, as a hung port would.
-    h.node._worker.submit(lambda c: Result(release.wait(10.0), "blocked by the test"))
+    read = h.device.read_pressure_kpa
+
+    def hung_read() -> float:
+        release.wait(WAIT_S)
+        return read()
+
+    # Block the worker thread inside a device call, as a hung port would.
+    h.device.read_pressure_kpa = hung_read  # type: ignore[method-assign]
     try:
         h.wait_for(
             lambda: "hardware loop stalled" in h.diag_status("regulator").message,
@@ -337,5 +348,59 @@ def test_a_stalled_hardware_loop_is_reported(h):
         )
         assert h.diag_level() == ERROR
     finally:
+        h.device.read_pressure_kpa = read  # type: ignore[method-assign]
         release.set()
     h.wait_diag_level(OK, "OK once the loop runs again")
+
+
+OLD_NAMES = {  # deprecated override -> (current name, expected value)
+    "sim.tau_s": ("mock.tau_s", 0.02),
+    "sim.speed_mm_s": ("mock.speed_mm_per_s", 700.0),
+    "sim.homing_speed_mm_s": ("mock.homing_speed_mm_per_s", 700.0),
+    "mock.speed_mm_s": ("mock.speed_mm_per_s", 700.0),
+    "lock.fold_pitch_mm": ("lock.travel_per_fold_mm", 5.0),
+    "sim_faults": ("mock_faults", "none"),
+}
+
+
+@pytest.mark.parametrize("old", list(OLD_NAMES))
+def test_deprecated_parameter_names_still_work_with_a_warning(old, context, capfd):
+    new, value = OLD_NAMES[old]
+    overrides = [Parameter("backend", value="sim"), Parameter(old, value=value)]
+    node = DriverNode(context=context, parameter_overrides=overrides)
+    try:
+        assert node.get_parameter("backend").value == "mock"
+        assert node.get_parameter(new).value == value
+    finally:
+        node.destroy_node()
+    log = capfd.readouterr().err
+    assert f"parameter '{old}' is deprecated: use '{new}'" in log
+    assert "backend 'sim' is deprecated: use backend 'mock'" in log
+
+
+def test_the_deprecated_fault_parameter_still_injects_at_run_time(h, capfd):
+    result = h.set_param("sim_faults", "sensor_nan")
+    assert result.successful, result.reason
+    h.wait_for(lambda: h.get_param("mock_faults") == "sensor_nan", "mock_faults forwarded")
+    h.wait_diag_level(ERROR, "ERROR from the injected fault")
+    assert "parameter 'sim_faults' is deprecated: use 'mock_faults'" in capfd.readouterr().err
+    result = h.set_param("sim_faults", "leek")
+    assert not result.successful and "'leek'" in result.reason
+
+
+def test_a_parameter_set_is_answered_while_a_mode_switch_is_in_flight():
+    # A slow lock: the switch to tip mode takes about 2 s of travel.
+    h = Harness(**{"mock.speed_mm_per_s": 20.0, "motion_timeout_s": 10.0})
+    try:
+        replies: list[Any] = []
+        switch = threading.Thread(target=lambda: replies.append(h.set_tip_mode(True)))
+        switch.start()
+        h.wait_for(lambda: h.snapshot.activity.value == "switching", "switch in flight")
+        result = h.set_param("pressure_kpa", 10.0)
+        # Answered (refused: busy) while the set_tip_mode call is still waiting.
+        assert not result.successful and "busy switching to tip mode" in result.reason
+        assert not replies
+        switch.join(WAIT_S)
+        assert replies and replies[0].success, replies
+    finally:
+        h.close()

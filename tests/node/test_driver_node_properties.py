@@ -29,7 +29,7 @@ def h():
 
 
 def _check_invariants(h):
-    assert h.node._worker is not None and h.node._worker.errors == 0
+    assert h.node.worker_errors == 0
     snap = h.snapshot
     assert 0.0 <= snap.setpoint_kpa <= CAP_KPA
     assert h.device.true_pressure_kpa() <= CAP_KPA
@@ -54,7 +54,7 @@ def test_parameter_inputs_never_break_the_node(h, name, value):
 )
 @given(st.floats(allow_nan=True, allow_infinity=True, width=64))
 def test_setpoint_topic_inputs_never_break_the_node(h, value):
-    before = h.node._worker.snapshot.stamp_s
+    before = h.snapshot.stamp_s
     h.setpoint_pub.publish(Float64(data=value))
     # The worker publishes a new snapshot after handling the message or its next step.
     h.wait_for(lambda: h.snapshot.stamp_s > before, "the worker to run", 5.0)

@@ -4,14 +4,14 @@ import math
 
 import pytest
 
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.controller import (
     Activity,
     Controller,
     ControllerConfig,
     FaultCode,
-    Mode,
 )
-from vel_gripper_driver.sim import SimBackend, SimConfig, SimFault
+from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault
 
 DT_S = 0.01
 
@@ -24,10 +24,10 @@ class FakeClock:
         return self.t
 
 
-def make(sim: SimConfig | None = None, **cfg):
+def make(sim: MockConfig | None = None, **cfg):
     clock = FakeClock()
-    backend = SimBackend(sim or SimConfig(tau_s=0.05), clock=clock)
-    ctrl = Controller(backend.regulator, backend.lock, ControllerConfig(**cfg), clock=clock)
+    backend = MockBackend(sim or MockConfig(tau_s=0.05), clock=clock)
+    ctrl = Controller(backend, ControllerConfig(**cfg), clock=clock)
     return ctrl, backend, clock
 
 
@@ -60,13 +60,13 @@ def homed(**cfg):
 
 def test_home_then_tip_and_full_take_simulated_time():
     ctrl, backend, clock = homed()
-    assert ctrl.mode is Mode.FULL
+    assert ctrl.mode is GripperMode.FULL
     t0 = clock.t
     result = run_motion(ctrl, clock, ctrl.request_mode(True))
     assert result.ok and "tip mode (3 free folds)" in result.message
     # 7 folds x 6 mm at 60 mm/s = 0.7 s, plus 0.15 s to engage.
     assert 0.8 <= clock.t - t0 <= 1.0
-    assert ctrl.mode is Mode.TIP and backend.device.lock_status().engaged
+    assert ctrl.mode is GripperMode.TIP and backend.device.lock_status().engaged
     result = run_motion(ctrl, clock, ctrl.request_mode(False))
     assert result.ok and "full mode (10 free folds)" in result.message
     assert not backend.device.lock_status().engaged
@@ -86,7 +86,7 @@ def test_mode_switch_while_pressurised_is_refused_and_state_unchanged():
     assert result is not None and not result.ok
     assert "pressurised" in result.message and "60.0 kPa" in result.message
     assert "vent" in result.message
-    assert ctrl.mode is Mode.FULL and ctrl.activity is Activity.IDLE
+    assert ctrl.mode is GripperMode.FULL and ctrl.activity is Activity.IDLE
     assert ctrl.setpoint_kpa == 60.0
     same = ctrl.request_mode(False)  # no motion needed: answered even under pressure
     assert same is not None and same.ok and "already in full mode" in same.message
@@ -165,10 +165,10 @@ def latch(ctrl, backend, clock, fault, action=None, seconds=3.0):
 @pytest.mark.parametrize(
     ("fault", "code"),
     [
-        (SimFault.LEAK, FaultCode.TRACKING),
-        (SimFault.SENSOR_DROPOUT, FaultCode.SENSOR),
-        (SimFault.SENSOR_NAN, FaultCode.SENSOR),
-        (SimFault.COMM_LOSS, FaultCode.COMM_LOSS),
+        (MockFault.LEAK, FaultCode.TRACKING),
+        (MockFault.SENSOR_DROPOUT, FaultCode.SENSOR),
+        (MockFault.SENSOR_NAN, FaultCode.SENSOR),
+        (MockFault.COMM_LOSS, FaultCode.COMM_LOSS),
     ],
 )
 def test_regulator_faults_latch_vent_and_recover_only_when_gone(fault, code):
@@ -198,7 +198,7 @@ def test_stuck_valve_cannot_vent_and_blocks_recover():
     ctrl, backend, clock = homed()
     assert ctrl.set_setpoint(80.0).ok
     run(ctrl, clock, 0.5)
-    backend.device.inject(SimFault.STUCK_VALVE)
+    backend.device.inject(MockFault.STUCK_VALVE)
     assert ctrl.set_setpoint(20.0).ok
     snap = run(ctrl, clock, 2.0)
     assert snap.faults[0].code is FaultCode.TRACKING
@@ -214,9 +214,9 @@ def test_stuck_valve_cannot_vent_and_blocks_recover():
 @pytest.mark.parametrize(
     ("fault", "code", "needs_home"),
     [
-        (SimFault.STEPPER_STALL, FaultCode.STEPPER_STALL, True),
-        (SimFault.MISSED_STEPS, FaultCode.MISSED_STEPS, True),
-        (SimFault.LOCK_FAILURE, FaultCode.LOCK_FAILURE, False),
+        (MockFault.STEPPER_STALL, FaultCode.STEPPER_STALL, True),
+        (MockFault.MISSED_STEPS, FaultCode.MISSED_STEPS, True),
+        (MockFault.LOCK_FAILURE, FaultCode.LOCK_FAILURE, False),
     ],
 )
 def test_lock_faults_abort_the_switch(fault, code, needs_home):
@@ -224,7 +224,7 @@ def test_lock_faults_abort_the_switch(fault, code, needs_home):
     backend.device.inject(fault)
     result = run_motion(ctrl, clock, ctrl.request_mode(True))
     assert not result.ok and code.value in result.message
-    assert ctrl.mode is Mode.FULL and ctrl.activity is Activity.IDLE
+    assert ctrl.mode is GripperMode.FULL and ctrl.activity is Activity.IDLE
     assert [f.code for f in ctrl.faults] == [code]
     assert not ctrl.recover().ok
     backend.device.clear()
@@ -254,7 +254,7 @@ def test_vent_is_always_accepted_and_device_watchdog_vents_without_contact():
     ctrl, backend, clock = homed()
     assert ctrl.set_setpoint(80.0).ok
     run(ctrl, clock, 0.5)
-    backend.device.inject(SimFault.COMM_LOSS)
+    backend.device.inject(MockFault.COMM_LOSS)
     result = ctrl.vent()
     assert result.ok and "failed" in result.message
     assert [f.code for f in ctrl.faults] == [FaultCode.COMM_LOSS]

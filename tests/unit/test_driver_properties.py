@@ -6,7 +6,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from vel_gripper_driver.controller import Controller, ControllerConfig
-from vel_gripper_driver.sim import SimBackend, SimConfig, SimFault
+from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault
 
 CAP_KPA = 130.0
 
@@ -25,7 +25,7 @@ actions = st.one_of(
     st.tuples(st.just("vent"), st.none()),
     st.tuples(st.just("home"), st.none()),
     st.tuples(st.just("recover"), st.none()),
-    st.tuples(st.just("fault"), st.sampled_from(list(SimFault))),
+    st.tuples(st.just("fault"), st.sampled_from(list(MockFault))),
     st.tuples(st.just("clear"), st.none()),
     st.tuples(st.just("wait"), st.floats(min_value=0.0, max_value=1.0)),
     st.tuples(st.just("tip_free_folds"), st.integers(min_value=-2, max_value=12)),
@@ -44,13 +44,12 @@ class FakeClock:
 @given(st.lists(actions, max_size=30), st.floats(min_value=60.0, max_value=400.0))
 def test_no_exception_and_pressure_never_exceeds_the_cap(sequence, supply_kpa):
     clock = FakeClock()
-    backend = SimBackend(
-        SimConfig(tau_s=0.05, supply_kpa=supply_kpa, noise_kpa=0.5, speed_mm_s=300.0),
+    backend = MockBackend(
+        MockConfig(tau_s=0.05, supply_kpa=supply_kpa, noise_kpa=0.5, speed_mm_per_s=300.0),
         clock=clock,
     )
     ctrl = Controller(
-        backend.regulator,
-        backend.lock,
+        backend,
         ControllerConfig(max_pressure_kpa=CAP_KPA, setpoint_timeout_s=0.2, motion_timeout_s=1.0),
         clock=clock,
     )

@@ -8,15 +8,16 @@ import serial
 from hypothesis import given
 from hypothesis import strategies as st
 
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver import protocol as p
-from vel_gripper_driver.controller import Controller, ControllerConfig, FaultCode, Mode
+from vel_gripper_driver.controller import Controller, ControllerConfig, FaultCode
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.hal import CommError, LimitError, SensorError
+from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
-from vel_gripper_driver.sim import SimConfig, SimFault
 
-FAST_SIM = SimConfig(
-    tau_s=0.02, speed_mm_s=400.0, homing_speed_mm_s=400.0, engage_time_s=0.02, seed=1
+FAST_MOCK = MockConfig(
+    tau_s=0.02, speed_mm_per_s=400.0, homing_speed_mm_per_s=400.0, engage_time_s=0.02, seed=1
 )
 REPLY_TIMEOUT_S = 0.05
 WAIT_S = 5.0
@@ -24,7 +25,7 @@ WAIT_S = 5.0
 
 @pytest.fixture
 def emulator(tmp_path):
-    with Emulator(FAST_SIM, link=str(tmp_path / "velg")) as emu:
+    with Emulator(FAST_MOCK, link=str(tmp_path / "velg")) as emu:
         yield emu
 
 
@@ -140,21 +141,21 @@ def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(emulator
 
 
 def test_lock_commands_over_serial(emulator, backend):
-    backend.lock.home()
-    wait_for(lambda: backend.lock.status().homed, what="homed")
-    backend.lock.lock(7)
-    wait_for(lambda: not backend.lock.status().moving, what="move done")
-    assert backend.lock.status().position_mm == pytest.approx(42.0)
-    backend.lock.engage()
-    wait_for(lambda: backend.lock.status().engaged, what="engaged")
-    emulator.device.inject(SimFault.LOCK_FAILURE)
-    assert backend.lock.self_test().problems == ("clamp does not close (engage sensor)",)
+    backend.tendon_lock.home()
+    wait_for(lambda: backend.tendon_lock.status().homed, what="homed")
+    backend.tendon_lock.lock(7)
+    wait_for(lambda: not backend.tendon_lock.status().moving, what="move done")
+    assert backend.tendon_lock.status().position_mm == pytest.approx(42.0)
+    backend.tendon_lock.engage()
+    wait_for(lambda: backend.tendon_lock.status().engaged, what="engaged")
+    emulator.device.inject(MockFault.LOCK_FAILURE)
+    assert backend.tendon_lock.self_test().problems == ("clamp does not close (engage sensor)",)
 
 
 def test_sensor_faults_over_serial(emulator, backend):
-    emulator.device.inject(SimFault.SENSOR_NAN)
+    emulator.device.inject(MockFault.SENSOR_NAN)
     assert math.isnan(backend.regulator.read_pressure_kpa())
-    emulator.device.set_faults([SimFault.SENSOR_DROPOUT])
+    emulator.device.set_faults([MockFault.SENSOR_DROPOUT])
     with pytest.raises(SensorError, match="ERR SENSOR"):
         backend.regulator.read_pressure_kpa()
     assert backend.regulator.self_test().problems == ("pressure sensor gives no valid reading",)
@@ -180,7 +181,7 @@ def test_silence_times_out_within_the_retry_budget(emulator, backend):
     emulator.mode = "silent"
     t0 = time.monotonic()
     with pytest.raises(CommError, match="no reply"):
-        backend.lock.status()
+        backend.tendon_lock.status()
     elapsed = time.monotonic() - t0
     assert 3 * REPLY_TIMEOUT_S <= elapsed < 3 * REPLY_TIMEOUT_S + 0.5
 
@@ -193,7 +194,7 @@ def test_slow_replies_within_timeout_work_and_late_ones_are_discarded(emulator, 
         backend.link.request("PING")
     emulator.reply_delay_s = 0.0
     time.sleep(REPLY_TIMEOUT_S * 3)  # let the late replies arrive; they must be ignored
-    assert backend.lock.status().homed is False
+    assert backend.tendon_lock.status().homed is False
     assert backend.regulator.read_pressure_kpa() == 0.0
 
 
@@ -220,7 +221,7 @@ def _reads(backend):
 
 def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
     cfg = ControllerConfig(tracking_timeout_s=0.3)
-    ctrl = Controller(backend.regulator, backend.lock, cfg)
+    ctrl = Controller(backend, cfg)
     ctrl.step()
 
     def finish(started):
@@ -234,12 +235,38 @@ def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
         raise AssertionError("motion did not finish")
 
     assert finish(ctrl.home()).ok
-    assert finish(ctrl.request_mode(True)).ok and ctrl.mode is Mode.TIP
+    assert finish(ctrl.request_mode(True)).ok and ctrl.mode is GripperMode.TIP
     assert ctrl.set_setpoint(70.0).ok
-    emulator.device.inject(SimFault.LEAK)
+    emulator.device.inject(MockFault.LEAK)
     wait_for(lambda: ctrl.step().faults, what="leak fault")
     assert ctrl.faults[0].code is FaultCode.TRACKING
     assert "leak" in ctrl.recover().message
     emulator.device.clear()
     wait_for(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
     assert ctrl.recover().ok
+
+
+def test_a_misspelt_transport_mode_is_refused(emulator):
+    with pytest.raises(ValueError, match="emulator mode 'garbge' is not one of normal, silent"):
+        emulator.mode = "garbge"
+    assert emulator.mode == "normal"
+
+
+def test_recover_runs_the_device_self_test_once(emulator, backend, monkeypatch):
+    ctrl = Controller(backend, ControllerConfig())
+    emulator.device.inject(MockFault.SENSOR_NAN)
+    ctrl.step()
+    assert ctrl.faults
+    sent: list[str] = []
+    request = backend.link.request
+    monkeypatch.setattr(backend.link, "request", lambda *w: sent.append(w[0]) or request(*w))
+    ctrl.recover()
+    assert sent.count("TEST") == 1
+
+
+def test_fault_injection_needs_the_mock_backend(backend):
+    backend.set_faults("none")  # nothing to inject: fine on any backend
+    with pytest.raises(LimitError, match="mock_faults 'leak' needs backend mock"):
+        backend.set_faults("leak")
+    assert backend.link_stats() == dict(backend.link.stats)
+    assert backend.pressure_variance_pa2() == 0.0

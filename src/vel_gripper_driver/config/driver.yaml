@@ -2,7 +2,7 @@
 # (installed to share/vel_gripper_driver/config/driver.yaml).
 /**/driver:
   ros__parameters:
-    backend: sim              # sim | serial
+    backend: mock             # mock | serial (old name sim: deprecated)
     serial_port: /dev/ttyACM0 # the VELG controller (or an emulator's --link path)
     max_pressure_kpa: 130.0   # hard cap, read-only
     n_folds: 10
@@ -12,18 +12,18 @@
     setpoint_timeout_s: 0.5   # pressure_setpoint watchdog; 0 disables
     tracking_timeout_s: 1.5
     motion_timeout_s: 5.0
-    sim_faults: none
+    mock_faults: none         # fault injection (mock only)
     lock:
       steps_per_mm: 80.0
-      fold_pitch_mm: 6.0
-    sim:
+      travel_per_fold_mm: 6.0 # tendon travel per constrained fold
+    mock:
       tau_s: 0.15
       slew_kpa_per_s: 600.0
       supply_kpa: 200.0
       noise_kpa: 0.2
       seed: 0
-      speed_mm_s: 60.0
-      homing_speed_mm_s: 30.0
+      speed_mm_per_s: 60.0
+      homing_speed_mm_per_s: 30.0
       engage_time_s: 0.15
     serial:
       baudrate: 115200

@@ -25,28 +25,47 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from vel_gripper_common.modes import (
+    DEFAULT_N_FOLDS,
+    DEFAULT_TIP_FREE_FOLDS,
+    GripperMode,
+    check_tip_free_folds,
+)
 from vel_gripper_driver.hal import (
+    Backend,
     CommError,
     HalError,
     LimitError,
     LockStatus,
-    PressureRegulator,
     SensorError,
-    TendonLock,
 )
 
 LOCK_POLL_PERIOD_S = 0.5  # how often an idle lock is polled for diagnostics
-
-
-class Mode(enum.Enum):
-    FULL = "full"
-    TIP = "tip"
 
 
 class Activity(enum.Enum):
     IDLE = "idle"
     SWITCHING = "switching"
     HOMING = "homing"
+
+
+class Phase(enum.Enum):
+    """The step of a lock motion in progress."""
+
+    MOVE = "move"  # carry the clamp to the constrained-fold position
+    ENGAGE = "engage"  # close it on the tendon
+    RELEASE = "release"  # open it (full mode)
+    HOME = "home"  # run to the home switch
+
+
+class SetpointSource(enum.StrEnum):
+    """Who set the current pressure setpoint (a StrEnum: it is published as text)."""
+
+    NONE = "none"
+    PARAM = "param"  # the pressure_kpa parameter
+    STREAM = "stream"  # the pressure_setpoint topic (watchdogged)
+    VENT = "vent"
+    FAULT = "fault"
 
 
 class FaultCode(enum.Enum):
@@ -84,11 +103,13 @@ class ControllerConfig:
     """Limits and timing. Pressures in kPa, times in s, lengths in mm."""
 
     max_pressure_kpa: float = 130.0
-    n_folds: int = 10
-    tip_free_folds: int = 3
+    n_folds: int = DEFAULT_N_FOLDS
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
     setpoint_timeout_s: float = 0.5  # 0 disables the stream watchdog
     mode_switch_max_kpa: float = 3.0  # "vented" for mode switches, homing and recover
     tracking_tolerance_kpa: float = 5.0
+    # The tracking band is the larger of tracking_tolerance_kpa and this share of the setpoint.
+    tracking_tolerance_fraction: float = 0.05
     tracking_timeout_s: float = 1.5
     overpressure_margin_kpa: float = 10.0
     position_tolerance_mm: float = 0.5
@@ -100,10 +121,13 @@ class ControllerConfig:
             raise ValueError(f"max_pressure_kpa must be > 0, got {self.max_pressure_kpa!r}")
         if self.n_folds < 2:
             raise ValueError(f"n_folds must be >= 2, got {self.n_folds!r}")
-        if not 1 <= self.tip_free_folds < self.n_folds:
+        reason = check_tip_free_folds(self.tip_free_folds, self.n_folds)
+        if reason:
+            raise ValueError(reason)
+        if not 0.0 <= self.tracking_tolerance_fraction < 1.0:
             raise ValueError(
-                f"tip_free_folds {self.tip_free_folds!r} must be in [1, {self.n_folds - 1}] "
-                f"(n_folds {self.n_folds})"
+                f"tracking_tolerance_fraction must be in [0, 1), "
+                f"got {self.tracking_tolerance_fraction!r}"
             )
         if not (math.isfinite(self.setpoint_timeout_s) and self.setpoint_timeout_s >= 0):
             raise ValueError(f"setpoint_timeout_s must be >= 0, got {self.setpoint_timeout_s!r}")
@@ -119,12 +143,12 @@ class Snapshot:
     """Everything the node publishes, copied out of the controller after each call."""
 
     stamp_s: float
-    mode: Mode
+    mode: GripperMode
     activity: Activity
-    target_mode: Mode | None
+    target_mode: GripperMode | None
     free_folds: int
     setpoint_kpa: float
-    setpoint_source: str
+    setpoint_source: SetpointSource
     pressure_kpa: float  # last measurement; NaN when unavailable
     faults: tuple[Fault, ...]
     lock: LockStatus | None
@@ -135,7 +159,7 @@ class Snapshot:
     config: ControllerConfig
 
 
-def _busy_text(activity: Activity, target_mode: Mode | None) -> str:
+def _busy_text(activity: Activity, target_mode: GripperMode | None) -> str:
     if activity is Activity.SWITCHING and target_mode:
         return f"switching to {target_mode.value} mode"
     return activity.value
@@ -172,7 +196,7 @@ def check_config(state: Snapshot, **changes: object) -> str | None:
     except (TypeError, ValueError) as exc:
         return str(exc)
     if new.tip_free_folds != state.config.tip_free_folds and (
-        state.mode is Mode.TIP or state.activity is not Activity.IDLE
+        state.mode is GripperMode.TIP or state.activity is not Activity.IDLE
     ):
         return (
             f"tip_free_folds {new.tip_free_folds} refused: the lock is in use "
@@ -187,35 +211,35 @@ def already_in_mode(tip: bool, state: Snapshot) -> Result | None:
     Idle, no latched faults and already in the requested mode: nothing moves, so the request
     succeeds whatever the pressure. The node answers such requests from a snapshot.
     """
-    target = Mode.TIP if tip else Mode.FULL
+    target = GripperMode.TIP if tip else GripperMode.FULL
     if state.faults or state.activity is not Activity.IDLE or target is not state.mode:
         return None
-    folds = state.config.tip_free_folds if target is Mode.TIP else state.config.n_folds
+    folds = state.config.tip_free_folds if target is GripperMode.TIP else state.config.n_folds
     return Result(True, f"already in {target.value} mode ({folds} free folds)")
 
 
 class Controller:
-    """The gripper's logic over one regulator and one tendon lock."""
+    """The gripper's logic over one backend: its regulator and its tendon lock."""
 
     def __init__(
         self,
-        regulator: PressureRegulator,
-        lock: TendonLock,
+        backend: Backend,
         config: ControllerConfig,
         clock: Callable[[], float] | None = None,
     ) -> None:
-        self._reg = regulator
-        self._lock = lock
+        self._backend = backend
+        self._reg = backend.regulator
+        self._tendon = backend.tendon_lock
         self.config = config
         self._clock = clock or time.monotonic
-        self._mode = Mode.FULL
+        self._mode = GripperMode.FULL
         self._activity = Activity.IDLE
-        self._target_mode: Mode | None = None
-        self._phase = ""
+        self._target_mode: GripperMode | None = None
+        self._phase: Phase | None = None
         self._phase_t = 0.0
         self._motion_result: Result | None = None
         self._setpoint_kpa = 0.0
-        self._source = "none"
+        self._source = SetpointSource.NONE
         self._pressure_kpa = math.nan
         self._sensor_failures = 0
         self._faults: dict[FaultCode, Fault] = {}
@@ -232,7 +256,7 @@ class Controller:
         return tuple(self._faults.values())
 
     @property
-    def mode(self) -> Mode:
+    def mode(self) -> GripperMode:
         return self._mode
 
     @property
@@ -243,9 +267,9 @@ class Controller:
     def setpoint_kpa(self) -> float:
         return self._setpoint_kpa
 
-    def free_folds(self, mode: Mode | None = None) -> int:
+    def free_folds(self, mode: GripperMode | None = None) -> int:
         mode = mode or self._mode
-        return self.config.tip_free_folds if mode is Mode.TIP else self.config.n_folds
+        return self.config.tip_free_folds if mode is GripperMode.TIP else self.config.n_folds
 
     def snapshot(self) -> Snapshot:
         now = self._clock()
@@ -268,10 +292,6 @@ class Controller:
         )
 
     # -- validation (no side effects) ------------------------------------------------
-    def check_setpoint(self, pressure_kpa: object) -> str | None:
-        """Why ``pressure_kpa`` would be refused now, or None if it is acceptable."""
-        return check_setpoint(pressure_kpa, self.snapshot())
-
     def check_config(self, **changes: object) -> str | None:
         """Why a run-time change of ``tip_free_folds``/``setpoint_timeout_s`` would be refused."""
         return check_config(self.snapshot(), **changes)
@@ -284,15 +304,18 @@ class Controller:
         return Result(True, "configured")
 
     # -- commands --------------------------------------------------------------------
-    def set_setpoint(self, pressure_kpa: object, source: str = "param") -> Result:
-        """Apply a setpoint from ``source`` (``param`` or ``stream``)."""
-        reason = self.check_setpoint(pressure_kpa)
+    def set_setpoint(
+        self, pressure_kpa: object, source: SetpointSource = SetpointSource.PARAM
+    ) -> Result:
+        """Apply a setpoint from ``source`` (``PARAM`` or ``STREAM``)."""
+        reason = check_setpoint(pressure_kpa, self.snapshot())
         if reason:
             self._last_rejection = reason
             return Result(False, reason)
         value = float(pressure_kpa)  # type: ignore[arg-type]
         now = self._clock()
-        self._stream_t = now if source == "stream" else None
+        source = SetpointSource(source)
+        self._stream_t = now if source is SetpointSource.STREAM else None
         if value != self._setpoint_kpa:
             self._track_since = None
         self._setpoint_kpa = value
@@ -305,7 +328,7 @@ class Controller:
         """Pressure to 0 now. Always accepted; the message says if the device did not answer."""
         was = self._pressure_kpa
         self._setpoint_kpa = 0.0
-        self._source = "vent"
+        self._source = SetpointSource.VENT
         self._forced_vent_s = self._clock()
         self._stream_t = None
         self._track_since = None
@@ -324,7 +347,7 @@ class Controller:
         Returns a Result at once if the request is refused or already satisfied, else None;
         the outcome then comes from :meth:`take_motion_result`.
         """
-        target = Mode.TIP if tip else Mode.FULL
+        target = GripperMode.TIP if tip else GripperMode.FULL
         same = already_in_mode(tip, self.snapshot())
         if same:
             return same
@@ -333,10 +356,10 @@ class Controller:
             return refusal
         self._activity = Activity.SWITCHING
         self._target_mode = target
-        if target is Mode.TIP:
-            self._start_phase("move", lambda: self._lock.lock(self.config.constrained_folds))
+        if target is GripperMode.TIP:
+            self._start_phase(Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds))
         else:
-            self._start_phase("release", self._lock.release)
+            self._start_phase(Phase.RELEASE, self._tendon.release)
         return None
 
     def home(self) -> Result | None:
@@ -345,8 +368,8 @@ class Controller:
         if refusal:
             return refusal
         self._activity = Activity.HOMING
-        self._target_mode = Mode.FULL
-        self._start_phase("home", self._lock.home)
+        self._target_mode = GripperMode.FULL
+        self._start_phase(Phase.HOME, self._tendon.home)
         return None
 
     def take_motion_result(self) -> Result | None:
@@ -362,9 +385,9 @@ class Controller:
             return Result(False, f"recover refused: busy {self._busy_text()}")
         names = self._fault_names()
         try:
-            problems = list(self._reg.self_test().problems) + list(self._lock.self_test().problems)
+            problems = list(self._backend.self_test().problems)  # one TEST on serial
             pressure = self._reg.read_pressure_kpa()
-            status = self._lock.status()
+            status = self._tendon.status()
         except HalError as exc:
             return Result(False, f"recover refused ({names}): device check failed: {exc}")
         if not math.isfinite(pressure):
@@ -430,12 +453,12 @@ class Controller:
         if self._activity is not Activity.IDLE or code in LOCK_FAULTS:
             # The lock's safe state is open (full mode): never leave a half-done clamp.
             with contextlib.suppress(HalError):
-                self._lock.release()
-                self._mode = Mode.FULL
+                self._tendon.release()
+                self._mode = GripperMode.FULL
         if self._activity is not Activity.IDLE:
             self._finish_motion(Result(False, f"aborted by fault {code.value}: {cause}"))
         self._setpoint_kpa = 0.0
-        self._source = "fault"
+        self._source = SetpointSource.FAULT
         self._forced_vent_s = self._clock()
         self._stream_t = None
         self._track_since = None
@@ -449,7 +472,7 @@ class Controller:
     def _busy_text(self) -> str:
         return _busy_text(self._activity, self._target_mode)
 
-    def _mode_text(self, prefix: str, mode: Mode | None = None) -> str:
+    def _mode_text(self, prefix: str, mode: GripperMode | None = None) -> str:
         mode = mode or self._mode
         return f"{prefix} {mode.value} mode ({self.free_folds(mode)} free folds)"
 
@@ -473,7 +496,7 @@ class Controller:
             )
         return None
 
-    def _start_phase(self, phase: str, action: Callable[[], object]) -> None:
+    def _start_phase(self, phase: Phase, action: Callable[[], object]) -> None:
         self._phase = phase
         self._phase_t = self._clock()
         self._io(action)
@@ -481,12 +504,12 @@ class Controller:
     def _finish_motion(self, result: Result) -> None:
         self._activity = Activity.IDLE
         self._target_mode = None
-        self._phase = ""
+        self._phase = None
         self._motion_result = result
 
     def _poll_lock(self, now: float) -> LockStatus | None:
         try:
-            status = self._lock.status()
+            status = self._tendon.status()
         except HalError as exc:
             self._latch(FaultCode.COMM_LOSS, f"lock status failed: {exc}")
             return None
@@ -496,18 +519,19 @@ class Controller:
 
     def _advance_motion(self, now: float, status: LockStatus) -> None:
         cfg = self.config
+        phase = self._phase.value if self._phase else "motion"
         if status.stalled:
-            self._latch(FaultCode.STEPPER_STALL, f"stepper stalled during {self._phase}")
+            self._latch(FaultCode.STEPPER_STALL, f"stepper stalled during {phase}")
             return
         elapsed = now - self._phase_t
         if status.moving:
             if elapsed > cfg.motion_timeout_s:
                 self._latch(
                     FaultCode.STEPPER_STALL,
-                    f"{self._phase} did not finish within {cfg.motion_timeout_s} s",
+                    f"{phase} did not finish within {cfg.motion_timeout_s} s",
                 )
             return
-        if self._phase == "home" and not status.homed:
+        if self._phase is Phase.HOME and not status.homed:
             if elapsed > cfg.motion_timeout_s:
                 self._latch(FaultCode.STEPPER_STALL, "homing never reached the home switch")
             return
@@ -516,25 +540,25 @@ class Controller:
             self._latch(
                 FaultCode.MISSED_STEPS,
                 f"encoder {status.encoder_mm:.2f} mm vs commanded {status.position_mm:.2f} mm "
-                f"after {self._phase} (tolerance {cfg.position_tolerance_mm} mm)",
+                f"after {phase} (tolerance {cfg.position_tolerance_mm} mm)",
             )
             return
-        if self._phase == "move":
-            self._start_phase("engage", self._lock.engage)
-        elif self._phase == "engage":
+        if self._phase is Phase.MOVE:
+            self._start_phase(Phase.ENGAGE, self._tendon.engage)
+        elif self._phase is Phase.ENGAGE:
             if not status.engaged:
                 self._latch(FaultCode.LOCK_FAILURE, "clamp did not close on the tendon")
                 return
-            self._mode = Mode.TIP
+            self._mode = GripperMode.TIP
             self._finish_motion(Result(True, self._mode_text("now in")))
-        elif self._phase == "release":
+        elif self._phase is Phase.RELEASE:
             if status.engaged:
                 self._latch(FaultCode.LOCK_FAILURE, "clamp did not open")
                 return
-            self._mode = Mode.FULL
+            self._mode = GripperMode.FULL
             self._finish_motion(Result(True, self._mode_text("now in")))
-        elif self._phase == "home":
-            self._mode = Mode.FULL
+        elif self._phase is Phase.HOME:
+            self._mode = GripperMode.FULL
             self._finish_motion(Result(True, self._mode_text("homed; now in")))
 
     def _read_pressure(self) -> None:
@@ -588,7 +612,9 @@ class Controller:
         if self._faults:
             return
         error = pressure - self._setpoint_kpa
-        tolerance = max(cfg.tracking_tolerance_kpa, 0.05 * self._setpoint_kpa)
+        tolerance = max(
+            cfg.tracking_tolerance_kpa, cfg.tracking_tolerance_fraction * self._setpoint_kpa
+        )
         if abs(error) <= tolerance:
             self._track_since = None
             return

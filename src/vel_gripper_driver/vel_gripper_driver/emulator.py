@@ -1,7 +1,7 @@
 """A VELG device emulator on a pseudo-terminal: bring up and test without hardware.
 
 The emulator speaks the line protocol of :mod:`vel_gripper_driver.protocol` on the slave
-side of a pty and runs the same physics as the sim backend (:class:`~.sim.SimDevice`), so
+side of a pty and runs the same physics as the sim backend (:class:`~.sim.MockDevice`), so
 fault injection works over serial too. Tests also use its transport misbehaviours:
 ``silent``, ``garbage``, ``partial`` and ``oversized`` replies, ``reply_delay_s``, and
 :meth:`Emulator.disconnect` / :meth:`Emulator.reconnect` (a new pty behind the same link).
@@ -23,13 +23,16 @@ import sys
 import threading
 import time
 import tty
+from collections.abc import Callable
 from dataclasses import fields
 
 from vel_gripper_driver import protocol as p
 from vel_gripper_driver.hal import CommError, LimitError, SensorError
-from vel_gripper_driver.sim import SimConfig, SimDevice, SimFault, parse_faults
+from vel_gripper_driver.mock import MockConfig, MockDevice, parse_faults
 
 POLL_S = 0.02
+#: Added to GETP before rounding down to counts, so the reply rounds to the nearest count.
+HALF_COUNT_KPA = 0.5 * p.FULL_SCALE_KPA / p.ADC_COUNTS
 TRANSPORT_MODES = ("normal", "silent", "garbage", "partial", "oversized")
 
 
@@ -42,21 +45,35 @@ class RefusalError(Exception):
 
 
 class DeviceLogic:
-    """Executes decoded requests against a SimDevice; returns the reply words."""
+    """Executes decoded requests against a MockDevice; returns the reply words."""
 
-    def __init__(self, device: SimDevice) -> None:
+    def __init__(self, device: MockDevice) -> None:
         self.device = device
         self.cap_counts = 0  # nothing above 0 until the host sends CAP
+        self._handlers: dict[str, Callable[..., list[str]]] = {
+            "PING": self._cmd_ping,
+            "CAP": self._cmd_cap,
+            "SETP": self._cmd_setp,
+            "GETP": self._cmd_getp,
+            "VENT": self._cmd_vent,
+            "HOME": self._cmd_home,
+            "MOVE": self._cmd_move,
+            "CLAMP": self._cmd_clamp,
+            "STAT": self._cmd_stat,
+            "TEST": self._cmd_test,
+        }
+        assert self._handlers.keys() == p.COMMANDS.keys(), "a protocol command has no handler"
 
     def handle(self, words: tuple[str, ...]) -> list[str]:
         name, args = words[0], words[1:]
-        if name not in p.COMMANDS:
+        handler = self._handlers.get(name)
+        if handler is None:
             return ["ERR", "CMD"]
-        if len(args) != p.COMMANDS[name] or not all(a.isdigit() for a in args):
+        if len(args) != p.COMMANDS[name].args or not all(a.isdigit() for a in args):
             return ["ERR", "ARG"]
         values = [int(a) for a in args]
         try:
-            return ["OK", *getattr(self, f"_cmd_{name.lower()}")(*values)]
+            return ["OK", *handler(*values)]
         except RefusalError as exc:
             return ["ERR", exc.code]
         except SensorError:
@@ -88,7 +105,7 @@ class DeviceLogic:
         value = self.device.read_pressure_kpa()
         if not math.isfinite(value):
             return [p.NAN_TOKEN]
-        return [str(p.kpa_to_counts(value + 0.5 * p.FULL_SCALE_KPA / p.ADC_COUNTS))]
+        return [str(p.kpa_to_counts(value + HALF_COUNT_KPA))]
 
     def _cmd_vent(self) -> list[str]:
         self.device.set_target_kpa(0.0)
@@ -122,29 +139,18 @@ class DeviceLogic:
         ]
 
     def _cmd_test(self) -> list[str]:
-        faults = self.device.faults
-        self.device.lock_status()
-        reg = (
-            (p.REG_LEAK if SimFault.LEAK in faults else 0)
-            | (p.REG_VALVE if SimFault.STUCK_VALVE in faults else 0)
-            | (p.REG_SENSOR if faults & {SimFault.SENSOR_DROPOUT, SimFault.SENSOR_NAN} else 0)
-        )
-        lock = (
-            (p.LOCK_STALL if SimFault.STEPPER_STALL in faults else 0)
-            | (p.LOCK_STEPS if SimFault.MISSED_STEPS in faults else 0)
-            | (p.LOCK_CLAMP if SimFault.LOCK_FAILURE in faults else 0)
-        )
+        reg, lock = self.device.self_test_bits()
         return [str(reg), str(lock)]
 
 
 class Emulator:
     """Serve a DeviceLogic on a pty from a background thread."""
 
-    def __init__(self, config: SimConfig | None = None, link: str | None = None) -> None:
-        self.device = SimDevice(config or SimConfig())
+    def __init__(self, config: MockConfig | None = None, link: str | None = None) -> None:
+        self.device = MockDevice(config or MockConfig())
         self.logic = DeviceLogic(self.device)
         self.link = link
-        self.mode = "normal"
+        self._mode = "normal"
         self.reply_delay_s = 0.0
         self.frames_rejected = 0
         self.frames_executed = 0
@@ -153,6 +159,17 @@ class Emulator:
         self._thread: threading.Thread | None = None
         self._io_lock = threading.Lock()
         self._open_pty()
+
+    @property
+    def mode(self) -> str:
+        """How replies misbehave: one of :data:`TRANSPORT_MODES`."""
+        return self._mode
+
+    @mode.setter
+    def mode(self, mode: str) -> None:
+        if mode not in TRANSPORT_MODES:
+            raise ValueError(f"emulator mode {mode!r} is not one of {', '.join(TRANSPORT_MODES)}")
+        self._mode = mode
 
     @property
     def port(self) -> str:
@@ -281,17 +298,17 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--link", help="create this symlink to the pty (stable port path)")
     parser.add_argument("--faults", default="none", help="comma-separated faults to inject")
-    for f in fields(SimConfig):
+    for f in fields(MockConfig):
         parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=None)
     args = parser.parse_args(argv)
     overrides = {
         f.name: getattr(args, f.name)
-        for f in fields(SimConfig)
+        for f in fields(MockConfig)
         if getattr(args, f.name) is not None
     }
     try:
         faults = parse_faults(args.faults)
-        emulator = Emulator(SimConfig(**overrides), link=args.link)
+        emulator = Emulator(MockConfig(**overrides), link=args.link)
     except (ValueError, OSError) as exc:
         print(f"emulator: {exc}", file=sys.stderr)
         return 2

@@ -1,4 +1,4 @@
-"""Hardware abstraction layer: the interfaces every backend implements, and the factory.
+"""Hardware abstraction layer: the interfaces every backend implements (factory: backends.py).
 
 Two devices make up the gripper's actuation:
 
@@ -16,10 +16,8 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
-
-BACKENDS = ("sim", "serial")
 
 
 class HalError(Exception):
@@ -101,7 +99,7 @@ class PressureRegulator(ABC):
 class TendonLock(ABC):
     """A stepper-driven clamp on the tendon. Motion calls start a move and return at once."""
 
-    fold_pitch_mm: float
+    travel_per_fold_mm: float  # tendon travel that constrains one more fold
 
     @abstractmethod
     def lock(self, constrained_folds: int) -> None:
@@ -129,11 +127,16 @@ class TendonLock(ABC):
 
 
 class Backend(ABC):
-    """A connected pair of devices. ``close`` releases the transport."""
+    """A connected pair of devices. ``close`` releases the transport.
+
+    The node sees only this interface: what differs between backends (fault injection,
+    sensor noise, link counters) is a method here with a neutral default, never an
+    ``isinstance`` test.
+    """
 
     name: str
     regulator: PressureRegulator
-    lock: TendonLock
+    tendon_lock: TendonLock
 
     @abstractmethod
     def close(self) -> None:
@@ -143,20 +146,26 @@ class Backend(ABC):
         """A string naming the device, for diagnostics."""
         return self.name
 
+    def self_test(self) -> SelfTest:
+        """Both devices' built-in tests (a backend may run them as one device call)."""
+        return SelfTest(self.regulator.self_test().problems + self.tendon_lock.self_test().problems)
 
-def make_backend(kind: str, max_pressure_kpa: float, **options: Any) -> Backend:
-    """Build the backend named by ``kind`` (``sim`` or ``serial``).
+    def pressure_variance_pa2(self) -> float:
+        """Variance of a pressure reading in Pa² (0 = unknown, as FluidPressure defines)."""
+        return 0.0
 
-    ``options`` go to the backend: for ``sim`` a :class:`~.sim.SimConfig` field set plus
-    ``clock``; for ``serial`` ``port`` plus :class:`~.serial_backend.SerialConfig` fields.
-    """
-    if kind == "sim":
-        from vel_gripper_driver.sim import SimBackend, SimConfig  # noqa: PLC0415
+    def link_stats(self) -> Mapping[str, int]:
+        """Transport counters (rejected lines, retries, reconnects) for diagnostics."""
+        return {}
 
-        clock = options.pop("clock", None)
-        return SimBackend(SimConfig(max_pressure_kpa=max_pressure_kpa, **options), clock=clock)
-    if kind == "serial":
-        from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig  # noqa: PLC0415
+    def check_faults(self, faults: str) -> str | None:
+        """Why fault injection ``faults`` (``none`` or a comma list) is refused, or None."""
+        if faults.strip() in ("", "none"):
+            return None
+        return f"mock_faults {faults!r} needs backend mock (backend is {self.name})"
 
-        return SerialBackend(SerialConfig(max_pressure_kpa=max_pressure_kpa, **options))
-    raise ValueError(f"backend {kind!r} is not one of {', '.join(BACKENDS)}")
+    def set_faults(self, faults: str) -> None:
+        """Inject ``faults``; LimitError (with the reason) where the backend cannot."""
+        reason = self.check_faults(faults)
+        if reason:
+            raise LimitError(reason)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import binascii
 from dataclasses import dataclass
+from typing import NamedTuple
 
 MAX_LINE_BYTES = 64
 ADC_COUNTS = 4095  # 12-bit setpoint and monitor, as on an SMC ITV-type regulator
@@ -32,18 +33,26 @@ REPLY = "<"
 NO_SEQ = "--"
 FIRMWARE_ID = ("VELG", "1")  # PING reply: device family, protocol version
 
-# Commands and the number of integer arguments each takes.
-COMMANDS: dict[str, int] = {
-    "PING": 0,
-    "CAP": 1,
-    "SETP": 1,
-    "GETP": 0,
-    "VENT": 0,
-    "HOME": 0,
-    "MOVE": 1,
-    "CLAMP": 1,
-    "STAT": 0,
-    "TEST": 0,
+
+class CommandSpec(NamedTuple):
+    """How many integer arguments a command takes and how many words its OK reply carries."""
+
+    args: int
+    replies: int
+
+
+# The command set: both the device (the emulator) and the host check against this table.
+COMMANDS: dict[str, CommandSpec] = {
+    "PING": CommandSpec(0, len(FIRMWARE_ID)),
+    "CAP": CommandSpec(1, 1),
+    "SETP": CommandSpec(1, 1),
+    "GETP": CommandSpec(0, 1),
+    "VENT": CommandSpec(0, 0),
+    "HOME": CommandSpec(0, 0),
+    "MOVE": CommandSpec(1, 1),
+    "CLAMP": CommandSpec(1, 1),
+    "STAT": CommandSpec(0, 4),
+    "TEST": CommandSpec(0, 2),
 }
 
 # STAT flag bits.
@@ -51,6 +60,23 @@ FLAG_HOMED, FLAG_MOVING, FLAG_ENGAGED, FLAG_STALLED = 1, 2, 4, 8
 # TEST problem bits: regulator, then lock.
 REG_LEAK, REG_VALVE, REG_SENSOR = 1, 2, 4
 LOCK_STALL, LOCK_STEPS, LOCK_CLAMP = 1, 2, 4
+
+# What each TEST bit means: the one table of self-test texts (mock, serial, emulator).
+REG_PROBLEMS = {
+    REG_LEAK: "pressure decay test failed: leak",
+    REG_VALVE: "valve does not follow its command: stuck valve",
+    REG_SENSOR: "pressure sensor gives no valid reading",
+}
+LOCK_PROBLEMS = {
+    LOCK_STALL: "stepper stalls (stall detection)",
+    LOCK_STEPS: "stepper loses steps (encoder mismatch)",
+    LOCK_CLAMP: "clamp does not close (engage sensor)",
+}
+
+
+def problems(bits: int, table: dict[int, str]) -> tuple[str, ...]:
+    """The texts of the TEST bits set in ``bits``, in table order."""
+    return tuple(text for bit, text in table.items() if bits & bit)
 
 
 class FrameError(ValueError):

@@ -16,6 +16,7 @@ import math
 import threading
 import time
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import serial
@@ -35,17 +36,6 @@ from vel_gripper_driver.hal import (
 )
 
 MAX_RETRIES = 10  # bounded: a call never blocks longer than (1 + 10) reply timeouts
-
-REG_PROBLEMS = {
-    p.REG_LEAK: "pressure decay test failed: leak",
-    p.REG_VALVE: "valve does not follow its command: stuck valve",
-    p.REG_SENSOR: "pressure sensor gives no valid reading",
-}
-LOCK_PROBLEMS = {
-    p.LOCK_STALL: "stepper stalls (stall detection)",
-    p.LOCK_STEPS: "stepper loses steps (encoder mismatch)",
-    p.LOCK_CLAMP: "clamp does not close (engage sensor)",
-}
 
 
 class DeviceError(HalError):
@@ -67,10 +57,10 @@ class SerialConfig:
     reconnect_interval_s: float = 0.5
     max_pressure_kpa: float = 130.0
     steps_per_mm: float = 80.0
-    fold_pitch_mm: float = 6.0
+    travel_per_fold_mm: float = 6.0
 
     def __post_init__(self) -> None:
-        for name in ("reply_timeout_s", "steps_per_mm", "fold_pitch_mm", "max_pressure_kpa"):
+        for name in ("reply_timeout_s", "steps_per_mm", "travel_per_fold_mm", "max_pressure_kpa"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"serial {name} must be finite and > 0, got {value!r}")
@@ -230,18 +220,17 @@ class SerialRegulator(PressureRegulator):
         _call(self._link, "VENT")
 
     def self_test(self) -> SelfTest:
-        bits = int(_call(self._link, "TEST")[0])
-        return SelfTest(tuple(text for bit, text in REG_PROBLEMS.items() if bits & bit))
+        return SelfTest(p.problems(_self_test_bits(self._link)[0], p.REG_PROBLEMS))
 
 
 class SerialTendonLock(TendonLock):
     def __init__(self, link: SerialLink) -> None:
         self._link = link
-        self.fold_pitch_mm = link.config.fold_pitch_mm
+        self.travel_per_fold_mm = link.config.travel_per_fold_mm
         self._spm = link.config.steps_per_mm
 
     def lock(self, constrained_folds: int) -> None:
-        steps = round(constrained_folds * self.fold_pitch_mm * self._spm)
+        steps = round(constrained_folds * self.travel_per_fold_mm * self._spm)
         _call(self._link, "MOVE", str(steps))
 
     def engage(self) -> None:
@@ -266,8 +255,13 @@ class SerialTendonLock(TendonLock):
         )
 
     def self_test(self) -> SelfTest:
-        bits = int(_call(self._link, "TEST")[1])
-        return SelfTest(tuple(text for bit, text in LOCK_PROBLEMS.items() if bits & bit))
+        return SelfTest(p.problems(_self_test_bits(self._link)[1], p.LOCK_PROBLEMS))
+
+
+def _self_test_bits(link: SerialLink) -> tuple[int, int]:
+    """One TEST round trip: the (regulator, lock) problem bits."""
+    reg, lock = _call(link, "TEST")[:2]
+    return int(reg), int(lock)
 
 
 def _call(link: SerialLink, *words: str) -> list[str]:
@@ -278,7 +272,7 @@ def _call(link: SerialLink, *words: str) -> list[str]:
         if exc.code in ("RANGE", "STATE", "ARG"):
             raise LimitError(str(exc)) from None
         raise
-    expected = {"GETP": 1, "STAT": 4, "TEST": 2}.get(words[0], 0)
+    expected = p.COMMANDS[words[0]].replies
     if len(reply) < expected or not all(w.isdigit() or w == p.NAN_TOKEN for w in reply):
         raise CommError(f"malformed reply to {words[0]}: {reply}")
     return reply
@@ -293,10 +287,18 @@ class SerialBackend(Backend):
         self.link = SerialLink(config)
         self.link.open()
         self.regulator = SerialRegulator(self.link)
-        self.lock = SerialTendonLock(self.link)
+        self.tendon_lock = SerialTendonLock(self.link)
 
     def close(self) -> None:
         self.link.close()
 
     def hardware_id(self) -> str:
         return f"serial {self.link.config.port}"
+
+    def self_test(self) -> SelfTest:
+        """Both devices from one TEST round trip (the regulator and lock share the device)."""
+        reg, lock = _self_test_bits(self.link)
+        return SelfTest(p.problems(reg, p.REG_PROBLEMS) + p.problems(lock, p.LOCK_PROBLEMS))
+
+    def link_stats(self) -> Mapping[str, int]:
+        return dict(self.link.stats)

@@ -1,11 +1,13 @@
-"""Simulated backend: regulator and tendon-lock dynamics with run-time fault injection.
+"""Mock backend (fake hardware): regulator and tendon-lock dynamics with run-time fault injection.
 
 The regulator is a first-order lag (time constant ``tau_s``) towards its valve target,
 limited by the supply pressure and by a slew rate, with optional seeded Gaussian sensor
 noise. A leak adds an outflow proportional to pressure, so the target cannot be reached.
 
-The stepper moves at ``speed_mm_s`` (``steps_per_mm`` quantises positions), homes at
-``homing_speed_mm_s`` to a switch at 0 mm, and the clamp takes ``engage_time_s`` to close
+"Mock" as in ros2_control's mock hardware: "sim" names only the pymunk simulation.
+
+The stepper moves at ``speed_mm_per_s`` (``steps_per_mm`` quantises positions), homes at
+``homing_speed_mm_per_s`` to a switch at 0 mm, and the clamp takes ``engage_time_s`` to close
 or open. Mode switches therefore take real (simulated) time.
 
 State advances lazily to ``clock()`` on every call, in steps of at most ``MAX_STEP_S``;
@@ -24,6 +26,8 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+from vel_gripper_common.units import PA_PER_KPA
+from vel_gripper_driver import protocol as p
 from vel_gripper_driver.hal import (
     Backend,
     CommError,
@@ -40,8 +44,8 @@ MAX_STEP_S = 0.002
 Clock = Callable[[], float]
 
 
-class SimFault(enum.Enum):
-    """Faults the sim can inject; the value is the name used in parameters and commands."""
+class MockFault(enum.Enum):
+    """Faults the mock can inject; the value is the name used in parameters and commands."""
 
     LEAK = "leak"
     STUCK_VALVE = "stuck_valve"
@@ -53,10 +57,10 @@ class SimFault(enum.Enum):
     COMM_LOSS = "comm_loss"
 
 
-def parse_faults(text: str) -> frozenset[SimFault]:
+def parse_faults(text: str) -> frozenset[MockFault]:
     """Parse ``"none"``, ``""`` or a comma-separated list of fault names; raise ValueError."""
     names = [n.strip() for n in text.split(",") if n.strip() and n.strip() != "none"]
-    valid = {f.value: f for f in SimFault}
+    valid = {f.value: f for f in MockFault}
     bad = [n for n in names if n not in valid]
     if bad:
         raise ValueError(
@@ -65,9 +69,31 @@ def parse_faults(text: str) -> frozenset[SimFault]:
     return frozenset(valid[n] for n in names)
 
 
+# The self-test bit (protocol.REG_* / LOCK_*) each fault sets; protocol.*_PROBLEMS has the text.
+REGULATOR_TEST_BITS = {
+    MockFault.LEAK: p.REG_LEAK,
+    MockFault.STUCK_VALVE: p.REG_VALVE,
+    MockFault.SENSOR_DROPOUT: p.REG_SENSOR,
+    MockFault.SENSOR_NAN: p.REG_SENSOR,
+}
+LOCK_TEST_BITS = {
+    MockFault.STEPPER_STALL: p.LOCK_STALL,
+    MockFault.MISSED_STEPS: p.LOCK_STEPS,
+    MockFault.LOCK_FAILURE: p.LOCK_CLAMP,
+}
+
+
+def test_bits(faults: Iterable[MockFault], table: dict[MockFault, int]) -> int:
+    """The self-test bits ``faults`` set according to ``table``."""
+    bits = 0
+    for fault in faults:
+        bits |= table.get(fault, 0)
+    return bits
+
+
 @dataclass(frozen=True)
-class SimConfig:
-    """Parameters of the simulated devices (pressures in kPa, times in s, lengths in mm)."""
+class MockConfig:
+    """Parameters of the mock devices (pressures in kPa, times in s, lengths in mm)."""
 
     max_pressure_kpa: float = 130.0
     tau_s: float = 0.15
@@ -78,10 +104,10 @@ class SimConfig:
     leak_rate_per_s: float = 8.0
     device_watchdog_s: float = 1.0
     steps_per_mm: float = 80.0
-    speed_mm_s: float = 60.0
-    homing_speed_mm_s: float = 30.0
+    speed_mm_per_s: float = 60.0
+    homing_speed_mm_per_s: float = 30.0
     engage_time_s: float = 0.15
-    fold_pitch_mm: float = 6.0
+    travel_per_fold_mm: float = 6.0
     travel_mm: float = 90.0
     initial_position_mm: float = 4.0
     missed_step_fraction: float = 0.25
@@ -91,15 +117,15 @@ class SimConfig:
             "tau_s": self.tau_s,
             "slew_kpa_per_s": self.slew_kpa_per_s,
             "steps_per_mm": self.steps_per_mm,
-            "speed_mm_s": self.speed_mm_s,
-            "homing_speed_mm_s": self.homing_speed_mm_s,
-            "fold_pitch_mm": self.fold_pitch_mm,
+            "speed_mm_per_s": self.speed_mm_per_s,
+            "homing_speed_mm_per_s": self.homing_speed_mm_per_s,
+            "travel_per_fold_mm": self.travel_per_fold_mm,
             "travel_mm": self.travel_mm,
             "max_pressure_kpa": self.max_pressure_kpa,
         }
         for name, value in positive.items():
             if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"sim {name} must be finite and > 0, got {value!r}")
+                raise ValueError(f"mock {name} must be finite and > 0, got {value!r}")
         for name, value in {
             "supply_kpa": self.supply_kpa,
             "noise_kpa": self.noise_kpa,
@@ -108,25 +134,25 @@ class SimConfig:
             "engage_time_s": self.engage_time_s,
         }.items():
             if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"sim {name} must be finite and >= 0, got {value!r}")
+                raise ValueError(f"mock {name} must be finite and >= 0, got {value!r}")
         if not 0.0 <= self.missed_step_fraction < 1.0:
             raise ValueError(
-                f"sim missed_step_fraction must be in [0, 1), got {self.missed_step_fraction!r}"
+                f"mock missed_step_fraction must be in [0, 1), got {self.missed_step_fraction!r}"
             )
 
 
-class SimDevice:
+class MockDevice:
     """The physical state of both simulated devices, advanced lazily to ``clock()``.
 
     Thread-safe: the emulator serves it from a thread while tests inject faults.
     """
 
-    def __init__(self, config: SimConfig, clock: Clock | None = None) -> None:
+    def __init__(self, config: MockConfig, clock: Clock | None = None) -> None:
         self.config = config
         self._clock: Clock = clock or time.monotonic
         self._rng = random.Random(config.seed)
         self._lock = threading.RLock()
-        self._faults: set[SimFault] = set()
+        self._faults: set[MockFault] = set()
         self._t = self._clock()
         self._last_contact = self._t
         # Regulator.
@@ -146,21 +172,21 @@ class SimDevice:
 
     # -- fault injection -------------------------------------------------------------
     @property
-    def faults(self) -> frozenset[SimFault]:
+    def faults(self) -> frozenset[MockFault]:
         with self._lock:
             return frozenset(self._faults)
 
-    def set_faults(self, faults: Iterable[SimFault]) -> None:
+    def set_faults(self, faults: Iterable[MockFault]) -> None:
         with self._lock:
             self._advance()
             self._faults = set(faults)
 
-    def inject(self, fault: SimFault) -> None:
+    def inject(self, fault: MockFault) -> None:
         with self._lock:
             self._advance()
             self._faults.add(fault)
 
-    def clear(self, fault: SimFault | None = None) -> None:
+    def clear(self, fault: MockFault | None = None) -> None:
         """Clear one fault, or all of them."""
         with self._lock:
             self._advance()
@@ -184,7 +210,7 @@ class SimDevice:
             self._t += dt
             if cfg.device_watchdog_s > 0 and self._t - self._last_contact > cfg.device_watchdog_s:
                 self._target_kpa = 0.0
-                if SimFault.STUCK_VALVE not in self._faults:
+                if MockFault.STUCK_VALVE not in self._faults:
                     self._valve_kpa = 0.0
             self._step_regulator(dt)
             self._step_stepper(dt)
@@ -192,7 +218,7 @@ class SimDevice:
     def _step_regulator(self, dt: float) -> None:
         cfg = self.config
         drive = min(self._valve_kpa, cfg.supply_kpa)
-        k = cfg.leak_rate_per_s if SimFault.LEAK in self._faults else 0.0
+        k = cfg.leak_rate_per_s if MockFault.LEAK in self._faults else 0.0
         # dp/dt = (drive - p)/tau - k p: a lag towards drive/(1 + k tau), time const tau/(1+k tau)
         gain = 1.0 + k * cfg.tau_s
         goal = drive / gain
@@ -203,9 +229,9 @@ class SimDevice:
 
     def _step_stepper(self, dt: float) -> None:
         cfg = self.config
-        stalled = SimFault.STEPPER_STALL in self._faults
+        stalled = MockFault.STEPPER_STALL in self._faults
         if self._t >= self._clamp_done_t:
-            self._engaged = self._clamp_cmd and SimFault.LOCK_FAILURE not in self._faults
+            self._engaged = self._clamp_cmd and MockFault.LOCK_FAILURE not in self._faults
         if stalled:
             if self._homing or self._target_mm != self._counter_mm:
                 # Stall detection stops the driver and aborts the move, as TMC drivers do.
@@ -214,7 +240,7 @@ class SimDevice:
                 self._stall_flag = True
             return
         if self._homing:
-            self._actual_mm = max(0.0, self._actual_mm - cfg.homing_speed_mm_s * dt)
+            self._actual_mm = max(0.0, self._actual_mm - cfg.homing_speed_mm_per_s * dt)
             self._counter_mm = self._actual_mm
             if self._actual_mm <= 0.0:
                 self._homing = False
@@ -224,16 +250,16 @@ class SimDevice:
         error = self._target_mm - self._counter_mm
         if error == 0.0:
             return
-        move = math.copysign(min(abs(error), cfg.speed_mm_s * dt), error)
+        move = math.copysign(min(abs(error), cfg.speed_mm_per_s * dt), error)
         self._counter_mm += move
-        lost = cfg.missed_step_fraction if SimFault.MISSED_STEPS in self._faults else 0.0
+        lost = cfg.missed_step_fraction if MockFault.MISSED_STEPS in self._faults else 0.0
         self._actual_mm += move * (1.0 - lost)
 
     def _contact(self) -> None:
         """Advance, then count this call as a command received (or fail on comm loss)."""
         self._advance()
-        if SimFault.COMM_LOSS in self._faults:
-            raise CommError("sim device: no reply (comm_loss injected)")
+        if MockFault.COMM_LOSS in self._faults:
+            raise CommError("mock device: no reply (comm_loss injected)")
         self._last_contact = self._t
 
     # -- regulator commands ----------------------------------------------------------
@@ -242,30 +268,30 @@ class SimDevice:
         with self._lock:
             self._contact()
             self._target_kpa = value
-            if SimFault.STUCK_VALVE not in self._faults:
+            if MockFault.STUCK_VALVE not in self._faults:
                 self._valve_kpa = value
 
     def read_pressure_kpa(self) -> float:
         with self._lock:
             self._contact()
-            if SimFault.SENSOR_DROPOUT in self._faults:
-                raise SensorError("sim pressure sensor: no reading (sensor_dropout injected)")
-            if SimFault.SENSOR_NAN in self._faults:
+            if MockFault.SENSOR_DROPOUT in self._faults:
+                raise SensorError("mock pressure sensor: no reading (sensor_dropout injected)")
+            if MockFault.SENSOR_NAN in self._faults:
                 return math.nan
             noise = self._rng.gauss(0.0, self.config.noise_kpa) if self.config.noise_kpa else 0.0
             return self._pressure_kpa + noise
 
-    def regulator_self_test(self) -> SelfTest:
+    def self_test_bits(self) -> tuple[int, int]:
+        """The built-in test's (regulator, lock) problem bits, as the TEST command reports."""
         with self._lock:
             self._contact()
-            problems = []
-            if SimFault.LEAK in self._faults:
-                problems.append("pressure decay test failed: leak")
-            if SimFault.STUCK_VALVE in self._faults:
-                problems.append("valve does not follow its command: stuck valve")
-            if self._faults & {SimFault.SENSOR_DROPOUT, SimFault.SENSOR_NAN}:
-                problems.append("pressure sensor gives no valid reading")
-            return SelfTest(tuple(problems))
+            return (
+                test_bits(self._faults, REGULATOR_TEST_BITS),
+                test_bits(self._faults, LOCK_TEST_BITS),
+            )
+
+    def regulator_self_test(self) -> SelfTest:
+        return SelfTest(p.problems(self.self_test_bits()[0], p.REG_PROBLEMS))
 
     # -- stepper commands ------------------------------------------------------------
     def _quantise_mm(self, position_mm: float) -> float:
@@ -317,20 +343,11 @@ class SimDevice:
             )
 
     def lock_self_test(self) -> SelfTest:
-        with self._lock:
-            self._contact()
-            problems = []
-            if SimFault.STEPPER_STALL in self._faults:
-                problems.append("stepper stalls (stall detection)")
-            if SimFault.MISSED_STEPS in self._faults:
-                problems.append("stepper loses steps (encoder mismatch)")
-            if SimFault.LOCK_FAILURE in self._faults:
-                problems.append("clamp does not close (engage sensor)")
-            return SelfTest(tuple(problems))
+        return SelfTest(p.problems(self.self_test_bits()[1], p.LOCK_PROBLEMS))
 
 
-class SimRegulator(PressureRegulator):
-    def __init__(self, device: SimDevice) -> None:
+class MockRegulator(PressureRegulator):
+    def __init__(self, device: MockDevice) -> None:
         self._device = device
         self.max_pressure_kpa = device.config.max_pressure_kpa
 
@@ -347,13 +364,13 @@ class SimRegulator(PressureRegulator):
         return self._device.regulator_self_test()
 
 
-class SimTendonLock(TendonLock):
-    def __init__(self, device: SimDevice) -> None:
+class MockTendonLock(TendonLock):
+    def __init__(self, device: MockDevice) -> None:
         self._device = device
-        self.fold_pitch_mm = device.config.fold_pitch_mm
+        self.travel_per_fold_mm = device.config.travel_per_fold_mm
 
     def lock(self, constrained_folds: int) -> None:
-        self._device.move_to_mm(constrained_folds * self.fold_pitch_mm)
+        self._device.move_to_mm(constrained_folds * self.travel_per_fold_mm)
 
     def engage(self) -> None:
         self._device.set_clamp(True)
@@ -371,18 +388,34 @@ class SimTendonLock(TendonLock):
         return self._device.lock_self_test()
 
 
-class SimBackend(Backend):
+class MockBackend(Backend):
     """Both simulated devices; ``device`` exposes fault injection and the true state."""
 
-    name = "sim"
+    name = "mock"
 
-    def __init__(self, config: SimConfig, clock: Clock | None = None) -> None:
-        self.device = SimDevice(config, clock)
-        self.regulator = SimRegulator(self.device)
-        self.lock = SimTendonLock(self.device)
+    def __init__(self, config: MockConfig, clock: Clock | None = None) -> None:
+        self.device = MockDevice(config, clock)
+        self.regulator = MockRegulator(self.device)
+        self.tendon_lock = MockTendonLock(self.device)
 
     def close(self) -> None:
         """Nothing to release."""
 
     def hardware_id(self) -> str:
-        return f"sim (seed {self.device.config.seed})"
+        return f"mock (seed {self.device.config.seed})"
+
+    def pressure_variance_pa2(self) -> float:
+        return (self.device.config.noise_kpa * PA_PER_KPA) ** 2
+
+    def check_faults(self, faults: str) -> str | None:
+        try:
+            parse_faults(faults)
+        except ValueError as exc:
+            return f"mock_faults {faults!r}: {exc}"
+        return None
+
+    def set_faults(self, faults: str) -> None:
+        reason = self.check_faults(faults)
+        if reason:
+            raise LimitError(reason)
+        self.device.set_faults(parse_faults(faults))

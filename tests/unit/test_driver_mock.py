@@ -5,8 +5,9 @@ import statistics
 
 import pytest
 
-from vel_gripper_driver.hal import CommError, LimitError, SensorError, make_backend
-from vel_gripper_driver.sim import SimBackend, SimConfig, SimFault, parse_faults
+from vel_gripper_driver.backends import make_backend
+from vel_gripper_driver.hal import CommError, LimitError, SensorError
+from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault, parse_faults
 
 
 class FakeClock:
@@ -20,7 +21,7 @@ class FakeClock:
 def sim(**cfg):
     clock = FakeClock()
     cfg.setdefault("device_watchdog_s", 0.0)
-    return SimBackend(SimConfig(**cfg), clock=clock), clock
+    return MockBackend(MockConfig(**cfg), clock=clock), clock
 
 
 def test_first_order_lag_reaches_63_percent_after_tau():
@@ -67,9 +68,9 @@ def test_hal_cap_rejects_and_keeps_the_target(bad):
 
 def test_stepper_homing_move_and_engage_take_time():
     backend, clock = sim(
-        speed_mm_s=50.0, homing_speed_mm_s=20.0, initial_position_mm=4.0, engage_time_s=0.2
+        speed_mm_per_s=50.0, homing_speed_mm_per_s=20.0, initial_position_mm=4.0, engage_time_s=0.2
     )
-    lock = backend.lock
+    lock = backend.tendon_lock
     with pytest.raises(LimitError, match="not homed"):
         lock.lock(7)
     lock.home()
@@ -93,41 +94,41 @@ def test_stepper_homing_move_and_engage_take_time():
 
 
 def test_positions_are_quantised_to_steps():
-    backend, clock = sim(steps_per_mm=3.0, fold_pitch_mm=1.1)
-    backend.lock.home()
+    backend, clock = sim(steps_per_mm=3.0, travel_per_fold_mm=1.1)
+    backend.tendon_lock.home()
     clock.t = 5.0
-    backend.lock.lock(1)
+    backend.tendon_lock.lock(1)
     clock.t = 10.0
-    assert backend.lock.status().target_mm == pytest.approx(1.0)  # round(3.3) / 3
+    assert backend.tendon_lock.status().target_mm == pytest.approx(1.0)  # round(3.3) / 3
 
 
 def test_faults_change_the_behaviour():
     backend, clock = sim(tau_s=0.05, leak_rate_per_s=8.0)
-    dev, reg, lock = backend.device, backend.regulator, backend.lock
+    dev, reg, lock = backend.device, backend.regulator, backend.tendon_lock
     reg.set_target_kpa(100.0)
-    dev.inject(SimFault.LEAK)
+    dev.inject(MockFault.LEAK)
     clock.t = 2.0
     assert dev.true_pressure_kpa() == pytest.approx(100.0 / 1.4, rel=1e-3)
-    dev.clear(SimFault.LEAK)
-    dev.inject(SimFault.STUCK_VALVE)
+    dev.clear(MockFault.LEAK)
+    dev.inject(MockFault.STUCK_VALVE)
     clock.t = 3.0
     reg.vent()
     clock.t = 4.0
     assert dev.true_pressure_kpa() == pytest.approx(100.0, abs=0.1)
     assert "stuck valve" in reg.self_test().problems[0]
-    dev.set_faults([SimFault.SENSOR_NAN])
+    dev.set_faults([MockFault.SENSOR_NAN])
     assert math.isnan(reg.read_pressure_kpa())
-    dev.set_faults([SimFault.SENSOR_DROPOUT])
+    dev.set_faults([MockFault.SENSOR_DROPOUT])
     with pytest.raises(SensorError, match="sensor_dropout"):
         reg.read_pressure_kpa()
-    dev.set_faults([SimFault.COMM_LOSS])
+    dev.set_faults([MockFault.COMM_LOSS])
     with pytest.raises(CommError, match="comm_loss"):
         lock.status()
-    dev.set_faults([SimFault.STEPPER_STALL])
+    dev.set_faults([MockFault.STEPPER_STALL])
     lock.home()
     clock.t = 10.0
     assert lock.status().stalled and not lock.status().homed
-    dev.set_faults([SimFault.MISSED_STEPS])
+    dev.set_faults([MockFault.MISSED_STEPS])
     clock.t = 11.0
     s = lock.status()
     assert s.stalled and not s.moving and not s.homed  # the stall aborted the homing
@@ -138,7 +139,7 @@ def test_faults_change_the_behaviour():
     clock.t = 14.0
     s = lock.status()
     assert s.position_mm == pytest.approx(30.0) and s.encoder_mm == pytest.approx(22.5)
-    dev.set_faults([SimFault.LOCK_FAILURE])
+    dev.set_faults([MockFault.LOCK_FAILURE])
     lock.engage()
     clock.t = 15.0
     assert not lock.status().engaged
@@ -158,19 +159,37 @@ def test_device_watchdog_vents_without_contact():
 
 def test_parse_faults():
     assert parse_faults("none") == frozenset()
-    assert parse_faults(" leak, comm_loss ") == {SimFault.LEAK, SimFault.COMM_LOSS}
+    assert parse_faults(" leak, comm_loss ") == {MockFault.LEAK, MockFault.COMM_LOSS}
     with pytest.raises(ValueError, match="unknown fault 'leek'"):
         parse_faults("leek")
 
 
 def test_config_validation_names_the_value():
     with pytest.raises(ValueError, match=r"tau_s must be finite and > 0, got -1.0"):
-        SimConfig(tau_s=-1.0)
+        MockConfig(tau_s=-1.0)
 
 
 def test_factory_picks_the_backend():
-    assert make_backend("sim", 100.0).regulator.max_pressure_kpa == 100.0
-    with pytest.raises(ValueError, match="backend 'can' is not one of sim, serial"):
+    assert make_backend("mock", 100.0).regulator.max_pressure_kpa == 100.0
+    with pytest.raises(ValueError, match="backend 'can' is not one of mock, serial"):
         make_backend("can", 100.0)
     with pytest.raises(CommError, match="cannot open serial port /nonexistent/tty"):
         make_backend("serial", 100.0, port="/nonexistent/tty")
+
+
+def test_fault_injection_through_the_backend_interface():
+    backend, _ = sim()
+    backend.set_faults("leak, stuck_valve")
+    assert backend.device.faults == {MockFault.LEAK, MockFault.STUCK_VALVE}
+    with pytest.raises(LimitError, match=r"mock_faults 'leek'.*unknown fault 'leek'"):
+        backend.set_faults("leek")
+    assert backend.device.faults == {MockFault.LEAK, MockFault.STUCK_VALVE}
+    assert backend.self_test().problems == (
+        "pressure decay test failed: leak",
+        "valve does not follow its command: stuck valve",
+    )
+
+
+def test_variance_comes_from_the_configured_noise():
+    backend, _ = sim(noise_kpa=0.5)
+    assert backend.pressure_variance_pa2() == pytest.approx(500.0**2)

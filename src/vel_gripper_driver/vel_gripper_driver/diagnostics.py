@@ -1,0 +1,161 @@
+"""The driver's ``/diagnostics`` content: a pure function of a snapshot (no rclpy node).
+
+:func:`build_statuses` turns one controller :class:`~.controller.Snapshot`, what the
+backend reports and who consumes ``pressure`` into the status list, so it is unit-tested
+without ROS graph or threads.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from vel_gripper_driver.controller import LOCK_FAULTS, REGULATOR_FAULTS, FaultCode, Snapshot
+
+#: A snapshot older than this means the hardware loop hangs (> worst-case step: a few serial
+#: calls x (1 + retries) x reply timeout).
+WORKER_STALE_S = 2.0
+
+
+@dataclass(frozen=True)
+class BackendInfo:
+    """What the backend adds to the diagnostics."""
+
+    hardware_id: str
+    link_stats: Mapping[str, int] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Consumers:
+    """Subscribers of ``pressure`` now, and the most there have been since start-up."""
+
+    nodes: Sequence[str]
+    most_seen: int
+
+    @property
+    def lost(self) -> bool:
+        """Every subscriber went away (none since start-up is normal: nothing asked yet)."""
+        return not self.nodes and self.most_seen > 0
+
+
+def _status(
+    level: bytes, name: str, message: str, hardware_id: str, values: Mapping[str, Any]
+) -> DiagnosticStatus:
+    return DiagnosticStatus(
+        level=level,
+        name=name,
+        message=message,
+        hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+    )
+
+
+def _fault_status(
+    snap: Snapshot,
+    relevant: frozenset[FaultCode],
+    name: str,
+    ok: str,
+    hardware_id: str,
+    values: Mapping[str, Any],
+) -> DiagnosticStatus:
+    hit = [f for f in snap.faults if f.code in relevant]
+    message = "; ".join(f"{f.code.value}: {f.cause}" for f in hit) or ok
+    level = DiagnosticStatus.ERROR if hit else DiagnosticStatus.OK
+    return _status(level, name, message, hardware_id, values)
+
+
+def build_statuses(
+    snapshot: Snapshot,
+    backend_info: BackendInfo,
+    consumers: Consumers,
+    now: float,
+    name: str = "driver",
+) -> list[DiagnosticStatus]:
+    """Regulator, tendon lock, setpoint watchdog, faults and consumers, in that order.
+
+    ``now`` is on the snapshot's clock (monotonic): a snapshot older than
+    :data:`WORKER_STALE_S` turns the regulator status into an ERROR, because a hung
+    hardware loop (a blocked port, a bug) must not look healthy.
+    """
+    snap, hw = snapshot, backend_info.hardware_id
+    regulator_values = {
+        "pressure_kpa": f"{snap.pressure_kpa:.2f}",
+        "setpoint_kpa": f"{snap.setpoint_kpa:.2f}",
+        "setpoint_source": snap.setpoint_source.value,
+        "max_pressure_kpa": snap.config.max_pressure_kpa,
+    }
+    age_s = now - snap.stamp_s
+    if age_s > WORKER_STALE_S:
+        regulator = _status(
+            DiagnosticStatus.ERROR,
+            f"{name}: regulator",
+            f"hardware loop stalled: no update for {age_s:.1f} s",
+            hw,
+            regulator_values,
+        )
+    else:
+        regulator = _fault_status(
+            snap, REGULATOR_FAULTS, f"{name}: regulator", "ok", hw, regulator_values
+        )
+    lock_values: dict[str, Any] = {
+        "mode": snap.mode.value,
+        "activity": snap.activity.value,
+        "free_folds": snap.free_folds,
+    }
+    if snap.lock:
+        lock_values.update(
+            homed=snap.lock.homed,
+            engaged=snap.lock.engaged,
+            position_mm=f"{snap.lock.position_mm:.3f}",
+            encoder_mm=f"{snap.lock.encoder_mm:.3f}",
+        )
+    tendon = _fault_status(
+        snap,
+        LOCK_FAULTS,
+        f"{name}: tendon lock",
+        f"{snap.mode.value} mode, {snap.activity.value}",
+        hw,
+        lock_values,
+    )
+    watchdog = _fault_status(
+        snap,
+        frozenset({FaultCode.WATCHDOG}),
+        f"{name}: setpoint watchdog",
+        "armed" if snap.watchdog_armed else "idle",
+        hw,
+        {
+            "armed": snap.watchdog_armed,
+            "stream_age_s": "none" if snap.stream_age_s is None else f"{snap.stream_age_s:.3f}",
+            "setpoint_timeout_s": snap.config.setpoint_timeout_s,
+        },
+    )
+    fault_values: dict[str, Any] = {
+        f.code.value: f"{f.cause} (latched {snap.stamp_s - f.stamp_s:.1f} s ago)"
+        for f in snap.faults
+    }
+    fault_values["last_rejection"] = snap.last_rejection or "none"
+    fault_values.update(backend_info.link_stats)
+    faults = _fault_status(
+        snap,
+        frozenset(f.code for f in snap.faults),
+        f"{name}: faults",
+        "no latched faults",
+        hw,
+        fault_values,
+    )
+    consumer = _status(
+        DiagnosticStatus.WARN if consumers.lost else DiagnosticStatus.OK,
+        f"{name}: consumers",
+        "every subscriber of pressure went away"
+        if consumers.lost
+        else f"{len(consumers.nodes)} on pressure",
+        hw,
+        {
+            "pressure_subscribers": len(consumers.nodes),
+            "subscriber_nodes": ", ".join(consumers.nodes) or "none",
+        },
+    )
+    return [regulator, tendon, watchdog, faults, consumer]

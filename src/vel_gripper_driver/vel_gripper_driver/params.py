@@ -1,0 +1,190 @@
+"""The driver's parameter table as data, and the deprecated names it still accepts.
+
+Declare :data:`LIMITS` first: the ranges of the other rows derive from their values
+(``pressure_kpa`` from ``max_pressure_kpa``, ``tip_free_folds`` from ``n_folds``).
+The backend options are the fields of each backend's config (``lock.*``, ``mock.*``,
+``serial.*``), read-only, with the config dataclass's defaults.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from rclpy.parameter import Parameter
+
+from vel_gripper_common.modes import (
+    DEFAULT_N_FOLDS,
+    DEFAULT_TIP_FREE_FOLDS,
+    MAX_N_FOLDS,
+    MIN_N_FOLDS,
+    tip_free_folds_range,
+)
+from vel_gripper_common.parameters import ParamSpec
+from vel_gripper_driver.backends import (
+    BACKENDS,
+    MOCK,
+    SERIAL,
+    mechanism_fields,
+    option_fields,
+)
+from vel_gripper_driver.mock import MockFault
+from vel_gripper_driver.protocol import FULL_SCALE_KPA
+
+DEFAULT_MAX_PRESSURE_KPA = 130.0
+FAULT_NAMES = ", ".join(f.value for f in MockFault)
+
+#: Declared first: the other rows' limits derive from these.
+LIMITS = (
+    ParamSpec(
+        "max_pressure_kpa",
+        DEFAULT_MAX_PRESSURE_KPA,
+        "hard pressure cap in kPa, enforced in the node, the controller and the HAL",
+        float_range=(1.0, FULL_SCALE_KPA),
+        read_only=True,
+    ),
+    ParamSpec(
+        "n_folds",
+        DEFAULT_N_FOLDS,
+        "folds per finger (the model's default geometry)",
+        int_range=(MIN_N_FOLDS, MAX_N_FOLDS),
+        read_only=True,
+    ),
+)
+
+
+def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
+    """Every parameter after :data:`LIMITS`, for a node with those limits."""
+    rows = [
+        ParamSpec(
+            "tip_free_folds",
+            DEFAULT_TIP_FREE_FOLDS,
+            "folds left free in tip mode (the paper locks at the third-last)",
+            int_range=tip_free_folds_range(n_folds),
+        ),
+        ParamSpec(
+            "pressure_kpa",
+            0.0,
+            "pressure setpoint in kPa; the driver always starts vented",
+            float_range=(0.0, max_pressure_kpa),
+        ),
+        ParamSpec("backend", MOCK, f"hardware backend: {' | '.join(BACKENDS)}", read_only=True),
+        ParamSpec(
+            "serial_port", "/dev/ttyACM0", "serial device of the VELG controller", read_only=True
+        ),
+        ParamSpec(
+            "publish_rate_hz", 50.0, "rate of the pressure topic in Hz", float_range=(1.0, 500.0)
+        ),
+        ParamSpec(
+            "control_rate_hz",
+            100.0,
+            "rate of the hardware loop in Hz",
+            float_range=(1.0, 1000.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "setpoint_timeout_s",
+            0.5,
+            "pressure_setpoint stream watchdog in s (0 disables)",
+            float_range=(0.0, 60.0),
+        ),
+        ParamSpec(
+            "tracking_timeout_s",
+            1.5,
+            "how long pressure may miss its setpoint before a tracking fault, s",
+            float_range=(0.05, 60.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "motion_timeout_s",
+            5.0,
+            "time limit for each lock motion phase in s",
+            float_range=(0.1, 120.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "mock_faults",
+            "none",
+            f"mock fault injection: none or a comma list of {FAULT_NAMES}",
+        ),
+    ]
+    rows += [
+        ParamSpec(f"lock.{f.name}", f.default, f"tendon lock: {f.name}", read_only=True)
+        for f in mechanism_fields()
+    ]
+    for kind in BACKENDS:
+        rows += [
+            ParamSpec(f"{kind}.{f.name}", f.default, f"{kind} backend: {f.name}", read_only=True)
+            for f in option_fields(kind)
+        ]
+    rows += [
+        ParamSpec(old, "none", f"deprecated: use {new}") for old, new in RUNTIME_ALIASES.items()
+    ]
+    return rows
+
+
+def backend_options(kind: str, value: Callable[[str], Any]) -> dict[str, Any]:
+    """The options for ``make_backend(kind, ...)`` from the parameters (``value(name)``)."""
+    options = {f.name: value(f"lock.{f.name}") for f in mechanism_fields()}
+    options.update({f.name: value(f"{kind}.{f.name}") for f in option_fields(kind)})
+    if kind == SERIAL:
+        options["port"] = value("serial_port")
+    return options
+
+
+# -- deprecated names (accepted for one release, with a warning) -------------------------
+#: Renamed fields inside a backend section.
+_FIELD_RENAMES = {
+    "speed_mm_s": "speed_mm_per_s",
+    "homing_speed_mm_s": "homing_speed_mm_per_s",
+    "fold_pitch_mm": "travel_per_fold_mm",
+}
+#: Old names that may still be *set at run time*: declared, and forwarded to the new one.
+RUNTIME_ALIASES = {"sim_faults": "mock_faults"}
+#: Old values of read-only parameters.
+OLD_VALUES = {("backend", "sim"): MOCK}
+
+
+def new_name(old: str) -> str | None:
+    """The current name of a deprecated parameter name, or None if ``old`` is current."""
+    if old in RUNTIME_ALIASES:
+        return RUNTIME_ALIASES[old]
+    section, _, name = old.rpartition(".")
+    if section not in ("sim", MOCK, "lock"):
+        return None
+    new = f"{MOCK if section == 'sim' else section}.{_FIELD_RENAMES.get(name, name)}"
+    return new if new != old else None
+
+
+@dataclass(frozen=True)
+class Migrated:
+    """Start-up overrides with the deprecated names mapped, and what to warn about."""
+
+    overrides: dict[str, Parameter]
+    warnings: list[str]
+
+
+def migrate_overrides(overrides: Mapping[str, Parameter]) -> Migrated:
+    """Map deprecated names and values in ``overrides`` onto the current ones.
+
+    Pure: the node logs the warnings. A current name given as well wins over its old one.
+    """
+    out = dict(overrides)
+    warnings = []
+    for old, param in overrides.items():
+        new = new_name(old)
+        if new is None:
+            continue
+        del out[old]
+        if new in overrides:
+            warnings.append(f"parameter {old!r} is deprecated and ignored: {new!r} is set too")
+            continue
+        out[new] = Parameter(new, value=param.value)
+        warnings.append(f"parameter {old!r} is deprecated: use {new!r}")
+    for (name, old_value), new_value in OLD_VALUES.items():
+        param = out.get(name)
+        if param is not None and param.value == old_value:
+            out[name] = Parameter(name, value=new_value)
+            warnings.append(f"{name} {old_value!r} is deprecated: use {name} {new_value!r}")
+    return Migrated(out, warnings)

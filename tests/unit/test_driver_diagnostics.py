@@ -1,0 +1,106 @@
+"""The diagnostics builder on hand-made snapshots: no rclpy node, no threads."""
+
+from __future__ import annotations
+
+import dataclasses
+
+from diagnostic_msgs.msg import DiagnosticStatus
+
+from vel_gripper_common.modes import GripperMode
+from vel_gripper_driver.controller import (
+    Activity,
+    ControllerConfig,
+    Fault,
+    FaultCode,
+    SetpointSource,
+    Snapshot,
+)
+from vel_gripper_driver.diagnostics import (
+    WORKER_STALE_S,
+    BackendInfo,
+    Consumers,
+    build_statuses,
+)
+
+T_S = 50.0
+OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
+INFO = BackendInfo("serial /dev/ttyX", {"rejected_crc": 2})
+ONE_CONSUMER = Consumers(["/vel_gripper/sim"], 1)
+
+HEALTHY = Snapshot(
+    stamp_s=T_S,
+    mode=GripperMode.FULL,
+    activity=Activity.IDLE,
+    target_mode=None,
+    free_folds=10,
+    setpoint_kpa=40.0,
+    setpoint_source=SetpointSource.PARAM,
+    pressure_kpa=39.5,
+    faults=(),
+    lock=None,
+    watchdog_armed=False,
+    stream_age_s=None,
+    last_rejection="",
+    forced_vent_s=0.0,
+    config=ControllerConfig(),
+)
+
+
+def by_name(statuses):
+    return {s.name.removeprefix("driver: "): s for s in statuses}
+
+
+def values(status):
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_a_healthy_snapshot_is_all_ok():
+    statuses = build_statuses(HEALTHY, INFO, ONE_CONSUMER, T_S)
+    assert list(by_name(statuses)) == [
+        "regulator",
+        "tendon lock",
+        "setpoint watchdog",
+        "faults",
+        "consumers",
+    ]
+    assert {s.level for s in statuses} == {OK}
+    assert all(s.hardware_id == "serial /dev/ttyX" for s in statuses)
+    regulator = by_name(statuses)["regulator"]
+    assert values(regulator)["setpoint_source"] == "param"
+    assert values(regulator)["pressure_kpa"] == "39.50"
+    assert values(by_name(statuses)["faults"])["rejected_crc"] == "2"
+
+
+def test_a_fault_is_an_error_on_its_device_and_in_faults():
+    fault = Fault(FaultCode.STEPPER_STALL, "stepper stalled during move", T_S - 2.0)
+    snap = dataclasses.replace(HEALTHY, faults=(fault,))
+    s = by_name(build_statuses(snap, INFO, ONE_CONSUMER, T_S))
+    assert s["tendon lock"].level == ERROR
+    assert s["tendon lock"].message == "stepper_stall: stepper stalled during move"
+    assert s["regulator"].level == OK
+    assert s["faults"].level == ERROR
+    assert values(s["faults"])["stepper_stall"] == "stepper stalled during move (latched 2.0 s ago)"
+
+
+def test_a_stale_snapshot_marks_the_regulator_stalled():
+    now = T_S + WORKER_STALE_S + 0.5
+    s = by_name(build_statuses(HEALTHY, INFO, ONE_CONSUMER, now))
+    assert s["regulator"].level == ERROR
+    assert s["regulator"].message == "hardware loop stalled: no update for 2.5 s"
+    assert s["tendon lock"].level == OK
+
+
+def test_losing_every_consumer_warns_but_never_having_one_does_not():
+    never = by_name(build_statuses(HEALTHY, INFO, Consumers([], 0), T_S))["consumers"]
+    assert never.level == OK and never.message == "0 on pressure"
+    lost = by_name(build_statuses(HEALTHY, INFO, Consumers([], 2), T_S))["consumers"]
+    assert lost.level == WARN and lost.message == "every subscriber of pressure went away"
+    assert values(lost)["subscriber_nodes"] == "none"
+
+
+def test_the_watchdog_status_shows_the_stream_age():
+    snap = dataclasses.replace(
+        HEALTHY, watchdog_armed=True, stream_age_s=0.125, setpoint_source=SetpointSource.STREAM
+    )
+    watchdog = by_name(build_statuses(snap, INFO, ONE_CONSUMER, T_S))["setpoint watchdog"]
+    assert watchdog.message == "armed" and values(watchdog)["stream_age_s"] == "0.125"
