@@ -14,6 +14,7 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool
 
 from vel_gripper_common.modes import GripperMode
+from vel_gripper_driver.controller import SetpointSource
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.node import DriverNode, DriverStartupError
@@ -172,12 +173,20 @@ def test_home_tendon(h):
 
 
 def test_stream_setpoints_and_the_watchdog(h):
-    def stream(value, n):
-        for _ in range(n):
+    def stream(values):
+        # Distinct values: each wait needs *this* message applied, not an earlier one.
+        for value in values:
             h.setpoint_pub.publish(Float64(data=value))
-            h.wait_for(lambda: h.snapshot.setpoint_source == "stream", "stream applied", 5.0)
+            h.wait_for(
+                lambda v=value: (
+                    h.snapshot.setpoint_kpa == v
+                    and h.snapshot.setpoint_source is SetpointSource.STREAM
+                ),
+                f"stream {value} kPa applied",
+                5.0,
+            )
 
-    stream(50.0, 5)
+    stream([50.5, 51.0, 50.5, 51.0, 50.0])
     h.wait_for(lambda: h.snapshot.watchdog_armed, "watchdog armed")
     h.setpoint_pub.publish(Float64(data=math.nan))
     h.wait_for(lambda: "nan" in h.snapshot.last_rejection, "nan rejection recorded")

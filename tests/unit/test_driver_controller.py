@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from harness import FakeClock
 
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.controller import (
@@ -16,16 +17,8 @@ from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault
 DT_S = 0.01
 
 
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
-
-
 def make(sim: MockConfig | None = None, **cfg):
-    clock = FakeClock()
+    clock = FakeClock(100.0)
     backend = MockBackend(sim or MockConfig(tau_s=0.05), clock=clock)
     ctrl = Controller(backend, ControllerConfig(**cfg), clock=clock)
     return ctrl, backend, clock

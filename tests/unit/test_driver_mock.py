@@ -4,22 +4,15 @@ import math
 import statistics
 
 import pytest
+from harness import FakeClock
 
 from vel_gripper_driver.backends import make_backend
 from vel_gripper_driver.hal import CommError, LimitError, SensorError
 from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault, parse_faults
 
 
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def __call__(self) -> float:
-        return self.t
-
-
 def sim(**cfg):
-    clock = FakeClock()
+    clock = FakeClock(0.0)
     cfg.setdefault("device_watchdog_s", 0.0)
     return MockBackend(MockConfig(**cfg), clock=clock), clock
 

@@ -2,6 +2,7 @@
 
 import math
 
+from harness import FakeClock
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -32,18 +33,10 @@ actions = st.one_of(
 )
 
 
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 0.0
-
-    def __call__(self) -> float:
-        return self.t
-
-
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.lists(actions, max_size=30), st.floats(min_value=60.0, max_value=400.0))
 def test_no_exception_and_pressure_never_exceeds_the_cap(sequence, supply_kpa):
-    clock = FakeClock()
+    clock = FakeClock(0.0)
     backend = MockBackend(
         MockConfig(tau_s=0.05, supply_kpa=supply_kpa, noise_kpa=0.5, speed_mm_per_s=300.0),
         clock=clock,

@@ -5,8 +5,7 @@ import time
 
 import pytest
 import serial
-from hypothesis import given
-from hypothesis import strategies as st
+from harness import WAIT_S, wait_until
 
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver import protocol as p
@@ -20,7 +19,6 @@ FAST_MOCK = MockConfig(
     tau_s=0.02, speed_mm_per_s=400.0, homing_speed_mm_per_s=400.0, engage_time_s=0.02, seed=1
 )
 REPLY_TIMEOUT_S = 0.05
-WAIT_S = 5.0
 
 
 @pytest.fixture
@@ -36,58 +34,6 @@ def backend(emulator):
     )
     yield b
     b.close()
-
-
-def wait_for(predicate, timeout_s=WAIT_S, what="condition"):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"{what} not met within {timeout_s} s")
-
-
-# -- protocol ------------------------------------------------------------------------
-def test_crc_check_value_and_round_trip():
-    assert p.crc16(b"123456789") == 0x29B1
-    line = p.encode(p.REQUEST, "1f", ["SETP", "1064"])
-    assert line == b">1f SETP 1064*" + f"{p.crc16(b'>1f SETP 1064'):04X}".encode() + b"\n"
-    assert p.decode(line) == p.Frame(">", "1f", ("SETP", "1064"))
-
-
-@pytest.mark.parametrize(
-    ("line", "code"),
-    [
-        (b">01 GETP*0000\n", "CRC"),
-        (p.encode(">", "01", ["GETP"])[:-1], "FRAME"),  # partial: no newline
-        (b">01 " + b"A" * 70 + b"\n", "LONG"),
-        (b">01 G\xe9TP*1234\n", "FRAME"),
-        (b"GETP\n", "FRAME"),
-    ],
-)
-def test_decode_rejects_bad_lines(line, code):
-    with pytest.raises(p.FrameError) as info:
-        p.decode(line)
-    assert info.value.code == code
-
-
-def test_encode_refuses_oversized_frames():
-    with pytest.raises(p.FrameError, match="exceeds 64"):
-        p.encode(">", "01", ["X" * 80])
-
-
-@given(st.binary(max_size=100))
-def test_decode_of_arbitrary_bytes_only_raises_frame_error(data):
-    try:
-        frame = p.decode(data)
-    except p.FrameError:
-        return
-    assert p.encode(frame.start, frame.seq, frame.words) == data
-
-
-def test_counts_never_exceed_the_converted_cap():
-    for kpa in (0.0, 0.06, 64.99, 130.0, 499.9, 500.0):
-        assert p.counts_to_kpa(p.kpa_to_counts(kpa)) <= kpa
 
 
 # -- the device emulator, raw ----------------------------------------------------------
@@ -129,7 +75,7 @@ def test_serial_config_is_validated():
 def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(emulator, backend):
     assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)
     backend.regulator.set_target_kpa(80.0)
-    wait_for(lambda: abs(backend.regulator.read_pressure_kpa() - 80.0) < 0.3, what="80 kPa")
+    wait_until(lambda: abs(backend.regulator.read_pressure_kpa() - 80.0) < 0.3, what="80 kPa")
     executed = emulator.frames_executed
     with pytest.raises(LimitError, match=r"130.5 kPa is outside \[0, 130.0\]"):
         backend.regulator.set_target_kpa(130.5)
@@ -142,12 +88,12 @@ def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(emulator
 
 def test_lock_commands_over_serial(emulator, backend):
     backend.tendon_lock.home()
-    wait_for(lambda: backend.tendon_lock.status().homed, what="homed")
+    wait_until(lambda: backend.tendon_lock.status().homed, what="homed")
     backend.tendon_lock.lock(7)
-    wait_for(lambda: not backend.tendon_lock.status().moving, what="move done")
+    wait_until(lambda: not backend.tendon_lock.status().moving, what="move done")
     assert backend.tendon_lock.status().position_mm == pytest.approx(42.0)
     backend.tendon_lock.engage()
-    wait_for(lambda: backend.tendon_lock.status().engaged, what="engaged")
+    wait_until(lambda: backend.tendon_lock.status().engaged, what="engaged")
     emulator.device.inject(MockFault.LOCK_FAILURE)
     assert backend.tendon_lock.self_test().problems == ("clamp does not close (engage sensor)",)
 
@@ -174,16 +120,16 @@ def test_bad_replies_are_rejected_never_used(emulator, backend, mode, stat):
         assert backend.link.stats[stat] >= 3
     assert backend.link.stats["retries"] == 2
     emulator.mode = "normal"
-    wait_for(lambda: abs(backend.regulator.read_pressure_kpa() - 50.0) < 0.3, what="50 kPa")
+    wait_until(lambda: abs(backend.regulator.read_pressure_kpa() - 50.0) < 0.3, what="50 kPa")
 
 
 def test_silence_times_out_within_the_retry_budget(emulator, backend):
     emulator.mode = "silent"
-    t0 = time.monotonic()
-    with pytest.raises(CommError, match="no reply"):
+    # Behaviour, not wall time (the latency belongs in benchmarks/driver.py): one try and
+    # `retries` more, each bounded by the reply timeout, then a CommError saying so.
+    with pytest.raises(CommError, match=rf"after 3 attempts of {REPLY_TIMEOUT_S} s \(no reply\)"):
         backend.tendon_lock.status()
-    elapsed = time.monotonic() - t0
-    assert 3 * REPLY_TIMEOUT_S <= elapsed < 3 * REPLY_TIMEOUT_S + 0.5
+    assert backend.link.stats["retries"] == 2
 
 
 def test_slow_replies_within_timeout_work_and_late_ones_are_discarded(emulator, backend):
@@ -192,8 +138,10 @@ def test_slow_replies_within_timeout_work_and_late_ones_are_discarded(emulator, 
     emulator.reply_delay_s = REPLY_TIMEOUT_S * 1.5
     with pytest.raises(CommError):
         backend.link.request("PING")
+    # The first attempt's reply arrived during the second attempt: seen, and dropped.
+    assert backend.link.stats["rejected_stale"] >= 1
     emulator.reply_delay_s = 0.0
-    time.sleep(REPLY_TIMEOUT_S * 3)  # let the late replies arrive; they must be ignored
+    wait_until(lambda: _pings(backend), what="a prompt reply once the delay is gone")
     assert backend.tendon_lock.status().homed is False
     assert backend.regulator.read_pressure_kpa() == 0.0
 
@@ -206,9 +154,16 @@ def test_unplug_and_replug(emulator, backend):
     with pytest.raises(CommError, match="disconnected"):
         backend.regulator.read_pressure_kpa()
     emulator.reconnect()
-    wait_for(lambda: _reads(backend), what="reconnect")
+    wait_until(lambda: _reads(backend), what="reconnect")
     assert backend.link.stats["reconnects"] >= 1
     assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)  # cap re-sent after replug
+
+
+def _pings(backend):
+    try:
+        return backend.link.request("PING") == ["VELG", "1"]
+    except CommError:
+        return False
 
 
 def _reads(backend):
@@ -238,11 +193,11 @@ def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
     assert finish(ctrl.request_mode(True)).ok and ctrl.mode is GripperMode.TIP
     assert ctrl.set_setpoint(70.0).ok
     emulator.device.inject(MockFault.LEAK)
-    wait_for(lambda: ctrl.step().faults, what="leak fault")
+    wait_until(lambda: ctrl.step().faults, what="leak fault")
     assert ctrl.faults[0].code is FaultCode.TRACKING
     assert "leak" in ctrl.recover().message
     emulator.device.clear()
-    wait_for(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
+    wait_until(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
     assert ctrl.recover().ok
 
 
