@@ -25,6 +25,7 @@ lint: install
 
 typecheck: install
 	$(VENV)/bin/mypy --strict src/vel_gripper_model/vel_gripper_model
+	$(VENV)/bin/mypy src/vel_gripper_driver/vel_gripper_driver
 
 # Prove the ROS-native ament_python build works; the output is thrown away.
 colcon: install

@@ -183,8 +183,8 @@ def migrate_overrides(overrides: Mapping[str, Parameter]) -> Migrated:
         out[new] = Parameter(new, value=param.value)
         warnings.append(f"parameter {old!r} is deprecated: use {new!r}")
     for (name, old_value), new_value in OLD_VALUES.items():
-        param = out.get(name)
-        if param is not None and param.value == old_value:
+        current = out.get(name)
+        if current is not None and current.value == old_value:
             out[name] = Parameter(name, value=new_value)
             warnings.append(f"{name} {old_value!r} is deprecated: use {name} {new_value!r}")
     return Migrated(out, warnings)
