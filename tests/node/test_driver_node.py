@@ -413,3 +413,17 @@ def test_a_parameter_set_is_answered_while_a_mode_switch_is_in_flight():
         assert replies and replies[0].success, replies
     finally:
         h.close()
+
+
+def test_an_old_name_on_top_of_the_params_file_still_takes_effect(context, capfd):
+    # driver.yaml sets the new name; the user's old-name override must not be dropped.
+    overrides = [
+        Parameter("mock.speed_mm_per_s", value=60.0),
+        Parameter("sim.speed_mm_s", value=600.0),
+    ]
+    node = DriverNode(context=context, parameter_overrides=overrides)
+    try:
+        assert node.get_parameter("mock.speed_mm_per_s").value == 600.0
+    finally:
+        node.destroy_node()
+    assert "overrides mock.speed_mm_per_s 60.0" in capfd.readouterr().err

@@ -28,7 +28,7 @@ from dataclasses import fields
 
 from vel_gripper_driver import protocol as p
 from vel_gripper_driver.hal import CommError, LimitError, SensorError
-from vel_gripper_driver.mock import MockConfig, MockDevice, parse_faults
+from vel_gripper_driver.mock import RENAMED_FIELDS, MockConfig, MockDevice, parse_faults
 
 POLL_S = 0.02
 #: Added to GETP before rounding down to counts, so the reply rounds to the nearest count.
@@ -298,9 +298,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--link", help="create this symlink to the pty (stable port path)")
     parser.add_argument("--faults", default="none", help="comma-separated faults to inject")
+    old_names = {new: old for old, new in RENAMED_FIELDS.items()}
     for f in fields(MockConfig):
-        parser.add_argument(f"--{f.name.replace('_', '-')}", type=type(f.default), default=None)
+        options = [f"--{f.name.replace('_', '-')}"]
+        if f.name in old_names:  # deprecated spelling, accepted for one release
+            options.append(f"--{old_names[f.name].replace('_', '-')}")
+        parser.add_argument(*options, dest=f.name, type=type(f.default), default=None)
     args = parser.parse_args(argv)
+    for old in RENAMED_FIELDS:
+        if any(a.split("=")[0] == f"--{old.replace('_', '-')}" for a in argv or sys.argv[1:]):
+            print(f"emulator: --{old.replace('_', '-')} is deprecated", file=sys.stderr)
     overrides = {
         f.name: getattr(args, f.name)
         for f in fields(MockConfig)

@@ -41,6 +41,13 @@ from vel_gripper_driver.hal import (
 )
 
 MAX_STEP_S = 0.002
+#: MockConfig fields renamed in 0.2 (one ``_per_s`` grammar; the tendon travel per fold):
+#: old name -> new name, still accepted with a warning for one release.
+RENAMED_FIELDS = {
+    "speed_mm_s": "speed_mm_per_s",
+    "homing_speed_mm_s": "homing_speed_mm_per_s",
+    "fold_pitch_mm": "travel_per_fold_mm",
+}
 Clock = Callable[[], float]
 
 

@@ -29,7 +29,7 @@ from vel_gripper_driver.backends import (
     mechanism_fields,
     option_fields,
 )
-from vel_gripper_driver.mock import MockFault
+from vel_gripper_driver.mock import RENAMED_FIELDS, MockFault
 from vel_gripper_driver.protocol import FULL_SCALE_KPA
 
 DEFAULT_MAX_PRESSURE_KPA = 130.0
@@ -134,12 +134,6 @@ def backend_options(kind: str, value: Callable[[str], Any]) -> dict[str, Any]:
 
 
 # -- deprecated names (accepted for one release, with a warning) -------------------------
-#: Renamed fields inside a backend section.
-_FIELD_RENAMES = {
-    "speed_mm_s": "speed_mm_per_s",
-    "homing_speed_mm_s": "homing_speed_mm_per_s",
-    "fold_pitch_mm": "travel_per_fold_mm",
-}
 #: Old names that may still be *set at run time*: declared, and forwarded to the new one.
 RUNTIME_ALIASES = {"sim_faults": "mock_faults"}
 #: Old values of read-only parameters.
@@ -153,7 +147,7 @@ def new_name(old: str) -> str | None:
     section, _, name = old.rpartition(".")
     if section not in ("sim", MOCK, "lock"):
         return None
-    new = f"{MOCK if section == 'sim' else section}.{_FIELD_RENAMES.get(name, name)}"
+    new = f"{MOCK if section == 'sim' else section}.{RENAMED_FIELDS.get(name, name)}"
     return new if new != old else None
 
 
@@ -168,7 +162,9 @@ class Migrated:
 def migrate_overrides(overrides: Mapping[str, Parameter]) -> Migrated:
     """Map deprecated names and values in ``overrides`` onto the current ones.
 
-    Pure: the node logs the warnings. A current name given as well wins over its old one.
+    Pure: the node logs the warnings. An old name given together with its new one wins:
+    the shipped params files use the new names, so the old one is the user's own setting
+    (``-p sim.speed_mm_s:=600`` over ``driver.yaml``) and must not be silently dropped.
     """
     out = dict(overrides)
     warnings = []
@@ -177,11 +173,9 @@ def migrate_overrides(overrides: Mapping[str, Parameter]) -> Migrated:
         if new is None:
             continue
         del out[old]
-        if new in overrides:
-            warnings.append(f"parameter {old!r} is deprecated and ignored: {new!r} is set too")
-            continue
         out[new] = Parameter(new, value=param.value)
-        warnings.append(f"parameter {old!r} is deprecated: use {new!r}")
+        also = f" (overrides {new} {overrides[new].value!r})" if new in overrides else ""
+        warnings.append(f"parameter {old!r} is deprecated: use {new!r}{also}")
     for (name, old_value), new_value in OLD_VALUES.items():
         current = out.get(name)
         if current is not None and current.value == old_value:
