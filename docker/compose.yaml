@@ -18,7 +18,7 @@ services:
     command: >-
       ros2 run vel_gripper_driver driver --ros-args -r __ns:=/vel_gripper
       --params-file /ws/install/vel_gripper_driver/share/vel_gripper_driver/config/driver.yaml
-      -p backend:=sim
+      -p backend:=mock
     stop_signal: SIGINT
   sim:
     <<: *ros

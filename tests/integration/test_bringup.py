@@ -22,10 +22,10 @@ pytestmark = [pytest.mark.integration, pytest.mark.timeout(90)]
 
 #: Fast simulated hardware so mode switches take tens of milliseconds.
 FAST_DRIVER = [
-    "driver.sim.tau_s=0.05",
-    "driver.sim.speed_mm_s=800.0",
-    "driver.sim.homing_speed_mm_s=800.0",
-    "driver.sim.engage_time_s=0.02",
+    "driver.mock.tau_s=0.05",
+    "driver.mock.speed_mm_per_s=800.0",
+    "driver.mock.homing_speed_mm_per_s=800.0",
+    "driver.mock.engage_time_s=0.02",
 ]
 
 

@@ -40,8 +40,8 @@ FREE_SPACE = [
     "sim.object=none",
     "sim.gravity_m_s2=0.0",
     "sim.opening_m=0.25",
-    "driver.sim.speed_mm_s=400.0",
-    "driver.sim.homing_speed_mm_s=400.0",
+    "driver.mock.speed_mm_per_s=400.0",
+    "driver.mock.homing_speed_mm_per_s=400.0",
 ]
 
 
@@ -132,7 +132,7 @@ def test_bad_inputs_over_ros_leave_both_nodes_alive(launch, client):
 
 def test_a_leak_reaches_diagnostics_and_the_grasp_fails_instead_of_hanging(client):
     set_mode_vented(client, tip=False)
-    assert client.set_parameter("driver", "sim_faults", "leak").success
+    assert client.set_parameter("driver", "mock_faults", "leak").success
     result = grasp(client, GraspSettings(timeout_s=30.0))
     assert not result.success
     assert "fault" in result.reason
@@ -142,7 +142,7 @@ def test_a_leak_reaches_diagnostics_and_the_grasp_fails_instead_of_hanging(clien
         for d in state.diagnostics.values()
         if d.level >= 2
     )
-    assert client.set_parameter("driver", "sim_faults", "none").success
+    assert client.set_parameter("driver", "mock_faults", "none").success
     # recover succeeds only once the cause is gone: the fault vented the fingers.
     client.wait_for(pressure_below(2.0), 10.0, "vented after the fault")
     reply = client.trigger("recover")

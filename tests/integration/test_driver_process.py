@@ -19,7 +19,7 @@ pytestmark = pytest.mark.integration
 CONFIG = Path(__file__).parents[2] / "src/vel_gripper_driver/config/driver.yaml"
 READY_TIMEOUT_S = 20.0
 EXIT_TIMEOUT_S = 10.0
-FAST = ["-p", "sim.speed_mm_s:=600.0", "-p", "sim.homing_speed_mm_s:=600.0"]
+FAST = ["-p", "mock.speed_mm_per_s:=600.0", "-p", "mock.homing_speed_mm_per_s:=600.0"]
 
 
 class Proc:
@@ -76,7 +76,7 @@ class Proc:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_driver_runs_from_the_params_file_and_vents_on_signal(sig):
     proc = Proc("-m", "vel_gripper_driver", "--ros-args", "--params-file", str(CONFIG), *FAST)
-    proc.wait_line("ready: backend sim")
+    proc.wait_line("ready: backend mock")
     assert proc.finish(sig) == 0, proc.output
     assert "shutting down: shutdown: venting" in proc.output
     assert "Traceback" not in proc.output
@@ -85,7 +85,7 @@ def test_driver_runs_from_the_params_file_and_vents_on_signal(sig):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["-p", "backend:=can"], "backend 'can' is not one of sim, serial"),
+        (["-p", "backend:=can"], "backend 'can' is not one of mock, serial"),
         (["-p", "backend:=serial", "-p", "serial_port:=/nonexistent"], "cannot open serial port"),
         (["-p", "max_pressure_kpa:=900.0"], "max_pressure_kpa out of range"),
     ],

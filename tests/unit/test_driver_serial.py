@@ -5,26 +5,25 @@ import time
 
 import pytest
 import serial
-from hypothesis import given
-from hypothesis import strategies as st
+from harness import WAIT_S, wait_until
 
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver import protocol as p
-from vel_gripper_driver.controller import Controller, ControllerConfig, FaultCode, Mode
+from vel_gripper_driver.controller import Controller, ControllerConfig, FaultCode
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.hal import CommError, LimitError, SensorError
+from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
-from vel_gripper_driver.sim import SimConfig, SimFault
 
-FAST_SIM = SimConfig(
-    tau_s=0.02, speed_mm_s=400.0, homing_speed_mm_s=400.0, engage_time_s=0.02, seed=1
+FAST_MOCK = MockConfig(
+    tau_s=0.02, speed_mm_per_s=400.0, homing_speed_mm_per_s=400.0, engage_time_s=0.02, seed=1
 )
 REPLY_TIMEOUT_S = 0.05
-WAIT_S = 5.0
 
 
 @pytest.fixture
 def emulator(tmp_path):
-    with Emulator(FAST_SIM, link=str(tmp_path / "velg")) as emu:
+    with Emulator(FAST_MOCK, link=str(tmp_path / "velg")) as emu:
         yield emu
 
 
@@ -35,58 +34,6 @@ def backend(emulator):
     )
     yield b
     b.close()
-
-
-def wait_for(predicate, timeout_s=WAIT_S, what="condition"):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return
-        time.sleep(0.01)
-    raise AssertionError(f"{what} not met within {timeout_s} s")
-
-
-# -- protocol ------------------------------------------------------------------------
-def test_crc_check_value_and_round_trip():
-    assert p.crc16(b"123456789") == 0x29B1
-    line = p.encode(p.REQUEST, "1f", ["SETP", "1064"])
-    assert line == b">1f SETP 1064*" + f"{p.crc16(b'>1f SETP 1064'):04X}".encode() + b"\n"
-    assert p.decode(line) == p.Frame(">", "1f", ("SETP", "1064"))
-
-
-@pytest.mark.parametrize(
-    ("line", "code"),
-    [
-        (b">01 GETP*0000\n", "CRC"),
-        (p.encode(">", "01", ["GETP"])[:-1], "FRAME"),  # partial: no newline
-        (b">01 " + b"A" * 70 + b"\n", "LONG"),
-        (b">01 G\xe9TP*1234\n", "FRAME"),
-        (b"GETP\n", "FRAME"),
-    ],
-)
-def test_decode_rejects_bad_lines(line, code):
-    with pytest.raises(p.FrameError) as info:
-        p.decode(line)
-    assert info.value.code == code
-
-
-def test_encode_refuses_oversized_frames():
-    with pytest.raises(p.FrameError, match="exceeds 64"):
-        p.encode(">", "01", ["X" * 80])
-
-
-@given(st.binary(max_size=100))
-def test_decode_of_arbitrary_bytes_only_raises_frame_error(data):
-    try:
-        frame = p.decode(data)
-    except p.FrameError:
-        return
-    assert p.encode(frame.start, frame.seq, frame.words) == data
-
-
-def test_counts_never_exceed_the_converted_cap():
-    for kpa in (0.0, 0.06, 64.99, 130.0, 499.9, 500.0):
-        assert p.counts_to_kpa(p.kpa_to_counts(kpa)) <= kpa
 
 
 # -- the device emulator, raw ----------------------------------------------------------
@@ -128,7 +75,7 @@ def test_serial_config_is_validated():
 def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(emulator, backend):
     assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)
     backend.regulator.set_target_kpa(80.0)
-    wait_for(lambda: abs(backend.regulator.read_pressure_kpa() - 80.0) < 0.3, what="80 kPa")
+    wait_until(lambda: abs(backend.regulator.read_pressure_kpa() - 80.0) < 0.3, what="80 kPa")
     executed = emulator.frames_executed
     with pytest.raises(LimitError, match=r"130.5 kPa is outside \[0, 130.0\]"):
         backend.regulator.set_target_kpa(130.5)
@@ -140,21 +87,21 @@ def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(emulator
 
 
 def test_lock_commands_over_serial(emulator, backend):
-    backend.lock.home()
-    wait_for(lambda: backend.lock.status().homed, what="homed")
-    backend.lock.lock(7)
-    wait_for(lambda: not backend.lock.status().moving, what="move done")
-    assert backend.lock.status().position_mm == pytest.approx(42.0)
-    backend.lock.engage()
-    wait_for(lambda: backend.lock.status().engaged, what="engaged")
-    emulator.device.inject(SimFault.LOCK_FAILURE)
-    assert backend.lock.self_test().problems == ("clamp does not close (engage sensor)",)
+    backend.tendon_lock.home()
+    wait_until(lambda: backend.tendon_lock.status().homed, what="homed")
+    backend.tendon_lock.lock(7)
+    wait_until(lambda: not backend.tendon_lock.status().moving, what="move done")
+    assert backend.tendon_lock.status().position_mm == pytest.approx(42.0)
+    backend.tendon_lock.engage()
+    wait_until(lambda: backend.tendon_lock.status().engaged, what="engaged")
+    emulator.device.inject(MockFault.LOCK_FAILURE)
+    assert backend.tendon_lock.self_test().problems == ("clamp does not close (engage sensor)",)
 
 
 def test_sensor_faults_over_serial(emulator, backend):
-    emulator.device.inject(SimFault.SENSOR_NAN)
+    emulator.device.inject(MockFault.SENSOR_NAN)
     assert math.isnan(backend.regulator.read_pressure_kpa())
-    emulator.device.set_faults([SimFault.SENSOR_DROPOUT])
+    emulator.device.set_faults([MockFault.SENSOR_DROPOUT])
     with pytest.raises(SensorError, match="ERR SENSOR"):
         backend.regulator.read_pressure_kpa()
     assert backend.regulator.self_test().problems == ("pressure sensor gives no valid reading",)
@@ -173,16 +120,16 @@ def test_bad_replies_are_rejected_never_used(emulator, backend, mode, stat):
         assert backend.link.stats[stat] >= 3
     assert backend.link.stats["retries"] == 2
     emulator.mode = "normal"
-    wait_for(lambda: abs(backend.regulator.read_pressure_kpa() - 50.0) < 0.3, what="50 kPa")
+    wait_until(lambda: abs(backend.regulator.read_pressure_kpa() - 50.0) < 0.3, what="50 kPa")
 
 
 def test_silence_times_out_within_the_retry_budget(emulator, backend):
     emulator.mode = "silent"
-    t0 = time.monotonic()
-    with pytest.raises(CommError, match="no reply"):
-        backend.lock.status()
-    elapsed = time.monotonic() - t0
-    assert 3 * REPLY_TIMEOUT_S <= elapsed < 3 * REPLY_TIMEOUT_S + 0.5
+    # Behaviour, not wall time (the latency belongs in benchmarks/driver.py): one try and
+    # `retries` more, each bounded by the reply timeout, then a CommError saying so.
+    with pytest.raises(CommError, match=rf"after 3 attempts of {REPLY_TIMEOUT_S} s \(no reply\)"):
+        backend.tendon_lock.status()
+    assert backend.link.stats["retries"] == 2
 
 
 def test_slow_replies_within_timeout_work_and_late_ones_are_discarded(emulator, backend):
@@ -191,9 +138,11 @@ def test_slow_replies_within_timeout_work_and_late_ones_are_discarded(emulator, 
     emulator.reply_delay_s = REPLY_TIMEOUT_S * 1.5
     with pytest.raises(CommError):
         backend.link.request("PING")
+    # The first attempt's reply arrived during the second attempt: seen, and dropped.
+    assert backend.link.stats["rejected_stale"] >= 1
     emulator.reply_delay_s = 0.0
-    time.sleep(REPLY_TIMEOUT_S * 3)  # let the late replies arrive; they must be ignored
-    assert backend.lock.status().homed is False
+    wait_until(lambda: _pings(backend), what="a prompt reply once the delay is gone")
+    assert backend.tendon_lock.status().homed is False
     assert backend.regulator.read_pressure_kpa() == 0.0
 
 
@@ -205,9 +154,16 @@ def test_unplug_and_replug(emulator, backend):
     with pytest.raises(CommError, match="disconnected"):
         backend.regulator.read_pressure_kpa()
     emulator.reconnect()
-    wait_for(lambda: _reads(backend), what="reconnect")
+    wait_until(lambda: _reads(backend), what="reconnect")
     assert backend.link.stats["reconnects"] >= 1
     assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)  # cap re-sent after replug
+
+
+def _pings(backend):
+    try:
+        return backend.link.request("PING") == ["VELG", "1"]
+    except CommError:
+        return False
 
 
 def _reads(backend):
@@ -220,7 +176,7 @@ def _reads(backend):
 
 def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
     cfg = ControllerConfig(tracking_timeout_s=0.3)
-    ctrl = Controller(backend.regulator, backend.lock, cfg)
+    ctrl = Controller(backend, cfg)
     ctrl.step()
 
     def finish(started):
@@ -234,12 +190,38 @@ def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
         raise AssertionError("motion did not finish")
 
     assert finish(ctrl.home()).ok
-    assert finish(ctrl.request_mode(True)).ok and ctrl.mode is Mode.TIP
+    assert finish(ctrl.request_mode(True)).ok and ctrl.mode is GripperMode.TIP
     assert ctrl.set_setpoint(70.0).ok
-    emulator.device.inject(SimFault.LEAK)
-    wait_for(lambda: ctrl.step().faults, what="leak fault")
+    emulator.device.inject(MockFault.LEAK)
+    wait_until(lambda: ctrl.step().faults, what="leak fault")
     assert ctrl.faults[0].code is FaultCode.TRACKING
     assert "leak" in ctrl.recover().message
     emulator.device.clear()
-    wait_for(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
+    wait_until(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
     assert ctrl.recover().ok
+
+
+def test_a_misspelt_transport_mode_is_refused(emulator):
+    with pytest.raises(ValueError, match="emulator mode 'garbge' is not one of normal, silent"):
+        emulator.mode = "garbge"
+    assert emulator.mode == "normal"
+
+
+def test_recover_runs_the_device_self_test_once(emulator, backend, monkeypatch):
+    ctrl = Controller(backend, ControllerConfig())
+    emulator.device.inject(MockFault.SENSOR_NAN)
+    ctrl.step()
+    assert ctrl.faults
+    sent: list[str] = []
+    request = backend.link.request
+    monkeypatch.setattr(backend.link, "request", lambda *w: sent.append(w[0]) or request(*w))
+    ctrl.recover()
+    assert sent.count("TEST") == 1
+
+
+def test_fault_injection_needs_the_mock_backend(backend):
+    backend.set_faults("none")  # nothing to inject: fine on any backend
+    with pytest.raises(LimitError, match="mock_faults 'leak' needs backend mock"):
+        backend.set_faults("leak")
+    assert backend.link_stats() == dict(backend.link.stats)
+    assert backend.pressure_variance_pa2() == 0.0

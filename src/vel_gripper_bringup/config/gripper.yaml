@@ -10,7 +10,7 @@ nodes:
     executable: driver           # the ros2 run / ros2 launch executable
     params_file: $(find-pkg-share vel_gripper_driver)/config/driver.yaml
     parameters:
-      backend: sim
+      backend: mock
     ready:
       services: [set_tip_mode, vent, home_tendon, recover]
       topics: [pressure, mode]

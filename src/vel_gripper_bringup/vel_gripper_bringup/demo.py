@@ -58,8 +58,8 @@ HOLD_WALL_TIMEOUT_S = 10.0 * HOLD_S + 10.0
 SAMPLE_PERIOD_S = 0.05
 #: Faster simulated hardware than the defaults, so the demo takes seconds, not minutes.
 DEMO_OVERRIDES = [
-    "driver.sim.speed_mm_s=200.0",
-    "driver.sim.homing_speed_mm_s=200.0",
+    "driver.mock.speed_mm_per_s=200.0",
+    "driver.mock.homing_speed_mm_per_s=200.0",
 ]
 
 
