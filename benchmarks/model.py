@@ -1,4 +1,4 @@
-"""Speed and accuracy of the equilibrium solvers (issue 2).
+"""Speed and accuracy of the equilibrium solvers.
 
 Run with ``.venv/bin/python benchmarks/model.py [--quick]``. Writes ``model.json`` (every
 figure below) and ``model.png`` (accuracy against time, and error against pressure near 0)

@@ -1,4 +1,4 @@
-"""Where each equilibrium solver fails, and why (issue 2): the failure catalogue.
+"""Where each equilibrium solver fails, and why: the failure catalogue.
 
 Run with ``.venv/bin/python benchmarks/model_failures.py [--quick]``. Writes
 ``model_failures.json`` (one row per case and method) and ``model_failures.png`` (stiff and

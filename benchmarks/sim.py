@@ -1,4 +1,4 @@
-"""Speed against accuracy of the planar pymunk gripper (issue 4), with a MuJoCo peer.
+"""Speed against accuracy of the planar pymunk gripper, with a MuJoCo peer.
 
 Run with ``.venv/bin/python benchmarks/sim.py``. Writes
 ``benchmarks/results/sim.json`` (every figure below) and ``sim.png`` (wall time

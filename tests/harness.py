@@ -52,18 +52,25 @@ def wait_until(
                 condition.wait(min(remaining, 5 * POLL_S))
 
 
+def call_client(client: Any, request: Any, timeout_s: float = WAIT_S) -> Any:
+    """Call through an existing rclpy client (its node spun elsewhere); AssertionError if
+    the service never appears or does not reply within ``timeout_s``."""
+    name = client.srv_name
+    assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not found"
+    done = threading.Event()
+    future = client.call_async(request)
+    future.add_done_callback(lambda _f: done.set())
+    assert done.wait(timeout_s), f"no reply from {name} within {timeout_s} s"
+    return future.result()
+
+
 def call_service(
     node: Any, srv_type: Any, name: str, request: Any, timeout_s: float = WAIT_S
 ) -> Any:
-    """Call ``name`` from ``node`` (spun elsewhere) and return the reply, or AssertionError."""
+    """Call ``name`` from ``node`` (spun elsewhere) with a client made for this one call."""
     client = node.create_client(srv_type, name)
     try:
-        assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not found"
-        done = threading.Event()
-        future = client.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(timeout_s), f"no reply from {name} within {timeout_s} s"
-        return future.result()
+        return call_client(client, request, timeout_s)
     finally:
         node.destroy_client(client)
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 import rclpy
+from harness import call_service
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import SetBool
 
@@ -96,16 +97,16 @@ def test_startup_failure_exits_non_zero_without_traceback(args, message):
     assert message in proc.output and "Traceback" not in proc.output
 
 
-def test_driver_process_over_serial_to_the_emulator_process(tmp_path):
+def test_driver_process_over_serial_to_the_emulator_process(tmp_path, context):
     link = str(tmp_path / "velg")
     emu = Proc(
         "-m",
         "vel_gripper_driver.emulator",
         "--link",
         link,
-        "--speed-mm-s",
+        "--speed-mm-per-s",
         "600",
-        "--homing-speed-mm-s",
+        "--homing-speed-mm-per-s",
         "600",
     )
     emu.wait_line("listening on")
@@ -120,8 +121,6 @@ def test_driver_process_over_serial_to_the_emulator_process(tmp_path):
         "-r",
         "__ns:=/proc_test",
     )
-    context = rclpy.Context()
-    rclpy.init(context=context)
     client_node = rclpy.create_node("process_test_client", context=context)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(client_node)
@@ -129,19 +128,19 @@ def test_driver_process_over_serial_to_the_emulator_process(tmp_path):
     spin.start()
     try:
         driver.wait_line("ready: backend serial")
-        client = client_node.create_client(SetBool, "/proc_test/set_tip_mode")
-        assert client.wait_for_service(timeout_sec=READY_TIMEOUT_S)
-        done = threading.Event()
-        future = client.call_async(SetBool.Request(data=True))
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(READY_TIMEOUT_S), "set_tip_mode timed out"
-        assert future.result().success, future.result().message
-        assert future.result().message == "now in tip mode (3 free folds)"
+        reply = call_service(
+            client_node,
+            SetBool,
+            "/proc_test/set_tip_mode",
+            SetBool.Request(data=True),
+            READY_TIMEOUT_S,
+        )
+        assert reply.success, reply.message
+        assert reply.message == "now in tip mode (3 free folds)"
     finally:
         executor.shutdown()
         spin.join(EXIT_TIMEOUT_S)
         client_node.destroy_node()
-        rclpy.try_shutdown(context=context)
         code = driver.finish(signal.SIGTERM)
         emu_code = emu.finish(signal.SIGTERM)
     assert code == 0, driver.output

@@ -8,7 +8,7 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from harness import WAIT_S, wait_until
+from harness import WAIT_S, call_client, wait_until
 from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
@@ -103,14 +103,8 @@ class Harness:
     def call(self, srv_type: Any, name: str, request: Any, timeout_s: float = WAIT_S) -> Any:
         client = self._clients.get(name)
         if client is None:
-            client = self.client.create_client(srv_type, name)
-            assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not found"
-            self._clients[name] = client
-        done = threading.Event()
-        future = client.call_async(request)
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(timeout_s), f"no reply from {name} within {timeout_s} s"
-        return future.result()
+            client = self._clients[name] = self.client.create_client(srv_type, name)
+        return call_client(client, request, timeout_s)
 
     def trigger(self, name: str) -> Trigger.Response:
         return self.call(Trigger, f"{NS}/{name}", Trigger.Request())

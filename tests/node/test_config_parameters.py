@@ -5,7 +5,6 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
-import rclpy
 import yaml
 from rclpy.parameter import Parameter
 
@@ -43,22 +42,17 @@ def configured_parameters(node_name: str) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize("node_name", sorted(NODE_CLASSES))
-def test_every_configured_parameter_is_declared(node_name):
+def test_every_configured_parameter_is_declared(node_name, context):
     values = configured_parameters(node_name)
-    context = rclpy.Context()
-    rclpy.init(context=context)
+    node = NODE_CLASSES[node_name](context=context)
     try:
-        node = NODE_CLASSES[node_name](context=context)
-        try:
-            undeclared = sorted(k for k in values if not node.has_parameter(k))
-            assert not undeclared, f"{node_name}: {undeclared} set in YAML but not declared"
-            for name, value in values.items():
-                declared = node.get_parameter(name).type_
-                assert declared == Parameter.Type.from_parameter_value(value), name
-        finally:
-            node.destroy_node()
+        undeclared = sorted(k for k in values if not node.has_parameter(k))
+        assert not undeclared, f"{node_name}: {undeclared} set in YAML but not declared"
+        for name, value in values.items():
+            declared = node.get_parameter(name).type_
+            assert declared == Parameter.Type.from_parameter_value(value), name
     finally:
-        rclpy.try_shutdown(context=context)
+        node.destroy_node()
 
 
 def test_the_configs_set_a_real_set_of_parameters():

@@ -272,22 +272,15 @@ def test_each_injected_fault_reaches_error_and_clears_after_recover(h, fault):
     h.wait_pressure(30.0)
 
 
-def test_startup_failure_is_a_clear_error():
-    import rclpy  # noqa: PLC0415
-
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    try:
-        with pytest.raises(DriverStartupError, match="cannot open serial port /nonexistent"):
-            DriverNode(
-                context=context,
-                parameter_overrides=[
-                    Parameter("backend", value="serial"),
-                    Parameter("serial_port", value="/nonexistent/tty"),
-                ],
-            )
-    finally:
-        rclpy.try_shutdown(context=context)
+def test_startup_failure_is_a_clear_error(context):
+    with pytest.raises(DriverStartupError, match="cannot open serial port /nonexistent"):
+        DriverNode(
+            context=context,
+            parameter_overrides=[
+                Parameter("backend", value="serial"),
+                Parameter("serial_port", value="/nonexistent/tty"),
+            ],
+        )
 
 
 def test_serial_backend_node_against_the_emulator(tmp_path):
@@ -311,32 +304,29 @@ def test_serial_backend_node_against_the_emulator(tmp_path):
             h.close()
 
 
-def test_driver_executor_supports_spin_until_future_complete():
+def test_driver_executor_supports_spin_until_future_complete(context):
     import rclpy  # noqa: PLC0415
 
     from vel_gripper_driver.executor import DriverExecutor  # noqa: PLC0415
 
-    context = rclpy.Context()
-    rclpy.init(context=context)
+    node = DriverNode(
+        context=context,
+        parameter_overrides=[Parameter("mock.homing_speed_mm_per_s", value=500.0)],
+    )
+    client_node = rclpy.create_node("executor_test_client", context=context)
+    executor = DriverExecutor(node.service_group, context=context)
+    executor.add_node(node)
+    executor.add_node(client_node)
     try:
-        node = DriverNode(
-            context=context,
-            parameter_overrides=[Parameter("mock.homing_speed_mm_per_s", value=500.0)],
-        )
-        client_node = rclpy.create_node("executor_test_client", context=context)
-        executor = DriverExecutor(node.service_group, context=context)
-        executor.add_node(node)
-        executor.add_node(client_node)
         client = client_node.create_client(SetBool, f"{NS}/set_tip_mode")
         assert client.wait_for_service(timeout_sec=10.0)
         future = client.call_async(SetBool.Request(data=False))  # offloaded to the pool
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         assert future.done() and future.result().message == "already in full mode (10 free folds)"
+    finally:
         executor.shutdown()
         client_node.destroy_node()
         node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=context)
 
 
 def test_a_stalled_hardware_loop_is_reported(h):

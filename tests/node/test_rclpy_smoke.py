@@ -4,6 +4,7 @@ import threading
 
 import pytest
 import rclpy
+from harness import call_service
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
@@ -49,14 +50,11 @@ def test_two_nodes_pub_sub_and_service(context):
             return resp
 
         talker.create_service(SetBool, "smoke_echo", on_request)
-        client = listener.create_client(SetBool, "smoke_echo")
-        assert client.wait_for_service(timeout_sec=READY_TIMEOUT_S), "service never appeared"
-        future = client.call_async(SetBool.Request(data=True))
-        done = threading.Event()
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(READY_TIMEOUT_S), "service reply timed out"
-        assert future.result().success is True
-        assert future.result().message == "echo True"
+        reply = call_service(
+            listener, SetBool, "smoke_echo", SetBool.Request(data=True), READY_TIMEOUT_S
+        )
+        assert reply.success is True
+        assert reply.message == "echo True"
     finally:
         executor.shutdown()
         spin.join(timeout=READY_TIMEOUT_S)

@@ -1,6 +1,6 @@
 """The driver node: a thin rclpy layer over the controller and its hardware worker.
 
-ROS API (DESIGN.md): services ``set_tip_mode`` (SetBool), ``vent``, ``home_tendon`` and
+ROS API (the driver README): services ``set_tip_mode`` (SetBool), ``vent``, ``home_tendon`` and
 ``recover`` (Trigger); parameter ``pressure_kpa`` (the setpoint) and configuration
 parameters (:mod:`.params`); ``pressure_setpoint`` (Float64, kPa) in; ``pressure``
 (FluidPressure, Pa), ``mode`` (String, transient local) and ``/diagnostics`` out.
