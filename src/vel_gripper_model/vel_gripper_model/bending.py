@@ -157,8 +157,8 @@ class FingerModel:
     @overload
     def fold_angle(self, pressure_pa: ArrayLike) -> float | FloatArray: ...
     def fold_angle(self, pressure_pa: ArrayLike) -> float | FloatArray:
-        """phi(P) = (x_e/h_ee)(l - 1), rad, one free fold (eq 10)."""
-        lam, _ = newton(self.load(pressure_pa), self.energy, self.domain.max_stretch)
+        """phi(P) = (x_e/h_ee)(l - 1), rad, one free fold (eq 10), at l = stretch(P)."""
+        lam = np.asarray(self.stretch(pressure_pa), dtype=float)
         return _out(pressure_pa, self.kinematic_ratio * (lam - 1.0))
 
     @overload
