@@ -319,7 +319,8 @@ def inertia_rule(model: Any, law: FoldLaw) -> dict[str, Any]:
 
 def contact_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, Any]:
     plan = next(p for p in GRASP_PLANS if p.obj == "spray_bottle_435g")
-    cfg = SceneConfig(opening_m=plan.opening_m or 0.066, obj=PRESETS[plan.obj], resolution=res)
+    assert plan.opening_m is not None, "the bottle's plan fixes its opening"
+    cfg = SceneConfig(opening_m=plan.opening_m, obj=PRESETS[plan.obj], resolution=res)
     world = GripperWorld(model, cfg, law)
     world.set_mode(plan.mode)
     start = time.perf_counter()

@@ -10,7 +10,6 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- python3-matplotlib is optional: only demo.py's chart uses it (extras "demo" in setup.py) -->
-  <test_depend>python3-pytest</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
