@@ -146,7 +146,8 @@ def test_publish_rate_parameter_changes_the_pressure_rate(h):
     h.wait_for(lambda: len(h.pressure) >= start + 100, "100 messages at 200 Hz")
     t1 = h.pressure[-1].header.stamp
     elapsed = (t1.sec - t0.sec) + (t1.nanosec - t0.nanosec) * 1e-9
-    assert 0.3 < elapsed < 1.0  # 100 messages at 200 Hz take 0.5 s (50 Hz would be 2 s)
+    # 100 messages at 200 Hz take 0.5 s, at the old 50 Hz 2 s; the margin is for a loaded box.
+    assert 0.3 < elapsed < 1.5
 
 
 def test_mode_switch_while_pressurised_is_refused(h):
