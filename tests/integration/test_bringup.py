@@ -69,9 +69,14 @@ def test_bad_pressure_over_ros_is_refused_and_the_driver_lives(driver, client, v
     assert not reply.success
     assert words in reply.message.lower()
     assert driver.dead() == []
-    # Still alive and responsive, and the setpoint did not move.
+    # Still alive and responsive, and the setpoint did not move: neither the parameter
+    # nor the controller's setpoint (on /diagnostics, published on every change).
     assert client.trigger("recover").success
     assert client.get_parameter("driver", "pressure_kpa") == 12.5
+    client.wait_for(
+        lambda s: s.diagnostic_value("setpoint_kpa") is not None, 5.0, "setpoint diagnostic"
+    )
+    assert client.snapshot().diagnostic_value("setpoint_kpa") == "12.50"
     assert client.trigger("vent").success
 
 
