@@ -23,8 +23,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
-import platform
 import statistics
 import tempfile
 import threading
@@ -38,6 +36,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import rclpy
+from _common import latency_ms, machine_info, ros_isolation
 from rcl_interfaces.srv import SetParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
@@ -45,7 +44,6 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure
 from std_srvs.srv import SetBool, Trigger
 
-from vel_gripper_common.domains import isolate_ros_domain
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.node import DriverNode
 
@@ -66,16 +64,6 @@ FAST_LOCK = {
     "mock.homing_speed_mm_per_s": 5000.0,
     "mock.engage_time_s": 0.0,
 }
-
-
-def percentiles(samples_s: list[float]) -> dict[str, float]:
-    ms = sorted(1e3 * s for s in samples_s)
-    return {
-        "p50_ms": statistics.median(ms),
-        "p99_ms": ms[min(len(ms) - 1, round(0.99 * (len(ms) - 1)))],
-        "mean_ms": statistics.fmean(ms),
-        "n": len(ms),
-    }
 
 
 class Bench:
@@ -188,7 +176,7 @@ def measure(
                 raise RuntimeError(f"{name}: unexpected reply {reply}")
             if i >= warmup:
                 times[name].append(elapsed)
-    return {name: percentiles(t) for name, t in times.items()}
+    return {name: latency_ms(t) for name, t in times.items()}
 
 
 def ok(reply: Any) -> bool:
@@ -258,7 +246,7 @@ def main() -> int:
         args.samples, warmup, repeats = QUICK_SAMPLES, QUICK_WARMUP, QUICK_STEP_REPEATS
     out = args.out or (Path(tempfile.mkdtemp(prefix="bench_driver_")) if args.quick else RESULTS)
     out.mkdir(parents=True, exist_ok=True)
-    isolate_ros_domain()  # before rclpy.init: a reserved domain ID, localhost only
+    ros_isolation()  # before rclpy.init: a reserved domain ID, localhost only
     bench = Bench()
     try:
         echo = bench.clients(SetBool, "/bench_echo")
@@ -307,7 +295,7 @@ def main() -> int:
     }
     result = {
         "benchmark": "vel_gripper_driver service and parameter latency",
-        "machine": {"python": platform.python_version(), "cpus": os.cpu_count()},
+        "machine": machine_info(),
         "what": {
             "baseline_echo": "bare rclpy SetBool echo on a SingleThreadedExecutor",
             "baseline_set_parameters_bare_node": "SetParameters on that bare node (1 double "

@@ -43,7 +43,6 @@ import argparse
 import gc
 import json
 import math
-import platform
 import sys
 import time
 from dataclasses import dataclass
@@ -54,6 +53,7 @@ import matplotlib
 import mujoco
 import numpy as np
 import pymunk
+from _common import machine_info
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim._chipmunk import step_raw
@@ -424,7 +424,7 @@ def main(argv: list[str] | None = None) -> int:
     law = FoldLaw(model)
     dims = finger_dims(model)
     out: dict[str, Any] = {
-        "machine": {"python": sys.version.split()[0], "platform": platform.platform()},
+        "machine": machine_info(),
         "versions": {"pymunk": pymunk.version, "mujoco": mujoco.__version__},
         "goal": {"speedup": GOAL_SPEEDUP, "free_bending_error_pct": GOAL_ERROR_PCT},
     }
