@@ -59,24 +59,31 @@ def test_launch_is_ready_with_every_service(driver, client):
     client.wait_for(lambda s: s.mode == "full", 5.0, "mode full")
 
 
+def setpoint_diagnostic(text: str):
+    """Predicate: the driver's diagnostics report the setpoint as ``text`` (kPa, 2 decimals)."""
+    return lambda s: s.diagnostic_value("setpoint_kpa") == text
+
+
 @pytest.mark.parametrize(
     ("value", "words"),
     [(math.nan, "nan"), (-5.0, "-5.0"), (131.0, "131.0"), (math.inf, "inf")],
 )
 def test_bad_pressure_over_ros_is_refused_and_the_driver_lives(driver, client, value, words):
     assert client.set_pressure_kpa(12.5).success
+    client.wait_for(setpoint_diagnostic("12.50"), 5.0, "setpoint 12.50 on /diagnostics")
     reply = client.set_pressure_kpa(value)
     assert not reply.success
     assert words in reply.message.lower()
     assert driver.dead() == []
     # Still alive and responsive, and the setpoint did not move: neither the parameter
-    # nor the controller's setpoint (on /diagnostics, published on every change).
+    # nor the controller's setpoint, in the diagnostics published after the refusal.
     assert client.trigger("recover").success
     assert client.get_parameter("driver", "pressure_kpa") == 12.5
-    client.wait_for(
-        lambda s: s.diagnostic_value("setpoint_kpa") is not None, 5.0, "setpoint diagnostic"
+    seen = client.snapshot().diagnostic_count
+    later = client.wait_for(
+        lambda s: s.diagnostic_count >= seen + 2, 5.0, "two more /diagnostics messages"
     )
-    assert client.snapshot().diagnostic_value("setpoint_kpa") == "12.50"
+    assert later.diagnostic_value("setpoint_kpa") == "12.50"
     assert client.trigger("vent").success
 
 

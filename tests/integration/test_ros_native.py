@@ -118,11 +118,13 @@ def test_installed_executable_starts_and_answers(install, package, executable):
         with GripperClient(NAMESPACE) as client:
             _answers(package, client)
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=15) == 0
+        code = proc.wait(timeout=15)
     finally:
         if proc.poll() is None:
             proc.kill()
         output = proc.communicate(timeout=5)[0]
+    assert code == 0, output[-3000:]
+    assert "Traceback" not in output, output[-3000:]
     assert f"vel_gripper_colcon.{executable}" in output
 
 

@@ -85,3 +85,37 @@ def test_process_refuses_a_bad_scene_with_exit_code_1():
     )
     assert proc.returncode == 1
     assert "does not fit the opening 0.03 m" in proc.stdout + proc.stderr
+
+
+#: Sims stopped per signal; the old rclpy-handler race hit about 1 stop in 8.
+REPEATS = 6
+#: The sim prints this once its node, timers and publishers exist.
+READY_LINE = "ready: object"
+
+
+def _start_sim(ns: str) -> subprocess.Popen[str]:
+    cmd = [sys.executable, "-m", "vel_gripper_sim", "--ros-args", "-r", f"__ns:={ns}"]
+    # publish_rate_hz at its top: the signal lands inside a publishing tick more often.
+    cmd += ["-p", "publish_rate_hz:=1000.0"]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_every_stop_by_signal_exits_0_without_a_traceback(sig):
+    procs = [_start_sim(f"{NS}_stop_{sig.name}_{i}") for i in range(REPEATS)]
+    try:
+        for proc in procs:
+            assert proc.stdout is not None
+            for line in proc.stdout:  # bounded by the test's timeout
+                if READY_LINE in line:
+                    break
+            proc.send_signal(sig)
+        results = [proc.communicate(timeout=EXIT_TIMEOUT_S) for proc in procs]
+    finally:
+        for proc in procs:
+            if proc.poll() is None:
+                proc.kill()
+                proc.communicate(timeout=EXIT_TIMEOUT_S)
+    for proc, (out, _) in zip(procs, results, strict=True):
+        assert proc.returncode == 0, out[-2000:]
+        assert "Traceback" not in out, out[-2000:]

@@ -83,6 +83,7 @@ class GripperState:
     joint_stamp_s: float | None = None
     joint_state_count: int = 0
     diagnostics: dict[str, DiagnosticEntry] = field(default_factory=dict)
+    diagnostic_count: int = 0  # DiagnosticArray messages received (from any node)
 
     def finger_angle_rad(self, finger: str) -> float | None:
         """Sum of the fold angles of ``finger`` ("left" or "right"): its tip angle."""
@@ -230,6 +231,7 @@ class GripperClient:
             for status in msg.status:
                 values = {kv.key: kv.value for kv in status.values}
                 s.diagnostics[status.name] = DiagnosticEntry(_level(status), status.message, values)
+            s.diagnostic_count += 1
 
         self._update(apply)
 

@@ -28,6 +28,7 @@ the diagnostics status in :mod:`vel_gripper_sim.diagnostics`.
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
 from typing import Any
@@ -42,6 +43,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
@@ -316,12 +318,24 @@ class SimNode(Node):
         self._diag_pub.publish(arr)
 
 
+def _interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m vel_gripper_sim`` and ``ros2 run vel_gripper_sim sim``.
 
-    Returns 0 after SIGINT, 1 if the parameters do not make a valid scene.
+    Returns 0 after SIGINT or SIGTERM, 1 if the parameters do not make a valid scene.
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    # Own signal handling: rclpy's handler shuts the context down at once, and a timer
+    # callback publishing at that moment raised RCLError (exit 1 with a traceback). Here a
+    # signal interrupts spin in this thread, and the context goes down only after it.
+    rclpy.init(
+        args=args if args is not None else sys.argv,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     node: SimNode | None = None
     code = 0
     try:
