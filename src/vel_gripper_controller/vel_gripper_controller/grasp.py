@@ -1,0 +1,438 @@
+"""The Grasp core: vent -> mode -> ramp -> contact -> hold, or failed with a reason.
+
+The contact rule is the one of ``vel_gripper_bringup.grasp``: a free finger bends as the
+model predicts for the measured pressure, so when *both* fingers fall short of that by
+``max(contact_deficit_rad, contact_fraction * free angle)`` for ``contact_samples``
+samples in a row (above ``min_contact_kpa``), they press on something. It needs measured
+joint states (the sim's or a sensor's): with model estimates there is no shortfall, and
+the grasp fails with that reason instead of squeezing blind.
+
+Phases (each step's output says what the caller must do):
+
+- ``VENT``: ``vent`` is asked once; wait until the pressure is below ``vented_kpa``
+  (the driver moves the tendon lock only vented);
+- ``MODE``: ``free_folds`` is asked once (the node calls ``set_effective_length`` or
+  ``set_tip_mode``); wait until the measured lock matches. A refusal is reported with
+  :meth:`GraspCore.refused`;
+- ``RAMP``: ``setpoint_kpa`` rises at ``ramp_kpa_per_s`` up to the goal's maximum;
+- ``CONTACT``: contact found at ``contact_kpa``; ``setpoint_kpa`` is the hold pressure
+  ``contact + hold_margin_kpa`` (capped); wait until the pressure reaches it;
+- ``HOLD``: held (terminal, success); the setpoint stays at the hold pressure;
+- ``FAILED``: terminal; ``vent`` is asked and the setpoint is 0.
+
+Failures, each with its reason: a fault, a refused mode, a timeout of a phase, no joint
+states, no contact up to the maximum, and a pressure that lags its command by more than
+``max_lag_kpa`` for ``lag_timeout_s`` (a leak or a regulator fault).
+
+**auto mode** (placeholder rule until issue 11's VEL work): tip mode when
+``0 < object_width_m <= tip_wrap_width_m(model, tip_free_folds)``, the bending length of
+a tip-mode finger (from its proximal free fold to the tip: ``(n_free - 1) pitch + tip``,
+25 mm for the placeholder geometry with 3 free folds): an object no wider than that is
+pinched between the two short bending tips; a wider one, or one of unknown width (0),
+needs the whole finger to wrap it, so full mode. This agrees with the paper (tip mode
+holds small cylinders harder, fails on large ones) and with the sim (tip mode holds a
+30 mm cylinder less than full mode does).
+
+It never sleeps: the caller steps it with measurements and time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from enum import StrEnum
+
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, check_tip_free_folds
+from vel_gripper_common.modes import locked_folds as locked_for_mode
+from vel_gripper_common.units import PA_PER_KPA
+from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
+
+from .measurement import Measurement
+from .statics import Rejection, free_angle_rad
+
+Clock = Callable[[], float]
+AUTO = "auto"
+GRASP_MODES = (GripperMode.FULL.value, GripperMode.TIP.value, AUTO)
+
+
+class GraspPhase(StrEnum):
+    IDLE = "idle"
+    VENT = "vent"
+    MODE = "mode"
+    RAMP = "ramp"
+    CONTACT = "contact"
+    HOLD = "hold"
+    FAILED = "failed"
+    CANCELED = "canceled"
+
+
+TERMINAL = frozenset({GraspPhase.HOLD, GraspPhase.FAILED, GraspPhase.CANCELED})
+
+
+def tip_wrap_width_m(model: FingerModel, tip_free_folds: int) -> float:
+    """The auto rule's threshold (m): a tip-mode finger's bending length (module doc)."""
+    g = model.geometry
+    return (tip_free_folds - 1) * g.fold_pitch + g.tip_length
+
+
+@dataclass(frozen=True)
+class GraspGoal:
+    """The Grasp action goal: ``mode`` full/tip/auto, ``object_width_m`` (0: unknown),
+    ``max_pressure_kpa`` (0: the cap), ``hold_margin_kpa`` added to the contact pressure."""
+
+    mode: str = GripperMode.FULL.value
+    object_width_m: float = 0.0
+    max_pressure_kpa: float = 0.0
+    hold_margin_kpa: float = 15.0
+    goal_id: str = ""
+
+
+@dataclass(frozen=True)
+class GraspParams:
+    """The grasp's tuning (units in the names); defaults are grasp.py's GraspSettings."""
+
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
+    max_pressure_kpa: float = PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA  # the cap
+    ramp_kpa_per_s: float = 25.0
+    contact_deficit_rad: float = 0.08
+    contact_fraction: float = 0.1
+    contact_samples: int = 5
+    min_contact_kpa: float = 2.0
+    vented_kpa: float = 2.0
+    reached_fraction: float = 0.95
+    mode_timeout_s: float = 10.0
+    settle_s: float = 1.0  # extra time for the hold pressure, on top of margin / ramp
+    timeout_s: float = 30.0  # the whole grasp
+    max_lag_kpa: float = 10.0
+    lag_timeout_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        positive = (
+            "max_pressure_kpa", "ramp_kpa_per_s", "contact_deficit_rad", "mode_timeout_s",
+            "timeout_s", "max_lag_kpa", "lag_timeout_s", "vented_kpa",
+        )  # fmt: skip
+        for name in positive:
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ValueError(f"{name} = {v!r} must be finite and > 0")
+        for name in ("contact_fraction", "min_contact_kpa", "settle_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{name} = {v!r} must be finite and >= 0")
+        if not 0.0 < self.reached_fraction <= 1.0:
+            raise ValueError(f"reached_fraction = {self.reached_fraction!r} must be in (0, 1]")
+        if self.contact_samples < 1:
+            raise ValueError(f"contact_samples = {self.contact_samples!r} must be >= 1")
+
+
+@dataclass(frozen=True)
+class GraspCommands:
+    """What the caller does this step: vent (once), ask for ``free_folds`` (once), and
+    command ``setpoint_kpa`` (None: leave the driver's setpoint alone)."""
+
+    vent: bool = False
+    free_folds: int | None = None
+    setpoint_kpa: float | None = None
+
+
+@dataclass(frozen=True)
+class GraspFeedback:
+    phase: GraspPhase
+    pressure_kpa: float | None
+    setpoint_kpa: float | None
+    left_tip_rad: float | None
+    right_tip_rad: float | None
+    left_contact: bool
+    right_contact: bool
+
+
+@dataclass(frozen=True)
+class GraspResult:
+    goal_id: str
+    held: bool
+    message: str
+    mode: GripperMode | None
+    free_folds: int | None
+    locked_folds: int | None
+    contact_pressure_kpa: float | None
+    hold_pressure_kpa: float | None
+    elapsed_s: float
+
+
+@dataclass(frozen=True)
+class GraspStep:
+    commands: GraspCommands
+    feedback: GraspFeedback
+    result: GraspResult | None = None
+
+
+class GraspCore:
+    """One grasp at a time; :meth:`accept` starts one, :meth:`step` runs it."""
+
+    def __init__(
+        self, model: FingerModel, params: GraspParams | None = None, clock: Clock = time.monotonic
+    ) -> None:
+        self.model = model
+        self.params = params or GraspParams()
+        n = model.geometry.n_folds
+        why = check_tip_free_folds(self.params.tip_free_folds, n)
+        if why:
+            raise ValueError(why)
+        top = model.domain.max_pressure_pa / PA_PER_KPA
+        if self.params.max_pressure_kpa > top:
+            raise ValueError(
+                f"max_pressure_kpa = {self.params.max_pressure_kpa!r} kPa is above the "
+                f"model's domain limit {top:.6g} kPa"
+            )
+        self.clock = clock
+        self.phase = GraspPhase.IDLE
+        self.goal: GraspGoal | None = None
+        self.mode: GripperMode | None = None
+        self.locked: int | None = None
+        self.max_kpa = self.params.max_pressure_kpa
+        #: The result of the grasp the last accept() preempted, or None.
+        self.preempted: GraspResult | None = None
+        self._reset(0.0)
+
+    def _reset(self, t: float) -> None:
+        self.start_s = self.phase_s = t
+        self.command_kpa = 0.0
+        self.contact_kpa: float | None = None
+        self.hold_kpa: float | None = None
+        self.in_contact = 0
+        self.lag_since: float | None = None
+        self.last_t: float | None = None
+        self._asked = False
+        self._refused: str | None = None
+        self._pressure: float | None = None
+        self._result: GraspResult | None = None
+        self._asked_vent_on_fail = False
+
+    # -- goals -----------------------------------------------------------------------
+    def resolve_mode(self, goal: GraspGoal) -> GripperMode:
+        """The mode a goal runs in: ``auto`` by the width rule (module doc)."""
+        if goal.mode != AUTO:
+            return GripperMode(goal.mode)
+        width = tip_wrap_width_m(self.model, self.params.tip_free_folds)
+        tip = 0.0 < goal.object_width_m <= width
+        return GripperMode.TIP if tip else GripperMode.FULL
+
+    def check(self, goal: GraspGoal) -> Rejection | None:
+        if goal.mode not in GRASP_MODES:
+            return Rejection("mode", f"mode {goal.mode!r} must be one of {list(GRASP_MODES)}")
+        if not (math.isfinite(goal.object_width_m) and goal.object_width_m >= 0.0):
+            return Rejection(
+                "object_width_m",
+                f"object_width_m {goal.object_width_m!r} m must be finite and >= 0 (0: unknown)",
+            )
+        cap = self.params.max_pressure_kpa
+        if not (math.isfinite(goal.max_pressure_kpa) and 0.0 <= goal.max_pressure_kpa <= cap):
+            return Rejection(
+                "max_pressure_kpa",
+                f"max_pressure_kpa {goal.max_pressure_kpa!r} kPa must be in [0, {cap:g}] kPa "
+                f"(0: the cap)",
+            )
+        if not (math.isfinite(goal.hold_margin_kpa) and goal.hold_margin_kpa >= 0.0):
+            return Rejection(
+                "hold_margin_kpa", f"hold_margin_kpa {goal.hold_margin_kpa!r} kPa must be >= 0"
+            )
+        return None
+
+    def accept(self, goal: GraspGoal, now: float | None = None) -> Rejection | None:
+        """Check and start ``goal``; an active grasp ends failed ("preempted") first, its
+        result available from :meth:`preempted_result`."""
+        rejection = self.check(goal)
+        if rejection is not None:
+            return rejection
+        t = self.clock() if now is None else now
+        self.preempted = None
+        if self.goal is not None and self.phase not in TERMINAL and self.phase != GraspPhase.IDLE:
+            self.preempted = self._make_result(False, f"preempted by grasp {goal.goal_id}", t)
+        self._reset(t)
+        self.goal = goal
+        self.mode = self.resolve_mode(goal)
+        n = self.model.geometry.n_folds
+        self.locked = locked_for_mode(n, self.params.tip_free_folds, self.mode)
+        self.max_kpa = goal.max_pressure_kpa or self.params.max_pressure_kpa
+        self.phase = GraspPhase.VENT
+        return None
+
+    def refused(self, reason: str) -> None:
+        """The driver refused the mode (or another request) with ``reason``."""
+        self._refused = reason
+
+    def cancel(self, now: float | None = None) -> GraspResult | None:
+        """Stop the grasp and hold the pressure measured now; None if none is running."""
+        if self.goal is None or self.phase in TERMINAL or self.phase == GraspPhase.IDLE:
+            return None
+        t = self.clock() if now is None else now
+        hold = self._pressure if self._pressure is not None else 0.0
+        self.command_kpa = min(max(hold, 0.0), self.max_kpa)
+        self.phase = GraspPhase.CANCELED
+        self._result = self._make_result(False, f"canceled: holding {self.command_kpa:.1f} kPa", t)
+        return self._result
+
+    # -- stepping --------------------------------------------------------------------
+    def step(self, m: Measurement, now: float | None = None) -> GraspStep:
+        t = self.clock() if now is None else now
+        if m.pressure_kpa is not None and math.isfinite(m.pressure_kpa):
+            self._pressure = m.pressure_kpa
+        contact = (False, False)
+        commands = GraspCommands()
+        if self.phase not in TERMINAL and self.phase != GraspPhase.IDLE:
+            why = self._failure(m, t)
+            if why is not None:
+                self._fail(why, t)
+            else:
+                commands, contact = self._advance(m, t)
+        if self.phase == GraspPhase.FAILED:
+            commands = GraspCommands(vent=not self._asked_vent_on_fail, setpoint_kpa=0.0)
+            self._asked_vent_on_fail = True
+        elif self.phase in {GraspPhase.HOLD, GraspPhase.CANCELED}:
+            commands = GraspCommands(setpoint_kpa=self.command_kpa)
+        self.last_t = t
+        tips = (m.tip_angle_rad("left"), m.tip_angle_rad("right"))
+        fb = GraspFeedback(
+            self.phase, m.pressure_kpa, commands.setpoint_kpa, tips[0], tips[1], *contact
+        )
+        result, self._result = self._result, None
+        return GraspStep(commands, fb, result)
+
+    def _failure(self, m: Measurement, t: float) -> str | None:
+        p = self.params
+        if m.fault:
+            return f"fault: {m.fault}"
+        if self._refused is not None:
+            return f"mode {self.mode} ({self._free()} free folds) refused: {self._refused}"
+        if t - self.start_s > p.timeout_s:
+            return f"no grasp within {p.timeout_s:g} s (in phase {self.phase})"
+        if self.phase in {GraspPhase.VENT, GraspPhase.MODE} and t - self.phase_s > p.mode_timeout_s:
+            what = (
+                f"pressure below {p.vented_kpa:g} kPa"
+                if self.phase == GraspPhase.VENT
+                else f"{self.locked} locked folds (mode {self.mode})"
+            )
+            return f"{self.phase}: no {what} within {p.mode_timeout_s:g} s"
+        return None
+
+    def _free(self) -> int:
+        return self.model.geometry.n_folds - (self.locked or 0)
+
+    def _enter(self, phase: GraspPhase, t: float) -> None:
+        self.phase, self.phase_s, self._asked = phase, t, False
+
+    def _advance(self, m: Measurement, t: float) -> tuple[GraspCommands, tuple[bool, bool]]:
+        p = self.params
+        pressure = m.pressure_kpa
+        if self.phase == GraspPhase.VENT:
+            first = not self._asked
+            self._asked = True
+            if not first and pressure is not None and pressure < p.vented_kpa:
+                self._enter(GraspPhase.MODE, t)
+            else:
+                return GraspCommands(vent=first, setpoint_kpa=0.0), (False, False)
+        if self.phase == GraspPhase.MODE:
+            first = not self._asked
+            self._asked = True
+            if not first and m.locked_folds == self.locked:
+                self._enter(GraspPhase.RAMP, t)
+                self.command_kpa = 0.0
+            else:
+                return GraspCommands(free_folds=self._free() if first else None), (False, False)
+        if self.phase == GraspPhase.RAMP:
+            return self._ramp(m, t)
+        if self.phase == GraspPhase.CONTACT:
+            assert self.hold_kpa is not None
+            if pressure is not None and pressure >= p.reached_fraction * self.hold_kpa:
+                self.phase = GraspPhase.HOLD
+                self._result = self._make_result(
+                    True,
+                    f"contact at {self.contact_kpa:.1f} kPa, holding {self.hold_kpa:.1f} kPa "
+                    f"in {self.mode} mode ({self._free()} free folds)",
+                    t,
+                )
+            else:
+                allowed = (
+                    p.settle_s + (self.hold_kpa - (self.contact_kpa or 0.0)) / p.ramp_kpa_per_s
+                )
+                if t - self.phase_s > allowed:
+                    self._fail(
+                        f"pressure {pressure} kPa did not reach the hold pressure "
+                        f"{self.hold_kpa:.1f} kPa within {allowed:.2f} s (a leak?)",
+                        t,
+                    )
+            return GraspCommands(setpoint_kpa=self.hold_kpa), (True, True)
+        return GraspCommands(), (False, False)
+
+    def _ramp(self, m: Measurement, t: float) -> tuple[GraspCommands, tuple[bool, bool]]:
+        p = self.params
+        measured = m.pressure_kpa
+        dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
+        # Leak/regulator check: the pressure must follow its command.
+        if measured is not None and self.command_kpa - measured > p.max_lag_kpa:
+            self.lag_since = t if self.lag_since is None else self.lag_since
+            if t - self.lag_since > p.lag_timeout_s:
+                self._fail(
+                    f"pressure {measured:.1f} kPa lags its command {self.command_kpa:.1f} kPa by "
+                    f"more than {p.max_lag_kpa:g} kPa for {p.lag_timeout_s:g} s "
+                    f"(a leak or a regulator fault)",
+                    t,
+                )
+                return GraspCommands(), (False, False)
+        else:
+            self.lag_since = None
+        reached = measured is not None and measured >= p.reached_fraction * self.command_kpa
+        if self.command_kpa >= self.max_kpa and reached:
+            self._fail(f"no contact up to {self.max_kpa:g} kPa", t)
+            return GraspCommands(), (False, False)
+        contact = (False, False)
+        if measured is not None and measured > p.min_contact_kpa:
+            if m.estimated or m.tip_angles_rad() is None:
+                self._fail(
+                    "no measured joint states: contact detection needs the sim's or a sensor's "
+                    "fold angles (the model estimate bends freely by definition)",
+                    t,
+                )
+                return GraspCommands(), (False, False)
+            contact = self._contact(m, measured)
+            self.in_contact = self.in_contact + 1 if all(contact) else 0
+            if self.in_contact >= p.contact_samples:
+                self.contact_kpa = measured
+                self.hold_kpa = min(measured + self.goal_margin(), self.max_kpa)
+                self._enter(GraspPhase.CONTACT, t)
+                return GraspCommands(setpoint_kpa=self.hold_kpa), contact
+        self.command_kpa = min(self.command_kpa + p.ramp_kpa_per_s * dt, self.max_kpa)
+        return GraspCommands(setpoint_kpa=self.command_kpa), contact
+
+    def goal_margin(self) -> float:
+        return self.goal.hold_margin_kpa if self.goal else 0.0
+
+    def _contact(self, m: Measurement, measured_kpa: float) -> tuple[bool, bool]:
+        p = self.params
+        free = free_angle_rad(self.model, measured_kpa, m.locked_folds)
+        limit = max(p.contact_deficit_rad, p.contact_fraction * free)
+        flags = []
+        for finger in ("left", "right"):
+            tip = m.tip_angle_rad(finger)
+            flags.append(tip is not None and free - tip > limit)
+        return flags[0], flags[1]
+
+    def _fail(self, why: str, t: float) -> None:
+        self.phase = GraspPhase.FAILED
+        self._asked_vent_on_fail = False
+        self._result = self._make_result(False, why, t)
+
+    def _make_result(self, held: bool, message: str, t: float) -> GraspResult:
+        return GraspResult(
+            self.goal.goal_id if self.goal else "",
+            held,
+            message,
+            self.mode,
+            None if self.locked is None else self._free(),
+            self.locked,
+            self.contact_kpa,
+            self.hold_kpa,
+            t - self.start_s,
+        )
