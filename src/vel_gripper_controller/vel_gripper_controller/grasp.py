@@ -401,6 +401,7 @@ class GraspCore:
             if self.in_contact >= p.contact_samples:
                 self.contact_kpa = measured
                 self.hold_kpa = min(measured + self.goal_margin(), self.max_kpa)
+                self.command_kpa = self.hold_kpa  # what HOLD keeps commanding
                 self._enter(GraspPhase.CONTACT, t)
                 return GraspCommands(setpoint_kpa=self.hold_kpa), contact
         self.command_kpa = min(self.command_kpa + p.ramp_kpa_per_s * dt, self.max_kpa)
