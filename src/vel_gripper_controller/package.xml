@@ -8,7 +8,6 @@
   <license>Apache-2.0</license>
   <exec_depend>vel_gripper_common</exec_depend>
   <exec_depend>vel_gripper_model</exec_depend>
-  <exec_depend>python3-numpy</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -18,7 +18,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
-    install_requires=["vel_gripper_common", "vel_gripper_model", "numpy"],
+    install_requires=["vel_gripper_common", "vel_gripper_model"],
     zip_safe=True,
     description="GripperCommand, ParallelGripperCommand and Grasp cores for vel_gripper.",
     license="Apache-2.0",

@@ -60,9 +60,7 @@ class Plant:
         return tuple(0.0 if i < self.locked else phi for i in range(N))
 
     def measure(self) -> Measurement:
-        return Measurement(
-            self.pressure_kpa, self.locked, self.folds("left"), self.folds("right")
-        )
+        return Measurement(self.pressure_kpa, self.locked, self.folds("left"), self.folds("right"))
 
 
 def run_command(core: GripperCommandCore, plant: Plant, clock: FakeClock, max_s: float = 10.0):
@@ -295,7 +293,7 @@ def test_grasp_tip_mode_holds(grasp, fake_clock):
     assert result.held, result.message
     assert result.mode is GripperMode.TIP and result.free_folds == 3 and result.locked_folds == 7
     assert plant.locked == 7
-    assert steps[1].commands.free_folds is None or any(s.commands.free_folds == 3 for s in steps)
+    assert [s.commands.free_folds for s in steps if s.commands.free_folds is not None] == [3]
 
 
 @pytest.mark.parametrize(
