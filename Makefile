@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim \
-	src/vel_gripper_bringup
+	src/vel_gripper_controller src/vel_gripper_bringup
 
 .PHONY: install test lint typecheck colcon pytest demo bench bench-quick clean
 
@@ -26,6 +26,7 @@ lint: install
 
 typecheck: install
 	$(VENV)/bin/mypy --strict src/vel_gripper_model/vel_gripper_model
+	$(VENV)/bin/mypy --strict src/vel_gripper_controller/vel_gripper_controller
 	# Non-strict (relaxations in pyproject.toml).
 	$(VENV)/bin/mypy src/vel_gripper_common/vel_gripper_common src/vel_gripper_driver/vel_gripper_driver
 	$(VENV)/bin/mypy src/vel_gripper_sim/vel_gripper_sim

@@ -28,6 +28,7 @@ PACKAGES = (
     "vel_gripper_model",
     "vel_gripper_driver",
     "vel_gripper_sim",
+    "vel_gripper_controller",
     "vel_gripper_bringup",
 )
 LAUNCH_FILE = REPO / "src" / "vel_gripper_bringup" / "launch" / "gripper.launch.py"

@@ -35,8 +35,10 @@ MAY_IMPORT = {
     "vel_gripper_model": set(),
     "vel_gripper_driver": {"vel_gripper_common"},
     "vel_gripper_sim": {"vel_gripper_common", "vel_gripper_model"},
+    "vel_gripper_controller": {"vel_gripper_common", "vel_gripper_model"},
     "vel_gripper_bringup": {
         "vel_gripper_common", "vel_gripper_model", "vel_gripper_driver", "vel_gripper_sim",
+        "vel_gripper_controller",
     },
 }  # fmt: skip
 
