@@ -254,3 +254,54 @@ def test_vent_is_always_accepted_and_device_watchdog_vents_without_contact():
     assert backend.device.true_pressure_kpa() > 70.0
     clock.t += 2.0  # the device's own watchdog vents once contact is lost
     assert backend.device.true_pressure_kpa() < 1.0
+
+
+def test_effective_length_locks_at_every_valid_fold_count():
+    ctrl, backend, clock = homed()
+    n, travel = ctrl.config.n_folds, MockConfig().travel_per_fold_mm
+    for free in range(1, n):  # from full mode, and then from every other lock position
+        result = run_motion(ctrl, clock, ctrl.request_effective_length(free))
+        assert result.ok, result.message
+        assert f"tip mode ({free} free folds)" in result.message
+        status = backend.device.lock_status()
+        assert status.engaged and status.encoder_mm == pytest.approx((n - free) * travel)
+        snap = ctrl.snapshot()
+        assert (snap.mode, snap.free_folds) == (GripperMode.TIP, free)
+    # n free folds is full mode: the clamp opens.
+    result = run_motion(ctrl, clock, ctrl.request_effective_length(n))
+    assert result.ok and "full mode (10 free folds)" in result.message
+    assert not backend.device.lock_status().engaged
+
+
+def test_effective_length_already_there_is_answered_without_motion():
+    ctrl, _, clock = homed()
+    assert run_motion(ctrl, clock, ctrl.request_effective_length(4)).ok
+    result = ctrl.request_effective_length(4)
+    assert (
+        result is not None and result.ok and "already in tip mode (4 free folds)" in result.message
+    )
+    assert ctrl.activity is Activity.IDLE
+
+
+@pytest.mark.parametrize("free", [0, 11, -1, True, 2.5, "3", None])
+def test_bad_effective_length_is_refused_and_state_unchanged(free):
+    ctrl, _, _ = homed()
+    before = ctrl.snapshot()
+    result = ctrl.request_effective_length(free)
+    assert result is not None and not result.ok
+    assert repr(free) in result.message and "[1, 10]" in result.message
+    after = ctrl.snapshot()
+    assert (after.mode, after.free_folds, after.activity) == (
+        before.mode,
+        before.free_folds,
+        before.activity,
+    )
+
+
+def test_effective_length_refused_while_pressurised():
+    ctrl, _, clock = homed()
+    assert ctrl.set_setpoint(50.0).ok
+    run(ctrl, clock, 1.0)
+    result = ctrl.request_effective_length(5)
+    assert result is not None and not result.ok and "pressurised" in result.message
+    assert ctrl.config.tip_free_folds == 3  # unchanged

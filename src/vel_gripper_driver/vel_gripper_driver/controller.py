@@ -249,6 +249,7 @@ class Controller:
         self._track_since: float | None = None
         self._last_rejection = ""
         self._forced_vent_s = -math.inf
+        self._relock = False  # a RELEASE phase that continues to MOVE (a new lock position)
 
     # -- read-only views -------------------------------------------------------------
     @property
@@ -360,6 +361,42 @@ class Controller:
             self._start_phase(Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds))
         else:
             self._start_phase(Phase.RELEASE, self._tendon.release)
+        return None
+
+    def request_effective_length(self, free_folds: object) -> Result | None:
+        """Start locking the tendon so that the last ``free_folds`` folds bend.
+
+        ``n_folds`` free is full mode; fewer lock the tendon at fold ``n - free_folds``
+        (the tip mode of that length). From another lock position the clamp opens, the
+        stepper moves and the clamp closes again. Returns a Result at once if refused or
+        already there, else None (the outcome comes from :meth:`take_motion_result`).
+        """
+        n = self.config.n_folds
+        if (
+            isinstance(free_folds, bool)
+            or not isinstance(free_folds, int)
+            or not 1 <= free_folds <= n
+        ):
+            return Result(
+                False,
+                f"free_folds {free_folds!r} must be an integer in [1, {n}] "
+                f"({n}: full mode; fewer: the tendon holds the rest straight)",
+            )
+        if free_folds == n:
+            return self.request_mode(False)
+        if self._mode is GripperMode.TIP and self.config.tip_free_folds == free_folds:
+            return Result(True, self._mode_text("already in"))
+        refusal = self._motion_refusal(f"lock at {n - free_folds} of {n} folds")
+        if refusal:
+            return refusal
+        self.config = dataclasses.replace(self.config, tip_free_folds=free_folds)
+        self._activity = Activity.SWITCHING
+        self._target_mode = GripperMode.TIP
+        if self._mode is GripperMode.TIP:
+            self._relock = True
+            self._start_phase(Phase.RELEASE, self._tendon.release)
+        else:
+            self._start_phase(Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds))
         return None
 
     def home(self) -> Result | None:
@@ -502,6 +539,7 @@ class Controller:
         self._io(action)
 
     def _finish_motion(self, result: Result) -> None:
+        self._relock = False
         self._activity = Activity.IDLE
         self._target_mode = None
         self._phase = None
@@ -556,6 +594,12 @@ class Controller:
                 self._latch(FaultCode.LOCK_FAILURE, "clamp did not open")
                 return
             self._mode = GripperMode.FULL
+            if self._relock:  # on to the new lock position
+                self._relock = False
+                self._start_phase(
+                    Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds)
+                )
+                return
             self._finish_motion(Result(True, self._mode_text("now in")))
         elif self._phase is Phase.HOME:
             self._mode = GripperMode.FULL
