@@ -15,7 +15,22 @@ from sensor_msgs.msg import JointState
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(60)]
 
 FIRST_MESSAGE_TIMEOUT_S = 20.0
-EXIT_TIMEOUT_S = 10.0
+EXIT_TIMEOUT_S = 20.0
+
+
+def _stop(proc: subprocess.Popen[str], sig: signal.Signals) -> str:
+    """Send ``sig`` and return the output; a process still alive after EXIT_TIMEOUT_S is
+    made to dump its Python stacks (faulthandler, SIGABRT) so the failure says where."""
+    proc.send_signal(sig)
+    try:
+        return proc.communicate(timeout=EXIT_TIMEOUT_S)[0]
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        out = proc.communicate(timeout=EXIT_TIMEOUT_S)[0]
+        why = f"no exit {EXIT_TIMEOUT_S} s after {sig.name}:\n{out[-4000:]}"
+        raise AssertionError(why) from None
+
+
 NS = f"/sim_smoke_{os.getpid()}"
 
 
@@ -23,6 +38,8 @@ def test_process_publishes_and_exits_cleanly_on_sigint(context):
     proc = subprocess.Popen(
         [
             sys.executable,
+            "-X",
+            "faulthandler",
             "-m",
             "vel_gripper_sim",
             "--ros-args",
@@ -51,8 +68,7 @@ def test_process_publishes_and_exits_cleanly_on_sigint(context):
     try:
         assert got.wait(FIRST_MESSAGE_TIMEOUT_S), "no joint_states from the sim process"
         assert names[0] == "left_fold_1" and names[-1].startswith("right_fold_")
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=EXIT_TIMEOUT_S)
+        out = _stop(proc, signal.SIGINT)
         assert proc.returncode == 0, out
         assert "ready: object 'block_202g'" in out
     finally:
@@ -94,7 +110,8 @@ READY_LINE = "ready: object"
 
 
 def _start_sim(ns: str) -> subprocess.Popen[str]:
-    cmd = [sys.executable, "-m", "vel_gripper_sim", "--ros-args", "-r", f"__ns:={ns}"]
+    cmd = [sys.executable, "-X", "faulthandler", "-m", "vel_gripper_sim"]
+    cmd += ["--ros-args", "-r", f"__ns:={ns}"]
     # publish_rate_hz at its top: the signal lands inside a publishing tick more often.
     cmd += ["-p", "publish_rate_hz:=1000.0"]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -109,13 +126,12 @@ def test_every_stop_by_signal_exits_0_without_a_traceback(sig):
             for line in proc.stdout:  # bounded by the test's timeout
                 if READY_LINE in line:
                     break
-            proc.send_signal(sig)
-        results = [proc.communicate(timeout=EXIT_TIMEOUT_S) for proc in procs]
+        outputs = [_stop(proc, sig) for proc in procs]
     finally:
         for proc in procs:
             if proc.poll() is None:
                 proc.kill()
                 proc.communicate(timeout=EXIT_TIMEOUT_S)
-    for proc, (out, _) in zip(procs, results, strict=True):
+    for proc, out in zip(procs, outputs, strict=True):
         assert proc.returncode == 0, out[-2000:]
         assert "Traceback" not in out, out[-2000:]

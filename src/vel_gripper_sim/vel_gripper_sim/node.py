@@ -39,7 +39,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
@@ -318,6 +318,9 @@ class SimNode(Node):
         self._diag_pub.publish(arr)
 
 
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
 def _interrupt(_signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
 
@@ -339,8 +342,16 @@ def main(args: list[str] | None = None) -> int:
     node: SimNode | None = None
     code = 0
     try:
-        node = SimNode()
-        rclpy.spin(node)
+        # Hold signals while the node and its executor are built: an interrupt inside
+        # Executor.__init__ left a half-made executor whose __del__ printed a traceback.
+        signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+        try:
+            node = SimNode()
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+        executor.spin()
     except SimStartupError as exc:
         rclpy.logging.get_logger(names.SIM_NODE).fatal(str(exc))
         code = 1
