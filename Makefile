@@ -4,19 +4,36 @@ PYTHON_BOOT ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+IFACE_STAMP := $(VENV)/.interfaces
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim \
 	src/vel_gripper_bringup
+# rosidl (ament_cmake) packages compiled into the venv by tools/build_interfaces.sh; the
+# control_msgs subset is venv-only (colcon and Docker use the distribution's control_msgs).
+IFACE_PACKAGES := src/vel_gripper_interfaces interfaces/venv_only/control_msgs
+IFACE_INPUTS := tools/build_interfaces.sh tools/cmake/wheel_include_fix.cmake \
+	$(foreach p,$(IFACE_PACKAGES),$(p)/CMakeLists.txt $(p)/package.xml \
+	  $(wildcard $(p)/msg/*.msg $(p)/srv/*.srv $(p)/action/*.action))
 
-.PHONY: install test lint typecheck colcon pytest demo bench bench-quick clean
+.PHONY: install constraints test lint typecheck colcon pytest demo bench bench-quick clean
 
-install: $(STAMP)
+install: $(STAMP) $(IFACE_STAMP)
 
 # Reinstall only when a requirement or package manifest changes.
-$(STAMP): requirements.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+$(STAMP): requirements.txt constraints.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
 	@test -x $(PY) || $(PYTHON_BOOT) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e $(p))
 	@touch $(STAMP)
+
+# Compile the interfaces (about 40 s on 2 cores) only when a type, its CMakeLists.txt or
+# package.xml, the build script or the pinned wheels change.
+$(IFACE_STAMP): $(IFACE_INPUTS) requirements.txt constraints.txt | $(STAMP)
+	bash tools/build_interfaces.sh $(VENV)
+	@touch $(IFACE_STAMP)
+
+# Rewrite constraints.txt from this (known-good) venv: every installed version, pinned.
+constraints: install
+	$(PY) tools/freeze_constraints.py >constraints.txt
 
 lint: install
 	$(VENV)/bin/ruff check .
@@ -31,13 +48,14 @@ typecheck: install
 	$(VENV)/bin/mypy src/vel_gripper_sim/vel_gripper_sim
 	$(VENV)/bin/mypy src/vel_gripper_bringup/vel_gripper_bringup
 
-# Prove the ROS-native ament_python build works; the output is thrown away.
+# Prove the ROS-native build works (the ament_python packages and vel_gripper_interfaces,
+# with the wheel fixes of tools/build_interfaces.sh); the output is thrown away.
 colcon: install
 	@d=$$(mktemp -d) && trap 'rm -rf "$$d"' EXIT && \
-	  $(VENV)/bin/colcon --log-base "$$d/log" build --base-paths src \
+	  bash tools/build_interfaces.sh --colcon $(VENV) --log-base "$$d/log" build --base-paths src \
 	    --build-base "$$d/build" --install-base "$$d/install" >"$$d/colcon.out" 2>&1 \
 	  || { cat "$$d/colcon.out"; exit 1; }; \
-	  for p in $(notdir $(PACKAGES)); do \
+	  for p in $(notdir $(PACKAGES)) vel_gripper_interfaces; do \
 	    test -f "$$d/install/$$p/share/$$p/package.xml" || { echo "colcon: $$p not installed"; exit 1; }; \
 	  done; grep "^Finished <<<" "$$d/colcon.out"
 
