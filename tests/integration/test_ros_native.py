@@ -29,17 +29,21 @@ PACKAGES = (
     "vel_gripper_driver",
     "vel_gripper_sim",
     "vel_gripper_bringup",
+    "vel_gripper_interfaces",
 )
 LAUNCH_FILE = REPO / "src" / "vel_gripper_bringup" / "launch" / "gripper.launch.py"
 DRIVER_LAUNCH_FILE = REPO / "src" / "vel_gripper_driver" / "launch" / "driver.launch.py"
-COLCON = Path(sys.executable).parent / "colcon"
+VENV = Path(sys.executable).parent.parent
+#: Runs colcon with the PyPI-wheel fixes the rosidl package needs (AMENT_PREFIX_PATH, CMake args).
+BUILD_SCRIPT = REPO / "tools" / "build_interfaces.sh"
 NAMESPACE = "/vel_gripper_colcon"
 
 
 @pytest.fixture(scope="module")
 def install(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("colcon")
-    cmd = [str(COLCON), "--log-base", str(base / "log"), "build", "--base-paths", str(REPO / "src")]
+    cmd = ["bash", str(BUILD_SCRIPT), "--colcon", str(VENV), "--log-base", str(base / "log")]
+    cmd += ["build", "--base-paths", str(REPO / "src")]
     cmd += ["--build-base", str(base / "build"), "--install-base", str(base / "install")]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False, cwd=base)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
@@ -61,6 +65,31 @@ def test_install_tree_holds_every_file_the_launch_paths_reference(install, monke
         marker = install / pkg / "share" / "ament_index" / "resource_index" / "packages" / pkg
         assert marker.is_file()
         assert (install / pkg / "share" / pkg / "package.xml").is_file()
+
+
+def test_install_tree_holds_the_interface_package_and_it_loads_from_there(install):
+    prefix = install / "vel_gripper_interfaces"
+    share = prefix / "share" / "vel_gripper_interfaces"
+    for rel in ("msg/GripperStatus.msg", "srv/SetPressure.srv", "srv/SetEffectiveLength.srv"):
+        assert (share / rel).is_file(), rel
+    assert (share / "action" / "Grasp.action").is_file()
+    assert (prefix / "lib" / "libvel_gripper_interfaces__rosidl_typesupport_c.so").is_file()
+    # From the install tree, not the venv's copy: its module path and its type support.
+    probe = (
+        "import vel_gripper_interfaces.msg as m, rclpy.serialization as s; "
+        "msg = m.GripperStatus(mode='tip', faults=['leak']); "
+        "assert s.deserialize_message(s.serialize_message(msg), m.GripperStatus) == msg; "
+        "print(m.__file__)"
+    )
+    out = subprocess.run(
+        ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert Path(out.stdout.strip()).is_relative_to(prefix)
 
 
 def _declared_launch_arguments(path: Path) -> set[str]:
