@@ -7,20 +7,24 @@ ENV DEBIAN_FRONTEND=noninteractive \
     PYTHONUNBUFFERED=1
 
 # Runtime and test dependencies from Debian/ROS packages; pymunk is not packaged, so pip.
+# control_msgs is the distribution's (never the venv-only subset under interfaces/); the
+# rosidl generators build src/vel_gripper_interfaces.
 # hadolint ignore=DL3008
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
         python3-pip python3-numpy python3-scipy python3-yaml python3-serial \
         python3-matplotlib python3-pytest python3-hypothesis python3-colcon-common-extensions \
         ros-jazzy-diagnostic-msgs ros-jazzy-visualization-msgs ros-jazzy-std-srvs \
-        ros-jazzy-rosgraph-msgs \
+        ros-jazzy-rosgraph-msgs ros-jazzy-control-msgs ros-jazzy-action-msgs \
+        ros-jazzy-rosidl-default-generators ros-jazzy-rosidl-default-runtime \
     && rm -rf /var/lib/apt/lists/* \
     && pip3 install --no-cache-dir --break-system-packages pymunk==7.4.0 pytest-timeout==2.4.0
 
 WORKDIR /ws
 COPY src/ src/
+# ament_python packages and the rosidl package vel_gripper_interfaces (ament_cmake).
 RUN . /opt/ros/jazzy/setup.bash \
-    && colcon build --event-handlers console_direct- \
+    && colcon build --event-handlers console_direct- --cmake-args -DBUILD_TESTING=OFF \
     && rm -rf build log
 
 # Tests run from the image too (the compose `test` service).

@@ -33,17 +33,20 @@ PACKAGES = (
 )
 LAUNCH_FILE = REPO / "src" / "vel_gripper_bringup" / "launch" / "gripper.launch.py"
 DRIVER_LAUNCH_FILE = REPO / "src" / "vel_gripper_driver" / "launch" / "driver.launch.py"
-VENV = Path(sys.executable).parent.parent
+VENV = Path(sys.prefix)
 #: Runs colcon with the PyPI-wheel fixes the rosidl package needs (AMENT_PREFIX_PATH, CMake args).
 BUILD_SCRIPT = REPO / "tools" / "build_interfaces.sh"
+#: In the PyPI-wheel venv: colcon through BUILD_SCRIPT; on a full ROS install (the Docker
+#: image) plain colcon, as a user would run it.
+WHEEL_VENV = (VENV / "share" / "rosidl_default_generators").is_dir() and BUILD_SCRIPT.is_file()
 NAMESPACE = "/vel_gripper_colcon"
 
 
 @pytest.fixture(scope="module")
 def install(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("colcon")
-    cmd = ["bash", str(BUILD_SCRIPT), "--colcon", str(VENV), "--log-base", str(base / "log")]
-    cmd += ["build", "--base-paths", str(REPO / "src")]
+    cmd = ["bash", str(BUILD_SCRIPT), "--colcon", str(VENV)] if WHEEL_VENV else ["colcon"]
+    cmd += ["--log-base", str(base / "log"), "build", "--base-paths", str(REPO / "src")]
     cmd += ["--build-base", str(base / "build"), "--install-base", str(base / "install")]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False, cwd=base)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
