@@ -7,13 +7,12 @@ SIGINT or SIGTERM.
 
 from __future__ import annotations
 
-import signal
 import sys
 
 import rclpy
 from control_msgs.action import GripperCommand
 from rclpy.action import ActionServer
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.srv import SetPressure
@@ -42,15 +41,14 @@ def _set_pressure(request, response):
 
 
 def main() -> None:
-    signal.signal(signal.SIGTERM, lambda *_: rclpy.try_shutdown())
-    rclpy.init()
+    rclpy.init()  # its handlers shut the context down on SIGINT and SIGTERM
     node = rclpy.create_node("interface_peer", namespace=sys.argv[1])
     ActionServer(node, GripperCommand, "gripper_cmd", _gripper_cmd)
     ActionServer(node, Grasp, "grasp", _grasp)
     node.create_service(SetPressure, "set_pressure", _set_pressure)
     print("READY", flush=True)
     try:
-        rclpy.spin(node, executor=MultiThreadedExecutor())
+        rclpy.spin(node, executor=SingleThreadedExecutor())
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

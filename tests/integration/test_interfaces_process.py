@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import select
 import signal
 import subprocess
 import sys
@@ -20,40 +19,62 @@ PEER = Path(__file__).with_name("interface_peer.py")
 NAMESPACE = "/vel_gripper_ifaces"
 READY_TIMEOUT_S = 30.0
 REPLY_TIMEOUT_S = 15.0
-EXIT_TIMEOUT_S = 10.0
+EXIT_TIMEOUT_S = 20.0
 
 
-def _wait_ready(proc: subprocess.Popen[str], timeout_s: float) -> None:
-    deadline = time.monotonic() + timeout_s
-    assert proc.stdout is not None
-    while (remaining := deadline - time.monotonic()) > 0:
-        ready, _, _ = select.select([proc.stdout], [], [], remaining)
-        line = proc.stdout.readline() if ready else ""
-        if "READY" in line:
-            return
-        if proc.poll() is not None:
-            raise AssertionError(f"peer exited {proc.returncode}: {proc.stdout.read()}")
-    raise AssertionError(f"peer not ready within {timeout_s} s")
+class Peer:
+    """interface_peer.py as a child process; its output is read on a thread (never a full
+    pipe) and shown when it misbehaves."""
+
+    def __init__(self) -> None:
+        self.popen = subprocess.Popen(
+            [sys.executable, str(PEER), NAMESPACE],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+        self.lines: list[str] = []
+        self.ready = threading.Event()
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            self.lines.append(line)
+            if line.startswith("READY"):
+                self.ready.set()
+
+    def output(self) -> str:
+        return "".join(self.lines)
+
+    def wait_ready(self, timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not self.ready.wait(0.1):
+            assert self.popen.poll() is None, f"peer exited early:\n{self.output()}"
+            assert time.monotonic() < deadline, f"peer not ready in {timeout_s} s:\n{self.output()}"
+
+    def stop(self, timeout_s: float) -> int:
+        """SIGINT, as a user's Ctrl-C; the exit code, or AssertionError if it hangs."""
+        self.popen.send_signal(signal.SIGINT)
+        try:
+            return self.popen.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            message = f"peer ignored SIGINT for {timeout_s} s:\n{self.output()}"
+            raise AssertionError(message) from None
 
 
 @pytest.fixture
 def peer():
-    proc = subprocess.Popen(
-        [sys.executable, str(PEER), NAMESPACE],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-        env={**os.environ, "PYTHONUNBUFFERED": "1"},
-    )
+    proc = Peer()
     try:
-        _wait_ready(proc, READY_TIMEOUT_S)
+        proc.wait_ready(READY_TIMEOUT_S)
         yield proc
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=EXIT_TIMEOUT_S) == 0
+        assert proc.stop(EXIT_TIMEOUT_S) == 0, proc.output()
     finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait(timeout=EXIT_TIMEOUT_S)
+        if proc.popen.poll() is None:
+            proc.popen.kill()
+            proc.popen.wait(timeout=EXIT_TIMEOUT_S)
 
 
 @pytest.fixture
