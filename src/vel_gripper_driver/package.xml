@@ -7,6 +7,8 @@
   <maintainer email="dev@vel-gripper.invalid">vel_gripper developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>vel_gripper_common</exec_depend>
+  <!-- ament_cmake (rosidl): built into the venv by make install, so not in install_requires -->
+  <exec_depend>vel_gripper_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>

@@ -20,7 +20,8 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
-    # launch, launch_ros and ament_index_python (driver.launch.py) come from ROS (package.xml).
+    # launch, launch_ros and ament_index_python (driver.launch.py) come from ROS (package.xml),
+    # and so does vel_gripper_interfaces (rosidl; make install builds it into the venv).
     install_requires=["vel_gripper_common", "pyserial"],
     zip_safe=True,
     description="ROS 2 driver for the two-mode VEL soft gripper (regulator and tendon lock HAL).",

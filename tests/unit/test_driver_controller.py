@@ -256,6 +256,23 @@ def test_vent_is_always_accepted_and_device_watchdog_vents_without_contact():
     assert backend.device.true_pressure_kpa() < 1.0
 
 
+def test_a_vent_the_device_missed_is_resent_once_it_answers_again():
+    # Comm loss during the fault's vent: the device keeps its 80 kPa target. Once the link is
+    # back (the host polls, so the device watchdog never fires) the next step resends it.
+    ctrl, backend, clock = homed(tracking_timeout_s=60.0)
+    assert ctrl.set_setpoint(80.0).ok
+    run(ctrl, clock, 0.5)
+    backend.device.inject(MockFault.COMM_LOSS)
+    ctrl.step()
+    assert [f.code for f in ctrl.faults] == [FaultCode.COMM_LOSS]
+    backend.device.clear()
+    run(ctrl, clock, 0.5)
+    assert backend.device.true_pressure_kpa() < 3.0
+    assert ctrl.recover().ok
+    assert ctrl.set_setpoint(40.0).ok  # and a later setpoint is not vented by a stale retry
+    assert run(ctrl, clock, 0.5).pressure_kpa == pytest.approx(40.0, abs=2.0)
+
+
 def test_effective_length_locks_at_every_valid_fold_count():
     ctrl, backend, clock = homed()
     n, travel = ctrl.config.n_folds, MockConfig().travel_per_fold_mm

@@ -28,6 +28,7 @@ ROS = {
     "rclpy", "rcl_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs",
     "diagnostic_msgs", "visualization_msgs", "rosgraph_msgs", "builtin_interfaces",
     "lifecycle_msgs", "launch", "launch_ros", "ament_index_python",
+    "vel_gripper_interfaces",  # ament_cmake (rosidl): built into the venv, not pip-installable
 }  # fmt: skip
 #: Which first-party packages each may import (the one-way rule).
 MAY_IMPORT = {

@@ -20,6 +20,9 @@ SET_TIP_MODE_SERVICE = "set_tip_mode"
 VENT_SERVICE = "vent"
 HOME_TENDON_SERVICE = "home_tendon"
 RECOVER_SERVICE = "recover"
+SET_PRESSURE_SERVICE = "set_pressure"  # vel_gripper_interfaces/srv/SetPressure
+SET_EFFECTIVE_LENGTH_SERVICE = "set_effective_length"  # .../srv/SetEffectiveLength
+STATUS_TOPIC = "status"  # vel_gripper_interfaces/msg/GripperStatus, latched
 
 # Sim topics and services.
 JOINT_STATES_TOPIC = "joint_states"

@@ -8,6 +8,7 @@
     n_folds: 10
     tip_free_folds: 3         # the paper locks at the third-last fold
     publish_rate_hz: 50.0
+    status_rate_hz: 10.0      # status topic, steady rate (and on every change)
     control_rate_hz: 100.0
     setpoint_timeout_s: 0.5   # pressure_setpoint watchdog; 0 disables
     tracking_timeout_s: 1.5

@@ -63,6 +63,7 @@ class SetpointSource(enum.StrEnum):
 
     NONE = "none"
     PARAM = "param"  # the pressure_kpa parameter
+    SERVICE = "service"  # the set_pressure service
     STREAM = "stream"  # the pressure_setpoint topic (watchdogged)
     VENT = "vent"
     FAULT = "fault"
@@ -159,6 +160,22 @@ class Snapshot:
     config: ControllerConfig
 
 
+def tracking_band_kpa(config: ControllerConfig, setpoint_kpa: float) -> float:
+    """Half-width of the band around ``setpoint_kpa`` that counts as tracking [kPa].
+
+    The larger of ``tracking_tolerance_kpa`` and ``tracking_tolerance_fraction`` of the
+    setpoint: the tracking fault and the ``set_pressure`` settle wait use the same band.
+    """
+    return max(config.tracking_tolerance_kpa, config.tracking_tolerance_fraction * setpoint_kpa)
+
+
+def within_band(state: Snapshot, setpoint_kpa: float) -> bool:
+    """The measured pressure in ``state`` is within the tracking band of ``setpoint_kpa``
+    (False while the reading is NaN)."""
+    error = state.pressure_kpa - setpoint_kpa
+    return abs(error) <= tracking_band_kpa(state.config, setpoint_kpa)
+
+
 def _busy_text(activity: Activity, target_mode: GripperMode | None) -> str:
     if activity is Activity.SWITCHING and target_mode:
         return f"switching to {target_mode.value} mode"
@@ -175,7 +192,7 @@ def check_setpoint(pressure_kpa: object, state: Snapshot) -> str | None:
     value = float(pressure_kpa)
     cap = state.config.max_pressure_kpa
     if not math.isfinite(value):
-        return f"pressure setpoint {value!r} kPa is not finite"
+        return f"pressure setpoint {value!r} kPa is not finite (range [0, {cap}] kPa)"
     if value < 0.0:
         return f"pressure setpoint {value!r} kPa is negative (range [0, {cap}] kPa)"
     if value > cap:
@@ -250,6 +267,7 @@ class Controller:
         self._last_rejection = ""
         self._forced_vent_s = -math.inf
         self._relock = False  # a RELEASE phase that continues to MOVE (a new lock position)
+        self._vent_pending = False  # a vent the device did not take: resent once it answers
 
     # -- read-only views -------------------------------------------------------------
     @property
@@ -308,7 +326,7 @@ class Controller:
     def set_setpoint(
         self, pressure_kpa: object, source: SetpointSource = SetpointSource.PARAM
     ) -> Result:
-        """Apply a setpoint from ``source`` (``PARAM`` or ``STREAM``)."""
+        """Apply a setpoint from ``source`` (``PARAM``, ``SERVICE`` or ``STREAM``)."""
         reason = check_setpoint(pressure_kpa, self.snapshot())
         if reason:
             self._last_rejection = reason
@@ -323,6 +341,7 @@ class Controller:
         self._source = source
         if not self._io(lambda: self._reg.set_target_kpa(value), FaultCode.OVERPRESSURE):
             return Result(False, f"setpoint {value} kPa not applied: {self._fault_names()}")
+        self._vent_pending = False  # the device took a newer target
         return Result(True, f"setpoint {value} kPa")
 
     def vent(self, why: str = "vent requested") -> Result:
@@ -335,7 +354,9 @@ class Controller:
         self._track_since = None
         try:
             self._reg.vent()
+            self._vent_pending = False
         except HalError as exc:
+            self._vent_pending = True
             self._latch(FaultCode.COMM_LOSS, f"vent command failed: {exc}")
             return Result(
                 True, f"{why}: vent command failed ({exc}); the device watchdog vents on its own"
@@ -454,7 +475,10 @@ class Controller:
     def step(self) -> Snapshot:
         """Read the devices, run the watchdog and fault checks, advance any motion."""
         now = self._clock()
-        self._read_pressure()
+        if self._read_pressure() and self._vent_pending:
+            with contextlib.suppress(HalError):
+                self._reg.vent()
+                self._vent_pending = False
         self._check_watchdog(now)
         self._check_pressure(now)
         if self._activity is not Activity.IDLE or now - self._lock_polled_t > LOCK_POLL_PERIOD_S:
@@ -499,9 +523,12 @@ class Controller:
         self._forced_vent_s = self._clock()
         self._stream_t = None
         self._track_since = None
-        # If this fails the fault is already latched; the device's own watchdog vents.
+        # If this fails the fault is already latched; step() resends the vent as soon as the
+        # device answers again (until then the device's own watchdog vents).
+        self._vent_pending = True
         with contextlib.suppress(HalError):
             self._reg.vent()
+            self._vent_pending = False
 
     def _fault_names(self) -> str:
         return ", ".join(f.value for f in self._faults) or "none"
@@ -605,7 +632,8 @@ class Controller:
             self._mode = GripperMode.FULL
             self._finish_motion(Result(True, self._mode_text("homed; now in")))
 
-    def _read_pressure(self) -> None:
+    def _read_pressure(self) -> bool:
+        """Read the pressure; True if the device answered (even with a NaN reading)."""
         try:
             value = self._reg.read_pressure_kpa()
         except SensorError as exc:
@@ -615,16 +643,17 @@ class Controller:
                 self._latch(
                     FaultCode.SENSOR, f"{self._sensor_failures} reads failed in a row: {exc}"
                 )
-            return
+            return True
         except HalError as exc:
             self._pressure_kpa = math.nan
             self._latch(FaultCode.COMM_LOSS, str(exc))
-            return
+            return False
         self._pressure_kpa = value
         if not math.isfinite(value):
             self._latch(FaultCode.SENSOR, f"pressure reading {value!r} is not finite")
-            return
+            return True
         self._sensor_failures = 0
+        return True
 
     def _watchdog_armed(self) -> bool:
         return (
@@ -656,10 +685,7 @@ class Controller:
         if self._faults:
             return
         error = pressure - self._setpoint_kpa
-        tolerance = max(
-            cfg.tracking_tolerance_kpa, cfg.tracking_tolerance_fraction * self._setpoint_kpa
-        )
-        if abs(error) <= tolerance:
+        if abs(error) <= tracking_band_kpa(cfg, self._setpoint_kpa):
             self._track_since = None
             return
         if self._track_since is None:

@@ -1,9 +1,15 @@
 """The driver node: a thin rclpy layer over the controller and its hardware worker.
 
 ROS API (the driver README): services ``set_tip_mode`` (SetBool), ``vent``, ``home_tendon`` and
-``recover`` (Trigger); parameter ``pressure_kpa`` (the setpoint) and configuration
-parameters (:mod:`.params`); ``pressure_setpoint`` (Float64, kPa) in; ``pressure``
-(FluidPressure, Pa), ``mode`` (String, transient local) and ``/diagnostics`` out.
+``recover`` (Trigger), ``set_pressure`` and ``set_effective_length`` (vel_gripper_interfaces);
+parameter ``pressure_kpa`` (the setpoint) and configuration parameters (:mod:`.params`);
+``pressure_setpoint`` (Float64, kPa) in; ``pressure`` (FluidPressure, Pa), ``mode`` (String,
+transient local), ``status`` (GripperStatus, transient local) and ``/diagnostics`` out.
+
+``pressure_kpa`` and ``tip_free_folds`` mirror the controller: whatever changed the setpoint
+(``set_pressure``, the stream, ``vent``, a fault) or the lock (``set_effective_length``), the
+node writes the new value into the parameter itself (:meth:`DriverNode._sync_parameters`),
+marked as a mirror so that it is neither validated nor applied again.
 
 All backend I/O runs on the worker thread. Service callbacks (a reentrant group that
 :class:`~.executor.DriverExecutor` runs on pool threads) wait for the worker with a timeout;
@@ -49,11 +55,16 @@ from vel_gripper_driver.controller import (
     already_in_mode,
     check_config,
     check_setpoint,
+    tracking_band_kpa,
+    within_band,
 )
 from vel_gripper_driver.diagnostics import BackendInfo, Consumers, build_statuses
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.hal import Backend, HalError
-from vel_gripper_driver.runtime import SHUTTING_DOWN, Command, HardwareWorker
+from vel_gripper_driver.runtime import SHUTTING_DOWN, Command, HardwareWorker, Ticket
+from vel_gripper_driver.status import build_status, status_key
+from vel_gripper_interfaces.msg import GripperStatus
+from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 
 NODE_NAME = names.DRIVER_NODE
 DEFAULT_NAMESPACE = names.DEFAULT_NAMESPACE
@@ -62,6 +73,8 @@ STARTUP_TIMEOUT_S = 30.0  # connect, vent and home the lock
 MOTION_PHASES = 3  # a mode switch waits for move, engage and the final status
 DIAGNOSTICS_PERIOD_S = 0.5  # plus an immediate message on any state change
 LOG_THROTTLE_S = 1.0
+#: Longest settle wait set_pressure accepts (it holds one of the service pool's threads).
+MAX_SETTLE_TIMEOUT_S = 60.0
 FRAME_ID = "vel_gripper_regulator"
 RUNTIME_CONFIG = ("tip_free_folds", "setpoint_timeout_s")  # applied by the controller
 
@@ -84,7 +97,10 @@ class DriverNode(Node):
         self._published_mode = ""
         self._diag_key: tuple[object, ...] = ()
         self._diag_t = -math.inf
-        self._pressure_param_s = -math.inf  # when pressure_kpa was last applied
+        self._status_key: tuple[object, ...] = ()
+        self._param_ticket: Ticket | None = None  # the last parameter command sent to the worker
+        self._mirror = threading.local()  # .active: this thread writes mirrored parameters
+        self._sync_lock = threading.Lock()
         self._logged_faults: set[Fault] = set()
         self._pressure_subscribers_seen = 0
         self._accept_deprecated_names()
@@ -107,12 +123,17 @@ class DriverNode(Node):
             (Trigger, names.VENT_SERVICE, self._on_vent),
             (Trigger, names.HOME_TENDON_SERVICE, self._on_home),
             (Trigger, names.RECOVER_SERVICE, self._on_recover),
+            (SetPressure, names.SET_PRESSURE_SERVICE, self._on_set_pressure),
+            (SetEffectiveLength, names.SET_EFFECTIVE_LENGTH_SERVICE, self._on_set_length),
         ):
             self.create_service(srv_type, name, callback, callback_group=services)
         self._pressure_pub = self.create_publisher(
             FluidPressure, names.PRESSURE_TOPIC, qos.SENSOR_STREAM
         )
         self._mode_pub = self.create_publisher(String, names.MODE_TOPIC, qos.LATCHED_STATE)
+        self._status_pub = self.create_publisher(
+            GripperStatus, names.STATUS_TOPIC, qos.LATCHED_STATE
+        )
         self._diag_pub = self.create_publisher(
             DiagnosticArray, names.DIAGNOSTICS_TOPIC, qos.DIAGNOSTICS
         )
@@ -120,6 +141,9 @@ class DriverNode(Node):
             Float64, names.PRESSURE_SETPOINT_TOPIC, self._on_setpoint, qos.COMMAND_STREAM
         )
         self._timer = self.create_timer(1.0 / self._param("publish_rate_hz"), self._on_timer)
+        self._status_timer = self.create_timer(
+            1.0 / self._param("status_rate_hz"), self._on_status_timer
+        )
         self._publish(self.snapshot)
         self.get_logger().info(
             f"ready: backend {self._backend.hardware_id() if self._backend else '?'}, "
@@ -162,7 +186,9 @@ class DriverNode(Node):
         return self.get_parameter(name).value
 
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
-        """Validate only; nothing changes here."""
+        """Validate only; nothing changes here. A mirrored value is the controller's own."""
+        if self._mirroring():
+            return SetParametersResult(successful=True)
         for prm in parameters:
             reason = self._check_parameter(prm.name, prm.value)
             if reason:
@@ -192,24 +218,58 @@ class DriverNode(Node):
     def _post_set_parameters(self, parameters: list[Parameter]) -> None:
         """Apply validated values (only once the hardware runs; start-up applies the rest)."""
         worker = self._worker
-        if worker is None:
+        if worker is None or self._mirroring():
             return
         for prm in parameters:
             value = prm.value
             if prm.name == "pressure_kpa":
-                self._pressure_param_s = time.monotonic()
-                worker.submit(_setpoint_command(value, SetpointSource.PARAM))
+                self._param_ticket = worker.submit(_setpoint_command(value, SetpointSource.PARAM))
             elif prm.name in RUNTIME_CONFIG:
-                worker.submit(_reconfigure_command(prm.name, value))
+                self._param_ticket = worker.submit(_reconfigure_command(prm.name, value))
             elif prm.name == "publish_rate_hz":
                 self._timer.timer_period_ns = int(1e9 / value)
                 self._timer.reset()
+            elif prm.name == "status_rate_hz":
+                self._status_timer.timer_period_ns = int(1e9 / value)
+                self._status_timer.reset()
             elif prm.name == "mock_faults" and self._backend is not None:
                 self._backend.set_faults(value)
             elif prm.name in params.RUNTIME_ALIASES:
                 new = params.RUNTIME_ALIASES[prm.name]
                 self.get_logger().warning(f"parameter {prm.name!r} is deprecated: use {new!r}")
                 self.set_parameters([Parameter(new, value=value)])
+
+    def _mirroring(self) -> bool:
+        return bool(getattr(self._mirror, "active", False))
+
+    def _sync_parameters(self) -> None:
+        """Write the controller's setpoint and tip_free_folds into their parameters.
+
+        Skipped while a parameter set is still on its way to the worker (its ticket resolves
+        only once the snapshot shows it; the queue is FIFO), so a fresh set is never
+        overwritten with the value it replaces. Runs on the timer and after every service.
+        """
+        worker = self._worker
+        pending = self._param_ticket
+        if worker is None or (pending is not None and pending.wait(0.0) is None):
+            return
+        snap = worker.snapshot  # read after the ticket check: it shows that set
+        changes = [
+            Parameter(name, value=value)
+            for name, value in (
+                ("pressure_kpa", float(snap.setpoint_kpa)),
+                ("tip_free_folds", snap.config.tip_free_folds),
+            )
+            if self._param(name) != value
+        ]
+        if not changes:
+            return
+        with self._sync_lock:
+            self._mirror.active = True
+            try:
+                self.set_parameters(changes)
+            finally:
+                self._mirror.active = False
 
     # -- start-up and shutdown -------------------------------------------------------
     def _start_hardware(self) -> None:
@@ -266,6 +326,7 @@ class DriverNode(Node):
             return Result(False, SHUTTING_DOWN)
         result = worker.call(command, timeout_s)
         self._publish(worker.snapshot)
+        self._sync_parameters()
         return result
 
     @staticmethod
@@ -294,6 +355,86 @@ class DriverNode(Node):
             self.get_logger().info(result.message)
         return self._reply(resp, result)
 
+    def _on_set_pressure(
+        self, req: SetPressure.Request, resp: SetPressure.Response
+    ) -> SetPressure.Response:
+        """Validate both fields, apply through the worker, then optionally wait to settle."""
+        worker = self._worker
+        if worker is None:
+            resp.success, resp.message, resp.measured_kpa = False, SHUTTING_DOWN, math.nan
+            return resp
+        target, settle_s = req.pressure_kpa, req.settle_timeout_s
+        reason = check_settle_timeout(settle_s) or check_setpoint(target, worker.snapshot)
+        result = Result(False, reason) if reason else None
+        if result is None:
+            # The worker validates again against its current state (a race is refused there).
+            result = self._run(_setpoint_command(target, SetpointSource.SERVICE), COMMAND_TIMEOUT_S)
+        if result.ok and settle_s > 0.0:
+            result = self._settle(target, settle_s)
+        if not result.ok:
+            self.get_logger().warning(
+                f"set_pressure: {result.message}", throttle_duration_sec=LOG_THROTTLE_S
+            )
+        resp.success, resp.message = result.ok, result.message
+        resp.measured_kpa = float(self._worker.snapshot.pressure_kpa if self._worker else math.nan)
+        return resp
+
+    def _settle(self, target_kpa: float, timeout_s: float) -> Result:
+        """Wait on the worker's snapshots until the pressure is in the tracking band.
+
+        Ends early, failed, when a fault latches or another source changes the setpoint.
+        """
+        worker = self._worker
+        if worker is None:
+            return Result(False, SHUTTING_DOWN)
+
+        def ended(s: Snapshot) -> bool:
+            return bool(s.faults) or s.setpoint_kpa != target_kpa or within_band(s, target_kpa)
+
+        t0 = time.monotonic()
+        done, snap = worker.wait_for(ended, timeout_s)
+        elapsed = time.monotonic() - t0
+        self._publish(snap)
+        band = tracking_band_kpa(snap.config, target_kpa)
+        reading = f"measured {snap.pressure_kpa:.1f} kPa"
+        if snap.faults:
+            names_ = ", ".join(f.code.value for f in snap.faults)
+            return Result(
+                False,
+                f"setpoint {target_kpa} kPa not reached: fault(s) {names_} latched after "
+                f"{elapsed:.2f} s ({reading}; the driver vented)",
+            )
+        if snap.setpoint_kpa != target_kpa:
+            return Result(
+                False,
+                f"setpoint {target_kpa} kPa not reached: replaced by {snap.setpoint_kpa} kPa "
+                f"({snap.setpoint_source.value}) after {elapsed:.2f} s ({reading})",
+            )
+        if done:
+            return Result(
+                True,
+                f"setpoint {target_kpa} kPa reached in {elapsed:.2f} s "
+                f"({reading}, band ±{band:.1f} kPa)",
+            )
+        return Result(
+            False,
+            f"setpoint {target_kpa} kPa not reached within settle_timeout_s {timeout_s} s: "
+            f"{reading} (band ±{band:.1f} kPa); the setpoint stays applied",
+        )
+
+    def _on_set_length(
+        self, req: SetEffectiveLength.Request, resp: SetEffectiveLength.Response
+    ) -> SetEffectiveLength.Response:
+        free = int(req.free_folds)
+        result = self._run(lambda c: c.request_effective_length(free), self._motion_timeout())
+        worker = self._worker
+        if worker is not None:
+            snap = worker.snapshot
+            resp.free_folds = snap.free_folds
+            resp.locked_folds = snap.config.n_folds - snap.free_folds
+        resp.success, resp.message = result.ok, result.message
+        return resp
+
     # -- topics ----------------------------------------------------------------------
     def _on_setpoint(self, msg: Float64) -> None:
         worker = self._worker
@@ -320,14 +461,26 @@ class DriverNode(Node):
         msg.header.frame_id = FRAME_ID
         self._pressure_pub.publish(msg)
         self._publish(snap)
-        # Keep the parameter honest when a vent or fault forced the setpoint to 0 after the
-        # parameter was last set (both times are time.monotonic, the controller's clock).
-        if snap.forced_vent_s > self._pressure_param_s and self._param("pressure_kpa") != 0.0:
-            self.set_parameters([Parameter("pressure_kpa", value=0.0)])
+        # The stream, a vent or a fault moved the setpoint: the parameter follows.
+        self._sync_parameters()
 
-    def _publish(self, snap: Snapshot) -> None:
-        """Publish the mode when it changes and diagnostics when due or changed."""
+    def _on_status_timer(self) -> None:
+        worker = self._worker
+        if worker is not None:
+            self._publish(worker.snapshot, status_due=True)
+
+    def _publish(self, snap: Snapshot, status_due: bool = False) -> None:
+        """Publish mode and status when they change (status also when due), diagnostics
+        when due or changed."""
         with self._publish_lock:
+            worker = self._worker
+            if worker is not None:
+                snap = worker.snapshot  # the newest, read under the lock: never go back in time
+            status = build_status(snap, self.get_clock().now().to_msg())
+            key = status_key(status)
+            if status_due or key != self._status_key:
+                self._status_key = key
+                self._status_pub.publish(status)
             if snap.mode.value != self._published_mode:
                 self._mode_pub.publish(String(data=snap.mode.value))
                 self._published_mode = snap.mode.value
@@ -361,6 +514,21 @@ class DriverNode(Node):
         )
         arr.header.stamp = self.get_clock().now().to_msg()
         return arr
+
+
+def check_settle_timeout(settle_timeout_s: float) -> str | None:
+    """Why a set_pressure ``settle_timeout_s`` would be refused, or None."""
+    limit = f"range [0, {MAX_SETTLE_TIMEOUT_S}] s; 0 replies at once"
+    if not math.isfinite(settle_timeout_s):
+        return f"settle_timeout_s {settle_timeout_s!r} s is not finite ({limit})"
+    if settle_timeout_s < 0.0:
+        return f"settle_timeout_s {settle_timeout_s!r} s is negative ({limit})"
+    if settle_timeout_s > MAX_SETTLE_TIMEOUT_S:
+        return (
+            f"settle_timeout_s {settle_timeout_s!r} s is above the limit "
+            f"{MAX_SETTLE_TIMEOUT_S} s ({limit})"
+        )
+    return None
 
 
 def _setpoint_command(value: object, source: SetpointSource) -> Command:

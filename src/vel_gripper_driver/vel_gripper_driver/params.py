@@ -77,6 +77,12 @@ def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
             "publish_rate_hz", 50.0, "rate of the pressure topic in Hz", float_range=(1.0, 500.0)
         ),
         ParamSpec(
+            "status_rate_hz",
+            10.0,
+            "steady rate of the status topic in Hz (it is also published on every change)",
+            float_range=(0.1, 100.0),
+        ),
+        ParamSpec(
             "control_rate_hz",
             100.0,
             "rate of the hardware loop in Hz",

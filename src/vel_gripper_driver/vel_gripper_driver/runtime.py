@@ -3,7 +3,9 @@
 ROS callbacks never touch the backend. They submit a command (a function of the
 controller) and, if they need the outcome, wait on its :class:`Ticket` with a timeout.
 Between commands the worker calls :meth:`Controller.step` every ``period_s``. Each command
-and step publishes a fresh immutable :class:`~.controller.Snapshot` for the node to read.
+and step publishes a fresh immutable :class:`~.controller.Snapshot` for the node to read;
+a ticket resolves only after the snapshot that shows its command's effect is published, and
+:meth:`HardwareWorker.wait_for` waits on that snapshot stream (a Condition, no polling).
 """
 
 from __future__ import annotations
@@ -55,6 +57,7 @@ class HardwareWorker:
         self._thread = threading.Thread(target=self._run, name="vel_gripper_hw", daemon=True)
         self._motion_ticket: Ticket | None = None
         self._snapshot = controller.snapshot()
+        self._changed = threading.Condition()  # notified on every new snapshot and on stop
         self._running = False
         self.errors = 0  # unexpected exceptions caught in commands or steps
 
@@ -81,6 +84,27 @@ class HardwareWorker:
             return Result(False, f"no answer from the hardware worker within {timeout_s} s")
         return result
 
+    def wait_for(
+        self, predicate: Callable[[Snapshot], object], timeout_s: float
+    ) -> tuple[bool, Snapshot]:
+        """Wait until ``predicate(snapshot)`` is truthy, for at most ``timeout_s``.
+
+        Woken by every snapshot the worker publishes (about ``period_s``), never by polling.
+        Returns ``(True, that snapshot)``, or ``(False, the latest snapshot)`` at the timeout
+        or once the worker stops. The predicate runs with the worker's publish blocked, so
+        keep it cheap.
+        """
+        deadline = time.monotonic() + timeout_s
+        with self._changed:
+            while True:
+                snap = self._snapshot
+                if predicate(snap):
+                    return True, snap
+                remaining = deadline - time.monotonic()
+                if remaining <= 0 or not self._running:
+                    return False, snap
+                self._changed.wait(remaining)
+
     def stop(self, final: Command | None = None) -> Result | None:
         """Refuse what is pending, run ``final`` (e.g. vent) as the last command, stop the thread.
 
@@ -88,6 +112,8 @@ class HardwareWorker:
         at once, so no caller waits out its timeout (a mode switch waits up to 18 s).
         """
         self._running = False
+        with self._changed:
+            self._changed.notify_all()  # wake wait_for() callers: no more snapshots come
         self._refuse_pending()
         ticket = Ticket()
         if final is not None:
@@ -130,6 +156,7 @@ class HardwareWorker:
     def _execute(self, command: Command, ticket: Ticket) -> None:
         result = self._guarded(lambda: command(self._controller))
         if isinstance(result, Result):
+            self._publish_snapshot()  # the caller reads the state its command left
             ticket.resolve(result)
         elif self._motion_ticket is not None:
             ticket.resolve(Result(False, "another motion is already waiting"))
@@ -146,8 +173,14 @@ class HardwareWorker:
 
     def _publish(self) -> None:
         done = self._controller.take_motion_result()
+        self._publish_snapshot()  # before resolving: the caller reads the state the motion left
         ticket = self._motion_ticket  # stop() may clear it from another thread
         if done is not None and ticket is not None:
             ticket.resolve(done)
             self._motion_ticket = None
-        self._snapshot = self._controller.snapshot()  # one reference swap: readers never lock
+
+    def _publish_snapshot(self) -> None:
+        snap = self._controller.snapshot()
+        with self._changed:
+            self._snapshot = snap  # one reference swap: plain readers never lock
+            self._changed.notify_all()
