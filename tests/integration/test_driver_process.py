@@ -11,9 +11,12 @@ from pathlib import Path
 
 import pytest
 import rclpy
-from harness import call_service
+from harness import call_service, wait_until
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import SetBool
+
+from vel_gripper_interfaces.msg import GripperStatus
+from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 
 pytestmark = pytest.mark.integration
 
@@ -145,3 +148,79 @@ def test_driver_process_over_serial_to_the_emulator_process(tmp_path, context):
         emu_code = emu.finish(signal.SIGTERM)
     assert code == 0, driver.output
     assert emu_code == 0 and "emulator stopped" in emu.output
+
+
+def test_set_pressure_and_set_effective_length_across_processes(context):
+    """A client here, the driver in another process: settle wait, every fold, status."""
+    from vel_gripper_common.qos import LATCHED_STATE  # noqa: PLC0415
+
+    ns = "/srv_proc_test"
+    driver = Proc(
+        "-m",
+        "vel_gripper_driver",
+        "--ros-args",
+        *FAST,
+        "-p",
+        "mock.tau_s:=0.05",
+        "-p",
+        "mock.engage_time_s:=0.02",
+        "-r",
+        f"__ns:={ns}",
+    )
+    client_node = rclpy.create_node("services_process_test_client", context=context)
+    statuses: list[GripperStatus] = []
+    cond = threading.Condition()
+
+    def on_status(msg: GripperStatus) -> None:
+        with cond:
+            statuses.append(msg)
+            cond.notify_all()
+
+    client_node.create_subscription(GripperStatus, f"{ns}/status", on_status, LATCHED_STATE)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(client_node)
+    spin = threading.Thread(target=executor.spin, daemon=True)
+    spin.start()
+
+    def call(srv_type, name, **fields):
+        request = srv_type.Request(**fields)
+        return call_service(client_node, srv_type, f"{ns}/{name}", request, READY_TIMEOUT_S)
+
+    try:
+        driver.wait_line("ready: backend mock")
+        reply = call(SetPressure, "set_pressure", pressure_kpa=60.0, settle_timeout_s=3.0)
+        assert reply.success, reply.message
+        assert abs(reply.measured_kpa - 60.0) <= 5.0 and "reached" in reply.message
+        reply = call(SetPressure, "set_pressure", pressure_kpa=131.0, settle_timeout_s=0.0)
+        assert not reply.success and "above max_pressure_kpa 130.0 kPa" in reply.message
+        reply = call(SetEffectiveLength, "set_effective_length", free_folds=5)
+        assert not reply.success and "pressurised" in reply.message
+        reply = call(SetPressure, "set_pressure", pressure_kpa=0.0, settle_timeout_s=3.0)
+        assert reply.success and reply.measured_kpa <= 5.0, reply.message
+        # "Settled" is the tracking band (±5 kPa); a lock motion needs <= 3 kPa.
+        wait_until(
+            lambda: statuses and statuses[-1].measured_kpa <= 2.0,
+            READY_TIMEOUT_S,
+            "vented below the mode-switch limit",
+            condition=cond,
+        )
+        for free in range(1, 11):
+            reply = call(SetEffectiveLength, "set_effective_length", free_folds=free)
+            assert reply.success, (free, reply.message)
+            assert (reply.free_folds, reply.locked_folds) == (free, 10 - free)
+            wait_until(
+                lambda f=free: statuses and statuses[-1].free_folds == f,
+                READY_TIMEOUT_S,
+                f"status with {free} free folds",
+                condition=cond,
+            )
+        assert statuses[-1].mode == "full" and statuses[-1].locked_folds == 0
+        reply = call(SetEffectiveLength, "set_effective_length", free_folds=0)
+        assert not reply.success and "[1, 10]" in reply.message
+    finally:
+        executor.shutdown()
+        spin.join(EXIT_TIMEOUT_S)
+        client_node.destroy_node()
+        code = driver.finish(signal.SIGTERM)
+    assert code == 0, driver.output
+    assert "Traceback" not in driver.output

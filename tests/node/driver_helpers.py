@@ -16,12 +16,20 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
-from vel_gripper_common.names import DEFAULT_NAMESPACE, DRIVER_NODE
+from vel_gripper_common.names import (
+    DEFAULT_NAMESPACE,
+    DRIVER_NODE,
+    SET_EFFECTIVE_LENGTH_SERVICE,
+    SET_PRESSURE_SERVICE,
+    STATUS_TOPIC,
+)
 from vel_gripper_common.qos import DIAGNOSTICS, LATCHED_STATE, SENSOR_STREAM
 from vel_gripper_driver.controller import Snapshot
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.mock import MockDevice
 from vel_gripper_driver.node import DriverNode
+from vel_gripper_interfaces.msg import GripperStatus
+from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 
 NS = DEFAULT_NAMESPACE
 NODE = f"{NS}/{DRIVER_NODE}"
@@ -65,10 +73,14 @@ class Harness:
         self.pressure: list[FluidPressure] = []
         self.modes: list[str] = []
         self.diagnostics: DiagnosticArray | None = None
+        self.statuses: list[GripperStatus] = []
         self.client.create_subscription(
             FluidPressure, f"{NS}/pressure", self._store("pressure"), SENSOR_STREAM
         )
         self.client.create_subscription(String, f"{NS}/mode", self._store("modes"), LATCHED)
+        self.client.create_subscription(
+            GripperStatus, f"{NS}/{STATUS_TOPIC}", self._store("statuses"), LATCHED
+        )
         self.client.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, DIAGNOSTICS)
         self.setpoint_pub = self.client.create_publisher(Float64, f"{NS}/pressure_setpoint", 10)
         self._clients: dict[str, Any] = {}
@@ -111,6 +123,27 @@ class Harness:
 
     def set_tip_mode(self, tip: bool) -> SetBool.Response:
         return self.call(SetBool, f"{NS}/set_tip_mode", SetBool.Request(data=tip))
+
+    def set_pressure(
+        self, pressure_kpa: float, settle_timeout_s: float = 0.0, timeout_s: float = WAIT_S
+    ) -> SetPressure.Response:
+        request = SetPressure.Request(pressure_kpa=pressure_kpa, settle_timeout_s=settle_timeout_s)
+        return self.call(SetPressure, f"{NS}/{SET_PRESSURE_SERVICE}", request, timeout_s)
+
+    def set_effective_length(self, free_folds: int) -> SetEffectiveLength.Response:
+        request = SetEffectiveLength.Request(free_folds=free_folds)
+        return self.call(SetEffectiveLength, f"{NS}/{SET_EFFECTIVE_LENGTH_SERVICE}", request)
+
+    def status(self) -> GripperStatus | None:
+        """The latest status message received, or None."""
+        with self._cond:
+            return self.statuses[-1] if self.statuses else None
+
+    def wait_status(self, predicate: Callable[[GripperStatus], bool], what: str) -> GripperStatus:
+        """Wait until the latest status message satisfies ``predicate``; return it."""
+        return self.wait_for(
+            lambda: (s := self.status()) is not None and predicate(s) and s, f"status: {what}"
+        )
 
     def set_params(self, **values: Any) -> list[Any]:
         """Set parameters through the node's SetParameters service (like `ros2 param set`)."""

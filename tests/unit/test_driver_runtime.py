@@ -110,3 +110,44 @@ def test_stop_answers_the_waiting_motion_and_the_queue_at_once():
     assert w.submit(lambda c: Result(True, "late")).wait(0.0) == Result(
         False, "driver is shutting down"
     )
+
+
+def test_wait_for_returns_the_first_snapshot_that_satisfies_the_predicate(worker):
+    w, stub = worker
+    target = stub.steps + 20
+    done, snap = w.wait_for(lambda s: s >= target, WAIT_S)
+    assert done and snap >= target
+
+
+def test_wait_for_gives_up_at_its_timeout_with_the_latest_snapshot(worker):
+    w, _stub = worker
+    t0 = time.monotonic()
+    done, snap = w.wait_for(lambda s: s < 0, 0.1)
+    assert not done and snap > 0
+    assert 0.1 <= time.monotonic() - t0 < PROMPT_S
+
+
+def test_stop_wakes_a_wait_for_at_once():
+    stub = StubController()
+    w = HardwareWorker(stub, PERIOD_S)  # type: ignore[arg-type]
+    w.start()
+    out: list[tuple[bool, object]] = []
+    waiter = threading.Thread(target=lambda: out.append(w.wait_for(lambda s: False, 60.0)))
+    waiter.start()
+    wait_until(lambda: stub.steps > 2, WAIT_S, "the worker to step")
+    t0 = time.monotonic()
+    w.stop()
+    waiter.join(WAIT_S)
+    assert out and out[0][0] is False and time.monotonic() - t0 < PROMPT_S
+
+
+def test_a_ticket_resolves_after_the_snapshot_shows_its_command(worker):
+    w, _stub = worker
+
+    def bump(c):
+        c.steps += 1000
+        return Result(True, "bumped")
+
+    before = w.snapshot
+    result = w.call(bump, WAIT_S)
+    assert result.ok and w.snapshot >= before + 1000

@@ -371,6 +371,7 @@ class DriverNode(Node):
             result = self._run(_setpoint_command(target, SetpointSource.SERVICE), COMMAND_TIMEOUT_S)
         if result.ok and settle_s > 0.0:
             result = self._settle(target, settle_s)
+            self._sync_parameters()  # a fault during the wait forced the setpoint to 0
         if not result.ok:
             self.get_logger().warning(
                 f"set_pressure: {result.message}", throttle_duration_sec=LOG_THROTTLE_S
