@@ -20,7 +20,6 @@ only through :class:`~.hal.Backend`.
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import threading
 import time
@@ -42,6 +41,7 @@ from std_srvs.srv import SetBool, Trigger
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import declare_all
+from vel_gripper_common.process import StopSignals
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_driver import params
 from vel_gripper_driver.backends import BACKENDS, check_option, make_backend
@@ -540,39 +540,32 @@ def _reconfigure_command(name: str, value: object) -> Command:
     return lambda c: c.reconfigure(**{name: value})
 
 
-def _interrupt(_signum: int, _frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m vel_gripper_driver`` and ``ros2 run vel_gripper_driver driver``.
 
     Runs until SIGINT or SIGTERM, then vents, logs and returns 0; a start-up failure is
     logged and returns 1.
     """
-    # Own signal handling, so the context (and /rosout) still works while we vent.
+    # Own signal handling (vel_gripper_common.process), so the context (and /rosout)
+    # still works while we vent.
     rclpy.init(
         args=args if args is not None else sys.argv,
         signal_handler_options=SignalHandlerOptions.NO,
     )
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    signals = StopSignals()
     node: DriverNode | None = None
     code = 0
     try:
-        # Hold signals until node and executor exist, so a signal during start-up still vents.
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        try:
+        # Signals are held until node and executor exist, so one during start-up still vents.
+        with signals.held():
             node = DriverNode()
             executor = DriverExecutor(node.service_group)
             executor.add_node(node)
-        finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
-        executor.spin()
+        signals.spin(executor)
     except DriverStartupError as exc:
         rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
         code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
         if node is not None:

@@ -28,7 +28,6 @@ the diagnostics status in :mod:`vel_gripper_sim.diagnostics`.
 
 from __future__ import annotations
 
-import signal
 import sys
 import time
 from typing import Any
@@ -53,6 +52,7 @@ from visualization_msgs.msg import MarkerArray
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import ParamSpec, declare_all
+from vel_gripper_common.process import StopSignals
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.diagnostics import physics_status
 from vel_gripper_sim.markers import world_markers, yaw_quaternion
@@ -318,44 +318,30 @@ class SimNode(Node):
         self._diag_pub.publish(arr)
 
 
-_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
-
-
-def _interrupt(_signum: int, _frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m vel_gripper_sim`` and ``ros2 run vel_gripper_sim sim``.
 
     Returns 0 after SIGINT or SIGTERM, 1 if the parameters do not make a valid scene.
     """
-    # Own signal handling: rclpy's handler shuts the context down at once, and a timer
-    # callback publishing at that moment raised RCLError (exit 1 with a traceback). Here a
-    # signal interrupts spin in this thread, and the context goes down only after it.
+    # Own signal handling (vel_gripper_common.process): rclpy's handler shut the context
+    # down while a timer callback was publishing (RCLError, exit 1 with a traceback).
     rclpy.init(
         args=args if args is not None else sys.argv,
         signal_handler_options=SignalHandlerOptions.NO,
     )
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
+    signals = StopSignals()
     node: SimNode | None = None
     code = 0
     try:
-        # Hold signals while the node and its executor are built: an interrupt inside
-        # Executor.__init__ left a half-made executor whose __del__ printed a traceback.
-        signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
-        try:
+        with signals.held():
             node = SimNode()
             executor = SingleThreadedExecutor()
             executor.add_node(node)
-        finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
-        executor.spin()
+        signals.spin(executor)
     except SimStartupError as exc:
         rclpy.logging.get_logger(names.SIM_NODE).fatal(str(exc))
         code = 1
-    except (KeyboardInterrupt, ExternalShutdownException):
+    except ExternalShutdownException:
         pass
     finally:
         if node is not None:
