@@ -193,7 +193,8 @@ def test_demo_runs_end_to_end(tmp_path):
         rows[t]
         for t in ("power grasp, full mode", "pinch, tip mode", "closed-loop grasp, full mode")
     )
-    assert power["held"] and closed_loop["held"], "\n".join(printed)
+    nodes_log = (tmp_path / "demo_nodes.log").read_text()[-3000:]
+    assert power["held"] and closed_loop["held"], "\n".join([*printed, nodes_log])
     assert power["mode"] == closed_loop["mode"] == "full" and pinch["mode"] == "tip"
     # The tip pinch of the 4 mm plate chatters at the fingertips (a sim limit, see the sim
     # README), so its creep can cross the held threshold; it must still be in the hand,

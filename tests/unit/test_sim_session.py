@@ -54,6 +54,18 @@ def test_inputs_survive_reconfigure_and_time_is_monotonic():
     assert s.world.pressure_pa == 60e3
 
 
+def test_accepted_sensor_readings_are_counted_across_resets():
+    s = SimSession(MODEL, FREE, Pacing(10.0))
+    assert s.pressure_readings == 0
+    s.set_measured_pressure(-500.0)  # noise about vent: read as 0, accepted
+    s.set_measured_pressure(40e3)
+    with pytest.raises(ValueError):
+        s.set_measured_pressure(float("nan"))
+    s.reset()
+    assert s.pressure_readings == 2
+    assert s.world.pressure_pa == 40e3
+
+
 def test_blow_up_latches_a_fault_until_reset():
     cfg = SceneConfig(
         opening_m=0.25,

@@ -47,6 +47,7 @@ def physics_status(
             ("substeps", world.substeps),
             ("instability_events", world.instability_events),
             ("pressure_pa", world.pressure_pa),
+            ("pressure_readings", session.pressure_readings),
             ("mode", world.mode.value),
             ("object", object_param),
             *(

@@ -54,6 +54,7 @@ class SimSession:
         self._time_offset_s = 0.0
         self._anchor: tuple[float, float] | None = None  # (wall_s, sim_s)
         self.behind_s = 0.0
+        self.pressure_readings = 0  # sensor readings accepted: 0 until the driver is heard
         self.world = self._make_world(config)
 
     # -- configuration ---------------------------------------------------------
@@ -93,6 +94,7 @@ class SimSession:
         if -ZERO_NOISE_PA <= p_pa < 0.0:
             p_pa = 0.0
         self.set_pressure(p_pa)
+        self.pressure_readings += 1
 
     def set_mode(self, mode: GripperMode | str) -> None:
         """ValueError for an unknown mode; the previous mode then stays."""
