@@ -13,7 +13,9 @@ import rclpy
 from control_msgs.action import GripperCommand
 from rclpy.action import ActionServer
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
+from vel_gripper_common.process import StopSignals
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.srv import SetPressure
 
@@ -41,18 +43,26 @@ def _set_pressure(request, response):
 
 
 def main() -> None:
-    rclpy.init()  # its handlers shut the context down on SIGINT and SIGTERM
-    node = rclpy.create_node("interface_peer", namespace=sys.argv[1])
-    ActionServer(node, GripperCommand, "gripper_cmd", _gripper_cmd)
-    ActionServer(node, Grasp, "grasp", _grasp)
-    node.create_service(SetPressure, "set_pressure", _set_pressure)
-    print("READY", flush=True)
+    # The project's process rule (vel_gripper_common.process): with rclpy's own handler,
+    # a SIGINT was once ignored for 20 s under CI load.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signals = StopSignals()
+    node = None
     try:
-        rclpy.spin(node, executor=SingleThreadedExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
+        with signals.held():
+            node = rclpy.create_node("interface_peer", namespace=sys.argv[1])
+            ActionServer(node, GripperCommand, "gripper_cmd", _gripper_cmd)
+            ActionServer(node, Grasp, "grasp", _grasp)
+            node.create_service(SetPressure, "set_pressure", _set_pressure)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+        print("READY", flush=True)
+        signals.spin(executor)
+    except ExternalShutdownException:
         pass
     finally:
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
 
 
