@@ -48,7 +48,9 @@ def test_a_signal_stops_the_spin_and_names_itself(signals, sig):
 
 def test_a_signal_during_start_up_acts_on_release(signals):
     with signals.held():
-        os.kill(os.getpid(), signal.SIGTERM)
+        # Directed at this (main) thread: a process-directed kill could be taken by any
+        # other thread of the test process that does not block it.
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
         assert not signals.stop.is_set()  # held: nothing ran yet
     assert signals.received is signal.SIGTERM
     signals.spin(BlockingExecutor())  # returns at once
