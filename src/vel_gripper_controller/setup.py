@@ -18,9 +18,12 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
+    # rclpy, the message packages, control_msgs and vel_gripper_interfaces come from ROS
+    # (package.xml); in the venv from the ros-jazzy-* wheels and tools/build_interfaces.sh.
     install_requires=["vel_gripper_common", "vel_gripper_model"],
     zip_safe=True,
-    description="GripperCommand, ParallelGripperCommand and Grasp cores for vel_gripper.",
+    description="GripperCommand, ParallelGripperCommand and Grasp action servers for vel_gripper.",
     license="Apache-2.0",
     python_requires=">=3.10",
+    entry_points={"console_scripts": ["controller = vel_gripper_controller.node:main"]},
 )

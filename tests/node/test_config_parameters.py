@@ -9,12 +9,13 @@ import yaml
 from rclpy.parameter import Parameter
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, LaunchConfig
+from vel_gripper_controller.node import ControllerNode
 from vel_gripper_driver.node import DriverNode
 from vel_gripper_sim.node import SimNode
 
 pytestmark = pytest.mark.node
 
-NODE_CLASSES = {"driver": DriverNode, "sim": SimNode}
+NODE_CLASSES = {"driver": DriverNode, "sim": SimNode, "controller": ControllerNode}
 
 
 def flatten(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -59,3 +60,11 @@ def test_the_configs_set_a_real_set_of_parameters():
     # Guard against the check above passing vacuously.
     assert len(configured_parameters("driver")) > 10
     assert {"object", "opening_m", "tip_free_folds"} <= set(configured_parameters("sim"))
+    controller = configured_parameters("controller")
+    assert {"goal_tolerance_rad", "stall_timeout_s", "tip_free_folds"} <= set(controller)
+
+
+def test_the_tip_free_folds_agree_across_the_config():
+    # The controller locks through set_tip_mode: its tip mode is the driver's.
+    values = {n: configured_parameters(n).get("tip_free_folds", 3) for n in NODE_CLASSES}
+    assert len(set(values.values())) == 1, values

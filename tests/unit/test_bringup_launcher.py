@@ -27,7 +27,14 @@ def test_the_shipped_config_loads_with_the_drivers_own_params_file():
     config = LaunchConfig.load(DEFAULT_CONFIG)
     driver = config.node("driver")
     assert driver.params_file == REPO / "src" / "vel_gripper_driver" / "config" / "driver.yaml"
-    assert {n.name for n in config.nodes} == {"driver", "sim"}
+    assert {n.name for n in config.nodes} == {"driver", "sim", "controller"}
+
+
+def test_the_controller_is_ready_once_its_three_action_servers_are():
+    controller = LaunchConfig.load(DEFAULT_CONFIG).node("controller")
+    assert controller.enabled
+    assert controller.executable == "controller"
+    assert controller.ready.actions == ("gripper_cmd", "parallel_gripper_cmd", "grasp")
 
 
 def test_options_map_onto_overrides_and_disabled_nodes():

@@ -1,6 +1,7 @@
 # The gripper bring-up: `vel-gripper launch` (or python -m vel_gripper_bringup.launcher)
-# and `ros2 launch vel_gripper_bringup gripper.launch.py` start these nodes as separate
-# processes. Paths are relative to this file, or $(find-pkg-share PKG)/... as in ROS launch.
+# and `ros2 launch vel_gripper_bringup gripper.launch.py` start these nodes (driver, sim,
+# controller) as separate processes. Paths are relative to this file, or
+# $(find-pkg-share PKG)/... as in ROS launch.
 namespace: /vel_gripper
 ros_domain_id: null      # null: inherit ROS_DOMAIN_ID from the environment
 ready_timeout_s: 30.0
@@ -27,3 +28,17 @@ nodes:
       services: [reset]
       topics: [joint_states]
       first_message: joint_states
+  controller:
+    module: vel_gripper_controller
+    executable: controller
+    parameters:
+      goal_tolerance_rad: 0.02           # reached_goal within this tip angle
+      stall_velocity_threshold_rad_s: 0.02
+      stall_timeout_s: 1.0               # not moving this long short of the goal: stalled
+      max_pressure_kpa: 130.0            # the controller's cap (<= the driver's)
+      tip_free_folds: 3                  # must match the driver's and the sim's
+      control_rate_hz: 50.0
+      feedback_rate_hz: 10.0
+    ready:
+      actions: [gripper_cmd, parallel_gripper_cmd, grasp]
+      topics: [estimated_joint_states]

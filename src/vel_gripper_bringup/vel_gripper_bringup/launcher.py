@@ -1,11 +1,11 @@
-"""Bring-up without ``ros2 launch``: the driver and the sim as separate processes.
+"""Bring-up without ``ros2 launch``: the driver, the sim and the controller as processes.
 
 ``launch_ros`` is not installable from PyPI, so this is the launcher for pip
 installs (``docker/`` and ``launch/`` hold the ``ros2 launch`` equivalent). It
 
 - reads one YAML config (``config/gripper.yaml``): namespace, ROS domain,
   readiness timeout, and per node its module, parameters file, parameter
-  overrides and what "ready" means (services, topics, a first message);
+  overrides and what "ready" means (services, topics, action servers, a first message);
 - starts each node as ``python -m <module> --ros-args ...`` in its own
   process group, prefixing its output with ``[name]``;
 - waits until every node is ready, or fails naming exactly what is missing;
@@ -78,7 +78,10 @@ def resolve_path(text: str, base: Path) -> Path:
 _FIND_PKG_SHARE = re.compile(r"\$\(find-pkg-share (?P<package>[A-Za-z0-9_]+)\)(?P<rest>/.*)?")
 DEFAULT_CONFIG = package_share("vel_gripper_bringup") / "config" / "gripper.yaml"
 _NODE_KEYS = {"module", "executable", "params_file", "parameters", "ready", "enabled"}
-_READY_KEYS = {"services", "topics", "first_message"}
+_READY_KEYS = {"services", "topics", "actions", "first_message"}
+#: The services an rclpy/rclcpp action server offers (hidden, under ``<action>/_action/``);
+#: ActionClient.wait_for_server waits for these too.
+ACTION_SERVICES = ("send_goal", "cancel_goal", "get_result")
 _TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes"}
 
 
@@ -93,6 +96,7 @@ class Readiness:
     services: tuple[str, ...] = ()
     topics: tuple[str, ...] = ()
     first_message: str | None = None  # a topic whose first message must arrive
+    actions: tuple[str, ...] = ()  # action servers: their _action/send_goal etc. services
 
 
 @dataclass(frozen=True)
@@ -195,6 +199,7 @@ def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeS
         tuple(ready_doc.get("services", ())),
         tuple(ready_doc.get("topics", ())),
         ready_doc.get("first_message"),
+        tuple(ready_doc.get("actions", ())),
     )
     parameters = {**(spec.get("parameters") or {}), **extra}
     return NodeSpec(
@@ -342,7 +347,7 @@ class Launch:
 class Expectation:
     """One thing a ready node provides: a service, a topic, or a first message on a topic."""
 
-    kind: str  # "service", "topic" or "first message on"
+    kind: str  # "service", "topic", "action" or "first message on"
     name: str  # absolute
 
     def __str__(self) -> str:
@@ -367,6 +372,7 @@ class _Probe:
         ready = spec.ready
         wanted = [Expectation("service", service_path(namespace, s)) for s in ready.services]
         wanted += [Expectation("topic", service_path(namespace, t)) for t in ready.topics]
+        wanted += [Expectation("action", service_path(namespace, a)) for a in ready.actions]
         if ready.first_message:
             wanted.append(
                 Expectation("first message on", service_path(namespace, ready.first_message))
@@ -381,6 +387,10 @@ class _Probe:
             if item.kind == "service" and item.name in services:
                 continue
             if item.kind == "topic" and item.name in topics:
+                continue
+            if item.kind == "action" and all(
+                f"{item.name}/_action/{s}" in services for s in ACTION_SERVICES
+            ):
                 continue
             if item.kind == "first message on":
                 if item.name in self._got:

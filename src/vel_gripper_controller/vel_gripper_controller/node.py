@@ -1,0 +1,776 @@
+"""The controller node: rclpy plumbing over the pure cores (command, parallel, grasp).
+
+ROS API (names relative to the gripper namespace, ``/vel_gripper`` by default):
+
+- actions: ``gripper_cmd`` (control_msgs/action/GripperCommand), ``parallel_gripper_cmd``
+  (control_msgs/action/ParallelGripperCommand), ``grasp`` (vel_gripper_interfaces/action/
+  Grasp);
+- in: the driver's ``pressure`` (FluidPressure, Pa, sensor QoS), ``mode`` (String,
+  transient local) and ``/diagnostics`` (its ``<driver>: faults`` status), the sim's
+  ``joint_states`` (sensor QoS; absent on hardware without angle sensors);
+- out: ``estimated_joint_states`` (JointState from the model at the measured pressure),
+  and the driver calls of :class:`~vel_gripper_controller.driver_adapter.DriverAdapter`.
+
+One pressure feeds both fingers, so one goal of any of the three actions is active at a
+time: a new goal preempts the active one (ABORTED, "preempted by ..."), whichever action
+it came from. Cancel holds where it is.
+
+**Bad goals.** rclpy's goal callback can only ACCEPT or REJECT, without a reason. A bad
+GripperCommand or ParallelGripperCommand goal is REJECTED, and the core's reason (naming
+the value and the limit) is logged at WARN on the controller's logger (``/rosout``, the
+launch output). Their results have no text field, so accept-then-abort could carry no
+reason either; what it would do is make a bad goal look like a failed motion. A
+rejection is what MoveIt and ros2_controllers users expect for an invalid goal (MoveIt
+reports the goal as rejected and moves nothing), it is immediate, and it leaves the
+active goal alone. A bad Grasp goal is accepted and ABORTED at once with the reason in
+``result.message`` (the Grasp result has that field; the active goal is not touched), so
+``vel-gripper grasp`` and ``grasp()`` can print it.
+
+**Executor.** A MultiThreadedExecutor; every callback of the node (subscriptions, the
+control timer, the action servers' goal, cancel and result handling, the service
+clients) is in the node's default mutually exclusive group, so they run one at a time
+and never wait for each other. The action execute callbacks are rclpy tasks outside any
+group: each runs on a pool thread and only waits (in bounded steps) for its goal's
+result, which the control tick hands over. The tick is the only place where the cores
+are stepped and where the driver is commanded.
+"""
+
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+import uuid
+from dataclasses import dataclass, field, replace
+from enum import StrEnum
+from typing import Any
+
+import rclpy
+from control_msgs.action import GripperCommand, ParallelGripperCommand
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.action.server import ServerGoalHandle
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from sensor_msgs.msg import FluidPressure, JointState
+from std_msgs.msg import String
+
+from vel_gripper_common import names, qos
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, tip_free_folds_range
+from vel_gripper_common.modes import locked_folds as locked_for_mode
+from vel_gripper_common.parameters import ParamSpec, declare_all
+from vel_gripper_common.units import PA_PER_KPA
+from vel_gripper_interfaces.action import Grasp
+from vel_gripper_model import FingerModel
+
+from .command import (
+    PARAM_RANGES,
+    CommandParams,
+    CommandResult,
+    GripperCommandCore,
+    Outcome,
+    PositionGoal,
+)
+from .driver_adapter import DriverAdapter
+from .grasp import GraspCore, GraspFeedback, GraspGoal, GraspParams, GraspResult
+from .measurement import Measurement
+from .parallel import JointStateData, parallel_goal, parallel_state
+from .statics import Rejection, estimate_joint_positions
+
+NODE_NAME = "controller"
+GRIPPER_CMD_ACTION = "gripper_cmd"
+PARALLEL_GRIPPER_CMD_ACTION = "parallel_gripper_cmd"
+GRASP_ACTION = "grasp"
+ESTIMATED_JOINT_STATES_TOPIC = "estimated_joint_states"
+ACTIONS = (GRIPPER_CMD_ACTION, PARALLEL_GRIPPER_CMD_ACTION, GRASP_ACTION)
+#: An execute callback re-checks for shutdown this often while its goal runs.
+EXECUTE_POLL_S = 0.1
+#: Pool threads: one per action that may wait at once, plus the node's callbacks.
+EXECUTOR_THREADS = 6
+_DIAG_ERROR = 2
+_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+_CAP_KPA = CommandParams().max_pressure_kpa
+_DEFAULTS = CommandParams()
+_GRASP_DEFAULTS = GraspParams()
+
+
+def controller_parameters(n_folds: int) -> list[ParamSpec]:
+    """The node's parameter table (declared in this order)."""
+
+    def rng(name: str) -> tuple[float, float]:
+        low, high, _unit = PARAM_RANGES[name]
+        return low, high
+
+    return [
+        ParamSpec(
+            "goal_tolerance_rad",
+            _DEFAULTS.goal_tolerance_rad,
+            "tip-angle error within which a goal counts as reached, rad",
+            float_range=rng("goal_tolerance_rad"),
+        ),
+        ParamSpec(
+            "stall_velocity_threshold_rad_s",
+            _DEFAULTS.stall_velocity_threshold_rad_s,
+            "slower than this the fingers count as not moving, rad/s",
+            float_range=rng("stall_velocity_threshold_rad_s"),
+        ),
+        ParamSpec(
+            "stall_timeout_s",
+            _DEFAULTS.stall_timeout_s,
+            "not moving this long short of the goal is a stall, s",
+            float_range=rng("stall_timeout_s"),
+        ),
+        ParamSpec(
+            "allow_stalling",
+            _DEFAULTS.allow_stalling,
+            "a stall ends a position goal SUCCEEDED instead of ABORTED",
+        ),
+        ParamSpec(
+            "max_pressure_kpa",
+            _CAP_KPA,
+            "the controller's pressure cap, kPa (at most the driver's max_pressure_kpa)",
+            float_range=rng("max_pressure_kpa"),
+            read_only=True,
+        ),
+        ParamSpec(
+            "tip_free_folds",
+            DEFAULT_TIP_FREE_FOLDS,
+            "folds left free in tip mode (match the driver's and the sim's)",
+            int_range=tip_free_folds_range(n_folds),
+            read_only=True,
+        ),
+        ParamSpec(
+            "control_rate_hz",
+            50.0,
+            "rate of the control tick: cores stepped, setpoint streamed, estimate published",
+            float_range=(5.0, 500.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "feedback_rate_hz",
+            10.0,
+            "rate of action feedback, Hz (at most control_rate_hz)",
+            float_range=(0.5, 500.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "joint_state_timeout_s",
+            0.5,
+            "joint_states older than this count as absent (estimated mode), s",
+            float_range=(0.01, 10.0),
+        ),
+        ParamSpec(
+            "pressure_timeout_s",
+            1.0,
+            "no pressure reading this long aborts the active goal, s",
+            float_range=(0.05, 60.0),
+        ),
+        ParamSpec(
+            "driver_reply_timeout_s",
+            15.0,
+            "bound on each driver service reply (set_tip_mode moves the lock first), s",
+            float_range=(0.1, 120.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "driver_node",
+            names.DRIVER_NODE,
+            "name of the driver node in this namespace (parameters, diagnostics)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "grasp.ramp_kpa_per_s",
+            _GRASP_DEFAULTS.ramp_kpa_per_s,
+            "pressure ramp of a grasp until contact, kPa/s",
+            float_range=(0.1, 500.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "grasp.timeout_s",
+            _GRASP_DEFAULTS.timeout_s,
+            "a whole grasp, s",
+            float_range=(0.1, 600.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "grasp.mode_timeout_s",
+            _GRASP_DEFAULTS.mode_timeout_s,
+            "venting, and then the lock move, each, s",
+            float_range=(0.1, 120.0),
+            read_only=True,
+        ),
+    ]
+
+
+class Kind(StrEnum):
+    """Which action a goal came from."""
+
+    COMMAND = GRIPPER_CMD_ACTION
+    PARALLEL = PARALLEL_GRIPPER_CMD_ACTION
+    GRASP = GRASP_ACTION
+
+
+@dataclass
+class _Slot:
+    """One accepted goal: its handle, and its outcome once the tick has decided it."""
+
+    kind: Kind
+    key: str
+    handle: Any
+    position_goal: PositionGoal | None = None
+    done: threading.Event = field(default_factory=threading.Event)
+    outcome: Outcome | None = None
+    result: Any = None
+    feedback_due: bool = False
+
+
+def _short(handle: Any) -> str:
+    return uuid.UUID(bytes=bytes(handle.goal_id.uuid)).hex[:8]
+
+
+def _nan(value: float | None) -> float:
+    return math.nan if value is None else float(value)
+
+
+class ControllerNode(Node):
+    """The ``controller`` node; ``model`` defaults to the model's placeholder finger."""
+
+    def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **node_kwargs)
+        self.model = model or FingerModel()
+        self.n_folds = self.model.geometry.n_folds
+        declare_all(self, controller_parameters(self.n_folds))
+        p = self._param
+        self._lock = threading.RLock()
+        self._closing = threading.Event()
+        self.command = GripperCommandCore(self.model, self._command_params())
+        self.tip_free_folds = int(p("tip_free_folds"))
+        self.grasp = GraspCore(
+            self.model,
+            GraspParams(
+                tip_free_folds=self.tip_free_folds,
+                max_pressure_kpa=float(p("max_pressure_kpa")),
+                ramp_kpa_per_s=float(p("grasp.ramp_kpa_per_s")),
+                timeout_s=float(p("grasp.timeout_s")),
+                mode_timeout_s=float(p("grasp.mode_timeout_s")),
+            ),
+        )
+        self.driver_node = str(p("driver_node"))
+        self.adapter = DriverAdapter(
+            self,
+            self.driver_node,
+            self.n_folds,
+            self.tip_free_folds,
+            float(p("driver_reply_timeout_s")),
+        )
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        # Latest inputs (wall-clock receive times, monotonic).
+        self._pressure_kpa: float | None = None
+        self._pressure_t: float | None = None
+        self._mode = GripperMode.FULL
+        self._joints: tuple[tuple[str, ...], tuple[float, ...]] | None = None
+        self._joints_t: float | None = None
+        self._fault: str | None = None
+        # Goals.
+        self._slots: dict[str, _Slot] = {}
+        self._owner: Kind | None = None  # whose core sets the pressure now
+        self._command_slot: _Slot | None = None
+        self._grasp_slot: _Slot | None = None
+        self._ticks = 0
+        rate = float(p("control_rate_hz"))
+        self._feedback_every = max(1, round(rate / float(p("feedback_rate_hz"))))
+
+        self.create_subscription(
+            FluidPressure, names.PRESSURE_TOPIC, self._on_pressure, qos.SENSOR_STREAM
+        )
+        self.create_subscription(String, names.MODE_TOPIC, self._on_mode, qos.LATCHED_STATE)
+        self.create_subscription(
+            JointState, names.JOINT_STATES_TOPIC, self._on_joints, qos.SENSOR_STREAM
+        )
+        self.create_subscription(
+            DiagnosticArray, names.DIAGNOSTICS_TOPIC, self._on_diagnostics, qos.DIAGNOSTICS
+        )
+        self._estimate_pub = self.create_publisher(
+            JointState, ESTIMATED_JOINT_STATES_TOPIC, qos.SENSOR_STREAM
+        )
+        self._servers = [
+            self._server(GripperCommand, Kind.COMMAND, self._check_command),
+            self._server(ParallelGripperCommand, Kind.PARALLEL, self._check_parallel),
+            self._server(Grasp, Kind.GRASP, lambda _goal: None),
+        ]
+        self.create_timer(1.0 / rate, self._tick)
+        self.get_logger().info(
+            f"ready: {', '.join(ACTIONS)} at {rate:g} Hz, tip_free_folds {self.tip_free_folds}, "
+            f"cap {self.command.params.max_pressure_kpa:g} kPa"
+        )
+
+    # -- parameters ------------------------------------------------------------------
+    def _param(self, name: str) -> Any:
+        return self.get_parameter(name).value
+
+    def _command_params(self, **changes: Any) -> CommandParams:
+        names_ = ("goal_tolerance_rad", "stall_velocity_threshold_rad_s", "stall_timeout_s")
+        values: dict[str, Any] = {n: float(self._param(n)) for n in names_}
+        values["allow_stalling"] = bool(self._param("allow_stalling"))
+        values["max_pressure_kpa"] = float(self._param("max_pressure_kpa"))
+        values.update(changes)
+        return CommandParams(**values)
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        changes = {
+            q.name: q.value
+            for q in params
+            if q.name
+            in {"goal_tolerance_rad", "stall_velocity_threshold_rad_s"}
+            | {"stall_timeout_s", "allow_stalling"}
+        }
+        if changes:
+            try:
+                new = self._command_params(**changes)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+            with self._lock:
+                self.command.params = new
+        return SetParametersResult(successful=True)
+
+    # -- inputs ----------------------------------------------------------------------
+    def _on_pressure(self, msg: FluidPressure) -> None:
+        kpa = msg.fluid_pressure / PA_PER_KPA
+        with self._lock:
+            self._pressure_kpa = kpa if math.isfinite(kpa) else None
+            self._pressure_t = time.monotonic()
+
+    def _on_mode(self, msg: String) -> None:
+        try:
+            mode = GripperMode(msg.data)
+        except ValueError:
+            self.get_logger().warning(f"unknown mode {msg.data!r} on {names.MODE_TOPIC}")
+            return
+        with self._lock:
+            self._mode = mode
+
+    def _on_joints(self, msg: JointState) -> None:
+        with self._lock:
+            self._joints = (tuple(msg.name), tuple(msg.position))
+            self._joints_t = time.monotonic()
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        wanted = f"{self.driver_node}: faults"
+        for status in msg.status:
+            if status.name == wanted:
+                level = status.level
+                level = int.from_bytes(level, "little") if isinstance(level, bytes) else level
+                with self._lock:
+                    self._fault = status.message if level >= _DIAG_ERROR else None
+
+    def locked_folds(self) -> int:
+        return locked_for_mode(self.n_folds, self.tip_free_folds, self._mode)
+
+    def joint_states_fresh(self, now: float) -> bool:
+        timeout = float(self._param("joint_state_timeout_s"))
+        return self._joints_t is not None and now - self._joints_t <= timeout
+
+    def measurement(self, now: float) -> Measurement:
+        locked = self.locked_folds()
+        if self._joints is not None and self.joint_states_fresh(now):
+            names_, positions = self._joints
+            return Measurement.from_joint_state(
+                self._pressure_kpa, locked, names_, positions, self.n_folds, self._fault
+            )
+        return Measurement(self._pressure_kpa, locked, fault=self._fault)
+
+    # -- goals -----------------------------------------------------------------------
+    def _server(self, action_type: Any, kind: Kind, check: Any) -> ActionServer:
+        def on_goal(goal: Any) -> GoalResponse:
+            with self._lock:
+                rejection = check(goal)
+            if rejection is None:
+                return GoalResponse.ACCEPT
+            self.get_logger().warning(f"{kind} goal rejected: {rejection}")
+            return GoalResponse.REJECT
+
+        return ActionServer(
+            self,
+            action_type,
+            kind.value,
+            execute_callback=self._execute,
+            goal_callback=on_goal,
+            handle_accepted_callback=lambda handle: self._accepted(kind, handle),
+            cancel_callback=lambda _handle: CancelResponse.ACCEPT,
+        )
+
+    def _position_goal(self, kind: Kind, goal: Any, goal_id: str) -> PositionGoal | Rejection:
+        if kind is Kind.COMMAND:
+            c = goal.command
+            return PositionGoal(float(c.position), float(c.max_effort), goal_id)
+        js = goal.command
+        data = JointStateData(
+            tuple(js.name), tuple(js.position), tuple(js.velocity), tuple(js.effort)
+        )
+        return parallel_goal(data, self.command.params.goal_tolerance_rad, goal_id)
+
+    def _check_position(self, kind: Kind, goal: Any) -> Rejection | None:
+        self.command.locked_folds = self.locked_folds()
+        target = self._position_goal(kind, goal, "")
+        return target if isinstance(target, Rejection) else self.command.check(target)
+
+    def _check_command(self, goal: Any) -> Rejection | None:
+        return self._check_position(Kind.COMMAND, goal)
+
+    def _check_parallel(self, goal: Any) -> Rejection | None:
+        return self._check_position(Kind.PARALLEL, goal)
+
+    def _accepted(self, kind: Kind, handle: ServerGoalHandle) -> None:
+        key = f"{kind.value}/{_short(handle)}"
+        slot = _Slot(kind, key, handle)
+        with self._lock:
+            self._slots[key] = slot
+            if self._closing.is_set():
+                self._finish(slot, Outcome.ABORTED, self._empty_result(slot, "shutting down"))
+            elif kind is Kind.GRASP:
+                self._start_grasp(slot)
+            else:
+                self._start_command(slot)
+        handle.execute()
+
+    def _start_command(self, slot: _Slot) -> None:
+        target = self._position_goal(slot.kind, slot.handle.request, slot.key)
+        self.command.locked_folds = self.locked_folds()
+        rejection = target if isinstance(target, Rejection) else self.command.accept(target)
+        if rejection is not None:  # the state changed since the goal callback
+            self._finish(slot, Outcome.ABORTED, self._empty_result(slot, str(rejection)))
+            return
+        assert isinstance(target, PositionGoal)
+        self._preempt_grasp(f"preempted by {slot.key}")
+        slot.position_goal = target
+        # A previous command goal's ABORTED ("preempted by") result comes out of the next step.
+        self._command_slot, self._owner = slot, Kind.COMMAND
+        if not self.joint_states_fresh(time.monotonic()):
+            self.get_logger().info(
+                f"{slot.key}: no joint_states (estimated mode): position from the model at "
+                "the measured pressure, effort 0, a stall is seen on the pressure only"
+            )
+        self.get_logger().info(
+            f"{slot.key}: position {target.position_rad:.4f} rad, max_effort "
+            f"{target.max_effort_nm:g} N*m -> {self.command.setpoint_kpa:.1f} kPa"
+        )
+
+    def _start_grasp(self, slot: _Slot) -> None:
+        r = slot.handle.request
+        goal = GraspGoal(
+            str(r.mode),
+            float(r.object_width_m),
+            float(r.max_pressure_kpa),
+            float(r.hold_margin_kpa),
+            slot.key,
+        )
+        rejection = self.grasp.accept(goal)
+        if rejection is not None:
+            self.get_logger().warning(f"{slot.key} refused: {rejection}")
+            result = Grasp.Result(held=False, message=f"refused: {rejection}")
+            self._finish(slot, Outcome.ABORTED, result)
+            return
+        if self.grasp.preempted is not None and self._grasp_slot is not None:
+            self._finish_grasp(self._grasp_slot, self.grasp.preempted, Outcome.ABORTED)
+        self._preempt_command(f"preempted by {slot.key}")
+        self._grasp_slot, self._owner = slot, Kind.GRASP
+        self.get_logger().info(
+            f"{slot.key}: mode {goal.mode} -> {self.grasp.mode}, max "
+            f"{self.grasp.max_kpa:g} kPa, hold margin {goal.hold_margin_kpa:g} kPa"
+        )
+
+    def _preempt_command(self, why: str) -> None:
+        slot = self._command_slot
+        if slot is None:
+            return
+        result = self.command.cancel(slot.key)
+        self._command_slot = None
+        if result is not None:
+            self._finish_command(slot, replace(result, outcome=Outcome.ABORTED, reason=why))
+
+    def _preempt_grasp(self, why: str) -> None:
+        slot = self._grasp_slot
+        if slot is None:
+            return
+        result = self.grasp.cancel()
+        self._grasp_slot = None
+        if result is not None:
+            self._finish_grasp(slot, replace(result, message=why), Outcome.ABORTED)
+
+    # -- results ---------------------------------------------------------------------
+    def _finish(self, slot: _Slot, outcome: Outcome, result: Any) -> None:
+        if slot.done.is_set():
+            return
+        slot.outcome, slot.result = outcome, result
+        slot.done.set()
+
+    def _empty_result(self, slot: _Slot, reason: str) -> Any:
+        self.get_logger().warning(f"{slot.key}: aborted: {reason}")
+        if slot.kind is Kind.COMMAND:
+            return GripperCommand.Result()
+        if slot.kind is Kind.PARALLEL:
+            return ParallelGripperCommand.Result()
+        return Grasp.Result(held=False, message=reason)
+
+    def _finish_command(self, slot: _Slot, r: CommandResult) -> None:
+        log = self.get_logger()
+        text = f"{slot.key}: {r.outcome}: {r.reason}"
+        (log.info if r.outcome is Outcome.SUCCEEDED else log.warning)(text)
+        if slot.kind is Kind.COMMAND:
+            msg: Any = GripperCommand.Result(
+                position=r.position_rad,
+                effort=r.effort_nm,
+                stalled=r.stalled,
+                reached_goal=r.reached_goal,
+            )
+        else:
+            assert slot.position_goal is not None
+            state, stalled, reached = parallel_state(r, slot.position_goal)
+            msg = ParallelGripperCommand.Result(
+                state=_joint_state(state), stalled=stalled, reached_goal=reached
+            )
+        self._finish(slot, r.outcome, msg)
+
+    def _finish_grasp(self, slot: _Slot, r: GraspResult, outcome: Outcome | None = None) -> None:
+        if outcome is None:
+            outcome = Outcome.SUCCEEDED if r.held else Outcome.ABORTED
+        log = self.get_logger()
+        (log.info if r.held else log.warning)(f"{slot.key}: {outcome}: {r.message}")
+        msg = Grasp.Result(
+            held=r.held,
+            message=r.message,
+            contact_pressure_kpa=r.contact_pressure_kpa or 0.0,
+            hold_pressure_kpa=r.hold_pressure_kpa or 0.0,
+            free_folds=r.free_folds or 0,
+            mode=r.mode.value if r.mode is not None else "",
+        )
+        self._finish(slot, outcome, msg)
+
+    def _execute(self, handle: ServerGoalHandle) -> Any:
+        """Runs on a pool thread: wait (bounded steps) for the tick to decide the goal."""
+        with self._lock:
+            slot = next((s for s in self._slots.values() if s.handle is handle), None)
+        if slot is None:  # cannot happen: _accepted registers it before execute()
+            handle.abort()
+            return handle._action_server.action_type.Result()
+        while not slot.done.wait(EXECUTE_POLL_S):
+            if self._closing.is_set():
+                with self._lock:
+                    self._abort_all("the controller is shutting down")
+        with self._lock:
+            self._slots.pop(slot.key, None)
+        if slot.outcome is Outcome.SUCCEEDED:
+            handle.succeed()
+        elif slot.outcome is Outcome.CANCELED and handle.is_cancel_requested:
+            handle.canceled()
+        else:
+            handle.abort()
+        return slot.result
+
+    def _abort_all(self, why: str) -> None:
+        self._preempt_command(why)
+        self._preempt_grasp(why)
+        for slot in list(self._slots.values()):
+            if not slot.done.is_set():
+                self._finish(slot, Outcome.ABORTED, self._empty_result(slot, why))
+        self._owner = None
+
+    def shutdown_goals(self) -> None:
+        """Abort every goal (the execute callbacks return at once); the driver keeps what
+        it has: a hold set by a finished goal, or a stream that stops (its watchdog vents)."""
+        self._closing.set()
+        with self._lock:
+            self._abort_all("the controller is shutting down")
+
+    def destroy_node(self) -> None:
+        for server in self._servers:
+            server.destroy()
+        super().destroy_node()
+
+    # -- the control tick ------------------------------------------------------------
+    def _tick(self) -> None:
+        now = time.monotonic()
+        with self._lock:
+            self.adapter.poll(now)
+            m = self.measurement(now)
+            self._publish_estimate(m)
+            self._ticks += 1
+            feedback_due = self._ticks % self._feedback_every == 0
+            if self._owner is not None and self._pressure_stale(now):
+                age = "never" if self._pressure_t is None else f"{now - self._pressure_t:.2f} s ago"
+                self._abort_all(
+                    f"no pressure reading from the driver (last {age}; pressure_timeout_s "
+                    f"{self._param('pressure_timeout_s'):g} s)"
+                )
+                return
+            if self._owner is Kind.GRASP:
+                self._tick_grasp(m, now, feedback_due)
+            elif self._owner is not None or self.command.active_goal is not None:
+                self._tick_command(m, now, feedback_due)
+
+    def _pressure_stale(self, now: float) -> bool:
+        timeout = float(self._param("pressure_timeout_s"))
+        return self._pressure_t is None or now - self._pressure_t > timeout
+
+    def _tick_command(self, m: Measurement, now: float, feedback_due: bool) -> None:
+        slot = self._command_slot
+        if slot is not None and slot.handle.is_cancel_requested:
+            result = self.command.cancel(slot.key)
+            self._command_slot = None
+            if result is not None:
+                self._finish_command(slot, result)
+        elif slot is not None and m.fault:
+            self._preempt_command(f"driver fault: {m.fault}")
+        out = self.command.step(m, now)
+        for r in out.results:
+            done = self._slots.get(r.goal_id)
+            if done is not None:
+                self._finish_command(done, r)
+            if self._command_slot is not None and self._command_slot.key == r.goal_id:
+                self._command_slot = None
+        if self.command.active_goal is not None:
+            self.adapter.stream(out.setpoint_kpa)
+            if feedback_due and out.feedback is not None and self._command_slot is not None:
+                self._publish_command_feedback(self._command_slot, out.feedback)
+        else:
+            self._owner = None
+            self.adapter.hold(out.setpoint_kpa, self._on_hold_reply)
+
+    def _tick_grasp(self, m: Measurement, now: float, feedback_due: bool) -> None:
+        slot = self._grasp_slot
+        if slot is not None and slot.handle.is_cancel_requested:
+            result = self.grasp.cancel(now)
+            if result is not None:
+                self._finish_grasp(slot, result, Outcome.CANCELED)
+            self._grasp_slot = None
+        step = self.grasp.step(m, now)
+        c = step.commands
+        if c.vent:
+            self.adapter.vent(self._on_vent_reply)
+        if c.free_folds is not None:
+            self.adapter.set_free_folds(c.free_folds, self._on_lock_reply)
+        terminal = step.result is not None or self._grasp_slot is None
+        if step.result is not None and self._grasp_slot is not None:
+            self._finish_grasp(self._grasp_slot, step.result)
+            self._grasp_slot = None
+        if terminal:
+            self._owner = None
+            hold = c.setpoint_kpa or 0.0
+            if hold > 0.0:
+                self.adapter.hold(hold, self._on_hold_reply)
+            return
+        if c.setpoint_kpa is not None:
+            self.adapter.stream(c.setpoint_kpa)
+        if feedback_due and self._grasp_slot is not None:
+            self._grasp_slot.handle.publish_feedback(_grasp_feedback(step.feedback))
+
+    def _on_lock_reply(self, ok: bool, message: str) -> None:
+        if not ok:
+            self.grasp.refused(message)
+
+    def _on_hold_reply(self, ok: bool, message: str) -> None:
+        if not ok:
+            self._warn(f"hold refused by the driver: {message}")
+
+    def _on_vent_reply(self, ok: bool, message: str) -> None:
+        if not ok:
+            self._warn(f"vent: {message}")
+
+    def _warn(self, text: str) -> None:
+        self.get_logger().warning(text)
+
+    def _publish_command_feedback(self, slot: _Slot, fb: Any) -> None:
+        if slot.kind is Kind.COMMAND:
+            msg: Any = GripperCommand.Feedback(
+                position=fb.position_rad,
+                effort=fb.effort_nm,
+                stalled=fb.stalled,
+                reached_goal=fb.reached_goal,
+            )
+        else:
+            assert slot.position_goal is not None
+            state, _stalled, _reached = parallel_state(fb, slot.position_goal)
+            msg = ParallelGripperCommand.Feedback(state=_joint_state(state))
+        slot.handle.publish_feedback(msg)
+
+    def _publish_estimate(self, m: Measurement) -> None:
+        if m.pressure_kpa is None:
+            return
+        est = estimate_joint_positions(self.model, m.pressure_kpa, m.locked_folds)
+        msg = JointState(name=list(est), position=list(est.values()))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._estimate_pub.publish(msg)
+
+
+def _joint_state(data: JointStateData) -> JointState:
+    return JointState(name=list(data.name), position=list(data.position), effort=list(data.effort))
+
+
+def _grasp_feedback(fb: GraspFeedback) -> Any:
+    return Grasp.Feedback(
+        pressure_kpa=_nan(fb.pressure_kpa),
+        left_tip_angle_rad=_nan(fb.left_tip_rad),
+        right_tip_angle_rad=_nan(fb.right_tip_rad),
+        left_contact=fb.left_contact,
+        right_contact=fb.right_contact,
+        phase=fb.phase.value,
+    )
+
+
+def _interrupt(_signum: int, _frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``python -m vel_gripper_controller`` and ``ros2 run ... controller``.
+
+    Returns 0 after SIGINT or SIGTERM (active goals end ABORTED first), 1 if the
+    parameters are invalid.
+    """
+    # Own signal handling (as the driver and the sim): the context stays up while the
+    # goals are aborted and their results sent.
+    rclpy.init(
+        args=args if args is not None else sys.argv,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node: ControllerNode | None = None
+    executor: MultiThreadedExecutor | None = None
+    code = 0
+    try:
+        # Hold signals while the node and its executor are built (a half-made executor's
+        # __del__ printed a traceback in the sim).
+        signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
+        try:
+            node = ControllerNode()
+            executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
+            executor.add_node(node)
+        finally:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
+        executor.spin()
+    except ValueError as exc:  # a core refused the parameters
+        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
+        code = 1
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)  # one clean exit
+        if node is not None:
+            node.shutdown_goals()
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
+        if node is not None:
+            node.get_logger().info("shutting down")
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
