@@ -10,6 +10,10 @@
   <exec_depend>vel_gripper_model</exec_depend>
   <exec_depend>vel_gripper_driver</exec_depend>
   <exec_depend>vel_gripper_sim</exec_depend>
+  <exec_depend>vel_gripper_controller</exec_depend>
+  <exec_depend>vel_gripper_interfaces</exec_depend>
+  <exec_depend>control_msgs</exec_depend>
+  <exec_depend>action_msgs</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>

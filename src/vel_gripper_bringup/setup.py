@@ -27,6 +27,7 @@ setup(
         "vel_gripper_model",
         "vel_gripper_driver",
         "vel_gripper_sim",
+        "vel_gripper_controller",
         "PyYAML",
         "matplotlib",
     ],

@@ -124,6 +124,33 @@ def test_stall_on_a_blocked_finger(core, fake_clock):
     assert core.setpoint_kpa == pytest.approx(float(MODEL.pressure_for_angle(2.0, 0)) / 1e3)
 
 
+class JitteryPlant(Plant):
+    """The sim's contact jitter: the blocked tip angle wanders by +-3 mrad from step to step
+    (measured there at 100 kPa with 0.2 kPa of pressure noise)."""
+
+    def __init__(self, **kw) -> None:
+        super().__init__(**kw)
+        self.step = 0
+
+    def folds(self, finger: str) -> tuple[float, ...]:
+        self.step += 1
+        jitter = 0.003 * (1 if self.step % 4 < 2 else -1) / (N - self.locked)
+        return tuple(f + jitter for f in super().folds(finger))
+
+
+def test_a_stall_is_found_through_contact_jitter(fake_clock):
+    """Step-to-step the jitter reads as 0.3 rad/s, far above the threshold; over the
+    velocity window it averages out."""
+    core = GripperCommandCore(MODEL, CommandParams(), clock=fake_clock)
+    core.accept(PositionGoal(2.0))
+    (result,), _ = run_command(core, JitteryPlant(block_rad={"left": 0.8}), fake_clock)
+    assert result.stalled and result.outcome is Outcome.ABORTED
+    one_step = GripperCommandCore(MODEL, CommandParams(velocity_window_s=0.0), clock=fake_clock)
+    one_step.accept(PositionGoal(2.0))
+    with pytest.raises(AssertionError, match="no result within"):
+        run_command(one_step, JitteryPlant(block_rad={"left": 0.8}), fake_clock, max_s=5.0)
+
+
 def test_stall_waits_for_the_timeout(fake_clock):
     core = GripperCommandCore(MODEL, CommandParams(stall_timeout_s=3.0), clock=fake_clock)
     plant = Plant(block_rad={"left": 0.3, "right": 0.3})

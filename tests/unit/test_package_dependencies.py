@@ -28,7 +28,7 @@ ROS = {
     "rclpy", "rcl_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs",
     "diagnostic_msgs", "visualization_msgs", "rosgraph_msgs", "builtin_interfaces",
     "lifecycle_msgs", "launch", "launch_ros", "ament_index_python", "control_msgs",
-    "vel_gripper_interfaces",
+    "vel_gripper_interfaces", "action_msgs",
 }  # fmt: skip
 #: Which first-party packages each may import (the one-way rule).
 MAY_IMPORT = {

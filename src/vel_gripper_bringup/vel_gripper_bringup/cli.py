@@ -21,6 +21,7 @@ from vel_gripper_bringup.client import (
     GripperUnavailableError,
     Reply,
 )
+from vel_gripper_common import names
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.stats import percentiles
 
@@ -95,7 +96,11 @@ def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
             return EXIT_REFUSED
         c.trigger("reset", timeout_s=a.timeout)
     limits = {"max_pressure_kpa": a.max_kpa, "timeout_s": a.grasp_timeout}
-    settings = GraspSettings(mode=a.mode, **{k: v for k, v in limits.items() if v is not None})
+    settings = GraspSettings(
+        mode=a.mode,
+        object_width_m=a.width,
+        **{k: v for k, v in limits.items() if v is not None},
+    )
     result = grasp(c, settings)
     print(
         f"{'grasped' if result.success else 'FAILED'}: {result.reason} "
@@ -105,6 +110,36 @@ def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
     if result.success and a.release:
         c.trigger("vent", timeout_s=a.timeout)
     return EXIT_OK if result.success else EXIT_REFUSED
+
+
+def cmd_command(c: GripperClient, a: argparse.Namespace) -> int:
+    """One GripperCommand goal on ``gripper_cmd``: both tip angles to ``angle`` rad."""
+    from control_msgs.action import GripperCommand  # noqa: PLC0415
+
+    goal = GripperCommand.Goal()
+    goal.command.position = a.angle
+    goal.command.max_effort = a.max_effort
+    outcome = c.send_goal(
+        GripperCommand,
+        names.GRIPPER_CMD_ACTION,
+        goal,
+        result_timeout_s=a.wait,
+        server_timeout_s=a.timeout,
+    )
+    if not outcome.accepted:
+        print(
+            f"rejected: position {a.angle!r} rad, max_effort {a.max_effort!r} N*m "
+            "(the controller's log names the value and its limit: NaN, infinite, or outside "
+            "the reachable range for the current lock)"
+        )
+        return EXIT_REFUSED
+    r = outcome.result
+    what = "reached_goal" if r.reached_goal else "stalled" if r.stalled else outcome.status
+    print(
+        f"{outcome.status}: {what} at {r.position:.4f} rad ({degrees(r.position)} deg), "
+        f"effort {r.effort:.4f} N*m"
+    )
+    return EXIT_OK if outcome.status == "succeeded" else EXIT_REFUSED
 
 
 def cmd_bench(c: GripperClient, a: argparse.Namespace) -> int:
@@ -139,7 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("launch", help="start the driver and the sim and supervise them")
+    p = sub.add_parser(
+        "launch", help="start the driver, the sim and the controller and supervise them"
+    )
     launcher.add_arguments(p)
     p = sub.add_parser("mode", help="set full or tip mode")
     p.add_argument("mode", choices=[m.value for m in GripperMode])
@@ -157,20 +194,36 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("state", help="live pressure, mode and tip angles")
     p.add_argument("--watch", type=float, default=0.0, metavar="S", help="keep printing S seconds")
     p.set_defaults(run=cmd_state)
-    p = sub.add_parser("grasp", help="closed-loop grasp: ramp until contact, then hold")
+    p = sub.add_parser("grasp", help="closed-loop grasp (the grasp action): contact, then hold")
     p.add_argument(
         "object", nargs="?", default=None, help="sim object to load first, e.g. block_202g"
     )
     p.add_argument("--opening", type=float, default=None, metavar="M", help="sim finger gap, m")
-    p.add_argument("--mode", choices=[m.value for m in GripperMode], default=GripperMode.FULL)
+    p.add_argument("--mode", choices=["full", "tip", "auto"], default="full")
+    p.add_argument(
+        "--width", type=float, default=0.0, metavar="M", help="object width for auto mode, m"
+    )
     p.add_argument(
         "--max-kpa", type=float, default=None, help="ramp limit, kPa (default: the paper's 130)"
     )
     p.add_argument(
-        "--grasp-timeout", type=float, default=None, metavar="S", help="whole grasp (default 30)"
+        "--grasp-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wait for the result (default 30; the controller's own limit is grasp.timeout_s)",
     )
     p.add_argument("--release", action="store_true", help="vent after a successful grasp")
     p.set_defaults(run=cmd_grasp)
+    p = sub.add_parser("command", help="GripperCommand goal (gripper_cmd): tip angles to ANGLE")
+    p.add_argument("angle", type=float, help="tip angle of both fingers, rad")
+    p.add_argument(
+        "--max-effort", type=float, default=0.0, help="contact moment limit, N*m (0: none)"
+    )
+    p.add_argument(
+        "--wait", type=float, default=30.0, metavar="S", help="longest wait for the result"
+    )
+    p.set_defaults(run=cmd_command)
     p = sub.add_parser("map", help="the model's pressure-to-angle table and chart")
     p.add_argument("--out", type=Path, default=Path("out"))
     p = sub.add_parser("bench", help="latency of parameter sets against the running driver")

@@ -20,10 +20,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
+from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
+from rclpy.action import ActionClient
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
@@ -59,6 +61,29 @@ class Reply:
 
     success: bool
     message: str
+
+
+#: GoalStatus codes as words (the terminal ones a result carries, and the rest).
+GOAL_STATUS = {
+    GoalStatus.STATUS_UNKNOWN: "unknown",
+    GoalStatus.STATUS_ACCEPTED: "accepted",
+    GoalStatus.STATUS_EXECUTING: "executing",
+    GoalStatus.STATUS_CANCELING: "canceling",
+    GoalStatus.STATUS_SUCCEEDED: "succeeded",
+    GoalStatus.STATUS_CANCELED: "canceled",
+    GoalStatus.STATUS_ABORTED: "aborted",
+}
+
+
+@dataclass(frozen=True)
+class GoalOutcome:
+    """How an action goal went: rejected (``accepted`` False, no result), or its final
+    status (``GOAL_STATUS`` names it), its result message and the feedback received."""
+
+    accepted: bool
+    status: str
+    result: Any
+    feedback: list[Any]
 
 
 @dataclass(frozen=True)
@@ -177,6 +202,7 @@ class GripperClient:
         for stream in follow:
             n.create_subscription(*streams[stream])
         self._clients: dict[str, Any] = {}
+        self._action_clients: dict[str, Any] = {}
         self._thread = threading.Thread(target=self._spin, name="vel_gripper_client", daemon=True)
         self._thread.start()
 
@@ -190,6 +216,8 @@ class GripperClient:
     def close(self) -> None:
         """Stop spinning and release the node and context."""
         self._executor.shutdown(timeout_sec=1.0)
+        for action_client in self._action_clients.values():
+            action_client.destroy()
         self.node.destroy_node()
         rclpy.try_shutdown(context=self._context)
         self._thread.join(timeout=2.0)
@@ -301,6 +329,63 @@ class GripperClient:
         for future in futures:
             client.remove_pending_request(future)
         raise GripperUnavailableError(f"service {name} did not reply within {timeout_s:g} s")
+
+    def send_goal(
+        self,
+        action_type: Any,
+        relative: str,
+        goal: Any,
+        result_timeout_s: float,
+        server_timeout_s: float = SERVICE_TIMEOUT_S,
+        on_feedback: Callable[[Any], None] | None = None,
+    ) -> GoalOutcome:
+        """Send one action goal and wait for its result, each wait bounded.
+
+        GripperUnavailableError if the server is not there within ``server_timeout_s`` or
+        does not answer the goal; GripperTimeoutError if the result takes longer than
+        ``result_timeout_s`` (the goal is then canceled, so it does not run on unwatched).
+        """
+        name = self._name(relative)
+        if name not in self._action_clients:
+            self._action_clients[name] = ActionClient(self.node, action_type, name)
+        client = self._action_clients[name]
+        if not client.wait_for_server(timeout_sec=server_timeout_s):
+            raise GripperUnavailableError(
+                f"action {name} not available after {server_timeout_s:g} s; is the "
+                f"controller running (`vel-gripper launch` starts it)?"
+            )
+        feedback: list[Any] = []
+
+        def on_fb(msg: Any) -> None:
+            feedback.append(msg.feedback)
+            if on_feedback is not None:
+                on_feedback(msg.feedback)
+
+        accepted = threading.Event()
+        sent = client.send_goal_async(goal, feedback_callback=on_fb)
+        sent.add_done_callback(lambda _f: accepted.set())
+        if not accepted.wait(server_timeout_s):
+            raise GripperUnavailableError(
+                f"action {name}: no reply to the goal within {server_timeout_s:g} s"
+            )
+        handle = sent.result()
+        if not handle.accepted:
+            return GoalOutcome(False, "rejected", None, feedback)
+        finished = threading.Event()
+        result = handle.get_result_async()
+        result.add_done_callback(lambda _f: finished.set())
+        if not finished.wait(result_timeout_s):
+            handle.cancel_goal_async()
+            raise GripperTimeoutError(
+                f"action {name}: no result within {result_timeout_s:g} s (goal canceled)"
+            )
+        response = result.result()
+        return GoalOutcome(
+            True,
+            GOAL_STATUS.get(response.status, str(response.status)),
+            response.result,
+            feedback,
+        )
 
     def set_tip_mode(self, tip: bool, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
         """``set_tip_mode``: True for tip mode, False for full mode."""

@@ -30,6 +30,13 @@ CLOCK_TOPIC = "/clock"
 RESET_SERVICE = "reset"
 RELEASE_OBJECT_SERVICE = "release_object"
 
+# Controller actions and topics (vel_gripper_controller).
+CONTROLLER_NODE = "controller"
+GRIPPER_CMD_ACTION = "gripper_cmd"  # control_msgs/action/GripperCommand
+PARALLEL_GRIPPER_CMD_ACTION = "parallel_gripper_cmd"  # control_msgs/action/ParallelGripperCommand
+GRASP_ACTION = "grasp"  # vel_gripper_interfaces/action/Grasp
+ESTIMATED_JOINT_STATES_TOPIC = "estimated_joint_states"  # sensor_msgs/JointState, model-based
+
 FINGERS = ("left", "right")
 
 

@@ -6,7 +6,8 @@ One goal is active at a time. Like upstream:
 - ``reached_goal``: every commanded finger's tip angle is within ``goal_tolerance_rad``
   of the goal; the goal succeeds;
 - ``stalled``: the fingers moved slower than ``stall_velocity_threshold_rad_s`` for
-  ``stall_timeout_s`` while short of the goal (pressing on an object, or held back by
+  ``stall_timeout_s`` while short of the goal (the velocity over ``velocity_window_s``;
+  pressing on an object, or held back by
   ``max_effort``); the goal aborts, or succeeds with ``allow_stalling`` (the parallel
   gripper controller's option). The setpoint stays: the finger keeps squeezing;
 - cancel holds where it is: the setpoint becomes the pressure measured now.
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -51,6 +53,7 @@ PARAM_RANGES: dict[str, tuple[float, float, str]] = {
     "goal_tolerance_rad": (1e-4, 0.5, "rad"),
     "stall_velocity_threshold_rad_s": (0.0, 10.0, "rad/s"),
     "stall_timeout_s": (0.0, 60.0, "s"),
+    "velocity_window_s": (0.0, 10.0, "s"),
     "max_pressure_kpa": (1.0, 470.0, "kPa"),  # also checked against the model's domain
 }
 
@@ -76,6 +79,11 @@ class CommandParams:
     max_pressure_kpa: float = PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA
     #: A stall ends the goal SUCCEEDED instead of ABORTED (parallel gripper controller).
     allow_stalling: bool = False
+    #: The velocity is the finite difference over the samples of this window (s); 0: over
+    #: one step. Measured tip angles jitter by a few mrad with the pressure noise (the sim:
+    #: about 3 mrad at 100 kPa and 0.2 kPa noise), which between 50 Hz steps reads as
+    #: 0.1-0.4 rad/s and would hide every stall; over 0.5 s it is below 0.015 rad/s.
+    velocity_window_s: float = 0.5
 
     def __post_init__(self) -> None:
         for name in PARAM_RANGES:
@@ -147,8 +155,8 @@ class _Active:
     locked_folds: int
     pressure_kpa: float
     last_movement_s: float
-    last_positions: dict[str, float] | None = None
-    last_t: float | None = None
+    #: (time, tip angles) of the samples in the velocity window, oldest first.
+    history: deque[tuple[float, dict[str, float]]] = field(default_factory=deque)
     reason_limit: str = ""
 
 
@@ -286,12 +294,16 @@ class GripperCommandCore:
                 0.0 if base is None else contact_moment_nm(self.model, m.pressure_kpa, base)
             )
         velocity = 0.0
-        if active.last_positions is not None and active.last_t is not None and t > active.last_t:
-            dt = t - active.last_t
-            velocity = max(abs(positions[f] - active.last_positions[f]) / dt for f in fingers)
+        history = active.history
+        # Keep the newest sample at least a window old as the reference.
+        while len(history) > 1 and t - history[1][0] >= self.params.velocity_window_s:
+            history.popleft()
+        if history and t > history[0][0]:
+            t0, old = history[0]
+            velocity = max(abs(positions[f] - old[f]) / (t - t0) for f in fingers)
             if velocity > self.params.stall_velocity_threshold_rad_s:
                 active.last_movement_s = t
-        active.last_positions, active.last_t = positions, t
+        history.append((t, positions))
         goal = active.goal.position_rad
         reached = all(abs(goal - positions[f]) < self.params.goal_tolerance_rad for f in fingers)
         stalled = not reached and t - active.last_movement_s > self.params.stall_timeout_s

@@ -82,17 +82,30 @@ from .measurement import Measurement
 from .parallel import JointStateData, parallel_goal, parallel_state
 from .statics import Rejection, estimate_joint_positions
 
-NODE_NAME = "controller"
-GRIPPER_CMD_ACTION = "gripper_cmd"
-PARALLEL_GRIPPER_CMD_ACTION = "parallel_gripper_cmd"
-GRASP_ACTION = "grasp"
-ESTIMATED_JOINT_STATES_TOPIC = "estimated_joint_states"
+NODE_NAME = names.CONTROLLER_NODE
+GRIPPER_CMD_ACTION = names.GRIPPER_CMD_ACTION
+PARALLEL_GRIPPER_CMD_ACTION = names.PARALLEL_GRIPPER_CMD_ACTION
+GRASP_ACTION = names.GRASP_ACTION
+ESTIMATED_JOINT_STATES_TOPIC = names.ESTIMATED_JOINT_STATES_TOPIC
 ACTIONS = (GRIPPER_CMD_ACTION, PARALLEL_GRIPPER_CMD_ACTION, GRASP_ACTION)
 #: An execute callback re-checks for shutdown this often while its goal runs.
 EXECUTE_POLL_S = 0.1
 #: Pool threads: one per action that may wait at once, plus the node's callbacks.
 EXECUTOR_THREADS = 6
+#: At shutdown: how long aborted goals get to send their results, and the spins for it.
+DRAIN_TIMEOUT_S = 2.0
+DRAIN_SPINS = 5
 _DIAG_ERROR = 2
+#: Parameters that change the command core at run time (the rest are read-only).
+_RUNTIME_PARAMS = frozenset(
+    {
+        "goal_tolerance_rad",
+        "stall_velocity_threshold_rad_s",
+        "stall_timeout_s",
+        "velocity_window_s",
+        "allow_stalling",
+    }
+)
 _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _CAP_KPA = CommandParams().max_pressure_kpa
 _DEFAULTS = CommandParams()
@@ -124,6 +137,12 @@ def controller_parameters(n_folds: int) -> list[ParamSpec]:
             _DEFAULTS.stall_timeout_s,
             "not moving this long short of the goal is a stall, s",
             float_range=rng("stall_timeout_s"),
+        ),
+        ParamSpec(
+            "velocity_window_s",
+            _DEFAULTS.velocity_window_s,
+            "the stall check's velocity is the change over this window, s (0: one tick)",
+            float_range=rng("velocity_window_s"),
         ),
         ParamSpec(
             "allow_stalling",
@@ -314,7 +333,12 @@ class ControllerNode(Node):
         return self.get_parameter(name).value
 
     def _command_params(self, **changes: Any) -> CommandParams:
-        names_ = ("goal_tolerance_rad", "stall_velocity_threshold_rad_s", "stall_timeout_s")
+        names_ = (
+            "goal_tolerance_rad",
+            "stall_velocity_threshold_rad_s",
+            "stall_timeout_s",
+            "velocity_window_s",
+        )
         values: dict[str, Any] = {n: float(self._param(n)) for n in names_}
         values["allow_stalling"] = bool(self._param("allow_stalling"))
         values["max_pressure_kpa"] = float(self._param("max_pressure_kpa"))
@@ -518,9 +542,7 @@ class ControllerNode(Node):
         return Grasp.Result(held=False, message=reason)
 
     def _finish_command(self, slot: _Slot, r: CommandResult) -> None:
-        log = self.get_logger()
-        text = f"{slot.key}: {r.outcome}: {r.reason}"
-        (log.info if r.outcome is Outcome.SUCCEEDED else log.warning)(text)
+        self._log_outcome(r.outcome is Outcome.SUCCEEDED, f"{slot.key}: {r.outcome}: {r.reason}")
         if slot.kind is Kind.COMMAND:
             msg: Any = GripperCommand.Result(
                 position=r.position_rad,
@@ -539,8 +561,7 @@ class ControllerNode(Node):
     def _finish_grasp(self, slot: _Slot, r: GraspResult, outcome: Outcome | None = None) -> None:
         if outcome is None:
             outcome = Outcome.SUCCEEDED if r.held else Outcome.ABORTED
-        log = self.get_logger()
-        (log.info if r.held else log.warning)(f"{slot.key}: {outcome}: {r.message}")
+        self._log_outcome(r.held, f"{slot.key}: {outcome}: {r.message}")
         msg = Grasp.Result(
             held=r.held,
             message=r.message,
@@ -550,6 +571,13 @@ class ControllerNode(Node):
             mode=r.mode.value if r.mode is not None else "",
         )
         self._finish(slot, outcome, msg)
+
+    def _log_outcome(self, ok: bool, text: str) -> None:
+        # One severity per call site: rclpy refuses a call site whose severity changes.
+        if ok:
+            self.get_logger().info(text)
+        else:
+            self.get_logger().warning(text)
 
     def _execute(self, handle: ServerGoalHandle) -> Any:
         """Runs on a pool thread: wait (bounded steps) for the tick to decide the goal."""
@@ -579,6 +607,11 @@ class ControllerNode(Node):
             if not slot.done.is_set():
                 self._finish(slot, Outcome.ABORTED, self._empty_result(slot, why))
         self._owner = None
+
+    def goals_in_flight(self) -> bool:
+        """An accepted goal's execute callback has not returned yet."""
+        with self._lock:
+            return bool(self._slots)
 
     def shutdown_goals(self) -> None:
         """Abort every goal (the execute callbacks return at once); the driver keeps what
@@ -722,6 +755,36 @@ def _grasp_feedback(fb: GraspFeedback) -> Any:
     )
 
 
+class ControllerExecutor(MultiThreadedExecutor):
+    """A MultiThreadedExecutor whose shutdown first waits (bounded) for the callbacks it has
+    already handed to its pool.
+
+    rclpy 7.1.x's returns at once (its wait for outstanding work is skipped once
+    ``_is_shutdown`` is set) and destroys the guard condition that a pool thread still
+    about to run a handler triggers: "The following exception was never retrieved: cannot
+    use Destroyable" at every exit. This relies on ``_futures`` (the handlers given to the
+    pool), as ``MultiThreadedExecutor._spin_once_impl`` keeps them; without it, it is the
+    stock shutdown.
+    """
+
+    def shutdown(self, timeout_sec: float | None = None) -> bool:
+        deadline = time.monotonic() + (DRAIN_TIMEOUT_S if timeout_sec is None else timeout_sec)
+        for task in list(getattr(self, "_futures", [])):
+            while not task.done() and time.monotonic() < deadline:
+                time.sleep(0.005)  # a bounded join of a pool thread; nothing to wake us
+        return bool(super().shutdown(timeout_sec))
+
+
+def _drain(executor: MultiThreadedExecutor, node: ControllerNode, timeout_s: float) -> None:
+    """Spin until every aborted goal's result has gone out (rclpy sends a result from a
+    task of the executor), at most ``timeout_s``."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and node.goals_in_flight():
+        executor.spin_once(timeout_sec=0.05)
+    for _ in range(DRAIN_SPINS):  # the result responses, queued as tasks just now
+        executor.spin_once(timeout_sec=0.01)
+
+
 def _interrupt(_signum: int, _frame: object) -> None:
     raise KeyboardInterrupt
 
@@ -741,7 +804,7 @@ def main(args: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     node: ControllerNode | None = None
-    executor: MultiThreadedExecutor | None = None
+    executor: ControllerExecutor | None = None
     code = 0
     try:
         # Hold signals while the node and its executor are built (a half-made executor's
@@ -749,22 +812,24 @@ def main(args: list[str] | None = None) -> int:
         signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
         try:
             node = ControllerNode()
-            executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
+            executor = ControllerExecutor(num_threads=EXECUTOR_THREADS)
             executor.add_node(node)
+        except ValueError as exc:  # a core refused the parameters
+            rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
+            code = 1
         finally:
             signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
-        executor.spin()
-    except ValueError as exc:  # a core refused the parameters
-        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
-        code = 1
+        if executor is not None:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)  # one clean exit
-        if node is not None:
+        if node is not None and executor is not None:
             node.shutdown_goals()
+            _drain(executor, node, DRAIN_TIMEOUT_S)
         if executor is not None:
-            executor.shutdown(timeout_sec=2.0)
+            executor.shutdown(timeout_sec=DRAIN_TIMEOUT_S)
         if node is not None:
             node.get_logger().info("shutting down")
             node.destroy_node()
