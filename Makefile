@@ -75,6 +75,7 @@ bench: install
 	$(PY) benchmarks/driver.py
 	$(PY) benchmarks/sim.py
 	$(PY) benchmarks/load.py
+	$(PY) benchmarks/actions.py
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
 # silently; writes to out/bench-quick/, never to benchmarks/results/.
@@ -85,6 +86,7 @@ bench-quick: install
 	$(PY) benchmarks/driver.py --quick --out out/bench-quick
 	$(PY) benchmarks/sim.py --quick --out out/bench-quick
 	$(PY) benchmarks/load.py --quick
+	$(PY) benchmarks/actions.py --quick
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache

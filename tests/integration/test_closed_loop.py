@@ -135,7 +135,12 @@ def test_a_leak_reaches_diagnostics_and_the_grasp_fails_instead_of_hanging(clien
     assert client.set_parameter("driver", "mock_faults", "leak").success
     result = grasp(client, GraspSettings(timeout_s=30.0))
     assert not result.success
+    # The controller's grasp sees the pressure lag its ramp ("... (a leak or a regulator
+    # fault)") and vents, often before the driver's own tracking check latches; a steady
+    # setpoint then shows the leak on /diagnostics.
     assert "fault" in result.reason
+    if client.snapshot().worst_diagnostic_level() < 2:
+        assert client.set_pressure_kpa(60.0).success
     state = client.wait_for(lambda s: s.worst_diagnostic_level() >= 2, 5.0, "diagnostics ERROR")
     assert any(
         "leak" in d.message.lower() or "track" in d.message.lower()

@@ -384,6 +384,21 @@ class ControllerNode(Node):
             self._joints_t = time.monotonic()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        # /diagnostics is global and the driver names its statuses "driver: ...", without
+        # the namespace, so a status is this gripper's only while this namespace's driver
+        # is the one node of that name publishing there (another gripper's latched fault
+        # must not fail our goals). Otherwise the pressure checks (a stall, the grasp's lag
+        # rule) still end a goal on a fault, with their own reason.
+        # TODO(driver status topic): GripperStatus.faults is namespaced; use it instead.
+        publishers = [
+            (i.node_name, i.node_namespace)
+            for i in self.get_publishers_info_by_topic(names.DIAGNOSTICS_TOPIC)
+            if i.node_name == self.driver_node
+        ]
+        if publishers != [(self.driver_node, self.get_namespace())]:
+            with self._lock:
+                self._fault = None
+            return
         wanted = f"{self.driver_node}: faults"
         for status in msg.status:
             if status.name == wanted:
