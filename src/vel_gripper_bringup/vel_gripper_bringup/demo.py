@@ -1,10 +1,10 @@
-"""The two-mode demo (``make demo``): driver and sim as real processes, driven over ROS.
+"""The two-mode demo (``make demo``): driver, sim and controller as processes, over ROS.
 
 1. power grasp of a cylinder (the 435 g spray bottle) in full mode, by a
    ``pressure_kpa`` parameter set;
 2. pinch of the 22 g plate in tip mode;
-3. the closed-loop grasp of the 202 g wooden block: ramp until the fingers
-   stall on it, then hold.
+3. the closed-loop grasp of the 202 g wooden block through the controller's ``grasp``
+   action: ramp until the fingers stall on it, then hold.
 
 Objects, openings and pressures are the sim's documented grasp plans
 (``experiments.GRASP_PLANS``). Each grasp is then tested as the sim's grasp
@@ -361,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     config = LaunchConfig.load(args.config, DEMO_OVERRIDES)
-    print(f"[1/{len(STEPS) + 2}] launching driver and sim ...", flush=True)
+    print(f"[1/{len(STEPS) + 2}] launching driver, sim and controller ...", flush=True)
     t0 = time.monotonic()
     log_path = args.out / "demo_nodes.log"
     with (
