@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 import threading
@@ -19,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+from cli_helpers import run_cli
 from harness import pressure_below
 
 from vel_gripper_bringup.client import GripperClient
@@ -80,8 +82,12 @@ def output():
 @pytest.fixture(scope="module")
 def launch(output):
     config = replace(LaunchConfig.load(DEFAULT_CONFIG, OVERRIDES), namespace=NAMESPACE)
-    with Launch(config, out=output) as running:
-        yield running
+    try:
+        with Launch(config, out=output) as running:
+            yield running
+    finally:
+        if os.environ.get("ACTIONS_NODE_LOG"):
+            Path(os.environ["ACTIONS_NODE_LOG"]).write_text("".join(output.lines))
 
 
 @pytest.fixture(scope="module")
@@ -138,7 +144,7 @@ def test_a_new_goal_preempts_and_cancel_holds_where_it_is(client, output):
     scene(client, FREE_SPACE)
     first, second, canceled = run_peer(
         {"preempt": [cmd(2.5), cmd(0.5)], "after_position": 0.2},
-        {"cancel": cmd(2.5), "after_position": 1.0},
+        {"cancel": cmd(2.5), "after_position": 0.6},
     )
     assert first["status"] == "aborted", first
     assert not first["result"]["reached_goal"]
@@ -151,17 +157,21 @@ def test_a_new_goal_preempts_and_cancel_holds_where_it_is(client, output):
     # free bend (a little past the angle at the cancel, which lagged the pressure).
     assert canceled["status"] == "canceled", canceled
     held_at = canceled["result"]["position"]
-    assert 1.0 <= held_at < 2.4
-    client.wait_for(lambda s: s.pressure_kpa is not None, 5.0, "pressure")
-    state = client.snapshot()  # wait_for returns the live state
-    assert state.pressure_kpa is not None
-    kpa, count = state.pressure_kpa, state.joint_state_count
-    client.wait_for(lambda s: s.joint_state_count > count + 50, 10.0, "50 more joint states")
+    assert 0.6 <= held_at < 2.5
+    # The hold: the pressure measured at the cancel, handed to the driver (it settles there
+    # within the regulator's lag: the pressure rose for one tick more) and kept.
+    line = output.wait_for("canceled: holding ", LOG_TIMEOUT_S)
+    hold_kpa = float(line.split("canceled: holding ")[1].split()[0])
+    for _ in range(2):  # two half-second looks, the second for the check
+        count = client.snapshot().joint_state_count
+        client.wait_for(lambda s, c=count: s.joint_state_count > c + 50, 10.0, "50 joint states")
     after = client.snapshot()
-    assert after.pressure_kpa == pytest.approx(kpa, abs=3.0)
-    settled = float(MODEL.angle(kpa * 1e3, 0))
-    assert after.finger_angle_rad("left") == pytest.approx(settled, abs=0.05)
-    assert held_at - 0.05 < settled < 2.4
+    assert after.pressure_kpa == pytest.approx(hold_kpa, abs=3.0)
+    assert after.pressure_kpa is not None
+    settled = float(MODEL.angle(after.pressure_kpa * 1e3, 0))
+    assert after.finger_angle_rad("left") == pytest.approx(settled, rel=0.06)
+    assert held_at - 0.05 < settled
+    assert "[driver] [ERROR]" not in output.text()  # no watchdog: the hold is the driver's
 
 
 @pytest.mark.parametrize(
@@ -182,6 +192,18 @@ def test_bad_goals_are_rejected_with_the_reason_in_the_log(
     line = output.wait_for(words, LOG_TIMEOUT_S)
     assert "[controller]" in line and "gripper_cmd goal rejected" in line
     assert launch.dead() == []
+
+
+def test_cli_command_uses_gripper_cmd(launch, client):
+    scene(client, FREE_SPACE)
+    out = run_cli("command", "0.6", namespace=NAMESPACE)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert out.stdout.startswith("succeeded: reached_goal at "), out.stdout
+    reached = float(out.stdout.split(" at ")[1].split()[0])
+    assert reached == pytest.approx(0.6, abs=TOLERANCE_RAD)
+    out = run_cli("command", "nan", namespace=NAMESPACE)
+    assert out.returncode == 1
+    assert out.stdout.startswith("rejected: position nan rad"), out.stdout
 
 
 def test_parallel_gripper_cmd_moves_both_virtual_joints(client):

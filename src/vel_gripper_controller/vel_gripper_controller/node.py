@@ -26,13 +26,13 @@ active goal alone. A bad Grasp goal is accepted and ABORTED at once with the rea
 ``result.message`` (the Grasp result has that field; the active goal is not touched), so
 ``vel-gripper grasp`` and ``grasp()`` can print it.
 
-**Executor.** A MultiThreadedExecutor; every callback of the node (subscriptions, the
-control timer, the action servers' goal, cancel and result handling, the service
-clients) is in the node's default mutually exclusive group, so they run one at a time
-and never wait for each other. The action execute callbacks are rclpy tasks outside any
-group: each runs on a pool thread and only waits (in bounded steps) for its goal's
-result, which the control tick hands over. The tick is the only place where the cores
-are stepped and where the driver is commanded.
+**Executor.** ``ControllerExecutor``: every callback of the node (subscriptions, the
+control tick, the action servers' goal, cancel and result handling, the service
+clients) runs inline on the spinning thread, one at a time, and none waits for another.
+The action execute callbacks are rclpy tasks of no entity: each runs on a pool thread
+and only waits (in bounded steps) for its goal's result, which the control tick hands
+over. The tick is the only place where the cores are stepped and where the driver is
+commanded.
 """
 
 from __future__ import annotations
@@ -43,6 +43,8 @@ import sys
 import threading
 import time
 import uuid
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
@@ -53,7 +55,14 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ConditionReachedException,
+    Executor,
+    ExternalShutdownException,
+    ShutdownException,
+    TimeoutException,
+    TimeoutObject,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -90,7 +99,8 @@ ESTIMATED_JOINT_STATES_TOPIC = names.ESTIMATED_JOINT_STATES_TOPIC
 ACTIONS = (GRIPPER_CMD_ACTION, PARALLEL_GRIPPER_CMD_ACTION, GRASP_ACTION)
 #: An execute callback re-checks for shutdown this often while its goal runs.
 EXECUTE_POLL_S = 0.1
-#: Pool threads: one per action that may wait at once, plus the node's callbacks.
+#: Pool threads for the execute callbacks (one per goal waiting at once: a preempted one
+#: returns within a tick) and their results' done callbacks.
 EXECUTOR_THREADS = 6
 #: At shutdown: how long aborted goals get to send their results, and the spins for it.
 DRAIN_TIMEOUT_S = 2.0
@@ -770,27 +780,67 @@ def _grasp_feedback(fb: GraspFeedback) -> Any:
     )
 
 
-class ControllerExecutor(MultiThreadedExecutor):
-    """A MultiThreadedExecutor whose shutdown first waits (bounded) for the callbacks it has
-    already handed to its pool.
+class ControllerExecutor(Executor):
+    """Callbacks inline, as SingleThreadedExecutor; tasks of no entity on a small pool.
 
-    rclpy 7.1.x's returns at once (its wait for outstanding work is skipped once
-    ``_is_shutdown`` is set) and destroys the guard condition that a pool thread still
-    about to run a handler triggers: "The following exception was never retrieved: cannot
-    use Destroyable" at every exit. This relies on ``_futures`` (the handlers given to the
-    pool), as ``MultiThreadedExecutor._spin_once_impl`` keeps them; without it, it is the
-    stock shutdown.
+    The tasks of no entity are the ones rclpy makes with ``create_task``: the action
+    servers' execute callbacks (here each waits for its goal's result, so it must not run
+    on the executor's thread) and the done callbacks of their result futures. Everything
+    else (subscriptions, the tick, the action servers' goal/cancel/result handling, the
+    service clients) runs on the spinning thread, one at a time.
+
+    Why not MultiThreadedExecutor: measured here, an idle controller under the sim's
+    100 Hz joint states used 73-93 % of a core with it (its loop spins while a callback
+    of a mutually exclusive group runs), 13 % with inline callbacks. The same extension
+    point as ``vel_gripper_driver.executor.DriverExecutor`` (``wait_for_ready_callbacks``,
+    ``Task`` semantics; rclpy 7.1), deciding by the entity instead of a callback group.
     """
 
+    def __init__(self, threads: int = EXECUTOR_THREADS, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="controller_goal")
+        self._offloaded: list[Any] = []
+
+    def _run_next(
+        self,
+        timeout_sec: float | TimeoutObject | None = None,
+        wait_condition: Callable[[], bool] = lambda: False,
+    ) -> None:
+        try:
+            ready: tuple[Any, Any, Any] = self.wait_for_ready_callbacks(
+                timeout_sec, None, wait_condition
+            )
+        except (ShutdownException, TimeoutException, ConditionReachedException):
+            return
+        handler, entity = ready[0], ready[1]
+        if entity is None:
+            # Yielded again until a pool thread has started it: submit it once.
+            if not any(t is handler for t in self._offloaded):
+                self._offloaded.append(handler)
+                self._pool.submit(handler)
+        else:
+            handler()
+            handler.result()  # raise any exception from the callback
+        for task in [t for t in self._offloaded if t.done()]:
+            self._offloaded.remove(task)
+            task.result()
+
+    def spin_once(self, timeout_sec: float | None = None) -> None:
+        self._run_next(timeout_sec)
+
+    def spin_once_until_future_complete(
+        self, future: Any, timeout_sec: float | TimeoutObject | None = None
+    ) -> None:
+        future.add_done_callback(lambda _f: self.wake())
+        self._run_next(timeout_sec, future.done)
+
     def shutdown(self, timeout_sec: float | None = None) -> bool:
-        deadline = time.monotonic() + (DRAIN_TIMEOUT_S if timeout_sec is None else timeout_sec)
-        for task in list(getattr(self, "_futures", [])):
-            while not task.done() and time.monotonic() < deadline:
-                time.sleep(0.005)  # a bounded join of a pool thread; nothing to wake us
-        return bool(super().shutdown(timeout_sec))
+        done = bool(super().shutdown(timeout_sec))
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        return done
 
 
-def _drain(executor: MultiThreadedExecutor, node: ControllerNode, timeout_s: float) -> None:
+def _drain(executor: ControllerExecutor, node: ControllerNode, timeout_s: float) -> None:
     """Spin until every aborted goal's result has gone out (rclpy sends a result from a
     task of the executor), at most ``timeout_s``."""
     deadline = time.monotonic() + timeout_s
@@ -827,7 +877,7 @@ def main(args: list[str] | None = None) -> int:
         signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
         try:
             node = ControllerNode()
-            executor = ControllerExecutor(num_threads=EXECUTOR_THREADS)
+            executor = ControllerExecutor()
             executor.add_node(node)
         except ValueError as exc:  # a core refused the parameters
             rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
