@@ -495,7 +495,7 @@ class ControllerNode(Node):
             self._finish(slot, Outcome.ABORTED, self._empty_result(slot, str(rejection)))
             return
         assert isinstance(target, PositionGoal)
-        self._preempt_grasp(f"preempted by {slot.key}")
+        self._preempt_grasp(f"preempted by goal {slot.key}")
         slot.position_goal = target
         # A previous command goal's ABORTED ("preempted by") result comes out of the next step.
         self._command_slot, self._owner = slot, Kind.COMMAND
@@ -526,7 +526,7 @@ class ControllerNode(Node):
             return
         if self.grasp.preempted is not None and self._grasp_slot is not None:
             self._finish_grasp(self._grasp_slot, self.grasp.preempted, Outcome.ABORTED)
-        self._preempt_command(f"preempted by {slot.key}")
+        self._preempt_command(f"preempted by goal {slot.key}")
         self._grasp_slot, self._owner = slot, Kind.GRASP
         self.get_logger().info(
             f"{slot.key}: mode {goal.mode} -> {self.grasp.mode}, max "
@@ -710,8 +710,16 @@ class ControllerNode(Node):
         c = step.commands
         if c.vent:
             self.adapter.vent(self._on_vent_reply)
-        if c.free_folds is not None:
-            self.adapter.set_free_folds(c.free_folds, self._on_lock_reply)
+        if c.free_folds is not None and self.grasp.goal is not None:
+            asked_by = self.grasp.goal.goal_id
+
+            def on_lock_reply(ok: bool, message: str) -> None:
+                # A reply that comes after its grasp was preempted is not the new one's.
+                goal = self.grasp.goal
+                if not ok and goal is not None and goal.goal_id == asked_by:
+                    self.grasp.refused(message)
+
+            self.adapter.set_free_folds(c.free_folds, on_lock_reply)
         terminal = step.result is not None or self._grasp_slot is None
         if step.result is not None and self._grasp_slot is not None:
             self._finish_grasp(self._grasp_slot, step.result)
@@ -726,10 +734,6 @@ class ControllerNode(Node):
             self.adapter.stream(c.setpoint_kpa)
         if feedback_due and self._grasp_slot is not None:
             self._grasp_slot.handle.publish_feedback(_grasp_feedback(step.feedback))
-
-    def _on_lock_reply(self, ok: bool, message: str) -> None:
-        if not ok:
-            self.grasp.refused(message)
 
     def _on_hold_reply(self, ok: bool, message: str) -> None:
         if not ok:
