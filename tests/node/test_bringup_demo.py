@@ -80,3 +80,27 @@ def test_pose_at_waits_for_the_sim_stamp_not_the_wall_clock():
         assert rec.pose_at(1.5, timeout_s=5.0) == (0.0, -0.01)
     finally:
         rec.stop()
+
+
+def test_no_reading_is_not_a_vented_reading():
+    from vel_gripper_bringup.demo import vented  # noqa: PLC0415
+
+    assert not vented(GripperState(pressure_kpa=None))  # `(p or 0.0) < 2` said vented
+    assert vented(GripperState(pressure_kpa=0.0))
+    assert not vented(GripperState(pressure_kpa=2.5))
+
+
+def test_a_state_that_never_comes_is_a_timeout_not_a_missing_gripper():
+    from vel_gripper_bringup.client import (  # noqa: PLC0415
+        GripperClient,
+        GripperTimeoutError,
+        GripperUnavailableError,
+    )
+
+    with (
+        GripperClient("/no_such_gripper", follow=frozenset()) as client,
+        pytest.raises(GripperTimeoutError, match=r"a stuck valve not seen within 0\.1 s") as e,
+    ):
+        client.wait_for(lambda s: False, 0.1, "a stuck valve")
+    assert isinstance(e.value, GripperUnavailableError)  # old handlers still catch it
+    assert "vel-gripper launch" not in str(e.value)  # no start-up hint (D4)

@@ -174,6 +174,11 @@ class Recorder:
         self.events.append((time.monotonic() - self.t0, label))
 
 
+def vented(state: GripperState) -> bool:
+    """A reading exists and is below VENTED_KPA: no reading yet is not 'vented' (D3)."""
+    return state.pressure_kpa is not None and state.pressure_kpa < VENTED_KPA
+
+
 def sim_hears_driver(state: GripperState) -> bool:
     """The sim's diagnostics report pressure readings received from the driver."""
     readings = state.diagnostic_value("pressure_readings")
@@ -217,7 +222,7 @@ def run_step(client: GripperClient, rec: Recorder, step: Step) -> Row:
     rec.mark(step.title)
     c.trigger(names.VENT_SERVICE)
     c.wait_for(
-        lambda s: s.pressure_kpa is not None and s.pressure_kpa < VENTED_KPA,
+        vented,
         VENT_TIMEOUT_S,
         f"pressure below {VENTED_KPA:g} kPa",
     )
