@@ -41,6 +41,9 @@ NAMESPACE = "/bench_actions"
 ECHO_NAMESPACE = "/bench_actions_echo"
 GOAL_RATIO = 2.0  # controller goal-to-accepted p50 at most 2x the echo's
 ACCEPT_TIMEOUT_S = 10.0
+#: The untimed first goal: resent this often, this long each (discovery may lose one).
+FIRST_GOAL_ATTEMPTS = 5
+FIRST_GOAL_WAIT_S = 2.0
 RESULT_TIMEOUT_S = 20.0
 SERVER_TIMEOUT_S = 20.0
 ECHO_READY_TIMEOUT_S = 30.0
@@ -63,16 +66,28 @@ def echo_server() -> int:
         command = handle.request.command
         return GripperCommand.Result(position=command.position, reached_goal=True)
 
-    rclpy.init()
-    node = rclpy.create_node("bench_echo", namespace=ECHO_NAMESPACE)
-    ActionServer(node, GripperCommand, "gripper_cmd", execute)
-    print("READY", flush=True)
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    from vel_gripper_common.process import StopSignals  # noqa: PLC0415
+
+    # The project's process rule: with rclpy's own handler this server once ignored the
+    # benchmark's SIGTERM for 10 s under load.
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signals = StopSignals()
+    node = None
     try:
-        rclpy.spin(node, executor=SingleThreadedExecutor())
-    except (KeyboardInterrupt, ExternalShutdownException):
+        with signals.held():
+            node = rclpy.create_node("bench_echo", namespace=ECHO_NAMESPACE)
+            ActionServer(node, GripperCommand, "gripper_cmd", execute)
+            executor = SingleThreadedExecutor()
+            executor.add_node(node)
+        print("READY", flush=True)
+        signals.spin(executor)
+    except ExternalShutdownException:
         pass
     finally:
-        node.destroy_node()
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
@@ -100,7 +115,24 @@ class Client:
         client = ActionClient(self.node, GripperCommand, name)
         if not client.wait_for_server(timeout_sec=SERVER_TIMEOUT_S):
             raise RuntimeError(f"action {name} not available within {SERVER_TIMEOUT_S} s")
+        self._first_goal(client, name)
         return client
+
+    @staticmethod
+    def _first_goal(client: Any, name: str) -> None:
+        """One untimed goal, resent until answered: on Fast DDS a new client's first
+        requests can be lost while discovery completes, even after wait_for_server."""
+        from control_msgs.action import GripperCommand  # noqa: PLC0415
+
+        for _ in range(FIRST_GOAL_ATTEMPTS):
+            answered = threading.Event()
+            sent = client.send_goal_async(GripperCommand.Goal())
+            sent.add_done_callback(lambda _f, e=answered: e.set())
+            if answered.wait(FIRST_GOAL_WAIT_S):
+                return
+        raise TimeoutError(
+            f"{name}: no goal response in {FIRST_GOAL_ATTEMPTS} tries of {FIRST_GOAL_WAIT_S} s"
+        )
 
     @staticmethod
     def goal(client: Any, position: float) -> tuple[float, float, Any]:
