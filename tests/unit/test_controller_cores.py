@@ -3,6 +3,8 @@
 The plant: a first-order regulator (optionally leaking: it settles at a fraction of the
 command), fingers that bend as the model says for the measured pressure, and optionally
 an object that stops a finger's tip at a given angle (its folds share the shortfall).
+A lagging plant runs its own clock slower than the wall (a sim behind real time) and its
+fingers follow the pressure with a time constant on that clock; it stamps its angles.
 """
 
 from __future__ import annotations
@@ -42,25 +44,43 @@ class Plant:
         leak: float = 1.0,
         block_rad: dict[str, float] | None = None,
         locked: int = 0,
+        plant_rate: float | None = None,
+        finger_tau_s: float = 0.05,
     ) -> None:
+        """``plant_rate``: plant seconds per wall second for a lagging plant (None: the
+        fingers follow the pressure at once and the angles are unstamped)."""
         self.tau_s, self.leak, self.block = tau_s, leak, block_rad or {}
         self.setpoint_kpa = 0.0
         self.pressure_kpa = 0.0
         self.locked = locked
+        self.plant_rate, self.finger_tau_s = plant_rate, finger_tau_s
+        self.plant_s = 0.0
+        self.fold_rad = 0.0  # a free fold's angle, lagging plant only
 
     def advance(self, dt: float) -> None:
         target = self.leak * self.setpoint_kpa
         self.pressure_kpa += (target - self.pressure_kpa) * (1.0 - math.exp(-dt / self.tau_s))
+        if self.plant_rate is not None:
+            dt_plant = self.plant_rate * dt
+            self.plant_s += dt_plant
+            gap = self._free_fold_rad() - self.fold_rad
+            self.fold_rad += gap * (1.0 - math.exp(-dt_plant / self.finger_tau_s))
+
+    def _free_fold_rad(self) -> float:
+        return float(MODEL.fold_angle(max(self.pressure_kpa, 0.0) * 1e3))
 
     def folds(self, finger: str) -> tuple[float, ...]:
         free = N - self.locked
-        phi = float(MODEL.fold_angle(max(self.pressure_kpa, 0.0) * 1e3))
+        phi = self._free_fold_rad() if self.plant_rate is None else self.fold_rad
         if finger in self.block:
             phi = min(phi, self.block[finger] / free)
         return tuple(0.0 if i < self.locked else phi for i in range(N))
 
     def measure(self) -> Measurement:
-        return Measurement(self.pressure_kpa, self.locked, self.folds("left"), self.folds("right"))
+        stamp = None if self.plant_rate is None else self.plant_s
+        return Measurement(
+            self.pressure_kpa, self.locked, self.folds("left"), self.folds("right"), stamp_s=stamp
+        )
 
 
 def run_command(core: GripperCommandCore, plant: Plant, clock: FakeClock, max_s: float = 10.0):
@@ -300,7 +320,8 @@ def test_grasp_full_mode_holds(grasp, fake_clock):
     result, steps = run_grasp(grasp, plant, fake_clock)
     assert result.held, result.message
     assert phases(steps) == [
-        GraspPhase.VENT, GraspPhase.MODE, GraspPhase.RAMP, GraspPhase.CONTACT, GraspPhase.HOLD,
+        GraspPhase.VENT, GraspPhase.MODE, GraspPhase.RAMP, GraspPhase.CONFIRM,
+        GraspPhase.CONTACT, GraspPhase.HOLD,
     ]  # fmt: skip
     assert result.mode is GripperMode.FULL and result.free_folds == N and result.locked_folds == 0
     assert result.contact_pressure_kpa is not None and result.hold_pressure_kpa is not None
@@ -311,6 +332,29 @@ def test_grasp_full_mode_holds(grasp, fake_clock):
     assert any(s.feedback.left_contact and s.feedback.right_contact for s in steps)
     assert plant.setpoint_kpa == pytest.approx(result.hold_pressure_kpa)
     assert result.goal_id == "G"
+
+
+def test_grasp_lagging_plant_is_not_contact(grasp, fake_clock):
+    """A plant at a fifth of real time lags the ramp by ~0.16 rad, more than the contact
+    limit below ~60 kPa: the shortfall must be confirmed on the plant's clock, so the
+    fingers catch up and the ramp goes on (without CONFIRM: 'contact' at a few kPa)."""
+    plant = Plant(plant_rate=0.2)
+    grasp.accept(GraspGoal("full", max_pressure_kpa=60.0))
+    result, steps = run_grasp(grasp, plant, fake_clock, max_s=30.0)
+    assert not result.held and result.message == "no contact up to 60 kPa"
+    assert GraspPhase.CONFIRM in phases(steps)  # the lag did look like contact
+
+
+def test_grasp_lagging_plant_finds_the_real_contact(grasp, fake_clock):
+    plant = Plant(plant_rate=0.2, block_rad={"left": 1.0, "right": 1.0})
+    grasp.accept(GraspGoal("full"))
+    result, _ = run_grasp(grasp, plant, fake_clock, max_s=30.0)
+    assert result.held, result.message
+    assert result.contact_pressure_kpa is not None
+    # The blocked tips fall short of free bending by the rule's limit: the confirmed
+    # contact pressure is past the one that bends a free tip to the block.
+    free = float(MODEL.angle(result.contact_pressure_kpa * 1e3, 0))
+    assert free - 1.0 > 0.08
 
 
 def test_grasp_tip_mode_holds(grasp, fake_clock):

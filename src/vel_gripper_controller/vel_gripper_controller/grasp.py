@@ -15,7 +15,13 @@ Phases (each step's output says what the caller must do):
   ``set_tip_mode``); wait until the measured lock matches. A refusal is reported with
   :meth:`GraspCore.refused`;
 - ``RAMP``: ``setpoint_kpa`` rises at ``ramp_kpa_per_s`` up to the goal's maximum;
-- ``CONTACT``: contact found at ``contact_kpa``; ``setpoint_kpa`` is the hold pressure
+- ``CONFIRM``: both fingers fell short; the setpoint holds until the pressure has reached
+  it and the joint states have advanced ``confirm_s`` of *their own* time (the sim's clock
+  or the sensor's stamps). A free finger catches up within that and the ramp resumes; a
+  blocked one still falls short, and that is contact. This is what makes the rule hold
+  when the plant lags the measured pressure (a sim behind real time: seen at 11.9 kPa
+  instead of 34 kPa on the 202 g block under load). Without stamps, wall time is used;
+- ``CONTACT``: contact confirmed at ``contact_kpa``; ``setpoint_kpa`` is the hold pressure
   ``contact + hold_margin_kpa`` (capped); wait until the pressure reaches it;
 - ``HOLD``: held (terminal, success); the setpoint stays at the hold pressure;
 - ``FAILED``: terminal; ``vent`` is asked and the setpoint is 0.
@@ -62,6 +68,7 @@ class GraspPhase(StrEnum):
     VENT = "vent"
     MODE = "mode"
     RAMP = "ramp"
+    CONFIRM = "confirm"
     CONTACT = "contact"
     HOLD = "hold"
     FAILED = "failed"
@@ -99,6 +106,9 @@ class GraspParams:
     contact_deficit_rad: float = 0.08
     contact_fraction: float = 0.1
     contact_samples: int = 5
+    # Plant time the pressure is held before a shortfall counts as contact: several times
+    # the sim's free-finger settling time (30-55 ms to 95 % for 10-100 kPa steps, measured).
+    confirm_s: float = 0.3
     min_contact_kpa: float = 2.0
     vented_kpa: float = 2.0
     reached_fraction: float = 0.95
@@ -117,7 +127,7 @@ class GraspParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} = {v!r} must be finite and > 0")
-        for name in ("contact_fraction", "min_contact_kpa", "settle_s"):
+        for name in ("contact_fraction", "min_contact_kpa", "settle_s", "confirm_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} = {v!r} must be finite and >= 0")
@@ -203,6 +213,7 @@ class GraspCore:
         self.hold_kpa: float | None = None
         self.in_contact = 0
         self.lag_since: float | None = None
+        self.confirm_from_s: float | None = None  # plant time the held pressure was reached
         self.last_t: float | None = None
         self._asked = False
         self._refused: str | None = None
@@ -343,6 +354,8 @@ class GraspCore:
                 return GraspCommands(free_folds=self._free() if first else None), (False, False)
         if self.phase == GraspPhase.RAMP:
             return self._ramp(m, t)
+        if self.phase == GraspPhase.CONFIRM:
+            return self._confirm(m, t)
         if self.phase == GraspPhase.CONTACT:
             assert self.hold_kpa is not None
             if pressure is not None and pressure >= p.reached_fraction * self.hold_kpa:
@@ -366,23 +379,29 @@ class GraspCore:
             return GraspCommands(setpoint_kpa=self.hold_kpa), (True, True)
         return GraspCommands(), (False, False)
 
+    def _lagging(self, measured: float | None, t: float) -> bool:
+        """The leak/regulator rule: the pressure must follow its command (fails if not)."""
+        p = self.params
+        if measured is None or self.command_kpa - measured <= p.max_lag_kpa:
+            self.lag_since = None
+            return False
+        self.lag_since = t if self.lag_since is None else self.lag_since
+        if t - self.lag_since <= p.lag_timeout_s:
+            return False
+        self._fail(
+            f"pressure {measured:.1f} kPa lags its command {self.command_kpa:.1f} kPa by "
+            f"more than {p.max_lag_kpa:g} kPa for {p.lag_timeout_s:g} s "
+            f"(a leak or a regulator fault)",
+            t,
+        )
+        return True
+
     def _ramp(self, m: Measurement, t: float) -> tuple[GraspCommands, tuple[bool, bool]]:
         p = self.params
         measured = m.pressure_kpa
         dt = 0.0 if self.last_t is None else max(t - self.last_t, 0.0)
-        # Leak/regulator check: the pressure must follow its command.
-        if measured is not None and self.command_kpa - measured > p.max_lag_kpa:
-            self.lag_since = t if self.lag_since is None else self.lag_since
-            if t - self.lag_since > p.lag_timeout_s:
-                self._fail(
-                    f"pressure {measured:.1f} kPa lags its command {self.command_kpa:.1f} kPa by "
-                    f"more than {p.max_lag_kpa:g} kPa for {p.lag_timeout_s:g} s "
-                    f"(a leak or a regulator fault)",
-                    t,
-                )
-                return GraspCommands(), (False, False)
-        else:
-            self.lag_since = None
+        if self._lagging(measured, t):
+            return GraspCommands(), (False, False)
         reached = measured is not None and measured >= p.reached_fraction * self.command_kpa
         if self.command_kpa >= self.max_kpa and reached:
             self._fail(f"no contact up to {self.max_kpa:g} kPa", t)
@@ -399,13 +418,37 @@ class GraspCore:
             contact = self._contact(m, measured)
             self.in_contact = self.in_contact + 1 if all(contact) else 0
             if self.in_contact >= p.contact_samples:
-                self.contact_kpa = measured
-                self.hold_kpa = min(measured + self.goal_margin(), self.max_kpa)
-                self.command_kpa = self.hold_kpa  # what HOLD keeps commanding
-                self._enter(GraspPhase.CONTACT, t)
-                return GraspCommands(setpoint_kpa=self.hold_kpa), contact
+                self._enter(GraspPhase.CONFIRM, t)
+                self.confirm_from_s = None
+                return GraspCommands(setpoint_kpa=self.command_kpa), contact
         self.command_kpa = min(self.command_kpa + p.ramp_kpa_per_s * dt, self.max_kpa)
         return GraspCommands(setpoint_kpa=self.command_kpa), contact
+
+    def _confirm(self, m: Measurement, t: float) -> tuple[GraspCommands, tuple[bool, bool]]:
+        """Hold the setpoint until the plant has had ``confirm_s`` of its time (module doc)."""
+        p = self.params
+        measured = m.pressure_kpa
+        hold = GraspCommands(setpoint_kpa=self.command_kpa)
+        if self._lagging(measured, t):
+            return GraspCommands(), (False, False)
+        plant_s = m.stamp_s if m.stamp_s is not None else t
+        if measured is None or measured < p.reached_fraction * self.command_kpa:
+            self.confirm_from_s = None  # the pressure is still on its way
+            return hold, (False, False)
+        if self.confirm_from_s is None or plant_s < self.confirm_from_s:  # or a clock reset
+            self.confirm_from_s = plant_s
+        if plant_s - self.confirm_from_s < p.confirm_s:
+            return hold, (False, False)
+        contact = self._contact(m, measured)
+        if not all(contact):  # the fingers caught up: they were lagging, not blocked
+            self.in_contact = 0
+            self._enter(GraspPhase.RAMP, t)
+            return hold, contact
+        self.contact_kpa = measured
+        self.hold_kpa = min(measured + self.goal_margin(), self.max_kpa)
+        self.command_kpa = self.hold_kpa  # what HOLD keeps commanding
+        self._enter(GraspPhase.CONTACT, t)
+        return GraspCommands(setpoint_kpa=self.hold_kpa), contact
 
     def goal_margin(self) -> float:
         return self.goal.hold_margin_kpa if self.goal else 0.0

@@ -22,7 +22,9 @@ class Measurement:
       (rad), or None without joint states;
     - ``estimated``: the angles come from the model (free bending), not from a sensor or
       the sim, so they carry no contact information;
-    - ``fault``: a latched driver fault or an ERROR diagnostic, or None.
+    - ``fault``: a latched driver fault or an ERROR diagnostic, or None;
+    - ``stamp_s``: the time of the fold angles on the plant's own clock (the joint
+      state's header stamp: sim time from the sim), or None if unstamped.
     """
 
     pressure_kpa: float | None
@@ -31,6 +33,7 @@ class Measurement:
     right_folds_rad: tuple[float, ...] | None = None
     estimated: bool = False
     fault: str | None = None
+    stamp_s: float | None = None
 
     @classmethod
     def from_joint_state(
@@ -41,10 +44,13 @@ class Measurement:
         positions: Sequence[float],
         n_folds: int,
         fault: str | None = None,
+        stamp_s: float | None = None,
     ) -> Measurement:
-        """From a sensor_msgs/JointState's ``name`` and ``position`` (``left_fold_1``...)."""
+        """From a sensor_msgs/JointState's ``name``, ``position`` (``left_fold_1``...) and
+        header stamp (s; 0 means unstamped)."""
         folds = fold_angles_from_joint_state(names, positions, n_folds)
-        return cls(pressure_kpa, locked_folds, folds["left"], folds["right"], False, fault)
+        stamp = stamp_s if stamp_s else None
+        return cls(pressure_kpa, locked_folds, folds["left"], folds["right"], False, fault, stamp)
 
     @classmethod
     def from_model(

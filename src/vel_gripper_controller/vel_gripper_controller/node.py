@@ -302,7 +302,8 @@ class ControllerNode(Node):
         self._pressure_kpa: float | None = None
         self._pressure_t: float | None = None
         self._mode = GripperMode.FULL
-        self._joints: tuple[tuple[str, ...], tuple[float, ...]] | None = None
+        # (names, positions, header stamp in s on the plant's clock; 0 if unstamped)
+        self._joints: tuple[tuple[str, ...], tuple[float, ...], float] | None = None
         self._joints_t: float | None = None
         self._fault: str | None = None
         # Goals.
@@ -390,7 +391,8 @@ class ControllerNode(Node):
 
     def _on_joints(self, msg: JointState) -> None:
         with self._lock:
-            self._joints = (tuple(msg.name), tuple(msg.position))
+            stamp = msg.header.stamp
+            self._joints = (tuple(msg.name), tuple(msg.position), stamp.sec + 1e-9 * stamp.nanosec)
             self._joints_t = time.monotonic()
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
@@ -427,9 +429,9 @@ class ControllerNode(Node):
     def measurement(self, now: float) -> Measurement:
         locked = self.locked_folds()
         if self._joints is not None and self.joint_states_fresh(now):
-            names_, positions = self._joints
+            names_, positions, stamp_s = self._joints
             return Measurement.from_joint_state(
-                self._pressure_kpa, locked, names_, positions, self.n_folds, self._fault
+                self._pressure_kpa, locked, names_, positions, self.n_folds, self._fault, stamp_s
             )
         return Measurement(self._pressure_kpa, locked, fault=self._fault)
 
