@@ -29,10 +29,10 @@ FAST_DRIVER = [
 ]
 
 
-def driver_only(overrides=FAST_DRIVER) -> LaunchConfig:
+def driver_only(overrides=FAST_DRIVER, namespace: str | None = None) -> LaunchConfig:
     config = LaunchConfig.load(DEFAULT_CONFIG, overrides)
     nodes = tuple(replace(n, enabled=n.name == "driver") for n in config.nodes)
-    return replace(config, nodes=nodes)
+    return replace(config, nodes=nodes, namespace=namespace or config.namespace)
 
 
 @pytest.fixture(scope="module")
@@ -120,7 +120,10 @@ def test_cli_without_nodes_fails_fast_and_says_so():
 
 
 def test_sigterm_vents_and_exits_zero():
-    launch = Launch(driver_only())
+    # A namespace of its own: with the module's driver alive in the default one, the
+    # launcher's readiness saw *its* services, and the SIGTERM reached the new driver
+    # still importing (exit -15; 3 of 4 runs under load).
+    launch = Launch(driver_only(namespace="/vel_gripper_sigterm"))
     with launch:
         with GripperClient(launch.config.namespace) as c:
             assert c.set_pressure_kpa(40.0).success
@@ -148,6 +151,32 @@ def test_readiness_timeout_names_what_is_missing(tmp_path: Path):
         )
     )
     missing = r"missing driver: service /vel_gripper_probe/no_such_service$"
+    with pytest.raises(LaunchError, match=missing), Launch(LaunchConfig.load(cfg)):
+        pass
+
+
+def test_readiness_waits_for_the_sim_to_hear_the_driver(tmp_path: Path):
+    """A counter the sim never reports is never 'heard': the timeout names it (the shipped
+    config waits for ``pressure_readings``, which the demo and closed-loop tests use)."""
+    cfg = tmp_path / "launch.yaml"
+    cfg.write_text(
+        textwrap.dedent(
+            """
+            namespace: /vel_gripper_heard
+            ready_timeout_s: 8.0
+            nodes:
+              driver:
+                module: vel_gripper_driver
+                ready: {topics: [pressure]}
+              sim:
+                module: vel_gripper_sim
+                ready:
+                  first_message: joint_states
+                  heard_from: {driver: no_such_counter}
+            """
+        )
+    )
+    missing = r"sim: /vel_gripper_heard/sim's /diagnostics no_such_counter > 0$"
     with pytest.raises(LaunchError, match=missing), Launch(LaunchConfig.load(cfg)):
         pass
 

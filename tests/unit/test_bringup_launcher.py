@@ -6,9 +6,12 @@ import pytest
 
 from vel_gripper_bringup.launcher import (
     DEFAULT_CONFIG,
+    HEARD_FROM,
+    Expectation,
     LaunchConfig,
     LaunchError,
     config_from_options,
+    expectations,
     package_share,
     resolve_path,
 )
@@ -35,6 +38,22 @@ def test_the_controller_is_ready_once_its_three_action_servers_are():
     assert controller.enabled
     assert controller.executable == "controller"
     assert controller.ready.actions == ("gripper_cmd", "parallel_gripper_cmd", "grasp")
+
+
+def test_the_sim_is_ready_once_it_hears_the_driver_if_the_driver_runs():
+    config = LaunchConfig.load(DEFAULT_CONFIG)
+    sim = config.node("sim")
+    heard = Expectation(HEARD_FROM, "/vel_gripper/sim", "pressure_readings")
+    assert heard in expectations(sim, config.namespace, {"driver", "sim"})
+    assert heard not in expectations(sim, config.namespace, {"sim"})  # sim alone
+    assert str(heard) == "/vel_gripper/sim's /diagnostics pressure_readings > 0"
+
+
+def test_a_bad_heard_from_is_refused(tmp_path: Path):
+    cfg = tmp_path / "launch.yaml"
+    cfg.write_text("nodes:\n  sim:\n    module: m\n    ready: {heard_from: [driver]}\n")
+    with pytest.raises(LaunchError, match=r"heard_from: \['driver'\] must map a node name"):
+        LaunchConfig.load(cfg)
 
 
 def test_options_map_onto_overrides_and_disabled_nodes():

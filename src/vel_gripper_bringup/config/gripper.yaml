@@ -28,6 +28,7 @@ nodes:
       services: [reset]
       topics: [joint_states]
       first_message: joint_states
+      heard_from: {driver: pressure_readings}  # the driver's pressure reaches the sim
   controller:
     module: vel_gripper_controller
     executable: controller

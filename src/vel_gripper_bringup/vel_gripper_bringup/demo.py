@@ -56,8 +56,6 @@ VENT_TIMEOUT_S = 10.0
 #: Wall-clock bound on HOLD_S of sim time (the sim may run behind real time).
 HOLD_WALL_TIMEOUT_S = 10.0 * HOLD_S + 10.0
 SAMPLE_PERIOD_S = 0.05
-#: How long the sim may take to hear the driver's pressure after launch (DDS matching).
-LINK_TIMEOUT_S = 15.0
 #: Faster simulated hardware than the defaults, so the demo takes seconds, not minutes.
 DEMO_OVERRIDES = [
     "driver.mock.speed_mm_per_s=200.0",
@@ -177,12 +175,6 @@ class Recorder:
 def vented(state: GripperState) -> bool:
     """A reading exists and is below VENTED_KPA: no reading yet is not 'vented' (D3)."""
     return state.pressure_kpa is not None and state.pressure_kpa < VENTED_KPA
-
-
-def sim_hears_driver(state: GripperState) -> bool:
-    """The sim's diagnostics report pressure readings received from the driver."""
-    readings = state.diagnostic_value("pressure_readings")
-    return readings is not None and int(readings) > 0
 
 
 def _settle(client: GripperClient, target_kpa: float) -> GripperState:
@@ -383,10 +375,6 @@ def main(argv: list[str] | None = None) -> int:
         GripperClient(config.namespace) as client,
     ):
         print(f"      ready in {time.monotonic() - t0:.1f} s (node output: {log_path})", flush=True)
-        # The launcher's readiness does not cover the DDS match of the driver's pressure
-        # publisher and the sim's subscription: under load it can come seconds later, and a
-        # grasp in between bends nothing. The sim counts the readings it accepted.
-        client.wait_for(sim_hears_driver, LINK_TIMEOUT_S, "the sim receiving the pressure")
         rec = Recorder(client)
         rows = []
         for i, step in enumerate(STEPS, start=2):

@@ -26,7 +26,7 @@ import sys
 import threading
 import time
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, TextIO
@@ -34,7 +34,7 @@ from typing import Any, TextIO
 import yaml
 
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_common.names import service_path
+from vel_gripper_common.names import DIAGNOSTICS_TOPIC, service_path
 
 #: Default readiness timeout; the config may override it.
 READY_TIMEOUT_S = 30.0
@@ -78,7 +78,7 @@ def resolve_path(text: str, base: Path) -> Path:
 _FIND_PKG_SHARE = re.compile(r"\$\(find-pkg-share (?P<package>[A-Za-z0-9_]+)\)(?P<rest>/.*)?")
 DEFAULT_CONFIG = package_share("vel_gripper_bringup") / "config" / "gripper.yaml"
 _NODE_KEYS = {"module", "executable", "params_file", "parameters", "ready", "enabled"}
-_READY_KEYS = {"services", "topics", "actions", "first_message"}
+_READY_KEYS = {"services", "topics", "actions", "first_message", "heard_from"}
 #: The services an rclpy/rclcpp action server offers (hidden, under ``<action>/_action/``);
 #: ActionClient.wait_for_server waits for these too.
 ACTION_SERVICES = ("send_goal", "cancel_goal", "get_result")
@@ -97,6 +97,10 @@ class Readiness:
     topics: tuple[str, ...] = ()
     first_message: str | None = None  # a topic whose first message must arrive
     actions: tuple[str, ...] = ()  # action servers: their _action/send_goal etc. services
+    # (other node, diagnostic key): while that node runs too, this node's /diagnostics
+    # status must report the key above 0. The graph shows a publisher and a subscriber
+    # long before DDS has matched them; a counter of messages received proves the link.
+    heard_from: tuple[tuple[str, str], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -195,11 +199,20 @@ def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeS
             raise LaunchError(f"{where}: params_file {params_file} does not exist")
     ready_doc = spec.get("ready") or {}
     _check_keys(ready_doc, _READY_KEYS, f"{where} ready")
+    heard_from = ready_doc.get("heard_from") or {}
+    if not isinstance(heard_from, dict) or not all(
+        isinstance(k, str) and isinstance(v, str) for k, v in heard_from.items()
+    ):
+        raise LaunchError(
+            f"{where} ready.heard_from: {heard_from!r} must map a node name to a "
+            f"diagnostic key, e.g. {{driver: pressure_readings}}"
+        )
     ready = Readiness(
         tuple(ready_doc.get("services", ())),
         tuple(ready_doc.get("topics", ())),
         ready_doc.get("first_message"),
         tuple(ready_doc.get("actions", ())),
+        tuple(heard_from.items()),
     )
     parameters = {**(spec.get("parameters") or {}), **extra}
     return NodeSpec(
@@ -297,8 +310,9 @@ class Launch:
         """Block until the nodes are ready; LaunchError naming what is missing, or who died."""
         timeout = self.config.ready_timeout_s if timeout_s is None else timeout_s
         specs = [self.config.node(n) for n in (names or list(self.processes))]
+        running = set(self.processes)
         with _probe(self.domain_id) as probe:
-            pending = {s.name: probe.expectations(s, self.config.namespace) for s in specs}
+            pending = {s.name: expectations(s, self.config.namespace, running) for s in specs}
             deadline = time.monotonic() + timeout
             while True:
                 for name in list(pending):
@@ -343,15 +357,35 @@ class Launch:
 
 
 # -- readiness probe (rclpy is imported only here) -----------------------------------
+HEARD_FROM = "heard from"
+
+
 @dataclass(frozen=True)
 class Expectation:
     """One thing a ready node provides: a service, a topic, or a first message on a topic."""
 
-    kind: str  # "service", "topic", "action" or "first message on"
+    kind: str  # "service", "topic", "action", "first message on" or "heard from"
     name: str  # absolute
+    key: str = ""  # "heard from": the diagnostic counter; name is the hearing node
 
     def __str__(self) -> str:
+        if self.kind == HEARD_FROM:
+            return f"{self.name}'s /diagnostics {self.key} > 0"
         return f"{self.kind} {self.name}"
+
+
+def expectations(spec: NodeSpec, namespace: str, running: set[str]) -> list[Expectation]:
+    """What ``spec`` must provide before it counts as ready (``running``: the nodes
+    started, for ``heard_from``)."""
+    ready = spec.ready
+    wanted = [Expectation("service", service_path(namespace, s)) for s in ready.services]
+    wanted += [Expectation("topic", service_path(namespace, t)) for t in ready.topics]
+    wanted += [Expectation("action", service_path(namespace, a)) for a in ready.actions]
+    if ready.first_message:
+        wanted.append(Expectation("first message on", service_path(namespace, ready.first_message)))
+    fqn = service_path(namespace, spec.name)
+    wanted += [Expectation(HEARD_FROM, fqn, key) for n, key in ready.heard_from if n in running]
+    return wanted
 
 
 class _Probe:
@@ -367,17 +401,8 @@ class _Probe:
         self.executor.add_node(self.node)
         self._got: set[str] = set()
         self._subscribed: set[str] = set()
-
-    def expectations(self, spec: NodeSpec, namespace: str) -> list[Expectation]:
-        ready = spec.ready
-        wanted = [Expectation("service", service_path(namespace, s)) for s in ready.services]
-        wanted += [Expectation("topic", service_path(namespace, t)) for t in ready.topics]
-        wanted += [Expectation("action", service_path(namespace, a)) for a in ready.actions]
-        if ready.first_message:
-            wanted.append(
-                Expectation("first message on", service_path(namespace, ready.first_message))
-            )
-        return wanted
+        self._diagnostics: object | None = None
+        self._counters: dict[tuple[str, str], float] = {}  # (node fqn, key) -> value
 
     def missing(self, wanted: list[Expectation]) -> list[Expectation]:
         services = {n for n, _ in self.node.get_service_names_and_types()}
@@ -392,6 +417,10 @@ class _Probe:
                 f"{item.name}/_action/{s}" in services for s in ACTION_SERVICES
             ):
                 continue
+            if item.kind == HEARD_FROM:
+                self._watch_diagnostics()
+                if self._counters.get((item.name, item.key), 0.0) > 0.0:
+                    continue
             if item.kind == "first message on":
                 if item.name in self._got:
                     continue
@@ -399,6 +428,24 @@ class _Probe:
                     self._subscribe(item.name, topics[item.name][0])
             left.append(item)
         return left
+
+    def _watch_diagnostics(self) -> None:
+        if self._diagnostics is not None:
+            return
+        from diagnostic_msgs.msg import DiagnosticArray  # noqa: PLC0415
+
+        from vel_gripper_common.qos import DIAGNOSTICS  # noqa: PLC0415
+
+        def on_array(msg: DiagnosticArray) -> None:
+            for status in msg.status:
+                node = status.name.split(":", 1)[0]  # "<fully qualified node>: <what>"
+                for kv in status.values:
+                    with suppress(ValueError):  # not a number: never a counter
+                        self._counters[(node, kv.key)] = float(kv.value)
+
+        self._diagnostics = self.node.create_subscription(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, on_array, DIAGNOSTICS
+        )
 
     def _subscribe(self, topic: str, type_name: str) -> None:
         from rclpy.qos import qos_profile_sensor_data  # noqa: PLC0415
