@@ -59,37 +59,25 @@ def echo_server() -> int:
     import rclpy  # noqa: PLC0415
     from control_msgs.action import GripperCommand  # noqa: PLC0415
     from rclpy.action import ActionServer  # noqa: PLC0415
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
 
     def execute(handle: Any) -> Any:
         handle.succeed()
         command = handle.request.command
         return GripperCommand.Result(position=command.position, reached_goal=True)
 
-    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
-
-    from vel_gripper_common.process import StopSignals  # noqa: PLC0415
+    from vel_gripper_common.process import run_node  # noqa: PLC0415
 
     # The project's process rule: with rclpy's own handler this server once ignored the
     # benchmark's SIGTERM for 10 s under load.
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    signals = StopSignals()
-    node = None
-    try:
-        with signals.held():
-            node = rclpy.create_node("bench_echo", namespace=ECHO_NAMESPACE)
-            ActionServer(node, GripperCommand, "gripper_cmd", execute)
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-        print("READY", flush=True)
-        signals.spin(executor)
-    except ExternalShutdownException:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    def build() -> tuple[Any, Any]:
+        node = rclpy.create_node("bench_echo", namespace=ECHO_NAMESPACE)
+        ActionServer(node, GripperCommand, "gripper_cmd", execute)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        return node, executor
+
+    return run_node(build, on_ready=lambda: print("READY", flush=True))
 
 
 class Client:

@@ -12,10 +12,9 @@ import sys
 import rclpy
 from control_msgs.action import GripperCommand
 from rclpy.action import ActionServer
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from rclpy.signals import SignalHandlerOptions
+from rclpy.executors import SingleThreadedExecutor
 
-from vel_gripper_common.process import StopSignals
+from vel_gripper_common.process import run_node
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.srv import SetPressure
 
@@ -42,29 +41,20 @@ def _set_pressure(request, response):
     return response
 
 
-def main() -> None:
+def main() -> int:
     # The project's process rule (vel_gripper_common.process): with rclpy's own handler,
     # a SIGINT was once ignored for 20 s under CI load.
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    signals = StopSignals()
-    node = None
-    try:
-        with signals.held():
-            node = rclpy.create_node("interface_peer", namespace=sys.argv[1])
-            ActionServer(node, GripperCommand, "gripper_cmd", _gripper_cmd)
-            ActionServer(node, Grasp, "grasp", _grasp)
-            node.create_service(SetPressure, "set_pressure", _set_pressure)
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-        print("READY", flush=True)
-        signals.spin(executor)
-    except ExternalShutdownException:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    def build():
+        node = rclpy.create_node("interface_peer", namespace=sys.argv[1])
+        ActionServer(node, GripperCommand, "gripper_cmd", _gripper_cmd)
+        ActionServer(node, Grasp, "grasp", _grasp)
+        node.create_service(SetPressure, "set_pressure", _set_pressure)
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        return node, executor
+
+    return run_node(build, on_ready=lambda: print("READY", flush=True))
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -5,15 +5,12 @@ from __future__ import annotations
 import dataclasses
 
 from diagnostic_msgs.msg import DiagnosticStatus
+from driver_snapshots import HEALTHY
 
-from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.controller import (
-    Activity,
-    ControllerConfig,
     Fault,
     FaultCode,
     SetpointSource,
-    Snapshot,
 )
 from vel_gripper_driver.diagnostics import (
     WORKER_STALE_S,
@@ -22,28 +19,10 @@ from vel_gripper_driver.diagnostics import (
     build_statuses,
 )
 
-T_S = 50.0
+T_S = HEALTHY.stamp_s
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR
 INFO = BackendInfo("serial /dev/ttyX", {"rejected_crc": 2})
 ONE_CONSUMER = Consumers(["/vel_gripper/sim"], 1)
-
-HEALTHY = Snapshot(
-    stamp_s=T_S,
-    mode=GripperMode.FULL,
-    activity=Activity.IDLE,
-    target_mode=None,
-    free_folds=10,
-    setpoint_kpa=40.0,
-    setpoint_source=SetpointSource.PARAM,
-    pressure_kpa=39.5,
-    faults=(),
-    lock=None,
-    watchdog_armed=False,
-    stream_age_s=None,
-    last_rejection="",
-    forced_vent_s=0.0,
-    config=ControllerConfig(),
-)
 
 
 def by_name(statuses):

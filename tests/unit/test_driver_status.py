@@ -6,15 +6,14 @@ import dataclasses
 import math
 
 from builtin_interfaces.msg import Time
+from driver_snapshots import snapshot
 
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.controller import (
-    Activity,
     ControllerConfig,
     Fault,
     FaultCode,
     SetpointSource,
-    Snapshot,
     tracking_band_kpa,
     within_band,
 )
@@ -31,20 +30,13 @@ LOCK = LockStatus(
     encoder_mm=42.0,
     target_mm=42.0,
 )
-TIP = Snapshot(
-    stamp_s=50.0,
+TIP = snapshot(
     mode=GripperMode.TIP,
-    activity=Activity.IDLE,
-    target_mode=None,
     free_folds=4,
     setpoint_kpa=60.0,
     setpoint_source=SetpointSource.SERVICE,
     pressure_kpa=58.5,
-    faults=(),
     lock=LOCK,
-    watchdog_armed=False,
-    stream_age_s=None,
-    last_rejection="",
     forced_vent_s=-math.inf,
     config=ControllerConfig(tip_free_folds=4),
 )

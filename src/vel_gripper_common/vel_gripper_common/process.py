@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, Protocol
 
 STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
@@ -71,3 +71,47 @@ class StopSignals:
         thread.join(JOIN_TIMEOUT_S)
         if failure and self.received is None:
             raise failure[0]
+
+
+def run_node(
+    build: Callable[[], tuple[Any, _Executor]],
+    *,
+    args: list[str] | None = None,
+    startup_errors: tuple[type[Exception], ...] = (),
+    logger_name: str = "",
+    on_ready: Callable[[], None] | None = None,
+    on_exit: Callable[[Any], None] | None = None,
+) -> int:
+    """The one ``main()`` of a node process: init without rclpy's handlers, ``build()``
+    the node and its executor with the stop signals held, spin until SIGINT/SIGTERM,
+    then ``on_exit(node)`` (the driver vents there), destroy and shut down.
+
+    Returns 0, or 1 when ``build`` raised one of ``startup_errors`` (logged as fatal
+    under ``logger_name``); any other exception propagates.
+    """
+    import rclpy  # noqa: PLC0415 - keep this module importable without a ROS context
+    from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+    from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
+
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signals = StopSignals()
+    node: Any = None
+    code = 0
+    try:
+        with signals.held():  # a signal during start-up acts once the node exists
+            node, executor = build()
+        if on_ready is not None:
+            on_ready()
+        signals.spin(executor)
+    except startup_errors as exc:
+        rclpy.logging.get_logger(logger_name).fatal(str(exc))
+        code = 1
+    except ExternalShutdownException:
+        pass
+    finally:
+        if node is not None:
+            if on_exit is not None:
+                on_exit(node)
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -43,8 +43,6 @@ import sys
 import threading
 import time
 import uuid
-from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
@@ -55,14 +53,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
-from rclpy.executors import (
-    ConditionReachedException,
-    Executor,
-    ExternalShutdownException,
-    ShutdownException,
-    TimeoutException,
-    TimeoutObject,
-)
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -70,6 +61,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
 
 from vel_gripper_common import names, qos
+from vel_gripper_common.executors import OffloadExecutor
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, tip_free_folds_range
 from vel_gripper_common.modes import locked_folds as locked_for_mode
 from vel_gripper_common.parameters import ParamSpec, declare_all
@@ -786,64 +778,22 @@ def _grasp_feedback(fb: GraspFeedback) -> Any:
     )
 
 
-class ControllerExecutor(Executor):
-    """Callbacks inline, as SingleThreadedExecutor; tasks of no entity on a small pool.
+class ControllerExecutor(OffloadExecutor):
+    """Callbacks inline; tasks of no entity on a small pool
+    (:mod:`vel_gripper_common.executors` says why not a stock executor).
 
     The tasks of no entity are the ones rclpy makes with ``create_task``: the action
     servers' execute callbacks (here each waits for its goal's result, so it must not run
     on the executor's thread) and the done callbacks of their result futures. Everything
     else (subscriptions, the tick, the action servers' goal/cancel/result handling, the
     service clients) runs on the spinning thread, one at a time.
-
-    Why not MultiThreadedExecutor: measured here, an idle controller under the sim's
-    100 Hz joint states used 73-93 % of a core with it (its loop spins while a callback
-    of a mutually exclusive group runs), 13 % with inline callbacks. The same extension
-    point as ``vel_gripper_driver.executor.DriverExecutor`` (``wait_for_ready_callbacks``,
-    ``Task`` semantics; rclpy 7.1), deciding by the entity instead of a callback group.
     """
 
     def __init__(self, threads: int = EXECUTOR_THREADS, **kwargs: Any) -> None:
-        super().__init__(**kwargs)
-        self._pool = ThreadPoolExecutor(threads, thread_name_prefix="controller_goal")
-        self._offloaded: list[Any] = []
+        super().__init__(threads, "controller_goal", **kwargs)
 
-    def _run_next(
-        self,
-        timeout_sec: float | TimeoutObject | None = None,
-        wait_condition: Callable[[], bool] = lambda: False,
-    ) -> None:
-        try:
-            ready: tuple[Any, Any, Any] = self.wait_for_ready_callbacks(
-                timeout_sec, None, wait_condition
-            )
-        except (ShutdownException, TimeoutException, ConditionReachedException):
-            return
-        handler, entity = ready[0], ready[1]
-        if entity is None:
-            # Yielded again until a pool thread has started it: submit it once.
-            if not any(t is handler for t in self._offloaded):
-                self._offloaded.append(handler)
-                self._pool.submit(handler)
-        else:
-            handler()
-            handler.result()  # raise any exception from the callback
-        for task in [t for t in self._offloaded if t.done()]:
-            self._offloaded.remove(task)
-            task.result()
-
-    def spin_once(self, timeout_sec: float | None = None) -> None:
-        self._run_next(timeout_sec)
-
-    def spin_once_until_future_complete(
-        self, future: Any, timeout_sec: float | TimeoutObject | None = None
-    ) -> None:
-        future.add_done_callback(lambda _f: self.wake())
-        self._run_next(timeout_sec, future.done)
-
-    def shutdown(self, timeout_sec: float | None = None) -> bool:
-        done = bool(super().shutdown(timeout_sec))
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        return done
+    def offloaded(self, handler: Any, entity: Any) -> bool:
+        return entity is None
 
 
 def _drain(executor: ControllerExecutor, node: ControllerNode, timeout_s: float) -> None:

@@ -25,15 +25,12 @@ import threading
 import time
 from typing import Any, TypeVar
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
@@ -41,7 +38,7 @@ from std_srvs.srv import SetBool, Trigger
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import declare_all
-from vel_gripper_common.process import StopSignals
+from vel_gripper_common.process import run_node
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_driver import params
 from vel_gripper_driver.backends import BACKENDS, check_option, make_backend
@@ -546,36 +543,28 @@ def main(args: list[str] | None = None) -> int:
     Runs until SIGINT or SIGTERM, then vents, logs and returns 0; a start-up failure is
     logged and returns 1.
     """
+
     # Own signal handling (vel_gripper_common.process), so the context (and /rosout)
-    # still works while we vent.
-    rclpy.init(
+    # still works while we vent; signals are held during start-up, so one then still vents.
+    def build() -> tuple[DriverNode, DriverExecutor]:
+        node = DriverNode()
+        executor = DriverExecutor(node.service_group)
+        executor.add_node(node)
+        return node, executor
+
+    def vent(node: DriverNode) -> None:
+        result = node.shutdown_hardware()
+        node.get_logger().info(
+            f"shutting down: {result.message if result else 'vent not confirmed'}"
+        )
+
+    return run_node(
+        build,
         args=args if args is not None else sys.argv,
-        signal_handler_options=SignalHandlerOptions.NO,
+        startup_errors=(DriverStartupError,),
+        logger_name=NODE_NAME,
+        on_exit=vent,
     )
-    signals = StopSignals()
-    node: DriverNode | None = None
-    code = 0
-    try:
-        # Signals are held until node and executor exist, so one during start-up still vents.
-        with signals.held():
-            node = DriverNode()
-            executor = DriverExecutor(node.service_group)
-            executor.add_node(node)
-        signals.spin(executor)
-    except DriverStartupError as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
-        code = 1
-    except ExternalShutdownException:
-        pass
-    finally:
-        if node is not None:
-            result = node.shutdown_hardware()
-            node.get_logger().info(
-                f"shutting down: {result.message if result else 'vent not confirmed'}"
-            )
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
 
 
 if __name__ == "__main__":

@@ -32,17 +32,15 @@ import sys
 import time
 from typing import Any
 
-import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
@@ -52,7 +50,7 @@ from visualization_msgs.msg import MarkerArray
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import ParamSpec, declare_all
-from vel_gripper_common.process import StopSignals
+from vel_gripper_common.process import run_node
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.diagnostics import physics_status
 from vel_gripper_sim.markers import world_markers, yaw_quaternion
@@ -323,31 +321,21 @@ def main(args: list[str] | None = None) -> int:
 
     Returns 0 after SIGINT or SIGTERM, 1 if the parameters do not make a valid scene.
     """
+
     # Own signal handling (vel_gripper_common.process): rclpy's handler shut the context
     # down while a timer callback was publishing (RCLError, exit 1 with a traceback).
-    rclpy.init(
+    def build() -> tuple[SimNode, SingleThreadedExecutor]:
+        node = SimNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        return node, executor
+
+    return run_node(
+        build,
         args=args if args is not None else sys.argv,
-        signal_handler_options=SignalHandlerOptions.NO,
+        startup_errors=(SimStartupError,),
+        logger_name=names.SIM_NODE,
     )
-    signals = StopSignals()
-    node: SimNode | None = None
-    code = 0
-    try:
-        with signals.held():
-            node = SimNode()
-            executor = SingleThreadedExecutor()
-            executor.add_node(node)
-        signals.spin(executor)
-    except SimStartupError as exc:
-        rclpy.logging.get_logger(names.SIM_NODE).fatal(str(exc))
-        code = 1
-    except ExternalShutdownException:
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
 
 
 if __name__ == "__main__":

@@ -1,0 +1,34 @@
+"""Hand-made driver snapshots for the pure builders (diagnostics, status): one healthy
+base, varied per test with :func:`dataclasses.replace`."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from vel_gripper_common.modes import GripperMode
+from vel_gripper_driver.controller import Activity, ControllerConfig, SetpointSource, Snapshot
+
+#: A full-mode driver holding 40 kPa from its parameter, no faults, no lock status.
+HEALTHY = Snapshot(
+    stamp_s=50.0,
+    mode=GripperMode.FULL,
+    activity=Activity.IDLE,
+    target_mode=None,
+    free_folds=10,
+    setpoint_kpa=40.0,
+    setpoint_source=SetpointSource.PARAM,
+    pressure_kpa=39.5,
+    faults=(),
+    lock=None,
+    watchdog_armed=False,
+    stream_age_s=None,
+    last_rejection="",
+    forced_vent_s=0.0,
+    config=ControllerConfig(),
+)
+
+
+def snapshot(**changes: Any) -> Snapshot:
+    """:data:`HEALTHY` with ``changes``."""
+    return dataclasses.replace(HEALTHY, **changes)
