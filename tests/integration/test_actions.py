@@ -256,6 +256,21 @@ def test_grasp_action_holds_the_block_with_feedback(client):
     )
 
 
+def test_a_latched_driver_fault_ends_the_grasp_naming_it(client):
+    """The fault comes from this namespace's driver ``status`` topic (GripperStatus.faults)."""
+    scene(client, BLOCK)
+    assert client.set_parameter("driver", "mock_faults", "sensor_nan").success
+    try:
+        result = grasp(client, GraspSettings(timeout_s=30.0))
+        assert not result.success
+        assert "fault: pressure_sensor" in result.reason, result.reason
+    finally:
+        assert client.set_parameter("driver", "mock_faults", "none").success
+        client.trigger("vent")
+        assert client.trigger("recover", timeout_s=10.0).success
+        client.wait_for(pressure_below(2.0), VENT_TIMEOUT_S, "vented")
+
+
 def test_grasp_fails_with_a_reason_under_a_leak(client):
     scene(client, BLOCK)
     assert client.set_parameter("driver", "mock_faults", "leak").success

@@ -1,22 +1,17 @@
 """Every call the controller makes to the driver, in one class (rclpy; used by the node only).
 
-Today's driver API (src/vel_gripper_driver/README.md):
+The driver's API (src/vel_gripper_driver/README.md):
 
 - pressure while a goal runs: the ``pressure_setpoint`` stream (Float64, kPa). The
   driver's watchdog vents if the stream stops for ``setpoint_timeout_s`` while > 0, so a
   controller that dies mid-goal leaves the gripper vented;
-- the hold after a goal: one ``pressure_kpa`` parameter set, which the driver keeps
-  without a stream (and which disarms the watchdog), so the controller owns the setpoint
-  only while a goal runs and anyone may command the driver between goals;
-- the lock: ``set_tip_mode`` (SetBool). It reaches full mode (every fold free) or the
-  driver's ``tip_free_folds``, which must equal the controller's (as the sim's must);
+- the hold after a goal: one ``set_pressure`` call (SetPressure, no settle wait), which
+  the driver keeps without a stream (and which disarms the watchdog), so the controller
+  owns the setpoint only while a goal runs and anyone may command the driver between
+  goals;
+- the lock: ``set_effective_length`` (SetEffectiveLength): any number of free folds,
+  ``n_folds`` (full) down to 1;
 - ``vent`` (Trigger).
-
-TODO(driver set_effective_length / set_pressure, issue 10 item 4): once the driver serves
-``set_effective_length`` (vel_gripper_interfaces/srv/SetEffectiveLength) and
-``set_pressure`` (vel_gripper_interfaces/srv/SetPressure), :meth:`set_free_folds` becomes
-one SetEffectiveLength call (any lock position, not only full/tip) and :meth:`hold` one
-SetPressure call with ``settle_timeout_s = 0``; nothing outside this class changes.
 
 No call blocks: each returns at once, and :meth:`poll` (called from the controller's
 control tick) hands each reply, or a timeout naming the service, to its ``on_done``.
@@ -24,24 +19,20 @@ control tick) hands each reply, or a timeout naming the service, to its ``on_don
 
 from __future__ import annotations
 
-import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.msg import ParameterType, ParameterValue
-from rcl_interfaces.srv import SetParameters
 from rclpy.node import Node
 from std_msgs.msg import Float64
-from std_srvs.srv import SetBool, Trigger
+from std_srvs.srv import Trigger
 
 from vel_gripper_common import names, qos
+from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 
 #: on_done(success, message): the driver's reply, or why there was none.
 Done = Callable[[bool, str], None]
-_FREE_FOLDS = re.compile(r"\((\d+) free folds\)")
 
 
 @dataclass
@@ -60,23 +51,20 @@ class DriverAdapter:
     def __init__(
         self,
         node: Node,
-        driver_node: str,
-        n_folds: int,
-        tip_free_folds: int,
         reply_timeout_s: float,
         callback_group: Any = None,
     ) -> None:
         self._node = node
-        self.n_folds = n_folds
-        self.tip_free_folds = tip_free_folds
         self.reply_timeout_s = reply_timeout_s
         self._setpoint = node.create_publisher(
             Float64, names.PRESSURE_SETPOINT_TOPIC, qos.COMMAND_STREAM
         )
         kw = {"callback_group": callback_group}
-        self._tip = node.create_client(SetBool, names.SET_TIP_MODE_SERVICE, **kw)
+        self._lock = node.create_client(
+            SetEffectiveLength, names.SET_EFFECTIVE_LENGTH_SERVICE, **kw
+        )
+        self._pressure = node.create_client(SetPressure, names.SET_PRESSURE_SERVICE, **kw)
         self._vent = node.create_client(Trigger, names.VENT_SERVICE, **kw)
-        self._params = node.create_client(SetParameters, f"{driver_node}/set_parameters", **kw)
         self._pending: list[_Pending] = []
 
     # -- commands ---------------------------------------------------------------------
@@ -85,48 +73,27 @@ class DriverAdapter:
         self._setpoint.publish(Float64(data=float(pressure_kpa)))
 
     def hold(self, pressure_kpa: float, on_done: Done) -> None:
-        """Hand the setpoint to the driver: it keeps ``pressure_kpa`` without a stream.
-
-        TODO(set_pressure): SetPressure(pressure_kpa, settle_timeout_s=0).
-        """
-        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=pressure_kpa)
-        request = SetParameters.Request(parameters=[ParameterMsg(name="pressure_kpa", value=value)])
-
-        def parse(response: Any) -> tuple[bool, str]:
-            result = response.results[0]
-            return bool(result.successful), str(result.reason)
-
-        self._call(f"pressure_kpa = {pressure_kpa:.2f}", self._params, request, on_done, parse)
+        """Hand the setpoint to the driver: it keeps ``pressure_kpa`` without a stream."""
+        request = SetPressure.Request(pressure_kpa=float(pressure_kpa), settle_timeout_s=0.0)
+        self._call(f"set_pressure {pressure_kpa:.2f} kPa", self._pressure, request, on_done, _reply)
 
     def vent(self, on_done: Done) -> None:
         self._call("vent", self._vent, Trigger.Request(), on_done, _reply)
 
     def set_free_folds(self, free_folds: int, on_done: Done) -> None:
-        """Lock the tendon so that ``free_folds`` folds per finger bend.
-
-        TODO(set_effective_length): SetEffectiveLength(free_folds) reaches every lock
-        position; with set_tip_mode only ``n_folds`` (full) and ``tip_free_folds`` (tip).
-        """
-        if free_folds not in (self.n_folds, self.tip_free_folds):
-            on_done(
-                False,
-                f"{free_folds} free folds needs the driver's set_effective_length; "
-                f"set_tip_mode reaches {self.n_folds} (full) or {self.tip_free_folds} (tip)",
-            )
-            return
-        tip = free_folds != self.n_folds
+        """Lock the tendon so that ``free_folds`` folds per finger bend."""
 
         def parse(response: Any) -> tuple[bool, str]:
             ok, message = bool(response.success), str(response.message)
-            found = _FREE_FOLDS.search(message)
-            if ok and tip and found and int(found[1]) != free_folds:
+            if ok and int(response.free_folds) != free_folds:
                 return False, (
-                    f"the driver's tip mode has {found[1]} free folds, the controller's "
-                    f"tip_free_folds is {free_folds}: set both (and the sim's) alike"
+                    f"set_effective_length({free_folds}) left {response.free_folds} free "
+                    f"folds: {message}"
                 )
             return ok, message
 
-        self._call("set_tip_mode", self._tip, SetBool.Request(data=tip), on_done, parse)
+        request = SetEffectiveLength.Request(free_folds=free_folds)
+        self._call(f"set_effective_length {free_folds}", self._lock, request, on_done, parse)
 
     # -- replies ----------------------------------------------------------------------
     def _call(

@@ -11,8 +11,8 @@ Phases (each step's output says what the caller must do):
 
 - ``VENT``: ``vent`` is asked once; wait until the pressure is below ``vented_kpa``
   (the driver moves the tendon lock only vented);
-- ``MODE``: ``free_folds`` is asked once (the node calls ``set_effective_length`` or
-  ``set_tip_mode``); wait until the measured lock matches. A refusal is reported with
+- ``MODE``: ``free_folds`` is asked once (the node calls ``set_effective_length``);
+  wait until the measured lock matches. A refusal is reported with
   :meth:`GraspCore.refused`;
 - ``RAMP``: ``setpoint_kpa`` rises at ``ramp_kpa_per_s`` up to the goal's maximum;
 - ``CONFIRM``: both fingers fell short; the setpoint holds until the pressure has reached

@@ -5,8 +5,8 @@ ROS API (names relative to the gripper namespace, ``/vel_gripper`` by default):
 - actions: ``gripper_cmd`` (control_msgs/action/GripperCommand), ``parallel_gripper_cmd``
   (control_msgs/action/ParallelGripperCommand), ``grasp`` (vel_gripper_interfaces/action/
   Grasp);
-- in: the driver's ``pressure`` (FluidPressure, Pa, sensor QoS), ``mode`` (String,
-  transient local) and ``/diagnostics`` (its ``<driver>: faults`` status), the sim's
+- in: the driver's ``pressure`` (FluidPressure, Pa, sensor QoS) and ``status``
+  (GripperStatus, transient local: the lock and the latched faults), the sim's
   ``joint_states`` (sensor QoS; absent on hardware without angle sensors);
 - out: ``estimated_joint_states`` (JointState from the model at the measured pressure),
   and the driver calls of :class:`~vel_gripper_controller.driver_adapter.DriverAdapter`.
@@ -49,7 +49,6 @@ from typing import Any
 
 import rclpy
 from control_msgs.action import GripperCommand, ParallelGripperCommand
-from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
@@ -58,15 +57,14 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure, JointState
-from std_msgs.msg import String
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.executors import OffloadExecutor
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, tip_free_folds_range
-from vel_gripper_common.modes import locked_folds as locked_for_mode
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import ParamSpec, declare_all
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_interfaces.action import Grasp
+from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel
 
 from .command import (
@@ -97,7 +95,6 @@ EXECUTOR_THREADS = 6
 #: At shutdown: how long aborted goals get to send their results, and the spins for it.
 DRAIN_TIMEOUT_S = 2.0
 DRAIN_SPINS = 5
-_DIAG_ERROR = 2
 #: Parameters that change the command core at run time (the rest are read-only).
 _RUNTIME_PARAMS = frozenset(
     {
@@ -194,14 +191,8 @@ def controller_parameters(n_folds: int) -> list[ParamSpec]:
         ParamSpec(
             "driver_reply_timeout_s",
             15.0,
-            "bound on each driver service reply (set_tip_mode moves the lock first), s",
+            "bound on each driver service reply (set_effective_length moves the lock first), s",
             float_range=(0.1, 120.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "driver_node",
-            names.DRIVER_NODE,
-            "name of the driver node in this namespace (parameters, diagnostics)",
             read_only=True,
         ),
         ParamSpec(
@@ -281,19 +272,12 @@ class ControllerNode(Node):
                 mode_timeout_s=float(p("grasp.mode_timeout_s")),
             ),
         )
-        self.driver_node = str(p("driver_node"))
-        self.adapter = DriverAdapter(
-            self,
-            self.driver_node,
-            self.n_folds,
-            self.tip_free_folds,
-            float(p("driver_reply_timeout_s")),
-        )
+        self.adapter = DriverAdapter(self, float(p("driver_reply_timeout_s")))
         self.add_on_set_parameters_callback(self._on_set_parameters)
         # Latest inputs (wall-clock receive times, monotonic).
         self._pressure_kpa: float | None = None
         self._pressure_t: float | None = None
-        self._mode = GripperMode.FULL
+        self._locked_folds: int | None = None  # from the driver's status; None before it
         # (names, positions, header stamp in s on the plant's clock; 0 if unstamped)
         self._joints: tuple[tuple[str, ...], tuple[float, ...], float] | None = None
         self._joints_t: float | None = None
@@ -310,12 +294,11 @@ class ControllerNode(Node):
         self.create_subscription(
             FluidPressure, names.PRESSURE_TOPIC, self._on_pressure, qos.SENSOR_STREAM
         )
-        self.create_subscription(String, names.MODE_TOPIC, self._on_mode, qos.LATCHED_STATE)
         self.create_subscription(
-            JointState, names.JOINT_STATES_TOPIC, self._on_joints, qos.SENSOR_STREAM
+            GripperStatus, names.STATUS_TOPIC, self._on_status, qos.LATCHED_STATE
         )
         self.create_subscription(
-            DiagnosticArray, names.DIAGNOSTICS_TOPIC, self._on_diagnostics, qos.DIAGNOSTICS
+            JointState, names.JOINT_STATES_TOPIC, self._on_joints, qos.SENSOR_STREAM
         )
         self._estimate_pub = self.create_publisher(
             JointState, ESTIMATED_JOINT_STATES_TOPIC, qos.SENSOR_STREAM
@@ -372,14 +355,12 @@ class ControllerNode(Node):
             self._pressure_kpa = kpa if math.isfinite(kpa) else None
             self._pressure_t = time.monotonic()
 
-    def _on_mode(self, msg: String) -> None:
-        try:
-            mode = GripperMode(msg.data)
-        except ValueError:
-            self.get_logger().warning(f"unknown mode {msg.data!r} on {names.MODE_TOPIC}")
-            return
+    def _on_status(self, msg: GripperStatus) -> None:
+        # The status topic is this namespace's driver's alone (unlike /diagnostics, whose
+        # status names carry no namespace), so another gripper's fault never ends our goals.
         with self._lock:
-            self._mode = mode
+            self._locked_folds = int(msg.locked_folds)
+            self._fault = ", ".join(msg.faults) if msg.faults else None
 
     def _on_joints(self, msg: JointState) -> None:
         with self._lock:
@@ -387,32 +368,10 @@ class ControllerNode(Node):
             self._joints = (tuple(msg.name), tuple(msg.position), stamp.sec + 1e-9 * stamp.nanosec)
             self._joints_t = time.monotonic()
 
-    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
-        # /diagnostics is global and the driver names its statuses "driver: ...", without
-        # the namespace, so a status is this gripper's only while this namespace's driver
-        # is the one node of that name publishing there (another gripper's latched fault
-        # must not fail our goals). Otherwise the pressure checks (a stall, the grasp's lag
-        # rule) still end a goal on a fault, with their own reason.
-        # TODO(driver status topic): GripperStatus.faults is namespaced; use it instead.
-        publishers = [
-            (i.node_name, i.node_namespace)
-            for i in self.get_publishers_info_by_topic(names.DIAGNOSTICS_TOPIC)
-            if i.node_name == self.driver_node
-        ]
-        if publishers != [(self.driver_node, self.get_namespace())]:
-            with self._lock:
-                self._fault = None
-            return
-        wanted = f"{self.driver_node}: faults"
-        for status in msg.status:
-            if status.name == wanted:
-                level = status.level
-                level = int.from_bytes(level, "little") if isinstance(level, bytes) else level
-                with self._lock:
-                    self._fault = status.message if level >= _DIAG_ERROR else None
-
     def locked_folds(self) -> int:
-        return locked_for_mode(self.n_folds, self.tip_free_folds, self._mode)
+        """The driver's lock (0 until its first status: the grasp waits for the one it
+        asked for, and a position goal maps as full mode)."""
+        return self._locked_folds or 0
 
     def joint_states_fresh(self, now: float) -> bool:
         timeout = float(self._param("joint_state_timeout_s"))
