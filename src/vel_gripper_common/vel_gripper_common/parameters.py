@@ -1,7 +1,8 @@
 """Parameter tables: one ``ParamSpec`` row per parameter, declared with a descriptor.
 
 A node lists its parameters as data and declares them with :func:`declare_all`; rclpy
-enforces each range and ``read_only`` before any on-set callback runs.
+enforces each range and ``read_only`` before any on-set callback runs. Every node serves
+its parameters through :class:`CheckedParameterService`.
 """
 
 from __future__ import annotations
@@ -10,8 +11,17 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.parameter_service import ParameterService
 
 
 def descriptor(
@@ -56,3 +66,50 @@ def declare_all(node: Node, specs: Iterable[ParamSpec]) -> None:
     """Declare every row in order (so the node's on-set callback validates launch values)."""
     for spec in specs:
         node.declare_parameter(spec.name, spec.default, spec.descriptor())
+
+
+def unknown_type_reason(msg: ParameterMsg) -> str | None:
+    """Why a wire ``rcl_interfaces/Parameter`` has a type byte rclpy cannot read, or None."""
+    known = sorted(t.value for t in Parameter.Type)
+    if msg.value.type in known:
+        return None
+    return (
+        f"parameter {msg.name!r}: ParameterValue.type {msg.value.type} is not a parameter "
+        f"type (one of {known[0]}..{known[-1]})"
+    )
+
+
+class CheckedParameterService(ParameterService):
+    """rclpy's parameter services, except that a set request with an unknown
+    ``ParameterValue.type`` byte is refused with a reason: rclpy's own raises
+    ``ValueError`` inside the service callback, which ends the executor's spin and with
+    it the node (reliability review D1: 4 of 4 runs killed). Overrides the two set
+    callbacks of ``rclpy.parameter_service.ParameterService`` (rclpy 7.1); create the
+    node with ``start_parameter_services=False`` and then this service."""
+
+    def _set_parameters_callback(
+        self, request: SetParameters.Request, response: SetParameters.Response
+    ) -> SetParameters.Response:
+        for p in request.parameters:  # one by one, as rclpy does, so each gets its result
+            reason = unknown_type_reason(p)
+            if reason is not None:
+                response.results.append(SetParametersResult(successful=False, reason=reason))
+                continue
+            one = SetParameters.Response()
+            super()._set_parameters_callback(  # type: ignore[no-untyped-call]
+                SetParameters.Request(parameters=[p]), one
+            )
+            response.results.extend(one.results)
+        return response
+
+    def _set_parameters_atomically_callback(
+        self, request: SetParametersAtomically.Request, response: SetParametersAtomically.Response
+    ) -> SetParametersAtomically.Response:
+        reasons = [r for p in request.parameters if (r := unknown_type_reason(p)) is not None]
+        if reasons:
+            response.result = SetParametersResult(successful=False, reason="; ".join(reasons))
+            return response
+        super()._set_parameters_atomically_callback(  # type: ignore[no-untyped-call]
+            request, response
+        )
+        return response

@@ -61,7 +61,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from vel_gripper_common import names, qos
 from vel_gripper_common.executors import OffloadExecutor
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
-from vel_gripper_common.parameters import ParamSpec, declare_all
+from vel_gripper_common.parameters import CheckedParameterService, ParamSpec, declare_all
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
@@ -253,7 +253,8 @@ class ControllerNode(Node):
     """The ``controller`` node; ``model`` defaults to the model's placeholder finger."""
 
     def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
-        super().__init__(NODE_NAME, **node_kwargs)
+        super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
+        self._parameter_service = CheckedParameterService(self)  # survives bad type bytes
         self.model = model or FingerModel()
         self.n_folds = self.model.geometry.n_folds
         declare_all(self, controller_parameters(self.n_folds))

@@ -37,7 +37,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import check_tip_free_folds
-from vel_gripper_common.parameters import declare_all
+from vel_gripper_common.parameters import CheckedParameterService, declare_all
 from vel_gripper_common.process import run_node
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_driver import params
@@ -87,7 +87,8 @@ class DriverNode(Node):
 
     def __init__(self, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
-        super().__init__(NODE_NAME, **node_kwargs)
+        super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
+        self._parameter_service = CheckedParameterService(self)  # survives bad type bytes
         self._worker: HardwareWorker | None = None
         self._backend: Backend | None = None
         self._publish_lock = threading.Lock()

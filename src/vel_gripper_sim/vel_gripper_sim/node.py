@@ -49,7 +49,7 @@ from visualization_msgs.msg import MarkerArray
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
-from vel_gripper_common.parameters import ParamSpec, declare_all
+from vel_gripper_common.parameters import CheckedParameterService, ParamSpec, declare_all
 from vel_gripper_common.process import run_node
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.diagnostics import physics_status
@@ -147,7 +147,8 @@ class SimNode(Node):
 
     def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", names.DEFAULT_NAMESPACE)
-        super().__init__(names.SIM_NODE, **node_kwargs)
+        super().__init__(names.SIM_NODE, start_parameter_services=False, **node_kwargs)
+        self._parameter_service = CheckedParameterService(self)  # survives bad type bytes
         self._model = model or FingerModel()
         self._n_folds = int(self._model.geometry.n_folds)
         self._session: SimSession | None = None

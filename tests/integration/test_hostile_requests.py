@@ -1,0 +1,88 @@
+"""Integration: requests a hostile or buggy peer may send, against the real node processes
+(reliability review, issue 12). Each node must refuse with a reason and stay alive."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+import rclpy
+from harness import call_service
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters, SetParametersAtomically
+from rclpy.executors import SingleThreadedExecutor
+
+from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_common.names import CONTROLLER_NODE, DRIVER_NODE, SIM_NODE, service_path
+
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
+
+NODES = (DRIVER_NODE, SIM_NODE, CONTROLLER_NODE)
+BAD_TYPE = 42  # no ParameterType has this byte (0-9)
+
+
+@pytest.fixture(scope="module")
+def gripper():
+    config = LaunchConfig.load(DEFAULT_CONFIG, ["sim.object=none"])
+    with Launch(config) as launch:
+        yield launch
+
+
+@pytest.fixture(scope="module")
+def peer(gripper):
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("hostile_peer", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+    yield node
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=context)
+
+
+def bad_type(name: str) -> Parameter:
+    return Parameter(name=name, value=ParameterValue(type=BAD_TYPE))
+
+
+def good_double(name: str, value: float) -> Parameter:
+    return Parameter(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    )
+
+
+@pytest.mark.parametrize("node", NODES)
+def test_an_unknown_parameter_type_byte_is_refused_and_the_node_lives(gripper, peer, node):
+    """D1: rclpy's parameter service raised ValueError for the byte, killing the node."""
+    ns = gripper.config.namespace
+    where = service_path(ns, f"{node}/set_parameters")
+    request = SetParameters.Request(parameters=[bad_type("x"), bad_type("y")])
+    response = call_service(peer, SetParameters, where, request)
+    assert [r.successful for r in response.results] == [False, False]
+    assert "ParameterValue.type 42 is not a parameter type" in response.results[0].reason
+    assert "'x'" in response.results[0].reason and "'y'" in response.results[1].reason
+    atomic = service_path(ns, f"{node}/set_parameters_atomically")
+    response = call_service(
+        peer,
+        SetParametersAtomically,
+        atomic,
+        SetParametersAtomically.Request(parameters=[bad_type("z")]),
+    )
+    assert not response.result.successful and "'z'" in response.result.reason
+    assert gripper.dead() == []
+    # Still serving: a valid set of an undeclared name gets rclpy's own refusal.
+    response = call_service(
+        peer, SetParameters, where, SetParameters.Request(parameters=[good_double("nope", 1.0)])
+    )
+    assert not response.results[0].successful and gripper.dead() == []
+
+
+def test_good_parameters_beside_a_bad_one_still_apply(gripper, peer):
+    where = service_path(gripper.config.namespace, f"{DRIVER_NODE}/set_parameters")
+    request = SetParameters.Request(
+        parameters=[bad_type("pressure_kpa"), good_double("pressure_kpa", 0.0)]
+    )
+    response = call_service(peer, SetParameters, where, request)
+    assert [r.successful for r in response.results] == [False, True]
