@@ -86,3 +86,29 @@ def test_good_parameters_beside_a_bad_one_still_apply(gripper, peer):
     )
     response = call_service(peer, SetParameters, where, request)
     assert [r.successful for r in response.results] == [False, True]
+
+
+def string_param(name: str, value: str) -> Parameter:
+    return Parameter(
+        name=name, value=ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    )
+
+
+@pytest.mark.parametrize(
+    ("node", "name", "value", "words"),
+    [
+        (SIM_NODE, "object", "{a: " * 600 + "1" + "}" * 600, "nested deeper than 3"),  # D3
+        (SIM_NODE, "object", "a: &a [x]\nb: [*a, *a]", "aliases are not allowed"),  # D15
+        (SIM_NODE, "object", "{shape: " + "q" * 1_000_000 + "}", "longer than 16384"),
+        (DRIVER_NODE, "mock_faults", "bogus," * 200_000, "unknown fault"),
+    ],
+)
+def test_hostile_strings_are_refused_briefly_and_the_node_lives(
+    gripper, peer, node, name, value, words
+):
+    where = service_path(gripper.config.namespace, f"{node}/set_parameters")
+    request = SetParameters.Request(parameters=[string_param(name, value)])
+    (result,) = call_service(peer, SetParameters, where, request).results
+    assert not result.successful and words in result.reason, result.reason[:300]
+    assert len(result.reason) < 1000  # the review saw 1-2 MB replies and a 39 MB one
+    assert gripper.dead() == []

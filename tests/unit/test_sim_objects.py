@@ -62,3 +62,32 @@ def test_yaml_mapping_round_trip():
 def test_bad_specs_name_the_problem(text, match):
     with pytest.raises(ValueError, match=match):
         parse_object_spec(text)
+
+
+DEEP = "{a: " * 600 + "1" + "}" * 600  # the review's 1,208-byte value (D3)
+# The review's alias bomb (D15): nine levels, each nine references to the one before.
+BOMB = "a: &a [x]\n" + "".join(
+    f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 9)}]\n" for i in range(8)
+)
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        (DEEP, "nested deeper than 3 levels"),
+        (BOMB, "anchors and aliases are not allowed"),
+        ("{shape: cylinder, mass_kg: 0.1, name: " + "x" * 20_000 + "}", "longer than 16384"),
+    ],
+)
+def test_hostile_specs_are_refused_briefly(text, match):
+    """D3 (RecursionError killed the sim) and D15 (a 39 MB refusal): refused with a reason
+    that quotes at most an excerpt of the value."""
+    with pytest.raises(ValueError, match=match) as info:
+        parse_object_spec(text)
+    assert len(str(info.value)) < 400
+
+
+def test_a_long_bad_value_is_quoted_as_an_excerpt():
+    with pytest.raises(ValueError, match=r"\.\.\. \(5002 characters\)") as info:
+        parse_object_spec("{shape: " + "q" * 5000 + ", mass_kg: 0.1}")
+    assert len(str(info.value)) < 400

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import Field, fields
 from typing import Any
 
+from vel_gripper_common.text import excerpt
 from vel_gripper_driver.hal import Backend
 from vel_gripper_driver.mock import MockBackend, MockConfig
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
@@ -47,7 +48,7 @@ def check_option(kind: str, name: str, value: object) -> str | None:
     try:
         CONFIGS[kind](**{name: value})  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:
-        return f"{kind}.{name} {value!r}: {exc}"
+        return f"{kind}.{name} {excerpt(value)}: {excerpt(str(exc), 200)}"
     return None
 
 
@@ -66,4 +67,4 @@ def make_backend(
         return MockBackend(MockConfig(max_pressure_kpa=max_pressure_kpa, **options), clock=clock)
     if kind == SERIAL:
         return SerialBackend(SerialConfig(max_pressure_kpa=max_pressure_kpa, **options))
-    raise ValueError(f"backend {kind!r} is not one of {', '.join(BACKENDS)}")
+    raise ValueError(f"backend {excerpt(kind)} is not one of {', '.join(BACKENDS)}")

@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
+from vel_gripper_common.text import excerpt
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_driver import protocol as p
 from vel_gripper_driver.hal import (
@@ -71,7 +72,7 @@ def parse_faults(text: str) -> frozenset[MockFault]:
     bad = [n for n in names if n not in valid]
     if bad:
         raise ValueError(
-            f"unknown fault {', '.join(map(repr, bad))}; valid: none, {', '.join(valid)}"
+            f"unknown fault {excerpt(', '.join(bad))}; valid: none, {', '.join(valid)}"
         )
     return frozenset(valid[n] for n in names)
 
@@ -418,7 +419,7 @@ class MockBackend(Backend):
         try:
             parse_faults(faults)
         except ValueError as exc:
-            return f"mock_faults {faults!r}: {exc}"
+            return f"mock_faults {excerpt(faults)}: {exc}"
         return None
 
     def set_faults(self, faults: str) -> None:

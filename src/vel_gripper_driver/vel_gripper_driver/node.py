@@ -39,6 +39,7 @@ from vel_gripper_common import names, qos
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import CheckedParameterService, declare_all
 from vel_gripper_common.process import run_node
+from vel_gripper_common.text import excerpt
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_driver import params
 from vel_gripper_driver.backends import BACKENDS, check_option, make_backend
@@ -203,7 +204,7 @@ class DriverNode(Node):
         if name == "tip_free_folds":
             return check_tip_free_folds(value, self._param("n_folds"))
         if name == "backend" and value not in BACKENDS:
-            return f"backend {value!r} is not one of {', '.join(BACKENDS)}"
+            return f"backend {excerpt(value)} is not one of {', '.join(BACKENDS)}"
         if name == "mock_faults" and self._backend is not None:
             return self._backend.check_faults(value)
         section, dot, field = name.partition(".")

@@ -21,6 +21,8 @@ from typing import Any
 
 import yaml
 
+from vel_gripper_common.text import excerpt
+
 SHAPES = ("cylinder", "ball", "plate", "block", "knife", "polygon")
 ROUND_SHAPES = ("cylinder", "ball")
 BOX_SHAPES = ("plate", "block", "knife")
@@ -56,7 +58,9 @@ class ObjectSpec:
 
     def __post_init__(self) -> None:
         if self.shape not in SHAPES:
-            raise ValueError(f"object shape {self.shape!r} is not one of {', '.join(SHAPES)}")
+            raise ValueError(
+                f"object shape {excerpt(self.shape)} is not one of {', '.join(SHAPES)}"
+            )
         _check_range("mass_kg", self.mass_kg, 1e-4, MAX_MASS_KG)
         _check_range("friction", self.friction, 0.0, MAX_FRICTION)
         if self.shape in ROUND_SHAPES:
@@ -108,7 +112,7 @@ class ObjectSpec:
 
 def _check_range(name: str, value: Any, lo: float, hi: float) -> None:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ValueError(f"object {name} = {value!r} must be a number in [{lo}, {hi}]")
+        raise ValueError(f"object {name} = {excerpt(value)} must be a number in [{lo}, {hi}]")
     if not (math.isfinite(value) and lo <= value <= hi):
         raise ValueError(f"object {name} = {value!r} is outside [{lo}, {hi}]")
 
@@ -136,6 +140,32 @@ PRESETS: dict[str, ObjectSpec] = {
     "cylinder_40mm": ObjectSpec("cylinder", 0.1, 0.8, diameter_m=0.04, name="cylinder_40mm"),
 }
 SPEC_KEYS = frozenset(ObjectSpec.__dataclass_fields__)
+#: Longest spec accepted (characters): a 200-vertex polygon fits in about 8,000.
+MAX_SPEC_CHARS = 16_384
+#: Deepest nesting of a spec: the mapping, vertices_m, one [x, y] pair.
+MAX_SPEC_DEPTH = 3
+
+
+def _check_yaml_shape(text: str) -> None:
+    """Refuse aliases and deep nesting from the event stream, before anything is built.
+
+    The event parser is iterative, while PyYAML's constructor recurses (600 levels raised
+    RecursionError and killed the node: reliability review D3), and aliases expand
+    exponentially (248 bytes made a 39 MB refusal: D15). A spec needs neither.
+    """
+    depth = 0
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, yaml.AliasEvent) or getattr(event, "anchor", None):
+            raise ValueError("object spec: YAML anchors and aliases are not allowed")
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_SPEC_DEPTH:
+                raise ValueError(
+                    f"object spec is nested deeper than {MAX_SPEC_DEPTH} levels "
+                    "(a mapping, vertices_m, [x, y] pairs)"
+                )
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
 
 
 def parse_object_spec(text: str) -> ObjectSpec | None:
@@ -145,13 +175,18 @@ def parse_object_spec(text: str) -> ObjectSpec | None:
         return None
     if stripped in PRESETS:
         return PRESETS[stripped]
+    if len(stripped) > MAX_SPEC_CHARS:
+        raise ValueError(
+            f"object spec {excerpt(stripped)} is longer than {MAX_SPEC_CHARS} characters"
+        )
     try:
+        _check_yaml_shape(stripped)
         data = yaml.safe_load(stripped)
     except yaml.YAMLError as exc:
-        raise ValueError(f"object spec {text!r} is not valid YAML: {exc}") from exc
+        raise ValueError(f"object spec {excerpt(text)} is not valid YAML: {exc}") from exc
     if not isinstance(data, dict):
         raise ValueError(
-            f"object spec {text!r} is neither 'none', a preset ({', '.join(PRESETS)}) "
+            f"object spec {excerpt(text)} is neither 'none', a preset ({', '.join(PRESETS)}) "
             "nor a mapping like {shape: cylinder, diameter_m: 0.05, mass_kg: 0.2}"
         )
     return object_from_mapping(data)
@@ -163,13 +198,13 @@ def object_from_mapping(data: dict[str, Any]) -> ObjectSpec:
     if unknown:
         raise ValueError(f"object spec has unknown keys {unknown}; known: {sorted(SPEC_KEYS)}")
     if "shape" not in data or "mass_kg" not in data:
-        raise ValueError(f"object spec {data!r} needs at least 'shape' and 'mass_kg'")
+        raise ValueError(f"object spec {excerpt(data)} needs at least 'shape' and 'mass_kg'")
     kwargs = dict(data)
     if "vertices_m" in kwargs:
         verts = kwargs["vertices_m"]
         if not isinstance(verts, list | tuple) or not all(
             isinstance(v, list | tuple) and len(v) == 2 for v in verts
         ):
-            raise ValueError(f"object vertices_m = {verts!r} must be a list of [x, y] pairs")
+            raise ValueError(f"object vertices_m = {excerpt(verts)} must be a list of [x, y] pairs")
         kwargs["vertices_m"] = tuple((v[0], v[1]) for v in verts)
     return ObjectSpec(**kwargs)
