@@ -6,11 +6,22 @@ Pure numpy/scipy, no ROS. SI units (Pa, m, rad). Quick start::
     model = FingerModel(FingerGeometry(), NINJAFLEX)
     model.angle(80e3)                  # full finger, rad
     model.angle(80e3, locked_folds=7)  # tip mode with 3 free folds
+    choose_effective_length(model, width_m=0.03, opening_m=0.031, max_pressure_pa=130e3)
 """
 
 from importlib.metadata import version as _version
 
 from .bending import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel, ModelDomain
+from .effective_length import (
+    BEST_DEPTH,
+    CONTACT_LENGTH,
+    HOLD,
+    TABLE_TOP,
+    Candidate,
+    Choice,
+    choose_effective_length,
+    tables_for,
+)
 from .geometry import FingerGeometry
 from .material import NINJAFLEX, LoadCase, MooneyRivlin, StabilityReport
 from .solvers import SolverError
@@ -18,8 +29,14 @@ from .solvers import SolverError
 __version__ = _version("vel_gripper_model")
 
 __all__ = [
+    "BEST_DEPTH",
+    "CONTACT_LENGTH",
+    "HOLD",
     "NINJAFLEX",
     "PAPER_TESTED_MAX_PRESSURE_PA",
+    "TABLE_TOP",
+    "Candidate",
+    "Choice",
     "FingerGeometry",
     "FingerModel",
     "LoadCase",
@@ -27,4 +44,6 @@ __all__ = [
     "MooneyRivlin",
     "SolverError",
     "StabilityReport",
+    "choose_effective_length",
+    "tables_for",
 ]

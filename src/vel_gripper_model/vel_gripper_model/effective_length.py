@@ -1,0 +1,757 @@
+"""Automatic effective length: the lock count and pressure the model expects to grasp best.
+
+:func:`choose_effective_length` takes an object, as a cylinder's diameter or as a contour,
+and the gripper's opening and pressure cap. It returns the number of locked folds
+(0..n_folds - 1) and the pressure that maximise a stated criterion. It runs no
+simulation: two table look-ups and one exact shape per lock count.
+
+**Setting (planar, symmetric).** Each finger works in its own frame, the one of
+:meth:`FingerModel.centerline`: the base (palm) is at the origin and the straight finger
+runs along +x. The fold joints sit on the inner (contact) face, as in the sim, so the
+centerline *is* the contact face. The finger bends toward +y, and the other finger's face
+is at ``y = opening``. A cylinder of diameter D sits centred between the fingers, at
+``y = opening / 2``. Its centre depth depends on the placement:
+
+- ``"table-top"`` (the default): it rests on a table, with its bottom
+  :data:`TABLE_TOP_INSET_M` above the straight fingertips. This is the sim's pull-out
+  placement, and the one under which the paper's "the constrained length fails on a
+  larger cylinder" holds (``shared/reviews/physics-review.md`` §3.2);
+- ``"best-depth"``: centre depths from the palm (:data:`PALM_CLEARANCE_M`) down to the
+  table-top depth in :data:`DEPTH_STEP_M` steps, and the best one is kept.
+
+A contour is already placed: its points are in the frame of the finger at ``y = 0``. The
+other finger sees the contour mirrored, ``y -> opening - y``. Each finger is evaluated
+on its own: the squeeze is the weaker finger's, and the contact length is the two
+fingers' mean.
+
+**Reach.** In free bending every free fold turns by the same ``phi(P)`` (eq 10, with
+eqs 16-18 solved by the model), and the locked proximal folds stay straight, so
+``theta = n_free phi`` (eq 19). As the pressure rises the finger therefore sweeps a
+one-parameter family of shapes, ``centerline(phi)``. The *contact angle* ``phi_c`` is the
+first phi of that family at which the face touches the object. The finger reaches the
+object within the cap if ``phi_c <= phi(P_cap)``. The *contact pressure* is
+``P_c = pressure_for_angle(n_free phi_c, locked)``, the inverse of eq 19.
+
+**Criterion ``hold`` (N): the squeeze of the free section.** Past contact the object
+blocks the folds at ``phi_c``. The free fold then carries the net moment
+``M(P, phi_c) = P A d - V_tt W'(l(phi_c)) / k`` (:meth:`FingerModel.fold_moment`: the
+blocked moment ``P A d`` of eq 8, less the wall's moment of eq 18 at
+``l = 1 + phi_c / k``, eq 10). With the lock rigid, the locked section passes any moment
+to the mount, so the moment balance of the *proximal free fold* gives the normal force
+at the contact:
+
+    F = M(P, phi_c) / r,    r = |(q - j) x n|,
+
+with j the proximal free fold's joint, q the contact point, and n the contact normal
+(for a circle the radial direction; for a contour the normal of the touching segment).
+The proximal free fold has the longest lever of all free folds, so F is the force that
+every free fold can hold: a conservative estimate (``physics-review.md`` §2, the "lever
+argument"). F trades reach against lever. A short free section has a short r, but it
+must bend further to reach, which leaves less of ``P A d`` over. F is affine in P with
+slope ``A d / r > 0``, so for a given lock the cap maximises it. The choice is then the
+lock count. A lock count that does not reach scores 0.
+
+**Criterion ``contact_length`` (m): conformity.** The length of inner face lying within
+``tolerance_m`` of the outline when the finger lands on the object, i.e. in the shape
+``centerline(phi_c)``. This is the "proximity" measure of ``physics-review.md`` §5. A
+rigid-link finger adds no wrap by pressing harder, so the measure does not change with
+P above ``P_c``. The pressure ties are broken by ``hold``, which gives the cap. The
+straight section counts where it lies within the tolerance: keep ``tolerance_m`` below
+the start clearance ``(opening - width) / 2`` so that resting flush is not counted.
+
+**Assumptions and limits.** The object is rigid, and contact is frictionless for the
+normal force. The lock is rigid: it holds the locked folds straight against the contact
+reaction (the tendon physics behind that is the sim's decision, issue 11 item 1). Shapes
+are free bending up to the first touch (no wrap after it). The finger's thickness and
+its tip face are not modelled (only the inner face). For a contour, touching is detected
+on the contour resampled every :data:`CONTOUR_SPACING_M`.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .bending import FingerModel
+from .geometry import PAPER_TIP_FREE_FOLDS
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+HOLD: Final = "hold"
+CONTACT_LENGTH: Final = "contact_length"
+CRITERIA: Final = (HOLD, CONTACT_LENGTH)
+#: The unit of each criterion's value.
+CRITERION_UNITS: Final = {HOLD: "N", CONTACT_LENGTH: "m"}
+TABLE_TOP: Final = "table-top"
+BEST_DEPTH: Final = "best-depth"
+PLACEMENTS: Final = (TABLE_TOP, BEST_DEPTH)
+
+#: Table-top placement: the object's bottom sits this far above the straight fingertips
+#: (the sim's ``experiments.PULL_TIP_INSET_M``, the fingertips' clearance over the table).
+TABLE_TOP_INSET_M: Final = 5e-3
+#: Least gap between the palm and the top of the object (the sim's ``OBJECT_CLEARANCE_M``).
+PALM_CLEARANCE_M: Final = 2e-3
+#: Step of the centre depths tried by the ``best-depth`` placement (the review's sweep).
+DEPTH_STEP_M: Final = 5e-3
+#: Default contact tolerance: below the sim's 0.5 mm start clearance, so that a straight
+#: finger resting at its clearance is not counted as contact (physics-review.md §5).
+CONTACT_TOLERANCE_M: Final = 0.25e-3
+#: A contour is resampled to this spacing for the touch test (the error of phi_c is
+#: about this much tip travel).
+CONTOUR_SPACING_M: Final = 0.5e-3
+#: The contact face is sampled this finely for a contour's contact length (a circle's is
+#: exact).
+FACE_SAMPLE_M: Final = 0.25e-3
+#: Fold angles tabulated per lock count, over 0..phi(domain top). Linear interpolation
+#: of the gap on this grid (step about 1.5 mrad) puts phi_c within ~1e-6 rad.
+FINE_STEPS: Final = 1024
+#: The coarse scan takes every COARSE_STRIDE-th fine angle. The fine angles are then
+#: evaluated only within the bracket, which costs 2 x 64 shapes per lock count, not 1024.
+COARSE_STRIDE: Final = 16
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One lock count: whether it reaches the object within the cap, and its criteria.
+
+    ``contact_angle_rad`` is phi_c, the fold angle at first touch, and
+    ``contact_pressure_pa`` is the free-bending pressure that reaches it. ``lever_m`` is
+    the moment arm of the contact force about the proximal free fold. ``hold_n`` is that
+    fold's squeeze at ``pressure_pa``, the pressure that maximises it (the cap, unless a
+    brute-force grid says otherwise), and ``contact_length_m`` the face within the
+    tolerance at touch. A lock that does not reach gives NaN angles, pressure and lever, and 0 for
+    both criteria.
+    """
+
+    locked_folds: int
+    free_folds: int
+    reached: bool
+    pressure_pa: float
+    contact_angle_rad: float
+    contact_pressure_pa: float
+    lever_m: float
+    hold_n: float
+    contact_length_m: float
+
+
+@dataclass(frozen=True)
+class Choice:
+    """The chosen effective length, and why.
+
+    The command to send is ``locked_folds`` (``free_folds = n_folds - locked_folds``) and
+    ``pressure_pa``. ``value`` is the criterion's value, in ``unit`` (N for ``hold``, m for
+    ``contact_length``). ``contact_pressure_pa`` is where the model expects the finger to
+    touch, which a contact detector can check. ``depth_m`` is the object's centre depth
+    below the palm (None for a contour, which carries its own placement). ``candidates``
+    holds every lock count 0..n_folds - 1, so full (index 0) and tip can be compared.
+    """
+
+    locked_folds: int
+    free_folds: int
+    pressure_pa: float
+    criterion: str
+    value: float
+    unit: str
+    hold_n: float
+    contact_length_m: float
+    contact_pressure_pa: float
+    depth_m: float | None
+    why: str
+    candidates: tuple[Candidate, ...]
+
+
+# -- the object ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class _Segments:
+    """Face segments a + t d, t in [0, 1], as components (..., S): fast on small arrays."""
+
+    ax: FloatArray
+    ay: FloatArray
+    dx: FloatArray
+    dy: FloatArray
+    inv_len2: FloatArray  # (S,), fixed by the geometry
+
+    @classmethod
+    def of(cls, pts: FloatArray, inv_len2: FloatArray) -> _Segments:
+        """From polylines (..., V, 2)."""
+        d = pts[..., 1:, :] - pts[..., :-1, :]
+        return cls(pts[..., :-1, 0], pts[..., :-1, 1], d[..., 0], d[..., 1], inv_len2)
+
+    def take(self, index: tuple[IntArray | slice, ...]) -> _Segments:
+        return _Segments(
+            self.ax[index], self.ay[index], self.dx[index], self.dy[index], self.inv_len2
+        )
+
+    def nearest(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, ...]:
+        """Per point (broadcast against the segments): parameter t (unclipped), offset."""
+        rx, ry = px - self.ax, py - self.ay
+        t = (rx * self.dx + ry * self.dy) * self.inv_len2
+        tc = np.clip(t, 0.0, 1.0)
+        return t, rx - tc * self.dx, ry - tc * self.dy
+
+
+class _Circle:
+    """A cylinder's cross-section: centre (m) and radius (m)."""
+
+    def __init__(self, centre: FloatArray, radius_m: float) -> None:
+        self.cx, self.cy = float(centre[0]), float(centre[1])
+        self.radius_m = radius_m
+
+    def gap(self, seg: _Segments) -> FloatArray:
+        """Clearance (m) of each polyline (segments (..., S)) to the circle."""
+        _, ox, oy = seg.nearest(np.asarray(self.cx), np.asarray(self.cy))
+        out: FloatArray = np.sqrt((ox * ox + oy * oy).min(axis=-1)) - self.radius_m
+        return out
+
+    def contact(self, seg: _Segments) -> tuple[FloatArray, FloatArray]:
+        """Nearest face point q (K, 2) and unit normal n toward the object (K, 2)."""
+        _, ox, oy = seg.nearest(np.asarray(self.cx), np.asarray(self.cy))
+        dist = np.hypot(ox, oy)
+        s = np.argmin(dist, axis=-1)
+        r = np.arange(s.size)
+        ox, oy, dist = ox[r, s], oy[r, s], dist[r, s]
+        q = np.column_stack((self.cx - ox, self.cy - oy))
+        return q, np.column_stack((ox / dist, oy / dist))
+
+    def contact_length(self, seg: _Segments, tolerance_m: float) -> FloatArray:
+        """Face length (m) within the tolerance of the circle, exactly, per polyline.
+
+        On a segment, |p(t) - c|^2 = A t^2 + B t + C is a convex quadratic, so the part
+        within R + tol is one interval of t, and the part closer than R - tol is another
+        inside it. The length is |d| times the difference of their overlaps with [0, 1].
+        """
+        rx, ry = seg.ax - self.cx, seg.ay - self.cy
+        a = 1.0 / seg.inv_len2
+        b = 2.0 * (rx * seg.dx + ry * seg.dy)
+        c = rx * rx + ry * ry
+
+        def within(radius: float) -> FloatArray:
+            disc = b * b - 4.0 * a * (c - radius * radius)
+            root = np.sqrt(np.maximum(disc, 0.0))
+            lo = np.clip((-b - root) / (2.0 * a), 0.0, 1.0)
+            hi = np.clip((-b + root) / (2.0 * a), 0.0, 1.0)
+            out: FloatArray = np.where(disc > 0.0, hi - lo, 0.0)
+            return out
+
+        inner = within(self.radius_m - tolerance_m) if self.radius_m > tolerance_m else 0.0
+        out: FloatArray = (np.sqrt(a) * (within(self.radius_m + tolerance_m) - inner)).sum(-1)
+        return out
+
+
+class _Polygon:
+    """A closed contour (m), resampled for the touch test."""
+
+    def __init__(self, points: FloatArray) -> None:
+        d = np.roll(points, -1, axis=0) - points
+        len2 = np.einsum("ij,ij->i", d, d)
+        if not np.all(len2 > 0.0):
+            raise ValueError("contour_m repeats a point: neighbouring points must differ")
+        self.edges = _Segments(points[:, 0], points[:, 1], d[:, 0], d[:, 1], 1.0 / len2)
+        n_sub = np.maximum(np.ceil(np.sqrt(len2) / CONTOUR_SPACING_M), 1).astype(int)
+        t = np.concatenate([np.arange(n) / n for n in n_sub])
+        edge = np.repeat(np.arange(points.shape[0]), n_sub)
+        samples = points[edge] + t[:, None] * d[edge]
+        # Shaped (C, 1) to broadcast against segments (..., 1, S) -> (..., C, S).
+        self.sx, self.sy = samples[:, :1], samples[:, 1:]
+
+    def _signed(self, seg: _Segments) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Signed distance of every sample to its nearest segment (..., C), and that segment.
+
+        Positive on the face's inner side (+y of a segment along +x). A sample whose
+        nearest point is a segment's end keeps its unsigned distance, so that points past
+        the tip are never taken for points behind the face.
+        """
+        wide = _Segments(
+            seg.ax[..., None, :], seg.ay[..., None, :], seg.dx[..., None, :],
+            seg.dy[..., None, :], seg.inv_len2,
+        )  # fmt: skip
+        t, ox, oy = wide.nearest(self.sx, self.sy)
+        dist = np.hypot(ox, oy)
+        cross = wide.dx * (self.sy - wide.ay) - wide.dy * (self.sx - wide.ax)
+        behind = (t > 0.0) & (t < 1.0) & (cross < 0.0)
+        s = np.argmin(dist, axis=-1)[..., None]
+        signed = np.take_along_axis(np.where(behind, -dist, dist), s, axis=-1)[..., 0]
+        return signed, s[..., 0], np.take_along_axis(np.clip(t, 0.0, 1.0), s, axis=-1)[..., 0]
+
+    def gap(self, seg: _Segments) -> FloatArray:
+        signed, _, _ = self._signed(seg)
+        out: FloatArray = signed.min(axis=-1)
+        return out
+
+    def contact(self, seg: _Segments) -> tuple[FloatArray, FloatArray]:
+        """Touching face point (K, 2) and the inner normal of its segment (K, 2)."""
+        signed, seg_of, t_of = self._signed(seg)
+        c = np.argmin(signed, axis=-1)
+        r = np.arange(c.size)
+        s, t = seg_of[r, c], t_of[r, c]
+        dx, dy = seg.dx[r, s], seg.dy[r, s]
+        q = np.column_stack((seg.ax[r, s] + t * dx, seg.ay[r, s] + t * dy))
+        norm = np.sqrt(seg.inv_len2[s])
+        return q, np.column_stack((-dy * norm, dx * norm))
+
+    def contact_length(self, seg: _Segments, tolerance_m: float) -> FloatArray:
+        """Face length (m) within the tolerance of the outline, sampled every FACE_SAMPLE_M."""
+        lengths = 1.0 / np.sqrt(seg.inv_len2)
+        n_s = np.maximum(np.ceil(lengths / FACE_SAMPLE_M), 1).astype(int)
+        t = np.concatenate([(np.arange(n) + 0.5) / n for n in n_s])
+        s = np.repeat(np.arange(lengths.size), n_s)
+        fx = (seg.ax[..., s] + t * seg.dx[..., s])[..., None]
+        fy = (seg.ay[..., s] + t * seg.dy[..., s])[..., None]
+        _, ox, oy = self.edges.nearest(fx, fy)
+        near = (ox * ox + oy * oy).min(axis=-1) <= tolerance_m * tolerance_m
+        out: FloatArray = (near * np.repeat(lengths / n_s, n_s)).sum(axis=-1)
+        return out
+
+
+_Outline = _Circle | _Polygon
+
+
+# -- the tables ---------------------------------------------------------------------------
+class EffectiveLengthTables:
+    """What every choice for one model reuses: the face shapes per lock count and angle.
+
+    Built once per model by :func:`tables_for` (about 10 ms), then cached. Shapes are
+    :meth:`FingerModel.centerline` for a given fold angle rather than a given pressure.
+    """
+
+    def __init__(self, model: FingerModel) -> None:
+        g = model.geometry
+        self.model = model
+        self.n_folds = g.n_folds
+        self.locks: IntArray = np.arange(g.n_folds)  # 0..n-1: at least one fold bends
+        self.free = g.n_folds - self.locks
+        lengths = np.full(g.n_folds + 1, g.fold_pitch)
+        lengths[0], lengths[-1] = g.base_length, g.tip_length
+        self.seg_len = lengths
+        self.inv_len2: FloatArray = lengths**-2
+        # Joint j (1..n; 0 is the base, which never turns) is free when j > locked.
+        joints = np.arange(g.n_folds + 1)
+        self.free_mask = (joints[None, :] > self.locks[:, None]).astype(float)
+        self.proximal_joint = self.locks + 1  # index into [base, fold_1..n, tip]
+        phi_top = float(model.fold_angle(model.domain.max_pressure_pa))
+        self.phi_grid: FloatArray = np.linspace(0.0, phi_top, FINE_STEPS + 1)
+        grid = np.broadcast_to(self.phi_grid, (self.locks.size, FINE_STEPS + 1))
+        self.table = _Segments.of(self.shapes(grid), self.inv_len2)  # (K, FINE_STEPS + 1, S)
+        self._phi_cap: dict[float, float] = {}
+
+    def shapes(self, phi: FloatArray) -> FloatArray:
+        """Face polylines [base, fold_1..n, tip] (K, ..., V, 2) for fold angles phi (K, ...)."""
+        turns = phi[..., None] * self.free_mask.reshape(
+            (self.locks.size,) + (1,) * (phi.ndim - 1) + (-1,)
+        )
+        heading = np.cumsum(turns, axis=-1)
+        steps = self.seg_len[:, None] * np.stack((np.cos(heading), np.sin(heading)), axis=-1)
+        pts = np.cumsum(steps, axis=-2)
+        zero = np.zeros((*pts.shape[:-2], 1, 2))
+        out: FloatArray = np.concatenate((zero, pts), axis=-2)
+        return out
+
+    def phi_at(self, pressure_pa: float) -> float:
+        """phi(P) of one free fold (rad), memoised per pressure (a cap repeats)."""
+        phi = self._phi_cap.get(pressure_pa)
+        if phi is None:
+            phi = self._phi_cap[pressure_pa] = float(self.model.fold_angle(pressure_pa))
+        return phi
+
+    def first_contact(self, outline: _Outline, phi_cap: float) -> FloatArray:
+        """phi_c per lock count (rad), NaN where the face does not touch by phi_cap."""
+        phi_c = np.full(self.locks.size, np.nan)
+        # Only the coarse angles up to the first one past the cap can matter.
+        step = self.phi_grid[1] * COARSE_STRIDE
+        n_coarse = min(math.ceil(phi_cap / step) + 1, FINE_STEPS // COARSE_STRIDE) + 1
+        coarse = slice(0, (n_coarse - 1) * COARSE_STRIDE + 1, COARSE_STRIDE)
+        hit = outline.gap(self.table.take((slice(None), coarse))) <= 0.0
+        first = np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
+        rows = np.flatnonzero(first > 0)  # 0 would touch while straight: validation refuses
+        if not rows.size:
+            return phi_c
+        idx = ((first[rows] - 1) * COARSE_STRIDE)[:, None] + np.arange(COARSE_STRIDE + 1)
+        gap_f = outline.gap(self.table.take((rows[:, None], idx)))
+        i = (gap_f <= 0.0).argmax(axis=1)  # >= 1, since the bracket starts clear
+        r = np.arange(rows.size)
+        g0, g1 = gap_f[r, i - 1], gap_f[r, i]
+        p0, p1 = self.phi_grid[idx[r, i - 1]], self.phi_grid[idx[r, i]]
+        phi_c[rows] = p0 + (p1 - p0) * g0 / (g0 - g1)  # linear in the last fine step
+        phi_c[phi_c > phi_cap] = np.nan
+        return phi_c
+
+    def evaluate(
+        self, outline: _Outline, phi_cap: float, cap_pa: float, tolerance_m: float
+    ) -> list[Candidate]:
+        """Every lock count's reach and criteria for one outline in one finger's frame."""
+        phi_c = self.first_contact(outline, phi_cap)
+        reached = np.isfinite(phi_c)
+        rows = np.flatnonzero(reached)
+        hold = np.zeros(self.locks.size)
+        length = np.zeros(self.locks.size)
+        lever = np.full(self.locks.size, np.nan)
+        p_c = np.full(self.locks.size, np.nan)
+        if rows.size:
+            pts = self.shapes(np.where(reached, phi_c, 0.0))[rows]
+            seg = _Segments.of(pts, self.inv_len2)
+            q, n = outline.contact(seg)
+            rel = q - pts[np.arange(rows.size), self.proximal_joint[rows]]
+            lever[rows] = np.abs(rel[:, 0] * n[:, 1] - rel[:, 1] * n[:, 0])
+            moment = np.asarray(self.model.fold_moment(cap_pa, phi_c[rows]), dtype=float)
+            hold[rows] = np.maximum(moment, 0.0) / lever[rows]
+            length[rows] = outline.contact_length(seg, tolerance_m)
+            # One fold at phi needs the same pressure whatever the lock (eq 19), so the
+            # full finger's inverse at n_folds phi answers every lock count at once.
+            p_c[rows] = self.model.pressure_for_angle(self.n_folds * phi_c[rows], 0)
+        cols = zip(
+            self.locks.tolist(), self.free.tolist(), reached.tolist(), [cap_pa] * reached.size,
+            phi_c.tolist(), p_c.tolist(), lever.tolist(), hold.tolist(), length.tolist(),
+            strict=True,
+        )  # fmt: skip
+        return [Candidate(*c) for c in cols]
+
+
+_TABLES: weakref.WeakKeyDictionary[FingerModel, EffectiveLengthTables] = weakref.WeakKeyDictionary()
+
+
+def tables_for(model: FingerModel) -> EffectiveLengthTables:
+    """The cached tables of ``model``; call it at start-up so the first choice is fast."""
+    tables = _TABLES.get(model)
+    if tables is None:
+        tables = _TABLES[model] = EffectiveLengthTables(model)
+    return tables
+
+
+# -- validation ---------------------------------------------------------------------------
+def _finite_positive(name: str, value: float, unit: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+        raise ValueError(f"{name} = {value!r} must be a number ({unit})")
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name} = {value!r} {unit} must be finite and > 0")
+    return float(value)
+
+
+def _contour(contour_m: ArrayLike, opening_m: float) -> FloatArray:
+    pts = np.asarray(contour_m, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 3:
+        raise ValueError(
+            f"contour_m has shape {pts.shape}: it needs at least 3 points (x, y) in m, "
+            "shape (n, 2) with n >= 3"
+        )
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"contour_m has a non-finite point {pts[~np.isfinite(pts).all(1)][0]}")
+    bad_x = pts[:, 0] <= 0.0
+    if bad_x.any():
+        raise ValueError(
+            f"contour point {tuple(pts[bad_x][0])} m is at or above the palm: x must be > 0 "
+            "(x runs from the finger base along the straight finger)"
+        )
+    bad_y = (pts[:, 1] <= 0.0) | (pts[:, 1] >= opening_m)
+    if bad_y.any():
+        raise ValueError(
+            f"contour point {tuple(pts[bad_y][0])} m does not fit between the open fingers: "
+            f"y must be in (0, opening_m = {opening_m:.6g}) m"
+        )
+    return pts
+
+
+# -- the brute-force reference -----------------------------------------------------------
+#: Pressure step of the brute-force reference (Pa): the "fine pressure grid".
+BRUTE_FORCE_STEP_PA: Final = 500.0
+#: Bisections of the touch pressure within its grid step: 500 Pa / 2^30, below 1 uPa.
+BRUTE_FORCE_BISECTIONS: Final = 30
+
+
+def _refine_touch(
+    model: FingerModel,
+    outline: _Outline,
+    locked: int,
+    inv_len2: FloatArray,
+    pressures: FloatArray,
+    first: int,
+) -> tuple[float, FloatArray, _Segments]:
+    """Bisect the touch pressure between the last clear grid pressure and the first touching
+    one, so that the reference's contact shape is exact, not up to a step too far."""
+    lo = float(pressures[first - 1]) if first > 0 else 0.0
+    hi = float(pressures[first])
+    for _ in range(BRUTE_FORCE_BISECTIONS):
+        mid = 0.5 * (lo + hi)
+        seg = _Segments.of(model.centerline(mid, locked)[None], inv_len2)
+        lo, hi = (mid, hi) if outline.gap(seg)[0] > 0.0 else (lo, mid)
+    pts = model.centerline(hi, locked)
+    return hi, pts, _Segments.of(pts[None], inv_len2)
+
+
+def _brute_evaluate(
+    model: FingerModel, outline: _Outline, cap_pa: float, tolerance_m: float, step_pa: float
+) -> list[Candidate]:
+    """Every lock count x every pressure of a grid, through the model's public maps only.
+
+    At each grid pressure the free shape is :meth:`FingerModel.centerline` (a solve per
+    pressure). The first pressure whose shape touches the object brackets the contact
+    pressure, which bisection then pins down. The criterion is evaluated at every grid
+    pressure from there up to the cap. It uses the same geometry primitives as the
+    tables, but none of their search.
+    """
+    g = model.geometry
+    lengths = np.full(g.n_folds + 1, g.fold_pitch)
+    lengths[0], lengths[-1] = g.base_length, g.tip_length
+    inv_len2 = lengths**-2
+    pressures = np.append(np.arange(step_pa, cap_pa, step_pa), cap_pa)
+    out = []
+    for k in range(g.n_folds):
+        shapes = [model.centerline(float(p), k) for p in pressures]
+        segs = [_Segments.of(pts[None], inv_len2) for pts in shapes]
+        touch = np.array([outline.gap(seg)[0] <= 0.0 for seg in segs])
+        if not touch.any():
+            nan = math.nan
+            out.append(Candidate(k, g.n_folds - k, False, nan, nan, nan, nan, 0.0, 0.0))
+            continue
+        i = int(touch.argmax())
+        p_c, pts, seg = _refine_touch(model, outline, k, inv_len2, pressures, i)
+        phi_c = float(model.fold_angle(p_c))
+        q, n = outline.contact(seg)
+        rel = q[0] - pts[k + 1]
+        lever = abs(rel[0] * n[0, 1] - rel[1] * n[0, 0])
+        reached = pressures[i:]
+        hold = np.maximum(np.asarray(model.fold_moment(reached, phi_c)), 0.0) / lever
+        best = int(np.argmax(hold))
+        length = float(outline.contact_length(seg, tolerance_m)[0])
+        row = (float(reached[best]), phi_c, p_c, float(lever), float(hold[best]), length)
+        out.append(Candidate(k, g.n_folds - k, True, *row))
+    return out
+
+
+# -- the choice ---------------------------------------------------------------------------
+#: Significant digits to which two lock counts' criteria are compared (see _key).
+TIE_DIGITS: Final = 5
+
+
+def _value(c: Candidate, criterion: str) -> float:
+    return c.hold_n if criterion == HOLD else c.contact_length_m
+
+
+def _key(c: Candidate, criterion: str) -> tuple[float, float, int]:
+    """Best criterion; ties by the hold, then by fewer locks (less stepper travel).
+
+    Values equal to TIE_DIGITS significant digits tie: a flat segment tangent to a circle
+    gives the same contact length whichever lock it belongs to, up to rounding noise.
+    """
+    return (float(f"{_value(c, criterion):.{TIE_DIGITS}g}"), c.hold_n, -c.locked_folds)
+
+
+def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
+    """Two fingers: the squeeze of the weaker one, the mean contact length, both must reach."""
+    out = []
+    for a, b in zip(left, right, strict=True):
+        if not (a.reached and b.reached):
+            out.append(a if not a.reached else b)
+            continue
+        weak = a if a.hold_n <= b.hold_n else b
+        out.append(
+            Candidate(
+                locked_folds=a.locked_folds,
+                free_folds=a.free_folds,
+                reached=True,
+                pressure_pa=weak.pressure_pa,
+                contact_angle_rad=max(a.contact_angle_rad, b.contact_angle_rad),
+                contact_pressure_pa=max(a.contact_pressure_pa, b.contact_pressure_pa),
+                lever_m=weak.lever_m,
+                hold_n=weak.hold_n,
+                contact_length_m=(a.contact_length_m + b.contact_length_m) / 2.0,
+            )
+        )
+    return out
+
+
+def _why(best: Candidate, candidates: list[Candidate], criterion: str) -> str:
+    scale, unit = (1.0, "N") if criterion == HOLD else (1e3, "mm")
+    n = len(candidates)
+    head = (
+        f"{best.locked_folds} locked ({best.free_folds} free): {criterion} "
+        f"{_value(best, criterion) * scale:.3g} {unit} at {best.pressure_pa / 1e3:.4g} kPa"
+    )
+    others = [("full", candidates[0])]
+    if n > PAPER_TIP_FREE_FOLDS:
+        others.append((f"tip ({PAPER_TIP_FREE_FOLDS} free)", candidates[n - PAPER_TIP_FREE_FOLDS]))
+    refs = [f"{name} {_value(c, criterion) * scale:.3g} {unit}" for name, c in others if c != best]
+    why = head + (f", against {', '.join(refs)}" if refs else "")
+    missing = [c.locked_folds for c in candidates if not c.reached]
+    if missing:
+        span = f"{missing[0]}" if len(missing) == 1 else f"{missing[0]}-{missing[-1]}"
+        why += f"; {span} locked do not reach it within the cap"
+    return why
+
+
+@dataclass(frozen=True)
+class _Problem:
+    """A validated request: the scenes to try, each a depth and the outline per finger."""
+
+    cap_pa: float
+    tolerance_m: float
+    criterion: str
+    scenes: list[tuple[float | None, tuple[_Outline, ...]]]
+    what: str
+    opening_m: float
+
+
+def _problem(
+    model: FingerModel,
+    opening_m: float,
+    max_pressure_pa: float,
+    width_m: float | None,
+    contour_m: ArrayLike | None,
+    criterion: str,
+    placement: str,
+    tolerance_m: float,
+) -> _Problem:
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion {criterion!r} must be one of {list(CRITERIA)}")
+    if placement not in PLACEMENTS:
+        raise ValueError(f"placement {placement!r} must be one of {list(PLACEMENTS)}")
+    if (width_m is None) == (contour_m is None):
+        raise ValueError("give exactly one of width_m (a cylinder) or contour_m (an outline)")
+    opening = _finite_positive("opening_m", opening_m, "m")
+    cap = _finite_positive("max_pressure_pa", max_pressure_pa, "Pa")
+    tol = _finite_positive("tolerance_m", tolerance_m, "m")
+    top = model.domain.max_pressure_pa
+    if cap > top:
+        raise ValueError(
+            f"max_pressure_pa = {cap:.6g} Pa is above the model's domain limit {top:.6g} Pa"
+        )
+    if contour_m is not None:
+        pts = _contour(contour_m, opening)
+        # The other finger sees the outline mirrored (reversed to keep its orientation).
+        mirrored = (pts * np.array([1.0, -1.0]) + np.array([0.0, opening]))[::-1]
+        scene = (None, (_Polygon(pts), _Polygon(mirrored)))
+        return _Problem(cap, tol, criterion, [scene], f"the contour ({len(pts)} points)", opening)
+    assert width_m is not None  # exactly one of the two was given
+    width = _finite_positive("width_m", width_m, "m")
+    if width >= opening:
+        raise ValueError(
+            f"width_m = {width:.6g} m does not fit between the open fingers: it must be "
+            f"below opening_m = {opening:.6g} m"
+        )
+    radius = width / 2.0
+    length = model.geometry.length
+    table_top = length - radius - TABLE_TOP_INSET_M
+    highest = radius + PALM_CLEARANCE_M
+    if table_top < highest:
+        limit = length - TABLE_TOP_INSET_M - PALM_CLEARANCE_M
+        raise ValueError(
+            f"width_m = {width:.6g} m is too large for a {length:.4g} m finger: resting on "
+            f"the table it would reach above the palm (limit {limit:.6g} m)"
+        )
+    depths = [table_top]
+    if placement == BEST_DEPTH:
+        depths = np.arange(table_top, highest - 1e-12, -DEPTH_STEP_M).tolist()
+    scenes: list[tuple[float | None, tuple[_Outline, ...]]] = [
+        (z, (_Circle(np.array([z, opening / 2.0]), radius),)) for z in depths
+    ]
+    return _Problem(cap, tol, criterion, scenes, f"width {width:.6g} m", opening)
+
+
+def _decide(
+    model: FingerModel, problem: _Problem, evaluate: Callable[[_Outline], list[Candidate]]
+) -> Choice:
+    """Evaluate every scene (a circle: one finger, by symmetry; a contour: both)."""
+    criterion = problem.criterion
+    best_key: tuple[float, float, int] | None = None
+    candidates: list[Candidate] = []
+    depth: float | None = None
+    for z, outlines in problem.scenes:
+        per_finger = [evaluate(o) for o in outlines]
+        cands = per_finger[0] if len(per_finger) == 1 else _combine(*per_finger)
+        key = max(_key(c, criterion) for c in cands)
+        if best_key is None or key > best_key:
+            best_key, candidates, depth = key, cands, z
+    if not any(c.reached for c in candidates):
+        reach = float(np.max(model.centerline(problem.cap_pa, 0)[:, 1]))
+        raise ValueError(
+            f"{problem.what} at opening_m = {problem.opening_m:.6g} m: no lock count "
+            f"0..{len(candidates) - 1} reaches it within the cap {problem.cap_pa / 1e3:.6g} kPa "
+            f"(the full finger's tip reaches {reach * 1e3:.3g} mm inward)"
+        )
+    best = max(candidates, key=lambda c: _key(c, criterion))
+    return Choice(
+        locked_folds=best.locked_folds,
+        free_folds=best.free_folds,
+        pressure_pa=best.pressure_pa,
+        criterion=criterion,
+        value=_value(best, criterion),
+        unit=CRITERION_UNITS[criterion],
+        hold_n=best.hold_n,
+        contact_length_m=best.contact_length_m,
+        contact_pressure_pa=best.contact_pressure_pa,
+        depth_m=depth,
+        why=_why(best, candidates, criterion),
+        candidates=tuple(candidates),
+    )
+
+
+def choose_effective_length(
+    model: FingerModel,
+    *,
+    opening_m: float,
+    max_pressure_pa: float,
+    width_m: float | None = None,
+    contour_m: ArrayLike | None = None,
+    criterion: str = HOLD,
+    placement: str = TABLE_TOP,
+    tolerance_m: float = CONTACT_TOLERANCE_M,
+) -> Choice:
+    """The lock count (0..n_folds - 1) and pressure that maximise ``criterion``.
+
+    Give exactly one of ``width_m`` (a cylinder's diameter, placed by ``placement``) or
+    ``contour_m`` (outline points (n, 2), in the frame of the finger at y = 0, which
+    carries its own placement). The module docstring states the criteria, their
+    derivation (paper eqs 8, 10, 16-19) and the assumptions. ``opening_m`` is the gap
+    between the straight fingers' faces, and ``max_pressure_pa`` the cap, which must lie
+    within the model's domain. The first call for a model builds its tables
+    (:func:`tables_for`).
+
+    ValueError names the bad value and its limit: non-finite or non-positive numbers; a
+    width not below the opening; a width too large for the finger at the placement; a
+    contour that is empty, non-finite, above the palm or outside the open fingers; an
+    unknown criterion or placement; an object that no lock count reaches within the cap.
+    """
+    problem = _problem(
+        model, opening_m, max_pressure_pa, width_m, contour_m, criterion, placement, tolerance_m
+    )
+    tables = tables_for(model)
+    phi_cap = tables.phi_at(problem.cap_pa)
+    return _decide(
+        model, problem, lambda o: tables.evaluate(o, phi_cap, problem.cap_pa, problem.tolerance_m)
+    )
+
+
+def brute_force_choice(
+    model: FingerModel,
+    *,
+    opening_m: float,
+    max_pressure_pa: float,
+    width_m: float | None = None,
+    contour_m: ArrayLike | None = None,
+    criterion: str = HOLD,
+    placement: str = TABLE_TOP,
+    tolerance_m: float = CONTACT_TOLERANCE_M,
+    pressure_step_pa: float = BRUTE_FORCE_STEP_PA,
+) -> Choice:
+    """The reference for :func:`choose_effective_length`: every lock x a pressure grid.
+
+    The same request, the same criterion and the same validation. It runs no tables:
+    one :meth:`FingerModel.centerline` per (lock, grid pressure), and it maximises over
+    the grid rather than relying on the hold's monotonicity in P. It is slow (about 10^3
+    solves) and exists for the benchmark and the tests.
+    """
+    problem = _problem(
+        model, opening_m, max_pressure_pa, width_m, contour_m, criterion, placement, tolerance_m
+    )
+    step = _finite_positive("pressure_step_pa", pressure_step_pa, "Pa")
+    return _decide(
+        model,
+        problem,
+        lambda o: _brute_evaluate(model, o, problem.cap_pa, problem.tolerance_m, step),
+    )
