@@ -335,6 +335,8 @@ class EffectiveLengthTables:
         joints = np.arange(g.n_folds + 1)
         self.free_mask = (joints[None, :] > self.locks[:, None]).astype(float)
         self.proximal_joint = self.locks + 1  # index into [base, fold_1..n, tip]
+        self.blocked_moment_per_pa = g.A * g.d  # eq 8: P A d, per pascal (m^3)
+        self.wall_moment_per_rate = g.V_tt / model.kinematic_ratio  # eq 18: V_tt W'(l) / k
         phi_top = float(model.fold_angle(model.domain.max_pressure_pa))
         self.phi_grid: FloatArray = np.linspace(0.0, phi_top, FINE_STEPS + 1)
         grid = np.broadcast_to(self.phi_grid, (self.locks.size, FINE_STEPS + 1))
@@ -399,12 +401,14 @@ class EffectiveLengthTables:
             q, n = outline.contact(seg)
             rel = q - pts[np.arange(rows.size), self.proximal_joint[rows]]
             lever[rows] = np.abs(rel[:, 0] * n[:, 1] - rel[:, 1] * n[:, 0])
-            moment = np.asarray(self.model.fold_moment(cap_pa, phi_c[rows]), dtype=float)
+            # FingerModel.fold_moment (eqs 8, 18) and pressure_for_angle (eqs 10, 16-19)
+            # share W'(l) at l = 1 + phi_c / k: one evaluation gives both, without their
+            # per-call validation (phi_c is in the domain by construction).
+            rate = self.model.energy.rate(1.0 + phi_c[rows] / self.model.kinematic_ratio)
+            moment = cap_pa * self.blocked_moment_per_pa - self.wall_moment_per_rate * rate
             hold[rows] = np.maximum(moment, 0.0) / lever[rows]
+            p_c[rows] = rate / self.model.load_per_pa
             length[rows] = outline.contact_length(seg, tolerance_m)
-            # One fold at phi needs the same pressure whatever the lock (eq 19), so the
-            # full finger's inverse at n_folds phi answers every lock count at once.
-            p_c[rows] = self.model.pressure_for_angle(self.n_folds * phi_c[rows], 0)
         cols = zip(
             self.locks.tolist(), self.free.tolist(), reached.tolist(), [cap_pa] * reached.size,
             phi_c.tolist(), p_c.tolist(), lever.tolist(), hold.tolist(), length.tolist(),
@@ -525,21 +529,23 @@ def _brute_evaluate(
 
 
 # -- the choice ---------------------------------------------------------------------------
-#: Significant digits to which two lock counts' criteria are compared (see _key).
-TIE_DIGITS: Final = 5
+#: Relative difference below which two lock counts' criteria tie (see _best).
+TIE_REL: Final = 1e-6
 
 
 def _value(c: Candidate, criterion: str) -> float:
     return c.hold_n if criterion == HOLD else c.contact_length_m
 
 
-def _key(c: Candidate, criterion: str) -> tuple[float, float, int]:
-    """Best criterion; ties by the hold, then by fewer locks (less stepper travel).
+def _best(candidates: list[Candidate], criterion: str) -> Candidate:
+    """The best criterion; ties by the hold, then by fewer locks (less stepper travel).
 
-    Values equal to TIE_DIGITS significant digits tie: a flat segment tangent to a circle
-    gives the same contact length whichever lock it belongs to, up to rounding noise.
+    Values within TIE_REL of the best tie: a flat segment tangent to a circle gives the
+    same contact length whichever lock it belongs to, up to rounding noise.
     """
-    return (float(f"{_value(c, criterion):.{TIE_DIGITS}g}"), c.hold_n, -c.locked_folds)
+    top = max(_value(c, criterion) for c in candidates)
+    tied = [c for c in candidates if _value(c, criterion) >= top * (1.0 - TIE_REL)]
+    return max(tied, key=lambda c: (c.hold_n, -c.locked_folds))
 
 
 def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
@@ -658,23 +664,20 @@ def _decide(
 ) -> Choice:
     """Evaluate every scene (a circle: one finger, by symmetry; a contour: both)."""
     criterion = problem.criterion
-    best_key: tuple[float, float, int] | None = None
-    candidates: list[Candidate] = []
-    depth: float | None = None
+    scenes = []
     for z, outlines in problem.scenes:
         per_finger = [evaluate(o) for o in outlines]
         cands = per_finger[0] if len(per_finger) == 1 else _combine(*per_finger)
-        key = max(_key(c, criterion) for c in cands)
-        if best_key is None or key > best_key:
-            best_key, candidates, depth = key, cands, z
-    if not any(c.reached for c in candidates):
+        scenes.append((_best(cands, criterion), cands, z))
+    best = _best([b for b, _, _ in scenes], criterion)
+    _, candidates, depth = next(s for s in scenes if s[0] is best)
+    if not best.reached:
         reach = float(np.max(model.centerline(problem.cap_pa, 0)[:, 1]))
         raise ValueError(
             f"{problem.what} at opening_m = {problem.opening_m:.6g} m: no lock count "
             f"0..{len(candidates) - 1} reaches it within the cap {problem.cap_pa / 1e3:.6g} kPa "
             f"(the full finger's tip reaches {reach * 1e3:.3g} mm inward)"
         )
-    best = max(candidates, key=lambda c: _key(c, criterion))
     return Choice(
         locked_folds=best.locked_folds,
         free_folds=best.free_folds,
