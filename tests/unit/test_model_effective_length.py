@@ -1,0 +1,215 @@
+"""Automatic effective length: the choice, its reach and statics, and what it refuses."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from vel_gripper_model import (
+    BEST_DEPTH,
+    CONTACT_LENGTH,
+    FingerModel,
+    choose_effective_length,
+)
+from vel_gripper_model.effective_length import (
+    TABLE_TOP_INSET_M,
+    _Circle,
+    _Segments,
+    brute_force_choice,
+)
+
+MODEL = FingerModel()
+N = MODEL.geometry.n_folds
+LENGTH_M = MODEL.geometry.length
+CAP_PA = 130e3
+CLEARANCE_M = 0.5e-3  # each side, as in the sim's pull-out (opening = D + 1 mm)
+TIP_LOCKED = N - 3  # the paper's tip mode
+
+
+def choose(diameter_m, cap_pa=CAP_PA, **kw):
+    return choose_effective_length(
+        MODEL,
+        width_m=diameter_m,
+        opening_m=diameter_m + 2 * CLEARANCE_M,
+        max_pressure_pa=cap_pa,
+        **kw,
+    )
+
+
+def circle_contour(diameter_m, n_points=180):
+    """The table-top cylinder of choose() as outline points in the finger's frame."""
+    depth = LENGTH_M - diameter_m / 2 - TABLE_TOP_INSET_M
+    a = np.linspace(0.0, 2 * np.pi, n_points, endpoint=False)
+    centre_y = diameter_m / 2 + CLEARANCE_M
+    return np.column_stack(
+        (depth + diameter_m / 2 * np.cos(a), centre_y + diameter_m / 2 * np.sin(a))
+    )
+
+
+# -- the choice --------------------------------------------------------------------------
+@pytest.mark.parametrize("diameter_mm", [20, 25, 30])
+def test_small_cylinders_lock_folds_and_hold_harder_than_full(diameter_mm):
+    c = choose(diameter_mm / 1e3)
+    full = c.candidates[0]
+    assert c.locked_folds > 0
+    assert c.free_folds == N - c.locked_folds
+    assert full.reached
+    # The lever argument (physics-review.md §2) predicts several times full's squeeze.
+    assert c.hold_n > 2.0 * full.hold_n
+    assert c.value == c.hold_n and c.unit == "N"
+    assert f"{c.locked_folds} locked" in c.why
+
+
+@pytest.mark.parametrize("diameter_mm", [60, 70, 80])
+def test_large_cylinders_the_tip_cannot_reach_choose_fewer_locks(diameter_mm):
+    c = choose(diameter_mm / 1e3)
+    tip = c.candidates[TIP_LOCKED]
+    assert not tip.reached and tip.hold_n == 0.0  # table-top: the equator is above the tip
+    assert c.locked_folds < TIP_LOCKED
+    assert c.candidates[c.locked_folds].reached
+    assert c.hold_n >= c.candidates[0].hold_n  # never worse than full, by construction
+    assert "do not reach" in c.why
+
+
+@pytest.mark.parametrize("cap_kpa", [40, 70, 100, 130])
+def test_the_pressure_and_the_contact_pressure_are_within_the_cap(cap_kpa):
+    cap = cap_kpa * 1e3
+    for diameter_mm in (20, 40, 60, 80):
+        try:
+            c = choose(diameter_mm / 1e3, cap)
+        except ValueError:
+            continue  # nothing reaches it at this cap (checked below)
+        assert 0.0 < c.contact_pressure_pa <= c.pressure_pa <= cap
+        for k in c.candidates:
+            assert not k.reached or k.contact_pressure_pa <= cap
+
+
+def test_the_choice_falls_with_size_one_step_at_a_time():
+    # What is asserted: from 20 to 80 mm in 5 mm steps the locked count never rises, it
+    # drops by at most one fold per step, and 80 mm locks fewer folds than 20 mm.
+    for cap in (70e3, 100e3, CAP_PA):
+        locked = [choose(d / 1e3, cap).locked_folds for d in range(20, 81, 5)]
+        steps = np.diff(locked)
+        assert np.all(steps <= 0), (cap, locked)
+        assert np.all(steps >= -1), (cap, locked)
+        assert locked[-1] < locked[0], (cap, locked)
+
+
+def test_the_squeeze_rises_with_the_cap():
+    holds = [choose(0.03, cap).hold_n for cap in (40e3, 70e3, 100e3, CAP_PA)]
+    assert np.all(np.diff(holds) > 0.0)
+
+
+# -- the statics and the reach it rests on ---------------------------------------------
+def test_the_contact_pressure_bends_the_free_finger_onto_the_cylinder():
+    d = 0.03
+    c = choose(d)
+    depth = LENGTH_M - d / 2 - TABLE_TOP_INSET_M
+    centre = np.array([depth, d / 2 + CLEARANCE_M])
+    for k in c.candidates:
+        if not k.reached:
+            continue
+
+        def gap(p, k=k):
+            pts = MODEL.centerline(p, k.locked_folds)
+            dense = np.concatenate([np.linspace(a, b, 400) for a, b in itertools.pairwise(pts)])
+            return np.min(np.hypot(*(dense - centre).T)) - d / 2
+
+        assert abs(gap(k.contact_pressure_pa)) < 20e-6  # touching, within 20 um
+        assert gap(0.98 * k.contact_pressure_pa) > 0.0  # clear just before
+        assert k.contact_angle_rad == pytest.approx(
+            MODEL.fold_angle(k.contact_pressure_pa), rel=1e-9
+        )
+        # The squeeze is the proximal free fold's net moment over the contact lever.
+        moment = MODEL.fold_moment(CAP_PA, k.contact_angle_rad)
+        assert k.hold_n == pytest.approx(moment / k.lever_m, rel=1e-9)
+        assert 0.0 < k.lever_m <= LENGTH_M
+
+
+@pytest.mark.parametrize("criterion", ["hold", CONTACT_LENGTH])
+@pytest.mark.parametrize("diameter_mm", [20, 45, 80])
+def test_the_tables_agree_with_the_brute_force_grid(diameter_mm, criterion):
+    d = diameter_mm / 1e3
+    kw = {"width_m": d, "opening_m": d + 2 * CLEARANCE_M, "max_pressure_pa": CAP_PA}
+    fast = choose_effective_length(MODEL, criterion=criterion, **kw)
+    slow = brute_force_choice(MODEL, criterion=criterion, pressure_step_pa=10e3, **kw)
+    assert fast.locked_folds == slow.locked_folds
+    assert fast.pressure_pa == slow.pressure_pa == CAP_PA
+    assert fast.value == pytest.approx(slow.value, rel=1e-3)
+
+
+def test_contour_of_a_circle_agrees_with_its_width():
+    d = 0.03
+    by_width = choose(d)
+    by_contour = choose_effective_length(
+        MODEL, contour_m=circle_contour(d), opening_m=d + 2 * CLEARANCE_M, max_pressure_pa=CAP_PA
+    )
+    assert by_contour.locked_folds == by_width.locked_folds
+    assert by_contour.depth_m is None
+    # A polygon's contact normal is the touching segment's, not the radius: a few percent
+    # on a short lever.
+    assert by_contour.hold_n == pytest.approx(by_width.hold_n, rel=0.08)
+    for a, b in zip(by_contour.candidates, by_width.candidates, strict=True):
+        assert a.reached == b.reached
+        if a.reached:
+            assert a.contact_pressure_pa == pytest.approx(b.contact_pressure_pa, rel=0.02)
+
+
+def test_a_circle_contact_length_is_exact():
+    # The closed form against dense sampling, on a finger bent onto a circle.
+    circle = _Circle(np.array([0.08, 0.02]), 0.018)
+    pts = MODEL.centerline(110e3, 4)[None]
+    g = MODEL.geometry
+    lengths = np.full(N + 1, g.fold_pitch)
+    lengths[0] = lengths[-1] = g.base_length
+    seg = _Segments.of(pts, lengths**-2)
+    tol = 2e-3
+    t = (np.arange(20000) + 0.5) / 20000
+    fx = seg.ax[0][:, None] + t * seg.dx[0][:, None]
+    fy = seg.ay[0][:, None] + t * seg.dy[0][:, None]
+    near = np.abs(np.hypot(fx - 0.08, fy - 0.02) - 0.018) <= tol
+    sampled = float((near.mean(axis=1) * lengths).sum())
+    assert sampled > 0.0
+    assert circle.contact_length(seg, tol)[0] == pytest.approx(sampled, abs=1e-5)
+
+
+def test_contact_length_criterion_picks_the_longest_contact():
+    c = choose(0.06, criterion=CONTACT_LENGTH)
+    assert c.unit == "m" and c.value == c.contact_length_m > 0.0
+    assert c.value >= max(k.contact_length_m for k in c.candidates) * (1 - 1e-6)
+
+
+def test_best_depth_is_never_worse_than_the_table_top():
+    for d in (0.03, 0.06):
+        table_top, best = choose(d), choose(d, placement=BEST_DEPTH)
+        assert best.hold_n >= table_top.hold_n * (1 - 1e-6)
+        assert best.depth_m is not None and d / 2 < best.depth_m <= table_top.depth_m + 1e-12
+
+
+# -- refusals ----------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"width_m": math.nan}, r"width_m = nan m must be finite and > 0"),
+        ({"width_m": -0.01}, r"width_m = -0.01 m must be finite and > 0"),
+        ({"width_m": 0.05, "opening_m": 0.04}, r"width_m = 0.05 m .* below opening_m = 0.04"),
+        ({"width_m": 0.095, "opening_m": 0.1}, r"too large .*\(limit 0.093 m\)"),
+        ({"width_m": 0.005, "opening_m": 0.2}, r"no lock count 0..9 reaches it .* 130 kPa"),
+        ({"width_m": 0.03, "max_pressure_pa": 1e9}, r"above the model's domain limit"),
+        ({"width_m": 0.03, "max_pressure_pa": math.inf}, r"max_pressure_pa = inf Pa"),
+        ({"width_m": 0.03, "opening_m": math.nan}, r"opening_m = nan m"),
+        ({"width_m": 0.03, "criterion": "grip"}, r"criterion 'grip' must be one of"),
+        ({"width_m": 0.03, "placement": "air"}, r"placement 'air' must be one of"),
+        ({}, r"exactly one of width_m"),
+        ({"width_m": 0.03, "contour_m": [[0.05, 0.01]] * 3}, r"exactly one of width_m"),
+        ({"contour_m": []}, r"at least 3 points"),
+        ({"contour_m": [[0.05, 0.01], [0.06, math.nan], [0.07, 0.01]]}, r"non-finite"),
+        ({"contour_m": [[-0.01, 0.01], [0.06, 0.02], [0.07, 0.01]]}, r"above the palm"),
+        ({"contour_m": [[0.05, 0.01], [0.06, 0.05], [0.07, 0.01]]}, r"y must be in \(0, "),
+    ],
+)
+def test_bad_requests_are_refused_with_the_value_and_the_limit(kwargs, match):
+    args = {"opening_m": 0.031, "max_pressure_pa": CAP_PA, **kwargs}
+    with pytest.raises(ValueError, match=match):
+        choose_effective_length(MODEL, **args)
