@@ -72,6 +72,7 @@ demo: install
 bench: install
 	$(PY) benchmarks/model.py
 	$(PY) benchmarks/model_failures.py
+	$(PY) benchmarks/effective_length.py
 	$(PY) benchmarks/driver.py
 	$(PY) benchmarks/sim.py
 	$(PY) benchmarks/load.py
@@ -83,6 +84,7 @@ bench-quick: install
 	rm -rf out/bench-quick
 	$(PY) benchmarks/model.py --quick
 	$(PY) benchmarks/model_failures.py --quick
+	$(PY) benchmarks/effective_length.py --quick
 	$(PY) benchmarks/driver.py --quick --out out/bench-quick
 	$(PY) benchmarks/sim.py --quick --out out/bench-quick
 	$(PY) benchmarks/load.py --quick
