@@ -317,7 +317,7 @@ _Outline = _Circle | _Polygon
 class EffectiveLengthTables:
     """What every choice for one model reuses: the face shapes per lock count and angle.
 
-    Built once per model by :func:`tables_for` (about 10 ms), then cached. Shapes are
+    Built once per model by :func:`tables_for` (0.03-0.1 s measured), then cached. Shapes are
     :meth:`FingerModel.centerline` for a given fold angle rather than a given pressure.
     """
 
