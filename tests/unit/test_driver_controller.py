@@ -146,6 +146,24 @@ def test_watchdog_not_armed_by_parameter_setpoint():
     assert not run(ctrl, clock, 1.0).faults
 
 
+def test_a_stream_handing_over_to_the_service_never_trips_the_watchdog():
+    """The controller streams the hold, calls set_pressure with it, and keeps streaming
+    until the reply: copies of the same value after the call keep the service's setpoint
+    (not re-armed); a different value takes the setpoint back, watchdog and all."""
+    ctrl, _, clock = homed(setpoint_timeout_s=0.2)
+    assert ctrl.set_setpoint(45.0, source="stream").ok
+    run(ctrl, clock, 0.05)
+    assert ctrl.set_setpoint(45.0, source="service").ok
+    for _ in range(5):  # late copies of the stream
+        assert ctrl.set_setpoint(45.0, source="stream").ok
+        run(ctrl, clock, 0.02)
+    snap = run(ctrl, clock, 1.0)
+    assert not snap.faults and snap.setpoint_kpa == 45.0 and not snap.watchdog_armed
+    assert ctrl.set_setpoint(30.0, source="stream").ok
+    assert ctrl.snapshot().watchdog_armed
+    assert [f.code for f in run(ctrl, clock, 0.5).faults] == [FaultCode.WATCHDOG]
+
+
 def latch(ctrl, backend, clock, fault, action=None, seconds=3.0):
     backend.device.inject(fault)
     if action:

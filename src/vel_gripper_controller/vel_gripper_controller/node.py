@@ -286,6 +286,7 @@ class ControllerNode(Node):
         # Goals.
         self._slots: dict[str, _Slot] = {}
         self._owner: Kind | None = None  # whose core sets the pressure now
+        self._handover_kpa: float | None = None  # streamed until set_pressure replies
         self._command_slot: _Slot | None = None
         self._grasp_slot: _Slot | None = None
         self._ticks = 0
@@ -624,6 +625,8 @@ class ControllerNode(Node):
                 self._tick_grasp(m, now, feedback_due)
             elif self._owner is not None or self.command.active_goal is not None:
                 self._tick_command(m, now, feedback_due)
+            if self._owner is None and self._handover_kpa is not None:
+                self.adapter.stream(self._handover_kpa)
 
     def _pressure_stale(self, now: float) -> bool:
         timeout = float(self._param("pressure_timeout_s"))
@@ -651,7 +654,7 @@ class ControllerNode(Node):
                 self._publish_command_feedback(self._command_slot, out.feedback)
         else:
             self._owner = None
-            self.adapter.hold(out.setpoint_kpa, self._on_hold_reply)
+            self._hand_over(out.setpoint_kpa)
 
     def _tick_grasp(self, m: Measurement, now: float, feedback_due: bool) -> None:
         slot = self._grasp_slot
@@ -682,14 +685,22 @@ class ControllerNode(Node):
             self._owner = None
             hold = c.setpoint_kpa or 0.0
             if hold > 0.0:
-                self.adapter.hold(hold, self._on_hold_reply)
+                self._hand_over(hold)
             return
         if c.setpoint_kpa is not None:
             self.adapter.stream(c.setpoint_kpa)
         if feedback_due and self._grasp_slot is not None:
             self._grasp_slot.handle.publish_feedback(_grasp_feedback(step.feedback))
 
+    def _hand_over(self, pressure_kpa: float) -> None:
+        """Give the setpoint to the driver (set_pressure) and keep streaming it until the
+        reply: stopping the stream first left a gap as long as the call, and under load
+        that outlasted the driver's watchdog (setpoint_watchdog latched after a goal)."""
+        self._handover_kpa = pressure_kpa
+        self.adapter.hold(pressure_kpa, self._on_hold_reply)
+
     def _on_hold_reply(self, ok: bool, message: str) -> None:
+        self._handover_kpa = None
         if not ok:
             self._warn(f"hold refused by the driver: {message}")
 

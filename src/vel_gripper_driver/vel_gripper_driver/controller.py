@@ -334,6 +334,16 @@ class Controller:
         value = float(pressure_kpa)  # type: ignore[arg-type]
         now = self._clock()
         source = SetpointSource(source)
+        if (
+            source is SetpointSource.STREAM
+            and self._source is not SetpointSource.STREAM
+            and value == self._setpoint_kpa
+        ):
+            # A stream message that only repeats the setpoint a service or the parameter
+            # set does not take it back: a streaming client hands over by calling
+            # set_pressure while it still streams the same value (no gap for the watchdog
+            # to trip in), and a copy that arrives after the call must not re-arm it.
+            return Result(True, f"setpoint {value} kPa (kept from {self._source.value})")
         self._stream_t = now if source is SetpointSource.STREAM else None
         if value != self._setpoint_kpa:
             self._track_since = None
