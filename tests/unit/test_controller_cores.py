@@ -25,10 +25,9 @@ from vel_gripper_controller import (
     Measurement,
     Outcome,
     PositionGoal,
-    tip_wrap_width_m,
 )
 from vel_gripper_controller.statics import blocked_moment_nm, pressure_for_effort_kpa
-from vel_gripper_model import FingerModel
+from vel_gripper_model import FingerModel, choose_effective_length
 
 DT_S = 0.02
 MODEL = FingerModel()
@@ -367,21 +366,37 @@ def test_grasp_tip_mode_holds(grasp, fake_clock):
     assert [s.commands.free_folds for s in steps if s.commands.free_folds is not None] == [3]
 
 
+@pytest.mark.parametrize("width_m", [0.01, 0.02, 0.03, 0.05])
+def test_auto_takes_the_models_lock_choice(grasp, width_m):
+    lock = grasp.resolve(GraspGoal("auto", object_width_m=width_m))
+    choice = choose_effective_length(
+        MODEL, opening_m=grasp.params.opening_m, max_pressure_pa=130e3, width_m=width_m
+    )
+    assert lock.locked_folds == choice.locked_folds > 0  # at a 60 mm opening: never full
+    assert lock.mode is GripperMode.TIP
+    assert lock.why.startswith("auto: ") and f"{choice.locked_folds} locked" in lock.why
+
+
 @pytest.mark.parametrize(
-    ("width_m", "mode"),
-    [(0.0, GripperMode.FULL), (0.020, GripperMode.TIP), (0.025, GripperMode.TIP),
-     (0.030, GripperMode.FULL), (0.060, GripperMode.FULL)],
+    ("width_m", "words"), [(0.0, "width unknown"), (0.07, "full mode (")]
 )  # fmt: skip
-def test_auto_mode_by_width(grasp, width_m, mode):
-    assert tip_wrap_width_m(MODEL, 3) == pytest.approx(0.025)
-    assert grasp.resolve_mode(GraspGoal("auto", object_width_m=width_m)) is mode
+def test_auto_falls_back_to_full_mode_with_the_reason(grasp, width_m, words):
+    lock = grasp.resolve(GraspGoal("auto", object_width_m=width_m))
+    assert (lock.mode, lock.locked_folds) == (GripperMode.FULL, 0) and words in lock.why
 
 
-def test_grasp_auto_runs_in_tip_mode_for_a_small_object(grasp, fake_clock):
+def test_a_fixed_mode_ignores_the_width(grasp):
+    assert grasp.resolve(GraspGoal("tip", object_width_m=0.07)).locked_folds == N - 3
+    assert grasp.resolve(GraspGoal("full", object_width_m=0.01)).locked_folds == 0
+
+
+def test_grasp_auto_locks_as_the_model_chose_and_says_why(grasp, fake_clock):
     plant = Plant(block_rad={"left": 0.4, "right": 0.4})
     grasp.accept(GraspGoal("auto", object_width_m=0.02))
     result, _ = run_grasp(grasp, plant, fake_clock)
-    assert result.held and result.mode is GripperMode.TIP and plant.locked == 7
+    assert result.held, result.message
+    assert result.mode is GripperMode.TIP and plant.locked == result.locked_folds == grasp.locked
+    assert "; auto: " in result.message and f"{plant.locked} locked" in result.message
 
 
 def test_grasp_fails_on_a_leak(grasp, fake_clock):

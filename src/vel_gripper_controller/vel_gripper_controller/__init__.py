@@ -28,7 +28,7 @@ from .grasp import (
     GraspPhase,
     GraspResult,
     GraspStep,
-    tip_wrap_width_m,
+    LockChoice,
 )
 from .measurement import Measurement
 from .parallel import FINGER_JOINTS, JointStateData, parallel_goal, parallel_state
@@ -52,6 +52,7 @@ __all__ = [
     "GraspStep",
     "GripperCommandCore",
     "JointStateData",
+    "LockChoice",
     "Measurement",
     "Outcome",
     "PositionGoal",
@@ -60,5 +61,4 @@ __all__ = [
     "estimate_joint_positions",
     "parallel_goal",
     "parallel_state",
-    "tip_wrap_width_m",
 ]

@@ -30,14 +30,11 @@ Failures, each with its reason: a fault, a refused mode, a timeout of a phase, n
 states, no contact up to the maximum, and a pressure that lags its command by more than
 ``max_lag_kpa`` for ``lag_timeout_s`` (a leak or a regulator fault).
 
-**auto mode** (placeholder rule until issue 11's VEL work): tip mode when
-``0 < object_width_m <= tip_wrap_width_m(model, tip_free_folds)``, the bending length of
-a tip-mode finger (from its proximal free fold to the tip: ``(n_free - 1) pitch + tip``,
-25 mm for the placeholder geometry with 3 free folds): an object no wider than that is
-pinched between the two short bending tips; a wider one, or one of unknown width (0),
-needs the whole finger to wrap it, so full mode. This agrees with the paper (tip mode
-holds small cylinders harder, fails on large ones) and with the sim (tip mode holds a
-30 mm cylinder less than full mode does).
+**auto mode**: the model chooses the lock count
+(:func:`vel_gripper_model.choose_effective_length`, criterion ``hold``: the squeeze at
+first touch, for an object of ``object_width_m`` centred between finger faces
+``opening_m`` apart, at the goal's maximum pressure). An unknown width (0), or one that
+no lock count reaches, is grasped in full mode, and the result's message says why.
 
 It never sleeps: the caller steps it with measurements and time.
 """
@@ -53,7 +50,12 @@ from enum import StrEnum
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, check_tip_free_folds
 from vel_gripper_common.modes import locked_folds as locked_for_mode
 from vel_gripper_common.units import PA_PER_KPA
-from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
+from vel_gripper_model import (
+    PAPER_TESTED_MAX_PRESSURE_PA,
+    FingerModel,
+    choose_effective_length,
+    tables_for,
+)
 
 from .measurement import Measurement
 from .statics import Rejection, free_angle_rad
@@ -78,12 +80,6 @@ class GraspPhase(StrEnum):
 TERMINAL = frozenset({GraspPhase.HOLD, GraspPhase.FAILED, GraspPhase.CANCELED})
 
 
-def tip_wrap_width_m(model: FingerModel, tip_free_folds: int) -> float:
-    """The auto rule's threshold (m): a tip-mode finger's bending length (module doc)."""
-    g = model.geometry
-    return (tip_free_folds - 1) * g.fold_pitch + g.tip_length
-
-
 @dataclass(frozen=True)
 class GraspGoal:
     """The Grasp action goal: ``mode`` full/tip/auto, ``object_width_m`` (0: unknown),
@@ -101,6 +97,7 @@ class GraspParams:
     """The grasp's tuning (units in the names); defaults are grasp.py's GraspSettings."""
 
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
+    opening_m: float = 0.06  # gap between the finger faces, for auto (the sim's default)
     max_pressure_kpa: float = PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA  # the cap
     ramp_kpa_per_s: float = 25.0
     contact_deficit_rad: float = 0.08
@@ -120,8 +117,8 @@ class GraspParams:
 
     def __post_init__(self) -> None:
         positive = (
-            "max_pressure_kpa", "ramp_kpa_per_s", "contact_deficit_rad", "mode_timeout_s",
-            "timeout_s", "max_lag_kpa", "lag_timeout_s", "vented_kpa",
+            "opening_m", "max_pressure_kpa", "ramp_kpa_per_s", "contact_deficit_rad",
+            "mode_timeout_s", "timeout_s", "max_lag_kpa", "lag_timeout_s", "vented_kpa",
         )  # fmt: skip
         for name in positive:
             v = getattr(self, name)
@@ -135,6 +132,15 @@ class GraspParams:
             raise ValueError(f"reached_fraction = {self.reached_fraction!r} must be in (0, 1]")
         if self.contact_samples < 1:
             raise ValueError(f"contact_samples = {self.contact_samples!r} must be >= 1")
+
+
+@dataclass(frozen=True)
+class LockChoice:
+    """The lock a goal runs with: its mode, locked folds and, for auto, why."""
+
+    mode: GripperMode
+    locked_folds: int
+    why: str = ""
 
 
 @dataclass(frozen=True)
@@ -196,11 +202,13 @@ class GraspCore:
                 f"max_pressure_kpa = {self.params.max_pressure_kpa!r} kPa is above the "
                 f"model's domain limit {top:.6g} kPa"
             )
+        tables_for(model)  # the auto rule's tables, built once (0.03-0.1 s)
         self.clock = clock
         self.phase = GraspPhase.IDLE
         self.goal: GraspGoal | None = None
         self.mode: GripperMode | None = None
         self.locked: int | None = None
+        self.why = ""  # the auto rule's reason for the lock
         self.max_kpa = self.params.max_pressure_kpa
         #: The result of the grasp the last accept() preempted, or None.
         self.preempted: GraspResult | None = None
@@ -222,13 +230,26 @@ class GraspCore:
         self._asked_vent_on_fail = False
 
     # -- goals -----------------------------------------------------------------------
-    def resolve_mode(self, goal: GraspGoal) -> GripperMode:
-        """The mode a goal runs in: ``auto`` by the width rule (module doc)."""
+    def resolve(self, goal: GraspGoal) -> LockChoice:
+        """The lock a goal runs with; ``auto`` by the model (module doc)."""
+        n = self.model.geometry.n_folds
         if goal.mode != AUTO:
-            return GripperMode(goal.mode)
-        width = tip_wrap_width_m(self.model, self.params.tip_free_folds)
-        tip = 0.0 < goal.object_width_m <= width
-        return GripperMode.TIP if tip else GripperMode.FULL
+            mode = GripperMode(goal.mode)
+            return LockChoice(mode, locked_for_mode(n, self.params.tip_free_folds, mode))
+        if goal.object_width_m == 0.0:
+            return LockChoice(GripperMode.FULL, 0, "auto: width unknown, full mode")
+        cap_kpa = goal.max_pressure_kpa or self.params.max_pressure_kpa
+        try:
+            choice = choose_effective_length(
+                self.model,
+                opening_m=self.params.opening_m,
+                max_pressure_pa=cap_kpa * PA_PER_KPA,
+                width_m=goal.object_width_m,
+            )
+        except ValueError as exc:
+            return LockChoice(GripperMode.FULL, 0, f"auto: full mode ({exc})")
+        mode = GripperMode.TIP if choice.locked_folds else GripperMode.FULL
+        return LockChoice(mode, choice.locked_folds, f"auto: {choice.why}")
 
     def check(self, goal: GraspGoal) -> Rejection | None:
         if goal.mode not in GRASP_MODES:
@@ -263,9 +284,8 @@ class GraspCore:
             self.preempted = self._make_result(False, f"preempted by grasp {goal.goal_id}", t)
         self._reset(t)
         self.goal = goal
-        self.mode = self.resolve_mode(goal)
-        n = self.model.geometry.n_folds
-        self.locked = locked_for_mode(n, self.params.tip_free_folds, self.mode)
+        lock = self.resolve(goal)
+        self.mode, self.locked, self.why = lock.mode, lock.locked_folds, lock.why
         self.max_kpa = goal.max_pressure_kpa or self.params.max_pressure_kpa
         self.phase = GraspPhase.VENT
         return None
@@ -363,7 +383,8 @@ class GraspCore:
                 self._result = self._make_result(
                     True,
                     f"contact at {self.contact_kpa:.1f} kPa, holding {self.hold_kpa:.1f} kPa "
-                    f"in {self.mode} mode ({self._free()} free folds)",
+                    f"in {self.mode} mode ({self._free()} free folds)"
+                    + (f"; {self.why}" if self.why else ""),
                     t,
                 )
             else:

@@ -196,6 +196,13 @@ def controller_parameters(n_folds: int) -> list[ParamSpec]:
             read_only=True,
         ),
         ParamSpec(
+            "grasp.opening_m",
+            _GRASP_DEFAULTS.opening_m,
+            "gap between the finger faces for grasp mode auto (the model's lock choice), m",
+            float_range=(0.005, 0.3),
+            read_only=True,
+        ),
+        ParamSpec(
             "grasp.ramp_kpa_per_s",
             _GRASP_DEFAULTS.ramp_kpa_per_s,
             "pressure ramp of a grasp until contact, kPa/s",
@@ -267,6 +274,7 @@ class ControllerNode(Node):
             self.model,
             GraspParams(
                 tip_free_folds=self.tip_free_folds,
+                opening_m=float(p("grasp.opening_m")),
                 max_pressure_kpa=float(p("max_pressure_kpa")),
                 ramp_kpa_per_s=float(p("grasp.ramp_kpa_per_s")),
                 timeout_s=float(p("grasp.timeout_s")),
