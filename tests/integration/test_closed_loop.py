@@ -35,6 +35,8 @@ DDS_LEASE_S = 30.0
 #: Under load a locked fold may bend at most this fraction of the least-bent free fold.
 LOCKED_FRACTION_UNDER_LOAD = 0.2
 NAMESPACE = "/closed_loop_it"
+#: The sim's pressure_timeout_s (1 s) plus the fingers' fall and a loaded machine.
+RELAX_TIMEOUT_S = 5.0
 
 FREE_SPACE = [
     "sim.object=none",
@@ -179,6 +181,27 @@ def test_kill_the_sim_the_driver_lives_a_restarted_sim_recovers(launch, client):
     assert client.set_pressure_kpa(60.0).success
     client.wait_for(model_match(N - TIP_FREE, 60.0), SETTLE_TIMEOUT_S, "restarted sim, tip mode")
     assert client.trigger("vent").success
+
+
+def test_kill_the_driver_the_sim_relaxes_like_the_device(launch, client):
+    """D13: the sim kept a dead driver's pressure (fingers fully bent 3 s after SIGKILL)."""
+    set_mode_vented(client, tip=False)
+    assert client.set_pressure_kpa(60.0).success
+    bent = client.wait_for(model_match(0, 60.0), SETTLE_TIMEOUT_S, "bent").finger_angle_rad("left")
+    driver = launch.processes["driver"].popen
+    driver.send_signal(signal.SIGKILL)
+    driver.wait(timeout=10)
+    # The sim's pressure_timeout_s (1 s, the device's own watchdog), then the fingers fall.
+    client.wait_for(
+        lambda s: (a := s.finger_angle_rad("left")) is not None and a < 0.05 * bent,
+        RELAX_TIMEOUT_S,
+        "fingers relaxed after the driver died",
+    )
+    client.wait_for(lambda s: s.diagnostic_value("pressure_stale") == "True", 5.0, "stale")
+    launch.start("driver")
+    launch.wait_ready(["driver"], timeout_s=30.0)
+    client.wait_for(lambda s: s.diagnostic_value("pressure_stale") == "False", 10.0, "heard")
+    assert launch.dead() == []
 
 
 def test_demo_runs_end_to_end(tmp_path):

@@ -66,6 +66,27 @@ def test_accepted_sensor_readings_are_counted_across_resets():
     assert s.world.pressure_pa == 40e3
 
 
+def test_a_stale_pressure_stream_relaxes_the_fingers():
+    """D13: 3 s after the driver died at 80 kPa the fingers were still fully bent."""
+    s = SimSession(MODEL, FREE, Pacing(1.0), pressure_timeout_s=1.0)
+    s.tick(0.0)
+    assert not s.pressure_stale
+    s.tick(5.0)  # never heard the driver: nothing to time out
+    assert not s.pressure_stale
+    s.set_measured_pressure(80e3, wall_s=5.0)
+    s.tick(5.9)
+    assert s.world.pressure_pa == 80e3 and not s.pressure_stale
+    s.tick(6.1)
+    assert s.world.pressure_pa == 0.0 and s.pressure_stale
+    s.set_measured_pressure(40e3, wall_s=6.2)  # the driver is back
+    s.tick(6.3)
+    assert s.world.pressure_pa == 40e3 and not s.pressure_stale
+    never = SimSession(MODEL, FREE, pressure_timeout_s=0.0)
+    never.set_measured_pressure(80e3, wall_s=0.0)
+    never.tick(100.0)
+    assert never.world.pressure_pa == 80e3
+
+
 def test_blow_up_latches_a_fault_until_reset():
     cfg = SceneConfig(
         opening_m=0.25,

@@ -1,7 +1,8 @@
 """The sim's ``/diagnostics`` status, built from a session: pure, no node.
 
-OK while running; WARN after a recovered blow-up (substepping) or when the sim
-runs slower than :data:`RTF_WARN_FRACTION` of the requested real-time factor;
+OK while running; WARN after a recovered blow-up (substepping), when the driver's
+pressure stream went stale (the fingers relaxed), or when the sim runs slower than
+:data:`RTF_WARN_FRACTION` of the requested real-time factor;
 ERROR while a blow-up is latched (until ``reset``).
 """
 
@@ -30,6 +31,12 @@ def physics_status(
     elif world.substeps > 1:
         status.level = DiagnosticStatus.WARN
         status.message = f"recovered from {world.instability_events} blow-up(s) by substepping"
+    elif session.pressure_stale:
+        status.level = DiagnosticStatus.WARN
+        status.message = (
+            f"no pressure reading for over {session.pressure_timeout_s:g} s: fingers relaxed "
+            "(as the device would vent)"
+        )
     elif rtf_measured < RTF_WARN_FRACTION * wanted:
         status.level = DiagnosticStatus.WARN
         status.message = f"running at {rtf_measured:.2f}x real time, {wanted}x requested"
@@ -48,6 +55,7 @@ def physics_status(
             ("instability_events", world.instability_events),
             ("pressure_pa", world.pressure_pa),
             ("pressure_readings", session.pressure_readings),
+            ("pressure_stale", session.pressure_stale),
             ("mode", world.mode.value),
             ("object", object_param),
             *(

@@ -55,7 +55,7 @@ from vel_gripper_model import FingerModel
 from vel_gripper_sim.diagnostics import physics_status
 from vel_gripper_sim.markers import world_markers, yaw_quaternion
 from vel_gripper_sim.objects import ObjectSpec, parse_object_spec
-from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, Pacing, SimSession
+from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, PRESSURE_TIMEOUT_S, Pacing, SimSession
 from vel_gripper_sim.world import MAX_GRAVITY_M_S2, MAX_INERTIA_SCALE, MAX_OPENING_M, SceneConfig
 
 DIAGNOSTICS_PERIOD_S = 1.0
@@ -110,6 +110,14 @@ def sim_parameters(n_folds: int) -> list[ParamSpec]:
             float_range=(0.0, MAX_INERTIA_SCALE),
         ),
         ParamSpec(
+            "pressure_timeout_s",
+            PRESSURE_TIMEOUT_S,
+            "no driver pressure for this long (after the first) relaxes the fingers, as the "
+            "device's own watchdog vents; 0 never relaxes, s",
+            float_range=(0.0, 60.0),
+            read_only=True,
+        ),
+        ParamSpec(
             "real_time_factor",
             1.0,
             "sim seconds per wall second",
@@ -156,7 +164,12 @@ class SimNode(Node):
         self.add_post_set_parameters_callback(self._post_set_parameters)
         try:
             declare_all(self, sim_parameters(self._n_folds))
-            self._session = SimSession(self._model, self._scene_from_params(), self._pacing())
+            self._session = SimSession(
+                self._model,
+                self._scene_from_params(),
+                self._pacing(),
+                float(self._param("pressure_timeout_s")),
+            )
         except (ParameterException, ValueError) as exc:
             raise SimStartupError(f"invalid parameter: {exc}") from None
 
@@ -245,7 +258,7 @@ class SimNode(Node):
     # -- inputs ----------------------------------------------------------------
     def _on_pressure(self, msg: FluidPressure) -> None:
         try:
-            self.session.set_measured_pressure(msg.fluid_pressure)
+            self.session.set_measured_pressure(msg.fluid_pressure, time.monotonic())
         except ValueError as exc:
             self.get_logger().warning(
                 f"ignored pressure: {exc}", throttle_duration_sec=LOG_THROTTLE_S

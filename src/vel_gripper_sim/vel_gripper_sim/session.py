@@ -3,7 +3,9 @@
 :class:`SimSession` owns a :class:`~vel_gripper_sim.world.GripperWorld`, keeps
 the latest pressure and mode across scene changes and resets, paces sim time
 against a wall clock at a real-time factor, and latches a fault when the world
-blows up beyond recovery (cleared by :meth:`reset`).
+blows up beyond recovery (cleared by :meth:`reset`). Once the driver has been
+heard, a pressure stream that stops for ``pressure_timeout_s`` relaxes the
+fingers, as the device's own watchdog would vent them (reliability review D13).
 """
 
 from __future__ import annotations
@@ -25,6 +27,9 @@ MAX_REAL_TIME_FACTOR = 1000.0
 #: A measured pressure this far below zero (Pa) is sensor noise about vent:
 #: read as 0. Further below, it is rejected.
 ZERO_NOISE_PA = 2000.0
+#: No pressure reading for this long (wall s) after the first one relaxes the fingers:
+#: the mock device's own watchdog (``mock.device_watchdog_s``) vents after 1 s.
+PRESSURE_TIMEOUT_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -43,8 +48,13 @@ class SimSession:
     """The world plus its inputs, pacing and fault latch."""
 
     def __init__(
-        self, model: FingerModel, config: SceneConfig, pacing: Pacing | None = None
+        self,
+        model: FingerModel,
+        config: SceneConfig,
+        pacing: Pacing | None = None,
+        pressure_timeout_s: float = PRESSURE_TIMEOUT_S,
     ) -> None:
+        """``pressure_timeout_s``: 0 never relaxes (module doc)."""
         self.model = model
         self.law = FoldLaw(model)
         self.pacing = pacing or Pacing()
@@ -55,6 +65,9 @@ class SimSession:
         self._anchor: tuple[float, float] | None = None  # (wall_s, sim_s)
         self.behind_s = 0.0
         self.pressure_readings = 0  # sensor readings accepted: 0 until the driver is heard
+        self.pressure_timeout_s = pressure_timeout_s
+        self._reading_wall_s: float | None = None  # when the last reading came (wall s)
+        self.pressure_stale = False  # relaxed because the readings stopped
         self.world = self._make_world(config)
 
     # -- configuration ---------------------------------------------------------
@@ -89,12 +102,23 @@ class SimSession:
         self.world.set_pressure(p_pa)
         self._pressure_pa = self.world.pressure_pa
 
-    def set_measured_pressure(self, p_pa: float) -> None:
-        """A sensor reading (Pa): noise just below zero reads as 0, the rest as set_pressure."""
+    def set_measured_pressure(self, p_pa: float, wall_s: float | None = None) -> None:
+        """A sensor reading (Pa) at wall time ``wall_s`` (default: now, the clock of
+        :meth:`tick`): noise just below zero reads as 0, the rest as set_pressure."""
         if -ZERO_NOISE_PA <= p_pa < 0.0:
             p_pa = 0.0
         self.set_pressure(p_pa)
         self.pressure_readings += 1
+        self._reading_wall_s = time.monotonic() if wall_s is None else wall_s
+        self.pressure_stale = False
+
+    def _relax_if_stale(self, wall_s: float) -> None:
+        last = self._reading_wall_s
+        if self.pressure_stale or last is None or self.pressure_timeout_s <= 0.0:
+            return
+        if wall_s - last > self.pressure_timeout_s:
+            self.set_pressure(0.0)
+            self.pressure_stale = True
 
     def set_mode(self, mode: GripperMode | str) -> None:
         """ValueError for an unknown mode; the previous mode then stays."""
@@ -127,6 +151,7 @@ class SimSession:
         behind instead of freezing its caller. Returns the sim time advanced
         (s). A latched fault stops the clock.
         """
+        self._relax_if_stale(wall_s)
         if self.fault:
             return 0.0
         if self._anchor is None:
