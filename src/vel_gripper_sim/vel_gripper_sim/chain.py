@@ -1,12 +1,15 @@
-"""One finger as a pymunk chain: bodies, pivots, fold springs and tendon locks.
+"""One finger as a pymunk chain: bodies, pivots, fold springs and the tendon weld.
 
 Each finger is ``n_folds * segments_per_fold`` rigid box segments hinged on
 their inner edge (the inextensible strain-limiting layer), on a static mount
-that carries the rigid base. Every joint is a ``PivotJoint`` plus a
+that carries the rigid base. Joint ``i`` joins segment ``i`` to its parent
+(segment ``i - 1``, or the mount): a ``PivotJoint`` plus a
 ``DampedRotarySpring`` whose rest angle and stiffness the world sets from the
-fold law; each joint also has a ``RotaryLimitJoint`` (min = max = 0), the
-tendon lock, which the world adds to the space only while tip mode locks it.
-pymunk plumbing only: no stepping, no fold law.
+fold law. The tendon lock makes the proximal segments kinematic and takes
+their joints out of the space (:meth:`FingerChain.weld`), so the locked
+section moves only as the world drives it (:meth:`FingerChain.drive`) and
+is otherwise part of the mount: exact, with no constraint for the solver to
+give on. pymunk plumbing only: no stepping, no fold law.
 """
 
 from __future__ import annotations
@@ -19,11 +22,6 @@ import pymunk
 from vel_gripper_sim.fold_law import FingerDims
 from vel_gripper_sim.resolution import ChainLayout, Resolution, chain_layout, segment_inertia
 
-#: Speed the tendon lock may straighten a bent fold at (rad/s).
-RELOCK_RATE_RAD_S = 2.0
-#: Fraction of a lock's angle error left after 1 s (pymunk error_bias); the
-#: default (0.0018) lets a loaded lock give way ~0.6 degree, this ~0.17 (measured).
-LOCK_ERROR_BIAS = 1e-12
 #: Finger friction coefficient; pymunk multiplies it with the object's.
 FINGER_FRICTION = 1.0
 #: Spacing of the points that measure contact length (m).
@@ -62,16 +60,25 @@ class FingerChain:
 
         masses, moments = segment_inertia(dims, self.layout.segment_lengths_m, inertia_scale)
         self.masses, self.moments = masses, moments
+        #: Each segment's centre of gravity in its body frame (m).
+        self.cog_local = np.column_stack(
+            (self.layout.segment_lengths_m / 2.0, np.full(len(masses), outer_y / 2.0))
+        )
+        #: Pivot anchors on the parent, in the parent's frame (m): x along it, on its inner edge.
+        self.anchor_x = np.concatenate(([s0], self.layout.segment_lengths_m[:-1]))
+        self.space = space
         self.bodies: list[pymunk.Body] = []
         self.shapes: list[pymunk.Poly] = []
-        self.pivots: list[pymunk.PivotJoint] = []
-        self.springs: list[pymunk.DampedRotarySpring] = []
-        parent: pymunk.Body = self.mount
-        for s, length, mass, moment in zip(
-            self.layout.joint_s_m, self.layout.segment_lengths_m, masses, moments, strict=True
+        for s, length, mass, moment, cog in zip(
+            self.layout.joint_s_m,
+            self.layout.segment_lengths_m,
+            masses,
+            moments,
+            self.cog_local,
+            strict=True,
         ):
             body = pymunk.Body(float(mass), float(moment))
-            body.center_of_gravity = (float(length) / 2.0, outer_y / 2.0)
+            body.center_of_gravity = (float(cog[0]), float(cog[1]))
             # Angle before position: pymunk rotates a body about its centre of gravity.
             body.angle = self.base_angle
             body.position = (self.base_xy[0], -float(s))
@@ -80,28 +87,86 @@ class FingerChain:
             )
             shape.filter = filt
             shape.friction = FINGER_FRICTION
-            pivot = pymunk.PivotJoint(parent, body, (self.base_xy[0], -float(s)))
-            pivot.collide_bodies = False
-            spring = pymunk.DampedRotarySpring(parent, body, 0.0, 0.0, 0.0)
-            space.add(body, shape, pivot, spring)
+            space.add(body, shape)
             self.bodies.append(body)
             self.shapes.append(shape)
-            self.pivots.append(pivot)
-            self.springs.append(spring)
-            parent = body
-        self.locks: list[pymunk.RotaryLimitJoint] = []
-        for i, body in enumerate(self.bodies):
-            lock = pymunk.RotaryLimitJoint(self.bodies[i - 1] if i else self.mount, body, 0.0, 0.0)
-            lock.max_bias = RELOCK_RATE_RAD_S
-            lock.error_bias = LOCK_ERROR_BIAS
-            self.locks.append(lock)
-        #: Pivot anchors on the parent, in the parent's frame (for the separation check).
-        self.anchor_x = np.concatenate(([s0], self.layout.segment_lengths_m[:-1]))
+        joints = [self._new_joint(i) for i in range(len(self.bodies))]
+        self.pivots: list[pymunk.PivotJoint] = [pivot for pivot, _ in joints]
+        self.springs: list[pymunk.DampedRotarySpring] = [spring for _, spring in joints]
+        #: Segments welded to the mount now (the proximal ones, kinematic).
+        self.welded = 0
         #: Sample points along each segment's inner face (body frame), for contact length.
         self.edge_points = [
             [(float(x), 0.0) for x in np.arange(CONTACT_SAMPLE_M / 2, float(ln), CONTACT_SAMPLE_M)]
             for ln in self.layout.segment_lengths_m
         ]
+
+    def _parent(self, i: int) -> pymunk.Body:
+        return self.bodies[i - 1] if i else self.mount
+
+    def _new_joint(self, i: int) -> tuple[pymunk.PivotJoint, pymunk.DampedRotarySpring]:
+        """A fresh pivot and slack spring for joint ``i``, added to the space (a re-added
+        old one would warm-start from the impulse it carried when it was taken out)."""
+        parent = self._parent(i)
+        pivot = pymunk.PivotJoint(parent, self.bodies[i], (float(self.anchor_x[i]), 0.0), (0, 0))
+        pivot.collide_bodies = False
+        spring = pymunk.DampedRotarySpring(parent, self.bodies[i], 0.0, 0.0, 0.0)
+        self.space.add(pivot, spring)
+        return pivot, spring
+
+    def weld(self, n_segments: int, state: np.ndarray) -> None:
+        """Weld the first ``n_segments`` segments to the mount, free the rest.
+
+        A welded segment is kinematic and its joint is out of the space (a constraint
+        between two bodies of infinite mass has no solution). A freed one gets its
+        mass back, keeps its pose and velocity from ``state`` (this finger's rows),
+        and gets a fresh joint with zero stiffness (the world sets its spring).
+        """
+        for i in range(n_segments, self.welded):
+            body = self.bodies[i]
+            body.body_type = pymunk.Body.DYNAMIC  # pymunk re-derives mass from the shapes...
+            body.mass, body.moment = float(self.masses[i]), float(self.moments[i])
+            body.center_of_gravity = (float(self.cog_local[i, 0]), float(self.cog_local[i, 1]))
+            write_body(body, state[i])  # ...and the centre of gravity moved the pose
+            self.pivots[i], self.springs[i] = self._new_joint(i)
+        for i in range(self.welded, n_segments):
+            self.space.remove(self.pivots[i], self.springs[i])
+            self.bodies[i].body_type = pymunk.Body.KINEMATIC
+        self.welded = n_segments
+
+    def chain_poses(self, joint_angles_rad: np.ndarray) -> np.ndarray:
+        """Rows (x, y, angle) of the first ``len(joint_angles_rad)`` segments' origins
+        for those joint angles (model sign), from the mount out."""
+        angles = self.base_angle + self.sign * np.cumsum(joint_angles_rad)
+        parent = np.concatenate(([self.base_angle], angles[:-1]))
+        n = len(joint_angles_rad)
+        steps = self.anchor_x[:n, None] * np.column_stack((np.cos(parent), np.sin(parent)))
+        xy = np.asarray(self.base_xy) + np.cumsum(steps, axis=0)
+        return np.column_stack((xy, angles))
+
+    def drive(self, start_rad: np.ndarray, end_rad: np.ndarray, duration_s: float) -> None:
+        """Put the welded segments at joint angles ``start_rad`` and move them so they
+        reach ``end_rad`` after ``duration_s`` (0: put them at ``end_rad`` at rest).
+
+        pymunk moves a kinematic body's centre of gravity along a straight line, so
+        a segment is exactly on the chain at both ends of the motion only: keep
+        ``duration_s`` short.
+        """
+        start, end = self.chain_poses(start_rad), self.chain_poses(end_rad)
+        if duration_s <= 0.0:
+            start, rate = end, np.zeros_like(end)
+        else:
+            rate = (self._cog(end) - self._cog(start)) / duration_s
+            rate = np.column_stack((rate, (end[:, 2] - start[:, 2]) / duration_s))
+        for body, pose, vel in zip(self.bodies[: len(start)], start, rate, strict=True):
+            write_body(body, np.concatenate((pose, vel)))
+
+    def _cog(self, poses: np.ndarray) -> np.ndarray:
+        """World centres of gravity (x, y) of segments at origin poses (x, y, angle)."""
+        n = len(poses)
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        cx, cy = self.cog_local[:n, 0], self.cog_local[:n, 1]
+        return poses[:, :2] + np.column_stack((c * cx - s * cy, s * cx + c * cy))
 
     def write(self, state: np.ndarray) -> None:
         """Set every segment from rows (x, y, angle, vx, vy, w)."""

@@ -19,10 +19,13 @@ rotary spring's damping to the relative spin about the bodies' centres of
 gravity, which fights the pivots and tears the chain apart (measured). The
 fingers are damped mass-proportionally through ``Space.damping`` instead,
 with the object exempt. The tendon lock
-of tip mode is a ``RotaryLimitJoint`` with min = max = 0 on every joint of the
-``n_folds - tip_free_folds`` proximal folds, present exactly while tip mode is
-set; a locked joint's spring is slack, because an internal torque between
-rigidly locked bodies does no work and only fights the constraint solver.
+of tip mode welds the segments of the ``n_folds - tip_free_folds`` proximal
+folds to the mount (kinematic bodies, their joints out of the space): the
+locked section is one rigid body with the palm, exact under any load, not an
+iterative constraint that gives. Locking while bent first drives the section
+straight at :data:`RELOCK_RATE_RAD_S` (as the tendon pulls it straight), in
+legs of :data:`RELOCK_LEG_S`; unlocking gives the segments back their mass,
+pose and velocity and fresh joints.
 
 The chain itself is :mod:`vel_gripper_sim.chain`, contact measurement
 :mod:`vel_gripper_sim.contacts`, plot and marker geometry
@@ -94,6 +97,12 @@ DAMPING_RATIO_RANGE = (0.05, 5.0)
 #: A fold turning slower than this is at rest (rad/s).
 SETTLED_RATE_RAD_S = 1e-3
 SETTLE_CHUNK_S = 0.05
+#: Fastest a locked fold is pulled straight when the tendon locks while bent (rad/s).
+RELOCK_RATE_RAD_S = 2.0
+#: Length of one straight-line leg of that drive (s): pymunk moves a kinematic
+#: body's centre of gravity in a line, so a leg turns the section by at most
+#: RELOCK_RATE_RAD_S * RELOCK_LEG_S a fold (0.01 rad) and stays on the chain.
+RELOCK_LEG_S = 0.005
 
 
 class SimulationUnstableError(RuntimeError):
@@ -203,6 +212,7 @@ class WorldCheckpoint:
     instability_events: int
     pressure_pa: float
     mode: GripperMode
+    tip_free_folds: int
     object_force: tuple[float, float]
     object_supported: bool
 
@@ -304,6 +314,11 @@ class GripperWorld:
         self._rest = np.zeros((2, n))
         self._pressure_pa = 0.0
         self._mode = GripperMode.FULL
+        self._tip_free_folds = cfg.tip_free_folds
+        #: Joint angles (2, locked joints) the relock drive reaches at the end of
+        #: its current leg, in ``_leg_left`` steps; None when welded at rest.
+        self._relock: np.ndarray | None = None
+        self._leg_left = 0
         self._object_force = (0.0, 0.0)
         self._steps = 0  # up to the last health check
         self._since_check = 0  # steps since then
@@ -369,7 +384,17 @@ class GripperWorld:
     @property
     def locked_folds(self) -> int:
         """Proximal folds the tendon holds straight now."""
-        return locked_folds(self.dims.n_folds, self.config.tip_free_folds, self._mode)
+        return locked_folds(self.dims.n_folds, self._tip_free_folds, self._mode)
+
+    @property
+    def tip_free_folds(self) -> int:
+        """Folds left free in tip mode now (:meth:`set_tip_free_folds`)."""
+        return self._tip_free_folds
+
+    @property
+    def relocking(self) -> bool:
+        """True while the tendon is still pulling the locked section straight."""
+        return self._relock is not None
 
     @property
     def substeps(self) -> int:
@@ -402,17 +427,47 @@ class GripperWorld:
         if new is self._mode:
             return
         self._mode = new
-        tip = new is GripperMode.TIP
-        n_locked_joints = (
-            locked_folds(self.dims.n_folds, self.config.tip_free_folds, GripperMode.TIP) * self._k
-        )
-        for finger in self.fingers:
-            locks = finger.locks[:n_locked_joints]
-            if tip:
-                self.space.add(*locks)
-            else:
-                self.space.remove(*locks)
+        self._apply_lock()
+
+    def set_tip_free_folds(self, tip_free_folds: int) -> None:
+        """Move the lock point: ``tip_free_folds`` distal folds bend in tip mode, the
+        rest are locked (at once if tip mode is on). ValueError outside
+        ``tip_free_folds_range``, state unchanged."""
+        problem = check_tip_free_folds(tip_free_folds, self.dims.n_folds)
+        if problem is not None:
+            raise ValueError(problem)
+        if tip_free_folds != self._tip_free_folds:
+            self._tip_free_folds = tip_free_folds
+            self._apply_lock()
+
+    def _apply_lock(self) -> None:
+        """Weld the segments of the locked folds (freeing the others) and start the
+        relock drive from the pose they are in."""
+        joints = self.locked_folds * self._k
+        state = self._read_all()
+        for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
+            finger.weld(joints, state[name])
+        self._drive_lock(self._joint_angles_all(state)[:, :joints])
         self._update_springs(all_joints=True)
+
+    def _drive_lock(self, start_rad: np.ndarray) -> None:
+        """Next leg of the relock drive from the welded segments' joint angles
+        ``start_rad`` (2, locked joints): every angle shrinks by the same factor, so
+        the section straightens along one path whatever the leg boundaries, and the
+        largest fold turns at RELOCK_RATE_RAD_S. Once straight it rests there."""
+        peak = float(np.max(np.abs(start_rad), initial=0.0))
+        if peak == 0.0:
+            for finger, q in zip(self.fingers, start_rad, strict=True):
+                finger.drive(q, q, 0.0)
+            self._relock = None
+            return
+        self._leg_left = max(1, round(RELOCK_LEG_S / self.resolution.dt_s))
+        leg_s = self._leg_left * self.resolution.dt_s
+        # A fold of k joints turns k times as fast as each of them.
+        end = start_rad * max(0.0, 1.0 - RELOCK_RATE_RAD_S * leg_s / (self._k * peak))
+        for finger, q0, q1 in zip(self.fingers, start_rad, end, strict=True):
+            finger.drive(q0, q1, leg_s)
+        self._relock = end
 
     def release_object(self) -> None:
         """Let go of the object's support: from now gravity and the fingers act on it."""
@@ -469,7 +524,18 @@ class GripperWorld:
         return max(1, round(CHECK_INTERVAL_S / self.resolution.dt_s))
 
     def _advance(self, n_steps: int) -> None:
-        """``n_steps`` time steps of pymunk (each ``substeps`` substeps), no checks."""
+        """``n_steps`` time steps, no checks, cut where a relock-drive leg ends."""
+        while n_steps > 0:
+            n = n_steps if self._relock is None else min(n_steps, self._leg_left)
+            self._integrate(n)
+            n_steps -= n
+            if self._relock is not None:
+                self._leg_left -= n
+                if self._leg_left == 0:
+                    self._drive_lock(self._relock)
+
+    def _integrate(self, n_steps: int) -> None:
+        """``n_steps`` time steps of pymunk (each ``substeps`` substeps)."""
         total = n_steps * self._substeps
         if total <= 0:
             return
@@ -559,6 +625,8 @@ class GripperWorld:
         ax = par[:, 0] + self._anchor_all * np.cos(par[:, 2])
         ay = par[:, 1] + self._anchor_all * np.sin(par[:, 2])
         sep = np.hypot(fingers[:, 0] - ax, fingers[:, 1] - ay)
+        # A welded segment has no pivot: the weld places it, nothing holds it there.
+        sep[np.tile(np.arange(self._n_seg) < self.fingers[0].welded, 2)] = 0.0
         worst = int(np.argmax(sep))
         if sep[worst] > JOINT_SEPARATION_TOL_M:
             name = FINGER_NAMES[worst // self._n_seg]
@@ -600,6 +668,7 @@ class GripperWorld:
             instability_events=self.instability_events,
             pressure_pa=self._pressure_pa,
             mode=self._mode,
+            tip_free_folds=self._tip_free_folds,
             object_force=self._object_force,
             object_supported=bool(self._support),
         )
@@ -616,7 +685,8 @@ class GripperWorld:
             if not cp.object_supported:
                 self.release_object()
         self._object_force = cp.object_force
-        self.set_mode(cp.mode)
+        self._tip_free_folds = cp.tip_free_folds
+        self.set_mode(cp.mode)  # relocks from the snapshot's pose, as the drive left it
         self._pressure_pa = cp.pressure_pa
         self._snapshot = cp.snapshot
         self._update_springs(all_joints=True)
