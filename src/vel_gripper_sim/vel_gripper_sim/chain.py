@@ -22,6 +22,9 @@ import pymunk
 from vel_gripper_sim.fold_law import FingerDims
 from vel_gripper_sim.resolution import ChainLayout, Resolution, chain_layout, segment_inertia
 
+#: Fraction of a bare tendon's angle error left after 1 s (pymunk error_bias); the
+#: default (0.0018) lets a loaded limit give way ~0.6 degree, this ~0.17 (measured).
+TENDON_ERROR_BIAS = 1e-12
 #: Finger friction coefficient; pymunk multiplies it with the object's.
 FINGER_FRICTION = 1.0
 #: Spacing of the points that measure contact length (m).
@@ -133,6 +136,20 @@ class FingerChain:
             self.space.remove(self.pivots[i], self.springs[i])
             self.bodies[i].body_type = pymunk.Body.KINEMATIC
         self.welded = n_segments
+
+    def tendon_limits(self, n_joints: int, rate_rad_s: float) -> list[pymunk.RotaryLimitJoint]:
+        """A bare tendon on the first ``n_joints`` joints: one-sided limits that keep
+        each from closing past straight (model angle <= 0; pymunk limits
+        ``b.angle - a.angle``), pulling a closed one open at ``rate_rad_s``.
+        Not in the space: the world adds them."""
+        low, high = (-math.pi, 0.0) if self.sign > 0 else (0.0, math.pi)
+        limits = []
+        for i in range(n_joints):
+            limit = pymunk.RotaryLimitJoint(self._parent(i), self.bodies[i], low, high)
+            limit.max_bias = rate_rad_s
+            limit.error_bias = TENDON_ERROR_BIAS
+            limits.append(limit)
+        return limits
 
     def chain_poses(self, joint_angles_rad: np.ndarray) -> np.ndarray:
         """Rows (x, y, angle) of the first ``len(joint_angles_rad)`` segments' origins

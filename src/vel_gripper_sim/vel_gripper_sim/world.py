@@ -64,6 +64,12 @@ from vel_gripper_sim.resolution import (
 )
 
 INSTABILITY_POLICIES = ("substep", "raise")
+#: What the locked tendon does (the README gives the statics): ``rigid`` (the
+#: default) welds the locked section to the mount, so it resists bending both
+#: ways, as the paper's pull-out result requires; ``tension_only`` is a bare
+#: tendon, which keeps a locked fold from closing but lets the load open it
+#: outward once that beats the fold's pressure moment.
+LOCK_LAWS = ("rigid", "tension_only")
 #: Health check and secant refresh interval (s of sim time), counted across
 #: step() calls, so callers stepping in small slices do not check more often.
 CHECK_INTERVAL_S = 0.05
@@ -117,7 +123,8 @@ class SceneConfig:
     -y (m/s^2), 0 for the paper's horizontal bending test; tip_free_folds:
     folds left free in tip mode; obj: the object, None for free bending;
     damping_ratio: of the first bending mode; resolution: None to apply the
-    rule of :mod:`vel_gripper_sim.resolution`; on_instability: ``substep``
+    rule of :mod:`vel_gripper_sim.resolution`; lock_law: one of :data:`LOCK_LAWS`,
+    what the locked tendon does; on_instability: ``substep``
     (restore the last healthy state and halve the step) or ``raise``;
     inertia_scale: multiplies the segments' rotational inertia (1: physical;
     larger trades first-mode fidelity for a longer stable step, statics and
@@ -135,8 +142,11 @@ class SceneConfig:
     resolution: Resolution | None = None
     on_instability: str = "substep"
     inertia_scale: float = AUTO_INERTIA_SCALE
+    lock_law: str = "rigid"
 
     def __post_init__(self) -> None:
+        if self.lock_law not in LOCK_LAWS:
+            raise ValueError(f"lock_law = {self.lock_law!r} must be one of {LOCK_LAWS}")
         if not (
             self.inertia_scale == AUTO_INERTIA_SCALE
             or (
@@ -319,6 +329,7 @@ class GripperWorld:
         #: its current leg, in ``_leg_left`` steps; None when welded at rest.
         self._relock: np.ndarray | None = None
         self._leg_left = 0
+        self._tendons: list[pymunk.RotaryLimitJoint] = []  # lock_law tension_only
         self._object_force = (0.0, 0.0)
         self._steps = 0  # up to the last health check
         self._since_check = 0  # steps since then
@@ -441,13 +452,25 @@ class GripperWorld:
             self._apply_lock()
 
     def _apply_lock(self) -> None:
-        """Weld the segments of the locked folds (freeing the others) and start the
-        relock drive from the pose they are in."""
+        """Lock the proximal folds by the scene's lock law, freeing the others.
+
+        ``rigid``: weld their segments and start the relock drive from the pose
+        they are in. ``tension_only``: one-sided limits that keep them from
+        closing (and pull them open at RELOCK_RATE_RAD_S), their springs on.
+        """
         joints = self.locked_folds * self._k
-        state = self._read_all()
-        for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
-            finger.weld(joints, state[name])
-        self._drive_lock(self._joint_angles_all(state)[:, :joints])
+        if self.config.lock_law == "tension_only":
+            if self._tendons:
+                self.space.remove(*self._tendons)
+            rate = RELOCK_RATE_RAD_S / self._k  # a fold of k joints turns k times as fast
+            self._tendons = [t for f in self.fingers for t in f.tendon_limits(joints, rate)]
+            if self._tendons:
+                self.space.add(*self._tendons)
+        else:
+            state = self._read_all()
+            for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
+                finger.weld(joints, state[name])
+            self._drive_lock(self._joint_angles_all(state)[:, :joints])
         self._update_springs(all_joints=True)
 
     def _drive_lock(self, start_rad: np.ndarray) -> None:
@@ -706,7 +729,8 @@ class GripperWorld:
         k = self._k
         p = self._pressure_pa
         n = self._stiff.shape[1]
-        free = np.arange(n) >= self.locked_folds * k
+        # A welded joint is out of the space; a bare tendon leaves the springs on.
+        free = np.arange(n) >= self.fingers[0].welded
         phi = k * self._joint_angles_all(state)
         if all_joints:
             due = np.broadcast_to(free, phi.shape)
