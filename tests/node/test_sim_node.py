@@ -182,8 +182,8 @@ def test_tip_mode_from_latched_topic(sim):
         sim.send_pressure(100e3)
         return abs(sim.bend()[0] - target) < 0.01 * target
 
-    # The tendon pulls the proximal folds straight at RELOCK_RATE_RAD_S; the
-    # total angle is within 1 % while they still carry ~2 mrad, so wait for both.
+    # The tendon pulls the proximal folds straight at RELOCK_RATE_RAD_S before it
+    # welds them, so wait for the total angle and the straight locked folds both.
     def relocked():
         return settled() and max(abs(f) for f in sim.bend()[1][:locked]) < 1e-3
 

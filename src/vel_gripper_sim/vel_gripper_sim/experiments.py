@@ -369,6 +369,31 @@ def plot_conformity(result: dict[str, Any], path: Path) -> None:
 
 
 # -- pull-out -----------------------------------------------------------------------
+def pull_out_scene(
+    model: FingerModel,
+    diameter_m: float,
+    pressure_pa: float,
+    mode: GripperMode | str,
+    friction: float = 0.8,
+    law: FoldLaw | None = None,
+    lock_law: str = SceneConfig.lock_law,
+) -> GripperWorld:
+    """The pull-out grasp, closed at ``pressure_pa`` with the cylinder still on its support.
+
+    Gravity is off so the pull is the only load; the cylinder sits near the
+    fingertips (PULL_TIP_INSET_M) with the fingers PULL_CLEARANCE_M clear of it.
+    """
+    length = finger_dims(model).length_m
+    depth = length - diameter_m / 2.0 - PULL_TIP_INSET_M
+    spec = ObjectSpec("cylinder", 0.1, friction, diameter_m=diameter_m, depth_m=depth)
+    opening = diameter_m + 2.0 * PULL_CLEARANCE_M
+    config = SceneConfig(opening_m=opening, gravity_m_s2=0.0, obj=spec, lock_law=lock_law)
+    world = GripperWorld(model, config, law)
+    world.set_mode(mode)
+    close_on(world, pressure_pa)
+    return world
+
+
 def pull_out_force(
     model: FingerModel,
     diameter_m: float,
@@ -376,20 +401,14 @@ def pull_out_force(
     mode: GripperMode | str,
     friction: float = 0.8,
     law: FoldLaw | None = None,
+    lock_law: str = SceneConfig.lock_law,
 ) -> dict[str, Any]:
-    """Ramp a pull along -y (out of the hand) until the cylinder slips PULL_SLIP_M.
-
-    Gravity is off so the pull is the only load; the cylinder sits near the
-    fingertips (PULL_TIP_INSET_M) with the fingers PULL_CLEARANCE_M clear of it. The critical
-    force is 0 if the fingers never touched it, None if it held up to PULL_MAX_N.
+    """Ramp a pull along -y (out of the hand) on :func:`pull_out_scene` until the
+    cylinder slips PULL_SLIP_M. The critical force is 0 if the fingers never
+    touched it, None if it held up to PULL_MAX_N.
     """
-    length = finger_dims(model).length_m
-    depth = length - diameter_m / 2.0 - PULL_TIP_INSET_M
-    spec = ObjectSpec("cylinder", 0.1, friction, diameter_m=diameter_m, depth_m=depth)
-    opening = diameter_m + 2.0 * PULL_CLEARANCE_M
-    world = GripperWorld(model, SceneConfig(opening_m=opening, gravity_m_s2=0.0, obj=spec), law)
-    world.set_mode(mode)
-    close_on(world, pressure_pa)
+    world = pull_out_scene(model, diameter_m, pressure_pa, mode, friction, law, lock_law)
+    opening = world.config.opening_m
     start = world.state()  # still on its support: the grasp before any load
     world.release_object()
     assert start.object_pose is not None
@@ -412,6 +431,7 @@ def pull_out_force(
         "diameter_mm": diameter_m * 1e3,
         "pressure_kpa": pressure_pa / KPA,
         "mode": mode,
+        "lock_law": lock_law,
         "opening_mm": opening * 1e3,
         "touching": touching,
         "normal_force_n": [f.normal_force_n for f in start.fingers],
