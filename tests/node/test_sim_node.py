@@ -262,6 +262,9 @@ def test_parameter_validation_names_the_value(sim):
     results = sim.set_params([Parameter("tip_free_folds", value=n)])
     assert not results[0].successful
     assert sim.node.get_parameter("tip_free_folds").value == 3
+    results = sim.set_params([Parameter("lock_law", value="elastic")])
+    assert not results[0].successful and "lock_law = 'elastic' must be one of" in results[0].reason
+    assert sim.node.session.world.config.lock_law == "rigid"
     # Nothing changed.
     assert sim.node.get_parameter("object").value == "none"
     assert sim.node.get_parameter("opening_m").value == 0.25

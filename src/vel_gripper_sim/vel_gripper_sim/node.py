@@ -12,7 +12,8 @@ ROS API (the README's table), names relative to the default namespace ``/vel_gri
 * services: ``reset`` (fresh scene, same inputs, clears a latched blow-up) and
   ``release_object`` (take the object's support away, i.e. lift) (Trigger);
 * parameters (:func:`sim_parameters`): ``object``, ``opening_m``, ``gravity_m_s2``,
-  ``tip_free_folds``, ``inertia_scale`` (rebuild the scene), ``real_time_factor``,
+  ``tip_free_folds``, ``lock_law``, ``inertia_scale`` (rebuild the scene),
+  ``real_time_factor``,
   and read-only ``publish_rate_hz``, ``marker_rate_hz``, ``frame_id``.
 
 The world frame ``frame_id`` is the sim plane: x across the gripper, y up
@@ -58,13 +59,26 @@ from vel_gripper_sim.diagnostics import physics_status
 from vel_gripper_sim.markers import world_markers, yaw_quaternion
 from vel_gripper_sim.objects import ObjectSpec, parse_object_spec
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, Pacing, SimSession
-from vel_gripper_sim.world import MAX_GRAVITY_M_S2, MAX_INERTIA_SCALE, MAX_OPENING_M, SceneConfig
+from vel_gripper_sim.world import (
+    LOCK_LAWS,
+    MAX_GRAVITY_M_S2,
+    MAX_INERTIA_SCALE,
+    MAX_OPENING_M,
+    SceneConfig,
+)
 
 DIAGNOSTICS_PERIOD_S = 1.0
 LOG_THROTTLE_S = 2.0
 #: Share of a timer period the physics may use, leaving the rest for callbacks.
 TICK_BUDGET_FRACTION = 0.7
-SCENE_PARAMS = ("object", "opening_m", "gravity_m_s2", "tip_free_folds", "inertia_scale")
+SCENE_PARAMS = (
+    "object",
+    "opening_m",
+    "gravity_m_s2",
+    "tip_free_folds",
+    "lock_law",
+    "inertia_scale",
+)
 #: Narrowest opening the node accepts (m): a finger gap below this holds nothing.
 MIN_OPENING_M = 0.005
 MIN_REAL_TIME_FACTOR = 0.01
@@ -102,6 +116,13 @@ def sim_parameters(n_folds: int) -> list[ParamSpec]:
             DEFAULT_TIP_FREE_FOLDS,
             "folds left free in tip mode (match the driver's)",
             int_range=tip_free_folds_range(n_folds),
+        ),
+        ParamSpec(
+            "lock_law",
+            SceneConfig.lock_law,
+            f"what the locked tendon does, one of {', '.join(LOCK_LAWS)}: rigid resists "
+            "bending both ways (the paper's result needs it), tension_only is a bare "
+            "tendon that only keeps the locked folds from closing",
         ),
         ParamSpec(
             "inertia_scale",
