@@ -404,7 +404,7 @@ class GripperWorld:
 
     @property
     def relocking(self) -> bool:
-        """True while the tendon is still pulling the locked section straight."""
+        """True while the rigid lock is still driving the locked section straight."""
         return self._relock is not None
 
     @property
@@ -507,7 +507,8 @@ class GripperWorld:
         self._object_force = (float(fx_n), float(fy_n))
 
     def reset(self) -> None:
-        """Straight fingers at rest, zero pressure, full mode, the object back in place."""
+        """Straight fingers at rest, zero pressure, full mode, the config's lock point,
+        the object back in place."""
         self._build()
 
     # -- stepping --------------------------------------------------------------
