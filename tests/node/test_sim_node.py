@@ -182,8 +182,8 @@ def test_tip_mode_from_latched_topic(sim):
         sim.send_pressure(100e3)
         return abs(sim.bend()[0] - target) < 0.01 * target
 
-    # The tendon pulls the proximal folds straight at RELOCK_RATE_RAD_S; the
-    # total angle is within 1 % while they still carry ~2 mrad, so wait for both.
+    # The tendon pulls the proximal folds straight at RELOCK_RATE_RAD_S before it
+    # welds them, so wait for the total angle and the straight locked folds both.
     def relocked():
         return settled() and max(abs(f) for f in sim.bend()[1][:locked]) < 1e-3
 
@@ -262,6 +262,9 @@ def test_parameter_validation_names_the_value(sim):
     results = sim.set_params([Parameter("tip_free_folds", value=n)])
     assert not results[0].successful
     assert sim.node.get_parameter("tip_free_folds").value == 3
+    results = sim.set_params([Parameter("lock_law", value="elastic")])
+    assert not results[0].successful and "lock_law = 'elastic' must be one of" in results[0].reason
+    assert sim.node.session.world.config.lock_law == "rigid"
     # Nothing changed.
     assert sim.node.get_parameter("object").value == "none"
     assert sim.node.get_parameter("opening_m").value == 0.25
