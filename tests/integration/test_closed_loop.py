@@ -20,7 +20,8 @@ from vel_gripper_bringup.client import GripperClient, GripperState
 from vel_gripper_bringup.demo import MAX_SAG_M
 from vel_gripper_bringup.grasp import GraspSettings, grasp
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
-from vel_gripper_model import FingerModel
+from vel_gripper_model import FingerModel, choose_effective_length
+from vel_gripper_sim.objects import PRESETS
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
 
@@ -32,11 +33,13 @@ ANGLE_TOLERANCE = 0.02
 SETTLE_TIMEOUT_S = 20.0
 #: Fast DDS forgets a killed participant when its lease (20 s by default) runs out.
 DDS_LEASE_S = 30.0
-#: Under load a locked fold may bend at most this fraction of the least-bent free fold.
-LOCKED_FRACTION_UNDER_LOAD = 0.2
 NAMESPACE = "/closed_loop_it"
 #: The sim's pressure_timeout_s (1 s) plus the fingers' fall and a loaded machine.
 RELAX_TIMEOUT_S = 5.0
+#: A welded (locked) fold stays within this of straight under any load (0.1 degree).
+LOCKED_WELD_RAD = 1.7e-3
+#: Sim time the object must stay in contact after its support is taken away.
+HELD_SIM_S = 1.0
 
 FREE_SPACE = [
     "sim.object=none",
@@ -257,17 +260,46 @@ def test_closed_loop_grasp_in_tip_mode_finds_contact_and_holds(launch, client):
         assert result.hold_pressure_kpa == pytest.approx(result.contact_pressure_kpa + 15.0)
         state = client.snapshot()
         locked = N - TIP_FREE
-        # Under the chattering pinch the locked folds give by the constraint solver's
-        # tolerance (measured 5-22 mrad; free of load they stay within 1 mrad, test
-        # above), so check what the tendon is for: they stay far straighter than the
-        # free folds that do the pinching.
+        # The tendon lock is a weld: the locked folds stay straight under the pinch.
         folds = state.fold_angles_rad("left")
-        assert max(map(abs, folds[:locked])) < LOCKED_FRACTION_UNDER_LOAD * min(folds[locked:])
+        assert max(map(abs, folds[:locked])) < LOCKED_WELD_RAD
         # The fingers stalled on the plate: short of their free-space bend.
         assert state.pressure_kpa is not None
         free = float(MODEL.angle(state.pressure_kpa * 1e3, locked))
         left = state.finger_angle_rad("left")
         assert left is not None and left < 0.9 * free
+    finally:
+        client.trigger("vent")
+        free_space = {"object": "none", "opening_m": 0.25, "gravity_m_s2": 0.0}
+        assert client.set_parameters("sim", free_space).success
+
+
+def test_closed_loop_grasp_in_auto_mode_locks_where_the_model_chose_and_holds(launch, client):
+    """Issue 11: the model picks the lock count, the driver locks there, the sim follows
+    the driver's status at that fold, and the object stays in the hand once released."""
+    width_m = PRESETS["cylinder_40mm"].diameter_m
+    scene = {"object": "cylinder_40mm", "opening_m": 0.06, "gravity_m_s2": 9.81}
+    choice = choose_effective_length(MODEL, opening_m=0.06, max_pressure_pa=130e3, width_m=width_m)
+    assert 0 < choice.locked_folds < N - TIP_FREE  # neither full nor the default tip
+    assert client.set_parameters("sim", scene).success
+    try:
+        settings = GraspSettings(mode="auto", object_width_m=width_m, timeout_s=40.0)
+        result = grasp(client, settings)
+        assert result.success, result.reason
+        assert f"auto: {choice.locked_folds} locked" in result.reason, result.reason
+        state = client.snapshot()
+        folds = state.fold_angles_rad("left")
+        assert max(map(abs, folds[: choice.locked_folds])) < LOCKED_WELD_RAD  # the weld
+        assert min(folds[choice.locked_folds :]) > 0.05  # the free ones bend
+        assert client.trigger("release_object").success
+        t0 = client.snapshot().joint_stamp_s
+        client.wait_for(
+            lambda s: s.joint_stamp_s is not None and s.joint_stamp_s > t0 + HELD_SIM_S,
+            SETTLE_TIMEOUT_S,
+            f"{HELD_SIM_S} s of sim time after the release",
+        )
+        contact = client.snapshot().diagnostic_value("left_contact_length_m")
+        assert contact is not None and float(contact) > 0.0, "the cylinder fell out"
     finally:
         client.trigger("vent")
         free_space = {"object": "none", "opening_m": 0.25, "gravity_m_s2": 0.0}

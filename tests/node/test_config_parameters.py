@@ -65,7 +65,8 @@ def test_the_configs_set_a_real_set_of_parameters():
 
 
 def test_the_tip_free_folds_agree_across_the_config():
-    # Tip mode is one lock for all: the controller asks set_effective_length for its
-    # tip_free_folds, the driver's set_tip_mode uses its own, the sim follows the mode.
+    # "Tip mode" means one lock for all: the controller asks set_effective_length for its
+    # tip_free_folds, the driver's set_tip_mode uses its own, a bare `mode` input to the
+    # sim uses the sim's (the sim follows the driver's status when it has one).
     values = {n: configured_parameters(n).get("tip_free_folds", 3) for n in NODE_CLASSES}
     assert len(set(values.values())) == 1, values

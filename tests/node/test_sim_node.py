@@ -205,9 +205,9 @@ def test_bad_inputs_are_ignored(sim, monkeypatch):
     for name, log in (("set_measured_pressure", received), ("set_mode", received)):
         original = getattr(session, name)
 
-        def spy(value, _original=original, _log=log):
+        def spy(value, *rest, _original=original, _log=log):
             _log.append(value)
-            _original(value)
+            _original(value, *rest)
             applied.append(value)  # only reached if the session accepted it
 
         monkeypatch.setattr(session, name, spy)
@@ -228,12 +228,15 @@ def test_bad_inputs_are_ignored(sim, monkeypatch):
     sim.wait_for(bad_inputs_arrived, READY_TIMEOUT_S, "the bad inputs to reach the node")
     sim.send_pressure(sentinel_pa)
     sim.mode.publish(String(data="tip"))
+    # Wait on the spy's record, which the executor thread appends after the session took
+    # the value (the world's pressure alone raced the append).
     sim.wait_for(
-        lambda: session.world.pressure_pa == sentinel_pa and session.world.mode == "tip",
+        lambda: sentinel_pa in applied and "tip" in applied,
         READY_TIMEOUT_S,
         "the sentinel pressure and mode",
     )
-    assert applied in ([sentinel_pa, "tip"], ["tip", sentinel_pa])
+    assert session.world.pressure_pa == sentinel_pa
+    assert applied in ([sentinel_pa, "tip"], ["tip", sentinel_pa]), applied
     assert session.world.mode is GripperMode.TIP
 
 
@@ -312,11 +315,28 @@ def test_object_pose_wrench_release_and_reset(context):
         released_at = h.clock_s()
         resp = h.call("release_object")
         assert resp.success
-        h.wait_for(lambda: h.clock_s() - released_at >= 5.0, 3 * READY_TIMEOUT_S, "5 s of sim time")
+
+        def streaming(until):
+            """``until()``, while the pressure stream stays live, as the driver's does (a
+            stale stream relaxes the fingers)."""
+
+            def check():
+                h.send_pressure(100e3)
+                return until()
+
+            return check
+
         h.wait_for(
-            lambda: (
-                wrenches[-1].header.stamp.sec + 1e-9 * wrenches[-1].header.stamp.nanosec
-                >= released_at + 5.0
+            streaming(lambda: h.clock_s() - released_at >= 5.0),
+            3 * READY_TIMEOUT_S,
+            "5 s of sim time",
+        )
+        h.wait_for(
+            streaming(
+                lambda: (
+                    wrenches[-1].header.stamp.sec + 1e-9 * wrenches[-1].header.stamp.nanosec
+                    >= released_at + 5.0
+                )
             ),
             READY_TIMEOUT_S,
             "a wrench stamped 5 s after release",

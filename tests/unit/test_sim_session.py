@@ -87,6 +87,20 @@ def test_a_stale_pressure_stream_relaxes_the_fingers():
     assert never.world.pressure_pa == 80e3
 
 
+def test_the_lock_at_any_fold_survives_a_rebuild():
+    s = SimSession(MODEL, FREE)
+    n = s.world.dims.n_folds
+    s.set_locked_folds(4)
+    assert (s.world.mode, s.world.locked_folds) == ("tip", 4)
+    s.reconfigure(s.with_changes(opening_m=0.2))
+    assert s.world.locked_folds == 4
+    s.set_locked_folds(0)
+    assert (s.world.mode, s.world.locked_folds) == ("full", 0)
+    with pytest.raises(ValueError, match=rf"locked_folds {n} is outside \[0, {n - 1}\]"):
+        s.set_locked_folds(n)
+    assert s.world.locked_folds == 0
+
+
 def test_blow_up_latches_a_fault_until_reset():
     cfg = SceneConfig(
         opening_m=0.25,

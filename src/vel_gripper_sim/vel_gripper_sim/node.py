@@ -3,8 +3,11 @@
 ROS API (the README's table), names relative to the default namespace ``/vel_gripper``
 (``vel_gripper_common.names``):
 
-* in: ``pressure`` (sensor_msgs/FluidPressure, Pa, sensor-data QoS) and ``mode``
-  (std_msgs/String ``full`` | ``tip``, transient local depth 1) from the driver;
+* in: ``pressure`` (sensor_msgs/FluidPressure, Pa, sensor-data QoS) and ``status``
+  (vel_gripper_interfaces/GripperStatus, transient local: ``locked_folds``, the lock at
+  any fold) from the driver; ``mode`` (std_msgs/String ``full`` | ``tip``, transient
+  local, tip at the ``tip_free_folds`` parameter) for a peer without a status topic,
+  ignored once a status has come;
 * out: ``joint_states`` (JointState: ``left_fold_1..N``, ``right_fold_1..N``,
   rad, rad/s, N m), ``object_pose`` (PoseStamped), ``grasp_wrench``
   (WrenchStamped, on the object, N and N m), ``markers`` (MarkerArray), all
@@ -52,6 +55,7 @@ from vel_gripper_common import names, qos
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import CheckedParameterService, ParamSpec, declare_all
 from vel_gripper_common.process import run_node
+from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.diagnostics import physics_status
 from vel_gripper_sim.markers import world_markers, yaw_quaternion
@@ -198,6 +202,10 @@ class SimNode(Node):
             FluidPressure, names.PRESSURE_TOPIC, self._on_pressure, qos.SENSOR_STREAM
         )
         self.create_subscription(String, names.MODE_TOPIC, self._on_mode, qos.LATCHED_STATE)
+        self._status_heard = False  # the driver's status, once heard, owns the lock
+        self.create_subscription(
+            GripperStatus, names.STATUS_TOPIC, self._on_status, qos.LATCHED_STATE
+        )
         self._joint_pub = self.create_publisher(
             JointState, names.JOINT_STATES_TOPIC, qos.SENSOR_STREAM
         )
@@ -285,7 +293,18 @@ class SimNode(Node):
                 f"ignored pressure: {exc}", throttle_duration_sec=LOG_THROTTLE_S
             )
 
+    def _on_status(self, msg: GripperStatus) -> None:
+        self._status_heard = True
+        try:
+            self.session.set_locked_folds(int(msg.locked_folds))
+        except ValueError as exc:
+            self.get_logger().warning(
+                f"ignored status: {exc}", throttle_duration_sec=LOG_THROTTLE_S
+            )
+
     def _on_mode(self, msg: String) -> None:
+        if self._status_heard:
+            return
         try:
             self.session.set_mode(msg.data)
         except ValueError as exc:

@@ -60,6 +60,7 @@ class SimSession:
         self.pacing = pacing or Pacing()
         self._pressure_pa = 0.0
         self._mode = GripperMode.FULL
+        self._tip_free_folds: int | None = None  # the lock point set at run time, if any
         self.fault = ""
         self._time_offset_s = 0.0
         self._anchor: tuple[float, float] | None = None  # (wall_s, sim_s)
@@ -73,6 +74,8 @@ class SimSession:
     # -- configuration ---------------------------------------------------------
     def _make_world(self, config: SceneConfig) -> GripperWorld:
         world = GripperWorld(self.model, config, self.law)
+        if self._tip_free_folds is not None:
+            world.set_tip_free_folds(self._tip_free_folds)
         world.set_mode(self._mode)
         world.set_pressure(self._pressure_pa)
         return world
@@ -124,6 +127,20 @@ class SimSession:
         """ValueError for an unknown mode; the previous mode then stays."""
         self.world.set_mode(mode)
         self._mode = self.world.mode
+
+    def set_locked_folds(self, locked_folds: int) -> None:
+        """The lock at any fold (the driver's ``status.locked_folds``): 0 is full mode,
+        1..n-1 tip mode with that many proximal folds locked. ValueError outside that
+        range; the previous lock then stays."""
+        n = self.world.dims.n_folds
+        if not 0 <= locked_folds < n:
+            raise ValueError(f"locked_folds {locked_folds} is outside [0, {n - 1}]")
+        if locked_folds == 0:
+            self.set_mode(GripperMode.FULL)
+            return
+        self.world.set_tip_free_folds(n - locked_folds)
+        self._tip_free_folds = n - locked_folds
+        self.set_mode(GripperMode.TIP)
 
     def release_object(self) -> bool:
         """Take away the object's support; False if the scene has no object."""
