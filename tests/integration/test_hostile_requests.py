@@ -112,3 +112,16 @@ def test_hostile_strings_are_refused_briefly_and_the_node_lives(
     assert not result.successful and words in result.reason, result.reason[:300]
     assert len(result.reason) < 1000  # the review saw 1-2 MB replies and a 39 MB one
     assert gripper.dead() == []
+
+
+@pytest.mark.parametrize("node", NODES)
+def test_use_sim_time_is_refused_with_the_reason(gripper, peer, node):
+    """D11: use_sim_time froze the sim for good (its timer waited for its own /clock) and
+    made the driver's outputs follow the sim's clock."""
+    where = service_path(gripper.config.namespace, f"{node}/set_parameters")
+    value = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=True)
+    request = SetParameters.Request(parameters=[Parameter(name="use_sim_time", value=value)])
+    (result,) = call_service(peer, SetParameters, where, request).results
+    assert not result.successful
+    assert "use_sim_time true is not supported" in result.reason and "wall clock" in result.reason
+    assert gripper.dead() == []

@@ -103,6 +103,24 @@ def test_process_refuses_a_bad_scene_with_exit_code_1():
     assert "does not fit the opening 0.03 m" in proc.stdout + proc.stderr
 
 
+@pytest.mark.parametrize(
+    "module", ["vel_gripper_sim", "vel_gripper_driver", "vel_gripper_controller"]
+)
+def test_use_sim_time_at_start_up_is_refused_with_exit_code_1(module):
+    """D11: the sim started with use_sim_time waited for its own /clock forever."""
+    ros_args = ["--ros-args", "-r", f"__ns:={NS}_simtime", "-p", "use_sim_time:=true"]
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *ros_args],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=FIRST_MESSAGE_TIMEOUT_S,
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 1, out[-2000:]
+    assert "use_sim_time true is not supported" in out and "Traceback" not in out
+
+
 #: Sims stopped per signal; the old rclpy-handler race hit about 1 stop in 8.
 REPEATS = 6
 #: The sim prints this once its node, timers and publishers exist.

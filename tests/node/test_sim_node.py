@@ -36,8 +36,16 @@ FREE = [
 ]
 #: Loose bounds for rates on a shared 2-core machine: the tests check behaviour, the
 #: benchmarks measure speed.
-MIN_RATE_FRACTION = 0.5
+#: Share of the ticks (/clock messages) that must have a joint_states message of their own
+#: (best effort on one host loses few).
+TICK_SHARE = 0.8
+#: Ticks (/clock messages) the rate check looks at: 1 s at 100 Hz.
+WINDOW_TICKS = 100
 MIN_FAST_RTF = 2.0
+
+
+def _stamp_s(stamp) -> float:
+    return round(stamp.sec + 1e-9 * stamp.nanosec, 6)
 
 
 class Harness:
@@ -139,20 +147,22 @@ def test_joint_states_names_units_and_rate(context):
         ]
         assert len(js.position) == len(js.velocity) == len(js.effort) == 2 * n
         with h.lock:
-            start = len(h.joints)
-        time.sleep(2.0)
+            start, clock_start = len(h.joints), len(h.clock)
+        h.wait_for(lambda: len(h.clock) >= clock_start + WINDOW_TICKS, 60.0, "ticks")
         with h.lock:
             stamps = [t for t, _ in h.joints[start:]]
-        rate = (len(stamps) - 1) / (stamps[-1] - stamps[0])
-        # One message per tick of the 100 Hz timer. How close to 100 Hz it holds under load
-        # is a speed figure, measured by benchmarks/load.py; here a gross check that can
-        # fail (a rate tied to markers or diagnostics would give 1-10 Hz).
-        assert rate >= MIN_RATE_FRACTION * 100.0, f"joint_states at {rate:.1f} Hz"
-        # Sim time on /clock follows wall time at the default real-time factor 1.
-        with h.lock:
-            c0, c1 = h.clock[start], h.clock[-1]
-        sim_dt = (c1.clock.sec - c0.clock.sec) + (c1.clock.nanosec - c0.clock.nanosec) * 1e-9
-        assert 0.8 < sim_dt / (stamps[-1] - stamps[0]) < 1.2
+            sim_stamps = {_stamp_s(m.header.stamp) for _, m in h.joints[start:]}
+            clocks = h.clock[clock_start:]
+        clock_stamps = {_stamp_s(c.clock) for c in clocks}
+        # One message per tick of the timer, each stamped with that tick's /clock: how close
+        # to 100 Hz that holds under load is a speed figure (benchmarks/load.py), and a
+        # wall-clock rate here failed at 43 Hz on a loaded machine. A rate tied to markers
+        # or diagnostics would carry a tenth of the /clock stamps or fewer.
+        assert len(sim_stamps & clock_stamps) >= TICK_SHARE * len(clock_stamps)
+        # Sim time never runs ahead of the wall at real-time factor 1 (behind is allowed: a
+        # loaded machine falls behind and says so on /diagnostics).
+        sim_dt = _stamp_s(clocks[-1].clock) - _stamp_s(clocks[0].clock)
+        assert 0.0 < sim_dt <= 1.05 * (stamps[-1] - stamps[0]) + 0.05
     finally:
         h.close()
 

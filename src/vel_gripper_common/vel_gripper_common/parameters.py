@@ -113,3 +113,30 @@ class CheckedParameterService(ParameterService):
             request, response
         )
         return response
+
+
+USE_SIM_TIME = "use_sim_time"
+
+
+def serve_parameters(node: Node, wall_clock_reason: str) -> CheckedParameterService:
+    """The parameter rules of every node: serve them through
+    :class:`CheckedParameterService` (the node is made with
+    ``start_parameter_services=False``), and refuse ``use_sim_time`` true, at start-up
+    (ValueError) and at run time (a refused set), because ``wall_clock_reason``.
+
+    rclpy's TimeSource switches the clock inside its own on-set callback; this one,
+    added later, runs first, so a refused set never reaches it (review D11: the sim froze
+    for good waiting for the /clock it publishes, and the driver went silent).
+    """
+    service = CheckedParameterService(node)
+    refusal = f"{USE_SIM_TIME} true is not supported: {wall_clock_reason}"
+    if node.get_parameter(USE_SIM_TIME).value is True:
+        raise ValueError(refusal)
+
+    def check(params: list[Parameter]) -> SetParametersResult:
+        if any(p.name == USE_SIM_TIME and p.value is True for p in params):
+            return SetParametersResult(successful=False, reason=refusal)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(check)
+    return service

@@ -61,7 +61,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from vel_gripper_common import names, qos
 from vel_gripper_common.executors import OffloadExecutor
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
-from vel_gripper_common.parameters import CheckedParameterService, ParamSpec, declare_all
+from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
@@ -109,6 +109,13 @@ _STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _CAP_KPA = CommandParams().max_pressure_kpa
 _DEFAULTS = CommandParams()
 _GRASP_DEFAULTS = GraspParams()
+
+
+#: Why the controller refuses use_sim_time (vel_gripper_common.parameters.serve_parameters).
+WALL_CLOCK_REASON = (
+    "the control tick runs on the wall clock, as the driver's setpoint watchdog does; a "
+    "paused /clock would stop the setpoint stream and trip it"
+)
 
 
 def controller_parameters(n_folds: int) -> list[ParamSpec]:
@@ -261,7 +268,7 @@ class ControllerNode(Node):
 
     def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
         super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
-        self._parameter_service = CheckedParameterService(self)  # survives bad type bytes
+        self._parameter_service = serve_parameters(self, WALL_CLOCK_REASON)
         self.model = model or FingerModel()
         self.n_folds = self.model.geometry.n_folds
         declare_all(self, controller_parameters(self.n_folds))

@@ -37,7 +37,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import check_tip_free_folds
-from vel_gripper_common.parameters import CheckedParameterService, declare_all
+from vel_gripper_common.parameters import declare_all, serve_parameters
 from vel_gripper_common.process import run_node
 from vel_gripper_common.text import excerpt
 from vel_gripper_common.units import PA_PER_KPA
@@ -79,6 +79,13 @@ RUNTIME_CONFIG = ("tip_free_folds", "setpoint_timeout_s")  # applied by the cont
 Response = TypeVar("Response", SetBool.Response, Trigger.Response)
 
 
+#: Why the driver refuses use_sim_time (vel_gripper_common.parameters.serve_parameters).
+WALL_CLOCK_REASON = (
+    "the driver runs on the wall clock, as the hardware does; a paused sim's /clock "
+    "would stop its pressure stream and diagnostics"
+)
+
+
 class DriverStartupError(RuntimeError):
     """The backend could not be brought up; the message says why."""
 
@@ -89,7 +96,10 @@ class DriverNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
-        self._parameter_service = CheckedParameterService(self)  # survives bad type bytes
+        try:
+            self._parameter_service = serve_parameters(self, WALL_CLOCK_REASON)
+        except ValueError as exc:
+            raise DriverStartupError(str(exc)) from None
         self._worker: HardwareWorker | None = None
         self._backend: Backend | None = None
         self._publish_lock = threading.Lock()

@@ -53,7 +53,7 @@ from visualization_msgs.msg import MarkerArray
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
-from vel_gripper_common.parameters import CheckedParameterService, ParamSpec, declare_all
+from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters
 from vel_gripper_common.process import run_node
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel
@@ -171,6 +171,13 @@ def _stamp(sim_s: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
+#: Why the sim refuses use_sim_time (vel_gripper_common.parameters.serve_parameters).
+WALL_CLOCK_REASON = (
+    "the sim publishes /clock itself and steps on the wall clock at real_time_factor; "
+    "its timer would wait for its own clock"
+)
+
+
 class SimStartupError(RuntimeError):
     """The node's parameters do not make a valid scene; the message says why."""
 
@@ -181,7 +188,10 @@ class SimNode(Node):
     def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", names.DEFAULT_NAMESPACE)
         super().__init__(names.SIM_NODE, start_parameter_services=False, **node_kwargs)
-        self._parameter_service = CheckedParameterService(self)  # survives bad type bytes
+        try:
+            self._parameter_service = serve_parameters(self, WALL_CLOCK_REASON)
+        except ValueError as exc:
+            raise SimStartupError(str(exc)) from None
         self._model = model or FingerModel()
         self._n_folds = int(self._model.geometry.n_folds)
         self._session: SimSession | None = None
