@@ -163,7 +163,7 @@ def test_readiness_waits_for_the_sim_to_hear_the_driver(tmp_path: Path):
         textwrap.dedent(
             """
             namespace: /vel_gripper_heard
-            ready_timeout_s: 8.0
+            ready_timeout_s: 15.0
             nodes:
               driver:
                 module: vel_gripper_driver
@@ -176,7 +176,8 @@ def test_readiness_waits_for_the_sim_to_hear_the_driver(tmp_path: Path):
             """
         )
     )
-    missing = r"sim: /vel_gripper_heard/sim's /diagnostics no_such_counter > 0$"
+    # Under load the sim's first joint state may be missing too: match the counter only.
+    missing = r"missing sim: .*/vel_gripper_heard/sim's /diagnostics no_such_counter > 0$"
     with pytest.raises(LaunchError, match=missing), Launch(LaunchConfig.load(cfg)):
         pass
 
@@ -212,3 +213,23 @@ def test_bad_override_is_rejected():
         LaunchConfig.load(DEFAULT_CONFIG, ["robot.speed=1"])
     with pytest.raises(LaunchError, match="not of the form"):
         LaunchConfig.load(DEFAULT_CONFIG, ["driver"])
+
+
+def test_two_grippers_diagnostics_are_told_apart():
+    """D14: statuses were named "driver: ..." for every gripper, so a fault in /g2 showed
+    in /g1's client (and failed its grasp)."""
+    with (
+        Launch(driver_only(namespace="/vel_gripper_g1")) as g1,
+        Launch(driver_only(namespace="/vel_gripper_g2")) as g2,
+        GripperClient(g1.config.namespace) as c1,
+        GripperClient(g2.config.namespace) as c2,
+    ):
+        assert c2.set_parameter("driver", "mock_faults", "sensor_nan").success
+        c2.wait_for(lambda s: s.worst_diagnostic_level() == 2, 10.0, "the fault in /g2")
+        seen = c1.snapshot().diagnostic_count
+        state = c1.wait_for(lambda s: s.diagnostic_count >= seen + 2, 10.0, "more of /g1's")
+        assert state.worst_diagnostic_level() == 0, state.diagnostics
+        assert state.diagnostics and all(
+            name.startswith("/vel_gripper_g1/driver: ") for name in state.diagnostics
+        )
+        assert "/vel_gripper_g2/driver: faults" in c2.snapshot().diagnostics

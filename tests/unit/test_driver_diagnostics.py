@@ -26,7 +26,7 @@ ONE_CONSUMER = Consumers(["/vel_gripper/sim"], 1)
 
 
 def by_name(statuses):
-    return {s.name.removeprefix("driver: "): s for s in statuses}
+    return {s.name.removeprefix("/vel_gripper/driver: "): s for s in statuses}
 
 
 def values(status):

@@ -108,7 +108,7 @@ class GripperState:
     joint_stamp_s: float | None = None
     joint_state_count: int = 0
     diagnostics: dict[str, DiagnosticEntry] = field(default_factory=dict)
-    diagnostic_count: int = 0  # DiagnosticArray messages received (from any node)
+    diagnostic_count: int = 0  # DiagnosticArray messages with a status of this gripper's
 
     def finger_angle_rad(self, finger: str) -> float | None:
         """Sum of the fold angles of ``finger`` ("left" or "right"): its tip angle."""
@@ -255,8 +255,16 @@ class GripperClient:
         self._update(apply)
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        # /diagnostics is global: keep only this gripper's statuses, named
+        # "<namespace>/<node>: <what>" (another gripper's fault is not ours).
+        mine = f"{self.namespace}/"
+
+        ours = [status for status in msg.status if status.name.startswith(mine)]
+        if not ours:
+            return
+
         def apply(s: GripperState) -> None:
-            for status in msg.status:
+            for status in ours:
                 values = {kv.key: kv.value for kv in status.values}
                 s.diagnostics[status.name] = DiagnosticEntry(_level(status), status.message, values)
             s.diagnostic_count += 1

@@ -72,9 +72,12 @@ def build_statuses(
     backend_info: BackendInfo,
     consumers: Consumers,
     now: float,
-    name: str = "driver",
+    name: str = "/vel_gripper/driver",
 ) -> list[DiagnosticStatus]:
-    """Regulator, tendon lock, setpoint watchdog, faults and consumers, in that order.
+    """Regulator, tendon lock, setpoint watchdog, faults and consumers, in that order,
+    each named ``<name>: <what>``; ``name`` is the node's fully qualified name, so two
+    grippers' statuses differ (review D14: named by the bare node name, a fault in
+    ``/g2`` failed a grasp on ``/g1``).
 
     ``now`` is on the snapshot's clock (monotonic): a snapshot older than
     :data:`WORKER_STALE_S` turns the regulator status into an ERROR, because a hung

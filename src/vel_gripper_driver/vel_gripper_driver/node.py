@@ -520,7 +520,9 @@ class DriverNode(Node):
             else BackendInfo("none")
         )
         arr = DiagnosticArray(
-            status=build_statuses(snap, info, self._consumers(), now, self.get_name())
+            status=build_statuses(
+                snap, info, self._consumers(), now, self.get_fully_qualified_name()
+            )
         )
         arr.header.stamp = self.get_clock().now().to_msg()
         return arr
