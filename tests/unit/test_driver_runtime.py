@@ -71,7 +71,25 @@ def test_a_silent_worker_becomes_a_refusal_naming_the_timeout(worker):
         result = w.call(lambda c: Result(True, "never"), 0.05)
     finally:
         release.set()
-    assert result == Result(False, "no answer from the hardware worker within 0.05 s")
+    assert not result.ok
+    assert result.message.startswith("no answer from the hardware worker within 0.05 s")
+
+
+def test_an_urgent_command_runs_before_the_queue(worker):
+    """D12: a vent queued behind a dead device's commands (each ~1.2 s of serial timeouts)
+    waited out its reply timeout; an urgent one runs as soon as the current call returns."""
+    w, stub = worker
+    release = threading.Event()
+    w.submit(lambda c: Result(release.wait(WAIT_S), "blocked in a device call"))
+    queued = [
+        w.submit(lambda c, i=i: c.ran.append(f"queued {i}") or Result(True, "q")) for i in range(3)
+    ]
+    vent = w.submit_urgent(lambda c: c.ran.append("vent") or Result(True, "vented"))
+    release.set()
+    assert vent.wait(WAIT_S) == Result(True, "vented")
+    for ticket in queued:
+        assert ticket.wait(WAIT_S) == Result(True, "q")
+    assert stub.ran.index("vent") < stub.ran.index("queued 0")
 
 
 def test_a_second_motion_is_refused_while_one_is_waiting(worker):

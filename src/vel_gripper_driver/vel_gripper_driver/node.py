@@ -329,11 +329,11 @@ class DriverNode(Node):
     def _motion_timeout(self) -> float:
         return MOTION_PHASES * self._param("motion_timeout_s") + COMMAND_TIMEOUT_S
 
-    def _run(self, command: Command, timeout_s: float) -> Result:
+    def _run(self, command: Command, timeout_s: float, urgent: bool = False) -> Result:
         worker = self._worker
         if worker is None:
             return Result(False, SHUTTING_DOWN)
-        result = worker.call(command, timeout_s)
+        result = worker.call(command, timeout_s, urgent)
         self._publish(worker.snapshot)
         self._sync_parameters()
         return result
@@ -353,7 +353,8 @@ class DriverNode(Node):
         return self._reply(resp, result)
 
     def _on_vent(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        return self._reply(resp, self._run(lambda c: c.vent(), COMMAND_TIMEOUT_S))
+        # Ahead of every queued command: a vent must not wait behind a dead device's queue.
+        return self._reply(resp, self._run(lambda c: c.vent(), COMMAND_TIMEOUT_S, urgent=True))
 
     def _on_home(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         return self._reply(resp, self._run(lambda c: c.home(), self._motion_timeout()))

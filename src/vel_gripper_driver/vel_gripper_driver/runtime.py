@@ -54,6 +54,10 @@ class HardwareWorker:
         self._controller = controller
         self.period_s = period_s
         self._queue: queue.Queue[tuple[Command, Ticket] | None] = queue.Queue()
+        # Run before anything queued (vent): behind a dead device each queued command and
+        # step costs its serial timeouts (about 1.2 s), so a vent at the back of the queue
+        # waited out its reply timeout (review D12).
+        self._urgent: queue.Queue[tuple[Command, Ticket]] = queue.Queue()
         self._thread = threading.Thread(target=self._run, name="vel_gripper_hw", daemon=True)
         self._motion_ticket: Ticket | None = None
         self._snapshot = controller.snapshot()
@@ -77,11 +81,27 @@ class HardwareWorker:
         self._queue.put((command, ticket))
         return ticket
 
-    def call(self, command: Command, timeout_s: float) -> Result:
-        """Submit and wait; a timeout becomes a refusal naming the timeout."""
-        result = self.submit(command).wait(timeout_s)
+    def submit_urgent(self, command: Command) -> Ticket:
+        """As :meth:`submit`, but run before every queued command."""
+        ticket = Ticket()
+        if not self._running:
+            ticket.resolve(Result(False, SHUTTING_DOWN))
+            return ticket
+        self._urgent.put((command, ticket))
+        self._queue.put(())  # type: ignore[arg-type]  # wake the worker if it waits
+        return ticket
+
+    def call(self, command: Command, timeout_s: float, urgent: bool = False) -> Result:
+        """Submit (``urgent``: ahead of the queue) and wait; a timeout becomes a refusal
+        naming the timeout."""
+        ticket = self.submit_urgent(command) if urgent else self.submit(command)
+        result = ticket.wait(timeout_s)
         if result is None:
-            return Result(False, f"no answer from the hardware worker within {timeout_s} s")
+            return Result(
+                False,
+                f"no answer from the hardware worker within {timeout_s} s (it is blocked in "
+                f"a device call: is the device answering?)",
+            )
         return result
 
     def wait_for(
@@ -129,10 +149,15 @@ class HardwareWorker:
             motion.resolve(Result(False, SHUTTING_DOWN))
         while True:
             try:
+                self._urgent.get_nowait()[1].resolve(Result(False, SHUTTING_DOWN))
+            except queue.Empty:
+                break
+        while True:
+            try:
                 item = self._queue.get_nowait()
             except queue.Empty:
                 return
-            if item is not None:
+            if item:  # not the stop marker (None) nor a wake-up (())
                 item[1].resolve(Result(False, SHUTTING_DOWN))
 
     def _run(self) -> None:
@@ -144,6 +169,7 @@ class HardwareWorker:
                 item = ()  # type: ignore[assignment]
             if item is None:
                 return
+            self._run_urgent()
             if item:
                 command, ticket = item
                 self._execute(command, ticket)
@@ -152,6 +178,14 @@ class HardwareWorker:
                 self._guarded(self._controller.step)
                 next_step = max(next_step + self.period_s, now)
             self._publish()
+
+    def _run_urgent(self) -> None:
+        while True:
+            try:
+                command, ticket = self._urgent.get_nowait()
+            except queue.Empty:
+                return
+            self._execute(command, ticket)
 
     def _execute(self, command: Command, ticket: Ticket) -> None:
         result = self._guarded(lambda: command(self._controller))
