@@ -51,6 +51,18 @@ def homed(**cfg):
     return ctrl, backend, clock
 
 
+def test_a_clamp_that_opens_by_itself_in_tip_mode_is_latched():
+    """D10: the clamp opened while idle in tip mode; mode stayed tip at OK."""
+    ctrl, backend, clock = homed()
+    assert run_motion(ctrl, clock, ctrl.request_mode(True)).ok
+    assert not run(ctrl, clock, 1.0).faults  # a closed clamp, polled while idle: fine
+    backend.device.inject(MockFault.LOCK_FAILURE)  # the clamp lets go
+    snap = run(ctrl, clock, 1.0)
+    assert [f.code for f in snap.faults] == [FaultCode.LOCK_FAILURE]
+    assert "clamp opened by itself in tip mode" in snap.faults[0].cause
+    assert snap.mode is GripperMode.FULL  # the safe state, and what is reported
+
+
 def test_home_then_tip_and_full_take_simulated_time():
     ctrl, backend, clock = homed()
     assert ctrl.mode is GripperMode.FULL

@@ -174,23 +174,24 @@ def _reads(backend):
     return True
 
 
+def finish(ctrl, started):
+    """Step ``ctrl`` until the motion ``started`` (None: it started) ends; its result."""
+    assert started is None, started
+    deadline = time.monotonic() + WAIT_S
+    while time.monotonic() < deadline:
+        ctrl.step()
+        if (result := ctrl.take_motion_result()) is not None:
+            return result
+        time.sleep(0.005)
+    raise AssertionError("motion did not finish")
+
+
 def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
     cfg = ControllerConfig(tracking_timeout_s=0.3)
     ctrl = Controller(backend, cfg)
     ctrl.step()
-
-    def finish(started):
-        assert started is None, started
-        deadline = time.monotonic() + WAIT_S
-        while time.monotonic() < deadline:
-            ctrl.step()
-            if (result := ctrl.take_motion_result()) is not None:
-                return result
-            time.sleep(0.005)
-        raise AssertionError("motion did not finish")
-
-    assert finish(ctrl.home()).ok
-    assert finish(ctrl.request_mode(True)).ok and ctrl.mode is GripperMode.TIP
+    assert finish(ctrl, ctrl.home()).ok
+    assert finish(ctrl, ctrl.request_mode(True)).ok and ctrl.mode is GripperMode.TIP
     assert ctrl.set_setpoint(70.0).ok
     emulator.device.inject(MockFault.LEAK)
     wait_until(lambda: ctrl.step().faults, what="leak fault")
@@ -199,6 +200,25 @@ def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
     emulator.device.clear()
     wait_until(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
     assert ctrl.recover().ok
+
+
+def test_a_device_reset_in_place_is_detected_and_the_cap_re_sent(emulator, backend):
+    """D9: after a brown-out (cap back to 0, no re-enumeration) the driver never re-sent
+    CAP: the reset read as a leak, then every setpoint latched a bogus overpressure."""
+    ctrl = Controller(backend, ControllerConfig())
+    ctrl.step()
+    assert finish(ctrl, ctrl.home()).ok
+    assert ctrl.set_setpoint(40.0).ok
+    emulator.reboot()
+    faults = wait_until(lambda: ctrl.step().faults, what="the reset latched")
+    assert [f.code for f in faults] == [FaultCode.COMM_LOSS]
+    assert "the device reset" in faults[0].cause and "cap re-sent" in faults[0].cause
+    assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)
+    assert backend.link.stats["device_resets"] == 1
+    assert ctrl.recover().ok, ctrl.faults
+    assert ctrl.set_setpoint(40.0).ok  # the device takes setpoints again: no ERR RANGE
+    wait_until(lambda: ctrl.step().pressure_kpa > 30.0, what="pressure after the reset")
+    assert not ctrl.faults
 
 
 def test_a_misspelt_transport_mode_is_refused(emulator):

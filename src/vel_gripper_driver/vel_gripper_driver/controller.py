@@ -495,6 +495,13 @@ class Controller:
             status = self._poll_lock(now)
             if status is not None and self._activity is not Activity.IDLE:
                 self._advance_motion(now, status)
+            elif status is not None and self._mode is GripperMode.TIP and not status.engaged:
+                # Review D10: the clamp opened by itself while idle in tip mode, and the
+                # driver kept reporting tip at OK. The lock's safe state is open: latch it.
+                self._latch(
+                    FaultCode.LOCK_FAILURE,
+                    "the tendon clamp opened by itself in tip mode (lock status engaged=False)",
+                )
         return self.snapshot()
 
     # -- internals -------------------------------------------------------------------

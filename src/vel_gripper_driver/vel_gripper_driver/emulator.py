@@ -50,6 +50,7 @@ class DeviceLogic:
     def __init__(self, device: MockDevice) -> None:
         self.device = device
         self.cap_counts = 0  # nothing above 0 until the host sends CAP
+        self.capped = False  # a CAP was set since boot (STAT's FLAG_CAPPED)
         self._handlers: dict[str, Callable[..., list[str]]] = {
             "PING": self._cmd_ping,
             "CAP": self._cmd_cap,
@@ -93,6 +94,7 @@ class DeviceLogic:
         if counts > hardware:
             raise RefusalError("RANGE")
         self.cap_counts = counts
+        self.capped = True
         return [str(counts)]
 
     def _cmd_setp(self, counts: int) -> list[str]:
@@ -132,6 +134,7 @@ class DeviceLogic:
             | (p.FLAG_MOVING if s.moving else 0)
             | (p.FLAG_ENGAGED if s.engaged else 0)
             | (p.FLAG_STALLED if s.stalled else 0)
+            | (p.FLAG_CAPPED if self.capped else 0)
         )
         spm = self._steps_per_mm()
         return [str(round(v * spm)) for v in (s.position_mm, s.encoder_mm, s.target_mm)] + [
@@ -202,8 +205,15 @@ class Emulator:
     def reconnect(self) -> None:
         """A fresh pty behind the same link, as if the cable were plugged back in."""
         self.disconnect()
-        self.logic.cap_counts = 0  # a re-enumerated device has rebooted
+        self.reboot()  # a re-enumerated device has rebooted
         self._open_pty()
+
+    def reboot(self) -> None:
+        """Reset the device without re-enumerating (a brown-out): the cap is lost and the
+        regulator vents; the link stays up."""
+        self.logic.cap_counts = 0
+        self.logic.capped = False
+        self.device.set_target_kpa(0.0)
 
     def start(self) -> Emulator:
         self._thread = threading.Thread(target=self._serve, name="velg_emulator", daemon=True)

@@ -55,8 +55,9 @@ COMMANDS: dict[str, CommandSpec] = {
     "TEST": CommandSpec(0, 2),
 }
 
-# STAT flag bits.
-FLAG_HOMED, FLAG_MOVING, FLAG_ENGAGED, FLAG_STALLED = 1, 2, 4, 8
+# STAT flag bits. FLAG_CAPPED: a CAP was set since the device booted; a device that
+# resets without re-enumerating (a brown-out) clears it, so the host can re-send CAP.
+FLAG_HOMED, FLAG_MOVING, FLAG_ENGAGED, FLAG_STALLED, FLAG_CAPPED = 1, 2, 4, 8, 16
 # TEST problem bits: regulator, then lock.
 REG_LEAK, REG_VALVE, REG_SENSOR = 1, 2, 4
 LOCK_STALL, LOCK_STEPS, LOCK_CLAMP = 1, 2, 4

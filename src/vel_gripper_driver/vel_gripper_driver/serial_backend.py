@@ -6,7 +6,10 @@ to ``retries`` more times. Every command is idempotent (absolute setpoints and p
 so a retry after a lost reply is safe. Lines that fail framing, checksum, length or
 sequence checks are counted and dropped, never acted on. A vanished port is closed and
 reopened (at most every ``reconnect_interval_s``); after a reconnect the pressure cap is
-sent again before anything else, because the device may have rebooted.
+sent again before anything else, because the device may have rebooted. A device that
+resets without re-enumerating (a brown-out) clears STAT's ``FLAG_CAPPED``: the lock poll
+sees it, re-sends CAP and reports the reset as a CommError (latched as ``comm_loss``,
+because the device's setpoint and homing went with it; ``recover`` clears it).
 """
 
 from __future__ import annotations
@@ -95,6 +98,11 @@ class SerialLink:
     def close(self) -> None:
         with self._lock:
             self._drop()
+
+    def handshake(self) -> None:
+        """Send CAP again (after a device reset); CommError with the reason."""
+        with self._lock:
+            self._transact(["CAP", str(self.cap_counts)])
 
     def request(self, *words: str) -> list[str]:
         """Send one command; return the words after ``OK``."""
@@ -244,6 +252,13 @@ class SerialTendonLock(TendonLock):
 
     def status(self) -> LockStatus:
         pos, enc, target, flags = (int(w) for w in _call(self._link, "STAT")[:4])
+        if not flags & p.FLAG_CAPPED:
+            self._link.handshake()
+            self._link.stats["device_resets"] += 1
+            raise CommError(
+                f"{self._link.config.port}: the device reset (STAT shows no CAP since boot): "
+                "cap re-sent; its setpoint and homing may be lost, call recover"
+            )
         return LockStatus(
             homed=bool(flags & p.FLAG_HOMED),
             moving=bool(flags & p.FLAG_MOVING),
