@@ -87,6 +87,9 @@ class CheckedParameterService(ParameterService):
     callbacks of ``rclpy.parameter_service.ParameterService`` (rclpy 7.1); create the
     node with ``start_parameter_services=False`` and then this service."""
 
+    def __init__(self, node: Node) -> None:
+        super().__init__(node)  # type: ignore[no-untyped-call]  # rclpy's is untyped
+
     def _set_parameters_callback(
         self, request: SetParameters.Request, response: SetParameters.Response
     ) -> SetParameters.Response:
