@@ -7,7 +7,7 @@ object, and measures how much of each finger's inner face lies on the object.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import pymunk
@@ -99,14 +99,26 @@ def measure_contacts(
 
 
 def contact_length(
-    finger: FingerChain, segments: set[int], object_shapes: Sequence[pymunk.Shape]
+    finger: FingerChain,
+    segments: Iterable[int],
+    object_shapes: Sequence[pymunk.Shape],
+    gap_m: float = CONTACT_GAP_M,
 ) -> float:
-    """Length of the finger's inner face lying within CONTACT_GAP_M of the object (m)."""
+    """Length of the finger's inner face on ``segments`` lying within ``gap_m`` of the
+    object (m)."""
     hits = 0
     for seg in segments:
         b = finger.bodies[seg]
         for pt in finger.edge_points[seg]:
             world = b.local_to_world(pt)
-            if min(s.point_query(world).distance for s in object_shapes) < CONTACT_GAP_M:
+            if min(s.point_query(world).distance for s in object_shapes) < gap_m:
                 hits += 1
     return hits * CONTACT_SAMPLE_M
+
+
+def face_length_near(
+    finger: FingerChain, object_shapes: Sequence[pymunk.Shape], gap_m: float
+) -> float:
+    """Length of the whole inner face within ``gap_m`` of the object (m), touching or not:
+    the proximity measure (``physics-review.md`` §5), not gated by arbiters."""
+    return contact_length(finger, range(len(finger.bodies)), object_shapes, gap_m)

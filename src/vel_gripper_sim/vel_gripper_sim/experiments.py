@@ -13,12 +13,14 @@ writes ``out/sim_<name>.json`` and ``out/sim_<name>.png``. All results are
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import json
 import math
 import sys
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -30,6 +32,7 @@ from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked
 from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS, ObjectSpec
+from vel_gripper_sim.outlines import centroid
 from vel_gripper_sim.resolution import (
     Resolution,
     chain_layout,
@@ -37,7 +40,12 @@ from vel_gripper_sim.resolution import (
     max_joint_stiffness,
     stable_dt_s,
 )
-from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError
+from vel_gripper_sim.world import (
+    OBJECT_CLEARANCE_M,
+    GripperWorld,
+    SceneConfig,
+    SimulationUnstableError,
+)
 
 KPA = 1e3
 #: The paper's bending test: 0-130 kPa in 10 kPa steps.
@@ -58,24 +66,85 @@ HOLD_S = 1.0
 HELD_SPEED_M_S = 0.005
 #: Pinch grasps: how far the free-bending fingertips would pass into the object (m).
 PINCH_SQUEEZE_M = 0.003
-#: Pull-out: ramp rate (N/s), give-up force (N) and slip distance (m).
+#: Pull-out: ramp rate (N/s), give-up force (N), escape distance down or sideways (m)
+#: and how often the load (and the area friction) is updated (s).
 PULL_RATE_N_PER_S = 5.0
 PULL_MAX_N = 40.0
 PULL_SLIP_M = 0.01
+PULL_CHUNK_S = 0.01
 #: Pull-out: the fingers start this far clear of the cylinder on each side (m).
 PULL_CLEARANCE_M = 0.0005
 #: Pull-out: the cylinder's bottom sits this far above the straight fingertips (m),
 #: where both modes bend.
 PULL_TIP_INSET_M = 0.005
-PULL_DIAMETERS_M = (0.03, 0.04, 0.05, 0.06)
+#: "Touching" is decided on the normal forces averaged over TOUCH_WINDOW_S (sampled
+#: every TOUCH_SAMPLE_S) before the release: both fingers above TOUCH_MIN_N.
+TOUCH_WINDOW_S = 0.1
+TOUCH_SAMPLE_S = 0.005
+TOUCH_MIN_N = 0.05
+#: The issue's sweep: diameters 20-60 mm, pressures 40-130 kPa.
+PULL_DIAMETERS_M = (0.02, 0.03, 0.04, 0.05, 0.06)
 PULL_PRESSURES_PA = (40e3, 70e3, 100e3, 130e3)
-CONFORMITY_PRESSURE_PA = 100e3
+#: The pull-out setups: the table-top placement and the D + 1 mm opening; the mode's
+#: best depth; the table-top placement at one fixed opening.
+TABLE_TOP = "table-top"
+BEST_DEPTH = "best-depth"
+FIXED_OPENING = "fixed-opening"
+#: The best-depth search: centre depths in 10 mm steps (the review swept 5 mm; 10 mm
+#: halves the cost and the best depths it found were 10 mm apart or more), at one
+#: reference pressure, the depth then used at every pressure.
+BEST_DEPTH_STEP_M = 0.01
+BEST_DEPTH_REF_PA = 100e3
+#: One opening for every object, as on a real gripper: the widest of the paper's
+#: objects and pull-out cylinders (60 mm) plus 1 mm a side.
+FIXED_OPENING_M = 0.062
+#: The diameter trend needs a contact-area effect at 100-130 kPa (README): the area
+#: friction of a soft skin, tau times the finger depth times the face length within
+#: SKIN_DEPTH_M of the object. The paper gives neither: the skin depth is about how far
+#: an inflated NinjaFlex wall gives (physics-review.md §4), and tau is swept, 3 kPa being
+#: the review's estimate of the least that would give a 10 % rise.
+SKIN_DEPTH_M = 1e-3
+AREA_SHEAR_SWEEP_PA = (0.0, 1e3, 3e3, 10e3)
+NOMINAL_SHEAR_PA = 3e3
+TREND_PRESSURES_PA = (100e3, 130e3)
 #: Conformity: the straight fingers start this far clear of the sample (m).
 CONFORMITY_CLEARANCE_M = 0.0005
+#: Conformity is the inner-face length within this of the sample (m), touching or not:
+#: below the start clearance, so a straight section resting at it does not count
+#: (the model's contact_length tolerance, physics-review.md §5).
+CONFORMITY_TOLERANCE_M = 0.25e-3
+#: The pressures and centre depths (fractions of the finger length) each lock count
+#: may use on a sample, as the paper picks the effective length per sample.
+CONFORMITY_PRESSURES_PA = (50e3, 70e3, 100e3, 130e3)
+CONFORMITY_DEPTHS_FRAC = (0.3, 0.45, 0.6, 0.75, 0.9)
+#: The half-disc: radius matched to the full finger's free curl at this pressure, its
+#: flat side (the equator) this far under the palm, at the finger base.
+HALF_DISC_MATCH_PA = 50e3
+HALF_DISC_TOP_M = 0.0015
+HALF_DISC_ARC_POINTS = 61
+#: The fixed-opening grasps: the pressures tried per object and mode.
+GRASP_PRESSURES_PA = (60e3, 100e3, 130e3)
+#: The paper's two kinds of conformity sample.
+CONSTANT = "constant curvature"
+IRREGULAR = "irregular"
 
 
 def default_model() -> FingerModel:
     return FingerModel()
+
+
+@functools.lru_cache(maxsize=4)
+def cached_law(model: FingerModel) -> FoldLaw:
+    """One FoldLaw per model and process (a sweep's workers each build their own)."""
+    return FoldLaw(model)
+
+
+def parallel_map(func: Callable[[Any], Any], cases: Sequence[Any], jobs: int = 1) -> list[Any]:
+    """``func`` over ``cases`` in order, in ``jobs`` processes (1: in this one)."""
+    if jobs <= 1:
+        return [func(c) for c in cases]
+    with ProcessPoolExecutor(jobs) as pool:
+        return list(pool.map(func, cases))
 
 
 # -- bending sweep ------------------------------------------------------------------
@@ -189,8 +258,9 @@ def pinch_opening_m(
 
 
 def close_on(world: GripperWorld, pressure_pa: float) -> None:
-    """Ramp the pressure up in RAMP_STEP_PA steps, then let the fingers settle."""
-    p = 0.0
+    """Ramp the pressure up from where it is in RAMP_STEP_PA steps, then let the
+    fingers settle."""
+    p = world.pressure_pa
     while p < pressure_pa:
         p = min(pressure_pa, p + RAMP_STEP_PA)
         world.set_pressure(p)
@@ -253,21 +323,56 @@ def grasp_experiment(
     }
 
 
-def grasp_all(model: FingerModel, law: FoldLaw | None = None) -> dict[str, Any]:
-    law = law or FoldLaw(model)
-    rows = [grasp_experiment(model, plan, law=law) for plan in GRASP_PLANS]
+def grasp_all(
+    model: FingerModel,
+    opening_m: float = FIXED_OPENING_M,
+    pressures_pa: Sequence[float] = GRASP_PRESSURES_PA,
+    jobs: int = 1,
+) -> dict[str, Any]:
+    """The paper's five objects at ONE opening, as on a real gripper: each in both modes
+    at each pressure, at its plan's placement (GRASP_PLANS give the grasp kind and the
+    knife's depth; their per-object openings are the demo's, not used here)."""
+    cases = [
+        (model, replace(plan, mode=mode, pressure_pa=p, opening_m=opening_m))
+        for plan in GRASP_PLANS
+        for mode in GripperMode
+        for p in pressures_pa
+    ]
+    rows = parallel_map(_run_grasp_case, cases, jobs)
+    summary = []
+    for plan in GRASP_PLANS:
+        held = [r for r in rows if r["object"] == plan.obj and r["held"]]
+        summary.append(
+            {
+                "object": plan.obj,
+                "held_by": [f"{r['mode']} {r['pressure_kpa']:.0f} kPa" for r in held],
+                "held": bool(held),
+            }
+        )
     return {
         "experiment": "grasp",
+        "opening_mm": opening_m * 1e3,
         "hold_s": HOLD_S,
         "held_speed_m_s": HELD_SPEED_M_S,
         "rows": rows,
+        "summary": summary,
     }
 
 
+def _run_grasp_case(case: tuple[FingerModel, GraspPlan]) -> dict[str, Any]:
+    model, plan = case
+    return grasp_experiment(model, plan, law=cached_law(model))
+
+
 def plot_grasp(result: dict[str, Any], path: Path) -> None:
-    rows = result["rows"]
-    fig, axes = _figure(1, len(rows), figsize=(3.2 * len(rows), 4.2), squeeze=False)
-    for ax, row in zip(axes[0], rows, strict=True):
+    """One panel per object: its first holding grasp (or its last try if none holds)."""
+    names = list(dict.fromkeys(r["object"] for r in result["rows"]))
+    shown = []
+    for name in names:
+        tried = [r for r in result["rows"] if r["object"] == name]
+        shown.append(next((r for r in tried if r["held"]), tried[-1]))
+    fig, axes = _figure(1, len(shown), figsize=(3.2 * len(shown), 4.2), squeeze=False)
+    for ax, row in zip(axes[0], shown, strict=True):
         for finger in row["outline"]["fingers"]:
             for poly in finger:
                 xs, ys = zip(*[*poly, poly[0]], strict=True)
@@ -285,90 +390,259 @@ def plot_grasp(result: dict[str, Any], path: Path) -> None:
         ax.set_xlim(-70, 70)
         ax.set_ylim(-200, 10)
         ax.set_xlabel("x (mm)")
-    fig.suptitle("Grasps after 1 s under gravity (sim)")
+    fig.suptitle(f"Grasps at one {result['opening_mm']:.0f} mm opening, 1 s under gravity (sim)")
     _save(fig, path)
 
 
 # -- conformity ---------------------------------------------------------------------
-def conformity_objects() -> dict[str, ObjectSpec]:
-    """Samples of different curvature (mass irrelevant: they are held fixed)."""
+@dataclass(frozen=True)
+class Sample:
+    """A conformity sample: its spec, a fixed centre depth (m; None: the depths of
+    CONFORMITY_DEPTHS_FRAC are tried) and whether the paper counts it as constant
+    curvature or irregular."""
+
+    spec: ObjectSpec
+    depth_m: float | None = None
+    kind: str = IRREGULAR
+
+
+def half_disc_radius_m(model: FingerModel, pressure_pa: float = HALF_DISC_MATCH_PA) -> float:
+    """Radius of the circle through the full finger's fold hinges in free bending: the
+    chord (fold pitch) subtends the fold angle."""
+    phi = float(model.fold_angle(pressure_pa))
+    return finger_dims(model).fold_pitch_m / (2.0 * math.sin(phi / 2.0))
+
+
+def rounded_box(
+    width_m: float, height_m: float, corner_m: float
+) -> tuple[tuple[float, float], ...]:
+    """A box with quarter-circle corners (5 points each), centred on the origin."""
+    hx, hy = width_m / 2.0 - corner_m, height_m / 2.0 - corner_m
+    pts = []
+    for cx, cy, a0 in ((hx, hy, 0.0), (-hx, hy, 90.0), (-hx, -hy, 180.0), (hx, -hy, 270.0)):
+        for a in np.radians(a0 + np.linspace(0.0, 90.0, 5)):
+            pts.append((cx + corner_m * math.cos(a), cy + corner_m * math.sin(a)))
+    return tuple(pts)
+
+
+def conformity_samples(model: FingerModel) -> dict[str, Sample]:
+    """Samples of different curvature (mass irrelevant: they are held fixed).
+
+    ``half_disc``: constant curvature as a single finger meets it, the flat side (the
+    equator) at the finger base and the radius the full finger's free curl at
+    HALF_DISC_MATCH_PA; in a two-finger hand a cylinder's equator sits a radius below
+    the palm, where a straight-then-curled finger fits it as well (physics-review.md §5).
+    ``flat_flank``: flat sides rounding into 20 mm corners, the review's box.
+    """
     egg = [
         (0.022 * math.cos(a) * (1.0 + 0.25 * math.sin(a)), 0.03 * math.sin(a))
         for a in np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
     ]
+    r = half_disc_radius_m(model)
+    arc = [
+        (r * math.cos(a), -r * math.sin(a)) for a in np.linspace(0.0, math.pi, HALF_DISC_ARC_POINTS)
+    ]
     return {
-        "cylinder_30mm": ObjectSpec("cylinder", 0.1, diameter_m=0.03),
-        "cylinder_50mm": ObjectSpec("cylinder", 0.1, diameter_m=0.05),
-        "cylinder_80mm": ObjectSpec("cylinder", 0.1, diameter_m=0.08),
-        "block_40mm": ObjectSpec("block", 0.1, width_m=0.04, height_m=0.06),
-        "egg_contour": ObjectSpec("polygon", 0.1, vertices_m=tuple(egg)),
+        # The world centres a polygon on its area centroid: depth_m is the centroid's.
+        "half_disc": Sample(
+            ObjectSpec("polygon", 0.1, vertices_m=tuple(arc)),
+            HALF_DISC_TOP_M - centroid(arc)[1],
+            CONSTANT,
+        ),
+        "cylinder_30mm": Sample(ObjectSpec("cylinder", 0.1, diameter_m=0.03), kind=CONSTANT),
+        "cylinder_50mm": Sample(ObjectSpec("cylinder", 0.1, diameter_m=0.05), kind=CONSTANT),
+        "cylinder_80mm": Sample(ObjectSpec("cylinder", 0.1, diameter_m=0.08), kind=CONSTANT),
+        "block_40mm": Sample(ObjectSpec("block", 0.1, width_m=0.04, height_m=0.06)),
+        "flat_flank": Sample(ObjectSpec("polygon", 0.1, vertices_m=rounded_box(0.05, 0.07, 0.02))),
+        "egg_contour": Sample(ObjectSpec("polygon", 0.1, vertices_m=tuple(egg))),
     }
+
+
+@dataclass(frozen=True)
+class ConformityCase:
+    """One sample, lock count and depth, pressed at every pressure in turn (picklable)."""
+
+    model: FingerModel
+    name: str
+    sample: Sample
+    locked: int
+    depth_m: float
+    pressures_pa: tuple[float, ...]
+
+
+def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
+    """Close on the fixed sample in steps up to each pressure; the face length within
+    CONFORMITY_TOLERANCE_M of it, the two fingers' mean, at each."""
+    width, _ = case.sample.spec.extent_m
+    mode, free = lock_setting(case.model, case.locked)
+    config = SceneConfig(
+        opening_m=width + 2.0 * CONFORMITY_CLEARANCE_M,
+        gravity_m_s2=0.0,
+        obj=replace(case.sample.spec, depth_m=case.depth_m),
+        tip_free_folds=free,
+    )
+    world = GripperWorld(case.model, config, cached_law(case.model))
+    world.set_mode(mode)
+    rows = []
+    for p in case.pressures_pa:
+        close_on(world, p)
+        near = world.face_length_near_object_m(CONFORMITY_TOLERANCE_M)
+        rows.append(
+            {
+                "object": case.name,
+                "kind": case.sample.kind,
+                "locked_folds": case.locked,
+                "pressure_kpa": p / KPA,
+                "depth_mm": case.depth_m * 1e3,
+                "contact_length_mm": float(np.mean(near)) * 1e3,
+            }
+        )
+    return rows
 
 
 def conformity(
     model: FingerModel,
-    pressure_pa: float = CONFORMITY_PRESSURE_PA,
-    depths_frac: Sequence[float] = (0.3, 0.45, 0.6, 0.75, 0.9),
-    law: FoldLaw | None = None,
+    samples: dict[str, Sample] | None = None,
+    locks: Sequence[int] | None = None,
+    pressures_pa: Sequence[float] = CONFORMITY_PRESSURES_PA,
+    depths_frac: Sequence[float] = CONFORMITY_DEPTHS_FRAC,
+    jobs: int = 1,
 ) -> dict[str, Any]:
-    """Contact length on fixed samples, full vs tip, at the best of a few depths.
+    """Contact length on fixed samples for every lock count, pressure and depth.
 
-    The sample stays on its support (the paper presses the finger on a fixed
-    sample); ``depths_frac`` are centre depths as fractions of the finger length.
+    Each sample's verdict compares full mode at its best pressure and depth with the
+    best lock count (1..n-1) at its best: the lock count and pressure are chosen per
+    sample, as the paper does. The sample stays on its support (the paper presses the
+    finger on a fixed sample).
     """
-    law = law or FoldLaw(model)
+    samples = conformity_samples(model) if samples is None else samples
+    locks = list(range(model.geometry.n_folds)) if locks is None else list(locks)
     length = finger_dims(model).length_m
-    rows = []
-    for name, spec in conformity_objects().items():
-        width, height = spec.extent_m
-        for mode in GripperMode:
-            best: dict[str, Any] | None = None
-            for frac in depths_frac:
-                depth = max(frac * length, height / 2.0 + 0.01)
-                placed = replace(spec, depth_m=depth)
-                world = GripperWorld(
-                    model,
-                    SceneConfig(
-                        opening_m=width + 2.0 * CONFORMITY_CLEARANCE_M, gravity_m_s2=0.0, obj=placed
-                    ),
-                    law,
-                )
-                world.set_mode(mode)
-                close_on(world, pressure_pa)
-                st = world.state()
-                contact = float(np.mean([f.contact_length_m for f in st.fingers]))
-                if best is None or contact > best["contact_length_mm"] / 1e3:
-                    best = {
-                        "object": name,
-                        "mode": mode,
-                        "radius_mm": spec.min_radius_m * 1e3 if spec.shape == "cylinder" else None,
-                        "depth_mm": depth * 1e3,
-                        "contact_length_mm": contact * 1e3,
-                        "contact_fraction": contact / length,
-                    }
-            assert best is not None
-            rows.append(best)
-    return {"experiment": "conformity", "pressure_kpa": pressure_pa / KPA, "rows": rows}
+    cases = []
+    for name, sample in samples.items():
+        height = sample.spec.extent_m[1]
+        depths = (
+            [sample.depth_m]
+            if sample.depth_m is not None
+            else [max(f * length, height / 2.0 + 0.01) for f in depths_frac]
+        )
+        cases += [
+            ConformityCase(model, name, sample, n, z, tuple(pressures_pa))
+            for n in locks
+            for z in depths
+        ]
+    rows = [r for rs in parallel_map(run_conformity_case, cases, jobs) for r in rs]
+    summary = [conformity_verdict(name, samples[name].kind, rows) for name in samples]
+    return {
+        "experiment": "conformity",
+        "tolerance_mm": CONFORMITY_TOLERANCE_M * 1e3,
+        "clearance_mm": CONFORMITY_CLEARANCE_M * 1e3,
+        "rows": rows,
+        "summary": summary,
+    }
+
+
+def conformity_verdict(name: str, kind: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Full mode's best against the best lock count's best on one sample."""
+    mine = [r for r in rows if r["object"] == name]
+
+    def best(sel: list[dict[str, Any]]) -> dict[str, Any] | None:
+        return max(sel, key=lambda r: r["contact_length_mm"], default=None)
+
+    full = best([r for r in mine if r["locked_folds"] == 0])
+    locked = best([r for r in mine if r["locked_folds"] > 0])
+    full_mm = full["contact_length_mm"] if full else 0.0
+    locked_mm = locked["contact_length_mm"] if locked else 0.0
+    return {
+        "object": name,
+        "kind": kind,
+        "full_mm": full_mm,
+        "full_pressure_kpa": full["pressure_kpa"] if full else None,
+        "best_locked_mm": locked_mm,
+        "best_locked_folds": locked["locked_folds"] if locked else None,
+        "best_locked_pressure_kpa": locked["pressure_kpa"] if locked else None,
+        "locked_over_full": locked_mm / full_mm if full_mm > 0 else math.inf,
+    }
 
 
 def plot_conformity(result: dict[str, Any], path: Path) -> None:
-    rows = result["rows"]
-    names = list(dict.fromkeys(r["object"] for r in rows))
-    x = np.arange(len(names))
-    fig, ax = _figure(1, 1, figsize=(8, 4))
-    for off, mode, color in ((-0.2, "full", "tab:blue"), (0.2, "tip", "tab:orange")):
-        vals = [next(r for r in rows if r["object"] == n and r["mode"] == mode) for n in names]
-        ax.bar(x + off, [v["contact_length_mm"] for v in vals], 0.4, color=color, label=mode)
-    ax.set_xticks(x, names, rotation=15)
+    summary = result["summary"]
+    x = np.arange(len(summary))
+    fig, ax = _figure(1, 1, figsize=(9, 4))
+    ax.bar(x - 0.2, [s["full_mm"] for s in summary], 0.4, color="tab:blue", label="full (best P)")
+    ax.bar(
+        x + 0.2,
+        [s["best_locked_mm"] for s in summary],
+        0.4,
+        color="tab:orange",
+        label="best lock count (best P)",
+    )
+    for i, s in enumerate(summary):
+        ax.annotate(
+            f"{s['best_locked_folds']}L", (i + 0.2, s["best_locked_mm"]), ha="center", fontsize=7
+        )
+    ax.set_xticks(x, [s["object"] for s in summary], rotation=15)
     ax.set(
-        ylabel="contact length per finger (mm)",
-        title=(f"Conformity at {result['pressure_kpa']:.0f} kPa (sim, best placement)"),
+        ylabel=f"face within {result['tolerance_mm']:.2g} mm, per finger (mm)",
+        title="Conformity: lock count and pressure chosen per sample (sim)",
     )
     ax.legend()
     _save(fig, path)
 
 
 # -- pull-out -----------------------------------------------------------------------
+def pull_cylinder(diameter_m: float, friction: float = 0.8) -> ObjectSpec:
+    """The pull-out cylinder (0.1 kg; its mass does not matter with gravity off)."""
+    return ObjectSpec("cylinder", 0.1, friction, diameter_m=diameter_m)
+
+
+def table_top_depth_m(model: FingerModel, height_m: float) -> float:
+    """Centre depth of an object resting on the table: its bottom PULL_TIP_INSET_M above
+    the straight fingertips, as a table-top object meets a gripper lowered onto it."""
+    return finger_dims(model).length_m - height_m / 2.0 - PULL_TIP_INSET_M
+
+
+def lock_setting(model: FingerModel, locked: int) -> tuple[GripperMode, int]:
+    """(mode, tip_free_folds) that lock ``locked`` proximal folds (0: full mode)."""
+    n = model.geometry.n_folds
+    if locked == 0:
+        return GripperMode.FULL, DEFAULT_TIP_FREE_FOLDS
+    return GripperMode.TIP, n - locked
+
+
+def pull_out_grasp(
+    model: FingerModel,
+    spec: ObjectSpec,
+    pressure_pa: float,
+    mode: GripperMode | str,
+    *,
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
+    depth_m: float | None = None,
+    opening_m: float | None = None,
+    law: FoldLaw | None = None,
+    lock_law: str = SceneConfig.lock_law,
+) -> GripperWorld:
+    """An object closed on at ``pressure_pa``, still on its support, gravity off.
+
+    ``depth_m`` None: the table-top placement; ``opening_m`` None: the object's width
+    plus PULL_CLEARANCE_M a side.
+    """
+    width, height = spec.extent_m
+    depth = table_top_depth_m(model, height) if depth_m is None else depth_m
+    opening = width + 2.0 * PULL_CLEARANCE_M if opening_m is None else opening_m
+    config = SceneConfig(
+        opening_m=opening,
+        gravity_m_s2=0.0,
+        obj=replace(spec, depth_m=depth),
+        lock_law=lock_law,
+        tip_free_folds=tip_free_folds,
+    )
+    world = GripperWorld(model, config, law)
+    world.set_mode(mode)
+    close_on(world, pressure_pa)
+    return world
+
+
 def pull_out_scene(
     model: FingerModel,
     diameter_m: float,
@@ -378,20 +652,97 @@ def pull_out_scene(
     law: FoldLaw | None = None,
     lock_law: str = SceneConfig.lock_law,
 ) -> GripperWorld:
-    """The pull-out grasp, closed at ``pressure_pa`` with the cylinder still on its support.
+    """The pull-out grasp of a cylinder at the table-top placement and D + 1 mm opening."""
+    return pull_out_grasp(
+        model, pull_cylinder(diameter_m, friction), pressure_pa, mode, law=law, lock_law=lock_law
+    )
 
-    Gravity is off so the pull is the only load; the cylinder sits near the
-    fingertips (PULL_TIP_INSET_M) with the fingers PULL_CLEARANCE_M clear of it.
+
+def mean_grasp(world: GripperWorld) -> tuple[list[float], float]:
+    """Each finger's normal force (N) and the mean contact length (m), averaged over
+    TOUCH_WINDOW_S: one step's impulses chatter, so one snapshot can read 0."""
+    forces, lengths = [], []
+    for _ in range(round(TOUCH_WINDOW_S / TOUCH_SAMPLE_S)):
+        world.step(TOUCH_SAMPLE_S)
+        st = world.state()
+        forces.append([f.normal_force_n for f in st.fingers])
+        lengths.append(np.mean([f.contact_length_m for f in st.fingers]))
+    return [float(f) for f in np.mean(forces, axis=0)], float(np.mean(lengths))
+
+
+def pull_out_object(
+    model: FingerModel,
+    spec: ObjectSpec,
+    pressure_pa: float,
+    mode: GripperMode | str,
+    *,
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
+    depth_m: float | None = None,
+    opening_m: float | None = None,
+    law: FoldLaw | None = None,
+    lock_law: str = SceneConfig.lock_law,
+    shear_pa: float = 0.0,
+    max_pull_n: float = PULL_MAX_N,
+) -> dict[str, Any]:
+    """Ramp a pull along -y (out of the hand) on :func:`pull_out_grasp` until the object
+    escapes: PULL_SLIP_M down *or* sideways (a sideways escape is a pull-out too).
+
+    The force is 0 if the fingers did not touch it (time-averaged, :func:`mean_grasp`),
+    None if it held up to ``max_pull_n``. ``shear_pa`` > 0 adds the area friction of a
+    soft skin: ``shear_pa`` times the finger depth times the face length within
+    SKIN_DEPTH_M of the object, re-measured every PULL_CHUNK_S.
     """
-    length = finger_dims(model).length_m
-    depth = length - diameter_m / 2.0 - PULL_TIP_INSET_M
-    spec = ObjectSpec("cylinder", 0.1, friction, diameter_m=diameter_m, depth_m=depth)
-    opening = diameter_m + 2.0 * PULL_CLEARANCE_M
-    config = SceneConfig(opening_m=opening, gravity_m_s2=0.0, obj=spec, lock_law=lock_law)
-    world = GripperWorld(model, config, law)
-    world.set_mode(mode)
-    close_on(world, pressure_pa)
-    return world
+    world = pull_out_grasp(
+        model,
+        spec,
+        pressure_pa,
+        mode,
+        tip_free_folds=tip_free_folds,
+        depth_m=depth_m,
+        opening_m=opening_m,
+        law=law,
+        lock_law=lock_law,
+    )
+    forces, contact = mean_grasp(world)  # still on its support: the grasp before any load
+    touching = min(forces) > TOUCH_MIN_N
+    start = world.state(with_contacts=False).object_pose
+    assert start is not None
+    world.release_object()
+    depth_of_finger_m = finger_dims(model).width_m
+    force = 0.0
+    critical: float | None = None if touching else 0.0
+    escape: str | None = None
+    while touching and force < max_pull_n:
+        force += PULL_RATE_N_PER_S * PULL_CHUNK_S
+        world.set_object_force(0.0, -force)
+        if shear_pa:
+            near = sum(world.face_length_near_object_m(SKIN_DEPTH_M))
+            world.set_object_shear(shear_pa * depth_of_finger_m * near)
+        world.step(PULL_CHUNK_S)
+        pose = world.state(with_contacts=False).object_pose
+        assert pose is not None
+        down, sideways = start[1] - pose[1], abs(pose[0] - start[0])
+        if max(down, sideways) > PULL_SLIP_M:
+            critical, escape = force, ("down" if down >= sideways else "sideways")
+            break
+    config = world.config
+    assert config.obj is not None and config.obj.depth_m is not None
+    return {
+        "object": spec.name or spec.shape,
+        "pressure_kpa": pressure_pa / KPA,
+        "mode": GripperMode(mode),
+        "locked_folds": locked_folds(model.geometry.n_folds, tip_free_folds, mode),
+        "lock_law": lock_law,
+        "opening_mm": config.opening_m * 1e3,
+        "depth_mm": config.obj.depth_m * 1e3,
+        "touching": touching,
+        "normal_force_n": forces,
+        "contact_length_mm": contact * 1e3,
+        "shear_pa": shear_pa,
+        "max_pull_n": max_pull_n,
+        "pull_out_force_n": critical,
+        "escape": escape,
+    }
 
 
 def pull_out_force(
@@ -402,95 +753,209 @@ def pull_out_force(
     friction: float = 0.8,
     law: FoldLaw | None = None,
     lock_law: str = SceneConfig.lock_law,
+    *,
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
+    depth_m: float | None = None,
+    opening_m: float | None = None,
+    shear_pa: float = 0.0,
+    max_pull_n: float = PULL_MAX_N,
 ) -> dict[str, Any]:
-    """Ramp a pull along -y (out of the hand) on :func:`pull_out_scene` until the
-    cylinder slips PULL_SLIP_M. The critical force is 0 if the fingers never
-    touched it, None if it held up to PULL_MAX_N.
-    """
-    world = pull_out_scene(model, diameter_m, pressure_pa, mode, friction, law, lock_law)
-    opening = world.config.opening_m
-    start = world.state()  # still on its support: the grasp before any load
-    world.release_object()
-    assert start.object_pose is not None
-    y0 = start.object_pose[1]
-    contact = float(np.mean([f.contact_length_m for f in start.fingers]))
-    touching = all(f.normal_force_n > 0.0 for f in start.fingers)
-    chunk_s = 0.01
-    force = 0.0
-    critical: float | None = None if touching else 0.0
-    while touching and force < PULL_MAX_N:
-        force += PULL_RATE_N_PER_S * chunk_s
-        world.set_object_force(0.0, -force)
-        world.step(chunk_s)
-        pose = world.state(with_contacts=False).object_pose
-        assert pose is not None
-        if y0 - pose[1] > PULL_SLIP_M:
-            critical = force
-            break
-    return {
-        "diameter_mm": diameter_m * 1e3,
-        "pressure_kpa": pressure_pa / KPA,
-        "mode": mode,
-        "lock_law": lock_law,
-        "opening_mm": opening * 1e3,
-        "touching": touching,
-        "normal_force_n": [f.normal_force_n for f in start.fingers],
-        "contact_length_mm": contact * 1e3,
-        "pull_out_force_n": critical,
-    }
+    """:func:`pull_out_object` on a cylinder of ``diameter_m``."""
+    row = pull_out_object(
+        model,
+        pull_cylinder(diameter_m, friction),
+        pressure_pa,
+        mode,
+        tip_free_folds=tip_free_folds,
+        depth_m=depth_m,
+        opening_m=opening_m,
+        law=law,
+        lock_law=lock_law,
+        shear_pa=shear_pa,
+        max_pull_n=max_pull_n,
+    )
+    return {"diameter_mm": diameter_m * 1e3, **row}
+
+
+def capped_force_n(row: dict[str, Any]) -> float:
+    """A pull-out force, a capped one (held to the cap) counted as the cap."""
+    f = row["pull_out_force_n"]
+    return float(row["max_pull_n"] if f is None else f)
+
+
+@dataclass(frozen=True)
+class PullCase:
+    """One pull-out run of a sweep (picklable, for a process pool)."""
+
+    model: FingerModel
+    setup: str  # which sweep: PULL_SETUPS
+    diameter_m: float
+    pressure_pa: float
+    locked: int
+    depth_m: float | None = None
+    opening_m: float | None = None
+    shear_pa: float = 0.0
+
+
+def run_pull_case(case: PullCase) -> dict[str, Any]:
+    mode, free = lock_setting(case.model, case.locked)
+    row = pull_out_force(
+        case.model,
+        case.diameter_m,
+        case.pressure_pa,
+        mode,
+        law=cached_law(case.model),
+        tip_free_folds=free,
+        depth_m=case.depth_m,
+        opening_m=case.opening_m,
+        shear_pa=case.shear_pa,
+    )
+    return {"setup": case.setup, **row}
+
+
+def best_depth_search(
+    model: FingerModel, diameters_m: Sequence[float], locks: Sequence[int], jobs: int = 1
+) -> dict[tuple[float, int], float]:
+    """Each (diameter, lock count)'s best centre depth (m): the highest pull-out at
+    BEST_DEPTH_REF_PA over depths from just under the palm to the table-top one, in
+    BEST_DEPTH_STEP_M steps (table-top included)."""
+    cases = []
+    for d in diameters_m:
+        top = table_top_depth_m(model, d)
+        highest = d / 2.0 + OBJECT_CLEARANCE_M
+        for z in np.arange(top, highest - 1e-9, -BEST_DEPTH_STEP_M):
+            cases += [
+                PullCase(model, BEST_DEPTH, d, BEST_DEPTH_REF_PA, n, depth_m=float(z))
+                for n in locks
+            ]
+    rows = parallel_map(run_pull_case, cases, jobs)
+    best: dict[tuple[float, int], tuple[float, float]] = {}
+    for case, row in zip(cases, rows, strict=True):
+        key = (case.diameter_m, case.locked)
+        assert case.depth_m is not None
+        if key not in best or capped_force_n(row) > best[key][0]:
+            best[key] = (capped_force_n(row), case.depth_m)
+    return {k: z for k, (_, z) in best.items()}
 
 
 def pull_out(
     model: FingerModel,
     diameters_m: Sequence[float] = PULL_DIAMETERS_M,
     pressures_pa: Sequence[float] = PULL_PRESSURES_PA,
-    law: FoldLaw | None = None,
+    locks: Sequence[int] | None = None,
+    jobs: int = 1,
 ) -> dict[str, Any]:
-    law = law or FoldLaw(model)
-    rows = [
-        pull_out_force(model, d, p, mode, law=law)
-        for mode in GripperMode
-        for d in diameters_m
-        for p in pressures_pa
+    """The fair pull-out sweep (README, "Pull-out"): at the table-top placement and the
+    D + 1 mm opening every lock count in ``locks`` (default 0..n-1); full and tip also
+    at their best depth and at the fixed opening FIXED_OPENING_M."""
+    n = model.geometry.n_folds
+    tip = n - DEFAULT_TIP_FREE_FOLDS
+    locks = list(range(n)) if locks is None else list(locks)
+    modes = [x for x in (0, tip) if x in locks]
+    grid = list(itertools.product(diameters_m, pressures_pa))
+    depth = best_depth_search(model, diameters_m, modes, jobs)
+    cases = [PullCase(model, TABLE_TOP, d, p, x) for x in locks for d, p in grid]
+    cases += [
+        PullCase(model, BEST_DEPTH, d, p, x, depth_m=depth[d, x]) for x in modes for d, p in grid
     ]
+    cases += [
+        PullCase(model, FIXED_OPENING, d, p, x, opening_m=FIXED_OPENING_M)
+        for x in modes
+        for d, p in grid
+    ]
+    rows = parallel_map(run_pull_case, cases, jobs)
+    base = [r for r in rows if r["setup"] == TABLE_TOP and r["locked_folds"] in (0, tip)]
     return {
         "experiment": "pullout",
+        "setups": {
+            TABLE_TOP: "cylinder bottom 5 mm above the straight fingertips, opening D + 1 mm",
+            BEST_DEPTH: f"the mode's best centre depth at {BEST_DEPTH_REF_PA / KPA:.0f} kPa "
+            f"({BEST_DEPTH_STEP_M * 1e3:.0f} mm steps), opening D + 1 mm",
+            FIXED_OPENING: f"table-top, one opening of {FIXED_OPENING_M * 1e3:.0f} mm",
+        },
         "clearance_mm": PULL_CLEARANCE_M * 1e3,
+        "touch_window_s": TOUCH_WINDOW_S,
+        "touch_min_n": TOUCH_MIN_N,
+        "slip_mm": PULL_SLIP_M * 1e3,
         "pull_rate_n_per_s": PULL_RATE_N_PER_S,
         "max_pull_n": PULL_MAX_N,
         "rows": rows,
-        "trends": pull_out_trends(rows),
+        "trends": pull_out_trends(base),
     }
 
 
-def pull_out_trends(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Compare with the paper's three findings; each verdict is what the sim shows."""
+def diameter_trend(
+    model: FingerModel,
+    diameters_m: Sequence[float] = PULL_DIAMETERS_M,
+    pressures_pa: Sequence[float] = TREND_PRESSURES_PA,
+    shears_pa: Sequence[float] = AREA_SHEAR_SWEEP_PA,
+    jobs: int = 1,
+) -> dict[str, Any]:
+    """Full mode's pull-out against diameter at the fixed opening, with the area
+    friction of a soft skin at each ``shears_pa`` (0: rigid Coulomb contact only)."""
+    cases = [
+        PullCase(model, FIXED_OPENING, d, p, 0, opening_m=FIXED_OPENING_M, shear_pa=tau)
+        for tau in shears_pa
+        for p in pressures_pa
+        for d in diameters_m
+    ]
+    rows = parallel_map(run_pull_case, cases, jobs)
+    series = []
+    for tau in shears_pa:
+        for p in pressures_pa:
+            sel = [r for r in rows if r["shear_pa"] == tau and r["pressure_kpa"] == p / KPA]
+            f = [capped_force_n(r) for r in sorted(sel, key=lambda r: r["diameter_mm"])]
+            series.append(
+                {
+                    "shear_pa": tau,
+                    "pressure_kpa": p / KPA,
+                    "force_n": f,
+                    "largest_over_smallest": f[-1] / max(f[0], 1e-9),
+                    "rising_fraction": rising_fraction([f]),
+                }
+            )
+    return {
+        "experiment": "diameter_trend",
+        "opening_mm": FIXED_OPENING_M * 1e3,
+        "skin_depth_mm": SKIN_DEPTH_M * 1e3,
+        "diameters_mm": [d * 1e3 for d in diameters_m],
+        "rows": rows,
+        "series": series,
+    }
 
-    def force(r: dict[str, Any]) -> float:
-        return PULL_MAX_N if r["pull_out_force_n"] is None else float(r["pull_out_force_n"])
+
+def rising_fraction(seqs: Sequence[Sequence[float]]) -> float:
+    """Fraction of consecutive steps that do not fall (1.0: every series rises)."""
+    steps = [b >= a for s in seqs for a, b in itertools.pairwise(s)]
+    return sum(steps) / max(len(steps), 1)
+
+
+def pull_out_trends(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Full against tip (table-top, D + 1 mm): rises with pressure and with diameter,
+    and tip over full on the smallest and the largest cylinder."""
 
     def series(mode: str, key: str, fixed_key: str) -> list[list[float]]:
         groups: dict[float, list[tuple[float, float]]] = {}
         for r in rows:
             if r["mode"] == mode:
-                groups.setdefault(r[fixed_key], []).append((r[key], force(r)))
+                groups.setdefault(r[fixed_key], []).append((r[key], _force(r)))
         return [[f for _, f in sorted(g)] for g in groups.values()]
-
-    def rising(seqs: list[list[float]]) -> float:
-        steps = [b >= a for s in seqs for a, b in itertools.pairwise(s)]
-        return sum(steps) / max(len(steps), 1)
 
     diam = sorted({r["diameter_mm"] for r in rows})
     small, large = diam[0], diam[-1]
 
     def mean_force(mode: str, d: float) -> float:
         return float(
-            np.mean([force(r) for r in rows if r["mode"] == mode and r["diameter_mm"] == d])
+            np.mean([_force(r) for r in rows if r["mode"] == mode and r["diameter_mm"] == d])
         )
 
     return {
-        "full_rises_with_pressure_fraction": rising(series("full", "pressure_kpa", "diameter_mm")),
-        "full_rises_with_diameter_fraction": rising(series("full", "diameter_mm", "pressure_kpa")),
+        "full_rises_with_pressure_fraction": rising_fraction(
+            series("full", "pressure_kpa", "diameter_mm")
+        ),
+        "full_rises_with_diameter_fraction": rising_fraction(
+            series("full", "diameter_mm", "pressure_kpa")
+        ),
         "small_cylinder_tip_over_full": mean_force("tip", small)
         / max(mean_force("full", small), 1e-9),
         "large_cylinder_tip_over_full": mean_force("tip", large)
@@ -499,20 +964,57 @@ def pull_out_trends(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _force(row: dict[str, Any]) -> float:
+    return capped_force_n({"max_pull_n": PULL_MAX_N, **row})
+
+
 def plot_pull_out(result: dict[str, Any], path: Path) -> None:
     rows = result["rows"]
-    fig, axes = _figure(1, 2, figsize=(10, 4), sharey=True)
-    for ax, mode in zip(axes, ("full", "tip"), strict=True):
-        for d in sorted({r["diameter_mm"] for r in rows}):
-            sel = sorted(
-                (r for r in rows if r["mode"] == mode and r["diameter_mm"] == d),
-                key=lambda r: r["pressure_kpa"],
-            )
-            f = [np.nan if r["pull_out_force_n"] is None else r["pull_out_force_n"] for r in sel]
-            ax.plot([r["pressure_kpa"] for r in sel], f, "o-", label=f"D = {d:.0f} mm")
-        ax.set(xlabel="pressure (kPa)", title=f"{mode} effective length (sim)")
-        ax.legend()
-    axes[0].set_ylabel("pull-out force (N)")
+    setups = list(result["setups"])
+    fig, axes = _figure(1, len(setups), figsize=(4.2 * len(setups), 4), sharey=True)
+    tip = max(r["locked_folds"] for r in rows if r["mode"] == "tip")
+    for ax, setup in zip(axes, setups, strict=True):
+        for mode, locked, style in (("full", 0, "-"), ("tip", tip, "--")):
+            sel = [r for r in rows if r["setup"] == setup and r["locked_folds"] == locked]
+            for i, d in enumerate(sorted({r["diameter_mm"] for r in sel})):
+                line = sorted(
+                    (r for r in sel if r["diameter_mm"] == d), key=lambda r: r["pressure_kpa"]
+                )
+                ax.plot(
+                    [r["pressure_kpa"] for r in line],
+                    [_force(r) for r in line],
+                    style,
+                    marker="o",
+                    color=f"C{i}",
+                    label=f"{mode}, D = {d:.0f} mm",
+                )
+        ax.set(xlabel="pressure (kPa)", title=f"{setup} (sim)")
+    axes[0].set_ylabel(f"pull-out force (N; {PULL_MAX_N:.0f} N = held to the cap)")
+    axes[-1].legend(fontsize=6, ncol=2)
+    _save(fig, path)
+
+
+def plot_diameter_trend(result: dict[str, Any], path: Path) -> None:
+    fig, axes = _figure(1, 1, figsize=(6, 4))
+    d = result["diameters_mm"]
+    for i, s in enumerate(result["series"]):
+        style = (
+            "-" if s["pressure_kpa"] == max(x["pressure_kpa"] for x in result["series"]) else "--"
+        )
+        axes.plot(
+            d,
+            s["force_n"],
+            style,
+            marker="o",
+            color=f"C{i // 2}",
+            label=f"tau {s['shear_pa'] / 1e3:g} kPa, {s['pressure_kpa']:.0f} kPa",
+        )
+    axes.set(
+        xlabel="cylinder diameter (mm)",
+        ylabel="pull-out force (N)",
+        title=f"Full mode, one {result['opening_mm']:.0f} mm opening, area friction tau (sim)",
+    )
+    axes.legend(fontsize=7)
     _save(fig, path)
 
 
@@ -625,26 +1127,52 @@ def _save(fig: Figure, path: Path, rect: tuple[float, float, float, float] = (0,
     fig.savefig(path, dpi=110)
 
 
-EXPERIMENTS: dict[
-    str, tuple[Callable[[FingerModel], dict[str, Any]], Callable[[dict[str, Any], Path], None]]
-] = {
-    "bending": (bending_sweep, plot_bending),
-    "conformity": (conformity, plot_conformity),
-    "grasp": (grasp_all, plot_grasp),
-    "pullout": (pull_out, plot_pull_out),
-    "stability": (stability_map, plot_stability),
-}
+Experiment = Callable[[FingerModel, int], dict[str, Any]]
+Plot = Callable[[dict[str, Any], Path], None]
 
 
-def run(name: str, out_dir: Path, model: FingerModel | None = None) -> dict[str, Any]:
+def experiments() -> dict[str, tuple[Experiment, Plot]]:
+    """The CLI's experiments: each takes the model and the worker count."""
+    # findings builds on this module's scenes, so it is imported here, not at the top.
+    from vel_gripper_sim import findings  # noqa: PLC0415 - findings imports this module
+
+    return {
+        "bending": (lambda m, _jobs: bending_sweep(m), plot_bending),
+        "conformity": (lambda m, jobs: conformity(m, jobs=jobs), plot_conformity),
+        "grasp": (lambda m, jobs: grasp_all(m, jobs=jobs), plot_grasp),
+        "pullout": (lambda m, jobs: pull_out(m, jobs=jobs), plot_pull_out),
+        "trend": (lambda m, jobs: diameter_trend(m, jobs=jobs), plot_diameter_trend),
+        "stability": (lambda m, _jobs: stability_map(m), plot_stability),
+        "paper": (lambda m, jobs: findings.paper(m, jobs=jobs), findings.plot_paper),
+        "auto": (lambda m, jobs: findings.auto_validation(m, jobs=jobs), findings.plot_auto),
+    }
+
+
+#: The experiment names, in the order ``all`` runs them.
+EXPERIMENT_NAMES = (
+    "bending",
+    "conformity",
+    "grasp",
+    "pullout",
+    "trend",
+    "stability",
+    "paper",
+    "auto",
+)
+
+
+def run(
+    name: str, out_dir: Path, model: FingerModel | None = None, jobs: int = 1
+) -> dict[str, Any]:
     """Run one experiment and write ``sim_<name>.json`` and ``sim_<name>.png``."""
-    if name not in EXPERIMENTS:
-        raise ValueError(f"experiment {name!r} is not one of {', '.join(EXPERIMENTS)}")
+    table = experiments()
+    if name not in table:
+        raise ValueError(f"experiment {name!r} is not one of {', '.join(table)}")
     model = model or default_model()
     out_dir.mkdir(parents=True, exist_ok=True)
-    func, plot = EXPERIMENTS[name]
+    func, plot = table[name]
     start = time.perf_counter()
-    result = func(model)
+    result = func(model, jobs)
     result["wall_time_s"] = time.perf_counter() - start
     (out_dir / f"sim_{name}.json").write_text(json.dumps(result, indent=1))
     plot(result, out_dir / f"sim_{name}.png")
@@ -653,13 +1181,14 @@ def run(name: str, out_dir: Path, model: FingerModel | None = None) -> dict[str,
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m vel_gripper_sim.experiments")
-    parser.add_argument("experiment", choices=[*EXPERIMENTS, "all"])
+    parser.add_argument("experiment", choices=[*EXPERIMENT_NAMES, "all"])
     parser.add_argument("--out", type=Path, default=Path("out"), help="output directory")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes for the sweeps")
     args = parser.parse_args(argv)
-    names = list(EXPERIMENTS) if args.experiment == "all" else [args.experiment]
+    names = list(EXPERIMENT_NAMES) if args.experiment == "all" else [args.experiment]
     model = default_model()
     for name in names:
-        result = run(name, args.out, model)
+        result = run(name, args.out, model, args.jobs)
         print(f"{name}: wrote {args.out / f'sim_{name}.json'} ({result['wall_time_s']:.1f} s)")
     return 0
 

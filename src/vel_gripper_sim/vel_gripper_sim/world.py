@@ -52,7 +52,7 @@ from vel_gripper_sim import outlines
 from vel_gripper_sim._chipmunk import read_bodies, step_many
 from vel_gripper_sim.chain import CAT_OBJECT, CAT_PALM, FINGER_FRICTION, FingerChain
 from vel_gripper_sim.chain import write_body as _write_body
-from vel_gripper_sim.contacts import FINGER_NAMES, Contact, measure_contacts
+from vel_gripper_sim.contacts import FINGER_NAMES, Contact, face_length_near, measure_contacts
 from vel_gripper_sim.fold_law import FloatArray, FoldLaw, finger_dims
 from vel_gripper_sim.objects import BOX_SHAPES, ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.resolution import (
@@ -225,6 +225,7 @@ class WorldCheckpoint:
     tip_free_folds: int
     object_force: tuple[float, float]
     object_supported: bool
+    object_shear_n: float
 
 
 class GripperWorld:
@@ -331,6 +332,9 @@ class GripperWorld:
         self._leg_left = 0
         self._tendons: list[pymunk.RotaryLimitJoint] = []  # lock_law tension_only
         self._object_force = (0.0, 0.0)
+        #: Area friction on the object (set_object_shear): its joint and force cap (N).
+        self._shear_joint: pymunk.PivotJoint | None = None
+        self._shear_n = 0.0
         self._steps = 0  # up to the last health check
         self._since_check = 0  # steps since then
         self._checks = 0  # health checks run since construction or reset
@@ -505,6 +509,43 @@ class GripperWorld:
         if not (math.isfinite(fx_n) and math.isfinite(fy_n)):
             raise ValueError(f"object force ({fx_n!r}, {fy_n!r}) N must be finite")
         self._object_force = (float(fx_n), float(fy_n))
+
+    def set_object_shear(self, max_force_n: float) -> None:
+        """Area friction on the object: it resists sliding with up to ``max_force_n`` (N).
+
+        The contact-area term of a soft skin (``F_t <= mu N + tau b l_c``), for the
+        scenes that need it: a velocity-only pivot (no position bias) between the object
+        and the ground, pymunk's idiom for planar friction. Ground-referenced, because
+        the fingers are at rest while they hold. 0 removes it.
+        """
+        if self.object_body is None:
+            raise ValueError("the scene has no object to apply a shear to")
+        if not (math.isfinite(max_force_n) and max_force_n >= 0.0):
+            raise ValueError(f"max_force_n = {max_force_n!r} must be finite and >= 0")
+        self._shear_n = float(max_force_n)
+        if self._shear_n == 0.0:
+            if self._shear_joint is not None:
+                self.space.remove(self._shear_joint)
+                self._shear_joint = None
+            return
+        if self._shear_joint is None:
+            body = self.object_body
+            # At the centre of mass, so the object's spin does not load it.
+            cog = body.center_of_gravity
+            self._shear_joint = pymunk.PivotJoint(
+                self.space.static_body, body, body.local_to_world(cog), cog
+            )
+            self._shear_joint.max_bias = 0.0  # resists velocity only: friction, not a spring
+            self.space.add(self._shear_joint)
+        self._shear_joint.max_force = self._shear_n
+
+    def face_length_near_object_m(self, gap_m: float) -> tuple[float, float]:
+        """Each finger's inner-face length within ``gap_m`` of the object (m), touching
+        or not (the proximity measure; ``state()`` reports the touching length)."""
+        if self.object_body is None:
+            raise ValueError("the scene has no object to measure against")
+        left, right = (face_length_near(f, self.object_shapes, gap_m) for f in self.fingers)
+        return left, right
 
     def reset(self) -> None:
         """Straight fingers at rest, zero pressure, full mode, the config's lock point,
@@ -695,6 +736,7 @@ class GripperWorld:
             tip_free_folds=self._tip_free_folds,
             object_force=self._object_force,
             object_supported=bool(self._support),
+            object_shear_n=self._shear_n,
         )
 
     def _restore(self, cp: WorldCheckpoint) -> None:
@@ -709,6 +751,8 @@ class GripperWorld:
             if not cp.object_supported:
                 self.release_object()
         self._object_force = cp.object_force
+        if cp.object_shear_n:
+            self.set_object_shear(cp.object_shear_n)
         self._tip_free_folds = cp.tip_free_folds
         self.set_mode(cp.mode)  # relocks from the snapshot's pose, as the drive left it
         self._pressure_pa = cp.pressure_pa
