@@ -83,7 +83,7 @@ def test_lock_exact_under_the_pull_out_loads(recording):
 
 
 def test_lock_exact_under_the_conformity_loads(recording):
-    conformity(MODEL, depths_frac=(0.75,), law=LAW)
+    conformity(MODEL, locks=(7,), pressures_pa=(100e3,), depths_frac=(0.75,))
     _assert_exact_under_load(recording, 5.0)
 
 

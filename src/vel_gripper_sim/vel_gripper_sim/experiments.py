@@ -487,6 +487,7 @@ def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
     for p in case.pressures_pa:
         close_on(world, p)
         near = world.face_length_near_object_m(CONFORMITY_TOLERANCE_M)
+        pressing = [f.normal_force_n for f in world.state().fingers]
         rows.append(
             {
                 "object": case.name,
@@ -495,6 +496,7 @@ def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
                 "pressure_kpa": p / KPA,
                 "depth_mm": case.depth_m * 1e3,
                 "contact_length_mm": float(np.mean(near)) * 1e3,
+                "normal_force_n": pressing,
             }
         )
     return rows
@@ -721,9 +723,9 @@ def pull_out_object(
         world.step(PULL_CHUNK_S)
         pose = world.state(with_contacts=False).object_pose
         assert pose is not None
-        down, sideways = start[1] - pose[1], abs(pose[0] - start[0])
-        if max(down, sideways) > PULL_SLIP_M:
-            critical, escape = force, ("down" if down >= sideways else "sideways")
+        escape = escape_direction(start, pose)
+        if escape is not None:
+            critical = force
             break
     config = world.config
     assert config.obj is not None and config.obj.depth_m is not None
@@ -743,6 +745,17 @@ def pull_out_object(
         "pull_out_force_n": critical,
         "escape": escape,
     }
+
+
+def escape_direction(
+    start: tuple[float, float, float], pose: tuple[float, float, float]
+) -> str | None:
+    """``down`` or ``sideways`` once the object has moved PULL_SLIP_M either way from
+    ``start`` (x, y, angle), else None; settling up into the hand is no escape."""
+    down, sideways = start[1] - pose[1], abs(pose[0] - start[0])
+    if max(down, sideways) <= PULL_SLIP_M:
+        return None
+    return "down" if down >= sideways else "sideways"
 
 
 def pull_out_force(

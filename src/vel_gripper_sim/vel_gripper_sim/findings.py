@@ -406,8 +406,13 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
         "tip_n": tip_f[0],
         "capped": {"auto": auto[1], "full": full[1], "tip": tip_f[1]},
         "auto_over_best": auto[0] / best_other if best_other > 0 else float("inf"),
-        "within_rule": auto[0] >= (1.0 - AUTO_TOLERANCE) * best_other,
+        "within_rule": within_rule(auto[0], full[0], tip_f[0]),
     }
+
+
+def within_rule(auto_n: float, full_n: float, tip_n: float) -> bool:
+    """Issue 11's rule: auto is at most AUTO_TOLERANCE below the better of full and tip."""
+    return auto_n >= (1.0 - AUTO_TOLERANCE) * max(full_n, tip_n)
 
 
 def auto_cases(
