@@ -65,6 +65,8 @@ AUTO_TOLERANCE = 0.05
 AUTO_PRESSURE_PA = 130e3
 AUTO_MAX_PULL_N = 80.0
 AUTO_DIAMETERS_M = (0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08)
+#: The paper's five objects (sizes are placeholders, masses the paper's).
+PAPER_OBJECTS = tuple(plan.obj for plan in GRASP_PLANS)
 
 #: The paper's claims, quoted from its text (its figures hold no numbers we have).
 PAPER = {
@@ -418,7 +420,7 @@ def within_rule(auto_n: float, full_n: float, tip_n: float) -> bool:
 def auto_cases(
     model: FingerModel,
     diameters_m: tuple[float, ...] = AUTO_DIAMETERS_M,
-    objects: tuple[str, ...] = tuple(p.obj for p in GRASP_PLANS),
+    objects: tuple[str, ...] = PAPER_OBJECTS,
     pressure_pa: float = AUTO_PRESSURE_PA,
 ) -> list[AutoCase]:
     cases = [
