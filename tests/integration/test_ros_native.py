@@ -20,7 +20,11 @@ import yaml
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_bringup.launcher import ARGUMENTS, DEFAULT_CONFIG, LaunchConfig, add_arguments
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
+#: The colcon build of the install tree (about 60 s alone; it outlasted a 120 s test
+#: timeout, which includes the module fixture, on a fresh-clone run beside `make bench`).
+COLCON_BUILD_TIMEOUT_S = 300
+#: Per test: the build (charged to the first test that needs it) plus the test itself.
+pytestmark = [pytest.mark.integration, pytest.mark.timeout(COLCON_BUILD_TIMEOUT_S + 120)]
 
 REPO = Path(__file__).resolve().parents[2]
 PACKAGES = (
@@ -49,7 +53,9 @@ def install(tmp_path_factory) -> Path:
     cmd = ["bash", str(BUILD_SCRIPT), "--colcon", str(VENV)] if WHEEL_VENV else ["colcon"]
     cmd += ["--log-base", str(base / "log"), "build", "--base-paths", str(REPO / "src")]
     cmd += ["--build-base", str(base / "build"), "--install-base", str(base / "install")]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=False, cwd=base)
+    out = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=COLCON_BUILD_TIMEOUT_S, check=False, cwd=base
+    )
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     return base / "install"
 
