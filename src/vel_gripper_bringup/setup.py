@@ -37,7 +37,7 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [
-            "vel-gripper = vel_gripper_bringup.cli:main",
+            "vel-gripper = vel_gripper_bringup.__main__:main",
         ]
     },
 )

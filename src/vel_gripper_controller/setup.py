@@ -25,5 +25,5 @@ setup(
     description="GripperCommand, ParallelGripperCommand and Grasp action servers for vel_gripper.",
     license="Apache-2.0",
     python_requires=">=3.10",
-    entry_points={"console_scripts": ["controller = vel_gripper_controller.node:main"]},
+    entry_points={"console_scripts": ["controller = vel_gripper_controller.__main__:main"]},
 )

@@ -29,7 +29,7 @@ setup(
     python_requires=">=3.10",
     entry_points={
         "console_scripts": [
-            "driver = vel_gripper_driver.node:main",
+            "driver = vel_gripper_driver.__main__:main",
         ]
     },
 )

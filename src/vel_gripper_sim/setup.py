@@ -30,5 +30,5 @@ setup(
     description="Planar pymunk simulation of the two-mode VEL soft gripper and its ROS 2 node.",
     license="Apache-2.0",
     python_requires=">=3.10",
-    entry_points={"console_scripts": ["sim = vel_gripper_sim.node:main"]},
+    entry_points={"console_scripts": ["sim = vel_gripper_sim.__main__:main"]},
 )

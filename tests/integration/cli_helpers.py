@@ -14,7 +14,7 @@ CLI_PROCESS_TIMEOUT_S = 60.0
 def run_cli(
     *args: str, namespace: str | None = None, timeout_s: float = CLI_TIMEOUT_S
 ) -> subprocess.CompletedProcess[str]:
-    cmd = [sys.executable, "-m", "vel_gripper_bringup.cli", "--timeout", str(timeout_s)]
+    cmd = [sys.executable, "-m", "vel_gripper_bringup", "--timeout", str(timeout_s)]
     if namespace is not None:
         cmd += ["--namespace", namespace]
     return subprocess.run(

@@ -1,12 +1,19 @@
-"""StopSignals: a signal stops the spin thread cleanly; a dying executor is reported."""
+"""StopSignals: a signal stops the spin thread cleanly; a dying executor is reported;
+repeats are counted, never acted on; child_preexec ties a child to its parent."""
 
-import os
 import signal
+import subprocess
+import sys
 import threading
+import time
 
 import pytest
+from harness import wait_until
 
-from vel_gripper_common.process import StopSignals
+from vel_gripper_common.process import StopSignals, child_preexec
+
+#: Bound of every wait here.
+WAIT_S = 10.0
 
 
 class BlockingExecutor:
@@ -16,12 +23,13 @@ class BlockingExecutor:
         self._down = threading.Event()
         self.fail = fail
         self.spin_thread: threading.Thread | None = None
+        self.spinning_at_stop: bool | None = None
 
     def spin(self) -> None:
         self.spin_thread = threading.current_thread()
         if self.fail:
             raise self.fail
-        self._down.wait(10.0)
+        self._down.wait(WAIT_S)
 
     def shutdown(self, timeout_sec=None):
         self._down.set()
@@ -30,32 +38,124 @@ class BlockingExecutor:
 
 @pytest.fixture
 def signals():
-    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    yield StopSignals()
-    for s, handler in previous.items():
-        signal.signal(s, handler)
+    catcher = StopSignals(armed=True)  # never the immediate exit: this is pytest
+    yield catcher
+    catcher.restore()
+
+
+def _kill_main_later(sig: signal.Signals, delay_s: float = 0.2) -> None:
+    # Directed at the main thread: a process-directed kill could be taken by any other
+    # thread of the test process.
+    main = threading.main_thread().ident
+    threading.Timer(delay_s, signal.pthread_kill, (main, sig)).start()
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-def test_a_signal_stops_the_spin_and_names_itself(signals, sig):
+def test_a_signal_stops_the_spin_after_on_stop_and_names_itself(signals, sig):
     executor = BlockingExecutor()
-    threading.Timer(0.2, os.kill, (os.getpid(), sig)).start()
-    signals.spin(executor)
+
+    def on_stop() -> None:
+        executor.spinning_at_stop = not executor._down.is_set()
+
+    _kill_main_later(sig)
+    assert signals.spin(executor, on_stop) is None
     assert signals.received is sig
+    assert executor.spinning_at_stop is True  # on_stop ran while the executor still spun
     assert executor._down.is_set()
     assert executor.spin_thread is not threading.main_thread()
 
 
-def test_a_signal_during_start_up_acts_on_release(signals):
-    with signals.held():
-        # Directed at this (main) thread: a process-directed kill could be taken by any
-        # other thread of the test process that does not block it.
-        signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
-        assert not signals.stop.is_set()  # held: nothing ran yet
-    assert signals.received is signal.SIGTERM
-    signals.spin(BlockingExecutor())  # returns at once
+def test_a_signal_before_the_spin_ends_it_at_once(signals):
+    signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
+    t0 = time.monotonic()
+    signals.spin(BlockingExecutor())
+    assert signals.received is signal.SIGTERM and time.monotonic() - t0 < 1.0
 
 
-def test_an_executor_that_dies_is_re_raised(signals):
-    with pytest.raises(RuntimeError, match="callback blew up"):
-        signals.spin(BlockingExecutor(fail=RuntimeError("callback blew up")))
+def test_repeated_signals_are_counted_and_the_first_one_wins(signals):
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGINT):
+        signal.pthread_kill(threading.main_thread().ident, sig)
+    assert signals.wait(0.0)
+    assert signals.received is signal.SIGINT and signals.count == 3
+
+
+def test_an_executor_that_dies_is_returned(signals):
+    failure = signals.spin(BlockingExecutor(fail=RuntimeError("callback blew up")))
+    assert isinstance(failure, RuntimeError) and "blew up" in str(failure)
+    assert not signals.stopped
+
+
+def test_run_returns_the_outcome_or_stops_waiting_on_a_signal(signals):
+    _thread, done = signals.run(lambda: 42, "quick")
+    assert done.result(0) == 42 and not signals.stopped
+    _kill_main_later(signal.SIGTERM)
+    never = threading.Event()
+    thread, pending = signals.run(lambda: never.wait(WAIT_S), "slow")
+    assert signals.received is signal.SIGTERM and not pending.done()
+    never.set()
+    thread.join(WAIT_S)
+
+
+#: A child as every project executable is: it catches the stop signals, exits 0 on one.
+CAUGHT_STOP = (
+    "from vel_gripper_common.process import catch_stop_signals\n"
+    f"raise SystemExit(0 if catch_stop_signals().wait({WAIT_S * 6}) else 3)\n"
+)
+
+
+def test_a_child_gets_sigterm_when_its_parent_dies():
+    """D7: the launcher's children outlived a SIGKILL of it."""
+    code = (
+        "import subprocess, sys\n"
+        "from vel_gripper_common.process import child_preexec\n"
+        f"c = subprocess.Popen([sys.executable, '-c', {CAUGHT_STOP!r}],"
+        " preexec_fn=child_preexec())\n"
+        "print(c.pid, flush=True)\n"
+        "import time; time.sleep(60)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    assert parent.stdout is not None
+    child = int(parent.stdout.readline())
+    parent.kill()
+    parent.wait(WAIT_S)
+    wait_until(lambda: not _running(child), WAIT_S, f"child {child} to die with its parent")
+
+
+def _running(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def test_a_signal_before_anything_started_exits_0_at_once():
+    """D17: a SIGTERM during the imports (seconds of them) ended the process with -15."""
+    code = (
+        "import signal, time\n"
+        "from vel_gripper_common.process import catch_stop_signals\n"
+        "catch_stop_signals()\n"
+        "signal.raise_signal(signal.SIGTERM)\n"
+        "time.sleep(60)\n"
+    )
+    t0 = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", code], timeout=WAIT_S, check=False)
+    assert done.returncode == 0 and time.monotonic() - t0 < WAIT_S
+
+
+def test_child_preexec_holds_the_stop_signals_until_the_child_catches_them():
+    code = (
+        "import signal, sys\n"
+        "blocked = signal.pthread_sigmask(signal.SIG_BLOCK, [])\n"
+        "print(signal.SIGTERM in blocked and signal.SIGINT in blocked)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        preexec_fn=child_preexec(),
+        capture_output=True,
+        text=True,
+        timeout=WAIT_S,
+        check=True,
+    )
+    assert out.stdout.strip() == "True"
+    assert signal.SIGTERM not in signal.pthread_sigmask(signal.SIG_BLOCK, [])

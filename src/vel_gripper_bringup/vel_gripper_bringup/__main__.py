@@ -1,5 +1,18 @@
-"""``python -m vel_gripper_bringup``: the ``vel-gripper`` CLI."""
+"""``python -m vel_gripper_bringup``: the ``vel-gripper`` CLI (also its console script)."""
 
-from vel_gripper_bringup.cli import main
+import sys
 
-raise SystemExit(main())
+from vel_gripper_common.process import catch_stop_signals
+
+# First, before the heavy imports: a SIGTERM during them exits 0 (vel_gripper_common.process).
+catch_stop_signals()
+
+
+def main() -> int:
+    from vel_gripper_bringup.cli import main as cli_main  # noqa: PLC0415 - after the catcher
+
+    return cli_main()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

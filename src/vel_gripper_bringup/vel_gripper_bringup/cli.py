@@ -23,6 +23,7 @@ from vel_gripper_bringup.client import (
 )
 from vel_gripper_common import names
 from vel_gripper_common.modes import GripperMode
+from vel_gripper_common.process import catch_stop_signals
 from vel_gripper_common.stats import percentiles
 
 EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
@@ -233,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    signals = catch_stop_signals()
     args = build_parser().parse_args(argv)
     if args.command == "launch":
         try:
@@ -245,13 +247,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         print(f"--timeout {args.timeout!r} must be a positive number of seconds", file=sys.stderr)
         return EXIT_UNAVAILABLE
-    with GripperClient(args.namespace) as client:
-        try:
-            code: int = args.run(client, args)
-        except GripperUnavailableError as exc:
-            print(f"vel-gripper {args.command}: {exc}", file=sys.stderr)
-            return EXIT_UNAVAILABLE
-    return code
+    signals.arm()  # a client node from here on: stop in order
+    try:
+        with GripperClient(args.namespace) as client:
+            # On a thread: a stop signal ends the wait for a reply at once (process rule).
+            _thread, outcome = signals.run(lambda: int(args.run(client, args)), "command")
+            if signals.received is not None:
+                print(f"vel-gripper {args.command}: stopped by {signals.received.name}")
+                return EXIT_OK
+            try:
+                return outcome.result()
+            except GripperUnavailableError as exc:
+                print(f"vel-gripper {args.command}: {exc}", file=sys.stderr)
+                return EXIT_UNAVAILABLE
+    finally:
+        signals.ignore_from_now()
 
 
 if __name__ == "__main__":

@@ -19,7 +19,8 @@ Why not a stock executor on Jazzy (measured here):
 What it relies on (the internals ``SingleThreadedExecutor`` uses, so the risk is drift,
 not an overridden private method): ``TimeoutObject``, ``wait_for_ready_callbacks``
 passing ``(timeout_sec, nodes, condition)`` on, ``entity.callback_group``, and Task
-semantics (``handler()`` then ``handler.result()``).
+semantics (``handler()`` then ``handler.result()``); :meth:`OffloadExecutor.wait_idle`
+reads the task list ``_tasks`` under ``_tasks_lock``, as ``Executor`` itself does.
 """
 
 from __future__ import annotations
@@ -35,6 +36,11 @@ from rclpy.executors import (
     TimeoutException,
     TimeoutObject,
 )
+
+from vel_gripper_common.process import wait_until
+
+#: How often :meth:`OffloadExecutor.wait_idle` looks at the task list.
+IDLE_POLL_S = 0.01
 
 
 class OffloadExecutor(Executor):
@@ -73,6 +79,17 @@ class OffloadExecutor(Executor):
         for task in [t for t in self._offloaded if t.done()]:
             self._offloaded.remove(task)
             task.result()
+
+    def idle(self) -> bool:
+        """Every task (callbacks, offloaded ones, futures' done callbacks) has finished."""
+        with self._tasks_lock:
+            tasks = [t for t, _entity, _node in self._tasks]
+        return all(t.done() for t in tasks + self._offloaded)
+
+    def wait_idle(self, timeout_s: float) -> bool:
+        """Wait, while another thread spins, until :meth:`idle`; False after ``timeout_s``
+        (shutdown: the replies of the offloaded callbacks go out first)."""
+        return wait_until(self.idle, timeout_s, IDLE_POLL_S)
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
         self._run_next(timeout_sec)

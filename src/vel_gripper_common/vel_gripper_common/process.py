@@ -1,25 +1,52 @@
-"""Process hygiene for the project's executables: stop on SIGINT/SIGTERM, cleanly.
+"""Process hygiene: the one rule for every executable of the project (the driver, the sim,
+the controller, the launcher, the CLI, the test peers).
 
-Raising KeyboardInterrupt from a signal handler lands anywhere in rclpy's Python code:
-half-built Executors, Tasks and Futures then print "Exception ignored" tracebacks, and a
-main thread blocked in ``rcl_wait`` (no timers) never runs the handler at all. So the
-executor spins on a thread of its own, the handler only sets an event, and the main
-thread, which waits on that event, shuts the executor down and returns.
+- **Catch the stop signals first.** ``catch_stop_signals()`` runs at the top of each entry
+  module, before the heavy imports (rclpy, numpy): a SIGTERM during the imports then
+  exits 0 instead of killing the process (-15). A launcher starts its children with the
+  signals blocked (:func:`child_preexec`), so even the interpreter's own start-up is
+  covered: the signal waits, pending, until the child catches it.
+- **Nothing started yet: exit at once.** Until the process has something to undo (a
+  DDS participant, hardware: :meth:`StopSignals.arm`), a stop signal ends it with 0 right
+  away: the imports of rclpy, numpy and the model take seconds on a loaded machine.
+- **Then the handler only records.** It runs on the main thread between two bytecodes,
+  wherever that thread is (inside rclpy, inside a ``with lock:``), so it raises nothing
+  (a KeyboardInterrupt there left half-built executors and "Exception ignored"
+  tracebacks) and takes no lock (``Event.set`` there can deadlock on the lock the
+  interrupted code holds). The main thread learns of the signal from a wakeup pipe.
+- **Stop while the executor still spins.** :func:`run_node` spins on a thread of its own;
+  on a stop signal it runs the node's ``on_stop`` hook (the driver vents, the controller
+  aborts its goals) while callbacks can still send their replies, waits for the
+  offloaded callbacks to reply, then shuts the executor down: a pending motion is
+  answered "shutting down", and the exit takes well under 2 s.
+- **A repeated signal changes nothing.** It is counted, never acted on; and once the
+  node is gone the stop signals are ignored, because the interpreter's finalisation puts
+  the default handlers back and a late signal then killed a driver that had vented (-2).
+- **Children die with their launcher** (:func:`child_preexec`: ``PR_SET_PDEATHSIG``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
+import os
+import select
 import signal
 import threading
-from collections.abc import Callable, Iterator
-from typing import Any, Protocol
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from typing import Any, Protocol, TypeVar
 
-STOP_SIGNALS = frozenset({signal.SIGINT, signal.SIGTERM})
-#: How often the main thread wakes while it waits (signals interrupt the wait anyway).
-WAIT_POLL_S = 0.5
-#: How long the executor thread may take to return after shutdown.
-JOIN_TIMEOUT_S = 5.0
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: How long offloaded callbacks get to send their replies after ``on_stop``.
+DRAIN_TIMEOUT_S = 1.0
+#: How long the executor (and its thread) may take to stop after that.
+EXECUTOR_STOP_TIMEOUT_S = 0.5
+#: The signal a child gets when its launcher dies.
+PARENT_DEATH_SIGNAL = signal.SIGTERM
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+T = TypeVar("T")
 
 
 class _Executor(Protocol):
@@ -28,49 +55,140 @@ class _Executor(Protocol):
 
 
 class StopSignals:
-    """SIGINT/SIGTERM handlers that set :attr:`stop`; use with ``rclpy.init(...,
+    """The process's SIGINT/SIGTERM catcher; get it with :func:`catch_stop_signals`
+    (main thread only: Python runs signal handlers there). Use with ``rclpy.init(...,
     signal_handler_options=SignalHandlerOptions.NO)`` so rclpy installs none of its own."""
 
-    def __init__(self) -> None:
-        self.stop = threading.Event()
-        self.received: signal.Signals | None = None
-        for sig in STOP_SIGNALS:
-            signal.signal(sig, self._on_signal)
+    def __init__(self, *, armed: bool = False) -> None:
+        self.armed = armed  # False: a stop signal exits 0 at once (see arm())
+        self.received: signal.Signals | None = None  # the first stop signal
+        self.count = 0  # every stop signal, repeats included
+        self._read_fd, self._write_fd = os.pipe()
+        for fd in (self._read_fd, self._write_fd):
+            os.set_blocking(fd, False)
+        self._previous_wakeup_fd = signal.set_wakeup_fd(self._write_fd, warn_on_full_buffer=False)
+        self._previous = {sig: signal.signal(sig, self._on_signal) for sig in STOP_SIGNALS}
+        # A launcher blocks them in its children until a handler exists (child_preexec).
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
 
     def _on_signal(self, signum: int, _frame: object) -> None:
-        self.received = signal.Signals(signum)
-        self.stop.set()
+        if not self.armed:
+            os._exit(0)  # nothing to undo yet, nothing to flush that matters
+        self.count += 1
+        self._record(signum)
 
-    @contextlib.contextmanager
-    def held(self) -> Iterator[None]:
-        """Hold the stop signals (start-up): one that arrives meanwhile acts on release."""
-        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
-        try:
-            yield
-        finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+    def arm(self) -> None:
+        """The process is about to hold something to undo (a DDS participant, hardware):
+        from now on a stop signal is recorded for an orderly stop, not an immediate exit."""
+        self.armed = True
 
-    def spin(self, executor: _Executor) -> None:
-        """Spin ``executor`` on a thread until a stop signal; re-raise what ended it early."""
-        failure: list[BaseException] = []
+    def _record(self, signum: int) -> None:
+        if self.received is None:
+            self.received = signal.Signals(signum)
 
-        def run() -> None:
+    @property
+    def stopped(self) -> bool:
+        return self.received is not None
+
+    def wake(self) -> None:
+        """Wake :meth:`wait` from any thread (e.g. the executor died)."""
+        with contextlib.suppress(BlockingIOError):  # full: a wake-up is pending anyway
+            os.write(self._write_fd, b"\0")
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Block until a stop signal or :meth:`wake`, at most ``timeout_s``; True once stopped."""
+        if not self.stopped:
+            select.select([self._read_fd], [], [], timeout_s)
+            with contextlib.suppress(BlockingIOError):
+                # The wakeup pipe carries each signal's number: read it from there, since
+                # the Python handler may not have run yet when select returns.
+                for byte in os.read(self._read_fd, 512):
+                    if byte in STOP_SIGNALS:
+                        self._record(byte)
+        return self.stopped
+
+    def ignore_from_now(self) -> None:
+        """Ignore the stop signals until the process ends (call last, once stopped)."""
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+
+    def restore(self) -> None:
+        """Put back what was there before (tests that run inside another program)."""
+        global _CATCHER  # noqa: PLW0603 - the one catcher of the process
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+        signal.set_wakeup_fd(self._previous_wakeup_fd)
+        os.close(self._read_fd)
+        os.close(self._write_fd)
+        if _CATCHER is self:
+            _CATCHER = None
+
+    def run(self, target: Callable[[], T], name: str) -> tuple[threading.Thread, Future[T]]:
+        """Run ``target`` on a (daemon) thread; return once it ended or a stop signal came.
+
+        Its outcome (value or exception) is in the future, never printed by the thread."""
+        future: Future[T] = Future()
+
+        def work() -> None:
             try:
-                executor.spin()
+                future.set_result(target())
             except BaseException as exc:
-                failure.append(exc)
+                future.set_exception(exc)
             finally:
-                self.stop.set()
+                self.wake()
 
-        with self.held():  # the executor thread inherits the mask: signals go to main
-            thread = threading.Thread(target=run, name="executor", daemon=True)
-            thread.start()
-        while not self.stop.wait(WAIT_POLL_S):
+        thread = threading.Thread(target=work, name=name, daemon=True)
+        thread.start()
+        while not self.wait() and not future.done():
             pass
-        executor.shutdown(timeout_sec=JOIN_TIMEOUT_S)
-        thread.join(JOIN_TIMEOUT_S)
-        if failure and self.received is None:
-            raise failure[0]
+        return thread, future
+
+    def spin(
+        self, executor: _Executor, on_stop: Callable[[], None] | None = None
+    ) -> BaseException | None:
+        """Spin ``executor`` on a thread until a stop signal or its end; ``on_stop()``
+        while it still spins; then shut it down. Returns what ended the spin early."""
+        thread, future = self.run(executor.spin, "executor")
+        try:
+            if on_stop is not None:
+                on_stop()
+        finally:
+            executor.shutdown(timeout_sec=EXECUTOR_STOP_TIMEOUT_S)
+            thread.join(EXECUTOR_STOP_TIMEOUT_S)
+        return future.exception(0) if future.done() else None
+
+
+_CATCHER: StopSignals | None = None
+
+
+def stop_requested() -> bool:
+    """A stop signal has come (False in a process without a catcher, e.g. the tests):
+    for start-up waits that should end early."""
+    return _CATCHER is not None and _CATCHER.stopped
+
+
+def catch_stop_signals() -> StopSignals:
+    """The process's :class:`StopSignals`, installed on the first call (idempotent)."""
+    global _CATCHER  # noqa: PLW0603 - the one catcher of the process
+    if _CATCHER is None:
+        _CATCHER = StopSignals()
+    return _CATCHER
+
+
+def child_preexec() -> Callable[[], None]:
+    """A ``preexec_fn`` for ``subprocess.Popen``: the child gets SIGTERM when this thread
+    (the launcher's main thread) dies, even by SIGKILL, and starts with the stop signals
+    blocked, so one sent before the child's :func:`catch_stop_signals` waits for it."""
+    parent = os.getpid()
+    libc = ctypes.CDLL(None, use_errno=True)
+
+    def preexec() -> None:
+        signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+        libc.prctl(_PR_SET_PDEATHSIG, int(PARENT_DEATH_SIGNAL), 0, 0, 0)
+        if os.getppid() != parent:  # the parent died before the prctl: nobody will tell us
+            os._exit(1)
+
+    return preexec
 
 
 def run_node(
@@ -80,29 +198,42 @@ def run_node(
     startup_errors: tuple[type[Exception], ...] = (),
     logger_name: str = "",
     on_ready: Callable[[], None] | None = None,
-    on_exit: Callable[[Any], None] | None = None,
+    on_stop: Callable[[Any], None] | None = None,
 ) -> int:
     """The one ``main()`` of a node process: init without rclpy's handlers, ``build()``
-    the node and its executor with the stop signals held, spin until SIGINT/SIGTERM,
-    then ``on_exit(node)`` (the driver vents there), destroy and shut down.
+    the node and its executor, spin until SIGINT/SIGTERM, then ``on_stop(node)`` while
+    the executor still spins (the driver vents, the controller aborts its goals), let the
+    offloaded callbacks reply, stop the executor, destroy the node and shut down.
 
-    Returns 0, or 1 when ``build`` raised one of ``startup_errors`` (logged as fatal
-    under ``logger_name``); any other exception propagates.
+    Returns 0 after a stop signal (one during the build stops it once built), 1 when
+    ``build`` raised one of ``startup_errors`` (logged as fatal under ``logger_name``);
+    any other exception propagates.
     """
+    signals = catch_stop_signals()
     import rclpy  # noqa: PLC0415 - keep this module importable without a ROS context
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
+    from vel_gripper_common.executors import OffloadExecutor  # noqa: PLC0415
+
+    signals.arm()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signals = StopSignals()
     node: Any = None
     code = 0
     try:
-        with signals.held():  # a signal during start-up acts once the node exists
-            node, executor = build()
+        node, executor = build()
         if on_ready is not None:
             on_ready()
-        signals.spin(executor)
+
+        def stop() -> None:
+            if on_stop is not None:
+                on_stop(node)
+            if isinstance(executor, OffloadExecutor):
+                executor.wait_idle(DRAIN_TIMEOUT_S)  # e.g. the "shutting down" replies
+
+        failure = signals.spin(executor, stop)
+        if failure is not None and not signals.stopped:
+            raise failure
     except startup_errors as exc:
         rclpy.logging.get_logger(logger_name).fatal(str(exc))
         code = 1
@@ -110,8 +241,18 @@ def run_node(
         pass
     finally:
         if node is not None:
-            if on_exit is not None:
-                on_exit(node)
             node.destroy_node()
         rclpy.try_shutdown()
+        signals.ignore_from_now()
     return code
+
+
+def wait_until(predicate: Callable[[], object], timeout_s: float, poll_s: float) -> bool:
+    """Poll ``predicate`` until it is truthy, at most ``timeout_s``; whether it became so
+    (for states with no event to wait on, e.g. a graph or an executor's task list)."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(poll_s)
+    return True

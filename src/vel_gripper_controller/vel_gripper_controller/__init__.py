@@ -7,34 +7,50 @@
 - :mod:`.grasp`: :class:`GraspCore`, the stepped grasp state machine.
 """
 
+from importlib import import_module
 from importlib.metadata import version as _version
-
-from .command import (
-    PARAM_RANGES,
-    CommandFeedback,
-    CommandParams,
-    CommandResult,
-    GripperCommandCore,
-    Outcome,
-    PositionGoal,
-    StepOutput,
-)
-from .grasp import (
-    GraspCommands,
-    GraspCore,
-    GraspFeedback,
-    GraspGoal,
-    GraspParams,
-    GraspPhase,
-    GraspResult,
-    GraspStep,
-    LockChoice,
-)
-from .measurement import Measurement
-from .parallel import FINGER_JOINTS, JointStateData, parallel_goal, parallel_state
-from .statics import Rejection, estimate_joint_positions
+from typing import Any
 
 __version__ = _version("vel_gripper_controller")
+
+#: Where each exported name lives. Imported on first use (PEP 562), so that
+#: ``python -m vel_gripper_controller`` catches the stop signals before numpy and the model
+#: are imported (vel_gripper_common.process).
+_EXPORTS = {
+    ".command": (
+        "PARAM_RANGES",
+        "CommandFeedback",
+        "CommandParams",
+        "CommandResult",
+        "GripperCommandCore",
+        "Outcome",
+        "PositionGoal",
+        "StepOutput",
+    ),
+    ".grasp": (
+        "GraspCommands",
+        "GraspCore",
+        "GraspFeedback",
+        "GraspGoal",
+        "GraspParams",
+        "GraspPhase",
+        "GraspResult",
+        "GraspStep",
+        "LockChoice",
+    ),
+    ".measurement": ("Measurement",),
+    ".parallel": ("FINGER_JOINTS", "JointStateData", "parallel_goal", "parallel_state"),
+    ".statics": ("Rejection", "estimate_joint_positions"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(import_module(module, __name__), name)
+
 
 __all__ = [
     "FINGER_JOINTS",

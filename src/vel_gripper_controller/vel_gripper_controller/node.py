@@ -38,7 +38,6 @@ commanded.
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import threading
 import time
@@ -47,21 +46,19 @@ from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
-import rclpy
 from control_msgs.action import GripperCommand, ParallelGripperCommand
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import FluidPressure, JointState
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.executors import OffloadExecutor
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import CheckedParameterService, ParamSpec, declare_all
+from vel_gripper_common.process import run_node, wait_until
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
@@ -92,9 +89,8 @@ EXECUTE_POLL_S = 0.1
 #: Pool threads for the execute callbacks (one per goal waiting at once: a preempted one
 #: returns within a tick) and their results' done callbacks.
 EXECUTOR_THREADS = 6
-#: At shutdown: how long aborted goals get to send their results, and the spins for it.
-DRAIN_TIMEOUT_S = 2.0
-DRAIN_SPINS = 5
+#: At shutdown: how long the aborted goals' execute callbacks get to return.
+DRAIN_TIMEOUT_S = 0.5
 #: Parameters that change the command core at run time (the rest are read-only).
 _RUNTIME_PARAMS = frozenset(
     {
@@ -105,7 +101,6 @@ _RUNTIME_PARAMS = frozenset(
         "allow_stalling",
     }
 )
-_STOP_SIGNALS = {signal.SIGINT, signal.SIGTERM}
 _CAP_KPA = CommandParams().max_pressure_kpa
 _DEFAULTS = CommandParams()
 _GRASP_DEFAULTS = GraspParams()
@@ -775,66 +770,35 @@ class ControllerExecutor(OffloadExecutor):
         return entity is None
 
 
-def _drain(executor: ControllerExecutor, node: ControllerNode, timeout_s: float) -> None:
-    """Spin until every aborted goal's result has gone out (rclpy sends a result from a
-    task of the executor), at most ``timeout_s``."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and node.goals_in_flight():
-        executor.spin_once(timeout_sec=0.05)
-    for _ in range(DRAIN_SPINS):  # the result responses, queued as tasks just now
-        executor.spin_once(timeout_sec=0.01)
-
-
-def _interrupt(_signum: int, _frame: object) -> None:
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m vel_gripper_controller`` and ``ros2 run ... controller``.
 
-    Returns 0 after SIGINT or SIGTERM (active goals end ABORTED first), 1 if the
+    Returns 0 after SIGINT or SIGTERM (active goals end ABORTED "the controller is
+    shutting down", their results sent while the executor still spins), 1 if the
     parameters are invalid.
     """
-    # Own signal handling (as the driver and the sim): the context stays up while the
-    # goals are aborted and their results sent.
-    rclpy.init(
+
+    def build() -> tuple[ControllerNode, ControllerExecutor]:
+        node = ControllerNode()
+        executor = ControllerExecutor()
+        executor.add_node(node)
+        return node, executor
+
+    def stop(node: ControllerNode) -> None:
+        node.shutdown_goals()
+        # The execute callbacks return within EXECUTE_POLL_S; run_node then waits for the
+        # executor to send their results.
+        if not wait_until(lambda: not node.goals_in_flight(), DRAIN_TIMEOUT_S, EXECUTE_POLL_S):
+            node.get_logger().warning(f"goals still running after {DRAIN_TIMEOUT_S} s")
+        node.get_logger().info("shutting down")
+
+    return run_node(
+        build,
         args=args if args is not None else sys.argv,
-        signal_handler_options=SignalHandlerOptions.NO,
+        startup_errors=(ValueError,),  # a core refused the parameters
+        logger_name=NODE_NAME,
+        on_stop=stop,
     )
-    signal.signal(signal.SIGINT, _interrupt)
-    signal.signal(signal.SIGTERM, _interrupt)
-    node: ControllerNode | None = None
-    executor: ControllerExecutor | None = None
-    code = 0
-    try:
-        # Hold signals while the node and its executor are built (a half-made executor's
-        # __del__ printed a traceback in the sim).
-        signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)
-        try:
-            node = ControllerNode()
-            executor = ControllerExecutor()
-            executor.add_node(node)
-        except ValueError as exc:  # a core refused the parameters
-            rclpy.logging.get_logger(NODE_NAME).fatal(str(exc))
-            code = 1
-        finally:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
-        if executor is not None:
-            executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS)  # one clean exit
-        if node is not None and executor is not None:
-            node.shutdown_goals()
-            _drain(executor, node, DRAIN_TIMEOUT_S)
-        if executor is not None:
-            executor.shutdown(timeout_sec=DRAIN_TIMEOUT_S)
-        if node is not None:
-            node.get_logger().info("shutting down")
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
 
 
 if __name__ == "__main__":

@@ -542,12 +542,11 @@ def _reconfigure_command(name: str, value: object) -> Command:
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``python -m vel_gripper_driver`` and ``ros2 run vel_gripper_driver driver``.
 
-    Runs until SIGINT or SIGTERM, then vents, logs and returns 0; a start-up failure is
-    logged and returns 1.
+    Runs until SIGINT or SIGTERM, then vents (while the executor still spins, so a
+    pending call is answered "driver is shutting down"), logs and returns 0; a start-up
+    failure is logged and returns 1.
     """
 
-    # Own signal handling (vel_gripper_common.process), so the context (and /rosout)
-    # still works while we vent; signals are held during start-up, so one then still vents.
     def build() -> tuple[DriverNode, DriverExecutor]:
         node = DriverNode()
         executor = DriverExecutor(node.service_group)
@@ -565,7 +564,7 @@ def main(args: list[str] | None = None) -> int:
         args=args if args is not None else sys.argv,
         startup_errors=(DriverStartupError,),
         logger_name=NODE_NAME,
-        on_exit=vent,
+        on_stop=vent,
     )
 
 

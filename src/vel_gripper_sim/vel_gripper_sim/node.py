@@ -323,8 +323,8 @@ def main(args: list[str] | None = None) -> int:
     Returns 0 after SIGINT or SIGTERM, 1 if the parameters do not make a valid scene.
     """
 
-    # Own signal handling (vel_gripper_common.process): rclpy's handler shut the context
-    # down while a timer callback was publishing (RCLError, exit 1 with a traceback).
+    # The process rule (vel_gripper_common.process): rclpy's handler shut the context
+    # down while a timer callback was publishing (RCLError, exit 1 with a traceback; D6).
     def build() -> tuple[SimNode, SingleThreadedExecutor]:
         node = SimNode()
         executor = SingleThreadedExecutor()
