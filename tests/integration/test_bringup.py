@@ -139,7 +139,7 @@ def test_readiness_timeout_names_what_is_missing(tmp_path: Path):
         textwrap.dedent(
             """
             namespace: /vel_gripper_probe
-            ready_timeout_s: 4.0
+            ready_timeout_s: 8.0  # the driver alone takes 3 s (duplicate_check_s)
             nodes:
               driver:
                 module: vel_gripper_driver

@@ -43,6 +43,7 @@ FAST = {
     "tracking_timeout_s": 0.3,
     "setpoint_timeout_s": 0.3,
     "motion_timeout_s": 1.0,
+    "duplicate_check_s": 0.0,  # each test's driver is alone in its private context
 }
 
 LATCHED = LATCHED_STATE

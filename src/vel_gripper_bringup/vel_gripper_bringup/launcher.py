@@ -9,9 +9,12 @@ installs (``docker/`` and ``launch/`` hold the ``ros2 launch`` equivalent). It
 - starts each node as ``python -m <module> --ros-args ...`` in its own
   process group, prefixing its output with ``[name]``;
 - waits until every node is ready, or fails naming exactly what is missing;
-- forwards SIGINT and SIGTERM, tears everything down (SIGINT, then SIGTERM,
-  then SIGKILL, each after a timeout), and exits non-zero if a node died
-  unexpectedly, saying which.
+- forwards SIGINT and SIGTERM, tears everything down (SIGINT to every node at once,
+  then SIGTERM, then SIGKILL, each after a timeout), and exits non-zero if a node died
+  unexpectedly, saying which;
+- ties each child to its own life (``PR_SET_PDEATHSIG``: a SIGKILLed launcher leaves no
+  orphans) and counts a node ready only while the child runs and the node of that name
+  on the graph is the child's (not a stale one's; :mod:`vel_gripper_common.graph`).
 """
 
 from __future__ import annotations
@@ -33,13 +36,16 @@ from typing import Any, TextIO
 
 import yaml
 
+from vel_gripper_common import graph
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.names import DIAGNOSTICS_TOPIC, service_path
+from vel_gripper_common.process import StopSignals, catch_stop_signals, child_preexec
 
 #: Default readiness timeout; the config may override it.
 READY_TIMEOUT_S = 30.0
-#: After SIGINT a node gets this long to vent and exit, then SIGTERM, then SIGKILL.
-STOP_TIMEOUT_S = 10.0
+#: After SIGINT a node gets this long to vent and exit, then SIGTERM, then SIGKILL
+#: (the process rule: every node exits within 2 s).
+STOP_TIMEOUT_S = 3.0
 #: Graph polling interval while waiting for readiness.
 _POLL_S = 0.1
 
@@ -242,6 +248,9 @@ class NodeProcess:
             text=True,
             bufsize=1,
             start_new_session=True,  # we forward signals ourselves
+            # Dies with us; stop signals held until it catches them. Safe with our relay
+            # threads: it only masks signals and calls prctl (no lock, no import).
+            preexec_fn=child_preexec(),  # noqa: PLW1509
         )
         self._relay = threading.Thread(target=self._pump, args=(out,), daemon=True)
         self._relay.start()
@@ -259,17 +268,14 @@ class NodeProcess:
     def exit_code(self) -> int | None:
         return self.popen.poll()
 
-    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL; returns the exit code."""
+    def signal(self, sig: signal.Signals) -> None:
+        """Send ``sig`` unless it has exited (then it is a stop already under way)."""
         self.stopping = True
-        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
-            if self.popen.poll() is not None:
-                break
+        if self.popen.poll() is None:
             self.popen.send_signal(sig)
-            try:
-                self.popen.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                continue
+
+    def finish(self) -> int:
+        """Wait for the exit (it was sent SIGKILL, or has exited); the exit code."""
         code = self.popen.wait()
         self._relay.join(timeout=1.0)
         return code
@@ -305,22 +311,29 @@ class Launch:
         ]
 
     def wait_ready(
-        self, names: Sequence[str] | None = None, timeout_s: float | None = None
+        self,
+        names: Sequence[str] | None = None,
+        timeout_s: float | None = None,
+        signals: StopSignals | None = None,
     ) -> None:
-        """Block until the nodes are ready; LaunchError naming what is missing, or who died."""
+        """Block until the nodes are ready; LaunchError naming what is missing, or who died.
+
+        Returns early, not ready, once ``signals`` has a stop signal."""
         timeout = self.config.ready_timeout_s if timeout_s is None else timeout_s
         specs = [self.config.node(n) for n in (names or list(self.processes))]
         running = set(self.processes)
         with _probe(self.domain_id) as probe:
-            pending = {s.name: expectations(s, self.config.namespace, running) for s in specs}
+            pending = {
+                s.name: [
+                    Expectation(CHILD, service_path(self.config.namespace, s.name)),
+                    *expectations(s, self.config.namespace, running),
+                ]
+                for s in specs
+            }
+            pids = {s.name: self.processes[s.name].pid for s in specs}
             deadline = time.monotonic() + timeout
-            while True:
-                for name in list(pending):
-                    pending[name] = probe.missing(pending[name])
-                    if not pending[name]:
-                        del pending[name]
-                if not pending:
-                    return
+            while signals is None or not signals.stopped:
+                # Who died comes first: another process may offer a dead child's services.
                 died = [d for d in self.dead() if d[0] in pending]
                 if died:
                     raise LaunchError(
@@ -329,6 +342,12 @@ class Launch:
                         )
                         + " before it was ready"
                     )
+                for name in list(pending):
+                    pending[name] = probe.missing(pending[name], pids[name])
+                    if not pending[name]:
+                        del pending[name]
+                if not pending:
+                    return
                 if time.monotonic() > deadline:
                     missing = "; ".join(
                         f"{n}: {', '.join(map(str, m))}" for n, m in pending.items()
@@ -336,12 +355,21 @@ class Launch:
                     raise LaunchError(f"not ready after {timeout:g} s, missing {missing}")
                 probe.wait(_POLL_S)
 
-    def stop(self, names: Sequence[str] | None = None) -> dict[str, int]:
-        """Stop nodes (all by default), last started first; returns their exit codes."""
-        codes = {}
-        for name in reversed(list(names or self.processes)):
-            codes[name] = self.processes[name].stop()
-        return codes
+    def stop(
+        self, names: Sequence[str] | None = None, timeout_s: float = STOP_TIMEOUT_S
+    ) -> dict[str, int]:
+        """Stop nodes (all by default): SIGINT to each (last started first), then SIGTERM,
+        then SIGKILL to those still running after ``timeout_s`` each; their exit codes."""
+        procs = [self.processes[n] for n in reversed(list(names or self.processes))]
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            running = [p for p in procs if p.exit_code() is None]
+            for proc in running:
+                proc.signal(sig)
+            deadline = time.monotonic() + timeout_s
+            for proc in running:
+                with suppress(subprocess.TimeoutExpired):
+                    proc.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
+        return {p.spec.name: p.finish() for p in procs}
 
     def __enter__(self) -> Launch:
         self.start()
@@ -358,13 +386,15 @@ class Launch:
 
 # -- readiness probe (rclpy is imported only here) -----------------------------------
 HEARD_FROM = "heard from"
+#: The launched child's own node: a node of that name on the graph made by its process.
+CHILD = "node of the launched process"
 
 
 @dataclass(frozen=True)
 class Expectation:
     """One thing a ready node provides: a service, a topic, or a first message on a topic."""
 
-    kind: str  # "service", "topic", "action", "first message on" or "heard from"
+    kind: str  # "service", "topic", "action", "first message on", HEARD_FROM or CHILD
     name: str  # absolute
     key: str = ""  # "heard from": the diagnostic counter; name is the hearing node
 
@@ -404,17 +434,28 @@ class _Probe:
         self._diagnostics: object | None = None
         self._counters: dict[tuple[str, str], float] = {}  # (node fqn, key) -> value
 
-    def missing(self, wanted: list[Expectation]) -> list[Expectation]:
+    def missing(self, wanted: list[Expectation], pid: int) -> list[Expectation]:
+        """What of ``wanted`` is not there yet, for the node of process ``pid``."""
         services = {n for n, _ in self.node.get_service_names_and_types()}
         topics = dict(self.node.get_topic_names_and_types())
         left = []
+
+        def by_child(pids: list[int | None]) -> bool:
+            return any(graph.pid_matches(p, pid) for p in pids)
+
         for item in wanted:
+            if item.kind == CHILD and by_child(graph.node_processes(self.node, item.name)):
+                continue
             if item.kind == "service" and item.name in services:
                 continue
-            if item.kind == "topic" and item.name in topics:
+            # Topics and action servers (their status topic) must be the child's own: a
+            # service name cannot tell whose it is, a publisher's GID can.
+            if item.kind == "topic" and by_child(graph.publisher_processes(self.node, item.name)):
                 continue
-            if item.kind == "action" and all(
-                f"{item.name}/_action/{s}" in services for s in ACTION_SERVICES
+            if (
+                item.kind == "action"
+                and all(f"{item.name}/_action/{s}" in services for s in ACTION_SERVICES)
+                and by_child(graph.publisher_processes(self.node, f"{item.name}/_action/status"))
             ):
                 continue
             if item.kind == HEARD_FROM:
@@ -566,33 +607,28 @@ def _set_mode(namespace: str, mode: str) -> str | None:
 
 
 def run(config: LaunchConfig, out: TextIO = sys.stdout, mode: str | None = None) -> int:
-    """Launch, wait until ready, supervise until a signal or a death; the exit code."""
-    stop = threading.Event()
-    received: list[int] = []
-
-    def on_signal(signum: int, _frame: object) -> None:
-        received.append(signum)
-        stop.set()
-
-    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    """Launch, wait until ready, supervise until a signal or a death; the exit code
+    (0 after SIGINT/SIGTERM with every node stopped cleanly, at any moment)."""
+    signals = catch_stop_signals()
+    signals.arm()  # children from here on: a stop signal stops them in order
     launch = Launch(config, out)
     try:
         launch.start()
         try:
-            launch.wait_ready()
+            launch.wait_ready(signals=signals)
         except LaunchError as exc:
-            if not stop.is_set():
+            if not signals.stopped:
                 print(f"launch: {exc}", file=sys.stderr)
                 launch.stop()
                 return 1
-        if not stop.is_set():
+        if not signals.stopped:
             names = ", ".join(f"{n} (pid {p.pid})" for n, p in launch.processes.items())
             print(f"launch: ready in {config.namespace} on ROS domain {launch.domain_id}: {names}")
             if mode is not None and (why := _set_mode(config.namespace, mode)):
                 print(f"launch: mode {mode} not set: {why}", file=sys.stderr)
                 launch.stop()
                 return 1
-        while not stop.wait(_POLL_S):
+        while not signals.wait(_POLL_S):
             died = launch.dead()
             if died:
                 for name, pid, code in died:
@@ -603,7 +639,7 @@ def run(config: LaunchConfig, out: TextIO = sys.stdout, mode: str | None = None)
                 launch.stop()
                 return 1
         codes = launch.stop()
-        why = signal.Signals(received[0]).name if received else "stop"
+        why = signals.received.name if signals.received else "stop"
         bad = {n: c for n, c in codes.items() if c != 0}
         if bad:
             print(f"launch: on {why}, nodes exited non-zero: {bad}", file=sys.stderr)
@@ -611,11 +647,12 @@ def run(config: LaunchConfig, out: TextIO = sys.stdout, mode: str | None = None)
         print(f"launch: on {why}, all nodes stopped cleanly")
         return 0
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        launch.stop()  # whatever ended the run: no child outlives it (no-op once stopped)
+        signals.ignore_from_now()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    catch_stop_signals()
     parser = argparse.ArgumentParser(prog="vel-gripper launch", description=__doc__.split("\n")[0])
     add_arguments(parser)
     args = parser.parse_args(argv)

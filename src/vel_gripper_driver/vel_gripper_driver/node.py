@@ -35,10 +35,10 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
-from vel_gripper_common import names, qos
+from vel_gripper_common import graph, names, qos
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import CheckedParameterService, declare_all
-from vel_gripper_common.process import run_node
+from vel_gripper_common.process import run_node, stop_requested, wait_until
 from vel_gripper_common.text import excerpt
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_driver import params
@@ -71,6 +71,7 @@ STARTUP_TIMEOUT_S = 30.0  # connect, vent and home the lock
 MOTION_PHASES = 3  # a mode switch waits for move, engage and the final status
 DIAGNOSTICS_PERIOD_S = 0.5  # plus an immediate message on any state change
 LOG_THROTTLE_S = 1.0
+TWIN_POLL_S = 0.1  # how often the start-up looks for a running driver of the same name
 #: Longest settle wait set_pressure accepts (it holds one of the service pool's threads).
 MAX_SETTLE_TIMEOUT_S = 60.0
 FRAME_ID = "vel_gripper_regulator"
@@ -89,6 +90,7 @@ class DriverNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
+        created_s = time.monotonic()  # discovery of a running twin starts now (D4)
         self._parameter_service = CheckedParameterService(self)  # survives bad type bytes
         self._worker: HardwareWorker | None = None
         self._backend: Backend | None = None
@@ -112,6 +114,7 @@ class DriverNode(Node):
             raise DriverStartupError(f"invalid parameter: {exc}") from None
         try:
             self._start_hardware()
+            self._refuse_a_running_twin(created_s + self._param("duplicate_check_s"))
         except DriverStartupError:
             self.shutdown_hardware()
             raise
@@ -300,6 +303,33 @@ class DriverNode(Node):
         if not result.ok:
             raise DriverStartupError(
                 f"backend {kind!r}: homing the tendon lock failed: {result.message}"
+            )
+
+    def _refuse_a_running_twin(self, deadline_s: float) -> None:
+        """DriverStartupError if a live node of this name is on the graph by ``deadline_s``
+        (monotonic): two drivers in one namespace mixed two devices on one topic (D4).
+        A SIGKILLed driver's node stays on the graph for its DDS lease; its process is
+        gone, so it does not count (:mod:`vel_gripper_common.graph`)."""
+        name = self.get_fully_qualified_name()
+
+        found: list[int | None] = []
+
+        def twins() -> list[int | None]:
+            found[:] = [p for p in graph.node_processes(self, name) if graph.alive(p)]
+            return found
+
+        # Polled: the graph has no event to wait on without spinning this node. A stop
+        # signal ends the wait (the process rule: exit within 2 s).
+        wait_until(
+            lambda: twins() or stop_requested(),
+            max(0.0, deadline_s - time.monotonic()),
+            TWIN_POLL_S,
+        )
+        if found:
+            pids = ", ".join("?" if p is None else str(p) for p in found)
+            raise DriverStartupError(
+                f"another {name} is already running (pid {pids}): one driver per namespace; "
+                "stop it, or start this one with -r __ns:=<another namespace>"
             )
 
     def shutdown_hardware(self) -> Result | None:

@@ -36,6 +36,9 @@ DEFAULT_MAX_PRESSURE_KPA = 130.0
 FAULT_NAMES = ", ".join(f.value for f in MockFault)
 
 #: Declared first: the other rows' limits derive from these.
+#: Discovery on this loaded 2-core machine took up to 2.5 s (a node seen by a new one).
+DUPLICATE_CHECK_S = 3.0
+
 LIMITS = (
     ParamSpec(
         "max_pressure_kpa",
@@ -107,6 +110,14 @@ def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
             5.0,
             "time limit for each lock motion phase in s",
             float_range=(0.1, 120.0),
+            read_only=True,
+        ),
+        ParamSpec(
+            "duplicate_check_s",
+            DUPLICATE_CHECK_S,
+            "start-up: how long to look on the graph for a running driver of the same name "
+            "(one is refused) in s, overlapping the hardware start-up (0 disables)",
+            float_range=(0.0, 30.0),
             read_only=True,
         ),
         ParamSpec(
