@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import threading
 import time
 from collections import Counter
@@ -21,6 +22,7 @@ from dataclasses import dataclass
 
 import serial
 
+from vel_gripper_common.text import excerpt
 from vel_gripper_driver import protocol as p
 from vel_gripper_driver.hal import (
     Backend,
@@ -75,6 +77,30 @@ class SerialConfig:
             )
 
 
+def lock_holder(port: str) -> str | None:
+    """Who holds the ``flock`` on ``port`` ("pid N (its command line)"), from /proc/locks;
+    None if nobody (or it cannot be told)."""
+    try:
+        st = os.stat(port)
+        with open("/proc/locks", encoding="ascii") as locks:
+            lines = locks.read().splitlines()
+    except OSError:
+        return None
+    inode = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    for line in lines:
+        # "1: FLOCK  ADVISORY  WRITE 1234 00:18:3 0 EOF"; a waiter has "->" after the id.
+        fields = line.split()
+        if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5] == inode:
+            pid = fields[4]
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as f:
+                    command = f.read().replace(b"\0", b" ").decode(errors="replace").strip()
+            except OSError:
+                command = "?"
+            return f"pid {pid} ({excerpt(command)})"
+    return None
+
+
 class SerialLink:
     """Request/reply client for one VELG device (thread-safe)."""
 
@@ -116,11 +142,22 @@ class SerialLink:
     def _connect(self) -> None:
         self._last_open_attempt = time.monotonic()
         try:
+            # exclusive: flock(LOCK_EX | LOCK_NB) before a byte is written: a second driver
+            # on the port vented and re-homed the device under the first (D2).
             self._serial = serial.Serial(
-                self.config.port, self.config.baudrate, timeout=self.config.reply_timeout_s
+                self.config.port,
+                self.config.baudrate,
+                timeout=self.config.reply_timeout_s,
+                exclusive=True,
             )
         except (serial.SerialException, OSError, ValueError) as exc:
             self._serial = None
+            holder = lock_holder(self.config.port)
+            if holder is not None:
+                raise CommError(
+                    f"serial port {self.config.port} is in use by {holder}: one driver per "
+                    "device; stop that one first"
+                ) from None
             raise CommError(f"cannot open serial port {self.config.port}: {exc}") from None
         reply = self._transact(["PING"])
         if tuple(reply[:1]) != p.FIRMWARE_ID[:1]:
