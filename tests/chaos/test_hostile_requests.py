@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common.names import CONTROLLER_NODE, DRIVER_NODE, SIM_NODE, service_path
 
-pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
+pytestmark = [pytest.mark.chaos, pytest.mark.timeout(120)]
 
 NODES = (DRIVER_NODE, SIM_NODE, CONTROLLER_NODE)
 BAD_TYPE = 42  # no ParameterType has this byte (0-9)

@@ -235,7 +235,8 @@ def run_node(
         if failure is not None and not signals.stopped:
             raise failure
     except startup_errors as exc:
-        rclpy.logging.get_logger(logger_name).fatal(str(exc))
+        logger: Any = rclpy.logging.get_logger(logger_name)  # rclpy is untyped
+        logger.fatal(str(exc))
         code = 1
     except ExternalShutdownException:
         pass
