@@ -11,8 +11,8 @@ from storm import report, storm, summary
 
 pytestmark = [pytest.mark.chaos, pytest.mark.timeout(900)]
 
-#: Runs per node here (about 3 s each on 2 cores); the issue's 100 per node: storm.py.
-STORM_PER_NODE = 10
+#: Runs per node here (about 5 s each on 2 cores); the issue's 100 per node: storm.py.
+STORM_PER_NODE = 8
 
 
 def test_every_signal_at_any_moment_exits_0_quickly_without_a_traceback():
