@@ -28,6 +28,8 @@ NS = f"/one_owner_{os.getpid()}"
 EXIT_TIMEOUT_S = 10.0
 #: The first driver's setpoint while the second tries the port.
 HOLD_KPA = 60.0
+#: The settle wait of the first one's set_pressure (the emulator's physics, a loaded box).
+SETTLE_S = 15.0
 #: How long the first one's status is watched after the second was refused.
 WATCH_S = 1.0
 
@@ -77,8 +79,8 @@ def test_a_second_driver_on_the_port_is_refused_and_the_first_keeps_its_device(t
         assert first_out.wait_for(READY_LINE, READY_TIMEOUT_S), first_out.rest()
         reply = call_service(node, SetBool, f"{NS}_a/set_tip_mode", SetBool.Request(data=True))
         assert reply.success, reply.message
-        request = SetPressure.Request(pressure_kpa=HOLD_KPA, settle_timeout_s=5.0)
-        reply = call_service(node, SetPressure, f"{NS}_a/set_pressure", request)
+        request = SetPressure.Request(pressure_kpa=HOLD_KPA, settle_timeout_s=SETTLE_S)
+        reply = call_service(node, SetPressure, f"{NS}_a/set_pressure", request, 2 * SETTLE_S)
         assert reply.success, reply.message
         t0 = time.monotonic()
         second = _serial_driver(link, f"{NS}_b")

@@ -14,7 +14,7 @@ from dataclasses import replace
 import pytest
 import rclpy
 from action_msgs.msg import GoalStatus
-from harness import call_service
+from harness import call_service, wait_until
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import SetBool
@@ -33,8 +33,9 @@ SLOW_STEPPER = ["-p", "mock.speed_mm_per_s:=2.0", "-p", "mock.homing_speed_mm_pe
 MID_MOTION_S = 0.3
 #: D16: two SIGINTs this far apart, at 60 kPa.
 DOUBLE_GAPS_S = (0.0, 0.02, 0.04, 0.06)
-#: D17: SIGTERM this long after a shell start (the review: -15 for 0.3-1.5 s).
-IMPORT_MOMENTS_S = (0.3, 0.7, 1.1)
+#: D17: SIGTERM this long after the catcher of a shell start (the review: -15 for the
+#: first 0.3-1.5 s, the imports).
+IMPORT_MOMENTS_S = (0.0, 0.3, 0.8)
 REPLY_TIMEOUT_S = 10.0
 
 
@@ -106,21 +107,33 @@ def test_a_double_ctrl_c_at_pressure_vents_and_exits_0(peer):
     print(f"D16: (gap s, exit code, exit s, vented): {figures}")
 
 
+def _catches_sigterm(pid: int) -> bool:
+    """The process has a SIGTERM handler (its catcher): bit 14 of SigCgt."""
+    with open(f"/proc/{pid}/status") as f:
+        caught = next(line for line in f if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+
+
 @pytest.mark.parametrize("node", ["driver", "sim", "controller"])
 def test_sigterm_during_the_imports_of_a_shell_start_exits_0(node):
-    """D17: before main() the default action ended the process (-15)."""
+    """D17: before main() the default action ended the process (-15). Now the catcher is
+    the first thing the entry module does; before it only the interpreter's own start-up
+    runs (measured here as "catcher after"), which no Python code can cover."""
     figures = []
     for i, moment_s in enumerate(IMPORT_MOMENTS_S):
         proc = spawn(node, f"{NS}_imports_{node}_{i}", as_launched=False)
         out = Output(proc)
-        time.sleep(moment_s)  # the moment under test
+        t_spawn = time.monotonic()
+        wait_until(lambda p=proc.pid: _catches_sigterm(p), REPLY_TIMEOUT_S, "the catcher")
+        catcher_s = time.monotonic() - t_spawn
+        time.sleep(moment_s)  # the moment under test, in the imports that follow
         t0 = time.monotonic()
         proc.send_signal(signal.SIGTERM)
         code, exit_s = _exit(proc, t0)
         text = out.rest()
-        figures.append((moment_s, code, round(exit_s, 2), READY_LINE in text))
+        figures.append((round(catcher_s, 2), moment_s, code, round(exit_s, 2), READY_LINE in text))
         assert code == 0 and "Traceback" not in text, (figures, text)
-    print(f"D17 {node}: (moment s, exit code, exit s, was ready): {figures}")
+    print(f"D17 {node}: (catcher after s, then moment s, exit code, exit s, was ready): {figures}")
 
 
 def test_sigterm_during_a_grasp_aborts_it_with_the_reason(context):

@@ -1,5 +1,5 @@
 """vel_gripper_bringup: start, drive and demonstrate the gripper (launcher, CLI, client)."""
 
-from importlib.metadata import version as _version
+from vel_gripper_common import lazy_version
 
-__version__ = _version("vel_gripper_bringup")
+__getattr__ = lazy_version(__name__)

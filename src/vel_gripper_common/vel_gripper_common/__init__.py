@@ -3,6 +3,22 @@
 ``names``, ``modes`` and ``units`` are plain Python; ``qos`` and ``parameters`` import rclpy.
 """
 
-from importlib.metadata import version as _version
+from collections.abc import Callable
 
-__version__ = _version("vel_gripper_common")
+
+def lazy_version(package: str) -> Callable[[str], str]:
+    """A module ``__getattr__`` giving ``__version__`` on first use: importlib.metadata
+    costs 0.2-0.6 s here, and a package's ``__init__`` runs before its ``__main__`` catches
+    the stop signals (vel_gripper_common.process)."""
+
+    def version_attribute(name: str) -> str:
+        if name != "__version__":
+            raise AttributeError(f"module {package!r} has no attribute {name!r}")
+        from importlib.metadata import version  # noqa: PLC0415 - the point of the laziness
+
+        return version(package)
+
+    return version_attribute
+
+
+__getattr__ = lazy_version(__name__)

@@ -8,10 +8,9 @@
 """
 
 from importlib import import_module
-from importlib.metadata import version as _version
 from typing import Any
 
-__version__ = _version("vel_gripper_controller")
+from vel_gripper_common import lazy_version
 
 #: Where each exported name lives. Imported on first use (PEP 562), so that
 #: ``python -m vel_gripper_controller`` catches the stop signals before numpy and the model
@@ -45,10 +44,13 @@ _EXPORTS = {
 _MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
 
 
+_version = lazy_version(__name__)
+
+
 def __getattr__(name: str) -> Any:
     module = _MODULE_OF.get(name)
     if module is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+        return _version(name)  # __version__, or AttributeError
     return getattr(import_module(module, __name__), name)
 
 

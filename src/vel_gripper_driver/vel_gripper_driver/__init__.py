@@ -1,5 +1,5 @@
 """vel_gripper_driver."""
 
-from importlib.metadata import version as _version
+from vel_gripper_common import lazy_version
 
-__version__ = _version("vel_gripper_driver")
+__getattr__ = lazy_version(__name__)
