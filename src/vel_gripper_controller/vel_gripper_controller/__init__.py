@@ -7,34 +7,52 @@
 - :mod:`.grasp`: :class:`GraspCore`, the stepped grasp state machine.
 """
 
-from importlib.metadata import version as _version
+from importlib import import_module
+from typing import Any
 
-from .command import (
-    PARAM_RANGES,
-    CommandFeedback,
-    CommandParams,
-    CommandResult,
-    GripperCommandCore,
-    Outcome,
-    PositionGoal,
-    StepOutput,
-)
-from .grasp import (
-    GraspCommands,
-    GraspCore,
-    GraspFeedback,
-    GraspGoal,
-    GraspParams,
-    GraspPhase,
-    GraspResult,
-    GraspStep,
-    LockChoice,
-)
-from .measurement import Measurement
-from .parallel import FINGER_JOINTS, JointStateData, parallel_goal, parallel_state
-from .statics import Rejection, estimate_joint_positions
+from vel_gripper_common import lazy_version
 
-__version__ = _version("vel_gripper_controller")
+#: Where each exported name lives. Imported on first use (PEP 562), so that
+#: ``python -m vel_gripper_controller`` catches the stop signals before numpy and the model
+#: are imported (vel_gripper_common.process).
+_EXPORTS = {
+    ".command": (
+        "PARAM_RANGES",
+        "CommandFeedback",
+        "CommandParams",
+        "CommandResult",
+        "GripperCommandCore",
+        "Outcome",
+        "PositionGoal",
+        "StepOutput",
+    ),
+    ".grasp": (
+        "GraspCommands",
+        "GraspCore",
+        "GraspFeedback",
+        "GraspGoal",
+        "GraspParams",
+        "GraspPhase",
+        "GraspResult",
+        "GraspStep",
+        "LockChoice",
+    ),
+    ".measurement": ("Measurement",),
+    ".parallel": ("FINGER_JOINTS", "JointStateData", "parallel_goal", "parallel_state"),
+    ".statics": ("Rejection", "estimate_joint_positions"),
+}
+_MODULE_OF = {name: module for module, names in _EXPORTS.items() for name in names}
+
+
+_version = lazy_version(__name__)
+
+
+def __getattr__(name: str) -> Any:
+    module = _MODULE_OF.get(name)
+    if module is None:
+        return _version(name)  # __version__, or AttributeError
+    return getattr(import_module(module, __name__), name)
+
 
 __all__ = [
     "FINGER_JOINTS",
