@@ -154,9 +154,15 @@ class Client:
 
 
 def measure(client: Any, positions: list[float], warmup: int) -> dict[str, Any]:
+    """Time each goal; a goal that times out is counted as lost (a figure, reported), not
+    fatal: under load Fast DDS once lost one goal request of 300 in a make bench run."""
     accept, result, statuses = [], [], {}
     for i, position in enumerate(positions):
-        a, r, response = Client.goal(client, position)
+        try:
+            a, r, response = Client.goal(client, position)
+        except TimeoutError:
+            statuses[LOST] = statuses.get(LOST, 0) + 1
+            continue
         statuses[response.status] = statuses.get(response.status, 0) + 1
         if i >= warmup:
             accept.append(a)
@@ -164,12 +170,16 @@ def measure(client: Any, positions: list[float], warmup: int) -> dict[str, Any]:
     return {
         "goal_to_accepted": latency_ms(accept),
         "goal_to_result": latency_ms(result),
-        "statuses": {str(k): v for k, v in statuses.items()},  # 4 succeeded
+        "statuses": {str(k): v for k, v in statuses.items()},  # 4 succeeded; lost: no reply
         "samples_ms": {
             "goal_to_accepted": [1e3 * x for x in accept],
             "goal_to_result": [1e3 * x for x in result],
         },
     }
+
+
+#: The statuses key of goals that got no goal response or result within their timeout.
+LOST = "lost"
 
 
 def start_echo() -> subprocess.Popen[str]:
