@@ -85,16 +85,14 @@ class Client:
 
     def __init__(self) -> None:
         import rclpy  # noqa: PLC0415
-        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+
+        from vel_gripper_common.spin import SpinThread  # noqa: PLC0415
 
         self.rclpy = rclpy
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node("bench_actions_client", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spin = SpinThread(self.context, name="bench_actions_client")
+        self.node = self.spin.node("bench_actions_client")
 
     def action_client(self, name: str) -> Any:
         from control_msgs.action import GripperCommand  # noqa: PLC0415
@@ -147,10 +145,8 @@ class Client:
         return t1 - t0, t2 - t0, result.result()
 
     def close(self) -> None:
-        self.executor.shutdown(timeout_sec=2.0)
-        self.node.destroy_node()
+        self.spin.close()
         self.rclpy.try_shutdown(context=self.context)
-        self.thread.join(timeout=2.0)
 
 
 def measure(client: Any, positions: list[float], warmup: int) -> dict[str, Any]:

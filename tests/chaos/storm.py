@@ -89,15 +89,13 @@ class Peer:
 
     def __init__(self) -> None:
         import rclpy  # noqa: PLC0415
-        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+
+        from vel_gripper_common.spin import SpinThread  # noqa: PLC0415
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node(f"storm_peer_{os.getpid()}", context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self._thread.start()
+        self._spin = SpinThread(self.context, name="storm_peer")
+        self.node = self._spin.node(f"storm_peer_{os.getpid()}")
         self._rclpy = rclpy
 
     def connect(self, topic: str, type_name: str, node_fqn: str) -> tuple[Any, threading.Event]:
@@ -137,9 +135,7 @@ class Peer:
         self.node.destroy_client(client)
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self._thread.join(2.0)
-        self.node.destroy_node()
+        self._spin.close()
         self._rclpy.try_shutdown(context=self.context)
 
 

@@ -3,17 +3,15 @@
 
 from __future__ import annotations
 
-import threading
-
 import pytest
 import rclpy
 from harness import call_service
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters, SetParametersAtomically
-from rclpy.executors import SingleThreadedExecutor
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common.names import CONTROLLER_NODE, DRIVER_NODE, SIM_NODE, service_path
+from vel_gripper_common.spin import spun_node
 
 pytestmark = [pytest.mark.chaos, pytest.mark.timeout(120)]
 
@@ -32,14 +30,8 @@ def gripper():
 def peer(gripper):
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("hostile_peer", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield node
-    executor.shutdown()
-    node.destroy_node()
+    with spun_node("hostile_peer", context=context) as node:
+        yield node
     rclpy.try_shutdown(context=context)
 
 

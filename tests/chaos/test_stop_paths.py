@@ -12,15 +12,14 @@ import time
 from dataclasses import replace
 
 import pytest
-import rclpy
 from action_msgs.msg import GoalStatus
 from harness import call_service, wait_until
 from rclpy.action import ActionClient
-from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import SetBool
 from storm import EXIT_BOUND_S, READY_LINE, READY_TIMEOUT_S, VENT_LINE, Output, spawn
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_common.spin import spun_node
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.srv import SetPressure
 
@@ -41,15 +40,8 @@ REPLY_TIMEOUT_S = 10.0
 
 @pytest.fixture
 def peer(context):
-    node = rclpy.create_node("stop_paths_peer", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield node
-    executor.shutdown()
-    thread.join(REPLY_TIMEOUT_S)
-    node.destroy_node()
+    with spun_node("stop_paths_peer", context=context) as node:
+        yield node
 
 
 def _exit(proc, t0: float) -> tuple[int, float]:
@@ -140,36 +132,29 @@ def test_sigterm_during_a_grasp_aborts_it_with_the_reason(context):
     """The controller's rule: active goals end ABORTED "the controller is shutting down",
     their result sent before the process exits (now through run_node's on_stop)."""
     config = LaunchConfig.load(DEFAULT_CONFIG, ["sim.object=none", "sim.opening_m=0.25"])
-    with Launch(replace(config, namespace=f"{NS}_grasp")) as launch:
-        node = rclpy.create_node("stop_paths_grasp", context=context)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node)
-        spin = threading.Thread(target=executor.spin, daemon=True)
-        spin.start()
-        try:
-            client = ActionClient(node, Grasp, f"{launch.config.namespace}/grasp")
-            assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S)
-            accepted = threading.Event()
-            sent = client.send_goal_async(Grasp.Goal(mode="full", max_pressure_kpa=60.0))
-            sent.add_done_callback(lambda _f: accepted.set())
-            assert accepted.wait(REPLY_TIMEOUT_S) and sent.result().accepted
-            result = sent.result().get_result_async()
-            done = threading.Event()
-            result.add_done_callback(lambda _f: done.set())
-            controller = launch.processes["controller"].popen
-            t0 = time.monotonic()
-            controller.send_signal(random.choice((signal.SIGTERM, signal.SIGINT)))
-            assert done.wait(EXIT_BOUND_S), "no grasp result before the bound"
-            code, exit_s = _exit(controller, t0)
-            outcome = result.result()
-            print(
-                f"grasp at shutdown: status {outcome.status}, {outcome.result.message!r}; "
-                f"controller exit {code} after {exit_s:.2f} s"
-            )
-            assert outcome.status == GoalStatus.STATUS_ABORTED
-            assert outcome.result.message == "the controller is shutting down"
-            assert code == 0 and exit_s <= EXIT_BOUND_S
-        finally:
-            executor.shutdown()
-            spin.join(REPLY_TIMEOUT_S)
-            node.destroy_node()
+    with (
+        Launch(replace(config, namespace=f"{NS}_grasp")) as launch,
+        spun_node("stop_paths_grasp", context=context) as node,
+    ):
+        client = ActionClient(node, Grasp, f"{launch.config.namespace}/grasp")
+        assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S)
+        accepted = threading.Event()
+        sent = client.send_goal_async(Grasp.Goal(mode="full", max_pressure_kpa=60.0))
+        sent.add_done_callback(lambda _f: accepted.set())
+        assert accepted.wait(REPLY_TIMEOUT_S) and sent.result().accepted
+        result = sent.result().get_result_async()
+        done = threading.Event()
+        result.add_done_callback(lambda _f: done.set())
+        controller = launch.processes["controller"].popen
+        t0 = time.monotonic()
+        controller.send_signal(random.choice((signal.SIGTERM, signal.SIGINT)))
+        assert done.wait(EXIT_BOUND_S), "no grasp result before the bound"
+        code, exit_s = _exit(controller, t0)
+        outcome = result.result()
+        print(
+            f"grasp at shutdown: status {outcome.status}, {outcome.result.message!r}; "
+            f"controller exit {code} after {exit_s:.2f} s"
+        )
+        assert outcome.status == GoalStatus.STATUS_ABORTED
+        assert outcome.result.message == "the controller is shutting down"
+        assert code == 0 and exit_s <= EXIT_BOUND_S

@@ -29,8 +29,8 @@ import rclpy
 from action_msgs.msg import GoalStatus
 from control_msgs.action import GripperCommand, ParallelGripperCommand
 from rclpy.action import ActionClient
-from rclpy.executors import SingleThreadedExecutor
 
+from vel_gripper_common.spin import spun_node
 from vel_gripper_interfaces.action import Grasp
 
 SERVER_TIMEOUT_S = 15.0
@@ -196,22 +196,15 @@ def run(node: Any, plan: list[dict[str, Any]]) -> list[dict[str, Any]]:
 def main() -> int:
     namespace, plan = sys.argv[1], json.loads(sys.argv[2])
     rclpy.init()
-    node = rclpy.create_node(f"action_peer_{int(time.monotonic() * 1e3)}", namespace=namespace)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
     code = 0
     try:
-        print(json.dumps({"outcomes": run(node, plan)}), flush=True)
+        with spun_node(f"action_peer_{int(time.monotonic() * 1e3)}", namespace=namespace) as node:
+            print(json.dumps({"outcomes": run(node, plan)}), flush=True)
     except MissedError as exc:
         print(f"action_peer: {exc}", file=sys.stderr, flush=True)
         code = 3
     finally:
-        executor.shutdown(timeout_sec=2.0)
-        node.destroy_node()
         rclpy.try_shutdown()
-        thread.join(timeout=2.0)
     return code
 
 

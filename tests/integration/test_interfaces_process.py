@@ -79,18 +79,10 @@ def peer():
 
 @pytest.fixture
 def client_node(context):
-    import rclpy  # noqa: PLC0415
-    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from vel_gripper_common.spin import spun_node  # noqa: PLC0415
 
-    node = rclpy.create_node("interface_client", namespace=NAMESPACE, context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield node
-    executor.shutdown(timeout_sec=5.0)
-    node.destroy_node()
-    thread.join(timeout=5.0)
+    with spun_node("interface_client", context=context, namespace=NAMESPACE) as node:
+        yield node
 
 
 def _run_goal(node, action_type, name: str, goal):

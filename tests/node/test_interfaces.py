@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import sys
-import threading
 from pathlib import Path
 
 import pytest
@@ -46,27 +45,13 @@ def _share(package: str) -> Path:
 
 @pytest.fixture
 def spun(context):
-    """An executor spinning on its own thread in the private context; yields (executor, make)."""
+    """A multi-threaded executor spinning on its own thread; yields ``make(name) -> node``."""
     from rclpy.executors import MultiThreadedExecutor  # noqa: PLC0415
 
-    executor = MultiThreadedExecutor(context=context)
-    nodes = []
+    from vel_gripper_common.spin import SpinThread  # noqa: PLC0415
 
-    def make(name: str):
-        import rclpy  # noqa: PLC0415
-
-        node = rclpy.create_node(name, context=context)
-        nodes.append(node)
-        executor.add_node(node)
-        return node
-
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield make
-    executor.shutdown(timeout_sec=5.0)
-    for node in nodes:
-        node.destroy_node()
-    thread.join(timeout=5.0)
+    with SpinThread(executor=MultiThreadedExecutor(context=context)) as spin:
+        yield spin.node
 
 
 def _graph_hash(node, topic: str) -> str:

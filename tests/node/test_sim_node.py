@@ -9,7 +9,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from harness import call_service, wait_until
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -20,6 +19,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from vel_gripper_common.modes import GripperMode
+from vel_gripper_common.spin import SpinThread
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.node import SimNode, SimStartupError
 
@@ -54,9 +54,6 @@ class Harness:
     def __init__(self, context, overrides):
         self.node = SimNode(context=context, parameter_overrides=overrides)
         self.probe = rclpy.create_node("probe", namespace=NS, context=context)
-        self.executor = SingleThreadedExecutor(context=context)
-        self.executor.add_node(self.node)
-        self.executor.add_node(self.probe)
         self.joints: list[tuple[float, JointState]] = []
         self.clock: list[Clock] = []
         self.lock = threading.Lock()
@@ -74,8 +71,9 @@ class Harness:
         )
         self.mode = self.probe.create_publisher(String, "mode", latched)
         self.params = AsyncParameterClient(self.probe, f"{NS}/sim")
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
+        self.spin = SpinThread(context)  # after the probe's subscriptions: no tick is missed
+        self.spin.add(self.node)
+        self.spin.add(self.probe)
 
     def _on_js(self, msg):
         with self.lock:
@@ -123,10 +121,7 @@ class Harness:
         return sum(pos), list(pos)
 
     def close(self):
-        self.executor.shutdown()
-        self.thread.join(timeout=READY_TIMEOUT_S)
-        self.node.destroy_node()
-        self.probe.destroy_node()
+        self.spin.close()
 
 
 @pytest.fixture

@@ -26,13 +26,13 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from rclpy.action import ActionClient
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.names import DEFAULT_NAMESPACE, parse_joint_name
+from vel_gripper_common.spin import SpinThread
 from vel_gripper_common.units import PA_PER_KPA
 
 #: How long a call waits for a service to appear, then for its reply.
@@ -171,9 +171,8 @@ class GripperClient:
         self._context = rclpy.Context()
         rclpy.init(context=self._context)
         name = node_name or f"vel_gripper_client_{os.getpid()}"
-        self.node = rclpy.create_node(name, context=self._context)
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self.node)
+        self._spin = SpinThread(self._context, name="vel_gripper_client")
+        self.node = self._spin.node(name)
         self._lock = threading.Lock()
         self._changed = threading.Condition(self._lock)
         self.state = GripperState()
@@ -203,24 +202,15 @@ class GripperClient:
             n.create_subscription(*streams[stream])
         self._clients: dict[str, Any] = {}
         self._action_clients: dict[str, Any] = {}
-        self._thread = threading.Thread(target=self._spin, name="vel_gripper_client", daemon=True)
-        self._thread.start()
 
     # -- lifecycle ----------------------------------------------------------------
-    def _spin(self) -> None:
-        try:
-            self._executor.spin()
-        except ExternalShutdownException:
-            return
-
     def close(self) -> None:
         """Stop spinning and release the node and context."""
-        self._executor.shutdown(timeout_sec=1.0)
+        self._spin.stop()
         for action_client in self._action_clients.values():
             action_client.destroy()
-        self.node.destroy_node()
+        self._spin.close()
         rclpy.try_shutdown(context=self._context)
-        self._thread.join(timeout=2.0)
 
     def __enter__(self) -> GripperClient:
         return self

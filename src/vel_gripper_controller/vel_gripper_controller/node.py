@@ -66,6 +66,7 @@ from vel_gripper_model import FingerModel
 
 from .command import (
     PARAM_RANGES,
+    CommandFeedback,
     CommandParams,
     CommandResult,
     GripperCommandCore,
@@ -534,12 +535,7 @@ class ControllerNode(Node):
     def _finish_command(self, slot: _Slot, r: CommandResult) -> None:
         self._log_outcome(r.outcome is Outcome.SUCCEEDED, f"{slot.key}: {r.outcome}: {r.reason}")
         if slot.kind is Kind.COMMAND:
-            msg: Any = GripperCommand.Result(
-                position=r.position_rad,
-                effort=r.effort_nm,
-                stalled=r.stalled,
-                reached_goal=r.reached_goal,
-            )
+            msg: Any = GripperCommand.Result(**_command_fields(r))
         else:
             assert slot.position_goal is not None
             state, stalled, reached = parallel_state(r, slot.position_goal)
@@ -721,14 +717,9 @@ class ControllerNode(Node):
     def _warn(self, text: str) -> None:
         self.get_logger().warning(text)
 
-    def _publish_command_feedback(self, slot: _Slot, fb: Any) -> None:
+    def _publish_command_feedback(self, slot: _Slot, fb: CommandFeedback) -> None:
         if slot.kind is Kind.COMMAND:
-            msg: Any = GripperCommand.Feedback(
-                position=fb.position_rad,
-                effort=fb.effort_nm,
-                stalled=fb.stalled,
-                reached_goal=fb.reached_goal,
-            )
+            msg: Any = GripperCommand.Feedback(**_command_fields(fb))
         else:
             assert slot.position_goal is not None
             state, _stalled, _reached = parallel_state(fb, slot.position_goal)
@@ -742,6 +733,16 @@ class ControllerNode(Node):
         msg = JointState(name=list(est), position=list(est.values()))
         msg.header.stamp = self.get_clock().now().to_msg()
         self._estimate_pub.publish(msg)
+
+
+def _command_fields(r: CommandResult | CommandFeedback) -> dict[str, Any]:
+    """The fields control_msgs' GripperCommand result and feedback share."""
+    return {
+        "position": r.position_rad,
+        "effort": r.effort_nm,
+        "stalled": r.stalled,
+        "reached_goal": r.reached_goal,
+    }
 
 
 def _joint_state(data: JointStateData) -> JointState:

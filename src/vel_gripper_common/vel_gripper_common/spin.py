@@ -1,0 +1,84 @@
+"""Nodes spun on a thread of their own, so that the caller's thread can block on a reply.
+
+Every client of the gripper needs this: the bring-up's ``GripperClient``, the test peers
+that call a node in another process, and the benchmarks' clients. A node process uses
+``process.run_node`` instead.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+#: Bound on the executor's shutdown and on joining its thread, each.
+STOP_TIMEOUT_S = 2.0
+
+
+class SpinThread:
+    """One executor (single-threaded unless given) spinning on a daemon thread until
+    :meth:`close`, which also destroys the nodes it was given. The context stays the
+    caller's to shut down."""
+
+    def __init__(
+        self,
+        context: Context | None = None,
+        *,
+        executor: Executor | None = None,
+        name: str = "vel_gripper_spin",
+    ) -> None:
+        self.executor = executor or SingleThreadedExecutor(context=context)
+        self._nodes: list[Node] = []
+        self._thread = threading.Thread(target=self._spin, name=name, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:  # the context was shut down under us
+            return
+
+    def add(self, node: Node) -> Node:
+        """Spin ``node`` too (it is destroyed on :meth:`close`); returns it."""
+        self.executor.add_node(node)
+        self._nodes.append(node)
+        return node
+
+    def node(self, name: str, namespace: str | None = None, **kwargs: Any) -> Node:
+        """A new node in the executor's context, spun from now on."""
+        return self.add(
+            rclpy.create_node(name, namespace=namespace, context=self.executor.context, **kwargs)
+        )
+
+    def stop(self) -> None:
+        """Stop spinning (idempotent); the nodes still exist."""
+        self.executor.shutdown(timeout_sec=STOP_TIMEOUT_S)
+        self._thread.join(timeout=STOP_TIMEOUT_S)
+
+    def close(self) -> None:
+        """Stop spinning and destroy the nodes."""
+        self.stop()
+        for node in self._nodes:
+            node.destroy_node()
+        self._nodes.clear()
+
+    def __enter__(self) -> SpinThread:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+
+@contextmanager
+def spun_node(
+    name: str, *, context: Context | None = None, namespace: str | None = None
+) -> Iterator[Node]:
+    """A node spun on its own thread for the ``with`` block: a test's or benchmark's peer."""
+    with SpinThread(context, name=f"spin_{name}") as spin:
+        yield spin.node(name, namespace)
