@@ -63,7 +63,9 @@ colcon: install
 pytest: install
 	$(PY) -m pytest
 
-test: lint typecheck colcon pytest bench-quick
+# No `colcon` here: tests/integration/test_ros_native.py builds the same tree and checks
+# a superset of what `make colcon` checks, so `make test` builds it once.
+test: lint typecheck pytest bench-quick
 
 demo: install
 	$(PY) -m vel_gripper_bringup.demo --out out

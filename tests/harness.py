@@ -10,6 +10,11 @@ from typing import Any
 #: Default bound of every wait in the tests.
 WAIT_S = 10.0
 POLL_S = 0.01
+#: Driver arguments for its serial backend on the emulator *process*: that is Python on a
+#: shared 2-core machine, and under load (a test run beside the CI runs and `make bench`)
+#: its reply came later than the default 3 x 0.1 s, so the driver latched comm_loss
+#: ("partial line"); a real device answers in milliseconds.
+EMULATOR_SERIAL_ARGS = ("-p", "serial.reply_timeout_s:=0.5")
 
 
 class FakeClock:

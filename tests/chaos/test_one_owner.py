@@ -8,17 +8,15 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 
 import pytest
-import rclpy
-from harness import call_service, wait_until
-from rclpy.executors import SingleThreadedExecutor
+from harness import EMULATOR_SERIAL_ARGS, call_service, wait_until
 from std_srvs.srv import SetBool
 from storm import READY_LINE, READY_TIMEOUT_S, Output
 
 from vel_gripper_common.qos import LATCHED_STATE
+from vel_gripper_common.spin import SpinThread
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetPressure
 
@@ -55,6 +53,7 @@ def _serial_driver(link: str, ns: str) -> subprocess.Popen[str]:
         "backend:=serial",
         "-p",
         f"serial_port:={link}",
+        *EMULATOR_SERIAL_ARGS,
     )
 
 
@@ -68,13 +67,10 @@ def test_a_second_driver_on_the_port_is_refused_and_the_first_keeps_its_device(t
     assert emu_out.wait_for("listening on", READY_TIMEOUT_S), emu_out.rest()
     first = _serial_driver(link, f"{NS}_a")
     first_out = Output(first)
-    node = rclpy.create_node("one_owner_peer", context=context)
+    spin = SpinThread(context)
+    node = spin.node("one_owner_peer")
     statuses: list[GripperStatus] = []
     node.create_subscription(GripperStatus, f"{NS}_a/status", statuses.append, LATCHED_STATE)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    spin = threading.Thread(target=executor.spin, daemon=True)
-    spin.start()
     try:
         assert first_out.wait_for(READY_LINE, READY_TIMEOUT_S), first_out.rest()
         reply = call_service(node, SetBool, f"{NS}_a/set_tip_mode", SetBool.Request(data=True))
@@ -98,9 +94,7 @@ def test_a_second_driver_on_the_port_is_refused_and_the_first_keeps_its_device(t
         assert last.mode == "tip" and abs(last.measured_kpa - HOLD_KPA) < 5.0
         assert not last.faults, last.faults
     finally:
-        executor.shutdown()
-        spin.join(EXIT_TIMEOUT_S)
-        node.destroy_node()
+        spin.close()
         first.send_signal(signal.SIGTERM)
         first_code = first.wait(EXIT_TIMEOUT_S)
         emulator.send_signal(signal.SIGTERM)

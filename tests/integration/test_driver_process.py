@@ -10,11 +10,10 @@ import time
 from pathlib import Path
 
 import pytest
-import rclpy
-from harness import call_service, wait_until
-from rclpy.executors import SingleThreadedExecutor
+from harness import EMULATOR_SERIAL_ARGS, call_service, wait_until
 from std_srvs.srv import SetBool
 
+from vel_gripper_common.spin import SpinThread
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 
@@ -121,14 +120,12 @@ def test_driver_process_over_serial_to_the_emulator_process(tmp_path, context):
         "backend:=serial",
         "-p",
         f"serial_port:={link}",
+        *EMULATOR_SERIAL_ARGS,
         "-r",
         "__ns:=/proc_test",
     )
-    client_node = rclpy.create_node("process_test_client", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(client_node)
-    spin = threading.Thread(target=executor.spin, daemon=True)
-    spin.start()
+    spin = SpinThread(context)
+    client_node = spin.node("process_test_client")
     try:
         driver.wait_line("ready: backend serial")
         reply = call_service(
@@ -141,9 +138,7 @@ def test_driver_process_over_serial_to_the_emulator_process(tmp_path, context):
         assert reply.success, reply.message
         assert reply.message == "now in tip mode (3 free folds)"
     finally:
-        executor.shutdown()
-        spin.join(EXIT_TIMEOUT_S)
-        client_node.destroy_node()
+        spin.close()
         code = driver.finish(signal.SIGTERM)
         emu_code = emu.finish(signal.SIGTERM)
     assert code == 0, driver.output
@@ -167,7 +162,8 @@ def test_set_pressure_and_set_effective_length_across_processes(context):
         "-r",
         f"__ns:={ns}",
     )
-    client_node = rclpy.create_node("services_process_test_client", context=context)
+    spin = SpinThread(context)
+    client_node = spin.node("services_process_test_client")
     statuses: list[GripperStatus] = []
     cond = threading.Condition()
 
@@ -177,10 +173,6 @@ def test_set_pressure_and_set_effective_length_across_processes(context):
             cond.notify_all()
 
     client_node.create_subscription(GripperStatus, f"{ns}/status", on_status, LATCHED_STATE)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(client_node)
-    spin = threading.Thread(target=executor.spin, daemon=True)
-    spin.start()
 
     def call(srv_type, name, **fields):
         request = srv_type.Request(**fields)
@@ -218,9 +210,7 @@ def test_set_pressure_and_set_effective_length_across_processes(context):
         reply = call(SetEffectiveLength, "set_effective_length", free_folds=0)
         assert not reply.success and "[1, 10]" in reply.message
     finally:
-        executor.shutdown()
-        spin.join(EXIT_TIMEOUT_S)
-        client_node.destroy_node()
+        spin.close()
         code = driver.finish(signal.SIGTERM)
     assert code == 0, driver.output
     assert "Traceback" not in driver.output

@@ -20,9 +20,10 @@ import yaml
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_bringup.launcher import ARGUMENTS, DEFAULT_CONFIG, LaunchConfig, add_arguments
 
-#: The colcon build of the install tree (about 60 s alone; it outlasted a 120 s test
-#: timeout, which includes the module fixture, on a fresh-clone run beside `make bench`).
-COLCON_BUILD_TIMEOUT_S = 300
+#: The colcon build of the install tree: a bound on a hang, not a speed check. About 60 s
+#: alone; it outlasted 120 s on a fresh-clone run beside `make bench`, and 300 s beside
+#: `make bench`, a second CI run and two interface builds (load average 13).
+COLCON_BUILD_TIMEOUT_S = 900
 #: Per test: the build (charged to the first test that needs it) plus the test itself.
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(COLCON_BUILD_TIMEOUT_S + 120)]
 

@@ -7,10 +7,10 @@ import sys
 import threading
 
 import pytest
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
+
+from vel_gripper_common.spin import SpinThread
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(60)]
 
@@ -19,9 +19,14 @@ EXIT_TIMEOUT_S = 20.0
 
 
 def _stop(proc: subprocess.Popen[str], sig: signal.Signals) -> str:
-    """Send ``sig`` and return the output; a process still alive after EXIT_TIMEOUT_S is
-    made to dump its Python stacks (faulthandler, SIGABRT) so the failure says where."""
+    """Send ``sig`` and return the output (see :func:`_collect`)."""
     proc.send_signal(sig)
+    return _collect(proc, sig)
+
+
+def _collect(proc: subprocess.Popen[str], sig: signal.Signals) -> str:
+    """The output of a process sent ``sig``; one still alive after EXIT_TIMEOUT_S is made
+    to dump its Python stacks (faulthandler, SIGABRT) so the failure says where."""
     try:
         return proc.communicate(timeout=EXIT_TIMEOUT_S)[0]
     except subprocess.TimeoutExpired:
@@ -52,9 +57,8 @@ def test_process_publishes_and_exits_cleanly_on_sigint(context):
         stderr=subprocess.STDOUT,
         text=True,
     )
-    probe = rclpy.create_node("sim_smoke_probe", namespace=NS, context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(probe)
+    spin = SpinThread(context)
+    probe = spin.node("sim_smoke_probe", namespace=NS)
     got = threading.Event()
     names: list[str] = []
 
@@ -63,8 +67,6 @@ def test_process_publishes_and_exits_cleanly_on_sigint(context):
         got.set()
 
     probe.create_subscription(JointState, "joint_states", on_js, qos_profile_sensor_data)
-    spin = threading.Thread(target=executor.spin, daemon=True)
-    spin.start()
     try:
         assert got.wait(FIRST_MESSAGE_TIMEOUT_S), "no joint_states from the sim process"
         assert names[0] == "left_fold_1" and names[-1].startswith("right_fold_")
@@ -75,9 +77,7 @@ def test_process_publishes_and_exits_cleanly_on_sigint(context):
         if proc.poll() is None:
             proc.kill()
             proc.communicate(timeout=EXIT_TIMEOUT_S)
-        executor.shutdown()
-        spin.join(timeout=EXIT_TIMEOUT_S)
-        probe.destroy_node()
+        spin.close()
 
 
 def test_process_refuses_a_bad_scene_with_exit_code_1():
@@ -123,6 +123,9 @@ def test_use_sim_time_at_start_up_is_refused_with_exit_code_1(module):
 
 #: Sims stopped per signal; the old rclpy-handler race hit about 1 stop in 8.
 REPEATS = 6
+#: Six sims at 1000 Hz on 2 cores: beside two fresh-clone CI runs and `make bench` (load
+#: average 13) their start-up alone outlasted the module's 60 s, in both cases.
+STORM_TIMEOUT_S = 240
 #: The sim prints this once its node, timers and publishers exist.
 READY_LINE = "ready: object"
 
@@ -135,6 +138,7 @@ def _start_sim(ns: str) -> subprocess.Popen[str]:
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+@pytest.mark.timeout(STORM_TIMEOUT_S)
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_every_stop_by_signal_exits_0_without_a_traceback(sig):
     procs = [_start_sim(f"{NS}_stop_{sig.name}_{i}") for i in range(REPEATS)]
@@ -144,7 +148,9 @@ def test_every_stop_by_signal_exits_0_without_a_traceback(sig):
             for line in proc.stdout:  # bounded by the test's timeout
                 if READY_LINE in line:
                     break
-        outputs = [_stop(proc, sig) for proc in procs]
+        for proc in procs:  # all at once: their exits overlap
+            proc.send_signal(sig)
+        outputs = [_collect(proc, sig) for proc in procs]
     finally:
         for proc in procs:
             if proc.poll() is None:
