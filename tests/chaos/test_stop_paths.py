@@ -19,8 +19,10 @@ from std_srvs.srv import SetBool
 from storm import EXIT_BOUND_S, READY_LINE, READY_TIMEOUT_S, VENT_LINE, Output, spawn
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_common.qos import LATCHED_STATE
 from vel_gripper_common.spin import spun_node
 from vel_gripper_interfaces.action import Grasp
+from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetPressure
 
 pytestmark = [pytest.mark.chaos, pytest.mark.timeout(300)]
@@ -28,8 +30,6 @@ pytestmark = [pytest.mark.chaos, pytest.mark.timeout(300)]
 NS = f"/stop_paths_{os.getpid()}"
 #: A stepper slow enough that a mode switch runs for seconds (the review: 17.9 s exit).
 SLOW_STEPPER = ["-p", "mock.speed_mm_per_s:=2.0", "-p", "mock.homing_speed_mm_per_s:=800.0"]
-#: The review's D5 moment: SIGTERM this long after the set_tip_mode request.
-MID_MOTION_S = 0.3
 #: D16: two SIGINTs this far apart, at 60 kPa.
 DOUBLE_GAPS_S = (0.0, 0.02, 0.04, 0.06)
 #: D17: SIGTERM this long after the catcher of a shell start (the review: -15 for the
@@ -55,12 +55,16 @@ def test_sigterm_during_a_mode_switch_answers_it_and_exits_within_the_bound(peer
     proc = spawn("driver", ns, *SLOW_STEPPER)
     out = Output(proc)
     assert out.wait_for(READY_LINE, READY_TIMEOUT_S), out.rest()
+    statuses: list[GripperStatus] = []
+    peer.create_subscription(GripperStatus, f"{ns}/status", statuses.append, LATCHED_STATE)
     client = peer.create_client(SetBool, f"{ns}/set_tip_mode")
     assert client.wait_for_service(timeout_sec=REPLY_TIMEOUT_S)
     replied = threading.Event()
     future = client.call_async(SetBool.Request(data=True))
     future.add_done_callback(lambda _f: replied.set())
-    time.sleep(MID_MOTION_S)  # the moment under test: the motion is under way
+    # The moment under test: the motion is under way. A fixed 0.3 s sleep here once sent
+    # the SIGTERM before a loaded driver had even taken the request (B1, no reply).
+    wait_until(lambda: any(s.tendon_moving for s in statuses), REPLY_TIMEOUT_S, "the lock moving")
     t0 = time.monotonic()
     proc.send_signal(signal.SIGTERM)
     assert replied.wait(EXIT_BOUND_S), "no reply to the pending set_tip_mode"
