@@ -29,6 +29,7 @@
   <exec_depend>ros2cli</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- rosbags (the bag writer) has no rosdep key: pip install rosbags (pinned in requirements.txt) -->
 
   <export>
     <build_type>ament_python</build_type>

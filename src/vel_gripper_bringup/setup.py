@@ -30,6 +30,7 @@ setup(
         "vel_gripper_controller",
         "PyYAML",
         "matplotlib",
+        "rosbags",
     ],
     zip_safe=True,
     description="Bring-up of the VEL soft gripper: launcher, CLI, client, grasp and demo.",

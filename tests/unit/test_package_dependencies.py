@@ -20,6 +20,7 @@ THIRD_PARTY = {
     "matplotlib": ("python3-matplotlib", "matplotlib"),
     "serial": ("python3-serial", "pyserial"),
     "pymunk": (None, "pymunk"),  # no rosdep key: pip only (see package.xml comment)
+    "rosbags": (None, "rosbags"),  # the same
 }
 #: Optional imports (imported lazily, a setup.py extra; package.xml says so in a comment).
 OPTIONAL = {("vel_gripper_model", "matplotlib")}

@@ -23,7 +23,7 @@ from vel_gripper_bringup.client import (
 )
 from vel_gripper_common import names
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_common.process import catch_stop_signals
+from vel_gripper_common.process import StopSignals, catch_stop_signals
 from vel_gripper_common.stats import percentiles
 
 EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
@@ -161,6 +161,30 @@ def cmd_bench(c: GripperClient, a: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_record(a: argparse.Namespace, signals: StopSignals) -> int:
+    """Record the gripper's streams to a rosbag2 bag until ``--duration`` or a stop signal."""
+    from vel_gripper_bringup.bag import BagError, BagRecorder  # noqa: PLC0415
+
+    if not (math.isfinite(a.duration) and a.duration >= 0):
+        print(f"--duration {a.duration!r} must be >= 0 s (0: until Ctrl-C)", file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    signals.arm()
+    try:
+        with (
+            GripperClient(a.namespace, follow=frozenset()) as client,
+            BagRecorder(client.node, client.namespace, a.out) as recorder,
+        ):
+            print(f"recording {', '.join(recorder.topics)} to {a.out}", flush=True)
+            signals.wait(a.duration or None)
+        print(recorder.summary())
+        return EXIT_OK
+    except BagError as exc:
+        print(f"vel-gripper record: {exc}", file=sys.stderr)
+        return EXIT_UNAVAILABLE
+    finally:
+        signals.ignore_from_now()
+
+
 def cmd_map(a: argparse.Namespace) -> int:
     from vel_gripper_model import demo  # noqa: PLC0415 - matplotlib only for this command
 
@@ -227,6 +251,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(run=cmd_command)
     p = sub.add_parser("map", help="the model's pressure-to-angle table and chart")
     p.add_argument("--out", type=Path, default=Path("out"))
+    p = sub.add_parser(
+        "record", help="record joint states, pressure, status, pose and wrench to a bag (MCAP)"
+    )
+    p.add_argument("out", type=Path, help="the bag's folder (new; never overwritten)")
+    p.add_argument(
+        "--duration", type=float, default=0.0, metavar="S", help="stop after S s (0: on Ctrl-C)"
+    )
     p = sub.add_parser("bench", help="latency of parameter sets against the running driver")
     p.add_argument("--calls", type=int, default=BENCH_CALLS)
     p.set_defaults(run=cmd_bench)
@@ -244,6 +275,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return EXIT_UNAVAILABLE
     if args.command == "map":
         return cmd_map(args)
+    if args.command == "record":
+        return cmd_record(args, signals)
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         print(f"--timeout {args.timeout!r} must be a positive number of seconds", file=sys.stderr)
         return EXIT_UNAVAILABLE

@@ -24,8 +24,10 @@ import math
 import sys
 import threading
 import time
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib.pyplot as plt
 from geometry_msgs.msg import PoseStamped
@@ -359,10 +361,22 @@ def chart_pose(markers: list[Marker], title: str, path: Path) -> None:
     plt.close(fig)
 
 
+def _bag(client: GripperClient, path: Path | None) -> AbstractContextManager[Any]:
+    """A bag recorder on the client's node, or nothing."""
+    if path is None:
+        return nullcontext()
+    from vel_gripper_bringup.bag import BagRecorder  # noqa: PLC0415 - rosbags only for --bag
+
+    return BagRecorder(client.node, client.namespace, path)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--out", type=Path, default=Path("out"))
     parser.add_argument("--config", type=Path, default=DEFAULT_CONFIG)
+    parser.add_argument(
+        "--bag", type=Path, default=None, help="also record the streams to this bag folder (new)"
+    )
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     config = LaunchConfig.load(args.config, DEMO_OVERRIDES)
@@ -373,6 +387,7 @@ def main(argv: list[str] | None = None) -> int:
         log_path.open("w") as log,
         Launch(config, out=log) as launch,
         GripperClient(config.namespace) as client,
+        _bag(client, args.bag) as bag,
     ):
         print(f"      ready in {time.monotonic() - t0:.1f} s (node output: {log_path})", flush=True)
         rec = Recorder(client)
@@ -394,6 +409,8 @@ def main(argv: list[str] | None = None) -> int:
         client.trigger(names.VENT_SERVICE)
         rec.stop()
         died = launch.dead()
+    if bag is not None:
+        print(f"      {bag.summary()}", flush=True)
     write_results(rows, rec, args.out / "demo_results.json")
     print(f"[{len(STEPS) + 2}/{len(STEPS) + 2}] results\n")
     print(table(rows))

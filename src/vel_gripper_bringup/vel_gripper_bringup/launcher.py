@@ -69,7 +69,7 @@ def package_share(package: str) -> Path:
         from ament_index_python.packages import get_package_share_directory  # noqa: PLC0415
 
         return Path(get_package_share_directory(package))
-    except (ImportError, LookupError, ValueError):
+    except (ImportError, LookupError, ValueError, OSError):  # OSError: no AMENT_PREFIX_PATH
         return Path(sys.prefix) / "share" / package
 
 
