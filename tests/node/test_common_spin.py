@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from harness import call_service
+from harness import call_service, wait_until
 from rclpy._rclpy_pybind11 import InvalidHandle
 from std_srvs.srv import Trigger
 
@@ -23,3 +23,25 @@ def test_a_spun_node_serves_while_the_caller_blocks_and_is_destroyed_after(conte
         server.get_node_names()
     with pytest.raises(InvalidHandle):
         caller.get_node_names()
+
+
+def test_a_callback_that_raises_is_reported_and_the_spinning_goes_on(context, capfd):
+    from std_msgs.msg import Int32  # noqa: PLC0415
+
+    heard: list[int] = []
+
+    def on_msg(msg: Int32) -> None:
+        heard.append(msg.data)
+        if msg.data == 0:
+            raise ValueError("bad message 0")
+
+    with SpinThread(context) as spin:
+        node = spin.node("spin_raiser")
+        node.create_subscription(Int32, "spin_raise", on_msg, 10)
+        pub = node.create_publisher(Int32, "spin_raise", 10)
+        wait_until(lambda: pub.get_subscription_count() > 0, what="the subscription matched")
+        for i in range(3):
+            pub.publish(Int32(data=i))
+        wait_until(lambda: len(heard) == 3, what="all three messages, after the error")
+        assert spin.callback_errors == 1
+    assert "ValueError: bad message 0" in capfd.readouterr().err

@@ -8,6 +8,7 @@ that call a node in another process, and the benchmarks' clients. A node process
 from __future__ import annotations
 
 import threading
+import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -35,14 +36,22 @@ class SpinThread:
     ) -> None:
         self.executor = executor or SingleThreadedExecutor(context=context)
         self._nodes: list[Node] = []
+        self.callback_errors = 0  # exceptions raised by callbacks (each printed)
         self._thread = threading.Thread(target=self._spin, name=name, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except ExternalShutdownException:  # the context was shut down under us
-            return
+        # rclpy re-raises a callback's exception out of spin(): report it and spin on, so
+        # that one bad message does not deafen the client for good.
+        while True:
+            try:
+                self.executor.spin()  # returns once shut down or the context is gone
+                return
+            except ExternalShutdownException:  # the context was shut down under us
+                return
+            except Exception:
+                self.callback_errors += 1
+                traceback.print_exc()
 
     def add(self, node: Node) -> Node:
         """Spin ``node`` too (it is destroyed on :meth:`close`); returns it."""
