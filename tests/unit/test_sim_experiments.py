@@ -5,6 +5,7 @@ import json
 import pytest
 
 from vel_gripper_model import FingerModel
+from vel_gripper_sim import experiments as ex
 from vel_gripper_sim.experiments import main, pull_out_force, pull_out_trends
 from vel_gripper_sim.fold_law import FoldLaw
 
@@ -59,3 +60,30 @@ def test_trend_summary():
     assert t["full_rises_with_diameter_fraction"] == 1.0
     assert t["small_cylinder_tip_over_full"] == pytest.approx(1.5)
     assert t["large_cylinder_tip_over_full"] == pytest.approx(20.0 / 3.0)
+
+
+def test_the_three_pull_out_setups_share_one_row_builder_and_keep_their_rows(monkeypatch):
+    """pull_out's cases, one builder for the three setups, are the rows the sweep always ran:
+    every lock at the table-top placement; full and tip at their best depth and at the fixed
+    opening (the run itself is faked: only the cases are compared)."""
+    ran: list[ex.PullCase] = []
+    monkeypatch.setattr(ex, "best_depth_search", lambda m, ds, locks, jobs: {
+        (d, x): 0.05 + d + x * 1e-3 for d in ds for x in locks
+    })  # fmt: skip
+    monkeypatch.setattr(ex, "parallel_map", lambda f, cases, jobs: ran.extend(cases) or [])
+    monkeypatch.setattr(ex, "pull_out_trends", lambda rows: {})
+    ds, ps, locks = (0.02, 0.05), (40e3, 130e3), [0, 4, 7]
+    ex.pull_out(MODEL, ds, ps, locks)
+    grid = [(d, p) for d in ds for p in ps]
+    expected = [ex.PullCase(MODEL, ex.TABLE_TOP, d, p, x) for x in locks for d, p in grid]
+    expected += [
+        ex.PullCase(MODEL, ex.BEST_DEPTH, d, p, x, depth_m=0.05 + d + x * 1e-3)
+        for x in (0, 7)
+        for d, p in grid
+    ]
+    expected += [
+        ex.PullCase(MODEL, ex.FIXED_OPENING, d, p, x, opening_m=ex.FIXED_OPENING_M)
+        for x in (0, 7)
+        for d, p in grid
+    ]
+    assert ran == expected

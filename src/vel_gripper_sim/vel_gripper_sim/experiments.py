@@ -851,6 +851,22 @@ def best_depth_search(
     return {k: z for k, (_, z) in best.items()}
 
 
+#: A setup's placement per (diameter, lock count): PullCase's ``depth_m`` and ``opening_m``.
+Placement = Callable[[float, int], dict[str, float]]
+
+
+def pull_cases(
+    model: FingerModel,
+    setup: str,
+    locks: Sequence[int],
+    grid: Sequence[tuple[float, float]],
+    placement: Placement = lambda d, x: {},
+) -> list[PullCase]:
+    """The rows of one pull-out setup: every lock count in ``locks`` x every (diameter,
+    pressure) of ``grid``, placed by ``placement`` (default: table-top, D + 1 mm)."""
+    return [PullCase(model, setup, d, p, x, **placement(d, x)) for x in locks for d, p in grid]
+
+
 def pull_out(
     model: FingerModel,
     diameters_m: Sequence[float] = PULL_DIAMETERS_M,
@@ -867,15 +883,11 @@ def pull_out(
     modes = [x for x in (0, tip) if x in locks]
     grid = list(itertools.product(diameters_m, pressures_pa))
     depth = best_depth_search(model, diameters_m, modes, jobs)
-    cases = [PullCase(model, TABLE_TOP, d, p, x) for x in locks for d, p in grid]
-    cases += [
-        PullCase(model, BEST_DEPTH, d, p, x, depth_m=depth[d, x]) for x in modes for d, p in grid
-    ]
-    cases += [
-        PullCase(model, FIXED_OPENING, d, p, x, opening_m=FIXED_OPENING_M)
-        for x in modes
-        for d, p in grid
-    ]
+    cases = pull_cases(model, TABLE_TOP, locks, grid)
+    cases += pull_cases(model, BEST_DEPTH, modes, grid, lambda d, x: {"depth_m": depth[d, x]})
+    cases += pull_cases(
+        model, FIXED_OPENING, modes, grid, lambda d, x: {"opening_m": FIXED_OPENING_M}
+    )
     rows = parallel_map(run_pull_case, cases, jobs)
     base = [r for r in rows if r["setup"] == TABLE_TOP and r["locked_folds"] in (0, tip)]
     return {
