@@ -21,6 +21,7 @@ from vel_gripper_bringup.demo import MAX_SAG_M
 from vel_gripper_bringup.grasp import GraspSettings, grasp
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_model import FingerModel, choose_effective_length
+from vel_gripper_model.effective_length import TABLE_TOP_INSET_M
 from vel_gripper_sim.objects import PRESETS
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(120)]
@@ -277,8 +278,14 @@ def test_closed_loop_grasp_in_tip_mode_finds_contact_and_holds(launch, client):
 def test_closed_loop_grasp_in_auto_mode_locks_where_the_model_chose_and_holds(launch, client):
     """Issue 11: the model picks the lock count, the driver locks there, the sim follows
     the driver's status at that fold, and the object stays in the hand once released."""
-    width_m = PRESETS["cylinder_40mm"].diameter_m
-    scene = {"object": "cylinder_40mm", "opening_m": 0.06, "gravity_m_s2": 9.81}
+    spec = PRESETS["cylinder_40mm"]
+    width_m = spec.diameter_m
+    # Where the choice assumes the object sits: the model's table-top placement (its
+    # bottom TABLE_TOP_INSET_M above the straight fingertips), not just under the palm.
+    depth_m = MODEL.geometry.length - width_m / 2 - TABLE_TOP_INSET_M
+    obj = {"shape": "cylinder", "diameter_m": width_m, "mass_kg": spec.mass_kg,
+           "friction": spec.friction, "depth_m": depth_m}  # fmt: skip
+    scene = {"object": json.dumps(obj), "opening_m": 0.06, "gravity_m_s2": 9.81}
     choice = choose_effective_length(MODEL, opening_m=0.06, max_pressure_pa=130e3, width_m=width_m)
     assert 0 < choice.locked_folds < N - TIP_FREE  # neither full nor the default tip
     assert client.set_parameters("sim", scene).success

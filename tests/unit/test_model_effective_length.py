@@ -13,8 +13,12 @@ from vel_gripper_model import (
     choose_effective_length,
 )
 from vel_gripper_model.effective_length import (
+    DEFAULT_FRICTION,
     TABLE_TOP_INSET_M,
+    BruteForceSearch,
     _Circle,
+    _pull_resistance,
+    _PullContact,
     _Segments,
     brute_force_choice,
 )
@@ -96,7 +100,7 @@ def test_the_choice_falls_with_size_one_step_at_a_time():
         assert locked[-1] < locked[0], (cap, locked)
 
 
-def test_the_squeeze_rises_with_the_cap():
+def test_the_hold_rises_with_the_cap():
     holds = [choose(0.03, cap).hold_n for cap in (40e3, 70e3, 100e3, CAP_PA)]
     assert np.all(np.diff(holds) > 0.0)
 
@@ -123,8 +127,11 @@ def test_the_contact_pressure_bends_the_free_finger_onto_the_cylinder():
         )
         # The squeeze is the proximal free fold's net moment over the contact lever.
         moment = MODEL.fold_moment(CAP_PA, k.contact_angle_rad)
-        assert k.hold_n == pytest.approx(moment / k.lever_m, rel=1e-9)
+        assert k.squeeze_n == pytest.approx(moment / k.lever_m, rel=1e-9)
         assert 0.0 < k.lever_m <= LENGTH_M
+        # The hold (two fingers) is at least the touch's friction-aware limit, which
+        # for a lateral contact is 2 mu M / (a + mu b), a little below 2 mu x the squeeze.
+        assert k.hold_n >= 2.0 * DEFAULT_FRICTION * k.squeeze_n * 0.9
 
 
 @pytest.mark.parametrize("criterion", ["hold", CONTACT_LENGTH])
@@ -137,6 +144,87 @@ def test_the_tables_agree_with_the_brute_force_grid(diameter_mm, criterion):
     assert fast.locked_folds == slow.locked_folds
     assert fast.pressure_pa == slow.pressure_pa == CAP_PA
     assert fast.value == pytest.approx(slow.value, rel=1e-3)
+
+
+def test_the_search_is_passed_in_and_the_brute_force_alias_is_that_search():
+    kw = {"width_m": 0.03, "opening_m": 0.031, "max_pressure_pa": CAP_PA}
+    by_search = choose_effective_length(MODEL, search=BruteForceSearch(20e3), **kw)
+    assert by_search == brute_force_choice(MODEL, pressure_step_pa=20e3, **kw)
+    with pytest.raises(ValueError, match=r"pressure_step_pa = 0 Pa must be finite and > 0"):
+        BruteForceSearch(0)
+
+
+# -- the pull-out statics ----------------------------------------------------------------
+def _one_joint_contact(qx, qy, nx, ny):
+    """A finger whose only free joint is at the origin (pts index 1), contact at q."""
+    pts = np.array([[-0.01, 0.0], [0.0, 0.0], [0.03, 0.0]])
+    c = _PullContact(*(np.array([v]) for v in (0.0, qx, qy, nx, ny)), np.array([1]))
+    return c, pts
+
+
+def test_a_lateral_contact_holds_by_friction_with_the_friction_aware_lever():
+    # Normal across the pull (theta = 0): N (n + mu t) has the moment N (a + mu b) about
+    # the joint, so the fold gives way at N = M / (a + mu b) and the pull is mu N.
+    a, b, mu, m = 0.02, 0.002, 0.8, 0.25
+    c, pts = _one_joint_contact(a, b, 0.0, 1.0)
+    pull, theta = _pull_resistance(c, pts, np.array([1]), np.array([m]), mu)
+    assert pull[0] == pytest.approx(mu * m / (a + mu * b), rel=1e-12)
+    assert theta[0] == pytest.approx(0.0)
+    zero, _ = _pull_resistance(c, pts, np.array([1]), np.array([m]), 0.0)
+    assert zero[0] == 0.0  # frictionless, nothing opposes a pull along the face
+
+
+def test_a_wedge_holds_m_sin_plus_mu_cos_over_the_arm_and_a_hook_interlocks():
+    a, b, mu, m = 0.02, 0.001, 0.8, 0.25
+    th = math.radians(30.0)
+    c, pts = _one_joint_contact(a, b, -math.sin(th), math.cos(th))
+    pull, theta = _pull_resistance(c, pts, np.array([1]), np.array([m]), mu)
+    fac = math.sin(th) + mu * math.cos(th)
+    arm = a * (math.cos(th) - mu * math.sin(th)) + b * fac
+    assert pull[0] == pytest.approx(m * fac / arm, rel=1e-12)
+    assert theta[0] == pytest.approx(th)
+    # Beyond the friction cone's edge (tan theta > 1 / mu) with the contact on the joint's
+    # line, the reaction closes the fold: an interlock, which no fold moment releases.
+    th = math.radians(80.0)
+    c, pts = _one_joint_contact(a, 0.0, -math.sin(th), math.cos(th))
+    pull, _ = _pull_resistance(c, pts, np.array([1]), np.array([m]), mu)
+    assert pull[0] == math.inf
+
+
+def test_the_circle_pulled_out_meets_the_face_exactly_where_it_first_touches():
+    # The 20 mm table-top cylinder, and the tip-mode finger a little short of touching it.
+    circle = _Circle(np.array([0.085, 0.0105]), 0.01)
+    pts = MODEL.centerline(0.9 * choose(0.02).candidates[TIP_LOCKED].contact_pressure_pa, 7)
+    g = MODEL.geometry
+    lengths = np.full(N + 1, g.fold_pitch)
+    lengths[0] = lengths[-1] = g.base_length
+    seg = _Segments.of(pts[None], lengths**-2)
+    c = circle.pull_contact(seg, pts[None])
+    delta = float(c.delta[0])
+    assert 0.0 <= delta < 0.02
+
+    def gap(shift):
+        moved = _Circle(np.array([0.085 + shift, 0.0105]), 0.01)
+        return float(moved.gap(seg)[0])
+
+    assert gap(delta) == pytest.approx(0.0, abs=1e-9)
+    assert gap(0.999 * delta) > 0.0
+    q = np.array([c.qx[0], c.qy[0]])
+    assert np.hypot(*(q - [0.085 + delta, 0.0105])) == pytest.approx(0.01, rel=1e-9)
+    assert c.nx[0] < 0.0  # the face opposes the pull
+
+
+def test_the_hold_is_pull_out_aware_where_the_squeeze_was_not():
+    # The sim (benchmarks/results/sim_auto.json) holds the 40 mm cylinder harder in tip
+    # mode (7 locked) than with 6; the squeeze at first touch rated 6 higher.
+    c = choose(0.04)
+    six, tip = c.candidates[6], c.candidates[TIP_LOCKED]
+    assert six.squeeze_n > tip.squeeze_n
+    assert c.locked_folds == TIP_LOCKED and tip.hold_n > six.hold_n
+    # More friction never holds less.
+    grippy = choose(0.04, friction=1.2)
+    assert grippy.hold_n > c.hold_n
+    assert DEFAULT_FRICTION == 0.8
 
 
 def test_contour_of_a_circle_agrees_with_its_width():
@@ -201,6 +289,8 @@ def test_best_depth_is_never_worse_than_the_table_top():
         ({"width_m": 0.03, "opening_m": math.nan}, r"opening_m = nan m"),
         ({"width_m": 0.03, "criterion": "grip"}, r"criterion 'grip' must be one of"),
         ({"width_m": 0.03, "placement": "air"}, r"placement 'air' must be one of"),
+        ({"width_m": 0.03, "friction": -0.1}, r"friction = -0.1 must be finite and in \[0, 2\]"),
+        ({"width_m": 0.03, "friction": math.nan}, r"friction = nan must be finite"),
         ({}, r"exactly one of width_m"),
         ({"width_m": 0.03, "contour_m": [[0.05, 0.01]] * 3}, r"exactly one of width_m"),
         ({"contour_m": []}, r"at least 3 points"),

@@ -31,10 +31,11 @@ states, no contact up to the maximum, and a pressure that lags its command by mo
 ``max_lag_kpa`` for ``lag_timeout_s`` (a leak or a regulator fault).
 
 **auto mode**: the model chooses the lock count
-(:func:`vel_gripper_model.choose_effective_length`, criterion ``hold``: the squeeze at
-first touch, for an object of ``object_width_m`` centred between finger faces
-``opening_m`` apart, at the goal's maximum pressure). An unknown width (0), or one that
-no lock count reaches, is grasped in full mode, and the result's message says why.
+(:func:`vel_gripper_model.choose_effective_length`, criterion ``hold``: the model's
+pull-out force, for an object of ``object_width_m`` centred between finger faces
+``opening_m`` apart at the model's table-top placement, at the goal's maximum pressure).
+An unknown width (0), or one that no lock count reaches, is grasped in full mode, and the
+result's message says why.
 
 It never sleeps: the caller steps it with measurements and time.
 """

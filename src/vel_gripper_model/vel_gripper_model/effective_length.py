@@ -3,7 +3,8 @@
 :func:`choose_effective_length` takes an object, as a cylinder's diameter or as a contour,
 and the gripper's opening and pressure cap. It returns the number of locked folds
 (0..n_folds - 1) and the pressure that maximise a stated criterion. It runs no
-simulation: two table look-ups and one exact shape per lock count.
+simulation: two table look-ups, one exact shape per lock count at the touch and
+PATH_COARSE + PATH_FINE (48) along its escape path.
 
 **Setting (planar, symmetric).** Each finger works in its own frame, the one of
 :meth:`FingerModel.centerline`: the base (palm) is at the origin and the straight finger
@@ -32,11 +33,11 @@ first phi of that family at which the face touches the object. The finger reache
 object within the cap if ``phi_c <= phi(P_cap)``. The *contact pressure* is
 ``P_c = pressure_for_angle(n_free phi_c, locked)``, the inverse of eq 19.
 
-**Criterion ``hold`` (N): the squeeze of the free section.** Past contact the object
-blocks the folds at ``phi_c``. The free fold then carries the net moment
-``M(P, phi_c) = P A d - V_tt W'(l(phi_c)) / k`` (:meth:`FingerModel.fold_moment`: the
+**The squeeze at touch (``squeeze_n``, N per finger).** Past contact the object blocks
+the folds at ``phi_c``. The free fold then carries the net moment
+``M(P, phi) = P A d - V_tt W'(l(phi)) / k`` (:meth:`FingerModel.fold_moment`: the
 blocked moment ``P A d`` of eq 8, less the wall's moment of eq 18 at
-``l = 1 + phi_c / k``, eq 10). With the lock rigid, the locked section passes any moment
+``l = 1 + phi / k``, eq 10). With the lock rigid, the locked section passes any moment
 to the mount, so the moment balance of the *proximal free fold* gives the normal force
 at the contact:
 
@@ -44,12 +45,47 @@ at the contact:
 
 with j the proximal free fold's joint, q the contact point, and n the contact normal
 (for a circle the radial direction; for a contour the normal of the touching segment).
-The proximal free fold has the longest lever of all free folds, so F is the force that
-every free fold can hold: a conservative estimate (``physics-review.md`` §2, the "lever
-argument"). F trades reach against lever. A short free section has a short r, but it
-must bend further to reach, which leaves less of ``P A d`` over. F is affine in P with
-slope ``A d / r > 0``, so for a given lock the cap maximises it. The choice is then the
-lock count. A lock count that does not reach scores 0.
+The proximal free fold has the longest lever of all free folds (``physics-review.md``
+§2, the "lever argument").
+
+**Criterion ``hold`` (N): the pull-out force of the grasp.** The object is pulled out
+of the hand, along +x. Where a contact's normal n makes the angle theta with the
+across-the-finger direction (``sin theta = -n_x``, ``cos theta = n_y``; theta > 0: the
+contact is below the object's equator), the face pushes the sliding object with
+``N (n + mu t)`` (Coulomb, t the tangent against the slide), whose component against
+the pull is ``N (sin theta + mu cos theta)`` (the review's ``2 N (sin theta + mu cos
+theta)`` per grasp, §3.2). A wedge (theta > 0) raises N as it is pulled, until a free
+fold gives way: the reaction opens fold j with the moment ``N arm_j``,
+
+    arm_j = (q - p_j) x (n + mu t) = a (cos theta - mu sin theta) + b (sin theta + mu cos theta),
+
+(a, b) = q - p_j, so the most the contact holds is
+
+    T = M(P, phi) (sin theta + mu cos theta) / max_j arm_j
+
+over the free joints p_j proximal of the contact (all free folds carry the same
+``M(P, phi)`` in free bending, so the longest friction-aware arm gives way first). This
+is the squeeze with friction in the moment and the wedge in the pull: for theta = 0 it
+is ``mu M / (a + mu b)``, a little under mu times the squeeze. If every arm is <= 0 the
+pull closes the finger instead (beyond the friction cone, ``tan theta > 1 / mu``, on the
+joints' line): an interlock, T = inf.
+
+The hold is not the touch alone: to leave, the object must push the fingers open. The
+model follows that *escape path* through its own free-bending family: the free folds
+open together from ``phi_c`` to straight (``phi = s phi_c``, s from 1 to 0); at each
+step the object is moved along +x until it meets the face again (exactly, for a circle
+and for a contour's vertices and edges), and T is evaluated there with ``M(P, phi)``,
+which grows as the folds open (eqs 8, 18). The object escapes at the path's peak, so
+
+    hold = 2 max(T_touch, max_s T(s))        (two fingers; a contour: the weaker one's)
+
+with T_touch the contact at ``phi_c`` itself. So a lock count that must bend far to reach
+(small ``squeeze_n``, the contact curled under the object) can still hold hardest: the
+object has to open a short, stiff free section that its wedge loads through short arms.
+T is affine in P with a positive slope at every step, so for a given lock the cap
+maximises it, and the choice is the lock count. A lock count that does not reach scores
+0. ``friction`` is mu, the finger-object Coulomb coefficient (default
+:data:`DEFAULT_FRICTION`, the sim's; not measured on a printed finger).
 
 **Criterion ``contact_length`` (m): conformity.** The length of inner face lying within
 ``tolerance_m`` of the outline when the finger lands on the object, i.e. in the shape
@@ -59,12 +95,16 @@ P above ``P_c``. The pressure ties are broken by ``hold``, which gives the cap. 
 straight section counts where it lies within the tolerance: keep ``tolerance_m`` below
 the start clearance ``(opening - width) / 2`` so that resting flush is not counted.
 
-**Assumptions and limits.** The object is rigid, and contact is frictionless for the
-normal force. The lock is rigid: it holds the locked folds straight against the contact
-reaction (the tendon physics behind that is the sim's decision, issue 11 item 1). Shapes
-are free bending up to the first touch (no wrap after it). The finger's thickness and
-its tip face are not modelled (only the inner face). For a contour, touching is detected
-on the contour resampled every :data:`CONTOUR_SPACING_M`.
+**Assumptions and limits.** The object is rigid; Coulomb friction acts only in
+``hold``'s pull (the squeeze is frictionless). The lock is rigid: it holds the locked
+folds straight against the contact reaction (the tendon physics behind that is the sim's
+decision, issue 11 item 1). Shapes are free bending up to the first touch (no wrap after
+it: the folds distal of the contact do not curl further), and the escape path keeps
+every free fold at one angle (it does not let the weakest fold open alone). One contact
+per finger at a time. The finger's thickness and its tip face are not modelled (only the
+inner face), so a hook of an object's corner in the notch of a fold past the first touch
+(what makes tip mode hold a box in the sim) is not seen. For a contour, touching is
+detected on the contour resampled every :data:`CONTOUR_SPACING_M`.
 """
 
 from __future__ import annotations
@@ -73,7 +113,7 @@ import math
 import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -115,6 +155,19 @@ FINE_STEPS: Final = 1024
 #: The coarse scan takes every COARSE_STRIDE-th fine angle. The fine angles are then
 #: evaluated only within the bracket, which costs 2 x 64 shapes per lock count, not 1024.
 COARSE_STRIDE: Final = 16
+#: Coulomb friction between the finger and the object that ``hold`` assumes by default:
+#: the sim's (finger 1.0 x object 0.8). Not measured on a printed finger.
+DEFAULT_FRICTION: Final = 0.8
+#: Largest friction coefficient accepted (rubber on rubber is about 1-2).
+MAX_FRICTION: Final = 2.0
+#: The escape path (``hold``): the free folds open from phi_c to straight, phi = s phi_c
+#: with s from 1 to 0. PATH_COARSE steps of s, then PATH_FINE steps across the coarse
+#: peak's two neighbouring intervals: the peak is placed to 2 / (PATH_COARSE PATH_FINE).
+PATH_COARSE: Final = 32
+PATH_FINE: Final = 16
+#: A pull contact up to this far (m) behind the start still counts: phi_c is interpolated,
+#: so the touching shape may sit a hair inside the outline.
+PULL_TOL_M: Final = 1e-6
 
 
 @dataclass(frozen=True)
@@ -123,11 +176,14 @@ class Candidate:
 
     ``contact_angle_rad`` is phi_c, the fold angle at first touch, and
     ``contact_pressure_pa`` is the free-bending pressure that reaches it. ``lever_m`` is
-    the moment arm of the contact force about the proximal free fold. ``hold_n`` is that
-    fold's squeeze at ``pressure_pa``, the pressure that maximises it (the cap, unless a
-    brute-force grid says otherwise), and ``contact_length_m`` the face within the
-    tolerance at touch. A lock that does not reach gives NaN angles, pressure and lever, and 0 for
-    both criteria.
+    the moment arm of the touch's normal force about the proximal free fold and
+    ``squeeze_n`` that fold's normal force at ``pressure_pa`` (one finger). ``hold_n`` is
+    the criterion ``hold``: the pull-out force of the two-finger grasp (N) at
+    ``pressure_pa``, the pressure that maximises it (the cap, unless a brute-force grid
+    says otherwise); ``pull_angle_rad`` is the angle of the contact normal against the
+    pull where the escape path peaks (theta of the module docstring).
+    ``contact_length_m`` is the face within the tolerance at touch. A lock that does not
+    reach gives NaN angles, pressure and lever, and 0 for the forces and the length.
     """
 
     locked_folds: int
@@ -139,6 +195,8 @@ class Candidate:
     lever_m: float
     hold_n: float
     contact_length_m: float
+    squeeze_n: float = 0.0
+    pull_angle_rad: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -197,6 +255,79 @@ class _Segments:
         return t, rx - tc * self.dx, ry - tc * self.dy
 
 
+@dataclass(frozen=True)
+class _PullContact:
+    """Where the object, moved along +x (out of the hand), first meets each polyline (...).
+
+    ``delta`` is how far it moves first (m; inf: it leaves without touching), ``q`` the
+    contact point in the moved pose and ``n`` the unit contact normal, the direction the
+    face pushes the object (n_x < 0: it opposes the pull). ``last`` is the index into the
+    polyline [base, fold_1..n, tip] of the last joint proximal of the contact.
+    """
+
+    delta: FloatArray
+    qx: FloatArray
+    qy: FloatArray
+    nx: FloatArray
+    ny: FloatArray
+    last: IntArray
+
+
+def _first_hit(side: tuple[FloatArray, ...], vertex: tuple[FloatArray, ...]) -> _PullContact:
+    """The nearest of the side hits and the vertex hits, per polyline.
+
+    ``side`` and ``vertex`` are (delta, qx, qy, nx, ny), shaped (..., S) and (..., V): a side
+    i has the last proximal joint i, a vertex v has v (its own lever is zero).
+    """
+    n_side = side[0].shape[-1]
+    shape = np.broadcast_shapes(*(a.shape[:-1] for a in (*side, *vertex)))
+    both = np.concatenate(
+        (
+            np.stack([np.broadcast_to(a, (*shape, n_side)) for a in side]),
+            np.stack([np.broadcast_to(a, (*shape, vertex[0].shape[-1])) for a in vertex]),
+        ),
+        axis=-1,
+    )
+    i = np.argmin(both[0], axis=-1)
+    delta, qx, qy, nx, ny = np.take_along_axis(both, i[None, ..., None], axis=-1)[..., 0]
+    return _PullContact(delta, qx, qy, nx, ny, np.where(i < n_side, i, i - n_side))
+
+
+def _pull_resistance(
+    c: _PullContact,
+    pts: FloatArray,
+    first_free: IntArray,
+    moment_nm: FloatArray,
+    friction: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Pull (N, one finger) at which the escape contact opens a free fold, and its angle.
+
+    The object is pulled along +x and slides on the face, so the face pushes it with
+    ``N (n + mu t)``, t the tangent against the slide: its component against the pull is
+    ``N (sin theta + mu cos theta)``, theta the angle of n against the pull
+    (sin theta = -n_x, cos theta = n_y). The reaction opens free fold j (joint p_j) with
+    the moment ``N arm_j``, ``arm_j = (q - p_j) x (n + mu t)``; the fold gives way at
+    ``N arm_j = M(P, phi)``. So the pull it holds is ``M (sin theta + mu cos theta) /
+    max_j arm_j`` over the free joints proximal of the contact. If no joint has a positive
+    arm the pull closes the finger (an interlock): inf. If ``sin theta + mu cos theta <= 0``
+    or nothing is touched: 0. ``first_free`` (...) is the pts index of the proximal free
+    fold, ``moment_nm`` (...) the free folds' moment M(P, phi) (eq 8 less eq 18).
+    """
+    fac = -c.nx + friction * c.ny
+    fx, fy = c.nx - friction * c.ny, c.ny + friction * c.nx
+    ax, ay = c.qx[..., None] - pts[..., 0], c.qy[..., None] - pts[..., 1]  # q - p_j
+    arm = ax * fy[..., None] - ay * fx[..., None]
+    j = np.arange(pts.shape[-2])
+    proximal = (j >= first_free[..., None]) & (j <= c.last[..., None])
+    arm_max = np.where(proximal, arm, -np.inf).max(axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        held = np.where(arm_max > 0.0, np.maximum(moment_nm, 0.0) * fac / arm_max, np.inf)
+    touching = np.isfinite(c.delta) & (fac > 0.0)
+    out: FloatArray = np.where(touching, held, 0.0)
+    theta: FloatArray = np.arctan2(-c.nx, c.ny)
+    return out, theta
+
+
 class _Circle:
     """A cylinder's cross-section: centre (m) and radius (m)."""
 
@@ -210,15 +341,40 @@ class _Circle:
         out: FloatArray = np.sqrt((ox * ox + oy * oy).min(axis=-1)) - self.radius_m
         return out
 
-    def contact(self, seg: _Segments) -> tuple[FloatArray, FloatArray]:
-        """Nearest face point q (K, 2) and unit normal n toward the object (K, 2)."""
+    def contact(self, seg: _Segments) -> tuple[FloatArray, FloatArray, IntArray]:
+        """Nearest face point q (K, 2), unit normal n toward the object (K, 2), segment (K,)."""
         _, ox, oy = seg.nearest(np.asarray(self.cx), np.asarray(self.cy))
         dist = np.hypot(ox, oy)
         s = np.argmin(dist, axis=-1)
         r = np.arange(s.size)
         ox, oy, dist = ox[r, s], oy[r, s], dist[r, s]
         q = np.column_stack((self.cx - ox, self.cy - oy))
-        return q, np.column_stack((ox / dist, oy / dist))
+        return q, np.column_stack((ox / dist, oy / dist)), s
+
+    def pull_contact(self, seg: _Segments, pts: FloatArray) -> _PullContact:
+        """The circle moved along +x until it meets each polyline, exactly.
+
+        Its centre meets a side's line offset by R along the side's inner normal m, or
+        comes within R of a vertex: ``delta = p_x - c_x - sqrt(R^2 - (p_y - c_y)^2)``.
+        A side counts only if m opposes the pull (m_x < 0): otherwise the circle meets
+        one of its vertices first.
+        """
+        r = self.radius_m
+        inv_len = np.sqrt(seg.inv_len2)
+        mx, my = -seg.dy * inv_len, seg.dx * inv_len
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (self.cy - seg.ay - r * my) / seg.dy
+            d_side = seg.ax + r * mx + t * seg.dx - self.cx
+            ok = (mx < 0.0) & (t >= 0.0) & (t <= 1.0) & (d_side >= -PULL_TOL_M)
+            t = np.where(ok, t, 0.0)
+        d_side = np.where(ok, d_side, np.inf)
+        side = (d_side, seg.ax + t * seg.dx, seg.ay + t * seg.dy, mx, my)
+        dy = pts[..., 1] - self.cy
+        root = np.sqrt(np.maximum(r * r - dy * dy, 0.0))
+        d_vert = pts[..., 0] - self.cx - root
+        d_vert = np.where((np.abs(dy) <= r) & (d_vert >= -PULL_TOL_M), d_vert, np.inf)
+        vertex = (d_vert, pts[..., 0], pts[..., 1], -root / r, -dy / r)
+        return _first_hit(side, vertex)
 
     def contact_length(self, seg: _Segments, tolerance_m: float) -> FloatArray:
         """Face length (m) within the tolerance of the circle, exactly, per polyline.
@@ -253,7 +409,18 @@ class _Polygon:
         len2 = np.einsum("ij,ij->i", d, d)
         if not np.all(len2 > 0.0):
             raise ValueError("contour_m repeats a point: neighbouring points must differ")
+        self.points = points
         self.edges = _Segments(points[:, 0], points[:, 1], d[:, 0], d[:, 1], 1.0 / len2)
+        # The force of a face on the object points into it: minus the outward normal,
+        # which is (d_y, -d_x) / |d| on a counter-clockwise outline.
+        area2 = float(
+            np.sum(
+                points[:, 0] * np.roll(points[:, 1], -1) - np.roll(points[:, 0], -1) * points[:, 1]
+            )
+        )
+        sign = 1.0 if area2 > 0.0 else -1.0
+        inv = 1.0 / np.sqrt(len2)
+        self.inward_x, self.inward_y = -sign * d[:, 1] * inv, sign * d[:, 0] * inv
         n_sub = np.maximum(np.ceil(np.sqrt(len2) / CONTOUR_SPACING_M), 1).astype(int)
         t = np.concatenate([np.arange(n) / n for n in n_sub])
         edge = np.repeat(np.arange(points.shape[0]), n_sub)
@@ -285,8 +452,8 @@ class _Polygon:
         out: FloatArray = signed.min(axis=-1)
         return out
 
-    def contact(self, seg: _Segments) -> tuple[FloatArray, FloatArray]:
-        """Touching face point (K, 2) and the inner normal of its segment (K, 2)."""
+    def contact(self, seg: _Segments) -> tuple[FloatArray, FloatArray, IntArray]:
+        """Touching face point (K, 2), the inner normal of its segment (K, 2), the segment."""
         signed, seg_of, t_of = self._signed(seg)
         c = np.argmin(signed, axis=-1)
         r = np.arange(c.size)
@@ -294,7 +461,44 @@ class _Polygon:
         dx, dy = seg.dx[r, s], seg.dy[r, s]
         q = np.column_stack((seg.ax[r, s] + t * dx, seg.ay[r, s] + t * dy))
         norm = np.sqrt(seg.inv_len2[s])
-        return q, np.column_stack((-dy * norm, dx * norm))
+        return q, np.column_stack((-dy * norm, dx * norm)), s
+
+    def pull_contact(self, seg: _Segments, pts: FloatArray) -> _PullContact:
+        """The outline moved along +x until it meets each polyline, exactly.
+
+        Two polylines under translation first touch vertex to edge: a contour point runs
+        onto a face side whose inner normal opposes the pull (normal: the side's), or a
+        face vertex (a fold joint or the tip) runs onto a contour edge whose inward normal
+        opposes it (normal: the edge's, into the object). Contour points above the face's
+        highest reach cannot touch and are left out.
+        """
+        reach = float(pts[..., 1].max()) + PULL_TOL_M
+        keep = self.points[:, 1] <= reach
+        vx, vy = self.points[keep, 0, None], self.points[keep, 1, None]  # (C, 1)
+        inv_len = np.sqrt(seg.inv_len2)
+        mx, my = -seg.dy * inv_len, seg.dx * inv_len  # (..., S)
+        ax, ay, dx, dy = (a[..., None, :] for a in (seg.ax, seg.ay, seg.dx, seg.dy))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (vy - ay) / dy  # (..., C, S)
+            d = ax + t * dx - vx
+            ok = (mx[..., None, :] < 0.0) & (t >= 0.0) & (t <= 1.0) & (d >= -PULL_TOL_M)
+        d = np.where(ok, d, np.inf)
+        c = np.argmin(d, axis=-2)[..., None, :]  # the first vertex to reach each side
+        d_side = np.take_along_axis(d, c, axis=-2)[..., 0, :]
+        hit = np.isfinite(d_side)
+        qx = np.where(hit, vx[c[..., 0, :], 0] + np.where(hit, d_side, 0.0), 0.0)
+        side = (d_side, qx, vy[c[..., 0, :], 0], mx, my)
+        e = self.edges
+        px, py = pts[..., :, None, 0], pts[..., :, None, 1]  # (..., V, 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = (py - e.ay) / e.dy  # (..., V, E)
+            dv = px - (e.ax + u * e.dx)
+            ok_v = (self.inward_x < 0.0) & (u >= 0.0) & (u <= 1.0) & (dv >= -PULL_TOL_M)
+        dv = np.where(ok_v, dv, np.inf)
+        k = np.argmin(dv, axis=-1)
+        d_vert = np.take_along_axis(dv, k[..., None], axis=-1)[..., 0]
+        vertex = (d_vert, pts[..., 0], pts[..., 1], self.inward_x[k], self.inward_y[k])
+        return _first_hit(side, vertex)
 
     def contact_length(self, seg: _Segments, tolerance_m: float) -> FloatArray:
         """Face length (m) within the tolerance of the outline, sampled every FACE_SAMPLE_M."""
@@ -343,11 +547,11 @@ class EffectiveLengthTables:
         self.table = _Segments.of(self.shapes(grid), self.inv_len2)  # (K, FINE_STEPS + 1, S)
         self._phi_cap: dict[float, float] = {}
 
-    def shapes(self, phi: FloatArray) -> FloatArray:
-        """Face polylines [base, fold_1..n, tip] (K, ..., V, 2) for fold angles phi (K, ...)."""
-        turns = phi[..., None] * self.free_mask.reshape(
-            (self.locks.size,) + (1,) * (phi.ndim - 1) + (-1,)
-        )
+    def shapes(self, phi: FloatArray, rows: IntArray | None = None) -> FloatArray:
+        """Face polylines [base, fold_1..n, tip] (K, ..., V, 2) for fold angles phi (K, ...),
+        K the lock counts ``rows`` (default: every one)."""
+        mask = self.free_mask if rows is None else self.free_mask[rows]
+        turns = phi[..., None] * mask.reshape((mask.shape[0],) + (1,) * (phi.ndim - 1) + (-1,))
         heading = np.cumsum(turns, axis=-1)
         steps = self.seg_len[:, None] * np.stack((np.cos(heading), np.sin(heading)), axis=-1)
         pts = np.cumsum(steps, axis=-2)
@@ -385,36 +589,78 @@ class EffectiveLengthTables:
         return phi_c
 
     def evaluate(
-        self, outline: _Outline, phi_cap: float, cap_pa: float, tolerance_m: float
+        self, outline: _Outline, phi_cap: float, cap_pa: float, tolerance_m: float, friction: float
     ) -> list[Candidate]:
         """Every lock count's reach and criteria for one outline in one finger's frame."""
         phi_c = self.first_contact(outline, phi_cap)
         reached = np.isfinite(phi_c)
         rows = np.flatnonzero(reached)
-        hold = np.zeros(self.locks.size)
-        length = np.zeros(self.locks.size)
-        lever = np.full(self.locks.size, np.nan)
-        p_c = np.full(self.locks.size, np.nan)
+        nan = np.full(self.locks.size, np.nan)
+        squeeze, hold, length = (np.zeros(self.locks.size) for _ in range(3))
+        lever, p_c, theta = nan.copy(), nan.copy(), nan.copy()
         if rows.size:
             pts = self.shapes(np.where(reached, phi_c, 0.0))[rows]
             seg = _Segments.of(pts, self.inv_len2)
-            q, n = outline.contact(seg)
+            q, n, s = outline.contact(seg)
             rel = q - pts[np.arange(rows.size), self.proximal_joint[rows]]
             lever[rows] = np.abs(rel[:, 0] * n[:, 1] - rel[:, 1] * n[:, 0])
             # FingerModel.fold_moment (eqs 8, 18) and pressure_for_angle (eqs 10, 16-19)
             # share W'(l) at l = 1 + phi_c / k: one evaluation gives both, without their
             # per-call validation (phi_c is in the domain by construction).
             rate = self.model.energy.rate(1.0 + phi_c[rows] / self.model.kinematic_ratio)
-            moment = cap_pa * self.blocked_moment_per_pa - self.wall_moment_per_rate * rate
-            hold[rows] = np.maximum(moment, 0.0) / lever[rows]
+            moment = self._moment(cap_pa, rate)
+            squeeze[rows] = np.maximum(moment, 0.0) / lever[rows]
             p_c[rows] = rate / self.model.load_per_pa
             length[rows] = outline.contact_length(seg, tolerance_m)
+            touch = _PullContact(np.zeros(rows.size), q[:, 0], q[:, 1], n[:, 0], n[:, 1], s)
+            held, angle = _pull_resistance(touch, pts, self.proximal_joint[rows], moment, friction)
+            path, path_angle = self.escape(outline, rows, phi_c[rows], cap_pa, friction)
+            first = 2.0 * held >= path
+            hold[rows] = np.where(first, 2.0 * held, path)
+            theta[rows] = np.where(first, angle, path_angle)
         cols = zip(
             self.locks.tolist(), self.free.tolist(), reached.tolist(), [cap_pa] * reached.size,
             phi_c.tolist(), p_c.tolist(), lever.tolist(), hold.tolist(), length.tolist(),
-            strict=True,
+            squeeze.tolist(), theta.tolist(), strict=True,
         )  # fmt: skip
         return [Candidate(*c) for c in cols]
+
+    def _moment(self, pressure_pa: float | FloatArray, rate: FloatArray) -> FloatArray:
+        """M(P, phi) = P A d - V_tt W'(l) / k (eqs 8, 18), from W'(l) at l = 1 + phi / k."""
+        out: FloatArray = (
+            pressure_pa * self.blocked_moment_per_pa - self.wall_moment_per_rate * rate
+        )
+        return out
+
+    def escape(
+        self, outline: _Outline, rows: IntArray, phi_c: FloatArray, cap_pa: float, friction: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """The escape path of the lock counts ``rows``: its peak pull (N, two fingers), theta.
+
+        The free folds open from phi_c to straight, phi = s phi_c, in PATH_COARSE steps of
+        s, then PATH_FINE steps across the coarse peak's neighbouring intervals.
+        """
+        coarse = np.linspace(1.0, 0.0, PATH_COARSE + 1)[:-1]
+        pull, theta = self._path(outline, rows, phi_c[:, None] * coarse, cap_pa, friction)
+        top = np.argmax(pull, axis=1)
+        hi = coarse[np.maximum(top - 1, 0)]
+        lo = coarse[np.minimum(top + 1, PATH_COARSE - 1)]
+        fine = lo[:, None] + (hi - lo)[:, None] * np.linspace(0.0, 1.0, PATH_FINE + 1)
+        pull_f, theta_f = self._path(outline, rows, phi_c[:, None] * fine, cap_pa, friction)
+        both = np.concatenate((pull, pull_f), axis=1)
+        best = np.argmax(both, axis=1)
+        r = np.arange(rows.size)
+        return 2.0 * both[r, best], np.concatenate((theta, theta_f), axis=1)[r, best]
+
+    def _path(
+        self, outline: _Outline, rows: IntArray, phi: FloatArray, cap_pa: float, friction: float
+    ) -> tuple[FloatArray, FloatArray]:
+        """One finger's pull resistance (N) and theta at fold angles phi (R, S) of ``rows``."""
+        pts = self.shapes(phi, rows)
+        contact = outline.pull_contact(_Segments.of(pts, self.inv_len2), pts)
+        rate = self.model.energy.rate(1.0 + phi / self.model.kinematic_ratio)
+        first_free = np.broadcast_to(self.proximal_joint[rows][:, None], phi.shape)
+        return _pull_resistance(contact, pts, first_free, self._moment(cap_pa, rate), friction)
 
 
 _TABLES: weakref.WeakKeyDictionary[FingerModel, EffectiveLengthTables] = weakref.WeakKeyDictionary()
@@ -434,6 +680,14 @@ def _finite_positive(name: str, value: float, unit: str) -> float:
         raise ValueError(f"{name} = {value!r} must be a number ({unit})")
     if not math.isfinite(value) or value <= 0.0:
         raise ValueError(f"{name} = {value!r} {unit} must be finite and > 0")
+    return float(value)
+
+
+def _friction(value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+        raise ValueError(f"friction = {value!r} must be a number (Coulomb coefficient)")
+    if not (math.isfinite(value) and 0.0 <= value <= MAX_FRICTION):
+        raise ValueError(f"friction = {value!r} must be finite and in [0, {MAX_FRICTION:g}]")
     return float(value)
 
 
@@ -466,6 +720,8 @@ def _contour(contour_m: ArrayLike, opening_m: float) -> FloatArray:
 BRUTE_FORCE_STEP_PA: Final = 500.0
 #: Bisections of the touch pressure within its grid step: 500 Pa / 2^30, below 1 uPa.
 BRUTE_FORCE_BISECTIONS: Final = 30
+#: Uniform steps of the reference's escape path (s from 1 to 0), one solve each.
+BRUTE_FORCE_PATH_STEPS: Final = 512
 
 
 def _refine_touch(
@@ -489,42 +745,81 @@ def _refine_touch(
 
 
 def _brute_evaluate(
-    model: FingerModel, outline: _Outline, cap_pa: float, tolerance_m: float, step_pa: float
+    model: FingerModel,
+    outline: _Outline,
+    cap_pa: float,
+    tolerance_m: float,
+    friction: float,
+    step_pa: float,
 ) -> list[Candidate]:
     """Every lock count x every pressure of a grid, through the model's public maps only.
 
     At each grid pressure the free shape is :meth:`FingerModel.centerline` (a solve per
     pressure). The first pressure whose shape touches the object brackets the contact
-    pressure, which bisection then pins down. The criterion is evaluated at every grid
-    pressure from there up to the cap. It uses the same geometry primitives as the
-    tables, but none of their search.
+    pressure, which bisection then pins down. The escape path is BRUTE_FORCE_PATH_STEPS
+    shapes, each ``centerline`` at the pressure that bends the free folds to s phi_c
+    (:meth:`FingerModel.pressure_for_angle`). The criteria are evaluated at every grid
+    pressure from the touch up to the cap, with :meth:`FingerModel.fold_moment`. It uses
+    the same geometry primitives as the tables, but none of their search.
     """
     g = model.geometry
     lengths = np.full(g.n_folds + 1, g.fold_pitch)
     lengths[0], lengths[-1] = g.base_length, g.tip_length
     inv_len2 = lengths**-2
     pressures = np.append(np.arange(step_pa, cap_pa, step_pa), cap_pa)
+    path = np.linspace(1.0, 0.0, BRUTE_FORCE_PATH_STEPS + 1)[:-1]
     out = []
     for k in range(g.n_folds):
+        n_free = g.n_folds - k
         shapes = [model.centerline(float(p), k) for p in pressures]
         segs = [_Segments.of(pts[None], inv_len2) for pts in shapes]
         touch = np.array([outline.gap(seg)[0] <= 0.0 for seg in segs])
         if not touch.any():
             nan = math.nan
-            out.append(Candidate(k, g.n_folds - k, False, nan, nan, nan, nan, 0.0, 0.0))
+            out.append(Candidate(k, n_free, False, nan, nan, nan, nan, 0.0, 0.0))
             continue
         i = int(touch.argmax())
         p_c, pts, seg = _refine_touch(model, outline, k, inv_len2, pressures, i)
         phi_c = float(model.fold_angle(p_c))
-        q, n = outline.contact(seg)
+        q, n, s_c = outline.contact(seg)
         rel = q[0] - pts[k + 1]
         lever = abs(rel[0] * n[0, 1] - rel[1] * n[0, 0])
         reached = pressures[i:]
-        hold = np.maximum(np.asarray(model.fold_moment(reached, phi_c)), 0.0) / lever
+        moment_c = np.asarray(model.fold_moment(reached, phi_c))
+        squeeze = np.maximum(moment_c, 0.0) / lever
+        at_touch = _PullContact(np.zeros(1), q[:, 0], q[:, 1], n[:, 0], n[:, 1], s_c)
+        held, angle = _pull_resistance(at_touch, pts[None], np.array([k + 1]), moment_c, friction)
+        p_path = [float(model.pressure_for_angle(n_free * s * phi_c, k)) for s in path]
+        path_pts = np.stack([model.centerline(p, k) for p in p_path])
+        phi_path = np.asarray(model.fold_angle(np.array(p_path)))
+        contact = outline.pull_contact(_Segments.of(path_pts, inv_len2), path_pts)
+        moment = np.asarray(model.fold_moment(reached[:, None], phi_path[None, :]))
+        first_free = np.full(path.size, k + 1)
+        pull, theta = _pull_resistance(contact, path_pts, first_free, moment, friction)
+        # The touch contact is the path's first point (s = 1), the pull contacts the rest.
+        pull = np.concatenate((held[:, None], pull), axis=1)
+        theta = np.concatenate(
+            (np.broadcast_to(angle, held.shape)[:, None], np.broadcast_to(theta, moment.shape)),
+            axis=1,
+        )
+        hold = 2.0 * pull.max(axis=1)
         best = int(np.argmax(hold))
         length = float(outline.contact_length(seg, tolerance_m)[0])
-        row = (float(reached[best]), phi_c, p_c, float(lever), float(hold[best]), length)
-        out.append(Candidate(k, g.n_folds - k, True, *row))
+        out.append(
+            Candidate(
+                k,
+                n_free,
+                True,
+                float(reached[best]),
+                phi_c,
+                p_c,
+                float(lever),
+                float(hold[best]),
+                length,
+                float(squeeze[best]),
+                float(theta[best, int(np.argmax(pull[best]))]),
+            )
+        )
     return out
 
 
@@ -549,7 +844,9 @@ def _best(candidates: list[Candidate], criterion: str) -> Candidate:
 
 
 def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
-    """Two fingers: the squeeze of the weaker one, the mean contact length, both must reach."""
+    """Two fingers: the weaker one's hold and squeeze, the mean contact length; both must
+    reach. A finger's ``hold_n`` is already for two fingers like it, so the grasp's is the
+    weaker finger's: the object escapes past the finger that gives first."""
     out = []
     for a, b in zip(left, right, strict=True):
         if not (a.reached and b.reached):
@@ -564,9 +861,11 @@ def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
                 pressure_pa=weak.pressure_pa,
                 contact_angle_rad=max(a.contact_angle_rad, b.contact_angle_rad),
                 contact_pressure_pa=max(a.contact_pressure_pa, b.contact_pressure_pa),
-                lever_m=weak.lever_m,
+                lever_m=max(a.lever_m, b.lever_m),
                 hold_n=weak.hold_n,
                 contact_length_m=(a.contact_length_m + b.contact_length_m) / 2.0,
+                squeeze_n=min(a.squeeze_n, b.squeeze_n),
+                pull_angle_rad=weak.pull_angle_rad,
             )
         )
     return out
@@ -575,8 +874,9 @@ def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
 def _why(best: Candidate, candidates: list[Candidate], criterion: str) -> str:
     scale, unit = (1.0, "N") if criterion == HOLD else (1e3, "mm")
     n = len(candidates)
+    name = "hold (pull-out)" if criterion == HOLD else criterion
     head = (
-        f"{best.locked_folds} locked ({best.free_folds} free): {criterion} "
+        f"{best.locked_folds} locked ({best.free_folds} free): {name} "
         f"{_value(best, criterion) * scale:.3g} {unit} at {best.pressure_pa / 1e3:.4g} kPa"
     )
     others = [("full", candidates[0])]
@@ -597,6 +897,7 @@ class _Problem:
 
     cap_pa: float
     tolerance_m: float
+    friction: float
     criterion: str
     scenes: list[tuple[float | None, tuple[_Outline, ...]]]
     what: str
@@ -612,7 +913,9 @@ def _problem(
     criterion: str,
     placement: str,
     tolerance_m: float,
+    friction: float,
 ) -> _Problem:
+    """Validate a request (choose_effective_length's arguments) into the scenes to try."""
     if criterion not in CRITERIA:
         raise ValueError(f"criterion {criterion!r} must be one of {list(CRITERIA)}")
     if placement not in PLACEMENTS:
@@ -622,6 +925,7 @@ def _problem(
     opening = _finite_positive("opening_m", opening_m, "m")
     cap = _finite_positive("max_pressure_pa", max_pressure_pa, "Pa")
     tol = _finite_positive("tolerance_m", tolerance_m, "m")
+    mu = _friction(friction)
     top = model.domain.max_pressure_pa
     if cap > top:
         raise ValueError(
@@ -632,7 +936,9 @@ def _problem(
         # The other finger sees the outline mirrored (reversed to keep its orientation).
         mirrored = (pts * np.array([1.0, -1.0]) + np.array([0.0, opening]))[::-1]
         scene = (None, (_Polygon(pts), _Polygon(mirrored)))
-        return _Problem(cap, tol, criterion, [scene], f"the contour ({len(pts)} points)", opening)
+        return _Problem(
+            cap, tol, mu, criterion, [scene], f"the contour ({len(pts)} points)", opening
+        )
     assert width_m is not None  # exactly one of the two was given
     width = _finite_positive("width_m", width_m, "m")
     if width >= opening:
@@ -656,7 +962,7 @@ def _problem(
     scenes: list[tuple[float | None, tuple[_Outline, ...]]] = [
         (z, (_Circle(np.array([z, opening / 2.0]), radius),)) for z in depths
     ]
-    return _Problem(cap, tol, criterion, scenes, f"width {width:.6g} m", opening)
+    return _Problem(cap, tol, mu, criterion, scenes, f"width {width:.6g} m", opening)
 
 
 def _decide(
@@ -694,6 +1000,54 @@ def _decide(
     )
 
 
+class Search(Protocol):
+    """How a choice evaluates the lock counts for one outline: :class:`TableSearch` (the
+    fast default) or :class:`BruteForceSearch` (the reference)."""
+
+    def evaluator(
+        self, model: FingerModel, problem: _Problem
+    ) -> Callable[[_Outline], list[Candidate]]: ...
+
+
+@dataclass(frozen=True)
+class TableSearch:
+    """The fast search: the cached shape tables of :func:`tables_for`, the touch angle
+    bracketed on them, the escape path in PATH_COARSE + PATH_FINE steps."""
+
+    def evaluator(
+        self, model: FingerModel, problem: _Problem
+    ) -> Callable[[_Outline], list[Candidate]]:
+        tables = tables_for(model)
+        phi_cap = tables.phi_at(problem.cap_pa)
+        return lambda o: tables.evaluate(
+            o, phi_cap, problem.cap_pa, problem.tolerance_m, problem.friction
+        )
+
+
+@dataclass(frozen=True)
+class BruteForceSearch:
+    """The reference: every lock x a pressure grid of ``pressure_step_pa``, one
+    :meth:`FingerModel.centerline` per point and per escape-path step, maximised over the
+    grid rather than relying on the hold's monotonicity in P. Slow (about 10^4 solves):
+    for the benchmark and the tests."""
+
+    pressure_step_pa: float = BRUTE_FORCE_STEP_PA
+
+    def __post_init__(self) -> None:
+        _finite_positive("pressure_step_pa", self.pressure_step_pa, "Pa")
+
+    def evaluator(
+        self, model: FingerModel, problem: _Problem
+    ) -> Callable[[_Outline], list[Candidate]]:
+        return lambda o: _brute_evaluate(
+            model, o, problem.cap_pa, problem.tolerance_m, problem.friction,
+            self.pressure_step_pa,
+        )  # fmt: skip
+
+
+TABLES: Final = TableSearch()
+
+
 def choose_effective_length(
     model: FingerModel,
     *,
@@ -704,6 +1058,8 @@ def choose_effective_length(
     criterion: str = HOLD,
     placement: str = TABLE_TOP,
     tolerance_m: float = CONTACT_TOLERANCE_M,
+    friction: float = DEFAULT_FRICTION,
+    search: Search = TABLES,
 ) -> Choice:
     """The lock count (0..n_folds - 1) and pressure that maximise ``criterion``.
 
@@ -712,49 +1068,33 @@ def choose_effective_length(
     carries its own placement). The module docstring states the criteria, their
     derivation (paper eqs 8, 10, 16-19) and the assumptions. ``opening_m`` is the gap
     between the straight fingers' faces, and ``max_pressure_pa`` the cap, which must lie
-    within the model's domain. The first call for a model builds its tables
-    (:func:`tables_for`).
+    within the model's domain. ``friction`` is the finger-object Coulomb coefficient of
+    ``hold``. ``search`` evaluates the lock counts: the tables (default; the first call
+    for a model builds them, :func:`tables_for`) or :class:`BruteForceSearch`.
 
     ValueError names the bad value and its limit: non-finite or non-positive numbers; a
-    width not below the opening; a width too large for the finger at the placement; a
-    contour that is empty, non-finite, above the palm or outside the open fingers; an
-    unknown criterion or placement; an object that no lock count reaches within the cap.
+    friction outside [0, MAX_FRICTION]; a width not below the opening; a width too large
+    for the finger at the placement; a contour that is empty, non-finite, above the palm
+    or outside the open fingers; an unknown criterion or placement; an object that no
+    lock count reaches within the cap.
     """
     problem = _problem(
-        model, opening_m, max_pressure_pa, width_m, contour_m, criterion, placement, tolerance_m
+        model,
+        opening_m,
+        max_pressure_pa,
+        width_m,
+        contour_m,
+        criterion,
+        placement,
+        tolerance_m,
+        friction,
     )
-    tables = tables_for(model)
-    phi_cap = tables.phi_at(problem.cap_pa)
-    return _decide(
-        model, problem, lambda o: tables.evaluate(o, phi_cap, problem.cap_pa, problem.tolerance_m)
-    )
+    return _decide(model, problem, search.evaluator(model, problem))
 
 
 def brute_force_choice(
-    model: FingerModel,
-    *,
-    opening_m: float,
-    max_pressure_pa: float,
-    width_m: float | None = None,
-    contour_m: ArrayLike | None = None,
-    criterion: str = HOLD,
-    placement: str = TABLE_TOP,
-    tolerance_m: float = CONTACT_TOLERANCE_M,
-    pressure_step_pa: float = BRUTE_FORCE_STEP_PA,
+    model: FingerModel, *, pressure_step_pa: float = BRUTE_FORCE_STEP_PA, **request: Any
 ) -> Choice:
-    """The reference for :func:`choose_effective_length`: every lock x a pressure grid.
-
-    The same request, the same criterion and the same validation. It runs no tables:
-    one :meth:`FingerModel.centerline` per (lock, grid pressure), and it maximises over
-    the grid rather than relying on the hold's monotonicity in P. It is slow (about 10^3
-    solves) and exists for the benchmark and the tests.
-    """
-    problem = _problem(
-        model, opening_m, max_pressure_pa, width_m, contour_m, criterion, placement, tolerance_m
-    )
-    step = _finite_positive("pressure_step_pa", pressure_step_pa, "Pa")
-    return _decide(
-        model,
-        problem,
-        lambda o: _brute_evaluate(model, o, problem.cap_pa, problem.tolerance_m, step),
-    )
+    """:func:`choose_effective_length` with ``search=BruteForceSearch(pressure_step_pa)``:
+    the same request, the same criterion and the same validation."""
+    return choose_effective_length(model, search=BruteForceSearch(pressure_step_pa), **request)
