@@ -7,7 +7,7 @@ from dataclasses import replace
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim import experiments
+from vel_gripper_sim import experiments, findings
 from vel_gripper_sim.experiments import (
     BEST_DEPTH,
     FIXED_OPENING,
@@ -230,3 +230,31 @@ def test_the_auto_rule():
 def test_the_cli_knows_paper_and_auto():
     assert {"paper", "auto", "trend", "pullout", "conformity", "grasp"} <= set(experiment_table())
     assert PullCase(MODEL, TABLE_TOP, 0.03, 40e3, 0).locked == 0
+
+
+def test_an_auto_row_ranks_the_choice_among_every_lock_count(monkeypatch, tmp_path):
+    """The auto validation pulls with the model's choice and every other lock count (the
+    sim is faked: a force per lock count), says where the sim's best lies, and charts it."""
+    forces = [25.0, 26.0, 27.0, 28.0, 30.0, 33.0, 38.0, 44.0, 0.0, 0.0]  # 40 mm-like
+    pulled: list[tuple[int, float]] = []
+
+    def fake_pull(model, spec, pressure, mode, *, tip_free_folds, **kw):
+        locked = 0 if mode == "full" else model.geometry.n_folds - tip_free_folds
+        pulled.append((locked, pressure))
+        return {"pull_out_force_n": forces[locked], "max_pull_n": kw["max_pull_n"]}
+
+    monkeypatch.setattr(findings, "pull_out_object", fake_pull)
+    case = findings.auto_cases(MODEL, diameters_m=(0.04,), objects=())[0]
+    row = findings.run_auto_case(case)
+    assert sorted(k for k, _ in pulled) == list(range(MODEL.geometry.n_folds))
+    assert all(p == case.pressure_pa for _, p in pulled)  # the cap, for every lock
+    assert row["sim_by_lock_n"] == forces and row["sim_best_locked_folds"] == 7
+    assert row["chosen_locked_folds"] == 7 and row["within_rule"]
+    assert len(row["model_hold_by_lock_n"]) == MODEL.geometry.n_folds
+    result = {"rows": [row], "max_pull_n": 80.0, "pressure_cap_kpa": 130.0}
+    findings.plot_auto(result, tmp_path / "a.png")
+    assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # Without every_lock only full, tip and the choice are pulled.
+    pulled.clear()
+    findings.run_auto_case(replace(case, every_lock=False))
+    assert sorted(k for k, _ in pulled) == [0, 7]

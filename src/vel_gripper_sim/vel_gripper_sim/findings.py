@@ -6,8 +6,8 @@ opening) and :func:`findings_table` turns them into one row per finding of the p
 the paper's claim (its text; its figures carry no numbers we have), the sim's measured
 figures and whether they agree. ``... experiments auto`` runs
 :func:`auto_validation`: the model's ``choose_effective_length`` against full and tip
-mode, by the sim-measured pull-out force. Every number is a simulation of the
-placeholder finger, not a measurement of a printed one.
+mode (and every other lock count), by the sim-measured pull-out force. Every number is a
+simulation of the placeholder finger, not a measurement of a printed one.
 """
 
 from __future__ import annotations
@@ -338,6 +338,7 @@ class AutoCase:
     spec: ObjectSpec
     depth_m: float
     pressure_pa: float
+    every_lock: bool = True  # also pull with every other lock count, to rank the choice
 
 
 def placement_depth_m(model: FingerModel, spec: ObjectSpec) -> float:
@@ -361,24 +362,23 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
     model, spec = case.model, case.spec
     width = spec.extent_m[0]
     opening = width + 2.0 * PULL_CLEARANCE_M
-    if spec.shape in BOX_SHAPES:
-        choice = choose_effective_length(
-            model,
-            opening_m=opening,
-            max_pressure_pa=case.pressure_pa,
-            contour_m=contour_m(spec, case.depth_m, opening),
-        )
-    else:
-        choice = choose_effective_length(
-            model, opening_m=opening, max_pressure_pa=case.pressure_pa, width_m=width
-        )
-    tip = model.geometry.n_folds - DEFAULT_TIP_FREE_FOLDS
+    # The sim's Coulomb coefficient of a finger-object pair is the product of the two
+    # shapes' (FINGER_FRICTION x spec.friction / FINGER_FRICTION): the spec's.
+    box = spec.shape in BOX_SHAPES
+    choice = choose_effective_length(
+        model,
+        opening_m=opening,
+        max_pressure_pa=case.pressure_pa,
+        width_m=None if box else width,
+        contour_m=contour_m(spec, case.depth_m, opening) if box else None,
+        friction=spec.friction,
+    )
+    n = model.geometry.n_folds
+    tip = n - DEFAULT_TIP_FREE_FOLDS
+    runs = dict.fromkeys(range(n) if case.every_lock else (0, tip), case.pressure_pa)
+    runs[choice.locked_folds] = choice.pressure_pa
     forces = {}
-    for locked, pressure in {
-        0: case.pressure_pa,
-        tip: case.pressure_pa,
-        choice.locked_folds: choice.pressure_pa,
-    }.items():
+    for locked, pressure in runs.items():
         mode, free = lock_setting(model, locked)
         row = pull_out_object(
             model,
@@ -394,6 +394,8 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
         forces[locked] = (capped_force_n(row), row["pull_out_force_n"] is None)
     auto, full, tip_f = forces[choice.locked_folds], forces[0], forces[tip]
     best_other = max(full[0], tip_f[0])
+    by_lock = [forces[k][0] for k in sorted(forces)] if case.every_lock else None
+    model_by_lock = [c.hold_n for c in choice.candidates]
     return {
         "object": case.name,
         "width_mm": width * 1e3,
@@ -402,6 +404,8 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
         "chosen_locked_folds": choice.locked_folds,
         "chosen_pressure_kpa": choice.pressure_pa / KPA,
         "model_hold_n": choice.hold_n,
+        "model_squeeze_n": choice.candidates[choice.locked_folds].squeeze_n,
+        "model_hold_full_tip_n": [choice.candidates[0].hold_n, choice.candidates[tip].hold_n],
         "why": choice.why,
         "auto_n": auto[0],
         "full_n": full[0],
@@ -409,6 +413,11 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
         "capped": {"auto": auto[1], "full": full[1], "tip": tip_f[1]},
         "auto_over_best": auto[0] / best_other if best_other > 0 else float("inf"),
         "within_rule": within_rule(auto[0], full[0], tip_f[0]),
+        # Every lock count 0..n-1 at the cap (capped runs count as the cap): where the
+        # sim's best lies, and how the model ranked them.
+        "sim_by_lock_n": by_lock,
+        "model_hold_by_lock_n": model_by_lock,
+        "sim_best_locked_folds": int(np.argmax(by_lock)) if by_lock else None,
     }
 
 
@@ -443,7 +452,9 @@ def auto_validation(
     model: FingerModel, jobs: int = 1, cases: list[AutoCase] | None = None
 ) -> dict[str, Any]:
     """Auto (the model's lock count and pressure) against full and tip, by the sim's
-    pull-out force, and the rule: auto >= (1 - AUTO_TOLERANCE) x the better of the two."""
+    pull-out force, and the rule: auto >= (1 - AUTO_TOLERANCE) x the better of the two.
+    Each case with ``every_lock`` (the default) also pulls with every other lock count
+    at the cap, so each row says where the sim's best lies."""
     cases = auto_cases(model) if cases is None else cases
     rows = parallel_map(run_auto_case, cases, jobs)
     return {
@@ -451,7 +462,8 @@ def auto_validation(
         "pressure_cap_kpa": AUTO_PRESSURE_PA / KPA,
         "max_pull_n": AUTO_MAX_PULL_N,
         "tolerance": AUTO_TOLERANCE,
-        "criterion": "hold (the model's squeeze at first touch)",
+        "criterion": "hold (the model's pull-out: the peak of the escape path, "
+        "M (sin theta + mu cos theta) / arm, two fingers)",
         "rows": rows,
         "rule_holds": all(r["within_rule"] for r in rows),
         "failures": [r["object"] for r in rows if not r["within_rule"]],
@@ -464,10 +476,12 @@ def plot_auto(result: dict[str, Any], path: Path) -> None:
     other = [r for r in rows if not r["object"].startswith("cylinder_")]
     fig, (ax_n, ax_f, ax_o) = _figure(1, 3, figsize=(14, 4))
     d = [r["width_mm"] for r in cyl]
-    ax_n.plot(d, [r["chosen_locked_folds"] for r in cyl], "o-")
-    ax_n.set(
-        xlabel="cylinder diameter (mm)", ylabel="locked folds chosen", title="Auto's choice (model)"
-    )
+    ax_n.plot(d, [r["chosen_locked_folds"] for r in cyl], "o-", label="chosen (model)")
+    if all(r.get("sim_best_locked_folds") is not None for r in cyl):
+        best = [r["sim_best_locked_folds"] for r in cyl]
+        ax_n.plot(d, best, "x", ms=9, label="sim's best lock count")
+    ax_n.set(xlabel="cylinder diameter (mm)", ylabel="locked folds", title="Auto's choice")
+    ax_n.legend(fontsize=7)
     for key, style in (("auto_n", "o-"), ("full_n", "s--"), ("tip_n", "^--")):
         ax_f.plot(d, [r[key] for r in cyl], style, label=key.removesuffix("_n"))
     ax_f.set(
