@@ -10,8 +10,9 @@ For each cylinder (20-80 mm, table-top placement, opening D + 1 mm, cap 130 kPa)
 2. the baseline in the same run, ``effective_length.brute_force_choice``: every lock count
    x a 0.5 kPa pressure grid, one ``FingerModel.centerline`` per point, with the same
    criterion, timed per choice. The two must agree on the lock count;
-3. the model's criterion (the squeeze, N) for the choice, for full (0 locked) and for the
-   default tip (3 free folds).
+3. the model's criterion ``hold`` (the pull-out force of the grasp, N: the peak of the
+   escape path, ``effective_length``'s module docstring) for the choice, for full (0 locked)
+   and for the default tip (3 free folds), and the squeeze at touch beside it.
 
 Also timed: building the tables, and one choice from a contour (a 30 mm circle as
 outline points). All criterion values are the *model's* (placeholder geometry), not
@@ -86,6 +87,14 @@ def per_size(model: FingerModel, sizes: Sizes) -> list[dict[str, Any]]:
                 "pressure_kpa": fast.pressure_pa / 1e3,
                 "contact_pressure_kpa": fast.contact_pressure_pa / 1e3,
                 "hold_n": {"auto": fast.hold_n, "full": full.hold_n, "tip": tip.hold_n},
+                "squeeze_n": {
+                    "auto": fast.candidates[fast.locked_folds].squeeze_n,
+                    "full": full.squeeze_n,
+                    "tip": tip.squeeze_n,
+                },
+                "pull_angle_deg": float(
+                    np.degrees(fast.candidates[fast.locked_folds].pull_angle_rad)
+                ),
                 "auto_over_full": fast.hold_n / full.hold_n if full.hold_n else float("inf"),
                 "auto_over_tip": fast.hold_n / tip.hold_n if tip.hold_n else float("inf"),
                 "why": fast.why,
@@ -141,7 +150,7 @@ def plot(rows: list[dict[str, Any]]) -> plt.Figure:
         bx.plot(d, [r["hold_n"][key] for r in rows], style, label=key)
     bx.set(
         xlabel="cylinder diameter (mm)",
-        ylabel="model squeeze per finger (N)",
+        ylabel="model hold: pull-out of the grasp (N)",
         title=f"Model criterion 'hold': auto vs full vs tip ({PAPER_TIP_FREE_FOLDS} free)\n"
         "(tip 0: it does not reach; placeholder geometry, not measured)",
     )
@@ -173,7 +182,8 @@ def main(argv: list[str] | None = None) -> int:
         "setup": (
             f"cylinders at the table-top placement (bottom {el.TABLE_TOP_INSET_M * 1e3:g} mm "
             f"above the straight tips), opening D + {2 * CLEARANCE_M * 1e3:g} mm, cap "
-            f"{CAP_PA / 1e3:g} kPa, criterion 'hold' (the proximal free fold's squeeze)"
+            f"{CAP_PA / 1e3:g} kPa, criterion 'hold' (the pull-out: the escape path's peak, "
+            f"friction {el.DEFAULT_FRICTION:g})"
         ),
         "tables_build_s": build_s,
         "per_size": rows,
