@@ -861,7 +861,7 @@ def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
                 pressure_pa=weak.pressure_pa,
                 contact_angle_rad=max(a.contact_angle_rad, b.contact_angle_rad),
                 contact_pressure_pa=max(a.contact_pressure_pa, b.contact_pressure_pa),
-                lever_m=max(a.lever_m, b.lever_m),
+                lever_m=weak.lever_m,
                 hold_n=weak.hold_n,
                 contact_length_m=(a.contact_length_m + b.contact_length_m) / 2.0,
                 squeeze_n=min(a.squeeze_n, b.squeeze_n),
