@@ -419,19 +419,45 @@ def test_grasp_fails_without_contact(fake_clock):
     assert not result.held and result.message == "no contact up to 40 kPa"
 
 
-def test_grasp_fails_without_measured_angles(grasp, fake_clock):
-    grasp.accept(GraspGoal("full"))
-    plant = Plant()
-    for _ in range(2000):
-        m = Measurement.from_model(MODEL, plant.pressure_kpa, plant.locked)
-        step = grasp.step(m)
+def _grasp_with_gap(grasp, fake_clock, plant, gap_from_kpa, gap_s):
+    """Step a grasp; from ``gap_from_kpa`` on, the fold angles are missing (the model's
+    estimate) for ``gap_s``. Returns the result and the setpoints during the gap."""
+    gap_start = None
+    during_gap = []
+    for _ in range(4000):
+        missing = plant.pressure_kpa >= gap_from_kpa and (
+            gap_start is None or fake_clock.t - gap_start < gap_s
+        )
+        if missing and gap_start is None:
+            gap_start = fake_clock.t
+        m = Measurement.from_model(MODEL, plant.pressure_kpa, plant.locked) if missing else None
+        step = grasp.step(m or plant.measure())
         if step.commands.setpoint_kpa is not None:
             plant.setpoint_kpa = step.commands.setpoint_kpa
+            if missing:
+                during_gap.append(step.commands.setpoint_kpa)
         if step.result:
-            break
+            return step.result, during_gap, fake_clock.t - (gap_start or fake_clock.t)
         fake_clock.advance(DT_S)
         plant.advance(DT_S)
-    assert step.result is not None and "no measured joint states" in step.result.message
+    raise AssertionError("no grasp result")
+
+
+def test_grasp_fails_without_measured_angles(grasp, fake_clock):
+    grasp.accept(GraspGoal("full"))
+    result, _, after_s = _grasp_with_gap(grasp, fake_clock, Plant(), 0.0, math.inf)
+    assert "no measured joint states for 2 s" in result.message
+    assert after_s >= grasp.params.joint_state_wait_s  # it waited for them first
+
+
+def test_a_short_gap_in_the_joint_states_holds_the_ramp_and_the_grasp_goes_on(grasp, fake_clock):
+    """Under load the sim's stream paused while a first grasp ramped, and the grasp
+    failed "no measured joint states" at once."""
+    grasp.accept(GraspGoal("full"))
+    plant = Plant(block_rad={"left": 1.0, "right": 1.0})
+    result, during_gap, _ = _grasp_with_gap(grasp, fake_clock, plant, 10.0, 1.0)
+    assert result.held, result.message
+    assert len(during_gap) > 10 and max(during_gap) - min(during_gap) < 1e-9  # held
 
 
 def test_grasp_mode_refused_and_fault(grasp, fake_clock):

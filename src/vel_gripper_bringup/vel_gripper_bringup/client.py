@@ -328,6 +328,24 @@ class GripperClient:
             client.remove_pending_request(future)
         raise GripperUnavailableError(f"service {name} did not reply within {timeout_s:g} s")
 
+    def _handshake(self, action_type: Any, relative: str, timeout_s: float) -> None:
+        """Before a new action client's first goal: a result request for an unknown goal,
+        resent every second until answered (status unknown: no effect on the server).
+
+        A goal cannot be resent (it would run twice), and on Fast DDS the first request
+        of a new client can go unanswered while the server is still discovering it: a
+        closed-loop test's first grasp got "no reply to the goal within 5 s" from a
+        controller that had been up for 4 s. The answer shows the server has discovered
+        this client, whose action endpoints are announced together.
+        """
+        self.call(
+            action_type.Impl.GetResultService,
+            f"{relative}/_action/get_result",
+            action_type.Impl.GetResultService.Request(),
+            timeout_s,
+            resend_after_s=RESEND_AFTER_S,
+        )
+
     def send_goal(
         self,
         action_type: Any,
@@ -344,7 +362,8 @@ class GripperClient:
         ``result_timeout_s`` (the goal is then canceled, so it does not run on unwatched).
         """
         name = self._name(relative)
-        if name not in self._action_clients:
+        first = name not in self._action_clients
+        if first:
             self._action_clients[name] = ActionClient(self.node, action_type, name)
         client = self._action_clients[name]
         if not client.wait_for_server(timeout_sec=server_timeout_s):
@@ -352,6 +371,8 @@ class GripperClient:
                 f"action {name} not available after {server_timeout_s:g} s; is the "
                 f"controller running (`vel-gripper launch` starts it)?"
             )
+        if first:
+            self._handshake(action_type, relative, server_timeout_s)
         feedback: list[Any] = []
 
         def on_fb(msg: Any) -> None:

@@ -27,7 +27,9 @@ Phases (each step's output says what the caller must do):
 - ``FAILED``: terminal; ``vent`` is asked and the setpoint is 0.
 
 Failures, each with its reason: a fault, a refused mode, a timeout of a phase, no joint
-states, no contact up to the maximum, and a pressure that lags its command by more than
+states for ``joint_state_wait_s`` (a gap shorter than that holds the ramp: under load the
+sim's stream can pause, and contact cannot be judged without it), no contact up to the
+maximum, and a pressure that lags its command by more than
 ``max_lag_kpa`` for ``lag_timeout_s`` (a leak or a regulator fault).
 
 **auto mode**: the model chooses the lock count
@@ -115,11 +117,13 @@ class GraspParams:
     timeout_s: float = 30.0  # the whole grasp
     max_lag_kpa: float = 10.0
     lag_timeout_s: float = 2.0
+    joint_state_wait_s: float = 2.0  # measured fold angles missing this long fail the ramp
 
     def __post_init__(self) -> None:
         positive = (
             "opening_m", "max_pressure_kpa", "ramp_kpa_per_s", "contact_deficit_rad",
             "mode_timeout_s", "timeout_s", "max_lag_kpa", "lag_timeout_s", "vented_kpa",
+            "joint_state_wait_s",
         )  # fmt: skip
         for name in positive:
             v = getattr(self, name)
@@ -222,6 +226,7 @@ class GraspCore:
         self.hold_kpa: float | None = None
         self.in_contact = 0
         self.lag_since: float | None = None
+        self.unmeasured_since: float | None = None  # when the fold angles went missing
         self.confirm_from_s: float | None = None  # plant time the held pressure was reached
         self.last_t: float | None = None
         self._asked = False
@@ -431,12 +436,18 @@ class GraspCore:
         contact = (False, False)
         if measured is not None and measured > p.min_contact_kpa:
             if m.estimated or m.tip_angles_rad() is None:
+                if self.unmeasured_since is None:
+                    self.unmeasured_since = t
+                if t - self.unmeasured_since <= p.joint_state_wait_s:
+                    return GraspCommands(setpoint_kpa=self.command_kpa), (False, False)  # hold
                 self._fail(
-                    "no measured joint states: contact detection needs the sim's or a sensor's "
-                    "fold angles (the model estimate bends freely by definition)",
+                    f"no measured joint states for {p.joint_state_wait_s:g} s: contact "
+                    "detection needs the sim's or a sensor's fold angles (the model estimate "
+                    "bends freely by definition)",
                     t,
                 )
                 return GraspCommands(), (False, False)
+            self.unmeasured_since = None
             contact = self._contact(m, measured)
             self.in_contact = self.in_contact + 1 if all(contact) else 0
             if self.in_contact >= p.contact_samples:
