@@ -42,6 +42,15 @@ ESTIMATED_JOINT_STATES_TOPIC = "estimated_joint_states"  # sensor_msgs/JointStat
 
 FINGERS = ("left", "right")
 
+# TF: the global topic and the frame names, each frame under an optional prefix (several
+# grippers on one TF tree, e.g. ``left_hand_``). The sim publishes world -> palm and
+# palm -> object; robot_state_publisher the gripper's own links from the URDF of
+# vel_gripper_description (palm -> <finger>_mount -> <finger>_segment_<i> -> <finger>_tip).
+TF_TOPIC = "/tf"  # tf2_msgs/TFMessage
+WORLD_FRAME = "world"  # REP 103: z up; not prefixed, several grippers share it
+PALM_FRAME = "palm"  # the sim plane (x across, y up, z out of the plane); the URDF's root
+OBJECT_FRAME = "object"  # the sim's object, its centre and heading in the plane
+
 
 def joint_name(finger: str, fold: int) -> str:
     """``<finger>_fold_<fold>``, with folds numbered 1 (proximal) to n (distal)."""
@@ -59,6 +68,26 @@ def parse_joint_name(name: str) -> tuple[str, int] | None:
     if not sep or finger not in FINGERS or not fold.isdigit() or int(fold) < 1:
         return None
     return finger, int(fold)
+
+
+def mount_frame(finger: str) -> str:
+    """``<finger>_mount``: the rigid base from the palm to fold 1."""
+    return f"{finger}_mount"
+
+
+def segment_frame(finger: str, fold: int) -> str:
+    """``<finger>_segment_<fold>``: the segment distal to fold ``fold``, on its pivot."""
+    return f"{finger}_segment_{fold}"
+
+
+def tip_frame(finger: str) -> str:
+    """``<finger>_tip``: the fingertip's inner corner."""
+    return f"{finger}_tip"
+
+
+def prefixed(prefix: str, frame: str) -> str:
+    """``frame`` under a gripper's frame ``prefix`` (``""``: none)."""
+    return f"{prefix}{frame}"
 
 
 def service_path(namespace: str, name: str) -> str:

@@ -4,7 +4,9 @@
   a subscriber with the default RELIABLE profile does not match them;
 - latched status (mode): reliable, transient local, depth 1 (nav2's ``amcl_pose`` pattern);
 - commands (``pressure_setpoint``): reliable, depth 10;
-- diagnostics and markers: reliable, depth 10, as ``diagnostic_updater`` does.
+- diagnostics and markers: reliable, depth 10, as ``diagnostic_updater`` does;
+- ``/tf``: reliable, volatile, depth 100, tf2_ros's ``DynamicBroadcasterQoS`` (so every
+  ``tf2_ros`` listener and RViz match it).
 """
 
 from __future__ import annotations
@@ -17,3 +19,6 @@ LATCHED_STATE = QoSProfile(
 )
 COMMAND_STREAM = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 DIAGNOSTICS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+TF = QoSProfile(
+    depth=100, durability=DurabilityPolicy.VOLATILE, reliability=ReliabilityPolicy.RELIABLE
+)

@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pymunk
 
+from vel_gripper_common import layout
 from vel_gripper_common.modes import (
     DEFAULT_TIP_FREE_FOLDS,
     GripperMode,
@@ -90,8 +91,8 @@ MAX_SUBSTEPS = 16
 #: Overlap the contact solver leaves uncorrected (m).
 COLLISION_SLOP_M = 1e-4
 #: Radius of the palm segment between the finger mounts (m): thin, so an object
-#: pressed up against it stops where the palm face is.
-PALM_RADIUS_M = 1e-3
+#: pressed up against it stops where the palm face is. Shared with the URDF.
+PALM_RADIUS_M = layout.PALM_RADIUS_M
 #: Clearance between the palm and the top of a default-placed object (m).
 OBJECT_CLEARANCE_M = 2e-3
 MAX_OPENING_M = 0.3
@@ -134,7 +135,7 @@ class SceneConfig:
     and with the automatic resolution, physical (1) otherwise.
     """
 
-    opening_m: float = 0.06
+    opening_m: float = layout.DEFAULT_OPENING_M
     gravity_m_s2: float = 9.81
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
     obj: ObjectSpec | None = None
