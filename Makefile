@@ -8,8 +8,9 @@ IFACE_STAMP := $(VENV)/.interfaces
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim \
 	src/vel_gripper_controller src/vel_gripper_bringup
 # rosidl (ament_cmake) packages compiled into the venv by tools/build_interfaces.sh; the
-# control_msgs subset is venv-only (colcon and Docker use the distribution's control_msgs).
-IFACE_PACKAGES := src/vel_gripper_interfaces interfaces/venv_only/control_msgs
+# control_msgs and tf2_msgs subsets are venv-only (colcon and Docker use the distribution's).
+IFACE_PACKAGES := src/vel_gripper_interfaces interfaces/venv_only/control_msgs \
+	interfaces/venv_only/tf2_msgs
 IFACE_INPUTS := tools/build_interfaces.sh tools/cmake/wheel_include_fix.cmake \
 	$(foreach p,$(IFACE_PACKAGES),$(p)/CMakeLists.txt $(p)/package.xml \
 	  $(wildcard $(p)/msg/*.msg $(p)/srv/*.srv $(p)/action/*.action))

@@ -17,8 +17,9 @@
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-#: Built into the venv, in this order. control_msgs is the venv-only subset (see its README).
-PACKAGES=(src/vel_gripper_interfaces interfaces/venv_only/control_msgs)
+#: Built into the venv, in this order. control_msgs and tf2_msgs are venv-only subsets (see
+#: their READMEs). The Makefile's IFACE_PACKAGES lists the same (tests/unit/test_make_install.py).
+PACKAGES=(src/vel_gripper_interfaces interfaces/venv_only/control_msgs interfaces/venv_only/tf2_msgs)
 
 colcon_mode=false
 if [[ "${1:-}" == "--colcon" ]]; then
@@ -71,5 +72,5 @@ for pkg in "${PACKAGES[@]}"; do
 done
 # The generated Python packages must import from the plain venv interpreter.
 "$PY" -c "import vel_gripper_interfaces.action, vel_gripper_interfaces.msg, \
-vel_gripper_interfaces.srv, control_msgs.action, control_msgs.msg"
+vel_gripper_interfaces.srv, control_msgs.action, control_msgs.msg, tf2_msgs.msg"
 echo "build_interfaces: ${#PACKAGES[@]} packages built and installed in $((SECONDS - start)) s"

@@ -17,9 +17,12 @@ from harness import wait_until
 
 pytestmark = [pytest.mark.node, pytest.mark.timeout(60)]
 
-#: Upstream Jazzy control_msgs (DESIGN.md, "Verified facts"): equal field definitions,
-#: equal hashes, so MoveIt and ros2_controllers peers match ours.
+#: Upstream Jazzy control_msgs and tf2_msgs (DESIGN.md, "Verified facts"): equal field
+#: definitions, equal hashes, so MoveIt, ros2_controllers, tf2 and RViz peers match ours.
 UPSTREAM_HASHES = {
+    "tf2_msgs/msg/TFMessage": (
+        "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+    ),
     "control_msgs/msg/GripperCommand": (
         "RIHS01_57eb8f326c9889ca8bb34ead82cc94cc09bf6bc5c3b6c09546dca3a00b589890"
     ),
@@ -70,6 +73,16 @@ def test_gripper_command_hash_on_the_graph_equals_upstream(spun):
     assert _graph_hash(node, topic) == UPSTREAM_HASHES["control_msgs/msg/GripperCommand"]
 
 
+def test_tf_message_hash_on_the_graph_equals_upstream(spun):
+    from tf2_msgs.msg import TFMessage  # noqa: PLC0415
+
+    from vel_gripper_common import names, qos  # noqa: PLC0415
+
+    node = spun("tf_hash_probe")
+    node.create_publisher(TFMessage, names.TF_TOPIC, qos.TF)
+    assert _graph_hash(node, names.TF_TOPIC) == UPSTREAM_HASHES["tf2_msgs/msg/TFMessage"]
+
+
 def test_gripper_command_feedback_hash_on_the_graph_equals_upstream(spun):
     from control_msgs.action import GripperCommand  # noqa: PLC0415
     from rclpy.action import ActionServer  # noqa: PLC0415
@@ -90,10 +103,12 @@ def test_gripper_command_feedback_hash_on_the_graph_equals_upstream(spun):
     [
         ("msg/GripperCommand.json", "control_msgs/msg/GripperCommand"),
         ("action/GripperCommand.json", "control_msgs/action/GripperCommand_FeedbackMessage"),
+        ("msg/TFMessage.json", "tf2_msgs/msg/TFMessage"),
     ],
 )
 def test_installed_type_description_hashes_equal_upstream(relpath, type_name):
-    description = json.loads((_share("control_msgs") / relpath).read_text())
+    package = type_name.split("/")[0]
+    description = json.loads((_share(package) / relpath).read_text())
     hashes = {h["type_name"]: h["hash_string"] for h in description["type_hashes"]}
     assert hashes[type_name] == UPSTREAM_HASHES[type_name]
 

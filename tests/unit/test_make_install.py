@@ -15,7 +15,11 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 VENV = REPO / ".venv"
-INTERFACE_PACKAGES = ("src/vel_gripper_interfaces", "interfaces/venv_only/control_msgs")
+INTERFACE_PACKAGES = (
+    "src/vel_gripper_interfaces",
+    "interfaces/venv_only/control_msgs",
+    "interfaces/venv_only/tf2_msgs",
+)
 BUILD = "tools/build_interfaces.sh"
 
 pytestmark = pytest.mark.skipif(
