@@ -20,6 +20,7 @@ THIRD_PARTY = {
     "matplotlib": ("python3-matplotlib", "matplotlib"),
     "serial": ("python3-serial", "pyserial"),
     "pymunk": (None, "pymunk"),  # no rosdep key: pip only (see package.xml comment)
+    "xacro": ("xacro", "xacro"),  # a ROS package on a full install, a PyPI one here
 }
 #: Optional imports (imported lazily, a setup.py extra; package.xml says so in a comment).
 OPTIONAL = {("vel_gripper_model", "matplotlib")}
@@ -28,7 +29,7 @@ ROS = {
     "rclpy", "rcl_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs",
     "diagnostic_msgs", "visualization_msgs", "rosgraph_msgs", "builtin_interfaces",
     "lifecycle_msgs", "launch", "launch_ros", "ament_index_python", "control_msgs",
-    "action_msgs",
+    "action_msgs", "tf2_msgs",
     "vel_gripper_interfaces",  # ament_cmake (rosidl): built into the venv, not pip-installable
 }  # fmt: skip
 #: Which first-party packages each may import (the one-way rule).
@@ -38,9 +39,10 @@ MAY_IMPORT = {
     "vel_gripper_driver": {"vel_gripper_common"},
     "vel_gripper_sim": {"vel_gripper_common", "vel_gripper_model"},
     "vel_gripper_controller": {"vel_gripper_common", "vel_gripper_model"},
+    "vel_gripper_description": {"vel_gripper_common", "vel_gripper_model"},
     "vel_gripper_bringup": {
         "vel_gripper_common", "vel_gripper_model", "vel_gripper_driver", "vel_gripper_sim",
-        "vel_gripper_controller",
+        "vel_gripper_controller", "vel_gripper_description",
     },
 }  # fmt: skip
 
