@@ -310,7 +310,7 @@ def test_object_pose_wrench_release_and_reset(context):
         assert kinds.count(("right_finger", Marker.CUBE)) == n
         assert ("object", Marker.CUBE) in kinds
         y0 = poses[-1].pose.position.y
-        assert poses[-1].header.frame_id == "vel_gripper_palm"
+        assert poses[-1].header.frame_id == "palm"
 
         def squeezed():
             h.send_pressure(100e3)

@@ -11,16 +11,21 @@ ROS API (the README's table), names relative to the default namespace ``/vel_gri
 * out: ``joint_states`` (JointState: ``left_fold_1..N``, ``right_fold_1..N``,
   rad, rad/s, N m), ``object_pose`` (PoseStamped), ``grasp_wrench``
   (WrenchStamped, on the object, N and N m), ``markers`` (MarkerArray), all
-  stamped in sim time; ``/clock`` (rosgraph_msgs/Clock); ``/diagnostics``;
+  stamped in sim time; ``/tf`` (tf2_msgs/TFMessage: ``world -> palm`` and
+  ``palm -> object``, :mod:`vel_gripper_sim.frames`); ``/clock`` (rosgraph_msgs/Clock);
+  ``/diagnostics``;
 * services: ``reset`` (fresh scene, same inputs, clears a latched blow-up) and
   ``release_object`` (take the object's support away, i.e. lift) (Trigger);
 * parameters (:func:`sim_parameters`): ``object``, ``opening_m``, ``gravity_m_s2``,
   ``tip_free_folds``, ``lock_law``, ``inertia_scale`` (rebuild the scene),
   ``real_time_factor``,
-  and read-only ``publish_rate_hz``, ``marker_rate_hz``, ``frame_id``.
+  and read-only ``publish_rate_hz``, ``marker_rate_hz``, ``frame_prefix``, ``world_frame``,
+  ``palm_xyz_m``, ``palm_yaw_rad``.
 
-The world frame ``frame_id`` is the sim plane: x across the gripper, y up
-(the fingers point to -y), z out of the plane.
+The sim plane is the frame ``<frame_prefix>palm``: x across the gripper, y up (the fingers
+point to -y), z out of the plane; ``object_pose`` and ``markers`` are in it, and it is the
+root link of the URDF (vel_gripper_description). The node publishes on ``/tf`` what the
+session computes (:meth:`SimSession.transforms`) and converts nothing but the types.
 
 One timer at ``publish_rate_hz`` advances the physics by the sim time due at
 the real-time factor (in whole time steps, within
@@ -38,7 +43,7 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
@@ -49,6 +54,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
+from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from vel_gripper_common import names, qos
@@ -58,6 +64,7 @@ from vel_gripper_common.process import run_node
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.diagnostics import physics_status
+from vel_gripper_sim.frames import FrameNames, PalmPlacement, Transform
 from vel_gripper_sim.markers import world_markers, yaw_quaternion
 from vel_gripper_sim.objects import ObjectSpec, parse_object_spec
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, PRESSURE_TIMEOUT_S, Pacing, SimSession
@@ -162,13 +169,49 @@ def sim_parameters(n_folds: int) -> list[ParamSpec]:
             float_range=MARKER_RATE_RANGE_HZ,
             read_only=True,
         ),
-        ParamSpec("frame_id", "vel_gripper_palm", "frame of the sim plane", read_only=True),
+        ParamSpec(
+            "frame_prefix",
+            "",
+            "prefix of this gripper's TF frames (<prefix>palm, the sim plane, and "
+            "<prefix>object), as the URDF's prefix, e.g. left_hand_",
+            read_only=True,
+        ),
+        ParamSpec(
+            "world_frame",
+            names.WORLD_FRAME,
+            "the parent of the palm frame on /tf (z up, shared by every gripper)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "palm_xyz_m",
+            [0.0, 0.0, 0.0],
+            "the palm origin in the world frame in m (the sim plane stands upright: gravity "
+            "along its -y is world -z)",
+            read_only=True,
+        ),
+        ParamSpec(
+            "palm_yaw_rad",
+            0.0,
+            "heading of the upright sim plane about world z in rad",
+            read_only=True,
+        ),
     ]
 
 
 def _stamp(sim_s: float) -> Time:
     ns = round(sim_s * 1e9)
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def _transform_msg(t: Transform, stamp: Time) -> TransformStamped:
+    msg = TransformStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = t.parent
+    msg.child_frame_id = t.child
+    tr, q = msg.transform.translation, msg.transform.rotation
+    tr.x, tr.y, tr.z = t.translation_m
+    q.x, q.y, q.z, q.w = t.rotation_xyzw
+    return msg
 
 
 #: Why the sim refuses use_sim_time (vel_gripper_common.parameters.serve_parameters).
@@ -204,6 +247,8 @@ class SimNode(Node):
                 self._scene_from_params(),
                 self._pacing(),
                 float(self._param("pressure_timeout_s")),
+                self._placement_from_params(),
+                FrameNames(str(self._param("frame_prefix")), str(self._param("world_frame"))),
             )
         except (ParameterException, ValueError) as exc:
             raise SimStartupError(f"invalid parameter: {exc}") from None
@@ -226,6 +271,7 @@ class SimNode(Node):
             WrenchStamped, names.GRASP_WRENCH_TOPIC, qos.SENSOR_STREAM
         )
         self._marker_pub = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, qos.DIAGNOSTICS)
+        self._tf_pub = self.create_publisher(TFMessage, names.TF_TOPIC, qos.TF)
         self._clock_pub = self.create_publisher(Clock, names.CLOCK_TOPIC, CLOCK_QOS)
         self._diag_pub = self.create_publisher(
             DiagnosticArray, names.DIAGNOSTICS_TOPIC, qos.DIAGNOSTICS
@@ -264,6 +310,12 @@ class SimNode(Node):
         obj: ObjectSpec | None = parse_object_spec(values.get("object", "none"))
         kwargs = {k: v for k, v in values.items() if k != "object"}
         return SceneConfig(obj=obj, **kwargs)
+
+    def _placement_from_params(self) -> PalmPlacement:
+        xyz = [float(v) for v in self._param("palm_xyz_m")]
+        if len(xyz) != 3:
+            raise ValueError(f"palm_xyz_m = {xyz} must hold three numbers (x, y, z in m)")
+        return PalmPlacement((xyz[0], xyz[1], xyz[2]), float(self._param("palm_yaw_rad")))
 
     def _pacing(self, rtf: float | None = None) -> Pacing:
         return Pacing(rtf if rtf is not None else self._param("real_time_factor"))
@@ -342,7 +394,7 @@ class SimNode(Node):
         session.tick(time.monotonic(), TICK_BUDGET_FRACTION * self._timer_period_s)
         st = session.state()
         stamp = _stamp(session.sim_time_s)
-        frame = self._param("frame_id")
+        frame = session.frames.palm
         self._clock_pub.publish(Clock(clock=stamp))
         js = JointState()
         js.header.stamp = stamp
@@ -363,6 +415,9 @@ class SimNode(Node):
             wrench.wrench.force.x, wrench.wrench.force.y = st.grasp_wrench[0], st.grasp_wrench[1]
             wrench.wrench.torque.z = st.grasp_wrench[2]
             self._wrench_pub.publish(wrench)
+        self._tf_pub.publish(
+            TFMessage(transforms=[_transform_msg(t, stamp) for t in session.transforms(st)])
+        )
         self._ticks += 1
         if self._ticks % self._marker_every == 0:
             self._marker_pub.publish(world_markers(session.world, stamp, frame))

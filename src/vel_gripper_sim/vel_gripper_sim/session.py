@@ -18,6 +18,7 @@ from typing import Any
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.frames import FrameNames, PalmPlacement, Transform, scene_transforms
 from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError, WorldState
 
 #: A tick steps the world in chunks of this much sim time (s), checking its
@@ -53,9 +54,15 @@ class SimSession:
         config: SceneConfig,
         pacing: Pacing | None = None,
         pressure_timeout_s: float = PRESSURE_TIMEOUT_S,
+        placement: PalmPlacement | None = None,
+        frames: FrameNames | None = None,
     ) -> None:
-        """``pressure_timeout_s``: 0 never relaxes (module doc)."""
+        """``pressure_timeout_s``: 0 never relaxes (module doc); ``placement`` and
+        ``frames``: where the palm stands in the world and the TF frame names
+        (:meth:`transforms`)."""
         self.model = model
+        self.placement = placement or PalmPlacement()
+        self.frames = frames or FrameNames()
         self.law = FoldLaw(model)
         self.pacing = pacing or Pacing()
         self._pressure_pa = 0.0
@@ -202,3 +209,9 @@ class SimSession:
 
     def state(self) -> WorldState:
         return self.world.state()
+
+    def transforms(self, state: WorldState | None = None) -> list[Transform]:
+        """The scene's TF transforms for ``state`` (default: now): ``world -> palm`` from
+        the placement, ``palm -> object`` from the world's object pose
+        (:mod:`vel_gripper_sim.frames`)."""
+        return scene_transforms(state or self.state(), self.placement, self.frames)
