@@ -6,9 +6,11 @@ SHELL ["/bin/bash", "-o", "pipefail", "-c"]
 ENV DEBIAN_FRONTEND=noninteractive \
     PYTHONUNBUFFERED=1
 
-# Runtime and test dependencies from Debian/ROS packages; pymunk is not packaged, so pip.
-# control_msgs is the distribution's (never the venv-only subset under interfaces/); the
-# rosidl generators build src/vel_gripper_interfaces.
+# Runtime and test dependencies from Debian/ROS packages; pymunk and yourdfpy (the URDF
+# test's parser) are not packaged, so pip. control_msgs and tf2_msgs are the distribution's
+# (never the venv-only subsets under interfaces/); the rosidl generators build
+# src/vel_gripper_interfaces; xacro renders the URDF that robot_state_publisher serves.
+# RViz (rviz:=true) is not installed: it needs a display.
 # hadolint ignore=DL3008
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
@@ -17,8 +19,10 @@ RUN apt-get update \
         ros-jazzy-diagnostic-msgs ros-jazzy-visualization-msgs ros-jazzy-std-srvs \
         ros-jazzy-rosgraph-msgs ros-jazzy-control-msgs ros-jazzy-action-msgs \
         ros-jazzy-rosidl-default-generators ros-jazzy-rosidl-default-runtime \
+        ros-jazzy-tf2-msgs ros-jazzy-xacro ros-jazzy-robot-state-publisher \
     && rm -rf /var/lib/apt/lists/* \
-    && pip3 install --no-cache-dir --break-system-packages pymunk==7.4.0 pytest-timeout==2.4.0
+    && pip3 install --no-cache-dir --break-system-packages pymunk==7.4.0 pytest-timeout==2.4.0 \
+        yourdfpy==0.0.60
 
 WORKDIR /ws
 COPY src/ src/

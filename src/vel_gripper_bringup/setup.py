@@ -28,6 +28,7 @@ setup(
         "vel_gripper_driver",
         "vel_gripper_sim",
         "vel_gripper_controller",
+        "vel_gripper_description",
         "PyYAML",
         "matplotlib",
     ],

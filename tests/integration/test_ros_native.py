@@ -1,7 +1,10 @@
 """The ROS-native path as far as it runs here: colcon build, the install tree, the launch file.
 
 ``launch_ros`` is not installable from PyPI, so the launch file is only compiled
-and its references checked; the install tree's executables are run for real.
+and its references checked; the install tree's executables are run for real. Neither
+are robot_state_publisher and RViz: the URDF the launch file hands the former is rendered
+from the install tree here, and the RViz config it opens is checked to be installed and
+to name the topics and frames the nodes use, but neither program runs.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ PACKAGES = (
     "vel_gripper_driver",
     "vel_gripper_sim",
     "vel_gripper_controller",
+    "vel_gripper_description",
     "vel_gripper_bringup",
     "vel_gripper_interfaces",
 )
@@ -103,6 +107,16 @@ def test_install_tree_holds_the_interface_package_and_it_loads_from_there(instal
     assert Path(out.stdout.strip()).is_relative_to(prefix)
 
 
+def _description_arguments(path: Path) -> set[str]:
+    """The names in the launch file's DESCRIPTION_ARGUMENTS table (its own, ROS-only ones)."""
+    for node in ast.parse(path.read_text()).body:
+        if isinstance(node, ast.Assign) and getattr(node.targets[0], "id", "") == (
+            "DESCRIPTION_ARGUMENTS"
+        ):
+            return {row[0] for row in ast.literal_eval(node.value)}
+    return set()
+
+
 def _declared_launch_arguments(path: Path) -> set[str]:
     """Names of the DeclareLaunchArgument calls, or of ARGUMENTS if declared from the table."""
     tree = ast.parse(path.read_text())
@@ -122,10 +136,58 @@ def test_launch_file_and_launcher_offer_the_same_arguments():
     parser = argparse.ArgumentParser()
     add_arguments(parser)
     launcher_options = {a.dest for a in parser._actions if a.dest not in ("help", "no_sim")}
-    assert _declared_launch_arguments(LAUNCH_FILE) == launcher_options
+    # The launcher's table, plus robot_state_publisher's and RViz's switches, which the pip
+    # launcher cannot offer (neither program is on PyPI).
+    assert _description_arguments(LAUNCH_FILE) == {"description", "geometry", "rviz"}
+    declared = _declared_launch_arguments(LAUNCH_FILE) | _description_arguments(LAUNCH_FILE)
+    assert declared == launcher_options | {"description", "geometry", "rviz"}
     assert "ARGUMENTS" in LAUNCH_FILE.read_text()  # declared from the launcher's own table
     config = yaml.safe_load(DEFAULT_CONFIG.read_text())
     assert {"driver", "sim"} <= set(config["nodes"])
+
+
+def test_the_launch_file_starts_what_the_description_package_ships():
+    text = LAUNCH_FILE.read_text()
+    for reference in ('"robot_state_publisher"', '"rviz2"', '("rviz", "gripper.rviz")'):
+        assert reference in text
+    description = REPO / "src" / "vel_gripper_description"
+    assert (description / "rviz" / "gripper.rviz").is_file()
+    rviz = yaml.safe_load((description / "rviz" / "gripper.rviz").read_text())
+    displays = {d["Class"]: d for d in rviz["Visualization Manager"]["Displays"]}
+    assert rviz["Visualization Manager"]["Global Options"]["Fixed Frame"] == "world"
+    assert "rviz_default_plugins/TF" in displays
+    model = displays["rviz_default_plugins/RobotModel"]["Description Topic"]
+    assert model["Value"] == "/vel_gripper/robot_description"  # robot_state_publisher's, in ns
+    assert model["Durability Policy"] == "Transient Local"
+    markers = displays["rviz_default_plugins/MarkerArray"]["Topic"]
+    assert markers["Value"] == "/vel_gripper/markers"
+    assert markers["Reliability Policy"] == "Reliable"  # qos.DIAGNOSTICS
+    pose = displays["rviz_default_plugins/Pose"]["Topic"]
+    assert pose["Value"] == "/vel_gripper/object_pose"
+    assert pose["Reliability Policy"] == "Best Effort"  # qos.SENSOR_STREAM
+
+
+def test_installed_description_renders_the_urdf_from_the_install_tree(install):
+    share = install / "vel_gripper_description" / "share" / "vel_gripper_description"
+    assert (share / "rviz" / "gripper.rviz").is_file()
+    assert (share / "urdf" / "vel_gripper.urdf.xacro").is_file()
+    probe = (
+        "import vel_gripper_description as d; "
+        "text = d.render_urdf(d.description_params(prefix='x_')); "
+        "assert 'x_left_tip' in text and 'x_palm' in text, text[:300]; "
+        "print(d.xacro_path())"
+    )
+    out = subprocess.run(
+        ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert Path(out.stdout.strip()).is_relative_to(install / "vel_gripper_description")
+    executable = install / "vel_gripper_description" / "lib" / "vel_gripper_description"
+    assert (executable / "vel-gripper-urdf").is_file()
 
 
 def _answers(package: str, client: GripperClient) -> None:

@@ -1,6 +1,8 @@
-"""ros2 launch front end of ``vel-gripper launch``: the driver and the sim from one YAML.
+"""ros2 launch front end of ``vel-gripper launch``: the driver and the sim from one YAML,
+and the robot description.
 
     ros2 launch vel_gripper_bringup gripper.launch.py backend:=mock object:=plate_22g mode:=tip
+    ros2 launch vel_gripper_bringup gripper.launch.py rviz:=true
 
 The arguments are the launcher's (``vel_gripper_bringup.launcher.ARGUMENTS``: config,
 namespace, domain_id, backend, object, mode, disable, set), and the YAML is read by the
@@ -8,10 +10,21 @@ launcher's own loader, so a misspelt key or a bad value is refused by both front
 alike. Readiness is the launcher's job; here ``ros2 service call`` waits for the
 driver's service itself, so the mode request needs no fixed delay.
 
+Three more arguments, of this file only (:data:`DESCRIPTION_ARGUMENTS`): ``description``
+(default true) starts ``robot_state_publisher`` in the namespace with the URDF that
+vel_gripper_description renders for the sim's ``opening_m`` and ``frame_prefix``;
+``geometry`` renders it for a calibrated finger instead of the placeholder; ``rviz``
+(default false) starts RViz with vel_gripper_description's ``rviz/gripper.rviz``. Both
+use the sim's clock when the sim runs. ``robot_state_publisher`` and RViz exist only on
+a full ROS install, so the pip launcher has no such options.
+
 Needs launch_ros, i.e. a full ROS 2 Jazzy install (apt or the docker image); a pip
 install uses ``vel-gripper launch`` instead.
 """
 
+from pathlib import Path
+
+from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import (
     DeclareLaunchArgument,
@@ -22,8 +35,63 @@ from launch.actions import (
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from vel_gripper_bringup.launcher import ARGUMENTS, config_from_options
-from vel_gripper_common.names import SET_TIP_MODE_SERVICE, service_path
+from vel_gripper_bringup.launcher import ARGUMENTS, LaunchConfig, config_from_options
+from vel_gripper_common.layout import DEFAULT_OPENING_M
+from vel_gripper_common.names import SET_TIP_MODE_SERVICE, SIM_NODE, service_path
+from vel_gripper_description import description_params, load_model, render_urdf
+
+#: The description's arguments: (name, default, choices, help). Not the launcher's: the
+#: venv has neither robot_state_publisher nor RViz (tests/integration/test_ros_native.py).
+DESCRIPTION_ARGUMENTS = (
+    ("description", "true", ("true", "false"), "start robot_state_publisher with the URDF"),
+    (
+        "geometry",
+        "",
+        None,
+        "finger geometry or calibration file for the URDF (default: the "
+        "model's placeholder finger, which the sim runs)",
+    ),
+    ("rviz", "false", ("true", "false"), "start RViz with vel_gripper_description's config"),
+)
+#: RViz config in vel_gripper_description's share/ (installed by its setup.py).
+RVIZ_CONFIG = ("rviz", "gripper.rviz")
+
+
+def _description_actions(context, config: LaunchConfig):
+    """robot_state_publisher with the URDF for the sim's opening and frame prefix, and
+    RViz behind ``rviz:=true``."""
+    actions = []
+    sim = next((spec for spec in config.nodes if spec.name == SIM_NODE), None)
+    sim_clock = sim is not None and sim.enabled
+    sim_parameters = sim.parameters if sim is not None else {}
+    if LaunchConfiguration("description").perform(context) == "true":
+        geometry = LaunchConfiguration("geometry").perform(context)
+        params = description_params(
+            load_model(geometry) if geometry else None,
+            float(sim_parameters.get("opening_m", DEFAULT_OPENING_M)),
+            str(sim_parameters.get("frame_prefix", "")),
+        )
+        actions.append(
+            Node(
+                package="robot_state_publisher",
+                executable="robot_state_publisher",
+                namespace=config.namespace,
+                parameters=[{"robot_description": render_urdf(params), "use_sim_time": sim_clock}],
+                output="screen",
+            )
+        )
+    if LaunchConfiguration("rviz").perform(context) == "true":
+        share = Path(get_package_share_directory("vel_gripper_description"))
+        actions.append(
+            Node(
+                package="rviz2",
+                executable="rviz2",
+                arguments=["-d", str(share.joinpath(*RVIZ_CONFIG))],
+                parameters=[{"use_sim_time": sim_clock}],
+                output="screen",
+            )
+        )
+    return actions
 
 
 def _actions(context):
@@ -56,12 +124,16 @@ def _actions(context):
                 output="screen",
             )
         )
-    return actions
+    return [*actions, *_description_actions(context, config)]
 
 
 def generate_launch_description():
     arguments = [
         DeclareLaunchArgument(arg.name, default_value="", description=arg.help, choices=arg.choices)
         for arg in ARGUMENTS
+    ]
+    arguments += [
+        DeclareLaunchArgument(name, default_value=default, description=text, choices=choices)
+        for name, default, choices, text in DESCRIPTION_ARGUMENTS
     ]
     return LaunchDescription([*arguments, OpaqueFunction(function=_actions)])
