@@ -169,3 +169,17 @@ def test_a_ticket_resolves_after_the_snapshot_shows_its_command(worker):
     before = w.snapshot
     result = w.call(bump, WAIT_S)
     assert result.ok and w.snapshot >= before + 1000
+
+
+def test_a_parameter_accepted_before_a_motion_starts_runs_before_it(worker):
+    # Review D8: the node answered a parameter set from a snapshot and queued it behind a
+    # motion that started meanwhile; the worker then dropped it ("busy switching").
+    w, stub = worker
+    with w.accepting():  # the node validating a set: no motion may start now
+        motion = w.submit(start_motion, motion=True)
+        time.sleep(10 * PERIOD_S)  # give the worker every chance to start the motion
+        assert stub.ran == []
+        w.submit_accepted(lambda c: c.ran.append("parameter") or Result(True, "applied"))
+    wait_until(lambda: stub.ran == ["parameter", "motion"], what="parameter, then motion")
+    stub.motion_result = Result(True, "moved")
+    assert motion.wait(WAIT_S) == Result(True, "moved")

@@ -7,7 +7,9 @@ its parameters through :class:`CheckedParameterService`.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+import contextlib
+from collections.abc import Callable, Iterable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from typing import Any
 
@@ -85,9 +87,15 @@ class CheckedParameterService(ParameterService):
     ``ValueError`` inside the service callback, which ends the executor's spin and with
     it the node (reliability review D1: 4 of 4 runs killed). Overrides the two set
     callbacks of ``rclpy.parameter_service.ParameterService`` (rclpy 7.1); create the
-    node with ``start_parameter_services=False`` and then this service."""
+    node with ``start_parameter_services=False`` and then this service.
 
-    def __init__(self, node: Node) -> None:
+    ``guard`` (e.g. the driver's :meth:`~vel_gripper_driver.runtime.HardwareWorker.accepting`)
+    is held around each set request, its validation and its on-set/post-set callbacks."""
+
+    def __init__(
+        self, node: Node, guard: Callable[[], AbstractContextManager[object]] | None = None
+    ) -> None:
+        self._guard = guard or contextlib.nullcontext
         super().__init__(node)  # type: ignore[no-untyped-call]  # rclpy's is untyped
 
     def _set_parameters_callback(
@@ -99,9 +107,10 @@ class CheckedParameterService(ParameterService):
                 response.results.append(SetParametersResult(successful=False, reason=reason))
                 continue
             one = SetParameters.Response()
-            super()._set_parameters_callback(  # type: ignore[no-untyped-call]
-                SetParameters.Request(parameters=[p]), one
-            )
+            with self._guard():
+                super()._set_parameters_callback(  # type: ignore[no-untyped-call]
+                    SetParameters.Request(parameters=[p]), one
+                )
             response.results.extend(one.results)
         return response
 
@@ -112,16 +121,21 @@ class CheckedParameterService(ParameterService):
         if reasons:
             response.result = SetParametersResult(successful=False, reason="; ".join(reasons))
             return response
-        super()._set_parameters_atomically_callback(  # type: ignore[no-untyped-call]
-            request, response
-        )
+        with self._guard():
+            super()._set_parameters_atomically_callback(  # type: ignore[no-untyped-call]
+                request, response
+            )
         return response
 
 
 USE_SIM_TIME = "use_sim_time"
 
 
-def serve_parameters(node: Node, wall_clock_reason: str) -> CheckedParameterService:
+def serve_parameters(
+    node: Node,
+    wall_clock_reason: str,
+    guard: Callable[[], AbstractContextManager[object]] | None = None,
+) -> CheckedParameterService:
     """The parameter rules of every node: serve them through
     :class:`CheckedParameterService` (the node is made with
     ``start_parameter_services=False``), and refuse ``use_sim_time`` true, at start-up
@@ -130,8 +144,9 @@ def serve_parameters(node: Node, wall_clock_reason: str) -> CheckedParameterServ
     rclpy's TimeSource switches the clock inside its own on-set callback; this one,
     added later, runs first, so a refused set never reaches it (review D11: the sim froze
     for good waiting for the /clock it publishes, and the driver went silent).
+    ``guard``: see :class:`CheckedParameterService`.
     """
-    service = CheckedParameterService(node)
+    service = CheckedParameterService(node, guard)
     refusal = f"{USE_SIM_TIME} true is not supported: {wall_clock_reason}"
     if node.get_parameter(USE_SIM_TIME).value is True:
         raise ValueError(refusal)

@@ -19,10 +19,12 @@ only through :class:`~.hal.Backend`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import threading
 import time
+from contextlib import AbstractContextManager
 from typing import Any, TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -99,7 +101,9 @@ class DriverNode(Node):
         super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
         created_s = time.monotonic()  # discovery of a running twin starts now (D4)
         try:
-            self._parameter_service = serve_parameters(self, WALL_CLOCK_REASON)
+            self._parameter_service = serve_parameters(
+                self, WALL_CLOCK_REASON, self._accepting_parameters
+            )
         except ValueError as exc:
             raise DriverStartupError(str(exc)) from None
         self._worker: HardwareWorker | None = None
@@ -197,6 +201,12 @@ class DriverNode(Node):
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
 
+    def _accepting_parameters(self) -> AbstractContextManager[object]:
+        """Held around each remote parameter set: no motion starts between its validation
+        and its submission, so success means applied (review D8; :mod:`.runtime`)."""
+        worker = getattr(self, "_worker", None)  # None until the hardware runs
+        return worker.accepting() if worker is not None else contextlib.nullcontext()
+
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate only; nothing changes here. A mirrored value is the controller's own."""
         if self._mirroring():
@@ -235,9 +245,11 @@ class DriverNode(Node):
         for prm in parameters:
             value = prm.value
             if prm.name == "pressure_kpa":
-                self._param_ticket = worker.submit(_setpoint_command(value, SetpointSource.PARAM))
+                command = _setpoint_command(value, SetpointSource.PARAM)
+                self._param_ticket = worker.submit_accepted(command)
             elif prm.name in RUNTIME_CONFIG:
-                self._param_ticket = worker.submit(_reconfigure_command(prm.name, value))
+                command = _reconfigure_command(prm.name, value)
+                self._param_ticket = worker.submit_accepted(command)
             elif prm.name == "publish_rate_hz":
                 self._timer.timer_period_ns = int(1e9 / value)
                 self._timer.reset()
@@ -359,11 +371,13 @@ class DriverNode(Node):
     def _motion_timeout(self) -> float:
         return MOTION_PHASES * self._param("motion_timeout_s") + COMMAND_TIMEOUT_S
 
-    def _run(self, command: Command, timeout_s: float, urgent: bool = False) -> Result:
+    def _run(
+        self, command: Command, timeout_s: float, urgent: bool = False, motion: bool = False
+    ) -> Result:
         worker = self._worker
         if worker is None:
             return Result(False, SHUTTING_DOWN)
-        result = worker.call(command, timeout_s, urgent)
+        result = worker.call(command, timeout_s, urgent, motion)
         self._publish(worker.snapshot)
         self._sync_parameters()
         return result
@@ -378,7 +392,7 @@ class DriverNode(Node):
         worker = self._worker
         # No motion needed: answer from the snapshot, without a round trip to the worker.
         result = (already_in_mode(tip, worker.snapshot) if worker else None) or self._run(
-            lambda c: c.request_mode(tip), self._motion_timeout()
+            lambda c: c.request_mode(tip), self._motion_timeout(), motion=True
         )
         return self._reply(resp, result)
 
@@ -387,7 +401,7 @@ class DriverNode(Node):
         return self._reply(resp, self._run(lambda c: c.vent(), COMMAND_TIMEOUT_S, urgent=True))
 
     def _on_home(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        return self._reply(resp, self._run(lambda c: c.home(), self._motion_timeout()))
+        return self._reply(resp, self._run(lambda c: c.home(), self._motion_timeout(), motion=True))
 
     def _on_recover(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         result = self._run(lambda c: c.recover(), COMMAND_TIMEOUT_S)
@@ -467,7 +481,9 @@ class DriverNode(Node):
         self, req: SetEffectiveLength.Request, resp: SetEffectiveLength.Response
     ) -> SetEffectiveLength.Response:
         free = int(req.free_folds)
-        result = self._run(lambda c: c.request_effective_length(free), self._motion_timeout())
+        result = self._run(
+            lambda c: c.request_effective_length(free), self._motion_timeout(), motion=True
+        )
         worker = self._worker
         if worker is not None:
             snap = worker.snapshot

@@ -6,15 +6,26 @@ Between commands the worker calls :meth:`Controller.step` every ``period_s``. Ea
 and step publishes a fresh immutable :class:`~.controller.Snapshot` for the node to read;
 a ticket resolves only after the snapshot that shows its command's effect is published, and
 :meth:`HardwareWorker.wait_for` waits on that snapshot stream (a Condition, no polling).
+
+Success means applied (review D8). A parameter set is answered by the node from a
+snapshot, before the worker runs it (rclpy's API cannot wait for the hardware), so a
+``pressure_kpa`` set accepted a few ms before a ``set_tip_mode`` was queued behind the
+motion and dropped by the worker ("busy switching") after it had replied successful. Now
+the node validates and submits a parameter set inside :meth:`HardwareWorker.accepting`, and
+the worker starts a motion only inside the same gate, after running every accepted
+command: a set accepted before a motion is applied before it (the motion is then judged
+against it, e.g. refused "pressurised"), and one validated after the motion started sees
+it in the snapshot and is refused "busy".
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import queue
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 
 from vel_gripper_driver.controller import Controller, Result, Snapshot
 
@@ -24,6 +35,7 @@ _LOG = logging.getLogger(__name__)
 
 # A command returns a Result, or None when it started a motion whose Result comes later.
 Command = Callable[[Controller], Result | None]
+_Item = tuple[Command, "Ticket", bool] | tuple[()] | None
 
 
 class Ticket:
@@ -53,11 +65,16 @@ class HardwareWorker:
     def __init__(self, controller: Controller, period_s: float) -> None:
         self._controller = controller
         self.period_s = period_s
-        self._queue: queue.Queue[tuple[Command, Ticket] | None] = queue.Queue()
+        # (command, ticket, motion); () wakes the worker; None stops it.
+        self._queue: queue.Queue[_Item] = queue.Queue()
         # Run before anything queued (vent): behind a dead device each queued command and
         # step costs its serial timeouts (about 1.2 s), so a vent at the back of the queue
         # waited out its reply timeout (review D12).
         self._urgent: queue.Queue[tuple[Command, Ticket]] = queue.Queue()
+        # Parameter commands the node accepted (submit_accepted), run before the next
+        # queued command; and the gate that orders them before any motion (D8).
+        self._accepted: queue.Queue[tuple[Command, Ticket]] = queue.Queue()
+        self._gate = threading.RLock()
         self._thread = threading.Thread(target=self._run, name="vel_gripper_hw", daemon=True)
         self._motion_ticket: Ticket | None = None
         self._snapshot = controller.snapshot()
@@ -73,28 +90,51 @@ class HardwareWorker:
         self._running = True
         self._thread.start()
 
-    def submit(self, command: Command) -> Ticket:
+    def submit(self, command: Command, motion: bool = False) -> Ticket:
+        """Queue ``command``; ``motion``: it may start a lock motion (run inside the gate
+        of :meth:`accepting`, after the accepted parameter commands)."""
         ticket = Ticket()
         if not self._running:
             ticket.resolve(Result(False, SHUTTING_DOWN))
             return ticket
-        self._queue.put((command, ticket))
+        self._queue.put((command, ticket, motion))
         return ticket
 
     def submit_urgent(self, command: Command) -> Ticket:
         """As :meth:`submit`, but run before every queued command."""
+        return self._submit_to(self._urgent, command)
+
+    def submit_accepted(self, command: Command) -> Ticket:
+        """Queue a command the node has already answered successful (a parameter set,
+        submitted inside :meth:`accepting`): it runs before the next queued command, so
+        before any motion that was not yet started when it was validated."""
+        return self._submit_to(self._accepted, command)
+
+    @contextlib.contextmanager
+    def accepting(self) -> Iterator[None]:
+        """Hold while validating a parameter set against :attr:`snapshot` and submitting
+        its commands (:meth:`submit_accepted`): no motion starts meanwhile (review D8).
+
+        Reentrant; held by the node for microseconds, and by the worker for the start of a
+        motion (its first device command)."""
+        with self._gate:
+            yield
+
+    def _submit_to(self, target: queue.Queue[tuple[Command, Ticket]], command: Command) -> Ticket:
         ticket = Ticket()
         if not self._running:
             ticket.resolve(Result(False, SHUTTING_DOWN))
             return ticket
-        self._urgent.put((command, ticket))
-        self._queue.put(())  # type: ignore[arg-type]  # wake the worker if it waits
+        target.put((command, ticket))
+        self._queue.put(())  # wake the worker if it waits
         return ticket
 
-    def call(self, command: Command, timeout_s: float, urgent: bool = False) -> Result:
+    def call(
+        self, command: Command, timeout_s: float, urgent: bool = False, motion: bool = False
+    ) -> Result:
         """Submit (``urgent``: ahead of the queue) and wait; a timeout becomes a refusal
         naming the timeout."""
-        ticket = self.submit_urgent(command) if urgent else self.submit(command)
+        ticket = self.submit_urgent(command) if urgent else self.submit(command, motion)
         result = ticket.wait(timeout_s)
         if result is None:
             return Result(
@@ -137,7 +177,7 @@ class HardwareWorker:
         self._refuse_pending()
         ticket = Ticket()
         if final is not None:
-            self._queue.put((final, ticket))
+            self._queue.put((final, ticket, False))
         self._queue.put(None)
         self._thread.join(STOP_TIMEOUT_S)
         self._refuse_pending()  # a motion the worker started while we drained
@@ -147,11 +187,12 @@ class HardwareWorker:
         motion, self._motion_ticket = self._motion_ticket, None
         if motion is not None:
             motion.resolve(Result(False, SHUTTING_DOWN))
-        while True:
-            try:
-                self._urgent.get_nowait()[1].resolve(Result(False, SHUTTING_DOWN))
-            except queue.Empty:
-                break
+        for pending in (self._urgent, self._accepted):
+            while True:
+                try:
+                    pending.get_nowait()[1].resolve(Result(False, SHUTTING_DOWN))
+                except queue.Empty:
+                    break
         while True:
             try:
                 item = self._queue.get_nowait()
@@ -170,9 +211,16 @@ class HardwareWorker:
             if item is None:
                 return
             self._run_urgent()
+            self._run_accepted()
             if item:
-                command, ticket = item
-                self._execute(command, ticket)
+                command, ticket, motion = item
+                if motion:
+                    with self._gate:  # no parameter is being validated meanwhile (D8)
+                        self._run_accepted()  # accepted while this waited for the gate
+                        self._execute(command, ticket)
+                        self._publish_snapshot()  # the next validation sees the motion
+                else:
+                    self._execute(command, ticket)
             now = time.monotonic()
             if now >= next_step:
                 self._guarded(self._controller.step)
@@ -180,9 +228,15 @@ class HardwareWorker:
             self._publish()
 
     def _run_urgent(self) -> None:
+        self._drain(self._urgent)
+
+    def _run_accepted(self) -> None:
+        self._drain(self._accepted)
+
+    def _drain(self, pending: queue.Queue[tuple[Command, Ticket]]) -> None:
         while True:
             try:
-                command, ticket = self._urgent.get_nowait()
+                command, ticket = pending.get_nowait()
             except queue.Empty:
                 return
             self._execute(command, ticket)
