@@ -72,7 +72,30 @@ def test_a_silent_worker_becomes_a_refusal_naming_the_timeout(worker):
     finally:
         release.set()
     assert not result.ok
-    assert result.message.startswith("no answer from the hardware worker within 0.05 s")
+    assert result.message.startswith("not applied: the hardware worker was blocked in a device")
+    assert "for 0.05 s (is the device answering?); the command was withdrawn" in result.message
+
+
+def test_a_withdrawn_command_is_never_run_later(worker):
+    # D12: a set_pressure that timed out behind a dead device replied failure, then ran.
+    w, stub = worker
+    release = threading.Event()
+    w.submit(lambda c: Result(release.wait(WAIT_S), "blocked"))
+    refused = w.call(lambda c: c.ran.append("late") or Result(True, "applied"), 0.05)
+    vent = w.call(lambda c: c.ran.append("vent") or Result(True, "vented"), 0.05, urgent=True)
+    release.set()
+    assert w.call(lambda c: Result(True, "after"), WAIT_S).ok
+    assert not refused.ok and "withdrawn" in refused.message
+    assert not vent.ok and "the command is first in line and runs when" in vent.message
+    assert stub.ran == ["vent"]  # the vent was kept and ran; the withdrawn one never did
+
+
+def test_a_command_still_running_at_the_timeout_says_so(worker):
+    w, _ = worker
+    release = threading.Event()
+    result = w.call(lambda c: Result(release.wait(WAIT_S), "slow"), 0.05)
+    release.set()
+    assert not result.ok and "the command is still running" in result.message
 
 
 def test_an_urgent_command_runs_before_the_queue(worker):

@@ -120,7 +120,8 @@ def test_bad_replies_are_rejected_never_used(emulator, backend, mode, stat):
         assert backend.link.stats[stat] >= 3
     assert backend.link.stats["retries"] == 2
     emulator.mode = "normal"
-    wait_until(lambda: abs(backend.regulator.read_pressure_kpa() - 50.0) < 0.3, what="50 kPa")
+    # The next probe (the link fails fast between probes while the device has not answered).
+    wait_until(lambda: _reads(backend, near_kpa=50.0), what="50 kPa")
 
 
 def test_silence_times_out_within_the_retry_budget(emulator, backend):
@@ -130,6 +131,32 @@ def test_silence_times_out_within_the_retry_budget(emulator, backend):
     with pytest.raises(CommError, match=rf"after 3 attempts of {REPLY_TIMEOUT_S} s \(no reply\)"):
         backend.tendon_lock.status()
     assert backend.link.stats["retries"] == 2
+
+
+def test_a_device_that_stopped_answering_is_probed_not_waited_out(emulator):
+    # D12: every request to a hung device waited out its attempts (a worker step cost
+    # about 1.2 s of serial timeouts, and a vent waited behind them).
+    config = SerialConfig(port=emulator.port, reply_timeout_s=REPLY_TIMEOUT_S, probe_interval_s=1.0)
+    backend = SerialBackend(config)
+    try:
+        emulator.mode = "hung"
+        with pytest.raises(CommError, match="after 3 attempts"):
+            backend.regulator.read_pressure_kpa()
+        ignored = emulator.frames_ignored
+        with pytest.raises(CommError, match=r"has not answered for .* \(next probe in"):
+            backend.tendon_lock.status()  # at once, nothing written
+        assert backend.link.stats["failed_fast"] == 1 and emulator.frames_ignored == ignored
+        # VENT is still written (a device that executes but cannot answer takes it).
+        with pytest.raises(CommError, match="VENT written without waiting for its reply"):
+            backend.regulator.vent()
+        wait_until(lambda: emulator.frames_ignored == ignored + 1, what="the VENT on the line")
+        assert backend.link.unanswered_s is not None
+        emulator.mode = "normal"
+        wait_until(lambda: _reads(backend), what="a probe gets through")
+        assert backend.link.stats["probes"] >= 1 and backend.link.unanswered_s is None
+        assert backend.tendon_lock.status().homed is False  # back to normal requests
+    finally:
+        backend.close()
 
 
 def test_slow_replies_within_timeout_work_and_late_ones_are_discarded(emulator, backend):
@@ -166,12 +193,12 @@ def _pings(backend):
         return False
 
 
-def _reads(backend):
+def _reads(backend, near_kpa=None):
     try:
-        backend.regulator.read_pressure_kpa()
+        value = backend.regulator.read_pressure_kpa()
     except CommError:
         return False
-    return True
+    return near_kpa is None or abs(value - near_kpa) < 0.3
 
 
 def finish(ctrl, started):

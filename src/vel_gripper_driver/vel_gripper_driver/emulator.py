@@ -3,7 +3,9 @@
 The emulator speaks the line protocol of :mod:`vel_gripper_driver.protocol` on the slave
 side of a pty and runs the same physics as the sim backend (:class:`~.sim.MockDevice`), so
 fault injection works over serial too. Tests also use its transport misbehaviours:
-``silent``, ``garbage``, ``partial`` and ``oversized`` replies, ``reply_delay_s``, and
+``silent``, ``garbage``, ``partial`` and ``oversized`` replies, ``hung`` (a firmware that
+stopped: nothing is executed or answered, and the device's own watchdog vents it after
+``device_watchdog_s``), ``reply_delay_s``, and
 :meth:`Emulator.disconnect` / :meth:`Emulator.reconnect` (a new pty behind the same link).
 
 Run it::
@@ -33,7 +35,7 @@ from vel_gripper_driver.mock import RENAMED_FIELDS, MockConfig, MockDevice, pars
 POLL_S = 0.02
 #: Added to GETP before rounding down to counts, so the reply rounds to the nearest count.
 HALF_COUNT_KPA = 0.5 * p.FULL_SCALE_KPA / p.ADC_COUNTS
-TRANSPORT_MODES = ("normal", "silent", "garbage", "partial", "oversized")
+TRANSPORT_MODES = ("normal", "silent", "garbage", "partial", "oversized", "hung")
 
 
 class RefusalError(Exception):
@@ -157,6 +159,7 @@ class Emulator:
         self.reply_delay_s = 0.0
         self.frames_rejected = 0
         self.frames_executed = 0
+        self.frames_ignored = 0  # received while hung
         self._fds: tuple[int, int] | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -268,6 +271,9 @@ class Emulator:
         self._reply(p.NO_SEQ, ["ERR", code])
 
     def _handle_line(self, line: bytes) -> None:
+        if self.mode == "hung":
+            self.frames_ignored += 1
+            return  # the firmware stopped: no contact, so the device watchdog vents it
         try:
             frame = p.decode(line)
         except p.FrameError as exc:
@@ -284,7 +290,7 @@ class Emulator:
         self._reply(frame.seq, words)
 
     def _reply(self, seq: str, words: list[str]) -> None:
-        if self.mode == "silent":
+        if self.mode in ("silent", "hung"):
             return
         if self.reply_delay_s:
             time.sleep(self.reply_delay_s)  # a slow device, on the emulator's own thread

@@ -68,7 +68,11 @@ from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 
 NODE_NAME = names.DRIVER_NODE
 DEFAULT_NAMESPACE = names.DEFAULT_NAMESPACE
-COMMAND_TIMEOUT_S = 3.0  # vent, recover (self-tests: a few serial round trips, with retries)
+COMMAND_TIMEOUT_S = 3.0  # recover, set_pressure (self-tests: a few serial round trips)
+#: vent replies within this bound whatever the device does (review D12): a dead device
+#: costs the worker at most one probe (one reply timeout) per step, and the vent runs
+#: ahead of the queue; the reply says whether the device took it.
+VENT_TIMEOUT_S = 1.0
 STARTUP_TIMEOUT_S = 30.0  # connect, vent and home the lock
 MOTION_PHASES = 3  # a mode switch waits for move, engage and the final status
 DIAGNOSTICS_PERIOD_S = 0.5  # plus an immediate message on any state change
@@ -398,7 +402,7 @@ class DriverNode(Node):
 
     def _on_vent(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         # Ahead of every queued command: a vent must not wait behind a dead device's queue.
-        return self._reply(resp, self._run(lambda c: c.vent(), COMMAND_TIMEOUT_S, urgent=True))
+        return self._reply(resp, self._run(lambda c: c.vent(), VENT_TIMEOUT_S, urgent=True))
 
     def _on_home(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         return self._reply(resp, self._run(lambda c: c.home(), self._motion_timeout(), motion=True))

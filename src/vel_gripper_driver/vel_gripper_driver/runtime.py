@@ -45,6 +45,7 @@ class Ticket:
         self._event = threading.Event()
         self._lock = threading.Lock()
         self.result: Result | None = None
+        self.started = False  # the worker began running it
 
     def resolve(self, result: Result) -> None:
         """Set the outcome; the first one wins (stop() and the worker may race)."""
@@ -54,9 +55,46 @@ class Ticket:
             self.result = result
             self._event.set()
 
+    def start(self) -> bool:
+        """The worker is about to run the command: False if it was withdrawn."""
+        with self._lock:
+            if self._event.is_set():
+                return False
+            self.started = True
+            return True
+
     def wait(self, timeout_s: float) -> Result | None:
         """The result, or None if the worker did not answer within ``timeout_s``."""
         return self.result if self._event.wait(timeout_s) else None
+
+    def give_up(self, timeout_s: float, keep: bool) -> Result:
+        """What a caller that waited ``timeout_s`` in vain replies, exactly: the result if
+        it came meanwhile; the command still running; queued and kept (``keep``: a vent is
+        safe whenever it runs); or withdrawn, so that a refusal is never applied later."""
+        with self._lock:
+            if self._event.is_set() and self.result is not None:
+                return self.result
+            if self.started:
+                return Result(
+                    False,
+                    f"no answer from the hardware worker within {timeout_s} s: the command "
+                    "is still running (a device call or a motion); its outcome will show on "
+                    "the status topic",
+                )
+            if keep:
+                return Result(
+                    False,
+                    f"not run within {timeout_s} s: the hardware worker is blocked in a device "
+                    "call (is the device answering?); the command is first in line and runs "
+                    "when that call returns",
+                )
+            self.result = Result(
+                False,
+                f"not applied: the hardware worker was blocked in a device call for "
+                f"{timeout_s} s (is the device answering?); the command was withdrawn",
+            )
+            self._event.set()
+            return self.result
 
 
 class HardwareWorker:
@@ -133,16 +171,11 @@ class HardwareWorker:
         self, command: Command, timeout_s: float, urgent: bool = False, motion: bool = False
     ) -> Result:
         """Submit (``urgent``: ahead of the queue) and wait; a timeout becomes a refusal
-        naming the timeout."""
+        saying exactly what happened (:meth:`Ticket.give_up`: an urgent command is kept,
+        any other one not yet started is withdrawn)."""
         ticket = self.submit_urgent(command) if urgent else self.submit(command, motion)
         result = ticket.wait(timeout_s)
-        if result is None:
-            return Result(
-                False,
-                f"no answer from the hardware worker within {timeout_s} s (it is blocked in "
-                f"a device call: is the device answering?)",
-            )
-        return result
+        return result if result is not None else ticket.give_up(timeout_s, keep=urgent)
 
     def wait_for(
         self, predicate: Callable[[Snapshot], object], timeout_s: float
@@ -242,6 +275,8 @@ class HardwareWorker:
             self._execute(command, ticket)
 
     def _execute(self, command: Command, ticket: Ticket) -> None:
+        if not ticket.start():
+            return  # withdrawn by a caller that gave up waiting (or refused at stop)
         result = self._guarded(lambda: command(self._controller))
         if isinstance(result, Result):
             self._publish_snapshot()  # the caller reads the state its command left

@@ -10,6 +10,13 @@ sent again before anything else, because the device may have rebooted. A device 
 resets without re-enumerating (a brown-out) clears STAT's ``FLAG_CAPPED``: the lock poll
 sees it, re-sends CAP and reports the reset as a CommError (latched as ``comm_loss``,
 because the device's setpoint and homing went with it; ``recover`` clears it).
+
+A device that stops answering (review D12) is not waited out on every request: after one
+request has used up its attempts, the link is *unanswered* and each later request fails at
+once, except one probe (a single attempt) every ``probe_interval_s`` and ``VENT``, which is
+still written (without waiting for a reply: the safe command reaches a device that still
+executes but cannot answer). The first valid reply ends it. Before, each worker step with a
+hung device cost about 1.2 s of serial timeouts, and a ``vent`` waited behind them.
 """
 
 from __future__ import annotations
@@ -41,6 +48,10 @@ from vel_gripper_driver.hal import (
 )
 
 MAX_RETRIES = 10  # bounded: a call never blocks longer than (1 + 10) reply timeouts
+#: While the device does not answer: at most one probe (one attempt) this often.
+PROBE_INTERVAL_S = 0.25
+#: Written even while the device does not answer (without waiting for the reply).
+UNCONFIRMED_COMMANDS = frozenset({"VENT"})
 
 
 class DeviceError(HalError):
@@ -60,6 +71,7 @@ class SerialConfig:
     reply_timeout_s: float = 0.1
     retries: int = 2
     reconnect_interval_s: float = 0.5
+    probe_interval_s: float = PROBE_INTERVAL_S
     max_pressure_kpa: float = 130.0
     steps_per_mm: float = 80.0
     travel_per_fold_mm: float = 6.0
@@ -69,10 +81,10 @@ class SerialConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"serial {name} must be finite and > 0, got {value!r}")
-        if not (math.isfinite(self.reconnect_interval_s) and self.reconnect_interval_s >= 0):
-            raise ValueError(
-                f"serial reconnect_interval_s must be >= 0, got {self.reconnect_interval_s!r}"
-            )
+        for name in ("reconnect_interval_s", "probe_interval_s"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"serial {name} must be >= 0, got {value!r}")
         if self.baudrate <= 0 or not 0 <= self.retries <= MAX_RETRIES:
             raise ValueError(
                 f"serial baudrate {self.baudrate!r} must be > 0 and retries {self.retries!r} "
@@ -114,6 +126,8 @@ class SerialLink:
         self._serial: serial.Serial | None = None
         self._seq = 0
         self._last_open_attempt = -math.inf
+        self._unanswered_since: float | None = None  # monotonic; None while it answers
+        self._last_probe = -math.inf
         self._lock = threading.Lock()
 
     def open(self) -> None:
@@ -130,12 +144,54 @@ class SerialLink:
         with self._lock:
             self._transact(["CAP", str(self.cap_counts)])
 
+    @property
+    def unanswered_s(self) -> float | None:
+        """For how long the device has not answered (None while it answers)."""
+        since = self._unanswered_since
+        return None if since is None else time.monotonic() - since
+
     def request(self, *words: str) -> list[str]:
-        """Send one command; return the words after ``OK``."""
+        """Send one command; return the words after ``OK``. While the device does not
+        answer, fail at once unless a probe is due (see the module docstring)."""
         with self._lock:
             if self._serial is None:
                 self._reconnect()
-            return self._transact(list(words))
+            if self._unanswered_since is None:
+                return self._answered(list(words), 1 + self.config.retries)
+            now = time.monotonic()
+            if now - self._last_probe >= self.config.probe_interval_s:
+                self._last_probe = now
+                self.stats["probes"] += 1
+                return self._answered(list(words), 1)
+            return self._fail_fast(list(words), now)
+
+    def _answered(self, words: list[str], attempts: int) -> list[str]:
+        try:
+            reply = self._transact(words, attempts)
+        except DeviceError:
+            self._unanswered_since = None  # it answered, with a refusal
+            raise
+        except CommError:
+            if self._unanswered_since is None:  # this request was the first probe
+                self._unanswered_since = self._last_probe = time.monotonic()
+            raise
+        self._unanswered_since = None
+        return reply
+
+    def _fail_fast(self, words: list[str], now: float) -> list[str]:
+        since = self._unanswered_since or now
+        wait = self._last_probe + self.config.probe_interval_s - now
+        self.stats["failed_fast"] += 1
+        written = ""
+        if words[0] in UNCONFIRMED_COMMANDS and self._serial is not None:
+            self._seq = (self._seq + 1) % 256
+            with contextlib.suppress(serial.SerialException, OSError):
+                self._serial.write(p.encode(p.REQUEST, f"{self._seq:02x}", words))
+                written = f"; {words[0]} written without waiting for its reply"
+        raise CommError(
+            f"the device on {self.config.port} has not answered for {now - since:.2f} s "
+            f"(next probe in {max(0.0, wait):.2f} s){written}"
+        )
 
     # -- internals (called with the lock held) ---------------------------------------
     def _reconnect(self) -> None:
@@ -180,9 +236,9 @@ class SerialLink:
                 self._serial.close()
             self._serial = None
 
-    def _transact(self, words: list[str]) -> list[str]:
+    def _transact(self, words: list[str], attempts: int | None = None) -> list[str]:
         command = " ".join(words)
-        attempts = 1 + self.config.retries
+        attempts = 1 + self.config.retries if attempts is None else attempts
         last = "no reply"
         for attempt in range(attempts):
             if attempt:

@@ -1,0 +1,190 @@
+"""A serial device that hangs or lies, under a real driver process (review D12; issue 12
+item 8: "a serial device that resets, lies and hangs").
+
+The device is the pty emulator, run in this process so that the test can make it hang or
+lie mid-session; the driver is a real process (``backend:=serial`` on the pty) and every
+request goes over DDS from a peer node. Each test prints its figures.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import pytest
+import rclpy
+from harness import call_client, wait_until
+from rclpy.executors import SingleThreadedExecutor
+from std_srvs.srv import SetBool, Trigger
+from storm import READY_LINE, READY_TIMEOUT_S, Output
+
+from vel_gripper_common.qos import LATCHED_STATE
+from vel_gripper_driver.emulator import Emulator
+from vel_gripper_driver.mock import MockConfig
+from vel_gripper_driver.node import VENT_TIMEOUT_S
+from vel_gripper_interfaces.msg import GripperStatus
+from vel_gripper_interfaces.srv import SetPressure
+
+pytestmark = [pytest.mark.chaos, pytest.mark.timeout(180)]
+
+HOLD_KPA = 60.0
+SETTLE_S = 15.0
+EXIT_TIMEOUT_S = 10.0
+#: DDS round trip and scheduling on a loaded 2-core box, on top of the driver's own bound.
+TRANSPORT_SLACK_S = 1.5
+#: The device's own watchdog vents after 1 s of silence; then the chamber decays.
+DEVICE_VENTED_KPA = 5.0
+DEVICE_VENT_WAIT_S = 10.0
+FAULT_WAIT_S = 10.0
+FAST_DEVICE = MockConfig(speed_mm_per_s=600.0, homing_speed_mm_per_s=600.0, tau_s=0.05)
+
+
+class Peer:
+    """A client node in its own context, spun on a thread, with the driver's latest status."""
+
+    def __init__(self, ns: str) -> None:
+        self.ns = ns
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(f"serial_chaos_peer_{os.getpid()}", context=self.context)
+        self.statuses: list[GripperStatus] = []
+        self.node.create_subscription(
+            GripperStatus, f"{ns}/status", self.statuses.append, LATCHED_STATE
+        )
+        self._clients: dict[str, Any] = {}
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._thread.start()
+
+    def client(self, srv_type: Any, name: str) -> Any:
+        if name not in self._clients:
+            self._clients[name] = self.node.create_client(srv_type, f"{self.ns}/{name}")
+        return self._clients[name]
+
+    def call(self, srv_type: Any, name: str, request: Any, timeout_s: float = 30.0) -> Any:
+        return call_client(self.client(srv_type, name), request, timeout_s)
+
+    def status(self) -> GripperStatus | None:
+        return self.statuses[-1] if self.statuses else None
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self._thread.join(EXIT_TIMEOUT_S)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def start_driver(link: str, ns: str) -> tuple[subprocess.Popen[str], Output]:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vel_gripper_driver", "--ros-args", "-r", f"__ns:={ns}",
+         "-p", "backend:=serial", "-p", f"serial_port:={link}",
+         "-p", "duplicate_check_s:=0.5"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )  # fmt: skip
+    out = Output(proc)
+    assert out.wait_for(READY_LINE, READY_TIMEOUT_S), out.rest()
+    return proc, out
+
+
+def stop_driver(proc: subprocess.Popen[str], out: Output) -> str:
+    proc.send_signal(signal.SIGTERM)
+    code = proc.wait(EXIT_TIMEOUT_S)
+    text = out.rest()
+    assert code == 0 and "Traceback" not in text, text[-2000:]
+    return text
+
+
+@pytest.fixture
+def rig(tmp_path):
+    ns = f"/serial_chaos_{os.getpid()}"
+    with Emulator(FAST_DEVICE, link=str(tmp_path / "velg")) as emulator:
+        proc, out = start_driver(emulator.port, ns)
+        peer = Peer(ns)
+        try:
+            yield emulator, peer, proc, out
+        finally:
+            peer.close()
+            if proc.poll() is None:
+                stop_driver(proc, out)
+
+
+def pressurise(peer: Peer, kpa: float = HOLD_KPA) -> None:
+    request = SetPressure.Request(pressure_kpa=kpa, settle_timeout_s=SETTLE_S)
+    reply = peer.call(SetPressure, "set_pressure", request, 2 * SETTLE_S)
+    assert reply.success, reply.message
+
+
+def timed(peer: Peer, srv_type: Any, name: str, request: Any) -> tuple[str, float, Any]:
+    t0 = time.monotonic()
+    reply = peer.call(srv_type, name, request)
+    return name, time.monotonic() - t0, reply
+
+
+def test_vent_on_a_hung_device_is_answered_within_the_bound_and_the_device_vents(rig):
+    emulator, peer, proc, _out = rig
+    pressurise(peer)
+    for name, srv in (("vent", Trigger), ("recover", Trigger), ("home_tendon", Trigger)):
+        peer.client(srv, name).wait_for_service(timeout_sec=10.0)
+    peer.client(SetBool, "set_tip_mode").wait_for_service(timeout_sec=10.0)
+    emulator.mode = "hung"  # the firmware stops: nothing executed, nothing answered
+    hung_t = time.monotonic()
+    # Six concurrent calls, as in the review (a 4-thread service pool): three vents.
+    calls = [
+        ("vent", Trigger, Trigger.Request()),
+        ("recover", Trigger, Trigger.Request()),
+        ("vent", Trigger, Trigger.Request()),
+        ("home_tendon", Trigger, Trigger.Request()),
+        ("set_tip_mode", SetBool, SetBool.Request(data=True)),
+        ("vent", Trigger, Trigger.Request()),
+    ]
+    with ThreadPoolExecutor(len(calls)) as pool:
+        results = list(pool.map(lambda c: timed(peer, c[1], c[0], c[2]), calls))
+    for name, took, reply in results:
+        print(f"D12: {name} replied after {took:.3f} s: {reply.success} {reply.message!r}")
+    vents = [(took, reply) for name, took, reply in results if name == "vent"]
+    print(f"D12: slowest of 6 concurrent calls {max(r[1] for r in results):.3f} s")
+    for took, reply in vents:
+        assert took <= VENT_TIMEOUT_S + TRANSPORT_SLACK_S, (took, reply.message)
+        # Exactly what happened: accepted (vent is always accepted), the device not taking it.
+        assert reply.success, reply.message
+        assert "vent command failed" in reply.message, reply.message
+        assert "the device watchdog vents on its own" in reply.message, reply.message
+    for name, took, reply in results:
+        assert took <= VENT_TIMEOUT_S + TRANSPORT_SLACK_S or name != "vent"
+        if name != "vent":
+            assert not reply.success, (name, reply.message)
+    status = wait_until(
+        lambda: (s := peer.status()) is not None and "comm_loss" in s.faults and s,
+        FAULT_WAIT_S,
+        "comm_loss latched",
+    )
+    print(f"D12: comm_loss on the status topic {time.monotonic() - hung_t:.2f} s after the hang")
+    assert status.setpoint_kpa == 0.0
+    wait_until(
+        lambda: emulator.device.true_pressure_kpa() < DEVICE_VENTED_KPA,
+        DEVICE_VENT_WAIT_S,
+        "the device's own watchdog vents it",
+    )
+    print(
+        f"D12: device below {DEVICE_VENTED_KPA} kPa {time.monotonic() - hung_t:.2f} s after "
+        f"the hang ({emulator.frames_ignored} frames ignored while hung)"
+    )
+    assert proc.poll() is None  # the driver is alive
+    emulator.mode = "normal"
+    reply = wait_until(
+        lambda: (r := peer.call(Trigger, "recover", Trigger.Request())).success and r,
+        FAULT_WAIT_S,
+        "recover once the device answers",
+    )
+    print(f"D12: {reply.message}")
+    pressurise(peer, 30.0)
