@@ -121,6 +121,47 @@ def test_use_sim_time_at_start_up_is_refused_with_exit_code_1(module):
     assert "use_sim_time true is not supported" in out and "Traceback" not in out
 
 
+#: The spec form the sim README documents, unquoted on the command line (review D17).
+UNQUOTED_MAPPING = "object:={shape: cylinder, mass_kg: 0.1, diameter_m: 0.05}"
+
+
+@pytest.mark.parametrize(
+    "module", ["vel_gripper_sim", "vel_gripper_driver", "vel_gripper_controller"]
+)
+def test_an_argument_rcl_cannot_parse_is_one_fatal_line_and_exit_code_1(module):
+    """D17: an unquoted YAML mapping in -p gave an RCLError traceback from rclpy.init,
+    after rcl's own error line."""
+    ros_args = ["--ros-args", "-r", f"__ns:={NS}_yaml", "-p", UNQUOTED_MAPPING]
+    proc = subprocess.run(
+        [sys.executable, "-m", module, *ros_args],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=FIRST_MESSAGE_TIMEOUT_S,
+    )
+    out = (proc.stdout + proc.stderr).strip()
+    assert proc.returncode == 1, out[-2000:]
+    assert len(out.splitlines()) == 1 and "[FATAL]" in out and "Traceback" not in out, out
+    assert f"invalid command-line argument '-p {UNQUOTED_MAPPING}'" in out
+    assert "couldn't parse parameter override rule (Unknown YAML event)" in out
+    assert "pass anything else (e.g. a mapping) as a quoted string, -p 'object:=\"...\"'" in out
+
+
+def test_the_quoted_mapping_is_read_as_the_spec():
+    # The form the hint gives: rcl passes the string on, and the sim parses the spec.
+    quoted = 'object:="{shape: cylinder, mass_kg: 0.1, diameter_m: 0.5}"'  # too wide
+    proc = subprocess.run(
+        [sys.executable, "-m", "vel_gripper_sim", "--ros-args", "-p", quoted],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=FIRST_MESSAGE_TIMEOUT_S,
+    )
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 1 and "Traceback" not in out, out[-2000:]
+    assert "does not fit the opening" in out, out[-2000:]
+
+
 #: Sims stopped per signal; the old rclpy-handler race hit about 1 stop in 8.
 REPEATS = 6
 #: The sim prints this once its node, timers and publishers exist.

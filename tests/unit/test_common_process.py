@@ -159,3 +159,21 @@ def test_child_preexec_holds_the_stop_signals_until_the_child_catches_them():
     )
     assert out.stdout.strip() == "True"
     assert signal.SIGTERM not in signal.pthread_sigmask(signal.SIG_BLOCK, [])
+
+
+def test_an_rcl_argument_error_becomes_one_line_naming_the_argument():
+    from vel_gripper_common.process import ARGUMENT_EXCERPT_CHARS, argument_error  # noqa: PLC0415
+
+    rcl = (
+        "failed to initialize rcl: Couldn't parse remap rule: '-r bad'. Error: Expected "
+        "lexeme type (19) not found, search ended at index 3, at /project/src/rcl/lexer.c:9"
+    )
+    line = argument_error(rcl)
+    assert line == (
+        "invalid command-line argument '-r bad': couldn't parse remap rule (Expected lexeme "
+        "type (19) not found, search ended at index 3)"
+    )
+    huge = "-p object:={" + "x" * 5000 + "\n}"
+    line = argument_error(f"Couldn't parse parameter override rule: '{huge}'. Error: Unknown")
+    assert "\n" not in line and len(line) < ARGUMENT_EXCERPT_CHARS + 300
+    assert argument_error("something else").startswith("invalid command-line arguments: ")

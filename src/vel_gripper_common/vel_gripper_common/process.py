@@ -23,6 +23,9 @@ the controller, the launcher, the CLI, the test peers).
   node is gone the stop signals are ignored, because the interpreter's finalisation puts
   the default handlers back and a late signal then killed a driver that had vented (-2).
 - **Children die with their launcher** (:func:`child_preexec`: ``PR_SET_PDEATHSIG``).
+- **A bad ``--ros-args`` argument is one FATAL line** naming it, exit 1 (review D17): rcl
+  refuses e.g. an unquoted YAML mapping in ``-p "object:={shape: ...}"`` inside
+  ``rclpy.init``, which raised an ``RCLError`` traceback after rcl's own error line.
 """
 
 from __future__ import annotations
@@ -30,11 +33,13 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import re
 import select
 import signal
+import tempfile
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from typing import Any, Protocol, TypeVar
 
@@ -46,6 +51,13 @@ EXECUTOR_STOP_TIMEOUT_S = 0.5
 #: The signal a child gets when its launcher dies.
 PARENT_DEATH_SIGNAL = signal.SIGTERM
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
+#: rcl's "<what>: '<the argument>'. Error: <why>, at <file:line>..." in its init error.
+_RCL_ARGUMENT_ERROR = re.compile(
+    r"(?P<what>Couldn't parse [^:]*): '(?P<arg>.*)'\. Error: (?P<why>.*)", re.DOTALL
+)
+_RCL_LOCATION = re.compile(r", at [^,]*:\d+")
+#: The longest excerpt of a bad argument quoted in the FATAL line.
+ARGUMENT_EXCERPT_CHARS = 200
 T = TypeVar("T")
 
 
@@ -212,12 +224,20 @@ def run_node(
     signals = catch_stop_signals()
     import rclpy  # noqa: PLC0415 - keep this module importable without a ROS context
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
+    from rclpy.impl.implementation_singleton import rclpy_implementation  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     from vel_gripper_common.executors import OffloadExecutor  # noqa: PLC0415
 
     signals.arm()
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        with _stderr_held(rclpy_implementation.RCLError):
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except rclpy_implementation.RCLError as exc:  # a bad --ros-args argument (D17)
+        fatal: Any = rclpy.logging.get_logger(logger_name)  # rclpy is untyped
+        fatal.fatal(argument_error(str(exc)))
+        signals.ignore_from_now()
+        return 1
     node: Any = None
     code = 0
     try:
@@ -246,6 +266,54 @@ def run_node(
         rclpy.try_shutdown()
         signals.ignore_from_now()
     return code
+
+
+def argument_error(rcl_message: str) -> str:
+    """One line from rcl's init error: which argument, and why (without rcl's source
+    locations); the hint for the YAML case (a mapping or list given as a string)."""
+    text = _RCL_LOCATION.sub("", rcl_message.removeprefix("failed to initialize rcl: "))
+    match = _RCL_ARGUMENT_ERROR.search(text)
+    if match is None:
+        return f"invalid command-line arguments: {_one_line(text)}"
+    arg = match["arg"]
+    if len(arg) > ARGUMENT_EXCERPT_CHARS:
+        arg = arg[:ARGUMENT_EXCERPT_CHARS] + "..."
+    why = _one_line(match["why"])
+    line = f"invalid command-line argument {arg!r}: {match['what'].lower()} ({why})"
+    if arg.startswith("-p ") and ":=" in arg:
+        name = arg[3:].split(":=", 1)[0]
+        line += (
+            f"; rcl reads a -p value as a YAML scalar or a list of one type: pass "
+            f"anything else (e.g. a mapping) as a quoted string, -p '{name}:=\"...\"'"
+        )
+    return line
+
+
+def _one_line(text: str) -> str:
+    text = text.replace("\n", "\\n")
+    return text if len(text) <= ARGUMENT_EXCERPT_CHARS else text[:ARGUMENT_EXCERPT_CHARS] + "..."
+
+
+@contextlib.contextmanager
+def _stderr_held(drop_on: type[BaseException]) -> Iterator[None]:
+    """Hold what is written to fd 2 meanwhile; write it out, unless a ``drop_on``
+    exception ends the block (rcl prints its own "Failed to parse global arguments"
+    before raising: the caller's one FATAL line says it, and which argument)."""
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        drop = False
+        try:
+            yield
+        except drop_on:
+            drop = True
+            raise
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if not drop:
+                held.seek(0)
+                os.write(2, held.read())
 
 
 def wait_until(predicate: Callable[[], object], timeout_s: float, poll_s: float) -> bool:
