@@ -76,6 +76,7 @@ bench: install
 	$(PY) benchmarks/driver.py
 	$(PY) benchmarks/sim.py
 	$(PY) benchmarks/load.py
+	$(PY) benchmarks/flood.py
 	$(PY) benchmarks/actions.py
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
@@ -88,6 +89,7 @@ bench-quick: install
 	$(PY) benchmarks/driver.py --quick --out out/bench-quick
 	$(PY) benchmarks/sim.py --quick --out out/bench-quick
 	$(PY) benchmarks/load.py --quick
+	$(PY) benchmarks/flood.py --quick
 	$(PY) benchmarks/actions.py --quick
 
 clean:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -9,7 +10,7 @@ import pytest
 from harness import WAIT_S, wait_until
 
 from vel_gripper_driver.controller import Result
-from vel_gripper_driver.runtime import HardwareWorker
+from vel_gripper_driver.runtime import HardwareWorker, StreamCoalescer
 
 PERIOD_S = 0.005
 #: A wait that must not be reached: far shorter than any timeout the worker could wait out.
@@ -206,3 +207,24 @@ def test_a_parameter_accepted_before_a_motion_starts_runs_before_it(worker):
     wait_until(lambda: stub.ran == ["parameter", "motion"], what="parameter, then motion")
     stub.motion_result = Result(True, "moved")
     assert motion.wait(WAIT_S) == Result(True, "moved")
+
+
+def test_a_stream_is_coalesced_into_one_queued_command_applying_the_newest(worker):
+    # D19: every pressure_setpoint message became a worker command (5,000 a second).
+    w, _ = worker
+    applied: list[object] = []
+    stream = StreamCoalescer(w, lambda _c, v: applied.append(v) or Result(True, f"{v}"))
+    release = threading.Event()
+    w.submit(lambda c: Result(release.wait(WAIT_S), "held"))
+    for i in range(1000):
+        stream.offer(float(i), valid=True)
+        stream.offer(math.nan, valid=False)
+    assert (stream.offered, stream.submitted) == (2000, 1) and stream.queued
+    release.set()
+    wait_until(lambda: applied, what="the coalesced run")
+    assert w.call(lambda _c: Result(True, "after"), WAIT_S).ok
+    # The invalid one first (the controller records the rejection), then the newest valid.
+    assert applied[0] != applied[0] and applied[1:] == [999.0]  # NaN, then 999
+    stream.offer(5.0, valid=True)
+    wait_until(lambda: applied[-1] == 5.0, what="a later value gets its own run")
+    assert stream.submitted == 2

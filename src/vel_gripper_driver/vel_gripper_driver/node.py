@@ -61,7 +61,13 @@ from vel_gripper_driver.controller import (
 from vel_gripper_driver.diagnostics import BackendInfo, Consumers, build_statuses
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.hal import Backend, HalError
-from vel_gripper_driver.runtime import SHUTTING_DOWN, Command, HardwareWorker, Ticket
+from vel_gripper_driver.runtime import (
+    SHUTTING_DOWN,
+    Command,
+    HardwareWorker,
+    StreamCoalescer,
+    Ticket,
+)
 from vel_gripper_driver.status import build_status, status_key
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
@@ -111,6 +117,7 @@ class DriverNode(Node):
         except ValueError as exc:
             raise DriverStartupError(str(exc)) from None
         self._worker: HardwareWorker | None = None
+        self._stream: StreamCoalescer | None = None  # the pressure_setpoint stream (D19)
         self._backend: Backend | None = None
         self._publish_lock = threading.Lock()
         self._published_mode = ""
@@ -158,7 +165,7 @@ class DriverNode(Node):
             DiagnosticArray, names.DIAGNOSTICS_TOPIC, qos.DIAGNOSTICS
         )
         self.create_subscription(
-            Float64, names.PRESSURE_SETPOINT_TOPIC, self._on_setpoint, qos.COMMAND_STREAM
+            Float64, names.PRESSURE_SETPOINT_TOPIC, self._on_setpoint, qos.LATEST_COMMAND
         )
         self._timer = self.create_timer(1.0 / self._param("publish_rate_hz"), self._on_timer)
         self._status_timer = self.create_timer(
@@ -321,6 +328,9 @@ class DriverNode(Node):
             Controller(backend, config), 1.0 / self._param("control_rate_hz")
         )
         self._worker.start()
+        self._stream = StreamCoalescer(
+            self._worker, lambda c, v: c.set_setpoint(v, SetpointSource.STREAM)
+        )
         if self._param("pressure_kpa") != 0.0:
             self.get_logger().warning("pressure_kpa from start-up ignored: starting vented")
             self.set_parameters([Parameter("pressure_kpa", value=0.0)])
@@ -506,8 +516,10 @@ class DriverNode(Node):
             self.get_logger().warning(
                 f"pressure_setpoint rejected: {reason}", throttle_duration_sec=LOG_THROTTLE_S
             )
-        # The controller validates again and records the rejection for diagnostics.
-        worker.submit(_setpoint_command(msg.data, SetpointSource.STREAM))
+        # Coalesced (D19): at most one worker command queued for the stream; the controller
+        # validates again and records the rejection for diagnostics.
+        if self._stream is not None:
+            self._stream.offer(msg.data, valid=reason is None)
 
     def _on_timer(self) -> None:
         worker, backend = self._worker, self._backend

@@ -124,6 +124,10 @@ class HardwareWorker:
     def snapshot(self) -> Snapshot:
         return self._snapshot
 
+    def queued(self) -> int:
+        """Commands waiting for the worker (queued, urgent and accepted; wake-ups count)."""
+        return self._queue.qsize() + self._urgent.qsize() + self._accepted.qsize()
+
     def start(self) -> None:
         self._running = True
         self._thread.start()
@@ -307,3 +311,60 @@ class HardwareWorker:
         with self._changed:
             self._snapshot = snap  # one reference swap: plain readers never lock
             self._changed.notify_all()
+
+
+class StreamCoalescer:
+    """A setpoint stream handed to the worker as at most one queued command (review D19).
+
+    Every ``pressure_setpoint`` message used to become a worker command: a 5 kHz flood
+    queued 5,000 commands a second (each publishing a snapshot), and the pressure timer on
+    the executor thread stalled for up to 361 ms. Now :meth:`offer` only stores the value
+    and queues one run if none is queued; the run applies what is newest when it runs:
+    the latest value the node found invalid first (the controller records the rejection),
+    then the latest valid one (so a trailing NaN never replaces a valid setpoint, and
+    rejected values still never feed the watchdog). ``apply`` is the controller call.
+    """
+
+    def __init__(self, worker: HardwareWorker, apply: Callable[[Controller, object], Result]):
+        self._worker = worker
+        self._apply = apply
+        self._lock = threading.Lock()
+        self._valid: object = None
+        self._invalid: object = None
+        self._queued = False
+        self.offered = 0  # values handed in
+        self.submitted = 0  # worker commands queued for them
+
+    @property
+    def queued(self) -> bool:
+        """A run is queued and has not started yet."""
+        return self._queued
+
+    @property
+    def latest_valid(self) -> object:
+        """The newest valid value not yet handed to the controller (None if none)."""
+        return self._valid
+
+    def offer(self, value: object, valid: bool) -> None:
+        with self._lock:
+            self.offered += 1
+            if valid:
+                self._valid = value
+            else:
+                self._invalid = value
+            if self._queued:
+                return
+            self._queued = True
+            self.submitted += 1
+        self._worker.submit(self._run)
+
+    def _run(self, controller: Controller) -> Result:
+        with self._lock:
+            valid, invalid = self._valid, self._invalid
+            self._valid = self._invalid = None
+            self._queued = False
+        result = Result(True, "no new stream value")
+        for value in (invalid, valid):
+            if value is not None:
+                result = self._apply(controller, value)
+        return result
