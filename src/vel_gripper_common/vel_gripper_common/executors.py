@@ -29,14 +29,17 @@ from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
+import rclpy.logging
 from rclpy.executors import (
     ConditionReachedException,
     Executor,
+    ExternalShutdownException,
     ShutdownException,
     TimeoutException,
     TimeoutObject,
 )
 
+from vel_gripper_common.callbacks import LOG_THROTTLE_S, internal_error
 from vel_gripper_common.process import wait_until
 
 #: How often :meth:`OffloadExecutor.wait_idle` looks at the task list.
@@ -50,6 +53,7 @@ class OffloadExecutor(Executor):
         super().__init__(**kwargs)
         self._pool = ThreadPoolExecutor(threads, thread_name_prefix=thread_name_prefix)
         self._offloaded: list[Any] = []
+        self.callback_errors = 0  # exceptions of callbacks, logged (see _check)
 
     def offloaded(self, handler: Any, entity: Any) -> bool:
         """True: run ``handler`` (of ``entity``, None for a task) on the pool."""
@@ -75,10 +79,27 @@ class OffloadExecutor(Executor):
                 self._pool.submit(handler)
         else:
             handler()
-            handler.result()  # raise any exception from the callback
+            self._check(handler)
         for task in [t for t in self._offloaded if t.done()]:
             self._offloaded.remove(task)
+            self._check(task)
+
+    def _check(self, task: Any) -> None:
+        """A finished task's exception is logged and counted, never raised: the base class
+        would end the spin, and with it the node (issue 12 item 6). The nodes' own
+        callbacks are guarded (:mod:`vel_gripper_common.callbacks`); this catches what
+        runs outside them (rclpy's internal callbacks, futures' done callbacks)."""
+        try:
             task.result()
+        except (ExternalShutdownException, ShutdownException):
+            raise
+        except Exception as exc:
+            self.callback_errors += 1
+            logger: Any = rclpy.logging.get_logger("executor")
+            logger.error(
+                f"a callback raised {internal_error(exc)}; the node keeps running",
+                throttle_duration_sec=LOG_THROTTLE_S,
+            )
 
     def idle(self) -> bool:
         """Every task (callbacks, offloaded ones, futures' done callbacks) has finished."""

@@ -56,7 +56,11 @@ def joint_names(n_folds: int) -> list[str]:
 def parse_joint_name(name: str) -> tuple[str, int] | None:
     """``(finger, fold)`` of a joint name from :func:`joint_names`, or None for any other."""
     finger, sep, fold = name.partition("_fold_")
-    if not sep or finger not in FINGERS or not fold.isdigit() or int(fold) < 1:
+    # ASCII digits only: "²".isdigit() is True and int("²") raises (a JointState name
+    # "left_fold_²" killed the controller's timer).
+    if not sep or finger not in FINGERS or not (fold.isascii() and fold.isdigit()):
+        return None
+    if int(fold) < 1:
         return None
     return finger, int(fold)
 

@@ -50,11 +50,11 @@ from control_msgs.action import GripperCommand, ParallelGripperCommand
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.action.server import ServerGoalHandle
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 
 from vel_gripper_common import names, qos
+from vel_gripper_common.callbacks import GuardedNode, guarded_callback
 from vel_gripper_common.executors import OffloadExecutor
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters
@@ -86,6 +86,8 @@ ESTIMATED_JOINT_STATES_TOPIC = names.ESTIMATED_JOINT_STATES_TOPIC
 ACTIONS = (GRIPPER_CMD_ACTION, PARALLEL_GRIPPER_CMD_ACTION, GRASP_ACTION)
 #: An execute callback re-checks for shutdown this often while its goal runs.
 EXECUTE_POLL_S = 0.1
+#: Throttle of the warnings for ignored input messages.
+STATUS_LOG_THROTTLE_S = 1.0
 #: Pool threads for the execute callbacks (one per goal waiting at once: a preempted one
 #: returns within a tick) and their results' done callbacks.
 EXECUTOR_THREADS = 6
@@ -258,7 +260,7 @@ def _nan(value: float | None) -> float:
     return math.nan if value is None else float(value)
 
 
-class ControllerNode(Node):
+class ControllerNode(GuardedNode):
     """The ``controller`` node; ``model`` defaults to the model's placeholder finger."""
 
     def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
@@ -370,8 +372,15 @@ class ControllerNode(Node):
     def _on_status(self, msg: GripperStatus) -> None:
         # The status topic is this namespace's driver's alone (unlike /diagnostics, whose
         # status names carry no namespace), so another gripper's fault never ends our goals.
+        locked = int(msg.locked_folds)
+        if not 0 <= locked <= self.n_folds:  # the model raised in the next tick (audit)
+            self.get_logger().warning(
+                f"ignored status: locked_folds {locked} is not in [0, {self.n_folds}]",
+                throttle_duration_sec=STATUS_LOG_THROTTLE_S,
+            )
+            return
         with self._lock:
-            self._locked_folds = int(msg.locked_folds)
+            self._locked_folds = locked
             self._fault = ", ".join(msg.faults) if msg.faults else None
 
     def _on_joints(self, msg: JointState) -> None:
@@ -412,9 +421,9 @@ class ControllerNode(Node):
             self,
             action_type,
             kind.value,
-            execute_callback=self._execute,
-            goal_callback=on_goal,
-            handle_accepted_callback=lambda handle: self._accepted(kind, handle),
+            execute_callback=self._execute,  # rclpy aborts the goal if it raises
+            goal_callback=guarded_callback(self, f"{kind} goal", on_goal, GoalResponse.REJECT),
+            handle_accepted_callback=lambda handle: self._accepted_or_abort(kind, handle),
             cancel_callback=lambda _handle: CancelResponse.ACCEPT,
         )
 
@@ -438,6 +447,21 @@ class ControllerNode(Node):
 
     def _check_parallel(self, goal: Any) -> Rejection | None:
         return self._check_position(Kind.PARALLEL, goal)
+
+    def _accepted_or_abort(self, kind: Kind, handle: ServerGoalHandle) -> None:
+        """:meth:`_accepted`; if it raises, the goal is aborted (its execute callback finds
+        no slot) instead of left accepted and never answered."""
+        try:
+            self._accepted(kind, handle)
+        except Exception as exc:  # the net of vel_gripper_common.callbacks
+            self._callback_failed(f"{kind} goal accepted", exc)
+            with self._lock:
+                for key in [k for k, s in self._slots.items() if s.handle is handle]:
+                    del self._slots[key]
+            try:
+                handle.execute()
+            except Exception as again:  # already executing: rclpy refuses the transition
+                self._callback_failed(f"{kind} goal execute", again)
 
     def _accepted(self, kind: Kind, handle: ServerGoalHandle) -> None:
         key = f"{kind.value}/{_short(handle)}"

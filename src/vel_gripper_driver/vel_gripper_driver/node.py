@@ -31,13 +31,13 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import graph, names, qos
+from vel_gripper_common.callbacks import GuardedNode
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import declare_all, serve_parameters
 from vel_gripper_common.process import run_node, stop_requested, wait_until
@@ -103,7 +103,7 @@ class DriverStartupError(RuntimeError):
     """The backend could not be brought up; the message says why."""
 
 
-class DriverNode(Node):
+class DriverNode(GuardedNode):
     """The ``driver`` node. Raises DriverStartupError if the backend cannot start."""
 
     def __init__(self, **node_kwargs: Any) -> None:

@@ -42,7 +42,6 @@ from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
@@ -52,6 +51,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from vel_gripper_common import names, qos
+from vel_gripper_common.callbacks import GuardedNode
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters
 from vel_gripper_common.process import run_node
@@ -182,7 +182,7 @@ class SimStartupError(RuntimeError):
     """The node's parameters do not make a valid scene; the message says why."""
 
 
-class SimNode(Node):
+class SimNode(GuardedNode):
     """The ``sim`` node; ``model`` defaults to the model's placeholder finger."""
 
     def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
