@@ -25,6 +25,7 @@ from std_srvs.srv import SetBool, Trigger
 from storm import READY_LINE, READY_TIMEOUT_S, Output
 
 from vel_gripper_common.qos import LATCHED_STATE
+from vel_gripper_driver import protocol as p
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.mock import MockConfig
 from vel_gripper_driver.node import VENT_TIMEOUT_S
@@ -34,6 +35,7 @@ from vel_gripper_interfaces.srv import SetPressure
 pytestmark = [pytest.mark.chaos, pytest.mark.timeout(180)]
 
 HOLD_KPA = 60.0
+CAP_KPA = 130.0  # the driver's max_pressure_kpa default, sent to the device as CAP
 SETTLE_S = 15.0
 EXIT_TIMEOUT_S = 10.0
 #: DDS round trip and scheduling on a loaded 2-core box, on top of the driver's own bound.
@@ -188,3 +190,98 @@ def test_vent_on_a_hung_device_is_answered_within_the_bound_and_the_device_vents
     )
     print(f"D12: {reply.message}")
     pressurise(peer, 30.0)
+    assert emulator.logic.cap_counts == p.kpa_to_counts(CAP_KPA)  # the cap held
+
+
+#: How long a latched fault may take to show (tracking faults wait tracking_timeout_s).
+LATCH_WAIT_S = 10.0
+
+
+class PeakPressure:
+    """The device's true pressure, sampled on a thread: the highest it reached."""
+
+    def __init__(self, emulator: Emulator) -> None:
+        self.peak = 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(emulator,), daemon=True)
+        self._thread.start()
+
+    def _run(self, emulator: Emulator) -> None:
+        while not self._stop.wait(0.005):
+            self.peak = max(self.peak, emulator.device.true_pressure_kpa())
+
+    def stop(self) -> float:
+        self._stop.set()
+        self._thread.join(EXIT_TIMEOUT_S)
+        return self.peak
+
+
+def wait_fault(peer: Peer, code: str) -> GripperStatus:
+    return wait_until(
+        lambda: (s := peer.status()) is not None and code in s.faults and s,
+        LATCH_WAIT_S,
+        f"{code} latched",
+    )
+
+
+def recover_when_sane(peer: Peer) -> str:
+    assert peer.call(Trigger, "vent", Trigger.Request()).success
+    reply = wait_until(
+        lambda: (r := peer.call(Trigger, "recover", Trigger.Request())).success and r,
+        LATCH_WAIT_S,
+        "recover once the device is sane",
+    )
+    return reply.message
+
+
+def test_a_device_that_lies_latches_a_fault_keeps_the_cap_and_recovers(rig):
+    emulator, peer, proc, out = rig
+    peak = PeakPressure(emulator)
+    figures: list[str] = []
+
+    def lie(what: str, code: str, start: Any, end: Any) -> None:
+        pressurise(peer)
+        t0 = time.monotonic()
+        start()
+        status = wait_fault(peer, code)
+        took = time.monotonic() - t0
+        # Latched with the setpoint forced to 0; pressure refused naming the fault.
+        assert status.setpoint_kpa == 0.0 and proc.poll() is None
+        reply = peer.call(SetPressure, "set_pressure", SetPressure.Request(pressure_kpa=20.0))
+        assert not reply.success and f"latched fault(s) {code}" in reply.message, reply.message
+        end()
+        figures.append(f"{what}: {code} after {took:.2f} s, then {recover_when_sane(peer)!r}")
+
+    def claim(kpa: float | None) -> Any:
+        return lambda: setattr(emulator.logic, "claimed_kpa", kpa)
+
+    def mode(name: str) -> Any:
+        return lambda: setattr(emulator, "mode", name)
+
+    # It claims more than the cap + margin, while it holds 60 kPa: overpressure, vented.
+    lie("claims 150 kPa", "overpressure", claim(150.0), claim(None))
+    # It claims an empty chamber at a 60 kPa setpoint: a tracking fault (leak, low supply).
+    lie("claims 0 kPa", "pressure_tracking", claim(0.0), claim(None))
+    # Valid frames with words that are not numbers (a firmware bug), then line noise.
+    lie("malformed replies", "comm_loss", mode("malformed"), mode("normal"))
+    lie("garbled frames", "comm_loss", mode("garbage"), mode("normal"))
+    # Hangs mid-session, then answers again.
+    lie("hangs", "comm_loss", mode("hung"), mode("normal"))
+    # The cap held: the device's own CAP is still the driver's, nothing went above it.
+    reply = peer.call(SetPressure, "set_pressure", SetPressure.Request(pressure_kpa=CAP_KPA + 1))
+    assert not reply.success and "above max_pressure_kpa" in reply.message, reply.message
+    pressurise(peer, 30.0)
+    highest = peak.stop()
+    for line in figures:
+        print(f"lying device: {line}")
+    print(f"lying device: highest true pressure {highest:.1f} kPa (cap {CAP_KPA} kPa)")
+    assert highest <= CAP_KPA
+    assert emulator.logic.cap_counts == p.kpa_to_counts(CAP_KPA)
+    text = stop_driver(proc, out)
+    for cause in (
+        "fault overpressure: pressure 150.",
+        "above 140.0 kPa",
+        "(leak or low supply)",
+        "malformed reply",
+    ):
+        assert cause in text, [x for x in text.splitlines() if "fault" in x]  # logged, with why

@@ -5,7 +5,9 @@ side of a pty and runs the same physics as the sim backend (:class:`~.sim.MockDe
 fault injection works over serial too. Tests also use its transport misbehaviours:
 ``silent``, ``garbage``, ``partial`` and ``oversized`` replies, ``hung`` (a firmware that
 stopped: nothing is executed or answered, and the device's own watchdog vents it after
-``device_watchdog_s``), ``reply_delay_s``, and
+``device_watchdog_s``), ``malformed`` (valid frames whose words are not numbers: a
+firmware bug), ``reply_delay_s``, :attr:`DeviceLogic.claimed_kpa` (a pressure sensor that
+lies: GETP reports it whatever the chamber holds), and
 :meth:`Emulator.disconnect` / :meth:`Emulator.reconnect` (a new pty behind the same link).
 
 Run it::
@@ -35,7 +37,7 @@ from vel_gripper_driver.mock import RENAMED_FIELDS, MockConfig, MockDevice, pars
 POLL_S = 0.02
 #: Added to GETP before rounding down to counts, so the reply rounds to the nearest count.
 HALF_COUNT_KPA = 0.5 * p.FULL_SCALE_KPA / p.ADC_COUNTS
-TRANSPORT_MODES = ("normal", "silent", "garbage", "partial", "oversized", "hung")
+TRANSPORT_MODES = ("normal", "silent", "garbage", "partial", "oversized", "hung", "malformed")
 
 
 class RefusalError(Exception):
@@ -53,6 +55,7 @@ class DeviceLogic:
         self.device = device
         self.cap_counts = 0  # nothing above 0 until the host sends CAP
         self.capped = False  # a CAP was set since boot (STAT's FLAG_CAPPED)
+        self.claimed_kpa: float | None = None  # a lying sensor: GETP reports this (tests)
         self._handlers: dict[str, Callable[..., list[str]]] = {
             "PING": self._cmd_ping,
             "CAP": self._cmd_cap,
@@ -107,6 +110,8 @@ class DeviceLogic:
 
     def _cmd_getp(self) -> list[str]:
         value = self.device.read_pressure_kpa()
+        if self.claimed_kpa is not None:
+            value = self.claimed_kpa
         if not math.isfinite(value):
             return [p.NAN_TOKEN]
         return [str(p.kpa_to_counts(value + HALF_COUNT_KPA))]
@@ -294,6 +299,8 @@ class Emulator:
             return
         if self.reply_delay_s:
             time.sleep(self.reply_delay_s)  # a slow device, on the emulator's own thread
+        if self.mode == "malformed" and words[:1] == ["OK"]:
+            words = ["OK", *("x" + w for w in words[1:])] if len(words) > 1 else ["OK", "?"]
         line = p.encode(p.REPLY, seq, words)
         if self.mode == "garbage":
             line = b"\x00\xffnoise~~\n" + line[:-5] + b"0000\n"  # junk, then a bad CRC
