@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -9,7 +10,7 @@ import pytest
 from harness import WAIT_S, wait_until
 
 from vel_gripper_driver.controller import Result
-from vel_gripper_driver.runtime import HardwareWorker
+from vel_gripper_driver.runtime import HardwareWorker, StreamCoalescer
 
 PERIOD_S = 0.005
 #: A wait that must not be reached: far shorter than any timeout the worker could wait out.
@@ -72,7 +73,30 @@ def test_a_silent_worker_becomes_a_refusal_naming_the_timeout(worker):
     finally:
         release.set()
     assert not result.ok
-    assert result.message.startswith("no answer from the hardware worker within 0.05 s")
+    assert result.message.startswith("not applied: the hardware worker was blocked in a device")
+    assert "for 0.05 s (is the device answering?); the command was withdrawn" in result.message
+
+
+def test_a_withdrawn_command_is_never_run_later(worker):
+    # D12: a set_pressure that timed out behind a dead device replied failure, then ran.
+    w, stub = worker
+    release = threading.Event()
+    w.submit(lambda c: Result(release.wait(WAIT_S), "blocked"))
+    refused = w.call(lambda c: c.ran.append("late") or Result(True, "applied"), 0.05)
+    vent = w.call(lambda c: c.ran.append("vent") or Result(True, "vented"), 0.05, urgent=True)
+    release.set()
+    assert w.call(lambda c: Result(True, "after"), WAIT_S).ok
+    assert not refused.ok and "withdrawn" in refused.message
+    assert not vent.ok and "the command is first in line and runs when" in vent.message
+    assert stub.ran == ["vent"]  # the vent was kept and ran; the withdrawn one never did
+
+
+def test_a_command_still_running_at_the_timeout_says_so(worker):
+    w, _ = worker
+    release = threading.Event()
+    result = w.call(lambda c: Result(release.wait(WAIT_S), "slow"), 0.05)
+    release.set()
+    assert not result.ok and "the command is still running" in result.message
 
 
 def test_an_urgent_command_runs_before_the_queue(worker):
@@ -169,3 +193,38 @@ def test_a_ticket_resolves_after_the_snapshot_shows_its_command(worker):
     before = w.snapshot
     result = w.call(bump, WAIT_S)
     assert result.ok and w.snapshot >= before + 1000
+
+
+def test_a_parameter_accepted_before_a_motion_starts_runs_before_it(worker):
+    # Review D8: the node answered a parameter set from a snapshot and queued it behind a
+    # motion that started meanwhile; the worker then dropped it ("busy switching").
+    w, stub = worker
+    with w.accepting():  # the node validating a set: no motion may start now
+        motion = w.submit(start_motion, motion=True)
+        time.sleep(10 * PERIOD_S)  # give the worker every chance to start the motion
+        assert stub.ran == []
+        w.submit_accepted(lambda c: c.ran.append("parameter") or Result(True, "applied"))
+    wait_until(lambda: stub.ran == ["parameter", "motion"], what="parameter, then motion")
+    stub.motion_result = Result(True, "moved")
+    assert motion.wait(WAIT_S) == Result(True, "moved")
+
+
+def test_a_stream_is_coalesced_into_one_queued_command_applying_the_newest(worker):
+    # D19: every pressure_setpoint message became a worker command (5,000 a second).
+    w, _ = worker
+    applied: list[object] = []
+    stream = StreamCoalescer(w, lambda _c, v: applied.append(v) or Result(True, f"{v}"))
+    release = threading.Event()
+    w.submit(lambda c: Result(release.wait(WAIT_S), "held"))
+    for i in range(1000):
+        stream.offer(float(i), valid=True)
+        stream.offer(math.nan, valid=False)
+    assert (stream.offered, stream.submitted) == (2000, 1) and stream.queued
+    release.set()
+    wait_until(lambda: applied, what="the coalesced run")
+    assert w.call(lambda _c: Result(True, "after"), WAIT_S).ok
+    # The invalid one first (the controller records the rejection), then the newest valid.
+    assert applied[0] != applied[0] and applied[1:] == [999.0]  # NaN, then 999
+    stream.offer(5.0, valid=True)
+    wait_until(lambda: applied[-1] == 5.0, what="a later value gets its own run")
+    assert stream.submitted == 2

@@ -19,23 +19,25 @@ only through :class:`~.hal.Backend`.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import sys
 import threading
 import time
+from contextlib import AbstractContextManager
 from typing import Any, TypeVar
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import graph, names, qos
+from vel_gripper_common.callbacks import GuardedNode
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import declare_all, serve_parameters
 from vel_gripper_common.process import run_node, stop_requested, wait_until
@@ -59,14 +61,24 @@ from vel_gripper_driver.controller import (
 from vel_gripper_driver.diagnostics import BackendInfo, Consumers, build_statuses
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.hal import Backend, HalError
-from vel_gripper_driver.runtime import SHUTTING_DOWN, Command, HardwareWorker, Ticket
+from vel_gripper_driver.runtime import (
+    SHUTTING_DOWN,
+    Command,
+    HardwareWorker,
+    StreamCoalescer,
+    Ticket,
+)
 from vel_gripper_driver.status import build_status, status_key
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 
 NODE_NAME = names.DRIVER_NODE
 DEFAULT_NAMESPACE = names.DEFAULT_NAMESPACE
-COMMAND_TIMEOUT_S = 3.0  # vent, recover (self-tests: a few serial round trips, with retries)
+COMMAND_TIMEOUT_S = 3.0  # recover, set_pressure (self-tests: a few serial round trips)
+#: vent replies within this bound whatever the device does (review D12): a dead device
+#: costs the worker at most one probe (one reply timeout) per step, and the vent runs
+#: ahead of the queue; the reply says whether the device took it.
+VENT_TIMEOUT_S = 1.0
 STARTUP_TIMEOUT_S = 30.0  # connect, vent and home the lock
 MOTION_PHASES = 3  # a mode switch waits for move, engage and the final status
 DIAGNOSTICS_PERIOD_S = 0.5  # plus an immediate message on any state change
@@ -91,7 +103,7 @@ class DriverStartupError(RuntimeError):
     """The backend could not be brought up; the message says why."""
 
 
-class DriverNode(Node):
+class DriverNode(GuardedNode):
     """The ``driver`` node. Raises DriverStartupError if the backend cannot start."""
 
     def __init__(self, **node_kwargs: Any) -> None:
@@ -99,10 +111,13 @@ class DriverNode(Node):
         super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
         created_s = time.monotonic()  # discovery of a running twin starts now (D4)
         try:
-            self._parameter_service = serve_parameters(self, WALL_CLOCK_REASON)
+            self._parameter_service = serve_parameters(
+                self, WALL_CLOCK_REASON, self._accepting_parameters
+            )
         except ValueError as exc:
             raise DriverStartupError(str(exc)) from None
         self._worker: HardwareWorker | None = None
+        self._stream: StreamCoalescer | None = None  # the pressure_setpoint stream (D19)
         self._backend: Backend | None = None
         self._publish_lock = threading.Lock()
         self._published_mode = ""
@@ -150,7 +165,7 @@ class DriverNode(Node):
             DiagnosticArray, names.DIAGNOSTICS_TOPIC, qos.DIAGNOSTICS
         )
         self.create_subscription(
-            Float64, names.PRESSURE_SETPOINT_TOPIC, self._on_setpoint, qos.COMMAND_STREAM
+            Float64, names.PRESSURE_SETPOINT_TOPIC, self._on_setpoint, qos.LATEST_COMMAND
         )
         self._timer = self.create_timer(1.0 / self._param("publish_rate_hz"), self._on_timer)
         self._status_timer = self.create_timer(
@@ -197,6 +212,12 @@ class DriverNode(Node):
     def _param(self, name: str) -> Any:
         return self.get_parameter(name).value
 
+    def _accepting_parameters(self) -> AbstractContextManager[object]:
+        """Held around each remote parameter set: no motion starts between its validation
+        and its submission, so success means applied (review D8; :mod:`.runtime`)."""
+        worker = getattr(self, "_worker", None)  # None until the hardware runs
+        return worker.accepting() if worker is not None else contextlib.nullcontext()
+
     def _on_set_parameters(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate only; nothing changes here. A mirrored value is the controller's own."""
         if self._mirroring():
@@ -235,9 +256,11 @@ class DriverNode(Node):
         for prm in parameters:
             value = prm.value
             if prm.name == "pressure_kpa":
-                self._param_ticket = worker.submit(_setpoint_command(value, SetpointSource.PARAM))
+                command = _setpoint_command(value, SetpointSource.PARAM)
+                self._param_ticket = worker.submit_accepted(command)
             elif prm.name in RUNTIME_CONFIG:
-                self._param_ticket = worker.submit(_reconfigure_command(prm.name, value))
+                command = _reconfigure_command(prm.name, value)
+                self._param_ticket = worker.submit_accepted(command)
             elif prm.name == "publish_rate_hz":
                 self._timer.timer_period_ns = int(1e9 / value)
                 self._timer.reset()
@@ -305,6 +328,9 @@ class DriverNode(Node):
             Controller(backend, config), 1.0 / self._param("control_rate_hz")
         )
         self._worker.start()
+        self._stream = StreamCoalescer(
+            self._worker, lambda c, v: c.set_setpoint(v, SetpointSource.STREAM)
+        )
         if self._param("pressure_kpa") != 0.0:
             self.get_logger().warning("pressure_kpa from start-up ignored: starting vented")
             self.set_parameters([Parameter("pressure_kpa", value=0.0)])
@@ -359,11 +385,13 @@ class DriverNode(Node):
     def _motion_timeout(self) -> float:
         return MOTION_PHASES * self._param("motion_timeout_s") + COMMAND_TIMEOUT_S
 
-    def _run(self, command: Command, timeout_s: float, urgent: bool = False) -> Result:
+    def _run(
+        self, command: Command, timeout_s: float, urgent: bool = False, motion: bool = False
+    ) -> Result:
         worker = self._worker
         if worker is None:
             return Result(False, SHUTTING_DOWN)
-        result = worker.call(command, timeout_s, urgent)
+        result = worker.call(command, timeout_s, urgent, motion)
         self._publish(worker.snapshot)
         self._sync_parameters()
         return result
@@ -378,16 +406,16 @@ class DriverNode(Node):
         worker = self._worker
         # No motion needed: answer from the snapshot, without a round trip to the worker.
         result = (already_in_mode(tip, worker.snapshot) if worker else None) or self._run(
-            lambda c: c.request_mode(tip), self._motion_timeout()
+            lambda c: c.request_mode(tip), self._motion_timeout(), motion=True
         )
         return self._reply(resp, result)
 
     def _on_vent(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         # Ahead of every queued command: a vent must not wait behind a dead device's queue.
-        return self._reply(resp, self._run(lambda c: c.vent(), COMMAND_TIMEOUT_S, urgent=True))
+        return self._reply(resp, self._run(lambda c: c.vent(), VENT_TIMEOUT_S, urgent=True))
 
     def _on_home(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
-        return self._reply(resp, self._run(lambda c: c.home(), self._motion_timeout()))
+        return self._reply(resp, self._run(lambda c: c.home(), self._motion_timeout(), motion=True))
 
     def _on_recover(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
         result = self._run(lambda c: c.recover(), COMMAND_TIMEOUT_S)
@@ -467,7 +495,9 @@ class DriverNode(Node):
         self, req: SetEffectiveLength.Request, resp: SetEffectiveLength.Response
     ) -> SetEffectiveLength.Response:
         free = int(req.free_folds)
-        result = self._run(lambda c: c.request_effective_length(free), self._motion_timeout())
+        result = self._run(
+            lambda c: c.request_effective_length(free), self._motion_timeout(), motion=True
+        )
         worker = self._worker
         if worker is not None:
             snap = worker.snapshot
@@ -486,8 +516,10 @@ class DriverNode(Node):
             self.get_logger().warning(
                 f"pressure_setpoint rejected: {reason}", throttle_duration_sec=LOG_THROTTLE_S
             )
-        # The controller validates again and records the rejection for diagnostics.
-        worker.submit(_setpoint_command(msg.data, SetpointSource.STREAM))
+        # Coalesced (D19): at most one worker command queued for the stream; the controller
+        # validates again and records the rejection for diagnostics.
+        if self._stream is not None:
+            self._stream.offer(msg.data, valid=reason is None)
 
     def _on_timer(self) -> None:
         worker, backend = self._worker, self._backend
