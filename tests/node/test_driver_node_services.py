@@ -65,16 +65,25 @@ def test_names_and_types(h):
 
 
 # -- set_pressure ------------------------------------------------------------------------
-def test_set_pressure_at_once_replies_with_the_last_reading_and_updates_the_parameter(h):
-    before = h.snapshot.pressure_kpa
-    reply = h.set_pressure(45.0)
-    assert reply.success and reply.message == "setpoint 45.0 kPa", reply.message
-    # Replied at once: the reading is the vented one, nowhere near 45 kPa yet.
-    assert reply.measured_kpa == pytest.approx(before, abs=3.0)
-    assert h.get_param("pressure_kpa") == 45.0  # already when the reply arrives
-    assert h.snapshot.setpoint_source is SetpointSource.SERVICE
-    assert_pressure_state(h, 45.0)
-    h.wait_pressure(45.0)
+#: A regulator that slews 0.1 kPa/s: a reply given at once reads the vented pressure
+#: however loaded the machine (with the fast mock, a reply that took 0.1 s on a run beside
+#: the CI runs read 3.3 kPa), and a reply that waited for the setpoint would never come.
+CRAWLING_REGULATOR = {"mock.slew_kpa_per_s": 0.1, "tracking_timeout_s": 60.0}
+
+
+def test_set_pressure_at_once_replies_with_the_last_reading_and_updates_the_parameter():
+    h = Harness(**CRAWLING_REGULATOR)
+    try:
+        before = h.snapshot.pressure_kpa
+        reply = h.set_pressure(45.0)
+        assert reply.success and reply.message == "setpoint 45.0 kPa", reply.message
+        # Replied at once: the reading is the vented one, nowhere near 45 kPa.
+        assert reply.measured_kpa == pytest.approx(before, abs=3.0)
+        assert h.get_param("pressure_kpa") == 45.0  # already when the reply arrives
+        assert h.snapshot.setpoint_source is SetpointSource.SERVICE
+        assert_pressure_state(h, 45.0)
+    finally:
+        h.close()
 
 
 def test_set_pressure_with_a_settle_timeout_replies_once_within_the_band(h):
