@@ -140,6 +140,7 @@ def test_no_object_no_object_frame(context):
         ("palm_xyz_m", [0.0, 1.0], "palm_xyz_m"),
         ("frame_prefix", "a b", "frame prefix"),
         ("world_frame", "palm", "must differ"),
+        ("clock_topic", "a b", "clock_topic"),
     ],
 )
 def test_bad_frame_parameters_refuse_to_start(context, name, value, reason):

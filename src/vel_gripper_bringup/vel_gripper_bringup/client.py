@@ -12,6 +12,7 @@ caller directly, which is several times faster here than
 
 from __future__ import annotations
 
+import itertools
 import os
 import threading
 import time
@@ -44,6 +45,8 @@ RESEND_AFTER_S = 1.0
 _IDEMPOTENT_TRIGGERS = frozenset({names.VENT_SERVICE, names.RECOVER_SERVICE})
 #: The streams a client can follow.
 ALL_STREAMS = frozenset({"pressure", "mode", "joint_states", "diagnostics"})
+#: Numbers the default node names of this process's clients.
+_CLIENT_SEQUENCE = itertools.count(1)
 _HINT = "is the gripper running (`vel-gripper launch`)?"
 
 
@@ -170,7 +173,9 @@ class GripperClient:
         self.namespace = namespace.rstrip("/") or ""
         self._context = rclpy.Context()
         rclpy.init(context=self._context)
-        name = node_name or f"vel_gripper_client_{os.getpid()}"
+        # One name per client: two in one process (one per gripper) would be two nodes of
+        # one name on the graph, whose parameter services collide.
+        name = node_name or f"vel_gripper_client_{os.getpid()}_{next(_CLIENT_SEQUENCE)}"
         self._spin = SpinThread(self._context, name="vel_gripper_client")
         self.node = self._spin.node(name)
         self._lock = threading.Lock()

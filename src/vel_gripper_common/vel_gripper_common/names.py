@@ -1,7 +1,9 @@
 """ROS names: the default namespace, node, topic and service names, and the joint names.
 
-Every topic and service name is relative (except ``/diagnostics`` and ``/clock``, which
-are global by ROS convention), so ``__ns`` and remapping work.
+Every topic and service name is relative (except ``/diagnostics``, ``/tf`` and ``/clock``,
+which are global by ROS convention), so ``__ns`` and remapping work. Beside other grippers
+each sim publishes its clock on ``<namespace>/clock`` instead (its ``clock_topic``), and
+each gripper's frames carry its prefix (:func:`prefixed`).
 """
 
 from __future__ import annotations

@@ -152,6 +152,7 @@ class DriverNode(Node):
         self.create_subscription(
             Float64, names.PRESSURE_SETPOINT_TOPIC, self._on_setpoint, qos.COMMAND_STREAM
         )
+        self._frame_id = f"{self._param('frame_prefix')}{FRAME_ID}"
         self._timer = self.create_timer(1.0 / self._param("publish_rate_hz"), self._on_timer)
         self._status_timer = self.create_timer(
             1.0 / self._param("status_rate_hz"), self._on_status_timer
@@ -499,7 +500,7 @@ class DriverNode(Node):
             variance=backend.pressure_variance_pa2(),
         )
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = FRAME_ID
+        msg.header.frame_id = self._frame_id
         self._pressure_pub.publish(msg)
         self._publish(snap)
         # The stream, a vent or a fault moved the setpoint: the parameter follows.

@@ -125,6 +125,13 @@ def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
             "none",
             f"mock fault injection: none or a comma list of {FAULT_NAMES}",
         ),
+        ParamSpec(
+            "frame_prefix",
+            "",
+            "prefix of the pressure topic's frame_id (<prefix>vel_gripper_regulator), as the "
+            "sim's and the URDF's, e.g. left_hand_ beside other grippers",
+            read_only=True,
+        ),
     ]
     rows += [
         ParamSpec(f"lock.{f.name}", f.default, f"tendon lock: {f.name}", read_only=True)

@@ -12,7 +12,8 @@ ROS API (the README's table), names relative to the default namespace ``/vel_gri
   rad, rad/s, N m), ``object_pose`` (PoseStamped), ``grasp_wrench``
   (WrenchStamped, on the object, N and N m), ``markers`` (MarkerArray), all
   stamped in sim time; ``/tf`` (tf2_msgs/TFMessage: ``world -> palm`` and
-  ``palm -> object``, :mod:`vel_gripper_sim.frames`); ``/clock`` (rosgraph_msgs/Clock);
+  ``palm -> object``, :mod:`vel_gripper_sim.frames`); ``/clock`` (rosgraph_msgs/Clock;
+  the ``clock_topic`` parameter, e.g. ``clock`` for ``<namespace>/clock`` beside other sims);
   ``/diagnostics``;
 * services: ``reset`` (fresh scene, same inputs, clears a latched blow-up) and
   ``release_object`` (take the object's support away, i.e. lift) (Trigger);
@@ -20,7 +21,7 @@ ROS API (the README's table), names relative to the default namespace ``/vel_gri
   ``tip_free_folds``, ``lock_law``, ``inertia_scale`` (rebuild the scene),
   ``real_time_factor``,
   and read-only ``publish_rate_hz``, ``marker_rate_hz``, ``frame_prefix``, ``world_frame``,
-  ``palm_xyz_m``, ``palm_yaw_rad``.
+  ``palm_xyz_m``, ``palm_yaw_rad``, ``clock_topic``.
 
 The sim plane is the frame ``<frame_prefix>palm``: x across the gripper, y up (the fingers
 point to -y), z out of the plane; ``object_pose`` and ``markers`` are in it, and it is the
@@ -45,7 +46,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -195,6 +196,14 @@ def sim_parameters(n_folds: int) -> list[ParamSpec]:
             "heading of the upright sim plane about world z in rad",
             read_only=True,
         ),
+        ParamSpec(
+            "clock_topic",
+            names.CLOCK_TOPIC,
+            "where the sim time is published (rosgraph_msgs/Clock): /clock, what use_sim_time "
+            "nodes read, or a relative name such as clock (<namespace>/clock) when several "
+            "sims run on one domain (their times are unrelated)",
+            read_only=True,
+        ),
     ]
 
 
@@ -272,7 +281,12 @@ class SimNode(Node):
         )
         self._marker_pub = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, qos.DIAGNOSTICS)
         self._tf_pub = self.create_publisher(TFMessage, names.TF_TOPIC, qos.TF)
-        self._clock_pub = self.create_publisher(Clock, names.CLOCK_TOPIC, CLOCK_QOS)
+        try:
+            self._clock_pub = self.create_publisher(
+                Clock, str(self._param("clock_topic")), CLOCK_QOS
+            )
+        except NameValidationException as exc:
+            raise SimStartupError(f"invalid parameter: clock_topic: {exc}") from None
         self._diag_pub = self.create_publisher(
             DiagnosticArray, names.DIAGNOSTICS_TOPIC, qos.DIAGNOSTICS
         )
