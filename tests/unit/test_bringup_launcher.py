@@ -98,3 +98,135 @@ def test_a_misspelt_key_is_refused(tmp_path: Path):
     cfg.write_text("namespace: /x\nnodes:\n  driver:\n    module: m\n    paramters: {}\n")
     with pytest.raises(LaunchError, match=r"unknown keys \['paramters'\]"):
         config_from_options({"config": str(cfg)})
+
+
+# -- several grippers ------------------------------------------------------------------
+TWO_GRIPPERS = """\
+namespace: /vel_gripper
+nodes:
+  driver: {module: vel_gripper_driver, parameters: {backend: mock}}
+  sim: {module: vel_gripper_sim, parameters: {object: none}}
+  controller: {module: vel_gripper_controller}
+grippers:
+  - name: left_hand
+    parameters:
+      sim: {palm_xyz_m: [0.0, 0.15, 0.0]}
+  - name: right_hand
+    namespace: /right/gripper
+    frame_prefix: r_
+    disable: [controller]
+"""
+
+
+def _two(tmp_path: Path, text: str = TWO_GRIPPERS) -> Path:
+    cfg = tmp_path / "two.yaml"
+    cfg.write_text(text)
+    return cfg
+
+
+def test_one_gripper_is_itself_with_no_prefix_and_the_global_clock():
+    config = LaunchConfig.load(DEFAULT_CONFIG)
+    ((name, only),) = config.gripper_configs()
+    assert (name, only) == ("", config)
+    assert "frame_prefix" not in only.node("sim").parameters  # the sim's default: ""
+    assert "clock_topic" not in only.node("sim").parameters  # the sim's default: /clock
+
+
+def test_the_yaml_grippers_each_get_a_namespace_prefix_clock_and_overrides(tmp_path: Path):
+    config = LaunchConfig.load(
+        _two(tmp_path), ["sim.opening_m=0.05", "left_hand:sim.object=plate_22g"]
+    )
+    (left_name, left), (right_name, right) = config.gripper_configs()
+    assert (left_name, left.namespace) == ("left_hand", "/left_hand/vel_gripper")
+    assert (right_name, right.namespace) == ("right_hand", "/right/gripper")
+    assert left.node("sim").parameters == {
+        "object": "plate_22g",  # this gripper's --set
+        "opening_m": 0.05,  # everyone's --set
+        "palm_xyz_m": [0.0, 0.15, 0.0],  # the YAML's for this gripper
+        "frame_prefix": "left_hand_",
+        "clock_topic": "clock",
+    }
+    assert right.node("sim").parameters["object"] == "none"
+    assert right.node("sim").parameters["frame_prefix"] == "r_"
+    assert left.node("driver").parameters["frame_prefix"] == "left_hand_"
+    assert right.node("driver").parameters["frame_prefix"] == "r_"
+    assert left.node("controller").enabled and not right.node("controller").enabled
+
+
+def test_gripper_options_select_yaml_entries_or_make_default_ones(tmp_path: Path):
+    config = config_from_options(
+        {
+            "config": str(_two(tmp_path)),
+            "gripper": "right_hand extra",
+            "namespace": "/g",
+            "disable": "extra:sim",
+            "set": "extra:driver.publish_rate_hz=20.0",
+        }
+    )
+    (_, right), (_, extra) = config.gripper_configs()
+    assert (right.namespace, extra.namespace) == ("/right/gripper", "/extra/g")
+    assert extra.node("sim").parameters["frame_prefix"] == "extra_"
+    assert not extra.node("sim").enabled and right.node("sim").enabled
+    assert extra.node("driver").parameters["publish_rate_hz"] == 20.0
+    assert "publish_rate_hz" not in right.node("driver").parameters
+    # The default config, grippers from the command line only (as a launch argument too).
+    config = config_from_options({"gripper": ["left_hand", "right_hand"]})
+    assert [c.namespace for _, c in config.gripper_configs()] == [
+        "/left_hand/vel_gripper",
+        "/right_hand/vel_gripper",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("text", "options", "reason"),
+    [
+        (
+            TWO_GRIPPERS.replace("frame_prefix: r_", "frame_prefx: r_"),
+            {},
+            r"grippers\[1\]: unknown keys \['frame_prefx'\]",
+        ),
+        (
+            TWO_GRIPPERS.replace("disable: [controller]", "disable: [contoller]"),
+            {},
+            "unknown node 'contoller'",
+        ),
+        (
+            TWO_GRIPPERS.replace("name: right_hand", "name: left_hand"),
+            {},
+            "share the name 'left_hand'",
+        ),
+        (
+            TWO_GRIPPERS.replace("frame_prefix: r_", "frame_prefix: left_hand_"),
+            {},
+            "share the frame prefix 'left_hand_'",
+        ),
+        (
+            TWO_GRIPPERS.replace("/right/gripper", "/left_hand/vel_gripper"),
+            {},
+            "share the namespace",
+        ),
+        (
+            TWO_GRIPPERS.replace("name: right_hand", "name: right hand"),
+            {},
+            "must be a ROS name token",
+        ),
+        (TWO_GRIPPERS, {"set": "lefthand:sim.object=none"}, "unknown gripper 'lefthand'"),
+        (TWO_GRIPPERS, {"disable": "lefthand:sim"}, "unknown gripper 'lefthand'"),
+        (TWO_GRIPPERS, {"gripper": "left_hand left_hand"}, "share the name"),
+        (TWO_GRIPPERS, {"gripper": "left/hand"}, "must be a ROS name token"),
+    ],
+)
+def test_bad_grippers_are_refused_naming_the_culprit(tmp_path: Path, text, options, reason):
+    with pytest.raises(LaunchError, match=reason):
+        config_from_options({"config": str(_two(tmp_path, text)), **options})
+
+
+def test_one_readiness_per_gripper_in_its_own_namespace(tmp_path: Path):
+    """Each gripper's nodes wait in their namespace; the sim's heard_from is its driver."""
+    left, right = (
+        c for _, c in LaunchConfig.load(DEFAULT_CONFIG, grippers=["l", "r"]).gripper_configs()
+    )
+    for config in (left, right):
+        sim = expectations(config.node("sim"), config.namespace, {"driver", "sim"})
+        assert Expectation(HEARD_FROM, f"{config.namespace}/sim", "pressure_readings") in sim
+        assert all(e.name.startswith(f"{config.namespace}/") for e in sim)

@@ -5,6 +5,21 @@
 namespace: /vel_gripper
 ros_domain_id: null      # null: inherit ROS_DOMAIN_ID from the environment
 ready_timeout_s: 30.0
+# Several grippers on one domain: `vel-gripper launch --gripper left_hand --gripper
+# right_hand` (ros2 launch: gripper:="left_hand right_hand"), or a `grippers:` list. Each
+# runs the nodes below in its own namespace (default /<name><namespace>, e.g.
+# /left_hand/vel_gripper), its TF frames under its frame_prefix (default <name>_), its
+# sim's clock on <namespace>/clock; `parameters` override a node's for that gripper only.
+# grippers:
+#   - name: left_hand
+#     parameters:
+#       sim: {palm_xyz_m: [0.0, 0.15, 0.0]}
+#   - name: right_hand
+#     namespace: /right_hand/vel_gripper
+#     frame_prefix: right_hand_
+#     parameters:
+#       sim: {palm_xyz_m: [0.0, -0.15, 0.0]}
+#     disable: [controller]
 nodes:
   driver:
     module: vel_gripper_driver   # python -m MODULE; also the ROS package

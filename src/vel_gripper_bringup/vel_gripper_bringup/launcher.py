@@ -6,6 +6,9 @@ installs (``docker/`` and ``launch/`` hold the ``ros2 launch`` equivalent). It
 - reads one YAML config (``config/gripper.yaml``): namespace, ROS domain,
   readiness timeout, and per node its module, parameters file, parameter
   overrides and what "ready" means (services, topics, action servers, a first message);
+  optionally ``grippers:`` (or ``--gripper NAME``, repeated): the nodes once per gripper,
+  each in its own namespace with its own TF frame prefix and sim clock topic
+  (:meth:`LaunchConfig.gripper_configs`), all under one readiness wait and one teardown;
 - starts each node as ``python -m <module> --ros-args ...`` in its own
   process group, prefixing its output with ``[name]``;
 - waits until every node is ready, or fails naming exactly what is missing;
@@ -38,7 +41,7 @@ import yaml
 
 from vel_gripper_common import graph
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_common.names import DIAGNOSTICS_TOPIC, service_path
+from vel_gripper_common.names import DIAGNOSTICS_TOPIC, DRIVER_NODE, SIM_NODE, service_path
 from vel_gripper_common.process import StopSignals, catch_stop_signals, child_preexec
 
 #: Default readiness timeout; the config may override it.
@@ -88,7 +91,14 @@ _READY_KEYS = {"services", "topics", "actions", "first_message", "heard_from"}
 #: The services an rclpy/rclcpp action server offers (hidden, under ``<action>/_action/``);
 #: ActionClient.wait_for_server waits for these too.
 ACTION_SERVICES = ("send_goal", "cancel_goal", "get_result")
-_TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes"}
+_TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes", "grippers"}
+_GRIPPER_KEYS = {"name", "namespace", "frame_prefix", "parameters", "disable"}
+#: A gripper's name: one ROS name token (it becomes a namespace level and a frame prefix).
+_GRIPPER_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+#: Where each sim of several grippers publishes its clock (relative: ``<namespace>/clock``).
+#: The sims start and reset independently, so their times are unrelated; on one ``/clock``
+#: they would interleave, and every ``use_sim_time`` subscriber would see time jump back.
+GRIPPER_CLOCK_TOPIC = "clock"
 
 
 class LaunchError(RuntimeError):
@@ -136,15 +146,50 @@ def _ros_arg_value(value: Any) -> str:
 
 
 @dataclass(frozen=True)
+class GripperSpec:
+    """One of several grippers: its nodes (the config's) in a namespace of its own.
+
+    ``namespace`` None: ``/<name><the config's namespace>`` (``/left_hand/vel_gripper``);
+    ``frame_prefix`` None: ``<name>_``. ``parameters`` maps a node to its overrides for this
+    gripper; ``disabled`` names nodes this gripper does not start."""
+
+    name: str
+    namespace: str | None = None
+    frame_prefix: str | None = None
+    parameters: dict[str, dict[str, Any]] = field(default_factory=dict)
+    disabled: frozenset[str] = frozenset()
+
+    def resolved_namespace(self, base: str) -> str:
+        if self.namespace is not None:
+            return self.namespace
+        return f"/{self.name}{base}".rstrip("/")
+
+    def resolved_frame_prefix(self) -> str:
+        return f"{self.name}_" if self.frame_prefix is None else self.frame_prefix
+
+
+@dataclass(frozen=True)
 class LaunchConfig:
+    """One gripper's nodes in ``namespace``; or, with ``grippers``, those nodes once per
+    gripper, each in its own namespace (:meth:`gripper_configs`)."""
+
     namespace: str
     nodes: tuple[NodeSpec, ...]
     ros_domain_id: int | None = None
     ready_timeout_s: float = READY_TIMEOUT_S
+    grippers: tuple[GripperSpec, ...] = ()
 
     @classmethod
-    def load(cls, path: str | Path = DEFAULT_CONFIG, overrides: Sequence[str] = ()) -> LaunchConfig:
-        """Read a launch config; ``overrides`` are ``node.param=value`` strings."""
+    def load(
+        cls,
+        path: str | Path = DEFAULT_CONFIG,
+        overrides: Sequence[str] = (),
+        grippers: Sequence[str] | None = None,
+    ) -> LaunchConfig:
+        """Read a launch config; ``overrides`` are ``node.param=value`` strings (every
+        gripper) or ``gripper:node.param=value`` (that one); ``grippers`` selects grippers
+        by name: the config's ``grippers:`` entry of that name, else one with the defaults
+        (None: the config's list; empty, and the config has none: one gripper)."""
         path = Path(path)
         try:
             doc = yaml.safe_load(path.read_text())
@@ -159,15 +204,35 @@ class LaunchConfig:
         nodes_doc = doc.get("nodes")
         if not isinstance(nodes_doc, dict) or not nodes_doc:
             raise LaunchError(f"{path}: 'nodes' must map node names to their settings")
+        known = {g.name: g for g in _gripper_specs(doc.get("grippers"), set(nodes_doc), path)}
+        selected = list(known.values()) if grippers is None else []
+        for name in grippers or ():
+            _check_gripper_name(name, "gripper")
+            selected.append(known.get(name, GripperSpec(name)))
         extra: dict[str, dict[str, Any]] = {}
+        per_gripper: dict[str, dict[str, dict[str, Any]]] = {}
         for item in overrides:
             key, sep, raw = item.partition("=")
+            gripper, colon, key = key.rpartition(":")
             node, dot, param = key.partition(".")
-            if not (sep and dot and param):
-                raise LaunchError(f"override {item!r} is not of the form node.param=value")
+            if not (sep and dot and param) or (colon and not gripper):
+                raise LaunchError(
+                    f"override {item!r} is not of the form node.param=value "
+                    "(or gripper:node.param=value)"
+                )
             if node not in nodes_doc:
                 raise LaunchError(f"override {item!r} names unknown node {node!r}")
-            extra.setdefault(node, {})[param] = yaml.safe_load(raw)
+            if colon and gripper not in {g.name for g in selected}:
+                raise LaunchError(
+                    f"override {item!r} names unknown gripper {gripper!r}; launched: "
+                    f"{sorted(g.name for g in selected) or 'none (one gripper)'}"
+                )
+            target = per_gripper.setdefault(gripper, {}) if colon else extra
+            target.setdefault(node, {})[param] = yaml.safe_load(raw)
+        selected = [
+            replace(g, parameters=_merge(g.parameters, per_gripper.get(g.name, {})))
+            for g in selected
+        ]
         nodes = tuple(
             _node_spec(name, spec, path.parent, extra.get(name, {}))
             for name, spec in nodes_doc.items()
@@ -178,13 +243,127 @@ class LaunchConfig:
         timeout = float(doc.get("ready_timeout_s", READY_TIMEOUT_S))
         if not timeout > 0.0:
             raise LaunchError(f"{path}: ready_timeout_s {timeout!r} must be > 0")
-        return cls(namespace.rstrip("/") or "/", nodes, domain, timeout)
+        config = cls(namespace.rstrip("/") or "/", nodes, domain, timeout, tuple(selected))
+        config.gripper_configs()  # LaunchError on two grippers sharing a name
+        return config
 
     def node(self, name: str) -> NodeSpec:
         for spec in self.nodes:
             if spec.name == name:
                 return spec
         raise LaunchError(f"no node {name!r} in the launch config")
+
+    def gripper_configs(self) -> tuple[tuple[str, LaunchConfig], ...]:
+        """(gripper name, its own one-gripper config) for each gripper; ``(("", self),)``
+        without ``grippers``. Each gripper's sim and driver get its frame prefix, and its
+        sim publishes its clock on ``<namespace>/clock`` (:data:`GRIPPER_CLOCK_TOPIC`);
+        then its ``parameters`` apply. LaunchError if two share a namespace or a prefix."""
+        if not self.grippers:
+            return (("", self),)
+        out = []
+        for gripper in self.grippers:
+            defaults = {
+                SIM_NODE: {
+                    "frame_prefix": gripper.resolved_frame_prefix(),
+                    "clock_topic": GRIPPER_CLOCK_TOPIC,
+                },
+                DRIVER_NODE: {"frame_prefix": gripper.resolved_frame_prefix()},
+            }
+            own = _merge(defaults, gripper.parameters)
+            nodes = tuple(
+                replace(
+                    spec,
+                    parameters={**spec.parameters, **own.get(spec.name, {})},
+                    enabled=spec.enabled and spec.name not in gripper.disabled,
+                )
+                for spec in self.nodes
+            )
+            namespace = gripper.resolved_namespace(self.namespace)
+            one = LaunchConfig(namespace, nodes, self.ros_domain_id, self.ready_timeout_s)
+            out.append((gripper.name, one))
+        for what, key in (
+            ("name", lambda item: item[0]),
+            ("namespace", lambda item: item[1].namespace),
+            ("frame prefix", lambda item: _frame_prefix(item[1])),
+        ):
+            seen: dict[str, str] = {}
+            for item in out:
+                value = key(item)
+                if value in seen:
+                    raise LaunchError(
+                        f"grippers {seen[value]!r} and {item[0]!r} share the {what} "
+                        f"{value!r}; each gripper needs its own"
+                    )
+                seen[value] = item[0]
+        return tuple(out)
+
+
+def _frame_prefix(config: LaunchConfig) -> str:
+    """The TF frame prefix of a one-gripper config: its sim's (else its driver's)."""
+    for name in (SIM_NODE, DRIVER_NODE):
+        for spec in config.nodes:
+            if spec.name == name and "frame_prefix" in spec.parameters:
+                return str(spec.parameters["frame_prefix"])
+    return ""
+
+
+def _merge(
+    base: dict[str, dict[str, Any]], top: dict[str, dict[str, Any]]
+) -> dict[str, dict[str, Any]]:
+    """Per-node parameter mappings, ``top``'s values over ``base``'s."""
+    return {n: {**base.get(n, {}), **top.get(n, {})} for n in {*base, *top}}
+
+
+def _check_gripper_name(name: str, where: str) -> None:
+    if not isinstance(name, str) or not _GRIPPER_NAME.fullmatch(name):
+        raise LaunchError(
+            f"{where}: gripper name {name!r} must be a ROS name token "
+            "(a letter, then letters, digits, _), e.g. left_hand"
+        )
+
+
+def _gripper_specs(doc: Any, nodes: set[str], path: Path) -> list[GripperSpec]:
+    """The ``grippers:`` list: each a mapping with a name (and optional namespace,
+    frame_prefix, per-node parameters, nodes to disable)."""
+    if doc is None:
+        return []
+    if not isinstance(doc, list):
+        raise LaunchError(f"{path}: 'grippers' must be a list of mappings with a 'name'")
+    specs: list[GripperSpec] = []
+    for i, item in enumerate(doc):
+        where = f"{path}: grippers[{i}]"
+        if not isinstance(item, dict) or "name" not in item:
+            raise LaunchError(f"{where}: needs at least 'name'")
+        _check_keys(item, _GRIPPER_KEYS, where)
+        name = item["name"]
+        _check_gripper_name(name, where)
+        if any(spec.name == name for spec in specs):
+            raise LaunchError(f"{where}: grippers share the name {name!r}; each needs its own")
+        namespace = item.get("namespace")
+        if namespace is not None and not str(namespace).startswith("/"):
+            raise LaunchError(f"{where}: namespace {namespace!r} must be absolute (start with /)")
+        parameters = item.get("parameters") or {}
+        if not isinstance(parameters, dict) or not all(
+            isinstance(v, dict) for v in parameters.values()
+        ):
+            raise LaunchError(f"{where}: 'parameters' must map node names to parameter mappings")
+        disable = item.get("disable") or []
+        if not isinstance(disable, list):
+            raise LaunchError(f"{where}: 'disable' must be a list of node names")
+        for node in [*parameters, *disable]:
+            if node not in nodes:
+                raise LaunchError(f"{where}: unknown node {node!r}; nodes: {sorted(nodes)}")
+        prefix = item.get("frame_prefix")
+        specs.append(
+            GripperSpec(
+                name,
+                None if namespace is None else str(namespace).rstrip("/"),
+                None if prefix is None else str(prefix),
+                {n: dict(v) for n, v in parameters.items()},
+                frozenset(disable),
+            )
+        )
+    return specs
 
 
 def _check_keys(doc: dict[str, Any], allowed: set[str], where: str) -> None:
@@ -236,8 +415,17 @@ def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeS
 class NodeProcess:
     """One running node and the thread that relays its output."""
 
-    def __init__(self, spec: NodeSpec, namespace: str, env: dict[str, str], out: TextIO) -> None:
+    def __init__(
+        self,
+        spec: NodeSpec,
+        namespace: str,
+        env: dict[str, str],
+        out: TextIO,
+        label: str = "",
+    ) -> None:
         self.spec = spec
+        self.namespace = namespace
+        self.label = label or spec.name  # "driver", or "left_hand/driver" of several
         self.stopping = False
         self.popen = subprocess.Popen(
             spec.command(namespace),
@@ -258,7 +446,7 @@ class NodeProcess:
     def _pump(self, out: TextIO) -> None:
         assert self.popen.stdout is not None
         for line in self.popen.stdout:
-            out.write(f"[{self.spec.name}] {line}")
+            out.write(f"[{self.label}] {line}")
             out.flush()
 
     @property
@@ -282,11 +470,14 @@ class NodeProcess:
 
 
 class Launch:
-    """Start, check and stop the nodes of a :class:`LaunchConfig`."""
+    """Start, check and stop the nodes of a :class:`LaunchConfig`: one gripper's, or each
+    gripper's of ``config.grippers`` (keys ``"<gripper>/<node>"``), under one readiness
+    wait and one teardown."""
 
     def __init__(self, config: LaunchConfig, out: TextIO = sys.stdout) -> None:
         self.config = config
         self.out = out
+        self.grippers = config.gripper_configs()
         self.processes: dict[str, NodeProcess] = {}
         self.env = dict(os.environ, PYTHONUNBUFFERED="1")
         if config.ros_domain_id is not None:
@@ -296,14 +487,29 @@ class Launch:
     def domain_id(self) -> int:
         return int(self.env.get("ROS_DOMAIN_ID", "0"))
 
+    @staticmethod
+    def key(gripper: str, node: str) -> str:
+        """The process key of ``node`` of ``gripper`` ("" for a one-gripper launch)."""
+        return f"{gripper}/{node}" if gripper else node
+
+    def namespaces(self) -> dict[str, str]:
+        """Gripper name ("" for one) -> its namespace."""
+        return {name: config.namespace for name, config in self.grippers}
+
     def start(self, name: str | None = None) -> None:
-        """Start every enabled node, or just ``name`` (e.g. to restart it)."""
-        specs = [self.config.node(name)] if name else [s for s in self.config.nodes if s.enabled]
-        for spec in specs:
-            self.processes[spec.name] = NodeProcess(spec, self.config.namespace, self.env, self.out)
+        """Start every enabled node, or just the one of key ``name`` (e.g. to restart it)."""
+        for gripper, config in self.grippers:
+            for spec in config.nodes:
+                key = self.key(gripper, spec.name)
+                if (name is None and spec.enabled) or name == key:
+                    self.processes[key] = NodeProcess(
+                        spec, config.namespace, self.env, self.out, key
+                    )
+        if name is not None and name not in self.processes:
+            raise LaunchError(f"no node {name!r} in the launch config")
 
     def dead(self) -> list[tuple[str, int, int]]:
-        """(name, pid, exit code) of every node that exited without being told to."""
+        """(key, pid, exit code) of every node that exited without being told to."""
         return [
             (name, p.pid, code)
             for name, p in self.processes.items()
@@ -316,21 +522,25 @@ class Launch:
         timeout_s: float | None = None,
         signals: StopSignals | None = None,
     ) -> None:
-        """Block until the nodes are ready; LaunchError naming what is missing, or who died.
+        """Block until the nodes (keys, default all started) are ready; LaunchError naming
+        what is missing, or who died. Each gripper's nodes are checked in its namespace, a
+        ``heard_from`` against its own nodes.
 
         Returns early, not ready, once ``signals`` has a stop signal."""
         timeout = self.config.ready_timeout_s if timeout_s is None else timeout_s
-        specs = [self.config.node(n) for n in (names or list(self.processes))]
-        running = set(self.processes)
+        keys = list(names or self.processes)
+        procs = {k: self.processes[k] for k in keys}
         with _probe(self.domain_id) as probe:
-            pending = {
-                s.name: [
-                    Expectation(CHILD, service_path(self.config.namespace, s.name)),
-                    *expectations(s, self.config.namespace, running),
+            pending = {}
+            for key, proc in procs.items():
+                running = {
+                    p.spec.name for p in self.processes.values() if p.namespace == proc.namespace
+                }
+                pending[key] = [
+                    Expectation(CHILD, service_path(proc.namespace, proc.spec.name)),
+                    *expectations(proc.spec, proc.namespace, running),
                 ]
-                for s in specs
-            }
-            pids = {s.name: self.processes[s.name].pid for s in specs}
+            pids = {k: p.pid for k, p in procs.items()}
             deadline = time.monotonic() + timeout
             while signals is None or not signals.stopped:
                 # Who died comes first: another process may offer a dead child's services.
@@ -369,7 +579,7 @@ class Launch:
             for proc in running:
                 with suppress(subprocess.TimeoutExpired):
                     proc.popen.wait(timeout=max(0.0, deadline - time.monotonic()))
-        return {p.spec.name: p.finish() for p in procs}
+        return {p.label: p.finish() for p in procs}
 
     def __enter__(self) -> Launch:
         self.start()
@@ -532,24 +742,41 @@ class Argument:
 ARGUMENTS = (
     Argument("config", "launch YAML (default: the installed config/gripper.yaml)"),
     Argument("namespace", "namespace (default: the config's)"),
+    Argument(
+        "gripper",
+        "launch several grippers: NAME runs the nodes in /NAME<namespace> with TF frames "
+        "under NAME_ (repeat --gripper; space-separated as gripper:=); the config's "
+        "grippers: entry of that name supplies its settings",
+    ),
     Argument("domain_id", "ROS_DOMAIN_ID (default: the config's, else inherited)"),
     Argument("backend", "the driver's hardware backend, e.g. mock or serial"),
     Argument("object", "the sim's object spec: a preset name or a YAML mapping"),
     Argument("mode", "mode to set once the driver is up", choices=tuple(GripperMode)),
-    Argument("disable", "comma-separated nodes not to start, e.g. sim"),
-    Argument("set", "NODE.PARAM=VALUE overrides (repeat --set; space-separated as set:=)"),
+    Argument("disable", "comma-separated nodes not to start, e.g. sim or left_hand:sim"),
+    Argument(
+        "set",
+        "NODE.PARAM=VALUE overrides, GRIPPER:NODE.PARAM=VALUE for one gripper "
+        "(repeat --set; space-separated as set:=)",
+    ),
 )
 #: Shorthand options: each sets one node parameter.
 _SHORTHANDS = {"backend": "driver.backend", "object": "sim.object"}
+#: Options given once per value (``--set A --set B``; ``set:="A B"`` in the launch file).
+_REPEATED = {"set": "NODE.PARAM=VALUE", "gripper": "NAME"}
+
+
+def _words(value: Any) -> list[str]:
+    """A repeated option's values: a list, or one space-separated string (a launch arg)."""
+    return list(value.split() if isinstance(value, str) else value or [])
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of :data:`ARGUMENTS`, for ``vel-gripper launch``."""
     for arg in ARGUMENTS:
         flag = f"--{arg.name.replace('_', '-')}"
-        if arg.name == "set":
+        if arg.name in _REPEATED:
             parser.add_argument(
-                flag, action="append", default=[], metavar="NODE.PARAM=VALUE", help=arg.help
+                flag, action="append", default=[], metavar=_REPEATED[arg.name], help=arg.help
             )
         else:
             parser.add_argument(flag, default="", choices=arg.choices, help=arg.help)
@@ -559,18 +786,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def config_from_options(options: dict[str, Any]) -> LaunchConfig:
     """The config that :data:`ARGUMENTS` values select; LaunchError naming a bad one.
 
-    ``options`` maps argument names to strings ("" for unset); ``set`` may be a list or
-    one space-separated string (as a launch argument is).
+    ``options`` maps argument names to strings ("" for unset); ``set`` and ``gripper`` may
+    be a list or one space-separated string (as a launch argument is).
     """
-    sets = options.get("set") or []
-    overrides = list(sets.split() if isinstance(sets, str) else sets)
+    overrides = _words(options.get("set"))
     for name, target in _SHORTHANDS.items():
         if options.get(name):
             overrides.append(f"{target}={options[name]}")
-    config = LaunchConfig.load(options.get("config") or DEFAULT_CONFIG, overrides)
+    grippers = _words(options.get("gripper")) or None
+    config = LaunchConfig.load(options.get("config") or DEFAULT_CONFIG, overrides, grippers)
     disabled = {n.strip() for n in str(options.get("disable") or "").split(",") if n.strip()}
-    for name in disabled:
+    everywhere = set()
+    per_gripper: dict[str, set[str]] = {}
+    for item in disabled:
+        gripper, colon, name = item.rpartition(":")
         config.node(name)  # LaunchError naming an unknown node
+        if not colon:
+            everywhere.add(name)
+        elif gripper in {g.name for g in config.grippers}:
+            per_gripper.setdefault(gripper, set()).add(name)
+        else:
+            raise LaunchError(f"disable {item!r} names unknown gripper {gripper!r}")
     domain = options.get("domain_id")
     if domain not in (None, ""):
         try:
@@ -579,12 +815,18 @@ def config_from_options(options: dict[str, Any]) -> LaunchConfig:
             raise LaunchError(f"domain_id {domain!r} is not an integer") from None
     else:
         domain_id = config.ros_domain_id
-    return LaunchConfig(
+    result = LaunchConfig(
         options.get("namespace") or config.namespace,
-        tuple(replace(s, enabled=False) if s.name in disabled else s for s in config.nodes),
+        tuple(replace(s, enabled=False) if s.name in everywhere else s for s in config.nodes),
         domain_id,
         config.ready_timeout_s,
+        tuple(
+            replace(g, disabled=g.disabled | per_gripper.get(g.name, set()))
+            for g in config.grippers
+        ),
     )
+    result.gripper_configs()  # LaunchError: a namespace or prefix shared by two
+    return result
 
 
 def config_from_args(args: argparse.Namespace) -> LaunchConfig:
@@ -622,12 +864,18 @@ def run(config: LaunchConfig, out: TextIO = sys.stdout, mode: str | None = None)
                 launch.stop()
                 return 1
         if not signals.stopped:
-            names = ", ".join(f"{n} (pid {p.pid})" for n, p in launch.processes.items())
-            print(f"launch: ready in {config.namespace} on ROS domain {launch.domain_id}: {names}")
-            if mode is not None and (why := _set_mode(config.namespace, mode)):
-                print(f"launch: mode {mode} not set: {why}", file=sys.stderr)
-                launch.stop()
-                return 1
+            for namespace in launch.namespaces().values():
+                names = ", ".join(
+                    f"{p.spec.name} (pid {p.pid})"
+                    for p in launch.processes.values()
+                    if p.namespace == namespace
+                )
+                print(f"launch: ready in {namespace} on ROS domain {launch.domain_id}: {names}")
+            for namespace in launch.namespaces().values():
+                if mode is not None and (why := _set_mode(namespace, mode)):
+                    print(f"launch: mode {mode} not set in {namespace}: {why}", file=sys.stderr)
+                    launch.stop()
+                    return 1
         while not signals.wait(_POLL_S):
             died = launch.dead()
             if died:
