@@ -21,6 +21,7 @@ from xml.etree import ElementTree
 
 import pytest
 from harness import wait_until
+from rclpy.node import NodeNameNonExistentError
 
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_common import qos
@@ -234,6 +235,26 @@ def _names(node, gripper: str) -> set[str]:
 
 def test_no_name_collides_but_the_documented_shared_ones(two, watcher):
     w, node = watcher
+    expected = {(name, ns) for ns in NAMESPACES.values() for name in NODES}
+    wait_until(
+        lambda: expected <= set(node.get_node_names_and_namespaces()),
+        WAIT_S,
+        "the watcher to discover both grippers' nodes",
+    )
+    # Their endpoints come after the nodes, over discovery: wait for one of each node's.
+    markers = {"clock", "joint_states", "set_tip_mode", "status", "grasp/_action/send_goal"}
+
+    def discovered() -> bool:
+        try:
+            return all(
+                {f"{NAMESPACES[g]}/{m}" for m in markers} | SHARED - {"/tf_static"}
+                <= _names(node, g)
+                for g in GRIPPERS
+            )
+        except NodeNameNonExistentError:
+            return False
+
+    wait_until(discovered, WAIT_S, "the watcher to discover both grippers' endpoints")
     left, right = _names(node, "left_hand"), _names(node, "right_hand")
     assert f"{NAMESPACES['left_hand']}/grasp/_action/send_goal" in left  # the query works
     assert left & right == SHARED & left & right
