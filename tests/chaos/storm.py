@@ -279,9 +279,7 @@ def _judge(
         return f"no ready line within {READY_TIMEOUT_S} s"
     if node == "driver" and started and not vented:
         return "the driver ran its hardware but did not log the vent"
-    if exit_s is not None and exit_s > EXIT_BOUND_S:
-        return f"exit took {exit_s:.2f} s (bound {EXIT_BOUND_S} s)"
-    return ""
+    return ""  # the exit time is a figure: summary() counts the slow exits
 
 
 def storm(per_node: int, seed: int, nodes: tuple[str, ...] = tuple(NODES)) -> list[Run]:
@@ -312,6 +310,7 @@ def summary(runs: list[Run], seed: int) -> dict[str, Any]:
             "non_zero_exits": sum(r.exit_code != 0 for r in mine),
             "tracebacks": sum(r.traceback for r in mine),
             "exit_median_s": times[len(times) // 2] if times else None,
+            "slow_exits": sum(t > EXIT_BOUND_S for t in times),
             "exit_max_s": times[-1] if times else None,
             "vented": sum(bool(r.vented) for r in mine) if node == "driver" else None,
         }
@@ -330,7 +329,8 @@ def report(result: dict[str, Any]) -> str:
             f"  {node}: {s['failures']} of {s['runs']} failed ({s['start_up_runs']} during "
             f"start-up, {s['doubled_runs']} doubled; {s['non_zero_exits']} non-zero exits, "
             f"{s['tracebacks']} tracebacks); exit median {s['exit_median_s']} s, "
-            f"max {s['exit_max_s']} s" + (f"; vented {s['vented']}" if s["vented"] else "")
+            f"max {s['exit_max_s']} s, {s['slow_exits']} over {result['exit_bound_s']} s"
+            + (f"; vented {s['vented']}" if s["vented"] else "")
         )
     return "\n".join(lines)
 
@@ -352,7 +352,8 @@ def main() -> int:
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     print(report(result))
     print(f"wrote {args.out} ({result['wall_s']} s)")
-    return 1 if result["failures"] else 0
+    slow = sum(s["slow_exits"] for s in result["nodes"].values())
+    return 1 if result["failures"] or slow else 0
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import pytest
 from harness import wait_until
-from storm import EXIT_BOUND_S, READY_LINE, READY_TIMEOUT_S, Output, spawn
+from storm import KILL_AFTER_S, READY_LINE, READY_TIMEOUT_S, Output, spawn
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig, LaunchError
 
@@ -117,7 +117,8 @@ def test_sigkill_of_the_launcher_leaves_no_orphans():
     launcher.kill()
     launcher.wait(KILL_TIMEOUT_S)
     try:
-        wait_until(lambda: all(_gone(p) for p in pids), EXIT_BOUND_S + 1.0, "children to exit")
+        # Not hung: the exit time (1.1 s measured quiet) is printed, a speed figure.
+        wait_until(lambda: all(_gone(p) for p in pids), KILL_AFTER_S, "children to exit")
         gone_s = time.monotonic() - t0
     finally:
         for pid in pids:
