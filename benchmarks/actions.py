@@ -41,9 +41,6 @@ NAMESPACE = "/bench_actions"
 ECHO_NAMESPACE = "/bench_actions_echo"
 GOAL_RATIO = 2.0  # controller goal-to-accepted p50 at most 2x the echo's
 ACCEPT_TIMEOUT_S = 10.0
-#: The untimed first goal: resent this often, this long each (discovery may lose one).
-FIRST_GOAL_ATTEMPTS = 5
-FIRST_GOAL_WAIT_S = 2.0
 RESULT_TIMEOUT_S = 20.0
 SERVER_TIMEOUT_S = 20.0
 ECHO_READY_TIMEOUT_S = 30.0
@@ -98,27 +95,14 @@ class Client:
         from control_msgs.action import GripperCommand  # noqa: PLC0415
         from rclpy.action import ActionClient  # noqa: PLC0415
 
+        from vel_gripper_common.spin import action_ready  # noqa: PLC0415
+
         client = ActionClient(self.node, GripperCommand, name)
         if not client.wait_for_server(timeout_sec=SERVER_TIMEOUT_S):
             raise RuntimeError(f"action {name} not available within {SERVER_TIMEOUT_S} s")
-        self._first_goal(client, name)
+        if not action_ready(self.node, GripperCommand, name, SERVER_TIMEOUT_S):
+            raise RuntimeError(f"action {name} not answering within {SERVER_TIMEOUT_S} s")
         return client
-
-    @staticmethod
-    def _first_goal(client: Any, name: str) -> None:
-        """One untimed goal, resent until answered: on Fast DDS a new client's first
-        requests can be lost while discovery completes, even after wait_for_server."""
-        from control_msgs.action import GripperCommand  # noqa: PLC0415
-
-        for _ in range(FIRST_GOAL_ATTEMPTS):
-            answered = threading.Event()
-            sent = client.send_goal_async(GripperCommand.Goal())
-            sent.add_done_callback(lambda _f, e=answered: e.set())
-            if answered.wait(FIRST_GOAL_WAIT_S):
-                return
-        raise TimeoutError(
-            f"{name}: no goal response in {FIRST_GOAL_ATTEMPTS} tries of {FIRST_GOAL_WAIT_S} s"
-        )
 
     @staticmethod
     def goal(client: Any, position: float) -> tuple[float, float, Any]:

@@ -31,6 +31,7 @@ from std_srvs.srv import SetBool, Trigger
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common import names, qos
 from vel_gripper_common.names import CONTROLLER_NODE, DRIVER_NODE, SIM_NODE, service_path
+from vel_gripper_common.spin import action_ready
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
@@ -198,6 +199,7 @@ def _send_goal(peer: Any, action_type: Any, name: str, goal: Any) -> str:
     client = ActionClient(peer, action_type, name)
     try:
         assert client.wait_for_server(timeout_sec=GOAL_TIMEOUT_S), name
+        assert action_ready(peer, action_type, name, GOAL_TIMEOUT_S), name
         done = threading.Event()
         future = client.send_goal_async(goal)
         future.add_done_callback(lambda _f: done.set())

@@ -20,7 +20,7 @@ from storm import KILL_AFTER_S, READY_LINE, READY_TIMEOUT_S, VENT_LINE, Output, 
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common.qos import LATCHED_STATE
-from vel_gripper_common.spin import spun_node
+from vel_gripper_common.spin import action_ready, spun_node
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetPressure
@@ -146,6 +146,7 @@ def test_sigterm_during_a_grasp_aborts_it_with_the_reason(context):
     ):
         client = ActionClient(node, Grasp, f"{launch.config.namespace}/grasp")
         assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S)
+        assert action_ready(node, Grasp, f"{launch.config.namespace}/grasp", REPLY_TIMEOUT_S)
         accepted = threading.Event()
         sent = client.send_goal_async(Grasp.Goal(mode="full", max_pressure_kpa=60.0))
         sent.add_done_callback(lambda _f: accepted.set())

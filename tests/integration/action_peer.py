@@ -30,13 +30,10 @@ from action_msgs.msg import GoalStatus
 from control_msgs.action import GripperCommand, ParallelGripperCommand
 from rclpy.action import ActionClient
 
-from vel_gripper_common.spin import spun_node
+from vel_gripper_common.spin import action_ready, spun_node
 from vel_gripper_interfaces.action import Grasp
 
 SERVER_TIMEOUT_S = 15.0
-#: The untimed first goal (see _first_goal): resent this often, this long each.
-FIRST_GOAL_ATTEMPTS = 5
-FIRST_GOAL_WAIT_S = 2.0
 ACCEPT_TIMEOUT_S = 10.0
 RESULT_TIMEOUT_S = float(__import__("os").environ.get("PEER_RESULT_TIMEOUT_S", "45"))
 FEEDBACK_TIMEOUT_S = 15.0
@@ -152,25 +149,12 @@ def _cancel(goal: Goal) -> None:
     _wait(canceled, ACCEPT_TIMEOUT_S, "the cancel response")
 
 
-def _first_goal(client: ActionClient) -> None:
-    """One goal to the open position, resent until answered, before the plan: on Fast DDS
-    a new client's first request can be lost, or answered as 'unexpected', while discovery
-    completes (seen in a loaded CI run), even after wait_for_server."""
-    for _ in range(FIRST_GOAL_ATTEMPTS):
-        answered = threading.Event()
-        sent = client.send_goal_async(_goal({"action": "gripper_cmd", "position": 0.0}))
-        sent.add_done_callback(lambda _f, e=answered: e.set())
-        if answered.wait(FIRST_GOAL_WAIT_S):
-            return
-    raise MissedError(f"no goal response in {FIRST_GOAL_ATTEMPTS} tries of {FIRST_GOAL_WAIT_S} s")
-
-
 def run(node: Any, plan: list[dict[str, Any]]) -> list[dict[str, Any]]:
     clients = {name: ActionClient(node, t, name) for name, t in TYPES.items()}
     for name, client in clients.items():
-        if not client.wait_for_server(timeout_sec=SERVER_TIMEOUT_S):
-            raise MissedError(f"action server {name} not within {SERVER_TIMEOUT_S} s")
-    _first_goal(clients["gripper_cmd"])
+        ready = client.wait_for_server(timeout_sec=SERVER_TIMEOUT_S)
+        if not (ready and action_ready(node, TYPES[name], name, SERVER_TIMEOUT_S)):
+            raise MissedError(f"action server {name} not answering within {SERVER_TIMEOUT_S} s")
     outcomes = []
     for step in plan:
         if "preempt" in step:

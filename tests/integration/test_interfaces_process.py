@@ -89,9 +89,12 @@ def _run_goal(node, action_type, name: str, goal):
     """Send one goal; return (feedback list, result) within the reply timeout."""
     from rclpy.action import ActionClient  # noqa: PLC0415
 
+    from vel_gripper_common.spin import action_ready  # noqa: PLC0415
+
     client = ActionClient(node, action_type, name)
     try:
         assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S), f"no {name} server"
+        assert action_ready(node, action_type, name, REPLY_TIMEOUT_S), f"{name} not answering"
         feedback: list = []
         sent = client.send_goal_async(goal, feedback_callback=feedback.append)
         handle = wait_until(lambda: sent.done() and sent.result(), REPLY_TIMEOUT_S, "accept")

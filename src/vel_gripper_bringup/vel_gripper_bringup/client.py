@@ -33,7 +33,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.names import DEFAULT_NAMESPACE, parse_joint_name
-from vel_gripper_common.spin import SpinThread
+from vel_gripper_common.spin import SpinThread, action_ready
 from vel_gripper_common.units import PA_PER_KPA
 
 #: How long a call waits for a service to appear, then for its reply.
@@ -333,24 +333,6 @@ class GripperClient:
             client.remove_pending_request(future)
         raise GripperUnavailableError(f"service {name} did not reply within {timeout_s:g} s")
 
-    def _handshake(self, action_type: Any, relative: str, timeout_s: float) -> None:
-        """Before a new action client's first goal: a result request for an unknown goal,
-        resent every second until answered (status unknown: no effect on the server).
-
-        A goal cannot be resent (it would run twice), and on Fast DDS the first request
-        of a new client can go unanswered while the server is still discovering it: a
-        closed-loop test's first grasp got "no reply to the goal within 5 s" from a
-        controller that had been up for 4 s. The answer shows the server has discovered
-        this client, whose action endpoints are announced together.
-        """
-        self.call(
-            action_type.Impl.GetResultService,
-            f"{relative}/_action/get_result",
-            action_type.Impl.GetResultService.Request(),
-            timeout_s,
-            resend_after_s=RESEND_AFTER_S,
-        )
-
     def send_goal(
         self,
         action_type: Any,
@@ -376,8 +358,10 @@ class GripperClient:
                 f"action {name} not available after {server_timeout_s:g} s; is the "
                 f"controller running (`vel-gripper launch` starts it)?"
             )
-        if first:
-            self._handshake(action_type, relative, server_timeout_s)
+        if first and not action_ready(self.node, action_type, name, server_timeout_s):
+            raise GripperUnavailableError(
+                f"action {name}: no answer to a probe within {server_timeout_s:g} s"
+            )
         feedback: list[Any] = []
 
         def on_fb(msg: Any) -> None:

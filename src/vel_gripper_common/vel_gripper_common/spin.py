@@ -8,6 +8,7 @@ that call a node in another process, and the benchmarks' clients. A node process
 from __future__ import annotations
 
 import threading
+import time
 import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -91,3 +92,35 @@ def spun_node(
     """A node spun on its own thread for the ``with`` block: a test's or benchmark's peer."""
     with SpinThread(context, name=f"spin_{name}") as spin:
         yield spin.node(name, namespace)
+
+
+#: How often :func:`action_ready` resends its probe.
+PROBE_RESEND_S = 1.0
+
+
+def action_ready(node: Node, action_type: Any, name: str, timeout_s: float) -> bool:
+    """True once the action server ``name`` answers ``node``, within ``timeout_s``.
+
+    A goal cannot be resent (it would run twice), and on Fast DDS a new client's first
+    request can go unanswered while the server still discovers its endpoints: a first
+    goal got no reply within 5 s (and once 15 s) on a loaded machine, after
+    ``wait_for_server``. So this sends a result request for an unknown goal (answered
+    "status unknown", no effect on the server), again every ``PROBE_RESEND_S``, until one
+    is answered; the client's action endpoints are announced together.
+    """
+    deadline = time.monotonic() + timeout_s
+    service = action_type.Impl.GetResultService
+    client = node.create_client(service, f"{name}/_action/get_result")
+    try:
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            return False
+        answered = threading.Event()
+        while True:
+            client.call_async(service.Request()).add_done_callback(lambda _f: answered.set())
+            left = deadline - time.monotonic()
+            if answered.wait(max(0.0, min(PROBE_RESEND_S, left))):
+                return True
+            if time.monotonic() >= deadline:
+                return False
+    finally:
+        node.destroy_client(client)
