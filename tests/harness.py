@@ -15,6 +15,11 @@ POLL_S = 0.01
 #: its reply came later than the default 3 x 0.1 s, so the driver latched comm_loss
 #: ("partial line"); a real device answers in milliseconds.
 EMULATOR_SERIAL_ARGS = ("-p", "serial.reply_timeout_s:=0.5")
+#: Launcher override for tests whose controller streams setpoints: a watchdog of 2 s
+#: instead of 0.5 s. Beside the CI runs and a benchmark the controller process was starved
+#: past 0.5 s and the driver latched setpoint_watchdog between two goals (as a real driver
+#: must); the watchdog itself is tested at 0.3 s in tests/node (a process of its own here).
+LOADED_WATCHDOG = "driver.setpoint_timeout_s=2.0"
 
 
 class FakeClock:

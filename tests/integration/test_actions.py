@@ -21,7 +21,7 @@ from typing import Any
 
 import pytest
 from cli_helpers import run_cli
-from harness import pressure_below
+from harness import LOADED_WATCHDOG, pressure_below
 
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_bringup.grasp import GraspSettings, grasp
@@ -46,6 +46,7 @@ OVERRIDES = [
     "driver.mock.speed_mm_per_s=800.0",
     "driver.mock.homing_speed_mm_per_s=800.0",
     "driver.mock.engage_time_s=0.02",
+    LOADED_WATCHDOG,
 ]
 
 
@@ -171,7 +172,11 @@ def test_a_new_goal_preempts_and_cancel_holds_where_it_is(client, output):
     settled = float(MODEL.angle(after.pressure_kpa * 1e3, 0))
     assert after.finger_angle_rad("left") == pytest.approx(settled, rel=0.06)
     assert held_at - 0.05 < settled
-    assert "[driver] [ERROR]" not in output.text()  # no watchdog: the hold is the driver's
+    assert "[driver] [ERROR]" not in output.text()
+    # The hold is the driver's (a service setpoint), not a stream the watchdog would end.
+    client.wait_for(
+        lambda s: s.diagnostic_value("setpoint_source") == "service", 10.0, "a service hold"
+    )
 
 
 @pytest.mark.parametrize(

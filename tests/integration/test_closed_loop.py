@@ -14,7 +14,7 @@ from dataclasses import replace
 
 import pytest
 from cli_helpers import run_cli
-from harness import pressure_below
+from harness import LOADED_WATCHDOG, pressure_below
 
 from vel_gripper_bringup.client import GripperClient, GripperState
 from vel_gripper_bringup.demo import MAX_SAG_M
@@ -48,6 +48,7 @@ FREE_SPACE = [
     "sim.opening_m=0.25",
     "driver.mock.speed_mm_per_s=400.0",
     "driver.mock.homing_speed_mm_per_s=400.0",
+    LOADED_WATCHDOG,
 ]
 
 
