@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import os
+import queue
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Callable
@@ -10,6 +14,9 @@ from typing import Any
 #: Default bound of every wait in the tests.
 WAIT_S = 10.0
 POLL_S = 0.01
+#: A child process's start-up line, and its exit after a signal.
+PROCESS_READY_S = 20.0
+PROCESS_EXIT_S = 10.0
 #: Driver arguments for its serial backend on the emulator *process*: that is Python on a
 #: shared 2-core machine, and under load (a test run beside the CI runs and `make bench`)
 #: its reply came later than the default 3 x 0.1 s, so the driver latched comm_loss
@@ -93,3 +100,54 @@ def pressure_below(kpa: float) -> Callable[[Any], bool]:
 def pressure_above(kpa: float) -> Callable[[Any], bool]:
     """Predicate on a GripperState: a reading exists and is above ``kpa``."""
     return lambda s: s.pressure_kpa is not None and s.pressure_kpa > kpa
+
+
+class Proc:
+    """A child process whose merged output is read on a thread."""
+
+    def __init__(self, *args: str) -> None:
+        self.popen = subprocess.Popen(
+            [sys.executable, *args],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+        )
+        self.lines: list[str] = []
+        self._queue: queue.Queue[str] = queue.Queue()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.popen.stdout is not None
+        for line in self.popen.stdout:
+            self._queue.put(line)
+
+    def wait_line(self, text: str, timeout_s: float = PROCESS_READY_S) -> str:
+        deadline = time.monotonic() + timeout_s
+        while (remaining := deadline - time.monotonic()) > 0:
+            try:
+                line = self._queue.get(timeout=remaining)
+            except queue.Empty:
+                break
+            self.lines.append(line)
+            if text in line:
+                return line
+        raise AssertionError(f"no line with {text!r} within {timeout_s} s: {self.lines}")
+
+    def finish(self, sig: int | None = None) -> int:
+        if sig is not None:
+            self.popen.send_signal(sig)
+        try:
+            code = self.popen.wait(PROCESS_EXIT_S)
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            raise
+        self._reader.join(PROCESS_EXIT_S)  # EOF after exit: the tail of the output is in
+        while not self._queue.empty():
+            self.lines.append(self._queue.get())
+        return code
+
+    @property
+    def output(self) -> str:
+        return "".join(self.lines)

@@ -1,16 +1,11 @@
 """The driver and emulator as real processes: start-up, signals, exit codes, a serial chain."""
 
-import os
-import queue
 import signal
-import subprocess
-import sys
 import threading
-import time
 from pathlib import Path
 
 import pytest
-from harness import EMULATOR_SERIAL_ARGS, call_service, wait_until
+from harness import EMULATOR_SERIAL_ARGS, Proc, call_service, wait_until
 from std_srvs.srv import SetBool
 
 from vel_gripper_common.spin import SpinThread
@@ -21,59 +16,7 @@ pytestmark = pytest.mark.integration
 
 CONFIG = Path(__file__).parents[2] / "src/vel_gripper_driver/config/driver.yaml"
 READY_TIMEOUT_S = 20.0
-EXIT_TIMEOUT_S = 10.0
 FAST = ["-p", "mock.speed_mm_per_s:=600.0", "-p", "mock.homing_speed_mm_per_s:=600.0"]
-
-
-class Proc:
-    """A child process whose merged output is read on a thread."""
-
-    def __init__(self, *args: str) -> None:
-        self.popen = subprocess.Popen(
-            [sys.executable, *args],
-            stdout=subprocess.PIPE,
-            stderr=subprocess.STDOUT,
-            text=True,
-            env={**os.environ, "PYTHONUNBUFFERED": "1"},
-        )
-        self.lines: list[str] = []
-        self._queue: queue.Queue[str] = queue.Queue()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.popen.stdout is not None
-        for line in self.popen.stdout:
-            self._queue.put(line)
-
-    def wait_line(self, text: str, timeout_s: float = READY_TIMEOUT_S) -> str:
-        deadline = time.monotonic() + timeout_s
-        while (remaining := deadline - time.monotonic()) > 0:
-            try:
-                line = self._queue.get(timeout=remaining)
-            except queue.Empty:
-                break
-            self.lines.append(line)
-            if text in line:
-                return line
-        raise AssertionError(f"no line with {text!r} within {timeout_s} s: {self.lines}")
-
-    def finish(self, sig: int | None = None) -> int:
-        if sig is not None:
-            self.popen.send_signal(sig)
-        try:
-            code = self.popen.wait(EXIT_TIMEOUT_S)
-        except subprocess.TimeoutExpired:
-            self.popen.kill()
-            raise
-        self._reader.join(EXIT_TIMEOUT_S)  # EOF after exit: the tail of the output is in
-        while not self._queue.empty():
-            self.lines.append(self._queue.get())
-        return code
-
-    @property
-    def output(self) -> str:
-        return "".join(self.lines)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

@@ -352,3 +352,41 @@ def test_effective_length_refused_while_pressurised():
     result = ctrl.request_effective_length(5)
     assert result is not None and not result.ok and "pressurised" in result.message
     assert ctrl.config.tip_free_folds == 3  # unchanged
+
+
+def test_disabled_controller_refuses_commands_that_pressurise_or_move():
+    """The managed node's inactive state: refused with the reason, state unchanged."""
+    ctrl, _, clock = homed()
+    assert ctrl.set_setpoint(60.0).ok
+    run(ctrl, clock, 0.5)
+    result = ctrl.disable("inactive for the test")
+    assert result.ok and "venting from" in result.message
+    snap = run(ctrl, clock, 0.5)
+    assert snap.setpoint_kpa == 0.0 and snap.pressure_kpa < 3.0
+    assert snap.disabled_reason == "inactive for the test"
+    for refused in (
+        ctrl.set_setpoint(40.0),
+        ctrl.request_mode(True),
+        ctrl.request_mode(False),  # even "already there": a command is refused as a whole
+        ctrl.request_effective_length(4),
+        ctrl.home(),
+    ):
+        assert refused is not None and not refused.ok
+        assert "inactive for the test" in refused.message, refused.message
+    assert ctrl.mode is GripperMode.FULL and ctrl.activity is Activity.IDLE
+    assert ctrl.setpoint_kpa == 0.0
+    # What only makes the gripper safer still runs.
+    assert ctrl.set_setpoint(0.0).ok and ctrl.vent().ok and ctrl.recover().ok
+    assert ctrl.reconfigure(setpoint_timeout_s=1.0).ok
+    assert ctrl.enable().ok and ctrl.snapshot().disabled_reason == ""
+    assert ctrl.set_setpoint(40.0).ok
+
+
+def test_disable_lets_a_started_motion_finish_vented():
+    ctrl, _, clock = homed()
+    started = ctrl.request_mode(True)
+    ctrl.disable("inactive")
+    result = run_motion(ctrl, clock, started)
+    assert result.ok and ctrl.mode is GripperMode.TIP
+    refused = ctrl.request_mode(False)
+    assert refused is not None and not refused.ok and "inactive" in refused.message

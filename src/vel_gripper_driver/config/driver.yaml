@@ -2,6 +2,7 @@
 # (installed to share/vel_gripper_driver/config/driver.yaml).
 /**/driver:
   ros__parameters:
+    autostart: true           # configure + activate at start-up; false: unconfigured
     backend: mock             # mock | serial (old name sim: deprecated)
     serial_port: /dev/ttyACM0 # the VELG controller (or an emulator's --link path)
     max_pressure_kpa: 130.0   # hard cap, read-only

@@ -4,11 +4,15 @@ gripper does.
 
     ros2 launch vel_gripper_driver driver.launch.py backend:=serial serial_port:=/dev/ttyACM0
     ros2 launch vel_gripper_driver driver.launch.py controller:=false   # the driver alone
+    ros2 launch vel_gripper_driver driver.launch.py autostart:=false    # left unconfigured
 
 The controller lives in ``vel_gripper_controller``, which needs the model (numpy, scipy);
 the driver must not, so the controller is not a declared dependency: it is started when it
 is installed, and a log line says so when it is not. The gripper with its simulation is
 ``vel_gripper_bringup``'s ``gripper.launch.py``.
+
+The driver is a managed node: ``autostart`` (default true) brings it to active on its
+own; false leaves it unconfigured for a lifecycle manager (``<namespace>/driver/change_state``).
 """
 
 from pathlib import Path
@@ -18,6 +22,7 @@ from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, LogInfo, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
 
 PACKAGE = "vel_gripper_driver"
 CONTROLLER_PACKAGE = "vel_gripper_controller"
@@ -51,6 +56,7 @@ def generate_launch_description():
             DeclareLaunchArgument("backend", default_value="serial", choices=BACKENDS),
             DeclareLaunchArgument("serial_port", default_value="/dev/ttyACM0"),
             DeclareLaunchArgument("controller", default_value="true", choices=["true", "false"]),
+            DeclareLaunchArgument("autostart", default_value="true", choices=["true", "false"]),
             Node(
                 package=PACKAGE,
                 executable="driver",
@@ -61,6 +67,9 @@ def generate_launch_description():
                     {
                         "backend": LaunchConfiguration("backend"),
                         "serial_port": LaunchConfiguration("serial_port"),
+                        "autostart": ParameterValue(
+                            LaunchConfiguration("autostart"), value_type=bool
+                        ),
                     },
                 ],
                 output="screen",

@@ -13,6 +13,11 @@ safe, so the driver asks for an explicit ``vent`` first.
 Faults latch with a code, a cause and a time; any fault vents and aborts the motion in
 progress. ``recover`` clears them only after the checks for every latched fault pass
 (device self-tests, a valid vented pressure reading, the lock in a known position).
+
+Disabled (the managed node's ``inactive`` state, :meth:`Controller.disable`): the devices
+are still read and monitored, but every command that would pressurise or move the lock is
+refused with the reason; a zero setpoint, ``vent``, ``recover`` and configuration changes
+still run, since each only makes the gripper safer.
 """
 
 from __future__ import annotations
@@ -158,6 +163,7 @@ class Snapshot:
     last_rejection: str
     forced_vent_s: float  # clock time of the last vent or fault that forced the setpoint to 0
     config: ControllerConfig
+    disabled_reason: str = ""  # why commands are refused (the lifecycle state); "" enabled
 
 
 def tracking_band_kpa(config: ControllerConfig, setpoint_kpa: float) -> float:
@@ -197,6 +203,8 @@ def check_setpoint(pressure_kpa: object, state: Snapshot) -> str | None:
         return f"pressure setpoint {value!r} kPa is negative (range [0, {cap}] kPa)"
     if value > cap:
         return f"pressure setpoint {value!r} kPa is above max_pressure_kpa {cap} kPa"
+    if value > 0.0 and state.disabled_reason:
+        return f"pressure setpoint {value!r} kPa refused: {state.disabled_reason}"
     if value > 0.0 and state.faults:
         names = ", ".join(f.code.value for f in state.faults)
         return f"pressure setpoint {value!r} kPa refused: latched fault(s) {names}; recover first"
@@ -225,11 +233,16 @@ def check_config(state: Snapshot, **changes: object) -> str | None:
 def already_in_mode(tip: bool, state: Snapshot) -> Result | None:
     """The answer to a mode request that needs no motion in ``state``, else None.
 
-    Idle, no latched faults and already in the requested mode: nothing moves, so the request
-    succeeds whatever the pressure. The node answers such requests from a snapshot.
+    Idle, enabled, no latched faults and already in the requested mode: nothing moves, so
+    the request succeeds whatever the pressure. The node answers such requests from a snapshot.
     """
     target = GripperMode.TIP if tip else GripperMode.FULL
-    if state.faults or state.activity is not Activity.IDLE or target is not state.mode:
+    if (
+        state.faults
+        or state.disabled_reason
+        or state.activity is not Activity.IDLE
+        or target is not state.mode
+    ):
         return None
     folds = state.config.tip_free_folds if target is GripperMode.TIP else state.config.n_folds
     return Result(True, f"already in {target.value} mode ({folds} free folds)")
@@ -243,7 +256,9 @@ class Controller:
         backend: Backend,
         config: ControllerConfig,
         clock: Callable[[], float] | None = None,
+        disabled_reason: str = "",
     ) -> None:
+        """``disabled_reason``: start disabled (:meth:`disable`) with that reason."""
         self._backend = backend
         self._reg = backend.regulator
         self._tendon = backend.tendon_lock
@@ -268,6 +283,7 @@ class Controller:
         self._forced_vent_s = -math.inf
         self._relock = False  # a RELEASE phase that continues to MOVE (a new lock position)
         self._vent_pending = False  # a vent the device did not take: resent once it answers
+        self._disabled_reason = disabled_reason  # why commands are refused; "" when enabled
 
     # -- read-only views -------------------------------------------------------------
     @property
@@ -308,6 +324,7 @@ class Controller:
             last_rejection=self._last_rejection,
             forced_vent_s=self._forced_vent_s,
             config=self.config,
+            disabled_reason=self._disabled_reason,
         )
 
     # -- validation (no side effects) ------------------------------------------------
@@ -373,6 +390,20 @@ class Controller:
             )
         return Result(True, f"{why}: venting from {was:.1f} kPa")
 
+    def disable(self, reason: str) -> Result:
+        """Refuse commands from now on, saying ``reason``, and vent.
+
+        A lock motion already under way finishes (it runs vented); the lock stays where
+        it ends, since moving it is itself a command.
+        """
+        self._disabled_reason = reason
+        return self.vent(f"disabled ({reason})")
+
+    def enable(self) -> Result:
+        """Accept commands again (the gripper stays vented until one comes)."""
+        self._disabled_reason = ""
+        return Result(True, "enabled: accepting setpoints and commands")
+
     def request_mode(self, tip: bool) -> Result | None:
         """Start a switch to tip (True) or full (False) mode.
 
@@ -415,7 +446,11 @@ class Controller:
             )
         if free_folds == n:
             return self.request_mode(False)
-        if self._mode is GripperMode.TIP and self.config.tip_free_folds == free_folds:
+        if (
+            self._mode is GripperMode.TIP
+            and self.config.tip_free_folds == free_folds
+            and not self._disabled_reason
+        ):
             return Result(True, self._mode_text("already in"))
         refusal = self._motion_refusal(f"lock at {n - free_folds} of {n} folds")
         if refusal:
@@ -430,9 +465,12 @@ class Controller:
             self._start_phase(Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds))
         return None
 
-    def home(self) -> Result | None:
-        """Start homing the lock (allowed with latched faults: it is a recovery step)."""
-        refusal = self._motion_refusal("home the tendon lock", allow_faults=True)
+    def home(self, allow_disabled: bool = False) -> Result | None:
+        """Start homing the lock (allowed with latched faults: it is a recovery step;
+        ``allow_disabled``: the node's own homing while it configures)."""
+        refusal = self._motion_refusal(
+            "home the tendon lock", allow_faults=True, allow_disabled=allow_disabled
+        )
         if refusal:
             return refusal
         self._activity = Activity.HOMING
@@ -557,7 +595,11 @@ class Controller:
         mode = mode or self._mode
         return f"{prefix} {mode.value} mode ({self.free_folds(mode)} free folds)"
 
-    def _motion_refusal(self, what: str, allow_faults: bool = False) -> Result | None:
+    def _motion_refusal(
+        self, what: str, allow_faults: bool = False, allow_disabled: bool = False
+    ) -> Result | None:
+        if self._disabled_reason and not allow_disabled:
+            return Result(False, f"{what} refused: {self._disabled_reason}")
         if self._faults and not allow_faults:
             return Result(
                 False, f"{what} refused: latched fault(s) {self._fault_names()}; recover first"

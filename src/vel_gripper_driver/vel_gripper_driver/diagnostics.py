@@ -162,3 +162,23 @@ def build_statuses(
         },
     )
     return [regulator, tendon, watchdog, faults, consumer]
+
+
+def lifecycle_status(
+    state: str, last_error: str, name: str = "/vel_gripper/driver", hardware_id: str = "none"
+) -> DiagnosticStatus:
+    """The managed node's state: OK when ``active``; WARN in any other state (commands are
+    refused); ERROR while the last failed transition (``last_error``) is unresolved."""
+    if state == "active":
+        level, message = DiagnosticStatus.OK, "active: accepting setpoints and commands"
+    elif last_error:
+        level, message = DiagnosticStatus.ERROR, f"{state}: last transition failed: {last_error}"
+    else:
+        level, message = DiagnosticStatus.WARN, f"{state}: commands refused"
+    return _status(
+        level,
+        f"{name}: lifecycle",
+        message,
+        hardware_id,
+        {"state": state, "last_error": last_error or "none"},
+    )

@@ -11,6 +11,15 @@ transient local), ``status`` (GripperStatus, transient local) and ``/diagnostics
 node writes the new value into the parameter itself (:meth:`DriverNode._sync_parameters`),
 marked as a mirror so that it is neither validated nor applied again.
 
+A managed (lifecycle) node, as ros2_control's hardware components and vendor drivers
+are: ``configure`` opens the backend, self-tests, vents and homes the lock; ``activate``
+accepts setpoints and commands; ``deactivate`` vents and refuses them with a reason;
+``cleanup`` and ``shutdown`` vent and close the backend. Services, topics and parameters
+exist in every state and answer with the reason they refuse. A failed transition leaves
+the backend vented and closed (unconfigured) and reports why on ``/diagnostics``. The
+``autostart`` parameter (default true) goes to active at start-up, so that the driver
+run alone behaves as an unmanaged one.
+
 All backend I/O runs on the worker thread. Service callbacks (a reentrant group that
 :class:`~.executor.DriverExecutor` runs on pool threads) wait for the worker with a timeout;
 parameter, timer and topic callbacks run inline and never wait. The node knows the backend
@@ -31,13 +40,15 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.exceptions import ParameterException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.lifecycle import LifecycleNodeMixin, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import graph, names, qos
-from vel_gripper_common.callbacks import GuardedNode
+from vel_gripper_common.callbacks import GuardedNode, internal_error
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import declare_all, serve_parameters
 from vel_gripper_common.process import run_node, stop_requested, wait_until
@@ -58,7 +69,12 @@ from vel_gripper_driver.controller import (
     tracking_band_kpa,
     within_band,
 )
-from vel_gripper_driver.diagnostics import BackendInfo, Consumers, build_statuses
+from vel_gripper_driver.diagnostics import (
+    BackendInfo,
+    Consumers,
+    build_statuses,
+    lifecycle_status,
+)
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.hal import Backend, HalError
 from vel_gripper_driver.runtime import (
@@ -99,17 +115,32 @@ WALL_CLOCK_REASON = (
 )
 
 
+#: Why commands are refused in each state without an active controller.
+INACTIVE_REASON = "the driver is inactive (lifecycle): activate it to accept commands"
+UNCONFIGURED_REASON = (
+    "the driver is unconfigured (lifecycle): configure and activate it; its backend is "
+    "closed, vented at cleanup"
+)
+FINALIZED_REASON = "the driver is finalized (lifecycle shutdown): restart its process"
+
+
 class DriverStartupError(RuntimeError):
     """The backend could not be brought up; the message says why."""
 
 
-class DriverNode(GuardedNode):
-    """The ``driver`` node. Raises DriverStartupError if the backend cannot start."""
+class DriverNode(LifecycleNodeMixin, GuardedNode):
+    """The ``driver`` node, a managed one (the module docstring). With ``autostart`` it
+    comes up active, and raises DriverStartupError if the backend cannot start."""
 
     def __init__(self, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
-        super().__init__(NODE_NAME, start_parameter_services=False, **node_kwargs)
+        GuardedNode.__init__(self, NODE_NAME, start_parameter_services=False, **node_kwargs)
         created_s = time.monotonic()  # discovery of a running twin starts now (D4)
+        self._declaring = True  # start-up overrides: applied by configure
+        self._refusal = UNCONFIGURED_REASON  # why commands are refused without a worker
+        self._last_error = ""  # the last failed transition's reason ("" once one succeeds)
+        self._hardware_lock = threading.Lock()
+        self._transition_lock = threading.Lock()
         try:
             self._parameter_service = serve_parameters(
                 self, WALL_CLOCK_REASON, self._accepting_parameters
@@ -137,12 +168,7 @@ class DriverNode(GuardedNode):
             declare_all(self, params.table(self._param("max_pressure_kpa"), self._param("n_folds")))
         except ParameterException as exc:
             raise DriverStartupError(f"invalid parameter: {exc}") from None
-        try:
-            self._start_hardware()
-            self._refuse_a_running_twin(created_s + self._param("duplicate_check_s"))
-        except DriverStartupError:
-            self.shutdown_hardware()
-            raise
+        self._declaring = False
 
         services = self.service_group = ReentrantCallbackGroup()
         for srv_type, name, callback in (
@@ -172,11 +198,144 @@ class DriverNode(GuardedNode):
         self._status_timer = self.create_timer(
             1.0 / self._param("status_rate_hz"), self._on_status_timer
         )
-        self._publish(self.snapshot)
+        # The lifecycle services wait for the hardware (configure homes the lock): they
+        # run on the service pool, one transition at a time.
+        LifecycleNodeMixin.__init__(self, callback_group=services)
+        self._service_change_state.callback = self._guard_change_state(
+            self._service_change_state.callback
+        )
+        try:
+            if self._param("autostart") and self.trigger_configure() is not _SUCCESS:
+                raise DriverStartupError(self._last_error)
+            self._refuse_a_running_twin(created_s + self._param("duplicate_check_s"))
+            if self._param("autostart") and self.trigger_activate() is not _SUCCESS:
+                raise DriverStartupError(self._last_error)
+        except DriverStartupError:
+            self.shutdown_hardware()
+            raise
+        if not self._param("autostart"):
+            self.get_logger().info(
+                "unconfigured (autostart false): configure and activate through "
+                f"{self.get_fully_qualified_name()}/change_state"
+            )
+
+    # -- lifecycle -------------------------------------------------------------------
+    @property
+    def lifecycle_state(self) -> str:
+        """The lifecycle state's label: ``unconfigured``, ``inactive``, ``active``,
+        ``finalized``, or a transition state such as ``configuring``."""
+        return str(self._state_machine.current_state[1])
+
+    def _guard_change_state(self, change_state: Any) -> Any:
+        """The ``change_state`` service, one transition at a time; an unknown or
+        unavailable transition replies failure (rclpy's raises RCLError) and is logged."""
+
+        def guarded(request: Any, response: Any) -> Any:
+            transition = request.transition.label or f"id {request.transition.id}"
+            if not self._transition_lock.acquire(blocking=False):
+                self.get_logger().warning(
+                    f"change_state {transition} refused: another transition is in progress"
+                )
+                response.success = False
+                return response
+            try:
+                return change_state(request, response)
+            except _rclpy.RCLError:
+                self.get_logger().warning(
+                    f"change_state {transition} refused: not a transition from "
+                    f"{self.lifecycle_state}"
+                )
+                response.success = False
+                return response
+            finally:
+                self._transition_lock.release()
+
+        return guarded
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Open the backend, self-test, vent and home the lock; inactive on success."""
+        return self._transition("configure", self._configure, failure=_FAILURE)
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition("activate", self._activate)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition("deactivate", self._deactivate)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition("cleanup", lambda: self._release(UNCONFIGURED_REASON))
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        return self._transition("shutdown", lambda: self._release(FINALIZED_REASON))
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """After a failed transition: vented and closed, back to unconfigured."""
+        self._release(UNCONFIGURED_REASON)
+        return _SUCCESS
+
+    def _transition(
+        self,
+        what: str,
+        action: Any,
+        failure: TransitionCallbackReturn | None = None,
+    ) -> TransitionCallbackReturn:
+        """Run ``action``; on an exception vent, close, log and report the reason.
+
+        ``failure`` is the code for a DriverStartupError: FAILURE for configure (back to
+        unconfigured); otherwise ERROR, as for any other exception, so that on_error
+        leaves the node unconfigured, which matches its closed backend. rclpy swallows a
+        callback's exception without a word, hence the catch here.
+        """
+        try:
+            action()
+        except Exception as exc:
+            reason = str(exc) if isinstance(exc, DriverStartupError) else internal_error(exc)
+            self._last_error = f"{what}: {reason}"
+            self._release(UNCONFIGURED_REASON)
+            self.get_logger().error(
+                f"lifecycle {what} failed: {reason}; the backend is vented and closed"
+            )
+            self._publish_lifecycle()
+            if isinstance(exc, DriverStartupError) and failure is not None:
+                return failure
+            return _ERROR
+        self._last_error = ""
+        worker = self._worker
+        if worker is not None:
+            self._publish(worker.snapshot)
+        else:
+            self._publish_lifecycle()
+        return _SUCCESS
+
+    def _configure(self) -> None:
+        self._start_hardware()
+        backend = self._backend
+        self.get_logger().info(
+            f"configured: backend {backend.hardware_id() if backend else '?'}, "
+            f"cap {self._param('max_pressure_kpa')} kPa"
+        )
+
+    def _activate(self) -> None:
+        worker = self._worker
+        if worker is None:
+            raise DriverStartupError(self._refusal)
+        result = worker.call(lambda c: c.enable(), COMMAND_TIMEOUT_S)
+        if not result.ok:
+            raise DriverStartupError(f"the hardware worker did not enable: {result.message}")
         self.get_logger().info(
             f"ready: backend {self._backend.hardware_id() if self._backend else '?'}, "
-            f"{self.snapshot.mode.value} mode, cap {self._param('max_pressure_kpa')} kPa"
+            f"{worker.snapshot.mode.value} mode, cap {self._param('max_pressure_kpa')} kPa"
         )
+
+    def _deactivate(self) -> None:
+        worker = self._worker
+        if worker is None:
+            raise DriverStartupError(self._refusal)
+        # Ahead of the queue, as a vent: whatever is queued behind it is then refused.
+        result = worker.call(lambda c: c.disable(INACTIVE_REASON), VENT_TIMEOUT_S, urgent=True)
+        if not result.ok:
+            self.get_logger().warning(f"deactivate: {result.message}")
+        self.get_logger().info(f"inactive: {result.message}")
 
     # -- state -----------------------------------------------------------------------
     @property
@@ -233,7 +392,11 @@ class DriverNode(GuardedNode):
         name = params.RUNTIME_ALIASES.get(name, name)
         snap = self._worker.snapshot if self._worker else None
         if name == "pressure_kpa":
-            return check_setpoint(value, snap) if snap else None
+            if snap:
+                return check_setpoint(value, snap)
+            if not self._declaring and value != 0.0:
+                return f"pressure_kpa {value!r} refused: {self._refusal}"
+            return None
         if name in RUNTIME_CONFIG and snap:
             return check_config(snap, **{name: value})
         if name == "tip_free_folds":
@@ -298,6 +461,10 @@ class DriverNode(GuardedNode):
             )
             if self._param(name) != value
         ]
+        self._write_mirrored(changes)
+
+    def _write_mirrored(self, changes: list[Parameter]) -> None:
+        """Set parameters to the state in force, without validating or applying them."""
         if not changes:
             return
         with self._sync_lock:
@@ -325,9 +492,8 @@ class DriverNode(GuardedNode):
             tracking_timeout_s=self._param("tracking_timeout_s"),
             motion_timeout_s=self._param("motion_timeout_s"),
         )
-        self._worker = HardwareWorker(
-            Controller(backend, config), 1.0 / self._param("control_rate_hz")
-        )
+        controller = Controller(backend, config, disabled_reason=INACTIVE_REASON)
+        self._worker = HardwareWorker(controller, 1.0 / self._param("control_rate_hz"))
         self._worker.start()
         self._stream = StreamCoalescer(
             self._worker, lambda c, v: c.set_setpoint(v, SetpointSource.STREAM)
@@ -336,7 +502,7 @@ class DriverNode(GuardedNode):
             self.get_logger().warning("pressure_kpa from start-up ignored: starting vented")
             self.set_parameters([Parameter("pressure_kpa", value=0.0)])
         self._worker.call(lambda c: c.vent("start-up"), COMMAND_TIMEOUT_S)
-        result = self._worker.call(lambda c: c.home(), STARTUP_TIMEOUT_S)
+        result = self._worker.call(lambda c: c.home(allow_disabled=True), STARTUP_TIMEOUT_S)
         if not result.ok:
             raise DriverStartupError(
                 f"backend {kind!r}: homing the tendon lock failed: {result.message}"
@@ -370,12 +536,27 @@ class DriverNode(GuardedNode):
             )
 
     def shutdown_hardware(self) -> Result | None:
-        """Vent, stop the worker and release the backend (idempotent)."""
-        worker, self._worker = self._worker, None
+        """Vent, stop the worker and release the backend, for good: the process stops
+        (idempotent)."""
+        return self._release(SHUTTING_DOWN)
+
+    def _release(self, refusal: str) -> Result | None:
+        """Vent, stop the worker and close the backend (idempotent); from now on commands
+        are refused with ``refusal``. Returns the vent's result (None if nothing ran)."""
+        with self._hardware_lock:
+            self._refusal = refusal
+            worker, self._worker = self._worker, None
+            backend, self._backend = self._backend, None
         result = worker.stop(final=lambda c: c.vent("shutdown")) if worker else None
-        if self._backend is not None:
-            self._backend.close()
-            self._backend = None
+        if backend is not None:
+            backend.close()
+        if result is not None and refusal != SHUTTING_DOWN:
+            self.get_logger().info(f"backend closed: {result.message}")
+        if worker is not None and refusal != SHUTTING_DOWN:
+            # The parameter shows the setpoint in force: none, vented (review D16).
+            self._write_mirrored(
+                [Parameter("pressure_kpa", value=0.0)] if self._param("pressure_kpa") else []
+            )
         return result
 
     def destroy_node(self) -> None:
@@ -391,7 +572,7 @@ class DriverNode(GuardedNode):
     ) -> Result:
         worker = self._worker
         if worker is None:
-            return Result(False, SHUTTING_DOWN)
+            return Result(False, self._refusal)
         result = worker.call(command, timeout_s, urgent, motion)
         self._publish(worker.snapshot)
         self._sync_parameters()
@@ -412,6 +593,9 @@ class DriverNode(GuardedNode):
         return self._reply(resp, result)
 
     def _on_vent(self, _req: Trigger.Request, resp: Trigger.Response) -> Trigger.Response:
+        if self._worker is None and self._refusal != SHUTTING_DOWN:
+            # Unconfigured or finalized: the backend was vented when it was closed.
+            return self._reply(resp, Result(True, f"nothing to vent: {self._refusal}"))
         # Ahead of every queued command: a vent must not wait behind a dead device's queue.
         return self._reply(resp, self._run(lambda c: c.vent(), VENT_TIMEOUT_S, urgent=True))
 
@@ -430,7 +614,7 @@ class DriverNode(GuardedNode):
         """Validate both fields, apply through the worker, then optionally wait to settle."""
         worker = self._worker
         if worker is None:
-            resp.success, resp.message, resp.measured_kpa = False, SHUTTING_DOWN, math.nan
+            resp.success, resp.message, resp.measured_kpa = False, self._refusal, math.nan
             return resp
         target, settle_s = req.pressure_kpa, req.settle_timeout_s
         reason = check_settle_timeout(settle_s) or check_setpoint(target, worker.snapshot)
@@ -456,7 +640,7 @@ class DriverNode(GuardedNode):
         """
         worker = self._worker
         if worker is None:
-            return Result(False, SHUTTING_DOWN)
+            return Result(False, self._refusal)
 
         def ended(s: Snapshot) -> bool:
             return bool(s.faults) or s.setpoint_kpa != target_kpa or within_band(s, target_kpa)
@@ -511,6 +695,9 @@ class DriverNode(GuardedNode):
     def _on_setpoint(self, msg: Float64) -> None:
         worker = self._worker
         if worker is None:
+            self.get_logger().warning(
+                f"pressure_setpoint ignored: {self._refusal}", throttle_duration_sec=LOG_THROTTLE_S
+            )
             return
         reason = check_setpoint(msg.data, worker.snapshot)
         if reason:
@@ -542,6 +729,22 @@ class DriverNode(GuardedNode):
         worker = self._worker
         if worker is not None:
             self._publish(worker.snapshot, status_due=True)
+        elif time.monotonic() - self._diag_t >= DIAGNOSTICS_PERIOD_S:
+            self._publish_lifecycle()
+
+    def _publish_lifecycle(self) -> None:
+        """Diagnostics without a backend (unconfigured, finalized): the lifecycle only."""
+        with self._publish_lock:
+            self._diag_key, self._diag_t = (), time.monotonic()
+            arr = DiagnosticArray(status=[self._lifecycle_diagnostic("none")])
+            arr.header.stamp = self.get_clock().now().to_msg()
+            self._diag_pub.publish(arr)
+
+    def _lifecycle_diagnostic(self, hardware_id: str) -> Any:
+        state = self.lifecycle_state if hasattr(self, "_state_machine") else "unconfigured"
+        return lifecycle_status(
+            state, self._last_error, self.get_fully_qualified_name(), hardware_id
+        )
 
     def _publish(self, snap: Snapshot, status_due: bool = False) -> None:
         """Publish mode and status when they change (status also when due), diagnostics
@@ -563,7 +766,14 @@ class DriverNode(GuardedNode):
                 if fault not in self._logged_faults:
                     self.get_logger().error(f"fault {fault.code.value}: {fault.cause}")
             self._logged_faults = set(snap.faults)
-            key = (snap.faults, snap.mode, snap.activity, snap.watchdog_armed, snap.last_rejection)
+            key = (
+                snap.faults,
+                snap.mode,
+                snap.activity,
+                snap.watchdog_armed,
+                snap.last_rejection,
+                snap.disabled_reason,
+            )
             now = time.monotonic()
             if key != self._diag_key or now - self._diag_t >= DIAGNOSTICS_PERIOD_S:
                 self._diag_key, self._diag_t = key, now
@@ -584,12 +794,20 @@ class DriverNode(GuardedNode):
             else BackendInfo("none")
         )
         arr = DiagnosticArray(
-            status=build_statuses(
-                snap, info, self._consumers(), now, self.get_fully_qualified_name()
-            )
+            status=[
+                self._lifecycle_diagnostic(info.hardware_id),
+                *build_statuses(
+                    snap, info, self._consumers(), now, self.get_fully_qualified_name()
+                ),
+            ]
         )
         arr.header.stamp = self.get_clock().now().to_msg()
         return arr
+
+
+_SUCCESS = TransitionCallbackReturn.SUCCESS
+_FAILURE = TransitionCallbackReturn.FAILURE
+_ERROR = TransitionCallbackReturn.ERROR
 
 
 def check_settle_timeout(settle_timeout_s: float) -> str | None:

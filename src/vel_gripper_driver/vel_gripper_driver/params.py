@@ -72,6 +72,13 @@ def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
             "pressure setpoint in kPa; the driver always starts vented",
             float_range=(0.0, max_pressure_kpa),
         ),
+        ParamSpec(
+            "autostart",
+            True,
+            "start-up: configure and activate the managed node at once (false: stay "
+            "unconfigured until a lifecycle change_state)",
+            read_only=True,
+        ),
         ParamSpec("backend", MOCK, f"hardware backend: {' | '.join(BACKENDS)}", read_only=True),
         ParamSpec(
             "serial_port", "/dev/ttyACM0", "serial device of the VELG controller", read_only=True
