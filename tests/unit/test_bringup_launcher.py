@@ -7,6 +7,7 @@ import pytest
 from vel_gripper_bringup.launcher import (
     DEFAULT_CONFIG,
     HEARD_FROM,
+    LIFECYCLE,
     Expectation,
     LaunchConfig,
     LaunchError,
@@ -56,6 +57,37 @@ def test_a_bad_heard_from_is_refused(tmp_path: Path):
         LaunchConfig.load(cfg)
 
 
+def test_the_managed_driver_is_ready_once_active_by_default():
+    config = LaunchConfig.load(DEFAULT_CONFIG)
+    driver = config.node("driver")
+    assert driver.ready.lifecycle == "active"
+    wanted = expectations(driver, config.namespace, {"driver"})
+    assert Expectation(LIFECYCLE, "/vel_gripper/driver", "active") in wanted
+
+
+@pytest.mark.parametrize(
+    "options", [{"autostart": "false"}, {"set": "driver.autostart=false"}], ids=["flag", "set"]
+)
+def test_autostart_false_waits_for_unconfigured_and_not_to_hear_the_driver(options):
+    config = config_from_options(options)
+    driver, sim = config.node("driver"), config.node("sim")
+    assert driver.parameters["autostart"] is False
+    assert driver.ready.lifecycle == "unconfigured"
+    assert Expectation(LIFECYCLE, "/vel_gripper/driver", "unconfigured") in expectations(
+        driver, config.namespace, {"driver", "sim"}
+    )
+    # An unconfigured driver reads no pressure, so the sim cannot hear from it.
+    wanted = expectations(sim, config.namespace, {"driver", "sim"}, frozenset({"driver"}))
+    assert not [e for e in wanted if e.kind == HEARD_FROM]
+
+
+def test_a_bad_lifecycle_readiness_is_refused(tmp_path: Path):
+    cfg = tmp_path / "launch.yaml"
+    cfg.write_text("nodes:\n  driver:\n    module: m\n    ready: {lifecycle: inactive}\n")
+    with pytest.raises(LaunchError, match=r"ready.lifecycle: 'inactive' is not one of active"):
+        LaunchConfig.load(cfg)
+
+
 def test_options_map_onto_overrides_and_disabled_nodes():
     config = config_from_options(
         {
@@ -86,6 +118,8 @@ def test_options_map_onto_overrides_and_disabled_nodes():
         ({"set": "simm.object=plate_22g"}, "unknown node 'simm'"),
         ({"set": "object=plate_22g"}, "not of the form node.param=value"),
         ({"domain_id": "seven"}, "domain_id 'seven' is not an integer"),
+        ({"autostart": "maybe"}, "autostart 'maybe' is not one of true, false"),
+        ({"mode": "half"}, "mode 'half' is not one of full, tip"),
     ],
 )
 def test_bad_options_are_refused_naming_the_value(options, reason):

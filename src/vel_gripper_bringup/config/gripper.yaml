@@ -30,6 +30,7 @@ nodes:
     ready:
       services: [set_tip_mode, vent, home_tendon, recover]
       topics: [pressure, mode]
+      lifecycle: active      # a managed node (unconfigured with --autostart false)
   sim:
     module: vel_gripper_sim
     executable: sim

@@ -7,7 +7,7 @@ and the robot description.
     ros2 launch vel_gripper_bringup gripper.launch.py gripper:="left_hand right_hand"
 
 The arguments are the launcher's (``vel_gripper_bringup.launcher.ARGUMENTS``: config,
-namespace, gripper, domain_id, backend, object, mode, disable, set), and the YAML is read
+namespace, gripper, domain_id, backend, object, mode, autostart, disable, set), and the YAML is read
 by the launcher's own loader, so a misspelt key or a bad value is refused by both front
 ends alike. With several grippers (``gripper:=`` or the YAML's ``grippers:``) each gets
 its nodes, its mode request and its robot_state_publisher in its own namespace, with its

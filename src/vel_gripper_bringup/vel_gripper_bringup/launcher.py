@@ -5,7 +5,8 @@ installs (``docker/`` and ``launch/`` hold the ``ros2 launch`` equivalent). It
 
 - reads one YAML config (``config/gripper.yaml``): namespace, ROS domain,
   readiness timeout, and per node its module, parameters file, parameter
-  overrides and what "ready" means (services, topics, action servers, a first message);
+  overrides and what "ready" means (services, topics, action servers, a first message,
+  a managed node's lifecycle state);
   optionally ``grippers:`` (or ``--gripper NAME``, repeated): the nodes once per gripper,
   each in its own namespace with its own TF frame prefix and sim clock topic
   (:meth:`LaunchConfig.gripper_configs`), all under one readiness wait and one teardown;
@@ -46,6 +47,12 @@ from vel_gripper_common.process import StopSignals, catch_stop_signals, child_pr
 
 #: Default readiness timeout; the config may override it.
 READY_TIMEOUT_S = 30.0
+#: A managed node's readiness (``ready.lifecycle``): the state it must report. Its
+#: ``autostart`` parameter false (``--autostart false``) leaves it unconfigured, and
+#: then that is the state to wait for.
+AUTOSTART = "autostart"
+UNCONFIGURED = "unconfigured"
+LIFECYCLE_READY = ("active", UNCONFIGURED)
 #: After SIGINT a node gets this long to vent and exit, then SIGTERM, then SIGKILL
 #: (the process rule: every node exits within 2 s).
 STOP_TIMEOUT_S = 3.0
@@ -87,7 +94,7 @@ def resolve_path(text: str, base: Path) -> Path:
 _FIND_PKG_SHARE = re.compile(r"\$\(find-pkg-share (?P<package>[A-Za-z0-9_]+)\)(?P<rest>/.*)?")
 DEFAULT_CONFIG = package_share("vel_gripper_bringup") / "config" / "gripper.yaml"
 _NODE_KEYS = {"module", "executable", "params_file", "parameters", "ready", "enabled"}
-_READY_KEYS = {"services", "topics", "actions", "first_message", "heard_from"}
+_READY_KEYS = {"services", "topics", "actions", "first_message", "heard_from", "lifecycle"}
 #: The services an rclpy/rclcpp action server offers (hidden, under ``<action>/_action/``);
 #: ActionClient.wait_for_server waits for these too.
 ACTION_SERVICES = ("send_goal", "cancel_goal", "get_result")
@@ -117,6 +124,9 @@ class Readiness:
     # status must report the key above 0. The graph shows a publisher and a subscriber
     # long before DDS has matched them; a counter of messages received proves the link.
     heard_from: tuple[tuple[str, str], ...] = ()
+    # A managed node: ready once in this lifecycle state ("active"; "unconfigured" when
+    # its autostart parameter is false); None for a plain node.
+    lifecycle: str | None = None
 
 
 @dataclass(frozen=True)
@@ -392,14 +402,22 @@ def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeS
             f"{where} ready.heard_from: {heard_from!r} must map a node name to a "
             f"diagnostic key, e.g. {{driver: pressure_readings}}"
         )
+    lifecycle = ready_doc.get("lifecycle")
+    if lifecycle not in (None, *LIFECYCLE_READY):
+        raise LaunchError(
+            f"{where} ready.lifecycle: {lifecycle!r} is not one of {', '.join(LIFECYCLE_READY)}"
+        )
+    parameters = {**(spec.get("parameters") or {}), **extra}
+    if lifecycle and parameters.get(AUTOSTART) is False:
+        lifecycle = UNCONFIGURED  # left for the user to configure (--autostart false)
     ready = Readiness(
         tuple(ready_doc.get("services", ())),
         tuple(ready_doc.get("topics", ())),
         ready_doc.get("first_message"),
         tuple(ready_doc.get("actions", ())),
         tuple(heard_from.items()),
+        lifecycle,
     )
-    parameters = {**(spec.get("parameters") or {}), **extra}
     return NodeSpec(
         name,
         str(spec["module"]),
@@ -533,12 +551,12 @@ class Launch:
         with _probe(self.domain_id) as probe:
             pending = {}
             for key, proc in procs.items():
-                running = {
-                    p.spec.name for p in self.processes.values() if p.namespace == proc.namespace
-                }
+                peers = [p.spec for p in self.processes.values() if p.namespace == proc.namespace]
+                running = {spec.name for spec in peers}
+                silent = frozenset(s.name for s in peers if s.ready.lifecycle == UNCONFIGURED)
                 pending[key] = [
                     Expectation(CHILD, service_path(proc.namespace, proc.spec.name)),
-                    *expectations(proc.spec, proc.namespace, running),
+                    *expectations(proc.spec, proc.namespace, running, silent),
                 ]
             pids = {k: p.pid for k, p in procs.items()}
             deadline = time.monotonic() + timeout
@@ -596,6 +614,7 @@ class Launch:
 
 # -- readiness probe (rclpy is imported only here) -----------------------------------
 HEARD_FROM = "heard from"
+LIFECYCLE = "lifecycle state"
 #: The launched child's own node: a node of that name on the graph made by its process.
 CHILD = "node of the launched process"
 
@@ -611,12 +630,17 @@ class Expectation:
     def __str__(self) -> str:
         if self.kind == HEARD_FROM:
             return f"{self.name}'s /diagnostics {self.key} > 0"
+        if self.kind == LIFECYCLE:
+            return f"{self.name} {self.key} (lifecycle get_state)"
         return f"{self.kind} {self.name}"
 
 
-def expectations(spec: NodeSpec, namespace: str, running: set[str]) -> list[Expectation]:
+def expectations(
+    spec: NodeSpec, namespace: str, running: set[str], silent: frozenset[str] = frozenset()
+) -> list[Expectation]:
     """What ``spec`` must provide before it counts as ready (``running``: the nodes
-    started, for ``heard_from``)."""
+    started, for ``heard_from``; ``silent``: nodes left unconfigured, which publish
+    nothing to hear from)."""
     ready = spec.ready
     wanted = [Expectation("service", service_path(namespace, s)) for s in ready.services]
     wanted += [Expectation("topic", service_path(namespace, t)) for t in ready.topics]
@@ -624,7 +648,13 @@ def expectations(spec: NodeSpec, namespace: str, running: set[str]) -> list[Expe
     if ready.first_message:
         wanted.append(Expectation("first message on", service_path(namespace, ready.first_message)))
     fqn = service_path(namespace, spec.name)
-    wanted += [Expectation(HEARD_FROM, fqn, key) for n, key in ready.heard_from if n in running]
+    wanted += [
+        Expectation(HEARD_FROM, fqn, key)
+        for n, key in ready.heard_from
+        if n in running and n not in silent
+    ]
+    if ready.lifecycle:
+        wanted.append(Expectation(LIFECYCLE, fqn, ready.lifecycle))
     return wanted
 
 
@@ -643,6 +673,9 @@ class _Probe:
         self._subscribed: set[str] = set()
         self._diagnostics: object | None = None
         self._counters: dict[tuple[str, str], float] = {}  # (node fqn, key) -> value
+        self._state_clients: dict[str, Any] = {}  # node fqn -> lifecycle get_state client
+        self._state_calls: dict[str, Any] = {}  # node fqn -> pending get_state future
+        self._states: dict[str, str] = {}  # node fqn -> its last reported lifecycle state
 
     def missing(self, wanted: list[Expectation], pid: int) -> list[Expectation]:
         """What of ``wanted`` is not there yet, for the node of process ``pid``."""
@@ -668,6 +701,8 @@ class _Probe:
                 and by_child(graph.publisher_processes(self.node, f"{item.name}/_action/status"))
             ):
                 continue
+            if item.kind == LIFECYCLE and self._lifecycle_state(item.name) == item.key:
+                continue
             if item.kind == HEARD_FROM:
                 self._watch_diagnostics()
                 if self._counters.get((item.name, item.key), 0.0) > 0.0:
@@ -679,6 +714,26 @@ class _Probe:
                     self._subscribe(item.name, topics[item.name][0])
             left.append(item)
         return left
+
+    def _lifecycle_state(self, node: str) -> str | None:
+        """The state ``node`` last reported; asks again (without waiting) once it has
+        answered, so a node that passes through a state is seen in the next one."""
+        from lifecycle_msgs.srv import GetState  # noqa: PLC0415
+
+        client = self._state_clients.get(node)
+        if client is None:
+            client = self._state_clients[node] = self.node.create_client(
+                GetState, f"{node}/get_state"
+            )
+        pending = self._state_calls.get(node)
+        if pending is not None and pending.done():
+            reply = pending.result()
+            if reply is not None:
+                self._states[node] = reply.current_state.label
+            pending = self._state_calls[node] = None
+        if pending is None and client.service_is_ready():
+            self._state_calls[node] = client.call_async(GetState.Request())
+        return self._states.get(node)
 
     def _watch_diagnostics(self) -> None:
         if self._diagnostics is not None:
@@ -752,6 +807,12 @@ ARGUMENTS = (
     Argument("backend", "the driver's hardware backend, e.g. mock or serial"),
     Argument("object", "the sim's object spec: a preset name or a YAML mapping"),
     Argument("mode", "mode to set once the driver is up", choices=tuple(GripperMode)),
+    Argument(
+        "autostart",
+        "true (default): the managed driver comes up active; false: it stays unconfigured "
+        "until a lifecycle change_state (configure, activate)",
+        choices=("true", "false"),
+    ),
     Argument("disable", "comma-separated nodes not to start, e.g. sim or left_hand:sim"),
     Argument(
         "set",
@@ -760,7 +821,7 @@ ARGUMENTS = (
     ),
 )
 #: Shorthand options: each sets one node parameter.
-_SHORTHANDS = {"backend": "driver.backend", "object": "sim.object"}
+_SHORTHANDS = {"backend": "driver.backend", "object": "sim.object", "autostart": "driver.autostart"}
 #: Options given once per value (``--set A --set B``; ``set:="A B"`` in the launch file).
 _REPEATED = {"set": "NODE.PARAM=VALUE", "gripper": "NAME"}
 
@@ -789,6 +850,10 @@ def config_from_options(options: dict[str, Any]) -> LaunchConfig:
     ``options`` maps argument names to strings ("" for unset); ``set`` and ``gripper`` may
     be a list or one space-separated string (as a launch argument is).
     """
+    for arg in ARGUMENTS:
+        value = options.get(arg.name)
+        if arg.choices and value not in (None, "", *arg.choices):
+            raise LaunchError(f"{arg.name} {value!r} is not one of {', '.join(arg.choices)}")
     overrides = _words(options.get("set"))
     for name, target in _SHORTHANDS.items():
         if options.get(name):
