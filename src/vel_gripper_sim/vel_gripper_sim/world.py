@@ -371,8 +371,9 @@ class GripperWorld:
                 f"object at depth_m = {depth:.4g} m reaches {top * 1e3:.1f} mm above the palm; "
                 "place it deeper"
             )
-        body.velocity_func = _undamped_velocity
+        body.velocity_func = self._object_velocity
         self.space.add(body, *shapes)
+        self._object_m_inv = 1.0 / body.mass
         self.object_body = body
         self.object_shapes = shapes
         self._object_home = (0.0, -depth)
@@ -382,6 +383,21 @@ class GripperWorld:
             pymunk.GearJoint(self.space.static_body, body, 0.0, 1.0),
         ]
         self.space.add(*self._support)
+
+    def _object_velocity(
+        self, body: pymunk.Body, gravity: tuple[float, float], _damping: float, dt: float
+    ) -> None:
+        """The object's velocity update: undamped (no air drag), plus its external force.
+
+        The force enters as an acceleration here rather than through ``body.force``,
+        which Chipmunk clears after every step: setting it per step would need a
+        Python ``Space.step`` per step. ``f m_inv`` is what Chipmunk itself adds.
+        """
+        fx, fy = self._object_force
+        m_inv = self._object_m_inv
+        pymunk.Body.update_velocity(
+            body, (gravity[0] + fx * m_inv, gravity[1] + fy * m_inv), 1.0, dt
+        )
 
     # -- commands --------------------------------------------------------------
     @property
@@ -606,17 +622,10 @@ class GripperWorld:
         if total <= 0:
             return
         h = self.resolution.dt_s / self._substeps
-        space = self.space
-        body = self.object_body
-        force = self._object_force
-        if body is not None and force != (0.0, 0.0):
-            for _ in range(total):
-                body.force = force  # pymunk clears forces every step
-                space.step(h)
-            return
         # Nothing is added or removed and no post-step callback is registered
-        # between checks, which is what step_many needs.
-        step_many(space, h, total)
+        # between checks, which is what step_many needs (the object's force acts
+        # in its velocity function, so no Python runs per step for it either).
+        step_many(self.space, h, total)
 
     def _check(self) -> None:
         """Health check at the end of an interval: recover or raise; then refresh springs."""
@@ -865,9 +874,3 @@ class GripperWorld:
     def object_outline(self) -> list[list[tuple[float, float]]]:
         """World-frame outline(s) of the object (m); circles as 32-gons."""
         return outlines.object_outline(self.object_body, self.object_shapes)
-
-
-def _undamped_velocity(
-    body: pymunk.Body, gravity: tuple[float, float], _damping: float, dt: float
-) -> None:
-    pymunk.Body.update_velocity(body, gravity, 1.0, dt)
