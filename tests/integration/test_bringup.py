@@ -112,6 +112,49 @@ def test_cli_drives_the_running_driver(driver):
     assert "mode full" in out.stdout
 
 
+def test_autostart_false_is_ready_unconfigured_and_the_cli_brings_it_up():
+    """--autostart false: the launcher waits for an unconfigured driver, which refuses
+    commands until the CLI's lifecycle transitions make it active."""
+    ns = "/vel_gripper_managed"
+    launch = Launch(driver_only([*FAST_DRIVER, "driver.autostart=false"], namespace=ns))
+    with launch:
+        assert run_cli("lifecycle", "get", namespace=ns).stdout.strip() == "unconfigured"
+        out = run_cli("pressure", "30", namespace=ns)
+        assert out.returncode == 1
+        assert "unconfigured" in out.stdout, out.stdout
+        out = run_cli("lifecycle", "activate", namespace=ns)
+        assert out.returncode == 1
+        assert "activate is not a transition from unconfigured" in out.stdout, out.stdout
+        for transition, change in (
+            ("configure", "unconfigured -> inactive"),
+            ("activate", "inactive -> active"),
+        ):
+            out = run_cli("lifecycle", transition, namespace=ns)
+            assert (out.returncode, out.stdout.strip()) == (0, f"{transition}: {change}"), (
+                out.stderr
+            )
+        out = run_cli("pressure", "30", namespace=ns)
+        assert out.returncode == 0, out.stdout + out.stderr
+        with GripperClient(ns) as c:
+            c.wait_for(pressure_above(20.0), 10.0, "pressure near 30 kPa")
+            reply = c.change_state("deactivate")
+            assert reply.success, reply.message
+            assert reply.message == "deactivate: active -> inactive"
+            c.wait_for(pressure_below(3.0), 10.0, "vented once inactive")
+            assert not c.set_pressure_kpa(30.0).success
+        assert launch.dead() == []
+
+
+def test_a_failed_configure_gives_the_driver_s_reason():
+    ns = "/vel_gripper_bad_port"
+    overrides = ["driver.autostart=false", "driver.backend=serial", "driver.serial_port=/no/velg"]
+    with Launch(driver_only(overrides, namespace=ns)):
+        out = run_cli("lifecycle", "configure", namespace=ns)
+        assert out.returncode == 1, out.stdout + out.stderr
+        assert out.stdout.startswith("configure failed: unconfigured -> unconfigured: configure:")
+        assert "cannot open serial port" in out.stdout and "/no/velg" in out.stdout, out.stdout
+
+
 def test_cli_without_nodes_fails_fast_and_says_so():
     out = run_cli("vent", namespace="/nobody", timeout_s=1.5)
     assert out.returncode == 2

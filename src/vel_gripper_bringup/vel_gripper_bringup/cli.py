@@ -17,6 +17,8 @@ from vel_gripper_bringup import launcher
 from vel_gripper_bringup.client import (
     DEFAULT_NAMESPACE,
     SERVICE_TIMEOUT_S,
+    TRANSITION_TIMEOUT_S,
+    TRANSITIONS,
     GripperClient,
     GripperUnavailableError,
     Reply,
@@ -49,6 +51,14 @@ def cmd_mode(c: GripperClient, a: argparse.Namespace) -> int:
 
 def cmd_pressure(c: GripperClient, a: argparse.Namespace) -> int:
     return _reply(c.set_pressure_kpa(a.kpa, timeout_s=a.timeout))
+
+
+def cmd_lifecycle(c: GripperClient, a: argparse.Namespace) -> int:
+    if a.transition == "get":
+        print(c.lifecycle_state(timeout_s=a.timeout))
+        return EXIT_OK
+    # configure connects and homes the lock: longer than one service reply.
+    return _reply(c.change_state(a.transition, timeout_s=max(a.timeout, TRANSITION_TIMEOUT_S)))
 
 
 def cmd_trigger(service: str) -> Callable[[GripperClient, argparse.Namespace], int]:
@@ -216,6 +226,16 @@ def build_parser() -> argparse.ArgumentParser:
     ):
         p = sub.add_parser(name, help=text)
         p.set_defaults(run=cmd_trigger(service))
+    p = sub.add_parser(
+        "lifecycle", help="the managed driver's lifecycle state, or a transition to take"
+    )
+    p.add_argument(
+        "transition",
+        choices=["get", *TRANSITIONS],
+        help=f"get prints the state; a transition waits up to {TRANSITION_TIMEOUT_S:g} s "
+        "(or --timeout, if longer)",
+    )
+    p.set_defaults(run=cmd_lifecycle)
     p = sub.add_parser("state", help="live pressure, mode and tip angles")
     p.add_argument("--watch", type=float, default=0.0, metavar="S", help="keep printing S seconds")
     p.set_defaults(run=cmd_state)

@@ -23,6 +23,8 @@ from typing import Any
 import rclpy
 from action_msgs.msg import GoalStatus
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
@@ -40,6 +42,15 @@ from vel_gripper_common.units import PA_PER_KPA
 SERVICE_TIMEOUT_S = 5.0
 #: How long a read waits for the first message of a stream.
 TOPIC_TIMEOUT_S = 5.0
+#: How long a lifecycle transition may take: configure connects, vents and homes the lock
+#: (the driver's own start-up bound is 30 s).
+TRANSITION_TIMEOUT_S = 35.0
+#: After a failed transition, how long to wait for the driver's lifecycle diagnostic
+#: that gives the reason (it is published with the failure).
+REASON_TIMEOUT_S = 1.0
+#: The transitions :meth:`GripperClient.change_state` takes, by their lifecycle labels;
+#: ``shutdown`` is sent as ``<state>_shutdown``.
+TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
 #: An idempotent request with no reply after this is sent once more.
 RESEND_AFTER_S = 1.0
 _IDEMPOTENT_TRIGGERS = frozenset({names.VENT_SERVICE, names.RECOVER_SERVICE})
@@ -454,6 +465,64 @@ class GripperClient:
     def set_pressure_kpa(self, pressure_kpa: float, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
         """Set the driver's ``pressure_kpa`` setpoint; the driver refuses a bad value (NaN too)."""
         return self.set_parameter("driver", "pressure_kpa", float(pressure_kpa), timeout_s)
+
+    # -- the managed driver's lifecycle ----------------------------------------------
+    def lifecycle_state(self, timeout_s: float = SERVICE_TIMEOUT_S) -> str:
+        """The driver's lifecycle state (``unconfigured``, ``inactive``, ``active``, ...)."""
+        resp = self.call(
+            GetState,
+            f"{names.DRIVER_NODE}/get_state",
+            GetState.Request(),
+            timeout_s,
+            RESEND_AFTER_S,
+        )
+        return str(resp.current_state.label)
+
+    def change_state(self, transition: str, timeout_s: float = TRANSITION_TIMEOUT_S) -> Reply:
+        """Take the driver through one lifecycle ``transition`` (:data:`TRANSITIONS`), as
+        ``ros2 lifecycle set`` does; the reply says the new state, or why not."""
+        if transition not in TRANSITIONS:
+            raise ValueError(f"transition {transition!r} is not one of {', '.join(TRANSITIONS)}")
+        before = self.lifecycle_state()
+        label = f"{before}_{transition}" if transition == "shutdown" else transition
+        available = self.call(
+            GetAvailableTransitions,
+            f"{names.DRIVER_NODE}/get_available_transitions",
+            GetAvailableTransitions.Request(),
+            SERVICE_TIMEOUT_S,
+            RESEND_AFTER_S,
+        ).available_transitions
+        offered = [t.transition.label for t in available]
+        if label not in offered:
+            return Reply(
+                False,
+                f"{transition} is not a transition from {before} "
+                f"(offered: {', '.join(offered) or 'none'})",
+            )
+        request = ChangeState.Request(transition=Transition(label=label))
+        resp = self.call(ChangeState, f"{names.DRIVER_NODE}/change_state", request, timeout_s)
+        after = self.lifecycle_state()
+        if resp.success:
+            return Reply(True, f"{transition}: {before} -> {after}")
+        return Reply(False, f"{transition} failed: {before} -> {after}: {self._last_error(after)}")
+
+    def _last_error(self, state: str) -> str:
+        """The reason the driver's lifecycle diagnostic gives for its failed transition."""
+        key = f"{self.namespace}/{names.DRIVER_NODE}: lifecycle"
+
+        def reported(s: GripperState) -> bool:
+            entry = s.diagnostics.get(key)
+            return (
+                entry is not None
+                and entry.values.get("state") == state
+                and entry.values.get("last_error", "none") != "none"
+            )
+
+        try:
+            entry = self.wait_for(reported, REASON_TIMEOUT_S, key).diagnostics[key]
+        except GripperTimeoutError:
+            return f"see the driver's log and /diagnostics {key!r}"
+        return entry.values["last_error"]
 
 
 _VALUE_FIELDS = {
