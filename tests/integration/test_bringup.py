@@ -142,6 +142,8 @@ def test_autostart_false_is_ready_unconfigured_and_the_cli_brings_it_up():
             assert reply.message == "deactivate: active -> inactive"
             c.wait_for(pressure_below(3.0), 10.0, "vented once inactive")
             assert not c.set_pressure_kpa(30.0).success
+            reply = c.change_state("shutdown")
+            assert (reply.success, reply.message) == (True, "shutdown: inactive -> finalized")
         assert launch.dead() == []
 
 

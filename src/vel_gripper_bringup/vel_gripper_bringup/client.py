@@ -48,8 +48,8 @@ TRANSITION_TIMEOUT_S = 35.0
 #: After a failed transition, how long to wait for the driver's lifecycle diagnostic
 #: that gives the reason (it is published with the failure).
 REASON_TIMEOUT_S = 1.0
-#: The transitions :meth:`GripperClient.change_state` takes, by their lifecycle labels;
-#: ``shutdown`` is sent as ``<state>_shutdown``.
+#: The transitions :meth:`GripperClient.change_state` takes, by their lifecycle labels
+#: (rcl labels each state's shutdown transition ``shutdown``).
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
 #: An idempotent request with no reply after this is sent once more.
 RESEND_AFTER_S = 1.0
@@ -484,7 +484,6 @@ class GripperClient:
         if transition not in TRANSITIONS:
             raise ValueError(f"transition {transition!r} is not one of {', '.join(TRANSITIONS)}")
         before = self.lifecycle_state()
-        label = f"{before}_{transition}" if transition == "shutdown" else transition
         available = self.call(
             GetAvailableTransitions,
             f"{names.DRIVER_NODE}/get_available_transitions",
@@ -493,13 +492,13 @@ class GripperClient:
             RESEND_AFTER_S,
         ).available_transitions
         offered = [t.transition.label for t in available]
-        if label not in offered:
+        if transition not in offered:
             return Reply(
                 False,
                 f"{transition} is not a transition from {before} "
                 f"(offered: {', '.join(offered) or 'none'})",
             )
-        request = ChangeState.Request(transition=Transition(label=label))
+        request = ChangeState.Request(transition=Transition(label=transition))
         resp = self.call(ChangeState, f"{names.DRIVER_NODE}/change_state", request, timeout_s)
         after = self.lifecycle_state()
         if resp.success:
