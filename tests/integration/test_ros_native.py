@@ -146,6 +146,26 @@ def test_launch_file_and_launcher_offer_the_same_arguments():
     assert {"driver", "sim"} <= set(config["nodes"])
 
 
+def test_the_driver_launch_file_passes_autostart_to_the_driver_as_a_bool():
+    """No launch_ros here to run it: the argument is declared and reaches the node's
+    parameters typed (a bare LaunchConfiguration would be the string 'false')."""
+    assert {"namespace", "backend", "serial_port", "controller", "autostart"} == (
+        _declared_launch_arguments(DRIVER_LAUNCH_FILE)
+    )
+    tree = ast.parse(DRIVER_LAUNCH_FILE.read_text())
+    passed = [
+        n.values[n.keys.index(k)]
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Dict)
+        for k in n.keys
+        if isinstance(k, ast.Constant) and k.value == "autostart"
+    ]
+    assert len(passed) == 1
+    value = passed[0]
+    assert isinstance(value, ast.Call) and value.func.id == "ParameterValue"
+    assert {kw.arg: kw.value.id for kw in value.keywords} == {"value_type": "bool"}
+
+
 def test_the_launch_file_starts_what_the_description_package_ships():
     text = LAUNCH_FILE.read_text()
     for reference in ('"robot_state_publisher"', '"rviz2"', '("rviz", "gripper.rviz")'):
