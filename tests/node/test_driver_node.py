@@ -96,6 +96,8 @@ def test_pressure_parameter_through_the_set_parameters_service(h):
         (math.inf, "inf"),
         (-1.0, "-1.0"),
         (130.5, "130.5"),
+        # Inside rclpy's range tolerance (rel 1e-6): rclpy passes it, the driver's check not.
+        (130.0001, "130.0001 kPa is above max_pressure_kpa 130.0 kPa"),
         ("eighty", "Wrong parameter type"),
         (80, "Wrong parameter type"),
     ],

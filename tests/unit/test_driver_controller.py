@@ -143,10 +143,16 @@ def test_watchdog_trips_vents_and_recover_clears():
         assert ctrl.set_setpoint(50.0, source="stream").ok
         run(ctrl, clock, 0.05)
     assert not ctrl.faults
-    snap = run(ctrl, clock, 0.4)
+    for _ in range(round(1.0 / DT_S)):  # the latch, within 1 s
+        snap = run(ctrl, clock, DT_S)
+        if snap.faults:
+            break
     assert [f.code for f in snap.faults] == [FaultCode.WATCHDOG]
     assert "setpoint_timeout_s 0.3" in snap.faults[0].cause
     assert snap.setpoint_kpa == 0.0
+    # At the latch, not vented yet: recover names the pressure (the README's fault table).
+    refused = ctrl.recover()
+    assert not refused.ok and "has not vented below 3.0 kPa" in refused.message
     run(ctrl, clock, 0.5)
     assert backend.device.true_pressure_kpa() < 1.0
     assert ctrl.recover().ok and not ctrl.faults

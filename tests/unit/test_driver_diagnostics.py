@@ -50,6 +50,17 @@ def test_a_healthy_snapshot_is_all_ok():
     assert values(by_name(statuses)["faults"])["rejected_crc"] == "2"
 
 
+def test_a_reading_above_the_cap_inside_the_fault_margin_warns():
+    snap = dataclasses.replace(HEALTHY, pressure_kpa=135.0)
+    regulator = by_name(build_statuses(snap, INFO, ONE_CONSUMER, T_S))["regulator"]
+    assert regulator.level == WARN
+    assert regulator.message == (
+        "pressure 135.0 kPa above max_pressure_kpa 130 kPa; overpressure fault above 140 kPa"
+    )
+    at_cap = dataclasses.replace(HEALTHY, pressure_kpa=130.0)
+    assert by_name(build_statuses(at_cap, INFO, ONE_CONSUMER, T_S))["regulator"].level == OK
+
+
 def test_a_fault_is_an_error_on_its_device_and_in_faults():
     fault = Fault(FaultCode.STEPPER_STALL, "stepper stalled during move", T_S - 2.0)
     snap = dataclasses.replace(HEALTHY, faults=(fault,))

@@ -103,6 +103,16 @@ def build_statuses(
         regulator = _fault_status(
             snap, REGULATOR_FAULTS, f"{name}: regulator", "ok", hw, regulator_values
         )
+        cap = snap.config.max_pressure_kpa
+        if regulator.level == DiagnosticStatus.OK and snap.pressure_kpa > cap:
+            # Inside the overpressure margin: noise or a regulator's overshoot on a step
+            # to the cap, not yet a fault (the setpoint itself can never exceed the cap),
+            # but not "ok" either (review observation: 135 kPa published at OK).
+            regulator.level = DiagnosticStatus.WARN
+            regulator.message = (
+                f"pressure {snap.pressure_kpa:.1f} kPa above max_pressure_kpa {cap:g} kPa; "
+                f"overpressure fault above {cap + snap.config.overpressure_margin_kpa:g} kPa"
+            )
     lock_values: dict[str, Any] = {
         "mode": snap.mode.value,
         "activity": snap.activity.value,
