@@ -10,6 +10,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from harness import WAIT_S, call_client, wait_until
 from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.exceptions import NodeNameNonExistentError
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import FluidPressure
@@ -112,6 +113,20 @@ class Harness:
         The predicate runs without the lock held, so it may call services.
         """
         return wait_until(predicate, timeout_s, what, condition=self._cond)
+
+    def discovered(self, lookup: Callable[[], list[Any]], names: set[str]) -> dict[str, Any]:
+        """``dict(lookup())`` (a ``get_*_names_and_types_by_node`` call) once it lists every
+        one of ``names``: discovery is asynchronous even in one process, and under load
+        the first look missed services the driver had created."""
+
+        def listed() -> dict[str, Any] | None:
+            try:
+                found = dict(lookup())
+            except NodeNameNonExistentError:  # the node itself not discovered yet
+                return None
+            return found if found.keys() >= names else None
+
+        return wait_until(listed, what=f"the graph to list {sorted(names)}")
 
     def call(self, srv_type: Any, name: str, request: Any, timeout_s: float = WAIT_S) -> Any:
         client = self._clients.get(name)

@@ -34,15 +34,25 @@ def h():
 
 def test_names_types_and_latched_mode(h):
     assert h.node.get_fully_qualified_name() == NODE
-    services = dict(h.client.get_service_names_and_types_by_node("driver", NS))
+    triggers = ("vent", "home_tendon", "recover")
+    services = h.discovered(
+        lambda: h.client.get_service_names_and_types_by_node("driver", NS),
+        {f"{NS}/{name}" for name in ("set_tip_mode", *triggers)},
+    )
     assert services[f"{NS}/set_tip_mode"] == ["std_srvs/srv/SetBool"]
-    for name in ("vent", "home_tendon", "recover"):
+    for name in triggers:
         assert services[f"{NS}/{name}"] == ["std_srvs/srv/Trigger"]
-    topics = dict(h.node.get_publisher_names_and_types_by_node("driver", NS))
+    topics = h.discovered(
+        lambda: h.node.get_publisher_names_and_types_by_node("driver", NS),
+        {f"{NS}/pressure", f"{NS}/mode", "/diagnostics"},
+    )
     assert topics[f"{NS}/pressure"] == ["sensor_msgs/msg/FluidPressure"]
     assert topics[f"{NS}/mode"] == ["std_msgs/msg/String"]
     assert topics["/diagnostics"] == ["diagnostic_msgs/msg/DiagnosticArray"]
-    subs = dict(h.node.get_subscriber_names_and_types_by_node("driver", NS))
+    subs = h.discovered(
+        lambda: h.node.get_subscriber_names_and_types_by_node("driver", NS),
+        {f"{NS}/pressure_setpoint"},
+    )
     assert subs[f"{NS}/pressure_setpoint"] == ["std_msgs/msg/Float64"]
     # A late subscriber still gets the mode (transient local).
     late: list[str] = []

@@ -209,6 +209,39 @@ def test_a_parameter_accepted_before_a_motion_starts_runs_before_it(worker):
     assert motion.wait(WAIT_S) == Result(True, "moved")
 
 
+def test_a_validation_waits_for_the_step_in_progress_and_sees_its_snapshot(worker):
+    # D8's residue: the node validated a set against the snapshot from before a step that
+    # then latched a fault; the reply said success and the worker refused the set.
+    w, stub = worker
+    in_step, release = threading.Event(), threading.Event()
+    plain_step = stub.step
+
+    def slow_step() -> None:  # one step that is still running when the node validates
+        if not in_step.is_set():
+            in_step.set()
+            release.wait(WAIT_S)
+        plain_step()
+
+    stub.step = slow_step
+    assert in_step.wait(WAIT_S)
+    before = stub.steps
+    seen = []
+
+    def validate() -> None:
+        with w.accepting():
+            seen.append(w.snapshot)
+            w.submit_accepted(lambda c: c.ran.append("parameter") or Result(True, "applied"))
+
+    node = threading.Thread(target=validate)
+    node.start()
+    node.join(10 * PERIOD_S)  # the validation must wait for the step in progress
+    assert seen == []
+    release.set()
+    node.join(WAIT_S)
+    assert seen and seen[0] >= before + 1  # the step's snapshot, not the one before it
+    wait_until(lambda: stub.ran == ["parameter"], what="the accepted set")
+
+
 def test_a_stream_is_coalesced_into_one_queued_command_applying_the_newest(worker):
     # D19: every pressure_setpoint message became a worker command (5,000 a second).
     w, _ = worker

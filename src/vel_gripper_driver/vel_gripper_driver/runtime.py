@@ -157,8 +157,9 @@ class HardwareWorker:
         """Hold while validating a parameter set against :attr:`snapshot` and submitting
         its commands (:meth:`submit_accepted`): no motion starts meanwhile (review D8).
 
-        Reentrant; held by the node for microseconds, and by the worker for the start of a
-        motion (its first device command)."""
+        Reentrant; held by the node for microseconds, and by the worker for each control
+        step and the start of a motion (their device commands: a few serial round trips,
+        one probe on a dead link)."""
         with self._gate:
             yield
 
@@ -260,7 +261,14 @@ class HardwareWorker:
                     self._execute(command, ticket)
             now = time.monotonic()
             if now >= next_step:
-                self._guarded(self._controller.step)
+                # In the gate: what the node validated against the last snapshot runs
+                # before a step can latch a fault over it, and the next validation waits
+                # for the step's snapshot (D8's residue: a set answered successful, then
+                # refused by a fault latched in between).
+                with self._gate:
+                    self._run_accepted()
+                    self._guarded(self._controller.step)
+                    self._publish_snapshot()
                 next_step = max(next_step + self.period_s, now)
             self._publish()
 
