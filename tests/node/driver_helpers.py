@@ -10,7 +10,6 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from harness import WAIT_S, call_client, wait_until
 from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.exceptions import NodeNameNonExistentError
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter, parameter_value_to_python
 from sensor_msgs.msg import FluidPressure
@@ -115,15 +114,13 @@ class Harness:
         return wait_until(predicate, timeout_s, what, condition=self._cond)
 
     def discovered(self, lookup: Callable[[], list[Any]], names: set[str]) -> dict[str, Any]:
-        """``dict(lookup())`` (a ``get_*_names_and_types_by_node`` call) once it lists every
-        one of ``names``: discovery is asynchronous even in one process, and under load
-        the first look missed services the driver had created."""
+        """``dict(lookup())`` (a graph-wide ``get_*_names_and_types`` call) once it lists
+        every one of ``names``: discovery is asynchronous even in one process. Graph-wide,
+        not by node: the earlier tests' drivers share the name ``driver``, and a lookup by
+        name found a departing one's entry with no services (10 s, in 1 of 3 runs)."""
 
         def listed() -> dict[str, Any] | None:
-            try:
-                found = dict(lookup())
-            except NodeNameNonExistentError:  # the node itself not discovered yet
-                return None
+            found = dict(lookup())
             return found if found.keys() >= names else None
 
         return wait_until(listed, what=f"the graph to list {sorted(names)}")

@@ -7,7 +7,7 @@ from typing import Any
 import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from driver_helpers import LATCHED, NODE, NS, Harness, level_of
-from harness import WAIT_S
+from harness import WAIT_S, wait_until
 from rcl_interfaces.srv import DescribeParameters
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64, String
@@ -36,24 +36,28 @@ def test_names_types_and_latched_mode(h):
     assert h.node.get_fully_qualified_name() == NODE
     triggers = ("vent", "home_tendon", "recover")
     services = h.discovered(
-        lambda: h.client.get_service_names_and_types_by_node("driver", NS),
+        h.client.get_service_names_and_types,
         {f"{NS}/{name}" for name in ("set_tip_mode", *triggers)},
     )
     assert services[f"{NS}/set_tip_mode"] == ["std_srvs/srv/SetBool"]
     for name in triggers:
         assert services[f"{NS}/{name}"] == ["std_srvs/srv/Trigger"]
     topics = h.discovered(
-        lambda: h.node.get_publisher_names_and_types_by_node("driver", NS),
+        h.node.get_topic_names_and_types,
         {f"{NS}/pressure", f"{NS}/mode", "/diagnostics"},
     )
     assert topics[f"{NS}/pressure"] == ["sensor_msgs/msg/FluidPressure"]
     assert topics[f"{NS}/mode"] == ["std_msgs/msg/String"]
     assert topics["/diagnostics"] == ["diagnostic_msgs/msg/DiagnosticArray"]
-    subs = h.discovered(
-        lambda: h.node.get_subscriber_names_and_types_by_node("driver", NS),
-        {f"{NS}/pressure_setpoint"},
+    setpoint_sub, *_departing = wait_until(
+        lambda: [
+            i
+            for i in h.node.get_subscriptions_info_by_topic(f"{NS}/pressure_setpoint")
+            if (i.node_name, i.node_namespace) == ("driver", NS)
+        ],
+        what="the driver's pressure_setpoint subscription",
     )
-    assert subs[f"{NS}/pressure_setpoint"] == ["std_msgs/msg/Float64"]
+    assert setpoint_sub.topic_type == "std_msgs/msg/Float64"
     # A late subscriber still gets the mode (transient local).
     late: list[str] = []
     h.client.create_subscription(String, f"{NS}/mode", lambda m: late.append(m.data), LATCHED)

@@ -53,20 +53,19 @@ def assert_lock_state(h: Harness, free_folds: int, tip_free_folds: int) -> None:
 
 def test_names_and_types(h):
     services = h.discovered(
-        lambda: h.client.get_service_names_and_types_by_node("driver", NS),
+        h.client.get_service_names_and_types,
         {f"{NS}/set_pressure", f"{NS}/set_effective_length"},
     )
     assert services[f"{NS}/set_pressure"] == ["vel_gripper_interfaces/srv/SetPressure"]
     assert services[f"{NS}/set_effective_length"] == [
         "vel_gripper_interfaces/srv/SetEffectiveLength"
     ]
-    topics = h.discovered(
-        lambda: h.node.get_publisher_names_and_types_by_node("driver", NS), {f"{NS}/status"}
-    )
+    topics = h.discovered(h.node.get_topic_names_and_types, {f"{NS}/status"})
     assert topics[f"{NS}/status"] == ["vel_gripper_interfaces/msg/GripperStatus"]
-    (info,) = h.node.get_publishers_info_by_topic(f"{NS}/status")
-    assert info.qos_profile.durability == LATCHED.durability
-    assert info.qos_profile.reliability == LATCHED.reliability
+    # Every publisher of status (a departing earlier driver's too) is latched.
+    infos = h.node.get_publishers_info_by_topic(f"{NS}/status")
+    assert infos and all(i.qos_profile.durability == LATCHED.durability for i in infos)
+    assert all(i.qos_profile.reliability == LATCHED.reliability for i in infos)
 
 
 # -- set_pressure ------------------------------------------------------------------------
