@@ -12,7 +12,10 @@ bounded time runs, all at once:
 Reports lost or failed replies (goal: none), service latency under load
 (p50/p90/p99, ``_common.percentiles``), and the joint_states rate held against its
 nominal rate (goal: >= 95 %), to ``benchmarks/results/load.json`` and ``load.png``. The
-same calls are timed on the idle system first, as the baseline.
+same calls are timed on the idle system first, as the baseline. The whole run is made
+twice, with the sim's ``publish_rate_hz`` at its default (100 Hz) and at 500 Hz
+(:data:`JOINT_RATES_HZ`), each on a fresh launch; the JSON's top level is the default
+rate's run, and ``by_joint_rate`` holds both.
 
 The run reserves its own ROS domain (``_common.ros_isolation``; the nodes inherit it), so
 it never talks to a test or another benchmark. ``--quick`` runs every part for 2 s with 2
@@ -44,6 +47,8 @@ from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 
 STREAM_RATE_HZ = 500.0
 NOMINAL_JOINT_RATE_HZ = 100.0  # the sim's publish_rate_hz default
+#: The sim's publish_rate_hz of each run: the default, and the rate issue 14 asks to hold.
+JOINT_RATES_HZ = (NOMINAL_JOINT_RATE_HZ, 500.0)
 CALL_TIMEOUT_S = 2.0
 #: The sizes of a run, unless given on the command line; --quick runs every part briefly.
 FULL = {"duration": 20.0, "clients": 4, "baseline_calls": 100}
@@ -105,9 +110,15 @@ def baseline(namespace: str, calls: int) -> dict[str, dict[str, float]]:
 
 
 def run(
-    duration_s: float, clients: int, call_rate_hz: float, baseline_calls: int, log_path: Path
+    duration_s: float,
+    clients: int,
+    call_rate_hz: float,
+    baseline_calls: int,
+    log_path: Path,
+    joint_rate_hz: float = NOMINAL_JOINT_RATE_HZ,
 ) -> dict[str, Any]:
-    config = LaunchConfig.load(DEFAULT_CONFIG, ["driver.setpoint_timeout_s=0.5"])
+    overrides = ["driver.setpoint_timeout_s=0.5", f"sim.publish_rate_hz={joint_rate_hz}"]
+    config = LaunchConfig.load(DEFAULT_CONFIG, overrides)
     log = log_path.open("w")
     with Launch(config, out=log):
         base = baseline(config.namespace, baseline_calls)
@@ -175,20 +186,21 @@ def run(
         "latency_under_load": {k: latency_ms(v) for k, v in all_lat.items()},
         "latency_idle_baseline": base,
         "joint_states": {
-            "nominal_hz": NOMINAL_JOINT_RATE_HZ,
+            "nominal_hz": joint_rate_hz,
             "measured_hz": joint_rate,
-            "fraction_of_nominal": joint_rate / NOMINAL_JOINT_RATE_HZ,
+            "fraction_of_nominal": joint_rate / joint_rate_hz,
             "per_second": bins,
         },
         "goals": {
             "no_lost_or_failed_replies": failed == 0 and replied == sent,
-            "joint_states_rate_ge_95pct": joint_rate >= 0.95 * NOMINAL_JOINT_RATE_HZ,
+            "joint_states_rate_ge_95pct": joint_rate >= 0.95 * joint_rate_hz,
         },
     }
 
 
 def chart(result: dict[str, Any]) -> plt.Figure:
-    """Left: latency idle and under load (p50, p99). Right: joint_states rate per second."""
+    """Left: latency idle and under load (p50, p99), at the default joint rate. Right: the
+    joint_states rate per second of each run, as a fraction of its nominal rate."""
     fig, (ax_lat, ax_rate) = plt.subplots(1, 2, figsize=(11, 4))
     names = ["pressure_kpa", "recover"]
     x = range(len(names))
@@ -207,11 +219,15 @@ def chart(result: dict[str, Any]) -> plt.Figure:
     ax_lat.set_xticks(list(x), names)
     ax_lat.set(ylabel="round trip [ms]", title=f"service latency, {result['clients']} clients")
     ax_lat.legend(fontsize=8)
-    js = result["joint_states"]
-    ax_rate.plot(js["per_second"], marker=".")
-    ax_rate.axhline(js["nominal_hz"], color="k", lw=0.8, label="nominal")
-    ax_rate.axhline(0.95 * js["nominal_hz"], color="r", lw=0.8, ls="--", label="95 %")
-    ax_rate.set(xlabel="time [s]", ylabel="joint_states [Hz]", title="rate held under load")
+    for run_result in result["by_joint_rate"]:
+        js = run_result["joint_states"]
+        fraction = [n / js["nominal_hz"] for n in js["per_second"]]
+        ax_rate.plot(fraction, marker=".", label=f"{js['nominal_hz']:.0f} Hz nominal")
+    ax_rate.axhline(1.0, color="k", lw=0.8)
+    ax_rate.axhline(0.95, color="r", lw=0.8, ls="--", label="goal: 95 %")
+    ax_rate.set(
+        xlabel="time [s]", ylabel="joint_states / nominal rate", title="rate held under load"
+    )
     ax_rate.legend(fontsize=8)
     fig.tight_layout()
     return fig
@@ -228,15 +244,33 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, key) is None:
             setattr(args, key, value)
     args.out.mkdir(parents=True, exist_ok=True)
-    result = run(
-        args.duration,
-        args.clients,
-        args.call_rate,
-        args.baseline_calls,
-        args.out / "load_nodes.log",
-    )
+    runs = [
+        run(
+            args.duration,
+            args.clients,
+            args.call_rate,
+            args.baseline_calls,
+            args.out / f"load_nodes_{rate:.0f}hz.log",
+            rate,
+        )
+        for rate in JOINT_RATES_HZ
+    ]
+    result = {**runs[0], "by_joint_rate": runs}
+    result["goals"] = {
+        "no_lost_or_failed_replies": all(r["goals"]["no_lost_or_failed_replies"] for r in runs),
+        **{
+            f"joint_states_{r['joint_states']['nominal_hz']:.0f}hz_ge_95pct": r["goals"][
+                "joint_states_rate_ge_95pct"
+            ]
+            for r in runs
+        },
+    }
     write_results("load", result, chart(result), args.out, quick=args.quick, dpi=120)
-    print(json.dumps({k: result[k] for k in ("calls", "joint_states", "goals")}, indent=2))
+    summary = {
+        f"{r['joint_states']['nominal_hz']:.0f} Hz": {k: r[k] for k in ("calls", "joint_states")}
+        for r in runs
+    }
+    print(json.dumps({**summary, "goals": result["goals"]}, indent=2))
     return 0
 
 

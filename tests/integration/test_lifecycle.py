@@ -148,7 +148,8 @@ def test_every_transition_from_another_process(context):
             lambda s: s.level == DiagnosticStatus.WARN and s.message.startswith("inactive"),
             "lifecycle WARN inactive",
         )
-        assert all(s.measured_kpa < VENTED_KPA for s in peer.statuses)
+        high = [(s.measured_kpa, s.setpoint_kpa) for s in peer.statuses if s.measured_kpa >= 3.0]
+        assert not high, f"pressurised while inactive (measured, setpoint kPa): {high}"
 
         # activate: commands run; deactivate vents and refuses them again.
         assert peer.change_state(Transition.TRANSITION_ACTIVATE)

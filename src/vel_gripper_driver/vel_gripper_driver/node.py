@@ -169,6 +169,9 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
         except ParameterException as exc:
             raise DriverStartupError(f"invalid parameter: {exc}") from None
         self._declaring = False
+        # Before any service or topic exists: a launcher's readiness needs the child's own
+        # topics, so a driver refused here can never look ready beside its twin (D4).
+        self._refuse_a_running_twin(created_s + self._param("duplicate_check_s"))
 
         services = self.service_group = ReentrantCallbackGroup()
         for srv_type, name, callback in (
@@ -207,7 +210,6 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
         try:
             if self._param("autostart") and self.trigger_configure() is not _SUCCESS:
                 raise DriverStartupError(self._last_error)
-            self._refuse_a_running_twin(created_s + self._param("duplicate_check_s"))
             if self._param("autostart") and self.trigger_activate() is not _SUCCESS:
                 raise DriverStartupError(self._last_error)
         except DriverStartupError:
