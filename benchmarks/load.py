@@ -38,6 +38,7 @@ from _common import argument_parser, latency_ms, parse_args, ros_isolation, writ
 DOMAIN_ID = ros_isolation()
 
 import matplotlib.pyplot as plt
+import numpy as np
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -189,6 +190,12 @@ def run(
             "nominal_hz": joint_rate_hz,
             "measured_hz": joint_rate,
             "fraction_of_nominal": joint_rate / joint_rate_hz,
+            # Arrival gaps: a late sim tick makes up for the periods it missed, so the
+            # count holds while single gaps grow (the sim README, "Rates").
+            "max_gap_ms": 1e3 * max(np.diff(window), default=0.0),
+            "p99_gap_ms": 1e3 * float(np.percentile(np.diff(window), 99))
+            if len(window) > 2
+            else 0.0,
             "per_second": bins,
         },
         "goals": {

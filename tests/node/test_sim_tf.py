@@ -7,8 +7,10 @@ sim's ``object_pose`` topic reports for the same stamp, and the palm the placeme
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
+import time
 
 import pytest
 import rclpy
@@ -22,7 +24,7 @@ from tf2_msgs.msg import TFMessage
 from vel_gripper_common import names, qos
 from vel_gripper_common.spin import SpinThread
 from vel_gripper_sim.frames import palm_rotation
-from vel_gripper_sim.node import SimNode, SimStartupError
+from vel_gripper_sim.node import MAX_CATCH_UP_TICKS, SimNode, SimStartupError
 
 pytestmark = pytest.mark.node
 
@@ -146,3 +148,31 @@ def test_no_object_no_object_frame(context):
 def test_bad_frame_parameters_refuse_to_start(context, name, value, reason):
     with pytest.raises(SimStartupError, match=reason):
         SimNode(context=context, parameter_overrides=[Parameter(name, value=value)])
+
+
+def test_a_late_tick_publishes_the_periods_it_missed_and_counts_a_stall(context):
+    """rcl skips the timer periods a loaded executor missed (joint_states at 500 Hz fell to
+    88 %): a late tick steps and publishes each missed period at its own sim time, up to
+    MAX_CATCH_UP_TICKS; the rest are dropped and counted, not replayed."""
+    node = SimNode(context=context, parameter_overrides=[Parameter("publish_rate_hz", value=500.0)])
+    node._timer.cancel()  # ticks by hand, each at a chosen lateness
+    sim_times: list[float] = []
+    tick_once = node._tick_once
+
+    def recorded(wall_s: float) -> None:
+        tick_once(wall_s)
+        sim_times.append(node.session.sim_time_s)
+
+    node._tick_once = recorded
+    period = node._timer_period_s
+    node._on_tick()  # anchors the sim clock to the wall
+    time.sleep(10 * period)  # wall time for the sim to be due (not a readiness wait)
+    node._next_tick_wall_s = time.monotonic() - 2.5 * period  # the timer missed 2 periods
+    node._on_tick()
+    assert len(sim_times) == 1 + 3
+    assert all(b > a for a, b in itertools.pairwise(sim_times[1:])), sim_times
+    node._next_tick_wall_s = time.monotonic() - 20.5 * period  # a stall: 21 periods due
+    node._on_tick()
+    assert len(sim_times) == 1 + 3 + MAX_CATCH_UP_TICKS
+    assert node._dropped_ticks == 21 - MAX_CATCH_UP_TICKS
+    node.destroy_node()

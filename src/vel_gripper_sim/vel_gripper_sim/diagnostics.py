@@ -19,9 +19,14 @@ HARDWARE_ID = "pymunk"
 
 
 def physics_status(
-    name: str, session: SimSession, rtf_measured: float, object_param: str
+    name: str,
+    session: SimSession,
+    rtf_measured: float,
+    object_param: str,
+    dropped_ticks: int = 0,
 ) -> DiagnosticStatus:
-    """The physics status: level, message and the figures behind them."""
+    """The physics status: level, message and the figures behind them (``dropped_ticks``:
+    timer periods the node neither stepped nor published, the executor being too late)."""
     world = session.world
     wanted = session.pacing.real_time_factor
     status = DiagnosticStatus(name=name, hardware_id=HARDWARE_ID)
@@ -55,6 +60,7 @@ def physics_status(
             ("instability_events", world.instability_events),
             ("pressure_pa", world.pressure_pa),
             ("pressure_readings", session.pressure_readings),
+            ("dropped_ticks", dropped_ticks),
             ("pressure_stale", session.pressure_stale),
             ("mode", world.mode.value),
             ("object", object_param),

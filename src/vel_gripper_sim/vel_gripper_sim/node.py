@@ -38,6 +38,7 @@ the diagnostics status in :mod:`vel_gripper_sim.diagnostics`.
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from typing import Any
@@ -81,6 +82,12 @@ DIAGNOSTICS_PERIOD_S = 1.0
 LOG_THROTTLE_S = 2.0
 #: Share of a timer period the physics may use, leaving the rest for callbacks.
 TICK_BUDGET_FRACTION = 0.7
+#: Timer periods a late tick makes up for at most: a loaded machine delays the executor,
+#: and rcl skips the periods it missed, so at 500 Hz joint_states fell to 88 % of nominal
+#: (measured under the load benchmark). Each missed period is stepped and published on its
+#: own (its own sim time and /clock), late; beyond this many the rest are dropped and
+#: counted (``dropped_ticks`` on /diagnostics): a stall is not replayed as a burst.
+MAX_CATCH_UP_TICKS = 5
 SCENE_PARAMS = (
     "object",
     "opening_m",
@@ -296,6 +303,8 @@ class SimNode(GuardedNode):
         rate = self._param("publish_rate_hz")
         self._marker_every = max(1, round(rate / self._param("marker_rate_hz")))
         self._ticks = 0
+        self._dropped_ticks = 0
+        self._next_tick_wall_s: float | None = None  # when the timer's next period falls due
         self._wall_start = time.monotonic()
         self._sim_start = 0.0
         self._timer_period_s = 1.0 / rate
@@ -404,8 +413,23 @@ class SimNode(GuardedNode):
 
     # -- output ----------------------------------------------------------------
     def _on_tick(self) -> None:
+        """One timer period, and those the executor was too late for (MAX_CATCH_UP_TICKS)."""
+        now = time.monotonic()
+        period = self._timer_period_s
+        due = 1
+        if self._next_tick_wall_s is not None:
+            due = 1 + max(0, math.floor((now - self._next_tick_wall_s) / period))
+        if due > MAX_CATCH_UP_TICKS:
+            self._dropped_ticks += due - MAX_CATCH_UP_TICKS
+            due = MAX_CATCH_UP_TICKS
+        for i in range(due):
+            self._tick_once(now - (due - 1 - i) * period)
+        self._next_tick_wall_s = now + period
+
+    def _tick_once(self, wall_s: float) -> None:
+        """Step to the sim time due at ``wall_s`` and publish the state there."""
         session = self.session
-        session.tick(time.monotonic(), TICK_BUDGET_FRACTION * self._timer_period_s)
+        session.tick(wall_s, TICK_BUDGET_FRACTION * self._timer_period_s)
         st = session.state()
         stamp = _stamp(session.sim_time_s)
         frame = session.frames.palm
@@ -442,7 +466,11 @@ class SimNode(GuardedNode):
         rtf = (session.sim_time_s - self._sim_start) / wall if wall > 0 else 0.0
         self._wall_start, self._sim_start = time.monotonic(), session.sim_time_s
         status = physics_status(
-            f"{self.get_fully_qualified_name()}: physics", session, rtf, self._param("object")
+            f"{self.get_fully_qualified_name()}: physics",
+            session,
+            rtf,
+            self._param("object"),
+            self._dropped_ticks,
         )
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
