@@ -87,3 +87,16 @@ def test_the_three_pull_out_setups_share_one_row_builder_and_keep_their_rows(mon
         for d, p in grid
     ]
     assert ran == expected
+
+
+def test_the_contact_stability_map_marks_blow_ups_and_their_recovery():
+    """Issue 14 item 3: a contact scene past the chain's bound blows up under 'raise' and
+    runs on under 'substep'; well under it, it is stable."""
+    result = ex.contact_stability_map(
+        MODEL, dts_s=(2e-4, 1e-3), stiffness_scales=(1.0,), masses_kg=(0.435,), probe_s=0.1
+    )
+    fine, coarse = result["cells"]
+    assert fine["stable"] and not fine["bound_fails"] and fine["held"]
+    assert not coarse["stable"] and "blew up" in coarse["reason"]
+    assert coarse["recovered"] and not coarse["bound_fails"]
+    assert result["recovery_holds"]
