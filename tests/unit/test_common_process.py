@@ -177,3 +177,20 @@ def test_an_rcl_argument_error_becomes_one_line_naming_the_argument():
     line = argument_error(f"Couldn't parse parameter override rule: '{huge}'. Error: Unknown")
     assert "\n" not in line and len(line) < ARGUMENT_EXCERPT_CHARS + 300
     assert argument_error("something else").startswith("invalid command-line arguments: ")
+
+
+def test_a_teardown_that_hangs_ends_the_process_with_its_code_and_says_why():
+    """A sim once sat 20 s in rclpy.try_shutdown after SIGINT: the teardown is bounded."""
+    code = (
+        "import time\n"
+        "from vel_gripper_common.process import _exit_if_stuck\n"
+        "with _exit_if_stuck(0.2, 0, 'node teardown'):\n"
+        "    time.sleep(30)\n"
+    )
+    t0 = time.monotonic()
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=10, check=False
+    )
+    assert out.returncode == 0
+    assert "node teardown did not return within 0.2 s; exiting" in out.stderr
+    assert time.monotonic() - t0 < 5.0  # not the 30 s of the hang

@@ -48,6 +48,11 @@ STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 DRAIN_TIMEOUT_S = 1.0
 #: How long the executor (and its thread) may take to stop after that.
 EXECUTOR_STOP_TIMEOUT_S = 0.5
+#: The node is destroyed and rcl shut down within this, or the process exits without
+#: them: a sim once sat 20 s in ``rclpy.try_shutdown`` after SIGINT (1 of 24 stops under
+#: CI load, inside Fast DDS's teardown), past the process rule's 2 s. By then the node
+#: has stopped, and the driver vented, so nothing is left to undo.
+TEARDOWN_TIMEOUT_S = 1.0
 #: The signal a child gets when its launcher dies.
 PARENT_DEATH_SIGNAL = signal.SIGTERM
 _PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
@@ -261,11 +266,30 @@ def run_node(
     except ExternalShutdownException:
         pass
     finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        with _exit_if_stuck(TEARDOWN_TIMEOUT_S, code, "node teardown (destroy_node, rcl shutdown)"):
+            if node is not None:
+                node.destroy_node()
+            rclpy.try_shutdown()
         signals.ignore_from_now()
     return code
+
+
+@contextlib.contextmanager
+def _exit_if_stuck(timeout_s: float, code: int, what: str) -> Iterator[None]:
+    """Run the block; if it has not returned after ``timeout_s``, say so on stderr and
+    end the process with ``code`` (``os._exit``: no further teardown can hang it)."""
+    done = threading.Event()
+
+    def watch() -> None:
+        if not done.wait(timeout_s):
+            os.write(2, f"{what} did not return within {timeout_s:g} s; exiting\n".encode())
+            os._exit(code)
+
+    threading.Thread(target=watch, name="teardown_watch", daemon=True).start()
+    try:
+        yield
+    finally:
+        done.set()
 
 
 def argument_error(rcl_message: str) -> str:
