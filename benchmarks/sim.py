@@ -30,7 +30,12 @@ All in one run, on this machine:
 4. **A contact scene** (the 435 g bottle held under gravity) at a few
    resolutions against a finely resolved reference (4 segments per fold, a
    quarter of the automatic step, 40 iterations): error in the object's
-   resting height and in the finger normal force.
+   resting height and in the finger normal force. Then **every contact scene**
+   (issue 14): each grasp plan closed on, let go and held under gravity, and one
+   pull-out ramp, at the automatic resolution against the same kind of reference
+   in the same run: speed (x real time), the mean finger normal force's error
+   and the object position's error, against the goals (>= 100x, <= 1 %,
+   <= 0.5 mm); chart ``sim_contact.png``.
 5. **The peer engine**: the same two planar chains (same segment masses and
    inertias, the same secant fold springs refreshed every 10 ms, Rayleigh joint
    damping, contacts off) in MuJoCo, stepped in C with ``mj_step(nstep)``;
@@ -40,12 +45,13 @@ All in one run, on this machine:
 from __future__ import annotations
 
 import argparse
+import functools
 import gc
 import json
 import math
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -57,9 +63,15 @@ from _common import machine_info
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim._chipmunk import step_raw
-from vel_gripper_sim.experiments import GRASP_PLANS, close_on
+from vel_gripper_sim.experiments import (
+    GRASP_PLANS,
+    PULL_CLEARANCE_M,
+    close_on,
+    pinch_opening_m,
+    table_top_depth_m,
+)
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
-from vel_gripper_sim.objects import PRESETS
+from vel_gripper_sim.objects import PRESETS, ObjectSpec
 from vel_gripper_sim.resolution import (
     INPUT_TAU_S,
     QS_ERROR_MARGIN,
@@ -109,6 +121,17 @@ BEFORE = {
     "measured": "no: quoted from the earlier results file",
 }
 CONTACT_HOLD_S = 1.0
+#: Issue 14's goals for every contact scene, against the fine reference of the same run.
+GOAL_CONTACT_FORCE_ERROR_PCT = 1.0
+GOAL_CONTACT_POSITION_ERROR_MM = 0.5
+#: The contact scenes' pull-out ramp: the 30 mm cylinder in tip mode at 100 kPa, gravity
+#: off, pulled out of the hand at the experiments' rate up to this (N; it escapes near
+#: 47 N at 130 kPa, so the ramp stays a hold under a rising load).
+RAMP_CYLINDER_M = 0.03
+RAMP_PRESSURE_PA = 100e3
+RAMP_PULL_N = 10.0
+RAMP_RATE_N_PER_S = 10.0
+RAMP_CHUNK_S = 0.01
 ERROR_FLOOR_PCT = 1e-4
 DAMPING_RATIO = SceneConfig().damping_ratio
 
@@ -136,6 +159,12 @@ class Sweep:
         (2, 2.0, 20),
         (3, 3.0, 20),
     )
+    #: The contact scenes timed against their reference: grasp plans by object name
+    #: (None: all of GRASP_PLANS), and whether the pull-out ramp is one of them.
+    contact_plans: tuple[str, ...] | None = None
+    contact_ramp: bool = True
+    #: The reference of those scenes: (segments per fold, auto dt divided by, iterations).
+    contact_reference: tuple[int, float, int] = (4, 4.0, 40)
     peer_segments: tuple[int, ...] = (1, 2)
     peer_dt_fractions: tuple[float, ...] = (0.5, 0.8, 1.2, 2.0)
     peer_scaled_dt_fractions: tuple[float, ...] = (0.6, 1.2, 2.0, 3.0)
@@ -153,6 +182,9 @@ QUICK = Sweep(
     inertia_scales=(1.0, 32.0),
     default_scene_scales=(AUTO_INERTIA_SCALE,),
     contact_resolutions=(),
+    contact_plans=("plate_22g",),
+    contact_ramp=True,
+    contact_reference=(1, 2.0, 20),
     peer_segments=(1,),
     peer_dt_fractions=(0.8,),
     peer_scaled_dt_fractions=(1.2,),
@@ -339,6 +371,131 @@ def contact_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, A
     }
 
 
+def _contact_result(world: GripperWorld, wall_s: float, t0: float, forces: list[float]) -> dict:
+    st = world.state()
+    assert st.object_pose is not None
+    return {
+        "resolution": vars(world.resolution),
+        "wall_per_sim_s": wall_s / (world.time_s - t0),
+        "speedup_vs_real_time": (world.time_s - t0) / wall_s,
+        "object_xy_m": [st.object_pose[0], st.object_pose[1]],
+        "normal_force_n": float(np.mean(forces)),
+    }
+
+
+def grasp_hold_run(model: Any, law: FoldLaw, obj: str, res: Resolution | None) -> dict[str, Any]:
+    """One grasp plan closed on, let go and held CONTACT_HOLD_S under gravity; the force
+    is the mean over the hold (sampled every 10 ms), the position the object's at its end."""
+    plan = next(p for p in GRASP_PLANS if p.obj == obj)
+    spec = (
+        PRESETS[plan.obj]
+        if plan.depth_m is None
+        else replace(PRESETS[plan.obj], depth_m=plan.depth_m)
+    )
+    opening = plan.opening_m or pinch_opening_m(model, spec, plan.mode, plan.pressure_pa)
+    world = GripperWorld(model, SceneConfig(opening_m=opening, obj=spec, resolution=res), law)
+    world.set_mode(plan.mode)
+    start = time.perf_counter()
+    t0 = world.time_s
+    close_on(world, plan.pressure_pa)
+    world.release_object()
+    forces = []
+    for _ in range(round(CONTACT_HOLD_S / RAMP_CHUNK_S)):
+        world.step(RAMP_CHUNK_S)
+        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
+    return {
+        "scene": f"hold {obj}",
+        **_contact_result(world, time.perf_counter() - start, t0, forces),
+    }
+
+
+def pull_ramp_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, Any]:
+    """The pull-out ramp: closed on at the table top (gravity off), then pulled out of the
+    hand at RAMP_RATE_N_PER_S up to RAMP_PULL_N; force and position as in grasp_hold_run."""
+    d = RAMP_CYLINDER_M
+    spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(model, d))
+    cfg = SceneConfig(
+        opening_m=d + 2.0 * PULL_CLEARANCE_M, gravity_m_s2=0.0, obj=spec, resolution=res
+    )
+    world = GripperWorld(model, cfg, law)
+    world.set_mode("tip")
+    start = time.perf_counter()
+    t0 = world.time_s
+    close_on(world, RAMP_PRESSURE_PA)
+    world.release_object()
+    forces, pull = [], 0.0
+    while pull < RAMP_PULL_N:
+        pull += RAMP_RATE_N_PER_S * RAMP_CHUNK_S
+        world.set_object_force(0.0, -pull)
+        world.step(RAMP_CHUNK_S)
+        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
+    return {
+        "scene": "pull-out ramp",
+        **_contact_result(world, time.perf_counter() - start, t0, forces),
+    }
+
+
+def contact_scenes(model: Any, law: FoldLaw, scope: Sweep) -> list[dict[str, Any]]:
+    """Every contact scene at the automatic resolution against its fine reference."""
+    plans = scope.contact_plans or tuple(p.obj for p in GRASP_PLANS)
+    runs: list[Any] = [functools.partial(grasp_hold_run, model, law, obj) for obj in plans]
+    if scope.contact_ramp:
+        runs.append(functools.partial(pull_ramp_run, model, law))
+    k, divisor, iterations = scope.contact_reference
+    rows = []
+    for run in runs:
+        auto = run(None)
+        fine = Resolution(k, auto["resolution"]["dt_s"] / divisor, iterations)
+        ref = run(fine)
+        force_err = 100.0 * abs(auto["normal_force_n"] / ref["normal_force_n"] - 1.0)
+        pos_err = 1e3 * math.dist(auto["object_xy_m"], ref["object_xy_m"])
+        rows.append(
+            {
+                **auto,
+                "reference": ref,
+                "normal_force_error_pct": force_err,
+                "object_position_error_mm": pos_err,
+                "meets": {
+                    "speed": auto["speedup_vs_real_time"] >= GOAL_SPEEDUP,
+                    "force": force_err <= GOAL_CONTACT_FORCE_ERROR_PCT,
+                    "position": pos_err <= GOAL_CONTACT_POSITION_ERROR_MM,
+                },
+            }
+        )
+    return rows
+
+
+def contact_chart(rows: list[dict[str, Any]], path: Path) -> None:
+    """Speed against accuracy for every contact scene, with the goal lines."""
+    fig, (ax_f, ax_p) = plt.subplots(1, 2, figsize=(12, 5))
+    for i, row in enumerate(rows):
+        for ax, key in ((ax_f, "normal_force_error_pct"), (ax_p, "object_position_error_mm")):
+            ax.scatter(
+                max(row[key], ERROR_FLOOR_PCT),
+                row["speedup_vs_real_time"],
+                color=f"C{i}",
+                label=row["scene"],
+                s=60,
+            )
+    ax_f.axvline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls=":", lw=1, label="1 % force error")
+    ax_p.axvline(GOAL_CONTACT_POSITION_ERROR_MM, color="k", ls=":", lw=1, label="0.5 mm")
+    for ax in (ax_f, ax_p):
+        ax.axhline(GOAL_SPEEDUP, color="k", ls="--", lw=1, label="100x real time")
+        ax.set(xscale="log", yscale="log", ylabel="speed (x real time, automatic resolution)")
+    ax_f.set(
+        xlabel="mean finger normal force error vs fine reference (%)",
+        title="Contact scenes: speed against force error",
+    )
+    ax_p.set(
+        xlabel="object position error vs fine reference (mm)",
+        title="Contact scenes: speed against position error",
+    )
+    ax_f.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 # -- MuJoCo peer ---------------------------------------------------------------------
 def mujoco_chains_xml(model: Any, k: int, dt: float, inertia_scale: float = 1.0) -> str:
     dims = finger_dims(model)
@@ -511,6 +668,21 @@ def main(argv: list[str] | None = None) -> int:
         )
         contact.append(r)
     out["contact_scene"] = {"reference": contact_ref, "runs": contact}
+    scenes = contact_scenes(model, law, scope)
+    out["contact_scenes"] = {
+        "goal": {
+            "speedup": GOAL_SPEEDUP,
+            "normal_force_error_pct": GOAL_CONTACT_FORCE_ERROR_PCT,
+            "object_position_error_mm": GOAL_CONTACT_POSITION_ERROR_MM,
+        },
+        "reference": {
+            "segments_per_fold": scope.contact_reference[0],
+            "dt_divisor": scope.contact_reference[1],
+            "iterations": scope.contact_reference[2],
+        },
+        "rows": scenes,
+        "all_met": all(all(r["meets"].values()) for r in scenes),
+    }
 
     peer = []
     for k in scope.peer_segments:
@@ -587,7 +759,16 @@ def main(argv: list[str] | None = None) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "sim.json").write_text(json.dumps(out, indent=1, default=float))
     chart(out, out_dir / "sim.png")
+    contact_chart(out["contact_scenes"]["rows"], out_dir / "sim_contact.png")
     summary(out)
+    for row in out["contact_scenes"]["rows"]:
+        missed = [k for k, v in row["meets"].items() if not v]
+        print(
+            f"contact {row['scene']}: {row['speedup_vs_real_time']:.1f}x real time, force "
+            f"{row['normal_force_error_pct']:.2f} %, position "
+            f"{row['object_position_error_mm']:.3f} mm vs the reference "
+            f"({'missed: ' + ', '.join(missed) if missed else 'all goals met'})"
+        )
     return 0
 
 
