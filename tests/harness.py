@@ -136,10 +136,13 @@ class Proc:
         raise AssertionError(f"no line with {text!r} within {timeout_s} s: {self.lines}")
 
     def finish(self, sig: int | None = None) -> int:
+        """Send ``sig`` and wait PROCESS_EXIT_S for the exit; without one, wait for the
+        process to end by itself, its start-up included (a refused driver runs its 3 s
+        duplicate check first: 10 s was too short under load)."""
         if sig is not None:
             self.popen.send_signal(sig)
         try:
-            code = self.popen.wait(PROCESS_EXIT_S)
+            code = self.popen.wait(PROCESS_EXIT_S if sig is not None else PROCESS_READY_S)
         except subprocess.TimeoutExpired:
             self.popen.kill()
             raise
