@@ -79,7 +79,9 @@ def test_readiness_is_not_satisfied_by_another_processs_node():
     try:
         assert out.wait_for(READY_LINE, READY_TIMEOUT_S), out.rest()
         lines = Lines()
-        config = LaunchConfig.load(DEFAULT_CONFIG, SCENE)
+        # The twin must be discovered within the duplicate check: 3 s (the default) was
+        # too short beside a CI run and `make bench` (load average 8 on 2 cores).
+        config = LaunchConfig.load(DEFAULT_CONFIG, [*SCENE, "driver.duplicate_check_s=10.0"])
         nodes = tuple(replace(n, enabled=n.name == "driver") for n in config.nodes)
         t0 = time.monotonic()
         with (
