@@ -195,41 +195,52 @@ def test_every_service_answers_its_worst_requests_with_a_reason(gripper, peer):
     _alive_and_clean(gripper, peer)
 
 
-def _send_goal(peer: Any, action_type: Any, name: str, goal: Any) -> str:
+def _ready_client(peer: Any, action_type: Any, name: str) -> Any:
+    """One ActionClient per action, probed once: a new client per goal meant a new
+    discovery per goal, and under load one probe went unanswered for 15 s."""
     client = ActionClient(peer, action_type, name)
-    try:
-        assert client.wait_for_server(timeout_sec=GOAL_TIMEOUT_S), name
-        assert action_ready(peer, action_type, name, GOAL_TIMEOUT_S), name
-        done = threading.Event()
-        future = client.send_goal_async(goal)
-        future.add_done_callback(lambda _f: done.set())
-        assert done.wait(GOAL_TIMEOUT_S), f"no answer to the {name} goal"
-        handle = future.result()
-        if not handle.accepted:
-            return "rejected"
-        finished = threading.Event()
-        result = handle.get_result_async()
-        result.add_done_callback(lambda _f: finished.set())
-        assert finished.wait(GOAL_TIMEOUT_S), f"no result for the {name} goal"
-        return f"status {result.result().status}"
-    finally:
-        client.destroy()
+    assert client.wait_for_server(timeout_sec=GOAL_TIMEOUT_S), name
+    assert action_ready(peer, action_type, name, GOAL_TIMEOUT_S), name
+    return client
+
+
+def _send_goal(client: Any, name: str, goal: Any) -> str:
+    done = threading.Event()
+    future = client.send_goal_async(goal)
+    future.add_done_callback(lambda _f: done.set())
+    assert done.wait(GOAL_TIMEOUT_S), f"no answer to the {name} goal"
+    handle = future.result()
+    if not handle.accepted:
+        return "rejected"
+    finished = threading.Event()
+    result = handle.get_result_async()
+    result.add_done_callback(lambda _f: finished.set())
+    assert finished.wait(GOAL_TIMEOUT_S), f"no result for the {name} goal"
+    return f"status {result.result().status}"
 
 
 def test_every_action_answers_its_worst_goals(gripper, peer):
     ns = gripper.config.namespace
+    command = _ready_client(peer, GripperCommand, f"{ns}/gripper_cmd")
+    parallel = _ready_client(peer, ParallelGripperCommand, f"{ns}/parallel_gripper_cmd")
+    grasp = _ready_client(peer, Grasp, f"{ns}/grasp")
     outcomes = []
-    for value in (math.nan, math.inf, -math.inf, -1.0, 1e308):
-        goal = GripperCommand.Goal()
-        goal.command.position, goal.command.max_effort = value, value
-        outcomes.append(_send_goal(peer, GripperCommand, f"{ns}/gripper_cmd", goal))
-        pgoal = ParallelGripperCommand.Goal()
-        pgoal.command = JointState(name=["x", "", HUGE[:1000]], position=[value], effort=[value])
-        outcomes.append(_send_goal(peer, ParallelGripperCommand, f"{ns}/parallel_gripper_cmd",
-                                   pgoal))  # fmt: skip
-    for mode in BAD_STRINGS:
-        g = Grasp.Goal(mode=mode, object_width_m=math.nan, max_pressure_kpa=math.inf)
-        g.hold_margin_kpa = -math.inf
-        outcomes.append(_send_goal(peer, Grasp, f"{ns}/grasp", g))
+    try:
+        for value in (math.nan, math.inf, -math.inf, -1.0, 1e308):
+            goal = GripperCommand.Goal()
+            goal.command.position, goal.command.max_effort = value, value
+            outcomes.append(_send_goal(command, "gripper_cmd", goal))
+            pgoal = ParallelGripperCommand.Goal()
+            pgoal.command = JointState(
+                name=["x", "", HUGE[:1000]], position=[value], effort=[value]
+            )
+            outcomes.append(_send_goal(parallel, "parallel_gripper_cmd", pgoal))
+        for mode in BAD_STRINGS:
+            g = Grasp.Goal(mode=mode, object_width_m=math.nan, max_pressure_kpa=math.inf)
+            g.hold_margin_kpa = -math.inf
+            outcomes.append(_send_goal(grasp, "grasp", g))
+    finally:
+        for client in (command, parallel, grasp):
+            client.destroy()
     print(f"{len(outcomes)} worst goals: {sorted(set(outcomes))}")
     _alive_and_clean(gripper, peer)
