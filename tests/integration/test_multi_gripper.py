@@ -170,6 +170,11 @@ def watcher(two):
         rclpy.try_shutdown(context=context)
 
 
+#: Joint states a client must receive after both setpoints are in force, before the folds
+#: are compared: 1 s at the sim's 100 Hz.
+SETTLE_MESSAGES = 100
+
+
 def test_each_gripper_follows_only_its_own_commands(clients, watcher):
     w, _ = watcher
     left, right = clients["left_hand"], clients["right_hand"]
@@ -202,8 +207,16 @@ def test_each_gripper_follows_only_its_own_commands(clients, watcher):
     assert (sl.mode, sl.locked_folds > 0) == ("tip", True)
     assert (sr.mode, sr.locked_folds) == ("full", 0)
     # Joint states: the left's locked proximal folds stay straight, its free ones bend;
-    # the right's folds all bend (less: half the pressure). Wait for the fingers to settle.
-    time.sleep(1.0)
+    # the right's folds all bend (less: half the pressure). Wait for the fingers to settle:
+    # SETTLE_MESSAGES more joint states on each client (a sleep and a snapshot once found
+    # a client with none yet: an empty finger, in a fresh-clone run).
+    for c in (left, right):
+        n0 = c.snapshot().joint_state_count
+        c.wait_for(
+            lambda st, n0=n0: st.joint_state_count >= n0 + SETTLE_MESSAGES,
+            WAIT_S,
+            f"{SETTLE_MESSAGES} more joint states in {c.namespace}",
+        )
     ls, rs = left.snapshot(), right.snapshot()
     for finger in ("left", "right"):
         lf, rf = ls.fold_angles_rad(finger), rs.fold_angles_rad(finger)
