@@ -51,7 +51,8 @@ import json
 import math
 import sys
 import time
-from dataclasses import dataclass, replace
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -67,11 +68,11 @@ from vel_gripper_sim.experiments import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
     close_on,
-    pinch_opening_m,
+    plan_scene,
     table_top_depth_m,
 )
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
-from vel_gripper_sim.objects import PRESETS, ObjectSpec
+from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.resolution import (
     INPUT_TAU_S,
     QS_ERROR_MARGIN,
@@ -349,29 +350,27 @@ def inertia_rule(model: Any, law: FoldLaw) -> dict[str, Any]:
     }
 
 
-def contact_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, Any]:
-    plan = next(p for p in GRASP_PLANS if p.obj == "spray_bottle_435g")
-    assert plan.opening_m is not None, "the bottle's plan fixes its opening"
-    cfg = SceneConfig(opening_m=plan.opening_m, obj=PRESETS[plan.obj], resolution=res)
-    world = GripperWorld(model, cfg, law)
-    world.set_mode(plan.mode)
+def timed_contact_scene(
+    world: GripperWorld,
+    pressure_pa: float,
+    chunks: int,
+    object_force_n: Callable[[int], tuple[float, float]] | None = None,
+) -> dict[str, Any]:
+    """Close ``world`` on its object at ``pressure_pa``, let it go and run ``chunks``
+    RAMP_CHUNK_S chunks, with ``object_force_n(i)`` on the object in chunk ``i``: the
+    wall time of all of it, the mean finger normal force over the chunks (sampled at
+    each chunk's end) and the object's final position."""
     start = time.perf_counter()
     t0 = world.time_s
-    close_on(world, plan.pressure_pa)
+    close_on(world, pressure_pa)
     world.release_object()
-    world.step(CONTACT_HOLD_S)
-    wall = time.perf_counter() - start
-    st = world.state()
-    assert st.object_pose is not None
-    return {
-        "resolution": vars(world.resolution),
-        "wall_per_sim_s": wall / (world.time_s - t0),
-        "object_y_m": st.object_pose[1],
-        "normal_force_n": float(np.mean([f.normal_force_n for f in st.fingers])),
-    }
-
-
-def _contact_result(world: GripperWorld, wall_s: float, t0: float, forces: list[float]) -> dict:
+    forces = []
+    for i in range(chunks):
+        if object_force_n is not None:
+            world.set_object_force(*object_force_n(i))
+        world.step(RAMP_CHUNK_S)
+        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
+    wall_s = time.perf_counter() - start
     st = world.state()
     assert st.object_pose is not None
     return {
@@ -384,34 +383,18 @@ def _contact_result(world: GripperWorld, wall_s: float, t0: float, forces: list[
 
 
 def grasp_hold_run(model: Any, law: FoldLaw, obj: str, res: Resolution | None) -> dict[str, Any]:
-    """One grasp plan closed on, let go and held CONTACT_HOLD_S under gravity; the force
-    is the mean over the hold (sampled every 10 ms), the position the object's at its end."""
+    """One grasp plan closed on, let go and held CONTACT_HOLD_S under gravity."""
     plan = next(p for p in GRASP_PLANS if p.obj == obj)
-    spec = (
-        PRESETS[plan.obj]
-        if plan.depth_m is None
-        else replace(PRESETS[plan.obj], depth_m=plan.depth_m)
-    )
-    opening = plan.opening_m or pinch_opening_m(model, spec, plan.mode, plan.pressure_pa)
+    spec, opening = plan_scene(model, plan)
     world = GripperWorld(model, SceneConfig(opening_m=opening, obj=spec, resolution=res), law)
     world.set_mode(plan.mode)
-    start = time.perf_counter()
-    t0 = world.time_s
-    close_on(world, plan.pressure_pa)
-    world.release_object()
-    forces = []
-    for _ in range(round(CONTACT_HOLD_S / RAMP_CHUNK_S)):
-        world.step(RAMP_CHUNK_S)
-        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
-    return {
-        "scene": f"hold {obj}",
-        **_contact_result(world, time.perf_counter() - start, t0, forces),
-    }
+    chunks = round(CONTACT_HOLD_S / RAMP_CHUNK_S)
+    return {"scene": f"hold {obj}", **timed_contact_scene(world, plan.pressure_pa, chunks)}
 
 
 def pull_ramp_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, Any]:
     """The pull-out ramp: closed on at the table top (gravity off), then pulled out of the
-    hand at RAMP_RATE_N_PER_S up to RAMP_PULL_N; force and position as in grasp_hold_run."""
+    hand at RAMP_RATE_N_PER_S up to RAMP_PULL_N."""
     d = RAMP_CYLINDER_M
     spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(model, d))
     cfg = SceneConfig(
@@ -419,20 +402,14 @@ def pull_ramp_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str,
     )
     world = GripperWorld(model, cfg, law)
     world.set_mode("tip")
-    start = time.perf_counter()
-    t0 = world.time_s
-    close_on(world, RAMP_PRESSURE_PA)
-    world.release_object()
-    forces, pull = [], 0.0
-    while pull < RAMP_PULL_N:
-        pull += RAMP_RATE_N_PER_S * RAMP_CHUNK_S
-        world.set_object_force(0.0, -pull)
-        world.step(RAMP_CHUNK_S)
-        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
-    return {
-        "scene": "pull-out ramp",
-        **_contact_result(world, time.perf_counter() - start, t0, forces),
-    }
+    step_n = RAMP_RATE_N_PER_S * RAMP_CHUNK_S
+    result = timed_contact_scene(
+        world,
+        RAMP_PRESSURE_PA,
+        round(RAMP_PULL_N / step_n),
+        lambda i: (0.0, -step_n * (i + 1)),
+    )
+    return {"scene": "pull-out ramp", **result}
 
 
 def contact_scenes(model: Any, law: FoldLaw, scope: Sweep) -> list[dict[str, Any]]:
@@ -652,17 +629,18 @@ def main(argv: list[str] | None = None) -> int:
         "before": BEFORE,
     }
 
-    ref = contact_run(model, law, None)
+    bottle = functools.partial(grasp_hold_run, model, law, "spray_bottle_435g")
+    ref = bottle(None)
     fine = Resolution(4, ref["resolution"]["dt_s"] / 4.0, 40)  # the finely resolved reference
-    contact_ref = contact_run(model, law, fine)
+    contact_ref = bottle(fine)
     contact = []
     for res in (
         None,
         *(Resolution(k, auto.dt_s / d, it) for k, d, it in scope.contact_resolutions),
     ):
-        r = ref if res is None else contact_run(model, law, res)
+        r = ref if res is None else bottle(res)
         r["auto"] = res is None
-        r["object_y_error_mm"] = 1e3 * abs(r["object_y_m"] - contact_ref["object_y_m"])
+        r["object_y_error_mm"] = 1e3 * abs(r["object_xy_m"][1] - contact_ref["object_xy_m"][1])
         r["normal_force_error_pct"] = 100.0 * abs(
             r["normal_force_n"] / contact_ref["normal_force_n"] - 1.0
         )

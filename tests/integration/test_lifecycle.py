@@ -1,8 +1,10 @@
 """The managed driver from another process: every transition through the standard
 lifecycle services, and the commands each state without an active controller refuses."""
 
+import contextlib
 import signal
 import threading
+from collections.abc import Iterator
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -112,21 +114,25 @@ class Peer:
         self.spin.close()
 
 
-def test_every_transition_from_another_process(context):
-    ns = "/lifecycle_test"
-    driver = Proc(
-        "-m",
-        "vel_gripper_driver",
-        "--ros-args",
-        *FAST,
-        "-p",
-        "autostart:=false",
-        "-r",
-        f"__ns:={ns}",
-    )
+@contextlib.contextmanager
+def unconfigured_driver(context, ns: str, *params: str) -> Iterator[tuple[Proc, Peer]]:
+    """A driver process in ``ns`` started with autostart false and ``params`` (``-p``
+    pairs), and a peer for it; on exit it must stop on SIGTERM with 0 and no traceback."""
+    args = ("-p", "autostart:=false", *params, "-r", f"__ns:={ns}")
+    driver = Proc("-m", "vel_gripper_driver", "--ros-args", *args)
     peer = Peer(context, ns)
     try:
         driver.wait_line("unconfigured (autostart false)")
+        yield driver, peer
+    finally:
+        peer.close()
+        code = driver.finish(signal.SIGTERM)
+    assert code == 0, driver.output
+    assert "Traceback" not in driver.output
+
+
+def test_every_transition_from_another_process(context):
+    with unconfigured_driver(context, "/lifecycle_test", *FAST) as (driver, peer):
         assert peer.state() == State.PRIMARY_STATE_UNCONFIGURED
         peer.wait_lifecycle(
             lambda s: s.level == DiagnosticStatus.WARN and "unconfigured" in s.message,
@@ -181,32 +187,12 @@ def test_every_transition_from_another_process(context):
         assert peer.state() == State.PRIMARY_STATE_FINALIZED
         peer.assert_commands_refused("finalized")
         assert driver.popen.poll() is None
-    finally:
-        peer.close()
-        code = driver.finish(signal.SIGTERM)
-    assert code == 0, driver.output
-    assert "Traceback" not in driver.output
     assert "backend closed: shutdown: venting from" in driver.output  # it was pressurised
 
 
 def test_a_failed_configure_reports_why_and_stays_unconfigured(context):
-    ns = "/lifecycle_fail_test"
-    driver = Proc(
-        "-m",
-        "vel_gripper_driver",
-        "--ros-args",
-        "-p",
-        "autostart:=false",
-        "-p",
-        "backend:=serial",
-        "-p",
-        "serial_port:=/nonexistent/velg",
-        "-r",
-        f"__ns:={ns}",
-    )
-    peer = Peer(context, ns)
-    try:
-        driver.wait_line("unconfigured (autostart false)")
+    serial = ("-p", "backend:=serial", "-p", "serial_port:=/nonexistent/velg")
+    with unconfigured_driver(context, "/lifecycle_fail_test", *serial) as (driver, peer):
         assert not peer.change_state(Transition.TRANSITION_CONFIGURE)
         assert peer.state() == State.PRIMARY_STATE_UNCONFIGURED
         status = peer.wait_lifecycle(
@@ -215,8 +201,3 @@ def test_a_failed_configure_reports_why_and_stays_unconfigured(context):
         assert "cannot open serial port" in status.message and "/nonexistent/velg" in status.message
         peer.assert_commands_refused("unconfigured")
         driver.wait_line("lifecycle configure failed")
-    finally:
-        peer.close()
-        code = driver.finish(signal.SIGTERM)
-    assert code == 0, driver.output
-    assert "Traceback" not in driver.output

@@ -41,8 +41,7 @@ from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.names import service_path
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, pinch_opening_m
-from vel_gripper_sim.objects import PRESETS
+from vel_gripper_sim.experiments import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, plan_scene
 
 #: An object that sank more than this has slipped out of the grasp.
 MAX_SAG_M = 0.03
@@ -76,9 +75,7 @@ class Step:
 
 def _step(title: str, obj: str, closed_loop: bool = False) -> Step:
     plan = next(p for p in GRASP_PLANS if p.obj == obj)
-    opening = plan.opening_m or pinch_opening_m(
-        FingerModel(), PRESETS[obj], plan.mode, plan.pressure_pa
-    )
+    _, opening = plan_scene(FingerModel(), plan)
     pressure = None if closed_loop else plan.pressure_pa / PA_PER_KPA
     return Step(title, obj, opening, plan.mode, pressure)
 

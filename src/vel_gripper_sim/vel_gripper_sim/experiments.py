@@ -257,6 +257,17 @@ def pinch_opening_m(
     return spec.extent_m[0] + 2.0 * max(reach - PINCH_SQUEEZE_M, 0.001)
 
 
+def plan_scene(
+    model: FingerModel, plan: GraspPlan, spec: ObjectSpec | None = None
+) -> tuple[ObjectSpec, float]:
+    """The plan's object (``spec`` or its preset, at the plan's depth if it sets one)
+    and opening (m): the plan's fixed one, else the pinch opening."""
+    spec = spec or PRESETS[plan.obj]
+    if plan.depth_m is not None:
+        spec = replace(spec, depth_m=plan.depth_m)
+    return spec, plan.opening_m or pinch_opening_m(model, spec, plan.mode, plan.pressure_pa)
+
+
 def close_on(world: GripperWorld, pressure_pa: float) -> None:
     """Ramp the pressure up from where it is in RAMP_STEP_PA steps, then let the
     fingers settle."""
@@ -276,10 +287,7 @@ def grasp_experiment(
     law: FoldLaw | None = None,
 ) -> dict[str, Any]:
     """Close on the object at its support, release it under gravity, hold HOLD_S."""
-    spec = spec or PRESETS[plan.obj]
-    if plan.depth_m is not None:
-        spec = replace(spec, depth_m=plan.depth_m)
-    opening = plan.opening_m or pinch_opening_m(model, spec, plan.mode, plan.pressure_pa)
+    spec, opening = plan_scene(model, plan, spec)
     world = GripperWorld(
         model, SceneConfig(opening_m=opening, gravity_m_s2=gravity_m_s2, obj=spec), law
     )
@@ -1101,35 +1109,64 @@ def stability_map(
     }
 
 
-def plot_stability(result: dict[str, Any], path: Path) -> None:
-    cells = result["cells"]
-    ks = sorted({c["segments_per_fold"] for c in cells})
-    fig, axes = _figure(1, len(ks), figsize=(4 * len(ks), 4), sharey=True, squeeze=False)
-    for ax, k in zip(axes[0], ks, strict=True):
-        sel = [c for c in cells if c["segments_per_fold"] == k]
-        for stable, marker, color in ((True, "o", "tab:green"), (False, "x", "tab:red")):
-            pts = [c for c in sel if c["stable"] == stable]
+def _stability_map(
+    cells: list[dict[str, Any]],
+    panel_key: str,
+    panel_title: Callable[[Any], str],
+    classes: tuple[tuple[Callable[[dict[str, Any]], bool], str, str, str], ...],
+    bound_label: str,
+    suptitle: str,
+    path: Path,
+    circled: Callable[[dict[str, Any]], bool] = lambda c: False,
+) -> None:
+    """Time step against stiffness, one panel per value of ``panel_key``: each
+    ``(predicate, marker, colour, label)`` class of cells, the predicted bound, and a
+    circle on every ``circled`` cell."""
+    panels = sorted({c[panel_key] for c in cells})
+    fig, axes = _figure(1, len(panels), figsize=(4 * len(panels), 4), sharey=True, squeeze=False)
+    for ax, value in zip(axes[0], panels, strict=True):
+        sel = [c for c in cells if c[panel_key] == value]
+        for predicate, marker, color, label in classes:
+            pts = [c for c in sel if predicate(c)]
             ax.scatter(
                 [c["stiffness_scale"] for c in pts],
                 [c["dt_s"] * 1e3 for c in pts],
                 marker=marker,
                 color=color,
-                label="stable" if stable else "blow-up detected",
+                label=label,
             )
         scales = sorted({c["stiffness_scale"] for c in sel})
         pred = [
             next(c["predicted_stable_dt_s"] for c in sel if c["stiffness_scale"] == s)
             for s in scales
         ]
-        ax.plot(scales, np.array(pred) * 1e3, "k--", label="predicted bound")
-        ax.set(xscale="log", yscale="log", xlabel="stiffness x model", title=f"{k} segment(s)/fold")
+        ax.plot(scales, np.array(pred) * 1e3, "k--", label=bound_label)
+        for c in filter(circled, sel):
+            ax.scatter(c["stiffness_scale"], c["dt_s"] * 1e3, s=160, facecolors="none",
+                       edgecolors="k")  # fmt: skip
+        ax.set(xscale="log", yscale="log", xlabel="stiffness x model", title=panel_title(value))
         ax.set_xticks(scales, [f"{x:g}" for x in scales], minor=False)
         ax.set_xticks([], minor=True)
     axes[0][0].set_ylabel("time step (ms)")
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8)
-    fig.suptitle("Stability map (free bending, a step from 0 to 130 kPa)")
+    fig.legend(handles, labels, loc="lower center", ncol=len(classes) + 1, fontsize=8)
+    fig.suptitle(suptitle)
     _save(fig, path, rect=(0, 0.08, 1, 1))
+
+
+def plot_stability(result: dict[str, Any], path: Path) -> None:
+    _stability_map(
+        result["cells"],
+        "segments_per_fold",
+        lambda k: f"{k} segment(s)/fold",
+        (
+            (lambda c: c["stable"], "o", "tab:green", "stable"),
+            (lambda c: not c["stable"], "x", "tab:red", "blow-up detected"),
+        ),
+        "predicted bound",
+        "Stability map (free bending, a step from 0 to 130 kPa)",
+        path,
+    )
 
 
 # -- contact stability map -----------------------------------------------------------
@@ -1263,50 +1300,25 @@ def contact_stability_map(
 
 
 def plot_contact_stability(result: dict[str, Any], path: Path) -> None:
-    cells = result["cells"]
-    masses = sorted({c["mass_kg"] for c in cells})
-    fig, axes = _figure(1, len(masses), figsize=(4 * len(masses), 4), sharey=True, squeeze=False)
-    for ax, mass in zip(axes[0], masses, strict=True):
-        sel = [c for c in cells if c["mass_kg"] == mass]
-        for key, marker, color, label in (
-            ("stable", "o", "tab:green", "stable"),
-            ("recovered", "s", "tab:orange", "blow-up, recovered by substepping"),
-            ("lost", "x", "tab:red", "blow-up, not recovered"),
-        ):
-            pts = [
-                c
-                for c in sel
-                if (key == "stable" and c["stable"])
-                or (key == "recovered" and c["recovered"])
-                or (key == "lost" and not c["stable"] and not c["recovered"])
-            ]
-            ax.scatter(
-                [c["stiffness_scale"] for c in pts],
-                [c["dt_s"] * 1e3 for c in pts],
-                marker=marker,
-                color=color,
-                label=label,
-            )
-        scales = sorted({c["stiffness_scale"] for c in sel})
-        pred = [
-            next(c["predicted_stable_dt_s"] for c in sel if c["stiffness_scale"] == s)
-            for s in scales
-        ]
-        ax.plot(scales, np.array(pred) * 1e3, "k--", label="predicted bound (free chain)")
-        for c in sel:
-            if c["bound_fails"]:
-                ax.scatter(c["stiffness_scale"], c["dt_s"] * 1e3, s=160, facecolors="none",
-                           edgecolors="k")  # fmt: skip
-        ax.set(xscale="log", yscale="log", xlabel="stiffness x model", title=f"{mass:g} kg object")
-        ax.set_xticks(scales, [f"{x:g}" for x in scales], minor=False)
-        ax.set_xticks([], minor=True)
-    axes[0][0].set_ylabel("time step (ms)")
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8)
-    fig.suptitle(
-        "Contact stability (40 mm cylinder caught under gravity; circled: the bound is wrong)"
+    _stability_map(
+        result["cells"],
+        "mass_kg",
+        lambda mass: f"{mass:g} kg object",
+        (
+            (lambda c: c["stable"], "o", "tab:green", "stable"),
+            (lambda c: c["recovered"], "s", "tab:orange", "blow-up, recovered by substepping"),
+            (
+                lambda c: not c["stable"] and not c["recovered"],
+                "x",
+                "tab:red",
+                "blow-up, not recovered",
+            ),
+        ),
+        "predicted bound (free chain)",
+        "Contact stability (40 mm cylinder caught under gravity; circled: the bound is wrong)",
+        path,
+        circled=lambda c: c["bound_fails"],
     )
-    _save(fig, path, rect=(0, 0.08, 1, 1))
 
 
 # -- plumbing -----------------------------------------------------------------------
