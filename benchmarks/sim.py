@@ -32,10 +32,14 @@ All in one run, on this machine:
    quarter of the automatic step, 40 iterations): error in the object's
    resting height and in the finger normal force. Then **every contact scene**
    (issue 14): each grasp plan closed on, let go and held under gravity, and one
-   pull-out ramp, at the automatic resolution against the same kind of reference
-   in the same run: speed (x real time), the mean finger normal force's error
-   and the object position's error, against the goals (>= 100x, <= 1 %,
-   <= 0.5 mm); chart ``sim_contact.png``.
+   pull-out ramp, under both automatic rules (``fixed``: one resolution for the
+   scene; ``adaptive``: ``SceneConfig(adaptive=True)``, quasi-static, dynamic or
+   at rest by phase) against a fine reference in the same run as issue 14
+   defines it (the fixed rule's segments per fold, a quarter of its physical
+   step, 40 iterations, physical inertia): speed (x real time), the mean finger
+   normal force's error and the object position's error, against the goals
+   (>= 100x, <= 1 %, <= 0.5 mm), and the same errors against 4 segments per
+   fold (the discretisation's share); chart ``sim_contact.png``.
 5. **The peer engine**: the same two planar chains (same segment masses and
    inertias, the same secant fold springs refreshed every 10 ms, Rayleigh joint
    damping, contacts off) in MuJoCo, stepped in C with ``mj_step(nstep)``;
@@ -164,8 +168,12 @@ class Sweep:
     #: (None: all of GRASP_PLANS), and whether the pull-out ramp is one of them.
     contact_plans: tuple[str, ...] | None = None
     contact_ramp: bool = True
-    #: The reference of those scenes: (segments per fold, auto dt divided by, iterations).
-    contact_reference: tuple[int, float, int] = (4, 4.0, 40)
+    #: The reference of those scenes, as issue 14 defines it (the rule's segments per
+    #: fold, physical inertia): (the physical automatic dt divided by, iterations) ...
+    contact_reference: tuple[float, int] = (4.0, 40)
+    #: ... and the same at this many segments per fold (None: not run), which shows the
+    #: discretisation's share apart from the time step's.
+    contact_discretisation_k: int | None = 4
     peer_segments: tuple[int, ...] = (1, 2)
     peer_dt_fractions: tuple[float, ...] = (0.5, 0.8, 1.2, 2.0)
     peer_scaled_dt_fractions: tuple[float, ...] = (0.6, 1.2, 2.0, 3.0)
@@ -185,7 +193,8 @@ QUICK = Sweep(
     contact_resolutions=(),
     contact_plans=("plate_22g",),
     contact_ramp=True,
-    contact_reference=(1, 2.0, 20),
+    contact_reference=(2.0, 20),
+    contact_discretisation_k=None,
     peer_segments=(1,),
     peer_dt_fractions=(0.8,),
     peer_scaled_dt_fractions=(1.2,),
@@ -375,6 +384,7 @@ def timed_contact_scene(
     assert st.object_pose is not None
     return {
         "resolution": vars(world.resolution),
+        "fidelity": None if world.fidelity is None else vars(world.fidelity),
         "wall_per_sim_s": wall_s / (world.time_s - t0),
         "speedup_vs_real_time": (world.time_s - t0) / wall_s,
         "object_xy_m": [st.object_pose[0], st.object_pose[1]],
@@ -382,23 +392,32 @@ def timed_contact_scene(
     }
 
 
-def grasp_hold_run(model: Any, law: FoldLaw, obj: str, res: Resolution | None) -> dict[str, Any]:
+def grasp_hold_run(
+    model: Any, law: FoldLaw, obj: str, res: Resolution | None, adaptive: bool = False
+) -> dict[str, Any]:
     """One grasp plan closed on, let go and held CONTACT_HOLD_S under gravity."""
     plan = next(p for p in GRASP_PLANS if p.obj == obj)
     spec, opening = plan_scene(model, plan)
-    world = GripperWorld(model, SceneConfig(opening_m=opening, obj=spec, resolution=res), law)
+    cfg = SceneConfig(opening_m=opening, obj=spec, resolution=res, adaptive=adaptive)
+    world = GripperWorld(model, cfg, law)
     world.set_mode(plan.mode)
     chunks = round(CONTACT_HOLD_S / RAMP_CHUNK_S)
     return {"scene": f"hold {obj}", **timed_contact_scene(world, plan.pressure_pa, chunks)}
 
 
-def pull_ramp_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str, Any]:
+def pull_ramp_run(
+    model: Any, law: FoldLaw, res: Resolution | None, adaptive: bool = False
+) -> dict[str, Any]:
     """The pull-out ramp: closed on at the table top (gravity off), then pulled out of the
     hand at RAMP_RATE_N_PER_S up to RAMP_PULL_N."""
     d = RAMP_CYLINDER_M
     spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(model, d))
     cfg = SceneConfig(
-        opening_m=d + 2.0 * PULL_CLEARANCE_M, gravity_m_s2=0.0, obj=spec, resolution=res
+        opening_m=d + 2.0 * PULL_CLEARANCE_M,
+        gravity_m_s2=0.0,
+        obj=spec,
+        resolution=res,
+        adaptive=adaptive,
     )
     world = GripperWorld(model, cfg, law)
     world.set_mode("tip")
@@ -412,23 +431,35 @@ def pull_ramp_run(model: Any, law: FoldLaw, res: Resolution | None) -> dict[str,
     return {"scene": "pull-out ramp", **result}
 
 
+def _errors(run: dict[str, Any], ref: dict[str, Any]) -> tuple[float, float]:
+    """(mean normal force error %, object position error mm) of ``run`` against ``ref``."""
+    force = 100.0 * abs(run["normal_force_n"] / ref["normal_force_n"] - 1.0)
+    return force, 1e3 * math.dist(run["object_xy_m"], ref["object_xy_m"])
+
+
 def contact_scenes(model: Any, law: FoldLaw, scope: Sweep) -> list[dict[str, Any]]:
-    """Every contact scene at the automatic resolution against its fine reference."""
+    """Every contact scene under both automatic rules (fixed, adaptive) against its fine
+    reference, and against the finer discretisation where the scope runs it."""
     plans = scope.contact_plans or tuple(p.obj for p in GRASP_PLANS)
     runs: list[Any] = [functools.partial(grasp_hold_run, model, law, obj) for obj in plans]
     if scope.contact_ramp:
         runs.append(functools.partial(pull_ramp_run, model, law))
-    k, divisor, iterations = scope.contact_reference
+    divisor, iterations = scope.contact_reference
     rows = []
     for run in runs:
-        auto = run(None)
-        fine = Resolution(k, auto["resolution"]["dt_s"] / divisor, iterations)
-        ref = run(fine)
-        force_err = 100.0 * abs(auto["normal_force_n"] / ref["normal_force_n"] - 1.0)
-        pos_err = 1e3 * math.dist(auto["object_xy_m"], ref["object_xy_m"])
-        rows.append(
-            {
+        fixed = run(None)
+        k, dt = fixed["resolution"]["segments_per_fold"], fixed["resolution"]["dt_s"]
+        ref = run(Resolution(k, dt / divisor, iterations))
+        finer = (
+            None
+            if scope.contact_discretisation_k is None
+            else run(Resolution(scope.contact_discretisation_k, dt / divisor, iterations))
+        )
+        for rule, auto in (("fixed", fixed), ("adaptive", run(None, adaptive=True))):
+            force_err, pos_err = _errors(auto, ref)
+            row = {
                 **auto,
+                "rule": rule,
                 "reference": ref,
                 "normal_force_error_pct": force_err,
                 "object_position_error_mm": pos_err,
@@ -438,27 +469,40 @@ def contact_scenes(model: Any, law: FoldLaw, scope: Sweep) -> list[dict[str, Any
                     "position": pos_err <= GOAL_CONTACT_POSITION_ERROR_MM,
                 },
             }
-        )
+            if finer is not None:
+                f_err, p_err = _errors(auto, finer)
+                row["against_finer_discretisation"] = {
+                    "reference": finer,
+                    "normal_force_error_pct": f_err,
+                    "object_position_error_mm": p_err,
+                }
+            rows.append(row)
     return rows
 
 
 def contact_chart(rows: list[dict[str, Any]], path: Path) -> None:
     """Speed against accuracy for every contact scene, with the goal lines."""
     fig, (ax_f, ax_p) = plt.subplots(1, 2, figsize=(12, 5))
-    for i, row in enumerate(rows):
+    scenes = list(dict.fromkeys(row["scene"] for row in rows))
+    for row in rows:
+        i = scenes.index(row["scene"])
+        adaptive = row["rule"] == "adaptive"
         for ax, key in ((ax_f, "normal_force_error_pct"), (ax_p, "object_position_error_mm")):
             ax.scatter(
                 max(row[key], ERROR_FLOOR_PCT),
                 row["speedup_vs_real_time"],
                 color=f"C{i}",
-                label=row["scene"],
+                marker="o" if adaptive else "s",
+                label=f"{row['scene']} ({row['rule']})",
                 s=60,
             )
     ax_f.axvline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls=":", lw=1, label="1 % force error")
     ax_p.axvline(GOAL_CONTACT_POSITION_ERROR_MM, color="k", ls=":", lw=1, label="0.5 mm")
     for ax in (ax_f, ax_p):
         ax.axhline(GOAL_SPEEDUP, color="k", ls="--", lw=1, label="100x real time")
-        ax.set(xscale="log", yscale="log", ylabel="speed (x real time, automatic resolution)")
+        ax.set(
+            xscale="log", yscale="log", ylabel="speed (x real time; square fixed, disc adaptive)"
+        )
     ax_f.set(
         xlabel="mean finger normal force error vs fine reference (%)",
         title="Contact scenes: speed against force error",
@@ -654,12 +698,17 @@ def main(argv: list[str] | None = None) -> int:
             "object_position_error_mm": GOAL_CONTACT_POSITION_ERROR_MM,
         },
         "reference": {
-            "segments_per_fold": scope.contact_reference[0],
-            "dt_divisor": scope.contact_reference[1],
-            "iterations": scope.contact_reference[2],
+            "segments_per_fold": "the fixed rule's",
+            "dt_divisor": scope.contact_reference[0],
+            "iterations": scope.contact_reference[1],
+            "inertia_scale": 1.0,
+            "finer_discretisation_segments_per_fold": scope.contact_discretisation_k,
         },
         "rows": scenes,
-        "all_met": all(all(r["meets"].values()) for r in scenes),
+        "all_met": {
+            rule: all(all(r["meets"].values()) for r in scenes if r["rule"] == rule)
+            for rule in ("fixed", "adaptive")
+        },
     }
 
     peer = []
@@ -742,7 +791,8 @@ def main(argv: list[str] | None = None) -> int:
     for row in out["contact_scenes"]["rows"]:
         missed = [k for k, v in row["meets"].items() if not v]
         print(
-            f"contact {row['scene']}: {row['speedup_vs_real_time']:.1f}x real time, force "
+            f"contact {row['scene']} ({row['rule']}): "
+            f"{row['speedup_vs_real_time']:.1f}x real time, force "
             f"{row['normal_force_error_pct']:.2f} %, position "
             f"{row['object_position_error_mm']:.3f} mm vs the reference "
             f"({'missed: ' + ', '.join(missed) if missed else 'all goals met'})"

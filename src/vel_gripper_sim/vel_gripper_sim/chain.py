@@ -61,7 +61,9 @@ class FingerChain:
         mount_shape.friction = FINGER_FRICTION
         space.add(self.mount, mount_shape)
 
-        masses, moments = segment_inertia(dims, self.layout.segment_lengths_m, inertia_scale)
+        masses, physical = segment_inertia(dims, self.layout.segment_lengths_m)
+        self._physical_moments = physical
+        moments = physical * inertia_scale
         self.masses, self.moments = masses, moments
         #: Each segment's centre of gravity in its body frame (m).
         self.cog_local = np.column_stack(
@@ -103,6 +105,15 @@ class FingerChain:
             [(float(x), 0.0) for x in np.arange(CONTACT_SAMPLE_M / 2, float(ln), CONTACT_SAMPLE_M)]
             for ln in self.layout.segment_lengths_m
         ]
+
+    def set_inertia_scale(self, scale: float) -> None:
+        """Rotational inertia ``scale`` x physical from now on, mass unchanged (the
+        adaptive contact rule switches it); a welded segment takes it when freed."""
+        self.moments = self._physical_moments * scale
+        for body, moment in zip(
+            self.bodies[self.welded :], self.moments[self.welded :], strict=True
+        ):
+            body.moment = float(moment)
 
     def _parent(self, i: int) -> pymunk.Body:
         return self.bodies[i - 1] if i else self.mount

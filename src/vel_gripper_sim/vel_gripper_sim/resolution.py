@@ -87,6 +87,13 @@ QS_SCALES = (1.0, 2.0, 4.0, 8.0, 16.0, 24.0, 32.0, 48.0, 64.0)
 #: The protocol of the prediction: (pressure fraction of the maximum, hold s).
 QS_PROTOCOL = ((1.0, 1.3), (50.0 / 130.0, 1.3))
 CONTACT_ITERATIONS = 20
+#: Adaptive contact fidelity (``choose_contact_fidelity``): while a free object moves
+#: (falls, strikes, slips), the step is this fraction of the physical chain's step and
+#: the solver runs DYNAMIC_ITERATIONS; measured on the bottle's catch against the fine
+#: reference (package README, "Contact scenes").
+DYNAMIC_DT_FRACTION = 0.5
+DYNAMIC_ITERATIONS = 30
+DYNAMIC_INERTIA_SCALE = 1.0
 #: Damping ratio of the first bending mode (NinjaFlex is strongly viscoelastic).
 DEFAULT_DAMPING_RATIO = 0.7
 
@@ -227,6 +234,56 @@ def choose_resolution(
     dt = min(DT_SAFETY * stable_dt_s(omega, damping_ratio), DT_ACCURACY / omega[0], MAX_DT_S)
     iterations = FREE_ITERATIONS if object_radius_m is None else CONTACT_ITERATIONS
     return Resolution(segments_per_fold=k, dt_s=float(dt), iterations=iterations)
+
+
+@dataclass(frozen=True)
+class ContactFidelity:
+    """The adaptive rule's choice for a scene with an object (package README,
+    "Contact scenes"): the base ``Resolution`` is the quasi-static one.
+
+    quasi_static_scale: rotational-inertia scale while no free object moves (the
+    object absent, on its support, relaxing or at rest); dynamic_substeps: the base
+    step is split this many times, at physical inertia, while a free object moves;
+    dynamic_iterations: solver iterations then; expected_*: the measured worst case of
+    the contact scenes against the fine reference (``benchmarks/sim.py``).
+    """
+
+    quasi_static_scale: float
+    dynamic_scale: float
+    dynamic_substeps: int
+    dynamic_iterations: int
+    expected_force_error_pct: float
+    expected_position_error_mm: float
+
+
+#: Worst errors of the adaptive rule over the contact scenes of benchmarks/sim.py
+#: (five grasp plans held under gravity, the pull-out ramp), against the fine
+#: reference in the same run. PLACEHOLDER until the full benchmark is measured.
+EXPECTED_FORCE_ERROR_PCT = 1.0
+EXPECTED_POSITION_ERROR_MM = 0.5
+
+
+def choose_contact_fidelity(
+    law: FoldLaw,
+    dims: FingerDims,
+    object_radius_m: float,
+    damping_ratio: float = DEFAULT_DAMPING_RATIO,
+) -> tuple[Resolution, ContactFidelity]:
+    """The base resolution (quasi-static inertia) and the adaptive rule for an object scene."""
+    scale = quasi_static_inertia_scale(law, dims, damping_ratio)
+    base = choose_resolution(law, dims, object_radius_m, damping_ratio, inertia_scale=scale)
+    physical = choose_resolution(
+        law, dims, object_radius_m, damping_ratio, inertia_scale=DYNAMIC_INERTIA_SCALE
+    )
+    substeps = math.ceil(base.dt_s / (DYNAMIC_DT_FRACTION * physical.dt_s) - 1e-9)
+    return base, ContactFidelity(
+        quasi_static_scale=scale,
+        dynamic_scale=DYNAMIC_INERTIA_SCALE,
+        dynamic_substeps=substeps,
+        dynamic_iterations=DYNAMIC_ITERATIONS,
+        expected_force_error_pct=EXPECTED_FORCE_ERROR_PCT,
+        expected_position_error_mm=EXPECTED_POSITION_ERROR_MM,
+    )
 
 
 def first_mode_rad_s(

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 import pymunk
@@ -53,12 +54,20 @@ from vel_gripper_sim import outlines
 from vel_gripper_sim._chipmunk import read_bodies, step_many
 from vel_gripper_sim.chain import CAT_OBJECT, CAT_PALM, FINGER_FRICTION, FingerChain
 from vel_gripper_sim.chain import write_body as _write_body
-from vel_gripper_sim.contacts import FINGER_NAMES, Contact, face_length_near, measure_contacts
+from vel_gripper_sim.contacts import (
+    FINGER_NAMES,
+    Contact,
+    ContactReport,
+    face_length_near,
+    measure_contacts,
+)
 from vel_gripper_sim.fold_law import FloatArray, FoldLaw, finger_dims
 from vel_gripper_sim.objects import BOX_SHAPES, ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.resolution import (
     DEFAULT_DAMPING_RATIO,
+    ContactFidelity,
     Resolution,
+    choose_contact_fidelity,
     choose_resolution,
     first_mode_rad_s,
     quasi_static_inertia_scale,
@@ -110,6 +119,30 @@ RELOCK_RATE_RAD_S = 2.0
 #: body's centre of gravity in a line, so a leg turns the section by at most
 #: RELOCK_RATE_RAD_S * RELOCK_LEG_S a fold (0.01 rad) and stays on the chain.
 RELOCK_LEG_S = 0.005
+#: The adaptive rule (automatic scenes, ``SceneConfig.adaptive``), decided at every
+#: health check. The scene is at rest, and is no longer stepped, when no input changed
+#: since the last check, the free object moved less than REST_MOVE_M and every fold less
+#: than REST_FOLD_MOVE_RAD since then (no creep), and every point of the object is
+#: slower than REST_SPEED_M_S and every fold slower than REST_FOLD_RATE_RAD_S (what is
+#: left is a small rocking: at the held bottle's ~200 rad/s, 2e-3 m/s is 0.01 mm).
+REST_MOVE_M = 2e-5
+REST_FOLD_MOVE_RAD = 1e-3
+REST_SPEED_M_S = 2e-3
+REST_FOLD_RATE_RAD_S = 0.2
+#: A finger this close to the object's bounding box (m) counts as in contact for the
+#: adaptive rule: a check interval (50 ms) of closing at up to ~0.06 m/s.
+NEAR_OBJECT_M = 3e-3
+
+
+class Phase(StrEnum):
+    """What the adaptive rule runs the scene at now (package README, "Contact scenes")."""
+
+    #: No free object (none, or on its support): quasi-static inertia, the base step.
+    QUASI_STATIC = "quasi_static"
+    #: A free object falls, strikes or slips: physical inertia, finer step, more iterations.
+    DYNAMIC = "dynamic"
+    #: Nothing moves and no input changed: time passes, the space is not stepped.
+    REST = "rest"
 
 
 class SimulationUnstableError(RuntimeError):
@@ -132,7 +165,10 @@ class SceneConfig:
     gravity, which act on the unscaled mass, are unchanged);
     :data:`AUTO_INERTIA_SCALE` (0, the default) applies the quasi-static rule
     of :mod:`vel_gripper_sim.resolution`: scaled in a scene without an object
-    and with the automatic resolution, physical (1) otherwise.
+    and with the automatic resolution, physical (1) otherwise; adaptive: with the
+    automatic resolution and inertia, let the rule switch the fidelity by
+    :class:`Phase` (an object scene) and stop stepping a scene at rest (any scene);
+    False keeps one fixed fidelity.
     """
 
     opening_m: float = layout.DEFAULT_OPENING_M
@@ -144,6 +180,7 @@ class SceneConfig:
     on_instability: str = "substep"
     inertia_scale: float = AUTO_INERTIA_SCALE
     lock_law: str = "rigid"
+    adaptive: bool = False
 
     def __post_init__(self) -> None:
         if self.lock_law not in LOCK_LAWS:
@@ -252,35 +289,57 @@ class GripperWorld:
                 f"object width {cfg.obj.extent_m[0]:.4g} m does not fit the opening "
                 f"{cfg.opening_m:.4g} m"
             )
-        if cfg.inertia_scale != AUTO_INERTIA_SCALE:
+        self._adaptive = (
+            cfg.adaptive and cfg.resolution is None and cfg.inertia_scale == AUTO_INERTIA_SCALE
+        )
+        #: The adaptive rule's choice for an object scene (None: one fixed fidelity).
+        self.fidelity: ContactFidelity | None = None
+        if self._adaptive and cfg.obj is not None:
+            self.resolution, self.fidelity = choose_contact_fidelity(
+                self.law, self.dims, cfg.obj.min_radius_m, cfg.damping_ratio
+            )
+            scale = self.fidelity.quasi_static_scale
+        elif cfg.inertia_scale != AUTO_INERTIA_SCALE:
             scale = cfg.inertia_scale
         elif cfg.obj is None and cfg.resolution is None:
             scale = quasi_static_inertia_scale(self.law, self.dims, cfg.damping_ratio)
         else:
             scale = 1.0
-        #: The rotational-inertia scale in use (1: physical).
-        self.inertia_scale = float(scale)
-        self.resolution = cfg.resolution or choose_resolution(
-            self.law,
-            self.dims,
-            None if cfg.obj is None else cfg.obj.min_radius_m,
-            cfg.damping_ratio,
-            inertia_scale=self.inertia_scale,
-        )
+        #: The scale the scene is built at, and the one in use now (1: physical).
+        self._base_scale = float(scale)
+        self.inertia_scale = self._base_scale
+        if self.fidelity is None:
+            self.resolution = cfg.resolution or choose_resolution(
+                self.law,
+                self.dims,
+                None if cfg.obj is None else cfg.obj.min_radius_m,
+                cfg.damping_ratio,
+                inertia_scale=scale,
+            )
         self._k = self.resolution.segments_per_fold
-        omega_1 = first_mode_rad_s(self.law, self.dims, self._k, self.inertia_scale)
-        #: Mass-proportional damping rate (1/s) giving the first bending mode
-        #: ``damping_ratio``; pymunk's rotary-spring damping fights the pivots.
-        self.damping_rate_per_s = 2.0 * cfg.damping_ratio * omega_1
+        self.damping_rate_per_s = self._damping_rate_per_s(self.inertia_scale)
         n_fingers = 2
         self._energy_bound_j = (
             ENERGY_BLOWUP_FACTOR * n_fingers * self.dims.n_folds * self.law.stored_energy_j()
         )
         self._build()
 
+    def _damping_rate_per_s(self, inertia_scale: float) -> float:
+        """Mass-proportional damping rate (1/s) giving the first bending mode
+        ``damping_ratio``; pymunk's rotary-spring damping fights the pivots."""
+        omega_1 = first_mode_rad_s(self.law, self.dims, self._k, inertia_scale)
+        return 2.0 * self.config.damping_ratio * omega_1
+
     # -- construction ----------------------------------------------------------
     def _build(self) -> None:
         cfg = self.config
+        self.inertia_scale = self._base_scale
+        self.damping_rate_per_s = self._damping_rate_per_s(self.inertia_scale)
+        self._phase = Phase.QUASI_STATIC
+        self._rest_report: ContactReport | None = None
+        self._phase_substeps = 1
+        self._woken = False  # an input changed since the last health check
+        self._last_h = self.resolution.dt_s  # the step last taken (s)
         self.space = pymunk.Space()
         self.space.iterations = self.resolution.iterations
         self.space.gravity = (0.0, -cfg.gravity_m_s2)
@@ -396,7 +455,10 @@ class GripperWorld:
         fx, fy = self._object_force
         m_inv = self._object_m_inv
         pymunk.Body.update_velocity(
-            body, (gravity[0] + fx * m_inv, gravity[1] + fy * m_inv), 1.0, dt
+            body,
+            (gravity[0] + fx * m_inv, gravity[1] + fy * m_inv),
+            1.0,
+            dt,
         )
 
     # -- commands --------------------------------------------------------------
@@ -447,6 +509,7 @@ class GripperWorld:
         p = self.law.check_pressure(p_pa)
         if p != self._pressure_pa:
             self._pressure_pa = p
+            self._wake()
             self._update_springs(all_joints=True)
 
     def set_mode(self, mode: GripperMode | str) -> None:
@@ -479,6 +542,7 @@ class GripperWorld:
         they are in. ``tension_only``: one-sided limits that keep them from
         closing (and pull them open at RELOCK_RATE_RAD_S), their springs on.
         """
+        self._wake()
         joints = self.locked_folds * self._k
         if self.config.lock_law == "tension_only":
             if self._tendons:
@@ -518,6 +582,8 @@ class GripperWorld:
         if self._support:
             self.space.remove(*self._support)
             self._support = []
+            self._wake()
+            self._enter(self._moving_phase())  # it may fall: resolve the catch from the start
 
     def set_object_force(self, fx_n: float, fy_n: float) -> None:
         """Constant external force on the object's centre (N), e.g. a pull-out load."""
@@ -525,7 +591,10 @@ class GripperWorld:
             raise ValueError("the scene has no object to apply a force to")
         if not (math.isfinite(fx_n) and math.isfinite(fy_n)):
             raise ValueError(f"object force ({fx_n!r}, {fy_n!r}) N must be finite")
-        self._object_force = (float(fx_n), float(fy_n))
+        force = (float(fx_n), float(fy_n))
+        if force != self._object_force:
+            self._object_force = force
+            self._wake()
 
     def set_object_shear(self, max_force_n: float) -> None:
         """Area friction on the object: it resists sliding with up to ``max_force_n`` (N).
@@ -539,6 +608,8 @@ class GripperWorld:
             raise ValueError("the scene has no object to apply a shear to")
         if not (math.isfinite(max_force_n) and max_force_n >= 0.0):
             raise ValueError(f"max_force_n = {max_force_n!r} must be finite and >= 0")
+        if float(max_force_n) != self._shear_n:
+            self._wake()
         self._shear_n = float(max_force_n)
         if self._shear_n == 0.0:
             if self._shear_joint is not None:
@@ -618,10 +689,13 @@ class GripperWorld:
 
     def _integrate(self, n_steps: int) -> None:
         """``n_steps`` time steps of pymunk (each ``substeps`` substeps)."""
-        total = n_steps * self._substeps
+        if self._phase is Phase.REST:
+            return  # nothing moves and nothing changed: the state stands as it is
+        total = n_steps * self._substeps * self._phase_substeps
         if total <= 0:
             return
-        h = self.resolution.dt_s / self._substeps
+        h = self.resolution.dt_s / (self._substeps * self._phase_substeps)
+        self._last_h = h
         # Nothing is added or removed and no post-step callback is registered
         # between checks, which is what step_many needs (the object's force acts
         # in its velocity function, so no Python runs per step for it either).
@@ -630,6 +704,7 @@ class GripperWorld:
     def _check(self) -> None:
         """Health check at the end of an interval: recover or raise; then refresh springs."""
         self._checks += 1
+        previous = self._snapshot
         state = self._read_all()
         problem = self._health(state)
         while problem is not None:
@@ -644,6 +719,103 @@ class GripperWorld:
         self._relax_substeps(self._since_check)
         self._since_check = 0
         self._update_springs(all_joints=False, state=state)
+        self._classify(state, previous)
+
+    # -- the adaptive rule ------------------------------------------------------
+    @property
+    def phase(self) -> Phase:
+        """What the adaptive rule runs the scene at now (:class:`Phase`)."""
+        return self._phase
+
+    @property
+    def _object_free(self) -> bool:
+        return self.object_body is not None and not self._support
+
+    def _moving_phase(self) -> Phase:
+        """Dynamic while the object is free or a finger is within NEAR_OBJECT_M of it,
+        else quasi-static. Slow is not quasi-static enough in contact: at the
+        quasi-static step the pull-out ramp (creeping at 0.2 mm/s) is 22 % off its
+        reference in mean force, and closing on the supported object 17 % (measured)."""
+        if self.fidelity is None or self.object_body is None:
+            return Phase.QUASI_STATIC
+        if self._object_free:
+            return Phase.DYNAMIC
+        box = self.object_shapes[0].cache_bb()
+        for shape in self.object_shapes[1:]:
+            box = box.merge(shape.cache_bb())
+        m = NEAR_OBJECT_M
+        box = pymunk.BB(box.left - m, box.bottom - m, box.right + m, box.top + m)
+        touching = any(box.intersects(s.cache_bb()) for f in self.fingers for s in f.shapes)
+        return Phase.DYNAMIC if touching else Phase.QUASI_STATIC
+
+    def _wake(self) -> None:
+        """An input changed: leave rest at once (not at the next check)."""
+        self._woken = True
+        if self._adaptive and self._phase is Phase.REST:
+            self._enter(self._moving_phase())
+
+    def _classify(self, state: dict[str, np.ndarray], previous: dict[str, np.ndarray]) -> None:
+        """The phase for the next interval, from this check's state (module constants)."""
+        if not self._adaptive:
+            return
+        woken, self._woken = self._woken, False
+        n, k = self.dims.n_folds, self._k
+        rate, move = 0.0, 0.0
+        for name, f in zip(FINGER_NAMES, self.fingers, strict=True):
+            q, qd = f.joint_angles(state[name])
+            q0 = f.joint_angles(previous[name])[0]
+            rate = max(rate, float(np.max(np.abs(qd.reshape(n, k).sum(axis=1)))))
+            move = max(move, float(np.max(np.abs((q - q0).reshape(n, k).sum(axis=1)))))
+        speed = shift = 0.0
+        if self._object_free and self.config.obj is not None:
+            row, before = state["object"][0], previous["object"][0]
+            # The fastest point of the object: its centre plus its spin at its far edge.
+            reach = 0.5 * max(self.config.obj.extent_m)
+            speed = math.hypot(row[3], row[4]) + abs(row[5]) * reach
+            shift = (
+                math.hypot(row[0] - before[0], row[1] - before[1]) + abs(row[2] - before[2]) * reach
+            )
+        at_rest = (
+            not woken
+            and self._relock is None
+            and not self._tendons
+            and rate < REST_FOLD_RATE_RAD_S
+            and move < REST_FOLD_MOVE_RAD
+            and speed < REST_SPEED_M_S
+            and shift < REST_MOVE_M
+        )
+        self._enter(Phase.REST if at_rest else self._moving_phase())
+
+    def _enter(self, phase: Phase) -> None:
+        """Switch the fidelity to ``phase``'s: inertia, damping, step split, iterations."""
+        if phase is self._phase:
+            return
+        self._phase = phase
+        self._rest_report = None
+        if phase is Phase.REST:
+            # At rest means at rest: the motion left is below the thresholds (their
+            # comment), and a caller waiting for the scene to settle sees it settled.
+            bodies = list(self._finger_bodies)
+            if self._object_free and self.object_body is not None:
+                bodies.append(self.object_body)
+            for body in bodies:
+                if body.body_type == pymunk.Body.DYNAMIC:
+                    body.velocity = (0.0, 0.0)
+                    body.angular_velocity = 0.0
+        fid = self.fidelity
+        if fid is None:
+            return  # a scene without an object only rests or moves
+        dynamic = phase is Phase.DYNAMIC
+        scale = fid.dynamic_scale if dynamic else self._base_scale
+        if scale != self.inertia_scale:
+            self.inertia_scale = scale
+            for finger in self.fingers:
+                finger.set_inertia_scale(scale)
+            self._moment_all = np.concatenate([f.moments for f in self.fingers])
+            self.damping_rate_per_s = self._damping_rate_per_s(scale)
+            self.space.damping = math.exp(-self.damping_rate_per_s)
+        self._phase_substeps = fid.dynamic_substeps if dynamic else 1
+        self.space.iterations = fid.dynamic_iterations if dynamic else self.resolution.iterations
 
     def _relax_substeps(self, n_steps: int) -> None:
         """Halve the substeps again after SUBSTEP_RELAX_S of healthy sim time.
@@ -768,6 +940,8 @@ class GripperWorld:
         self._pressure_pa = cp.pressure_pa
         self._snapshot = cp.snapshot
         self._update_springs(all_joints=True)
+        if self._adaptive:
+            self._enter(self._moving_phase())  # the finest fidelity the inputs call for
 
     # -- the fold law on the springs -------------------------------------------
     def _update_springs(self, all_joints: bool, state: dict[str, np.ndarray] | None = None) -> None:
@@ -845,13 +1019,16 @@ class GripperWorld:
             ws.object_pose = (float(row[0]), float(row[1]), float(row[2]))
             ws.object_velocity = (float(row[3]), float(row[4]), float(row[5]))
             if with_contacts:
-                report = measure_contacts(
+                # At rest nothing is stepped, so the last report stands (and costs nothing).
+                report = self._rest_report or measure_contacts(
                     self.object_body,
                     self.object_shapes,
                     self.fingers,
                     self._shape_owner,
-                    self.resolution.dt_s / self._substeps,
+                    self._last_h,
                 )
+                if self._phase is Phase.REST:
+                    self._rest_report = report
                 ws.contacts = report.contacts
                 ws.grasp_wrench = report.wrench
                 for i, fs in enumerate(ws.fingers):

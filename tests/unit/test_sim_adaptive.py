@@ -1,0 +1,120 @@
+"""The adaptive contact fidelity (SceneConfig.adaptive): quasi-static while nothing is
+free, physical and finer while a free object moves, not stepped at rest."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.experiments import GRASP_PLANS, close_on, plan_scene
+from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.resolution import (
+    DYNAMIC_ITERATIONS,
+    Resolution,
+    choose_contact_fidelity,
+    choose_resolution,
+)
+from vel_gripper_sim.world import GripperWorld, Phase, SceneConfig
+
+MODEL = FingerModel()
+LAW = FoldLaw(MODEL)
+BOTTLE = next(p for p in GRASP_PLANS if p.obj == "spray_bottle_435g")
+HOLD_S = 1.0
+BOTTLE_RADIUS_M = plan_scene(MODEL, BOTTLE)[0].min_radius_m
+
+
+def bottle_world(**config) -> GripperWorld:
+    spec, opening = plan_scene(MODEL, BOTTLE)
+    config = {"opening_m": opening, **config}
+    world = GripperWorld(MODEL, SceneConfig(obj=spec, **config), LAW)
+    world.set_mode(BOTTLE.mode)
+    return world
+
+
+def held_bottle(**config) -> GripperWorld:
+    world = bottle_world(**config)
+    close_on(world, BOTTLE.pressure_pa)
+    world.release_object()
+    world.step(HOLD_S)
+    return world
+
+
+def test_the_rule_scales_the_base_step_and_splits_it_while_dynamic():
+    dims = finger_dims(MODEL)
+    base, fid = choose_contact_fidelity(LAW, dims, BOTTLE_RADIUS_M)
+    physical = choose_resolution(LAW, dims, BOTTLE_RADIUS_M)
+    assert fid.quasi_static_scale == 32.0 and fid.dynamic_scale == 1.0
+    assert base.dt_s > 3.0 * physical.dt_s
+    # A dynamic substep is at most half the physical chain's step.
+    assert base.dt_s / fid.dynamic_substeps <= 0.5 * physical.dt_s + 1e-12
+    assert fid.dynamic_iterations == DYNAMIC_ITERATIONS > base.iterations
+
+
+def test_off_by_default_and_with_a_fixed_resolution():
+    assert bottle_world().fidelity is None
+    fixed = bottle_world(adaptive=True, resolution=Resolution(1, 2.5e-4, 20))
+    assert fixed.fidelity is None
+    fixed.step(0.2)
+    assert fixed.phase is Phase.QUASI_STATIC and fixed.inertia_scale == 1.0
+
+
+def test_phases_follow_the_object_and_the_inputs():
+    wide = bottle_world(adaptive=True, opening_m=0.12)
+    wide.set_pressure(20e3)  # the fingers swing in, far from the supported object
+    wide.step(0.1)
+    assert wide.phase is Phase.QUASI_STATIC
+    assert wide.fidelity is not None and wide.inertia_scale == wide.fidelity.quasi_static_scale
+    world = bottle_world(adaptive=True)  # the plan's 66 mm: 3 mm a side, near from the start
+    fid = world.fidelity
+    assert fid is not None and world.inertia_scale == fid.quasi_static_scale
+    world.set_pressure(20e3)
+    world.step(0.1)
+    assert world.phase is Phase.DYNAMIC and world.inertia_scale == 1.0
+    close_on(world, BOTTLE.pressure_pa)  # they press on it, then come to rest
+    assert world.phase is Phase.REST  # close_on settles
+    world.set_pressure(BOTTLE.pressure_pa - 5e3)  # in contact, an input wakes it dynamic
+    assert world.phase is Phase.DYNAMIC
+    world.set_pressure(BOTTLE.pressure_pa)
+    world.settle()
+    assert world.phase is Phase.REST
+    world.release_object()  # wakes at once, physical and finer
+    assert world.phase is Phase.DYNAMIC
+    assert world.inertia_scale == 1.0 and world.space.iterations == fid.dynamic_iterations
+    world.step(HOLD_S)
+    assert world.phase is Phase.REST
+    # At rest the space is not stepped: the pose is bit-identical, time passes.
+    before = world.state()
+    t0 = world.time_s
+    world.step(0.5)
+    after = world.state()
+    assert world.time_s == pytest.approx(t0 + 0.5, abs=world.resolution.dt_s)
+    assert after.object_pose == before.object_pose
+    assert [f.normal_force_n for f in after.fingers] == [f.normal_force_n for f in before.fingers]
+    assert min(f.normal_force_n for f in after.fingers) > 1.0  # still held, forces reported
+    # Any input change wakes it before the next step.
+    world.set_object_force(0.0, -1.0)
+    assert world.phase is Phase.DYNAMIC
+    world.step(0.05)
+    assert world.state().object_pose != before.object_pose
+
+
+def test_the_same_pressure_does_not_wake_a_scene_at_rest():
+    world = held_bottle(adaptive=True)
+    assert world.phase is Phase.REST
+    world.set_pressure(world.pressure_pa)
+    world.set_object_force(0.0, 0.0)
+    assert world.phase is Phase.REST
+
+
+def test_the_held_bottle_matches_a_fine_reference():
+    """The adaptive hold against the same chain at a quarter of the physical step and
+    40 iterations: the benchmark's goal bounds (1 % in mean force, 0.5 mm)."""
+    adaptive = held_bottle(adaptive=True)
+    k = adaptive.resolution.segments_per_fold
+    physical = choose_resolution(LAW, finger_dims(MODEL), BOTTLE_RADIUS_M)
+    fine = held_bottle(resolution=Resolution(k, physical.dt_s / 4.0, 40))
+    a, f = adaptive.state(), fine.state()
+    force = [np.mean([x.normal_force_n for x in s.fingers]) for s in (a, f)]
+    assert force[0] == pytest.approx(force[1], rel=0.01)
+    assert 1e3 * math.dist(a.object_pose[:2], f.object_pose[:2]) < 0.5
