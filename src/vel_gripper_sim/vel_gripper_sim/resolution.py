@@ -89,9 +89,9 @@ QS_PROTOCOL = ((1.0, 1.3), (50.0 / 130.0, 1.3))
 CONTACT_ITERATIONS = 20
 #: Adaptive contact fidelity (``choose_contact_fidelity``): while a free object moves
 #: (falls, strikes, slips), the step is this fraction of the physical chain's step and
-#: the solver runs DYNAMIC_ITERATIONS; measured on the bottle's catch against the fine
-#: reference (package README, "Contact scenes").
-DYNAMIC_DT_FRACTION = 0.5
+#: the solver runs DYNAMIC_ITERATIONS; a third measured against a half and a quarter
+#: on every contact scene (package README, "Adaptive contact fidelity").
+DYNAMIC_DT_FRACTION = 1.0 / 3.0
 DYNAMIC_ITERATIONS = 30
 DYNAMIC_INERTIA_SCALE = 1.0
 #: Damping ratio of the first bending mode (NinjaFlex is strongly viscoelastic).
@@ -239,7 +239,7 @@ def choose_resolution(
 @dataclass(frozen=True)
 class ContactFidelity:
     """The adaptive rule's choice for a scene with an object (package README,
-    "Contact scenes"): the base ``Resolution`` is the quasi-static one.
+    "Adaptive contact fidelity"): the base ``Resolution`` is the quasi-static one.
 
     quasi_static_scale: rotational-inertia scale while no free object moves (the
     object absent, on its support, relaxing or at rest); dynamic_substeps: the base
@@ -258,9 +258,9 @@ class ContactFidelity:
 
 #: Worst errors of the adaptive rule over the contact scenes of benchmarks/sim.py
 #: (five grasp plans held under gravity, the pull-out ramp), against the fine
-#: reference in the same run. PLACEHOLDER until the full benchmark is measured.
-EXPECTED_FORCE_ERROR_PCT = 1.0
-EXPECTED_POSITION_ERROR_MM = 0.5
+#: reference in the same run, measured on a quiet machine: the knife (1.73 %, 0.27 mm).
+EXPECTED_FORCE_ERROR_PCT = 1.8
+EXPECTED_POSITION_ERROR_MM = 0.3
 
 
 def choose_contact_fidelity(

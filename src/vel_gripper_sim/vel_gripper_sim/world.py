@@ -135,7 +135,7 @@ NEAR_OBJECT_M = 3e-3
 
 
 class Phase(StrEnum):
-    """What the adaptive rule runs the scene at now (package README, "Contact scenes")."""
+    """What the adaptive rule runs the scene at now (README, "Adaptive contact fidelity")."""
 
     #: No free object (none, or on its support): quasi-static inertia, the base step.
     QUASI_STATIC = "quasi_static"
