@@ -139,6 +139,8 @@ RAMP_RATE_N_PER_S = 10.0
 RAMP_CHUNK_S = 0.01
 ERROR_FLOOR_PCT = 1e-4
 DAMPING_RATIO = SceneConfig().damping_ratio
+#: A MuJoCo joint faster than this (m/s or rad/s) has blown up.
+MUJOCO_MAX_SPEED = 1e4
 
 
 @dataclass(frozen=True)
@@ -542,19 +544,36 @@ def mujoco_chains_xml(model: Any, k: int, dt: float, inertia_scale: float = 1.0)
     )
 
 
+def mujoco_rayleigh_beta_s(law: FoldLaw, k: int, inertia_scale: float = 1.0) -> float:
+    """Joint damping per unit stiffness (s) that damps the first bending mode DAMPING_RATIO."""
+    return 2.0 * DAMPING_RATIO / first_mode_rad_s(law, finger_dims(law.model), k, inertia_scale)
+
+
+def mujoco_fold_springs(
+    mj: Any, data: Any, law: FoldLaw, k: int, p_pa: float, beta_s: float, n_joints: int
+) -> None:
+    """The world's secant spring scheme on the first ``n_joints`` (fold) joints: rest at
+    the model equilibrium, secant stiffness at the current angle, Rayleigh damping."""
+    mj.qpos_spring[:n_joints] = law.equilibrium_angle(p_pa) / k
+    stiff = k * law.secant_stiffness(p_pa, k * data.qpos[:n_joints])
+    mj.jnt_stiffness[:n_joints] = stiff
+    mj.dof_damping[:n_joints] = beta_s * stiff
+
+
+def mujoco_healthy(data: Any) -> bool:
+    """Finite and not flying apart: the peer's stand-in for the world's health check."""
+    return bool(np.all(np.isfinite(data.qpos)) and np.max(np.abs(data.qvel)) < MUJOCO_MAX_SPEED)
+
+
 def mujoco_run(
     model: Any, law: FoldLaw, k: int, dt: float, inertia_scale: float = 1.0
 ) -> dict[str, Any]:
     """The free-bending protocol in MuJoCo with the world's secant spring scheme."""
     mj = mujoco.MjModel.from_xml_string(mujoco_chains_xml(model, k, dt, inertia_scale))
     data = mujoco.MjData(mj)
-    dims = finger_dims(model)
-    layout = chain_layout(dims, k)
-    k_min = k * float(law.stiffness(0.0))
-    omega_1 = chain_modes(dims, layout, np.full(len(layout.joint_s_m), k_min), inertia_scale)[0]
-    beta = 2.0 * DAMPING_RATIO / float(omega_1)
+    beta = mujoco_rayleigh_beta_s(law, k, inertia_scale)
     per_refresh = max(1, round(INPUT_PERIOD_S / dt))
-    n = len(layout.joint_s_m)
+    n = len(chain_layout(finger_dims(model), k).joint_s_m)  # the first finger's joints
     errors = []
     trajectory: list[float] = []
     sim_s = 0.0
@@ -563,12 +582,9 @@ def mujoco_run(
     gain = 1.0 - math.exp(-per_refresh * dt / REGULATOR_TAU_S)
 
     def advance(p_pa: float) -> bool:
-        mj.qpos_spring[:] = law.equilibrium_angle(p_pa) / k
-        stiff = k * law.secant_stiffness(p_pa, k * data.qpos)
-        mj.jnt_stiffness[:] = stiff
-        mj.dof_damping[:] = beta * stiff
+        mujoco_fold_springs(mj, data, law, k, p_pa, beta, mj.njnt)
         mujoco.mj_step(mj, data, nstep=per_refresh)
-        return bool(np.all(np.isfinite(data.qpos)) and np.max(np.abs(data.qvel)) < 1e4)
+        return mujoco_healthy(data)
 
     for p, hold in PROTOCOL:
         for _ in range(round(hold / INPUT_PERIOD_S)):
