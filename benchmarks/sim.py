@@ -71,6 +71,7 @@ from vel_gripper_sim._chipmunk import step_raw
 from vel_gripper_sim.experiments import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
+    GraspPlan,
     close_on,
     plan_scene,
     table_top_depth_m,
@@ -137,6 +138,12 @@ RAMP_PRESSURE_PA = 100e3
 RAMP_PULL_N = 10.0
 RAMP_RATE_N_PER_S = 10.0
 RAMP_CHUNK_S = 0.01
+RAMP_MODE = "tip"
+#: The ramp's pull rises this much a chunk (N), over this many chunks (to RAMP_PULL_N);
+#: a hold is this many chunks.
+RAMP_STEP_N = RAMP_RATE_N_PER_S * RAMP_CHUNK_S
+RAMP_CHUNKS = round(RAMP_PULL_N / RAMP_STEP_N)
+HOLD_CHUNKS = round(CONTACT_HOLD_S / RAMP_CHUNK_S)
 ERROR_FLOOR_PCT = 1e-4
 DAMPING_RATIO = SceneConfig().damping_ratio
 #: A MuJoCo joint faster than this (m/s or rad/s) has blown up.
@@ -394,17 +401,43 @@ def timed_contact_scene(
     }
 
 
+def hold_scene(
+    model: Any, obj: str, res: Resolution | None, adaptive: bool = False
+) -> tuple[SceneConfig, GraspPlan]:
+    """The scene of ``obj``'s grasp plan (``experiments.plan_scene``) and the plan."""
+    plan = next(p for p in GRASP_PLANS if p.obj == obj)
+    spec, opening = plan_scene(model, plan)
+    return SceneConfig(opening_m=opening, obj=spec, resolution=res, adaptive=adaptive), plan
+
+
+def ramp_scene(model: Any, res: Resolution | None, adaptive: bool = False) -> SceneConfig:
+    """The pull-out ramp's scene: the cylinder on the table top, gravity off (RAMP_MODE,
+    RAMP_PRESSURE_PA)."""
+    d = RAMP_CYLINDER_M
+    spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(model, d))
+    return SceneConfig(
+        opening_m=d + 2.0 * PULL_CLEARANCE_M,
+        gravity_m_s2=0.0,
+        obj=spec,
+        resolution=res,
+        adaptive=adaptive,
+    )
+
+
+def ramp_pull_n(chunk: int) -> tuple[float, float]:
+    """The pull-out ramp's force on the object in chunk ``chunk`` (N): RAMP_STEP_N more
+    each chunk, from the first."""
+    return (0.0, -RAMP_STEP_N * (chunk + 1))
+
+
 def grasp_hold_run(
     model: Any, law: FoldLaw, obj: str, res: Resolution | None, adaptive: bool = False
 ) -> dict[str, Any]:
     """One grasp plan closed on, let go and held CONTACT_HOLD_S under gravity."""
-    plan = next(p for p in GRASP_PLANS if p.obj == obj)
-    spec, opening = plan_scene(model, plan)
-    cfg = SceneConfig(opening_m=opening, obj=spec, resolution=res, adaptive=adaptive)
+    cfg, plan = hold_scene(model, obj, res, adaptive)
     world = GripperWorld(model, cfg, law)
     world.set_mode(plan.mode)
-    chunks = round(CONTACT_HOLD_S / RAMP_CHUNK_S)
-    return {"scene": f"hold {obj}", **timed_contact_scene(world, plan.pressure_pa, chunks)}
+    return {"scene": f"hold {obj}", **timed_contact_scene(world, plan.pressure_pa, HOLD_CHUNKS)}
 
 
 def pull_ramp_run(
@@ -412,24 +445,9 @@ def pull_ramp_run(
 ) -> dict[str, Any]:
     """The pull-out ramp: closed on at the table top (gravity off), then pulled out of the
     hand at RAMP_RATE_N_PER_S up to RAMP_PULL_N."""
-    d = RAMP_CYLINDER_M
-    spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(model, d))
-    cfg = SceneConfig(
-        opening_m=d + 2.0 * PULL_CLEARANCE_M,
-        gravity_m_s2=0.0,
-        obj=spec,
-        resolution=res,
-        adaptive=adaptive,
-    )
-    world = GripperWorld(model, cfg, law)
-    world.set_mode("tip")
-    step_n = RAMP_RATE_N_PER_S * RAMP_CHUNK_S
-    result = timed_contact_scene(
-        world,
-        RAMP_PRESSURE_PA,
-        round(RAMP_PULL_N / step_n),
-        lambda i: (0.0, -step_n * (i + 1)),
-    )
+    world = GripperWorld(model, ramp_scene(model, res, adaptive), law)
+    world.set_mode(RAMP_MODE)
+    result = timed_contact_scene(world, RAMP_PRESSURE_PA, RAMP_CHUNKS, ramp_pull_n)
     return {"scene": "pull-out ramp", **result}
 
 
