@@ -405,6 +405,8 @@ class PeerSweep:
     cones: tuple[str, ...]
     repeats: int
     pymunk_reference: tuple[int, float, int]
+    #: pymunk's settings besides its automatic one: (k, automatic step divided by, iterations).
+    pymunk_grid: tuple[tuple[int, float, int], ...]
 
     def settings(self) -> list[Setting]:
         return [
@@ -421,11 +423,12 @@ PEER_FULL = PeerSweep(
     reference=Setting(4, 2.5e-5, 100, "implicitfast", "elliptic", REFERENCE_TOLERANCE),
     segments=(1, 2, 4),
     dt_s=(1e-4, 2.5e-4, 5e-4, 1e-3),
-    iterations=(3, 10, 30),
+    iterations=(3, 10),
     integrators=("implicitfast", "Euler"),
     cones=("pyramidal", "elliptic"),
     repeats=3,
     pymunk_reference=FULL.contact_reference,
+    pymunk_grid=(*FULL.contact_resolutions, (4, 2.0, 20)),
 )
 #: One point per scene against a cheaper reference, run once: a smoke test of the code.
 PEER_QUICK = PeerSweep(
@@ -437,6 +440,7 @@ PEER_QUICK = PeerSweep(
     cones=("elliptic",),
     repeats=1,
     pymunk_reference=QUICK.contact_reference,
+    pymunk_grid=(),
 )
 
 
@@ -471,30 +475,12 @@ def pymunk_contact_run(model: Any, law: FoldLaw, scene: str, res: Resolution | N
     return grasp_hold_run(model, law, scene.removeprefix("hold "), res)
 
 
-def pymunk_side(model: Any, law: FoldLaw, scene: str, sweep: PeerSweep) -> dict[str, Any]:
-    """pymunk at its automatic resolution (timed like the peer) against its fine reference
-    (sim.py's contact-scene reference: k segments, the automatic step divided, iterations)."""
-    auto = timed(lambda: pymunk_contact_run(model, law, scene, None), sweep.repeats)
-    k, divisor, iterations = sweep.pymunk_reference
-    fine = Resolution(k, auto["resolution"]["dt_s"] / divisor, iterations)
-    reference = pymunk_contact_run(model, law, scene, fine)
-    return {"auto": {**auto, **errors(auto, reference)}, "reference": reference}
-
-
-def _sweep_row(
-    setting: Setting,
-    model: Any,
-    law: FoldLaw,
-    scene: str,
-    reference: dict[str, Any],
-    repeats: int,
-) -> dict[str, Any]:
-    """One setting scored against ``reference``; timed best of ``repeats`` if it meets the
-    bound (the figure the verdict quotes), once otherwise (MuJoCo is deterministic: the
+def _scored(run: Callable[[], dict[str, Any]], reference: dict[str, Any], repeats: int) -> dict:
+    """``run()`` scored against ``reference``; timed best of ``repeats`` if it meets the
+    bound (the figure a verdict quotes), once otherwise (both engines are deterministic:
     repeats differ only in wall time)."""
-    run = functools.partial(setting.run, model, law, scene)
     row = timed(run, 1)
-    if not row["stable"]:
+    if not row.get("stable", True):  # pymunk recovers (substeps) rather than failing
         return row
     row.update(errors(row, reference))
     row["timed_runs"] = 1
@@ -505,6 +491,28 @@ def _sweep_row(
             row["speedup_vs_real_time"] = best["speedup_vs_real_time"]
         row["timed_runs"] = repeats
     return row
+
+
+def _fastest(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+    passing = [r for r in rows if r.get("meets_bound")]
+    return min(passing, key=lambda r: r["wall_per_sim_s"], default=None)
+
+
+def pymunk_side(model: Any, law: FoldLaw, scene: str, sweep: PeerSweep) -> dict[str, Any]:
+    """pymunk against its fine reference (sim.py's contact-scene reference) at its automatic
+    resolution and at the sweep's (k, automatic step divided, iterations), scored and timed
+    like MuJoCo's settings, and the fastest within the bound."""
+    run = functools.partial(pymunk_contact_run, model, law, scene)
+    config = replace(contact_scene(model, scene).config, resolution=None)
+    auto = GripperWorld(model, config, law).resolution
+    k, divisor, iterations = sweep.pymunk_reference
+    reference = run(Resolution(k, auto.dt_s / divisor, iterations))
+    resolutions = [None, *(Resolution(k, auto.dt_s / d, it) for k, d, it in sweep.pymunk_grid)]
+    rows = [
+        {"auto": res is None, **_scored(functools.partial(run, res), reference, sweep.repeats)}
+        for res in resolutions
+    ]
+    return {"reference": reference, "rows": rows, "fastest": _fastest(rows)}
 
 
 def _references_compared(mujoco_ref: dict[str, Any], pymunk_ref: dict[str, Any]) -> dict:
@@ -551,11 +559,10 @@ def mujoco_contact_peer(
                 raise RuntimeError(f"{scene}: the MuJoCo reference blew up ({ref['reason']})")
             references[cone] = ref
         rows = [
-            _sweep_row(s, model, law, scene, references[s.cone], sweep.repeats)
+            _scored(functools.partial(s.run, model, law, scene), references[s.cone], sweep.repeats)
             for s in sweep.settings()
         ]
-        passing = [r for r in rows if r.get("meets_bound")]
-        fastest = min(passing, key=lambda r: r["wall_per_sim_s"], default=None)
+        fastest = _fastest(rows)
         pymunk = pymunk_side(model, law, scene, sweep)
         out["scenes"].append(
             {
@@ -565,8 +572,8 @@ def mujoco_contact_peer(
                 "fastest": fastest,
                 "pymunk": pymunk,
                 "pymunk_over_mujoco_time": (
-                    pymunk["auto"]["wall_per_sim_s"] / fastest["wall_per_sim_s"]
-                    if fastest
+                    pymunk["fastest"]["wall_per_sim_s"] / fastest["wall_per_sim_s"]
+                    if fastest and pymunk["fastest"]
                     else None
                 ),
                 "references_compared": {
@@ -578,25 +585,27 @@ def mujoco_contact_peer(
     return out
 
 
+def _describe(engine: str, row: dict[str, Any] | None) -> str:
+    if row is None:
+        return f"  {engine}: no setting meets the bound"
+    return (
+        f"  {engine} fastest within the bound, {row['resolution']}: "
+        f"{row['wall_per_sim_s'] * 1e3:.1f} ms/sim-s ({row['speedup_vs_real_time']:.1f}x), "
+        f"force {row['normal_force_error_pct']:.2f} %, "
+        f"position {row['object_position_error_mm']:.3f} mm"
+    )
+
+
 def summary(out: dict[str, Any]) -> None:
     for sc in out["scenes"]:
-        f = sc["fastest"]
-        pm = sc["pymunk"]["auto"]
         print(f"{sc['scene']}:")
-        if f is None:
-            print("  MuJoCo: no setting of the sweep meets the bound")
-        else:
-            print(
-                f"  MuJoCo fastest within the bound: {f['resolution']}: "
-                f"{f['wall_per_sim_s'] * 1e3:.1f} ms/sim-s ({f['speedup_vs_real_time']:.1f}x), "
-                f"force {f['normal_force_error_pct']:.2f} %, "
-                f"position {f['object_position_error_mm']:.3f} mm"
-            )
+        print(_describe("MuJoCo", sc["fastest"]))
+        print(_describe("pymunk", sc["pymunk"]["fastest"]))
+        pm = next(r for r in sc["pymunk"]["rows"] if r["auto"])
         print(
-            f"  pymunk automatic {pm['resolution']}: {pm['wall_per_sim_s'] * 1e3:.1f} ms/sim-s "
+            f"  pymunk automatic: {pm['wall_per_sim_s'] * 1e3:.1f} ms/sim-s "
             f"({pm['speedup_vs_real_time']:.1f}x), force {pm['normal_force_error_pct']:.2f} %, "
             f"position {pm['object_position_error_mm']:.3f} mm"
-            + ("" if pm["meets_bound"] else " (outside the bound)")
         )
         for cone, c in sc["references_compared"].items():
             print(
