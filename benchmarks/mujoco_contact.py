@@ -21,9 +21,9 @@ every 50 ms, then settle), let go, 1 s of hold (gravity) or of pull (xfrc_applie
 
 Contact softness: MuJoCo's contacts are soft by default (solref 20 ms, solimp 0.9 to
 0.95), which lets a finger sink millimetres into the object (its segments weigh about
-1 g, so the squeeze accelerates them hard) and lets friction creep. CONTACT_SOLREF and
-CONTACT_SOLIMP make them stiff (the reason is in their comments); the same contact model
-is used at every setting, so a coarse step is scored against the same physics.
+1 g, so the squeeze accelerates them hard). CONTACT_SOLREF and CONTACT_SOLIMP make them
+stiff (the reason is in their comments); the same contact model is used at every
+setting, so a coarse step is scored against the same physics.
 """
 
 from __future__ import annotations
@@ -90,7 +90,8 @@ SCENES = (HOLD_BOTTLE, PULL_RAMP)
 #: steps above 0.5 ms simulate softer contacts and are scored as they are.
 CONTACT_SOLREF = (0.001, 1.0)
 #: Impedance (d at 0 and at width penetration, width m, midpoint, power): 0.99 rather than
-#: the default 0.9-0.95, which sinks ~10x deeper and lets friction creep.
+#: the default 0.9-0.95, which sank ~10x deeper in the ramp (k = 1, time constant 0.5 ms)
+#: and cut its mean normal force by 16 %.
 CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
 #: The reference's solver tolerance: effectively run every iteration.
 REFERENCE_TOLERANCE = 1e-12
@@ -424,7 +425,9 @@ PEER_FULL = PeerSweep(
     segments=(1, 2, 4),
     dt_s=(1e-4, 2.5e-4, 5e-4, 1e-3),
     iterations=(3, 10),
-    integrators=("implicitfast", "Euler"),
+    # Euler gave bit-identical results at all 95 stable points of a sweep with it (MuJoCo
+    # 3.17): with no actuators both integrate only the joint damping implicitly.
+    integrators=("implicitfast",),
     cones=("pyramidal", "elliptic"),
     repeats=3,
     pymunk_reference=FULL.contact_reference,
