@@ -16,8 +16,16 @@ frictions: pymunk multiplies the two shapes' coefficients, so the object's geom 
 the product with a finger (priority over the finger's) and the palm's frictionless
 condim 1 takes priority over the object's. The folds are driven as ``sim.mujoco_run``
 drives them: secant springs refreshed every 10 ms, Rayleigh damping. The protocol is
-``sim.grasp_hold_run`` / ``sim.pull_ramp_run``'s: ``experiments.close_on`` (10 kPa
-every 50 ms, then settle), let go, 1 s of hold (gravity) or of pull (xfrc_applied).
+the scene's ``sim.ContactScene``, as ``sim.contact_scene_run`` runs it:
+``experiments.close_on`` (10 kPa every 50 ms, then settle), let go, then its chunks
+(1 s of hold under gravity, or of pull: xfrc_applied). Both engines run the chain at
+the fixed rule's segments per fold, and each is scored against its own reference at
+that k (sim.py's for pymunk, MuJoCo's at a fine step), so neither is charged the
+discretisation's share and both answer the same question: how coarse a step, how few
+iterations, for the same model within the bound.
+
+``sim.py`` runs ``contact_peer`` in its own run (``contact_peer`` in ``sim.json``);
+``python benchmarks/mujoco_contact.py`` runs the peer alone.
 
 Contact softness: MuJoCo's contacts are soft by default (solref 20 ms, solimp 0.9 to
 0.95), which lets a finger sink millimetres into the object (its segments weigh about
@@ -45,27 +53,25 @@ import numpy as np
 import pymunk
 from _common import machine_info
 from sim import (
-    CONTACT_HOLD_S,
     FULL,
     GOAL_CONTACT_FORCE_ERROR_PCT,
     GOAL_CONTACT_POSITION_ERROR_MM,
+    HOLD_PREFIX,
+    PULL_RAMP,
     QUICK,
     QUICK_OUT,
     RAMP_CHUNK_S,
-    RAMP_PRESSURE_PA,
-    RAMP_PULL_N,
-    RAMP_RATE_N_PER_S,
+    ContactScene,
+    Sweep,
     best_of,
-    grasp_hold_run,
-    hold_scene,
+    contact_errors,
+    contact_scene_run,
     mujoco_fold_springs,
     mujoco_healthy,
     mujoco_rayleigh_beta_s,
-    pull_ramp_run,
-    ramp_scene,
 )
+from sim import contact_scene as sim_contact_scene
 
-from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.chain import FINGER_FRICTION
 from vel_gripper_sim.experiments import (
@@ -75,11 +81,11 @@ from vel_gripper_sim.experiments import (
     SETTLE_TIMEOUT_S,
 )
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
-from vel_gripper_sim.resolution import Resolution, chain_layout, segments_for_curvature
-from vel_gripper_sim.world import SETTLE_CHUNK_S, SETTLED_RATE_RAD_S, GripperWorld, SceneConfig
+from vel_gripper_sim.resolution import Resolution, chain_layout
+from vel_gripper_sim.world import SETTLE_CHUNK_S, SETTLED_RATE_RAD_S, GripperWorld
 
-HOLD_BOTTLE = "hold spray_bottle_435g"
-PULL_RAMP = "pull-out ramp"
+HOLD_BOTTLE = HOLD_PREFIX + "spray_bottle_435g"
+#: The scenes issue 14 item 2 names: the bottle hold and the pull-out ramp.
 SCENES = (HOLD_BOTTLE, PULL_RAMP)
 #: Contact reference (time constant s, damping ratio). The squeeze force of these grasps
 #: depends on how much the contacts give (the grasps are statically indeterminate: a
@@ -104,33 +110,14 @@ PRIORITY_OBJECT, PRIORITY_PALM = 1, 2
 FINGER_TAGS = ("left", "right")
 
 
-@dataclass(frozen=True)
-class ContactScene:
-    """One of ``sim.py``'s contact scenes: the world's config, mode, pressure and load."""
-
-    name: str
-    config: SceneConfig
-    mode: GripperMode
-    pressure_pa: float
-    pull: bool  # the pull-out ramp (gravity off, pulled) rather than a hold under gravity
-
-
-def contact_scene(model: Any, name: str, k: int | None = None) -> ContactScene:
-    """``name`` (``hold <grasp plan object>`` or PULL_RAMP) with ``k`` segments per fold
-    (None: the world's rule for the object's curvature)."""
-    if name == PULL_RAMP:
-        cfg = ramp_scene(model, None)
-        mode, pressure = GripperMode.TIP, RAMP_PRESSURE_PA
-    elif name.startswith("hold "):
-        cfg, plan = hold_scene(model, name.removeprefix("hold "), None)
-        mode, pressure = plan.mode, plan.pressure_pa
-    else:
-        raise ValueError(f"scene {name!r} is neither {PULL_RAMP!r} nor 'hold <object>'")
-    assert cfg.obj is not None
-    if k is None:
-        k = segments_for_curvature(finger_dims(model), cfg.obj.min_radius_m)
-    res = Resolution(segments_per_fold=k)  # only k shapes the model; MuJoCo sets the rest
-    return ContactScene(name, replace(cfg, resolution=res), mode, pressure, name == PULL_RAMP)
+def contact_scene(model: Any, law: FoldLaw, name: str) -> ContactScene:
+    """``sim.contact_scene(name)`` at the fixed rule's segments per fold: the chain both
+    engines run (issue 14's references keep the rule's k; the discretisation's own share
+    is ``sim.py``'s ``against_finer_discretisation``)."""
+    sc = sim_contact_scene(model, name, None)
+    k = GripperWorld(model, sc.config, law).resolution.segments_per_fold
+    # Only k shapes the model; MuJoCo's step and iterations are its own.
+    return replace(sc, config=replace(sc.config, resolution=Resolution(segments_per_fold=k)))
 
 
 def _xml_floats(values: Any) -> str:
@@ -263,30 +250,20 @@ def _normal_forces_n(mj: Any, data: Any, owner: dict[int, int], object_geom: int
     return per_finger
 
 
-def _ramp_pulls_n() -> list[float]:
-    """The pull (N) of each chunk of ``sim.pull_ramp_run``: its own loop, so the chunk
-    count and the last pull (float steps: 101 chunks, 10.1 N) are the same."""
-    pulls, pull = [], 0.0
-    while pull < RAMP_PULL_N:
-        pull += RAMP_RATE_N_PER_S * RAMP_CHUNK_S
-        pulls.append(pull)
-    return pulls
-
-
 def mujoco_contact_run(
     model: Any,
     law: FoldLaw,
     scene: str,
     dt_s: float,
     iterations: int,
-    k: int | None = None,
     integrator: str = "implicitfast",
     cone: str = "pyramidal",
     tolerance: float | None = None,
 ) -> dict[str, Any]:
-    """``scene`` in MuJoCo: closed on, let go, held (or pulled) CONTACT_HOLD_S; the keys of
-    ``sim._contact_result`` plus ``stable`` and the deepest finger-object penetration."""
-    sc = contact_scene(model, scene, k)
+    """``scene`` in MuJoCo, run as ``sim.contact_scene_run`` runs it in pymunk (closed on,
+    let go, its chunks with its object force): the same keys, plus ``stable``, whether
+    it held and the deepest finger-object penetration."""
+    sc = contact_scene(model, law, scene)
     k = sc.config.resolution.segments_per_fold  # type: ignore[union-attr]
     mj = mujoco.MjModel.from_xml_string(
         contact_scene_xml(model, law, sc, dt_s, iterations, integrator, cone, tolerance)
@@ -334,13 +311,12 @@ def mujoco_contact_run(
             if np.max(np.abs(rates)) < SETTLED_RATE_RAD_S:
                 break
         data.eq_active[mj.equality("support").id] = 0  # let go
-        hold = [0.0] * round(CONTACT_HOLD_S / RAMP_CHUNK_S)
-        loads = _ramp_pulls_n() if sc.pull else hold
-        for i, pull in enumerate(loads):
-            data.xfrc_applied[object_body, 1] = -pull
+        for i in range(sc.chunks):
+            if sc.object_force_n is not None:
+                data.xfrc_applied[object_body, :2] = sc.object_force_n(i)
             advance(p)
             forces.append(_normal_forces_n(mj, data, owner, object_geom))
-            if i == len(loads) // 2 - 1:
+            if i == sc.chunks // 2 - 1:
                 mid_xy = data.xpos[object_body, :2].copy()
             c = data.contact
             on_object = (c.geom1 == object_geom) | (c.geom2 == object_geom)
@@ -351,7 +327,7 @@ def mujoco_contact_run(
     xy = data.xpos[object_body, :2]
     # experiments.grasp_experiment's verdict: slower than HELD_SPEED_M_S over the second
     # half (chatter is not sliding) and both fingers still pressing.
-    speed = math.dist(xy, mid_xy) / (RAMP_CHUNK_S * (len(loads) - len(loads) // 2))
+    speed = math.dist(xy, mid_xy) / (RAMP_CHUNK_S * (sc.chunks - sc.chunks // 2))
     return {
         "scene": scene,
         "resolution": resolution,
@@ -366,13 +342,12 @@ def mujoco_contact_run(
     }
 
 
-# -- the peer: a fine reference and a sweep, per scene --------------------------------
+# -- the peer: each engine's candidates against its own fine reference, per scene ------
 @dataclass(frozen=True)
 class Setting:
-    """One MuJoCo setting: segments per fold, step (s), solver iterations, integrator,
-    cone, solver tolerance (None: MuJoCo's)."""
+    """One MuJoCo setting (at the scene's segments per fold): step (s), solver
+    iterations, integrator, cone, solver tolerance (None: MuJoCo's)."""
 
-    segments_per_fold: int
     dt_s: float
     iterations: int
     integrator: str = "implicitfast"
@@ -386,7 +361,6 @@ class Setting:
             scene,
             self.dt_s,
             self.iterations,
-            self.segments_per_fold,
             self.integrator,
             self.cone,
             self.tolerance,
@@ -394,25 +368,48 @@ class Setting:
 
 
 @dataclass(frozen=True)
-class PeerSweep:
-    """What the peer runs: the reference, the grid of settings, the timing repeats and
-    pymunk's side (its fine reference as sim.py's contact scenes define it)."""
+class PymunkSetting:
+    """One pymunk candidate: an automatic rule (``fixed``: the world's resolution for the
+    scene; ``adaptive``: ``SceneConfig(adaptive=True)``), or the fixed rule's segments per
+    fold at its step divided by ``dt_divisor`` with ``iterations``."""
 
+    rule: str
+    dt_divisor: float | None = None
+    iterations: int | None = None
+
+    def resolution(self, fixed: Resolution) -> Resolution | None:
+        if self.dt_divisor is None or self.iterations is None:
+            return None
+        return Resolution(fixed.segments_per_fold, fixed.dt_s / self.dt_divisor, self.iterations)
+
+    def run(self, model: Any, law: FoldLaw, scene: str, fixed: Resolution) -> dict[str, Any]:
+        adaptive = self.rule == "adaptive"
+        sc = sim_contact_scene(model, scene, self.resolution(fixed), adaptive)
+        return {"rule": self.rule, **contact_scene_run(model, law, sc)}
+
+
+PYMUNK_FIXED = PymunkSetting("fixed")
+PYMUNK_ADAPTIVE = PymunkSetting("adaptive")
+
+
+@dataclass(frozen=True)
+class PeerSweep:
+    """What the peer runs: its scenes, MuJoCo's reference and grid of settings, pymunk's
+    candidates, and how often a setting within the bound is timed (pymunk's reference
+    is sim.py's: ``sim.Sweep.contact_reference``)."""
+
+    scenes: tuple[str, ...]
     reference: Setting
-    segments: tuple[int, ...]
     dt_s: tuple[float, ...]
     iterations: tuple[int, ...]
     integrators: tuple[str, ...]
     cones: tuple[str, ...]
+    pymunk: tuple[PymunkSetting, ...]
     repeats: int
-    pymunk_reference: tuple[int, float, int]
-    #: pymunk's settings besides its automatic one: (k, automatic step divided by, iterations).
-    pymunk_grid: tuple[tuple[int, float, int], ...]
 
     def settings(self) -> list[Setting]:
         return [
-            Setting(k, dt, it, integrator, cone)
-            for k in self.segments
+            Setting(dt, it, integrator, cone)
             for dt in self.dt_s
             for it in self.iterations
             for integrator in self.integrators
@@ -420,30 +417,41 @@ class PeerSweep:
         ]
 
 
+#: pymunk at the fixed rule's k, its step divided by these, at these iterations (the
+#: reference is a quarter of it at 40): what lies between the fixed rule and the reference.
+PYMUNK_GRID_DIVISORS = (1.5, 2.0, 3.0, 4.0)
+PYMUNK_GRID_ITERATIONS = (10, 20, 30)
 PEER_FULL = PeerSweep(
-    reference=Setting(4, 2.5e-5, 100, "implicitfast", "elliptic", REFERENCE_TOLERANCE),
-    segments=(1, 2, 4),
+    scenes=SCENES,
+    reference=Setting(2.5e-5, 100, "implicitfast", "elliptic", REFERENCE_TOLERANCE),
     dt_s=(1e-4, 2.5e-4, 5e-4, 1e-3),
     iterations=(3, 10),
     # Euler gave bit-identical results at all 95 stable points of a sweep with it (MuJoCo
     # 3.17): with no actuators both integrate only the joint damping implicitly.
     integrators=("implicitfast",),
     cones=("pyramidal", "elliptic"),
+    pymunk=(
+        PYMUNK_FIXED,
+        PYMUNK_ADAPTIVE,
+        *(
+            PymunkSetting("swept", d, it)
+            for d in PYMUNK_GRID_DIVISORS
+            for it in PYMUNK_GRID_ITERATIONS
+        ),
+    ),
     repeats=3,
-    pymunk_reference=FULL.contact_reference,
-    pymunk_grid=(*FULL.contact_resolutions, (4, 2.0, 20)),
 )
-#: One point per scene against a cheaper reference, run once: a smoke test of the code.
+#: ``--quick``: sim.py's quick scenes (a hold and the ramp), one MuJoCo setting against a
+#: cheap reference and pymunk's two rules, each run once: a smoke test of the code.
 PEER_QUICK = PeerSweep(
-    reference=Setting(1, 1e-4, 30, "implicitfast", "elliptic", REFERENCE_TOLERANCE),
-    segments=(1,),
+    scenes=(HOLD_PREFIX + "plate_22g", PULL_RAMP),
+    reference=Setting(1e-4, 30, "implicitfast", "elliptic", REFERENCE_TOLERANCE),
     dt_s=(2.5e-4,),
     iterations=(10,),
     integrators=("implicitfast",),
     cones=("elliptic",),
+    pymunk=(PYMUNK_FIXED, PYMUNK_ADAPTIVE),
     repeats=1,
-    pymunk_reference=QUICK.contact_reference,
-    pymunk_grid=(),
 )
 
 
@@ -458,9 +466,8 @@ def timed(func: Callable[[], dict[str, Any]], repeats: int) -> dict[str, Any]:
 
 
 def errors(run: dict[str, Any], reference: dict[str, Any]) -> dict[str, Any]:
-    """The issue's two errors against a reference, and whether both meet the bound."""
-    force_pct = 100.0 * abs(run["normal_force_n"] / reference["normal_force_n"] - 1.0)
-    position_mm = 1e3 * math.dist(run["object_xy_m"], reference["object_xy_m"])
+    """``sim.contact_errors`` against a reference, and whether both meet the bound."""
+    force_pct, position_mm = contact_errors(run, reference)
     return {
         "normal_force_error_pct": force_pct,
         "object_position_error_mm": position_mm,
@@ -469,13 +476,6 @@ def errors(run: dict[str, Any], reference: dict[str, Any]) -> dict[str, Any]:
             and position_mm <= GOAL_CONTACT_POSITION_ERROR_MM
         ),
     }
-
-
-def pymunk_contact_run(model: Any, law: FoldLaw, scene: str, res: Resolution | None) -> dict:
-    """The same scene in pymunk: ``sim.grasp_hold_run`` or ``sim.pull_ramp_run``."""
-    if scene == PULL_RAMP:
-        return pull_ramp_run(model, law, res)
-    return grasp_hold_run(model, law, scene.removeprefix("hold "), res)
 
 
 def _scored(run: Callable[[], dict[str, Any]], reference: dict[str, Any], repeats: int) -> dict:
@@ -501,21 +501,59 @@ def _fastest(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
     return min(passing, key=lambda r: r["wall_per_sim_s"], default=None)
 
 
-def pymunk_side(model: Any, law: FoldLaw, scene: str, sweep: PeerSweep) -> dict[str, Any]:
-    """pymunk against its fine reference (sim.py's contact-scene reference) at its automatic
-    resolution and at the sweep's (k, automatic step divided, iterations), scored and timed
-    like MuJoCo's settings, and the fastest within the bound."""
-    run = functools.partial(pymunk_contact_run, model, law, scene)
-    config = replace(contact_scene(model, scene).config, resolution=None)
-    auto = GripperWorld(model, config, law).resolution
-    k, divisor, iterations = sweep.pymunk_reference
-    reference = run(Resolution(k, auto.dt_s / divisor, iterations))
-    resolutions = [None, *(Resolution(k, auto.dt_s / d, it) for k, d, it in sweep.pymunk_grid)]
+def _closest(rows: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The scored row nearest the bound (the larger of its two errors over its bound)."""
+    scored = [r for r in rows if "meets_bound" in r]
+    return min(
+        scored,
+        key=lambda r: max(
+            r["normal_force_error_pct"] / GOAL_CONTACT_FORCE_ERROR_PCT,
+            r["object_position_error_mm"] / GOAL_CONTACT_POSITION_ERROR_MM,
+        ),
+        default=None,
+    )
+
+
+def pymunk_side(
+    model: Any,
+    law: FoldLaw,
+    scene: str,
+    sweep: PeerSweep,
+    scope: Sweep,
+    reference: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """pymunk's candidates (both automatic rules, the grid) scored and timed like MuJoCo's
+    settings against its fine reference (``scope.contact_reference``, as sim.py's contact
+    scenes define it; ``reference``: that run already, None: run it here), and the
+    fastest within the bound."""
+    fixed_world = GripperWorld(model, sim_contact_scene(model, scene, None).config, law)
+    fixed = fixed_world.resolution
+    if reference is None:
+        divisor, iterations = scope.contact_reference
+        ref_res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
+        reference = contact_scene_run(model, law, sim_contact_scene(model, scene, ref_res))
     rows = [
-        {"auto": res is None, **_scored(functools.partial(run, res), reference, sweep.repeats)}
-        for res in resolutions
+        _scored(functools.partial(s.run, model, law, scene, fixed), reference, sweep.repeats)
+        for s in sweep.pymunk
     ]
     return {"reference": reference, "rows": rows, "fastest": _fastest(rows)}
+
+
+def mujoco_side(model: Any, law: FoldLaw, scene: str, sweep: PeerSweep) -> dict[str, Any]:
+    """MuJoCo's fine reference (one per friction cone: the cone is part of the contact
+    model, and the two converge ~2 % apart), every setting scored against its cone's,
+    and the fastest within the bound."""
+    references = {}
+    for cone in sweep.cones:
+        ref = replace(sweep.reference, cone=cone).run(model, law, scene)
+        if not ref["stable"]:
+            raise RuntimeError(f"{scene}: the MuJoCo reference blew up ({ref['reason']})")
+        references[cone] = ref
+    rows = [
+        _scored(functools.partial(s.run, model, law, scene), references[s.cone], sweep.repeats)
+        for s in sweep.settings()
+    ]
+    return {"references": references, "rows": rows, "fastest": _fastest(rows)}
 
 
 def _references_compared(mujoco_ref: dict[str, Any], pymunk_ref: dict[str, Any]) -> dict:
@@ -533,67 +571,80 @@ def _references_compared(mujoco_ref: dict[str, Any], pymunk_ref: dict[str, Any])
     }
 
 
-def mujoco_contact_peer(
+def _ratio(pymunk_row: dict | None, mujoco_row: dict | None) -> float | None:
+    """pymunk's wall time over MuJoCo's (below 1: pymunk is faster), if both exist."""
+    if pymunk_row is None or mujoco_row is None:
+        return None
+    return float(pymunk_row["wall_per_sim_s"] / mujoco_row["wall_per_sim_s"])
+
+
+def contact_peer(
     model: Any,
     law: FoldLaw,
-    scenes: tuple[str, ...] = SCENES,
-    quick: bool = False,
+    sweep: PeerSweep,
+    scope: Sweep,
+    pymunk_references: dict[str, dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """Per scene: MuJoCo's fine reference (one per friction cone: the cone is part of the
-    contact model, and the two converge ~2 % apart), every setting of the sweep scored
-    against its cone's reference, the fastest setting that meets the bound, pymunk's side
-    in the same run (automatic resolution against its fine reference), and how the two
-    engines' references compare."""
-    sweep = PEER_QUICK if quick else PEER_FULL
+    """Per scene of ``sweep``: both engines' sides (``mujoco_side``, ``pymunk_side``;
+    ``pymunk_references`` by scene name, where sim.py has already run them with
+    ``scope``), the time
+    ratio of their fastest settings within the bound, each pymunk rule's ratio to
+    MuJoCo's fastest, and how the two engines' references compare."""
     out: dict[str, Any] = {
         "bound": {
             "normal_force_error_pct": GOAL_CONTACT_FORCE_ERROR_PCT,
             "object_position_error_mm": GOAL_CONTACT_POSITION_ERROR_MM,
         },
         "contact_model": {"solref": CONTACT_SOLREF, "solimp": CONTACT_SOLIMP},
-        "reference_setting": vars(sweep.reference),
+        "mujoco_reference_setting": vars(sweep.reference),
+        "pymunk_reference": {
+            "segments_per_fold": "the fixed rule's",
+            "dt_divisor": scope.contact_reference[0],
+            "iterations": scope.contact_reference[1],
+        },
         "scenes": [],
     }
-    for scene in scenes:
-        references = {}
-        for cone in sweep.cones:
-            ref = replace(sweep.reference, cone=cone).run(model, law, scene)
-            if not ref["stable"]:
-                raise RuntimeError(f"{scene}: the MuJoCo reference blew up ({ref['reason']})")
-            references[cone] = ref
-        rows = [
-            _scored(functools.partial(s.run, model, law, scene), references[s.cone], sweep.repeats)
-            for s in sweep.settings()
-        ]
-        fastest = _fastest(rows)
-        pymunk = pymunk_side(model, law, scene, sweep)
+    for scene in sweep.scenes:
+        mj = mujoco_side(model, law, scene, sweep)
+        ref = (pymunk_references or {}).get(scene)
+        pm = pymunk_side(model, law, scene, sweep, scope, ref)
+        rules = {r["rule"]: r for r in pm["rows"] if r["rule"] != "swept"}
         out["scenes"].append(
             {
                 "scene": scene,
-                "references": references,
-                "rows": rows,
-                "fastest": fastest,
-                "pymunk": pymunk,
-                "pymunk_over_mujoco_time": (
-                    pymunk["fastest"]["wall_per_sim_s"] / fastest["wall_per_sim_s"]
-                    if fastest and pymunk["fastest"]
-                    else None
-                ),
+                "mujoco": mj,
+                "pymunk": pm,
+                "pymunk_over_mujoco_time": _ratio(pm["fastest"], mj["fastest"]),
+                "rules": {
+                    rule: {
+                        "wall_per_sim_s": row["wall_per_sim_s"],
+                        "meets_bound": row["meets_bound"],
+                        "over_mujoco_fastest_time": _ratio(row, mj["fastest"]),
+                    }
+                    for rule, row in rules.items()
+                },
+                "closest": {"mujoco": _closest(mj["rows"]), "pymunk": _closest(pm["rows"])},
                 "references_compared": {
-                    cone: _references_compared(ref, pymunk["reference"])
-                    for cone, ref in references.items()
+                    cone: _references_compared(r, pm["reference"])
+                    for cone, r in mj["references"].items()
                 },
             }
         )
     return out
 
 
-def _describe(engine: str, row: dict[str, Any] | None) -> str:
+def _setting(row: dict[str, Any]) -> str:
+    res = row["resolution"]
+    text = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in res.items())
+    return f"{row['rule']}: {text}" if "rule" in row else text
+
+
+def _describe(engine: str, row: dict[str, Any] | None, what: str) -> str:
     if row is None:
-        return f"  {engine}: no setting meets the bound"
+        return f"  {engine}: no setting scored"
     return (
-        f"  {engine} fastest within the bound, {row['resolution']}: "
-        f"{row['wall_per_sim_s'] * 1e3:.1f} ms/sim-s ({row['speedup_vs_real_time']:.1f}x), "
+        f"  {engine} {what} ({_setting(row)}): "
+        f"{row['wall_per_sim_s'] * 1e3:.1f} ms/sim-s ({row['speedup_vs_real_time']:.2f}x), "
         f"force {row['normal_force_error_pct']:.2f} %, "
         f"position {row['object_position_error_mm']:.3f} mm"
     )
@@ -602,14 +653,21 @@ def _describe(engine: str, row: dict[str, Any] | None) -> str:
 def summary(out: dict[str, Any]) -> None:
     for sc in out["scenes"]:
         print(f"{sc['scene']}:")
-        print(_describe("MuJoCo", sc["fastest"]))
-        print(_describe("pymunk", sc["pymunk"]["fastest"]))
-        pm = next(r for r in sc["pymunk"]["rows"] if r["auto"])
-        print(
-            f"  pymunk automatic: {pm['wall_per_sim_s'] * 1e3:.1f} ms/sim-s "
-            f"({pm['speedup_vs_real_time']:.1f}x), force {pm['normal_force_error_pct']:.2f} %, "
-            f"position {pm['object_position_error_mm']:.3f} mm"
-        )
+        for engine, side in (("MuJoCo", sc["mujoco"]), ("pymunk", sc["pymunk"])):
+            if side["fastest"] is not None:
+                print(_describe(engine, side["fastest"], "fastest within the bound"))
+            else:
+                closest = sc["closest"][engine.lower()]
+                print(_describe(engine, closest, "meets the bound nowhere; closest"))
+        ratio = sc["pymunk_over_mujoco_time"]
+        print(f"  pymunk / MuJoCo time: {'n/a' if ratio is None else f'{ratio:.2f}'}")
+        for rule, r in sc["rules"].items():
+            ratio = r["over_mujoco_fastest_time"]
+            print(
+                f"  pymunk {rule} rule: {r['wall_per_sim_s'] * 1e3:.1f} ms/sim-s, "
+                f"{'within' if r['meets_bound'] else 'outside'} the bound, "
+                f"{'n/a' if ratio is None else f'{ratio:.2f}'} x MuJoCo's fastest"
+            )
         for cone, c in sc["references_compared"].items():
             print(
                 f"  references ({cone}): MuJoCo {c['mujoco_normal_force_n']:.3f} N vs pymunk "
@@ -620,14 +678,20 @@ def summary(out: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The peer alone (``sim.py`` runs it too, in its own run, into ``sim.json``)."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--quick", action="store_true", help="one point per scene, run once")
+    parser.add_argument("--quick", action="store_true", help="sim.py --quick's peer")
     parser.add_argument("--out", type=Path, help=f"output directory (default {QUICK_OUT})")
     args = parser.parse_args(argv)
     model = FingerModel()
     out = {
         "machine": machine_info(),
-        **mujoco_contact_peer(model, FoldLaw(model), quick=args.quick),
+        **contact_peer(
+            model,
+            FoldLaw(model),
+            PEER_QUICK if args.quick else PEER_FULL,
+            QUICK if args.quick else FULL,
+        ),
         "quick": args.quick,
     }
     out_dir = args.out or QUICK_OUT

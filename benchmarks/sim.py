@@ -71,7 +71,6 @@ from vel_gripper_sim._chipmunk import step_raw
 from vel_gripper_sim.experiments import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
-    GraspPlan,
     close_on,
     plan_scene,
     table_top_depth_m,
@@ -401,27 +400,34 @@ def timed_contact_scene(
     }
 
 
+@dataclass(frozen=True)
+class ContactScene:
+    """One contact scene, all that defines it (both engines build and run it from this):
+    the world's config, the mode, the pressure closed at, and the protocol after the
+    object is let go: ``chunks`` RAMP_CHUNK_S chunks with ``object_force_n(chunk)`` (N) on
+    the object (None: none)."""
+
+    name: str
+    config: SceneConfig
+    mode: str
+    pressure_pa: float
+    chunks: int
+    object_force_n: Callable[[int], tuple[float, float]] | None = None
+
+
+PULL_RAMP = "pull-out ramp"
+HOLD_PREFIX = "hold "
+
+
 def hold_scene(
     model: Any, obj: str, res: Resolution | None, adaptive: bool = False
-) -> tuple[SceneConfig, GraspPlan]:
-    """The scene of ``obj``'s grasp plan (``experiments.plan_scene``) and the plan."""
+) -> ContactScene:
+    """``obj``'s grasp plan (``experiments.plan_scene``) closed on, let go and held
+    CONTACT_HOLD_S under gravity."""
     plan = next(p for p in GRASP_PLANS if p.obj == obj)
     spec, opening = plan_scene(model, plan)
-    return SceneConfig(opening_m=opening, obj=spec, resolution=res, adaptive=adaptive), plan
-
-
-def ramp_scene(model: Any, res: Resolution | None, adaptive: bool = False) -> SceneConfig:
-    """The pull-out ramp's scene: the cylinder on the table top, gravity off (RAMP_MODE,
-    RAMP_PRESSURE_PA)."""
-    d = RAMP_CYLINDER_M
-    spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(model, d))
-    return SceneConfig(
-        opening_m=d + 2.0 * PULL_CLEARANCE_M,
-        gravity_m_s2=0.0,
-        obj=spec,
-        resolution=res,
-        adaptive=adaptive,
-    )
+    cfg = SceneConfig(opening_m=opening, obj=spec, resolution=res, adaptive=adaptive)
+    return ContactScene(HOLD_PREFIX + obj, cfg, plan.mode, plan.pressure_pa, HOLD_CHUNKS)
 
 
 def ramp_pull_n(chunk: int) -> tuple[float, float]:
@@ -430,28 +436,55 @@ def ramp_pull_n(chunk: int) -> tuple[float, float]:
     return (0.0, -RAMP_STEP_N * (chunk + 1))
 
 
+def ramp_scene(model: Any, res: Resolution | None, adaptive: bool = False) -> ContactScene:
+    """The pull-out ramp: the cylinder closed on at the table top (gravity off), then
+    pulled out of the hand at RAMP_RATE_N_PER_S up to RAMP_PULL_N."""
+    d = RAMP_CYLINDER_M
+    spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(model, d))
+    cfg = SceneConfig(
+        opening_m=d + 2.0 * PULL_CLEARANCE_M,
+        gravity_m_s2=0.0,
+        obj=spec,
+        resolution=res,
+        adaptive=adaptive,
+    )
+    return ContactScene(PULL_RAMP, cfg, RAMP_MODE, RAMP_PRESSURE_PA, RAMP_CHUNKS, ramp_pull_n)
+
+
+def contact_scene(
+    model: Any, name: str, res: Resolution | None, adaptive: bool = False
+) -> ContactScene:
+    """The scene a contact row's ``scene`` names: PULL_RAMP or ``hold <grasp plan object>``."""
+    if name == PULL_RAMP:
+        return ramp_scene(model, res, adaptive)
+    if name.startswith(HOLD_PREFIX):
+        return hold_scene(model, name.removeprefix(HOLD_PREFIX), res, adaptive)
+    raise ValueError(f"scene {name!r} is neither {PULL_RAMP!r} nor '{HOLD_PREFIX}<object>'")
+
+
+def contact_scene_run(model: Any, law: FoldLaw, scene: ContactScene) -> dict[str, Any]:
+    """``scene`` in the pymunk world, timed (``timed_contact_scene``)."""
+    world = GripperWorld(model, scene.config, law)
+    world.set_mode(scene.mode)
+    result = timed_contact_scene(world, scene.pressure_pa, scene.chunks, scene.object_force_n)
+    return {"scene": scene.name, **result}
+
+
 def grasp_hold_run(
     model: Any, law: FoldLaw, obj: str, res: Resolution | None, adaptive: bool = False
 ) -> dict[str, Any]:
     """One grasp plan closed on, let go and held CONTACT_HOLD_S under gravity."""
-    cfg, plan = hold_scene(model, obj, res, adaptive)
-    world = GripperWorld(model, cfg, law)
-    world.set_mode(plan.mode)
-    return {"scene": f"hold {obj}", **timed_contact_scene(world, plan.pressure_pa, HOLD_CHUNKS)}
+    return contact_scene_run(model, law, hold_scene(model, obj, res, adaptive))
 
 
 def pull_ramp_run(
     model: Any, law: FoldLaw, res: Resolution | None, adaptive: bool = False
 ) -> dict[str, Any]:
-    """The pull-out ramp: closed on at the table top (gravity off), then pulled out of the
-    hand at RAMP_RATE_N_PER_S up to RAMP_PULL_N."""
-    world = GripperWorld(model, ramp_scene(model, res, adaptive), law)
-    world.set_mode(RAMP_MODE)
-    result = timed_contact_scene(world, RAMP_PRESSURE_PA, RAMP_CHUNKS, ramp_pull_n)
-    return {"scene": "pull-out ramp", **result}
+    """The pull-out ramp (``ramp_scene``)."""
+    return contact_scene_run(model, law, ramp_scene(model, res, adaptive))
 
 
-def _errors(run: dict[str, Any], ref: dict[str, Any]) -> tuple[float, float]:
+def contact_errors(run: dict[str, Any], ref: dict[str, Any]) -> tuple[float, float]:
     """(mean normal force error %, object position error mm) of ``run`` against ``ref``."""
     force = 100.0 * abs(run["normal_force_n"] / ref["normal_force_n"] - 1.0)
     return force, 1e3 * math.dist(run["object_xy_m"], ref["object_xy_m"])
@@ -476,7 +509,7 @@ def contact_scenes(model: Any, law: FoldLaw, scope: Sweep) -> list[dict[str, Any
             else run(Resolution(scope.contact_discretisation_k, dt / divisor, iterations))
         )
         for rule, auto in (("fixed", fixed), ("adaptive", run(None, adaptive=True))):
-            force_err, pos_err = _errors(auto, ref)
+            force_err, pos_err = contact_errors(auto, ref)
             row = {
                 **auto,
                 "rule": rule,
@@ -490,7 +523,7 @@ def contact_scenes(model: Any, law: FoldLaw, scope: Sweep) -> list[dict[str, Any
                 },
             }
             if finer is not None:
-                f_err, p_err = _errors(auto, finer)
+                f_err, p_err = contact_errors(auto, finer)
                 row["against_finer_discretisation"] = {
                     "reference": finer,
                     "normal_force_error_pct": f_err,
