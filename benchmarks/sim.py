@@ -43,7 +43,14 @@ All in one run, on this machine:
 5. **The peer engine**: the same two planar chains (same segment masses and
    inertias, the same secant fold springs refreshed every 10 ms, Rayleigh joint
    damping, contacts off) in MuJoCo, stepped in C with ``mj_step(nstep)``;
-   speed and error side by side and their ratio.
+   speed and error side by side and their ratio. Then the **contact peer**
+   (issue 14 item 2, ``mujoco_contact.py``): the bottle hold and the pull-out
+   ramp in MuJoCo, read off the same pymunk world; each engine's candidate
+   settings (pymunk: both automatic rules and a grid of steps and iterations;
+   MuJoCo: steps, iterations and friction cones) against its own fine reference
+   (pymunk's is section 4's), each engine's fastest setting within the bound
+   (<= 1 % force, <= 0.5 mm) and their time ratio: ``contact_peer`` in
+   ``sim.json``, and on each matching ``contact_scenes`` row (``mujoco_peer``).
 """
 
 from __future__ import annotations
@@ -533,6 +540,39 @@ def contact_scenes(model: Any, law: FoldLaw, scope: Sweep) -> list[dict[str, Any
     return rows
 
 
+def _mujoco_contact() -> Any:
+    """benchmarks/mujoco_contact.py, which imports this module as ``sim``: run as a
+    script this module is ``__main__``, so it is registered as ``sim`` too (one module,
+    not a second copy)."""
+    sys.modules.setdefault("sim", sys.modules[__name__])
+    import mujoco_contact  # noqa: PLC0415  (it imports this module)
+
+    return mujoco_contact
+
+
+def contact_peer(
+    model: Any, law: FoldLaw, scope: Sweep, rows: list[dict[str, Any]], quick: bool
+) -> dict[str, Any]:
+    """The MuJoCo peer on the contact scenes (``mujoco_contact.contact_peer``), in this
+    run, scored against the pymunk references ``rows`` (``contact_scenes``) already ran;
+    each of those rows of a peer scene gets its rule's figures and time ratio."""
+    mujoco_contact = _mujoco_contact()
+    sweep = mujoco_contact.PEER_QUICK if quick else mujoco_contact.PEER_FULL
+    references = {r["scene"]: r["reference"] for r in rows if r["rule"] == "fixed"}
+    peer = mujoco_contact.contact_peer(model, law, sweep, scope, references)
+    for sc in peer["scenes"]:
+        fastest = sc["mujoco"]["fastest"]
+        for row in (r for r in rows if r["scene"] == sc["scene"]):
+            row["mujoco_peer"] = {
+                **sc["rules"][row["rule"]],
+                "mujoco_fastest_wall_per_sim_s": None
+                if fastest is None
+                else fastest["wall_per_sim_s"],
+                "mujoco_fastest_resolution": None if fastest is None else fastest["resolution"],
+            }
+    return peer
+
+
 def contact_chart(rows: list[dict[str, Any]], path: Path) -> None:
     """Speed against accuracy for every contact scene, with the goal lines."""
     fig, (ax_f, ax_p) = plt.subplots(1, 2, figsize=(12, 5))
@@ -778,6 +818,8 @@ def main(argv: list[str] | None = None) -> int:
         },
     }
 
+    out["contact_peer"] = contact_peer(model, law, scope, scenes, args.quick)
+
     peer = []
     for k in scope.peer_segments:
         bound = stable_bound_s(law, k, 1.0)
@@ -864,6 +906,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{row['object_position_error_mm']:.3f} mm vs the reference "
             f"({'missed: ' + ', '.join(missed) if missed else 'all goals met'})"
         )
+    print("contact scenes against the MuJoCo peer:")
+    _mujoco_contact().summary(out["contact_peer"])
     return 0
 
 
