@@ -541,8 +541,8 @@ def pymunk_side(
 
 def mujoco_side(model: Any, law: FoldLaw, scene: str, sweep: PeerSweep) -> dict[str, Any]:
     """MuJoCo's fine reference (one per friction cone: the cone is part of the contact
-    model, and the two converge ~2 % apart), every setting scored against its cone's,
-    and the fastest within the bound."""
+    model: the two references are 2.7-4.2 % apart in force), every setting scored
+    against its cone's, and the fastest within the bound."""
     references = {}
     for cone in sweep.cones:
         ref = replace(sweep.reference, cone=cone).run(model, law, scene)

@@ -561,14 +561,12 @@ def contact_peer(
     references = {r["scene"]: r["reference"] for r in rows if r["rule"] == "fixed"}
     peer = mujoco_contact.contact_peer(model, law, sweep, scope, references)
     for sc in peer["scenes"]:
-        fastest = sc["mujoco"]["fastest"]
+        fastest = sc["mujoco"]["fastest"] or {}  # None where no setting meets the bound
         for row in (r for r in rows if r["scene"] == sc["scene"]):
             row["mujoco_peer"] = {
                 **sc["rules"][row["rule"]],
-                "mujoco_fastest_wall_per_sim_s": None
-                if fastest is None
-                else fastest["wall_per_sim_s"],
-                "mujoco_fastest_resolution": None if fastest is None else fastest["resolution"],
+                "mujoco_fastest_wall_per_sim_s": fastest.get("wall_per_sim_s"),
+                "mujoco_fastest_resolution": fastest.get("resolution"),
             }
     return peer
 
