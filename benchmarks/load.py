@@ -7,7 +7,10 @@ bounded time runs, all at once:
   parameter sets and ``recover`` calls at ``--call-rate`` Hz each (0: as fast
   as replies come);
 - one publisher streaming ``pressure_setpoint`` at 500 Hz;
-- a counter of ``joint_states`` messages.
+- two counters of ``joint_states`` messages: one in a process of its own
+  (``_rate_counter.py``, a consumer like a controller: the goal's figure) and one in this
+  process, beside the clients (``in_load_process``: what a subscriber sharing one GIL with
+  all the load sees).
 
 Reports lost or failed replies (goal: none), service latency under load
 (p50/p90/p99, ``_common.percentiles``), and the joint_states rate held against its
@@ -28,6 +31,9 @@ clients and 10 baseline calls, writing to ``out/bench-quick/``.
 from __future__ import annotations
 
 import json
+import select
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -39,18 +45,24 @@ DOMAIN_ID = ros_isolation()
 
 import matplotlib.pyplot as plt
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from vel_gripper_bringup.client import GripperClient, GripperUnavailableError
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_common import names, qos
 
 STREAM_RATE_HZ = 500.0
 NOMINAL_JOINT_RATE_HZ = 100.0  # the sim's publish_rate_hz default
 #: The sim's publish_rate_hz of each run: the default, and the rate issue 14 asks to hold.
 JOINT_RATES_HZ = (NOMINAL_JOINT_RATE_HZ, 500.0)
 CALL_TIMEOUT_S = 2.0
+#: The rate counter's first message, and its report once told to stop (s).
+COUNTER_READY_TIMEOUT_S = 15.0
+COUNTER_REPORT_TIMEOUT_S = 10.0
+COUNTER = Path(__file__).with_name("_rate_counter.py")
 #: The sizes of a run, unless given on the command line; --quick runs every part briefly.
 FULL = {"duration": 20.0, "clients": 4, "baseline_calls": 100}
 QUICK = {"duration": 2.0, "clients": 2, "baseline_calls": 10}
@@ -94,6 +106,64 @@ class Worker(threading.Thread):
                 self.refused += not reply.success
 
 
+class RateCounter:
+    """``_rate_counter.py`` on ``topic`` as a child process: started and ready on entry,
+    its arrival times (``time.monotonic()``, s) in :attr:`arrivals` after exit."""
+
+    def __init__(self, topic: str) -> None:
+        self.topic = topic
+        self.arrivals: list[float] = []
+
+    def __enter__(self) -> RateCounter:
+        self._proc = subprocess.Popen(
+            [sys.executable, str(COUNTER), self.topic],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        assert self._proc.stdout is not None
+        ready, _, _ = select.select([self._proc.stdout], [], [], COUNTER_READY_TIMEOUT_S)
+        if not ready or self._proc.stdout.readline().strip() != "ready":
+            self._proc.kill()
+            raise RuntimeError(
+                f"the rate counter heard no {self.topic} within {COUNTER_READY_TIMEOUT_S:g} s"
+            )
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        try:
+            out, _ = self._proc.communicate(input="", timeout=COUNTER_REPORT_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            raise RuntimeError(
+                f"the rate counter did not report within {COUNTER_REPORT_TIMEOUT_S:g} s"
+            ) from None
+        self.arrivals = json.loads(out)
+
+
+def rate_figures(
+    arrivals: list[float], t_start: float, t_end: float, nominal_hz: float
+) -> dict[str, Any]:
+    """Messages per second in [t_start, t_end] against ``nominal_hz``, the arrival gaps
+    and the count per 1 s bin (for the chart)."""
+    window = [t for t in arrivals if t_start <= t <= t_end]
+    rate = len(window) / (t_end - t_start)
+    gaps = np.diff(window)
+    bins = [0] * max(int(t_end - t_start), 1)
+    for t in window:
+        bins[min(int(t - t_start), len(bins) - 1)] += 1
+    return {
+        "nominal_hz": nominal_hz,
+        "measured_hz": rate,
+        "fraction_of_nominal": rate / nominal_hz,
+        # Arrival gaps: a late sim tick makes up for the periods it missed, so the
+        # count holds while single gaps grow (the sim README, "Rates").
+        "max_gap_ms": 1e3 * float(max(gaps, default=0.0)),
+        "p99_gap_ms": 1e3 * float(np.percentile(gaps, 99)) if len(gaps) > 1 else 0.0,
+        "per_second": bins,
+    }
+
+
 def baseline(namespace: str, calls: int) -> dict[str, dict[str, float]]:
     """The same calls on the idle system, one client, no stream."""
     out: dict[str, list[float]] = {"pressure_kpa": [], "recover": []}
@@ -125,16 +195,29 @@ def run(
         base = baseline(config.namespace, baseline_calls)
         stop = threading.Event()
         workers = [Worker(i, config.namespace, stop, call_rate_hz) for i in range(clients)]
-        with GripperClient(config.namespace, "load_stream", follow=frozenset()) as streamer:
+        topic = f"{config.namespace}/joint_states"
+        with (
+            RateCounter(topic) as counter,
+            GripperClient(config.namespace, "load_stream", follow=frozenset()) as streamer,
+        ):
             joint_times: list[float] = []
             joints_seen = threading.Event()
+            sim_ticks: list[tuple[float, int, int]] = []  # (monotonic s, published, dropped)
 
             def on_joints(_msg: JointState) -> None:
                 joint_times.append(time.monotonic())
                 joints_seen.set()
 
+            def on_diagnostics(msg: DiagnosticArray) -> None:
+                for status in msg.status:
+                    if status.name.endswith(f"/{names.SIM_NODE}: physics"):
+                        v = {kv.key: kv.value for kv in status.values}
+                        sample = (int(v["published_ticks"]), int(v["dropped_ticks"]))
+                        sim_ticks.append((time.monotonic(), *sample))
+
+            streamer.node.create_subscription(JointState, topic, on_joints, qos_profile_sensor_data)
             streamer.node.create_subscription(
-                JointState, f"{config.namespace}/joint_states", on_joints, qos_profile_sensor_data
+                DiagnosticArray, names.DIAGNOSTICS_TOPIC, on_diagnostics, qos.DIAGNOSTICS
             )
             pub = streamer.node.create_publisher(
                 Float64, f"{config.namespace}/pressure_setpoint", 10
@@ -156,17 +239,19 @@ def run(
             for w in workers:
                 w.join(timeout=CALL_TIMEOUT_S * 3)
             streamer.trigger("vent")
-        window = [t for t in joint_times if t_start <= t <= t_end]
     log.close()
-    joint_rate = len(window) / (t_end - t_start)
+    joints = rate_figures(counter.arrivals, t_start, t_end, joint_rate_hz)
+    # What the sim itself published and dropped, between its first and last report in the
+    # window (1 Hz): losses beyond its drops are the transport's or the subscriber's.
+    inside = [s for s in sim_ticks if t_start <= s[0] <= t_end]
+    if len(inside) >= 2:
+        (t0, pub0, drop0), (t1, pub1, drop1) = inside[0], inside[-1]
+        joints["sim_published_hz"] = (pub1 - pub0) / (t1 - t0)
+        joints["sim_dropped_ticks"] = drop1 - drop0
     all_lat = {k: [x for w in workers for x in w.latencies[k]] for k in ("pressure_kpa", "recover")}
     sent = sum(w.sent for w in workers)
     replied = sum(w.replied for w in workers)
     failed = sum(w.failed for w in workers)
-    # Rate over 1 s bins, for the chart.
-    bins = [0] * max(int(t_end - t_start), 1)
-    for t in window:
-        bins[min(int(t - t_start), len(bins) - 1)] += 1
     return {
         "ros_domain_id": DOMAIN_ID,
         "duration_s": t_end - t_start,
@@ -187,20 +272,12 @@ def run(
         "latency_under_load": {k: latency_ms(v) for k, v in all_lat.items()},
         "latency_idle_baseline": base,
         "joint_states": {
-            "nominal_hz": joint_rate_hz,
-            "measured_hz": joint_rate,
-            "fraction_of_nominal": joint_rate / joint_rate_hz,
-            # Arrival gaps: a late sim tick makes up for the periods it missed, so the
-            # count holds while single gaps grow (the sim README, "Rates").
-            "max_gap_ms": 1e3 * max(np.diff(window), default=0.0),
-            "p99_gap_ms": 1e3 * float(np.percentile(np.diff(window), 99))
-            if len(window) > 2
-            else 0.0,
-            "per_second": bins,
+            **joints,
+            "in_load_process": rate_figures(joint_times, t_start, t_end, joint_rate_hz),
         },
         "goals": {
             "no_lost_or_failed_replies": failed == 0 and replied == sent,
-            "joint_states_rate_ge_95pct": joint_rate >= 0.95 * joint_rate_hz,
+            "joint_states_rate_ge_95pct": joints["fraction_of_nominal"] >= 0.95,
         },
     }
 

@@ -380,3 +380,19 @@ def test_fast_real_time_factor_and_diagnostics(context):
         assert values["mode"] == "full" and values["object"] == "none"
     finally:
         h.close()
+
+
+def test_the_tick_loop_runs_beside_the_executor_and_holds_the_callback_lock(context):
+    """Ticks come from the node's own thread (no executor spins here), never while an
+    executor callback holds ``callback_lock``, and stop with destroy_node."""
+    node = SimNode(context=context, parameter_overrides=FREE)
+    try:
+        wait_until(lambda: node._ticks > 5, READY_TIMEOUT_S, "ticks without an executor")
+        with node.callback_lock:  # as a service or subscription callback holds it
+            held_at = node._ticks
+            time.sleep(0.2)  # twenty periods at 100 Hz in which no tick may run
+            assert node._ticks == held_at
+        wait_until(lambda: node._ticks > held_at, READY_TIMEOUT_S, "ticks after the lock")
+    finally:
+        node.destroy_node()
+    assert not node._ticker.is_alive()

@@ -151,11 +151,11 @@ def test_bad_frame_parameters_refuse_to_start(context, name, value, reason):
 
 
 def test_a_late_tick_publishes_the_periods_it_missed_and_counts_a_stall(context):
-    """rcl skips the timer periods a loaded executor missed (joint_states at 500 Hz fell to
+    """A loaded machine delays the tick (with an rcl timer joint_states at 500 Hz fell to
     88 %): a late tick steps and publishes each missed period at its own sim time, up to
     MAX_CATCH_UP_TICKS; the rest are dropped and counted, not replayed."""
     node = SimNode(context=context, parameter_overrides=[Parameter("publish_rate_hz", value=500.0)])
-    node._timer.cancel()  # ticks by hand, each at a chosen lateness
+    node.stop_ticking()  # ticks by hand, each at a chosen lateness
     sim_times: list[float] = []
     tick_once = node._tick_once
 

@@ -15,10 +15,15 @@ and parameter callback created through it is wrapped so that an exception become
 and is logged (throttled) with the callback's name, and counted in
 :attr:`GuardedNode.callback_errors`. The node keeps running: the driver's hardware worker,
 its watchdog and its device are not affected by a callback's failure.
+
+Every wrapped callback runs under :attr:`GuardedNode.callback_lock` (a no-op unless a node
+sets one): a node with a thread of its own (the sim's tick loop) serialises it with the
+executor's callbacks there, in one place.
 """
 
 from __future__ import annotations
 
+import contextlib
 import traceback
 from collections.abc import Callable
 from typing import Any
@@ -40,6 +45,8 @@ class GuardedNode(Node):
     """A Node whose callbacks cannot end the spin (see the module docstring)."""
 
     callback_errors = 0
+    #: Held around every wrapped callback (re-entrant where a callback sets parameters).
+    callback_lock: contextlib.AbstractContextManager[Any] = contextlib.nullcontext()
 
     def _callback_failed(self, what: str, exc: Exception) -> None:
         self.callback_errors += 1
@@ -54,7 +61,8 @@ class GuardedNode(Node):
     def create_service(self, srv_type: Any, srv_name: str, callback: Any, **kwargs: Any) -> Any:
         def guarded(request: Any, response: Any) -> Any:
             try:
-                return callback(request, response)
+                with self.callback_lock:
+                    return callback(request, response)
             except Exception as exc:  # the net: the caller gets a reply saying so
                 self._callback_failed(f"service {srv_name}", exc)
                 if hasattr(response, "success"):
@@ -70,7 +78,8 @@ class GuardedNode(Node):
     ) -> Any:
         def guarded(msg: Any) -> None:
             try:
-                callback(msg)
+                with self.callback_lock:
+                    callback(msg)
             except Exception as exc:  # the net: this message is dropped
                 self._callback_failed(f"subscription {topic}", exc)
 
@@ -83,7 +92,8 @@ class GuardedNode(Node):
 
         def guarded() -> None:
             try:
-                callback()
+                with self.callback_lock:
+                    callback()
             except Exception as exc:  # the net: this tick is skipped
                 self._callback_failed(f"timer {name}", exc)
 
@@ -94,7 +104,8 @@ class GuardedNode(Node):
     ) -> None:
         def guarded(parameters: list[Any]) -> SetParametersResult:
             try:
-                return callback(parameters)
+                with self.callback_lock:
+                    return callback(parameters)
             except Exception as exc:  # the net: a refusal with the reason
                 self._callback_failed("parameter validation", exc)
                 return SetParametersResult(successful=False, reason=internal_error(exc))
@@ -104,7 +115,8 @@ class GuardedNode(Node):
     def add_post_set_parameters_callback(self, callback: Callable[[list[Any]], None]) -> None:
         def guarded(parameters: list[Any]) -> None:
             try:
-                callback(parameters)
+                with self.callback_lock:
+                    callback(parameters)
             except Exception as exc:  # the net: logged
                 self._callback_failed("parameter update", exc)
 

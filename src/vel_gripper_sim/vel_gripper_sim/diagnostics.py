@@ -24,9 +24,11 @@ def physics_status(
     rtf_measured: float,
     object_param: str,
     dropped_ticks: int = 0,
+    published_ticks: int = 0,
 ) -> DiagnosticStatus:
-    """The physics status: level, message and the figures behind them (``dropped_ticks``:
-    timer periods the node neither stepped nor published, the executor being too late)."""
+    """The physics status: level, message and the figures behind them (``published_ticks``:
+    periods stepped and published since start; ``dropped_ticks``: periods neither, the tick
+    loop being too late)."""
     world = session.world
     wanted = session.pacing.real_time_factor
     status = DiagnosticStatus(name=name, hardware_id=HARDWARE_ID)
@@ -60,6 +62,7 @@ def physics_status(
             ("instability_events", world.instability_events),
             ("pressure_pa", world.pressure_pa),
             ("pressure_readings", session.pressure_readings),
+            ("published_ticks", published_ticks),
             ("dropped_ticks", dropped_ticks),
             ("pressure_stale", session.pressure_stale),
             ("mode", world.mode.value),

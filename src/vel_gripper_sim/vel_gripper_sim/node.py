@@ -28,11 +28,15 @@ point to -y), z out of the plane; ``object_pose`` and ``markers`` are in it, and
 root link of the URDF (vel_gripper_description). The node publishes on ``/tf`` what the
 session computes (:meth:`SimSession.transforms`) and converts nothing but the types.
 
-One timer at ``publish_rate_hz`` advances the physics by the sim time due at
-the real-time factor (in whole time steps, within
+A tick loop on a thread of its own, at ``publish_rate_hz``, advances the physics by the
+sim time due at the real-time factor (in whole time steps, within
 :data:`TICK_BUDGET_FRACTION` of the period, so a machine too slow for the factor
-falls behind and says so on ``/diagnostics``) and publishes; subscriptions and
-services run between ticks. Markers are built in :mod:`vel_gripper_sim.markers`,
+falls behind and says so on ``/diagnostics``) and publishes, as ros2_control's
+controller manager runs its update loop beside the executor rather than on an executor
+timer: rclpy's executor rebuilt its wait set in Python on every wake, about as much CPU as
+the tick itself at 500 Hz (README, "Rates"). Subscriptions, services, parameters and
+diagnostics run on the executor; every one of them holds the node's ``callback_lock``, as
+each tick does, so they run between ticks. Markers are built in :mod:`vel_gripper_sim.markers`,
 the diagnostics status in :mod:`vel_gripper_sim.diagnostics`.
 """
 
@@ -40,6 +44,7 @@ from __future__ import annotations
 
 import math
 import sys
+import threading
 import time
 from typing import Any
 
@@ -80,14 +85,16 @@ from vel_gripper_sim.world import (
 
 DIAGNOSTICS_PERIOD_S = 1.0
 LOG_THROTTLE_S = 2.0
-#: Share of a timer period the physics may use, leaving the rest for callbacks.
+#: Share of a tick period the physics may use, leaving the rest for callbacks.
 TICK_BUDGET_FRACTION = 0.7
-#: Timer periods a late tick makes up for at most: a loaded machine delays the executor,
-#: and rcl skips the periods it missed, so at 500 Hz joint_states fell to 88 % of nominal
-#: (measured under the load benchmark). Each missed period is stepped and published on its
+#: Periods a late tick makes up for at most: a loaded machine delays the tick loop (with
+#: an rcl timer, which skips the periods it missed, joint_states at 500 Hz fell to 88 % of
+#: nominal under the load benchmark). Each missed period is stepped and published on its
 #: own (its own sim time and /clock), late; beyond this many the rest are dropped and
 #: counted (``dropped_ticks`` on /diagnostics): a stall is not replayed as a burst.
 MAX_CATCH_UP_TICKS = 5
+#: How long destroy_node waits for the tick loop's current tick (s).
+TICK_LOOP_STOP_TIMEOUT_S = 2.0
 SCENE_PARAMS = (
     "object",
     "opening_m",
@@ -247,6 +254,7 @@ class SimNode(GuardedNode):
     def __init__(self, model: FingerModel | None = None, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", names.DEFAULT_NAMESPACE)
         super().__init__(names.SIM_NODE, start_parameter_services=False, **node_kwargs)
+        self.callback_lock = threading.RLock()  # re-entrant: a service sets parameters
         try:
             self._parameter_service = serve_parameters(self, WALL_CLOCK_REASON)
         except ValueError as exc:
@@ -304,12 +312,14 @@ class SimNode(GuardedNode):
         self._marker_every = max(1, round(rate / self._param("marker_rate_hz")))
         self._ticks = 0
         self._dropped_ticks = 0
-        self._next_tick_wall_s: float | None = None  # when the timer's next period falls due
+        self._next_tick_wall_s: float | None = None  # when the next period falls due
         self._wall_start = time.monotonic()
         self._sim_start = 0.0
         self._timer_period_s = 1.0 / rate
-        self._timer = self.create_timer(self._timer_period_s, self._on_tick)
         self.create_timer(DIAGNOSTICS_PERIOD_S, self._publish_diagnostics)
+        self._stop_ticking = threading.Event()
+        self._ticker = threading.Thread(target=self._tick_loop, name="sim_tick", daemon=True)
+        self._ticker.start()
         res = self._session.world.resolution
         self.get_logger().info(
             f"ready: object {self._param('object')!r}, dt {res.dt_s * 1e3:.3f} ms, "
@@ -412,19 +422,42 @@ class SimNode(GuardedNode):
         return resp
 
     # -- output ----------------------------------------------------------------
+    def stop_ticking(self) -> None:
+        """Stop the tick loop and wait for it (idempotent; destroy_node calls it)."""
+        self._stop_ticking.set()
+        if self._ticker.is_alive() and self._ticker is not threading.current_thread():
+            self._ticker.join(TICK_LOOP_STOP_TIMEOUT_S)
+
+    def destroy_node(self) -> None:
+        self.stop_ticking()  # no tick may publish on a node (or a context) being torn down
+        super().destroy_node()
+
+    def _tick_loop(self) -> None:
+        """Tick at each period's deadline, on the monotonic clock, until stopped."""
+        self._next_tick_wall_s = time.monotonic() + self._timer_period_s
+        while not self._stop_ticking.wait(max(0.0, self._next_tick_wall_s - time.monotonic())):
+            if not self.context.ok():
+                return
+            try:
+                with self.callback_lock:
+                    self._on_tick()
+            except Exception as exc:  # the net, as for a timer: this tick is skipped
+                self._callback_failed("tick", exc)
+                self._next_tick_wall_s = time.monotonic() + self._timer_period_s
+
     def _on_tick(self) -> None:
-        """One timer period, and those the executor was too late for (MAX_CATCH_UP_TICKS)."""
+        """The period due now, and those missed since (at most MAX_CATCH_UP_TICKS)."""
         now = time.monotonic()
         period = self._timer_period_s
-        due = 1
-        if self._next_tick_wall_s is not None:
-            due = 1 + max(0, math.floor((now - self._next_tick_wall_s) / period))
+        deadline = now if self._next_tick_wall_s is None else self._next_tick_wall_s
+        missed = max(0, math.floor((now - deadline) / period))
+        due = 1 + missed
         if due > MAX_CATCH_UP_TICKS:
             self._dropped_ticks += due - MAX_CATCH_UP_TICKS
             due = MAX_CATCH_UP_TICKS
         for i in range(due):
             self._tick_once(now - (due - 1 - i) * period)
-        self._next_tick_wall_s = now + period
+        self._next_tick_wall_s = deadline + (missed + 1) * period  # on the period grid
 
     def _tick_once(self, wall_s: float) -> None:
         """Step to the sim time due at ``wall_s`` and publish the state there."""
@@ -471,6 +504,7 @@ class SimNode(GuardedNode):
             rtf,
             self._param("object"),
             self._dropped_ticks,
+            self._ticks,
         )
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -873,7 +873,7 @@ class GripperWorld:
         ay = par[:, 1] + self._anchor_all * np.sin(par[:, 2])
         sep = np.hypot(fingers[:, 0] - ax, fingers[:, 1] - ay)
         # A welded segment has no pivot: the weld places it, nothing holds it there.
-        sep[np.tile(np.arange(self._n_seg) < self.fingers[0].welded, 2)] = 0.0
+        sep.reshape(2, self._n_seg)[:, : self.fingers[0].welded] = 0.0
         worst = int(np.argmax(sep))
         if sep[worst] > JOINT_SEPARATION_TOL_M:
             name = FINGER_NAMES[worst // self._n_seg]
@@ -994,18 +994,20 @@ class GripperWorld:
             raw = self._read_all()
         k = self._k
         n = self.dims.n_folds
-        finger_states = []
-        for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
-            q, qd = finger.joint_angles(raw[name])
-            phi = q.reshape(n, k).sum(axis=1)
-            finger_states.append(
-                FingerState(
-                    fold_angle_rad=phi,
-                    fold_velocity_rad_s=qd.reshape(n, k).sum(axis=1),
-                    fold_effort_nm=self.law.moment(self._pressure_pa, phi),
-                    tip_xy_m=finger.tip_xy(raw[name]),
-                )
+        pairs = list(zip(FINGER_NAMES, self.fingers, strict=True))
+        angles = [f.joint_angles(raw[name]) for name, f in pairs]
+        phi = np.array([q for q, _ in angles]).reshape(2, n, k).sum(axis=2)
+        phi_rate = np.array([qd for _, qd in angles]).reshape(2, n, k).sum(axis=2)
+        effort = self.law.moment(self._pressure_pa, phi)  # both fingers in one table lookup
+        finger_states = [
+            FingerState(
+                fold_angle_rad=phi[i],
+                fold_velocity_rad_s=phi_rate[i],
+                fold_effort_nm=effort[i],
+                tip_xy_m=finger.tip_xy(raw[name]),
             )
+            for i, (name, finger) in enumerate(pairs)
+        ]
         ws = WorldState(
             time_s=self.time_s,
             pressure_pa=self._pressure_pa,
