@@ -202,7 +202,8 @@ def run(
         ):
             joint_times: list[float] = []
             joints_seen = threading.Event()
-            sim_ticks: list[tuple[float, int, int]] = []  # (monotonic s, published, dropped)
+            # (monotonic s, sim time s, published, dropped), as the sim read them together
+            sim_ticks: list[tuple[float, float, int, int]] = []
 
             def on_joints(_msg: JointState) -> None:
                 joint_times.append(time.monotonic())
@@ -212,8 +213,8 @@ def run(
                 for status in msg.status:
                     if status.name.endswith(f"/{names.SIM_NODE}: physics"):
                         v = {kv.key: kv.value for kv in status.values}
-                        sample = (int(v["published_ticks"]), int(v["dropped_ticks"]))
-                        sim_ticks.append((time.monotonic(), *sample))
+                        sample = (float(v["sim_time_s"]), int(v["published_ticks"]))
+                        sim_ticks.append((time.monotonic(), *sample, int(v["dropped_ticks"])))
 
             streamer.node.create_subscription(JointState, topic, on_joints, qos_profile_sensor_data)
             streamer.node.create_subscription(
@@ -241,12 +242,14 @@ def run(
             streamer.trigger("vent")
     log.close()
     joints = rate_figures(counter.arrivals, t_start, t_end, joint_rate_hz)
-    # What the sim itself published and dropped, between its first and last report in the
-    # window (1 Hz): losses beyond its drops are the transport's or the subscriber's.
+    # What the sim itself published and dropped between its first and last report in the
+    # window (1 Hz), per second of its sim time (real time here; read with the counts, so
+    # no arrival delay enters): losses beyond its drops are the transport's or the
+    # subscriber's.
     inside = [s for s in sim_ticks if t_start <= s[0] <= t_end]
     if len(inside) >= 2:
-        (t0, pub0, drop0), (t1, pub1, drop1) = inside[0], inside[-1]
-        joints["sim_published_hz"] = (pub1 - pub0) / (t1 - t0)
+        (_, sim0, pub0, drop0), (_, sim1, pub1, drop1) = inside[0], inside[-1]
+        joints["sim_published_hz"] = (pub1 - pub0) / (sim1 - sim0)
         joints["sim_dropped_ticks"] = drop1 - drop0
     all_lat = {k: [x for w in workers for x in w.latencies[k]] for k in ("pressure_kpa", "recover")}
     sent = sum(w.sent for w in workers)
