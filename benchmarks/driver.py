@@ -21,6 +21,7 @@ Run: ``.venv/bin/python benchmarks/driver.py [--samples N] [--quick] [--out DIR]
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import math
 import statistics
@@ -117,7 +118,14 @@ class Bench:
         self.trace.clear()
         self.trace_until = until
         if not self.trace_event.wait(STEP_TIMEOUT_S):
-            raise TimeoutError(f"pressure did not {what} within {STEP_TIMEOUT_S} s")
+            # Once seen under a parallel make bench, not reproduced since: say whether any
+            # reading came, and where every thread stood (a blocked driver timer?).
+            last = f"last {self.trace[-1][1]:.2f} kPa" if self.trace else "none"
+            faulthandler.dump_traceback(all_threads=True)
+            raise TimeoutError(
+                f"pressure did not {what} within {STEP_TIMEOUT_S} s "
+                f"({len(self.trace)} readings in the wait, {last})"
+            )
 
     def clients(self, srv_type: Any, name: str) -> tuple[Any, Any]:
         fast = self.client.create_client(srv_type, name)
