@@ -15,20 +15,19 @@ from __future__ import annotations
 
 import json
 import sys
-import threading
 import time
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import JointState
 
-SPIN_TIMEOUT_S = 0.1
+from vel_gripper_common.spin import SpinThread
 
 
 def main(topic: str) -> int:
     rclpy.init()
-    node = rclpy.create_node("load_rate_counter", start_parameter_services=False)
+    spin = SpinThread()
+    node = spin.node("load_rate_counter", start_parameter_services=False)
     arrivals: list[float] = []
 
     def on_message(_msg: JointState) -> None:
@@ -37,21 +36,8 @@ def main(topic: str) -> int:
             print("ready", flush=True)
 
     node.create_subscription(JointState, topic, on_message, qos_profile_sensor_data)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    stop = threading.Event()
-
-    def spin() -> None:
-        while not stop.is_set():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
-
-    spinner = threading.Thread(target=spin, name="counter_spin")
-    spinner.start()
     sys.stdin.read()  # until the parent closes it
-    stop.set()
-    spinner.join()
-    executor.shutdown()
-    node.destroy_node()
+    spin.close()
     rclpy.try_shutdown()
     print(json.dumps(arrivals), flush=True)
     return 0

@@ -396,3 +396,25 @@ def test_the_tick_loop_runs_beside_the_executor_and_holds_the_callback_lock(cont
     finally:
         node.destroy_node()
     assert not node._ticker.is_alive()
+
+
+def test_a_tick_that_raises_is_counted_and_the_loop_keeps_its_period(context):
+    """The net under the tick loop: each failure counted and logged, the loop alive and on
+    its period grid (a deadline left behind would make it spin)."""
+    node = SimNode(context=context, parameter_overrides=FREE)  # 100 Hz
+    failures: list[float] = []
+
+    def failing(wall_s: float) -> None:
+        failures.append(wall_s)
+        raise RuntimeError("tick failed on purpose")
+
+    try:
+        node._tick_once = failing
+        wait_until(lambda: node.callback_errors >= 10, READY_TIMEOUT_S, "failed ticks counted")
+        start = len(failures)
+        time.sleep(0.5)  # 50 periods; a spinning loop would fail thousands of times
+        assert node._ticker.is_alive()
+        assert len(failures) - start < 200
+        assert node.callback_errors == len(failures)
+    finally:
+        node.destroy_node()

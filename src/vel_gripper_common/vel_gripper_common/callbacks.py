@@ -124,13 +124,14 @@ class GuardedNode(Node):
 
 
 def guarded_callback(node: GuardedNode, what: str, callback: Any, default: Any) -> Any:
-    """``callback`` (any arguments) wrapped as :class:`GuardedNode` wraps its own: for
-    callbacks registered elsewhere (an action server's goal and cancel callbacks);
-    ``default`` is returned when it raises."""
+    """``callback`` (any arguments) wrapped as :class:`GuardedNode` wraps its own, under
+    its ``callback_lock``: for callbacks registered elsewhere (an action server's goal and
+    cancel callbacks, the sim's tick loop); ``default`` is returned when it raises."""
 
     def guarded(*args: Any) -> Any:
         try:
-            return callback(*args)
+            with node.callback_lock:
+                return callback(*args)
         except Exception as exc:  # the net
             node._callback_failed(what, exc)
             return default

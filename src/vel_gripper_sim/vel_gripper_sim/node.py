@@ -64,7 +64,7 @@ from tf2_msgs.msg import TFMessage
 from visualization_msgs.msg import MarkerArray
 
 from vel_gripper_common import names, qos
-from vel_gripper_common.callbacks import GuardedNode
+from vel_gripper_common.callbacks import GuardedNode, guarded_callback
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters
 from vel_gripper_common.process import run_node
@@ -434,16 +434,12 @@ class SimNode(GuardedNode):
 
     def _tick_loop(self) -> None:
         """Tick at each period's deadline, on the monotonic clock, until stopped."""
+        tick = guarded_callback(self, "tick", self._on_tick, None)  # a failure skips a tick
         self._next_tick_wall_s = time.monotonic() + self._timer_period_s
         while not self._stop_ticking.wait(max(0.0, self._next_tick_wall_s - time.monotonic())):
             if not self.context.ok():
                 return
-            try:
-                with self.callback_lock:
-                    self._on_tick()
-            except Exception as exc:  # the net, as for a timer: this tick is skipped
-                self._callback_failed("tick", exc)
-                self._next_tick_wall_s = time.monotonic() + self._timer_period_s
+            tick()
 
     def _on_tick(self) -> None:
         """The period due now, and those missed since (at most MAX_CATCH_UP_TICKS)."""
@@ -451,13 +447,14 @@ class SimNode(GuardedNode):
         period = self._timer_period_s
         deadline = now if self._next_tick_wall_s is None else self._next_tick_wall_s
         missed = max(0, math.floor((now - deadline) / period))
+        # The next deadline first, on the period grid: a tick that raises cannot spin.
+        self._next_tick_wall_s = deadline + (missed + 1) * period
         due = 1 + missed
         if due > MAX_CATCH_UP_TICKS:
             self._dropped_ticks += due - MAX_CATCH_UP_TICKS
             due = MAX_CATCH_UP_TICKS
         for i in range(due):
             self._tick_once(now - (due - 1 - i) * period)
-        self._next_tick_wall_s = deadline + (missed + 1) * period  # on the period grid
 
     def _tick_once(self, wall_s: float) -> None:
         """Step to the sim time due at ``wall_s`` and publish the state there."""
