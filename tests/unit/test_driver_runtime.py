@@ -108,12 +108,34 @@ def test_an_urgent_command_runs_before_the_queue(worker):
     queued = [
         w.submit(lambda c, i=i: c.ran.append(f"queued {i}") or Result(True, "q")) for i in range(3)
     ]
-    vent = w.submit_urgent(lambda c: c.ran.append("vent") or Result(True, "vented"))
+    vent = w.submit_ahead(lambda c: c.ran.append("vent") or Result(True, "vented"))
     release.set()
     assert vent.wait(WAIT_S) == Result(True, "vented")
     for ticket in queued:
         assert ticket.wait(WAIT_S) == Result(True, "q")
     assert stub.ran.index("vent") < stub.ran.index("queued 0")
+
+
+@pytest.mark.parametrize("first", ["parameter", "vent"])
+def test_commands_ahead_of_the_queue_run_in_the_order_they_came(first):
+    """A pressure set answered, then a vent: both waited ahead of the queue while the worker
+    was busy. In two queues the vent ran first and the set after it, so the gripper stayed
+    pressurised after a successful vent (benchmarks/driver.py, once under load)."""
+    stub = StubController()
+    w = HardwareWorker(stub, 3600.0)  # type: ignore[arg-type]  # no step to reorder them
+    w.start()
+    try:
+        busy, release = threading.Event(), threading.Event()
+        w.submit(lambda c: Result(busy.set() or release.wait(WAIT_S), "a device call"))
+        assert busy.wait(WAIT_S)
+        order = [first, "vent" if first == "parameter" else "parameter"]
+        tickets = [w.submit_ahead(lambda c, n=n: c.ran.append(n) or Result(True, n)) for n in order]
+        release.set()
+        for ticket, name in zip(tickets, order, strict=True):
+            assert ticket.wait(WAIT_S) == Result(True, name)
+        assert stub.ran == order
+    finally:
+        w.stop()
 
 
 def test_a_second_motion_is_refused_while_one_is_waiting(worker):
@@ -203,7 +225,7 @@ def test_a_parameter_accepted_before_a_motion_starts_runs_before_it(worker):
         motion = w.submit(start_motion, motion=True)
         time.sleep(10 * PERIOD_S)  # give the worker every chance to start the motion
         assert stub.ran == []
-        w.submit_accepted(lambda c: c.ran.append("parameter") or Result(True, "applied"))
+        w.submit_ahead(lambda c: c.ran.append("parameter") or Result(True, "applied"))
     wait_until(lambda: stub.ran == ["parameter", "motion"], what="parameter, then motion")
     stub.motion_result = Result(True, "moved")
     assert motion.wait(WAIT_S) == Result(True, "moved")
@@ -230,7 +252,7 @@ def test_a_validation_waits_for_the_step_in_progress_and_sees_its_snapshot(worke
     def validate() -> None:
         with w.accepting():
             seen.append(w.snapshot)
-            w.submit_accepted(lambda c: c.ran.append("parameter") or Result(True, "applied"))
+            w.submit_ahead(lambda c: c.ran.append("parameter") or Result(True, "applied"))
 
     node = threading.Thread(target=validate)
     node.start()

@@ -423,10 +423,10 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
             value = prm.value
             if prm.name == "pressure_kpa":
                 command = _setpoint_command(value, SetpointSource.PARAM)
-                self._param_ticket = worker.submit_accepted(command)
+                self._param_ticket = worker.submit_ahead(command)
             elif prm.name in RUNTIME_CONFIG:
                 command = _reconfigure_command(prm.name, value)
-                self._param_ticket = worker.submit_accepted(command)
+                self._param_ticket = worker.submit_ahead(command)
             elif prm.name == "publish_rate_hz":
                 self._timer.timer_period_ns = int(1e9 / value)
                 self._timer.reset()

@@ -105,14 +105,14 @@ class HardwareWorker:
         self.period_s = period_s
         # (command, ticket, motion); () wakes the worker; None stops it.
         self._queue: queue.Queue[_Item] = queue.Queue()
-        # Run before anything queued (vent): behind a dead device each queued command and
-        # step costs its serial timeouts (about 1.2 s), so a vent at the back of the queue
-        # waited out its reply timeout (review D12).
-        self._urgent: queue.Queue[tuple[Command, Ticket]] = queue.Queue()
-        # Parameter commands the node accepted (submit_accepted), run before the next
-        # queued command; and the gate that orders them before any motion (D8).
-        self._accepted: queue.Queue[tuple[Command, Ticket]] = queue.Queue()
-        self._gate = threading.RLock()
+        # Run before anything queued, in the order they came (submit_ahead): a vent, since
+        # behind a dead device each queued command and step costs its serial timeouts
+        # (about 1.2 s, review D12); and the parameter sets the node already answered (D8).
+        # One FIFO, so a vent sent after a set wins over it: with two queues the worker ran
+        # every vent first and then a set answered before it, and the gripper stayed
+        # pressurised after a successful vent (seen once in benchmarks/driver.py under load).
+        self._ahead: queue.Queue[tuple[Command, Ticket]] = queue.Queue()
+        self._gate = threading.RLock()  # orders the sets ahead before any motion (D8)
         self._thread = threading.Thread(target=self._run, name="vel_gripper_hw", daemon=True)
         self._motion_ticket: Ticket | None = None
         self._snapshot = controller.snapshot()
@@ -125,8 +125,8 @@ class HardwareWorker:
         return self._snapshot
 
     def queued(self) -> int:
-        """Commands waiting for the worker (queued, urgent and accepted; wake-ups count)."""
-        return self._queue.qsize() + self._urgent.qsize() + self._accepted.qsize()
+        """Commands waiting for the worker (queued and ahead; wake-ups count)."""
+        return self._queue.qsize() + self._ahead.qsize()
 
     def start(self) -> None:
         self._running = True
@@ -142,20 +142,23 @@ class HardwareWorker:
         self._queue.put((command, ticket, motion))
         return ticket
 
-    def submit_urgent(self, command: Command) -> Ticket:
-        """As :meth:`submit`, but run before every queued command."""
-        return self._submit_to(self._urgent, command)
-
-    def submit_accepted(self, command: Command) -> Ticket:
-        """Queue a command the node has already answered successful (a parameter set,
-        submitted inside :meth:`accepting`): it runs before the next queued command, so
-        before any motion that was not yet started when it was validated."""
-        return self._submit_to(self._accepted, command)
+    def submit_ahead(self, command: Command) -> Ticket:
+        """As :meth:`submit`, but run before every queued command, in the order of the
+        other commands ahead: a vent, or a parameter set the node has already answered
+        successful (submitted inside :meth:`accepting`, so it runs before any motion that
+        was not yet started when it was validated)."""
+        ticket = Ticket()
+        if not self._running:
+            ticket.resolve(Result(False, SHUTTING_DOWN))
+            return ticket
+        self._ahead.put((command, ticket))
+        self._queue.put(())  # wake the worker if it waits
+        return ticket
 
     @contextlib.contextmanager
     def accepting(self) -> Iterator[None]:
         """Hold while validating a parameter set against :attr:`snapshot` and submitting
-        its commands (:meth:`submit_accepted`): no motion starts meanwhile (review D8).
+        its commands (:meth:`submit_ahead`): no motion starts meanwhile (review D8).
 
         Reentrant; held by the node for microseconds, and by the worker for each control
         step and the start of a motion (their device commands: a few serial round trips,
@@ -163,22 +166,13 @@ class HardwareWorker:
         with self._gate:
             yield
 
-    def _submit_to(self, target: queue.Queue[tuple[Command, Ticket]], command: Command) -> Ticket:
-        ticket = Ticket()
-        if not self._running:
-            ticket.resolve(Result(False, SHUTTING_DOWN))
-            return ticket
-        target.put((command, ticket))
-        self._queue.put(())  # wake the worker if it waits
-        return ticket
-
     def call(
         self, command: Command, timeout_s: float, urgent: bool = False, motion: bool = False
     ) -> Result:
         """Submit (``urgent``: ahead of the queue) and wait; a timeout becomes a refusal
         saying exactly what happened (:meth:`Ticket.give_up`: an urgent command is kept,
         any other one not yet started is withdrawn)."""
-        ticket = self.submit_urgent(command) if urgent else self.submit(command, motion)
+        ticket = self.submit_ahead(command) if urgent else self.submit(command, motion)
         result = ticket.wait(timeout_s)
         return result if result is not None else ticket.give_up(timeout_s, keep=urgent)
 
@@ -225,12 +219,11 @@ class HardwareWorker:
         motion, self._motion_ticket = self._motion_ticket, None
         if motion is not None:
             motion.resolve(Result(False, SHUTTING_DOWN))
-        for pending in (self._urgent, self._accepted):
-            while True:
-                try:
-                    pending.get_nowait()[1].resolve(Result(False, SHUTTING_DOWN))
-                except queue.Empty:
-                    break
+        while True:
+            try:
+                self._ahead.get_nowait()[1].resolve(Result(False, SHUTTING_DOWN))
+            except queue.Empty:
+                break
         while True:
             try:
                 item = self._queue.get_nowait()
@@ -248,13 +241,12 @@ class HardwareWorker:
                 item = ()  # type: ignore[assignment]
             if item is None:
                 return
-            self._run_urgent()
-            self._run_accepted()
+            self._run_ahead()
             if item:
                 command, ticket, motion = item
                 if motion:
                     with self._gate:  # no parameter is being validated meanwhile (D8)
-                        self._run_accepted()  # accepted while this waited for the gate
+                        self._run_ahead()  # accepted while this waited for the gate
                         self._execute(command, ticket)
                         self._publish_snapshot()  # the next validation sees the motion
                 else:
@@ -266,22 +258,16 @@ class HardwareWorker:
                 # for the step's snapshot (D8's residue: a set answered successful, then
                 # refused by a fault latched in between).
                 with self._gate:
-                    self._run_accepted()
+                    self._run_ahead()
                     self._guarded(self._controller.step)
                     self._publish_snapshot()
                 next_step = max(next_step + self.period_s, now)
             self._publish()
 
-    def _run_urgent(self) -> None:
-        self._drain(self._urgent)
-
-    def _run_accepted(self) -> None:
-        self._drain(self._accepted)
-
-    def _drain(self, pending: queue.Queue[tuple[Command, Ticket]]) -> None:
+    def _run_ahead(self) -> None:
         while True:
             try:
-                command, ticket = pending.get_nowait()
+                command, ticket = self._ahead.get_nowait()
             except queue.Empty:
                 return
             self._execute(command, ticket)
