@@ -4,8 +4,8 @@ Issue 14, item 2: the same contact scene in both engines, each at its fastest se
 that meet the same error bound (<= 1 % in the mean finger normal force, <= 0.5 mm in
 the object's final position) against its own fine reference, computed in the same run.
 
-The MuJoCo model is read off the pymunk world of the same scene (``sim.hold_scene``,
-``sim.ramp_scene``), so the geometry cannot drift from what ``GripperWorld`` builds: the
+The MuJoCo model is read off the pymunk world of the same scene (``_scenes.hold_scene``,
+``_scenes.ramp_scene``), so the geometry cannot drift from what ``GripperWorld`` builds: the
 two finger chains (box segments hinged on their inner edge, the world's masses, moments
 and centres of gravity, the mount and the palm), the folds the mode locks welded (no
 joint), the object (a sphere for a round section: at z = 0 its section is the circle and
@@ -16,7 +16,7 @@ frictions: pymunk multiplies the two shapes' coefficients, so the object's geom 
 the product with a finger (priority over the finger's) and the palm's frictionless
 condim 1 takes priority over the object's. The folds are driven as ``sim.mujoco_run``
 drives them: secant springs refreshed every 10 ms, Rayleigh damping. The protocol is
-the scene's ``sim.ContactScene``, as ``sim.contact_scene_run`` runs it:
+the scene's ``_scenes.ContactScene``, as ``_scenes.contact_scene_run`` runs it:
 ``experiments.close_on`` (10 kPa every 50 ms, then settle), let go, then its chunks
 (1 s of hold under gravity, or of pull: xfrc_applied). Both engines run the chain at
 the fixed rule's segments per fold, and each is scored against its own reference at
@@ -51,18 +51,16 @@ from typing import Any
 import mujoco
 import numpy as np
 import pymunk
-from _common import machine_info
-from sim import (
-    FULL,
+from _common import QUICK_OUT, machine_info
+from _scenes import (
+    CONTACT_REFERENCE,
     GOAL_CONTACT_FORCE_ERROR_PCT,
     GOAL_CONTACT_POSITION_ERROR_MM,
     HOLD_PREFIX,
     PULL_RAMP,
-    QUICK,
-    QUICK_OUT,
+    QUICK_CONTACT_REFERENCE,
     RAMP_CHUNK_S,
     ContactScene,
-    Sweep,
     best_of,
     contact_errors,
     contact_scene_run,
@@ -70,7 +68,7 @@ from sim import (
     mujoco_healthy,
     mujoco_rayleigh_beta_s,
 )
-from sim import contact_scene as sim_contact_scene
+from _scenes import contact_scene as sim_contact_scene
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.chain import FINGER_FRICTION
@@ -111,7 +109,7 @@ FINGER_TAGS = ("left", "right")
 
 
 def contact_scene(model: Any, law: FoldLaw, name: str) -> ContactScene:
-    """``sim.contact_scene(name)`` at the fixed rule's segments per fold: the chain both
+    """``_scenes.contact_scene(name)`` at the fixed rule's segments per fold: the chain both
     engines run (issue 14's references keep the rule's k; the discretisation's own share
     is ``sim.py``'s ``against_finer_discretisation``)."""
     sc = sim_contact_scene(model, name, None)
@@ -260,7 +258,7 @@ def mujoco_contact_run(
     cone: str = "pyramidal",
     tolerance: float | None = None,
 ) -> dict[str, Any]:
-    """``scene`` in MuJoCo, run as ``sim.contact_scene_run`` runs it in pymunk (closed on,
+    """``scene`` in MuJoCo, run as ``_scenes.contact_scene_run`` runs it in pymunk (closed on,
     let go, its chunks with its object force): the same keys, plus ``stable``, whether
     it held and the deepest finger-object penetration."""
     sc = contact_scene(model, law, scene)
@@ -396,7 +394,7 @@ PYMUNK_ADAPTIVE = PymunkSetting("adaptive")
 class PeerSweep:
     """What the peer runs: its scenes, MuJoCo's reference and grid of settings, pymunk's
     candidates, and how often a setting within the bound is timed (pymunk's reference
-    is sim.py's: ``sim.Sweep.contact_reference``)."""
+    is sim.py's: ``sim.Sweep.contact_reference``, passed in as ``reference``)."""
 
     scenes: tuple[str, ...]
     reference: Setting
@@ -456,7 +454,7 @@ PEER_QUICK = PeerSweep(
 
 
 def timed(func: Callable[[], dict[str, Any]], repeats: int) -> dict[str, Any]:
-    """``sim.best_of`` by wall time, with the garbage collector off while it runs."""
+    """``_scenes.best_of`` by wall time, with the garbage collector off while it runs."""
     gc.collect()
     gc.disable()
     try:
@@ -466,7 +464,7 @@ def timed(func: Callable[[], dict[str, Any]], repeats: int) -> dict[str, Any]:
 
 
 def errors(run: dict[str, Any], reference: dict[str, Any]) -> dict[str, Any]:
-    """``sim.contact_errors`` against a reference, and whether both meet the bound."""
+    """``_scenes.contact_errors`` against a reference, and whether both meet the bound."""
     force_pct, position_mm = contact_errors(run, reference)
     return {
         "normal_force_error_pct": force_pct,
@@ -519,17 +517,17 @@ def pymunk_side(
     law: FoldLaw,
     scene: str,
     sweep: PeerSweep,
-    scope: Sweep,
+    reference_setting: tuple[float, int],
     reference: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """pymunk's candidates (both automatic rules, the grid) scored and timed like MuJoCo's
-    settings against its fine reference (``scope.contact_reference``, as sim.py's contact
-    scenes define it; ``reference``: that run already, None: run it here), and the
-    fastest within the bound."""
+    settings against its fine reference (``reference_setting``: the step divisor and the
+    iterations, as sim.py's contact scenes define it; ``reference``: that run already,
+    None: run it here), and the fastest within the bound."""
     fixed_world = GripperWorld(model, sim_contact_scene(model, scene, None).config, law)
     fixed = fixed_world.resolution
     if reference is None:
-        divisor, iterations = scope.contact_reference
+        divisor, iterations = reference_setting
         ref_res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
         reference = contact_scene_run(model, law, sim_contact_scene(model, scene, ref_res))
     rows = [
@@ -582,12 +580,12 @@ def contact_peer(
     model: Any,
     law: FoldLaw,
     sweep: PeerSweep,
-    scope: Sweep,
+    reference_setting: tuple[float, int],
     pymunk_references: dict[str, dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
     """Per scene of ``sweep``: both engines' sides (``mujoco_side``, ``pymunk_side``;
-    ``pymunk_references`` by scene name, where sim.py has already run them with
-    ``scope``), the time
+    ``pymunk_references`` by scene name, where sim.py has already run them at
+    ``reference_setting``), the time
     ratio of their fastest settings within the bound, each pymunk rule's ratio to
     MuJoCo's fastest, and how the two engines' references compare."""
     out: dict[str, Any] = {
@@ -599,15 +597,15 @@ def contact_peer(
         "mujoco_reference_setting": vars(sweep.reference),
         "pymunk_reference": {
             "segments_per_fold": "the fixed rule's",
-            "dt_divisor": scope.contact_reference[0],
-            "iterations": scope.contact_reference[1],
+            "dt_divisor": reference_setting[0],
+            "iterations": reference_setting[1],
         },
         "scenes": [],
     }
     for scene in sweep.scenes:
         mj = mujoco_side(model, law, scene, sweep)
         ref = (pymunk_references or {}).get(scene)
-        pm = pymunk_side(model, law, scene, sweep, scope, ref)
+        pm = pymunk_side(model, law, scene, sweep, reference_setting, ref)
         rules = {r["rule"]: r for r in pm["rows"] if r["rule"] != "swept"}
         out["scenes"].append(
             {
@@ -690,7 +688,7 @@ def main(argv: list[str] | None = None) -> int:
             model,
             FoldLaw(model),
             PEER_QUICK if args.quick else PEER_FULL,
-            QUICK if args.quick else FULL,
+            QUICK_CONTACT_REFERENCE if args.quick else CONTACT_REFERENCE,
         ),
         "quick": args.quick,
     }

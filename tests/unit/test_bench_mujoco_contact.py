@@ -18,7 +18,7 @@ BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 
 @pytest.fixture(scope="module")
 def mc():
-    # benchmarks/ is a directory of scripts that import each other (sim, _common).
+    # benchmarks/ is a directory of scripts that import each other (_scenes, _common).
     with pytest.MonkeyPatch.context() as patch:
         patch.syspath_prepend(str(BENCHMARKS))
         import mujoco_contact  # noqa: PLC0415
