@@ -27,6 +27,7 @@ from vel_gripper_bringup.launcher import ARGUMENTS, DEFAULT_CONFIG, LaunchConfig
 #: alone; it outlasted 120 s on a fresh-clone run beside `make bench`, and 300 s beside
 #: `make bench`, a second CI run and two interface builds (load average 13).
 COLCON_BUILD_TIMEOUT_S = 900
+PROBE_TIMEOUT_S = 60  # one python -c from the install tree
 #: Per test: the build (charged to the first test that needs it) plus the test itself.
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(COLCON_BUILD_TIMEOUT_S + 120)]
 
@@ -82,6 +83,20 @@ def test_install_tree_holds_every_file_the_launch_paths_reference(install, monke
         assert (install / pkg / "share" / pkg / "package.xml").is_file()
 
 
+def run_from_install(install: Path, probe: str) -> str:
+    """``python -c probe`` with the install tree sourced (as a colcon user runs it); its
+    stdout. Fails with the probe's stderr."""
+    out = subprocess.run(
+        ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
+        capture_output=True,
+        text=True,
+        timeout=PROBE_TIMEOUT_S,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr[-3000:]
+    return out.stdout.strip()
+
+
 def test_install_tree_holds_the_interface_package_and_it_loads_from_there(install):
     prefix = install / "vel_gripper_interfaces"
     share = prefix / "share" / "vel_gripper_interfaces"
@@ -96,15 +111,7 @@ def test_install_tree_holds_the_interface_package_and_it_loads_from_there(instal
         "assert s.deserialize_message(s.serialize_message(msg), m.GripperStatus) == msg; "
         "print(m.__file__)"
     )
-    out = subprocess.run(
-        ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert Path(out.stdout.strip()).is_relative_to(prefix)
+    assert Path(run_from_install(install, probe)).is_relative_to(prefix)
 
 
 def _description_arguments(path: Path) -> set[str]:
@@ -197,15 +204,8 @@ def test_installed_description_renders_the_urdf_from_the_install_tree(install):
         "assert 'x_left_tip' in text and 'x_palm' in text, text[:300]; "
         "print(d.xacro_path())"
     )
-    out = subprocess.run(
-        ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    assert Path(out.stdout.strip()).is_relative_to(install / "vel_gripper_description")
+    rendered_from = Path(run_from_install(install, probe))
+    assert rendered_from.is_relative_to(install / "vel_gripper_description")
     executable = install / "vel_gripper_description" / "lib" / "vel_gripper_description"
     assert (executable / "vel-gripper-urdf").is_file()
 
@@ -252,14 +252,7 @@ def test_installed_executable_starts_and_answers(install, package, executable):
 
 def test_installed_launcher_finds_its_config_through_the_ament_index(install):
     probe = "import vel_gripper_bringup.launcher as l; print(l.DEFAULT_CONFIG)"
-    out = subprocess.run(
-        ["sh", "-c", f'. {install}/setup.sh && exec "{sys.executable}" -c "{probe}"'],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=True,
-    )
-    config = Path(out.stdout.strip())
+    config = Path(run_from_install(install, probe))
     share = install / "vel_gripper_bringup" / "share" / "vel_gripper_bringup"
     assert config == share / "config" / "gripper.yaml"
     assert config.is_file()
