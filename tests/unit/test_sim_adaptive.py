@@ -25,11 +25,16 @@ HOLD_S = 1.0
 BOTTLE_RADIUS_M = plan_scene(MODEL, BOTTLE)[0].min_radius_m
 
 
-def bottle_world(**config) -> GripperWorld:
-    spec, opening = plan_scene(MODEL, BOTTLE)
+KNIFE = next(p for p in GRASP_PLANS if p.obj == "knife_78g")
+KNIFE_RADIUS_M = plan_scene(MODEL, KNIFE)[0].min_radius_m
+CHUNK_S = 0.01
+
+
+def bottle_world(plan=BOTTLE, **config) -> GripperWorld:
+    spec, opening = plan_scene(MODEL, plan)
     config = {"opening_m": opening, **config}
     world = GripperWorld(MODEL, SceneConfig(obj=spec, **config), LAW)
-    world.set_mode(BOTTLE.mode)
+    world.set_mode(plan.mode)
     return world
 
 
@@ -121,3 +126,29 @@ def test_the_held_bottle_matches_a_fine_reference():
     assert fid is not None
     assert force[0] == pytest.approx(force[1], rel=fid.expected_force_error_pct / 100.0)
     assert 1e3 * math.dist(a.object_pose[:2], f.object_pose[:2]) < fid.expected_position_error_mm
+
+
+def mean_hold_force_n(plan, **config) -> tuple[float, GripperWorld]:
+    """``plan`` closed on, let go and held HOLD_S: the mean finger normal force over the
+    hold, sampled every CHUNK_S (as benchmarks/sim.py scores a contact scene)."""
+    world = bottle_world(plan, **config)
+    close_on(world, plan.pressure_pa)
+    world.release_object()
+    forces = []
+    for _ in range(round(HOLD_S / CHUNK_S)):
+        world.step(CHUNK_S)
+        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
+    return float(np.mean(forces)), world
+
+
+def test_a_ringing_contact_rests_only_once_its_forces_are_steady():
+    """The held knife's contact force rings at about 1 Hz after the catch while its motion
+    is already below the rest thresholds: resting on motion alone froze a trough, 1.73 %
+    off the reference's mean; resting once the forces hold steady is within the claim."""
+    adaptive, world = mean_hold_force_n(KNIFE, adaptive=True)
+    assert world.phase is Phase.REST  # it still comes to rest within the hold
+    k = world.resolution.segments_per_fold
+    physical = choose_resolution(LAW, finger_dims(MODEL), KNIFE_RADIUS_M)
+    fine, _ = mean_hold_force_n(KNIFE, resolution=Resolution(k, physical.dt_s / 4.0, 40))
+    assert world.fidelity is not None
+    assert adaptive == pytest.approx(fine, rel=world.fidelity.expected_force_error_pct / 100.0)

@@ -258,8 +258,10 @@ class ContactFidelity:
 
 #: Worst errors of the adaptive rule over the contact scenes of benchmarks/sim.py
 #: (five grasp plans held under gravity, the pull-out ramp), against the fine
-#: reference in the same run, measured on a quiet machine: the knife (1.73 %, 0.27 mm).
-EXPECTED_FORCE_ERROR_PCT = 1.8
+#: reference of the same run: the ramp's force (1.23 %) and the knife's position
+#: (0.27 mm). The knife's force was 1.73 % before a free object had to hold its contact
+#: forces steady to rest (world.REST_FORCE_CHANGE); 0.72 % since.
+EXPECTED_FORCE_ERROR_PCT = 1.3
 EXPECTED_POSITION_ERROR_MM = 0.3
 
 

@@ -36,6 +36,7 @@ pymunk's private API :mod:`vel_gripper_sim._chipmunk`. This module imports no RO
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -129,6 +130,12 @@ REST_MOVE_M = 2e-5
 REST_FOLD_MOVE_RAD = 1e-3
 REST_SPEED_M_S = 2e-3
 REST_FOLD_RATE_RAD_S = 0.2
+#: ... and each finger's normal force on the object stayed within this fraction (of at
+#: least REST_FORCE_FLOOR_N) over the last REST_FORCE_CHECKS checks: the forces are what
+#: a scene measures, and a contact can still ring when the motion is below the thresholds.
+REST_FORCE_CHANGE = 0.005
+REST_FORCE_FLOOR_N = 0.01
+REST_FORCE_CHECKS = 4
 #: A finger this close to the object's bounding box (m) counts as in contact for the
 #: adaptive rule: a check interval (50 ms) of closing at up to ~0.06 m/s.
 NEAR_OBJECT_M = 3e-3
@@ -337,6 +344,8 @@ class GripperWorld:
         self.damping_rate_per_s = self._damping_rate_per_s(self.inertia_scale)
         self._phase = Phase.QUASI_STATIC
         self._rest_report: ContactReport | None = None
+        #: Each finger's normal force at the last check (the adaptive rule's steadiness).
+        self._check_forces: deque[list[float]] = deque(maxlen=REST_FORCE_CHECKS)
         self._phase_substeps = 1
         self._woken = False  # an input changed since the last health check
         self._last_h = self.resolution.dt_s  # the step last taken (s)
@@ -784,7 +793,27 @@ class GripperWorld:
             and speed < REST_SPEED_M_S
             and shift < REST_MOVE_M
         )
-        self._enter(Phase.REST if at_rest else self._moving_phase())
+        steady = self._forces_steady()
+        self._enter(Phase.REST if at_rest and steady else self._moving_phase())
+
+    def _forces_steady(self) -> bool:
+        """Whether each finger's normal force on the object is within REST_FORCE_CHANGE of
+        its value at the last check (True without an object). At rest nothing is stepped,
+        so the forces stay the rest report's and the scene stays at rest."""
+        if not self._object_free:
+            return True
+        if self._phase is Phase.REST and self._rest_report is not None:
+            return True
+        forces = measure_contacts(
+            self.object_body, self.object_shapes, self.fingers, self._shape_owner, self._last_h
+        ).normal_force_n
+        self._check_forces.append(forces)
+        if len(self._check_forces) < REST_FORCE_CHECKS:
+            return False
+        window = np.asarray(self._check_forces)  # (checks, fingers)
+        spread = window.max(axis=0) - window.min(axis=0)
+        scale = np.maximum(np.abs(window).mean(axis=0), REST_FORCE_FLOOR_N)
+        return bool(np.all(spread <= REST_FORCE_CHANGE * scale))
 
     def _enter(self, phase: Phase) -> None:
         """Switch the fidelity to ``phase``'s: inertia, damping, step split, iterations."""
