@@ -800,12 +800,13 @@ class GripperWorld:
         """Whether each finger's normal force on the object is within REST_FORCE_CHANGE of
         its value at the last check (True without an object). At rest nothing is stepped,
         so the forces stay the rest report's and the scene stays at rest."""
-        if not self._object_free:
+        body = self.object_body
+        if body is None or not self._object_free:
             return True
         if self._phase is Phase.REST and self._rest_report is not None:
             return True
         forces = measure_contacts(
-            self.object_body, self.object_shapes, self.fingers, self._shape_owner, self._last_h
+            body, self.object_shapes, self.fingers, self._shape_owner, self._last_h
         ).normal_force_n
         self._check_forces.append(forces)
         if len(self._check_forces) < REST_FORCE_CHECKS:
