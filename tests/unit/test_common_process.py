@@ -194,3 +194,35 @@ def test_a_teardown_that_hangs_ends_the_process_with_its_code_and_says_why():
     assert out.returncode == 0
     assert "node teardown did not return within 0.2 s; exiting" in out.stderr
     assert time.monotonic() - t0 < 5.0  # not the 30 s of the hang
+
+
+def test_run_node_returns_only_once_the_executor_thread_has_left_rclpy():
+    """A daemon executor thread still inside rclpy's wait when the interpreter finalizes
+    aborts the process (rclpy#1484; a sim exited -6 once in 6 under CI load). An executor
+    whose spin outlives the stop's join (0.5 s) is joined after rcl's shutdown."""
+    code = (
+        "import signal, threading, time\n"
+        "from vel_gripper_common.process import EXECUTOR_STOP_TIMEOUT_S, run_node\n"
+        "class Late:\n"
+        "    def __init__(self):\n"
+        "        self.down, self.thread = threading.Event(), None\n"
+        "    def spin(self):\n"
+        "        self.thread = threading.current_thread()\n"
+        "        self.down.wait(30)\n"
+        "        time.sleep(EXECUTOR_STOP_TIMEOUT_S + 0.3)  # its wait ends late\n"
+        "    def shutdown(self, timeout_sec=None):\n"
+        "        self.down.set()\n"
+        "        return False\n"
+        "class Node:\n"
+        "    def destroy_node(self):\n"
+        "        pass\n"
+        "executor = Late()\n"
+        "code = run_node(lambda: (Node(), executor),"
+        " on_ready=lambda: signal.raise_signal(signal.SIGTERM))\n"
+        "print(code, executor.thread.is_alive(), flush=True)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=WAIT_S, check=False
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["0", "False"], out.stdout + out.stderr[-2000:]

@@ -80,6 +80,7 @@ class StopSignals:
         self.armed = armed  # False: a stop signal exits 0 at once (see arm())
         self.received: signal.Signals | None = None  # the first stop signal
         self.count = 0  # every stop signal, repeats included
+        self.executor_thread: threading.Thread | None = None  # the one spin() started
         self._read_fd, self._write_fd = os.pipe()
         for fd in (self._read_fd, self._write_fd):
             os.set_blocking(fd, False)
@@ -166,6 +167,7 @@ class StopSignals:
         """Spin ``executor`` on a thread until a stop signal or its end; ``on_stop()``
         while it still spins; then shut it down. Returns what ended the spin early."""
         thread, future = self.run(executor.spin, "executor")
+        self.executor_thread = thread
         try:
             if on_stop is not None:
                 on_stop()
@@ -270,6 +272,11 @@ def run_node(
             if node is not None:
                 node.destroy_node()
             rclpy.try_shutdown()
+            # The shutdown ends the executor's wait: no thread may still be inside rclpy
+            # when the interpreter finalizes, or the process aborts ("terminate called
+            # without an active exception", rclpy#1484: 1 of 6 sims under CI load).
+            if signals.executor_thread is not None:
+                signals.executor_thread.join()  # bounded by the watch
         signals.ignore_from_now()
     return code
 
