@@ -118,8 +118,8 @@ class Bench:
         self.trace.clear()
         self.trace_until = until
         if not self.trace_event.wait(STEP_TIMEOUT_S):
-            # Once seen under a parallel make bench, not reproduced since: say whether any
-            # reading came, and where every thread stood (a blocked driver timer?).
+            # Say whether any reading came, and where every thread stood: how the worker's
+            # vent-before-set ordering bug (fixed, stop 19) would have shown at once.
             last = f"last {self.trace[-1][1]:.2f} kPa" if self.trace else "none"
             faulthandler.dump_traceback(all_threads=True)
             raise TimeoutError(

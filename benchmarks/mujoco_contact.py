@@ -394,7 +394,7 @@ PYMUNK_ADAPTIVE = PymunkSetting("adaptive")
 class PeerSweep:
     """What the peer runs: its scenes, MuJoCo's reference and grid of settings, pymunk's
     candidates, and how often a setting within the bound is timed (pymunk's reference
-    is sim.py's: ``sim.Sweep.contact_reference``, passed in as ``reference``)."""
+    is sim.py's: ``sim.Sweep.contact_reference``, passed in as ``reference_setting``)."""
 
     scenes: tuple[str, ...]
     reference: Setting

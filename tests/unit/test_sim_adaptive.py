@@ -30,7 +30,7 @@ KNIFE_RADIUS_M = plan_scene(MODEL, KNIFE)[0].min_radius_m
 CHUNK_S = 0.01
 
 
-def bottle_world(plan=BOTTLE, **config) -> GripperWorld:
+def plan_world(plan=BOTTLE, **config) -> GripperWorld:
     spec, opening = plan_scene(MODEL, plan)
     config = {"opening_m": opening, **config}
     world = GripperWorld(MODEL, SceneConfig(obj=spec, **config), LAW)
@@ -39,7 +39,7 @@ def bottle_world(plan=BOTTLE, **config) -> GripperWorld:
 
 
 def held_bottle(**config) -> GripperWorld:
-    world = bottle_world(**config)
+    world = plan_world(**config)
     close_on(world, BOTTLE.pressure_pa)
     world.release_object()
     world.step(HOLD_S)
@@ -58,20 +58,20 @@ def test_the_rule_scales_the_base_step_and_splits_it_while_dynamic():
 
 
 def test_off_by_default_and_with_a_fixed_resolution():
-    assert bottle_world().fidelity is None
-    fixed = bottle_world(adaptive=True, resolution=Resolution(1, 2.5e-4, 20))
+    assert plan_world().fidelity is None
+    fixed = plan_world(adaptive=True, resolution=Resolution(1, 2.5e-4, 20))
     assert fixed.fidelity is None
     fixed.step(0.2)
     assert fixed.phase is Phase.QUASI_STATIC and fixed.inertia_scale == 1.0
 
 
 def test_phases_follow_the_object_and_the_inputs():
-    wide = bottle_world(adaptive=True, opening_m=0.12)
+    wide = plan_world(adaptive=True, opening_m=0.12)
     wide.set_pressure(20e3)  # the fingers swing in, far from the supported object
     wide.step(0.1)
     assert wide.phase is Phase.QUASI_STATIC
     assert wide.fidelity is not None and wide.inertia_scale == wide.fidelity.quasi_static_scale
-    world = bottle_world(adaptive=True)  # the plan's 66 mm: 3 mm a side, near from the start
+    world = plan_world(adaptive=True)  # the plan's 66 mm: 3 mm a side, near from the start
     fid = world.fidelity
     assert fid is not None and world.inertia_scale == fid.quasi_static_scale
     world.set_pressure(20e3)
@@ -131,7 +131,7 @@ def test_the_held_bottle_matches_a_fine_reference():
 def mean_hold_force_n(plan, **config) -> tuple[float, GripperWorld]:
     """``plan`` closed on, let go and held HOLD_S: the mean finger normal force over the
     hold, sampled every CHUNK_S (as benchmarks/sim.py scores a contact scene)."""
-    world = bottle_world(plan, **config)
+    world = plan_world(plan, **config)
     close_on(world, plan.pressure_pa)
     world.release_object()
     forces = []
