@@ -161,9 +161,16 @@ def test_vent_on_a_hung_device_is_answered_within_the_bound_and_the_device_vents
         assert reply.success, reply.message
         assert "vent command failed" in reply.message, reply.message
         assert "the device watchdog vents on its own" in reply.message, reply.message
+    first_vent_s = min(took for took, _reply in vents)
     for name, took, reply in results:
         assert took <= VENT_TIMEOUT_S + TRANSPORT_SLACK_S or name != "vent"
-        if name != "vent":
+        if name == "recover" and reply.success:
+            # The one truthful success: a recover that reached the idle worker before any
+            # exchange with the dead device had failed (nothing latched yet). Seen once in
+            # 19 fresh-clone runs: it replied after 6 ms, the vents after 0.31 s.
+            assert reply.message == "no latched faults", reply.message
+            assert took < first_vent_s, (took, first_vent_s)
+        elif name != "vent":
             assert not reply.success, (name, reply.message)
     status = wait_until(
         lambda: (s := peer.status()) is not None and "comm_loss" in s.faults and s,
