@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import threading
+import time
+
 import pytest
 from harness import call_service, wait_until
 from rclpy._rclpy_pybind11 import InvalidHandle
@@ -45,3 +48,40 @@ def test_a_callback_that_raises_is_reported_and_the_spinning_goes_on(context, ca
         wait_until(lambda: len(heard) == 3, what="all three messages, after the error")
         assert spin.callback_errors == 1
     assert "ValueError: bad message 0" in capfd.readouterr().err
+
+
+def _spin_with_a_slow_callback(context, callback_s: float):
+    """A SpinThread whose one timer callback is running, and takes ``callback_s``."""
+    spin = SpinThread(context)
+    node = spin.node("spin_slow")
+    started, finished = threading.Event(), threading.Event()
+
+    def slow() -> None:
+        timer.cancel()
+        started.set()
+        time.sleep(callback_s)  # the slow work itself, not a readiness wait
+        finished.set()
+
+    timer = node.create_timer(0.01, slow)
+    assert started.wait(5.0), "the timer callback never ran"
+    return spin, node, finished
+
+
+def test_close_returns_only_once_a_running_callback_has_finished(context):
+    # A callback that outlasts the executor's shutdown wait: close() used to join for a
+    # bounded time and then destroy the node under it.
+    spin, node, finished = _spin_with_a_slow_callback(context, callback_s=0.6)
+    spin.close(timeout_s=2.0)
+    assert finished.is_set()
+    assert not spin._thread.is_alive()
+    with pytest.raises(InvalidHandle):
+        node.get_node_names()
+
+
+def test_a_stop_that_times_out_says_so_and_leaves_the_node_alive(context):
+    spin, node, finished = _spin_with_a_slow_callback(context, callback_s=1.0)
+    with pytest.raises(TimeoutError, match=r"still ran 0\.2 s after the stop"):
+        spin.close(timeout_s=0.2)
+    assert node.get_name() == "spin_slow"  # not destroyed under the callback
+    assert finished.wait(5.0)
+    spin.close()

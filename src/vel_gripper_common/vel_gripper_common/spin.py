@@ -19,8 +19,11 @@ from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-#: Bound on the executor's shutdown and on joining its thread, each.
-STOP_TIMEOUT_S = 2.0
+#: Bound on stopping: the executor's shutdown and joining its thread, together. Generous,
+#: because a node destroyed under a callback still running (or a context shut down under
+#: a spin still inside rclpy) fails far worse than a slow stop: an AttributeError in a
+#: callback, or an abort (rclpy#1484).
+STOP_TIMEOUT_S = 10.0
 
 
 class SpinThread:
@@ -66,14 +69,24 @@ class SpinThread:
             rclpy.create_node(name, namespace=namespace, context=self.executor.context, **kwargs)
         )
 
-    def stop(self) -> None:
-        """Stop spinning (idempotent); the nodes still exist."""
-        self.executor.shutdown(timeout_sec=STOP_TIMEOUT_S)
-        self._thread.join(timeout=STOP_TIMEOUT_S)
+    def stop(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
+        """Stop spinning (idempotent); the nodes still exist.
 
-    def close(self) -> None:
-        """Stop spinning and destroy the nodes."""
-        self.stop()
+        Returns only once the thread has left rclpy; raises ``TimeoutError`` if a callback
+        still runs after ``timeout_s``.
+        """
+        deadline = time.monotonic() + timeout_s
+        self.executor.shutdown(timeout_sec=timeout_s)
+        self._thread.join(timeout=max(0.0, deadline - time.monotonic()))
+        if self._thread.is_alive():
+            raise TimeoutError(
+                f"{self._thread.name}: a callback still ran {timeout_s:g} s after the "
+                "stop; its nodes are left alive rather than destroyed under it"
+            )
+
+    def close(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
+        """Stop spinning and destroy the nodes (not if the stop timed out)."""
+        self.stop(timeout_s)
         for node in self._nodes:
             node.destroy_node()
         self._nodes.clear()
