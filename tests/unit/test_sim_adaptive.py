@@ -16,7 +16,7 @@ from vel_gripper_sim.resolution import (
     choose_contact_fidelity,
     choose_resolution,
 )
-from vel_gripper_sim.world import GripperWorld, Phase, SceneConfig
+from vel_gripper_sim.world import REST_FORCE_CHECKS, GripperWorld, Phase, SceneConfig
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)
@@ -152,3 +152,17 @@ def test_a_ringing_contact_rests_only_once_its_forces_are_steady():
     fine, _ = mean_hold_force_n(KNIFE, resolution=Resolution(k, physical.dt_s / 4.0, 40))
     assert world.fidelity is not None
     assert adaptive == pytest.approx(fine, rel=world.fidelity.expected_force_error_pct / 100.0)
+
+
+def test_after_a_wake_the_forces_must_hold_steady_over_a_full_window_again():
+    """The force window is emptied when rest ends: forces from before the wake say
+    nothing about the contact after it, so rest needs REST_FORCE_CHECKS new checks."""
+    world = held_bottle(adaptive=True)
+    assert world.phase is Phase.REST
+    world.set_object_force(0.0, -1e-3)  # a change too small to move the forces 0.5 %
+    assert world.phase is Phase.DYNAMIC
+    woken_at = world.health_checks
+    while world.phase is not Phase.REST:
+        world.step(CHUNK_S)
+        assert world.health_checks - woken_at < 100, "never came back to rest"
+    assert world.health_checks - woken_at >= REST_FORCE_CHECKS

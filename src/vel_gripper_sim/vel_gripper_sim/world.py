@@ -344,7 +344,8 @@ class GripperWorld:
         self.damping_rate_per_s = self._damping_rate_per_s(self.inertia_scale)
         self._phase = Phase.QUASI_STATIC
         self._rest_report: ContactReport | None = None
-        #: Each finger's normal force at the last check (the adaptive rule's steadiness).
+        #: Each finger's normal force at the last checks since rest last ended (the
+        #: adaptive rule's steadiness).
         self._check_forces: deque[list[float]] = deque(maxlen=REST_FORCE_CHECKS)
         self._phase_substeps = 1
         self._woken = False  # an input changed since the last health check
@@ -820,6 +821,8 @@ class GripperWorld:
         """Switch the fidelity to ``phase``'s: inertia, damping, step split, iterations."""
         if phase is self._phase:
             return
+        if self._phase is Phase.REST:
+            self._check_forces.clear()  # forces from before the wake say nothing of after
         self._phase = phase
         self._rest_report = None
         if phase is Phase.REST:
