@@ -449,8 +449,14 @@ def contact_chart(rows: list[dict[str, Any]], path: Path) -> None:
         xlabel="object position error vs fine reference (mm)",
         title="Contact scenes: speed against position error",
     )
-    ax_f.legend(fontsize=7)
-    fig.tight_layout()
+    # Below the panels: inside either one it hides a point (the scenes span both axes).
+    handles, labels = ax_f.get_legend_handles_labels()
+    position_handles, position_labels = ax_p.get_legend_handles_labels()
+    goal = position_labels.index("0.5 mm")
+    handles.append(position_handles[goal])
+    labels.append("0.5 mm position error")
+    fig.legend(handles, labels, loc="lower center", ncol=5, fontsize=7)
+    fig.tight_layout(rect=(0.0, 0.16, 1.0, 1.0))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
