@@ -8,6 +8,7 @@ import time
 import pytest
 from harness import call_service, wait_until
 from rclpy._rclpy_pybind11 import InvalidHandle
+from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import Trigger
 
 from vel_gripper_common.spin import SpinThread, spun_node
@@ -85,3 +86,33 @@ def test_a_stop_that_times_out_says_so_and_leaves_the_node_alive(context):
     assert node.get_name() == "spin_slow"  # not destroyed under the callback
     assert finished.wait(5.0)
     spin.close()
+
+
+class _PausingExecutor(SingleThreadedExecutor):
+    """Pauses the spin thread once inside its wait-set rebuild (``can_execute`` runs per
+    entity there), for up to 1 s or until the executor's guard condition is gone: the
+    window of rclpy#968, where a shutdown under the thread raised AttributeError."""
+
+    def __init__(self, context) -> None:
+        super().__init__(context=context)
+        self.armed, self.paused = threading.Event(), threading.Event()
+
+    def can_execute(self, entity) -> bool:
+        if self.armed.is_set() and not self.paused.is_set():
+            self.paused.set()
+            deadline = time.monotonic() + 1.0
+            while self._guard is not None and time.monotonic() < deadline:
+                time.sleep(0.001)  # polling the race's window open, not a readiness wait
+        return super().can_execute(entity)
+
+
+def test_a_stop_during_the_wait_set_rebuild_raises_nothing_in_the_spin_thread(context):
+    executor = _PausingExecutor(context)
+    spin = SpinThread(executor=executor)
+    node = spin.node("spin_rebuild")
+    node.create_timer(0.001, lambda: None)  # keeps the thread rebuilding its wait set
+    executor.armed.set()
+    assert executor.paused.wait(5.0), "the spin thread never rebuilt its wait set"
+    spin.close()
+    assert not spin._thread.is_alive()
+    assert spin.callback_errors == 0

@@ -19,11 +19,17 @@ from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-#: Bound on stopping: the executor's shutdown and joining its thread, together. Generous,
-#: because a node destroyed under a callback still running (or a context shut down under
-#: a spin still inside rclpy) fails far worse than a slow stop: an AttributeError in a
-#: callback, or an abort (rclpy#1484).
+#: Bound on stopping: joining the spin thread. Generous, because a node destroyed under a
+#: callback still running (or a context shut down under a spin still inside rclpy) fails
+#: far worse than a slow stop: an AttributeError in a callback, or an abort (rclpy#1484).
 STOP_TIMEOUT_S = 10.0
+#: How long the spin thread waits for work before it looks at its stop flag again (s):
+#: the longest an idle thread takes to stop. The executor is shut down only once the
+#: thread has left it: rclpy's ``Executor.shutdown`` destroys the guard condition it
+#: waits on without waiting for it (its wait is skipped), so a thread rebuilding its wait
+#: set then raised ``AttributeError: 'NoneType' object has no attribute 'handle'``
+#: (rclpy#968; seen in ``benchmarks/load.py`` under load).
+STOP_POLL_S = 0.05
 
 
 class SpinThread:
@@ -41,16 +47,16 @@ class SpinThread:
         self.executor = executor or SingleThreadedExecutor(context=context)
         self._nodes: list[Node] = []
         self.callback_errors = 0  # exceptions raised by callbacks (each printed)
+        self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._spin, name=name, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        # rclpy re-raises a callback's exception out of spin(): report it and spin on, so
-        # that one bad message does not deafen the client for good.
-        while True:
+        # rclpy re-raises a callback's exception out of spin_once(): report it and spin on,
+        # so that one bad message does not deafen the client for good.
+        while not self._stopping.is_set() and self.executor.context.ok():
             try:
-                self.executor.spin()  # returns once shut down or the context is gone
-                return
+                self.executor.spin_once(timeout_sec=STOP_POLL_S)
             except ExternalShutdownException:  # the context was shut down under us
                 return
             except Exception:
@@ -75,14 +81,14 @@ class SpinThread:
         Returns only once the thread has left rclpy; raises ``TimeoutError`` if a callback
         still runs after ``timeout_s``.
         """
-        deadline = time.monotonic() + timeout_s
-        self.executor.shutdown(timeout_sec=timeout_s)
-        self._thread.join(timeout=max(0.0, deadline - time.monotonic()))
+        self._stopping.set()
+        self._thread.join(timeout=timeout_s)
         if self._thread.is_alive():
             raise TimeoutError(
                 f"{self._thread.name}: a callback still ran {timeout_s:g} s after the "
                 "stop; its nodes are left alive rather than destroyed under it"
             )
+        self.executor.shutdown(timeout_sec=timeout_s)  # nothing waits in it any more
 
     def close(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
         """Stop spinning and destroy the nodes (not if the stop timed out)."""
