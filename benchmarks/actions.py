@@ -93,11 +93,11 @@ class Client:
 
     def action_client(self, name: str) -> Any:
         from control_msgs.action import GripperCommand  # noqa: PLC0415
-        from rclpy.action import ActionClient  # noqa: PLC0415
 
+        from vel_gripper_common.action_client import LockedActionClient  # noqa: PLC0415
         from vel_gripper_common.spin import action_ready  # noqa: PLC0415
 
-        client = ActionClient(self.node, GripperCommand, name)
+        client = LockedActionClient(self.node, GripperCommand, name)
         if not client.wait_for_server(timeout_sec=SERVER_TIMEOUT_S):
             raise RuntimeError(f"action {name} not available within {SERVER_TIMEOUT_S} s")
         if not action_ready(self.node, GripperCommand, name, SERVER_TIMEOUT_S):

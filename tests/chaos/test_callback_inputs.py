@@ -22,7 +22,6 @@ import rclpy
 from control_msgs.action import GripperCommand, ParallelGripperCommand
 from harness import call_service, wait_until
 from rcl_interfaces.srv import GetParameters
-from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, String
@@ -30,6 +29,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common import names, qos
+from vel_gripper_common.action_client import LockedActionClient
 from vel_gripper_common.names import CONTROLLER_NODE, DRIVER_NODE, SIM_NODE, service_path
 from vel_gripper_common.spin import action_ready
 from vel_gripper_interfaces.action import Grasp
@@ -198,7 +198,7 @@ def test_every_service_answers_its_worst_requests_with_a_reason(gripper, peer):
 def _ready_client(peer: Any, action_type: Any, name: str) -> Any:
     """One ActionClient per action, probed once: a new client per goal meant a new
     discovery per goal, and under load one probe went unanswered for 15 s."""
-    client = ActionClient(peer, action_type, name)
+    client = LockedActionClient(peer, action_type, name)
     assert client.wait_for_server(timeout_sec=GOAL_TIMEOUT_S), name
     assert action_ready(peer, action_type, name, GOAL_TIMEOUT_S), name
     return client

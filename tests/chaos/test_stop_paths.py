@@ -14,11 +14,11 @@ from dataclasses import replace
 import pytest
 from action_msgs.msg import GoalStatus
 from harness import call_service, wait_until
-from rclpy.action import ActionClient
 from std_srvs.srv import SetBool
 from storm import KILL_AFTER_S, READY_LINE, READY_TIMEOUT_S, VENT_LINE, Output, spawn
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_common.action_client import LockedActionClient
 from vel_gripper_common.qos import LATCHED_STATE
 from vel_gripper_common.spin import action_ready, spun_node
 from vel_gripper_interfaces.action import Grasp
@@ -144,7 +144,7 @@ def test_sigterm_during_a_grasp_aborts_it_with_the_reason(context):
         Launch(replace(config, namespace=f"{NS}_grasp")) as launch,
         spun_node("stop_paths_grasp", context=context) as node,
     ):
-        client = ActionClient(node, Grasp, f"{launch.config.namespace}/grasp")
+        client = LockedActionClient(node, Grasp, f"{launch.config.namespace}/grasp")
         assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S)
         assert action_ready(node, Grasp, f"{launch.config.namespace}/grasp", REPLY_TIMEOUT_S)
         accepted = threading.Event()

@@ -28,8 +28,8 @@ from typing import Any
 import rclpy
 from action_msgs.msg import GoalStatus
 from control_msgs.action import GripperCommand, ParallelGripperCommand
-from rclpy.action import ActionClient
 
+from vel_gripper_common.action_client import LockedActionClient
 from vel_gripper_common.spin import action_ready, spun_node
 from vel_gripper_interfaces.action import Grasp
 
@@ -99,7 +99,7 @@ def _position(feedback: Any) -> float:
 class Goal:
     """One goal in flight: its feedback, and events for acceptance, result and progress."""
 
-    def __init__(self, clients: dict[str, ActionClient], step: dict[str, Any]) -> None:
+    def __init__(self, clients: dict[str, LockedActionClient], step: dict[str, Any]) -> None:
         self.feedback: list[Any] = []
         self.threshold: float | None = None
         self.passed = threading.Event()
@@ -150,7 +150,7 @@ def _cancel(goal: Goal) -> None:
 
 
 def run(node: Any, plan: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    clients = {name: ActionClient(node, t, name) for name, t in TYPES.items()}
+    clients = {name: LockedActionClient(node, t, name) for name, t in TYPES.items()}
     for name, client in clients.items():
         ready = client.wait_for_server(timeout_sec=SERVER_TIMEOUT_S)
         if not (ready and action_ready(node, TYPES[name], name, SERVER_TIMEOUT_S)):

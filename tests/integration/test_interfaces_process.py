@@ -87,11 +87,10 @@ def client_node(context):
 
 def _run_goal(node, action_type, name: str, goal):
     """Send one goal; return (feedback list, result) within the reply timeout."""
-    from rclpy.action import ActionClient  # noqa: PLC0415
-
+    from vel_gripper_common.action_client import LockedActionClient  # noqa: PLC0415
     from vel_gripper_common.spin import action_ready  # noqa: PLC0415
 
-    client = ActionClient(node, action_type, name)
+    client = LockedActionClient(node, action_type, name)
     try:
         assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S), f"no {name} server"
         assert action_ready(node, action_type, name, REPLY_TIMEOUT_S), f"{name} not answering"

@@ -152,8 +152,9 @@ def test_gripper_status_round_trips_over_dds(spun):
 
 
 def test_grasp_action_round_trips_between_two_nodes(spun):
-    from rclpy.action import ActionClient, ActionServer  # noqa: PLC0415
+    from rclpy.action import ActionServer  # noqa: PLC0415
 
+    from vel_gripper_common.action_client import LockedActionClient  # noqa: PLC0415
     from vel_gripper_interfaces.action import Grasp  # noqa: PLC0415
 
     def execute(handle):
@@ -174,7 +175,7 @@ def test_grasp_action_round_trips_between_two_nodes(spun):
     server_node = spun("grasp_server")
     server = ActionServer(server_node, Grasp, "grasp", execute)
     client_node = spun("grasp_client")
-    client = ActionClient(client_node, Grasp, "grasp")
+    client = LockedActionClient(client_node, Grasp, "grasp")
     try:
         assert client.wait_for_server(timeout_sec=10.0), "grasp server not found"
         feedback: list = []

@@ -28,12 +28,12 @@ from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
-from rclpy.action import ActionClient
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import names, qos
+from vel_gripper_common.action_client import LockedActionClient
 from vel_gripper_common.names import DEFAULT_NAMESPACE, parse_joint_name
 from vel_gripper_common.spin import SpinThread, action_ready
 from vel_gripper_common.units import PA_PER_KPA
@@ -362,7 +362,7 @@ class GripperClient:
         name = self._name(relative)
         first = name not in self._action_clients
         if first:
-            self._action_clients[name] = ActionClient(self.node, action_type, name)
+            self._action_clients[name] = LockedActionClient(self.node, action_type, name)
         client = self._action_clients[name]
         if not client.wait_for_server(timeout_sec=server_timeout_s):
             raise GripperUnavailableError(
