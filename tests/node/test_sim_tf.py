@@ -11,6 +11,7 @@ import itertools
 import math
 import threading
 import time
+import types
 
 import pytest
 import rclpy
@@ -23,6 +24,7 @@ from tf2_msgs.msg import TFMessage
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.spin import SpinThread
+from vel_gripper_sim import node as sim_node
 from vel_gripper_sim.frames import palm_rotation
 from vel_gripper_sim.node import MAX_CATCH_UP_TICKS, SimNode, SimStartupError
 
@@ -150,12 +152,19 @@ def test_bad_frame_parameters_refuse_to_start(context, name, value, reason):
         SimNode(context=context, parameter_overrides=[Parameter(name, value=value)])
 
 
-def test_a_late_tick_publishes_the_periods_it_missed_and_counts_a_stall(context):
+def test_a_late_tick_publishes_the_periods_it_missed_and_counts_a_stall(
+    context, fake_clock, monkeypatch
+):
     """A loaded machine delays the tick (with an rcl timer joint_states at 500 Hz fell to
     88 %): a late tick steps and publishes each missed period at its own sim time, up to
     MAX_CATCH_UP_TICKS; the rest are dropped and counted, not replayed."""
     node = SimNode(context=context, parameter_overrides=[Parameter("publish_rate_hz", value=500.0)])
     node.stop_ticking()  # ticks by hand, each at a chosen lateness
+    # The node's clock moves only by hand: on the wall clock a loaded machine added a
+    # missed period of its own (6 ticks where 4 were due, in a fresh-clone run).
+    fake_clock.t = time.monotonic()  # from now: the loop may have anchored the sim to it
+    monkeypatch.setattr(sim_node, "time", types.SimpleNamespace(monotonic=fake_clock))
+    node._next_tick_wall_s = None  # the stopped loop's deadline is not this clock's
     sim_times: list[float] = []
     tick_once = node._tick_once
 
@@ -165,13 +174,14 @@ def test_a_late_tick_publishes_the_periods_it_missed_and_counts_a_stall(context)
 
     node._tick_once = recorded
     period = node._timer_period_s
-    node._on_tick()  # anchors the sim clock to the wall
-    time.sleep(10 * period)  # wall time for the sim to be due (not a readiness wait)
-    node._next_tick_wall_s = time.monotonic() - 2.5 * period  # the timer missed 2 periods
+    node._on_tick()  # anchors the sim clock to the wall: one tick, none missed
+    assert len(sim_times) == 1
+    fake_clock.advance(10 * period)  # wall time for the sim to be due
+    node._next_tick_wall_s = fake_clock() - 2.5 * period  # the timer missed 2 periods
     node._on_tick()
     assert len(sim_times) == 1 + 3
     assert all(b > a for a, b in itertools.pairwise(sim_times[1:])), sim_times
-    node._next_tick_wall_s = time.monotonic() - 20.5 * period  # a stall: 21 periods due
+    node._next_tick_wall_s = fake_clock() - 20.5 * period  # a stall: 21 periods due
     node._on_tick()
     assert len(sim_times) == 1 + 3 + MAX_CATCH_UP_TICKS
     assert node._dropped_ticks == 21 - MAX_CATCH_UP_TICKS
