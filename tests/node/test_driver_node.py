@@ -434,3 +434,21 @@ def test_an_old_name_on_top_of_the_params_file_still_takes_effect(context, capfd
     finally:
         node.destroy_node()
     assert "overrides mock.speed_mm_per_s 60.0" in capfd.readouterr().err
+
+
+def test_a_destroyed_driver_leaves_the_graph_at_once(context):
+    """So that a driver started after it in the same domain does not find a twin (D4)."""
+    import rclpy  # noqa: PLC0415
+
+    probe = rclpy.create_node("graph_probe", context=context)
+
+    def listed() -> bool:
+        return ("driver", NS) in probe.get_node_names_and_namespaces()
+
+    h = Harness()
+    try:
+        wait_until(listed, WAIT_S, "the driver on the graph")
+    finally:
+        h.close()
+    wait_until(lambda: not listed(), WAIT_S, "the destroyed driver off the graph")
+    assert h.node is not None  # still referenced: its going is destroy_node's, not the GC's

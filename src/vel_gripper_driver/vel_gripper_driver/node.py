@@ -564,6 +564,10 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
     def destroy_node(self) -> None:
         self.shutdown_hardware()
         super().destroy_node()
+        # rclpy 7.1's lifecycle mixin never destroys its state machine, which holds the
+        # node: the node stayed on the graph until garbage collection, so a driver started
+        # after it in the same domain refused to run beside its ghost (D4's check).
+        self._state_machine.destroy_when_not_in_use()
 
     # -- services --------------------------------------------------------------------
     def _motion_timeout(self) -> float:
