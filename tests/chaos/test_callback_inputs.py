@@ -224,23 +224,17 @@ def test_every_action_answers_its_worst_goals(gripper, peer):
     command = _ready_client(peer, GripperCommand, f"{ns}/gripper_cmd")
     parallel = _ready_client(peer, ParallelGripperCommand, f"{ns}/parallel_gripper_cmd")
     grasp = _ready_client(peer, Grasp, f"{ns}/grasp")
-    outcomes = []
-    try:
-        for value in (math.nan, math.inf, -math.inf, -1.0, 1e308):
-            goal = GripperCommand.Goal()
-            goal.command.position, goal.command.max_effort = value, value
-            outcomes.append(_send_goal(command, "gripper_cmd", goal))
-            pgoal = ParallelGripperCommand.Goal()
-            pgoal.command = JointState(
-                name=["x", "", HUGE[:1000]], position=[value], effort=[value]
-            )
-            outcomes.append(_send_goal(parallel, "parallel_gripper_cmd", pgoal))
-        for mode in BAD_STRINGS:
-            g = Grasp.Goal(mode=mode, object_width_m=math.nan, max_pressure_kpa=math.inf)
-            g.hold_margin_kpa = -math.inf
-            outcomes.append(_send_goal(grasp, "grasp", g))
-    finally:
-        for client in (command, parallel, grasp):
-            client.destroy()
+    outcomes = []  # the clients live on with the peer, whose SpinThread destroys them
+    for value in (math.nan, math.inf, -math.inf, -1.0, 1e308):
+        goal = GripperCommand.Goal()
+        goal.command.position, goal.command.max_effort = value, value
+        outcomes.append(_send_goal(command, "gripper_cmd", goal))
+        pgoal = ParallelGripperCommand.Goal()
+        pgoal.command = JointState(name=["x", "", HUGE[:1000]], position=[value], effort=[value])
+        outcomes.append(_send_goal(parallel, "parallel_gripper_cmd", pgoal))
+    for mode in BAD_STRINGS:
+        g = Grasp.Goal(mode=mode, object_width_m=math.nan, max_pressure_kpa=math.inf)
+        g.hold_margin_kpa = -math.inf
+        outcomes.append(_send_goal(grasp, "grasp", g))
     print(f"{len(outcomes)} worst goals: {sorted(set(outcomes))}")
     _alive_and_clean(gripper, peer)

@@ -172,9 +172,7 @@ def run(node: Any, plan: list[dict[str, Any]]) -> list[dict[str, Any]]:
             outcomes.append(goal.outcome())
         else:
             outcomes.append(Goal(clients, step).outcome())
-    for client in clients.values():
-        client.destroy()
-    return outcomes
+    return outcomes  # the clients are destroyed with the node, after its spin stops
 
 
 def main() -> int:

@@ -90,20 +90,17 @@ def _run_goal(node, action_type, name: str, goal):
     from vel_gripper_common.action_client import LockedActionClient  # noqa: PLC0415
     from vel_gripper_common.spin import action_ready  # noqa: PLC0415
 
-    client = LockedActionClient(node, action_type, name)
-    try:
-        assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S), f"no {name} server"
-        assert action_ready(node, action_type, name, REPLY_TIMEOUT_S), f"{name} not answering"
-        feedback: list = []
-        sent = client.send_goal_async(goal, feedback_callback=feedback.append)
-        handle = wait_until(lambda: sent.done() and sent.result(), REPLY_TIMEOUT_S, "accept")
-        assert handle.accepted
-        done = handle.get_result_async()
-        result = wait_until(lambda: done.done() and done.result(), REPLY_TIMEOUT_S, "result")
-        wait_until(lambda: feedback, REPLY_TIMEOUT_S, f"{name} feedback")
-        return [m.feedback for m in feedback], result.result
-    finally:
-        client.destroy()
+    client = LockedActionClient(node, action_type, name)  # destroyed with the spun node
+    assert client.wait_for_server(timeout_sec=REPLY_TIMEOUT_S), f"no {name} server"
+    assert action_ready(node, action_type, name, REPLY_TIMEOUT_S), f"{name} not answering"
+    feedback: list = []
+    sent = client.send_goal_async(goal, feedback_callback=feedback.append)
+    handle = wait_until(lambda: sent.done() and sent.result(), REPLY_TIMEOUT_S, "accept")
+    assert handle.accepted
+    done = handle.get_result_async()
+    result = wait_until(lambda: done.done() and done.result(), REPLY_TIMEOUT_S, "result")
+    wait_until(lambda: feedback, REPLY_TIMEOUT_S, f"{name} feedback")
+    return [m.feedback for m in feedback], result.result
 
 
 def test_gripper_command_goal_to_another_process(peer, client_node):

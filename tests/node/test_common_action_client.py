@@ -68,28 +68,24 @@ def _goal_reply(context, client_class: type):
         return GripperCommand.Result(position=handle.request.command.position)
 
     with SpinThread(context) as spin:
-        server = ActionServer(spin.node("race_server"), GripperCommand, "race", execute)
+        ActionServer(spin.node("race_server"), GripperCommand, "race", execute)  # spin destroys
         client = _racing(client_class)(spin.node("race_client"), GripperCommand, "race")
-        try:
-            assert client.wait_for_server(timeout_sec=10.0), "the server was not found"
-            goal = GripperCommand.Goal()
-            goal.command.position = 0.3
-            sent = client.send_goal_async(goal)
-            assert client.goal_response_taken.is_set(), "the response came after the window"
-            replied = threading.Event()
-            sent.add_done_callback(lambda _f: replied.set())
-            if not replied.wait(REPLY_TIMEOUT_S):
-                return None
-            handle = sent.result()
-            result = handle.get_result_async()
-            done = threading.Event()
-            result.add_done_callback(lambda _f: done.set())
-            assert done.wait(REPLY_TIMEOUT_S), "no result"
-            assert result.result().result.position == pytest.approx(0.3)
-            return handle
-        finally:
-            client.destroy()
-            server.destroy()
+        assert client.wait_for_server(timeout_sec=10.0), "the server was not found"
+        goal = GripperCommand.Goal()
+        goal.command.position = 0.3
+        sent = client.send_goal_async(goal)
+        assert client.goal_response_taken.is_set(), "the response came after the window"
+        replied = threading.Event()
+        sent.add_done_callback(lambda _f: replied.set())
+        if not replied.wait(REPLY_TIMEOUT_S):
+            return None
+        handle = sent.result()
+        result = handle.get_result_async()
+        done = threading.Event()
+        result.add_done_callback(lambda _f: done.set())
+        assert done.wait(REPLY_TIMEOUT_S), "no result"
+        assert result.result().result.position == pytest.approx(0.3)
+        return handle
 
 
 def test_a_response_taken_before_its_request_is_recorded_still_completes_the_goal(context):

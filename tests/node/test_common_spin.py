@@ -90,18 +90,23 @@ def test_a_stop_that_times_out_says_so_and_leaves_the_node_alive(context):
 
 class _PausingExecutor(SingleThreadedExecutor):
     """Pauses the spin thread once inside its wait-set rebuild (``can_execute`` runs per
-    entity there), for up to 1 s or until the executor's guard condition is gone: the
-    window of rclpy#968, where a shutdown under the thread raised AttributeError."""
+    entity there; on ``target`` only, if given), for up to 1 s, until ``resume`` is set or
+    the executor's guard condition is gone: the window of rclpy#968, where a shutdown
+    under the thread raised AttributeError."""
 
-    def __init__(self, context) -> None:
+    def __init__(self, context, target=None) -> None:
         super().__init__(context=context)
-        self.armed, self.paused = threading.Event(), threading.Event()
+        self.target = target
+        self.armed, self.paused, self.resume = (threading.Event() for _ in range(3))
 
     def can_execute(self, entity) -> bool:
-        if self.armed.is_set() and not self.paused.is_set():
+        mine = self.target is None or entity is self.target
+        if mine and self.armed.is_set() and not self.paused.is_set():
             self.paused.set()
             deadline = time.monotonic() + 1.0
-            while self._guard is not None and time.monotonic() < deadline:
+            while (
+                not self.resume.is_set() and self._guard is not None and time.monotonic() < deadline
+            ):
                 time.sleep(0.001)  # polling the race's window open, not a readiness wait
         return super().can_execute(entity)
 
@@ -116,3 +121,43 @@ def test_a_stop_during_the_wait_set_rebuild_raises_nothing_in_the_spin_thread(co
     spin.close()
     assert not spin._thread.is_alive()
     assert spin.callback_errors == 0
+
+
+def _action_pair(spin: SpinThread, name: str):
+    from control_msgs.action import GripperCommand  # noqa: PLC0415
+    from rclpy.action import ActionClient, ActionServer  # noqa: PLC0415
+
+    node = spin.node(name)
+    server = ActionServer(node, GripperCommand, f"{name}_probe", lambda _h: None)
+    return node, server, ActionClient(node, GripperCommand, f"{name}_probe")
+
+
+def test_close_destroys_the_action_servers_and_clients_after_the_stop(context):
+    spin = SpinThread(context)
+    node, server, client = _action_pair(spin, "spin_actions")
+    assert client.wait_for_server(timeout_sec=10.0)
+    spin.close()
+    assert not spin._thread.is_alive()
+    assert server not in node.waitables and client not in node.waitables
+    for entity in (server, client):
+        with pytest.raises(InvalidHandle):
+            entity.__enter__()  # what the executor does with a waitable: gone
+    assert spin.callback_errors == 0
+
+
+def test_rclpy_fails_on_an_action_server_destroyed_under_its_spin(context, capfd):
+    """Why only close() destroys them: rclpy 7.1's executor skips a waitable whose handle
+    it finds invalid, then adds it to the wait set all the same. If a fixed rclpy makes
+    this test fail, close() need no longer do it."""
+    executor = _PausingExecutor(context)
+    spin = SpinThread(executor=executor)
+    _, server, _ = _action_pair(spin, "spin_destroyed")
+    executor.target = server
+    executor.armed.set()
+    assert executor.paused.wait(5.0), "the spin thread never rebuilt its wait set"
+    server.destroy()  # the thread has collected the server, not yet waited on it
+    executor.resume.set()
+    wait_until(lambda: spin.callback_errors, what="the spin thread's error")
+    spin.close()
+    assert spin.callback_errors == 1
+    assert "Failed to add 'rcl_action_server_t' to wait set" in capfd.readouterr().err

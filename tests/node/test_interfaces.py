@@ -88,14 +88,11 @@ def test_gripper_command_feedback_hash_on_the_graph_equals_upstream(spun):
     from rclpy.action import ActionServer  # noqa: PLC0415
 
     node = spun("action_hash_probe")
-    server = ActionServer(node, GripperCommand, "gripper_cmd_probe", lambda h: None)
-    try:
-        # The action's feedback topic carries GripperCommand_FeedbackMessage.
-        topic = node.resolve_topic_name("gripper_cmd_probe") + "/_action/feedback"
-        expected = UPSTREAM_HASHES["control_msgs/action/GripperCommand_FeedbackMessage"]
-        assert _graph_hash(node, topic) == expected
-    finally:
-        server.destroy()
+    ActionServer(node, GripperCommand, "gripper_cmd_probe", lambda h: None)  # spun's to destroy
+    # The action's feedback topic carries GripperCommand_FeedbackMessage.
+    topic = node.resolve_topic_name("gripper_cmd_probe") + "/_action/feedback"
+    expected = UPSTREAM_HASHES["control_msgs/action/GripperCommand_FeedbackMessage"]
+    assert _graph_hash(node, topic) == expected
 
 
 @pytest.mark.parametrize(
@@ -173,31 +170,27 @@ def test_grasp_action_round_trips_between_two_nodes(spun):
         )
 
     server_node = spun("grasp_server")
-    server = ActionServer(server_node, Grasp, "grasp", execute)
+    ActionServer(server_node, Grasp, "grasp", execute)  # spun destroys both after its stop
     client_node = spun("grasp_client")
     client = LockedActionClient(client_node, Grasp, "grasp")
-    try:
-        assert client.wait_for_server(timeout_sec=10.0), "grasp server not found"
-        feedback: list = []
-        sent = client.send_goal_async(
-            Grasp.Goal(mode="auto", object_width_m=0.04, hold_margin_kpa=10.0),
-            feedback_callback=lambda msg: feedback.append(msg.feedback),
-        )
-        handle = wait_until(lambda: sent.done() and sent.result(), 10.0, "goal response")
-        assert handle.accepted
-        result_future = handle.get_result_async()
-        result = wait_until(lambda: result_future.done() and result_future.result(), 10.0, "result")
-        assert result.result.held
-        assert result.result.message == "held in auto"
-        assert result.result.hold_pressure_kpa == pytest.approx(52.0)
-        assert (result.result.free_folds, result.result.mode) == (3, "tip")
-        wait_until(lambda: feedback, 5.0, "feedback")
-        assert feedback[0].phase == "contact"
-        assert feedback[0].left_contact
-        assert not feedback[0].right_contact
-    finally:
-        client.destroy()
-        server.destroy()
+    assert client.wait_for_server(timeout_sec=10.0), "grasp server not found"
+    feedback: list = []
+    sent = client.send_goal_async(
+        Grasp.Goal(mode="auto", object_width_m=0.04, hold_margin_kpa=10.0),
+        feedback_callback=lambda msg: feedback.append(msg.feedback),
+    )
+    handle = wait_until(lambda: sent.done() and sent.result(), 10.0, "goal response")
+    assert handle.accepted
+    result_future = handle.get_result_async()
+    result = wait_until(lambda: result_future.done() and result_future.result(), 10.0, "result")
+    assert result.result.held
+    assert result.result.message == "held in auto"
+    assert result.result.hold_pressure_kpa == pytest.approx(52.0)
+    assert (result.result.free_folds, result.result.mode) == (3, "tip")
+    wait_until(lambda: feedback, 5.0, "feedback")
+    assert feedback[0].phase == "contact"
+    assert feedback[0].left_contact
+    assert not feedback[0].right_contact
 
 
 def test_service_types_have_the_issue_fields():

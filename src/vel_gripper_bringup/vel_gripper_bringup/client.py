@@ -221,10 +221,7 @@ class GripperClient:
 
     # -- lifecycle ----------------------------------------------------------------
     def close(self) -> None:
-        """Stop spinning and release the node and context."""
-        self._spin.stop()
-        for action_client in self._action_clients.values():
-            action_client.destroy()
+        """Stop spinning and release the node (with its action clients) and context."""
         self._spin.close()
         rclpy.try_shutdown(context=self._context)
 

@@ -15,6 +15,7 @@ from contextlib import contextmanager
 from typing import Any
 
 import rclpy
+from rclpy.action import ActionClient, ActionServer
 from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -91,9 +92,20 @@ class SpinThread:
         self.executor.shutdown(timeout_sec=timeout_s)  # nothing waits in it any more
 
     def close(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
-        """Stop spinning and destroy the nodes (not if the stop timed out)."""
+        """Stop spinning and destroy the nodes, with their action servers and clients
+        (not if the stop timed out).
+
+        Destroy an action server or client only here, once the thread is out of rclpy:
+        destroyed under a spin, rclpy 7.1's executor adds it to the wait set even after
+        finding its handle invalid, and the spin thread raises ``RCLError: Failed to add
+        'rcl_action_server_t' to wait set`` (seen in a stress run of the node tests).
+        ``Node.destroy_node`` leaves them to the garbage collector.
+        """
         self.stop(timeout_s)
         for node in self._nodes:
+            for waitable in list(node.waitables):
+                if isinstance(waitable, ActionServer | ActionClient):
+                    waitable.destroy()
             node.destroy_node()
         self._nodes.clear()
 
