@@ -45,6 +45,7 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure
 from std_srvs.srv import SetBool, Trigger
 
+from vel_gripper_common.spin import SpinThread
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.node import DriverNode
 
@@ -89,9 +90,7 @@ class Bench:
             self.executors, (self.driver, self.echo, self.client), strict=True
         ):
             executor.add_node(node)
-        self.threads = [threading.Thread(target=e.spin, daemon=True) for e in self.executors]
-        for t in self.threads:
-            t.start()
+        self.spins = [SpinThread(executor=e) for e in self.executors]
         self.sync_executor = SingleThreadedExecutor(context=self.context)
         self.trace: list[tuple[float, float]] = []
         self.trace_event = threading.Event()
@@ -156,10 +155,9 @@ class Bench:
         return future.result()
 
     def close(self) -> None:
-        for executor, thread in zip(self.executors, self.threads, strict=True):
-            executor.shutdown()
-            thread.join(CALL_TIMEOUT_S)
-        self.sync_executor.shutdown()
+        for spin in self.spins:
+            spin.stop()  # then the nodes go, once no thread spins them
+        self.sync_executor.shutdown()  # spun by the caller's thread only
         for node in (self.driver, self.echo, self.client, self.sync_client):
             node.destroy_node()
         rclpy.try_shutdown(context=self.context)

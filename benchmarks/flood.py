@@ -34,10 +34,11 @@ from _common import argument_parser, parse_args, ros_isolation, write_results
 DOMAIN_ID = ros_isolation()
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import Float64
+
+from vel_gripper_common.spin import SpinThread
 
 READY_TIMEOUT_S = 60.0
 EXIT_TIMEOUT_S = 10.0
@@ -130,9 +131,8 @@ def run(phases: int, phase_s: float) -> dict[str, Any]:
     node.create_subscription(
         FluidPressure, f"{namespace}/pressure", on_pressure, qos_profile_sensor_data
     )
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    threading.Thread(target=executor.spin, daemon=True).start()
+    spin = SpinThread()
+    spin.add(node)
     results: list[dict[str, Any]] = []
     try:
         if not ready.wait(READY_TIMEOUT_S):
@@ -174,8 +174,7 @@ def run(phases: int, phase_s: float) -> dict[str, Any]:
             results.append(phase)
             print(json.dumps(phase), flush=True)
     finally:
-        executor.shutdown()
-        node.destroy_node()
+        spin.close()
         rclpy.try_shutdown()
         driver.send_signal(signal.SIGTERM)
         code = driver.wait(EXIT_TIMEOUT_S)

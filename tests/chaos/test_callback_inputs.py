@@ -22,7 +22,6 @@ import rclpy
 from control_msgs.action import GripperCommand, ParallelGripperCommand
 from harness import call_service, wait_until
 from rcl_interfaces.srv import GetParameters
-from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool, Trigger
@@ -31,7 +30,7 @@ from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common import names, qos
 from vel_gripper_common.action_client import LockedActionClient
 from vel_gripper_common.names import CONTROLLER_NODE, DRIVER_NODE, SIM_NODE, service_path
-from vel_gripper_common.spin import action_ready
+from vel_gripper_common.spin import SpinThread, action_ready
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
@@ -64,14 +63,8 @@ def gripper():
 def peer(gripper):
     context = rclpy.Context()
     rclpy.init(context=context)
-    node = rclpy.create_node("callback_inputs_peer", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    yield node
-    executor.shutdown()
-    node.destroy_node()
+    with SpinThread(context) as spin:
+        yield spin.node("callback_inputs_peer")
     rclpy.try_shutdown(context=context)
 
 

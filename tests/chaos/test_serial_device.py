@@ -20,11 +20,11 @@ from typing import Any
 import pytest
 import rclpy
 from harness import call_client, wait_until
-from rclpy.executors import SingleThreadedExecutor
 from std_srvs.srv import SetBool, Trigger
 from storm import READY_LINE, READY_TIMEOUT_S, Output
 
 from vel_gripper_common.qos import LATCHED_STATE
+from vel_gripper_common.spin import SpinThread
 from vel_gripper_driver import protocol as p
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.mock import MockConfig
@@ -60,10 +60,8 @@ class Peer:
             GripperStatus, f"{ns}/status", self.statuses.append, LATCHED_STATE
         )
         self._clients: dict[str, Any] = {}
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self._thread.start()
+        self._spin = SpinThread(self.context)
+        self._spin.add(self.node)
 
     def client(self, srv_type: Any, name: str) -> Any:
         if name not in self._clients:
@@ -77,9 +75,7 @@ class Peer:
         return self.statuses[-1] if self.statuses else None
 
     def close(self) -> None:
-        self.executor.shutdown()
-        self._thread.join(EXIT_TIMEOUT_S)
-        self.node.destroy_node()
+        self._spin.close()
         rclpy.try_shutdown(context=self.context)
 
 

@@ -24,6 +24,7 @@ from vel_gripper_common.names import (
     STATUS_TOPIC,
 )
 from vel_gripper_common.qos import DIAGNOSTICS, LATCHED_STATE, SENSOR_STREAM
+from vel_gripper_common.spin import SpinThread
 from vel_gripper_driver.controller import Snapshot
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.mock import MockDevice
@@ -85,12 +86,7 @@ class Harness:
         self.client.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, DIAGNOSTICS)
         self.setpoint_pub = self.client.create_publisher(Float64, f"{NS}/pressure_setpoint", 10)
         self._clients: dict[str, Any] = {}
-        self._threads = [
-            threading.Thread(target=ex.spin, daemon=True)
-            for ex in (self.executor, self.client_executor)
-        ]
-        for thread in self._threads:
-            thread.start()
+        self._spins = [SpinThread(executor=ex) for ex in (self.executor, self.client_executor)]
 
     # -- plumbing ----------------------------------------------------------------------
     def _store(self, attr: str) -> Callable[[Any], None]:
@@ -216,9 +212,8 @@ class Harness:
         self.wait_for(lambda: self.diag_level() == level, what)
 
     def close(self) -> None:
-        for ex, thread in zip((self.executor, self.client_executor), self._threads, strict=True):
-            ex.shutdown()
-            thread.join(WAIT_S)
+        for spin in self._spins:
+            spin.stop()  # the nodes are destroyed here, once no thread spins them
         self.node.destroy_node()
         self.client.destroy_node()
         rclpy.try_shutdown(context=self.context)

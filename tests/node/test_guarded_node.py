@@ -3,18 +3,16 @@ subscription, timer or parameter callback is answered or logged, and the spin go
 
 from __future__ import annotations
 
-import threading
-
 import pytest
 import rclpy
 from harness import call_service, wait_until
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from vel_gripper_common.callbacks import GuardedNode
+from vel_gripper_common.spin import SpinThread
 
 pytestmark = pytest.mark.node
 
@@ -47,12 +45,10 @@ class Buggy(GuardedNode):
 def test_every_kind_of_callback_failure_is_answered_and_the_spin_goes_on(context):
     node = Buggy(context)
     peer = rclpy.create_node("peer", context=context)
-    executor = SingleThreadedExecutor(context=context)  # re-raises, as rclpy's do
-    executor.add_node(node)
-    executor.add_node(peer)
-    thread = threading.Thread(target=executor.spin, daemon=True)
-    thread.start()
-    try:
+    spin = SpinThread(context)  # its executor re-raises, as rclpy's do; the thread counts
+    spin.add(node)
+    spin.add(peer)
+    with spin:
         reply = call_service(peer, Trigger, "boom", Trigger.Request())
         assert not reply.success
         assert reply.message == "internal error: ZeroDivisionError: 'service bug'"
@@ -64,9 +60,4 @@ def test_every_kind_of_callback_failure_is_answered_and_the_spin_goes_on(context
         wait_until(lambda: node.callback_errors >= 4, what="all four nets used")
         ticks = node.ticks
         wait_until(lambda: node.ticks > ticks + 3, what="the timer still ticks")
-        assert thread.is_alive()
-    finally:
-        executor.shutdown()
-        thread.join(5.0)
-        node.destroy_node()
-        peer.destroy_node()
+        assert spin.callback_errors == 0  # nothing escaped a callback

@@ -5,9 +5,10 @@ import threading
 import pytest
 import rclpy
 from harness import call_service
-from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 from std_srvs.srv import SetBool
+
+from vel_gripper_common.spin import SpinThread
 
 pytestmark = pytest.mark.node
 
@@ -19,14 +20,8 @@ def test_rmw_is_fast_dds(context):
 
 
 def test_two_nodes_pub_sub_and_service(context):
-    talker = rclpy.create_node("smoke_talker", context=context)
-    listener = rclpy.create_node("smoke_listener", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(talker)
-    executor.add_node(listener)
-    spin = threading.Thread(target=executor.spin, daemon=True)
-    spin.start()
-    try:
+    with SpinThread(context) as spin:
+        talker, listener = spin.node("smoke_talker"), spin.node("smoke_listener")
         got = threading.Event()
         received: list[str] = []
 
@@ -55,8 +50,3 @@ def test_two_nodes_pub_sub_and_service(context):
         )
         assert reply.success is True
         assert reply.message == "echo True"
-    finally:
-        executor.shutdown()
-        spin.join(timeout=READY_TIMEOUT_S)
-        talker.destroy_node()
-        listener.destroy_node()
