@@ -17,10 +17,12 @@ from vel_gripper_model.effective_length import (
     TABLE_TOP_INSET_M,
     BruteForceSearch,
     _Circle,
+    _Polygon,
     _pull_resistance,
     _PullContact,
     _Segments,
     brute_force_choice,
+    tables_for,
 )
 
 MODEL = FingerModel()
@@ -242,6 +244,83 @@ def test_contour_of_a_circle_agrees_with_its_width():
         assert a.reached == b.reached
         if a.reached:
             assert a.contact_pressure_pa == pytest.approx(b.contact_pressure_pa, rel=0.02)
+
+
+def _scalar_gap(samples, poly):
+    """The signed gap of _Polygon, point by point: each sample's distance to its nearest
+    segment (the first of equal ones), negative when behind that segment's interior."""
+    best = math.inf
+    for px, py in samples:
+        nearest = (math.inf, 0.0)
+        for (ax, ay), (bx, by) in itertools.pairwise(poly):
+            dx, dy = bx - ax, by - ay
+            t = ((px - ax) * dx + (py - ay) * dy) / (dx * dx + dy * dy)
+            tc = min(max(t, 0.0), 1.0)
+            dist = math.hypot(px - ax - tc * dx, py - ay - tc * dy)
+            if dist < nearest[0]:
+                behind = 0.0 < t < 1.0 and dx * (py - ay) - dy * (px - ax) < 0.0
+                nearest = (dist, -dist if behind else dist)
+        best = min(best, nearest[1])
+    return best
+
+
+def _scalar_pull_delta(contour, poly):
+    """How far the contour moves along +x before it meets the polyline (inf: never), by
+    every vertex-edge pair: a contour point onto a face side facing against the pull, or a
+    face vertex onto a contour edge whose inward normal faces against it."""
+    area2 = sum(
+        x0 * y1 - x1 * y0
+        for (x0, y0), (x1, y1) in zip(contour, np.roll(contour, -1, 0), strict=True)
+    )
+    best = math.inf
+
+    def run_onto(vx, vy, ax, ay, dx, dy, faces_pull):
+        nonlocal best
+        if not faces_pull or dy == 0.0:
+            return
+        t = (vy - ay) / dy
+        d = ax + t * dx - vx
+        if 0.0 <= t <= 1.0 and d >= -1e-6:
+            best = min(best, d)
+
+    for (ax, ay), (bx, by) in itertools.pairwise(poly):
+        for vx, vy in contour:
+            run_onto(vx, vy, ax, ay, bx - ax, by - ay, -(by - ay) < 0.0)
+    for (ax, ay), (bx, by) in zip(contour, np.roll(contour, -1, 0), strict=True):
+        inward_x = -math.copysign(1.0, area2) * (by - ay)
+        for px, py in poly:
+            # The face vertex meets the edge when the edge, moved by d, reaches it.
+            if inward_x < 0.0 and by != ay:
+                u = (py - ay) / (by - ay)
+                d = px - (ax + u * (bx - ax))
+                if 0.0 <= u <= 1.0 and d >= -1e-6:
+                    best = min(best, d)
+    return best
+
+
+@pytest.mark.parametrize("contour_kind", ["circle", "box", "thin plate"])
+def test_the_contour_kernels_match_a_point_by_point_reference(contour_kind):
+    """The polygon's gap and its pull-out contact, evaluated over many face shapes at
+    once, match the same definitions evaluated one point and one segment at a time."""
+    tables = tables_for(MODEL)
+    contour = {
+        "circle": circle_contour(0.03, 40),
+        "box": np.array([(0.085, 0.0055), (0.105, 0.0055), (0.105, 0.0455), (0.085, 0.0455)]),
+        "thin plate": np.array([(0.02, 0.003), (0.12, 0.003), (0.12, 0.008), (0.02, 0.008)]),
+    }[contour_kind]
+    poly = _Polygon(contour)
+    rng = np.random.default_rng(7)
+    phi = rng.uniform(0.0, 0.6, size=(N, 3))  # every lock count, 3 fold angles each
+    pts = tables.shapes(phi)
+    seg = _Segments.of(pts, tables.inv_len2)
+    gap = poly.gap(seg)
+    pull = poly.pull_contact(seg, pts)
+    samples = np.column_stack((poly.sx, poly.sy))
+    for k, j in itertools.product(range(N), range(3)):
+        assert gap[k, j] == pytest.approx(_scalar_gap(samples, pts[k, j]), abs=1e-12)
+        assert pull.delta[k, j] == pytest.approx(_scalar_pull_delta(contour, pts[k, j]), abs=1e-12)
+    assert (gap <= 0.0).any() and (gap > 0.0).any()  # the shapes both touch and miss
+    assert np.isfinite(pull.delta).any()
 
 
 def test_a_circle_contact_length_is_exact():

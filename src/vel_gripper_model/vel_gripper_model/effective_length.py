@@ -149,12 +149,19 @@ CONTOUR_SPACING_M: Final = 0.5e-3
 #: The contact face is sampled this finely for a contour's contact length (a circle's is
 #: exact).
 FACE_SAMPLE_M: Final = 0.25e-3
+#: A contour's edges are measured against the face samples this many at a time (the
+#: arrays then fit the cache).
+EDGE_BLOCK: Final = 16
 #: Fold angles tabulated per lock count, over 0..phi(domain top). Linear interpolation
 #: of the gap on this grid (step about 1.5 mrad) puts phi_c within ~1e-6 rad.
 FINE_STEPS: Final = 1024
 #: The coarse scan takes every COARSE_STRIDE-th fine angle. The fine angles are then
 #: evaluated only within the bracket, which costs 2 x 64 shapes per lock count, not 1024.
 COARSE_STRIDE: Final = 16
+#: A contour's coarse scan takes this many angles at a time, so that a lock count stops
+#: at its first touch (most touch within the first few). A circle's gap is cheap enough
+#: to take them all at once.
+CONTOUR_COARSE_CHUNK: Final = 8
 #: Coulomb friction between the finger and the object that ``hold`` assumes by default:
 #: the sim's (finger 1.0 x object 0.8). Not measured on a printed finger.
 DEFAULT_FRICTION: Final = 0.8
@@ -247,6 +254,15 @@ class _Segments:
             self.ax[index], self.ay[index], self.dx[index], self.dy[index], self.inv_len2
         )
 
+    def part(self, s: slice) -> _Segments:
+        """The segments ``s`` alone (a slice of the last axis)."""
+        return _Segments(self.ax[..., s], self.ay[..., s], self.dx[..., s], self.dy[..., s],
+                         self.inv_len2[s])  # fmt: skip
+
+    def segment(self, i: int) -> _Segments:
+        """Segment ``i`` alone, shaped (..., 1) to broadcast against points (C,)."""
+        return self.part(slice(i, i + 1))
+
     def nearest(self, px: FloatArray, py: FloatArray) -> tuple[FloatArray, ...]:
         """Per point (broadcast against the segments): parameter t (unclipped), offset."""
         rx, ry = px - self.ax, py - self.ay
@@ -271,6 +287,13 @@ class _PullContact:
     nx: FloatArray
     ny: FloatArray
     last: IntArray
+
+
+def _nearest_finite(d: FloatArray) -> tuple[IntArray, FloatArray]:
+    """The index and value of the smallest of ``d`` along its last axis (the first of equal
+    ones, as argmin)."""
+    i = np.argmin(d, axis=-1)
+    return i, np.take_along_axis(d, i[..., None], axis=-1)[..., 0]
 
 
 def _first_hit(side: tuple[FloatArray, ...], vertex: tuple[FloatArray, ...]) -> _PullContact:
@@ -330,6 +353,8 @@ def _pull_resistance(
 
 class _Circle:
     """A cylinder's cross-section: centre (m) and radius (m)."""
+
+    coarse_chunk = FINE_STEPS // COARSE_STRIDE + 1  # every coarse angle at once
 
     def __init__(self, centre: FloatArray, radius_m: float) -> None:
         self.cx, self.cy = float(centre[0]), float(centre[1])
@@ -404,6 +429,8 @@ class _Circle:
 class _Polygon:
     """A closed contour (m), resampled for the touch test."""
 
+    coarse_chunk = CONTOUR_COARSE_CHUNK
+
     def __init__(self, points: FloatArray) -> None:
         d = np.roll(points, -1, axis=0) - points
         len2 = np.einsum("ij,ij->i", d, d)
@@ -425,27 +452,38 @@ class _Polygon:
         t = np.concatenate([np.arange(n) / n for n in n_sub])
         edge = np.repeat(np.arange(points.shape[0]), n_sub)
         samples = points[edge] + t[:, None] * d[edge]
-        # Shaped (C, 1) to broadcast against segments (..., 1, S) -> (..., C, S).
-        self.sx, self.sy = samples[:, :1], samples[:, 1:]
+        self.sx, self.sy = samples[:, 0], samples[:, 1]  # (C,)
 
-    def _signed(self, seg: _Segments) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Signed distance of every sample to its nearest segment (..., C), and that segment.
+    def _signed(self, seg: _Segments) -> tuple[FloatArray, IntArray, FloatArray]:
+        """Signed distance of every sample to its nearest segment (..., C), that segment,
+        and the clipped parameter of its nearest point.
 
         Positive on the face's inner side (+y of a segment along +x). A sample whose
         nearest point is a segment's end keeps its unsigned distance, so that points past
-        the tip are never taken for points behind the face.
+        the tip are never taken for points behind the face. One segment at a time, the
+        first of equal distances winning as in argmin: (..., C) arrays stay in the cache
+        where (..., C, S) ones did not (the same values; measured 1.3x faster on an idle
+        machine, 4x with the cache shared by other jobs).
         """
-        wide = _Segments(
-            seg.ax[..., None, :], seg.ay[..., None, :], seg.dx[..., None, :],
-            seg.dy[..., None, :], seg.inv_len2,
-        )  # fmt: skip
-        t, ox, oy = wide.nearest(self.sx, self.sy)
-        dist = np.hypot(ox, oy)
-        cross = wide.dx * (self.sy - wide.ay) - wide.dy * (self.sx - wide.ax)
-        behind = (t > 0.0) & (t < 1.0) & (cross < 0.0)
-        s = np.argmin(dist, axis=-1)[..., None]
-        signed = np.take_along_axis(np.where(behind, -dist, dist), s, axis=-1)[..., 0]
-        return signed, s[..., 0], np.take_along_axis(np.clip(t, 0.0, 1.0), s, axis=-1)[..., 0]
+
+        def to(i: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+            one = seg.segment(i)
+            t, ox, oy = one.nearest(self.sx, self.sy)
+            dist = np.hypot(ox, oy)
+            cross = one.dx * (self.sy - one.ay) - one.dy * (self.sx - one.ax)
+            behind = (t > 0.0) & (t < 1.0) & (cross < 0.0)
+            return dist, np.where(behind, -dist, dist), np.clip(t, 0.0, 1.0)
+
+        best, signed, t_best = to(0)
+        index = np.zeros(best.shape, dtype=np.intp)
+        for i in range(1, seg.ax.shape[-1]):
+            dist, here, t_here = to(i)
+            closer = dist < best
+            best = np.where(closer, dist, best)
+            signed = np.where(closer, here, signed)
+            t_best = np.where(closer, t_here, t_best)
+            index = np.where(closer, i, index)
+        return signed, index, t_best
 
     def gap(self, seg: _Segments) -> FloatArray:
         signed, _, _ = self._signed(seg)
@@ -474,29 +512,34 @@ class _Polygon:
         """
         reach = float(pts[..., 1].max()) + PULL_TOL_M
         keep = self.points[:, 1] <= reach
-        vx, vy = self.points[keep, 0, None], self.points[keep, 1, None]  # (C, 1)
+        vx, vy = self.points[keep, 0], self.points[keep, 1]  # (C,)
         inv_len = np.sqrt(seg.inv_len2)
         mx, my = -seg.dy * inv_len, seg.dx * inv_len  # (..., S)
-        ax, ay, dx, dy = (a[..., None, :] for a in (seg.ax, seg.ay, seg.dx, seg.dy))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (vy - ay) / dy  # (..., C, S)
-            d = ax + t * dx - vx
-            ok = (mx[..., None, :] < 0.0) & (t >= 0.0) & (t <= 1.0) & (d >= -PULL_TOL_M)
-        d = np.where(ok, d, np.inf)
-        c = np.argmin(d, axis=-2)[..., None, :]  # the first vertex to reach each side
-        d_side = np.take_along_axis(d, c, axis=-2)[..., 0, :]
+        # One side, then one face vertex, at a time: cache-sized arrays, as in _signed.
+        sides = []
+        for i in range(seg.ax.shape[-1]):
+            one = seg.segment(i)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (vy - one.ay) / one.dy  # (..., C)
+                d = one.ax + t * one.dx - vx
+                ok = (mx[..., i, None] < 0.0) & (t >= 0.0) & (t <= 1.0) & (d >= -PULL_TOL_M)
+            sides.append(_nearest_finite(np.where(ok, d, np.inf)))  # the first point to reach it
+        c = np.stack([i for i, _ in sides], axis=-1)  # (..., S)
+        d_side = np.stack([d for _, d in sides], axis=-1)
         hit = np.isfinite(d_side)
-        qx = np.where(hit, vx[c[..., 0, :], 0] + np.where(hit, d_side, 0.0), 0.0)
-        side = (d_side, qx, vy[c[..., 0, :], 0], mx, my)
+        qx = np.where(hit, vx[c] + np.where(hit, d_side, 0.0), 0.0)
+        side = (d_side, qx, vy[c], mx, my)
         e = self.edges
-        px, py = pts[..., :, None, 0], pts[..., :, None, 1]  # (..., V, 1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            u = (py - e.ay) / e.dy  # (..., V, E)
-            dv = px - (e.ax + u * e.dx)
-            ok_v = (self.inward_x < 0.0) & (u >= 0.0) & (u <= 1.0) & (dv >= -PULL_TOL_M)
-        dv = np.where(ok_v, dv, np.inf)
-        k = np.argmin(dv, axis=-1)
-        d_vert = np.take_along_axis(dv, k[..., None], axis=-1)[..., 0]
+        vertices = []
+        for v in range(pts.shape[-2]):
+            px, py = pts[..., v, 0, None], pts[..., v, 1, None]  # (..., 1)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                u = (py - e.ay) / e.dy  # (..., E)
+                dv = px - (e.ax + u * e.dx)
+                ok_v = (self.inward_x < 0.0) & (u >= 0.0) & (u <= 1.0) & (dv >= -PULL_TOL_M)
+            vertices.append(_nearest_finite(np.where(ok_v, dv, np.inf)))
+        k = np.stack([i for i, _ in vertices], axis=-1)  # (..., V)
+        d_vert = np.stack([d for _, d in vertices], axis=-1)
         vertex = (d_vert, pts[..., 0], pts[..., 1], self.inward_x[k], self.inward_y[k])
         return _first_hit(side, vertex)
 
@@ -508,8 +551,11 @@ class _Polygon:
         s = np.repeat(np.arange(lengths.size), n_s)
         fx = (seg.ax[..., s] + t * seg.dx[..., s])[..., None]
         fy = (seg.ay[..., s] + t * seg.dy[..., s])[..., None]
-        _, ox, oy = self.edges.nearest(fx, fy)
-        near = (ox * ox + oy * oy).min(axis=-1) <= tolerance_m * tolerance_m
+        d2 = np.full(fx.shape[:-1], np.inf)
+        for start in range(0, self.points.shape[0], EDGE_BLOCK):  # cache-sized, as _signed
+            _, ox, oy = self.edges.part(slice(start, start + EDGE_BLOCK)).nearest(fx, fy)
+            d2 = np.minimum(d2, (ox * ox + oy * oy).min(axis=-1))
+        near = d2 <= tolerance_m * tolerance_m
         out: FloatArray = (near * np.repeat(lengths / n_s, n_s)).sum(axis=-1)
         return out
 
@@ -521,7 +567,7 @@ _Outline = _Circle | _Polygon
 class EffectiveLengthTables:
     """What every choice for one model reuses: the face shapes per lock count and angle.
 
-    Built once per model by :func:`tables_for` (0.03-0.1 s measured), then cached. Shapes are
+    Built once per model by :func:`tables_for` (0.015-0.1 s measured), then cached. Shapes are
     :meth:`FingerModel.centerline` for a given fold angle rather than a given pressure.
     """
 
@@ -572,9 +618,18 @@ class EffectiveLengthTables:
         # Only the coarse angles up to the first one past the cap can matter.
         step = self.phi_grid[1] * COARSE_STRIDE
         n_coarse = min(math.ceil(phi_cap / step) + 1, FINE_STEPS // COARSE_STRIDE) + 1
-        coarse = slice(0, (n_coarse - 1) * COARSE_STRIDE + 1, COARSE_STRIDE)
-        hit = outline.gap(self.table.take((slice(None), coarse))) <= 0.0
-        first = np.where(hit.any(axis=1), hit.argmax(axis=1), -1)
+        coarse = np.arange(n_coarse) * COARSE_STRIDE  # their fine indices
+        first = np.full(self.locks.size, -1)  # the first coarse angle that touches
+        active = np.arange(self.locks.size)
+        # A chunk of angles at a time; a lock count that has touched is done.
+        for start in range(0, n_coarse, outline.coarse_chunk):
+            cols = coarse[start : start + outline.coarse_chunk]
+            hit = outline.gap(self.table.take((active[:, None], cols[None, :]))) <= 0.0
+            found = hit.any(axis=1)
+            first[active[found]] = start + hit[found].argmax(axis=1)
+            active = active[~found]
+            if not active.size:
+                break
         rows = np.flatnonzero(first > 0)  # 0 would touch while straight: validation refuses
         if not rows.size:
             return phi_c
