@@ -131,8 +131,9 @@ class Peer:
         sub, client, caller = handles
         done.set()
         caller.join(PEER_CALL_TIMEOUT_S + 1.0)
-        self.node.destroy_subscription(sub)
-        self.node.destroy_client(client)
+        with self._spin.paused():  # the subscription's event handlers are waitables
+            self.node.destroy_subscription(sub)
+            self.node.destroy_client(client)
 
     def close(self) -> None:
         self._spin.close()

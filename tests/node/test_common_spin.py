@@ -161,3 +161,62 @@ def test_rclpy_fails_on_an_action_server_destroyed_under_its_spin(context, capfd
     spin.close()
     assert spin.callback_errors == 1
     assert "Failed to add 'rcl_action_server_t' to wait set" in capfd.readouterr().err
+
+
+def test_paused_holds_the_thread_between_slices_then_lets_it_spin_on(context):
+    with SpinThread(context) as spin:
+        node = spin.node("spin_paused")
+        ticks: list[float] = []
+        node.create_timer(0.002, lambda: ticks.append(time.monotonic()))
+        wait_until(lambda: len(ticks) > 3, what="the timer ticking")
+        with spin.paused():
+            held = len(ticks)
+            time.sleep(0.2)  # the test's subject: nothing may run while paused
+            assert len(ticks) == held
+        wait_until(lambda: len(ticks) > held + 3, what="the timer ticking again")
+        assert spin.callback_errors == 0
+
+
+def test_a_pause_that_a_long_callback_outlasts_says_so(context):
+    spin, _node, finished = _spin_with_a_slow_callback(context, 1.0)
+    with (
+        pytest.raises(TimeoutError, match=r"still inside a slice 0\.1 s after a pause"),
+        spin.paused(0.1),
+    ):
+        pass
+    assert finished.wait(5.0)
+    with spin.paused(5.0):  # and a later pause still works
+        pass
+    spin.close()
+
+
+def _errors_from_destroying_a_subscription(context, pause: bool) -> int:
+    """Destroy a subscription just after the spin thread collected its event handler (a
+    waitable: what rclpy adds after its destruction), inside a pause or not; the spin
+    thread's errors."""
+    from std_msgs.msg import Int32  # noqa: PLC0415
+
+    executor = _PausingExecutor(context)
+    spin = SpinThread(executor=executor)
+    node = spin.node(f"spin_sub_{int(pause)}")
+    sub = node.create_subscription(Int32, "spin_destroy_sub", lambda _m: None, 10)
+    executor.target = sub.event_handlers[0]
+    if pause:
+        with spin.paused():
+            executor.armed.set()
+            node.destroy_subscription(sub)  # the next rebuild collects nothing of it
+        executor.resume.set()
+        time.sleep(0.2)  # rebuilds that would have failed: the test's observation window
+    else:
+        executor.armed.set()
+        assert executor.paused.wait(5.0), "the spin thread never rebuilt its wait set"
+        node.destroy_subscription(sub)  # inside the rebuild: rclpy's window
+        executor.resume.set()
+        wait_until(lambda: spin.callback_errors, what="the spin thread's error")
+    spin.close()
+    return spin.callback_errors
+
+
+def test_a_subscription_destroyed_inside_a_pause_never_reaches_the_wait_set(context):
+    assert _errors_from_destroying_a_subscription(context, pause=False) == 1  # rclpy's bug
+    assert _errors_from_destroying_a_subscription(context, pause=True) == 0

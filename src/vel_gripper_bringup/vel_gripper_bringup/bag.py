@@ -13,6 +13,8 @@ from __future__ import annotations
 import threading
 import time
 from collections import Counter
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -115,15 +117,23 @@ def bag_qos(profile: QoSProfile) -> Qos:
 
 class BagRecorder:
     """Subscribes ``node`` to :data:`RECORDED` under ``namespace`` and writes a bag at
-    ``path`` (a new folder) until :meth:`close`. ``counts`` holds messages per topic."""
+    ``path`` (a new folder) until :meth:`close`. ``counts`` holds messages per topic.
+    ``paused`` holds the thread that spins ``node`` while the subscriptions are destroyed
+    (``SpinThread.paused``, say why); the default is for a node no thread spins."""
 
     def __init__(
-        self, node: Node, namespace: str, path: Path, streams: tuple[Stream, ...] = RECORDED
+        self,
+        node: Node,
+        namespace: str,
+        path: Path,
+        streams: tuple[Stream, ...] = RECORDED,
+        paused: Callable[[], AbstractContextManager[object]] = nullcontext,
     ) -> None:
         self.path = Path(path)
         self.counts: Counter[str] = Counter()
         self._lock = threading.Lock()
         self._node = node
+        self._paused = paused
         try:
             self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
             self._writer.open()
@@ -165,8 +175,9 @@ class BagRecorder:
             if not self._open:
                 return
             self._open = False
-        for subscription in self._subscriptions:
-            self._node.destroy_subscription(subscription)
+        with self._paused():
+            for subscription in self._subscriptions:
+                self._node.destroy_subscription(subscription)
         self._writer.close()
 
     def __enter__(self) -> BagRecorder:

@@ -182,7 +182,7 @@ def cmd_record(a: argparse.Namespace, signals: StopSignals) -> int:
     try:
         with (
             GripperClient(a.namespace, follow=frozenset()) as client,
-            BagRecorder(client.node, client.namespace, a.out) as recorder,
+            BagRecorder(client.node, client.namespace, a.out, paused=client.paused) as recorder,
         ):
             print(f"recording {', '.join(recorder.topics)} to {a.out}", flush=True)
             signals.wait(a.duration or None)

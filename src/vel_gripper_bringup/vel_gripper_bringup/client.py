@@ -17,6 +17,7 @@ import os
 import threading
 import time
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -223,6 +224,11 @@ class GripperClient:
     def close(self) -> None:
         """Stop spinning and release the node (with its action clients) and context."""
         self._spin.close()
+
+    def paused(self) -> AbstractContextManager[None]:
+        """The client's spin thread held for a ``with`` block: where an entity of
+        :attr:`node` may be destroyed (``SpinThread.paused``)."""
+        return self._spin.paused()
         rclpy.try_shutdown(context=self._context)
 
     def __enter__(self) -> GripperClient:

@@ -364,7 +364,7 @@ def _bag(client: GripperClient, path: Path | None) -> AbstractContextManager[Any
         return nullcontext()
     from vel_gripper_bringup.bag import BagRecorder  # noqa: PLC0415 - rosbags only for --bag
 
-    return BagRecorder(client.node, client.namespace, path)
+    return BagRecorder(client.node, client.namespace, path, paused=client.paused)
 
 
 def main(argv: list[str] | None = None) -> int:

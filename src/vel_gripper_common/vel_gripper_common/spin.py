@@ -36,7 +36,15 @@ STOP_POLL_S = 0.05
 class SpinThread:
     """One executor (single-threaded unless given) spinning on a daemon thread until
     :meth:`close`, which also destroys the nodes it was given. The context stays the
-    caller's to shut down."""
+    caller's to shut down.
+
+    Destroy a subscription, publisher or action entity of a spun node only inside
+    :meth:`paused` (or let :meth:`close` do it): rclpy 7.1's executor collects a node's
+    waitables (action servers and clients, and every subscription's and publisher's
+    event handlers), then adds each to its wait set even after finding its handle
+    destroyed, so one destroyed in between raised in the spin thread (``RCLError:
+    Failed to add 'rcl_action_server_t' to wait set``, seen in a stress run).
+    """
 
     def __init__(
         self,
@@ -49,20 +57,64 @@ class SpinThread:
         self._nodes: list[Node] = []
         self.callback_errors = 0  # exceptions raised by callbacks (each printed)
         self._stopping = threading.Event()
+        self._slices = threading.Condition()
+        self._pauses = 0  # callers inside paused()
+        self._between = False  # the thread waits between two slices, outside rclpy
         self._thread = threading.Thread(target=self._spin, name=name, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        # rclpy re-raises a callback's exception out of spin_once(): report it and spin on,
-        # so that one bad message does not deafen the client for good.
-        while not self._stopping.is_set() and self.executor.context.ok():
-            try:
-                self.executor.spin_once(timeout_sec=STOP_POLL_S)
-            except ExternalShutdownException:  # the context was shut down under us
-                return
-            except Exception:
-                self.callback_errors += 1
-                traceback.print_exc()
+        try:
+            while self._next_slice():
+                try:
+                    self.executor.spin_once(timeout_sec=STOP_POLL_S)
+                except ExternalShutdownException:  # the context was shut down under us
+                    return
+                except Exception:
+                    # rclpy re-raises a callback's exception out of spin_once(): report it
+                    # and spin on, so that one bad message does not deafen the client.
+                    self.callback_errors += 1
+                    traceback.print_exc()
+        finally:
+            with self._slices:
+                self._between = True  # out of rclpy for good
+                self._slices.notify_all()
+
+    def _next_slice(self) -> bool:
+        """Wait out any pause; whether to spin another slice."""
+        with self._slices:
+            while self._pauses and not self._stopping.is_set():
+                self._between = True
+                self._slices.notify_all()
+                self._slices.wait()
+            self._between = False
+        return not self._stopping.is_set() and self.executor.context.ok()
+
+    @contextmanager
+    def paused(self, timeout_s: float = STOP_TIMEOUT_S) -> Iterator[None]:
+        """Hold the spin thread between two ``spin_once`` slices for the ``with`` block:
+        where an entity of a spun node may be destroyed (the class docstring says why).
+        The thread first finishes the slice it is in; ``TimeoutError`` if a callback keeps
+        it longer than ``timeout_s``. Inside one of this thread's callbacks it is a no-op:
+        a single-threaded executor runs callbacks between its wait-set rebuilds."""
+        if threading.current_thread() is self._thread:
+            yield
+            return
+        with self._slices:
+            self._pauses += 1
+            if not self._slices.wait_for(lambda: self._between, timeout_s):
+                self._pauses -= 1
+                self._slices.notify_all()
+                raise TimeoutError(
+                    f"{self._thread.name}: still inside a slice {timeout_s:g} s after a "
+                    "pause was asked for (a callback still runs)"
+                )
+        try:
+            yield
+        finally:
+            with self._slices:
+                self._pauses -= 1
+                self._slices.notify_all()
 
     def add(self, node: Node) -> Node:
         """Spin ``node`` too (it is destroyed on :meth:`close`); returns it."""
@@ -83,6 +135,8 @@ class SpinThread:
         still runs after ``timeout_s``.
         """
         self._stopping.set()
+        with self._slices:
+            self._slices.notify_all()  # a paused thread wakes and leaves
         self._thread.join(timeout=timeout_s)
         if self._thread.is_alive():
             raise TimeoutError(
@@ -92,15 +146,9 @@ class SpinThread:
         self.executor.shutdown(timeout_sec=timeout_s)  # nothing waits in it any more
 
     def close(self, timeout_s: float = STOP_TIMEOUT_S) -> None:
-        """Stop spinning and destroy the nodes, with their action servers and clients
-        (not if the stop timed out).
-
-        Destroy an action server or client only here, once the thread is out of rclpy:
-        destroyed under a spin, rclpy 7.1's executor adds it to the wait set even after
-        finding its handle invalid, and the spin thread raises ``RCLError: Failed to add
-        'rcl_action_server_t' to wait set`` (seen in a stress run of the node tests).
-        ``Node.destroy_node`` leaves them to the garbage collector.
-        """
+        """Stop spinning and destroy the nodes, with their action servers and clients,
+        which ``Node.destroy_node`` leaves to the garbage collector (not if the stop timed
+        out)."""
         self.stop(timeout_s)
         for node in self._nodes:
             for waitable in list(node.waitables):
