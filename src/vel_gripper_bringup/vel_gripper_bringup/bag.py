@@ -119,7 +119,7 @@ class BagRecorder:
     """Subscribes ``node`` to :data:`RECORDED` under ``namespace`` and writes a bag at
     ``path`` (a new folder) until :meth:`close`. ``counts`` holds messages per topic.
     ``paused`` holds the thread that spins ``node`` while the subscriptions are destroyed
-    (``SpinThread.paused``, say why); the default is for a node no thread spins."""
+    (``SpinThread.paused`` says why); the default is for a node that no thread spins."""
 
     def __init__(
         self,
