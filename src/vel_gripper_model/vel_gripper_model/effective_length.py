@@ -289,7 +289,7 @@ class _PullContact:
     last: IntArray
 
 
-def _nearest_finite(d: FloatArray) -> tuple[IntArray, FloatArray]:
+def _first_smallest(d: FloatArray) -> tuple[IntArray, FloatArray]:
     """The index and value of the smallest of ``d`` along its last axis (the first of equal
     ones, as argmin)."""
     i = np.argmin(d, axis=-1)
@@ -523,7 +523,7 @@ class _Polygon:
                 t = (vy - one.ay) / one.dy  # (..., C)
                 d = one.ax + t * one.dx - vx
                 ok = (mx[..., i, None] < 0.0) & (t >= 0.0) & (t <= 1.0) & (d >= -PULL_TOL_M)
-            sides.append(_nearest_finite(np.where(ok, d, np.inf)))  # the first point to reach it
+            sides.append(_first_smallest(np.where(ok, d, np.inf)))  # the first point to reach it
         c = np.stack([i for i, _ in sides], axis=-1)  # (..., S)
         d_side = np.stack([d for _, d in sides], axis=-1)
         hit = np.isfinite(d_side)
@@ -537,7 +537,7 @@ class _Polygon:
                 u = (py - e.ay) / e.dy  # (..., E)
                 dv = px - (e.ax + u * e.dx)
                 ok_v = (self.inward_x < 0.0) & (u >= 0.0) & (u <= 1.0) & (dv >= -PULL_TOL_M)
-            vertices.append(_nearest_finite(np.where(ok_v, dv, np.inf)))
+            vertices.append(_first_smallest(np.where(ok_v, dv, np.inf)))
         k = np.stack([i for i, _ in vertices], axis=-1)  # (..., V)
         d_vert = np.stack([d for _, d in vertices], axis=-1)
         vertex = (d_vert, pts[..., 0], pts[..., 1], self.inward_x[k], self.inward_y[k])
