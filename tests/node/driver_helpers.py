@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -176,6 +177,32 @@ class Harness:
     @property
     def snapshot(self) -> Snapshot:
         return self.node.snapshot
+
+    def publish_setpoint(self, value: float, timeout_s: float = WAIT_S) -> Snapshot:
+        """Publish ``value`` on ``pressure_setpoint``; return the first snapshot the worker
+        took after it applied the value (accepted or rejected).
+
+        A newer stamp alone is not enough: the worker also takes snapshots on its own
+        steps, so one could predate the message.
+        """
+        stream = self.node._stream
+        assert stream is not None, "the driver is not configured"
+        offered = stream.offered
+        self.setpoint_pub.publish(Float64(data=value))
+        # ``offered`` and ``queued`` change under one lock, so once the count has moved
+        # and nothing is queued, a run that took this value has started.
+        self.wait_for(
+            lambda: stream.offered > offered and not stream.queued,
+            f"the worker to take pressure_setpoint {value!r}",
+            timeout_s,
+        )
+        # The worker is one thread: a snapshot stamped after now follows that run.
+        started_s = time.monotonic()
+        return self.wait_for(
+            lambda: (snap := self.snapshot).stamp_s > started_s and snap,
+            f"a snapshot after pressure_setpoint {value!r} ran",
+            timeout_s,
+        )
 
     @property
     def device(self) -> MockDevice:

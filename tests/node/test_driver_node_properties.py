@@ -7,7 +7,6 @@ from driver_helpers import Harness
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from rclpy.parameter import Parameter
-from std_msgs.msg import Float64
 
 pytestmark = pytest.mark.node
 CAP_KPA = 130.0
@@ -54,13 +53,11 @@ def test_parameter_inputs_never_break_the_node(h, name, value):
 )
 @given(st.floats(allow_nan=True, allow_infinity=True, width=64))
 def test_setpoint_topic_inputs_never_break_the_node(h, value):
-    before = h.snapshot.stamp_s
-    h.setpoint_pub.publish(Float64(data=value))
-    # The worker publishes a new snapshot after handling the message or its next step.
-    h.wait_for(lambda: h.snapshot.stamp_s > before, "the worker to run", 5.0)
+    snap = h.publish_setpoint(value, 5.0)
     _check_invariants(h)
     if not (math.isfinite(value) and 0.0 <= value <= CAP_KPA):
-        assert h.snapshot.last_rejection
+        # This value's own rejection, not one an earlier example left.
+        assert f"pressure setpoint {value!r} kPa" in snap.last_rejection
 
 
 def test_service_path_for_a_sample_of_values(h):
