@@ -1,5 +1,6 @@
 """The adaptive contact fidelity (SceneConfig.adaptive): quasi-static while nothing is
-free, physical and finer while a free object moves, not stepped at rest."""
+free, physical and finer while a free object moves, finer still while it is pulled, not
+stepped at rest."""
 
 import math
 
@@ -7,11 +8,20 @@ import numpy as np
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import GRASP_PLANS, close_on, plan_scene
+from vel_gripper_sim.experiments import (
+    GRASP_PLANS,
+    PULL_CLEARANCE_M,
+    close_on,
+    plan_scene,
+    table_top_depth_m,
+)
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.resolution import (
     DYNAMIC_DT_FRACTION,
     DYNAMIC_ITERATIONS,
+    LOADED_DT_FRACTION,
+    LOADED_ITERATIONS,
     Resolution,
     choose_contact_fidelity,
     choose_resolution,
@@ -55,6 +65,10 @@ def test_the_rule_scales_the_base_step_and_splits_it_while_dynamic():
     # A dynamic substep is at most DYNAMIC_DT_FRACTION of the physical chain's step.
     assert base.dt_s / fid.dynamic_substeps <= DYNAMIC_DT_FRACTION * physical.dt_s + 1e-12
     assert fid.dynamic_iterations == DYNAMIC_ITERATIONS > base.iterations
+    # Loaded: at most LOADED_DT_FRACTION of it, so more substeps than dynamic.
+    assert base.dt_s / fid.loaded_substeps <= LOADED_DT_FRACTION * physical.dt_s + 1e-12
+    assert fid.loaded_substeps > fid.dynamic_substeps
+    assert fid.loaded_iterations == LOADED_ITERATIONS
 
 
 def test_off_by_default_and_with_a_fixed_resolution():
@@ -98,11 +112,14 @@ def test_phases_follow_the_object_and_the_inputs():
     assert after.object_pose == before.object_pose
     assert [f.normal_force_n for f in after.fingers] == [f.normal_force_n for f in before.fingers]
     assert min(f.normal_force_n for f in after.fingers) > 1.0  # still held, forces reported
-    # Any input change wakes it before the next step.
+    # Any input change wakes it before the next step; a force on it makes it loaded.
     world.set_object_force(0.0, -1.0)
-    assert world.phase is Phase.DYNAMIC
+    assert world.phase is Phase.LOADED
+    assert world.inertia_scale == 1.0 and world.space.iterations == fid.loaded_iterations
     world.step(0.05)
     assert world.state().object_pose != before.object_pose
+    world.set_object_force(0.0, 0.0)  # the load taken off: dynamic again, at once
+    assert world.phase is Phase.DYNAMIC and world.space.iterations == fid.dynamic_iterations
 
 
 def test_the_same_pressure_does_not_wake_a_scene_at_rest():
@@ -154,13 +171,48 @@ def test_a_ringing_contact_rests_only_once_its_forces_are_steady():
     assert adaptive == pytest.approx(fine, rel=world.fidelity.expected_force_error_pct / 100.0)
 
 
+RAMP_DIAMETER_M = 0.03
+RAMP_STEP_N = 0.1  # a chunk: 10 N/s, up to 10 N (benchmarks/_scenes.py's ramp)
+
+
+def ramp_mean_force_n(**config) -> tuple[float, GripperWorld]:
+    """The 30 mm cylinder closed on in tip mode at 100 kPa (gravity off), let go and
+    pulled out at 10 N/s for 1 s: the mean finger normal force, sampled every CHUNK_S."""
+    d = RAMP_DIAMETER_M
+    spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(MODEL, d))
+    cfg = SceneConfig(opening_m=d + 2.0 * PULL_CLEARANCE_M, gravity_m_s2=0.0, obj=spec, **config)
+    world = GripperWorld(MODEL, cfg, LAW)
+    world.set_mode("tip")
+    close_on(world, 100e3)
+    world.release_object()
+    forces = []
+    for chunk in range(round(1.0 / CHUNK_S)):
+        world.set_object_force(0.0, -RAMP_STEP_N * (chunk + 1))
+        world.step(CHUNK_S)
+        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
+    return float(np.mean(forces)), world
+
+
+def test_a_pulled_object_runs_loaded_and_matches_a_fine_reference():
+    """A pull makes the contacts slip, which converges with the step: at the dynamic
+    phase's step (a third, 30 iterations) the ramp was 1.23 % off its reference, outside
+    the claim; loaded (a quarter, 20 iterations) it is within it (benchmarks/sim.py)."""
+    adaptive, world = ramp_mean_force_n(adaptive=True)
+    assert world.phase is Phase.LOADED
+    assert world.fidelity is not None
+    k = world.resolution.segments_per_fold
+    physical = choose_resolution(LAW, finger_dims(MODEL), RAMP_DIAMETER_M / 2.0)
+    fine, _ = ramp_mean_force_n(resolution=Resolution(k, physical.dt_s / 4.0, 40))
+    assert adaptive == pytest.approx(fine, rel=world.fidelity.expected_force_error_pct / 100.0)
+
+
 def test_after_a_wake_the_forces_must_hold_steady_over_a_full_window_again():
     """The force window is emptied when rest ends: forces from before the wake say
     nothing about the contact after it, so rest needs REST_FORCE_CHECKS new checks."""
     world = held_bottle(adaptive=True)
     assert world.phase is Phase.REST
     world.set_object_force(0.0, -1e-3)  # a change too small to move the forces 0.5 %
-    assert world.phase is Phase.DYNAMIC
+    assert world.phase is Phase.LOADED
     woken_at = world.health_checks
     while world.phase is not Phase.REST:
         world.step(CHUNK_S)

@@ -94,6 +94,12 @@ CONTACT_ITERATIONS = 20
 DYNAMIC_DT_FRACTION = 1.0 / 3.0
 DYNAMIC_ITERATIONS = 30
 DYNAMIC_INERTIA_SCALE = 1.0
+#: ... and while an external force (a pull) acts on the free object, this fraction and
+#: LOADED_ITERATIONS: a pulled object's contacts slip, and slipping contact converges with
+#: the step, not the iterations (the pull-out ramp: 1.23 % at a third and 30 iterations,
+#: 0.55 % at a quarter and 20; package README, "Adaptive contact fidelity").
+LOADED_DT_FRACTION = 1.0 / 4.0
+LOADED_ITERATIONS = 20
 #: Damping ratio of the first bending mode (NinjaFlex is strongly viscoelastic).
 DEFAULT_DAMPING_RATIO = 0.7
 
@@ -244,24 +250,26 @@ class ContactFidelity:
     quasi_static_scale: rotational-inertia scale while no free object moves (the
     object absent, on its support, relaxing or at rest); dynamic_substeps: the base
     step is split this many times, at physical inertia, while a free object moves;
-    dynamic_iterations: solver iterations then; expected_*: the measured worst case of
-    the contact scenes against the fine reference (``benchmarks/sim.py``).
+    dynamic_iterations: solver iterations then; loaded_substeps, loaded_iterations: the
+    same while an external force acts on the free object; expected_*: the measured
+    worst case of the contact scenes against the fine reference (``benchmarks/sim.py``).
     """
 
     quasi_static_scale: float
     dynamic_scale: float
     dynamic_substeps: int
     dynamic_iterations: int
+    loaded_substeps: int
+    loaded_iterations: int
     expected_force_error_pct: float
     expected_position_error_mm: float
 
 
 #: Worst errors of the adaptive rule over the contact scenes of benchmarks/sim.py
 #: (five grasp plans held under gravity, the pull-out ramp), against the fine
-#: reference of the same run: the ramp's force (1.23 %) and the knife's position
-#: (0.27 mm). The knife's force was 1.73 % before a free object had to hold its contact
-#: forces steady to rest (world.REST_FORCE_CHANGE); 0.72 % since.
-EXPECTED_FORCE_ERROR_PCT = 1.3
+#: reference of the same run, rounded up to the goal: the ramp's force (0.79 %; 1.23 %
+#: before a pulled object ran loaded) and the knife's position (0.25 mm).
+EXPECTED_FORCE_ERROR_PCT = 1.0
 EXPECTED_POSITION_ERROR_MM = 0.3
 
 
@@ -277,12 +285,17 @@ def choose_contact_fidelity(
     physical = choose_resolution(
         law, dims, object_radius_m, damping_ratio, inertia_scale=DYNAMIC_INERTIA_SCALE
     )
-    substeps = math.ceil(base.dt_s / (DYNAMIC_DT_FRACTION * physical.dt_s) - 1e-9)
+
+    def substeps(fraction: float) -> int:
+        return math.ceil(base.dt_s / (fraction * physical.dt_s) - 1e-9)
+
     return base, ContactFidelity(
         quasi_static_scale=scale,
         dynamic_scale=DYNAMIC_INERTIA_SCALE,
-        dynamic_substeps=substeps,
+        dynamic_substeps=substeps(DYNAMIC_DT_FRACTION),
         dynamic_iterations=DYNAMIC_ITERATIONS,
+        loaded_substeps=substeps(LOADED_DT_FRACTION),
+        loaded_iterations=LOADED_ITERATIONS,
         expected_force_error_pct=EXPECTED_FORCE_ERROR_PCT,
         expected_position_error_mm=EXPECTED_POSITION_ERROR_MM,
     )

@@ -148,6 +148,8 @@ class Phase(StrEnum):
     QUASI_STATIC = "quasi_static"
     #: A free object falls, strikes or slips: physical inertia, finer step, more iterations.
     DYNAMIC = "dynamic"
+    #: The same under an external force (a pull): its contacts slip, a finer step still.
+    LOADED = "loaded"
     #: Nothing moves and no input changed: time passes, the space is not stepped.
     REST = "rest"
 
@@ -605,6 +607,8 @@ class GripperWorld:
         if force != self._object_force:
             self._object_force = force
             self._wake()
+            if self._adaptive and self._phase is not Phase.REST and self._object_free:
+                self._enter(self._moving_phase())  # loaded or no longer: at once
 
     def set_object_shear(self, max_force_n: float) -> None:
         """Area friction on the object: it resists sliding with up to ``max_force_n`` (N).
@@ -742,14 +746,15 @@ class GripperWorld:
         return self.object_body is not None and not self._support
 
     def _moving_phase(self) -> Phase:
-        """Dynamic while the object is free or a finger is within NEAR_OBJECT_M of it,
-        else quasi-static. Slow is not quasi-static enough in contact: at the
-        quasi-static step the pull-out ramp (creeping at 0.2 mm/s) is 22 % off its
-        reference in mean force, and closing on the supported object 17 % (measured)."""
+        """Dynamic while the object is free (loaded if a force acts on it) or a finger is
+        within NEAR_OBJECT_M of it, else quasi-static. Slow is not quasi-static enough in
+        contact: at the quasi-static step the pull-out ramp (creeping at 0.2 mm/s) is
+        22 % off its reference in mean force, and closing on the supported object 17 %
+        (measured)."""
         if self.fidelity is None or self.object_body is None:
             return Phase.QUASI_STATIC
         if self._object_free:
-            return Phase.DYNAMIC
+            return Phase.LOADED if self._object_force != (0.0, 0.0) else Phase.DYNAMIC
         box = self.object_shapes[0].cache_bb()
         for shape in self.object_shapes[1:]:
             box = box.merge(shape.cache_bb())
@@ -838,7 +843,7 @@ class GripperWorld:
         fid = self.fidelity
         if fid is None:
             return  # a scene without an object only rests or moves
-        dynamic = phase is Phase.DYNAMIC
+        dynamic = phase in (Phase.DYNAMIC, Phase.LOADED)
         scale = fid.dynamic_scale if dynamic else self._base_scale
         if scale != self.inertia_scale:
             self.inertia_scale = scale
@@ -847,8 +852,14 @@ class GripperWorld:
             self._moment_all = np.concatenate([f.moments for f in self.fingers])
             self.damping_rate_per_s = self._damping_rate_per_s(scale)
             self.space.damping = math.exp(-self.damping_rate_per_s)
-        self._phase_substeps = fid.dynamic_substeps if dynamic else 1
-        self.space.iterations = fid.dynamic_iterations if dynamic else self.resolution.iterations
+        if phase is Phase.LOADED:
+            substeps, iterations = fid.loaded_substeps, fid.loaded_iterations
+        elif dynamic:
+            substeps, iterations = fid.dynamic_substeps, fid.dynamic_iterations
+        else:
+            substeps, iterations = 1, self.resolution.iterations
+        self._phase_substeps = substeps
+        self.space.iterations = iterations
 
     def _relax_substeps(self, n_steps: int) -> None:
         """Halve the substeps again after SUBSTEP_RELAX_S of healthy sim time.
