@@ -97,7 +97,7 @@ DYNAMIC_INERTIA_SCALE = 1.0
 #: ... and while an external force (a pull) acts on the free object, this fraction and
 #: LOADED_ITERATIONS: a pulled object's contacts slip, and slipping contact converges with
 #: the step, not the iterations (the pull-out ramp: 1.23 % at a third and 30 iterations,
-#: 0.55 % at a quarter and 20; package README, "Adaptive contact fidelity").
+#: 0.79 % loaded; package README, "Adaptive contact fidelity").
 LOADED_DT_FRACTION = 1.0 / 4.0
 LOADED_ITERATIONS = 20
 #: Damping ratio of the first bending mode (NinjaFlex is strongly viscoelastic).
