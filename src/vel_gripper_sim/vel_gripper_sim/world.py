@@ -607,8 +607,6 @@ class GripperWorld:
         if force != self._object_force:
             self._object_force = force
             self._wake()
-            if self._adaptive and self._phase is not Phase.REST and self._object_free:
-                self._enter(self._moving_phase())  # loaded or no longer: at once
 
     def set_object_shear(self, max_force_n: float) -> None:
         """Area friction on the object: it resists sliding with up to ``max_force_n`` (N).
@@ -764,9 +762,10 @@ class GripperWorld:
         return Phase.DYNAMIC if touching else Phase.QUASI_STATIC
 
     def _wake(self) -> None:
-        """An input changed: leave rest at once (not at the next check)."""
+        """An input changed: leave rest at once (not at the next check); with the object
+        free, a force set or taken off makes it loaded or dynamic at once too."""
         self._woken = True
-        if self._adaptive and self._phase is Phase.REST:
+        if self._adaptive and (self._phase is Phase.REST or self._object_free):
             self._enter(self._moving_phase())
 
     def _classify(self, state: dict[str, np.ndarray], previous: dict[str, np.ndarray]) -> None:
