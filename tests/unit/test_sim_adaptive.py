@@ -145,17 +145,25 @@ def test_the_held_bottle_matches_a_fine_reference():
     assert 1e3 * math.dist(a.object_pose[:2], f.object_pose[:2]) < fid.expected_position_error_mm
 
 
-def mean_hold_force_n(plan, **config) -> tuple[float, GripperWorld]:
-    """``plan`` closed on, let go and held HOLD_S: the mean finger normal force over the
-    hold, sampled every CHUNK_S (as benchmarks/sim.py scores a contact scene)."""
-    world = plan_world(plan, **config)
-    close_on(world, plan.pressure_pa)
+def mean_force_n(world: GripperWorld, pressure_pa: float, pull_step_n: float = 0.0) -> float:
+    """``world`` closed on its object at ``pressure_pa``, let go and run HOLD_S (pulled
+    out ``pull_step_n`` more each chunk if > 0): the mean finger normal force, sampled
+    every CHUNK_S (as benchmarks/sim.py scores a contact scene)."""
+    close_on(world, pressure_pa)
     world.release_object()
     forces = []
-    for _ in range(round(HOLD_S / CHUNK_S)):
+    for chunk in range(round(HOLD_S / CHUNK_S)):
+        if pull_step_n:
+            world.set_object_force(0.0, -pull_step_n * (chunk + 1))
         world.step(CHUNK_S)
         forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
-    return float(np.mean(forces)), world
+    return float(np.mean(forces))
+
+
+def mean_hold_force_n(plan, **config) -> tuple[float, GripperWorld]:
+    """``plan`` closed on, let go and held HOLD_S: the mean finger normal force."""
+    world = plan_world(plan, **config)
+    return mean_force_n(world, plan.pressure_pa), world
 
 
 def test_a_ringing_contact_rests_only_once_its_forces_are_steady():
@@ -177,20 +185,13 @@ RAMP_STEP_N = 0.1  # a chunk: 10 N/s, up to 10 N (benchmarks/_scenes.py's ramp)
 
 def ramp_mean_force_n(**config) -> tuple[float, GripperWorld]:
     """The 30 mm cylinder closed on in tip mode at 100 kPa (gravity off), let go and
-    pulled out at 10 N/s for 1 s: the mean finger normal force, sampled every CHUNK_S."""
+    pulled out at 10 N/s for HOLD_S: the mean finger normal force."""
     d = RAMP_DIAMETER_M
     spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(MODEL, d))
     cfg = SceneConfig(opening_m=d + 2.0 * PULL_CLEARANCE_M, gravity_m_s2=0.0, obj=spec, **config)
     world = GripperWorld(MODEL, cfg, LAW)
     world.set_mode("tip")
-    close_on(world, 100e3)
-    world.release_object()
-    forces = []
-    for chunk in range(round(1.0 / CHUNK_S)):
-        world.set_object_force(0.0, -RAMP_STEP_N * (chunk + 1))
-        world.step(CHUNK_S)
-        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
-    return float(np.mean(forces)), world
+    return mean_force_n(world, 100e3, RAMP_STEP_N), world
 
 
 def test_a_pulled_object_runs_loaded_and_matches_a_fine_reference():
