@@ -58,6 +58,12 @@ LIFECYCLE_READY = ("active", UNCONFIGURED)
 STOP_TIMEOUT_S = 3.0
 #: Graph polling interval while waiting for readiness.
 _POLL_S = 0.1
+#: A lifecycle ``get_state`` with no reply after this is asked again: on Fast DDS a new
+#: client's request can be answered before the server has matched the client's reply
+#: reader, and that reply is dropped ("failed to send response"), after
+#: ``service_is_ready``. Asked once, the launch then waited out its whole readiness
+#: timeout (1 of 2 parallel test runs).
+STATE_RESEND_S = 1.0
 
 
 def package_share(package: str) -> Path:
@@ -674,7 +680,7 @@ class _Probe:
         self._diagnostics: object | None = None
         self._counters: dict[tuple[str, str], float] = {}  # (node fqn, key) -> value
         self._state_clients: dict[str, Any] = {}  # node fqn -> lifecycle get_state client
-        self._state_calls: dict[str, Any] = {}  # node fqn -> pending get_state future
+        self._state_calls: dict[str, tuple[Any, float]] = {}  # node fqn -> (future, sent at)
         self._states: dict[str, str] = {}  # node fqn -> its last reported lifecycle state
 
     def missing(self, wanted: list[Expectation], pid: int) -> list[Expectation]:
@@ -717,7 +723,8 @@ class _Probe:
 
     def _lifecycle_state(self, node: str) -> str | None:
         """The state ``node`` last reported; asks again (without waiting) once it has
-        answered, so a node that passes through a state is seen in the next one."""
+        answered, so a node that passes through a state is seen in the next one, or once
+        STATE_RESEND_S has passed without a reply."""
         from lifecycle_msgs.srv import GetState  # noqa: PLC0415
 
         client = self._state_clients.get(node)
@@ -725,14 +732,19 @@ class _Probe:
             client = self._state_clients[node] = self.node.create_client(
                 GetState, f"{node}/get_state"
             )
-        pending = self._state_calls.get(node)
-        if pending is not None and pending.done():
-            reply = pending.result()
-            if reply is not None:
-                self._states[node] = reply.current_state.label
-            pending = self._state_calls[node] = None
-        if pending is None and client.service_is_ready():
-            self._state_calls[node] = client.call_async(GetState.Request())
+        pending = self._state_calls.pop(node, None)
+        if pending is not None:
+            future, sent_at = pending
+            if future.done():
+                reply = future.result()
+                if reply is not None:
+                    self._states[node] = reply.current_state.label
+            elif time.monotonic() - sent_at > STATE_RESEND_S:
+                client.remove_pending_request(future)  # lost: ask again (it is idempotent)
+            else:
+                self._state_calls[node] = pending
+        if node not in self._state_calls and client.service_is_ready():
+            self._state_calls[node] = (client.call_async(GetState.Request()), time.monotonic())
         return self._states.get(node)
 
     def _watch_diagnostics(self) -> None:
