@@ -62,8 +62,11 @@ colcon: install
 	    test -f "$$d/install/$$p/share/$$p/package.xml" || { echo "colcon: $$p not installed"; exit 1; }; \
 	  done; grep "^Finished <<<" "$$d/colcon.out"
 
+# Two workers, each a whole test file at a time (its module fixtures built once) in a ROS
+# domain of its own: most tests wait on processes, so two overlap well on 2 cores.
+PYTEST_WORKERS ?= 2
 pytest: install
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile
 
 # No `colcon` here: tests/integration/test_ros_native.py builds the same tree and checks
 # a superset of what `make colcon` checks, so `make test` builds it once.

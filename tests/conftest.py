@@ -1,12 +1,18 @@
 """Session-wide test setup: isolate ROS traffic before anything imports rclpy."""
 
+import os
+
 import pytest
 from harness import FakeClock
 
 from vel_gripper_common.domains import isolate_ros_domain
 
 # A domain ID reserved for this session (unless ROS_DOMAIN_ID is inherited: then the
-# caller isolates), localhost only, so parallel runs never see each other's nodes.
+# caller isolates), localhost only, so parallel runs never see each other's nodes. A
+# pytest-xdist worker is a session of its own: one inherited ID cannot keep two workers
+# apart, so each reserves its own.
+if "PYTEST_XDIST_WORKER" in os.environ:
+    os.environ.pop("ROS_DOMAIN_ID", None)
 isolate_ros_domain()
 
 
