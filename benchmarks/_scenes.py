@@ -151,10 +151,16 @@ def contact_scene(
     raise ValueError(f"scene {name!r} is neither {PULL_RAMP!r} nor '{HOLD_PREFIX}<object>'")
 
 
-def contact_scene_run(model: Any, law: FoldLaw, scene: ContactScene) -> dict[str, Any]:
-    """``scene`` in the pymunk world, timed (``timed_contact_scene``)."""
+def scene_world(model: Any, law: FoldLaw, scene: ContactScene) -> GripperWorld:
+    """The pymunk world of ``scene``, in its mode, not yet run."""
     world = GripperWorld(model, scene.config, law)
     world.set_mode(scene.mode)
+    return world
+
+
+def contact_scene_run(model: Any, law: FoldLaw, scene: ContactScene) -> dict[str, Any]:
+    """``scene`` in the pymunk world, timed (``timed_contact_scene``)."""
+    world = scene_world(model, law, scene)
     result = timed_contact_scene(world, scene.pressure_pa, scene.chunks, scene.object_force_n)
     return {"scene": scene.name, **result}
 

@@ -3,6 +3,7 @@ free, physical and finer while a free object moves, finer still while it is pull
 stepped at rest."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,13 +11,10 @@ import pytest
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.experiments import (
     GRASP_PLANS,
-    PULL_CLEARANCE_M,
     close_on,
     plan_scene,
-    table_top_depth_m,
 )
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
-from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.resolution import (
     DYNAMIC_DT_FRACTION,
     DYNAMIC_ITERATIONS,
@@ -38,6 +36,7 @@ BOTTLE_RADIUS_M = plan_scene(MODEL, BOTTLE)[0].min_radius_m
 KNIFE = next(p for p in GRASP_PLANS if p.obj == "knife_78g")
 KNIFE_RADIUS_M = plan_scene(MODEL, KNIFE)[0].min_radius_m
 CHUNK_S = 0.01
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 
 
 def plan_world(plan=BOTTLE, **config) -> GripperWorld:
@@ -145,65 +144,48 @@ def test_the_held_bottle_matches_a_fine_reference():
     assert 1e3 * math.dist(a.object_pose[:2], f.object_pose[:2]) < fid.expected_position_error_mm
 
 
-def mean_force_n(world: GripperWorld, pressure_pa: float, pull_step_n: float = 0.0) -> float:
-    """``world`` closed on its object at ``pressure_pa``, let go and run HOLD_S (pulled
-    out ``pull_step_n`` more each chunk if > 0): the mean finger normal force, sampled
-    every CHUNK_S (as benchmarks/sim.py scores a contact scene)."""
-    close_on(world, pressure_pa)
-    world.release_object()
-    forces = []
-    for chunk in range(round(HOLD_S / CHUNK_S)):
-        if pull_step_n:
-            world.set_object_force(0.0, -pull_step_n * (chunk + 1))
-        world.step(CHUNK_S)
-        forces.append(np.mean([f.normal_force_n for f in world.state().fingers]))
-    return float(np.mean(forces))
+@pytest.fixture(scope="module")
+def scenes():
+    # benchmarks/_scenes.py: the contact scenes benchmarks/sim.py scores, as it scores them.
+    with pytest.MonkeyPatch.context() as patch:
+        patch.syspath_prepend(str(BENCHMARKS))
+        import _scenes  # noqa: PLC0415
+
+        yield _scenes
 
 
-def mean_hold_force_n(plan, **config) -> tuple[float, GripperWorld]:
-    """``plan`` closed on, let go and held HOLD_S: the mean finger normal force."""
-    world = plan_world(plan, **config)
-    return mean_force_n(world, plan.pressure_pa), world
+def mean_force_n(scenes, scene) -> tuple[float, GripperWorld]:
+    """``scene`` closed on, let go and run: the mean finger normal force over its chunks
+    (``_scenes.timed_contact_scene``), and its world."""
+    world = scenes.scene_world(MODEL, LAW, scene)
+    run = scenes.timed_contact_scene(world, scene.pressure_pa, scene.chunks, scene.object_force_n)
+    return run["normal_force_n"], world
 
 
-def test_a_ringing_contact_rests_only_once_its_forces_are_steady():
+def test_a_ringing_contact_rests_only_once_its_forces_are_steady(scenes):
     """The held knife's contact force rings at about 1 Hz after the catch while its motion
     is already below the rest thresholds: resting on motion alone froze a trough, 1.73 %
     off the reference's mean; resting once the forces hold steady is within the claim."""
-    adaptive, world = mean_hold_force_n(KNIFE, adaptive=True)
+    adaptive, world = mean_force_n(scenes, scenes.hold_scene(MODEL, KNIFE.obj, None, True))
     assert world.phase is Phase.REST  # it still comes to rest within the hold
     k = world.resolution.segments_per_fold
     physical = choose_resolution(LAW, finger_dims(MODEL), KNIFE_RADIUS_M)
-    fine, _ = mean_hold_force_n(KNIFE, resolution=Resolution(k, physical.dt_s / 4.0, 40))
+    fine_res = Resolution(k, physical.dt_s / 4.0, 40)
+    fine, _ = mean_force_n(scenes, scenes.hold_scene(MODEL, KNIFE.obj, fine_res))
     assert world.fidelity is not None
     assert adaptive == pytest.approx(fine, rel=world.fidelity.expected_force_error_pct / 100.0)
 
 
-RAMP_DIAMETER_M = 0.03
-RAMP_STEP_N = 0.1  # a chunk: 10 N/s, up to 10 N (benchmarks/_scenes.py's ramp)
-
-
-def ramp_mean_force_n(**config) -> tuple[float, GripperWorld]:
-    """The 30 mm cylinder closed on in tip mode at 100 kPa (gravity off), let go and
-    pulled out at 10 N/s for HOLD_S: the mean finger normal force."""
-    d = RAMP_DIAMETER_M
-    spec = ObjectSpec("cylinder", 0.1, diameter_m=d, depth_m=table_top_depth_m(MODEL, d))
-    cfg = SceneConfig(opening_m=d + 2.0 * PULL_CLEARANCE_M, gravity_m_s2=0.0, obj=spec, **config)
-    world = GripperWorld(MODEL, cfg, LAW)
-    world.set_mode("tip")
-    return mean_force_n(world, 100e3, RAMP_STEP_N), world
-
-
-def test_a_pulled_object_runs_loaded_and_matches_a_fine_reference():
+def test_a_pulled_object_runs_loaded_and_matches_a_fine_reference(scenes):
     """A pull makes the contacts slip, which converges with the step: at the dynamic
     phase's step (a third, 30 iterations) the ramp was 1.23 % off its reference, outside
     the claim; loaded (a quarter, 20 iterations) it is within it (benchmarks/sim.py)."""
-    adaptive, world = ramp_mean_force_n(adaptive=True)
+    adaptive, world = mean_force_n(scenes, scenes.ramp_scene(MODEL, None, adaptive=True))
     assert world.phase is Phase.LOADED
     assert world.fidelity is not None
     k = world.resolution.segments_per_fold
-    physical = choose_resolution(LAW, finger_dims(MODEL), RAMP_DIAMETER_M / 2.0)
-    fine, _ = ramp_mean_force_n(resolution=Resolution(k, physical.dt_s / 4.0, 40))
+    physical = choose_resolution(LAW, finger_dims(MODEL), scenes.RAMP_CYLINDER_M / 2.0)
+    fine, _ = mean_force_n(scenes, scenes.ramp_scene(MODEL, Resolution(k, physical.dt_s / 4.0, 40)))
     assert adaptive == pytest.approx(fine, rel=world.fidelity.expected_force_error_pct / 100.0)
 
 
