@@ -10,7 +10,8 @@ from lifecycle_msgs.srv import GetState
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.task import Future
 
-from vel_gripper_bringup.launcher import LIFECYCLE, STATE_RESEND_S, Expectation, _probe
+from vel_gripper_bringup.launcher import LIFECYCLE, Expectation, _probe
+from vel_gripper_common.graph import REPLY_RESEND_S
 from vel_gripper_common.spin import spun_node
 
 pytestmark = pytest.mark.node
@@ -52,4 +53,4 @@ def test_a_lost_get_state_reply_is_asked_again(context):
     assert left == [], f"still missing after {READY_WITHIN_S} s: {left}"
     assert len(requests) >= 2
     # Asked again after a wait, not at every poll (the server sees the first late).
-    assert requests[1] - requests[0] > STATE_RESEND_S / 2
+    assert requests[1] - requests[0] > REPLY_RESEND_S / 2

@@ -33,7 +33,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
 from std_srvs.srv import SetBool, Trigger
 
-from vel_gripper_common import names, qos
+from vel_gripper_common import graph, names, qos
 from vel_gripper_common.action_client import LockedActionClient
 from vel_gripper_common.names import DEFAULT_NAMESPACE, parse_joint_name
 from vel_gripper_common.spin import SpinThread, action_ready
@@ -52,8 +52,6 @@ REASON_TIMEOUT_S = 1.0
 #: The transitions :meth:`GripperClient.change_state` takes, by their lifecycle labels
 #: (rcl labels each state's shutdown transition ``shutdown``).
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
-#: An idempotent request with no reply after this is sent once more.
-RESEND_AFTER_S = 1.0
 _IDEMPOTENT_TRIGGERS = frozenset({names.VENT_SERVICE, names.RECOVER_SERVICE})
 #: The streams a client can follow.
 ALL_STREAMS = frozenset({"pressure", "mode", "joint_states", "diagnostics"})
@@ -421,7 +419,7 @@ class GripperClient:
 
         ``vent`` and ``recover`` are idempotent, so they are resent if the first is lost.
         """
-        resend = RESEND_AFTER_S if relative in _IDEMPOTENT_TRIGGERS else None
+        resend = graph.REPLY_RESEND_S if relative in _IDEMPOTENT_TRIGGERS else None
         resp = self.call(Trigger, relative, Trigger.Request(), timeout_s, resend)
         return Reply(resp.success, resp.message)
 
@@ -440,7 +438,7 @@ class GripperClient:
             f"{node}/set_parameters_atomically",
             req,
             timeout_s,
-            RESEND_AFTER_S,
+            graph.REPLY_RESEND_S,
         )
         return Reply(resp.result.successful, resp.result.reason)
 
@@ -453,7 +451,9 @@ class GripperClient:
     ) -> Reply:
         """Set one parameter of ``node`` as ``ros2 param set`` does; the reply has the reason."""
         req = SetParameters.Request(parameters=[_parameter(name, value)])
-        resp = self.call(SetParameters, f"{node}/set_parameters", req, timeout_s, RESEND_AFTER_S)
+        resp = self.call(
+            SetParameters, f"{node}/set_parameters", req, timeout_s, graph.REPLY_RESEND_S
+        )
         result = resp.results[0]
         return Reply(result.successful, result.reason)
 
@@ -462,7 +462,9 @@ class GripperClient:
     ) -> bool | int | float | str | None:
         """The current value of one parameter of ``node`` (None if it is not set)."""
         req = GetParameters.Request(names=[name])
-        resp = self.call(GetParameters, f"{node}/get_parameters", req, timeout_s, RESEND_AFTER_S)
+        resp = self.call(
+            GetParameters, f"{node}/get_parameters", req, timeout_s, graph.REPLY_RESEND_S
+        )
         return _value(resp.values[0]) if resp.values else None
 
     def set_pressure_kpa(self, pressure_kpa: float, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
@@ -477,7 +479,7 @@ class GripperClient:
             f"{names.DRIVER_NODE}/get_state",
             GetState.Request(),
             timeout_s,
-            RESEND_AFTER_S,
+            graph.REPLY_RESEND_S,
         )
         return str(resp.current_state.label)
 
@@ -492,7 +494,7 @@ class GripperClient:
             f"{names.DRIVER_NODE}/get_available_transitions",
             GetAvailableTransitions.Request(),
             SERVICE_TIMEOUT_S,
-            RESEND_AFTER_S,
+            graph.REPLY_RESEND_S,
         ).available_transitions
         offered = [t.transition.label for t in available]
         if transition not in offered:

@@ -58,12 +58,6 @@ LIFECYCLE_READY = ("active", UNCONFIGURED)
 STOP_TIMEOUT_S = 3.0
 #: Graph polling interval while waiting for readiness.
 _POLL_S = 0.1
-#: A lifecycle ``get_state`` with no reply after this is asked again: on Fast DDS a new
-#: client's request can be answered before the server has matched the client's reply
-#: reader, and that reply is dropped ("failed to send response"), after
-#: ``service_is_ready``. Asked once, the launch then waited out its whole readiness
-#: timeout (1 of 2 parallel test runs).
-STATE_RESEND_S = 1.0
 
 
 def package_share(package: str) -> Path:
@@ -724,7 +718,8 @@ class _Probe:
     def _lifecycle_state(self, node: str) -> str | None:
         """The state ``node`` last reported; asks again (without waiting) once it has
         answered, so a node that passes through a state is seen in the next one, or once
-        STATE_RESEND_S has passed without a reply."""
+        graph.REPLY_RESEND_S has passed without a reply (asked once, a lost reply made the
+        launch wait out its whole readiness timeout: 1 of 2 parallel test runs)."""
         from lifecycle_msgs.srv import GetState  # noqa: PLC0415
 
         client = self._state_clients.get(node)
@@ -739,7 +734,7 @@ class _Probe:
                 reply = future.result()
                 if reply is not None:
                     self._states[node] = reply.current_state.label
-            elif time.monotonic() - sent_at > STATE_RESEND_S:
+            elif time.monotonic() - sent_at > graph.REPLY_RESEND_S:
                 client.remove_pending_request(future)  # lost: ask again (it is idempotent)
             else:
                 self._state_calls[node] = pending

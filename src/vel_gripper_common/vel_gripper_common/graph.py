@@ -19,6 +19,11 @@ from typing import Any
 from vel_gripper_common.names import service_path
 
 ROSOUT_TOPIC = "/rosout"
+#: A request whose resending is harmless is sent again after this long without a reply
+#: (s). On Fast DDS a new client's request can be answered before the server has matched
+#: the client's reply reader, and that reply is dropped ("failed to send response"), even
+#: after ``wait_for_service`` / ``service_is_ready``.
+REPLY_RESEND_S = 1.0
 _EPROSIMA = b"\x01\x0f"
 
 

@@ -20,6 +20,8 @@ from rclpy.context import Context
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from vel_gripper_common import graph
+
 #: Bound on stopping: joining the spin thread. Generous, because a node destroyed under a
 #: callback still running (or a context shut down under a spin still inside rclpy) fails
 #: far worse than a slow stop: an AttributeError in a callback, or an abort (rclpy#1484).
@@ -173,10 +175,6 @@ def spun_node(
         yield spin.node(name, namespace)
 
 
-#: How often :func:`action_ready` resends its probe.
-PROBE_RESEND_S = 1.0
-
-
 def action_ready(node: Node, action_type: Any, name: str, timeout_s: float) -> bool:
     """True once the action server ``name`` answers ``node``, within ``timeout_s``.
 
@@ -184,7 +182,7 @@ def action_ready(node: Node, action_type: Any, name: str, timeout_s: float) -> b
     request can go unanswered while the server still discovers its endpoints: a first
     goal got no reply within 5 s (and once 15 s) on a loaded machine, after
     ``wait_for_server``. So this sends a result request for an unknown goal (answered
-    "status unknown", no effect on the server), again every ``PROBE_RESEND_S``, until one
+    "status unknown", no effect on the server), again every ``graph.REPLY_RESEND_S``, until one
     is answered; the client's action endpoints are announced together.
     """
     deadline = time.monotonic() + timeout_s
@@ -197,7 +195,7 @@ def action_ready(node: Node, action_type: Any, name: str, timeout_s: float) -> b
         while True:
             client.call_async(service.Request()).add_done_callback(lambda _f: answered.set())
             left = deadline - time.monotonic()
-            if answered.wait(max(0.0, min(PROBE_RESEND_S, left))):
+            if answered.wait(max(0.0, min(graph.REPLY_RESEND_S, left))):
                 return True
             if time.monotonic() >= deadline:
                 return False
