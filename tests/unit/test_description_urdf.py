@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 import yaml
 import yourdfpy
+from sim_pivots import pivot_separation_m
 
 from vel_gripper_common import layout, names
 from vel_gripper_description import (
@@ -74,17 +75,6 @@ def settle(world: GripperWorld, mode: str, pressure_pa: float) -> None:
     world.set_pressure(pressure_pa)
     assert world.settle(SETTLE_TIMEOUT_S), "the sim did not settle"
     world.step(DWELL_S)
-
-
-def pivot_separation_m(world: GripperWorld) -> float:
-    """Largest distance of a segment's origin from its parent's anchor in pymunk (m)."""
-    worst = 0.0
-    for finger in world.fingers:
-        for i, body in enumerate(finger.bodies):
-            parent = finger.bodies[i - 1] if i else finger.mount
-            anchor = parent.local_to_world((float(finger.anchor_x[i]), 0.0))
-            worst = max(worst, math.dist(anchor, body.position))
-    return worst
 
 
 def fk_errors(robot: yourdfpy.URDF, world: GripperWorld, prefix: str = "") -> tuple[float, float]:

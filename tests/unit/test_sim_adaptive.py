@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sim_pivots import pivot_separation_m
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.experiments import (
@@ -127,6 +128,20 @@ def test_the_same_pressure_does_not_wake_a_scene_at_rest():
     world.set_pressure(world.pressure_pa)
     world.set_object_force(0.0, 0.0)
     assert world.phase is Phase.REST
+
+
+@pytest.mark.parametrize("obj", [None, "bottle"])
+def test_a_scene_at_rest_sits_on_its_pivots(obj):
+    """Rest stops the solver that closes the pivots' position error: frozen, it stood at
+    0.2 mm in the free finger at 130 kPa (measured), so the bodies are put back on them."""
+    if obj is None:
+        world = GripperWorld(MODEL, SceneConfig(adaptive=True), LAW)
+        world.set_pressure(130e3)
+        world.step(HOLD_S)
+    else:
+        world = held_bottle(adaptive=True)
+    assert world.phase is Phase.REST
+    assert pivot_separation_m(world) < 1e-9
 
 
 def test_the_held_bottle_matches_a_fine_reference():

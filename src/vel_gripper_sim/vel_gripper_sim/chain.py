@@ -189,6 +189,15 @@ class FingerChain:
         for body, pose, vel in zip(self.bodies[: len(start)], start, rate, strict=True):
             write_body(body, np.concatenate((pose, vel)))
 
+    def snap_to_pivots(self, state: np.ndarray) -> None:
+        """Put every segment on its parent's pivot at its joint angle now, at rest.
+
+        ``state`` holds this finger's rows (x, y, angle, vx, vy, w).
+        """
+        poses = self.chain_poses(self.joint_angles(state)[0])
+        for body, pose in zip(self.bodies, poses, strict=True):
+            write_body(body, np.concatenate((pose, np.zeros(3))))
+
     def _cog(self, poses: np.ndarray) -> np.ndarray:
         """World centres of gravity (x, y) of segments at origin poses (x, y, angle)."""
         n = len(poses)

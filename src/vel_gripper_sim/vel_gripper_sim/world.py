@@ -839,6 +839,11 @@ class GripperWorld:
                 if body.body_type == pymunk.Body.DYNAMIC:
                     body.velocity = (0.0, 0.0)
                     body.angular_velocity = 0.0
+            # The solver's last pivot error would stand for as long as the rest lasts
+            # (0.03-0.2 mm in the free finger at 30-130 kPa, measured), where stepping closes it.
+            rows = self._read_all()
+            for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
+                finger.snap_to_pivots(rows[name])
         fid = self.fidelity
         if fid is None:
             return  # a scene without an object only rests or moves
