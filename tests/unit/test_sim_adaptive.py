@@ -71,8 +71,9 @@ def test_the_rule_scales_the_base_step_and_splits_it_while_dynamic():
     assert fid.loaded_iterations == LOADED_ITERATIONS
 
 
-def test_off_by_default_and_with_a_fixed_resolution():
-    assert plan_world().fidelity is None
+def test_on_by_default_and_off_with_a_fixed_resolution():
+    assert plan_world().fidelity is not None
+    assert plan_world(adaptive=False).fidelity is None
     fixed = plan_world(adaptive=True, resolution=Resolution(1, 2.5e-4, 20))
     assert fixed.fidelity is None
     fixed.step(0.2)

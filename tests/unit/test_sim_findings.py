@@ -41,8 +41,9 @@ TIP = 7
 def test_touching_is_the_time_average_of_both_fingers():
     world = pull_out_grasp(MODEL, pull_cylinder(0.03), 40e3, "full", law=LAW)
     forces, contact_m = mean_grasp(world)
-    # Measured: 1.77 / 1.77 N at 40 kPa, full mode, 30 mm (README pull-out table).
-    assert forces == pytest.approx([1.77, 1.77], rel=0.05)
+    # Measured: 1.55 / 1.55 N at 40 kPa, full mode, 30 mm (1.77 / 1.77 N under the fixed
+    # rule); sim_paper.json has the same case.
+    assert forces == pytest.approx([1.55, 1.55], rel=0.05)
     assert contact_m > 0.0
 
 

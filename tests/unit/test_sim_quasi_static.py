@@ -60,7 +60,8 @@ def test_prediction_grows_with_the_scale_and_vanishes_at_one():
 
 def test_auto_scale_only_without_object_and_with_the_automatic_resolution():
     assert GripperWorld(MODEL, SceneConfig(), LAW).inertia_scale == 32.0
-    assert GripperWorld(MODEL, SceneConfig(obj=PRESETS["block_202g"]), LAW).inertia_scale == 1.0
+    block = SceneConfig(obj=PRESETS["block_202g"], adaptive=False)
+    assert GripperWorld(MODEL, block, LAW).inertia_scale == 1.0
     fixed = SceneConfig(resolution=Resolution(1, 2e-4, 10))
     assert GripperWorld(MODEL, fixed, LAW).inertia_scale == 1.0
     assert GripperWorld(MODEL, SceneConfig(inertia_scale=4.0), LAW).inertia_scale == 4.0

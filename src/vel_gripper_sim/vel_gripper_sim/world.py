@@ -174,10 +174,10 @@ class SceneConfig:
     gravity, which act on the unscaled mass, are unchanged);
     :data:`AUTO_INERTIA_SCALE` (0, the default) applies the quasi-static rule
     of :mod:`vel_gripper_sim.resolution`: scaled in a scene without an object
-    and with the automatic resolution, physical (1) otherwise; adaptive: with the
-    automatic resolution and inertia, let the rule switch the fidelity by
-    :class:`Phase` (an object scene) and stop stepping a scene at rest (any scene);
-    False keeps one fixed fidelity.
+    and with the automatic resolution, physical (1) otherwise; adaptive (the
+    default): with the automatic resolution and inertia, let the rule switch the
+    fidelity by :class:`Phase` (an object scene) and stop stepping a scene at rest (any
+    scene); False keeps one fixed fidelity (the fixed rule).
     """
 
     opening_m: float = layout.DEFAULT_OPENING_M
@@ -189,7 +189,7 @@ class SceneConfig:
     on_instability: str = "substep"
     inertia_scale: float = AUTO_INERTIA_SCALE
     lock_law: str = "rigid"
-    adaptive: bool = False
+    adaptive: bool = True
 
     def __post_init__(self) -> None:
         if self.lock_law not in LOCK_LAWS:
