@@ -33,6 +33,20 @@ def test_running_at_the_requested_rate_is_ok():
     assert {"left_contact_length_m", "right_contact_length_m"} <= set(v)
 
 
+def test_the_resolution_rules_choice_and_claimed_error_are_reported():
+    free = values(physics_status("sim: physics", session(), 2.0, "none"))
+    assert free["fidelity_phase"] == "quasi_static" and "expected_force_error_pct" not in free
+    held = session(obj=PRESETS["spray_bottle_435g"], opening_m=0.066)
+    v = values(physics_status("sim: physics", held, 2.0, "spray_bottle_435g"))
+    fid = held.world.fidelity
+    assert fid is not None and v["fidelity_phase"] == held.world.phase.value
+    assert v["expected_force_error_pct"] == str(fid.expected_force_error_pct) == "1.0"
+    assert v["expected_position_error_mm"] == str(fid.expected_position_error_mm) == "0.3"
+    fixed = session(obj=PRESETS["spray_bottle_435g"], opening_m=0.066, adaptive=False)
+    v = values(physics_status("sim: physics", fixed, 2.0, "spray_bottle_435g"))
+    assert "expected_force_error_pct" not in v  # the fixed rule claims no error
+
+
 def test_falling_behind_warns_with_both_rates():
     status = physics_status("sim: physics", session(), 1.7, "none")
     assert status.level == DiagnosticStatus.WARN

@@ -58,6 +58,16 @@ def physics_status(
             ("dt_s", world.resolution.dt_s),
             ("segments_per_fold", world.resolution.segments_per_fold),
             ("inertia_scale", world.inertia_scale),
+            # The resolution rule's choice now and the error it claims (issue 14).
+            ("fidelity_phase", world.phase.value),
+            *(
+                ()
+                if world.fidelity is None
+                else (
+                    ("expected_force_error_pct", world.fidelity.expected_force_error_pct),
+                    ("expected_position_error_mm", world.fidelity.expected_position_error_mm),
+                )
+            ),
             ("substeps", world.substeps),
             ("instability_events", world.instability_events),
             ("pressure_pa", world.pressure_pa),
