@@ -130,6 +130,12 @@ REST_MOVE_M = 2e-5
 REST_FOLD_MOVE_RAD = 1e-3
 REST_SPEED_M_S = 2e-3
 REST_FOLD_RATE_RAD_S = 0.2
+#: Without an object the folds alone decide, 10x tighter: fingertips pressed on each
+#: other creep for seconds, and the thresholds above froze the default scene 3.6e-3 rad
+#: a fold from the fixed rule's end state (0.9 % of its bend); these 2.5e-4 rad, at 124x
+#: real time against 146x (measured, README). With one, its force window governs.
+FREE_REST_FOLD_MOVE_RAD = 1e-4
+FREE_REST_FOLD_RATE_RAD_S = 0.02
 #: ... and each finger's normal force on the object stayed within this fraction (of at
 #: least REST_FORCE_FLOOR_N) over the last REST_FORCE_CHECKS checks: the forces are what
 #: a scene measures, and a contact can still ring when the motion is below the thresholds.
@@ -789,12 +795,17 @@ class GripperWorld:
             shift = (
                 math.hypot(row[0] - before[0], row[1] - before[1]) + abs(row[2] - before[2]) * reach
             )
+        fold_rate, fold_move = (
+            (FREE_REST_FOLD_RATE_RAD_S, FREE_REST_FOLD_MOVE_RAD)
+            if self.config.obj is None
+            else (REST_FOLD_RATE_RAD_S, REST_FOLD_MOVE_RAD)
+        )
         at_rest = (
             not woken
             and self._relock is None
             and not self._tendons
-            and rate < REST_FOLD_RATE_RAD_S
-            and move < REST_FOLD_MOVE_RAD
+            and rate < fold_rate
+            and move < fold_move
             and speed < REST_SPEED_M_S
             and shift < REST_MOVE_M
         )
