@@ -1,5 +1,7 @@
 """SimSession: pacing against a wall clock, inputs kept across rebuilds, fault latch."""
 
+from dataclasses import replace
+
 import pytest
 
 from vel_gripper_model import FingerModel
@@ -27,7 +29,9 @@ def test_tick_keeps_to_its_wall_budget_and_reports_falling_behind():
     unbounded.tick(0.0)
     assert unbounded.tick(5.0) == pytest.approx(5.0, abs=unbounded.world.resolution.dt_s)
     assert unbounded.behind_s == 0.0
-    s = SimSession(MODEL, FREE)
+    # The fixed rule steps every step; at rest the adaptive one (the default) would make
+    # the catch-up nearly free (it advanced 1.07 s in one CI run).
+    s = SimSession(MODEL, replace(FREE, adaptive=False))
     s.tick(0.0)
     advanced = s.tick(5.0, budget_s=0.005)  # a 5 s stall; 5 ms to catch up
     # 5 s of this scene costs ~0.2 s of wall time, 40x the budget.
