@@ -190,7 +190,7 @@ class FingerChain:
             write_body(body, np.concatenate((pose, vel)))
 
     def snap_to_pivots(self, state: np.ndarray) -> None:
-        """Put every segment on its parent's pivot at its joint angle now, at rest.
+        """Put every segment on its parent's pivot at its joint angle now, and stop it.
 
         ``state`` holds this finger's rows (x, y, angle, vx, vy, w).
         """

@@ -843,18 +843,16 @@ class GripperWorld:
         if phase is Phase.REST:
             # At rest means at rest: the motion left is below the thresholds (their
             # comment), and a caller waiting for the scene to settle sees it settled.
-            bodies = list(self._finger_bodies)
-            if self._object_free and self.object_body is not None:
-                bodies.append(self.object_body)
-            for body in bodies:
-                if body.body_type == pymunk.Body.DYNAMIC:
-                    body.velocity = (0.0, 0.0)
-                    body.angular_velocity = 0.0
-            # The solver's last pivot error would stand for as long as the rest lasts
-            # (0.03-0.2 mm in the free finger at 30-130 kPa, measured), where stepping closes it.
+            # The fingers also go back on their pivots: the solver's last pivot error
+            # would stand for as long as the rest lasts (0.03-0.2 mm in the free finger
+            # at 30-130 kPa, measured), where stepping closes it.
             rows = self._read_all()
             for name, finger in zip(FINGER_NAMES, self.fingers, strict=True):
                 finger.snap_to_pivots(rows[name])
+            body = self.object_body
+            if self._object_free and body is not None:
+                body.velocity = (0.0, 0.0)
+                body.angular_velocity = 0.0
         fid = self.fidelity
         if fid is None:
             return  # a scene without an object only rests or moves
