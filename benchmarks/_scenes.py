@@ -1,5 +1,6 @@
 """The contact scenes and the MuJoCo fold springs, shared by ``sim.py`` and
-``mujoco_contact.py`` (both engines build and run one scene definition from here).
+``mujoco_contact.py`` (both engines build and run one scene definition from here), and
+the default scene's protocol, which ``sim.py`` times and the tests replay.
 
 A contact scene (issue 14) is a grasp plan closed on, let go and held under gravity, or
 the pull-out ramp; both are scored by the mean finger normal force and the object's
@@ -54,6 +55,20 @@ QUICK_CONTACT_REFERENCE = (2.0, 20)
 DAMPING_RATIO = SceneConfig().damping_ratio
 #: A MuJoCo joint faster than this (m/s or rad/s) has blown up.
 MUJOCO_MAX_SPEED = 1e4
+
+
+#: The default scene's protocol: the pressure ramps to DEFAULT_SCENE_PA over the first
+#: half of DEFAULT_SCENE_STEPS equal steps, then holds.
+DEFAULT_SCENE_PA = 100e3
+DEFAULT_SCENE_STEPS = 20
+
+
+def default_scene_ramp(world: GripperWorld, sim_s: float) -> None:
+    """Run the default scene's protocol on ``world`` for ``sim_s`` of sim time."""
+    ramp_steps = DEFAULT_SCENE_STEPS / 2
+    for i in range(DEFAULT_SCENE_STEPS):
+        world.set_pressure(DEFAULT_SCENE_PA * min(1.0, (i + 1) / ramp_steps))
+        world.step(sim_s / DEFAULT_SCENE_STEPS)
 
 
 def timed_contact_scene(

@@ -80,6 +80,7 @@ from _scenes import (
     QUICK_CONTACT_REFERENCE,
     best_of,
     contact_errors,
+    default_scene_ramp,
     grasp_hold_run,
     mujoco_fold_springs,
     mujoco_healthy,
@@ -293,14 +294,11 @@ def default_scene(
     sim_s = scope.default_scene_sim_s
     for _ in range(scope.default_scene_repeats):
         world = GripperWorld(model, SceneConfig(inertia_scale=inertia_scale), law)
-        steps = 20
         # Collect the earlier runs' garbage (pymunk spaces hold reference
         # cycles) now, not in the middle of the timed loop; gc stays enabled.
         gc.collect()
         start = time.perf_counter()
-        for i in range(steps):
-            world.set_pressure(100e3 * min(1.0, (i + 1) / 10))
-            world.step(sim_s / steps)
+        default_scene_ramp(world, sim_s)
         walls.append(time.perf_counter() - start)
     wall = min(walls)
     assert world.instability_events == 0

@@ -219,16 +219,14 @@ def test_after_a_wake_the_forces_must_hold_steady_over_a_full_window_again():
     assert world.health_checks - woken_at >= REST_FORCE_CHECKS
 
 
-def test_fingertips_pressed_together_rest_where_the_fixed_rule_ends():
+def test_fingertips_pressed_together_rest_where_the_fixed_rule_ends(scenes):
     """The default scene (no object; the tips press on each other from ~70 kPa) creeps for
     seconds: with the object scenes' fold thresholds rest froze it 3.6e-3 rad a fold from
     the fixed rule's end state (measured)."""
     ends = []
     for adaptive in (False, True):
         world = GripperWorld(MODEL, SceneConfig(adaptive=adaptive), LAW)
-        for i in range(20):  # benchmarks/sim.py's default scene: a ramp to 100 kPa, held
-            world.set_pressure(100e3 * min(1.0, (i + 1) / 10))
-            world.step(0.25)
+        scenes.default_scene_ramp(world, 5.0)  # benchmarks/sim.py's default scene, full run
         ends.append(np.concatenate([f.fold_angle_rad for f in world.state().fingers]))
     assert world.phase is Phase.REST
     assert np.max(np.abs(ends[1] - ends[0])) < 5e-4
