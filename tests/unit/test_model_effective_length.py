@@ -2,6 +2,7 @@
 
 import itertools
 import math
+from dataclasses import astuple
 
 import numpy as np
 import pytest
@@ -14,6 +15,8 @@ from vel_gripper_model import (
 )
 from vel_gripper_model.effective_length import (
     DEFAULT_FRICTION,
+    PALM_CLEARANCE_M,
+    PLACEMENT_ERROR_M,
     TABLE_TOP_INSET_M,
     BruteForceSearch,
     _Circle,
@@ -110,7 +113,7 @@ def test_the_hold_rises_with_the_cap():
 # -- the statics and the reach it rests on ---------------------------------------------
 def test_the_contact_pressure_bends_the_free_finger_onto_the_cylinder():
     d = 0.03
-    c = choose(d)
+    c = choose(d, placement_error_m=0.0)  # the statics at the one placement checked here
     depth = LENGTH_M - d / 2 - TABLE_TOP_INSET_M
     centre = np.array([depth, d / 2 + CLEARANCE_M])
     for k in c.candidates:
@@ -219,12 +222,12 @@ def test_the_circle_pulled_out_meets_the_face_exactly_where_it_first_touches():
 def test_the_hold_is_pull_out_aware_where_the_squeeze_was_not():
     # The sim (benchmarks/results/sim_auto.json) holds the 40 mm cylinder harder in tip
     # mode (7 locked) than with 6; the squeeze at first touch rated 6 higher.
-    c = choose(0.04)
+    c = choose(0.04, placement_error_m=0.0)
     six, tip = c.candidates[6], c.candidates[TIP_LOCKED]
     assert six.squeeze_n > tip.squeeze_n
     assert c.locked_folds == TIP_LOCKED and tip.hold_n > six.hold_n
     # More friction never holds less.
-    grippy = choose(0.04, friction=1.2)
+    grippy = choose(0.04, friction=1.2, placement_error_m=0.0)
     assert grippy.hold_n > c.hold_n
     assert DEFAULT_FRICTION == 0.8
 
@@ -347,6 +350,48 @@ def test_contact_length_criterion_picks_the_longest_contact():
     assert c.value >= max(k.contact_length_m for k in c.candidates) * (1 - 1e-6)
 
 
+def test_a_lock_count_is_rated_at_its_worst_placement():
+    """8 locked reaches a 20 mm cylinder at the table-top placement (and holds it best)
+    but misses it 1 mm higher, as the sim does (sim_auto.json: 52 N there, 0 N 1 mm
+    higher); within the default 1 mm placement error the choice is tip. Each candidate is
+    the lowest of the three placements, each an exact choice of its own."""
+    d = 0.02
+    nominal = choose(d, placement_error_m=0.0)
+    assert nominal.locked_folds == 8 and nominal.candidates[8].reached
+    robust = choose(d)
+    assert PLACEMENT_ERROR_M == 1e-3 and robust.locked_folds == TIP_LOCKED
+    assert not robust.candidates[8].reached
+    assert (
+        "8-9 locked do not reach it within the cap 130 kPa at every placement within +-1 mm"
+        in robust.why
+    )
+
+    def by_contour(pts, **kw):
+        return choose_effective_length(
+            MODEL, contour_m=pts, opening_m=d + 2 * CLEARANCE_M, max_pressure_pa=CAP_PA, **kw
+        )
+
+    def moved(pts, dx_m):
+        return pts + np.array([dx_m, 0.0])
+
+    circle = circle_contour(d)
+    shifted = [by_contour(moved(circle, dx), placement_error_m=0.0) for dx in (-1e-3, 0.0, 1e-3)]
+
+    def same(a, b):  # an unreached candidate's angles are NaN, which assert_equal matches
+        np.testing.assert_equal([astuple(c) for c in a], [astuple(c) for c in b])
+
+    worst = [
+        min(per_lock, key=lambda c: c.hold_n)
+        for per_lock in zip(*(s.candidates for s in shifted), strict=True)
+    ]
+    same(by_contour(circle).candidates, worst)
+    # Toward the palm the object stops at the palm's clearance: no move up from there.
+    top = moved(circle, PALM_CLEARANCE_M - circle[:, 0].min())
+    here, lower = (by_contour(moved(top, dx), placement_error_m=0.0) for dx in (0.0, 1e-3))
+    pairs = zip(here.candidates, lower.candidates, strict=True)
+    same(by_contour(top).candidates, [min(p, key=lambda c: c.hold_n) for p in pairs])
+
+
 def test_best_depth_is_never_worse_than_the_table_top():
     for d in (0.03, 0.06):
         table_top, best = choose(d), choose(d, placement=BEST_DEPTH)
@@ -370,6 +415,19 @@ def test_best_depth_is_never_worse_than_the_table_top():
         ({"width_m": 0.03, "placement": "air"}, r"placement 'air' must be one of"),
         ({"width_m": 0.03, "friction": -0.1}, r"friction = -0.1 must be finite and in \[0, 2\]"),
         ({"width_m": 0.03, "friction": math.nan}, r"friction = nan must be finite"),
+        (
+            {"width_m": 0.03, "placement_error_m": -1e-3},
+            r"placement_error_m = -0.001 m .*\[0, 0.005\)",
+        ),
+        (
+            {"width_m": 0.03, "placement_error_m": 5e-3},
+            r"placement_error_m = 0.005 m must be finite",
+        ),
+        ({"width_m": 0.03, "placement_error_m": math.inf}, r"placement_error_m = inf m"),
+        (
+            {"width_m": 0.03, "placement_error_m": "1mm"},
+            r"placement_error_m = '1mm' must be a number",
+        ),
         ({}, r"exactly one of width_m"),
         ({"width_m": 0.03, "contour_m": [[0.05, 0.01]] * 3}, r"exactly one of width_m"),
         ({"contour_m": []}, r"at least 3 points"),

@@ -95,6 +95,17 @@ P above ``P_c``. The pressure ties are broken by ``hold``, which gives the cap. 
 straight section counts where it lies within the tolerance: keep ``tolerance_m`` below
 the start clearance ``(opening - width) / 2`` so that resting flush is not counted.
 
+**Placement error.** The object does not sit exactly where the request places it: a
+gripper lowered on to a table meets it to about a millimetre. A lock count whose free
+section only just reaches is then a bet: on a 20 mm cylinder at a D + 1 mm opening,
+8 locked reaches at the table-top placement (hold 65 N, the best) and misses 1 mm
+higher, and the sim agrees (pull-out 52 N there, 0 N 1 mm higher,
+``benchmarks/results/sim_auto.json``). So every lock count is evaluated with the object
+moved by ``-placement_error_m``, 0 and ``+placement_error_m`` along x, and rated by its
+worst placement (per criterion; a placement it misses scores 0); ``placement_error_m =
+0`` rates the nominal placement alone. A move toward the palm stops at
+:data:`PALM_CLEARANCE_M`.
+
 **Assumptions and limits.** The object is rigid; Coulomb friction acts only in
 ``hold``'s pull (the squeeze is frictionless). The lock is rigid: it holds the locked
 folds straight against the contact reaction (the tendon physics behind that is the sim's
@@ -138,6 +149,11 @@ PLACEMENTS: Final = (TABLE_TOP, BEST_DEPTH)
 TABLE_TOP_INSET_M: Final = 5e-3
 #: Least gap between the palm and the top of the object (the sim's ``OBJECT_CLEARANCE_M``).
 PALM_CLEARANCE_M: Final = 2e-3
+#: How far (m) along the finger the object may sit from where the request places it;
+#: a choice is rated at its worst placement within it (module doc, **Placement error**).
+#: A placeholder assumption (a gripper lowered on to a table meets the object to about a
+#: millimetre), not a measured figure.
+PLACEMENT_ERROR_M: Final = 1e-3
 #: Step of the centre depths tried by the ``best-depth`` placement (the review's sweep).
 DEPTH_STEP_M: Final = 5e-3
 #: Default contact tolerance: below the sim's 0.5 mm start clearance, so that a straight
@@ -730,20 +746,33 @@ def tables_for(model: FingerModel) -> EffectiveLengthTables:
 
 
 # -- validation ---------------------------------------------------------------------------
-def _finite_positive(name: str, value: float, unit: str) -> float:
+def _number(name: str, value: float, unit: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
         raise ValueError(f"{name} = {value!r} must be a number ({unit})")
-    if not math.isfinite(value) or value <= 0.0:
-        raise ValueError(f"{name} = {value!r} {unit} must be finite and > 0")
     return float(value)
+
+
+def _finite_positive(name: str, value: float, unit: str) -> float:
+    if not math.isfinite(v := _number(name, value, unit)) or v <= 0.0:
+        raise ValueError(f"{name} = {value!r} {unit} must be finite and > 0")
+    return v
 
 
 def _friction(value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-        raise ValueError(f"friction = {value!r} must be a number (Coulomb coefficient)")
-    if not (math.isfinite(value) and 0.0 <= value <= MAX_FRICTION):
+    v = _number("friction", value, "Coulomb coefficient")
+    if not (math.isfinite(v) and 0.0 <= v <= MAX_FRICTION):
         raise ValueError(f"friction = {value!r} must be finite and in [0, {MAX_FRICTION:g}]")
-    return float(value)
+    return v
+
+
+def _placement_error(value: float) -> float:
+    v = _number("placement_error_m", value, "m")
+    if not (math.isfinite(v) and 0.0 <= v < TABLE_TOP_INSET_M):
+        raise ValueError(
+            f"placement_error_m = {value!r} m must be finite and in [0, {TABLE_TOP_INSET_M:g}) "
+            "(below the table-top inset, the fingertips' clearance over the table)"
+        )
+    return v
 
 
 def _contour(contour_m: ArrayLike, opening_m: float) -> FloatArray:
@@ -898,6 +927,15 @@ def _best(candidates: list[Candidate], criterion: str) -> Candidate:
     return max(tied, key=lambda c: (c.hold_n, -c.locked_folds))
 
 
+def _worst(placements: list[list[Candidate]], criterion: str) -> list[Candidate]:
+    """Per lock count, the candidate of the placement that rates it lowest (a placement
+    it does not reach scores 0, like an unreached candidate)."""
+    return [
+        min(per_lock, key=lambda c: _value(c, criterion) if c.reached else 0.0)
+        for per_lock in zip(*placements, strict=True)
+    ]
+
+
 def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
     """Two fingers: the weaker one's hold and squeeze, the mean contact length; both must
     reach. A finger's ``hold_n`` is already for two fingers like it, so the grasp's is the
@@ -926,7 +964,7 @@ def _combine(left: list[Candidate], right: list[Candidate]) -> list[Candidate]:
     return out
 
 
-def _why(best: Candidate, candidates: list[Candidate], criterion: str) -> str:
+def _why(best: Candidate, candidates: list[Candidate], criterion: str, within: str) -> str:
     scale, unit = (1.0, "N") if criterion == HOLD else (1e3, "mm")
     n = len(candidates)
     name = "hold (pull-out)" if criterion == HOLD else criterion
@@ -942,21 +980,34 @@ def _why(best: Candidate, candidates: list[Candidate], criterion: str) -> str:
     missing = [c.locked_folds for c in candidates if not c.reached]
     if missing:
         span = f"{missing[0]}" if len(missing) == 1 else f"{missing[0]}-{missing[-1]}"
-        why += f"; {span} locked do not reach it within the cap"
+        why += f"; {span} locked do not reach it {within}"
     return why
+
+
+#: One placement of the object: its outline as each finger sees it.
+_Placement = tuple[_Outline, ...]
 
 
 @dataclass(frozen=True)
 class _Problem:
-    """A validated request: the scenes to try, each a depth and the outline per finger."""
+    """A validated request: the scenes to try, each a depth and its placements within the
+    placement error (each the outline per finger)."""
 
     cap_pa: float
     tolerance_m: float
     friction: float
     criterion: str
-    scenes: list[tuple[float | None, tuple[_Outline, ...]]]
+    scenes: list[tuple[float | None, list[_Placement]]]
     what: str
     opening_m: float
+    placement_error_m: float
+
+    def within(self) -> str:
+        """Where "reach" is asked: within the cap, at every placement of the error."""
+        cap = f"within the cap {self.cap_pa / 1e3:.6g} kPa"
+        if self.placement_error_m == 0.0:
+            return cap
+        return f"{cap} at every placement within +-{self.placement_error_m * 1e3:.3g} mm"
 
 
 def _problem(
@@ -969,6 +1020,7 @@ def _problem(
     placement: str,
     tolerance_m: float,
     friction: float,
+    placement_error_m: float,
 ) -> _Problem:
     """Validate a request (choose_effective_length's arguments) into the scenes to try."""
     if criterion not in CRITERIA:
@@ -981,6 +1033,7 @@ def _problem(
     cap = _finite_positive("max_pressure_pa", max_pressure_pa, "Pa")
     tol = _finite_positive("tolerance_m", tolerance_m, "m")
     mu = _friction(friction)
+    error = _placement_error(placement_error_m)
     top = model.domain.max_pressure_pa
     if cap > top:
         raise ValueError(
@@ -990,9 +1043,20 @@ def _problem(
         pts = _contour(contour_m, opening)
         # The other finger sees the outline mirrored (reversed to keep its orientation).
         mirrored = (pts * np.array([1.0, -1.0]) + np.array([0.0, opening]))[::-1]
-        scene = (None, (_Polygon(pts), _Polygon(mirrored)))
+        up = min(error, max(float(pts[:, 0].min()) - PALM_CLEARANCE_M, 0.0))
+        placements: list[_Placement] = [
+            (_Polygon(pts + move), _Polygon(mirrored + move))
+            for move in (np.array([dx, 0.0]) for dx in _shifts(up, error))
+        ]
         return _Problem(
-            cap, tol, mu, criterion, [scene], f"the contour ({len(pts)} points)", opening
+            cap,
+            tol,
+            mu,
+            criterion,
+            [(None, placements)],
+            f"the contour ({len(pts)} points)",
+            opening,
+            error,
         )
     assert width_m is not None  # exactly one of the two was given
     width = _finite_positive("width_m", width_m, "m")
@@ -1014,10 +1078,22 @@ def _problem(
     depths = [table_top]
     if placement == BEST_DEPTH:
         depths = np.arange(table_top, highest - 1e-12, -DEPTH_STEP_M).tolist()
-    scenes: list[tuple[float | None, tuple[_Outline, ...]]] = [
-        (z, (_Circle(np.array([z, opening / 2.0]), radius),)) for z in depths
+    scenes: list[tuple[float | None, list[_Placement]]] = [
+        (
+            z,
+            [
+                (_Circle(np.array([z + dx, opening / 2.0]), radius),)
+                for dx in _shifts(max(min(error, z - highest), 0.0), error)
+            ],
+        )
+        for z in depths
     ]
-    return _Problem(cap, tol, mu, criterion, scenes, f"width {width:.6g} m", opening)
+    return _Problem(cap, tol, mu, criterion, scenes, f"width {width:.6g} m", opening, error)
+
+
+def _shifts(up_m: float, down_m: float) -> list[float]:
+    """The placements' moves along x (m): toward the palm by up_m, none, away by down_m."""
+    return sorted({-up_m, 0.0, down_m})
 
 
 def _decide(
@@ -1025,10 +1101,14 @@ def _decide(
 ) -> Choice:
     """Evaluate every scene (a circle: one finger, by symmetry; a contour: both)."""
     criterion = problem.criterion
-    scenes = []
-    for z, outlines in problem.scenes:
+
+    def placed(outlines: _Placement) -> list[Candidate]:
         per_finger = [evaluate(o) for o in outlines]
-        cands = per_finger[0] if len(per_finger) == 1 else _combine(*per_finger)
+        return per_finger[0] if len(per_finger) == 1 else _combine(*per_finger)
+
+    scenes = []
+    for z, placements in problem.scenes:
+        cands = _worst([placed(p) for p in placements], criterion)
         scenes.append((_best(cands, criterion), cands, z))
     best = _best([b for b, _, _ in scenes], criterion)
     _, candidates, depth = next(s for s in scenes if s[0] is best)
@@ -1036,7 +1116,7 @@ def _decide(
         reach = float(np.max(model.centerline(problem.cap_pa, 0)[:, 1]))
         raise ValueError(
             f"{problem.what} at opening_m = {problem.opening_m:.6g} m: no lock count "
-            f"0..{len(candidates) - 1} reaches it within the cap {problem.cap_pa / 1e3:.6g} kPa "
+            f"0..{len(candidates) - 1} reaches it {problem.within()} "
             f"(the full finger's tip reaches {reach * 1e3:.3g} mm inward)"
         )
     return Choice(
@@ -1050,7 +1130,7 @@ def _decide(
         contact_length_m=best.contact_length_m,
         contact_pressure_pa=best.contact_pressure_pa,
         depth_m=depth,
-        why=_why(best, candidates, criterion),
+        why=_why(best, candidates, criterion, problem.within()),
         candidates=tuple(candidates),
     )
 
@@ -1114,6 +1194,7 @@ def choose_effective_length(
     placement: str = TABLE_TOP,
     tolerance_m: float = CONTACT_TOLERANCE_M,
     friction: float = DEFAULT_FRICTION,
+    placement_error_m: float = PLACEMENT_ERROR_M,
     search: Search = TABLES,
 ) -> Choice:
     """The lock count (0..n_folds - 1) and pressure that maximise ``criterion``.
@@ -1124,11 +1205,14 @@ def choose_effective_length(
     derivation (paper eqs 8, 10, 16-19) and the assumptions. ``opening_m`` is the gap
     between the straight fingers' faces, and ``max_pressure_pa`` the cap, which must lie
     within the model's domain. ``friction`` is the finger-object Coulomb coefficient of
-    ``hold``. ``search`` evaluates the lock counts: the tables (default; the first call
-    for a model builds them, :func:`tables_for`) or :class:`BruteForceSearch`.
+    ``hold``. Each lock count is rated at its worst placement within
+    ``placement_error_m`` of the request's (module doc; 0: the request's alone).
+    ``search`` evaluates the lock counts: the tables (default; the first call for a model
+    builds them, :func:`tables_for`) or :class:`BruteForceSearch`.
 
     ValueError names the bad value and its limit: non-finite or non-positive numbers; a
-    friction outside [0, MAX_FRICTION]; a width not below the opening; a width too large
+    friction outside [0, MAX_FRICTION]; a placement error outside [0, TABLE_TOP_INSET_M);
+    a width not below the opening; a width too large
     for the finger at the placement; a contour that is empty, non-finite, above the palm
     or outside the open fingers; an unknown criterion or placement; an object that no
     lock count reaches within the cap.
@@ -1143,6 +1227,7 @@ def choose_effective_length(
         placement,
         tolerance_m,
         friction,
+        placement_error_m,
     )
     return _decide(model, problem, search.evaluator(model, problem))
 
