@@ -233,29 +233,77 @@ def test_the_cli_knows_paper_and_auto():
     assert PullCase(MODEL, TABLE_TOP, 0.03, 40e3, 0).locked == 0
 
 
-def test_an_auto_row_ranks_the_choice_among_every_lock_count(monkeypatch, tmp_path):
-    """The auto validation pulls with the model's choice and every other lock count (the
-    sim is faked: a force per lock count), says where the sim's best lies, and charts it."""
-    forces = [25.0, 26.0, 27.0, 28.0, 30.0, 33.0, 38.0, 44.0, 0.0, 0.0]  # 40 mm-like
-    pulled: list[tuple[int, float]] = []
+def _fake_pulls(monkeypatch, case, force_n):
+    """Fake the sim's pull-out of ``case``: ``force_n(locked, offset_mm)``. Returns the
+    pulls made, as (locked, pressure_pa, offset_mm)."""
+    pulled: list[tuple[int, float, float]] = []
 
-    def fake_pull(model, spec, pressure, mode, *, tip_free_folds, **kw):
+    def fake_pull(model, spec, pressure, mode, *, tip_free_folds, depth_m, **kw):
         locked = 0 if mode == "full" else model.geometry.n_folds - tip_free_folds
-        pulled.append((locked, pressure))
-        return {"pull_out_force_n": forces[locked], "max_pull_n": kw["max_pull_n"]}
+        offset_mm = round((depth_m - case.depth_m) * 1e3, 6)
+        pulled.append((locked, pressure, offset_mm))
+        return {"pull_out_force_n": force_n(locked, offset_mm), "max_pull_n": kw["max_pull_n"]}
 
     monkeypatch.setattr(findings, "pull_out_object", fake_pull)
+    return pulled
+
+
+def test_an_auto_row_ranks_the_choice_among_every_lock_count(monkeypatch, tmp_path):
+    """The auto validation pulls with the model's choice and every other lock count at
+    the nominal placement, with full, tip and the choice on either side of it (the sim
+    is faked: a force per lock count), says where the sim's best lies, and charts it."""
+    forces = [25.0, 26.0, 27.0, 28.0, 30.0, 33.0, 38.0, 44.0, 0.0, 0.0]  # 40 mm-like
     case = findings.auto_cases(MODEL, diameters_m=(0.04,), objects=())[0]
+    pulled = _fake_pulls(monkeypatch, case, lambda locked, offset_mm: forces[locked])
     row = findings.run_auto_case(case)
-    assert sorted(k for k, _ in pulled) == list(range(MODEL.geometry.n_folds))
-    assert all(p == case.pressure_pa for _, p in pulled)  # the cap, for every lock
+    at_nominal = sorted(k for k, _, o in pulled if o == 0.0)
+    assert at_nominal == list(range(MODEL.geometry.n_folds))
+    assert sorted((o, k) for k, _, o in pulled if o != 0.0) == [(-1, 0), (-1, 7), (1, 0), (1, 7)]
+    assert all(p == case.pressure_pa for _, p, _ in pulled)  # the cap, for every lock
     assert row["sim_by_lock_n"] == forces and row["sim_best_locked_folds"] == 7
     assert row["chosen_locked_folds"] == 7 and row["within_rule"]
+    assert row["band"]["offsets_mm"] == [-1.0, 0.0, 1.0] and row["band"]["tip_n"] == [44.0] * 3
     assert len(row["model_hold_by_lock_n"]) == MODEL.geometry.n_folds
     result = {"rows": [row], "max_pull_n": 80.0, "pressure_cap_kpa": 130.0}
     findings.plot_auto(result, tmp_path / "a.png")
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # Without every_lock only full, tip and the choice are pulled.
     pulled.clear()
-    findings.run_auto_case(replace(case, every_lock=False))
-    assert sorted(k for k, _ in pulled) == [0, 7]
+    findings.run_auto_case(replace(case, every_lock=False, offsets_m=(0.0,)))
+    assert sorted(k for k, _, _ in pulled) == [0, 7]
+    with pytest.raises(ValueError, match=r"nominal placement 0\.0"):
+        findings.run_auto_case(replace(case, offsets_m=(-1e-3, 1e-3)))
+
+
+#: block_207g's cells as the sim measured them (sim README), N by (offset mm, lock count):
+#: tip interlocks at the nominal placement only, full a millimetre higher.
+BLOCK_CELLS = {
+    -1.0: {0: 72.2, 7: 55.2, 8: 71.8},
+    0.0: {0: 35.7, 7: 77.6, 8: 72.2},
+    1.0: {0: 35.8, 7: 49.0, 8: 64.2},
+}
+
+
+def test_the_auto_rule_is_judged_on_the_band_means(monkeypatch):
+    """A block whose nominal cell fails the rule (auto 0.93 of tip) passes on the band's
+    means (auto 69.4 against tip's 60.6 N), and the failing cell is still reported; an
+    auto that holds less on average fails whatever its best cell."""
+    cells = {
+        o: dict.fromkeys(range(MODEL.geometry.n_folds), 0.0) | c for o, c in BLOCK_CELLS.items()
+    }
+    case = findings.auto_cases(MODEL, diameters_m=(), objects=("block_207g",))[0]
+    _fake_pulls(monkeypatch, case, lambda locked, offset_mm: cells[offset_mm][locked])
+    result = findings.auto_validation(MODEL, cases=[case])
+    (row,) = result["rows"]
+    assert row["chosen_locked_folds"] == 8  # the model's choice, as in sim_auto.json
+    assert not row["within_rule_nominal"] and row["auto_over_best_nominal"] == pytest.approx(
+        72.2 / 77.6
+    )
+    assert row["within_rule"] and row["auto_over_best"] == pytest.approx((208.2 / 3) / (181.8 / 3))
+    assert result["rule_holds"] and result["nominal_failures"] == ["block_207g"]
+    assert result["cells_below_tolerance"] == [
+        {"object": "block_207g", "offset_mm": 0.0, "auto_over_best": pytest.approx(72.2 / 77.6)}
+    ]
+    assert result["cells"] == 3
+    cells[1.0][8] = 20.0  # auto's mean drops to 54.7 N, below 0.95 x tip's 60.6 N
+    assert not findings.auto_validation(MODEL, cases=[case])["rule_holds"]
