@@ -6,7 +6,8 @@ Run with ``.venv/bin/python benchmarks/effective_length.py [--quick]``. Writes
 
 For each cylinder (20-80 mm, table-top placement, opening D + 1 mm, cap 130 kPa):
 
-1. ``choose_effective_length`` (tables built once beforehand), timed per choice;
+1. ``choose_effective_length`` (tables built once beforehand, the default placement
+   error: three placements per choice), timed per choice;
 2. the baseline in the same run, ``effective_length.brute_force_choice``: every lock count
    x a 0.5 kPa pressure grid, one ``FingerModel.centerline`` per point, with the same
    criterion, timed per choice. The two must agree on the lock count;
@@ -183,7 +184,8 @@ def main(argv: list[str] | None = None) -> int:
             f"cylinders at the table-top placement (bottom {el.TABLE_TOP_INSET_M * 1e3:g} mm "
             f"above the straight tips), opening D + {2 * CLEARANCE_M * 1e3:g} mm, cap "
             f"{CAP_PA / 1e3:g} kPa, criterion 'hold' (the pull-out: the escape path's peak, "
-            f"friction {el.DEFAULT_FRICTION:g})"
+            f"friction {el.DEFAULT_FRICTION:g}), each lock count rated at its worst placement "
+            f"within +-{el.PLACEMENT_ERROR_M * 1e3:g} mm"
         ),
         "tables_build_s": build_s,
         "per_size": rows,

@@ -35,7 +35,8 @@ maximum, and a pressure that lags its command by more than
 **auto mode**: the model chooses the lock count
 (:func:`vel_gripper_model.choose_effective_length`, criterion ``hold``: the model's
 pull-out force, for an object of ``object_width_m`` centred between finger faces
-``opening_m`` apart at the model's table-top placement, at the goal's maximum pressure).
+``opening_m`` apart at the model's table-top placement, at the goal's maximum pressure,
+within the model's default placement error).
 An unknown width (0), or one that no lock count reaches, is grasped in full mode, and the
 result's message says why.
 
