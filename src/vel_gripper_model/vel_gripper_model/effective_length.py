@@ -102,9 +102,10 @@ section only just reaches is then a bet: on a 20 mm cylinder at a D + 1 mm openi
 higher, and the sim agrees (pull-out 52 N there, 0 N 1 mm higher,
 ``benchmarks/results/sim_auto.json``). So every lock count is evaluated with the object
 moved by ``-placement_error_m``, 0 and ``+placement_error_m`` along x, and rated by its
-worst placement (per criterion; a placement it misses scores 0); ``placement_error_m =
-0`` rates the nominal placement alone. A move toward the palm stops at
-:data:`PALM_CLEARANCE_M`.
+worst placement (per criterion; a placement it misses scores 0), and each candidate
+reported (its pressures, hold and contact length) is that worst placement's;
+``placement_error_m = 0`` rates the nominal placement alone. A move toward the palm
+stops at :data:`PALM_CLEARANCE_M`.
 
 **Assumptions and limits.** The object is rigid; Coulomb friction acts only in
 ``hold``'s pull (the squeeze is frictionless). The lock is rigid: it holds the locked
