@@ -9,6 +9,7 @@ import yaml
 from rclpy.parameter import Parameter
 
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, LaunchConfig
+from vel_gripper_controller import GraspGoal
 from vel_gripper_controller.node import ControllerNode
 from vel_gripper_driver.node import DriverNode
 from vel_gripper_sim.node import SimNode
@@ -70,3 +71,16 @@ def test_the_tip_free_folds_agree_across_the_config():
     # sim uses the sim's (the sim follows the driver's status when it has one).
     values = {n: configured_parameters(n).get("tip_free_folds", 3) for n in NODE_CLASSES}
     assert len(set(values.values())) == 1, values
+
+
+def test_the_grasp_placement_error_reaches_the_auto_choice(context):
+    """The controller's grasp.placement_error_m is what its auto choice uses (a 55 mm
+    object at the 60 mm opening: 6 locked within 1 mm, 5 at the placement alone)."""
+    goal = GraspGoal("auto", object_width_m=0.055)
+    for error_m, locked in ((None, 6), (0.0, 5)):
+        overrides = [] if error_m is None else [Parameter("grasp.placement_error_m", value=error_m)]
+        node = ControllerNode(context=context, parameter_overrides=overrides)
+        try:
+            assert node.grasp.resolve(goal).locked_folds == locked, error_m
+        finally:
+            node.destroy_node()

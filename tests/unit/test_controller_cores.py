@@ -377,6 +377,21 @@ def test_auto_takes_the_models_lock_choice(grasp, width_m):
     assert lock.why.startswith("auto: ") and f"{choice.locked_folds} locked" in lock.why
 
 
+def test_auto_uses_the_placement_error_it_is_given(fake_clock):
+    """At a 60 mm opening a 55 mm object takes 5 locked at the model's placement alone and
+    6 within the default 1 mm (5 locked rates lower 1 mm off); a bad error is refused."""
+    goal = GraspGoal("auto", object_width_m=0.055)
+    exact = GraspCore(MODEL, GraspParams(placement_error_m=0.0), clock=fake_clock)
+    assert exact.resolve(goal).locked_folds == 5
+    robust = GraspCore(MODEL, GraspParams(), clock=fake_clock).resolve(goal)
+    assert robust.locked_folds == 6 and "at every placement within +-1 mm" in robust.why
+    for bad in (-1e-3, 5e-3, math.nan):
+        with pytest.raises(
+            ValueError, match=r"placement_error_m = .* must be finite and in \[0, 0.005\)"
+        ):
+            GraspParams(placement_error_m=bad)
+
+
 @pytest.mark.parametrize(
     ("width_m", "words"), [(0.0, "width unknown"), (0.07, "full mode (")]
 )  # fmt: skip

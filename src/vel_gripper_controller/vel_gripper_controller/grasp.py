@@ -36,7 +36,7 @@ maximum, and a pressure that lags its command by more than
 (:func:`vel_gripper_model.choose_effective_length`, criterion ``hold``: the model's
 pull-out force, for an object of ``object_width_m`` centred between finger faces
 ``opening_m`` apart at the model's table-top placement, at the goal's maximum pressure,
-within the model's default placement error).
+each lock count rated at its worst placement within ``placement_error_m``).
 An unknown width (0), or one that no lock count reaches, is grasped in full mode, and the
 result's message says why.
 
@@ -60,6 +60,7 @@ from vel_gripper_model import (
     choose_effective_length,
     tables_for,
 )
+from vel_gripper_model.effective_length import PLACEMENT_ERROR_M, TABLE_TOP_INSET_M
 
 from .measurement import Measurement
 from .statics import Rejection, free_angle_rad
@@ -102,6 +103,8 @@ class GraspParams:
 
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
     opening_m: float = 0.06  # gap between the finger faces, for auto (the sim's default)
+    # How far along the finger auto allows the object to sit from the model's placement.
+    placement_error_m: float = PLACEMENT_ERROR_M
     max_pressure_kpa: float = PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA  # the cap
     ramp_kpa_per_s: float = 25.0
     contact_deficit_rad: float = 0.08
@@ -134,6 +137,10 @@ class GraspParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} = {v!r} must be finite and >= 0")
+        if not (math.isfinite(e := self.placement_error_m) and 0.0 <= e < TABLE_TOP_INSET_M):
+            raise ValueError(
+                f"placement_error_m = {e!r} must be finite and in [0, {TABLE_TOP_INSET_M:g}) m"
+            )
         if not 0.0 < self.reached_fraction <= 1.0:
             raise ValueError(f"reached_fraction = {self.reached_fraction!r} must be in (0, 1]")
         if self.contact_samples < 1:
@@ -252,6 +259,7 @@ class GraspCore:
                 opening_m=self.params.opening_m,
                 max_pressure_pa=cap_kpa * PA_PER_KPA,
                 width_m=goal.object_width_m,
+                placement_error_m=self.params.placement_error_m,
             )
         except ValueError as exc:
             return LockChoice(GripperMode.FULL, 0, f"auto: full mode ({exc})")

@@ -208,6 +208,14 @@ def controller_parameters(n_folds: int) -> list[ParamSpec]:
             read_only=True,
         ),
         ParamSpec(
+            "grasp.placement_error_m",
+            _GRASP_DEFAULTS.placement_error_m,
+            "grasp mode auto rates each lock count at its worst placement of the object "
+            "within this distance along the finger (0: the model's placement alone), m",
+            float_range=(0.0, 0.004),
+            read_only=True,
+        ),
+        ParamSpec(
             "grasp.ramp_kpa_per_s",
             _GRASP_DEFAULTS.ramp_kpa_per_s,
             "pressure ramp of a grasp until contact, kPa/s",
@@ -280,6 +288,7 @@ class ControllerNode(GuardedNode):
             GraspParams(
                 tip_free_folds=self.tip_free_folds,
                 opening_m=float(p("grasp.opening_m")),
+                placement_error_m=float(p("grasp.placement_error_m")),
                 max_pressure_kpa=float(p("max_pressure_kpa")),
                 ramp_kpa_per_s=float(p("grasp.ramp_kpa_per_s")),
                 timeout_s=float(p("grasp.timeout_s")),
