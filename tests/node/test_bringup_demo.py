@@ -104,3 +104,16 @@ def test_a_state_that_never_comes_is_a_timeout_not_a_missing_gripper():
         client.wait_for(lambda s: False, 0.1, "a stuck valve")
     assert isinstance(e.value, GripperUnavailableError)  # old handlers still catch it
     assert "vel-gripper launch" not in str(e.value)  # no start-up hint (D4)
+
+
+def test_closing_a_client_shuts_its_context_down():
+    """close() releases the context too: a context left up is torn down during the
+    interpreter's exit instead (one CLI run exited with SIGSEGV after printing its result
+    while close() skipped the shutdown)."""
+    from vel_gripper_bringup.client import GripperClient  # noqa: PLC0415
+
+    with GripperClient("/no_such_gripper", follow=frozenset()) as client:
+        context = client.node.context
+        assert context.ok()
+    assert not context.ok()
+    client.close()  # idempotent

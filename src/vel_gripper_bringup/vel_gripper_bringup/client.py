@@ -222,12 +222,12 @@ class GripperClient:
     def close(self) -> None:
         """Stop spinning and release the node (with its action clients) and context."""
         self._spin.close()
+        rclpy.try_shutdown(context=self._context)
 
     def paused(self) -> AbstractContextManager[None]:
         """The client's spin thread held for a ``with`` block: where an entity of
         :attr:`node` may be destroyed (``SpinThread.paused``)."""
         return self._spin.paused()
-        rclpy.try_shutdown(context=self._context)
 
     def __enter__(self) -> GripperClient:
         return self
