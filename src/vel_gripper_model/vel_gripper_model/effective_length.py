@@ -1044,10 +1044,10 @@ def _problem(
         pts = _contour(contour_m, opening)
         # The other finger sees the outline mirrored (reversed to keep its orientation).
         mirrored = (pts * np.array([1.0, -1.0]) + np.array([0.0, opening]))[::-1]
-        up = min(error, max(float(pts[:, 0].min()) - PALM_CLEARANCE_M, 0.0))
+        headroom = float(pts[:, 0].min()) - PALM_CLEARANCE_M
         placements: list[_Placement] = [
             (_Polygon(pts + move), _Polygon(mirrored + move))
-            for move in (np.array([dx, 0.0]) for dx in _shifts(up, error))
+            for move in (np.array([dx, 0.0]) for dx in _shifts(error, headroom))
         ]
         return _Problem(
             cap,
@@ -1084,7 +1084,7 @@ def _problem(
             z,
             [
                 (_Circle(np.array([z + dx, opening / 2.0]), radius),)
-                for dx in _shifts(max(min(error, z - highest), 0.0), error)
+                for dx in _shifts(error, z - highest)
             ],
         )
         for z in depths
@@ -1092,9 +1092,10 @@ def _problem(
     return _Problem(cap, tol, mu, criterion, scenes, f"width {width:.6g} m", opening, error)
 
 
-def _shifts(up_m: float, down_m: float) -> list[float]:
-    """The placements' moves along x (m): toward the palm by up_m, none, away by down_m."""
-    return sorted({-up_m, 0.0, down_m})
+def _shifts(error_m: float, headroom_m: float) -> list[float]:
+    """The placements' moves along x (m): toward the palm by error_m but at most the
+    headroom left under the palm's clearance, none, and away by error_m."""
+    return sorted({-min(error_m, max(headroom_m, 0.0)), 0.0, error_m})
 
 
 def _decide(
