@@ -60,7 +60,7 @@ from vel_gripper_model import (
     choose_effective_length,
     tables_for,
 )
-from vel_gripper_model.effective_length import PLACEMENT_ERROR_M, TABLE_TOP_INSET_M
+from vel_gripper_model.effective_length import PLACEMENT_ERROR_M, check_placement_error
 
 from .measurement import Measurement
 from .statics import Rejection, free_angle_rad
@@ -137,10 +137,7 @@ class GraspParams:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"{name} = {v!r} must be finite and >= 0")
-        if not (math.isfinite(e := self.placement_error_m) and 0.0 <= e < TABLE_TOP_INSET_M):
-            raise ValueError(
-                f"placement_error_m = {e!r} must be finite and in [0, {TABLE_TOP_INSET_M:g}) m"
-            )
+        check_placement_error(self.placement_error_m)  # the model's own bound, refused early
         if not 0.0 < self.reached_fraction <= 1.0:
             raise ValueError(f"reached_fraction = {self.reached_fraction!r} must be in (0, 1]")
         if self.contact_samples < 1:

@@ -766,7 +766,8 @@ def _friction(value: float) -> float:
     return v
 
 
-def _placement_error(value: float) -> float:
+def check_placement_error(value: float) -> float:
+    """``value`` as a placement error (m), or ValueError naming it and the limits."""
     v = _number("placement_error_m", value, "m")
     if not (math.isfinite(v) and 0.0 <= v < TABLE_TOP_INSET_M):
         raise ValueError(
@@ -1034,7 +1035,7 @@ def _problem(
     cap = _finite_positive("max_pressure_pa", max_pressure_pa, "Pa")
     tol = _finite_positive("tolerance_m", tolerance_m, "m")
     mu = _friction(friction)
-    error = _placement_error(placement_error_m)
+    error = check_placement_error(placement_error_m)
     top = model.domain.max_pressure_pa
     if cap > top:
         raise ValueError(
