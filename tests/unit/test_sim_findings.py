@@ -304,6 +304,6 @@ def test_the_auto_rule_is_judged_on_the_band_means(monkeypatch):
     assert result["cells_below_tolerance"] == [
         {"object": "block_207g", "offset_mm": 0.0, "auto_over_best": pytest.approx(72.2 / 77.6)}
     ]
-    assert result["cells"] == 3
+    assert result["cells"] == 3 and result["placement_offsets_mm"] == [-1.0, 0.0, 1.0]
     cells[1.0][8] = 20.0  # auto's mean drops to 54.7 N, below 0.95 x tip's 60.6 N
     assert not findings.auto_validation(MODEL, cases=[case])["rule_holds"]

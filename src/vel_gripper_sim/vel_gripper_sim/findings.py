@@ -512,7 +512,7 @@ def auto_validation(
         "pressure_cap_kpa": AUTO_PRESSURE_PA / KPA,
         "max_pull_n": AUTO_MAX_PULL_N,
         "tolerance": AUTO_TOLERANCE,
-        "placement_offsets_mm": [o * 1e3 for o in AUTO_PLACEMENT_OFFSETS_M],
+        "placement_offsets_mm": sorted({o for r in rows for o in r["band"]["offsets_mm"]}),
         "criterion": "hold (the model's pull-out: the peak of the escape path, "
         "M (sin theta + mu cos theta) / arm, two fingers)",
         "rule": "over the placement band, auto's mean pull-out >= (1 - tolerance) x the "
