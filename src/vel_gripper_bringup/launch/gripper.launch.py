@@ -162,11 +162,21 @@ def _actions(context):
 
 def generate_launch_description():
     arguments = [
-        DeclareLaunchArgument(arg.name, default_value="", description=arg.help, choices=arg.choices)
+        DeclareLaunchArgument(
+            arg.name,
+            default_value="",
+            description=f"{arg.help} (empty: the config decides)",
+            choices=arg.launch_choices(),
+        )
         for arg in ARGUMENTS
     ]
     arguments += [
-        DeclareLaunchArgument(name, default_value=default, description=text, choices=choices)
+        DeclareLaunchArgument(
+            name,
+            default_value=default,
+            description=text,
+            choices=None if choices is None else list(choices),
+        )
         for name, default, choices, text in DESCRIPTION_ARGUMENTS
     ]
     return LaunchDescription([*arguments, OpaqueFunction(function=_actions)])

@@ -793,11 +793,20 @@ def _probe(domain_id: int) -> Iterator[_Probe]:
 # -- command line -------------------------------------------------------------------
 @dataclass(frozen=True)
 class Argument:
-    """One launch option, offered as ``--name`` here and as ``name:=`` by the launch file."""
+    """One launch option, offered as ``--name`` here and as ``name:=`` by the launch file.
+
+    ``choices`` are plain words (never enum members): argparse and ``ros2 launch`` print
+    them to the user, and the launch file compares them with string values.
+    """
 
     name: str
     help: str
     choices: tuple[str, ...] | None = None
+
+    def launch_choices(self) -> list[str] | None:
+        """The choices for ``DeclareLaunchArgument``, whose default "" (unset: the config
+        decides) must be one of them (upstream's declare_launch_argument.py)."""
+        return None if self.choices is None else ["", *self.choices]
 
 
 #: The launch options of both front ends; "" (the default) keeps the config's value.
@@ -813,7 +822,9 @@ ARGUMENTS = (
     Argument("domain_id", "ROS_DOMAIN_ID (default: the config's, else inherited)"),
     Argument("backend", "the driver's hardware backend, e.g. mock or serial"),
     Argument("object", "the sim's object spec: a preset name or a YAML mapping"),
-    Argument("mode", "mode to set once the driver is up", choices=tuple(GripperMode)),
+    Argument(
+        "mode", "mode to set once the driver is up", choices=tuple(m.value for m in GripperMode)
+    ),
     Argument(
         "autostart",
         "true (default): the managed driver comes up active; false: it stays unconfigured "
