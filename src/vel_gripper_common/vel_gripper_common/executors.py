@@ -40,7 +40,7 @@ from rclpy.executors import (
 )
 
 from vel_gripper_common.callbacks import LOG_THROTTLE_S, internal_error
-from vel_gripper_common.process import wait_until
+from vel_gripper_common.waits import wait_until
 
 #: How often :meth:`OffloadExecutor.wait_idle` looks at the task list.
 IDLE_POLL_S = 0.01

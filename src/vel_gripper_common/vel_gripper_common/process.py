@@ -38,7 +38,6 @@ import select
 import signal
 import tempfile
 import threading
-import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import Future
 from typing import Any, Protocol, TypeVar
@@ -234,7 +233,7 @@ def run_node(
     from rclpy.impl.implementation_singleton import rclpy_implementation  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
-    from vel_gripper_common.executors import OffloadExecutor  # noqa: PLC0415
+    from vel_gripper_common.executors import OffloadExecutor  # noqa: PLC0415 - rclpy
 
     signals.arm()
     try:
@@ -345,14 +344,3 @@ def _stderr_held(drop_on: type[BaseException]) -> Iterator[None]:
             if not drop:
                 held.seek(0)
                 os.write(2, held.read())
-
-
-def wait_until(predicate: Callable[[], object], timeout_s: float, poll_s: float) -> bool:
-    """Poll ``predicate`` until it is truthy, at most ``timeout_s``; whether it became so
-    (for states with no event to wait on, e.g. a graph or an executor's task list)."""
-    deadline = time.monotonic() + timeout_s
-    while not predicate():
-        if time.monotonic() >= deadline:
-            return False
-        time.sleep(poll_s)
-    return True

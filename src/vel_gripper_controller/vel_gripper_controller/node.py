@@ -58,8 +58,9 @@ from vel_gripper_common.callbacks import GuardedNode, guarded_callback
 from vel_gripper_common.executors import OffloadExecutor
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
 from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters
-from vel_gripper_common.process import run_node, wait_until
+from vel_gripper_common.process import run_node
 from vel_gripper_common.units import PA_PER_KPA
+from vel_gripper_common.waits import wait_until
 from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel

@@ -51,9 +51,10 @@ from vel_gripper_common import graph, names, qos
 from vel_gripper_common.callbacks import GuardedNode, internal_error
 from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.parameters import declare_all, serve_parameters
-from vel_gripper_common.process import run_node, stop_requested, wait_until
+from vel_gripper_common.process import run_node, stop_requested
 from vel_gripper_common.text import excerpt
 from vel_gripper_common.units import PA_PER_KPA
+from vel_gripper_common.waits import wait_until
 from vel_gripper_driver import params
 from vel_gripper_driver.backends import BACKENDS, check_option, make_backend
 from vel_gripper_driver.controller import (
