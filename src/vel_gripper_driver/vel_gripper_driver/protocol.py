@@ -10,7 +10,8 @@ A frame is one ASCII line::
 * ``body`` is a command or reply: uppercase words and decimal integers separated by single
   spaces;
 * ``crc`` is CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF) of every byte before the ``*``,
-  as four uppercase hex digits;
+  as exactly four uppercase hex digits (``[0-9A-F]{4}``: no ``0x``, sign, ``_`` or lowercase,
+  which Python's ``int(x, 16)`` would accept and a C parser does not);
 * a line is at most ``MAX_LINE_BYTES`` bytes including the newline, and only printable
   ASCII (0x20-0x7E) is allowed before the newline.
 
@@ -21,6 +22,7 @@ whole and never executed. See the package README for the command set.
 from __future__ import annotations
 
 import binascii
+import re
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -32,6 +34,19 @@ REQUEST = ">"
 REPLY = "<"
 NO_SEQ = "--"
 FIRMWARE_ID = ("VELG", "1")  # PING reply: device family, protocol version
+CRC_FIELD = re.compile(rb"[0-9A-F]{4}")
+#: A decimal integer word; STAT's positions may be negative (a step counter before homing).
+UNSIGNED_WORD = re.compile(r"[0-9]+")
+SIGNED_WORD = re.compile(r"-?[0-9]+")
+# The device's own constants (the firmware's, from firmware/gen_protocol_h.py; the mock's
+# defaults): its hardware cap, steps per mm, travel and its host-silence watchdog.
+DEVICE_MAX_PRESSURE_KPA = 130.0
+DEVICE_STEPS_PER_MM = 80.0
+DEVICE_TRAVEL_MM = 90.0
+DEVICE_WATCHDOG_S = 1.0
+#: GETP's resolution on the reference board: a 10-bit ADC on the regulator's 1-5 V monitor
+#: reads 500 kPa over 819 LSB (0.61 kPa, 5 counts); tests' bands must be wider than this.
+GETP_RESOLUTION_KPA = 0.62
 
 
 class CommandSpec(NamedTuple):
@@ -121,10 +136,9 @@ def decode(line: bytes) -> Frame:
     head, star, crc_text = body.rpartition(b"*")
     if not star or len(crc_text) != 4:
         raise FrameError("FRAME", "no '*XXXX' checksum")
-    try:
-        crc = int(crc_text, 16)
-    except ValueError:
-        raise FrameError("FRAME", f"checksum {crc_text!r} is not hex") from None
+    if not CRC_FIELD.fullmatch(crc_text):
+        raise FrameError("FRAME", f"checksum {crc_text!r} is not 4 uppercase hex digits")
+    crc = int(crc_text, 16)
     if crc != crc16(head):
         raise FrameError("CRC", f"checksum {crc:04X} != {crc16(head):04X}")
     text = head.decode("ascii")
