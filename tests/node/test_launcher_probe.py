@@ -10,7 +10,7 @@ from lifecycle_msgs.srv import GetState
 from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.task import Future
 
-from vel_gripper_bringup.launcher import LIFECYCLE, Expectation, _probe
+from vel_gripper_bringup.launcher.readiness import LIFECYCLE, Expectation, open_probe
 from vel_gripper_common.graph import REPLY_RESEND_S
 from vel_gripper_common.spin import spun_node
 
@@ -35,7 +35,7 @@ def test_a_lost_get_state_reply_is_asked_again(context):
     # The probe outlives the server (the first context entered is the last left), so the
     # held reply never goes to a vanished client.
     with (
-        _probe(int(os.environ["ROS_DOMAIN_ID"])) as probe,
+        open_probe(int(os.environ["ROS_DOMAIN_ID"])) as probe,
         spun_node("lossy_lifecycle", context=context) as server,
     ):
         # Reentrant: the held first call must not keep the next one waiting.
