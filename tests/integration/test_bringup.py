@@ -5,6 +5,7 @@ These tests need only the driver, so they run whether or not a sim is configured
 
 from __future__ import annotations
 
+import io
 import math
 import signal
 import textwrap
@@ -278,3 +279,14 @@ def test_two_grippers_diagnostics_are_told_apart():
             name.startswith("/vel_gripper_g1/driver: ") for name in state.diagnostics
         )
         assert "/vel_gripper_g2/driver: faults" in c2.snapshot().diagnostics
+
+
+def test_a_misspelt_parameter_stops_the_launch_naming_the_nearest_one():
+    """rclpy ignores an override it has no declaration for; the node refuses it instead."""
+    out = io.StringIO()
+    overrides = [*FAST_DRIVER, "driver.pressur_kpa=10.0"]
+    died = r"node 'driver' \(pid \d+\) exited with code 1"
+    config = driver_only(overrides, namespace="/vel_gripper_misspelt")
+    with pytest.raises(LaunchError, match=died), Launch(config, out):
+        pass
+    assert "has no parameter 'pressur_kpa' (did you mean 'pressure_kpa'?)" in out.getvalue()

@@ -8,6 +8,7 @@ its parameters through :class:`CheckedParameterService`.
 from __future__ import annotations
 
 import contextlib
+import difflib
 from collections.abc import Callable, Iterable
 from contextlib import AbstractContextManager
 from dataclasses import dataclass
@@ -68,6 +69,30 @@ def declare_all(node: Node, specs: Iterable[ParamSpec]) -> None:
     """Declare every row in order (so the node's on-set callback validates launch values)."""
     for spec in specs:
         node.declare_parameter(spec.name, spec.default, spec.descriptor())
+
+
+class UnknownParameterError(ValueError):
+    """A parameter override (``-p``, a params file, ``--set``) names no declared parameter."""
+
+
+def refuse_unknown_overrides(node: Node) -> None:
+    """Raise :class:`UnknownParameterError` when an override names a parameter the node
+    never declared, with the nearest declared name: rclpy ignores such an override in
+    silence, so a misspelt ``pressur_kpa:=10.0`` would launch at the default."""
+    # rclpy 7.1 keeps the overrides and the declared parameters in these two dicts and
+    # offers no public accessor for the overrides.
+    declared = sorted(node._parameters)
+    unknown = sorted(set(node._parameter_overrides) - set(declared))
+    if not unknown:
+        return
+    named = []
+    for name in unknown:
+        near = difflib.get_close_matches(name, declared, n=1)
+        named.append(f"{name!r} (did you mean {near[0]!r}?)" if near else repr(name))
+    raise UnknownParameterError(
+        f"{node.get_fully_qualified_name()} has no parameter {', '.join(named)}: "
+        f"an override must name one of its {len(declared)} declared parameters"
+    )
 
 
 def unknown_type_reason(msg: ParameterMsg) -> str | None:

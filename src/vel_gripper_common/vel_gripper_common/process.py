@@ -224,8 +224,9 @@ def run_node(
     offloaded callbacks reply, stop the executor, destroy the node and shut down.
 
     Returns 0 after a stop signal (one during the build stops it once built), 1 when
-    ``build`` raised one of ``startup_errors`` (logged as fatal under ``logger_name``);
-    any other exception propagates.
+    ``build`` raised one of ``startup_errors`` or an override names an undeclared
+    parameter (either logged as fatal under ``logger_name``); any other exception
+    propagates.
     """
     signals = catch_stop_signals()
     import rclpy  # noqa: PLC0415 - keep this module importable without a ROS context
@@ -234,6 +235,10 @@ def run_node(
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     from vel_gripper_common.executors import OffloadExecutor  # noqa: PLC0415 - rclpy
+    from vel_gripper_common.parameters import (  # noqa: PLC0415 - rclpy
+        UnknownParameterError,
+        refuse_unknown_overrides,
+    )
 
     signals.arm()
     try:
@@ -248,6 +253,7 @@ def run_node(
     code = 0
     try:
         node, executor = build()
+        refuse_unknown_overrides(node)
         if on_ready is not None:
             on_ready()
 
@@ -260,7 +266,7 @@ def run_node(
         failure = signals.spin(executor, stop)
         if failure is not None and not signals.stopped:
             raise failure
-    except startup_errors as exc:
+    except (UnknownParameterError, *startup_errors) as exc:  # type: ignore[misc]  # a tuple
         logger: Any = rclpy.logging.get_logger(logger_name)  # rclpy is untyped
         logger.fatal(str(exc))
         code = 1
