@@ -17,16 +17,16 @@ from typing import Any
 
 import numpy as np
 
-from vel_gripper_sim.experiments import (
+from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.resolution import Resolution, first_mode_rad_s
+from vel_gripper_sim.scenes import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
     close_on,
     plan_scene,
     table_top_depth_m,
 )
-from vel_gripper_sim.fold_law import FoldLaw, finger_dims
-from vel_gripper_sim.objects import ObjectSpec
-from vel_gripper_sim.resolution import Resolution, first_mode_rad_s
 from vel_gripper_sim.world import GripperWorld, SceneConfig
 
 CONTACT_HOLD_S = 1.0
@@ -126,7 +126,7 @@ HOLD_PREFIX = "hold "
 def hold_scene(
     model: Any, obj: str, res: Resolution | None, adaptive: bool = False
 ) -> ContactScene:
-    """``obj``'s grasp plan (``experiments.plan_scene``) closed on, let go and held
+    """``obj``'s grasp plan (``scenes.plan_scene``) closed on, let go and held
     CONTACT_HOLD_S under gravity."""
     plan = next(p for p in GRASP_PLANS if p.obj == obj)
     spec, opening = plan_scene(model, plan)

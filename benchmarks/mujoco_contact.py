@@ -17,7 +17,7 @@ the product with a finger (priority over the finger's) and the palm's frictionle
 condim 1 takes priority over the object's. The folds are driven as ``sim.mujoco_run``
 drives them: secant springs refreshed every 10 ms, Rayleigh damping. The protocol is
 the scene's ``_scenes.ContactScene``, as ``_scenes.contact_scene_run`` runs it:
-``experiments.close_on`` (10 kPa every 50 ms, then settle), let go, then its chunks
+``vel_gripper_sim.scenes.close_on`` (10 kPa every 50 ms, then settle), let go, then its chunks
 (1 s of hold under gravity, or of pull: xfrc_applied). Both engines run the chain at
 the fixed rule's segments per fold, and each is scored against its own reference at
 that k (sim.py's for pymunk, MuJoCo's at a fine step), so neither is charged the
@@ -72,14 +72,14 @@ from _scenes import contact_scene as sim_contact_scene
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.chain import FINGER_FRICTION
-from vel_gripper_sim.experiments import (
+from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.resolution import Resolution, chain_layout
+from vel_gripper_sim.scenes import (
     HELD_SPEED_M_S,
     RAMP_STEP_PA,
     RAMP_STEP_S,
     SETTLE_TIMEOUT_S,
 )
-from vel_gripper_sim.fold_law import FoldLaw, finger_dims
-from vel_gripper_sim.resolution import Resolution, chain_layout
 from vel_gripper_sim.world import SETTLE_CHUNK_S, SETTLED_RATE_RAD_S, GripperWorld
 
 HOLD_BOTTLE = HOLD_PREFIX + "spray_bottle_435g"
@@ -298,7 +298,7 @@ def mujoco_contact_run(
     deepest_m = 0.0
     start = time.perf_counter()
     try:
-        p = 0.0  # experiments.close_on: the ramp, then settle
+        p = 0.0  # vel_gripper_sim.scenes.close_on: the ramp, then settle
         while p < sc.pressure_pa:
             p = min(sc.pressure_pa, p + RAMP_STEP_PA)
             advance(p, round(RAMP_STEP_S / RAMP_CHUNK_S))
@@ -323,7 +323,7 @@ def mujoco_contact_run(
         return {"scene": scene, "resolution": resolution, "stable": False, "reason": str(exc)}
     wall = time.perf_counter() - start
     xy = data.xpos[object_body, :2]
-    # experiments.grasp_experiment's verdict: slower than HELD_SPEED_M_S over the second
+    # lab.grasp.grasp_experiment's verdict: slower than HELD_SPEED_M_S over the second
     # half (chatter is not sliding) and both fingers still pressing.
     speed = math.dist(xy, mid_xy) / (RAMP_CHUNK_S * (sc.chunks - sc.chunks // 2))
     return {

@@ -90,9 +90,6 @@ from _scenes import (
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim._chipmunk import step_raw
-from vel_gripper_sim.experiments import (
-    GRASP_PLANS,
-)
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.resolution import (
     INPUT_TAU_S,
@@ -110,6 +107,7 @@ from vel_gripper_sim.resolution import (
     segment_inertia,
     stable_dt_s,
 )
+from vel_gripper_sim.scenes import GRASP_PLANS
 from vel_gripper_sim.world import (
     AUTO_INERTIA_SCALE,
     GripperWorld,

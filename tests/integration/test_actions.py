@@ -39,7 +39,7 @@ VENT_TIMEOUT_S = 10.0
 LOG_TIMEOUT_S = 5.0
 TOLERANCE_RAD = 0.02  # the controller's goal_tolerance_rad default
 FREE_SPACE = {"object": "none", "opening_m": 0.25, "gravity_m_s2": 0.0}
-#: The demo's closed-loop scene (experiments.GRASP_PLANS): the 202 g block, 60 mm opening.
+#: The demo's closed-loop scene (scenes.GRASP_PLANS): the 202 g block, 60 mm opening.
 BLOCK = {"object": "block_202g", "opening_m": 0.06, "gravity_m_s2": 9.81}
 OVERRIDES = [
     *(f"sim.{k}={v}" for k, v in FREE_SPACE.items()),

@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import GRASP_PLANS, plan_scene
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import chain_layout
+from vel_gripper_sim.scenes import GRASP_PLANS, plan_scene
 from vel_gripper_sim.world import OBJECT_CLEARANCE_M
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"

@@ -10,11 +10,6 @@ import pytest
 from sim_pivots import pivot_separation_m
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import (
-    GRASP_PLANS,
-    close_on,
-    plan_scene,
-)
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.resolution import (
     DYNAMIC_DT_FRACTION,
@@ -24,6 +19,11 @@ from vel_gripper_sim.resolution import (
     Resolution,
     choose_contact_fidelity,
     choose_resolution,
+)
+from vel_gripper_sim.scenes import (
+    GRASP_PLANS,
+    close_on,
+    plan_scene,
 )
 from vel_gripper_sim.world import REST_FORCE_CHECKS, GripperWorld, Phase, SceneConfig
 

@@ -5,9 +5,12 @@ import json
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim import experiments as ex
-from vel_gripper_sim.experiments import main, pull_out_force, pull_out_trends
+from vel_gripper_sim import scenes
 from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.lab import pull_out as po
+from vel_gripper_sim.lab.cli import main
+from vel_gripper_sim.lab.pull_out import pull_out_force, pull_out_trends
+from vel_gripper_sim.lab.stability import contact_stability_map
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)
@@ -66,23 +69,23 @@ def test_the_three_pull_out_setups_share_one_row_builder_and_keep_their_rows(mon
     """pull_out's cases, one builder for the three setups, are the rows the sweep always ran:
     every lock at the table-top placement; full and tip at their best depth and at the fixed
     opening (the run itself is faked: only the cases are compared)."""
-    ran: list[ex.PullCase] = []
-    monkeypatch.setattr(ex, "best_depth_search", lambda m, ds, locks, jobs: {
+    ran: list[po.PullCase] = []
+    monkeypatch.setattr(po, "best_depth_search", lambda m, ds, locks, jobs: {
         (d, x): 0.05 + d + x * 1e-3 for d in ds for x in locks
     })  # fmt: skip
-    monkeypatch.setattr(ex, "parallel_map", lambda f, cases, jobs: ran.extend(cases) or [])
-    monkeypatch.setattr(ex, "pull_out_trends", lambda rows: {})
+    monkeypatch.setattr(po, "parallel_map", lambda f, cases, jobs: ran.extend(cases) or [])
+    monkeypatch.setattr(po, "pull_out_trends", lambda rows: {})
     ds, ps, locks = (0.02, 0.05), (40e3, 130e3), [0, 4, 7]
-    ex.pull_out(MODEL, ds, ps, locks)
+    po.pull_out(MODEL, ds, ps, locks)
     grid = [(d, p) for d in ds for p in ps]
-    expected = [ex.PullCase(MODEL, ex.TABLE_TOP, d, p, x) for x in locks for d, p in grid]
+    expected = [po.PullCase(MODEL, po.TABLE_TOP, d, p, x) for x in locks for d, p in grid]
     expected += [
-        ex.PullCase(MODEL, ex.BEST_DEPTH, d, p, x, depth_m=0.05 + d + x * 1e-3)
+        po.PullCase(MODEL, po.BEST_DEPTH, d, p, x, depth_m=0.05 + d + x * 1e-3)
         for x in (0, 7)
         for d, p in grid
     ]
     expected += [
-        ex.PullCase(MODEL, ex.FIXED_OPENING, d, p, x, opening_m=ex.FIXED_OPENING_M)
+        po.PullCase(MODEL, po.FIXED_OPENING, d, p, x, opening_m=scenes.FIXED_OPENING_M)
         for x in (0, 7)
         for d, p in grid
     ]
@@ -92,7 +95,7 @@ def test_the_three_pull_out_setups_share_one_row_builder_and_keep_their_rows(mon
 def test_the_contact_stability_map_marks_blow_ups_and_their_recovery():
     """Issue 14 item 3: a contact scene past the chain's bound blows up under 'raise' and
     runs on under 'substep'; well under it, it is stable."""
-    result = ex.contact_stability_map(
+    result = contact_stability_map(
         MODEL, dts_s=(2e-4, 1e-3), stiffness_scales=(1.0,), masses_kg=(0.435,), probe_s=0.1
     )
     fine, coarse = result["cells"]

@@ -1,5 +1,6 @@
 """The fair setups (touching, escapes, area friction, placements, the half-disc) and the
-findings table's computation; the full sweeps run in ``experiments paper`` only."""
+findings table's computation; the full sweeps run in ``python -m vel_gripper_sim.lab paper``
+only."""
 
 import copy
 from dataclasses import replace
@@ -7,30 +8,31 @@ from dataclasses import replace
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim import experiments, findings
-from vel_gripper_sim.experiments import (
+from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.lab import auto
+from vel_gripper_sim.lab import pull_out as pull_out_module
+from vel_gripper_sim.lab.auto import within_rule
+from vel_gripper_sim.lab.cli import experiments as experiment_table
+from vel_gripper_sim.lab.conformity import (
+    IRREGULAR,
+    ConformityCase,
+    conformity_samples,
+    half_disc_radius_m,
+    run_conformity_case,
+)
+from vel_gripper_sim.lab.findings import findings_table, plot_paper
+from vel_gripper_sim.lab.pull_out import (
     BEST_DEPTH,
     FIXED_OPENING,
-    FIXED_OPENING_M,
-    IRREGULAR,
     TABLE_TOP,
-    ConformityCase,
     PullCase,
     best_depth_search,
-    conformity_samples,
     escape_direction,
-    half_disc_radius_m,
     mean_grasp,
-    pull_cylinder,
     pull_out_force,
-    pull_out_grasp,
-    run_conformity_case,
-    table_top_depth_m,
 )
-from vel_gripper_sim.experiments import experiments as experiment_table
-from vel_gripper_sim.findings import findings_table, plot_paper, within_rule
-from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.scenes import FIXED_OPENING_M, pull_cylinder, pull_out_grasp, table_top_depth_m
 from vel_gripper_sim.world import GripperWorld, SceneConfig
 
 MODEL = FingerModel()
@@ -98,7 +100,7 @@ def test_best_depth_search_keeps_the_strongest_depth(monkeypatch):
         peak_m = 0.062 if case.locked == 0 else 0.052
         return {"pull_out_force_n": 10.0 - abs(case.depth_m - peak_m) * 100, "max_pull_n": 40.0}
 
-    monkeypatch.setattr(experiments, "run_pull_case", fake)
+    monkeypatch.setattr(pull_out_module, "run_pull_case", fake)
     best = best_depth_search(MODEL, (0.02, 0.04), (0, TIP))
     assert best[0.02, 0] == pytest.approx(0.065)  # 85, 75, 65, ... mm: nearest to 62
     assert best[0.04, TIP] == pytest.approx(0.055)  # 75, 65, 55, ... mm: nearest to 52
@@ -244,7 +246,7 @@ def _fake_pulls(monkeypatch, case, force_n):
         pulled.append((locked, pressure, offset_mm))
         return {"pull_out_force_n": force_n(locked, offset_mm), "max_pull_n": kw["max_pull_n"]}
 
-    monkeypatch.setattr(findings, "pull_out_object", fake_pull)
+    monkeypatch.setattr(auto, "pull_out_object", fake_pull)
     return pulled
 
 
@@ -253,9 +255,9 @@ def test_an_auto_row_ranks_the_choice_among_every_lock_count(monkeypatch, tmp_pa
     the nominal placement, with full, tip and the choice on either side of it (the sim
     is faked: a force per lock count), says where the sim's best lies, and charts it."""
     forces = [25.0, 26.0, 27.0, 28.0, 30.0, 33.0, 38.0, 44.0, 0.0, 0.0]  # 40 mm-like
-    case = findings.auto_cases(MODEL, diameters_m=(0.04,), objects=())[0]
+    case = auto.auto_cases(MODEL, diameters_m=(0.04,), objects=())[0]
     pulled = _fake_pulls(monkeypatch, case, lambda locked, offset_mm: forces[locked])
-    row = findings.run_auto_case(case)
+    row = auto.run_auto_case(case)
     at_nominal = sorted(k for k, _, o in pulled if o == 0.0)
     assert at_nominal == list(range(MODEL.geometry.n_folds))
     assert sorted((o, k) for k, _, o in pulled if o != 0.0) == [(-1, 0), (-1, 7), (1, 0), (1, 7)]
@@ -265,14 +267,14 @@ def test_an_auto_row_ranks_the_choice_among_every_lock_count(monkeypatch, tmp_pa
     assert row["band"]["offsets_mm"] == [-1.0, 0.0, 1.0] and row["band"]["tip_n"] == [44.0] * 3
     assert len(row["model_hold_by_lock_n"]) == MODEL.geometry.n_folds
     result = {"rows": [row], "max_pull_n": 80.0, "pressure_cap_kpa": 130.0}
-    findings.plot_auto(result, tmp_path / "a.png")
+    auto.plot_auto(result, tmp_path / "a.png")
     assert (tmp_path / "a.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # Without every_lock only full, tip and the choice are pulled.
     pulled.clear()
-    findings.run_auto_case(replace(case, every_lock=False, offsets_m=(0.0,)))
+    auto.run_auto_case(replace(case, every_lock=False, offsets_m=(0.0,)))
     assert sorted(k for k, _, _ in pulled) == [0, 7]
     with pytest.raises(ValueError, match=r"nominal placement 0\.0"):
-        findings.run_auto_case(replace(case, offsets_m=(-1e-3, 1e-3)))
+        auto.run_auto_case(replace(case, offsets_m=(-1e-3, 1e-3)))
 
 
 #: block_207g's cells as the sim measured them (sim README), N by (offset mm, lock count):
@@ -291,9 +293,9 @@ def test_the_auto_rule_is_judged_on_the_band_means(monkeypatch):
     cells = {
         o: dict.fromkeys(range(MODEL.geometry.n_folds), 0.0) | c for o, c in BLOCK_CELLS.items()
     }
-    case = findings.auto_cases(MODEL, diameters_m=(), objects=("block_207g",))[0]
+    case = auto.auto_cases(MODEL, diameters_m=(), objects=("block_207g",))[0]
     _fake_pulls(monkeypatch, case, lambda locked, offset_mm: cells[offset_mm][locked])
-    result = findings.auto_validation(MODEL, cases=[case])
+    result = auto.auto_validation(MODEL, cases=[case])
     (row,) = result["rows"]
     assert row["chosen_locked_folds"] == 8  # the model's choice, as in sim_auto.json
     assert not row["within_rule_nominal"] and row["auto_over_best_nominal"] == pytest.approx(
@@ -306,4 +308,4 @@ def test_the_auto_rule_is_judged_on_the_band_means(monkeypatch):
     ]
     assert result["cells"] == 3 and result["placement_offsets_mm"] == [-1.0, 0.0, 1.0]
     cells[1.0][8] = 20.0  # auto's mean drops to 54.7 N, below 0.95 x tip's 60.6 N
-    assert not findings.auto_validation(MODEL, cases=[case])["rule_holds"]
+    assert not auto.auto_validation(MODEL, cases=[case])["rule_holds"]

@@ -3,8 +3,9 @@
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import GRASP_PLANS, GraspPlan, grasp_experiment
 from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.lab.grasp import grasp_experiment
+from vel_gripper_sim.scenes import GRASP_PLANS, GraspPlan
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)

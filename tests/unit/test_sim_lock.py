@@ -9,19 +9,16 @@ import pytest
 
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
-from vel_gripper_sim import experiments
-from vel_gripper_sim.experiments import (
-    FREE_OPENING_M,
-    GRASP_PLANS,
-    PULL_DIAMETERS_M,
-    conformity,
-    grasp_experiment,
-    pull_out_force,
-    pull_out_scene,
-)
+from vel_gripper_sim import scenes
 from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.lab import conformity as conformity_module
+from vel_gripper_sim.lab import grasp as grasp_module
+from vel_gripper_sim.lab.conformity import conformity
+from vel_gripper_sim.lab.grasp import grasp_experiment
+from vel_gripper_sim.lab.pull_out import PULL_DIAMETERS_M, pull_out_force
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.resolution import Resolution
+from vel_gripper_sim.scenes import FREE_OPENING_M, GRASP_PLANS, pull_out_scene
 from vel_gripper_sim.world import RELOCK_RATE_RAD_S, GripperWorld, SceneConfig
 
 MODEL = FingerModel()
@@ -65,7 +62,9 @@ class RecordingWorld(GripperWorld):
 def recording(monkeypatch):
     monkeypatch.setattr(RecordingWorld, "worst_locked_rad", 0.0)
     monkeypatch.setattr(RecordingWorld, "largest_force_n", 0.0)
-    monkeypatch.setattr(experiments, "GripperWorld", RecordingWorld)
+    # Every module that builds the worlds of these scenes.
+    for module in (scenes, conformity_module, grasp_module):
+        monkeypatch.setattr(module, "GripperWorld", RecordingWorld)
     return RecordingWorld
 
 

@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import FREE_OPENING_M
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import (
@@ -17,6 +16,7 @@ from vel_gripper_sim.resolution import (
     predicted_trajectory_error_pct,
     quasi_static_inertia_scale,
 )
+from vel_gripper_sim.scenes import FREE_OPENING_M
 from vel_gripper_sim.world import (
     CHECK_INTERVAL_S,
     GripperWorld,

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import FREE_OPENING_M, bending_sweep, close_on
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.lab.bending import bending_sweep
 from vel_gripper_sim.objects import PRESETS, ObjectSpec
 from vel_gripper_sim.resolution import (
     Resolution,
@@ -18,6 +18,7 @@ from vel_gripper_sim.resolution import (
     segments_for_curvature,
     stable_dt_s,
 )
+from vel_gripper_sim.scenes import FREE_OPENING_M, close_on
 from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError
 
 MODEL = FingerModel()

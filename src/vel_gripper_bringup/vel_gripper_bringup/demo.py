@@ -7,7 +7,7 @@
    action: ramp until the fingers stall on it, then hold.
 
 Objects, openings and pressures are the sim's documented grasp plans
-(``experiments.GRASP_PLANS``). Each grasp is then tested as the sim's grasp
+(``scenes.GRASP_PLANS``). Each grasp is then tested as the sim's grasp
 experiment does: the object's support is taken away, gravity acts for
 ``HOLD_S``, and the object is held if its mean speed over the second half is
 below ``HELD_SPEED_M_S`` and it sank less than :data:`MAX_SAG_M` (still in the
@@ -41,7 +41,7 @@ from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.names import service_path
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_model import FingerModel
-from vel_gripper_sim.experiments import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, plan_scene
+from vel_gripper_sim.scenes import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, plan_scene
 
 #: An object that sank more than this has slipped out of the grasp.
 MAX_SAG_M = 0.03

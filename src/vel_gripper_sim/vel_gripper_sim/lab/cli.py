@@ -1,0 +1,94 @@
+"""The lab's command line: ``python -m vel_gripper_sim.lab NAME --out DIR [--jobs N]``
+runs an experiment and writes ``sim_<name>.json`` and ``sim_<name>.png``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.lab import auto, findings
+from vel_gripper_sim.lab.bending import bending_sweep, plot_bending
+from vel_gripper_sim.lab.common import default_model
+from vel_gripper_sim.lab.conformity import conformity, plot_conformity
+from vel_gripper_sim.lab.grasp import grasp_all, plot_grasp
+from vel_gripper_sim.lab.pull_out import (
+    diameter_trend,
+    plot_diameter_trend,
+    plot_pull_out,
+    pull_out,
+)
+from vel_gripper_sim.lab.stability import (
+    contact_stability_map,
+    plot_contact_stability,
+    plot_stability,
+    stability_map,
+)
+
+Experiment = Callable[[FingerModel, int], dict[str, Any]]
+Plot = Callable[[dict[str, Any], Path], None]
+
+
+def experiments() -> dict[str, tuple[Experiment, Plot]]:
+    """The CLI's experiments: each takes the model and the worker count."""
+    return {
+        "bending": (lambda m, _jobs: bending_sweep(m), plot_bending),
+        "conformity": (lambda m, jobs: conformity(m, jobs=jobs), plot_conformity),
+        "grasp": (lambda m, jobs: grasp_all(m, jobs=jobs), plot_grasp),
+        "pullout": (lambda m, jobs: pull_out(m, jobs=jobs), plot_pull_out),
+        "trend": (lambda m, jobs: diameter_trend(m, jobs=jobs), plot_diameter_trend),
+        "stability": (lambda m, _jobs: stability_map(m), plot_stability),
+        "contact_stability": (lambda m, _jobs: contact_stability_map(m), plot_contact_stability),
+        "paper": (lambda m, jobs: findings.paper(m, jobs=jobs), findings.plot_paper),
+        "auto": (lambda m, jobs: auto.auto_validation(m, jobs=jobs), auto.plot_auto),
+    }
+
+
+#: The experiment names, in the order ``all`` runs them.
+EXPERIMENT_NAMES = (
+    "bending",
+    "conformity",
+    "grasp",
+    "pullout",
+    "trend",
+    "stability",
+    "contact_stability",
+    "paper",
+    "auto",
+)
+
+
+def run(
+    name: str, out_dir: Path, model: FingerModel | None = None, jobs: int = 1
+) -> dict[str, Any]:
+    """Run one experiment and write ``sim_<name>.json`` and ``sim_<name>.png``."""
+    table = experiments()
+    if name not in table:
+        raise ValueError(f"experiment {name!r} is not one of {', '.join(table)}")
+    model = model or default_model()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    func, plot = table[name]
+    start = time.perf_counter()
+    result = func(model, jobs)
+    result["wall_time_s"] = time.perf_counter() - start
+    (out_dir / f"sim_{name}.json").write_text(json.dumps(result, indent=1))
+    plot(result, out_dir / f"sim_{name}.png")
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m vel_gripper_sim.lab")
+    parser.add_argument("experiment", choices=[*EXPERIMENT_NAMES, "all"])
+    parser.add_argument("--out", type=Path, default=Path("out"), help="output directory")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes for the sweeps")
+    args = parser.parse_args(argv)
+    names = list(EXPERIMENT_NAMES) if args.experiment == "all" else [args.experiment]
+    model = default_model()
+    for name in names:
+        result = run(name, args.out, model, args.jobs)
+        print(f"{name}: wrote {args.out / f'sim_{name}.json'} ({result['wall_time_s']:.1f} s)")
+    return 0

@@ -1,0 +1,445 @@
+"""Pull-out: the load that pulls a grasped object out of the hand, its sweeps (every lock
+count, the best depth, one fixed opening) and the diameter trend with area friction."""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked_folds
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
+from vel_gripper_sim.lab.plots import figure, save
+from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.scenes import (
+    FIXED_OPENING_M,
+    PULL_CLEARANCE_M,
+    lock_setting,
+    pull_cylinder,
+    pull_out_grasp,
+    table_top_depth_m,
+)
+from vel_gripper_sim.world import OBJECT_CLEARANCE_M, GripperWorld, SceneConfig
+
+#: Pull-out: ramp rate (N/s), give-up force (N), escape distance down or sideways (m)
+#: and how often the load (and the area friction) is updated (s).
+PULL_RATE_N_PER_S = 5.0
+PULL_MAX_N = 40.0
+PULL_SLIP_M = 0.01
+PULL_CHUNK_S = 0.01
+#: "Touching" is decided on the normal forces averaged over TOUCH_WINDOW_S (sampled
+#: every TOUCH_SAMPLE_S) before the release: both fingers above TOUCH_MIN_N.
+TOUCH_WINDOW_S = 0.1
+TOUCH_SAMPLE_S = 0.005
+TOUCH_MIN_N = 0.05
+#: The issue's sweep: diameters 20-60 mm, pressures 40-130 kPa.
+PULL_DIAMETERS_M = (0.02, 0.03, 0.04, 0.05, 0.06)
+PULL_PRESSURES_PA = (40e3, 70e3, 100e3, 130e3)
+#: The pull-out setups: the table-top placement and the D + 1 mm opening; the mode's
+#: best depth; the table-top placement at one fixed opening.
+TABLE_TOP = "table-top"
+BEST_DEPTH = "best-depth"
+FIXED_OPENING = "fixed-opening"
+#: The best-depth search: centre depths in 10 mm steps (the review swept 5 mm; 10 mm
+#: halves the cost and the best depths it found were 10 mm apart or more), at one
+#: reference pressure, the depth then used at every pressure.
+BEST_DEPTH_STEP_M = 0.01
+BEST_DEPTH_REF_PA = 100e3
+#: The diameter trend needs a contact-area effect at 100-130 kPa (README): the area
+#: friction of a soft skin, tau times the finger depth times the face length within
+#: SKIN_DEPTH_M of the object. The paper gives neither: the skin depth is about how far
+#: an inflated NinjaFlex wall gives (physics-review.md §4), and tau is swept, 3 kPa being
+#: the review's estimate of the least that would give a 10 % rise.
+SKIN_DEPTH_M = 1e-3
+AREA_SHEAR_SWEEP_PA = (0.0, 1e3, 3e3, 10e3)
+NOMINAL_SHEAR_PA = 3e3
+TREND_PRESSURES_PA = (100e3, 130e3)
+
+
+def mean_grasp(world: GripperWorld) -> tuple[list[float], float]:
+    """Each finger's normal force (N) and the mean contact length (m), averaged over
+    TOUCH_WINDOW_S: one step's impulses chatter, so one snapshot can read 0."""
+    forces, lengths = [], []
+    for _ in range(round(TOUCH_WINDOW_S / TOUCH_SAMPLE_S)):
+        world.step(TOUCH_SAMPLE_S)
+        st = world.state()
+        forces.append([f.normal_force_n for f in st.fingers])
+        lengths.append(np.mean([f.contact_length_m for f in st.fingers]))
+    return [float(f) for f in np.mean(forces, axis=0)], float(np.mean(lengths))
+
+
+def pull_out_object(
+    model: FingerModel,
+    spec: ObjectSpec,
+    pressure_pa: float,
+    mode: GripperMode | str,
+    *,
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
+    depth_m: float | None = None,
+    opening_m: float | None = None,
+    law: FoldLaw | None = None,
+    lock_law: str = SceneConfig.lock_law,
+    shear_pa: float = 0.0,
+    max_pull_n: float = PULL_MAX_N,
+) -> dict[str, Any]:
+    """Ramp a pull along -y (out of the hand) on :func:`pull_out_grasp` until the object
+    escapes: PULL_SLIP_M down *or* sideways (a sideways escape is a pull-out too).
+
+    The force is 0 if the fingers did not touch it (time-averaged, :func:`mean_grasp`),
+    None if it held up to ``max_pull_n``. ``shear_pa`` > 0 adds the area friction of a
+    soft skin: ``shear_pa`` times the finger depth times the face length within
+    SKIN_DEPTH_M of the object, re-measured every PULL_CHUNK_S.
+    """
+    world = pull_out_grasp(
+        model,
+        spec,
+        pressure_pa,
+        mode,
+        tip_free_folds=tip_free_folds,
+        depth_m=depth_m,
+        opening_m=opening_m,
+        law=law,
+        lock_law=lock_law,
+    )
+    forces, contact = mean_grasp(world)  # still on its support: the grasp before any load
+    touching = min(forces) > TOUCH_MIN_N
+    start = world.state(with_contacts=False).object_pose
+    assert start is not None
+    world.release_object()
+    depth_of_finger_m = finger_dims(model).width_m
+    force = 0.0
+    critical: float | None = None if touching else 0.0
+    escape: str | None = None
+    while touching and force < max_pull_n:
+        force += PULL_RATE_N_PER_S * PULL_CHUNK_S
+        world.set_object_force(0.0, -force)
+        if shear_pa:
+            near = sum(world.face_length_near_object_m(SKIN_DEPTH_M))
+            world.set_object_shear(shear_pa * depth_of_finger_m * near)
+        world.step(PULL_CHUNK_S)
+        pose = world.state(with_contacts=False).object_pose
+        assert pose is not None
+        escape = escape_direction(start, pose)
+        if escape is not None:
+            critical = force
+            break
+    config = world.config
+    assert config.obj is not None and config.obj.depth_m is not None
+    return {
+        "object": spec.name or spec.shape,
+        "pressure_kpa": pressure_pa / KPA,
+        "mode": GripperMode(mode),
+        "locked_folds": locked_folds(model.geometry.n_folds, tip_free_folds, mode),
+        "lock_law": lock_law,
+        "opening_mm": config.opening_m * 1e3,
+        "depth_mm": config.obj.depth_m * 1e3,
+        "touching": touching,
+        "normal_force_n": forces,
+        "contact_length_mm": contact * 1e3,
+        "shear_pa": shear_pa,
+        "max_pull_n": max_pull_n,
+        "pull_out_force_n": critical,
+        "escape": escape,
+    }
+
+
+def escape_direction(
+    start: tuple[float, float, float], pose: tuple[float, float, float]
+) -> str | None:
+    """``down`` or ``sideways`` once the object has moved PULL_SLIP_M either way from
+    ``start`` (x, y, angle), else None; settling up into the hand is no escape."""
+    down, sideways = start[1] - pose[1], abs(pose[0] - start[0])
+    if max(down, sideways) <= PULL_SLIP_M:
+        return None
+    return "down" if down >= sideways else "sideways"
+
+
+def pull_out_force(
+    model: FingerModel,
+    diameter_m: float,
+    pressure_pa: float,
+    mode: GripperMode | str,
+    friction: float = 0.8,
+    law: FoldLaw | None = None,
+    lock_law: str = SceneConfig.lock_law,
+    *,
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
+    depth_m: float | None = None,
+    opening_m: float | None = None,
+    shear_pa: float = 0.0,
+    max_pull_n: float = PULL_MAX_N,
+) -> dict[str, Any]:
+    """:func:`pull_out_object` on a cylinder of ``diameter_m``."""
+    row = pull_out_object(
+        model,
+        pull_cylinder(diameter_m, friction),
+        pressure_pa,
+        mode,
+        tip_free_folds=tip_free_folds,
+        depth_m=depth_m,
+        opening_m=opening_m,
+        law=law,
+        lock_law=lock_law,
+        shear_pa=shear_pa,
+        max_pull_n=max_pull_n,
+    )
+    return {"diameter_mm": diameter_m * 1e3, **row}
+
+
+def capped_force_n(row: dict[str, Any]) -> float:
+    """A pull-out force, a capped one (held to the cap) counted as the cap."""
+    f = row["pull_out_force_n"]
+    return float(row["max_pull_n"] if f is None else f)
+
+
+@dataclass(frozen=True)
+class PullCase:
+    """One pull-out run of a sweep (picklable, for a process pool)."""
+
+    model: FingerModel
+    setup: str  # which sweep: PULL_SETUPS
+    diameter_m: float
+    pressure_pa: float
+    locked: int
+    depth_m: float | None = None
+    opening_m: float | None = None
+    shear_pa: float = 0.0
+
+
+def run_pull_case(case: PullCase) -> dict[str, Any]:
+    mode, free = lock_setting(case.model, case.locked)
+    row = pull_out_force(
+        case.model,
+        case.diameter_m,
+        case.pressure_pa,
+        mode,
+        law=cached_law(case.model),
+        tip_free_folds=free,
+        depth_m=case.depth_m,
+        opening_m=case.opening_m,
+        shear_pa=case.shear_pa,
+    )
+    return {"setup": case.setup, **row}
+
+
+def best_depth_search(
+    model: FingerModel, diameters_m: Sequence[float], locks: Sequence[int], jobs: int = 1
+) -> dict[tuple[float, int], float]:
+    """Each (diameter, lock count)'s best centre depth (m): the highest pull-out at
+    BEST_DEPTH_REF_PA over depths from just under the palm to the table-top one, in
+    BEST_DEPTH_STEP_M steps (table-top included)."""
+    cases = []
+    for d in diameters_m:
+        top = table_top_depth_m(model, d)
+        highest = d / 2.0 + OBJECT_CLEARANCE_M
+        for z in np.arange(top, highest - 1e-9, -BEST_DEPTH_STEP_M):
+            cases += [
+                PullCase(model, BEST_DEPTH, d, BEST_DEPTH_REF_PA, n, depth_m=float(z))
+                for n in locks
+            ]
+    rows = parallel_map(run_pull_case, cases, jobs)
+    best: dict[tuple[float, int], tuple[float, float]] = {}
+    for case, row in zip(cases, rows, strict=True):
+        key = (case.diameter_m, case.locked)
+        assert case.depth_m is not None
+        if key not in best or capped_force_n(row) > best[key][0]:
+            best[key] = (capped_force_n(row), case.depth_m)
+    return {k: z for k, (_, z) in best.items()}
+
+
+#: A setup's placement per (diameter, lock count): PullCase's ``depth_m`` and ``opening_m``.
+Placement = Callable[[float, int], dict[str, float]]
+
+
+def pull_cases(
+    model: FingerModel,
+    setup: str,
+    locks: Sequence[int],
+    grid: Sequence[tuple[float, float]],
+    placement: Placement = lambda d, x: {},
+) -> list[PullCase]:
+    """The rows of one pull-out setup: every lock count in ``locks`` x every (diameter,
+    pressure) of ``grid``, placed by ``placement`` (default: table-top, D + 1 mm)."""
+    return [PullCase(model, setup, d, p, x, **placement(d, x)) for x in locks for d, p in grid]
+
+
+def pull_out(
+    model: FingerModel,
+    diameters_m: Sequence[float] = PULL_DIAMETERS_M,
+    pressures_pa: Sequence[float] = PULL_PRESSURES_PA,
+    locks: Sequence[int] | None = None,
+    jobs: int = 1,
+) -> dict[str, Any]:
+    """The fair pull-out sweep (README, "Pull-out"): at the table-top placement and the
+    D + 1 mm opening every lock count in ``locks`` (default 0..n-1); full and tip also
+    at their best depth and at the fixed opening FIXED_OPENING_M."""
+    n = model.geometry.n_folds
+    tip = n - DEFAULT_TIP_FREE_FOLDS
+    locks = list(range(n)) if locks is None else list(locks)
+    modes = [x for x in (0, tip) if x in locks]
+    grid = list(itertools.product(diameters_m, pressures_pa))
+    depth = best_depth_search(model, diameters_m, modes, jobs)
+    cases = pull_cases(model, TABLE_TOP, locks, grid)
+    cases += pull_cases(model, BEST_DEPTH, modes, grid, lambda d, x: {"depth_m": depth[d, x]})
+    cases += pull_cases(
+        model, FIXED_OPENING, modes, grid, lambda d, x: {"opening_m": FIXED_OPENING_M}
+    )
+    rows = parallel_map(run_pull_case, cases, jobs)
+    base = [r for r in rows if r["setup"] == TABLE_TOP and r["locked_folds"] in (0, tip)]
+    return {
+        "experiment": "pullout",
+        "setups": {
+            TABLE_TOP: "cylinder bottom 5 mm above the straight fingertips, opening D + 1 mm",
+            BEST_DEPTH: f"the mode's best centre depth at {BEST_DEPTH_REF_PA / KPA:.0f} kPa "
+            f"({BEST_DEPTH_STEP_M * 1e3:.0f} mm steps), opening D + 1 mm",
+            FIXED_OPENING: f"table-top, one opening of {FIXED_OPENING_M * 1e3:.0f} mm",
+        },
+        "clearance_mm": PULL_CLEARANCE_M * 1e3,
+        "touch_window_s": TOUCH_WINDOW_S,
+        "touch_min_n": TOUCH_MIN_N,
+        "slip_mm": PULL_SLIP_M * 1e3,
+        "pull_rate_n_per_s": PULL_RATE_N_PER_S,
+        "max_pull_n": PULL_MAX_N,
+        "rows": rows,
+        "trends": pull_out_trends(base),
+    }
+
+
+def diameter_trend(
+    model: FingerModel,
+    diameters_m: Sequence[float] = PULL_DIAMETERS_M,
+    pressures_pa: Sequence[float] = TREND_PRESSURES_PA,
+    shears_pa: Sequence[float] = AREA_SHEAR_SWEEP_PA,
+    jobs: int = 1,
+) -> dict[str, Any]:
+    """Full mode's pull-out against diameter at the fixed opening, with the area
+    friction of a soft skin at each ``shears_pa`` (0: rigid Coulomb contact only)."""
+    cases = [
+        PullCase(model, FIXED_OPENING, d, p, 0, opening_m=FIXED_OPENING_M, shear_pa=tau)
+        for tau in shears_pa
+        for p in pressures_pa
+        for d in diameters_m
+    ]
+    rows = parallel_map(run_pull_case, cases, jobs)
+    series = []
+    for tau in shears_pa:
+        for p in pressures_pa:
+            sel = [r for r in rows if r["shear_pa"] == tau and r["pressure_kpa"] == p / KPA]
+            f = [capped_force_n(r) for r in sorted(sel, key=lambda r: r["diameter_mm"])]
+            series.append(
+                {
+                    "shear_pa": tau,
+                    "pressure_kpa": p / KPA,
+                    "force_n": f,
+                    "largest_over_smallest": f[-1] / max(f[0], 1e-9),
+                    "rising_fraction": rising_fraction([f]),
+                }
+            )
+    return {
+        "experiment": "diameter_trend",
+        "opening_mm": FIXED_OPENING_M * 1e3,
+        "skin_depth_mm": SKIN_DEPTH_M * 1e3,
+        "diameters_mm": [d * 1e3 for d in diameters_m],
+        "rows": rows,
+        "series": series,
+    }
+
+
+def rising_fraction(seqs: Sequence[Sequence[float]]) -> float:
+    """Fraction of consecutive steps that do not fall (1.0: every series rises)."""
+    steps = [b >= a for s in seqs for a, b in itertools.pairwise(s)]
+    return sum(steps) / max(len(steps), 1)
+
+
+def pull_out_trends(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Full against tip (table-top, D + 1 mm): rises with pressure and with diameter,
+    and tip over full on the smallest and the largest cylinder."""
+
+    def series(mode: str, key: str, fixed_key: str) -> list[list[float]]:
+        groups: dict[float, list[tuple[float, float]]] = {}
+        for r in rows:
+            if r["mode"] == mode:
+                groups.setdefault(r[fixed_key], []).append((r[key], _force(r)))
+        return [[f for _, f in sorted(g)] for g in groups.values()]
+
+    diam = sorted({r["diameter_mm"] for r in rows})
+    small, large = diam[0], diam[-1]
+
+    def mean_force(mode: str, d: float) -> float:
+        return float(
+            np.mean([_force(r) for r in rows if r["mode"] == mode and r["diameter_mm"] == d])
+        )
+
+    return {
+        "full_rises_with_pressure_fraction": rising_fraction(
+            series("full", "pressure_kpa", "diameter_mm")
+        ),
+        "full_rises_with_diameter_fraction": rising_fraction(
+            series("full", "diameter_mm", "pressure_kpa")
+        ),
+        "small_cylinder_tip_over_full": mean_force("tip", small)
+        / max(mean_force("full", small), 1e-9),
+        "large_cylinder_tip_over_full": mean_force("tip", large)
+        / max(mean_force("full", large), 1e-9),
+        "note": "forces capped at max_pull_n count as max_pull_n",
+    }
+
+
+def _force(row: dict[str, Any]) -> float:
+    return capped_force_n({"max_pull_n": PULL_MAX_N, **row})
+
+
+def plot_pull_out(result: dict[str, Any], path: Path) -> None:
+    rows = result["rows"]
+    setups = list(result["setups"])
+    fig, axes = figure(1, len(setups), figsize=(4.2 * len(setups), 4), sharey=True)
+    tip = max(r["locked_folds"] for r in rows if r["mode"] == "tip")
+    for ax, setup in zip(axes, setups, strict=True):
+        for mode, locked, style in (("full", 0, "-"), ("tip", tip, "--")):
+            sel = [r for r in rows if r["setup"] == setup and r["locked_folds"] == locked]
+            for i, d in enumerate(sorted({r["diameter_mm"] for r in sel})):
+                line = sorted(
+                    (r for r in sel if r["diameter_mm"] == d), key=lambda r: r["pressure_kpa"]
+                )
+                ax.plot(
+                    [r["pressure_kpa"] for r in line],
+                    [_force(r) for r in line],
+                    style,
+                    marker="o",
+                    color=f"C{i}",
+                    label=f"{mode}, D = {d:.0f} mm",
+                )
+        ax.set(xlabel="pressure (kPa)", title=f"{setup} (sim)")
+    axes[0].set_ylabel(f"pull-out force (N; {PULL_MAX_N:.0f} N = held to the cap)")
+    axes[-1].legend(fontsize=6, ncol=2)
+    save(fig, path)
+
+
+def plot_diameter_trend(result: dict[str, Any], path: Path) -> None:
+    fig, axes = figure(1, 1, figsize=(6, 4))
+    d = result["diameters_mm"]
+    for i, s in enumerate(result["series"]):
+        style = (
+            "-" if s["pressure_kpa"] == max(x["pressure_kpa"] for x in result["series"]) else "--"
+        )
+        axes.plot(
+            d,
+            s["force_n"],
+            style,
+            marker="o",
+            color=f"C{i // 2}",
+            label=f"tau {s['shear_pa'] / 1e3:g} kPa, {s['pressure_kpa']:.0f} kPa",
+        )
+    axes.set(
+        xlabel="cylinder diameter (mm)",
+        ylabel="pull-out force (N)",
+        title=f"Full mode, one {result['opening_mm']:.0f} mm opening, area friction tau (sim)",
+    )
+    axes.legend(fontsize=7)
+    save(fig, path)
