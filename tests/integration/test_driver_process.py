@@ -34,6 +34,8 @@ def test_driver_runs_from_the_params_file_and_vents_on_signal(sig):
         (["-p", "backend:=can"], "backend 'can' is not one of mock, serial"),
         (["-p", "backend:=serial", "-p", "serial_port:=/nonexistent"], "cannot open serial port"),
         (["-p", "max_pressure_kpa:=900.0"], "max_pressure_kpa out of range"),
+        # The cap cannot be raised past the finger's rating (first-hour trial: 500 was taken).
+        (["-p", "max_pressure_kpa:=500.0"], "Max: 130.0, value: 500.0"),
     ],
 )
 def test_startup_failure_exits_non_zero_without_traceback(args, message):

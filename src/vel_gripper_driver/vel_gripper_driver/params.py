@@ -30,9 +30,11 @@ from vel_gripper_driver.backends import (
     option_fields,
 )
 from vel_gripper_driver.mock import RENAMED_FIELDS, MockFault
-from vel_gripper_driver.protocol import FULL_SCALE_KPA
 
-DEFAULT_MAX_PRESSURE_KPA = 130.0
+#: The finger's rated pressure: the paper's operating range, 0-130 kPa. The cap may be
+#: lowered below it, never raised above it (the regulator itself spans 500 kPa).
+RATED_PRESSURE_KPA = 130.0
+DEFAULT_MAX_PRESSURE_KPA = RATED_PRESSURE_KPA
 FAULT_NAMES = ", ".join(f.value for f in MockFault)
 
 #: Declared first: the other rows' limits derive from these.
@@ -43,8 +45,9 @@ LIMITS = (
     ParamSpec(
         "max_pressure_kpa",
         DEFAULT_MAX_PRESSURE_KPA,
-        "hard pressure cap in kPa, enforced in the node, the controller and the HAL",
-        float_range=(1.0, FULL_SCALE_KPA),
+        "hard pressure cap in kPa, enforced in the node, the controller, the HAL and the "
+        "device; at most the finger's rated 130 kPa (lower it, never raise it)",
+        float_range=(1.0, RATED_PRESSURE_KPA),
         read_only=True,
     ),
     ParamSpec(
