@@ -21,6 +21,7 @@ static void on_output(struct avr_irq_t *irq, uint32_t value, void *param) {
     (void)irq;
     struct bridge *b = param;
     uint8_t byte = (uint8_t)value;
+    if (b->reset_after_bytes > 0 && --b->reset_after_bytes == 0) b->reset_request = 1;
     if (b->drop || !b->host_open) return; /* a closed port: the bytes go nowhere */
     if (write(b->master, &byte, 1) < 0 && errno != EAGAIN) b->host_open = 0;
 }

@@ -13,6 +13,8 @@ struct bridge {
     int xoff;             /* the UART's input FIFO is full */
     double credit_bytes;  /* wire time: bytes the line could have carried by now */
     int drop;             /* comm_loss: nothing crosses the line */
+    int reset_after_bytes; /* > 0: ask for a reset once this many more bytes went out */
+    int reset_request;    /* set by the output path; the main loop resets the MCU */
     uint8_t pending[256]; /* read from the host, not yet fed to the UART */
     int pending_len;
 };

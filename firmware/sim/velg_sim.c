@@ -3,7 +3,10 @@
  *   fault NAME 0|1   a mock fault name (leak, stuck_valve, sensor_dropout, sensor_nan,
  *                    stepper_stall, missed_steps, lock_failure, comm_loss)
  *   reset | brownout an MCU reset in place (the pty stays; MCUSR says which)
+ *   reset-mid-reply N  a brown-out once the firmware has sent N more bytes (a cut reply)
  *   state            the plant's true state
+ *   peek ADDR N      N (<= 32) bytes of SRAM at data-space ADDR, in hex (tests read the
+ *                    firmware's cap_counts through avr-nm)
  *   quit
  * simavr 1.6 pitfalls handled here (README.md): UART poll-sleep off, inputs declared
  * external, never avr_reset() inside a cycle timer (it clears them and avr->cycle). */
@@ -69,13 +72,22 @@ static void print_state(void) {
 static void command(char *line) {
     char name[64];
     int on;
-    if (sscanf(line, "fault %63s %d", name, &on) == 2) {
+    unsigned address, size;
+    if (sscanf(line, "peek %u %u", &address, &size) == 2 && size <= 32 &&
+        address + size <= avr->ramend + 1u) {
+        printf("sim peek %u ", address);
+        for (unsigned i = 0; i < size; i++) printf("%02x", avr->data[address + i]);
+        printf("\n");
+    } else if (sscanf(line, "fault %63s %d", name, &on) == 2) {
         if (plant_set_fault(&plant, name, on)) {
             printf("sim error unknown fault %s\n", name);
             return;
         }
         bridge.drop = plant.faults[F_COMM_LOSS];
         printf("sim ok fault %s %d\n", name, on != 0);
+    } else if (sscanf(line, "reset-mid-reply %d", &on) == 1 && on > 0) {
+        bridge.reset_after_bytes = on;
+        printf("sim ok reset-mid-reply %d\n", on);
     } else if (strcmp(line, "reset") == 0) {
         reset_pending = EXTRF;
     } else if (strcmp(line, "brownout") == 0) {
@@ -216,6 +228,10 @@ int main(int argc, char **argv) {
             avr_cycle_timer_register_usec(avr, TICK_US, tick, NULL);
         }
         last_cycle = avr->cycle;
+        if (bridge.reset_request) {
+            bridge.reset_request = 0;
+            reset_pending = BORF;
+        }
         if (reset_pending) {
             do_reset(reset_pending);
             reset_pending = 0;

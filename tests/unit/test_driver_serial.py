@@ -1,10 +1,16 @@
-"""Serial backend against the pty emulator: protocol, bad lines, silence, slow, unplug."""
+"""Serial backend against both devices, the pty emulator and the firmware on the simulated
+board (the ``device`` fixture): protocol, the cap, the lock, faults on the plant, a reset in
+place; and against the emulator's transport misbehaviours: bad lines, silence, slow
+replies, unplug, a device that stops reading its line."""
 
 import math
+import os
+import threading
 import time
 
 import pytest
 import serial
+from devices import DEVICES, FirmwareDevice, open_device
 from harness import WAIT_S, wait_until
 
 from vel_gripper_common.modes import GripperMode
@@ -19,6 +25,12 @@ FAST_MOCK = MockConfig(
     tau_s=0.02, speed_mm_per_s=400.0, homing_speed_mm_per_s=400.0, engage_time_s=0.02, seed=1
 )
 REPLY_TIMEOUT_S = 0.05
+#: The simulated board answers in 5-15 ms on a loaded box (wire time 2.8-3.7 ms).
+BOARD_REPLY_TIMEOUT_S = 0.1
+#: A request to a device that stopped reading must end within its write deadline and
+#: the retries; the thread's CPU meanwhile must stay near nothing (it waits in select).
+STOPPED_CALL_BOUND_S = 2.0
+STOPPED_CPU_SHARE = 0.1
 
 
 @pytest.fixture
@@ -27,11 +39,28 @@ def emulator(tmp_path):
         yield emu
 
 
+@pytest.fixture(params=DEVICES)
+def device(request, tmp_path):
+    """Each device in turn: the emulator, then the firmware on the simulated board."""
+    with open_device(request.param, FAST_MOCK, str(tmp_path / "velg")) as dev:
+        yield dev
+
+
+def _config(port, kind="emulator"):
+    timeout = BOARD_REPLY_TIMEOUT_S if kind == "firmware" else REPLY_TIMEOUT_S
+    return SerialConfig(port=port, reply_timeout_s=timeout, reconnect_interval_s=0.1)
+
+
 @pytest.fixture
 def backend(emulator):
-    b = SerialBackend(
-        SerialConfig(port=emulator.port, reply_timeout_s=REPLY_TIMEOUT_S, reconnect_interval_s=0.1)
-    )
+    b = SerialBackend(_config(emulator.port))
+    yield b
+    b.close()
+
+
+@pytest.fixture
+def dev_backend(device):
+    b = SerialBackend(_config(device.port, device.kind))
     yield b
     b.close()
 
@@ -48,7 +77,7 @@ def raw_request(port, body):
     [
         (p.encode(">", "07", ["FLY"]), ("07", ("ERR", "CMD"))),
         (p.encode(">", "08", ["SETP", "x"]), ("08", ("ERR", "ARG"))),
-        (p.encode(">", "09", ["SETP", "5"]), ("09", ("ERR", "RANGE"))),  # no CAP sent yet
+        (p.encode(">", "09", ["SETP", "5"]), ("09", ("ERR", "NOCAP"))),  # no CAP sent yet
         (p.encode(">", "0a", ["MOVE", "100"]), ("0a", ("ERR", "STATE"))),  # not homed
         (b">0b GETP*0000\n", ("--", ("ERR", "CRC"))),
         (b">0c " + b"Z" * 80 + b"\n", ("--", ("ERR", "LONG"))),
@@ -72,38 +101,75 @@ def test_serial_config_is_validated():
 
 
 # -- backend ---------------------------------------------------------------------------
-def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(emulator, backend):
-    assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)
+def test_pressure_follows_and_cap_is_enforced_in_the_hal_and_the_device(device, dev_backend):
+    backend = dev_backend
+    assert device.cap_counts() == p.kpa_to_counts(130.0)
     backend.regulator.set_target_kpa(80.0)
-    wait_until(lambda: abs(backend.regulator.read_pressure_kpa() - 80.0) < 0.3, what="80 kPa")
-    executed = emulator.frames_executed
+    band = device.pressure_band_kpa  # the firmware's 10-bit ADC reads 0.61 kPa a step
+    wait_until(lambda: abs(backend.regulator.read_pressure_kpa() - 80.0) < band, what="80 kPa")
+    sent: list[str] = []
+    request = backend.link.request
+    backend.link.request = lambda *w: sent.append(w[0]) or request(*w)
     with pytest.raises(LimitError, match=r"130.5 kPa is outside \[0, 130.0\]"):
         backend.regulator.set_target_kpa(130.5)
-    assert emulator.frames_executed == executed  # nothing was sent
+    assert sent == []  # nothing was sent
     body = p.encode(">", "10", ["SETP", str(p.kpa_to_counts(131.0))])
     backend.link.close()
-    assert p.decode(raw_request(emulator.port, body)).words == ("ERR", "RANGE")
-    assert emulator.device.true_pressure_kpa() < 80.5
+    assert p.decode(raw_request(device.port, body)).words == ("ERR", "RANGE")
+    assert device.true_pressure_kpa() < 80.5
 
 
-def test_lock_commands_over_serial(emulator, backend):
+def _problems(backend):
+    return backend.tendon_lock.self_test().problems
+
+
+def test_lock_commands_over_serial(device, dev_backend):
+    backend = dev_backend
     backend.tendon_lock.home()
     wait_until(lambda: backend.tendon_lock.status().homed, what="homed")
     backend.tendon_lock.lock(7)
     wait_until(lambda: not backend.tendon_lock.status().moving, what="move done")
-    assert backend.tendon_lock.status().position_mm == pytest.approx(42.0)
+    status = backend.tendon_lock.status()
+    assert status.position_mm == pytest.approx(42.0) == status.encoder_mm
     backend.tendon_lock.engage()
     wait_until(lambda: backend.tendon_lock.status().engaged, what="engaged")
-    emulator.device.inject(MockFault.LOCK_FAILURE)
-    assert backend.tendon_lock.self_test().problems == ("clamp does not close (engage sensor)",)
+    device.inject(MockFault.LOCK_FAILURE)
+    # The firmware sees it when its engage sensor disagrees for 300 ms; the emulator at once.
+    clamp = ("clamp does not close (engage sensor)",)
+    wait_until(lambda: _problems(backend) == clamp, what="the clamp fault in TEST")
 
 
-def test_sensor_faults_over_serial(emulator, backend):
-    emulator.device.inject(MockFault.SENSOR_NAN)
-    assert math.isnan(backend.regulator.read_pressure_kpa())
-    emulator.device.set_faults([MockFault.SENSOR_DROPOUT])
-    with pytest.raises(SensorError, match="ERR SENSOR"):
-        backend.regulator.read_pressure_kpa()
+def test_stall_and_missed_steps_are_seen_by_the_lock(device, dev_backend):
+    backend = dev_backend
+    backend.tendon_lock.home()
+    wait_until(lambda: backend.tendon_lock.status().homed, what="homed")
+    device.inject(MockFault.MISSED_STEPS)
+    backend.tendon_lock.lock(2)
+    wait_until(lambda: not backend.tendon_lock.status().moving, what="move done")
+    status = backend.tendon_lock.status()
+    assert status.position_mm == pytest.approx(12.0) and status.encoder_mm < 10.0, status
+    steps = ("stepper loses steps (encoder mismatch)",)
+    wait_until(lambda: _problems(backend) == steps, what="the encoder mismatch in TEST")
+    device.set_faults([MockFault.STEPPER_STALL])
+    backend.tendon_lock.lock(4)
+    wait_until(lambda: backend.tendon_lock.status().stalled, what="the stall flag")
+    assert "stepper stalls (stall detection)" in _problems(backend)
+
+
+def test_sensor_faults_over_serial(device, dev_backend):
+    backend = dev_backend
+    device.inject(MockFault.SENSOR_NAN)
+    wait_until(lambda: math.isnan(backend.regulator.read_pressure_kpa()), what="NaN")
+    device.set_faults([MockFault.SENSOR_DROPOUT])
+
+    def dropped_out():
+        try:
+            backend.regulator.read_pressure_kpa()
+        except SensorError as exc:
+            return "ERR SENSOR" in str(exc)
+        return False
+
+    wait_until(dropped_out, what="ERR SENSOR")
     assert backend.regulator.self_test().problems == ("pressure sensor gives no valid reading",)
 
 
@@ -213,39 +279,68 @@ def finish(ctrl, started):
     raise AssertionError("motion did not finish")
 
 
-def test_controller_over_serial_tip_mode_and_a_leak(emulator, backend):
+def test_controller_over_serial_tip_mode_and_a_leak(device, dev_backend):
     cfg = ControllerConfig(tracking_timeout_s=0.3)
-    ctrl = Controller(backend, cfg)
+    ctrl = Controller(dev_backend, cfg)
     ctrl.step()
     assert finish(ctrl, ctrl.home()).ok
     assert finish(ctrl, ctrl.request_mode(True)).ok and ctrl.mode is GripperMode.TIP
     assert ctrl.set_setpoint(70.0).ok
-    emulator.device.inject(MockFault.LEAK)
+    device.inject(MockFault.LEAK)
     wait_until(lambda: ctrl.step().faults, what="leak fault")
     assert ctrl.faults[0].code is FaultCode.TRACKING
-    assert "leak" in ctrl.recover().message
-    emulator.device.clear()
+    recovered = ctrl.recover()
+    if device.oracle_self_test:
+        assert "leak" in recovered.message
+    # The firmware infers a leak from tracking; once vented (setpoint 0) there is nothing
+    # left to see, so its TEST is clean (firmware/README.md, self-test).
+    device.clear()
     wait_until(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
     assert ctrl.recover().ok
 
 
-def test_a_device_reset_in_place_is_detected_and_the_cap_re_sent(emulator, backend):
-    """D9: after a brown-out (cap back to 0, no re-enumeration) the driver never re-sent
-    CAP: the reset read as a leak, then every setpoint latched a bogus overpressure."""
-    ctrl = Controller(backend, ControllerConfig())
-    ctrl.step()
-    assert finish(ctrl, ctrl.home()).ok
-    assert ctrl.set_setpoint(40.0).ok
-    emulator.reboot()
+def _reset_detected(ctrl, backend, device):
     faults = wait_until(lambda: ctrl.step().faults, what="the reset latched")
     assert [f.code for f in faults] == [FaultCode.COMM_LOSS]
     assert "the device reset" in faults[0].cause and "cap re-sent" in faults[0].cause
-    assert emulator.logic.cap_counts == p.kpa_to_counts(130.0)
+    assert device.cap_counts() == p.kpa_to_counts(130.0)
     assert backend.link.stats["device_resets"] == 1
+
+
+def test_a_device_reset_in_place_is_detected_and_the_cap_re_sent(device, dev_backend):
+    """D9: after a brown-out (cap back to 0, no re-enumeration) the driver never re-sent
+    CAP: the reset read as a leak, then every setpoint latched a bogus overpressure."""
+    ctrl = Controller(dev_backend, ControllerConfig())
+    ctrl.step()
+    assert finish(ctrl, ctrl.home()).ok
+    assert ctrl.set_setpoint(40.0).ok
+    device.reboot()
+    _reset_detected(ctrl, dev_backend, device)
+    refused = ctrl.recover()  # the reset lost the homing too
+    assert not refused.ok and "call home_tendon" in refused.message, refused.message
+    assert finish(ctrl, ctrl.home()).ok
     assert ctrl.recover().ok, ctrl.faults
     assert ctrl.set_setpoint(40.0).ok  # the device takes setpoints again: no ERR RANGE
     wait_until(lambda: ctrl.step().pressure_kpa > 30.0, what="pressure after the reset")
     assert not ctrl.faults
+
+
+def test_a_setpoint_right_after_a_reset_is_never_reported_taken(device, dev_backend):
+    """Issue 30: after a reset in place a set_pressure replied successful, then the device
+    refused SETP (cap 0) and the driver latched overpressure. The device now refuses with
+    ERR NOCAP, the host re-sends CAP and the setpoint is reported not applied."""
+    ctrl = Controller(dev_backend, ControllerConfig())
+    ctrl.step()
+    device.reboot()
+    result = ctrl.set_setpoint(40.0)  # before any STAT poll saw the reset
+    assert not result.ok and "not applied: comm_loss" in result.message, result.message
+    assert "the device reset (SETP refused with ERR NOCAP" in ctrl.faults[0].cause
+    assert [f.code for f in ctrl.faults] == [FaultCode.COMM_LOSS]
+    assert device.cap_counts() == p.kpa_to_counts(130.0)
+    assert device.true_pressure_kpa() < 1.0  # nothing was applied
+    assert finish(ctrl, ctrl.home()).ok
+    assert ctrl.recover().ok, ctrl.faults
+    assert ctrl.set_setpoint(40.0).ok
 
 
 def test_a_misspelt_transport_mode_is_refused(emulator):
@@ -254,11 +349,11 @@ def test_a_misspelt_transport_mode_is_refused(emulator):
     assert emulator.mode == "normal"
 
 
-def test_recover_runs_the_device_self_test_once(emulator, backend, monkeypatch):
+def test_recover_runs_the_device_self_test_once(device, dev_backend, monkeypatch):
+    backend = dev_backend
     ctrl = Controller(backend, ControllerConfig())
-    emulator.device.inject(MockFault.SENSOR_NAN)
-    ctrl.step()
-    assert ctrl.faults
+    device.inject(MockFault.SENSOR_NAN)
+    wait_until(lambda: ctrl.step().faults, what="the sensor fault latched")
     sent: list[str] = []
     request = backend.link.request
     monkeypatch.setattr(backend.link, "request", lambda *w: sent.append(w[0]) or request(*w))
@@ -266,9 +361,92 @@ def test_recover_runs_the_device_self_test_once(emulator, backend, monkeypatch):
     assert sent.count("TEST") == 1
 
 
-def test_fault_injection_needs_the_mock_backend(backend):
+def test_fault_injection_needs_the_mock_backend(dev_backend):
+    backend = dev_backend
     backend.set_faults("none")  # nothing to inject: fine on any backend
     with pytest.raises(LimitError, match="mock_faults 'leak' needs backend mock"):
         backend.set_faults("leak")
     assert backend.link_stats() == dict(backend.link.stats)
     assert backend.pressure_variance_pa2() == 0.0
+
+
+def _fill_input(port):
+    """Fill the device's input until the port takes no more bytes (it stopped reading)."""
+    fd = os.open(port, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    try:
+        for chunk in (1024, 1):  # to the last byte: then the host's first write gets EAGAIN
+            try:
+                while True:
+                    os.write(fd, b"x" * chunk)
+            except BlockingIOError:
+                pass
+    finally:
+        os.close(fd)
+
+
+def test_a_device_that_stops_reading_costs_no_cpu_and_fails_in_bounded_time(emulator, backend):
+    """Issue 30: pyserial's write (no write timeout) retried EAGAIN in a loop on a full
+    port: 100 % of a core, forever, with the link's lock held, so nothing could vent.
+    Before the fix this call did not return within 3 s and its process used ~53 % of a
+    core on the loaded 2-core box (all it was given); now it waits in select."""
+    emulator.mode = "stopped"
+    _fill_input(emulator.port)
+    result: dict[str, object] = {}
+
+    def call():
+        t0 = time.thread_time()
+        try:
+            backend.regulator.read_pressure_kpa()
+        except CommError as exc:
+            result["error"] = str(exc)
+        result["cpu_s"] = time.thread_time() - t0
+
+    worker = threading.Thread(target=call, daemon=True)
+    t0 = time.monotonic()
+    worker.start()
+    worker.join(STOPPED_CALL_BOUND_S)
+    wall_s = time.monotonic() - t0
+    assert not worker.is_alive(), "the request to a device that stopped reading never ended"
+    print(f"stopped device: the request failed after {wall_s:.3f} s, {result['cpu_s']} s CPU")
+    assert "does not take bytes" in str(result["error"]), result
+    assert result["cpu_s"] < STOPPED_CPU_SHARE * wall_s, result
+
+
+def test_the_handshake_survives_a_reset_on_open_and_the_bootloader_wait(tmp_path):
+    """An Uno resets when the port opens (DTR) and Optiboot waits about 1 s before the
+    firmware runs: longer than 3 PINGs of 0.1 s. The host PINGs for boot_wait_s."""
+    device = FirmwareDevice(FAST_MOCK, str(tmp_path / "velg"), reset_on_open_ms=1000.0)
+    try:
+        t0 = time.monotonic()
+        backend = SerialBackend(_config(device.port, "firmware"))
+        took = time.monotonic() - t0
+        try:
+            assert 1.0 <= took < SerialConfig().boot_wait_s + 1.0, took
+            assert backend.link.request("PING") == ["VELG", "1"]
+            assert device.cap_counts() == p.kpa_to_counts(130.0)
+        finally:
+            backend.close()
+        # The board must see the port closed before the next open resets it again.
+        wait_until(lambda: device.board.state()["host_open"] == 0, what="the port closed")
+        with pytest.raises(CommError, match=r"within 0.3 s \(3 attempts\)"):
+            SerialBackend(SerialConfig(port=device.port, boot_wait_s=0.3))
+    finally:
+        device.close()
+
+
+def test_a_reset_in_the_middle_of_a_reply_is_never_read_as_a_reply(tmp_path):
+    """A brown-out cuts a reply mid-line: the partial line is rejected, the retry reaches
+    the rebooted firmware, and the reset is detected (cap re-sent)."""
+    device = FirmwareDevice(FAST_MOCK, str(tmp_path / "velg"))
+    backend = SerialBackend(_config(device.port, "firmware"))
+    try:
+        device.board.command("reset-mid-reply 6", "sim ok reset-mid-reply")
+        with pytest.raises(CommError, match="the device reset"):
+            backend.tendon_lock.status()
+        assert backend.link.stats["rejected_frame"] >= 1, backend.link.stats
+        assert backend.link.stats["device_resets"] == 1
+        assert device.cap_counts() == p.kpa_to_counts(130.0)
+        assert backend.tendon_lock.status().homed is False
+    finally:
+        backend.close()
+        device.close()

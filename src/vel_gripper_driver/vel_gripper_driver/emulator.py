@@ -6,8 +6,9 @@ fault injection works over serial too. Tests also use its transport misbehaviour
 ``silent``, ``garbage``, ``partial`` and ``oversized`` replies, ``hung`` (a firmware that
 stopped: nothing is executed or answered, and the device's own watchdog vents it after
 ``device_watchdog_s``), ``malformed`` (valid frames whose words are not numbers: a
-firmware bug), ``reply_delay_s``, :attr:`DeviceLogic.claimed_kpa` (a pressure sensor that
-lies: GETP reports it whatever the chamber holds), and
+firmware bug), ``stopped`` (the device no longer reads its line: the port's buffer fills
+and the host's writes find no room), ``reply_delay_s``, :attr:`DeviceLogic.claimed_kpa` (a
+pressure sensor that lies: GETP reports it whatever the chamber holds), and
 :meth:`Emulator.disconnect` / :meth:`Emulator.reconnect` (a new pty behind the same link).
 
 Run it::
@@ -37,7 +38,16 @@ from vel_gripper_driver.mock import RENAMED_FIELDS, MockConfig, MockDevice, pars
 POLL_S = 0.02
 #: Added to GETP before rounding down to counts, so the reply rounds to the nearest count.
 HALF_COUNT_KPA = 0.5 * p.FULL_SCALE_KPA / p.ADC_COUNTS
-TRANSPORT_MODES = ("normal", "silent", "garbage", "partial", "oversized", "hung", "malformed")
+TRANSPORT_MODES = (
+    "normal",
+    "silent",
+    "garbage",
+    "partial",
+    "oversized",
+    "hung",
+    "malformed",
+    "stopped",
+)
 
 
 class RefusalError(Exception):
@@ -49,12 +59,21 @@ class RefusalError(Exception):
 
 
 class DeviceLogic:
-    """Executes decoded requests against a MockDevice; returns the reply words."""
+    """Executes decoded requests against a MockDevice; returns the reply words.
+
+    It answers as the firmware does (``firmware/``): ``SETP`` before any ``CAP`` since boot
+    is ``ERR NOCAP``; a lower ``CAP`` lowers the setpoint; until the first homing since
+    boot, ``STAT``'s positions count from where the carriage was at boot (negative while
+    homing), as a step counter does. Its ``TEST`` is an oracle: it reports an injected
+    fault at once, where the firmware infers it from its sensors."""
 
     def __init__(self, device: MockDevice) -> None:
         self.device = device
         self.cap_counts = 0  # nothing above 0 until the host sends CAP
         self.capped = False  # a CAP was set since boot (STAT's FLAG_CAPPED)
+        self.setpoint_counts = 0
+        #: Until the first homing since boot: where the carriage was at boot [mm].
+        self.origin_mm: float | None = device.config.initial_position_mm
         self.claimed_kpa: float | None = None  # a lying sensor: GETP reports this (tests)
         self._handlers: dict[str, Callable[..., list[str]]] = {
             "PING": self._cmd_ping,
@@ -100,13 +119,21 @@ class DeviceLogic:
             raise RefusalError("RANGE")
         self.cap_counts = counts
         self.capped = True
+        if self.setpoint_counts > counts:  # the cap holds for a setpoint already set
+            self._set_counts(counts)
         return [str(counts)]
 
     def _cmd_setp(self, counts: int) -> list[str]:
+        if not self.capped and counts > 0:
+            raise RefusalError("NOCAP")  # reset since the host's CAP: it must re-send it
         if counts > self.cap_counts:
             raise RefusalError("RANGE")
-        self.device.set_target_kpa(p.counts_to_kpa(counts))
+        self._set_counts(counts)
         return [str(counts)]
+
+    def _set_counts(self, counts: int) -> None:
+        self.device.set_target_kpa(p.counts_to_kpa(counts))
+        self.setpoint_counts = counts
 
     def _cmd_getp(self) -> list[str]:
         value = self.device.read_pressure_kpa()
@@ -117,7 +144,7 @@ class DeviceLogic:
         return [str(p.kpa_to_counts(value + HALF_COUNT_KPA))]
 
     def _cmd_vent(self) -> list[str]:
-        self.device.set_target_kpa(0.0)
+        self._set_counts(0)
         return []
 
     def _cmd_home(self) -> list[str]:
@@ -144,9 +171,13 @@ class DeviceLogic:
             | (p.FLAG_CAPPED if self.capped else 0)
         )
         spm = self._steps_per_mm()
-        return [str(round(v * spm)) for v in (s.position_mm, s.encoder_mm, s.target_mm)] + [
-            str(flags)
-        ]
+        position_mm, encoder_mm, target_mm = s.position_mm, s.encoder_mm, s.target_mm
+        if s.homed:
+            self.origin_mm = None
+        elif self.origin_mm is not None:  # no homing since boot: a relative step counter
+            position_mm = encoder_mm = s.encoder_mm - self.origin_mm
+            target_mm = 0.0
+        return [str(round(v * spm)) for v in (position_mm, encoder_mm, target_mm)] + [str(flags)]
 
     def _cmd_test(self) -> list[str]:
         reg, lock = self.device.self_test_bits()
@@ -217,11 +248,10 @@ class Emulator:
         self._open_pty()
 
     def reboot(self) -> None:
-        """Reset the device without re-enumerating (a brown-out): the cap is lost and the
-        regulator vents; the link stays up."""
-        self.logic.cap_counts = 0
-        self.logic.capped = False
-        self.device.set_target_kpa(0.0)
+        """Reset the device without re-enumerating (a brown-out): the cap is lost, the
+        regulator vents, the clamp opens and the lock is no longer homed; the link stays."""
+        self.logic = DeviceLogic(self.device)
+        self.logic.origin_mm = self.device.reboot()
 
     def start(self) -> Emulator:
         self._thread = threading.Thread(target=self._serve, name="velg_emulator", daemon=True)
@@ -245,11 +275,13 @@ class Emulator:
 
     def _serve(self) -> None:
         buffer = b""
+        discarding = False  # an over-long line: dropped up to its newline
         while not self._stop.is_set():
             fds = self._fds
-            if fds is None:
-                time.sleep(POLL_S)  # unplugged: nothing to read until reconnect()
-                buffer = b""
+            if fds is None or self.mode == "stopped":
+                # Unplugged (nothing to read until reconnect()), or stopped: not reading.
+                time.sleep(POLL_S)
+                buffer = b"" if fds is None else buffer
                 continue
             try:
                 ready, _, _ = select.select([fds[0]], [], [], POLL_S)
@@ -264,11 +296,16 @@ class Emulator:
             while True:
                 line, newline, rest = buffer.partition(b"\n")
                 if not newline:
-                    if len(buffer) > p.MAX_LINE_BYTES:
-                        buffer = b""  # oversized: drop, and reply when its newline comes
-                        self._reject("LONG")
+                    # As the firmware: ERR LONG once, when the line cannot fit any more.
+                    if discarding or len(buffer) >= p.MAX_LINE_BYTES:
+                        if not discarding:
+                            self._reject("LONG")
+                        discarding, buffer = True, b""
                     break
                 buffer = rest
+                if discarding:
+                    discarding = False
+                    continue
                 self._handle_line(line + b"\n")
 
     def _reject(self, code: str) -> None:

@@ -335,6 +335,20 @@ class MockDevice:
             self._homed = False
             self._stall_flag = False
 
+    def reboot(self) -> float:
+        """A reset of the device's controller (power-on, brown-out): vented, clamp open,
+        not homed, the stall flag gone; the carriage stays where it is (returned, mm)."""
+        with self._lock:
+            self._advance()
+            self._target_kpa = 0.0
+            if MockFault.STUCK_VALVE not in self._faults:
+                self._valve_kpa = 0.0
+            self._homed = self._homing = self._stall_flag = False
+            self._clamp_cmd = False
+            self._clamp_done_t = self._t
+            self._counter_mm = self._target_mm = self._actual_mm
+            return self._actual_mm
+
     def lock_status(self) -> LockStatus:
         with self._lock:
             self._contact()

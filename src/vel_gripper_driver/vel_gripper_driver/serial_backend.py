@@ -17,6 +17,17 @@ once, except one probe (a single attempt) every ``probe_interval_s`` and ``VENT`
 still written (without waiting for a reply: the safe command reaches a device that still
 executes but cannot answer). The first valid reply ends it. Before, each worker step with a
 hung device cost about 1.2 s of serial timeouts, and a ``vent`` waited behind them.
+
+Writes have a deadline too (``reply_timeout_s``): a device that stops reading its line
+fills the port's buffer, and pyserial's ``write`` (no write timeout) then either waits
+forever in ``select`` or, when the buffer is exactly full, retries ``EAGAIN`` in a loop at
+100 % of a core, with the link's lock held (issue 30). :func:`write_all` waits in
+``select`` for room and gives up with a CommError at the deadline.
+
+Opening the port resets an Uno-type board (DTR), and its bootloader waits about 1 s before
+the firmware runs: the first ``PING`` is repeated for up to ``boot_wait_s``. A device that
+reset in place (a brown-out) refuses ``SETP`` with ``ERR NOCAP`` (no cap since boot): the
+setpoint was not taken, so CAP is re-sent and the call fails with a CommError saying so.
 """
 
 from __future__ import annotations
@@ -24,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
+import select
 import threading
 import time
 from collections import Counter
@@ -52,6 +64,11 @@ MAX_RETRIES = 10  # bounded: a call never blocks longer than (1 + 10) reply time
 PROBE_INTERVAL_S = 0.25
 #: Written even while the device does not answer (without waiting for the reply).
 UNCONFIRMED_COMMANDS = frozenset({"VENT"})
+#: Words of STAT's reply that may be negative (step counter and encoder before homing).
+SIGNED_REPLY_WORDS = {"STAT": 2}
+#: How long the host tries PING after opening the port: an Uno resets on open (DTR) and
+#: Optiboot waits about 1 s for an upload before the firmware starts.
+BOOT_WAIT_S = 2.0
 
 
 class DeviceError(HalError):
@@ -72,6 +89,7 @@ class SerialConfig:
     retries: int = 2
     reconnect_interval_s: float = 0.5
     probe_interval_s: float = PROBE_INTERVAL_S
+    boot_wait_s: float = BOOT_WAIT_S
     max_pressure_kpa: float = 130.0
     steps_per_mm: float = 80.0
     travel_per_fold_mm: float = 6.0
@@ -81,7 +99,7 @@ class SerialConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"serial {name} must be finite and > 0, got {value!r}")
-        for name in ("reconnect_interval_s", "probe_interval_s"):
+        for name in ("reconnect_interval_s", "probe_interval_s", "boot_wait_s"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"serial {name} must be >= 0, got {value!r}")
@@ -89,6 +107,25 @@ class SerialConfig:
             raise ValueError(
                 f"serial baudrate {self.baudrate!r} must be > 0 and retries {self.retries!r} "
                 f"in [0, {MAX_RETRIES}]"
+            )
+
+
+def write_all(link: serial.Serial, data: bytes, timeout_s: float) -> None:
+    """Write ``data`` to ``link`` (its fd is non-blocking) within ``timeout_s``; CommError
+    if the device does not take it (its input is full). Waits in select, never spins."""
+    deadline = time.monotonic() + timeout_s
+    fd = link.fileno()
+    while data:
+        try:
+            data = data[os.write(fd, data) :]
+            continue
+        except BlockingIOError:
+            pass
+        remaining = deadline - time.monotonic()
+        if remaining <= 0 or not select.select([], [fd], [], remaining)[1]:
+            raise CommError(
+                f"serial port {link.port}: the device does not take bytes (its input is "
+                f"full) for {timeout_s} s; {len(data)} bytes not written"
             )
 
 
@@ -185,8 +222,9 @@ class SerialLink:
         written = ""
         if words[0] in UNCONFIRMED_COMMANDS and self._serial is not None:
             self._seq = (self._seq + 1) % 256
-            with contextlib.suppress(serial.SerialException, OSError):
-                self._serial.write(p.encode(p.REQUEST, f"{self._seq:02x}", words))
+            request = p.encode(p.REQUEST, f"{self._seq:02x}", words)
+            with contextlib.suppress(HalError, serial.SerialException, OSError):
+                write_all(self._serial, request, self.config.reply_timeout_s)
                 written = f"; {words[0]} written without waiting for its reply"
         raise CommError(
             f"the device on {self.config.port} has not answered for {now - since:.2f} s "
@@ -223,11 +261,29 @@ class SerialLink:
                     "device; stop that one first"
                 ) from None
             raise CommError(f"cannot open serial port {self.config.port}: {exc}") from None
-        reply = self._transact(["PING"])
+        reply = self._ping_until_booted()
         if tuple(reply[:1]) != p.FIRMWARE_ID[:1]:
             self._drop()
             raise CommError(f"{self.config.port}: not a VELG device (PING answered {reply})")
         self._transact(["CAP", str(self.cap_counts)])
+
+    def _ping_until_booted(self) -> list[str]:
+        """PING until the firmware answers: at least ``1 + retries`` attempts, and for up
+        to ``boot_wait_s`` (a board that resets on open sits in its bootloader meanwhile)."""
+        deadline = time.monotonic() + self.config.boot_wait_s
+        attempts = 0
+        while True:
+            try:
+                return self._transact(["PING"], 1)
+            except CommError as exc:
+                attempts += 1
+                if self._serial is None:
+                    raise  # the port itself went away
+                if attempts > self.config.retries and time.monotonic() >= deadline:
+                    raise CommError(
+                        f"no VELG device answered PING on {self.config.port} within "
+                        f"{self.config.boot_wait_s} s ({attempts} attempts): {exc}"
+                    ) from None
 
     def _drop(self) -> None:
         if self._serial is not None:
@@ -268,7 +324,7 @@ class SerialLink:
         last = "no reply"
         try:
             link.reset_input_buffer()
-            link.write(request)
+            write_all(link, request, self.config.reply_timeout_s)
             while (remaining := deadline - time.monotonic()) > 0:
                 link.timeout = remaining
                 line = link.read_until(b"\n", p.MAX_LINE_BYTES + 1)
@@ -304,7 +360,12 @@ class SerialRegulator(PressureRegulator):
     def set_target_kpa(self, target_kpa: float) -> None:
         value = check_target_kpa(target_kpa, self.max_pressure_kpa)
         counts = min(p.kpa_to_counts(value), self._link.cap_counts)
-        _call(self._link, "SETP", str(counts))
+        try:
+            _call(self._link, "SETP", str(counts))
+        except DeviceError as exc:
+            if exc.code != "NOCAP":
+                raise
+            _device_reset(self._link, "SETP refused with ERR NOCAP: no cap since boot")
 
     def read_pressure_kpa(self) -> float:
         try:
@@ -346,12 +407,7 @@ class SerialTendonLock(TendonLock):
     def status(self) -> LockStatus:
         pos, enc, target, flags = (int(w) for w in _call(self._link, "STAT")[:4])
         if not flags & p.FLAG_CAPPED:
-            self._link.handshake()
-            self._link.stats["device_resets"] += 1
-            raise CommError(
-                f"{self._link.config.port}: the device reset (STAT shows no CAP since boot): "
-                "cap re-sent; its setpoint and homing may be lost, call recover"
-            )
+            _device_reset(self._link, "STAT shows no CAP since boot")
         return LockStatus(
             homed=bool(flags & p.FLAG_HOMED),
             moving=bool(flags & p.FLAG_MOVING),
@@ -364,6 +420,17 @@ class SerialTendonLock(TendonLock):
 
     def self_test(self) -> SelfTest:
         return SelfTest(p.problems(_self_test_bits(self._link)[1], p.LOCK_PROBLEMS))
+
+
+def _device_reset(link: SerialLink, evidence: str) -> None:
+    """The device reset in place: re-send the cap, then fail the call (CommError, latched
+    as comm_loss): its setpoint and homing went with the reset."""
+    link.handshake()
+    link.stats["device_resets"] += 1
+    raise CommError(
+        f"{link.config.port}: the device reset ({evidence}): cap re-sent; its setpoint "
+        "and homing were lost (nothing was applied), call recover"
+    )
 
 
 def _self_test_bits(link: SerialLink) -> tuple[int, int]:
@@ -381,7 +448,11 @@ def _call(link: SerialLink, *words: str) -> list[str]:
             raise LimitError(str(exc)) from None
         raise
     expected = p.COMMANDS[words[0]].replies
-    if len(reply) < expected or not all(w.isdigit() or w == p.NAN_TOKEN for w in reply):
+    signed = SIGNED_REPLY_WORDS.get(words[0], 0)
+    if len(reply) < expected or not all(
+        (p.SIGNED_WORD if i < signed else p.UNSIGNED_WORD).fullmatch(w) or w == p.NAN_TOKEN
+        for i, w in enumerate(reply)
+    ):
         raise CommError(f"malformed reply to {words[0]}: {reply}")
     return reply
 
