@@ -11,26 +11,40 @@ PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver 
 # control_msgs and tf2_msgs subsets are venv-only (colcon and Docker use the distribution's).
 IFACE_PACKAGES := src/vel_gripper_interfaces interfaces/venv_only/control_msgs \
 	interfaces/venv_only/tf2_msgs
+# The VELG firmware and its simulated board (firmware/): the serial tests run on them.
+FIRMWARE_STAMP := firmware/build/.built
+FIRMWARE_INPUTS := tools/avr_toolchain.sh firmware/Makefile firmware/gen_protocol_h.py \
+	src/vel_gripper_driver/vel_gripper_driver/protocol.py \
+	$(wildcard firmware/src/*.[ch] firmware/sim/*.[ch])
 IFACE_INPUTS := tools/build_interfaces.sh tools/cmake/wheel_include_fix.cmake \
 	$(foreach p,$(IFACE_PACKAGES),$(p)/CMakeLists.txt $(p)/package.xml \
 	  $(wildcard $(p)/msg/*.msg $(p)/srv/*.srv $(p)/action/*.action))
 
-.PHONY: install constraints test lint typecheck colcon pytest demo bench bench-quick clean
+.PHONY: install constraints check test lint typecheck colcon pytest demo bench bench-quick clean
 
-install: $(STAMP) $(IFACE_STAMP)
+install: $(STAMP) $(IFACE_STAMP) $(FIRMWARE_STAMP)
 
 # Reinstall only when a requirement or package manifest changes.
 $(STAMP): requirements.txt constraints.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
+	@echo "install [1/2]: pinned wheels into $(VENV) (first run about 1-2 min; prints when done)"
 	@test -x $(PY) || $(PYTHON_BOOT) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(foreach p,$(PACKAGES),-e $(p))
 	@touch $(STAMP)
 
-# Compile the interfaces (about 40 s on 2 cores) only when a type, its CMakeLists.txt or
+# Compile the interfaces (2-3.5 min on 2 cores) only when a type, its CMakeLists.txt or
 # package.xml, the build script or the pinned wheels change.
 $(IFACE_STAMP): $(IFACE_INPUTS) requirements.txt constraints.txt | $(STAMP)
+	@echo "install [2/2]: compiling the interface types into $(VENV), one package at a time (2-3.5 min on 2 cores)"
 	bash tools/build_interfaces.sh $(VENV)
 	@touch $(IFACE_STAMP)
+
+# The AVR toolchain (apt, when missing and root; else a clear error: tools/avr_toolchain.sh),
+# then the firmware ELF/hex and the simulated board (about 3 s).
+$(FIRMWARE_STAMP): $(FIRMWARE_INPUTS)
+	bash tools/avr_toolchain.sh
+	$(MAKE) --no-print-directory -C firmware PYTHON=$(PYTHON_BOOT)
+	@touch $(FIRMWARE_STAMP)
 
 # Rewrite constraints.txt from this (known-good) venv: every installed version, pinned.
 constraints: install
@@ -67,6 +81,10 @@ colcon: install
 PYTEST_WORKERS ?= 2
 pytest: install
 	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile
+
+# The fast tier, for the inner loop: lint, types and the unit tests (no ROS processes).
+check: lint typecheck
+	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile tests/unit
 
 # No `colcon` here: tests/integration/test_ros_native.py builds the same tree and checks
 # a superset of what `make colcon` checks, so `make test` builds it once.

@@ -56,10 +56,12 @@ JOBS=$(nproc 2>/dev/null || echo 2)
 build=$(mktemp -d)
 trap 'rm -rf "$build"' EXIT
 start=$SECONDS
+i=0
 for pkg in "${PACKAGES[@]}"; do
     name=$(basename "$pkg")
     log="$build/$name.log"
-    echo "build_interfaces: $name -> $VENV"
+    i=$((i + 1))
+    echo "build_interfaces: [$i/${#PACKAGES[@]}] $name -> $VENV ($((SECONDS - start)) s so far)"
     if ! {
         cmake -S "$ROOT/$pkg" -B "$build/$name" -DCMAKE_INSTALL_PREFIX="$VENV" "${CMAKE_ARGS[@]}" \
             && cmake --build "$build/$name" -j "$JOBS" \
