@@ -26,6 +26,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 
+from vel_gripper_common.fields import ParamField, param_fields
+
 
 def descriptor(
     description: str,
@@ -63,6 +65,31 @@ class ParamSpec:
             float_range=self.float_range,
             int_range=self.int_range,
         )
+
+
+def spec_of(p: ParamField, prefix: str = "", span: tuple[float, float] | None = None) -> ParamSpec:
+    """The :class:`ParamSpec` of a :func:`~vel_gripper_common.fields.param` field, named
+    ``prefix + name``; ``span`` replaces a range that depends on the node (a fold count)."""
+    low_high = span or (
+        None if p.meta.low is None or p.meta.high is None else (p.meta.low, p.meta.high)
+    )
+    doc = f"{p.meta.doc}, {p.meta.unit}" if p.meta.unit else p.meta.doc
+    integer = isinstance(p.default, int) and not isinstance(p.default, bool)
+    return ParamSpec(
+        prefix + p.name,
+        p.default,
+        doc,
+        float_range=None if integer or low_high is None else (low_high[0], low_high[1]),
+        int_range=(int(low_high[0]), int(low_high[1])) if integer and low_high else None,
+        read_only=p.meta.read_only,
+    )
+
+
+def specs_from(
+    cls: type, prefix: str = "", spans: dict[str, tuple[float, float]] | None = None
+) -> list[ParamSpec]:
+    """The parameter table of a config class: one row per ``param`` field, in order."""
+    return [spec_of(p, prefix, (spans or {}).get(p.name)) for p in param_fields(cls)]
 
 
 def declare_all(node: Node, specs: Iterable[ParamSpec]) -> None:

@@ -17,7 +17,6 @@ from vel_gripper_common import lazy_version
 #: are imported (vel_gripper_common.process).
 _EXPORTS = {
     ".command": (
-        "PARAM_RANGES",
         "CommandFeedback",
         "CommandParams",
         "CommandResult",
@@ -56,7 +55,6 @@ def __getattr__(name: str) -> Any:
 
 __all__ = [
     "FINGER_JOINTS",
-    "PARAM_RANGES",
     "CommandFeedback",
     "CommandParams",
     "CommandResult",

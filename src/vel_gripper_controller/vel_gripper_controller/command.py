@@ -31,6 +31,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 
+from vel_gripper_common.fields import check_fields, param
 from vel_gripper_common.names import FINGERS
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
@@ -48,46 +49,47 @@ from .statics import (
 
 Clock = Callable[[], float]
 
-#: Parameter ranges, (low, high, unit): for validation here and the node's descriptors.
-PARAM_RANGES: dict[str, tuple[float, float, str]] = {
-    "goal_tolerance_rad": (1e-4, 0.5, "rad"),
-    "stall_velocity_threshold_rad_s": (0.0, 10.0, "rad/s"),
-    "stall_timeout_s": (0.0, 60.0, "s"),
-    "velocity_window_s": (0.0, 10.0, "s"),
-    "max_pressure_kpa": (1.0, 470.0, "kPa"),  # also checked against the model's domain
-}
-
-
-def _check_range(name: str, value: float) -> None:
-    low, high, unit = PARAM_RANGES[name]
-    ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-    if not (ok and low <= value <= high):
-        raise ValueError(f"{name} = {value!r} {unit} must be in [{low:g}, {high:g}] {unit}")
-
 
 @dataclass(frozen=True)
 class CommandParams:
-    """Controller parameters (ros2_controllers' names with their units; see PARAM_RANGES)."""
+    """Controller parameters (ros2_controllers' names with their units). Each field is also
+    the node's ROS parameter: its default, range, doc and read-only flag live here, once."""
 
-    #: Tip-angle error within which a goal counts as reached (rad); upstream default 0.01.
-    goal_tolerance_rad: float = 0.02
-    #: Slower than this the fingers count as not moving (rad/s).
-    stall_velocity_threshold_rad_s: float = 0.02
-    #: Not moving this long while short of the goal is a stall (s); upstream default 1.0.
-    stall_timeout_s: float = 1.0
-    #: The controller's pressure cap (kPa): goals beyond the angle it reaches are refused.
-    max_pressure_kpa: float = PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA
-    #: A stall ends the goal SUCCEEDED instead of ABORTED (parallel gripper controller).
-    allow_stalling: bool = False
-    #: The velocity is the finite difference over the samples of this window (s); 0: over
-    #: one step. Measured tip angles jitter by a few mrad with the pressure noise (the sim:
-    #: about 3 mrad at 100 kPa and 0.2 kPa noise), which between 50 Hz steps reads as
-    #: 0.1-0.4 rad/s and would hide every stall; over 0.5 s it is below 0.015 rad/s.
-    velocity_window_s: float = 0.5
+    #: Upstream's ``goal_tolerance`` default is 0.01.
+    goal_tolerance_rad: float = param(
+        0.02, "tip-angle error within which a goal counts as reached", "rad", 1e-4, 0.5
+    )
+    stall_velocity_threshold_rad_s: float = param(
+        0.02, "slower than this the fingers count as not moving", "rad/s", 0.0, 10.0
+    )
+    #: Upstream's ``stall_timeout`` default is 1.0.
+    stall_timeout_s: float = param(
+        1.0, "not moving this long short of the goal is a stall", "s", 0.0, 60.0
+    )
+    #: Goals beyond the angle it reaches are refused; also checked against the model's domain.
+    max_pressure_kpa: float = param(
+        PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA,
+        "the controller's pressure cap (at most the driver's max_pressure_kpa)",
+        "kPa",
+        1.0,
+        470.0,
+        read_only=True,
+    )
+    #: The parallel gripper controller's option.
+    allow_stalling: bool = param(False, "a stall ends a position goal SUCCEEDED instead of ABORTED")
+    #: Measured tip angles jitter by a few mrad with the pressure noise (the sim: about
+    #: 3 mrad at 100 kPa and 0.2 kPa noise), which between 50 Hz steps reads as 0.1-0.4
+    #: rad/s and would hide every stall; over 0.5 s it is below 0.015 rad/s.
+    velocity_window_s: float = param(
+        0.5,
+        "the stall check's velocity is the change over this window (0: one tick)",
+        "s",
+        0.0,
+        10.0,
+    )
 
     def __post_init__(self) -> None:
-        for name in PARAM_RANGES:
-            _check_range(name, getattr(self, name))
+        check_fields(self)
 
 
 class Outcome(StrEnum):

@@ -51,6 +51,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
 
+from vel_gripper_common.fields import param
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, check_tip_free_folds
 from vel_gripper_common.modes import locked_folds as locked_for_mode
 from vel_gripper_common.units import PA_PER_KPA
@@ -99,14 +100,32 @@ class GraspGoal:
 
 @dataclass(frozen=True)
 class GraspParams:
-    """The grasp's tuning (units in the names); defaults are grasp.py's GraspSettings."""
+    """The grasp's tuning (units in the names); defaults are grasp.py's GraspSettings. The
+    ``param`` fields are also the node's ``grasp.*`` ROS parameters."""
 
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
-    opening_m: float = 0.06  # gap between the finger faces, for auto (the sim's default)
-    # How far along the finger auto allows the object to sit from the model's placement.
-    placement_error_m: float = PLACEMENT_ERROR_M
+    opening_m: float = param(
+        0.06,
+        "gap between the finger faces for grasp mode auto (the model's lock choice; the "
+        "sim's default)",
+        "m",
+        0.005,
+        0.3,
+        read_only=True,
+    )
+    placement_error_m: float = param(
+        PLACEMENT_ERROR_M,
+        "grasp mode auto rates each lock count at its worst placement of the object within "
+        "this distance along the finger (0: the model's placement alone)",
+        "m",
+        0.0,
+        0.004,
+        read_only=True,
+    )
     max_pressure_kpa: float = PAPER_TESTED_MAX_PRESSURE_PA / PA_PER_KPA  # the cap
-    ramp_kpa_per_s: float = 25.0
+    ramp_kpa_per_s: float = param(
+        25.0, "pressure ramp of a grasp until contact", "kPa/s", 0.1, 500.0, read_only=True
+    )
     contact_deficit_rad: float = 0.08
     contact_fraction: float = 0.1
     contact_samples: int = 5
@@ -116,9 +135,11 @@ class GraspParams:
     min_contact_kpa: float = 2.0
     vented_kpa: float = 2.0
     reached_fraction: float = 0.95
-    mode_timeout_s: float = 10.0
+    mode_timeout_s: float = param(
+        10.0, "venting, and then the lock move, each", "s", 0.1, 120.0, read_only=True
+    )
     settle_s: float = 1.0  # extra time for the hold pressure, on top of margin / ramp
-    timeout_s: float = 30.0  # the whole grasp
+    timeout_s: float = param(30.0, "a whole grasp", "s", 0.1, 600.0, read_only=True)
     max_lag_kpa: float = 10.0
     lag_timeout_s: float = 2.0
     joint_state_wait_s: float = 2.0  # measured fold angles missing this long fail the ramp

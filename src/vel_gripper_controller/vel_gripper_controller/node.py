@@ -56,8 +56,8 @@ from sensor_msgs.msg import FluidPressure, JointState
 from vel_gripper_common import names, qos
 from vel_gripper_common.callbacks import GuardedNode, guarded_callback
 from vel_gripper_common.executors import OffloadExecutor
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
-from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters
+from vel_gripper_common.fields import param_fields
+from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters, spec_of
 from vel_gripper_common.process import run_node
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_common.waits import wait_until
@@ -66,7 +66,6 @@ from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel
 
 from .command import (
-    PARAM_RANGES,
     CommandFeedback,
     CommandParams,
     CommandResult,
@@ -78,6 +77,7 @@ from .driver_adapter import DriverAdapter
 from .grasp import GraspCore, GraspFeedback, GraspGoal, GraspParams, GraspResult
 from .measurement import Measurement
 from .parallel import JointStateData, parallel_goal, parallel_state
+from .params import GRASP_PREFIX, RUNTIME_COMMAND_PARAMS, rows
 from .statics import Rejection, estimate_joint_positions
 
 NODE_NAME = names.CONTROLLER_NODE
@@ -95,21 +95,6 @@ STATUS_LOG_THROTTLE_S = 1.0
 EXECUTOR_THREADS = 6
 #: At shutdown: how long the aborted goals' execute callbacks get to return.
 DRAIN_TIMEOUT_S = 0.5
-#: Parameters that change the command core at run time (the rest are read-only).
-_RUNTIME_PARAMS = frozenset(
-    {
-        "goal_tolerance_rad",
-        "stall_velocity_threshold_rad_s",
-        "stall_timeout_s",
-        "velocity_window_s",
-        "allow_stalling",
-    }
-)
-_CAP_KPA = CommandParams().max_pressure_kpa
-_DEFAULTS = CommandParams()
-_GRASP_DEFAULTS = GraspParams()
-
-
 #: Why the controller refuses use_sim_time (vel_gripper_common.parameters.serve_parameters).
 WALL_CLOCK_REASON = (
     "the control tick runs on the wall clock, as the driver's setpoint watchdog does; a "
@@ -118,126 +103,8 @@ WALL_CLOCK_REASON = (
 
 
 def controller_parameters(n_folds: int) -> list[ParamSpec]:
-    """The node's parameter table (declared in this order)."""
-
-    def rng(name: str) -> tuple[float, float]:
-        low, high, _unit = PARAM_RANGES[name]
-        return low, high
-
-    return [
-        ParamSpec(
-            "goal_tolerance_rad",
-            _DEFAULTS.goal_tolerance_rad,
-            "tip-angle error within which a goal counts as reached, rad",
-            float_range=rng("goal_tolerance_rad"),
-        ),
-        ParamSpec(
-            "stall_velocity_threshold_rad_s",
-            _DEFAULTS.stall_velocity_threshold_rad_s,
-            "slower than this the fingers count as not moving, rad/s",
-            float_range=rng("stall_velocity_threshold_rad_s"),
-        ),
-        ParamSpec(
-            "stall_timeout_s",
-            _DEFAULTS.stall_timeout_s,
-            "not moving this long short of the goal is a stall, s",
-            float_range=rng("stall_timeout_s"),
-        ),
-        ParamSpec(
-            "velocity_window_s",
-            _DEFAULTS.velocity_window_s,
-            "the stall check's velocity is the change over this window, s (0: one tick)",
-            float_range=rng("velocity_window_s"),
-        ),
-        ParamSpec(
-            "allow_stalling",
-            _DEFAULTS.allow_stalling,
-            "a stall ends a position goal SUCCEEDED instead of ABORTED",
-        ),
-        ParamSpec(
-            "max_pressure_kpa",
-            _CAP_KPA,
-            "the controller's pressure cap, kPa (at most the driver's max_pressure_kpa)",
-            float_range=rng("max_pressure_kpa"),
-            read_only=True,
-        ),
-        ParamSpec(
-            "tip_free_folds",
-            DEFAULT_TIP_FREE_FOLDS,
-            "folds left free in tip mode (match the driver's and the sim's)",
-            int_range=tip_free_folds_range(n_folds),
-            read_only=True,
-        ),
-        ParamSpec(
-            "control_rate_hz",
-            50.0,
-            "rate of the control tick: cores stepped, setpoint streamed, estimate published",
-            float_range=(5.0, 500.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "feedback_rate_hz",
-            10.0,
-            "rate of action feedback, Hz (at most control_rate_hz)",
-            float_range=(0.5, 500.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "joint_state_timeout_s",
-            0.5,
-            "joint_states older than this count as absent (estimated mode), s",
-            float_range=(0.01, 10.0),
-        ),
-        ParamSpec(
-            "pressure_timeout_s",
-            1.0,
-            "no pressure reading this long aborts the active goal, s",
-            float_range=(0.05, 60.0),
-        ),
-        ParamSpec(
-            "driver_reply_timeout_s",
-            15.0,
-            "bound on each driver service reply (set_effective_length moves the lock first), s",
-            float_range=(0.1, 120.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "grasp.opening_m",
-            _GRASP_DEFAULTS.opening_m,
-            "gap between the finger faces for grasp mode auto (the model's lock choice), m",
-            float_range=(0.005, 0.3),
-            read_only=True,
-        ),
-        ParamSpec(
-            "grasp.placement_error_m",
-            _GRASP_DEFAULTS.placement_error_m,
-            "grasp mode auto rates each lock count at its worst placement of the object "
-            "within this distance along the finger (0: the model's placement alone), m",
-            float_range=(0.0, 0.004),
-            read_only=True,
-        ),
-        ParamSpec(
-            "grasp.ramp_kpa_per_s",
-            _GRASP_DEFAULTS.ramp_kpa_per_s,
-            "pressure ramp of a grasp until contact, kPa/s",
-            float_range=(0.1, 500.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "grasp.timeout_s",
-            _GRASP_DEFAULTS.timeout_s,
-            "a whole grasp, s",
-            float_range=(0.1, 600.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "grasp.mode_timeout_s",
-            _GRASP_DEFAULTS.mode_timeout_s,
-            "venting, and then the lock move, each, s",
-            float_range=(0.1, 120.0),
-            read_only=True,
-        ),
-    ]
+    """The node's parameter table (declared in this order), from the config fields."""
+    return [spec_of(p, name.removesuffix(p.name), span) for name, p, span in rows(n_folds)]
 
 
 class Kind(StrEnum):
@@ -288,16 +155,13 @@ class ControllerNode(GuardedNode):
             self.model,
             GraspParams(
                 tip_free_folds=self.tip_free_folds,
-                opening_m=float(p("grasp.opening_m")),
-                placement_error_m=float(p("grasp.placement_error_m")),
                 max_pressure_kpa=float(p("max_pressure_kpa")),
-                ramp_kpa_per_s=float(p("grasp.ramp_kpa_per_s")),
-                timeout_s=float(p("grasp.timeout_s")),
-                mode_timeout_s=float(p("grasp.mode_timeout_s")),
+                **{f.name: p(GRASP_PREFIX + f.name) for f in param_fields(GraspParams)},
             ),
         )
         self.adapter = DriverAdapter(self, float(p("driver_reply_timeout_s")))
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         # Latest inputs (wall-clock receive times, monotonic).
         self._pressure_kpa: float | None = None
         self._pressure_t: float | None = None
@@ -344,34 +208,23 @@ class ControllerNode(GuardedNode):
         return self.get_parameter(name).value
 
     def _command_params(self, **changes: Any) -> CommandParams:
-        names_ = (
-            "goal_tolerance_rad",
-            "stall_velocity_threshold_rad_s",
-            "stall_timeout_s",
-            "velocity_window_s",
-        )
-        values: dict[str, Any] = {n: float(self._param(n)) for n in names_}
-        values["allow_stalling"] = bool(self._param("allow_stalling"))
-        values["max_pressure_kpa"] = float(self._param("max_pressure_kpa"))
-        values.update(changes)
-        return CommandParams(**values)
+        values = {f.name: self._param(f.name) for f in param_fields(CommandParams)}
+        return CommandParams(**{**values, **changes})
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
-        changes = {
-            q.name: q.value
-            for q in params
-            if q.name
-            in {"goal_tolerance_rad", "stall_velocity_threshold_rad_s"}
-            | {"stall_timeout_s", "allow_stalling"}
-        }
+        """Validate only (rclpy's rule: no side effects here); applied once all are set."""
+        changes = {q.name: q.value for q in params if q.name in RUNTIME_COMMAND_PARAMS}
         if changes:
             try:
-                new = self._command_params(**changes)
+                self._command_params(**changes)
             except ValueError as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
-            with self._lock:
-                self.command.params = new
         return SetParametersResult(successful=True)
+
+    def _on_parameters_set(self, params: list[Parameter]) -> None:
+        if any(q.name in RUNTIME_COMMAND_PARAMS for q in params):
+            with self._lock:
+                self.command.params = self._command_params()
 
     # -- inputs ----------------------------------------------------------------------
     def _on_pressure(self, msg: FluidPressure) -> None:
