@@ -1,9 +1,9 @@
-"""No exception escapes a ROS callback (issue 12 item 6).
+"""No exception escapes a ROS callback.
 
 rclpy's executors re-raise a callback's exception from ``spin`` (``SingleThreadedExecutor``,
 and :class:`~vel_gripper_common.executors.OffloadExecutor` as the base class asks), so one
-unexpected exception in any callback ended the node (review D1, D3: a remote request
-killed the driver and the sim). Each callback validates its inputs and answers with a
+unexpected exception in any callback ended the node (a remote request once killed the
+driver and the sim). Each callback validates its inputs and answers with a
 reason; :class:`GuardedNode` is the net under that: every service, subscription, timer
 and parameter callback created through it is wrapped so that an exception becomes
 

@@ -86,7 +86,7 @@ class OffloadExecutor(Executor):
 
     def _check(self, task: Any) -> None:
         """A finished task's exception is logged and counted, never raised: the base class
-        would end the spin, and with it the node (issue 12 item 6). The nodes' own
+        would end the spin, and with it the node. The nodes' own
         callbacks are guarded (:mod:`vel_gripper_common.callbacks`); this catches what
         runs outside them (rclpy's internal callbacks, futures' done callbacks)."""
         try:

@@ -137,7 +137,7 @@ class CheckedParameterService(ParameterService):
     """rclpy's parameter services, except that a set request with an unknown
     ``ParameterValue.type`` byte is refused with a reason: rclpy's own raises
     ``ValueError`` inside the service callback, which ends the executor's spin and with
-    it the node (reliability review D1: 4 of 4 runs killed). Overrides the two set
+    it the node (a remote set with a bad type byte killed it in 4 of 4 runs). Overrides the two set
     callbacks of ``rclpy.parameter_service.ParameterService`` (rclpy 7.1); create the
     node with ``start_parameter_services=False`` and then this service.
 
@@ -194,7 +194,7 @@ def serve_parameters(
     (ValueError) and at run time (a refused set), because ``wall_clock_reason``.
 
     rclpy's TimeSource switches the clock inside its own on-set callback; this one,
-    added later, runs first, so a refused set never reaches it (review D11: the sim froze
+    added later, runs first, so a refused set never reaches it (otherwise the sim froze
     for good waiting for the /clock it publishes, and the driver went silent).
     ``guard``: see :class:`CheckedParameterService`.
     """

@@ -23,7 +23,7 @@ the controller, the launcher, the CLI, the test peers).
   node is gone the stop signals are ignored, because the interpreter's finalisation puts
   the default handlers back and a late signal then killed a driver that had vented (-2).
 - **Children die with their launcher** (:func:`child_preexec`: ``PR_SET_PDEATHSIG``).
-- **A bad ``--ros-args`` argument is one FATAL line** naming it, exit 1 (review D17): rcl
+- **A bad ``--ros-args`` argument is one FATAL line** naming it, exit 1: rcl
   refuses e.g. an unquoted YAML mapping in ``-p "object:={shape: ...}"`` inside
   ``rclpy.init``, which raised an ``RCLError`` traceback after rcl's own error line.
 """
@@ -244,7 +244,7 @@ def run_node(
     try:
         with _stderr_held(rclpy_implementation.RCLError):
             rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    except rclpy_implementation.RCLError as exc:  # a bad --ros-args argument (D17)
+    except rclpy_implementation.RCLError as exc:  # a bad --ros-args argument
         fatal: Any = rclpy.logging.get_logger(logger_name)  # rclpy is untyped
         fatal.fatal(argument_error(str(exc)))
         signals.ignore_from_now()

@@ -5,7 +5,7 @@
 - latched status (mode): reliable, transient local, depth 1 (nav2's ``amcl_pose`` pattern);
 - commands (``pressure_setpoint``): reliable, depth 10 (publishers); the driver subscribes
   with depth 1 (:data:`LATEST_COMMAND`): only the newest setpoint matters, and under a
-  flood the reader keeps just that one instead of queueing a backlog (review D19);
+  flood the reader keeps just that one instead of queueing a backlog;
 - diagnostics and markers: reliable, depth 10, as ``diagnostic_updater`` does;
 - ``/tf``: reliable, volatile, depth 100, tf2_ros's ``DynamicBroadcasterQoS`` (so every
   ``tf2_ros`` listener and RViz match it).
