@@ -11,13 +11,18 @@ PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver 
 # control_msgs and tf2_msgs subsets are venv-only (colcon and Docker use the distribution's).
 IFACE_PACKAGES := src/vel_gripper_interfaces interfaces/venv_only/control_msgs \
 	interfaces/venv_only/tf2_msgs
+# The VELG firmware and its simulated board (firmware/): the serial tests run on them.
+FIRMWARE_STAMP := firmware/build/.built
+FIRMWARE_INPUTS := tools/avr_toolchain.sh firmware/Makefile firmware/gen_protocol_h.py \
+	src/vel_gripper_driver/vel_gripper_driver/protocol.py \
+	$(wildcard firmware/src/*.[ch] firmware/sim/*.[ch])
 IFACE_INPUTS := tools/build_interfaces.sh tools/cmake/wheel_include_fix.cmake \
 	$(foreach p,$(IFACE_PACKAGES),$(p)/CMakeLists.txt $(p)/package.xml \
 	  $(wildcard $(p)/msg/*.msg $(p)/srv/*.srv $(p)/action/*.action))
 
 .PHONY: install constraints check test lint typecheck colcon pytest demo bench bench-quick clean
 
-install: $(STAMP) $(IFACE_STAMP)
+install: $(STAMP) $(IFACE_STAMP) $(FIRMWARE_STAMP)
 
 # Reinstall only when a requirement or package manifest changes.
 $(STAMP): requirements.txt constraints.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
@@ -33,6 +38,13 @@ $(IFACE_STAMP): $(IFACE_INPUTS) requirements.txt constraints.txt | $(STAMP)
 	@echo "install [2/2]: compiling the interface types into $(VENV), one package at a time (2-3.5 min on 2 cores)"
 	bash tools/build_interfaces.sh $(VENV)
 	@touch $(IFACE_STAMP)
+
+# The AVR toolchain (apt, when missing and root; else a clear error: tools/avr_toolchain.sh),
+# then the firmware ELF/hex and the simulated board (about 3 s).
+$(FIRMWARE_STAMP): $(FIRMWARE_INPUTS)
+	bash tools/avr_toolchain.sh
+	$(MAKE) --no-print-directory -C firmware PYTHON=$(PYTHON_BOOT)
+	@touch $(FIRMWARE_STAMP)
 
 # Rewrite constraints.txt from this (known-good) venv: every installed version, pinned.
 constraints: install
