@@ -12,10 +12,12 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from vel_gripper_bringup import launcher
 from vel_gripper_bringup.client import (
     DEFAULT_NAMESPACE,
+    LOCK_MOVE_TIMEOUT_S,
     SERVICE_TIMEOUT_S,
     TRANSITION_TIMEOUT_S,
     TRANSITIONS,
@@ -23,6 +25,8 @@ from vel_gripper_bringup.client import (
     GripperUnavailableError,
     Reply,
 )
+from vel_gripper_bringup.goal_check import command_rejection
+from vel_gripper_bringup.readout import degrees, joints_text, length_reply_text, state_text
 from vel_gripper_common import names
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.process import StopSignals, catch_stop_signals
@@ -31,13 +35,12 @@ from vel_gripper_common.stats import percentiles
 EXIT_OK, EXIT_REFUSED, EXIT_UNAVAILABLE = 0, 1, 2
 #: Parameter sets timed by ``vel-gripper bench``.
 BENCH_CALLS = 200
-#: Refresh period of ``vel-gripper state --watch``.
+#: Refresh period of ``vel-gripper state --watch`` and ``joints --watch``.
 WATCH_PERIOD_S = 0.5
-
-
-def degrees(angle_rad: float | None) -> str:
-    """An angle for display: degrees with one decimal, or '-' if unknown."""
-    return "-" if angle_rad is None or math.isnan(angle_rad) else f"{math.degrees(angle_rad):.1f}"
+#: Between two blocks of ``--watch`` output, as ``ros2 topic echo`` separates messages.
+WATCH_SEPARATOR = "---"
+#: The parsers' ``add_subparsers()`` object, which each ``_add_<verb>`` adds its parser to.
+Subparsers = Any
 
 
 def _reply(reply: Reply) -> int:
@@ -68,28 +71,57 @@ def cmd_trigger(service: str) -> Callable[[GripperClient, argparse.Namespace], i
     return run
 
 
-def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
-    def show() -> None:
-        s = c.snapshot()
-        p = "-" if s.pressure_kpa is None else f"{s.pressure_kpa:6.1f}"
-        print(
-            f"pressure {p} kPa  mode {s.mode or '-'}  "
-            f"tip angle left {degrees(s.finger_angle_rad('left'))} deg  "
-            f"right {degrees(s.finger_angle_rad('right'))} deg",
-            flush=True,
-        )
+def cmd_length(c: GripperClient, a: argparse.Namespace) -> int:
+    """``set_effective_length`` by free folds, or by locked folds with ``--locked``."""
+    folds = {"locked_folds" if a.locked else "free_folds": a.folds}
+    try:
+        reply = c.set_effective_length(**folds, timeout_s=max(a.timeout, LOCK_MOVE_TIMEOUT_S))
+    except ValueError as exc:  # what the service cannot carry, named with its limit
+        print(f"refused: {exc}")
+        return EXIT_REFUSED
+    print(length_reply_text(reply))
+    return EXIT_OK if reply.success else EXIT_REFUSED
 
+
+def _watch(show: Callable[[], None], watch_s: float) -> None:
+    """``show()`` now, then every WATCH_PERIOD_S (the display's refresh rate) for
+    ``watch_s`` seconds, each block after a separator line."""
+    show()
+    end = time.monotonic() + watch_s
+    while time.monotonic() < end:
+        time.sleep(WATCH_PERIOD_S)
+        print(WATCH_SEPARATOR)
+        show()
+
+
+def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
     c.wait_for(lambda s: s.pressure_kpa is not None, a.timeout, "driver topic pressure")
     c.wait_for(lambda s: s.mode is not None, a.timeout, "driver topic mode")
-    try:
-        c.wait_for(lambda s: s.joint_state_count > 0, a.timeout, "sim topic joint_states")
-    except GripperUnavailableError as exc:
-        print(f"(no tip angles: {exc})", file=sys.stderr)
-    show()
-    end = time.monotonic() + a.watch
-    while time.monotonic() < end:
-        time.sleep(WATCH_PERIOD_S)  # the display's refresh rate
-        show()
+    for ready, what in (
+        (lambda s: s.status is not None, "driver topic status"),
+        (lambda s: s.joint_state_count > 0, "sim topic joint_states"),
+        (lambda s: s.sim_physics() is not None, "the sim's physics diagnostic"),
+    ):
+        try:
+            c.wait_for(ready, a.timeout, what)
+        except GripperUnavailableError as exc:
+            print(f"({exc})", file=sys.stderr)
+    _watch(lambda: print(state_text(c.snapshot()), flush=True), a.watch)
+    return EXIT_OK
+
+
+def cmd_joints(c: GripperClient, a: argparse.Namespace) -> int:
+    """The sim's per-fold ``joint_states``: the latest message, then a newer one a block."""
+    c.joint_states(a.timeout)  # the first, or GripperUnavailableError naming the topic
+    last = [0]
+
+    def show() -> None:
+        c.wait_for(lambda s: s.joint_state_count > last[0], a.timeout, "a newer joint_states")
+        sample = c.snapshot().joint_sample()
+        last[0] = sample.count
+        print(joints_text(sample), flush=True)
+
+    _watch(show, a.watch)
     return EXIT_OK
 
 
@@ -138,11 +170,8 @@ def cmd_command(c: GripperClient, a: argparse.Namespace) -> int:
         server_timeout_s=a.timeout,
     )
     if not outcome.accepted:
-        print(
-            f"rejected: position {a.angle!r} rad, max_effort {a.max_effort!r} N*m "
-            "(the controller's log names the value and its limit: NaN, infinite, or outside "
-            "the reachable range for the current lock)"
-        )
+        why = command_rejection(c, a.angle, a.max_effort, a.timeout)
+        print(f"rejected: position {a.angle!r} rad, max_effort {a.max_effort!r} N*m: {why}")
         return EXIT_REFUSED
     r = outcome.result
     what = "reached_goal" if r.reached_goal else "stalled" if r.stalled else outcome.status
@@ -201,24 +230,39 @@ def cmd_map(a: argparse.Namespace) -> int:
     return demo.main(["--out", str(a.out)])
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="vel-gripper", description=__doc__.split("\n")[0])
-    parser.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="gripper namespace")
-    parser.add_argument(
-        "--timeout", type=float, default=SERVICE_TIMEOUT_S, help="seconds to wait for each reply"
-    )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
+def _add_launch(sub: Subparsers) -> None:
     p = sub.add_parser(
         "launch", help="start the driver, the sim and the controller and supervise them"
     )
     launcher.add_arguments(p)
-    p = sub.add_parser("mode", help="set full or tip mode")
+
+
+def _add_mode(sub: Subparsers) -> None:
+    p = sub.add_parser("mode", help="set full mode, or tip mode (the configured tip lock)")
     p.add_argument("mode", choices=[m.value for m in GripperMode])
     p.set_defaults(run=cmd_mode)
+
+
+def _add_pressure(sub: Subparsers) -> None:
     p = sub.add_parser("pressure", help="set the pressure setpoint")
     p.add_argument("kpa", type=float, help="setpoint in kPa")
     p.set_defaults(run=cmd_pressure)
+
+
+def _add_length(sub: Subparsers) -> None:
+    p = sub.add_parser(
+        "length",
+        help="set the effective length (set_effective_length): N free folds, or --locked N",
+        description="Lock the tendon so that the last N folds bend (N = all folds: full "
+        "mode), or with --locked so that the first N folds are held. Vent first: the "
+        "driver refuses to move the lock under pressure.",
+    )
+    p.add_argument("folds", type=int, metavar="N", help="free folds (or locked, with --locked)")
+    p.add_argument("--locked", action="store_true", help="N counts the locked proximal folds")
+    p.set_defaults(run=cmd_length)
+
+
+def _add_triggers(sub: Subparsers) -> None:
     for name, service, text in (
         ("vent", "vent", "pressure to 0 now"),
         ("recover", "recover", "clear latched faults once their cause is gone"),
@@ -226,6 +270,9 @@ def build_parser() -> argparse.ArgumentParser:
     ):
         p = sub.add_parser(name, help=text)
         p.set_defaults(run=cmd_trigger(service))
+
+
+def _add_lifecycle(sub: Subparsers) -> None:
     p = sub.add_parser(
         "lifecycle", help="the managed driver's lifecycle state, or a transition to take"
     )
@@ -236,9 +283,29 @@ def build_parser() -> argparse.ArgumentParser:
         "(or --timeout, if longer)",
     )
     p.set_defaults(run=cmd_lifecycle)
-    p = sub.add_parser("state", help="live pressure, mode and tip angles")
+
+
+def _add_watch(p: argparse.ArgumentParser) -> None:
     p.add_argument("--watch", type=float, default=0.0, metavar="S", help="keep printing S seconds")
+
+
+def _add_state(sub: Subparsers) -> None:
+    p = sub.add_parser(
+        "state", help="pressure, mode, the lock, tip angles, contacts and faults, live"
+    )
+    _add_watch(p)
     p.set_defaults(run=cmd_state)
+
+
+def _add_joints(sub: Subparsers) -> None:
+    p = sub.add_parser(
+        "joints", help="per-fold joint_states: position (rad, deg), velocity, effort"
+    )
+    _add_watch(p)
+    p.set_defaults(run=cmd_joints)
+
+
+def _add_grasp(sub: Subparsers) -> None:
     p = sub.add_parser("grasp", help="closed-loop grasp (the grasp action): contact, then hold")
     p.add_argument(
         "object", nargs="?", default=None, help="sim object to load first, e.g. block_202g"
@@ -260,6 +327,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--release", action="store_true", help="vent after a successful grasp")
     p.set_defaults(run=cmd_grasp)
+
+
+def _add_command(sub: Subparsers) -> None:
     p = sub.add_parser("command", help="GripperCommand goal (gripper_cmd): tip angles to ANGLE")
     p.add_argument("angle", type=float, help="tip angle of both fingers, rad")
     p.add_argument(
@@ -269,8 +339,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--wait", type=float, default=30.0, metavar="S", help="longest wait for the result"
     )
     p.set_defaults(run=cmd_command)
+
+
+def _add_map(sub: Subparsers) -> None:
     p = sub.add_parser("map", help="the model's pressure-to-angle table and chart")
     p.add_argument("--out", type=Path, default=Path("out"))
+
+
+def _add_record(sub: Subparsers) -> None:
     p = sub.add_parser(
         "record", help="record joint states, pressure, status, pose and wrench to a bag (MCAP)"
     )
@@ -278,9 +354,41 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--duration", type=float, default=0.0, metavar="S", help="stop after S s (0: on Ctrl-C)"
     )
+
+
+def _add_bench(sub: Subparsers) -> None:
     p = sub.add_parser("bench", help="latency of parameter sets against the running driver")
     p.add_argument("--calls", type=int, default=BENCH_CALLS)
     p.set_defaults(run=cmd_bench)
+
+
+#: Each verb's parser, in the order ``--help`` lists them: one function a verb.
+VERB_PARSERS: tuple[Callable[[Subparsers], None], ...] = (
+    _add_launch,
+    _add_mode,
+    _add_pressure,
+    _add_length,
+    _add_triggers,
+    _add_lifecycle,
+    _add_state,
+    _add_joints,
+    _add_grasp,
+    _add_command,
+    _add_map,
+    _add_record,
+    _add_bench,
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="vel-gripper", description=__doc__.split("\n")[0])
+    parser.add_argument("--namespace", default=DEFAULT_NAMESPACE, help="gripper namespace")
+    parser.add_argument(
+        "--timeout", type=float, default=SERVICE_TIMEOUT_S, help="seconds to wait for each reply"
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    for add in VERB_PARSERS:
+        add(sub)
     return parser
 
 

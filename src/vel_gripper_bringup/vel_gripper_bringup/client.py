@@ -18,16 +18,14 @@ import threading
 import time
 from collections.abc import Callable
 from contextlib import AbstractContextManager
-from dataclasses import dataclass, field
 from typing import Any
 
 import rclpy
 from action_msgs.msg import GoalStatus
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
 from lifecycle_msgs.msg import Transition
 from lifecycle_msgs.srv import ChangeState, GetAvailableTransitions, GetState
-from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters, SetParametersAtomically
 from sensor_msgs.msg import FluidPressure, JointState
 from std_msgs.msg import String
@@ -35,9 +33,36 @@ from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import graph, names, qos
 from vel_gripper_common.action_client import LockedActionClient
-from vel_gripper_common.names import DEFAULT_NAMESPACE, parse_joint_name
+from vel_gripper_common.names import DEFAULT_NAMESPACE
 from vel_gripper_common.spin import SpinThread, action_ready
 from vel_gripper_common.units import PA_PER_KPA
+from vel_gripper_interfaces.msg import GripperStatus
+from vel_gripper_interfaces.srv import SetEffectiveLength
+
+# The plain data a client hands back, re-exported where callers have always found it.
+from .messages import diagnostic_level, driver_status, parameter_msg, parameter_value
+from .state import (
+    DiagnosticEntry,
+    DriverStatus,
+    GoalOutcome,
+    GripperState,
+    JointSample,
+    LengthReply,
+    Reply,
+)
+
+__all__ = [
+    "DiagnosticEntry",
+    "DriverStatus",
+    "GoalOutcome",
+    "GripperClient",
+    "GripperState",
+    "GripperTimeoutError",
+    "GripperUnavailableError",
+    "JointSample",
+    "LengthReply",
+    "Reply",
+]
 
 #: How long a call waits for a service to appear, then for its reply.
 SERVICE_TIMEOUT_S = 5.0
@@ -53,8 +78,15 @@ REASON_TIMEOUT_S = 1.0
 #: (rcl labels each state's shutdown transition ``shutdown``).
 TRANSITIONS = ("configure", "activate", "deactivate", "cleanup", "shutdown")
 _IDEMPOTENT_TRIGGERS = frozenset({names.VENT_SERVICE, names.RECOVER_SERVICE})
+#: How long ``set_effective_length`` may take: vent check, clamp open, the stepper's travel
+#: and the clamp closing again (the controller allows a driver reply 15 s too).
+LOCK_MOVE_TIMEOUT_S = 15.0
+#: The largest value the interface's uint8 fold counts carry.
+_UINT8_MAX = 255
 #: The streams a client can follow.
-ALL_STREAMS = frozenset({"pressure", "mode", "joint_states", "diagnostics"})
+ALL_STREAMS = frozenset(
+    {"pressure", "mode", "joint_states", "diagnostics", "status", "grasp_wrench"}
+)
 #: Numbers the default node names of this process's clients.
 _CLIENT_SEQUENCE = itertools.count(1)
 _HINT = "is the gripper running (`vel-gripper launch`)?"
@@ -68,14 +100,6 @@ class GripperTimeoutError(GripperUnavailableError):
     """The gripper answers, but a state it was waited for did not come in time."""
 
 
-@dataclass(frozen=True)
-class Reply:
-    """Outcome of a command: accepted or not, and the node's reason."""
-
-    success: bool
-    message: str
-
-
 #: GoalStatus codes as words (the terminal ones a result carries, and the rest).
 GOAL_STATUS = {
     GoalStatus.STATUS_UNKNOWN: "unknown",
@@ -86,82 +110,6 @@ GOAL_STATUS = {
     GoalStatus.STATUS_CANCELED: "canceled",
     GoalStatus.STATUS_ABORTED: "aborted",
 }
-
-
-@dataclass(frozen=True)
-class GoalOutcome:
-    """How an action goal went: rejected (``accepted`` False, no result), or its final
-    status (``GOAL_STATUS`` names it), its result message and the feedback received."""
-
-    accepted: bool
-    status: str
-    result: Any
-    feedback: list[Any]
-
-
-@dataclass(frozen=True)
-class DiagnosticEntry:
-    """The latest status of one diagnostic name (level 0 OK, 1 WARN, 2 ERROR, 3 STALE)."""
-
-    level: int
-    message: str
-    values: dict[str, str]
-
-
-@dataclass
-class GripperState:
-    """The latest of every stream the client follows (None until first received)."""
-
-    pressure_kpa: float | None = None
-    mode: str | None = None
-    joint_names: list[str] = field(default_factory=list)
-    joint_positions_rad: list[float] = field(default_factory=list)
-    joint_velocities_rad_s: list[float] = field(default_factory=list)
-    joint_efforts_nm: list[float] = field(default_factory=list)
-    joint_stamp_s: float | None = None
-    joint_state_count: int = 0
-    diagnostics: dict[str, DiagnosticEntry] = field(default_factory=dict)
-    diagnostic_count: int = 0  # DiagnosticArray messages with a status of this gripper's
-
-    def finger_angle_rad(self, finger: str) -> float | None:
-        """Sum of the fold angles of ``finger`` ("left" or "right"): its tip angle."""
-        values = self.fold_angles_rad(finger)
-        return sum(values) if values else None
-
-    def fold_angles_rad(self, finger: str) -> list[float]:
-        """Fold angles of ``finger``, proximal first."""
-        pairs = []
-        for name, pos in zip(self.joint_names, self.joint_positions_rad, strict=False):
-            parsed = parse_joint_name(name)
-            if parsed is not None and parsed[0] == finger:
-                pairs.append((parsed[1], pos))
-        return [pos for _, pos in sorted(pairs)]
-
-    def worst_diagnostic_level(self) -> int:
-        """Highest level over the diagnostics seen (0 OK, 1 WARN, 2 ERROR, 3 STALE)."""
-        return max((d.level for d in self.diagnostics.values()), default=0)
-
-    def diagnostic_value(self, key: str) -> str | None:
-        """A key's value from whichever diagnostic status reports it (None if none does)."""
-        for entry in self.diagnostics.values():
-            if key in entry.values:
-                return entry.values[key]
-        return None
-
-
-def _parameter(name: str, value: bool | int | float | str) -> ParameterMsg:
-    """A parameter message typed after the Python value (bool before int: bool is an int)."""
-    if isinstance(value, bool):
-        v = ParameterValue(type=ParameterType.PARAMETER_BOOL, bool_value=value)
-    elif isinstance(value, int):
-        v = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-    elif isinstance(value, float):
-        v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-    elif isinstance(value, str):
-        v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-    else:
-        raise TypeError(f"parameter {name}: unsupported value type {type(value).__name__}")
-    return ParameterMsg(name=name, value=v)
 
 
 class GripperClient:
@@ -212,7 +160,20 @@ class GripperClient:
                 self._on_diagnostics,
                 qos.DIAGNOSTICS,
             ),
+            "status": (
+                GripperStatus,
+                self._name(names.STATUS_TOPIC),
+                self._on_status,
+                qos.LATCHED_STATE,
+            ),
+            "grasp_wrench": (
+                WrenchStamped,
+                self._name(names.GRASP_WRENCH_TOPIC),
+                self._on_wrench,
+                qos.SENSOR_STREAM,
+            ),
         }
+        self.follows = frozenset(follow)
         for stream in follow:
             n.create_subscription(*streams[stream])
         self._clients: dict[str, Any] = {}
@@ -261,6 +222,19 @@ class GripperClient:
 
         self._update(apply)
 
+    def _on_status(self, msg: GripperStatus) -> None:
+        status = driver_status(msg)
+
+        def apply(s: GripperState) -> None:
+            s.status = status
+            s.status_count += 1
+
+        self._update(apply)
+
+    def _on_wrench(self, msg: WrenchStamped) -> None:
+        w = msg.wrench
+        self._update(lambda s: setattr(s, "wrench", (w.force.x, w.force.y, w.torque.z)))
+
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         # /diagnostics is global: keep only this gripper's statuses, named
         # "<namespace>/<node>: <what>" (another gripper's fault is not ours).
@@ -273,7 +247,9 @@ class GripperClient:
         def apply(s: GripperState) -> None:
             for status in ours:
                 values = {kv.key: kv.value for kv in status.values}
-                s.diagnostics[status.name] = DiagnosticEntry(_level(status), status.message, values)
+                s.diagnostics[status.name] = DiagnosticEntry(
+                    diagnostic_level(status), status.message, values
+                )
             s.diagnostic_count += 1
 
         self._update(apply)
@@ -431,7 +407,7 @@ class GripperClient:
     ) -> Reply:
         """Set parameters of ``node`` together (SetParametersAtomically): all or none."""
         req = SetParametersAtomically.Request(
-            parameters=[_parameter(k, v) for k, v in values.items()]
+            parameters=[parameter_msg(k, v) for k, v in values.items()]
         )
         resp = self.call(
             SetParametersAtomically,
@@ -450,7 +426,7 @@ class GripperClient:
         timeout_s: float = SERVICE_TIMEOUT_S,
     ) -> Reply:
         """Set one parameter of ``node`` as ``ros2 param set`` does; the reply has the reason."""
-        req = SetParameters.Request(parameters=[_parameter(name, value)])
+        req = SetParameters.Request(parameters=[parameter_msg(name, value)])
         resp = self.call(
             SetParameters, f"{node}/set_parameters", req, timeout_s, graph.REPLY_RESEND_S
         )
@@ -465,11 +441,90 @@ class GripperClient:
         resp = self.call(
             GetParameters, f"{node}/get_parameters", req, timeout_s, graph.REPLY_RESEND_S
         )
-        return _value(resp.values[0]) if resp.values else None
+        return parameter_value(resp.values[0]) if resp.values else None
 
     def set_pressure_kpa(self, pressure_kpa: float, timeout_s: float = SERVICE_TIMEOUT_S) -> Reply:
         """Set the driver's ``pressure_kpa`` setpoint; the driver refuses a bad value (NaN too)."""
         return self.set_parameter("driver", "pressure_kpa", float(pressure_kpa), timeout_s)
+
+    # -- the lock and the joints ------------------------------------------------------
+    def _followed(self, stream: str) -> None:
+        if stream not in self.follows:
+            raise ValueError(
+                f"this client does not follow {stream!r} (follow={sorted(self.follows)})"
+            )
+
+    def status(self, timeout_s: float = TOPIC_TIMEOUT_S) -> DriverStatus:
+        """The driver's latest ``status`` (lock, tendon, setpoint, latched faults), waiting
+        up to ``timeout_s`` for the first one (it is latched: it comes at once)."""
+        self._followed("status")
+        topic = self._name(names.STATUS_TOPIC)
+        state = self._wait_stream(
+            lambda s: s.status is not None, timeout_s, f"driver topic {topic}"
+        )
+        assert state.status is not None
+        return state.status
+
+    def joint_states(self, timeout_s: float = TOPIC_TIMEOUT_S) -> JointSample:
+        """The latest ``joint_states`` (every fold's angle, velocity and effort), waiting up
+        to ``timeout_s`` for the first one."""
+        self._followed("joint_states")
+        topic = self._name(names.JOINT_STATES_TOPIC)
+        wanted = f"sim topic {topic}"
+        return self._wait_stream(
+            lambda s: s.joint_state_count > 0, timeout_s, wanted
+        ).joint_sample()
+
+    def _wait_stream(
+        self, predicate: Callable[[GripperState], bool], timeout_s: float, what: str
+    ) -> GripperState:
+        """wait_for, but a stream that never came means its node is missing: the error is
+        GripperUnavailableError with the start-up hint."""
+        try:
+            self.wait_for(predicate, timeout_s, what)
+        except GripperTimeoutError as exc:
+            raise GripperUnavailableError(f"{exc}; {_HINT}") from None
+        return self.snapshot()
+
+    def set_effective_length(
+        self,
+        free_folds: int | None = None,
+        locked_folds: int | None = None,
+        timeout_s: float = LOCK_MOVE_TIMEOUT_S,
+    ) -> LengthReply:
+        """Lock the tendon so that ``free_folds`` distal folds bend, or so that
+        ``locked_folds`` proximal folds are held (give one): ``set_effective_length``.
+
+        The driver judges ``free_folds`` (1..n; n is full mode) and refuses with a reason
+        naming the value and the range; ``locked_folds`` (0..n-1) needs the finger's fold
+        count, which the driver's ``status`` gives. ValueError, naming the value and the
+        limit, for a request the service cannot carry (both or neither given, not an
+        integer, outside what the reply's counts can hold or the finger has).
+        """
+        if (free_folds is None) == (locked_folds is None):
+            raise ValueError(
+                f"give free_folds or locked_folds, not both or neither "
+                f"(free_folds={free_folds!r}, locked_folds={locked_folds!r})"
+            )
+        for label, value in (("free_folds", free_folds), ("locked_folds", locked_folds)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int)):
+                raise ValueError(f"{label} {value!r} must be an integer")
+        if locked_folds is not None:
+            n = self.status(min(timeout_s, TOPIC_TIMEOUT_S)).n_folds
+            if not 0 <= locked_folds <= n - 1:
+                raise ValueError(
+                    f"locked_folds {locked_folds} must be in [0, {n - 1}] for {n} folds "
+                    "(0: full mode; at least one fold stays free)"
+                )
+            free_folds = n - locked_folds
+        assert free_folds is not None
+        if not 0 <= free_folds <= _UINT8_MAX:
+            raise ValueError(f"free_folds {free_folds} must be in [0, {_UINT8_MAX}] (uint8)")
+        request = SetEffectiveLength.Request(free_folds=free_folds)
+        resp = self.call(SetEffectiveLength, names.SET_EFFECTIVE_LENGTH_SERVICE, request, timeout_s)
+        return LengthReply(
+            bool(resp.success), str(resp.message), int(resp.free_folds), int(resp.locked_folds)
+        )
 
     # -- the managed driver's lifecycle ----------------------------------------------
     def lifecycle_state(self, timeout_s: float = SERVICE_TIMEOUT_S) -> str:
@@ -527,25 +582,6 @@ class GripperClient:
         except GripperTimeoutError:
             return f"see the driver's log and /diagnostics {key!r}"
         return entry.values["last_error"]
-
-
-_VALUE_FIELDS = {
-    ParameterType.PARAMETER_BOOL: "bool_value",
-    ParameterType.PARAMETER_INTEGER: "integer_value",
-    ParameterType.PARAMETER_DOUBLE: "double_value",
-    ParameterType.PARAMETER_STRING: "string_value",
-}
-
-
-def _value(value: ParameterValue) -> bool | int | float | str | None:
-    """The Python value of a scalar ParameterValue (None for unset or array types)."""
-    field_name = _VALUE_FIELDS.get(value.type)
-    return None if field_name is None else getattr(value, field_name)
-
-
-def _level(status: DiagnosticStatus) -> int:
-    level = status.level
-    return int.from_bytes(level, "little") if isinstance(level, bytes) else int(level)
 
 
 def _copy(value: Any) -> Any:
