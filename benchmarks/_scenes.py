@@ -27,7 +27,8 @@ from vel_gripper_sim.scenes import (
     plan_scene,
     table_top_depth_m,
 )
-from vel_gripper_sim.world import GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 CONTACT_HOLD_S = 1.0
 #: Issue 14's goals for every contact scene, against the fine reference of the same run.

@@ -91,6 +91,7 @@ from _scenes import (
 from vel_gripper_model import FingerModel
 from vel_gripper_sim._chipmunk import step_raw
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.health import SimulationUnstableError
 from vel_gripper_sim.resolution import (
     INPUT_TAU_S,
     QS_ERROR_MARGIN,
@@ -108,12 +109,8 @@ from vel_gripper_sim.resolution import (
     stable_dt_s,
 )
 from vel_gripper_sim.scenes import GRASP_PLANS
-from vel_gripper_sim.world import (
-    AUTO_INERTIA_SCALE,
-    GripperWorld,
-    SceneConfig,
-    SimulationUnstableError,
-)
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import AUTO_INERTIA_SCALE, SceneConfig
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt

@@ -8,10 +8,10 @@ import pytest
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import chain_layout
 from vel_gripper_sim.scenes import GRASP_PLANS, plan_scene
-from vel_gripper_sim.world import OBJECT_CLEARANCE_M
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
 

@@ -37,7 +37,8 @@ from vel_gripper_model import FingerGeometry, FingerModel
 from vel_gripper_model.calibration import CalibrationResult, save_calibration
 from vel_gripper_model.material import NINJAFLEX
 from vel_gripper_sim.objects import parse_object_spec
-from vel_gripper_sim.world import GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 N = MODEL.geometry.n_folds

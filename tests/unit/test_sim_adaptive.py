@@ -10,6 +10,7 @@ import pytest
 from sim_pivots import pivot_separation_m
 
 from vel_gripper_model import FingerModel
+from vel_gripper_sim.fidelity import REST_FORCE_CHECKS, Phase
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.resolution import (
     DYNAMIC_DT_FRACTION,
@@ -25,7 +26,8 @@ from vel_gripper_sim.scenes import (
     close_on,
     plan_scene,
 )
-from vel_gripper_sim.world import REST_FORCE_CHECKS, GripperWorld, Phase, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)

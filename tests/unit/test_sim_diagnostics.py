@@ -10,7 +10,7 @@ from vel_gripper_sim.markers import world_markers
 from vel_gripper_sim.node import sim_parameters
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.session import Pacing, SimSession
-from vel_gripper_sim.world import SceneConfig
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 N = MODEL.geometry.n_folds

@@ -33,7 +33,8 @@ from vel_gripper_sim.lab.pull_out import (
 )
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.scenes import FIXED_OPENING_M, pull_cylinder, pull_out_grasp, table_top_depth_m
-from vel_gripper_sim.world import GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)

@@ -17,7 +17,7 @@ from vel_gripper_sim.frames import (
 )
 from vel_gripper_sim.objects import parse_object_spec
 from vel_gripper_sim.session import SimSession
-from vel_gripper_sim.world import SceneConfig
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 

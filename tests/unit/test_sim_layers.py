@@ -41,7 +41,7 @@ def _is(module: str, root: str) -> bool:
 
 def test_the_scan_sees_the_runtime_and_the_lab():
     names = {p.name for p in RUNTIME}
-    assert {"world.py", "node.py", "session.py", "scenes.py"} <= names
+    assert {"world.py", "fidelity.py", "node.py", "session.py", "scenes.py"} <= names
     assert (LAB / "cli.py").is_file() and not any(LAB in p.parents for p in RUNTIME)
 
 

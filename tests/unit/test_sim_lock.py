@@ -19,7 +19,8 @@ from vel_gripper_sim.lab.pull_out import PULL_DIAMETERS_M, pull_out_force
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.resolution import Resolution
 from vel_gripper_sim.scenes import FREE_OPENING_M, GRASP_PLANS, pull_out_scene
-from vel_gripper_sim.world import RELOCK_RATE_RAD_S, GripperWorld, SceneConfig
+from vel_gripper_sim.world import RELOCK_RATE_RAD_S, GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)

@@ -5,6 +5,7 @@ import pytest
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.health import SimulationUnstableError
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import (
     INPUT_TAU_S,
@@ -17,12 +18,8 @@ from vel_gripper_sim.resolution import (
     quasi_static_inertia_scale,
 )
 from vel_gripper_sim.scenes import FREE_OPENING_M
-from vel_gripper_sim.world import (
-    CHECK_INTERVAL_S,
-    GripperWorld,
-    SceneConfig,
-    SimulationUnstableError,
-)
+from vel_gripper_sim.world import CHECK_INTERVAL_S, GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)

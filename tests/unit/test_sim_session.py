@@ -8,7 +8,7 @@ from vel_gripper_model import FingerModel
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import Resolution
 from vel_gripper_sim.session import Pacing, SimSession
-from vel_gripper_sim.world import SceneConfig
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 FREE = SceneConfig(opening_m=0.25, gravity_m_s2=0.0)

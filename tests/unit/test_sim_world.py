@@ -7,6 +7,7 @@ import pytest
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.health import SimulationUnstableError
 from vel_gripper_sim.lab.bending import bending_sweep
 from vel_gripper_sim.objects import PRESETS, ObjectSpec
 from vel_gripper_sim.resolution import (
@@ -19,7 +20,8 @@ from vel_gripper_sim.resolution import (
     stable_dt_s,
 )
 from vel_gripper_sim.scenes import FREE_OPENING_M, close_on
-from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 MODEL = FingerModel()
 LAW = FoldLaw(MODEL)

@@ -1,7 +1,7 @@
 """The scene's TF frames: where the palm is in the world, and the object on the palm.
 
 Pure geometry (no ROS, no pymunk): :class:`~vel_gripper_sim.session.SimSession` turns a
-:class:`~vel_gripper_sim.world.WorldState` into :class:`Transform` rows, and the node
+:class:`~vel_gripper_sim.world_types.WorldState` into :class:`Transform` rows, and the node
 only converts them to ``geometry_msgs/TransformStamped`` and publishes them on ``/tf``.
 
 Frames (names from ``vel_gripper_common.names``, each but the world under the gripper's
@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass
 
 from vel_gripper_common import names
-from vel_gripper_sim.world import WorldState
+from vel_gripper_sim.world_types import WorldState
 
 Vector3 = tuple[float, float, float]
 #: A unit quaternion (x, y, z, w).

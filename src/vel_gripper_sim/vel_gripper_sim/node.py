@@ -75,7 +75,7 @@ from vel_gripper_sim.frames import FrameNames, PalmPlacement, Transform
 from vel_gripper_sim.markers import world_markers, yaw_quaternion
 from vel_gripper_sim.objects import ObjectSpec, parse_object_spec
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, PRESSURE_TIMEOUT_S, Pacing, SimSession
-from vel_gripper_sim.world import (
+from vel_gripper_sim.world_types import (
     LOCK_LAWS,
     MAX_GRAVITY_M_S2,
     MAX_INERTIA_SCALE,

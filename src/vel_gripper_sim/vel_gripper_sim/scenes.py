@@ -17,7 +17,8 @@ from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS, ObjectSpec
-from vel_gripper_sim.world import GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 #: Wide enough that the two curled fingers never touch (m).
 FREE_OPENING_M = 0.25

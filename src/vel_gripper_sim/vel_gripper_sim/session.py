@@ -19,7 +19,9 @@ from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.frames import FrameNames, PalmPlacement, Transform, scene_transforms
-from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError, WorldState
+from vel_gripper_sim.health import SimulationUnstableError
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig, WorldState
 
 #: A tick steps the world in chunks of this much sim time (s), checking its
 #: wall-time budget between chunks.

@@ -15,6 +15,7 @@ import numpy as np
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS
 from vel_gripper_model import FingerModel, choose_effective_length
 from vel_gripper_model.effective_length import PLACEMENT_ERROR_M
+from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.lab.pull_out import capped_force_n, pull_out_object
@@ -26,7 +27,6 @@ from vel_gripper_sim.scenes import (
     pull_cylinder,
     table_top_depth_m,
 )
-from vel_gripper_sim.world import OBJECT_CLEARANCE_M
 
 #: Auto must not do worse than the better of full and tip by more than this (issue 11).
 AUTO_TOLERANCE = 0.05

@@ -16,7 +16,8 @@ from vel_gripper_sim.lab.common import KPA
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.resolution import Resolution
 from vel_gripper_sim.scenes import FREE_OPENING_M, SETTLE_TIMEOUT_S
-from vel_gripper_sim.world import GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 #: The paper's bending test: 0-130 kPa in 10 kPa steps.
 BENDING_STEP_PA = 10e3

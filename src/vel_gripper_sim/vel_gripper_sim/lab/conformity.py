@@ -17,7 +17,8 @@ from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.outlines import centroid
 from vel_gripper_sim.scenes import close_on, lock_setting
-from vel_gripper_sim.world import GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 #: Conformity: the straight fingers start this far clear of the sample (m).
 CONFORMITY_CLEARANCE_M = 0.0005

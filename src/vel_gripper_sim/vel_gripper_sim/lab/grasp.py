@@ -26,7 +26,8 @@ from vel_gripper_sim.scenes import (
     close_on,
     plan_scene,
 )
-from vel_gripper_sim.world import GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 #: The fixed-opening grasps: the pressures tried per object and mode.
 GRASP_PRESSURES_PA = (60e3, 100e3, 130e3)

@@ -14,6 +14,7 @@ import numpy as np
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked_folds
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
@@ -25,7 +26,8 @@ from vel_gripper_sim.scenes import (
     pull_out_grasp,
     table_top_depth_m,
 )
-from vel_gripper_sim.world import OBJECT_CLEARANCE_M, GripperWorld, SceneConfig
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 #: Pull-out: ramp rate (N/s), give-up force (N), escape distance down or sideways (m)
 #: and how often the load (and the area friction) is updated (s).

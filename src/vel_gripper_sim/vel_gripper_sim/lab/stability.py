@@ -12,6 +12,7 @@ import numpy as np
 
 from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.health import SimulationUnstableError
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.resolution import (
@@ -22,7 +23,8 @@ from vel_gripper_sim.resolution import (
     stable_dt_s,
 )
 from vel_gripper_sim.scenes import FREE_OPENING_M, PULL_CLEARANCE_M, table_top_depth_m
-from vel_gripper_sim.world import GripperWorld, SceneConfig, SimulationUnstableError
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
 
 
 def stability_map(
