@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS
-from vel_gripper_model import FingerModel, choose_effective_length
+from vel_gripper_model import Choice, FingerModel, choose_effective_length
 from vel_gripper_model.effective_length import PLACEMENT_ERROR_M
 from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
@@ -73,6 +73,23 @@ def contour_m(spec: ObjectSpec, depth_m: float, opening_m: float) -> np.ndarray:
     return np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
 
 
+def _model_choice(case: AutoCase, opening_m: float) -> Choice:
+    """The model's choice for ``case``'s object at ``opening_m``: a box by its contour at
+    the case's depth, anything else by its width."""
+    spec = case.spec
+    # The sim's Coulomb coefficient of a finger-object pair is the product of the two
+    # shapes' (FINGER_FRICTION x spec.friction / FINGER_FRICTION): the spec's.
+    box = spec.shape in BOX_SHAPES
+    return choose_effective_length(
+        case.model,
+        opening_m=opening_m,
+        max_pressure_pa=case.pressure_pa,
+        width_m=None if box else spec.extent_m[0],
+        contour_m=contour_m(spec, case.depth_m, opening_m) if box else None,
+        friction=spec.friction,
+    )
+
+
 def run_auto_case(case: AutoCase) -> dict[str, Any]:
     """The model's choice, then the sim's pull-out with it, with full and with tip, at
     every placement of the band (and with every lock count at the nominal one)."""
@@ -81,17 +98,7 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
     model, spec = case.model, case.spec
     width = spec.extent_m[0]
     opening = width + 2.0 * PULL_CLEARANCE_M
-    # The sim's Coulomb coefficient of a finger-object pair is the product of the two
-    # shapes' (FINGER_FRICTION x spec.friction / FINGER_FRICTION): the spec's.
-    box = spec.shape in BOX_SHAPES
-    choice = choose_effective_length(
-        model,
-        opening_m=opening,
-        max_pressure_pa=case.pressure_pa,
-        width_m=None if box else width,
-        contour_m=contour_m(spec, case.depth_m, opening) if box else None,
-        friction=spec.friction,
-    )
+    choice = _model_choice(case, opening)
     n = model.geometry.n_folds
     tip = n - DEFAULT_TIP_FREE_FOLDS
     compared = {0: case.pressure_pa, tip: case.pressure_pa, choice.locked_folds: choice.pressure_pa}

@@ -145,22 +145,40 @@ def findings_table(
     press = sorted({r["pressure_kpa"] for r in rows})
     small, large = diam[0], diam[-1]
     kpa = " / ".join(f"{p:.0f}" for p in press)
-    table = []
+    return [
+        _pressure_finding(rows, diam, kpa, tip_locked),
+        _diameter_finding(rows, diam, kpa, trend),
+        _small_finding(pull, rows, small, kpa, tip_locked),
+        _large_finding(rows, large, tip_locked),
+        _constant_finding(conf),
+        _irregular_finding(conf["summary"]),
+        _grasps_finding(grasp),
+    ]
 
+
+def _pressure_finding(
+    rows: list[dict[str, Any]], diam: list[float], kpa: str, tip_locked: int
+) -> dict[str, Any]:
+    """The 'pressure' row."""
+    small = diam[0]
     series = [_pull(rows, TABLE_TOP, x, d) for x in (0, tip_locked) for d in diam]
     touching = [s for s in series if all(f > 0 for f in s)]
     rise_p = rising_fraction(touching)
-    table.append(
-        _row(
-            "pressure",
-            f"{rise_p:.0%} of pressure steps rise (full and tip, every touching diameter, "
-            f"table-top); full {small:.0f} mm: {_fmt(_pull(rows, TABLE_TOP, 0, small))} N "
-            f"at {kpa} kPa",
-            rise_p == 1.0,
-            {"rising_fraction": rise_p},
-        )
+    return _row(
+        "pressure",
+        f"{rise_p:.0%} of pressure steps rise (full and tip, every touching diameter, "
+        f"table-top); full {small:.0f} mm: {_fmt(_pull(rows, TABLE_TOP, 0, small))} N "
+        f"at {kpa} kPa",
+        rise_p == 1.0,
+        {"rising_fraction": rise_p},
     )
 
+
+def _diameter_finding(
+    rows: list[dict[str, Any]], diam: list[float], kpa: str, trend: dict[str, Any]
+) -> dict[str, Any]:
+    """The 'diameter' row."""
+    small, large = diam[0], diam[-1]
     trend_full = {
         "table-top, D + 1 mm, Coulomb": [_pull(rows, TABLE_TOP, 0, d) for d in diam],
         "fixed opening, Coulomb": [_pull(rows, FIXED_OPENING, 0, d) for d in diam],
@@ -177,98 +195,102 @@ def findings_table(
     ratio_text = "; ".join(
         f"{k}: {' / '.join(f'{x:.2f}' for x in v)} at {kpa} kPa" for k, v in ratios.items()
     )
-    table.append(
-        _row(
-            "diameter",
-            f"F({large:.0f} mm) / F({small:.0f} mm), full: {ratio_text}; fixed opening with "
-            f"area friction {NOMINAL_SHEAR_PA / 1e3:g} kPa: "
-            f"{' / '.join(f'{x:.2f}' for x in skin_ratio)} at "
-            f"{' / '.join(f'{p:.0f}' for p in trend_kpa)} kPa",
-            rises,
-            {"coulomb_ratios": ratios, "area_friction_ratios": shear_rises},
-        )
+    return _row(
+        "diameter",
+        f"F({large:.0f} mm) / F({small:.0f} mm), full: {ratio_text}; fixed opening with "
+        f"area friction {NOMINAL_SHEAR_PA / 1e3:g} kPa: "
+        f"{' / '.join(f'{x:.2f}' for x in skin_ratio)} at "
+        f"{' / '.join(f'{p:.0f}' for p in trend_kpa)} kPa",
+        rises,
+        {"coulomb_ratios": ratios, "area_friction_ratios": shear_rises},
     )
 
+
+def _small_finding(
+    pull: dict[str, Any], rows: list[dict[str, Any]], small: float, kpa: str, tip_locked: int
+) -> dict[str, Any]:
+    """The 'small' row."""
     tip_small, full_small = (
         _pull(rows, TABLE_TOP, tip_locked, small),
         _pull(rows, TABLE_TOP, 0, small),
     )
     beats = [t > f for t, f in zip(tip_small, full_small, strict=True)]
-    table.append(
-        _row(
-            "small",
-            f"{small:.0f} mm, table-top: tip {_fmt(tip_small)} N against full "
-            f"{_fmt(full_small)} N at {kpa} kPa (cap {pull['max_pull_n']:.0f} N)",
-            all(beats) and bool(beats),
-            {"tip_n": tip_small, "full_n": full_small},
-        )
+    return _row(
+        "small",
+        f"{small:.0f} mm, table-top: tip {_fmt(tip_small)} N against full "
+        f"{_fmt(full_small)} N at {kpa} kPa (cap {pull['max_pull_n']:.0f} N)",
+        all(beats) and bool(beats),
+        {"tip_n": tip_small, "full_n": full_small},
     )
 
+
+def _large_finding(rows: list[dict[str, Any]], large: float, tip_locked: int) -> dict[str, Any]:
+    """The 'large' row."""
     tip_large = _pull(rows, TABLE_TOP, tip_locked, large)
     tip_large_best = _pull(rows, BEST_DEPTH, tip_locked, large)
-    table.append(
-        _row(
-            "large",
-            f"{large:.0f} mm, tip: {_fmt(tip_large)} N at the table-top placement (full "
-            f"{_fmt(_pull(rows, TABLE_TOP, 0, large))} N); at its best depth "
-            f"{_fmt(tip_large_best)} N",
-            all(f == 0.0 for f in tip_large) and bool(tip_large),
-            {"tip_table_top_n": tip_large, "tip_best_depth_n": tip_large_best},
-        )
+    return _row(
+        "large",
+        f"{large:.0f} mm, tip: {_fmt(tip_large)} N at the table-top placement (full "
+        f"{_fmt(_pull(rows, TABLE_TOP, 0, large))} N); at its best depth "
+        f"{_fmt(tip_large_best)} N",
+        all(f == 0.0 for f in tip_large) and bool(tip_large),
+        {"tip_table_top_n": tip_large, "tip_best_depth_n": tip_large_best},
     )
 
+
+def _constant_finding(conf: dict[str, Any]) -> dict[str, Any]:
+    """The 'constant' row."""
     summary = conf["summary"]
     discs = [s for s in summary if s["object"] == "half_disc"]
-    table.append(
-        _row(
-            "constant",
-            "; ".join(
-                f"half-disc: full {s['full_mm']:.1f} mm ({s['full_pressure_kpa']:.0f} kPa) "
-                f"against the best lock count {s['best_locked_folds']} locked, "
-                f"{s['best_locked_mm']:.1f} mm"
-                for s in discs
-            )
-            + f" (face within {conf['tolerance_mm']:.2g} mm)",
-            bool(discs) and all(s["locked_over_full"] < 1.0 for s in discs),
-            {"half_disc": discs},
+    return _row(
+        "constant",
+        "; ".join(
+            f"half-disc: full {s['full_mm']:.1f} mm ({s['full_pressure_kpa']:.0f} kPa) "
+            f"against the best lock count {s['best_locked_folds']} locked, "
+            f"{s['best_locked_mm']:.1f} mm"
+            for s in discs
         )
+        + f" (face within {conf['tolerance_mm']:.2g} mm)",
+        bool(discs) and all(s["locked_over_full"] < 1.0 for s in discs),
+        {"half_disc": discs},
     )
 
+
+def _irregular_finding(summary: list[dict[str, Any]]) -> dict[str, Any]:
+    """The 'irregular' row."""
     irregular = [s for s in summary if s["kind"] == IRREGULAR]
     better = [s for s in irregular if s["locked_over_full"] > 1.0]
-    table.append(
-        _row(
-            "irregular",
-            "; ".join(
-                f"{s['object']}: {s['best_locked_folds']} locked {s['best_locked_mm']:.1f} mm "
-                f"against full {s['full_mm']:.1f} mm"
-                for s in irregular
-            )
-            + f" ({len(better)} of {len(irregular)} better)",
-            len(better) >= 2,
-            {
-                "samples": irregular,
-                "constant_curvature": [s for s in summary if s["kind"] == CONSTANT],
-            },
+    return _row(
+        "irregular",
+        "; ".join(
+            f"{s['object']}: {s['best_locked_folds']} locked {s['best_locked_mm']:.1f} mm "
+            f"against full {s['full_mm']:.1f} mm"
+            for s in irregular
         )
+        + f" ({len(better)} of {len(irregular)} better)",
+        len(better) >= 2,
+        {
+            "samples": irregular,
+            "constant_curvature": [s for s in summary if s["kind"] == CONSTANT],
+        },
     )
 
+
+def _grasps_finding(grasp: dict[str, Any]) -> dict[str, Any]:
+    """The 'grasps' row."""
     held = grasp["summary"]
-    table.append(
-        _row(
-            "grasps",
-            f"at one {grasp['opening_mm']:.0f} mm opening: "
-            + "; ".join(
-                f"{g['object']} held ({', '.join(g['held_by'])})"
-                if g["held"]
-                else f"{g['object']} DROPPED"
-                for g in held
-            ),
-            all(g["held"] for g in held),
-            {"summary": held},
-        )
+    return _row(
+        "grasps",
+        f"at one {grasp['opening_mm']:.0f} mm opening: "
+        + "; ".join(
+            f"{g['object']} held ({', '.join(g['held_by'])})"
+            if g["held"]
+            else f"{g['object']} DROPPED"
+            for g in held
+        ),
+        all(g["held"] for g in held),
+        {"summary": held},
     )
-    return table
 
 
 def plot_paper(result: dict[str, Any], path: Path) -> None:
