@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import pytest
 from cli_helpers import run_cli
-from harness import LOADED_WATCHDOG, pressure_above, pressure_below
+from harness import LOADED_WATCHDOG, Proc, pressure_above, pressure_below
 
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
@@ -174,3 +174,14 @@ def test_a_rejected_command_names_the_value_and_the_reachable_range(client):
     assert client.set_effective_length(free_folds=N_FOLDS).success
     out = cli("command", "0.5", "--max-effort", "-1")
     assert "max_effort -1.0 N*m is negative; the limit is 0 (none)" in out.stdout
+
+
+def test_a_second_driver_is_told_the_launcher_s_namespace_option(launch):
+    """The refusal gives ``vel-gripper launch --namespace``, not only ros2-run syntax."""
+    twin = Proc("-m", "vel_gripper_driver", "--ros-args", "-r", f"__ns:={NAMESPACE}")
+    assert twin.finish() == 1, twin.output
+    line = next(x for x in twin.lines if "already running" in x)
+    assert f"another {NAMESPACE}/driver is already running" in line
+    assert "`vel-gripper launch --namespace /other`" in line
+    assert "`ros2 run ... --ros-args -r __ns:=/other`" in line
+    assert launch.dead() == []

@@ -92,3 +92,27 @@ def test_a_stream_the_client_does_not_follow_is_a_value_error():
         pytest.raises(ValueError, match="does not follow 'status'"),
     ):
         c.status(SHORT_TIMEOUT_S)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (
+            ("state", "--watch", "-1"),
+            "argument --watch: '-1' must be a finite number of seconds >= 0",
+        ),
+        (("joints", "--watch", "nan"), "'nan' must be a finite number of seconds >= 0"),
+        (
+            ("command", "0.5", "--wait", "0"),
+            "argument --wait: '0' must be a finite number of seconds > 0",
+        ),
+        (("grasp", "--grasp-timeout", "inf"), "'inf' must be a finite number of seconds > 0"),
+        (("bench", "--calls", "0"), "argument --calls: '0' must be a whole number >= 1"),
+        (("bench", "--calls", "x"), "argument --calls: 'x' is not a whole number"),
+    ],
+)
+def test_a_bad_wait_or_count_is_a_usage_error_naming_value_and_limit(argv, words, capsys):
+    with pytest.raises(SystemExit) as exc:
+        parse(*argv)
+    assert exc.value.code == cli.EXIT_UNAVAILABLE
+    assert words in capsys.readouterr().err

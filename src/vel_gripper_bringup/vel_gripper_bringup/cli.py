@@ -43,6 +43,38 @@ WATCH_SEPARATOR = "---"
 Subparsers = Any
 
 
+def seconds(text: str, *, zero_ok: bool = False) -> float:
+    """An argparse type: a finite number of seconds, > 0 (or >= 0 with ``zero_ok``); a bad
+    one is a usage error naming the value and the limit."""
+    value = _number(text, float)
+    if not (math.isfinite(value) and (value >= 0.0 if zero_ok else value > 0.0)):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} must be a finite number of seconds {'>= 0' if zero_ok else '> 0'}"
+        )
+    return value
+
+
+def watch_seconds(text: str) -> float:
+    """``--watch S``: how long to keep printing, >= 0 s (0: once)."""
+    return seconds(text, zero_ok=True)
+
+
+def count(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
+    value = _number(text, int)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 1")
+    return value
+
+
+def _number(text: str, kind: type[int] | type[float]) -> Any:
+    try:
+        return kind(text)
+    except ValueError:
+        word = "whole number" if kind is int else "number"
+        raise argparse.ArgumentTypeError(f"{text!r} is not a {word}") from None
+
+
 def _reply(reply: Reply) -> int:
     print(reply.message or ("ok" if reply.success else "refused"))
     return EXIT_OK if reply.success else EXIT_REFUSED
@@ -286,7 +318,9 @@ def _add_lifecycle(sub: Subparsers) -> None:
 
 
 def _add_watch(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--watch", type=float, default=0.0, metavar="S", help="keep printing S seconds")
+    p.add_argument(
+        "--watch", type=watch_seconds, default=0.0, metavar="S", help="keep printing S seconds"
+    )
 
 
 def _add_state(sub: Subparsers) -> None:
@@ -320,7 +354,7 @@ def _add_grasp(sub: Subparsers) -> None:
     )
     p.add_argument(
         "--grasp-timeout",
-        type=float,
+        type=seconds,
         default=None,
         metavar="S",
         help="wait for the result (default 30; the controller's own limit is grasp.timeout_s)",
@@ -336,7 +370,7 @@ def _add_command(sub: Subparsers) -> None:
         "--max-effort", type=float, default=0.0, help="contact moment limit, N*m (0: none)"
     )
     p.add_argument(
-        "--wait", type=float, default=30.0, metavar="S", help="longest wait for the result"
+        "--wait", type=seconds, default=30.0, metavar="S", help="longest wait for the result"
     )
     p.set_defaults(run=cmd_command)
 
@@ -358,7 +392,7 @@ def _add_record(sub: Subparsers) -> None:
 
 def _add_bench(sub: Subparsers) -> None:
     p = sub.add_parser("bench", help="latency of parameter sets against the running driver")
-    p.add_argument("--calls", type=int, default=BENCH_CALLS)
+    p.add_argument("--calls", type=count, default=BENCH_CALLS, help="parameter sets to time")
     p.set_defaults(run=cmd_bench)
 
 

@@ -274,7 +274,7 @@ class GripperClient:
     def snapshot(self) -> GripperState:
         """A copy of the latest state."""
         with self._lock:
-            return GripperState(**{k: _copy(v) for k, v in vars(self.state).items()})
+            return self.state.copy()
 
     # -- services -----------------------------------------------------------------
     def _client(self, srv_type: Any, name: str) -> Any:
@@ -519,12 +519,20 @@ class GripperClient:
             free_folds = n - locked_folds
         assert free_folds is not None
         if not 0 <= free_folds <= _UINT8_MAX:
-            raise ValueError(f"free_folds {free_folds} must be in [0, {_UINT8_MAX}] (uint8)")
+            raise ValueError(self._fold_range(free_folds, timeout_s))
         request = SetEffectiveLength.Request(free_folds=free_folds)
         resp = self.call(SetEffectiveLength, names.SET_EFFECTIVE_LENGTH_SERVICE, request, timeout_s)
         return LengthReply(
             bool(resp.success), str(resp.message), int(resp.free_folds), int(resp.locked_folds)
         )
+
+    def _fold_range(self, free_folds: int, timeout_s: float) -> str:
+        """Why ``free_folds`` cannot be sent: the finger's range if the status says it."""
+        try:
+            n = self.status(min(timeout_s, TOPIC_TIMEOUT_S)).n_folds
+        except GripperUnavailableError:
+            return f"free_folds {free_folds} must be in [0, {_UINT8_MAX}] (uint8)"
+        return f"free_folds {free_folds} must be an integer in [1, {n}] ({n}: full mode)"
 
     # -- the managed driver's lifecycle ----------------------------------------------
     def lifecycle_state(self, timeout_s: float = SERVICE_TIMEOUT_S) -> str:
@@ -582,11 +590,3 @@ class GripperClient:
         except GripperTimeoutError:
             return f"see the driver's log and /diagnostics {key!r}"
         return entry.values["last_error"]
-
-
-def _copy(value: Any) -> Any:
-    if isinstance(value, list):
-        return list(value)
-    if isinstance(value, dict):
-        return dict(value)
-    return value

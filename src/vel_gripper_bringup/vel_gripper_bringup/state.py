@@ -147,6 +147,10 @@ class GripperState:
     #: The latest ``grasp_wrench`` force (x, y; N) and torque about z (N*m).
     wrench: tuple[float, float, float] | None = None
 
+    def copy(self) -> GripperState:
+        """A copy whose lists and dicts are its own (the entries are immutable)."""
+        return GripperState(**{k: _copy(v) for k, v in vars(self).items()})
+
     def finger_angle_rad(self, finger: str) -> float | None:
         """Sum of the fold angles of ``finger`` ("left" or "right"): its tip angle."""
         values = self.fold_angles_rad(finger)
@@ -215,3 +219,11 @@ def _float(text: str | None) -> float | None:
         return None if text is None else float(text)
     except ValueError:
         return None
+
+
+def _copy(value: Any) -> Any:
+    if isinstance(value, list):
+        return list(value)
+    if isinstance(value, dict):
+        return dict(value)
+    return value

@@ -535,7 +535,9 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
             pids = ", ".join("?" if p is None else str(p) for p in found)
             raise DriverStartupError(
                 f"another {name} is already running (pid {pids}): one driver per namespace; "
-                "stop it, or start this one with -r __ns:=<another namespace>"
+                "stop it, or start this one in another namespace: `vel-gripper launch "
+                "--namespace /other`, `ros2 launch ... namespace:=/other`, or "
+                "`ros2 run ... --ros-args -r __ns:=/other`"
             )
 
     def shutdown_hardware(self) -> Result | None:
