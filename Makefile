@@ -6,7 +6,8 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 IFACE_STAMP := $(VENV)/.interfaces
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim \
-	src/vel_gripper_controller src/vel_gripper_description src/vel_gripper_bringup
+	src/vel_gripper_controller src/vel_gripper_description src/vel_gripper_bringup \
+	src/vel_gripper_fe
 # rosidl (ament_cmake) packages compiled into the venv by tools/build_interfaces.sh; the
 # control_msgs and tf2_msgs subsets are venv-only (colcon and Docker use the distribution's).
 IFACE_PACKAGES := src/vel_gripper_interfaces interfaces/venv_only/control_msgs \
@@ -60,6 +61,7 @@ typecheck: install
 	$(VENV)/bin/mypy --strict src/vel_gripper_model/vel_gripper_model
 	$(VENV)/bin/mypy --strict src/vel_gripper_controller/vel_gripper_controller
 	$(VENV)/bin/mypy --strict src/vel_gripper_description/vel_gripper_description
+	$(VENV)/bin/mypy --strict src/vel_gripper_fe/vel_gripper_fe
 	# Non-strict (relaxations in pyproject.toml).
 	$(VENV)/bin/mypy src/vel_gripper_common/vel_gripper_common src/vel_gripper_driver/vel_gripper_driver
 	$(VENV)/bin/mypy src/vel_gripper_sim/vel_gripper_sim

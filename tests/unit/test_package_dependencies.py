@@ -22,6 +22,11 @@ THIRD_PARTY = {
     "pymunk": (None, "pymunk"),  # no rosdep key: pip only (see package.xml comment)
     "rosbags": (None, "rosbags"),  # the same
     "xacro": ("xacro", "xacro"),  # a ROS package on a full install, a PyPI one here
+    # vel_gripper_fe: pip only (no rosdep keys; see its package.xml comment).
+    "felupe": (None, "felupe==11.3.0"),
+    "tensortrax": (None, "tensortrax==0.29.0"),
+    "distributed": (None, "distributed"),
+    "tqdm": (None, "tqdm"),
 }
 #: Optional imports (imported lazily, a setup.py extra; package.xml says so in a comment).
 OPTIONAL = {("vel_gripper_model", "matplotlib")}
@@ -45,6 +50,8 @@ MAY_IMPORT = {
         "vel_gripper_common", "vel_gripper_model", "vel_gripper_driver", "vel_gripper_sim",
         "vel_gripper_controller", "vel_gripper_description",
     },
+    # The FE twin: the model only; nothing but benchmarks, tests and the bring-up CLI use it.
+    "vel_gripper_fe": {"vel_gripper_model"},
 }  # fmt: skip
 
 
@@ -107,6 +114,12 @@ def test_first_party_imports_run_one_way(package):
     assert first_party <= MAY_IMPORT[package], (
         f"{package} imports {sorted(first_party - MAY_IMPORT[package])}"
     )
+
+
+def test_nothing_but_the_bringup_imports_the_fe_twin():
+    for package in PACKAGES:
+        if package not in {"vel_gripper_fe", "vel_gripper_bringup"}:
+            assert "vel_gripper_fe" not in imported_roots(package), package
 
 
 def test_the_driver_needs_no_numerics():
