@@ -267,6 +267,7 @@ def _add_launch(sub: Subparsers) -> None:
         "launch", help="start the driver, the sim and the controller and supervise them"
     )
     launcher.add_arguments(p)
+    launcher.add_board_argument(p)
 
 
 def _add_mode(sub: Subparsers) -> None:
@@ -431,7 +432,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if args.command == "launch":
         try:
-            return launcher.run(launcher.config_from_args(args), mode=args.mode or None)
+            with launcher.board_for(args):
+                return launcher.run(launcher.config_from_args(args), mode=args.mode or None)
         except launcher.LaunchError as exc:
             print(f"launch: {exc}", file=sys.stderr)
             return EXIT_UNAVAILABLE

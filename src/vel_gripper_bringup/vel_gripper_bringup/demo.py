@@ -35,7 +35,14 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from vel_gripper_bringup.client import GripperClient, GripperState
 from vel_gripper_bringup.grasp import GraspSettings, grasp
-from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
+from vel_gripper_bringup.launcher import (
+    BOARD_HELP,
+    BOARDS,
+    DEFAULT_CONFIG,
+    Launch,
+    LaunchConfig,
+    board_overrides,
+)
 from vel_gripper_common import names, qos
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.names import service_path
@@ -374,9 +381,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--bag", type=Path, default=None, help="also record the streams to this bag folder (new)"
     )
+    parser.add_argument("--board", choices=BOARDS, default="", help=BOARD_HELP)
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
-    config = LaunchConfig.load(args.config, DEMO_OVERRIDES)
+    with board_overrides(args.board) as on_board:  # --board sim: the driver on the firmware
+        return _run(args, LaunchConfig.load(args.config, DEMO_OVERRIDES + on_board))
+
+
+def _run(args: argparse.Namespace, config: LaunchConfig) -> int:
     print(f"[1/{len(STEPS) + 2}] launching driver, sim and controller ...", flush=True)
     t0 = time.monotonic()
     log_path = args.out / "demo_nodes.log"

@@ -96,6 +96,9 @@ class SimBoard:
             stderr=subprocess.STDOUT,
             text=True,
             bufsize=1,
+            # Its own session: a Ctrl-C to a launcher must not stop the board before the
+            # driver has vented through it (the owner closes it last; stdin EOF ends it).
+            start_new_session=True,
         )
         self._lines: queue.Queue[str] = queue.Queue()
         self.output: list[str] = []  # everything the harness printed

@@ -21,6 +21,13 @@ installs (``docker/`` and ``launch/`` hold the ``ros2 launch`` equivalent). It
   on the graph is the child's (not a stale one's; :mod:`vel_gripper_common.graph`).
 """
 
+from vel_gripper_bringup.launcher.board import (
+    BOARD_HELP,
+    BOARDS,
+    add_board_argument,
+    board_for,
+    board_overrides,
+)
 from vel_gripper_bringup.launcher.config import (
     ACTION_SERVICES,
     AUTOSTART,
@@ -66,6 +73,8 @@ __all__ = [
     "ACTION_SERVICES",
     "ARGUMENTS",
     "AUTOSTART",
+    "BOARDS",
+    "BOARD_HELP",
     "CHILD",
     "DEFAULT_CONFIG",
     "GRIPPER_CLOCK_TOPIC",
@@ -87,6 +96,9 @@ __all__ = [
     "NodeSpec",
     "Readiness",
     "add_arguments",
+    "add_board_argument",
+    "board_for",
+    "board_overrides",
     "config_from_args",
     "config_from_options",
     "expectations",

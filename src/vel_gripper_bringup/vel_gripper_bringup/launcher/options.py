@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+from vel_gripper_bringup.launcher.board import add_board_argument, board_for
 from vel_gripper_bringup.launcher.config import DEFAULT_CONFIG, LaunchConfig, LaunchError
 from vel_gripper_bringup.launcher.supervisor import run
 from vel_gripper_common.modes import GripperMode
@@ -148,9 +149,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     catch_stop_signals()
     parser = argparse.ArgumentParser(prog="vel-gripper launch", description=__doc__.split("\n")[0])
     add_arguments(parser)
+    add_board_argument(parser)
     args = parser.parse_args(argv)
     try:
-        return run(config_from_args(args), mode=args.mode or None)
+        with board_for(args):
+            return run(config_from_args(args), mode=args.mode or None)
     except LaunchError as exc:
         print(f"launch: {exc}", file=sys.stderr)
         return 2
