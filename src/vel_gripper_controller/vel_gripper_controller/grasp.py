@@ -86,6 +86,16 @@ class GraspPhase(StrEnum):
 TERMINAL = frozenset({GraspPhase.HOLD, GraspPhase.FAILED, GraspPhase.CANCELED})
 
 
+def lock_words(free_folds: int, locked_folds: int, tip_free_folds: int) -> str:
+    """A lock in the effective length's words, ``6 free, 4 locked folds``; named a mode only
+    when it is one: ``(full mode)`` with no fold locked, ``(tip mode)`` for the configured
+    tip lock (``tip_free_folds``) and for no other."""
+    text = f"{free_folds} free, {locked_folds} locked folds"
+    if locked_folds == 0:
+        return f"{text} (full mode)"
+    return f"{text} (tip mode)" if free_folds == tip_free_folds else text
+
+
 @dataclass(frozen=True)
 class GraspGoal:
     """The Grasp action goal: ``mode`` full/tip/auto, ``object_width_m`` (0: unknown),
@@ -369,20 +379,23 @@ class GraspCore:
         if m.fault:
             return f"fault: {m.fault}"
         if self._refused is not None:
-            return f"mode {self.mode} ({self._free()} free folds) refused: {self._refused}"
+            return f"the lock at {self._lock_text()} refused: {self._refused}"
         if t - self.start_s > p.timeout_s:
             return f"no grasp within {p.timeout_s:g} s (in phase {self.phase})"
         if self.phase in {GraspPhase.VENT, GraspPhase.MODE} and t - self.phase_s > p.mode_timeout_s:
             what = (
                 f"pressure below {p.vented_kpa:g} kPa"
                 if self.phase == GraspPhase.VENT
-                else f"{self.locked} locked folds (mode {self.mode})"
+                else f"lock at {self._lock_text()}"
             )
             return f"{self.phase}: no {what} within {p.mode_timeout_s:g} s"
         return None
 
     def _free(self) -> int:
         return self.model.geometry.n_folds - (self.locked or 0)
+
+    def _lock_text(self) -> str:
+        return lock_words(self._free(), self.locked or 0, self.params.tip_free_folds)
 
     def _enter(self, phase: GraspPhase, t: float) -> None:
         self.phase, self.phase_s, self._asked = phase, t, False
@@ -416,8 +429,7 @@ class GraspCore:
                 self._result = self._make_result(
                     True,
                     f"contact at {self.contact_kpa:.1f} kPa, holding {self.hold_kpa:.1f} kPa "
-                    f"in {self.mode} mode ({self._free()} free folds)"
-                    + (f"; {self.why}" if self.why else ""),
+                    f"with {self._lock_text()}" + (f"; {self.why}" if self.why else ""),
                     t,
                 )
             else:
