@@ -12,7 +12,7 @@ For each cylinder (20-80 mm, table-top placement, opening D + 1 mm, cap 130 kPa)
    x a 0.5 kPa pressure grid, one ``FingerModel.centerline`` per point, with the same
    criterion, timed per choice. The two must agree on the lock count;
 3. the model's criterion ``hold`` (the pull-out force of the grasp, N: the peak of the
-   escape path, ``effective_length``'s module docstring) for the choice, for full (0 locked)
+   escape path, docs/effective-length.md) for the choice, for full (0 locked)
    and for the default tip (3 free folds), and the squeeze at touch beside it.
 
 Also timed: building the tables, and one choice from a contour (a 30 mm circle as

@@ -8,6 +8,7 @@ request goes over DDS from a peer node. Each test prints its figures.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -194,6 +195,57 @@ def test_vent_on_a_hung_device_is_answered_within_the_bound_and_the_device_vents
     print(f"D12: {reply.message}")
     pressurise(peer, 30.0)
     assert emulator.logic.cap_counts == p.kpa_to_counts(CAP_KPA)  # the cap held
+
+
+#: A device that stopped reading its line: the driver's CPU while three vents wait on it.
+#: Before the write deadline pyserial retried EAGAIN in a loop: 38 % of a core measured at
+#: load 7.9 (all the box gave it), the worker stuck for good; after: 7 %.
+STOPPED_CPU_SHARE = 0.25
+STOPPED_WINDOW_S = 3.0
+
+
+def _process_cpu_s(pid: int) -> float:
+    with open(f"/proc/{pid}/stat", encoding="ascii") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def _fill_port(port: str) -> None:
+    """Fill the device's input to the last byte (it no longer reads)."""
+    fd = os.open(port, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    try:
+        for chunk in (1024, 1):
+            with contextlib.suppress(BlockingIOError):
+                while True:
+                    os.write(fd, b"x" * chunk)
+    finally:
+        os.close(fd)
+
+
+def test_a_device_that_stops_reading_costs_the_driver_no_cpu_and_vent_still_runs(rig):
+    """Issue 30: "a hung device costs a whole core". pyserial's write, with no write
+    timeout, spun on EAGAIN once the device's input was full, holding the link: the
+    worker never ran another command (vents answered "the hardware worker is blocked")."""
+    emulator, peer, proc, _out = rig
+    pressurise(peer)
+    peer.client(Trigger, "vent").wait_for_service(timeout_sec=10.0)
+    emulator.mode = "stopped"
+    wait_until(lambda: not emulator.reading, FAULT_WAIT_S, "the device stops reading")
+    _fill_port(emulator.port)
+    c0, t0 = _process_cpu_s(proc.pid), time.monotonic()
+    with ThreadPoolExecutor(3) as pool:
+        vents = [pool.submit(timed, peer, Trigger, "vent", Trigger.Request()) for _ in range(3)]
+        time.sleep(STOPPED_WINDOW_S)  # the measurement window itself, not a readiness wait
+        share = (_process_cpu_s(proc.pid) - c0) / (time.monotonic() - t0)
+        results = [v.result() for v in vents]
+    print(f"stopped device: driver CPU {share * 100:.0f} % of a core over {STOPPED_WINDOW_S} s")
+    for _name, took, reply in results:
+        print(f"stopped device: vent after {took:.2f} s: {reply.message!r}")
+        assert took <= VENT_TIMEOUT_S + TRANSPORT_SLACK_S, (took, reply.message)
+        assert "vent command failed" in reply.message, reply.message  # the worker ran it
+    assert share < STOPPED_CPU_SHARE, share
+    emulator.mode = "normal"
+    assert proc.poll() is None
 
 
 #: How long a latched fault may take to show (tracking faults wait tracking_timeout_s).

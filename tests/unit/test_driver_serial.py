@@ -390,6 +390,7 @@ def test_a_device_that_stops_reading_costs_no_cpu_and_fails_in_bounded_time(emul
     Before the fix this call did not return within 3 s and its process used ~53 % of a
     core on the loaded 2-core box (all it was given); now it waits in select."""
     emulator.mode = "stopped"
+    wait_until(lambda: not emulator.reading, what="the device stops reading")
     _fill_input(emulator.port)
     result: dict[str, object] = {}
 

@@ -19,13 +19,15 @@ from vel_gripper_model.effective_length import (
     PLACEMENT_ERROR_M,
     TABLE_TOP_INSET_M,
     BruteForceSearch,
+    brute_force_choice,
+    tables_for,
+)
+from vel_gripper_model.effective_length._geometry import (
     _Circle,
     _Polygon,
     _pull_resistance,
     _PullContact,
     _Segments,
-    brute_force_choice,
-    tables_for,
 )
 
 MODEL = FingerModel()

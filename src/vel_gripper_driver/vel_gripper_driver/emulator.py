@@ -196,6 +196,7 @@ class Emulator:
         self.frames_rejected = 0
         self.frames_executed = 0
         self.frames_ignored = 0  # received while hung
+        self.reading = False  # the serving thread reads its pty (not stopped, not unplugged)
         self._fds: tuple[int, int] | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -278,7 +279,8 @@ class Emulator:
         discarding = False  # an over-long line: dropped up to its newline
         while not self._stop.is_set():
             fds = self._fds
-            if fds is None or self.mode == "stopped":
+            self.reading = fds is not None and self.mode != "stopped"
+            if not self.reading:
                 # Unplugged (nothing to read until reconnect()), or stopped: not reading.
                 time.sleep(POLL_S)
                 buffer = b"" if fds is None else buffer
