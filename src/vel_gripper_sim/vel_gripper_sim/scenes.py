@@ -4,7 +4,7 @@
 kind, opening); :func:`plan_scene` turns a plan into its object and opening, and
 :func:`close_on` closes the fingers on it. :func:`pull_out_grasp` places an object on the
 table (:func:`table_top_depth_m`) and closes on it. The experiments that run these scenes
-are :mod:`vel_gripper_sim.lab`'s. This module imports no ROS and no matplotlib.
+are :mod:`vel_gripper_sim.lab`'s. This module imports no ROS and no plotting.
 """
 
 from __future__ import annotations
