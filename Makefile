@@ -105,6 +105,7 @@ bench: install
 	$(PY) benchmarks/load.py
 	$(PY) benchmarks/flood.py
 	$(PY) benchmarks/actions.py
+	$(PY) benchmarks/serial_latency.py
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
 # silently; writes to out/bench-quick/, never to benchmarks/results/.
@@ -118,6 +119,7 @@ bench-quick: install
 	$(PY) benchmarks/load.py --quick
 	$(PY) benchmarks/flood.py --quick
 	$(PY) benchmarks/actions.py --quick
+	$(PY) benchmarks/serial_latency.py --quick
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache

@@ -182,6 +182,10 @@ class SimBoard:
         """The firmware's own cap (its ``cap_counts`` variable), read from its RAM."""
         return int.from_bytes(self.peek(symbol_address(self.elf_path, "cap_counts"), 2), "little")
 
+    @property
+    def pid(self) -> int:
+        return self._proc.pid
+
     def alive(self) -> bool:
         return self._proc.poll() is None
 
