@@ -30,6 +30,7 @@ setup(
         "vel_gripper_model",
     ],
     zip_safe=True,
+    entry_points={"console_scripts": ["vel-gripper-fe-calibrate = vel_gripper_fe.calibrate:main"]},
     description="Finite-element twin of the fold finger (felupe; no ROS).",
     license="Apache-2.0",
     python_requires=">=3.10",

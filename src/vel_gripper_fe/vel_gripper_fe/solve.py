@@ -46,6 +46,11 @@ STEP_GROWTH = 1.5
 #: Fold walls closer than this (m) count as touching (self-contact is only detected).
 DEFAULT_CONTACT_GAP_M = 0.0
 
+#: Linear solvers: SciPy's SuperLU (always there) or MKL PARDISO through pypardiso (optional,
+#: about 900 MB of Intel runtime wheels; 5-10x faster at 50k+ DOFs, README). "auto" takes
+#: pypardiso when it imports.
+LINEAR_SOLVERS = frozenset({"auto", "superlu", "pardiso"})
+
 STATUS_COMPLETE = "complete"
 STATUS_CONTACT = "contact"
 STATUS_NOT_CONVERGED = "not converged"
@@ -67,6 +72,7 @@ class SolverOptions:
     contact_gap_m: float = DEFAULT_CONTACT_GAP_M
     stop_at_contact: bool = True
     lock: str = "tops"
+    linear_solver: str = "auto"
 
     def __post_init__(self) -> None:
         _positive("max_step_pa", self.max_step_pa)
@@ -81,6 +87,10 @@ class SolverOptions:
             )
         if not isinstance(self.contact_gap_m, int | float) or not math.isfinite(self.contact_gap_m):
             raise ValueError(f"contact_gap_m = {self.contact_gap_m!r} must be a finite number")
+        if self.linear_solver not in LINEAR_SOLVERS:
+            raise ValueError(
+                f"linear_solver = {self.linear_solver!r}: expected one of {sorted(LINEAR_SOLVERS)}"
+            )
         if self.lock not in LOCK_KINDS:
             raise ValueError(f"lock = {self.lock!r}: expected one of {sorted(LOCK_KINDS)}")
 
@@ -114,6 +124,8 @@ class FEResult:
     options: SolverOptions = field(default_factory=SolverOptions)
     #: CPU time of this process (s): on a shared machine, wall time alone misleads.
     cpu_s: float = math.nan
+    #: The linear solver that ran ("superlu" or "pardiso").
+    linear_solver: str = ""
 
     @property
     def ok(self) -> bool:
@@ -159,6 +171,23 @@ def check_locked_folds(geometry: FingerGeometry, locked_folds: object) -> int:
     return int(locked_folds)
 
 
+def linear_solver(name: str) -> tuple[str, Any]:
+    """(name used, spsolve-like callable) for ``name`` in LINEAR_SOLVERS."""
+    if name in {"auto", "pardiso"}:
+        try:
+            import pypardiso  # type: ignore[import-not-found]  # noqa: PLC0415 - optional
+        except ImportError:
+            if name == "pardiso":
+                raise ValueError(
+                    "linear_solver = 'pardiso' needs pypardiso: pip install pypardiso==0.4.7"
+                ) from None
+        else:
+            return "pardiso", pypardiso.spsolve
+    from scipy.sparse.linalg import spsolve  # noqa: PLC0415
+
+    return "superlu", spsolve
+
+
 class _Problem:
     """The felupe objects of one finger: field, solid, cavity pressure, boundaries."""
 
@@ -181,6 +210,7 @@ class _Problem:
         region = fem.RegionQuadraticHexahedronBoundary(m, mask=mesh.cavity)
         self.cavity_region = region
         self.pressure = fem.SolidBodyPressure(fem.FieldContainer([fem.Field(region, dim=3)]))
+        self.solver_name, self._solver = linear_solver(opts.linear_solver)
         self.iterations = 0
         counter = self
 
@@ -207,6 +237,7 @@ class _Problem:
             maxiter=self.opts.max_newton_iterations,
             verbose=0,
             plugins=self._plugins,
+            solver=self._solver,
         )
 
     def checkpoint(self) -> dict[str, Any]:
@@ -370,4 +401,5 @@ def solve_bending(
         contact_fold=stop.contact_fold,
         options=opts,
         cpu_s=time.process_time() - c0,
+        linear_solver=prob.solver_name,
     )

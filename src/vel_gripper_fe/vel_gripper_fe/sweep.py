@@ -114,6 +114,7 @@ def result_to_json(r: FEResult) -> dict[str, Any]:
         "dofs": r.dofs,
         "wall_s": r.wall_s,
         "cpu_s": r.cpu_s,
+        "linear_solver": r.linear_solver,
         "last_converged_pressure_pa": r.last_converged_pressure_pa,
         "status": r.status,
         "message": r.message,
@@ -149,6 +150,7 @@ def result_from_json(d: dict[str, Any]) -> FEResult:
         contact_fold=d["contact_fold"],
         options=SolverOptions(**d["options"]),
         cpu_s=float(d["cpu_s"]),
+        linear_solver=str(d["linear_solver"]),
     )
 
 
