@@ -280,7 +280,7 @@ class Emulator:
         while not self._stop.is_set():
             fds = self._fds
             self.reading = fds is not None and self.mode != "stopped"
-            if not self.reading:
+            if fds is None or not self.reading:
                 # Unplugged (nothing to read until reconnect()), or stopped: not reading.
                 time.sleep(POLL_S)
                 buffer = b"" if fds is None else buffer
