@@ -158,9 +158,20 @@ def _why(best: Candidate, candidates: list[Candidate], criterion: str, within: s
     why = head + (f", against {', '.join(refs)}" if refs else "")
     missing = [c.locked_folds for c in candidates if not c.reached]
     if missing:
-        span = f"{missing[0]}" if len(missing) == 1 else f"{missing[0]}-{missing[-1]}"
-        why += f"; {span} locked do not reach it {within}"
+        why += f"; {_spans(missing)} locked do not reach it {within}"
     return why
+
+
+def _spans(counts: list[int]) -> str:
+    """Ascending counts as runs, ``0, 2-9``: a gap is never spanned (one range over the
+    chosen count had read "0-9 locked do not reach it" after choosing 1 locked)."""
+    runs: list[list[int]] = []
+    for k in counts:
+        if runs and k == runs[-1][-1] + 1:
+            runs[-1].append(k)
+        else:
+            runs.append([k])
+    return ", ".join(f"{r[0]}" if len(r) == 1 else f"{r[0]}-{r[-1]}" for r in runs)
 
 
 #: One placement of the object: its outline as each finger sees it.
