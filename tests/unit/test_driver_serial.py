@@ -30,6 +30,7 @@ BOARD_REPLY_TIMEOUT_S = 0.1
 #: A request to a device that stopped reading must end within its write deadline and
 #: the retries; the thread's CPU meanwhile must stay near nothing (it waits in select).
 STOPPED_CALL_BOUND_S = 2.0
+STOPPED_WAIT_S = 0.5
 STOPPED_CPU_SHARE = 0.1
 
 
@@ -325,6 +326,41 @@ def test_a_device_reset_in_place_is_detected_and_the_cap_re_sent(device, dev_bac
     assert not ctrl.faults
 
 
+def test_the_device_vents_on_its_own_when_the_host_goes_silent(device, dev_backend):
+    dev_backend.regulator.set_target_kpa(40.0)  # the last frame the device hears
+    silent_since = time.monotonic()
+    wait_until(lambda: device.true_pressure_kpa() > 30.0, what="40 kPa")
+    wait_until(lambda: device.true_pressure_kpa() < 20.0, what="vented by the device watchdog")
+    silent_s = time.monotonic() - silent_since
+    assert silent_s >= 0.9 * p.DEVICE_WATCHDOG_S, silent_s  # not before its timeout
+
+
+def test_a_brownout_leaves_the_board_safe(tmp_path):
+    """After a brown-out the firmware starts from its safe state before anything else:
+    vented (PWM 0), clamp open, stepper off, not homed, cap 0."""
+    device = FirmwareDevice(FAST_MOCK, str(tmp_path / "velg"))
+    backend = SerialBackend(_config(device.port, "firmware"))
+    try:
+        backend.tendon_lock.home()
+        wait_until(lambda: backend.tendon_lock.status().homed, what="homed")
+        backend.tendon_lock.engage()
+        backend.regulator.set_target_kpa(60.0)
+        wait_until(lambda: device.true_pressure_kpa() > 50.0, what="60 kPa")
+        assert device.board.state()["clamp_out"] == 1
+        backend.close()
+        device.reboot()
+        state = device.board.state()
+        assert state["target_kpa"] == 0.0 and state["clamp_out"] == 0, state
+        assert device.cap_counts() == 0
+        # No flag: not homed, not capped, and not engaged once the sensor has followed.
+        stat = p.encode(">", "01", ["STAT"])
+        wait_until(lambda: p.decode(raw_request(device.port, stat)).words[-1] == "0", what="STAT")
+        wait_until(lambda: device.true_pressure_kpa() < 1.0, what="the chamber vented")
+    finally:
+        backend.close()
+        device.close()
+
+
 def test_a_setpoint_right_after_a_reset_is_never_reported_taken(device, dev_backend):
     """Issue 30: after a reset in place a set_pressure replied successful, then the device
     refused SETP (cap 0) and the driver latched overpressure. The device now refuses with
@@ -384,11 +420,13 @@ def _fill_input(port):
         os.close(fd)
 
 
-def test_a_device_that_stops_reading_costs_no_cpu_and_fails_in_bounded_time(emulator, backend):
+def test_a_device_that_stops_reading_costs_no_cpu_and_fails_in_bounded_time(emulator):
     """Issue 30: pyserial's write (no write timeout) retried EAGAIN in a loop on a full
     port: 100 % of a core, forever, with the link's lock held, so nothing could vent.
     Before the fix this call did not return within 3 s and its process used ~53 % of a
     core on the loaded 2-core box (all it was given); now it waits in select."""
+    # A write deadline long enough that the CPU share is measured over a real wait.
+    backend = SerialBackend(SerialConfig(port=emulator.port, reply_timeout_s=STOPPED_WAIT_S))
     emulator.mode = "stopped"
     wait_until(lambda: not emulator.reading, what="the device stops reading")
     _fill_input(emulator.port)
@@ -410,7 +448,8 @@ def test_a_device_that_stops_reading_costs_no_cpu_and_fails_in_bounded_time(emul
     assert not worker.is_alive(), "the request to a device that stopped reading never ended"
     print(f"stopped device: the request failed after {wall_s:.3f} s, {result['cpu_s']} s CPU")
     assert "does not take bytes" in str(result["error"]), result
-    assert result["cpu_s"] < STOPPED_CPU_SHARE * wall_s, result
+    assert wall_s >= STOPPED_WAIT_S and result["cpu_s"] < STOPPED_CPU_SHARE * wall_s, result
+    backend.close()
 
 
 def test_the_handshake_survives_a_reset_on_open_and_the_bootloader_wait(tmp_path):
