@@ -10,7 +10,8 @@ ENV DEBIAN_FRONTEND=noninteractive \
 # test's parser) are not packaged, so pip. control_msgs and tf2_msgs are the distribution's
 # (never the venv-only subsets under interfaces/); the rosidl generators build
 # src/vel_gripper_interfaces; xacro renders the URDF that robot_state_publisher serves.
-# RViz (rviz:=true) is not installed: it needs a display.
+# RViz (rviz:=true) is not installed: it needs a display. The AVR toolchain and simavr
+# build firmware/ (the VELG firmware and its simulated board, which the serial tests use).
 # hadolint ignore=DL3008
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
@@ -20,6 +21,7 @@ RUN apt-get update \
         ros-jazzy-rosgraph-msgs ros-jazzy-control-msgs ros-jazzy-action-msgs \
         ros-jazzy-rosidl-default-generators ros-jazzy-rosidl-default-runtime \
         ros-jazzy-tf2-msgs ros-jazzy-xacro ros-jazzy-robot-state-publisher \
+        make gcc-avr avr-libc libsimavr-dev libelf-dev pkg-config \
     && rm -rf /var/lib/apt/lists/* \
     && pip3 install --no-cache-dir --break-system-packages pymunk==7.4.0 pytest-timeout==2.4.0 \
         yourdfpy==0.0.60
@@ -30,6 +32,13 @@ COPY src/ src/
 RUN . /opt/ros/jazzy/setup.bash \
     && colcon build --event-handlers console_direct- --cmake-args -DBUILD_TESTING=OFF \
     && rm -rf build log
+
+# The firmware ELF and the simulated board; SimBoard finds them through VELG_FIRMWARE_DIR
+# (the installed packages are not the repository).
+COPY firmware/ firmware/
+RUN make -C firmware PYTHON=python3 \
+    && rm -f firmware/build/*.tmp
+ENV VELG_FIRMWARE_DIR=/ws/firmware
 
 # Tests run from the image too (the compose `test` service).
 COPY tests/ tests/
