@@ -106,6 +106,7 @@ bench: install
 	$(PY) benchmarks/flood.py
 	$(PY) benchmarks/actions.py
 	$(PY) benchmarks/serial_latency.py
+	$(PY) benchmarks/fe.py
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
 # silently; writes to out/bench-quick/, never to benchmarks/results/.
@@ -120,6 +121,7 @@ bench-quick: install
 	$(PY) benchmarks/flood.py --quick
 	$(PY) benchmarks/actions.py --quick
 	$(PY) benchmarks/serial_latency.py --quick
+	$(PY) benchmarks/fe.py --quick --quiet
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache
