@@ -22,6 +22,7 @@ from vel_gripper_bringup.client import (
     TRANSITION_TIMEOUT_S,
     TRANSITIONS,
     GripperClient,
+    GripperState,
     GripperUnavailableError,
     Reply,
 )
@@ -126,18 +127,27 @@ def _watch(show: Callable[[], None], watch_s: float) -> None:
         show()
 
 
+def _optional(
+    c: GripperClient, ready: Callable[[GripperState], bool], what: str, timeout_s: float
+) -> bool:
+    """Wait for a stream ``state`` can do without; False (said on stderr) if it is absent."""
+    try:
+        c.wait_for(ready, timeout_s, what)
+    except GripperUnavailableError as exc:
+        print(f"({exc})", file=sys.stderr)
+        return False
+    return True
+
+
 def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
     c.wait_for(lambda s: s.pressure_kpa is not None, a.timeout, "driver topic pressure")
     c.wait_for(lambda s: s.mode is not None, a.timeout, "driver topic mode")
-    for ready, what in (
-        (lambda s: s.status is not None, "driver topic status"),
-        (lambda s: s.joint_state_count > 0, "sim topic joint_states"),
-        (lambda s: s.sim_physics() is not None, "the sim's physics diagnostic"),
-    ):
-        try:
-            c.wait_for(ready, a.timeout, what)
-        except GripperUnavailableError as exc:
-            print(f"({exc})", file=sys.stderr)
+    _optional(c, lambda s: s.status is not None, "driver topic status", a.timeout)
+    # Without the sim's joint states its physics diagnostic will not come either.
+    if _optional(c, lambda s: s.joint_state_count > 0, "sim topic joint_states", a.timeout):
+        _optional(
+            c, lambda s: s.sim_physics() is not None, "the sim's physics diagnostic", a.timeout
+        )
     _watch(lambda: print(state_text(c.snapshot()), flush=True), a.watch)
     return EXIT_OK
 
