@@ -140,8 +140,8 @@ def _optional(
 
 
 def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
-    c.wait_for(lambda s: s.pressure_kpa is not None, a.timeout, "driver topic pressure")
-    c.wait_for(lambda s: s.mode is not None, a.timeout, "driver topic mode")
+    c.wait_stream(lambda s: s.pressure_kpa is not None, a.timeout, "driver topic pressure")
+    c.wait_stream(lambda s: s.mode is not None, a.timeout, "driver topic mode")
     _optional(c, lambda s: s.status is not None, "driver topic status", a.timeout)
     # Without the sim's joint states its physics diagnostic will not come either.
     if _optional(c, lambda s: s.joint_state_count > 0, "sim topic joint_states", a.timeout):

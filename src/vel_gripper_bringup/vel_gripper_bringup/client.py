@@ -459,9 +459,7 @@ class GripperClient:
         up to ``timeout_s`` for the first one (it is latched: it comes at once)."""
         self._followed("status")
         topic = self._name(names.STATUS_TOPIC)
-        state = self._wait_stream(
-            lambda s: s.status is not None, timeout_s, f"driver topic {topic}"
-        )
+        state = self.wait_stream(lambda s: s.status is not None, timeout_s, f"driver topic {topic}")
         assert state.status is not None
         return state.status
 
@@ -471,15 +469,13 @@ class GripperClient:
         self._followed("joint_states")
         topic = self._name(names.JOINT_STATES_TOPIC)
         wanted = f"sim topic {topic}"
-        return self._wait_stream(
-            lambda s: s.joint_state_count > 0, timeout_s, wanted
-        ).joint_sample()
+        return self.wait_stream(lambda s: s.joint_state_count > 0, timeout_s, wanted).joint_sample()
 
-    def _wait_stream(
+    def wait_stream(
         self, predicate: Callable[[GripperState], bool], timeout_s: float, what: str
     ) -> GripperState:
-        """wait_for, but a stream that never came means its node is missing: the error is
-        GripperUnavailableError with the start-up hint."""
+        """:meth:`wait_for` for a stream's first message: one that never came means its node
+        is missing, so the error is GripperUnavailableError with the start-up hint."""
         try:
             self.wait_for(predicate, timeout_s, what)
         except GripperTimeoutError as exc:
