@@ -8,6 +8,8 @@ it), never a skip.
 
 from __future__ import annotations
 
+import os
+import select
 import subprocess
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
@@ -21,6 +23,9 @@ from vel_gripper_driver.simboard import SimBoard, firmware_dir
 #: Building the firmware and the harness from clean: about 3 s measured; a loaded box.
 BUILD_TIMEOUT_S = 120.0
 DEVICES = ("emulator", "firmware")
+#: A pty's writer sees room again while the kernel moves bytes on to the reader's line
+#: discipline: the port is full once no room appears within this long.
+FULL_SETTLE_S = 0.3
 _built: list[Path] = []
 
 
@@ -41,6 +46,25 @@ def build_firmware() -> None:
         f"{result.stdout}{result.stderr}"
     )
     _built.append(directory)
+
+
+def fill_until_full(port: str) -> int:
+    """Write into ``port`` until it takes no more bytes (its reader stopped reading): then
+    the host's next write finds no room. Returns the bytes written."""
+    fd = os.open(port, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
+    written = 0
+    try:
+        while True:
+            for chunk in (1024, 1):  # to the last byte
+                try:
+                    while True:
+                        written += os.write(fd, b"x" * chunk)
+                except BlockingIOError:
+                    pass
+            if not select.select([], [fd], [], FULL_SETTLE_S)[1]:
+                return written
+    finally:
+        os.close(fd)
 
 
 class EmulatorDevice:

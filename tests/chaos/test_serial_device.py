@@ -8,7 +8,6 @@ request goes over DDS from a peer node. Each test prints its figures.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import subprocess
@@ -20,6 +19,7 @@ from typing import Any
 
 import pytest
 import rclpy
+from devices import fill_until_full
 from harness import call_client, wait_until
 from std_srvs.srv import SetBool, Trigger
 from storm import READY_LINE, READY_TIMEOUT_S, Output
@@ -210,18 +210,6 @@ def _process_cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def _fill_port(port: str) -> None:
-    """Fill the device's input to the last byte (it no longer reads)."""
-    fd = os.open(port, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    try:
-        for chunk in (1024, 1):
-            with contextlib.suppress(BlockingIOError):
-                while True:
-                    os.write(fd, b"x" * chunk)
-    finally:
-        os.close(fd)
-
-
 def test_a_device_that_stops_reading_costs_the_driver_no_cpu_and_vent_still_runs(rig):
     """Issue 30: "a hung device costs a whole core". pyserial's write, with no write
     timeout, spun on EAGAIN once the device's input was full, holding the link: the
@@ -231,7 +219,7 @@ def test_a_device_that_stops_reading_costs_the_driver_no_cpu_and_vent_still_runs
     peer.client(Trigger, "vent").wait_for_service(timeout_sec=10.0)
     emulator.mode = "stopped"
     wait_until(lambda: not emulator.reading, FAULT_WAIT_S, "the device stops reading")
-    _fill_port(emulator.port)
+    fill_until_full(emulator.port)
     c0, t0 = _process_cpu_s(proc.pid), time.monotonic()
     with ThreadPoolExecutor(3) as pool:
         vents = [pool.submit(timed, peer, Trigger, "vent", Trigger.Request()) for _ in range(3)]

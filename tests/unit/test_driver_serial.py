@@ -4,13 +4,12 @@ place; and against the emulator's transport misbehaviours: bad lines, silence, s
 replies, unplug, a device that stops reading its line."""
 
 import math
-import os
 import threading
 import time
 
 import pytest
 import serial
-from devices import DEVICES, FirmwareDevice, open_device
+from devices import DEVICES, FirmwareDevice, fill_until_full, open_device
 from harness import WAIT_S, wait_until
 
 from vel_gripper_common.modes import GripperMode
@@ -406,20 +405,6 @@ def test_fault_injection_needs_the_mock_backend(dev_backend):
     assert backend.pressure_variance_pa2() == 0.0
 
 
-def _fill_input(port):
-    """Fill the device's input until the port takes no more bytes (it stopped reading)."""
-    fd = os.open(port, os.O_WRONLY | os.O_NONBLOCK | os.O_NOCTTY)
-    try:
-        for chunk in (1024, 1):  # to the last byte: then the host's first write gets EAGAIN
-            try:
-                while True:
-                    os.write(fd, b"x" * chunk)
-            except BlockingIOError:
-                pass
-    finally:
-        os.close(fd)
-
-
 def test_a_device_that_stops_reading_costs_no_cpu_and_fails_in_bounded_time(emulator):
     """Issue 30: pyserial's write (no write timeout) retried EAGAIN in a loop on a full
     port: 100 % of a core, forever, with the link's lock held, so nothing could vent.
@@ -429,7 +414,7 @@ def test_a_device_that_stops_reading_costs_no_cpu_and_fails_in_bounded_time(emul
     backend = SerialBackend(SerialConfig(port=emulator.port, reply_timeout_s=STOPPED_WAIT_S))
     emulator.mode = "stopped"
     wait_until(lambda: not emulator.reading, what="the device stops reading")
-    _fill_input(emulator.port)
+    fill_until_full(emulator.port)
     result: dict[str, object] = {}
 
     def call():
