@@ -185,3 +185,25 @@ def test_a_second_driver_is_told_the_launcher_s_namespace_option(launch):
     assert "`vel-gripper launch --namespace /other`" in line
     assert "`ros2 run ... --ros-args -r __ns:=/other`" in line
     assert launch.dead() == []
+
+
+def test_state_names_a_latched_fault_and_its_diagnostic(client):
+    vented(client)
+    assert client.set_parameter("driver", "mock_faults", "sensor_nan").success
+    try:
+        client.wait_for(
+            lambda s: s.status is not None and "pressure_sensor" in s.status.faults,
+            10.0,
+            "the pressure_sensor fault latched",
+        )
+        out = cli("state")
+        assert out.returncode == 0, out.stderr
+        assert "faults    latched pressure_sensor; `vel-gripper recover`" in out.stdout, out.stdout
+        assert f"ERROR {NAMESPACE}/driver: " in out.stdout, out.stdout
+    finally:
+        assert client.set_parameter("driver", "mock_faults", "none").success
+        client.trigger("vent")
+        assert client.trigger("recover", timeout_s=10.0).success
+        client.wait_for(pressure_below(2.0), VENT_TIMEOUT_S, "vented")
+    out = cli("state")
+    assert "faults    latched none" in out.stdout, out.stdout
