@@ -104,6 +104,8 @@ def test_the_readme_names_the_first_run_commands_a_user_types():
 )
 def test_the_quick_start_runs_as_written_in_a_fresh_clone(tmp_path):
     commands = quick_start_commands(README.read_text())
+    # Never a clone from elsewhere: the placeholder is what the test substitutes.
+    assert commands[0].startswith("git clone <this repo> "), commands[0]
     env = {k: v for k, v in os.environ.items() if k not in {"VIRTUAL_ENV", "MAKEFLAGS"}}
     # A user's shell: the venv is not on the PATH until the README's activation line.
     env["PATH"] = os.pathsep.join(
