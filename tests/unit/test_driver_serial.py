@@ -98,6 +98,8 @@ def test_serial_config_is_validated():
         SerialConfig(reply_timeout_s=-1.0)
     with pytest.raises(ValueError, match="retries 50"):
         SerialConfig(retries=50)
+    with pytest.raises(ValueError, match=r"boot_wait_s must be >= 0, got -0\.5"):
+        SerialConfig(boot_wait_s=-0.5)
 
 
 # -- backend ---------------------------------------------------------------------------
