@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import pymunk
 
+from vel_gripper_model.effective_length import PALM_CLEARANCE_M
 from vel_gripper_sim import outlines
 from vel_gripper_sim.chain import CAT_OBJECT, FINGER_FRICTION
 from vel_gripper_sim.contacts import face_length_near
@@ -19,8 +20,9 @@ if TYPE_CHECKING:
     from vel_gripper_sim.fidelity import Phase
     from vel_gripper_sim.fold_law import FingerDims
 
-#: Clearance between the palm and the top of a default-placed object (m).
-OBJECT_CLEARANCE_M = 2e-3
+#: Clearance between the palm and the top of a default-placed object (m): the model's
+#: least gap under the palm, one value for both.
+OBJECT_CLEARANCE_M = PALM_CLEARANCE_M
 
 
 class HeldObject:

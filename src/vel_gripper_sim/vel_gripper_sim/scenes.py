@@ -15,6 +15,7 @@ import numpy as np
 
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked_folds
 from vel_gripper_model import FingerModel
+from vel_gripper_model.effective_length import TABLE_TOP_INSET_M
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS, ObjectSpec
 from vel_gripper_sim.world import GripperWorld
@@ -35,8 +36,8 @@ PINCH_SQUEEZE_M = 0.003
 #: Pull-out: the fingers start this far clear of the cylinder on each side (m).
 PULL_CLEARANCE_M = 0.0005
 #: Pull-out: the cylinder's bottom sits this far above the straight fingertips (m),
-#: where both modes bend.
-PULL_TIP_INSET_M = 0.005
+#: where both modes bend: the model's table-top placement, one value for both.
+PULL_TIP_INSET_M = TABLE_TOP_INSET_M
 #: One opening for every object, as on a real gripper: the widest of the paper's
 #: objects and pull-out cylinders (60 mm) plus 1 mm a side.
 FIXED_OPENING_M = 0.062

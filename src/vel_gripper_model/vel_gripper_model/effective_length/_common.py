@@ -23,9 +23,10 @@ BEST_DEPTH: Final = "best-depth"
 PLACEMENTS: Final = (TABLE_TOP, BEST_DEPTH)
 
 #: Table-top placement: the object's bottom sits this far above the straight fingertips
-#: (the sim's ``scenes.PULL_TIP_INSET_M``, the fingertips' clearance over the table).
+#: (the fingertips' clearance over the table; the sim's ``scenes.PULL_TIP_INSET_M`` takes it).
 TABLE_TOP_INSET_M: Final = 5e-3
-#: Least gap between the palm and the top of the object (the sim's ``OBJECT_CLEARANCE_M``).
+#: Least gap between the palm and the top of the object (the sim's ``OBJECT_CLEARANCE_M``
+#: takes it).
 PALM_CLEARANCE_M: Final = 2e-3
 #: How far (m) along the finger the object may sit from where the request places it;
 #: a choice is rated at its worst placement within it (docs/effective-length.md,
