@@ -8,6 +8,7 @@ it), never a skip.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import select
 import subprocess
@@ -34,13 +35,17 @@ def build_firmware() -> None:
     if _built:
         return
     directory = firmware_dir()
-    result = subprocess.run(
-        ["make", "-C", str(directory), "--no-print-directory", "-s"],
-        capture_output=True,
-        text=True,
-        timeout=BUILD_TIMEOUT_S,
-        check=False,
-    )
+    # Two pytest-xdist workers may both find the build stale: one make at a time (the
+    # holder's make is bounded by BUILD_TIMEOUT_S, so this wait is too).
+    with open(directory / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        result = subprocess.run(
+            ["make", "-C", str(directory), "--no-print-directory", "-s"],
+            capture_output=True,
+            text=True,
+            timeout=BUILD_TIMEOUT_S,
+            check=False,
+        )
     assert result.returncode == 0, (
         f"firmware build failed (make install installs the AVR toolchain):\n"
         f"{result.stdout}{result.stderr}"
