@@ -130,13 +130,27 @@ static avr_cycle_count_t tick(avr_t *a, avr_cycle_count_t when, void *param) {
     return when + avr_usec_to_cycles(avr, TICK_US);
 }
 
-static void do_reset(int cause) {
-    avr_reset(avr); /* clears every cycle timer and avr->cycle: re-attach everything */
-    avr->cycle = 0;
-    avr->data[MCUSR_ADDR] = (uint8_t)cause;
+/* Every MCU reset (ours, or simavr's own watchdog inside avr_run) calls the io modules'
+ * reset hooks: this one tells the main loop to re-attach, since the reset cleared the
+ * cycle timers (the tick) and the UART flags. */
+static volatile int mcu_was_reset;
+static void on_mcu_reset(avr_io_t *io) {
+    (void)io;
+    mcu_was_reset = 1;
+}
+static avr_io_t reset_watch = {.kind = "velg-reset-watch", .reset = on_mcu_reset};
+
+static void reattach(void) {
     plant_attach(&plant);
     bridge_attach(&bridge);
     avr_cycle_timer_register_usec(avr, TICK_US, tick, NULL);
+    mcu_was_reset = 0;
+}
+
+static void do_reset(int cause) {
+    avr_reset(avr); /* clears every cycle timer: re-attach everything */
+    avr->data[MCUSR_ADDR] = (uint8_t)cause;
+    reattach();
     if (cause == EXTRF && reset_on_open_s > 0) boot_hold_s = reset_on_open_s;
     printf("sim reset %s at t_s=%.3f\n", cause == BORF ? "brownout" : "external", plant.t_s);
     fflush(stdout);
@@ -204,6 +218,7 @@ int main(int argc, char **argv) {
     avr_load_firmware(avr, &fw);
     avr->log = LOG_WARNING;
     avr->sleep = no_sleep;
+    avr_register_io(avr, &reset_watch);
     plant_init(&plant, avr, &cfg);
     if (bridge_open(&bridge, avr, link)) {
         fprintf(stderr, "velg-sim: cannot open a pty or link %s: %s\n", link ? link : "", strerror(errno));
@@ -218,16 +233,12 @@ int main(int argc, char **argv) {
     printf("sim ready pty=%s link=%s\n", bridge.slave_path, link ? link : "");
     fflush(stdout);
     int state = cpu_Running;
-    avr_cycle_count_t last_cycle = 0;
     while (!stop_requested) {
-        if (avr->cycle < last_cycle) { /* simavr reset the MCU itself (its watchdog) */
-            printf("sim watchdog reset at t_s=%.3f\n", plant.t_s);
+        if (mcu_was_reset) { /* simavr reset the MCU itself: its watchdog fired */
+            printf("sim reset watchdog at t_s=%.3f\n", plant.t_s);
             fflush(stdout);
-            plant_attach(&plant);
-            bridge_attach(&bridge);
-            avr_cycle_timer_register_usec(avr, TICK_US, tick, NULL);
+            reattach();
         }
-        last_cycle = avr->cycle;
         if (bridge.reset_request) {
             bridge.reset_request = 0;
             reset_pending = BORF;

@@ -4,12 +4,20 @@ place; and against the emulator's transport misbehaviours: bad lines, silence, s
 replies, unplug, a device that stops reading its line."""
 
 import math
+import subprocess
 import threading
 import time
 
 import pytest
 import serial
-from devices import DEVICES, FirmwareDevice, fill_until_full, open_device
+from devices import (
+    BUILD_TIMEOUT_S,
+    DEVICES,
+    FirmwareDevice,
+    build_firmware,
+    fill_until_full,
+    open_device,
+)
 from harness import WAIT_S, wait_until
 
 from vel_gripper_common.modes import GripperMode
@@ -19,6 +27,7 @@ from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.hal import CommError, LimitError, SensorError
 from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
+from vel_gripper_driver.simboard import SimBoard, firmware_dir
 
 FAST_MOCK = MockConfig(
     tau_s=0.02, speed_mm_per_s=400.0, homing_speed_mm_per_s=400.0, engage_time_s=0.02, seed=1
@@ -30,6 +39,10 @@ BOARD_REPLY_TIMEOUT_S = 0.1
 #: the retries; the thread's CPU meanwhile must stay near nothing (it waits in select).
 STOPPED_CALL_BOUND_S = 2.0
 STOPPED_WAIT_S = 0.5
+#: The firmware's hardware watchdog (WDTO_250MS); simavr fires it after 256 ms.
+WATCHDOG_S = (0.2, 0.4)
+#: How long the real firmware must run without a watchdog reset (simulated time).
+NO_RESET_FOR_S = 1.0
 STOPPED_CPU_SHARE = 0.1
 
 
@@ -477,3 +490,32 @@ def test_a_reset_in_the_middle_of_a_reply_is_never_read_as_a_reply(tmp_path):
     finally:
         backend.close()
         device.close()
+
+
+def _firmware_without_its_watchdog_kick(tmp_path):
+    """The firmware built with its one ``wdt_reset()`` removed (a main loop that hangs)."""
+    build_firmware()
+    src = firmware_dir() / "src"
+    text = (src / "velg.c").read_text()
+    assert text.count("        wdt_reset();") == 1
+    (tmp_path / "velg.c").write_text(text.replace("        wdt_reset();", ""))
+    elf = tmp_path / "velg_no_kick.elf"
+    flags = ["-mmcu=atmega328p", "-DF_CPU=16000000UL", "-Os", "-std=gnu11", "-Wl,--gc-sections"]
+    include = [f"-I{src.parent / 'build'}", f"-I{src}"]
+    subprocess.run(
+        ["avr-gcc", *flags, *include, "-o", str(elf), str(tmp_path / "velg.c"), str(src / "hw.c")],
+        check=True,
+        timeout=BUILD_TIMEOUT_S,
+    )
+    return elf
+
+
+def test_the_hardware_watchdog_resets_a_firmware_that_stops_kicking_it(tmp_path):
+    elf = _firmware_without_its_watchdog_kick(tmp_path)
+    with SimBoard(str(tmp_path / "hung"), elf=elf) as board:
+        line = board.expect("sim reset watchdog", 10 * WATCHDOG_S[1])
+        t_s = float(line.split("t_s=")[1])
+        assert WATCHDOG_S[0] <= t_s <= WATCHDOG_S[1], line
+    with SimBoard(str(tmp_path / "real")) as board:  # the real firmware kicks it
+        wait_until(lambda: board.state()["t_s"] > NO_RESET_FOR_S, what="a simulated second")
+        assert not [x for x in board.output if "sim reset" in x], board.output

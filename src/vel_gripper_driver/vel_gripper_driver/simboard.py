@@ -84,8 +84,10 @@ class SimBoard:
         reset_on_open_ms: float = 0.0,
         extra_args: Iterable[str] = (),
         directory: Path | None = None,
+        elf: Path | None = None,
     ) -> None:
         self.sim_path, self.elf_path = build_paths(directory)
+        self.elf_path = elf or self.elf_path  # another build of the firmware (tests)
         self.link = link
         args = [str(self.sim_path), "--elf", str(self.elf_path), "--link", link]
         args += ["--tau-s", repr(tau_s), "--reset-on-open-ms", repr(reset_on_open_ms)]
@@ -107,7 +109,7 @@ class SimBoard:
         self._lock = threading.Lock()
         self.faults: set[MockFault] = set()
         try:
-            self._expect("sim ready", READY_TIMEOUT_S)
+            self.expect("sim ready", READY_TIMEOUT_S)
         except SimBoardError:
             self.close()
             raise
@@ -123,7 +125,9 @@ class SimBoard:
             if line.startswith("sim "):
                 self._lines.put(line.rstrip("\n"))
 
-    def _expect(self, prefix: str, timeout_s: float) -> str:
+    def expect(self, prefix: str, timeout_s: float) -> str:
+        """The next line from the harness that starts with ``prefix`` (others are
+        skipped); SimBoardError after ``timeout_s`` or on a ``sim error`` line."""
         deadline = time.monotonic() + timeout_s
         while (remaining := deadline - time.monotonic()) > 0:
             try:
@@ -144,7 +148,7 @@ class SimBoard:
                 raise SimBoardError(f"simulated board exited ({self._proc.returncode})")
             self._proc.stdin.write(text + "\n")
             self._proc.stdin.flush()
-            return self._expect(reply, COMMAND_TIMEOUT_S)
+            return self.expect(reply, COMMAND_TIMEOUT_S)
 
     # -- what tests need from a device -------------------------------------------------
     def inject(self, fault: MockFault) -> None:
