@@ -349,6 +349,24 @@ def test_the_device_vents_on_its_own_when_the_host_goes_silent(device, dev_backe
     assert silent_s >= 0.9 * p.DEVICE_WATCHDOG_S, silent_s  # not before its timeout
 
 
+def test_comm_loss_on_the_line_is_probed_and_the_device_vents_on_its_own(device, dev_backend):
+    """comm_loss on the plant (the board: nothing crosses the line; the emulator: the
+    device says nothing): the host fails fast between probes, the device's own watchdog
+    vents, and the first probe after the line is back gets through."""
+    backend = dev_backend
+    backend.regulator.set_target_kpa(40.0)
+    wait_until(lambda: device.true_pressure_kpa() > 30.0, what="40 kPa")
+    device.inject(MockFault.COMM_LOSS)
+    with pytest.raises(CommError, match="after 3 attempts"):
+        backend.regulator.read_pressure_kpa()
+    with pytest.raises(CommError, match=r"has not answered for .* \(next probe in"):
+        backend.tendon_lock.status()
+    wait_until(lambda: device.true_pressure_kpa() < 5.0, what="vented by the device watchdog")
+    device.clear()
+    wait_until(lambda: _reads(backend), what="a probe gets through")
+    assert backend.link.unanswered_s is None
+
+
 def test_a_brownout_leaves_the_board_safe(tmp_path):
     """After a brown-out the firmware starts from its safe state before anything else:
     vented (PWM 0), clamp open, stepper off, not homed, cap 0."""
