@@ -81,6 +81,8 @@ CORPUS: list[tuple[str, bytes]] = [
     ("no space after the header", _good(b">29PING")),
     ("empty body", _good(b">2a ")),
     ("empty first word", _good(b">2b  PING")),
+    ("a * in the body: the last one counts", _good(b">31 GE*TP")),
+    ("two checksums", _good(b">32 PING*1234")),
     ("garbage bytes", b"\x00\xff\xfegarbage\n"),
     ("empty line", b"\n"),
     ("64 bytes: the longest line", _good(b">2c " + b"X" * 54)),
@@ -135,6 +137,6 @@ def test_sensor_faults_reply_identically(tmp_path, fault, reply):
             device.inject(fault)
             # The firmware's ADC filter takes a few samples (4 ms) to see the fault.
             wait_until(
-                lambda d=device: p.decode(replies(d.port, [frame("31", "GETP")])[0]).words == reply,
+                lambda d=device: p.decode(replies(d.port, [frame("40", "GETP")])[0]).words == reply,
                 what=f"{kind}: GETP gives {reply}",
             )
