@@ -236,6 +236,24 @@ def test_a_device_that_stops_reading_costs_the_driver_no_cpu_and_vent_still_runs
     assert proc.poll() is None
 
 
+def test_a_set_pressure_after_a_reset_in_place_is_never_answered_successful(rig):
+    """Issue 30: after a reset in place (cap back to 0) a 40 kPa set_pressure replied
+    successful; the device then refused SETP and the driver latched overpressure."""
+    emulator, peer, proc, _out = rig
+    pressurise(peer, 30.0)
+    emulator.reboot()
+    request = SetPressure.Request(pressure_kpa=40.0, settle_timeout_s=0.0)
+    reply = peer.call(SetPressure, "set_pressure", request)
+    print(f"after a reset in place: set_pressure {reply.success} {reply.message!r}")
+    assert not reply.success, reply.message
+    # Whether the lock poll or the SETP saw the reset first, it is comm_loss naming it.
+    status = wait_fault(peer, "comm_loss")
+    assert "overpressure" not in status.faults, status.faults
+    assert emulator.logic.cap_counts == p.kpa_to_counts(CAP_KPA)  # the cap was re-sent
+    assert emulator.device.true_pressure_kpa() < 31.0  # 40 kPa was never applied
+    assert proc.poll() is None
+
+
 #: How long a latched fault may take to show (tracking faults wait tracking_timeout_s).
 LATCH_WAIT_S = 10.0
 
