@@ -283,6 +283,8 @@ def main() -> None:
     ap = argument_parser(__doc__)
     ap.add_argument("--levels", default=None, help="comma-separated mesh levels, coarse to fine")
     ap.add_argument("--locked", default=None, help="comma-separated lock counts")
+    ap.add_argument("--pressures-kpa", default=None, help="comma-separated, default 10-130 by 10")
+    ap.add_argument("--max-step-kpa", type=float, default=None, help="largest load increment")
     ap.add_argument("--reference", action="store_true", help="write the CI test's stored answer")
     ap.add_argument("--quiet", action="store_true")
     args = parse_args(ap)
@@ -299,9 +301,10 @@ def main() -> None:
         else (QUICK_LOCKED if args.quick else LOCKED)
     )
     pressures = QUICK_PRESSURES_PA if args.quick else PRESSURES_PA
-    cases = [
-        SweepCase(g, pressures, k, mesh_of(m), SolverOptions()) for m in levels for k in locked
-    ]
+    if args.pressures_kpa:
+        pressures = tuple(float(p) * 1e3 for p in args.pressures_kpa.split(","))
+    opts = SolverOptions() if args.max_step_kpa is None else SolverOptions(args.max_step_kpa * 1e3)
+    cases = [SweepCase(g, pressures, k, mesh_of(m), opts) for m in levels for k in locked]
     sweep = run_sweep(cases, cache_dir=CACHE, progress=not args.quiet)
     by_level = {
         m: list(sweep.results[i * len(locked) : (i + 1) * len(locked)])
@@ -314,6 +317,7 @@ def main() -> None:
         "(the paper prints no dimensions)",
         "levels": [mesh_of(m).label for m in levels],
         "locked": list(locked),
+        "solver_options": asdict(opts),
         "fe": [_curve(r) for m in levels for r in by_level[m]],
         "model": compare(g, finest),
         "distribution": [distribution(r) for r in finest],

@@ -211,6 +211,7 @@ class _Problem:
         self.cavity_region = region
         self.pressure = fem.SolidBodyPressure(fem.FieldContainer([fem.Field(region, dim=3)]))
         self.solver_name, self._solver = linear_solver(opts.linear_solver)
+        self.last_error = ""
         self.iterations = 0
         counter = self
 
@@ -301,14 +302,20 @@ def _contact(
 
 
 def _increment(prob: _Problem, p_from: float, dp: float, opts: SolverOptions) -> float | None:
-    """Reach p_from + dp, halving dp on failure up to max_cuts times; the dp taken or None."""
-    errors = (prob.fem.NewtonConvergenceError, np.linalg.LinAlgError)
+    """Reach p_from + dp, halving dp on failure up to max_cuts times; the dp taken or None.
+
+    A failure is Newton's (NaN or too many iterations) or the linear solver's on a trial
+    state that turned an element inside out (SuperLU raises RuntimeError on a NaN matrix);
+    ``prob.last_error`` keeps the last one for the message.
+    """
+    errors = (prob.fem.NewtonConvergenceError, np.linalg.LinAlgError, RuntimeError, ValueError)
     ck = prob.checkpoint()
     for _ in range(opts.max_cuts + 1):
         try:
             with np.errstate(all="ignore"):
                 prob.solve_at(p_from + dp)
-        except errors:
+        except errors as exc:
+            prob.last_error = f"{type(exc).__name__}: {str(exc).strip().splitlines()[0]}"
             prob.restore(ck)
             dp /= 2.0
             continue
@@ -330,7 +337,7 @@ def _march(
             if dp is None:
                 msg = (
                     f"Newton did not converge above {p_done:.6g} Pa (last converged) on the way "
-                    f"to {target:.6g} Pa after {opts.max_cuts} step cuts"
+                    f"to {target:.6g} Pa after {opts.max_cuts} step cuts ({prob.last_error})"
                 )
                 return p_done, _Stop(STATUS_NOT_CONVERGED, msg)
             p_done += dp
