@@ -11,6 +11,10 @@ import yaml
 from vel_gripper_fe.calibrate import main
 from vel_gripper_model.calibration import load_calibration
 
+#: FE tests take 5-60 s on a quiet machine and a few times that on a loaded one: more
+#: than the suite's 120 s default, so that a busy CI machine cannot fail them.
+FE_TIMEOUT_S = 600
+
 
 def _yaml(tmp_path, doc):
     path = tmp_path / "finger.yaml"
@@ -36,6 +40,7 @@ def test_bad_input_exits_2_naming_the_value(tmp_path, capsys, doc, extra, match)
     assert re.search(match, err), err
 
 
+@pytest.mark.timeout(FE_TIMEOUT_S)
 def test_one_command_from_yaml_to_calibration_and_fold_law(tmp_path, capsys):
     path = _yaml(tmp_path, {"n_folds": 1, "t_w": 1.0e-3})
     out = tmp_path / "out"

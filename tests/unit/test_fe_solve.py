@@ -33,6 +33,10 @@ REGRESSION_TOLERANCE_PCT = 0.5
 #: A locked fold may turn at most this much (deg) while the free fold turns 8-21 deg.
 LOCKED_FOLD_MAX_DEG = 0.5
 
+#: FE tests take 5-60 s on a quiet machine and a few times that on a loaded one: more
+#: than the suite's 120 s default, so that a busy CI machine cannot fail them.
+FE_TIMEOUT_S = 600
+
 
 @pytest.fixture(scope="module")
 def ci_result():
@@ -44,6 +48,7 @@ def ci_result():
     return solve_bending(TWO_FOLDS, [ci["pressure_pa"]], 0, mesh=mesh, options=opts)
 
 
+@pytest.mark.timeout(FE_TIMEOUT_S)
 def test_ci_finger_is_within_the_stated_percent_of_the_fine_mesh(ci_result):
     r = ci_result.check()
     tip_deg = math.degrees(r.tip_angle_rad[0])
@@ -59,6 +64,7 @@ def test_ci_finger_is_within_the_stated_percent_of_the_fine_mesh(ci_result):
     assert r.dofs == REFERENCE["ci"]["dofs"] and r.newton_iterations[0] > 0
 
 
+@pytest.mark.timeout(FE_TIMEOUT_S)
 def test_lock_holds_the_locked_fold_and_contact_stops_the_solve():
     r = solve_bending(
         TWO_FOLDS, [20e3, 50e3, 150e3], 1, mesh=COARSE, options=SolverOptions(max_step_pa=30e3)

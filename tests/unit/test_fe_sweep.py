@@ -16,6 +16,10 @@ from vel_gripper_model import FingerGeometry
 TINY = MeshOptions(element_size_m=4e-3, wall_elements=1)
 ONE_FOLD = replace(FingerGeometry(), n_folds=1)
 
+#: FE tests take 5-60 s on a quiet machine and a few times that on a loaded one: more
+#: than the suite's 120 s default, so that a busy CI machine cannot fail them.
+FE_TIMEOUT_S = 600
+
 
 def test_key_changes_with_every_input():
     base = SweepCase(ONE_FOLD, (10e3,), 0, TINY)
@@ -31,6 +35,7 @@ def test_key_changes_with_every_input():
     assert case_key(base) == case_key(SweepCase(ONE_FOLD, (10e3,), 0, TINY))
 
 
+@pytest.mark.timeout(FE_TIMEOUT_S)
 def test_sweep_runs_on_a_local_cluster_and_reruns_from_the_cache(tmp_path):
     cases = [
         SweepCase(ONE_FOLD, (10e3,), 0, TINY),
