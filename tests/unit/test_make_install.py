@@ -67,3 +67,19 @@ def test_a_python_package_manifest_reinstalls_without_recompiling_the_interfaces
     assert out.returncode == 0, out.stderr
     assert "pip install" in out.stdout
     assert BUILD not in out.stdout
+
+
+@pytest.mark.parametrize(
+    "changed",
+    [
+        "firmware/src/velg.c",
+        "firmware/sim/plant.c",
+        "src/vel_gripper_driver/vel_gripper_driver/protocol.py",
+        "tools/avr_toolchain.sh",
+    ],
+)
+def test_a_firmware_input_rebuilds_the_firmware(changed):
+    out = _make("-n", "-W", changed, "install")
+    assert out.returncode == 0, out.stderr
+    assert "bash tools/avr_toolchain.sh" in out.stdout  # installs the toolchain if missing
+    assert "-C firmware" in out.stdout, f"changing {changed} would not rebuild the firmware"
