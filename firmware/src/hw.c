@@ -35,7 +35,7 @@ static uint32_t setpoint_t_ms;
 static uint16_t adc_sum, adc_acc;
 static uint8_t adc_n;
 static uint16_t leak_ms, valve_ms;
-static volatile int32_t position, target, encoder;
+static volatile int32_t position_steps, target_steps, encoder_steps;
 static volatile int32_t homing_steps;
 static volatile uint8_t homing, homed, stalled;
 static uint8_t clamp_cmd, clamp_failed;
@@ -66,13 +66,13 @@ static void step_pulse(int8_t dir) {
     if (dir > 0) STEP_PORT |= _BV(DIR_BIT);
     else STEP_PORT &= (uint8_t)~_BV(DIR_BIT);
     STEP_PORT |= _BV(STEP_BIT); /* ended by the next ISR */
-    position += dir;
+    position_steps += dir;
 }
 
 static void stepper_abort(void) { /* a stall: stop where we are, latch the flag */
     stalled = 1;
     homing = 0;
-    target = position;
+    target_steps = position_steps;
     stepper_stop();
 }
 
@@ -85,7 +85,7 @@ ISR(TIMER2_COMPA_vect) {
     if (STALL_PIN & _BV(STALL_BIT)) return stepper_abort();
     if (homing) {
         if (!(HOME_PIN & _BV(HOME_BIT))) { /* on the switch: this is 0 */
-            position = target = encoder = 0;
+            position_steps = target_steps = encoder_steps = 0;
             homing = 0;
             homed = 1;
             return stepper_stop();
@@ -95,15 +95,15 @@ ISR(TIMER2_COMPA_vect) {
         if (++homing_steps > HOMING_MAX_STEPS) return stepper_abort(); /* no switch */
         return step_pulse(-1);
     }
-    if (position == target) return stepper_stop();
-    step_pulse(target > position ? 1 : -1);
+    if (position_steps == target_steps) return stepper_stop();
+    step_pulse(target_steps > position_steps ? 1 : -1);
 }
 
 ISR(PCINT1_vect) { /* x4 quadrature: A is bit 0, B bit 1 of (PINC >> ENC_A_BIT) */
     static const int8_t table[16] = {0, 1, -1, 0, -1, 0, 0, 1, 1, 0, 0, -1, 0, -1, 1, 0};
     static uint8_t last;
     uint8_t ab = (uint8_t)((ENC_PIN >> ENC_A_BIT) & 3);
-    encoder += table[(uint8_t)(last << 2 | ab)];
+    encoder_steps += table[(uint8_t)(last << 2 | ab)];
     last = ab;
 }
 
@@ -231,7 +231,7 @@ void hw_home(void) {
 uint8_t hw_move(uint32_t steps) {
     if (!homed || homing || clamp_cmd || clamp_engaged() || steps > VELG_TRAVEL_STEPS) return 0;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-        target = (int32_t)steps;
+        target_steps = (int32_t)steps;
         stalled = 0;
     }
     stepper_start();
@@ -250,10 +250,10 @@ void hw_clamp(uint8_t closed) {
 void hw_stat(struct lock_stat *s) {
     uint8_t moving;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-        s->position_steps = position;
-        s->encoder_steps = encoder;
-        s->target_steps = target;
-        moving = homing || position != target;
+        s->position_steps = position_steps;
+        s->encoder_steps = encoder_steps;
+        s->target_steps = target_steps;
+        moving = homing || position_steps != target_steps;
     }
     uint8_t busy = clamp_cmd != clamp_engaged() && millis() - clamp_changed_ms <= CLAMP_TIMEOUT_MS;
     s->flags = (uint8_t)((homed ? VELG_FLAG_HOMED : 0) | (moving || busy ? VELG_FLAG_MOVING : 0) |
@@ -264,8 +264,8 @@ void hw_stat(struct lock_stat *s) {
 uint8_t hw_lock_test(void) {
     int32_t pos, enc;
     ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-        pos = position;
-        enc = encoder;
+        pos = position_steps;
+        enc = encoder_steps;
     }
     int32_t diff = enc - pos;
     uint8_t stall = stalled || (STALL_PIN & _BV(STALL_BIT));
