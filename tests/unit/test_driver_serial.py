@@ -171,6 +171,25 @@ def test_stall_and_missed_steps_are_seen_by_the_lock(device, dev_backend):
     assert "stepper stalls (stall detection)" in _problems(backend)
 
 
+def _reg_problems(backend):
+    return backend.regulator.self_test().problems
+
+
+def test_the_regulator_self_test_sees_a_leak_and_a_stuck_valve(device, dev_backend):
+    """The firmware infers both from its monitor (an error held 0.5 s, judged from 1 s
+    after a setpoint change); the emulator reports the injected fault at once."""
+    backend = dev_backend
+    backend.regulator.set_target_kpa(70.0)
+    device.inject(MockFault.LEAK)
+    leak = ("pressure decay test failed: leak",)
+    wait_until(lambda: _reg_problems(backend) == leak, what="the leak in TEST")
+    device.set_faults([MockFault.STUCK_VALVE])  # the valve stays where the leak left it
+    backend.regulator.vent()  # the chamber cannot follow
+    valve = ("valve does not follow its command: stuck valve",)
+    wait_until(lambda: _reg_problems(backend) == valve, what="the stuck valve in TEST")
+    wait_until(lambda: device.true_pressure_kpa() > 20.0, what="pressure held by the valve")
+
+
 def test_sensor_faults_over_serial(device, dev_backend):
     backend = dev_backend
     device.inject(MockFault.SENSOR_NAN)
