@@ -160,6 +160,9 @@ def test_a_late_tick_publishes_the_periods_it_missed_and_counts_a_stall(
     MAX_CATCH_UP_TICKS; the rest are dropped and counted, not replayed."""
     node = SimNode(context=context, parameter_overrides=[Parameter("publish_rate_hz", value=500.0)])
     node.stop_ticking()  # ticks by hand, each at a chosen lateness
+    # What the real loop dropped before it stopped is the machine's load, not this test's:
+    # under load 5-13 it had dropped 130 ticks by now, and the count below failed.
+    node._dropped_ticks = 0
     # The node's clock moves only by hand: on the wall clock a loaded machine added a
     # missed period of its own (6 ticks where 4 were due, in a fresh-clone run).
     fake_clock.t = time.monotonic()  # from now: the loop may have anchored the sim to it

@@ -127,21 +127,27 @@ def test_state_names_latched_faults_and_warnings_and_what_is_missing():
     assert "contacts  - (no sim physics diagnostic: is the sim running?)" in bare
 
 
-def test_contacts_show_every_other_contact_key_the_sim_reports():
-    """The hook for finger-to-finger contact: a key the sim adds appears unchanged."""
+def test_contacts_show_the_fingers_pressing_on_each_other_and_other_contact_keys():
     entry = physics(
         object="none",
         left_contact_length_m="0.00000",
         right_contact_length_m="0.00000",
-        finger_contact_force_n="0.84",
+        finger_contact_force_n="0.840",
+        finger_contacts="1",
+        palm_contact_n="2.0",
         mode="full",
     )
     contacts = GripperState(diagnostics={PHYSICS: entry}).contacts()
-    assert contacts.other == {"finger_contact_force_n": "0.84"}
+    assert contacts.finger_force_n == 0.84
+    assert contacts.other == {"palm_contact_n": "2.0"}  # a key the sim adds appears unchanged
     assert not contacts.touching and contacts.object_force_n is None
     assert contacts_text(contacts) == (
-        "no object (left 0.0 mm, right 0.0 mm); finger_contact_force_n 0.84"
+        "no object (left 0.0 mm, right 0.0 mm); fingers press on each other with 0.84 N; "
+        "palm_contact_n 2.0"
     )
+    apart = physics(object="none", finger_contact_force_n="0.000", mode="full")
+    text = contacts_text(GripperState(diagnostics={PHYSICS: apart}).contacts())
+    assert text.endswith("; fingers apart")
 
 
 @pytest.mark.parametrize(

@@ -88,6 +88,12 @@ def contacts_text(contacts: Contacts) -> str:
     if contacts.object_force_n is not None:
         fx, fy = contacts.object_force_n
         parts.append(f"force on the object {math.hypot(fx, fy):.2f} N (x {fx:.2f}, y {fy:.2f})")
+    if contacts.finger_force_n is not None:
+        parts.append(
+            f"fingers press on each other with {contacts.finger_force_n:.2f} N"
+            if contacts.finger_force_n > 0.0
+            else "fingers apart"
+        )
     parts += [f"{k} {v}" for k, v in sorted(contacts.other.items())]
     return "; ".join(parts)
 

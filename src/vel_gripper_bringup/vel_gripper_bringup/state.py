@@ -19,6 +19,8 @@ from vel_gripper_common.names import FINGERS, parse_joint_name
 SIM_PHYSICS_DIAGNOSTIC = f"/{names.SIM_NODE}: physics"
 #: Its keys for each finger's contact length with the object (m).
 OBJECT_CONTACT_KEY = "{finger}_contact_length_m"
+#: Its key for the normal force between the fingers (N; 0 while apart).
+FINGER_CONTACT_KEY = "finger_contact_force_n"
 
 
 @dataclass(frozen=True)
@@ -111,9 +113,8 @@ class Contacts:
     sim has not said). ``object_force_n``: the force on the object from ``grasp_wrench``
     (x, y in the palm frame, N; None without an object or a message). ``other``: every
     other key of the sim's physics diagnostic that names a contact, shown as it comes.
-    That is the hook for finger-to-finger contact (issue 31, item 6): once the sim
-    reports it there, it appears here and in ``vel-gripper state`` unchanged; give it a
-    field of its own when its keys are fixed.
+    ``finger_force_n``: the normal force between the fingers (N; 0 while apart, None when
+    the sim has not said).
     """
 
     object_name: str | None
@@ -121,6 +122,7 @@ class Contacts:
     object_force_n: tuple[float, float] | None
     other: dict[str, str]
     reported: bool  # the sim's physics diagnostic was seen at all
+    finger_force_n: float | None = None
 
     @property
     def touching(self) -> bool:
@@ -205,9 +207,17 @@ class GripperState:
         values = physics.values if physics is not None else {}
         keys = {f: OBJECT_CONTACT_KEY.format(finger=f) for f in FINGERS}
         lengths = {f: _float(values.get(k)) for f, k in keys.items()}
-        other = {k: v for k, v in values.items() if "contact" in k and k not in set(keys.values())}
+        known = {*keys.values(), FINGER_CONTACT_KEY, "finger_contacts"}
+        other = {k: v for k, v in values.items() if "contact" in k and k not in known}
         force = None if self.wrench is None else (self.wrench[0], self.wrench[1])
-        return Contacts(values.get("object"), lengths, force, other, physics is not None)
+        return Contacts(
+            values.get("object"),
+            lengths,
+            force,
+            other,
+            physics is not None,
+            _float(values.get(FINGER_CONTACT_KEY)),
+        )
 
     def warnings(self) -> dict[str, DiagnosticEntry]:
         """This gripper's diagnostics at WARN or worse, by name."""

@@ -30,6 +30,8 @@ STATUS_TOPIC = "status"  # vel_gripper_interfaces/msg/GripperStatus, latched
 JOINT_STATES_TOPIC = "joint_states"
 OBJECT_POSE_TOPIC = "object_pose"
 GRASP_WRENCH_TOPIC = "grasp_wrench"
+#: The fingers' force on each other (the sim: WrenchStamped, the left finger's on the right).
+FINGER_CONTACT_TOPIC = "finger_contact"
 MARKERS_TOPIC = "markers"
 CLOCK_TOPIC = "/clock"
 RESET_SERVICE = "reset"

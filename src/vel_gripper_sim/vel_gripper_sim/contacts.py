@@ -1,8 +1,11 @@
-"""What the fingers do to the object, read from pymunk's arbiters after a step.
+"""What the fingers do to the object and to each other, read from pymunk's arbiters.
 
 :func:`measure_contacts` turns the contact impulses of the last step into
 forces (impulse / step), per contact, per finger and as the wrench on the
 object, and measures how much of each finger's inner face lies on the object.
+:func:`measure_finger_contacts` does the same for the fingers pressing on each other
+(with no object between them, a full finger curls into the other one long before
+130 kPa, and then its tip angle is the contact's, not the model's free bend).
 """
 
 from __future__ import annotations
@@ -122,3 +125,48 @@ def face_length_near(
     """Length of the whole inner face within ``gap_m`` of the object (m), touching or not:
     the proximity measure (``physics-review.md`` §5), not gated by arbiters."""
     return contact_length(finger, range(len(finger.bodies)), object_shapes, gap_m)
+
+
+@dataclass(frozen=True)
+class FingerContact:
+    """The two fingers touching: which segments, the mean contact point (m) and the
+    normal force between them (N), which acts on the right finger along ``normal``
+    (a unit vector from the left finger toward the right one) and on the left against it."""
+
+    left_segment: int
+    right_segment: int
+    point_m: tuple[float, float]
+    normal: tuple[float, float]
+    normal_force_n: float
+
+
+def measure_finger_contacts(
+    left: FingerChain,
+    shape_owner: Mapping[pymunk.Shape, tuple[int, int]],
+    step_s: float,
+) -> list[FingerContact]:
+    """Every contact between the left finger (index 0) and the right (index 1) in the
+    last step of ``step_s`` seconds, from the left finger's arbiters."""
+    found: list[FingerContact] = []
+
+    def visit(arb: pymunk.Arbiter) -> None:
+        a, b = (shape_owner.get(s) for s in arb.shapes)
+        if a is None or b is None or a[0] == b[0]:
+            return
+        (_, seg_l), (_, seg_r) = (a, b) if a[0] == 0 else (b, a)
+        points = arb.contact_point_set.points
+        if not points:
+            return
+        # arb.normal points from shapes[0] to shapes[1]; make it left -> right.
+        normal = arb.normal if a[0] == 0 else -arb.normal
+        at = sum((p.point_a for p in points), pymunk.Vec2d(0, 0)) / len(points)
+        f_n = abs((arb.total_impulse / step_s).dot(normal))
+        found.append(
+            FingerContact(
+                seg_l, seg_r, (float(at.x), float(at.y)), (float(normal.x), float(normal.y)), f_n
+            )
+        )
+
+    for body in left.bodies:
+        body.each_arbiter(visit)
+    return found

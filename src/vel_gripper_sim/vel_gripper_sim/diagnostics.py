@@ -1,9 +1,10 @@
 """The sim's ``/diagnostics`` status, built from a session: pure, no node.
 
-OK while running; WARN after a recovered blow-up (substepping), when the driver's
-pressure stream went stale (the fingers relaxed), or when the sim runs slower than
-:data:`RTF_WARN_FRACTION` of the requested real-time factor;
-ERROR while a blow-up is latched (until ``reset``).
+OK while running (the message says when the fingers press on each other: their tip
+angles are then the contact's, below the model's free bend); WARN after a recovered
+blow-up (substepping), when the driver's pressure stream went stale (the fingers
+relaxed), or when the sim runs slower than :data:`RTF_WARN_FRACTION` of the requested
+real-time factor; ERROR while a blow-up is latched (until ``reset``).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ def physics_status(
     periods stepped and published since start; ``dropped_ticks``: periods neither, the tick
     loop being too late)."""
     world = session.world
+    st = session.state()
     wanted = session.pacing.real_time_factor
     status = DiagnosticStatus(name=name, hardware_id=HARDWARE_ID)
     if session.fault:
@@ -47,6 +49,12 @@ def physics_status(
     elif rtf_measured < RTF_WARN_FRACTION * wanted:
         status.level = DiagnosticStatus.WARN
         status.message = f"running at {rtf_measured:.2f}x real time, {wanted}x requested"
+    elif st.finger_contacts:
+        status.level = DiagnosticStatus.OK
+        status.message = (
+            f"running; the fingers press on each other ({st.finger_contact_force_n:.2f} N): "
+            "their tip angles are held by that contact, below the free bend"
+        )
     else:
         status.level, status.message = DiagnosticStatus.OK, "running"
     status.values = [
@@ -79,8 +87,10 @@ def physics_status(
             ("object", object_param),
             *(
                 (f"{side}_contact_length_m", f"{finger.contact_length_m:.5f}")
-                for side, finger in zip(FINGERS, session.state().fingers, strict=True)
+                for side, finger in zip(FINGERS, st.fingers, strict=True)
             ),
+            ("finger_contact_force_n", f"{st.finger_contact_force_n:.3f}"),
+            ("finger_contacts", len(st.finger_contacts)),
         )
     ]
     return status

@@ -10,7 +10,8 @@ ROS API (the README's table), names relative to the default namespace ``/vel_gri
   ignored once a status has come;
 * out: ``joint_states`` (JointState: ``left_fold_1..N``, ``right_fold_1..N``,
   rad, rad/s, N m), ``object_pose`` (PoseStamped), ``grasp_wrench``
-  (WrenchStamped, on the object, N and N m), ``markers`` (MarkerArray), all
+  (WrenchStamped, on the object, N and N m), ``finger_contact`` (WrenchStamped: the left
+  finger's force on the right one, zero while apart), ``markers`` (MarkerArray), all
   stamped in sim time; ``/tf`` (tf2_msgs/TFMessage: ``world -> palm`` and
   ``palm -> object``, :mod:`vel_gripper_sim.frames`); ``/clock`` (rosgraph_msgs/Clock;
   the ``clock_topic`` parameter, e.g. ``clock`` for ``<namespace>/clock`` beside other sims);
@@ -48,9 +49,8 @@ import threading
 import time
 from typing import Any
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseStamped, TransformStamped, WrenchStamped
+from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import SingleThreadedExecutor
@@ -70,9 +70,10 @@ from vel_gripper_common.parameters import ParamSpec, declare_all, serve_paramete
 from vel_gripper_common.process import run_node
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel
+from vel_gripper_sim import messages
 from vel_gripper_sim.diagnostics import physics_status
-from vel_gripper_sim.frames import FrameNames, PalmPlacement, Transform
-from vel_gripper_sim.markers import world_markers, yaw_quaternion
+from vel_gripper_sim.frames import FrameNames, PalmPlacement
+from vel_gripper_sim.markers import world_markers
 from vel_gripper_sim.objects import ObjectSpec, parse_object_spec
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, PRESSURE_TIMEOUT_S, Pacing, SimSession
 from vel_gripper_sim.world_types import (
@@ -221,22 +222,6 @@ def sim_parameters(n_folds: int) -> list[ParamSpec]:
     ]
 
 
-def _stamp(sim_s: float) -> Time:
-    ns = round(sim_s * 1e9)
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
-
-
-def _transform_msg(t: Transform, stamp: Time) -> TransformStamped:
-    msg = TransformStamped()
-    msg.header.stamp = stamp
-    msg.header.frame_id = t.parent
-    msg.child_frame_id = t.child
-    tr, q = msg.transform.translation, msg.transform.rotation
-    tr.x, tr.y, tr.z = t.translation_m
-    q.x, q.y, q.z, q.w = t.rotation_xyzw
-    return msg
-
-
 #: Why the sim refuses use_sim_time (vel_gripper_common.parameters.serve_parameters).
 WALL_CLOCK_REASON = (
     "the sim publishes /clock itself and steps on the wall clock at real_time_factor; "
@@ -293,6 +278,9 @@ class SimNode(GuardedNode):
         )
         self._wrench_pub = self.create_publisher(
             WrenchStamped, names.GRASP_WRENCH_TOPIC, qos.SENSOR_STREAM
+        )
+        self._finger_contact_pub = self.create_publisher(
+            WrenchStamped, names.FINGER_CONTACT_TOPIC, qos.SENSOR_STREAM
         )
         self._marker_pub = self.create_publisher(MarkerArray, names.MARKERS_TOPIC, qos.DIAGNOSTICS)
         self._tf_pub = self.create_publisher(TFMessage, names.TF_TOPIC, qos.TF)
@@ -461,30 +449,17 @@ class SimNode(GuardedNode):
         session = self.session
         session.tick(wall_s, TICK_BUDGET_FRACTION * self._timer_period_s)
         st = session.state()
-        stamp = _stamp(session.sim_time_s)
+        stamp = messages.stamp_of(session.sim_time_s)
         frame = session.frames.palm
         self._clock_pub.publish(Clock(clock=stamp))
-        js = JointState()
-        js.header.stamp = stamp
-        js.name = self._names
-        js.position = [float(x) for f in st.fingers for x in f.fold_angle_rad]
-        js.velocity = [float(x) for f in st.fingers for x in f.fold_velocity_rad_s]
-        js.effort = [float(x) for f in st.fingers for x in f.fold_effort_nm]
-        self._joint_pub.publish(js)
-        if st.object_pose is not None:
-            pose = PoseStamped()
-            pose.header.stamp = stamp
-            pose.header.frame_id = frame
-            pose.pose.position.x, pose.pose.position.y = st.object_pose[0], st.object_pose[1]
-            pose.pose.orientation.z, pose.pose.orientation.w = yaw_quaternion(st.object_pose[2])
+        self._joint_pub.publish(messages.joint_state(st, self._names, stamp))
+        pose = messages.object_pose(st, stamp, frame)
+        if pose is not None:
             self._pose_pub.publish(pose)
-            wrench = WrenchStamped()
-            wrench.header = pose.header
-            wrench.wrench.force.x, wrench.wrench.force.y = st.grasp_wrench[0], st.grasp_wrench[1]
-            wrench.wrench.torque.z = st.grasp_wrench[2]
-            self._wrench_pub.publish(wrench)
+            self._wrench_pub.publish(messages.grasp_wrench(st, stamp, frame))
+        self._finger_contact_pub.publish(messages.finger_contact(st, stamp, frame))
         self._tf_pub.publish(
-            TFMessage(transforms=[_transform_msg(t, stamp) for t in session.transforms(st)])
+            TFMessage(transforms=[messages.transform(t, stamp) for t in session.transforms(st)])
         )
         self._ticks += 1
         if self._ticks % self._marker_every == 0:

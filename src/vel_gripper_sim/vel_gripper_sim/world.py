@@ -52,7 +52,12 @@ from vel_gripper_model import FingerModel
 from vel_gripper_sim import outlines
 from vel_gripper_sim._chipmunk import read_bodies, step_many
 from vel_gripper_sim.chain import CAT_OBJECT, CAT_PALM, FingerChain
-from vel_gripper_sim.contacts import FINGER_NAMES, ContactReport, measure_contacts
+from vel_gripper_sim.contacts import (
+    FINGER_NAMES,
+    ContactReport,
+    measure_contacts,
+    measure_finger_contacts,
+)
 from vel_gripper_sim.fidelity import REST_FORCE_CHECKS, AdaptiveFidelity, Phase
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.health import ENERGY_BLOWUP_FACTOR, WorldHealth
@@ -512,6 +517,10 @@ class GripperWorld(HeldObject, AdaptiveFidelity, WorldHealth):
             substeps=self._substeps,
             instability_events=self.instability_events,
         )
+        if with_contacts:
+            ws.finger_contacts = measure_finger_contacts(
+                self.fingers[0], self._shape_owner, self._last_h
+            )
         if self.object_body is not None:
             row = raw["object"][0]
             ws.object_pose = (float(row[0]), float(row[1]), float(row[2]))

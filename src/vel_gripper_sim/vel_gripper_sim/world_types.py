@@ -10,7 +10,7 @@ import numpy as np
 
 from vel_gripper_common import layout
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode
-from vel_gripper_sim.contacts import Contact
+from vel_gripper_sim.contacts import Contact, FingerContact
 from vel_gripper_sim.fold_law import FloatArray
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.resolution import DEFAULT_DAMPING_RATIO, Resolution
@@ -127,3 +127,10 @@ class WorldState:
     substeps: int = 1
     instability_events: int = 0
     contacts: list[Contact] = field(default_factory=list)
+    #: The fingers pressing on each other (any scene, object or not).
+    finger_contacts: list[FingerContact] = field(default_factory=list)
+
+    @property
+    def finger_contact_force_n(self) -> float:
+        """The normal force between the fingers, summed over their contacts (N)."""
+        return float(sum(c.normal_force_n for c in self.finger_contacts))
