@@ -181,6 +181,17 @@ static int usage(const char *argv0) {
     return 2;
 }
 
+/* An option's value: a finite number in [lo, hi], or exit 2 naming the value and the limits. */
+static double number(const char *option, const char *text, double lo, double hi) {
+    char *end;
+    double v = strtod(text, &end);
+    if (end == text || *end || !(v >= lo && v <= hi)) {
+        fprintf(stderr, "velg-sim: %s '%s' must be a number in [%g, %g]\n", option, text, lo, hi);
+        exit(2);
+    }
+    return v;
+}
+
 int main(int argc, char **argv) {
     struct plant_config cfg = {.tau_s = 0.15, .slew_kpa_per_s = 600.0, .supply_kpa = 200.0,
                                .leak_rate_per_s = 8.0, .engage_time_s = 0.15,
@@ -193,17 +204,13 @@ int main(int argc, char **argv) {
         i++;
         if (!strcmp(a, "--elf")) elf = v;
         else if (!strcmp(a, "--link")) link = v;
-        else if (!strcmp(a, "--reset-on-open-ms")) reset_on_open_s = atof(v) / 1e3;
-        else if (!strcmp(a, "--tau-s")) cfg.tau_s = atof(v);
-        else if (!strcmp(a, "--leak-rate-per-s")) cfg.leak_rate_per_s = atof(v);
-        else if (!strcmp(a, "--engage-time-s")) cfg.engage_time_s = atof(v);
-        else if (!strcmp(a, "--initial-position-mm")) cfg.initial_position_mm = atof(v);
+        else if (!strcmp(a, "--reset-on-open-ms")) reset_on_open_s = number(a, v, 0, 1e4) / 1e3;
+        else if (!strcmp(a, "--tau-s")) cfg.tau_s = number(a, v, 1e-3, 100);
+        else if (!strcmp(a, "--leak-rate-per-s")) cfg.leak_rate_per_s = number(a, v, 0, 1e3);
+        else if (!strcmp(a, "--engage-time-s")) cfg.engage_time_s = number(a, v, 0, 10);
+        else if (!strcmp(a, "--initial-position-mm"))
+            cfg.initial_position_mm = number(a, v, 0, cfg.travel_mm);
         else return usage(argv[0]);
-    }
-    if (!(cfg.tau_s > 0) || cfg.initial_position_mm < 0 || cfg.initial_position_mm > cfg.travel_mm) {
-        fprintf(stderr, "velg-sim: tau_s %g must be > 0 and initial_position_mm %g in [0, %g]\n",
-                cfg.tau_s, cfg.initial_position_mm, cfg.travel_mm);
-        return 2;
     }
     elf_firmware_t fw;
     memset(&fw, 0, sizeof fw);
