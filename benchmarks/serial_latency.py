@@ -15,6 +15,7 @@ Run: ``.venv/bin/python benchmarks/serial_latency.py [--samples N] [--quick] [--
 from __future__ import annotations
 
 import os
+import select
 import subprocess
 import sys
 import tempfile
@@ -49,8 +50,10 @@ def start_emulator(link: str) -> subprocess.Popen[str]:
     )
     deadline = time.monotonic() + EMULATOR_READY_TIMEOUT_S
     assert proc.stdout is not None
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()  # the emulator prints at once, or exits (EOF)
+    while (remaining := deadline - time.monotonic()) > 0:
+        if not select.select([proc.stdout], [], [], remaining)[0]:
+            break
+        line = proc.stdout.readline()  # a whole line follows: it prints with flush
         if "listening on" in line:
             return proc
         if not line:
