@@ -207,3 +207,39 @@ def test_state_names_a_latched_fault_and_its_diagnostic(client):
         client.wait_for(pressure_below(2.0), VENT_TIMEOUT_S, "vented")
     out = cli("state")
     assert "faults    latched none" in out.stdout, out.stdout
+
+
+def test_grasp_plot_writes_the_pose_beside_pressure_and_force(client, tmp_path):
+    import matplotlib.image as mpimg  # noqa: PLC0415 - matplotlib only here
+
+    vented(client)
+    picture = tmp_path / "grasp.png"
+    try:
+        out = cli("grasp", "block_202g", "--opening", "0.06", "--plot", str(picture))
+        assert out.returncode == 0, out.stdout + out.stderr
+        assert out.stdout.startswith("grasped: ") and f"picture: {picture}" in out.stdout
+        image = mpimg.imread(picture)
+        assert image.shape[1] > 1.5 * image.shape[0] and image.std() > 0.01
+    finally:
+        vented(client)
+        assert client.set_parameters("sim", {"object": "none", "opening_m": 0.25}).success
+        assert client.trigger("reset").success
+
+
+def test_state_says_when_the_fingers_press_on_each_other(client):
+    """With no object and the fingers close, full pressure curls one into the other."""
+    vented(client)
+    assert client.set_parameters("sim", {"object": "none", "opening_m": 0.06}).success
+    assert client.trigger("reset").success
+    try:
+        assert client.set_pressure_kpa(80.0).success
+        client.wait_for(
+            lambda s: (s.contacts().finger_force_n or 0.0) > 0.1, 20.0, "the fingers touched"
+        )
+        out = cli("state")
+        assert out.returncode == 0, out.stderr
+        assert "fingers press on each other with " in out.stdout, out.stdout
+    finally:
+        vented(client)
+        assert client.set_parameters("sim", {"object": "none", "opening_m": 0.25}).success
+        assert client.trigger("reset").success

@@ -11,7 +11,7 @@ from harness import wait_until
 from visualization_msgs.msg import Marker, MarkerArray
 
 from vel_gripper_bringup.client import GripperState
-from vel_gripper_bringup.demo import SAMPLE_PERIOD_S, Recorder
+from vel_gripper_bringup.recorder import SAMPLE_PERIOD_S, Recorder
 
 pytestmark = pytest.mark.node
 
@@ -54,10 +54,12 @@ def test_markers_never_start_another_sampler():
             client.node.callbacks["markers"](MarkerArray(markers=[Marker()]))
         assert threading.active_count() == before + 1
         wait_until(lambda: len(rec.samples) >= 5, 5.0, "five samples")
-        n, t = len(rec.samples), rec.samples[-1][0]
+        n, t = len(rec.samples), rec.samples[-1].t_s
         # One sampler: about one sample per period (50 samplers would give 50x).
         assert n <= 2.0 * t / SAMPLE_PERIOD_S + 2
-        assert rec.samples[-1][1:] == (10.0, 0.1, 0.2)
+        last = rec.samples[-1]
+        assert (last.pressure_kpa, last.left_rad, last.right_rad) == (10.0, 0.1, 0.2)
+        assert last.setpoint_kpa is None and last.object_force_n is None  # not yet reported
     finally:
         rec.stop()
     assert threading.active_count() == before

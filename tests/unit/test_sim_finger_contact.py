@@ -10,10 +10,20 @@ import math
 import pytest
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus
+from visualization_msgs.msg import Marker
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim import messages
 from vel_gripper_sim.diagnostics import physics_status
+from vel_gripper_sim.markers import (
+    ARROW_M_PER_N,
+    ARROW_MAX_M,
+    CONTACT_NAMESPACE,
+    FINGER_CONTACT_NAMESPACE,
+    PALM_NAMESPACE,
+    world_markers,
+)
+from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.session import Pacing, SimSession
 from vel_gripper_sim.world_types import SceneConfig
 
@@ -69,3 +79,33 @@ def test_the_finger_contact_message_is_the_left_fingers_force_on_the_right(free_
     assert f.x > 0.0 and msg.header.frame_id == "palm"
     zero = messages.finger_contact(free_scene[20.0].state(), Time(sec=1), "palm").wrench
     assert (zero.force.x, zero.force.y, zero.torque.z) == (0.0, 0.0, 0.0)
+
+
+def test_markers_show_the_palm_and_each_contact_with_its_force_arrow(free_scene):
+    """The finger-to-finger contact here; the object's contacts below."""
+    st = free_scene[60.0].state()
+    out = world_markers(free_scene[60.0].world, Time(sec=1), "palm", st).markers
+    assert out[0].action == Marker.DELETEALL  # a contact gone since does not linger
+    assert [m.ns for m in out].count(PALM_NAMESPACE) == 1
+    arrows = [m for m in out if m.ns == FINGER_CONTACT_NAMESPACE and m.type == Marker.ARROW]
+    assert len(arrows) == len(st.finger_contacts) >= 1
+    start, end = arrows[0].points
+    assert end.x > start.x  # the left finger pushes the right one toward +x
+    length = math.hypot(end.x - start.x, end.y - start.y)
+    assert length == pytest.approx(min(ARROW_MAX_M, ARROW_M_PER_N * st.finger_contact_force_n))
+
+
+def test_object_contact_arrows_push_into_the_object():
+    s = SimSession(MODEL, SceneConfig(obj=PRESETS["block_202g"]), Pacing(1.0))
+    s.world.set_pressure(40e3)
+    s.world.step(SETTLE_S)
+    st = s.state()
+    assert st.contacts and st.object_pose is not None
+    out = world_markers(s.world, Time(sec=1), "palm", st).markers
+    arrows = [m for m in out if m.ns == CONTACT_NAMESPACE and m.type == Marker.ARROW]
+    assert len(arrows) == len(st.contacts)
+    cx, cy = st.object_pose[:2]
+    for a in arrows:
+        start, end = a.points
+        # Along the push, toward the object's centre.
+        assert (end.x - start.x) * (cx - start.x) + (end.y - start.y) * (cy - start.y) > 0.0

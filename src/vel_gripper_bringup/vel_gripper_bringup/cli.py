@@ -186,15 +186,42 @@ def cmd_grasp(c: GripperClient, a: argparse.Namespace) -> int:
         object_width_m=a.width,
         **{k: v for k, v in limits.items() if v is not None},
     )
+    recorder = None if a.plot is None else _recorder(c)
     result = grasp(c, settings)
     print(
         f"{'grasped' if result.success else 'FAILED'}: {result.reason} "
         f"(tip angles {degrees(result.left_angle_rad)} / {degrees(result.right_angle_rad)} deg, "
         f"{result.elapsed_s:.1f} s)"
     )
+    if recorder is not None:
+        _plot_grasp(c, recorder, a, result.success)
     if result.success and a.release:
         c.trigger("vent", timeout_s=a.timeout)
     return EXIT_OK if result.success else EXIT_REFUSED
+
+
+def _recorder(c: GripperClient) -> Any:
+    from vel_gripper_bringup.recorder import Recorder  # noqa: PLC0415 - only for --plot
+
+    return Recorder(c)
+
+
+def _plot_grasp(c: GripperClient, recorder: Any, a: argparse.Namespace, held: bool) -> None:
+    """The grasp's final pose beside its pressure and force against time, to ``--plot``."""
+    from vel_gripper_bringup.plots import chart_grasp, lock_caption  # noqa: PLC0415 - matplotlib
+
+    recorder.stop()
+    state = c.snapshot()
+    status = state.status
+    caption = lock_caption(
+        state.pressure_kpa,
+        state.mode,
+        None if status is None else status.free_folds,
+        None if status is None else status.locked_folds,
+    )
+    title = f"grasp {a.object or ''} ({a.mode}): {'held' if held else 'failed'}".replace("  ", " ")
+    chart_grasp(recorder.markers, recorder.samples, title, caption, a.plot)
+    print(f"picture: {a.plot}")
 
 
 def cmd_command(c: GripperClient, a: argparse.Namespace) -> int:
@@ -371,6 +398,13 @@ def _add_grasp(sub: Subparsers) -> None:
         help="wait for the result (default 30; the controller's own limit is grasp.timeout_s)",
     )
     p.add_argument("--release", action="store_true", help="vent after a successful grasp")
+    p.add_argument(
+        "--plot",
+        type=Path,
+        default=None,
+        metavar="FILE",
+        help="write the grasp's final pose and its pressure and force against time (PNG)",
+    )
     p.set_defaults(run=cmd_grasp)
 
 

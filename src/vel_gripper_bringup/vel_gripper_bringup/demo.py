@@ -22,16 +22,11 @@ import argparse
 import json
 import math
 import sys
-import threading
 import time
 from contextlib import AbstractContextManager, nullcontext
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
-
-import matplotlib.pyplot as plt
-from geometry_msgs.msg import PoseStamped
-from visualization_msgs.msg import Marker, MarkerArray
 
 from vel_gripper_bringup.client import GripperClient, GripperState
 from vel_gripper_bringup.grasp import GraspSettings, grasp
@@ -43,9 +38,10 @@ from vel_gripper_bringup.launcher import (
     LaunchConfig,
     board_overrides,
 )
-from vel_gripper_common import names, qos
+from vel_gripper_bringup.plots import chart_pose, chart_timeline, lock_caption
+from vel_gripper_bringup.recorder import SAMPLE_PERIOD_S, Recorder
+from vel_gripper_common import names
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_common.names import service_path
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.scenes import GRASP_PLANS, HELD_SPEED_M_S, HOLD_S, plan_scene
@@ -63,7 +59,6 @@ VENTED_KPA = 2.0
 VENT_TIMEOUT_S = 10.0
 #: Wall-clock bound on HOLD_S of sim time (the sim may run behind real time).
 HOLD_WALL_TIMEOUT_S = 10.0 * HOLD_S + 10.0
-SAMPLE_PERIOD_S = 0.05
 #: Faster simulated hardware than the defaults, so the demo takes seconds, not minutes.
 DEMO_OVERRIDES = [
     "driver.mock.speed_mm_per_s=200.0",
@@ -107,75 +102,6 @@ class Row:
     speed_mm_s: float | None
     held: bool
     note: str = ""
-
-
-class Recorder:
-    """Samples pressure and tip angles every :data:`SAMPLE_PERIOD_S` on one thread of its
-    own (started here, stopped by :meth:`stop`), and keeps the latest object pose, with
-    its sim-time stamp, and the latest markers."""
-
-    def __init__(self, client: GripperClient) -> None:
-        self.client = client
-        self.t0 = time.monotonic()
-        self.samples: list[tuple[float, float, float, float]] = []
-        self.events: list[tuple[float, str]] = []
-        self.pose: tuple[float, float] | None = None
-        self.pose_stamp_s: float | None = None  # sim time of ``pose``
-        self.markers: list[Marker] = []
-        self._lock = threading.Lock()
-        self._pose_changed = threading.Condition(self._lock)
-        ns = client.namespace or "/"
-        client.node.create_subscription(
-            PoseStamped,
-            service_path(ns, names.OBJECT_POSE_TOPIC),
-            self._on_pose,
-            qos.SENSOR_STREAM,
-        )
-        client.node.create_subscription(
-            MarkerArray, service_path(ns, names.MARKERS_TOPIC), self._on_markers, 10
-        )
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._sample, name="demo_recorder", daemon=True)
-        self._thread.start()
-
-    def _on_pose(self, msg: PoseStamped) -> None:
-        with self._pose_changed:
-            self.pose = (msg.pose.position.x, msg.pose.position.y)
-            self.pose_stamp_s = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-            self._pose_changed.notify_all()
-
-    def _on_markers(self, msg: MarkerArray) -> None:
-        with self._lock:
-            self.markers = list(msg.markers)
-
-    def _sample(self) -> None:
-        while not self._stop.wait(SAMPLE_PERIOD_S):
-            state = self.client.snapshot()
-            left, right = state.finger_angle_rad("left"), state.finger_angle_rad("right")
-            if state.pressure_kpa is not None and left is not None and right is not None:
-                self.samples.append((time.monotonic() - self.t0, state.pressure_kpa, left, right))
-
-    def pose_at(self, sim_time_s: float, timeout_s: float) -> tuple[float, float] | None:
-        """The first object pose stamped at or after ``sim_time_s``; None after ``timeout_s``.
-
-        Waiting on the sim's own stamps keeps a sim-time criterion (HOLD_S, HELD_SPEED_M_S)
-        in sim time even when the sim runs behind the wall clock.
-        """
-        deadline = time.monotonic() + timeout_s
-        with self._pose_changed:
-            while self.pose_stamp_s is None or self.pose_stamp_s < sim_time_s:
-                left = deadline - time.monotonic()
-                if left <= 0.0:
-                    return None
-                self._pose_changed.wait(left)
-            return self.pose
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._thread.join(timeout=1.0)
-
-    def mark(self, label: str) -> None:
-        self.events.append((time.monotonic() - self.t0, label))
 
 
 def vented(state: GripperState) -> bool:
@@ -315,54 +241,15 @@ def write_results(rows: list[Row], rec: Recorder, path: Path) -> None:
     path.write_text(json.dumps(doc, indent=2, allow_nan=True))
 
 
-def chart_time_series(rec: Recorder, path: Path) -> None:
-    fig, (ax_p, ax_a) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
-    if rec.samples:
-        t, p, left, right = zip(*rec.samples, strict=True)
-        ax_p.plot(t, p, color="C3")
-        ax_a.plot(t, [math.degrees(x) for x in left], label="left finger")
-        ax_a.plot(t, [math.degrees(x) for x in right], "--", label="right finger")
-    for t_event, label in rec.events:
-        for ax in (ax_p, ax_a):
-            ax.axvline(t_event, color="0.7", lw=0.8)
-        ax_p.text(t_event, ax_p.get_ylim()[1], f" {label}", fontsize=7, va="top", rotation=90)
-    ax_p.set(ylabel="measured pressure [kPa]", title="vel_gripper demo (sim backend, measured)")
-    ax_a.set(xlabel="time [s]", ylabel="tip angle [deg]")
-    ax_a.legend(fontsize=8)
-    for ax in (ax_p, ax_a):
-        ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def chart_pose(markers: list[Marker], title: str, path: Path) -> None:
-    """Draw the sim's markers (finger segments and object) in the plane, mm."""
-    from matplotlib.patches import Circle, Polygon  # noqa: PLC0415
-
-    fig, ax = plt.subplots(figsize=(5, 5))
-    for m in markers:
-        x, y = m.pose.position.x * 1e3, m.pose.position.y * 1e3
-        yaw = 2.0 * math.atan2(m.pose.orientation.z, m.pose.orientation.w)
-        if m.type == Marker.CUBE:
-            hx, hy = m.scale.x * 500.0, m.scale.y * 500.0
-            c, s = math.cos(yaw), math.sin(yaw)
-            corners = [
-                (x + c * u - s * v, y + s * u + c * v)
-                for u, v in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy))
-            ]
-            color = "tab:blue" if m.ns.endswith("finger") else "tab:brown"
-            ax.add_patch(Polygon(corners, closed=True, fc=color, alpha=0.6, ec="k", lw=0.3))
-        elif m.type == Marker.CYLINDER:
-            ax.add_patch(Circle((x, y), m.scale.x * 500.0, fc="tab:brown", alpha=0.6, ec="k"))
-        elif m.type == Marker.LINE_STRIP:
-            ax.plot([p.x * 1e3 for p in m.points], [p.y * 1e3 for p in m.points], color="tab:brown")
-    ax.set(title=title, xlabel="x [mm]", ylabel="y [mm]", aspect="equal")
-    ax.autoscale_view()
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+def _caption(state: GripperState) -> str:
+    """Pressure, mode and lock now, for a pose picture."""
+    status = state.status
+    return lock_caption(
+        state.pressure_kpa,
+        state.mode,
+        None if status is None else status.free_folds,
+        None if status is None else status.locked_folds,
+    )
 
 
 def _bag(client: GripperClient, path: Path | None) -> AbstractContextManager[Any]:
@@ -407,6 +294,7 @@ def _run(args: argparse.Namespace, config: LaunchConfig) -> int:
             chart_pose(
                 rec.markers,
                 f"{step.title}: {step.object_spec}",
+                _caption(client.snapshot()),
                 args.out / f"demo_pose_{i - 1}.png",
             )
             r = rows[-1]
@@ -423,7 +311,12 @@ def _run(args: argparse.Namespace, config: LaunchConfig) -> int:
     write_results(rows, rec, args.out / "demo_results.json")
     print(f"[{len(STEPS) + 2}/{len(STEPS) + 2}] results\n")
     print(table(rows))
-    chart_time_series(rec, args.out / "demo_timeline.png")
+    chart_timeline(
+        rec.samples,
+        rec.events,
+        "vel_gripper demo (sim backend, measured)",
+        args.out / "demo_timeline.png",
+    )
     print(f"\ncharts: {args.out}/demo_timeline.png, {args.out}/demo_pose_*.png")
     if died:
         print(f"nodes died during the demo: {died}", file=sys.stderr)

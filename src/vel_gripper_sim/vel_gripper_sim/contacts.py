@@ -24,13 +24,16 @@ FINGER_NAMES = ("left", "right")
 
 @dataclass(frozen=True)
 class Contact:
-    """One finger segment touching the object: mean contact point (m) and forces on it (N)."""
+    """One finger segment touching the object: mean contact point (m), forces on it (N),
+    and the contact normal, a unit vector from the object toward the finger (the finger
+    pushes the object along its negative)."""
 
     finger: str
     segment: int
     point_m: tuple[float, float]
     normal_force_n: float
     friction_force_n: float
+    normal: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass
@@ -91,6 +94,7 @@ def measure_contacts(
                 point_m=(float(at.x), float(at.y)),
                 normal_force_n=float(f_n),
                 friction_force_n=float(f_t),
+                normal=(float(normal.x), float(normal.y)),
             )
         )
 

@@ -463,7 +463,7 @@ class SimNode(GuardedNode):
         )
         self._ticks += 1
         if self._ticks % self._marker_every == 0:
-            self._marker_pub.publish(world_markers(session.world, stamp, frame))
+            self._marker_pub.publish(world_markers(session.world, stamp, frame, st))
 
     def _publish_diagnostics(self) -> None:
         session = self.session
