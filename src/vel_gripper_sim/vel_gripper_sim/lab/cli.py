@@ -22,6 +22,11 @@ from vel_gripper_sim.lab.pull_out import (
     plot_pull_out,
     pull_out,
 )
+from vel_gripper_sim.lab.pull_out_curve import (
+    DEFAULT_PRESSURES_KPA,
+    plot_pull_out_curve,
+    pull_out_curve,
+)
 from vel_gripper_sim.lab.stability import (
     contact_stability_map,
     plot_contact_stability,
@@ -33,9 +38,19 @@ Experiment = Callable[[FingerModel, int], dict[str, Any]]
 Plot = Callable[[dict[str, Any], Path], None]
 
 
-def experiments() -> dict[str, tuple[Experiment, Plot]]:
-    """The CLI's experiments: each takes the model and the worker count."""
+def experiments(curve: argparse.Namespace | None = None) -> dict[str, tuple[Experiment, Plot]]:
+    """The CLI's experiments: each takes the model and the worker count (``curve``: the
+    object, lock and pressures of ``pullout-curve``)."""
+    obj, locked, pressures = (
+        ("block_202g", 0, DEFAULT_PRESSURES_KPA)
+        if curve is None
+        else (curve.object, curve.locked, curve.pressures)
+    )
     return {
+        "pullout-curve": (
+            lambda m, jobs: pull_out_curve(m, obj, locked, pressures, jobs),
+            plot_pull_out_curve,
+        ),
         "bending": (lambda m, _jobs: bending_sweep(m), plot_bending),
         "conformity": (lambda m, jobs: conformity(m, jobs=jobs), plot_conformity),
         "grasp": (lambda m, jobs: grasp_all(m, jobs=jobs), plot_grasp),
@@ -63,10 +78,14 @@ EXPERIMENT_NAMES = (
 
 
 def run(
-    name: str, out_dir: Path, model: FingerModel | None = None, jobs: int = 1
+    name: str,
+    out_dir: Path,
+    model: FingerModel | None = None,
+    jobs: int = 1,
+    curve: argparse.Namespace | None = None,
 ) -> dict[str, Any]:
     """Run one experiment and write ``sim_<name>.json`` and ``sim_<name>.png``."""
-    table = experiments()
+    table = experiments(curve)
     if name not in table:
         raise ValueError(f"experiment {name!r} is not one of {', '.join(table)}")
     model = model or default_model()
@@ -82,13 +101,26 @@ def run(
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m vel_gripper_sim.lab")
-    parser.add_argument("experiment", choices=[*EXPERIMENT_NAMES, "all"])
+    parser.add_argument("experiment", choices=[*EXPERIMENT_NAMES, "pullout-curve", "all"])
     parser.add_argument("--out", type=Path, default=Path("out"), help="output directory")
     parser.add_argument("--jobs", type=int, default=1, help="worker processes for the sweeps")
+    curve = parser.add_argument_group("pullout-curve: pull-out force against pressure")
+    curve.add_argument("--object", default="block_202g", help="a preset name or a YAML spec")
+    curve.add_argument("--locked", type=int, default=0, help="proximal folds locked (0: full)")
+    curve.add_argument(
+        "--pressures",
+        type=lambda text: tuple(float(v) for v in text.split(",")),
+        default=DEFAULT_PRESSURES_KPA,
+        metavar="KPA,KPA,...",
+        help="pressures, kPa",
+    )
     args = parser.parse_args(argv)
     names = list(EXPERIMENT_NAMES) if args.experiment == "all" else [args.experiment]
     model = default_model()
     for name in names:
-        result = run(name, args.out, model, args.jobs)
+        try:
+            result = run(name, args.out, model, args.jobs, args)
+        except ValueError as exc:
+            parser.error(str(exc))
         print(f"{name}: wrote {args.out / f'sim_{name}.json'} ({result['wall_time_s']:.1f} s)")
     return 0
