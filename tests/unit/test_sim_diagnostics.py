@@ -7,8 +7,8 @@ from visualization_msgs.msg import Marker
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.diagnostics import physics_status
 from vel_gripper_sim.markers import world_markers
-from vel_gripper_sim.node import sim_parameters
 from vel_gripper_sim.objects import PRESETS
+from vel_gripper_sim.params import sim_parameters
 from vel_gripper_sim.session import Pacing, SimSession
 from vel_gripper_sim.world_types import SceneConfig
 
