@@ -60,7 +60,7 @@ class Stream:
     qos: QoSProfile
 
 
-#: What a recording holds (issue 13): the sim's joint states, object pose and wrench, the
+#: What a recording holds: the sim's joint states, object pose and wrench, the
 #: driver's pressure and status.
 RECORDED: tuple[Stream, ...] = (
     Stream(names.JOINT_STATES_TOPIC, JointState, "sensor_msgs/msg/JointState", qos.SENSOR_STREAM),

@@ -105,7 +105,7 @@ class Row:
 
 
 def vented(state: GripperState) -> bool:
-    """A reading exists and is below VENTED_KPA: no reading yet is not 'vented' (D3)."""
+    """A reading exists and is below VENTED_KPA: no reading yet is not 'vented'."""
     return state.pressure_kpa is not None and state.pressure_kpa < VENTED_KPA
 
 

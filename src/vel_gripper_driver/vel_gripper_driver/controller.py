@@ -534,7 +534,7 @@ class Controller:
             if status is not None and self._activity is not Activity.IDLE:
                 self._advance_motion(now, status)
             elif status is not None and self._mode is GripperMode.TIP and not status.engaged:
-                # Review D10: the clamp opened by itself while idle in tip mode, and the
+                # The clamp once opened by itself while idle in tip mode, and the
                 # driver kept reporting tip at OK. The lock's safe state is open: latch it.
                 self._latch(
                     FaultCode.LOCK_FAILURE,

@@ -76,7 +76,7 @@ def build_statuses(
 ) -> list[DiagnosticStatus]:
     """Regulator, tendon lock, setpoint watchdog, faults and consumers, in that order,
     each named ``<name>: <what>``; ``name`` is the node's fully qualified name, so two
-    grippers' statuses differ (review D14: named by the bare node name, a fault in
+    grippers' statuses differ (named by the bare node name, a fault in
     ``/g2`` failed a grasp on ``/g1``).
 
     ``now`` is on the snapshot's clock (monotonic): a snapshot older than

@@ -92,7 +92,7 @@ from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 NODE_NAME = names.DRIVER_NODE
 DEFAULT_NAMESPACE = names.DEFAULT_NAMESPACE
 COMMAND_TIMEOUT_S = 3.0  # recover, set_pressure (self-tests: a few serial round trips)
-#: vent replies within this bound whatever the device does (review D12): a dead device
+#: vent replies within this bound whatever the device does: a dead device
 #: costs the worker at most one probe (one reply timeout) per step, and the vent runs
 #: ahead of the queue; the reply says whether the device took it.
 VENT_TIMEOUT_S = 1.0
@@ -136,7 +136,7 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
     def __init__(self, **node_kwargs: Any) -> None:
         node_kwargs.setdefault("namespace", DEFAULT_NAMESPACE)
         GuardedNode.__init__(self, NODE_NAME, start_parameter_services=False, **node_kwargs)
-        created_s = time.monotonic()  # discovery of a running twin starts now (D4)
+        created_s = time.monotonic()  # discovery of a running twin starts now
         self._declaring = True  # start-up overrides: applied by configure
         self._refusal = UNCONFIGURED_REASON  # why commands are refused without a worker
         self._last_error = ""  # the last failed transition's reason ("" once one succeeds)
@@ -149,7 +149,7 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
         except ValueError as exc:
             raise DriverStartupError(str(exc)) from None
         self._worker: HardwareWorker | None = None
-        self._stream: StreamCoalescer | None = None  # the pressure_setpoint stream (D19)
+        self._stream: StreamCoalescer | None = None  # the pressure_setpoint stream
         self._backend: Backend | None = None
         self._publish_lock = threading.Lock()
         self._published_mode = ""
@@ -171,7 +171,7 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
             raise DriverStartupError(f"invalid parameter: {exc}") from None
         self._declaring = False
         # Before any service or topic exists: a launcher's readiness needs the child's own
-        # topics, so a driver refused here can never look ready beside its twin (D4).
+        # topics, so a driver refused here can never look ready beside its twin.
         self._refuse_a_running_twin(created_s + self._param("duplicate_check_s"))
 
         services = self.service_group = ReentrantCallbackGroup()
@@ -377,7 +377,7 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
 
     def _accepting_parameters(self) -> AbstractContextManager[object]:
         """Held around each remote parameter set: no motion starts between its validation
-        and its submission, so success means applied (review D8; :mod:`.runtime`)."""
+        and its submission, so success means applied (:mod:`.runtime`)."""
         worker = getattr(self, "_worker", None)  # None until the hardware runs
         return worker.accepting() if worker is not None else contextlib.nullcontext()
 
@@ -513,7 +513,7 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
 
     def _refuse_a_running_twin(self, deadline_s: float) -> None:
         """DriverStartupError if a live node of this name is on the graph by ``deadline_s``
-        (monotonic): two drivers in one namespace mixed two devices on one topic (D4).
+        (monotonic): two drivers in one namespace mixed two devices on one topic.
         A SIGKILLed driver's node stays on the graph for its DDS lease; its process is
         gone, so it does not count (:mod:`vel_gripper_common.graph`)."""
         name = self.get_fully_qualified_name()
@@ -558,7 +558,7 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
         if result is not None and refusal != SHUTTING_DOWN:
             self.get_logger().info(f"backend closed: {result.message}")
         if worker is not None and refusal != SHUTTING_DOWN:
-            # The parameter shows the setpoint in force: none, vented (review D16).
+            # The parameter shows the setpoint in force: none, vented.
             self._write_mirrored(
                 [Parameter("pressure_kpa", value=0.0)] if self._param("pressure_kpa") else []
             )
@@ -713,7 +713,7 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
             self.get_logger().warning(
                 f"pressure_setpoint rejected: {reason}", throttle_duration_sec=LOG_THROTTLE_S
             )
-        # Coalesced (D19): at most one worker command queued for the stream; the controller
+        # Coalesced: at most one worker command queued for the stream; the controller
         # validates again and records the rejection for diagnostics.
         if self._stream is not None:
             self._stream.offer(msg.data, valid=reason is None)

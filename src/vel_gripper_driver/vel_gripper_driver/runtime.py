@@ -7,7 +7,7 @@ and step publishes a fresh immutable :class:`~.controller.Snapshot` for the node
 a ticket resolves only after the snapshot that shows its command's effect is published, and
 :meth:`HardwareWorker.wait_for` waits on that snapshot stream (a Condition, no polling).
 
-Success means applied (review D8). A parameter set is answered by the node from a
+Success means applied. A parameter set is answered by the node from a
 snapshot, before the worker runs it (rclpy's API cannot wait for the hardware), so a
 ``pressure_kpa`` set accepted a few ms before a ``set_tip_mode`` was queued behind the
 motion and dropped by the worker ("busy switching") after it had replied successful. Now
@@ -107,12 +107,12 @@ class HardwareWorker:
         self._queue: queue.Queue[_Item] = queue.Queue()
         # Run before anything queued, in the order they came (submit_ahead): a vent, since
         # behind a dead device each queued command and step costs its serial timeouts
-        # (about 1.2 s, review D12); and the parameter sets the node already answered (D8).
+        # (about 1.2 s); and the parameter sets the node already answered.
         # One FIFO, so a vent sent after a set wins over it: with two queues the worker ran
         # every vent first and then a set answered before it, and the gripper stayed
         # pressurised after a successful vent (seen once in benchmarks/driver.py under load).
         self._ahead: queue.Queue[tuple[Command, Ticket]] = queue.Queue()
-        self._gate = threading.RLock()  # orders the sets ahead before any motion (D8)
+        self._gate = threading.RLock()  # orders the sets ahead before any motion
         self._thread = threading.Thread(target=self._run, name="vel_gripper_hw", daemon=True)
         self._motion_ticket: Ticket | None = None
         self._snapshot = controller.snapshot()
@@ -158,7 +158,7 @@ class HardwareWorker:
     @contextlib.contextmanager
     def accepting(self) -> Iterator[None]:
         """Hold while validating a parameter set against :attr:`snapshot` and submitting
-        its commands (:meth:`submit_ahead`): no motion starts meanwhile (review D8).
+        its commands (:meth:`submit_ahead`): no motion starts meanwhile.
 
         Reentrant; held by the node for microseconds, and by the worker for each control
         step and the start of a motion (their device commands: a few serial round trips,
@@ -245,7 +245,7 @@ class HardwareWorker:
             if item:
                 command, ticket, motion = item
                 if motion:
-                    with self._gate:  # no parameter is being validated meanwhile (D8)
+                    with self._gate:  # no parameter is being validated meanwhile
                         self._run_ahead()  # accepted while this waited for the gate
                         self._execute(command, ticket)
                         self._publish_snapshot()  # the next validation sees the motion
@@ -308,7 +308,7 @@ class HardwareWorker:
 
 
 class StreamCoalescer:
-    """A setpoint stream handed to the worker as at most one queued command (review D19).
+    """A setpoint stream handed to the worker as at most one queued command.
 
     Every ``pressure_setpoint`` message used to become a worker command: a 5 kHz flood
     queued 5,000 commands a second (each publishing a snapshot), and the pressure timer on

@@ -11,7 +11,7 @@ resets without re-enumerating (a brown-out) clears STAT's ``FLAG_CAPPED``: the l
 sees it, re-sends CAP and reports the reset as a CommError (latched as ``comm_loss``,
 because the device's setpoint and homing went with it; ``recover`` clears it).
 
-A device that stops answering (review D12) is not waited out on every request: after one
+A device that stops answering is not waited out on every request: after one
 request has used up its attempts, the link is *unanswered* and each later request fails at
 once, except one probe (a single attempt) every ``probe_interval_s`` and ``VENT``, which is
 still written (without waiting for a reply: the safe command reaches a device that still
@@ -21,7 +21,7 @@ hung device cost about 1.2 s of serial timeouts, and a ``vent`` waited behind th
 Writes have a deadline too (``reply_timeout_s``): a device that stops reading its line
 fills the port's buffer, and pyserial's ``write`` (no write timeout) then either waits
 forever in ``select`` or, when the buffer is exactly full, retries ``EAGAIN`` in a loop at
-100 % of a core, with the link's lock held (issue 30). :func:`write_all` waits in
+100 % of a core, with the link's lock held. :func:`write_all` waits in
 ``select`` for room and gives up with a CommError at the deadline.
 
 Opening the port resets an Uno-type board (DTR), and its bootloader waits about 1 s before
@@ -245,7 +245,7 @@ class SerialLink:
         self._last_open_attempt = time.monotonic()
         try:
             # exclusive: flock(LOCK_EX | LOCK_NB) before a byte is written: a second driver
-            # on the port vented and re-homed the device under the first (D2).
+            # on the port vented and re-homed the device under the first.
             self._serial = serial.Serial(
                 self.config.port,
                 self.config.baudrate,

@@ -66,7 +66,7 @@ def physics_status(
             ("dt_s", world.resolution.dt_s),
             ("segments_per_fold", world.resolution.segments_per_fold),
             ("inertia_scale", world.inertia_scale),
-            # The resolution rule's choice now and the error it claims (issue 14).
+            # The resolution rule's choice now and the error it claims.
             ("fidelity_phase", world.phase.value),
             *(
                 ()

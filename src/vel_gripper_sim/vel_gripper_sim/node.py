@@ -375,7 +375,7 @@ def main(args: list[str] | None = None) -> int:
     """
 
     # The process rule (vel_gripper_common.process): rclpy's handler shut the context
-    # down while a timer callback was publishing (RCLError, exit 1 with a traceback; D6).
+    # down while a timer callback was publishing (RCLError, exit 1 with a traceback).
     def build() -> tuple[SimNode, SingleThreadedExecutor]:
         node = SimNode()
         executor = SingleThreadedExecutor()

@@ -150,8 +150,8 @@ def _check_yaml_shape(text: str) -> None:
     """Refuse aliases and deep nesting from the event stream, before anything is built.
 
     The event parser is iterative, while PyYAML's constructor recurses (600 levels raised
-    RecursionError and killed the node: reliability review D3), and aliases expand
-    exponentially (248 bytes made a 39 MB refusal: D15). A spec needs neither.
+    RecursionError and killed the node), and aliases expand
+    exponentially (248 bytes made a 39 MB refusal). A spec needs neither.
     """
     depth = 0
     for event in yaml.parse(text, Loader=yaml.SafeLoader):

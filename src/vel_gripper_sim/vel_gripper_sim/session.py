@@ -5,7 +5,7 @@ the latest pressure and mode across scene changes and resets, paces sim time
 against a wall clock at a real-time factor, and latches a fault when the world
 blows up beyond recovery (cleared by :meth:`reset`). Once the driver has been
 heard, a pressure stream that stops for ``pressure_timeout_s`` relaxes the
-fingers, as the device's own watchdog would vent them (reliability review D13).
+fingers, as the device's own watchdog would vent them.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ from vel_gripper_sim.scenes import (
     table_top_depth_m,
 )
 
-#: Auto must not do worse than the better of full and tip by more than this (issue 11).
+#: Auto must not do worse than the better of full and tip by more than this.
 AUTO_TOLERANCE = 0.05
 #: Auto validation: the pressure cap (the paper's highest), the pull's give-up force
 #: (above the tip-mode holds at the cap, so few runs are capped) and the cylinders.

@@ -207,7 +207,7 @@ def contact_stability_map(
     masses_kg: Sequence[float] = (0.05, 0.435, 2.0),
     probe_s: float = 0.3,
 ) -> dict[str, Any]:
-    """The stability map of a contact scene (issue 14 item 3): time step x stiffness x
+    """The stability map of a contact scene: time step x stiffness x
     object mass, one segment per fold, physical inertia.
 
     Each cell closes on a 40 mm cylinder in one step to 130 kPa, lets it go under gravity
