@@ -1,0 +1,11 @@
+"""The quasi-static fidelity: holds and pull-outs as sequences of equilibria (package
+README, "Quasi-static fidelity"). Runtime code: numpy only, no pymunk stepping, no lab."""
+
+from vel_gripper_sim.quasi_static.grasp import (
+    NoEquilibriumError,
+    QuasiStaticGrasp,
+    QuasiStaticState,
+    UnsupportedSceneError,
+)
+
+__all__ = ["NoEquilibriumError", "QuasiStaticGrasp", "QuasiStaticState", "UnsupportedSceneError"]

@@ -1,0 +1,156 @@
+"""The quasi-static fidelity's geometry: the same chains, mounts, palm and object as the
+pymunk world builds (:mod:`vel_gripper_sim.chain`, :mod:`vel_gripper_sim.world`), as
+arrays, and the signed distance of a round object to every finger box.
+
+The finger layout comes from the functions the world itself uses
+(:func:`~vel_gripper_sim.resolution.chain_layout`,
+:func:`~vel_gripper_sim.resolution.segment_inertia`), so both fidelities see one
+geometry; ``tests/unit/test_sim_qs_geometry.py`` checks the poses against a pymunk world's
+bodies. numpy only.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vel_gripper_sim.fold_law import FingerDims
+from vel_gripper_sim.resolution import chain_layout, segment_inertia
+
+FloatArray = NDArray[np.float64]
+
+
+def perp(v: FloatArray) -> FloatArray:
+    """Each 2-vector (last axis) turned +90 degrees: (-y, x)."""
+    return np.stack((-v[..., 1], v[..., 0]), axis=-1)
+
+
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """z of the planar cross product a x b (last axis)."""
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+@dataclass(frozen=True)
+class FingerGeometry:
+    """One finger as the world builds it (:class:`~vel_gripper_sim.chain.FingerChain`):
+    ``sign`` +1 left, -1 right; segment ``i`` hinges on joint ``i`` at its origin, its
+    parent's inner edge ``anchor_x[i]`` along the parent (the mount for ``i = 0``)."""
+
+    sign: int
+    base_xy: FloatArray
+    base_angle: float
+    anchor_x: FloatArray
+    lengths: FloatArray
+    outer_y: float
+    masses: FloatArray
+    cog_local: FloatArray
+    mount_length: float
+
+    @property
+    def n(self) -> int:
+        """Segments (= joints) of the chain."""
+        return len(self.lengths)
+
+    def poses(self, phi: FloatArray) -> FloatArray:
+        """Rows (x, y, angle) of every segment's origin for joint angles ``phi`` (model
+        sign), as :meth:`FingerChain.chain_poses`."""
+        angles = self.base_angle + self.sign * np.cumsum(phi)
+        parent = np.concatenate(([self.base_angle], angles[:-1]))
+        steps = self.anchor_x[:, None] * np.column_stack((np.cos(parent), np.sin(parent)))
+        xy = self.base_xy + np.cumsum(steps, axis=0)
+        return np.column_stack((xy, angles))
+
+    def to_world(self, poses: FloatArray, local: FloatArray) -> FloatArray:
+        """Body-frame points ``local`` (..., n, 2) of each segment in the world."""
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        x, y = local[..., 0], local[..., 1]
+        return np.stack((poses[:, 0] + c * x - s * y, poses[:, 1] + s * x + c * y), axis=-1)
+
+    def to_local(self, poses: FloatArray, idx: NDArray[np.int_], pts: FloatArray) -> FloatArray:
+        """World points ``pts`` (m, 2) in the frames of segments ``idx`` (m,)."""
+        c, s = np.cos(poses[idx, 2]), np.sin(poses[idx, 2])
+        d = pts - poses[idx, :2]
+        return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+
+    def corners(self, poses: FloatArray) -> FloatArray:
+        """World corners (n, 4, 2) of every segment box, in the world's vertex order."""
+        ln, oy = self.lengths, self.outer_y
+        zero = np.zeros_like(ln)
+        local = np.stack(
+            (
+                np.column_stack((zero, zero)),
+                np.column_stack((ln, zero)),
+                np.column_stack((ln, np.full_like(ln, oy))),
+                np.column_stack((zero, np.full_like(ln, oy))),
+            ),
+            axis=0,
+        )  # (4, n, 2)
+        return np.swapaxes(self.to_world(poses, local), 0, 1)
+
+    def mount_corners(self) -> FloatArray:
+        """World corners (4, 2) of the static mount box (the rigid base)."""
+        s0, oy = self.mount_length, self.outer_y
+        local = np.array([[0.0, 0.0], [s0, 0.0], [s0, oy], [0.0, oy]])
+        c, s = math.cos(self.base_angle), math.sin(self.base_angle)
+        rot = np.array([[c, -s], [s, c]])
+        return self.base_xy + local @ rot.T
+
+
+def finger_geometry(dims: FingerDims, k: int, sign: int, opening_m: float) -> FingerGeometry:
+    """The finger ``sign`` of a world with ``k`` segments per fold at ``opening_m``."""
+    layout = chain_layout(dims, k)
+    s0 = float(layout.joint_s_m[0])
+    lengths = np.asarray(layout.segment_lengths_m, dtype=float)
+    outer_y = -sign * dims.height_m
+    masses, _ = segment_inertia(dims, lengths)
+    return FingerGeometry(
+        sign=sign,
+        base_xy=np.array([-sign * opening_m / 2.0, 0.0]),
+        base_angle=-math.pi / 2.0,
+        anchor_x=np.concatenate(([s0], lengths[:-1])),
+        lengths=lengths,
+        outer_y=outer_y,
+        masses=np.asarray(masses, dtype=float),
+        cog_local=np.column_stack((lengths / 2.0, np.full(len(lengths), outer_y / 2.0))),
+        mount_length=s0,
+    )
+
+
+def circle_polygons(
+    centre: FloatArray, radius: float, polys: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Gap (m, < 0 overlapping), unit normal from the circle toward each polygon and the
+    polygon's closest boundary point, for convex polygons ``polys`` (m, v, 2)."""
+    a = polys
+    b = np.roll(polys, -1, axis=1)
+    e = b - a
+    rel = centre - a
+    t = np.clip(np.sum(rel * e, axis=-1) / np.sum(e * e, axis=-1), 0.0, 1.0)
+    near = a + t[..., None] * e
+    dist = np.linalg.norm(centre - near, axis=-1)  # (m, v)
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(len(polys))
+    point = near[rows, best]
+    d = dist[rows, best]
+    side = cross(e, rel)
+    inside = np.all(side > 0.0, axis=1) | np.all(side < 0.0, axis=1)
+    safe = np.maximum(d, 1e-15)[:, None]
+    normal = (point - centre) / safe
+    normal = np.where(inside[:, None], -normal, normal)
+    signed = np.where(inside, -d, d)
+    return signed - radius, normal, point
+
+
+def circle_capsule(
+    centre: FloatArray, radius: float, a: FloatArray, b: FloatArray, capsule_r: float
+) -> tuple[float, FloatArray, FloatArray]:
+    """Gap, normal from the circle toward the capsule and the capsule's closest point."""
+    e = b - a
+    t = min(max(float(np.dot(centre - a, e) / np.dot(e, e)), 0.0), 1.0)
+    axis_pt = a + t * e
+    d = float(np.linalg.norm(axis_pt - centre))
+    normal = (axis_pt - centre) / max(d, 1e-15)
+    return d - capsule_r - radius, normal, axis_pt - capsule_r * normal

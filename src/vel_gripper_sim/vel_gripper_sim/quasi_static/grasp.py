@@ -1,0 +1,291 @@
+"""The quasi-static fidelity's scene: the same description as the pymunk world (a
+:class:`~vel_gripper_sim.world_types.SceneConfig`, the mode, the pressure ramp, the
+release and the pull) answered as a sequence of equilibria (:mod:`.solver`).
+
+:class:`QuasiStaticGrasp` mirrors the :class:`~vel_gripper_sim.world.GripperWorld` calls
+the scenes use (``set_mode``, ``set_pressure``, ``close_on``, ``release_object``,
+``set_object_force``) and reports per-finger normal force, object pose, the contact set
+and the fold angles. A load step that does not converge is split in halves (down to
+MIN_LOAD_FRACTION of it); one that still fails raises :class:`NoEquilibriumError`: the
+load passed a limit point (the object is pulled out) or the equilibrium branch ended.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from vel_gripper_common.modes import GripperMode, locked_folds
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.fold_law import FingerDims, FoldLaw, finger_dims
+from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
+from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
+from vel_gripper_sim.quasi_static.geometry import finger_geometry
+from vel_gripper_sim.quasi_static.solver import (
+    Memory,
+    Problem,
+    assemble,
+    commit,
+    empty_memory,
+    fingers_overlap,
+    solve,
+)
+from vel_gripper_sim.resolution import segments_for_curvature
+from vel_gripper_sim.scenes import RAMP_STEP_PA
+from vel_gripper_sim.world import PALM_RADIUS_M
+from vel_gripper_sim.world_types import SceneConfig
+
+FloatArray = NDArray[np.float64]
+
+#: A failing load step is halved until it is this fraction of the step asked for.
+MIN_LOAD_FRACTION = 1.0 / 256.0
+#: Pull-out: the first pull step (N) and the resolution the limit load is found to (N).
+PULL_STEP_N = 2.0
+PULL_TOL_N = 0.01
+#: Object displacement (m) past which an equilibrium counts as escaped (the lab's
+#: PULL_SLIP_M): the chain has let go even if an equilibrium exists further on.
+ESCAPE_M = 0.01
+
+
+class NoEquilibriumError(RuntimeError):
+    """No equilibrium near the last one for the load asked: a limit point was passed."""
+
+
+class UnsupportedSceneError(ValueError):
+    """The scene needs what the quasi-static fidelity does not model yet (use dynamic)."""
+
+
+@dataclass
+class QuasiStaticState:
+    """One equilibrium: per-finger normal force (N, finger segments only, as the world's
+    ``FingerState.normal_force_n``), per-fold angles (rad), object pose, contacts."""
+
+    pressure_pa: float
+    normal_force_n: tuple[float, float]
+    fold_angle_rad: tuple[FloatArray, FloatArray]
+    object_pose: tuple[float, float, float]
+    contacts: list[dict[str, Any]] = field(default_factory=list)
+    newton_iterations: int = 0
+
+
+class QuasiStaticGrasp:
+    """Two fingers and a round object as a sequence of equilibria (module doc)."""
+
+    def __init__(self, model: FingerModel, config: SceneConfig, law: FoldLaw | None = None) -> None:
+        spec = config.obj
+        if spec is None or spec.shape not in ROUND_SHAPES:
+            raise UnsupportedSceneError(
+                f"object {spec and spec.shape!r}: the quasi-static fidelity models round "
+                "objects only (cylinder, ball); use the dynamic world"
+            )
+        if config.lock_law != "rigid":
+            raise UnsupportedSceneError(
+                f"lock_law {config.lock_law!r}: only the rigid tendon lock is modelled"
+            )
+        self.model, self.config = model, config
+        self.law = law or FoldLaw(model)
+        dims = finger_dims(model)
+        radius = spec.extent_m[0] / 2.0
+        k = (
+            config.resolution.segments_per_fold
+            if config.resolution is not None
+            else segments_for_curvature(dims, radius)
+        )
+        fingers = (
+            finger_geometry(dims, k, 1, config.opening_m),
+            finger_geometry(dims, k, -1, config.opening_m),
+        )
+        depth = spec.depth_m if spec.depth_m is not None else _default_depth(dims, spec)
+        half = config.opening_m / 2.0
+        self.prob = Problem(
+            law=self.law,
+            fingers=fingers,
+            k=k,
+            locked=0,
+            radius=radius,
+            mu=float(spec.friction),
+            mass=float(spec.mass_kg),
+            gravity=float(config.gravity_m_s2),
+            support=np.array([0.0, -depth, 0.0]),
+            palm=(np.array([-half, 0.0]), np.array([half, 0.0]), PALM_RADIUS_M),
+        )
+        self.mem = empty_memory(self.prob)
+        self.q = np.zeros(self.prob.n_dof)
+        self.mode = GripperMode.FULL
+        self.iterations = 0
+        self.steps = 0
+        self.evaluations = 0
+        self._contacts = commit(self.prob, solve(self.prob, self.q, self.mem), self.mem)
+
+    # -- inputs ---------------------------------------------------------------
+    def set_mode(self, mode: GripperMode | str) -> None:
+        """Full or tip (the rigid lock at ``config.tip_free_folds``); only while the
+        fingers are straight (the quasi-static scene locks before it closes)."""
+        self.mode = GripperMode(mode)
+        n_locked = locked_folds(self.model.geometry.n_folds, self.config.tip_free_folds, mode)
+        phi, pose = self.prob.split(self.q)
+        if np.any(phi[:, : n_locked * self.prob.k] != 0.0):
+            raise UnsupportedSceneError("relocking a bent finger is not modelled quasi-statically")
+        self.prob.locked = n_locked * self.prob.k
+        self.q = self._pack(phi, pose)
+
+    def _pack(self, phi: FloatArray, pose: FloatArray) -> FloatArray:
+        parts = [phi[0, self.prob.locked :], phi[1, self.prob.locked :]]
+        if self.prob.released:
+            parts.append(pose)
+        return np.concatenate(parts)
+
+    def set_pressure(self, p_pa: float) -> None:
+        """Equilibrium at ``p_pa`` from the current one (the load step split if need be)."""
+        start = self.prob.pressure_pa
+        target = self.law.check_pressure(p_pa)
+        self._load(lambda a: setattr(self.prob, "pressure_pa", start + a * (target - start)))
+
+    def close_on(self, pressure_pa: float) -> None:
+        """The scenes' closing ramp (``scenes.close_on``): RAMP_STEP_PA steps, each an
+        equilibrium (the settling after it is the equilibrium itself)."""
+        p = self.prob.pressure_pa
+        while p < pressure_pa:
+            p = min(pressure_pa, p + RAMP_STEP_PA)
+            self.set_pressure(p)
+
+    def release_object(self) -> None:
+        """Take the support away: the object's pose joins the unknowns, its weight (with
+        gravity on) is applied, and the support's reaction, the force it then carries,
+        is ramped to zero as a load (split if need be)."""
+        if self.prob.released:
+            return
+        phi, _ = self.prob.split(self.q)
+        self.prob.released = True
+        self.prob.gravity = self.config.gravity_m_s2
+        self.q = self._pack(phi, self.prob.support.copy())
+        res, _, _, _ = assemble(self.prob, self.q, self.mem)
+        reaction = -res[2 * self.prob.n_free :]
+        self._load(lambda a: setattr(self.prob, "hold", (1.0 - a) * reaction))
+
+    def set_object_force(self, fx_n: float, fy_n: float) -> None:
+        """Equilibrium under the pull (fx, fy) (N) on the object's centre."""
+        if not (math.isfinite(fx_n) and math.isfinite(fy_n)):
+            raise ValueError(f"object force ({fx_n!r}, {fy_n!r}) N must be finite")
+        start, target = self.prob.pull.copy(), np.array([fx_n, fy_n], dtype=float)
+        self._load(lambda a: setattr(self.prob, "pull", start + a * (target - start)))
+
+    # -- the load stepping ----------------------------------------------------
+    def _load(self, apply: Callable[[float], None]) -> None:
+        """Go from load fraction 0 to 1 (``apply(a)`` sets fraction ``a``), halving a
+        step that fails, committing each converged one."""
+        done, step = 0.0, 1.0
+        while done < 1.0:
+            a = min(1.0, done + step)
+            apply(a)
+            if self._try():
+                done = a
+                step = min(1.0, 2.0 * step)
+                continue
+            step /= 2.0
+            if step < MIN_LOAD_FRACTION:
+                apply(done)
+                raise NoEquilibriumError(
+                    f"no equilibrium past load fraction {done:.4f} of the step "
+                    f"(pressure {self.prob.pressure_pa:.0f} Pa, pull {self.prob.pull} N)"
+                )
+
+    def _try(self, stall: bool = False) -> bool:
+        """Solve at the load now set; commit and return True if it converged, held the
+        object and left the fingers apart."""
+        sol = solve(self.prob, self.q, self.mem, stall)
+        self.iterations += sol.iterations
+        self.evaluations += sol.evaluations
+        if not (sol.converged and self._held(sol.q)):
+            return False
+        if fingers_overlap(self.prob, sol.geo["poses"]):
+            raise UnsupportedSceneError(
+                f"the fingers touch each other at {self.prob.pressure_pa:.0f} Pa: "
+                "finger-finger contact is not modelled quasi-statically; use the dynamic world"
+            )
+        self.q = sol.q
+        self._contacts = commit(self.prob, sol, self.mem)
+        self.steps += 1
+        return True
+
+    def pull_out_force(
+        self, max_pull_n: float, step_n: float = PULL_STEP_N, tol_n: float = PULL_TOL_N
+    ) -> float | None:
+        """Raise a pull along -y on the released object from the current one until no
+        equilibrium holds it (or it has moved ESCAPE_M): the limit load (N), found to
+        ``tol_n`` by halving the step; None if it holds up to ``max_pull_n``."""
+        if not self.prob.released:
+            raise ValueError("release the object before pulling it out")
+        force = -float(self.prob.pull[1])
+        while force < max_pull_n and step_n >= tol_n:
+            target = min(max_pull_n, force + step_n)
+            saved = (self.q.copy(), self._contacts, self.prob.pull.copy(), self._memory())
+            self.prob.pull = np.array([self.prob.pull[0], -target])
+            if self._try(stall=True):
+                force = target
+                continue
+            self.q, self._contacts, self.prob.pull = saved[0], saved[1], saved[2]
+            self.mem = saved[3]
+            step_n /= 2.0
+        return None if force >= max_pull_n else force + step_n
+
+    def _memory(self) -> Memory:
+        m = self.mem
+        return Memory(m.force.copy(), m.finger_local.copy(), m.object_local.copy())
+
+    def _held(self, q: FloatArray) -> bool:
+        """The object has not moved ESCAPE_M down or sideways from its support pose (the
+        lab's escape; settling up into the hand is no escape)."""
+        _, pose = self.prob.split(q)
+        down = self.prob.support[1] - pose[1]
+        return bool(max(down, abs(pose[0] - self.prob.support[0])) <= ESCAPE_M)
+
+    # -- outputs --------------------------------------------------------------
+    def state(self) -> QuasiStaticState:
+        """The current equilibrium (see :class:`QuasiStaticState`)."""
+        phi, pose = self.prob.split(self.q)
+        k, n = self.prob.k, self.prob.fingers[0].n
+        c = self._contacts
+        forces = [0.0, 0.0]
+        contacts = []
+        tangent = np.column_stack((-c.normal[:, 1], c.normal[:, 0]))
+        on_finger = c.normal_force[:, None] * c.normal + c.friction_force[:, None] * tangent
+        for i, cand in enumerate(c.candidate):
+            finger = int(cand // n) if cand < 2 * n else None
+            if finger is not None:
+                forces[finger] += float(c.normal_force[i])
+            contacts.append(
+                {
+                    "body": ("left", "right")[finger] if finger is not None else _static(cand, n),
+                    "segment": int(cand % n) if finger is not None else None,
+                    "point_m": tuple(float(v) for v in c.point[i]),
+                    "normal": tuple(float(v) for v in c.normal[i]),
+                    "force_on_finger_n": tuple(float(v) for v in on_finger[i]),
+                    "normal_force_n": float(c.normal_force[i]),
+                    "friction_force_n": float(abs(c.friction_force[i])),
+                    "sliding": bool(c.sliding[i]),
+                }
+            )
+        folds = tuple(phi[f].reshape(-1, k).sum(axis=1) for f in range(2))
+        return QuasiStaticState(
+            pressure_pa=self.prob.pressure_pa,
+            normal_force_n=(forces[0], forces[1]),
+            fold_angle_rad=(folds[0], folds[1]),
+            object_pose=(float(pose[0]), float(pose[1]), float(pose[2])),
+            contacts=contacts,
+            newton_iterations=self.iterations,
+        )
+
+
+def _static(cand: int, n: int) -> str:
+    return {2 * n: "left mount", 2 * n + 1: "right mount"}.get(int(cand), "palm")
+
+
+def _default_depth(dims: FingerDims, spec: ObjectSpec) -> float:
+    """The world's default centre depth (``held_object``): under the palm's clearance."""
+    return float(dims.base_length_m + spec.extent_m[1] / 2.0 + OBJECT_CLEARANCE_M)
