@@ -73,11 +73,9 @@ def fill_until_full(port: str) -> int:
 
 
 class EmulatorDevice:
-    """The pty emulator (mock physics). Its self-test is an oracle: an injected fault shows
-    at once, whatever the device is doing."""
+    """The pty emulator (mock physics); its self-test infers faults as the firmware does."""
 
     kind = "emulator"
-    oracle_self_test = True
     #: Emulator readings round to the nearest count (0.12 kPa).
     pressure_band_kpa = 0.3
 
@@ -112,7 +110,6 @@ class FirmwareDevice:
     sensors (firmware/README.md), and its GETP has the 10-bit ADC's resolution."""
 
     kind = "firmware"
-    oracle_self_test = False
     pressure_band_kpa = p.GETP_RESOLUTION_KPA + 0.3
 
     def __init__(self, config: MockConfig, link: str, reset_on_open_ms: float = 0.0) -> None:

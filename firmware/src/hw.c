@@ -214,8 +214,8 @@ void hw_poll(void) {
         watchdog_vented = 1;
     }
     track(now);
-    if (clamp_cmd != clamp_engaged() && now - clamp_changed_ms > CLAMP_TIMEOUT_MS)
-        clamp_failed = 1;
+    /* Live, as every self-test bit: the sensor disagrees 300 ms after the last change. */
+    clamp_failed = clamp_cmd != clamp_engaged() && now - clamp_changed_ms > CLAMP_TIMEOUT_MS;
 }
 
 void hw_home(void) {
@@ -244,7 +244,6 @@ void hw_clamp(uint8_t closed) {
     if (closed) PORTD |= _BV(CLAMP_BIT);
     else PORTD &= (uint8_t)~_BV(CLAMP_BIT);
     clamp_changed_ms = millis();
-    clamp_failed = 0;
 }
 
 void hw_stat(struct lock_stat *s) {

@@ -149,7 +149,7 @@ def test_lock_commands_over_serial(device, dev_backend):
     backend.tendon_lock.engage()
     wait_until(lambda: backend.tendon_lock.status().engaged, what="engaged")
     device.inject(MockFault.LOCK_FAILURE)
-    # The firmware sees it when its engage sensor disagrees for 300 ms; the emulator at once.
+    # Seen once the engage sensor has disagreed with the clamp command for 300 ms.
     clamp = ("clamp does not close (engage sensor)",)
     wait_until(lambda: _problems(backend) == clamp, what="the clamp fault in TEST")
 
@@ -176,8 +176,8 @@ def _reg_problems(backend):
 
 
 def test_the_regulator_self_test_sees_a_leak_and_a_stuck_valve(device, dev_backend):
-    """The firmware infers both from its monitor (an error held 0.5 s, judged from 1 s
-    after a setpoint change); the emulator reports the injected fault at once."""
+    """Both infer them from the monitor (an error held 0.5 s, judged from 1 s after a
+    setpoint change), never from the injected fault list."""
     backend = dev_backend
     backend.regulator.set_target_kpa(70.0)
     device.inject(MockFault.LEAK)
@@ -323,11 +323,8 @@ def test_controller_over_serial_tip_mode_and_a_leak(device, dev_backend):
     device.inject(MockFault.LEAK)
     wait_until(lambda: ctrl.step().faults, what="leak fault")
     assert ctrl.faults[0].code is FaultCode.TRACKING
-    recovered = ctrl.recover()
-    if device.oracle_self_test:
-        assert "leak" in recovered.message
-    # The firmware infers a leak from tracking; once vented (setpoint 0) there is nothing
-    # left to see, so its TEST is clean (firmware/README.md, self-test).
+    # Both devices infer a leak from tracking; once vented (setpoint 0) there is nothing
+    # left to see, so TEST is clean and recover waits only for the chamber to empty.
     device.clear()
     wait_until(lambda: ctrl.step().pressure_kpa < 1.0, what="vented")
     assert ctrl.recover().ok

@@ -32,8 +32,14 @@ from collections.abc import Callable
 from dataclasses import fields
 
 from vel_gripper_driver import protocol as p
-from vel_gripper_driver.hal import CommError, LimitError, SensorError
-from vel_gripper_driver.mock import RENAMED_FIELDS, MockConfig, MockDevice, parse_faults
+from vel_gripper_driver.hal import CommError, LimitError, LockStatus, SensorError
+from vel_gripper_driver.mock import (
+    RENAMED_FIELDS,
+    MockConfig,
+    MockDevice,
+    MockFault,
+    parse_faults,
+)
 
 POLL_S = 0.02
 #: Added to GETP before rounding down to counts, so the reply rounds to the nearest count.
@@ -50,6 +56,71 @@ TRANSPORT_MODES = (
 )
 
 
+# The firmware's self-test rules (firmware/src/hw.c), so that TEST answers as it does.
+TRACK_SETTLE_S = 1.0  # after a change of the regulator's command, before tracking is judged
+TRACK_FAULT_S = 0.5  # an error held this long sets the leak or valve bit
+TRACK_BAND_COUNTS = 41  # 5 kPa, or a tenth of the setpoint if larger
+STEPS_MISMATCH_MM = 0.5  # encoder against step counter, once homed
+CLAMP_TIMEOUT_S = 0.3  # the engage sensor must agree with the clamp command within this
+
+
+class SelfTestInference:
+    """TEST from what a firmware senses, never from the injected fault list: the pressure
+    monitor against the regulator's command, the stall (DIAG) line, the encoder against the
+    step counter, the engage sensor against the clamp command. Each bit is live."""
+
+    def __init__(self, device: MockDevice) -> None:
+        self.device = device
+        now = time.monotonic()
+        self._target_kpa: float | None = None
+        self._target_t = now
+        self._leak_since: float | None = None
+        self._valve_since: float | None = None
+        self._clamp_closed = False
+        self._clamp_t = now
+
+    def clamp(self, closed: bool) -> None:
+        if closed != self._clamp_closed:
+            self._clamp_closed, self._clamp_t = closed, time.monotonic()
+
+    def _sensor_invalid(self) -> bool:
+        return bool({MockFault.SENSOR_DROPOUT, MockFault.SENSOR_NAN} & self.device.faults)
+
+    def observe(self) -> None:
+        """Track the reading against the command (the serving loop calls it every poll)."""
+        now = time.monotonic()
+        target = self.device.target_kpa
+        if target != self._target_kpa:
+            self._target_kpa, self._target_t = target, now
+        if self._sensor_invalid() or now - self._target_t < TRACK_SETTLE_S:
+            self._leak_since = self._valve_since = None
+            return
+        setpoint = round(target * p.ADC_COUNTS / p.FULL_SCALE_KPA)
+        reading = round(self.device.true_pressure_kpa() * p.ADC_COUNTS / p.FULL_SCALE_KPA)
+        band = max(TRACK_BAND_COUNTS, setpoint // 10)
+        error = reading - setpoint
+        self._leak_since = (self._leak_since or now) if error < -band else None
+        self._valve_since = (self._valve_since or now) if error > band else None
+
+    def bits(self, status: LockStatus) -> tuple[int, int]:
+        """The (regulator, lock) TEST bits now."""
+        self.observe()
+        now = time.monotonic()
+
+        def held(since: float | None) -> bool:
+            return since is not None and now - since >= TRACK_FAULT_S
+
+        reg = (p.REG_LEAK if held(self._leak_since) else 0) | (
+            p.REG_VALVE if held(self._valve_since) else 0
+        )
+        reg |= p.REG_SENSOR if self._sensor_invalid() else 0
+        stall = status.stalled or MockFault.STEPPER_STALL in self.device.faults  # DIAG
+        steps = status.homed and abs(status.encoder_mm - status.position_mm) > STEPS_MISMATCH_MM
+        clamp = self._clamp_closed != status.engaged and now - self._clamp_t > CLAMP_TIMEOUT_S
+        lock = (p.LOCK_STALL if stall else 0) | (p.LOCK_STEPS if steps else 0)
+        return reg, lock | (p.LOCK_CLAMP if clamp else 0)
+
+
 class RefusalError(Exception):
     """A request the device answers with ``ERR <code>``."""
 
@@ -64,8 +135,8 @@ class DeviceLogic:
     It answers as the firmware does (``firmware/``): ``SETP`` before any ``CAP`` since boot
     is ``ERR NOCAP``; a lower ``CAP`` lowers the setpoint; until the first homing since
     boot, ``STAT``'s positions count from where the carriage was at boot (negative while
-    homing), as a step counter does. Its ``TEST`` is an oracle: it reports an injected
-    fault at once, where the firmware infers it from its sensors."""
+    homing), as a step counter does. Its ``TEST`` infers faults as the firmware does
+    (:class:`SelfTestInference`), not from the injected fault list."""
 
     def __init__(self, device: MockDevice) -> None:
         self.device = device
@@ -74,6 +145,7 @@ class DeviceLogic:
         self.setpoint_counts = 0
         #: Until the first homing since boot: where the carriage was at boot [mm].
         self.origin_mm: float | None = device.config.initial_position_mm
+        self.inference = SelfTestInference(device)
         self.claimed_kpa: float | None = None  # a lying sensor: GETP reports this (tests)
         self._handlers: dict[str, Callable[..., list[str]]] = {
             "PING": self._cmd_ping,
@@ -149,6 +221,7 @@ class DeviceLogic:
 
     def _cmd_home(self) -> list[str]:
         self.device.home()
+        self.inference.clamp(False)
         return []
 
     def _cmd_move(self, steps: int) -> list[str]:
@@ -159,6 +232,7 @@ class DeviceLogic:
         if closed not in (0, 1):
             raise RefusalError("ARG")
         self.device.set_clamp(bool(closed))
+        self.inference.clamp(bool(closed))
         return [str(closed)]
 
     def _cmd_stat(self) -> list[str]:
@@ -180,7 +254,7 @@ class DeviceLogic:
         return [str(round(v * spm)) for v in (position_mm, encoder_mm, target_mm)] + [str(flags)]
 
     def _cmd_test(self) -> list[str]:
-        reg, lock = self.device.self_test_bits()
+        reg, lock = self.inference.bits(self.device.lock_status())
         return [str(reg), str(lock)]
 
 
@@ -291,8 +365,8 @@ class Emulator:
             except OSError:
                 buffer = b""
                 continue  # the pty was closed under us (disconnect)
+            self.logic.inference.observe()  # keeps the physics and the watchdog running too
             if not chunk:
-                self.device.true_pressure_kpa()  # keep the physics and watchdog running
                 continue
             buffer += chunk
             while True:

@@ -210,6 +210,13 @@ class MockDevice:
             self._advance()
             return self._pressure_kpa
 
+    @property
+    def target_kpa(self) -> float:
+        """The regulator's command (0 once the device watchdog vented); not a contact."""
+        with self._lock:
+            self._advance()
+            return self._target_kpa
+
     def _advance(self) -> None:
         now = self._clock()
         cfg = self.config
