@@ -140,3 +140,6 @@ def test_sensor_faults_reply_identically(tmp_path, fault, reply):
                 lambda d=device: p.decode(replies(d.port, [frame("40", "GETP")])[0]).words == reply,
                 what=f"{kind}: GETP gives {reply}",
             )
+            # Self-test is inferred alike: the sensor bit, nothing else.
+            test = p.decode(replies(device.port, [frame("41", "TEST")])[0]).words
+            assert test == ("OK", str(p.REG_SENSOR), "0"), (kind, test)
