@@ -84,6 +84,16 @@ def build_statuses(
     hardware loop (a blocked port, a bug) must not look healthy.
     """
     snap, hw = snapshot, backend_info.hardware_id
+    return [
+        _regulator_status(snap, now, f"{name}: regulator", hw),
+        _tendon_status(snap, f"{name}: tendon lock", hw),
+        _watchdog_status(snap, f"{name}: setpoint watchdog", hw),
+        _faults_status(snap, backend_info, f"{name}: faults", hw),
+        _consumers_status(consumers, f"{name}: consumers", hw),
+    ]
+
+
+def _regulator_status(snap: Snapshot, now: float, name: str, hw: str) -> DiagnosticStatus:
     regulator_values = {
         "pressure_kpa": f"{snap.pressure_kpa:.2f}",
         "setpoint_kpa": f"{snap.setpoint_kpa:.2f}",
@@ -92,27 +102,28 @@ def build_statuses(
     }
     age_s = now - snap.stamp_s
     if age_s > WORKER_STALE_S:
-        regulator = _status(
+        return _status(
             DiagnosticStatus.ERROR,
-            f"{name}: regulator",
+            name,
             f"hardware loop stalled: no update for {age_s:.1f} s",
             hw,
             regulator_values,
         )
-    else:
-        regulator = _fault_status(
-            snap, REGULATOR_FAULTS, f"{name}: regulator", "ok", hw, regulator_values
+    regulator = _fault_status(snap, REGULATOR_FAULTS, name, "ok", hw, regulator_values)
+    cap = snap.config.max_pressure_kpa
+    if regulator.level == DiagnosticStatus.OK and snap.pressure_kpa > cap:
+        # Inside the overpressure margin: noise or a regulator's overshoot on a step to
+        # the cap, not yet a fault (the setpoint itself can never exceed the cap), but not
+        # "ok" either (135 kPa was once published at OK).
+        regulator.level = DiagnosticStatus.WARN
+        regulator.message = (
+            f"pressure {snap.pressure_kpa:.1f} kPa above max_pressure_kpa {cap:g} kPa; "
+            f"overpressure fault above {cap + snap.config.overpressure_margin_kpa:g} kPa"
         )
-        cap = snap.config.max_pressure_kpa
-        if regulator.level == DiagnosticStatus.OK and snap.pressure_kpa > cap:
-            # Inside the overpressure margin: noise or a regulator's overshoot on a step
-            # to the cap, not yet a fault (the setpoint itself can never exceed the cap),
-            # but not "ok" either (review observation: 135 kPa published at OK).
-            regulator.level = DiagnosticStatus.WARN
-            regulator.message = (
-                f"pressure {snap.pressure_kpa:.1f} kPa above max_pressure_kpa {cap:g} kPa; "
-                f"overpressure fault above {cap + snap.config.overpressure_margin_kpa:g} kPa"
-            )
+    return regulator
+
+
+def _tendon_status(snap: Snapshot, name: str, hw: str) -> DiagnosticStatus:
     lock_values: dict[str, Any] = {
         "mode": snap.mode.value,
         "activity": snap.activity.value,
@@ -125,18 +136,15 @@ def build_statuses(
             position_mm=f"{snap.lock.position_mm:.3f}",
             encoder_mm=f"{snap.lock.encoder_mm:.3f}",
         )
-    tendon = _fault_status(
-        snap,
-        LOCK_FAULTS,
-        f"{name}: tendon lock",
-        f"{snap.mode.value} mode, {snap.activity.value}",
-        hw,
-        lock_values,
-    )
-    watchdog = _fault_status(
+    ok = f"{snap.mode.value} mode, {snap.activity.value}"
+    return _fault_status(snap, LOCK_FAULTS, name, ok, hw, lock_values)
+
+
+def _watchdog_status(snap: Snapshot, name: str, hw: str) -> DiagnosticStatus:
+    return _fault_status(
         snap,
         frozenset({FaultCode.WATCHDOG}),
-        f"{name}: setpoint watchdog",
+        name,
         "armed" if snap.watchdog_armed else "idle",
         hw,
         {
@@ -145,23 +153,25 @@ def build_statuses(
             "setpoint_timeout_s": snap.config.setpoint_timeout_s,
         },
     )
+
+
+def _faults_status(
+    snap: Snapshot, backend_info: BackendInfo, name: str, hw: str
+) -> DiagnosticStatus:
     fault_values: dict[str, Any] = {
         f.code.value: f"{f.cause} (latched {snap.stamp_s - f.stamp_s:.1f} s ago)"
         for f in snap.faults
     }
     fault_values["last_rejection"] = snap.last_rejection or "none"
     fault_values.update(backend_info.link_stats)
-    faults = _fault_status(
-        snap,
-        frozenset(f.code for f in snap.faults),
-        f"{name}: faults",
-        "no latched faults",
-        hw,
-        fault_values,
-    )
-    consumer = _status(
+    codes = frozenset(f.code for f in snap.faults)
+    return _fault_status(snap, codes, name, "no latched faults", hw, fault_values)
+
+
+def _consumers_status(consumers: Consumers, name: str, hw: str) -> DiagnosticStatus:
+    return _status(
         DiagnosticStatus.WARN if consumers.lost else DiagnosticStatus.OK,
-        f"{name}: consumers",
+        name,
         "every subscriber of pressure went away"
         if consumers.lost
         else f"{len(consumers.nodes)} on pressure",
@@ -171,7 +181,6 @@ def build_statuses(
             "subscriber_nodes": ", ".join(consumers.nodes) or "none",
         },
     )
-    return [regulator, tendon, watchdog, faults, consumer]
 
 
 def lifecycle_status(

@@ -50,7 +50,12 @@ from std_srvs.srv import SetBool, Trigger
 from vel_gripper_common import graph, names, qos
 from vel_gripper_common.callbacks import GuardedNode, internal_error
 from vel_gripper_common.modes import check_tip_free_folds
-from vel_gripper_common.parameters import declare_all, serve_parameters
+from vel_gripper_common.parameters import (
+    UnknownParameterError,
+    declare_all,
+    refuse_unknown_overrides,
+    serve_parameters,
+)
 from vel_gripper_common.process import run_node, stop_requested
 from vel_gripper_common.text import excerpt
 from vel_gripper_common.units import PA_PER_KPA
@@ -164,17 +169,34 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
         self._accept_deprecated_names()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.add_post_set_parameters_callback(self._post_set_parameters)
-        try:
-            declare_all(self, params.LIMITS)
-            declare_all(self, params.table(self._param("max_pressure_kpa"), self._param("n_folds")))
-        except ParameterException as exc:
-            raise DriverStartupError(f"invalid parameter: {exc}") from None
-        self._declaring = False
+        self._declare_parameters()
         # Before any service or topic exists: a launcher's readiness needs the child's own
         # topics, so a driver refused here can never look ready beside its twin.
         self._refuse_a_running_twin(created_s + self._param("duplicate_check_s"))
 
         services = self.service_group = ReentrantCallbackGroup()
+        self._create_interfaces(services)
+        # The lifecycle services wait for the hardware (configure homes the lock): they
+        # run on the service pool, one transition at a time.
+        LifecycleNodeMixin.__init__(self, callback_group=services)
+        self._service_change_state.callback = self._guard_change_state(
+            self._service_change_state.callback
+        )
+        self._autostart()
+
+    def _declare_parameters(self) -> None:
+        """Every parameter, validated as declared; an override of none of them refused
+        here, before the hardware starts (rclpy would ignore it in silence)."""
+        try:
+            declare_all(self, params.LIMITS)
+            declare_all(self, params.table(self._param("max_pressure_kpa"), self._param("n_folds")))
+            refuse_unknown_overrides(self)
+        except (ParameterException, UnknownParameterError) as exc:
+            raise DriverStartupError(f"invalid parameter: {exc}") from None
+        self._declaring = False
+
+    def _create_interfaces(self, services: ReentrantCallbackGroup) -> None:
+        """The services (on the service pool), publishers, subscription and timers."""
         for srv_type, name, callback in (
             (SetBool, names.SET_TIP_MODE_SERVICE, self._on_set_tip_mode),
             (Trigger, names.VENT_SERVICE, self._on_vent),
@@ -202,12 +224,9 @@ class DriverNode(LifecycleNodeMixin, GuardedNode):
         self._status_timer = self.create_timer(
             1.0 / self._param("status_rate_hz"), self._on_status_timer
         )
-        # The lifecycle services wait for the hardware (configure homes the lock): they
-        # run on the service pool, one transition at a time.
-        LifecycleNodeMixin.__init__(self, callback_group=services)
-        self._service_change_state.callback = self._guard_change_state(
-            self._service_change_state.callback
-        )
+
+    def _autostart(self) -> None:
+        """With ``autostart``: configure and activate now, or raise DriverStartupError."""
         try:
             if self._param("autostart") and self.trigger_configure() is not _SUCCESS:
                 raise DriverStartupError(self._last_error)

@@ -62,7 +62,25 @@ LIMITS = (
 
 def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
     """Every parameter after :data:`LIMITS`, for a node with those limits."""
-    rows = [
+    rows = [*_node_rows(max_pressure_kpa, n_folds), *_timing_rows()]
+    rows += [
+        ParamSpec(f"lock.{f.name}", f.default, f"tendon lock: {f.name}", read_only=True)
+        for f in mechanism_fields()
+    ]
+    for kind in BACKENDS:
+        rows += [
+            ParamSpec(f"{kind}.{f.name}", f.default, f"{kind} backend: {f.name}", read_only=True)
+            for f in option_fields(kind)
+        ]
+    rows += [
+        ParamSpec(old, "none", f"deprecated: use {new}") for old, new in RUNTIME_ALIASES.items()
+    ]
+    return rows
+
+
+def _node_rows(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
+    """The setpoint, the lock preset, the backend and the topics' rates."""
+    return [
         ParamSpec(
             "tip_free_folds",
             DEFAULT_TIP_FREE_FOLDS,
@@ -95,6 +113,12 @@ def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
             "steady rate of the status topic in Hz (it is also published on every change)",
             float_range=(0.1, 100.0),
         ),
+    ]
+
+
+def _timing_rows() -> list[ParamSpec]:
+    """The hardware loop, the watchdogs and timeouts, fault injection, the frame."""
+    return [
         ParamSpec(
             "control_rate_hz",
             100.0,
@@ -143,19 +167,6 @@ def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
             read_only=True,
         ),
     ]
-    rows += [
-        ParamSpec(f"lock.{f.name}", f.default, f"tendon lock: {f.name}", read_only=True)
-        for f in mechanism_fields()
-    ]
-    for kind in BACKENDS:
-        rows += [
-            ParamSpec(f"{kind}.{f.name}", f.default, f"{kind} backend: {f.name}", read_only=True)
-            for f in option_fields(kind)
-        ]
-    rows += [
-        ParamSpec(old, "none", f"deprecated: use {new}") for old, new in RUNTIME_ALIASES.items()
-    ]
-    return rows
 
 
 def backend_options(kind: str, value: Callable[[str], Any]) -> dict[str, Any]:

@@ -24,6 +24,11 @@ MARKER_RATE_RANGE_HZ = (0.1, 100.0)
 
 def sim_parameters(n_folds: int) -> list[ParamSpec]:
     """The node's parameter table for a finger of ``n_folds`` folds (declared in this order)."""
+    return [*_scene_parameters(n_folds), *_node_parameters()]
+
+
+def _scene_parameters(n_folds: int) -> list[ParamSpec]:
+    """What the world contains: changing one rebuilds the scene."""
     return [
         ParamSpec(
             "object",
@@ -65,6 +70,12 @@ def sim_parameters(n_folds: int) -> list[ParamSpec]:
             "quasi-static rule: scaled without an object, physical with one)",
             float_range=(0.0, MAX_INERTIA_SCALE),
         ),
+    ]
+
+
+def _node_parameters() -> list[ParamSpec]:
+    """How the node runs the world: pacing, rates, frames, the clock."""
+    return [
         ParamSpec(
             "pressure_timeout_s",
             PRESSURE_TIMEOUT_S,
