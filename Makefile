@@ -102,6 +102,7 @@ bench: install
 	$(PY) benchmarks/effective_length.py
 	$(PY) benchmarks/driver.py
 	$(PY) benchmarks/sim.py
+	$(PY) benchmarks/quasi_static.py
 	$(PY) benchmarks/load.py
 	$(PY) benchmarks/flood.py
 	$(PY) benchmarks/actions.py
@@ -117,6 +118,7 @@ bench-quick: install
 	$(PY) benchmarks/effective_length.py --quick
 	$(PY) benchmarks/driver.py --quick --out out/bench-quick
 	$(PY) benchmarks/sim.py --quick --out out/bench-quick
+	$(PY) benchmarks/quasi_static.py --quick --out out/bench-quick
 	$(PY) benchmarks/load.py --quick
 	$(PY) benchmarks/flood.py --quick
 	$(PY) benchmarks/actions.py --quick

@@ -1,0 +1,357 @@
+"""The quasi-static fidelity (issue 29) against the dynamic fine reference, in one run.
+
+Run with ``.venv/bin/python benchmarks/quasi_static.py``. Writes
+``benchmarks/results/quasi_static.json`` and ``quasi_static.png``; ``--quick`` runs the
+same code on the pull-out ramp alone with the cheap reference and one pull-out, and
+writes to ``out/bench-quick`` (or ``--out``), never to ``benchmarks/results``.
+
+The accuracy protocol, fixed before the first comparison was run:
+
+1. **Contact scenes** (``_scenes``: every grasp plan held under gravity, the pull-out
+   ramp). The dynamic fine reference is ``sim.py``'s (the fixed rule's segments per fold,
+   a quarter of its step, 40 iterations, physical inertia), run here. Both fidelities
+   are scored as ``sim.py`` scores a dynamic run: each finger's normal force averaged
+   over the scene's chunks (sampled at each chunk's end; the quasi-static answer at a
+   chunk is the equilibrium under that chunk's load) and the object's final position;
+   goals <= 1 % a finger and <= 0.5 mm. Speed: the reference's simulated time over the
+   quasi-static wall time. A scene the quasi-static fidelity declines
+   (``UnsupportedSceneError``) is reported with its reason: it falls back to dynamic.
+2. **The statics check**: the pull-out ramp's grasp with friction 0 (statically
+   determinate: one equilibrium), in both fidelities.
+3. **Friction, which one is right**: the ramp's grasp with friction is statically
+   indeterminate; the dynamic answer is re-run at 100 and 200 solver iterations and with a
+   smooth pressure ramp, and MuJoCo (its fastest setting within its bound, and in the full
+   run its fine reference) runs the ramp scene in the same run.
+4. **Pull-out** (the lab's ``pull_out_force``: 5 N/s, escape at 10 mm) against the
+   quasi-static limit load, on the findings' cylinders; goal 2 %; speed per answer
+   (goal 50 ms).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import mujoco_contact
+import numpy as np
+from _common import QUICK_OUT, machine_info
+from _scenes import (
+    CONTACT_REFERENCE,
+    GOAL_CONTACT_FORCE_ERROR_PCT,
+    GOAL_CONTACT_POSITION_ERROR_MM,
+    PULL_RAMP,
+    QUICK_CONTACT_REFERENCE,
+    RAMP_CHUNK_S,
+    ContactScene,
+    contact_scene,
+    scene_world,
+)
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.lab.pull_out import PULL_MAX_N, pull_out_force
+from vel_gripper_sim.quasi_static import QuasiStaticGrasp, UnsupportedSceneError
+from vel_gripper_sim.resolution import Resolution
+from vel_gripper_sim.scenes import (
+    GRASP_PLANS,
+    PULL_CLEARANCE_M,
+    close_on,
+    pull_cylinder,
+    table_top_depth_m,
+)
+from vel_gripper_sim.world import GripperWorld
+from vel_gripper_sim.world_types import SceneConfig
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+RESULTS = Path(__file__).resolve().parent / "results"
+GOAL_SPEEDUP = 100.0
+GOAL_PULL_OUT_PCT = 2.0
+GOAL_PULL_OUT_MS = 50.0
+#: A rising pull is solved every STRIDE-th chunk (the forces between interpolated).
+STRIDE = 10
+#: The pull-out cases: (diameter m, pressure Pa, mode), from the findings' sweep.
+PULL_CASES = ((0.03, 100e3, "tip"), (0.03, 100e3, "full"), (0.02, 100e3, "tip"))
+QUICK_PULL_CASES = ((0.03, 100e3, "tip"),)
+#: MuJoCo on the ramp: its fastest setting within its bound and its fine reference
+#: (benchmarks/results/sim.json, contact_peer).
+MUJOCO_RAMP_FASTEST = mujoco_contact.Setting(1e-4, 3, cone="pyramidal")
+MUJOCO_RAMP_REFERENCE = mujoco_contact.Setting(2.5e-5, 100, cone="pyramidal", tolerance=1e-12)
+
+
+def dynamic_run(model: Any, law: FoldLaw, scene: ContactScene) -> dict[str, Any]:
+    """``scene`` in the pymunk world, timed, with each finger's force at every chunk."""
+    world = scene_world(model, law, scene)
+    start = time.perf_counter()
+    close_on(world, scene.pressure_pa)
+    world.release_object()
+    per = []
+    for i in range(scene.chunks):
+        if scene.object_force_n is not None:
+            world.set_object_force(*scene.object_force_n(i))
+        world.step(RAMP_CHUNK_S)
+        per.append([f.normal_force_n for f in world.state().fingers])
+    wall = time.perf_counter() - start
+    st = world.state()
+    assert st.object_pose is not None
+    return {
+        "resolution": vars(world.resolution),
+        "sim_s": world.time_s,
+        "wall_s": wall,
+        "speedup_vs_real_time": world.time_s / wall,
+        "finger_normal_force_n": np.mean(per, axis=0).tolist(),
+        "object_xy_m": list(st.object_pose[:2]),
+    }
+
+
+def quasi_static_run(
+    model: Any, law: FoldLaw, scene: ContactScene, stride: int = 1
+) -> dict[str, Any]:
+    """``scene`` as a sequence of equilibria, timed; a declined scene gives its reason.
+    ``stride`` > 1 solves every ``stride``-th chunk's load (and the last) and takes the
+    forces between linearly (a rising pull: the protocol measures what that costs)."""
+    start = time.perf_counter()
+    try:
+        grasp = QuasiStaticGrasp(model, scene.config, law)
+        grasp.set_mode(scene.mode)
+        grasp.close_on(scene.pressure_pa)
+        grasp.release_object()
+        solved = {-1: grasp.state().normal_force_n}
+        for i in range(scene.chunks):
+            if scene.object_force_n is not None and (
+                (i + 1) % stride == 0 or i == scene.chunks - 1
+            ):
+                grasp.set_object_force(*scene.object_force_n(i))
+                solved[i] = grasp.state().normal_force_n
+            elif scene.object_force_n is None:
+                solved[i] = solved[-1]
+    except UnsupportedSceneError as exc:
+        return {"declined": str(exc), "fallback": "dynamic"}
+    wall = time.perf_counter() - start
+    at = np.array(sorted(solved))
+    forces = np.array([solved[i] for i in at])
+    chunks = np.arange(scene.chunks)
+    per = np.column_stack([np.interp(chunks, at, forces[:, f]) for f in range(2)])
+    st = grasp.state()
+    return {
+        "chunk_stride": stride,
+        "wall_s": wall,
+        "load_steps": grasp.steps,
+        "newton_iterations": grasp.iterations,
+        "residual_evaluations": grasp.evaluations,
+        "finger_normal_force_n": per.mean(axis=0).tolist(),
+        "object_xy_m": list(st.object_pose[:2]),
+        "fold_angle_rad": [a.tolist() for a in st.fold_angle_rad],
+    }
+
+
+def scored(run: dict[str, Any], ref: dict[str, Any]) -> dict[str, Any]:
+    """Per-finger force error (%) and position error (mm) of ``run`` against ``ref``."""
+    force = [
+        100.0 * abs(a / b - 1.0)
+        for a, b in zip(run["finger_normal_force_n"], ref["finger_normal_force_n"], strict=True)
+    ]
+    pos = 1e3 * math.dist(run["object_xy_m"], ref["object_xy_m"])
+    return {"finger_force_error_pct": force, "object_position_error_mm": pos}
+
+
+def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
+    """Every contact scene: the dynamic fine reference and the quasi-static answer."""
+    names = [PULL_RAMP] if quick else [PULL_RAMP] + [f"hold {p.obj}" for p in GRASP_PLANS]
+    divisor, iterations = QUICK_CONTACT_REFERENCE if quick else CONTACT_REFERENCE
+    rows = []
+    for name in names:
+        fixed = scene_world(model, law, contact_scene(model, name, None)).resolution
+        res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
+        ref = dynamic_run(model, law, contact_scene(model, name, res))
+        qs = quasi_static_run(model, law, contact_scene(model, name, res), STRIDE)
+        row: dict[str, Any] = {"scene": name, "reference": ref, "quasi_static": qs}
+        if name == PULL_RAMP and "declined" not in qs:
+            every = quasi_static_run(model, law, contact_scene(model, name, res), 1)
+            row["quasi_static_every_chunk"] = every
+            row["stride_effect_pct"] = scored(qs, every)["finger_force_error_pct"]
+        if "declined" not in qs:
+            err = scored(qs, ref)
+            qs["speedup_vs_real_time"] = ref["sim_s"] / qs["wall_s"]
+            row |= err
+            row["meets"] = {
+                "force": max(err["finger_force_error_pct"]) <= GOAL_CONTACT_FORCE_ERROR_PCT,
+                "position": err["object_position_error_mm"] <= GOAL_CONTACT_POSITION_ERROR_MM,
+                "speed": qs["speedup_vs_real_time"] >= GOAL_SPEEDUP,
+            }
+        rows.append(row)
+        print(f"{name}: {json.dumps({k: v for k, v in row.items() if k != 'reference'})}")
+    return rows
+
+
+def ramp_grasp_config(model: Any, friction: float) -> SceneConfig:
+    d = 0.03
+    spec = replace(pull_cylinder(d, friction), depth_m=table_top_depth_m(model, d))
+    return SceneConfig(opening_m=d + 2 * PULL_CLEARANCE_M, gravity_m_s2=0.0, obj=spec)
+
+
+def closed_grasp(
+    model: Any, law: FoldLaw, cfg: SceneConfig, res: Resolution, ramp: tuple[float, float]
+) -> dict[str, Any]:
+    """The ramp's grasp closed on at 100 kPa in the pymunk world at ``res``, the pressure
+    raised ``ramp`` = (Pa, s) a step, then settled: each finger's normal force."""
+    world = GripperWorld(model, replace(cfg, resolution=res), law)
+    world.set_mode("tip")
+    p = 0.0
+    while p < 100e3:
+        p = min(100e3, p + ramp[0])
+        world.set_pressure(p)
+        world.step(ramp[1])
+    world.settle(3.0)
+    st = world.state()
+    return {
+        "iterations": res.iterations,
+        "ramp_pa_per_step": ramp[0],
+        "ramp_step_s": ramp[1],
+        "finger_normal_force_n": [f.normal_force_n for f in st.fingers],
+        "friction_force_n": [f.friction_force_n for f in st.fingers],
+        "fold_angle_rad": [f.fold_angle_rad.tolist() for f in st.fingers],
+    }
+
+
+def qs_closed(model: Any, law: FoldLaw, cfg: SceneConfig) -> dict[str, Any]:
+    grasp = QuasiStaticGrasp(model, cfg, law)
+    grasp.set_mode("tip")
+    grasp.close_on(100e3)
+    st = grasp.state()
+    return {
+        "finger_normal_force_n": list(st.normal_force_n),
+        "friction_force_n": [
+            sum(c["friction_force_n"] for c in st.contacts if c["body"] == b)
+            for b in ("left", "right")
+        ],
+        "fold_angle_rad": [a.tolist() for a in st.fold_angle_rad],
+    }
+
+
+def friction_study(model: Any, law: FoldLaw, quick: bool) -> dict[str, Any]:
+    """Items 2 and 3 of the protocol: the grasp frictionless and with friction, the
+    dynamic answer at more iterations and a smoother ramp, and MuJoCo on the ramp."""
+    fixed = scene_world(model, law, contact_scene(model, PULL_RAMP, None)).resolution
+    k, dt = fixed.segments_per_fold, fixed.dt_s / CONTACT_REFERENCE[0]
+    out: dict[str, Any] = {"frictionless": {}, "friction": {"dynamic": []}}
+    cfg0, cfg = ramp_grasp_config(model, 0.0), ramp_grasp_config(model, 0.8)
+    out["frictionless"]["quasi_static"] = qs_closed(model, law, cfg0)
+    out["frictionless"]["dynamic"] = closed_grasp(
+        model, law, cfg0, Resolution(k, dt, 40), (10e3, 0.05)
+    )
+    out["friction"]["quasi_static"] = qs_closed(model, law, cfg)
+    variants = (
+        [(40, (10e3, 0.05))]
+        if quick
+        else [(40, (10e3, 0.05)), (100, (10e3, 0.05)), (200, (10e3, 0.05)), (40, (1e3, 0.02))]
+    )
+    for its, ramp in variants:
+        out["friction"]["dynamic"].append(
+            closed_grasp(model, law, cfg, Resolution(k, dt, its), ramp)
+        )
+    settings = [("fastest", MUJOCO_RAMP_FASTEST)] + (
+        [] if quick else [("reference", MUJOCO_RAMP_REFERENCE)]
+    )
+    out["mujoco_ramp"] = {}
+    for label, setting in settings:
+        start = time.perf_counter()
+        run = setting.run(model, law, PULL_RAMP)
+        run["wall_s_measured"] = time.perf_counter() - start
+        out["mujoco_ramp"][label] = run
+    return out
+
+
+def pull_outs(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
+    """Item 4: the lab's dynamic pull-out against the quasi-static limit load."""
+    rows = []
+    for d, p, mode in QUICK_PULL_CASES if quick else PULL_CASES:
+        cfg = replace(ramp_grasp_config(model, 0.8), opening_m=d + 2 * PULL_CLEARANCE_M)
+        cfg = replace(cfg, obj=replace(pull_cylinder(d), depth_m=table_top_depth_m(model, d)))
+        start = time.perf_counter()
+        grasp = QuasiStaticGrasp(model, cfg, law)
+        grasp.set_mode(mode)
+        grasp.close_on(p)
+        grasp.release_object()
+        qs_force = grasp.pull_out_force(PULL_MAX_N)
+        qs_wall = time.perf_counter() - start
+        row: dict[str, Any] = {
+            "diameter_mm": d * 1e3,
+            "pressure_kpa": p / 1e3,
+            "mode": mode,
+            "quasi_static_n": qs_force,
+            "quasi_static_wall_ms": 1e3 * qs_wall,
+            "quasi_static_evaluations": grasp.evaluations,
+        }
+        if not quick:
+            start = time.perf_counter()
+            dyn = pull_out_force(model, d, p, mode, law=law)
+            row["dynamic_n"] = dyn["pull_out_force_n"]
+            row["dynamic_wall_ms"] = 1e3 * (time.perf_counter() - start)
+            if qs_force is not None and dyn["pull_out_force_n"]:
+                row["error_pct"] = 100.0 * (qs_force / dyn["pull_out_force_n"] - 1.0)
+        rows.append(row)
+        print(f"pull-out: {json.dumps(row)}")
+    return rows
+
+
+def chart(out: dict[str, Any], path: Path) -> None:
+    """Force error and speed per contact scene (declined scenes marked), with goals."""
+    rows = [r for r in out["contact_scenes"] if "finger_force_error_pct" in r]
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    names = [r["scene"] for r in rows]
+    ax1.bar(names, [max(r["finger_force_error_pct"]) for r in rows], color="tab:blue")
+    ax1.axhline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls="--", label="goal 1 %")
+    ax1.set_ylabel("worst finger normal-force error vs dynamic fine reference (%)")
+    ax1.legend()
+    ax2.bar(names, [r["quasi_static"]["speedup_vs_real_time"] for r in rows], color="tab:green")
+    ax2.axhline(GOAL_SPEEDUP, color="k", ls="--", label="goal 100x")
+    ax2.set_yscale("log")
+    ax2.set_ylabel("quasi-static x real time")
+    ax2.legend()
+    declined = [r["scene"] for r in out["contact_scenes"] if "finger_force_error_pct" not in r]
+    fig.suptitle(
+        "quasi-static fidelity; declined (fall back to dynamic): " + ", ".join(declined), fontsize=8
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args(argv)
+    out_dir = args.out or (QUICK_OUT if args.quick else RESULTS)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    model = FingerModel()
+    law = FoldLaw(model)
+    start = time.perf_counter()
+    out: dict[str, Any] = {
+        "machine": machine_info(),
+        "load_average_at_start": os.getloadavg(),
+        "quick": args.quick,
+        "contact_scenes": contact_scenes(model, law, args.quick),
+        "friction_study": friction_study(model, law, args.quick),
+        "pull_out": pull_outs(model, law, args.quick),
+    }
+    out["load_average_at_end"] = os.getloadavg()
+    out["wall_s"] = time.perf_counter() - start
+    (out_dir / "quasi_static.json").write_text(json.dumps(out, indent=1, default=str))
+    chart(out, out_dir / "quasi_static.png")
+    print(f"wrote {out_dir / 'quasi_static.json'} in {out['wall_s']:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
