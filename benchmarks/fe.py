@@ -38,7 +38,7 @@ from _common import ROOT, argument_parser, parse_args, write_results
 
 from vel_gripper_fe.mesh import MeshOptions
 from vel_gripper_fe.solve import FEResult, SolverOptions
-from vel_gripper_fe.sweep import SweepCase, run_sweep
+from vel_gripper_fe.sweep import ResultCache, SweepCase, case_key, run_sweep
 from vel_gripper_model import FingerGeometry, FingerModel
 from vel_gripper_model.calibration import angle_errors_pct, calibrate
 
@@ -151,21 +151,23 @@ def distribution(r: FEResult) -> dict[str, Any] | None:
     }
 
 
-def convergence(by_level: dict[str, list[FEResult]], levels: tuple[str, ...]) -> dict[str, Any]:
+def convergence(
+    by_level: dict[str, dict[int, FEResult]], levels: tuple[str, ...]
+) -> dict[str, Any]:
     """Largest relative tip-angle change between consecutive levels, per lock count."""
     out: dict[str, Any] = {"criterion_pct": CONVERGED_PCT, "pairs": []}
     for a, b in itertools.pairwise(levels):
-        for ra, rb in zip(by_level[a], by_level[b], strict=True):
+        for k in sorted(set(by_level[a]) & set(by_level[b])):
+            ra, rb = by_level[a][k], by_level[b][k]
             both = ra.converged & rb.converged & (ra.pressures_pa > 0)
-            rel = np.abs(ra.tip_angle_rad[both] - rb.tip_angle_rad[both]) / np.abs(
-                rb.tip_angle_rad[both]
-            )
+            tb = np.abs(rb.tip_angle_rad[both])
+            rel = np.abs(ra.tip_angle_rad[both] - rb.tip_angle_rad[both]) / tb
             worst = float(100 * rel.max()) if rel.size else math.nan
             out["pairs"].append(
                 {
-                    "coarse": a,
-                    "fine": b,
-                    "locked_folds": ra.locked_folds,
+                    "coarse": mesh_of(a).label,
+                    "fine": mesh_of(b).label,
+                    "locked_folds": k,
                     "max_change_pct": worst,
                     "up_to_kpa": float(ra.pressures_pa[both].max() / 1e3) if rel.size else None,
                     "converged": bool(rel.size and worst < CONVERGED_PCT),
@@ -181,7 +183,7 @@ def figure(report: dict[str, Any]) -> Any:
         for k, c in zip(sorted({c["locked_folds"] for c in report["fe"]}), "bgrcmk", strict=False)
     }
     for c in report["fe"]:
-        fine = c["mesh"] == report["levels"][-1]
+        fine = c["finest"]
         ax[0, 0].plot(
             c["pressure_kpa"],
             c["tip_deg"],
@@ -231,7 +233,7 @@ def figure(report: dict[str, Any]) -> Any:
         xlabel="pressure (kPa)", ylabel="smallest fold-wall gap (mm)", title="wall closure (finest)"
     )
     ax[1, 0].legend(fontsize=7)
-    fine_by_lock = {c["locked_folds"]: c for c in report["fe"] if c["mesh"] == report["levels"][-1]}
+    fine_by_lock = {c["locked_folds"]: c for c in report["fe"] if c["finest"]}
     for c in report["fe"]:
         ref = fine_by_lock[c["locked_folds"]]
         a, b = np.array(c["tip_deg"], dtype=float), np.array(ref["tip_deg"], dtype=float)
@@ -286,6 +288,7 @@ def main() -> None:
     ap.add_argument("--pressures-kpa", default=None, help="comma-separated, default 10-130 by 10")
     ap.add_argument("--max-step-kpa", type=float, default=None, help="largest load increment")
     ap.add_argument("--reference", action="store_true", help="write the CI test's stored answer")
+    ap.add_argument("--only-cached", action="store_true", help="report only the cached solves")
     ap.add_argument("--quiet", action="store_true")
     args = parse_args(ap)
     if args.reference:
@@ -305,12 +308,20 @@ def main() -> None:
         pressures = tuple(float(p) * 1e3 for p in args.pressures_kpa.split(","))
     opts = SolverOptions() if args.max_step_kpa is None else SolverOptions(args.max_step_kpa * 1e3)
     cases = [SweepCase(g, pressures, k, mesh_of(m), opts) for m in levels for k in locked]
+    not_run = []
+    if args.only_cached:
+        cache = ResultCache(CACHE)
+        not_run = [(c.mesh.label, c.locked_folds) for c in cases if cache.get(case_key(c)) is None]
+        cases = [c for c in cases if (c.mesh.label, c.locked_folds) not in not_run]
     sweep = run_sweep(cases, cache_dir=CACHE, progress=not args.quiet)
-    by_level = {
-        m: list(sweep.results[i * len(locked) : (i + 1) * len(locked)])
-        for i, m in enumerate(levels)
-    }
-    finest = by_level[levels[-1]]
+    by_level: dict[str, dict[int, FEResult]] = {m: {} for m in levels}
+    for c, r in zip(cases, sweep.results, strict=True):
+        by_level[next(m for m in levels if mesh_of(m) == c.mesh)][c.locked_folds] = r
+    finest = [
+        next(by_level[m][k] for m in reversed(levels) if k in by_level[m])
+        for k in locked
+        if any(k in by_level[m] for m in levels)
+    ]
     report = {
         "geometry": asdict(g),
         "geometry_note": "the model's default FingerGeometry: a PLACEHOLDER "
@@ -318,7 +329,12 @@ def main() -> None:
         "levels": [mesh_of(m).label for m in levels],
         "locked": list(locked),
         "solver_options": asdict(opts),
-        "fe": [_curve(r) for m in levels for r in by_level[m]],
+        "fe": [
+            {**_curve(r), "finest": any(r is f for f in finest)}
+            for m in levels
+            for r in by_level[m].values()
+        ],
+        "not_run": [{"mesh": m, "locked_folds": k} for m, k in not_run],
         "model": compare(g, finest),
         "distribution": [distribution(r) for r in finest],
         "convergence": convergence(by_level, levels),
