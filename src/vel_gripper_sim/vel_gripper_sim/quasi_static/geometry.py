@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,20 +76,35 @@ class FingerGeometry:
         d = pts - poses[idx, :2]
         return np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
 
-    def corners(self, poses: FloatArray) -> FloatArray:
-        """World corners (n, 4, 2) of every segment box, in the world's vertex order."""
+    @cached_property
+    def _local_corners(self) -> FloatArray:
+        """Body-frame corners (4, n, 2) of every segment box, in the world's order."""
         ln, oy = self.lengths, self.outer_y
-        zero = np.zeros_like(ln)
-        local = np.stack(
+        zero, outer = np.zeros_like(ln), np.full_like(ln, oy)
+        return np.stack(
             (
                 np.column_stack((zero, zero)),
                 np.column_stack((ln, zero)),
-                np.column_stack((ln, np.full_like(ln, oy))),
-                np.column_stack((zero, np.full_like(ln, oy))),
+                np.column_stack((ln, outer)),
+                np.column_stack((zero, outer)),
             ),
             axis=0,
-        )  # (4, n, 2)
-        return np.swapaxes(self.to_world(poses, local), 0, 1)
+        )
+
+    def corners(self, poses: FloatArray) -> FloatArray:
+        """World corners (n, 4, 2) of every segment box, in the world's vertex order."""
+        local = self._local_corners
+        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+        out = np.empty((self.n, 4, 2))
+        lx, ly = local[..., 0].T, local[..., 1].T  # (n, 4)
+        out[..., 0] = poses[:, 0, None] + c[:, None] * lx - s[:, None] * ly
+        out[..., 1] = poses[:, 1, None] + s[:, None] * lx + c[:, None] * ly
+        return out
+
+    @cached_property
+    def mount_box(self) -> FloatArray:
+        """:meth:`mount_corners`, computed once."""
+        return self.mount_corners()
 
     def mount_corners(self) -> FloatArray:
         """World corners (4, 2) of the static mount box (the rigid base)."""

@@ -46,7 +46,7 @@ FloatArray = NDArray[np.float64]
 MIN_LOAD_FRACTION = 1.0 / 256.0
 #: Pull-out: the first pull step (N) and the resolution the limit load is found to (N).
 PULL_STEP_N = 2.0
-PULL_TOL_N = 0.01
+PULL_TOL_N = 0.05
 #: Object displacement (m) past which an equilibrium counts as escaped (the lab's
 #: PULL_SLIP_M): the chain has let go even if an equilibrium exists further on.
 ESCAPE_M = 0.01
@@ -224,15 +224,26 @@ class QuasiStaticGrasp:
         force = -float(self.prob.pull[1])
         while force < max_pull_n and step_n >= tol_n:
             target = min(max_pull_n, force + step_n)
-            saved = (self.q.copy(), self._contacts, self.prob.pull.copy(), self._memory())
-            self.prob.pull = np.array([self.prob.pull[0], -target])
-            if self._try(stall=True):
+            # A stalled short Newton run is only a candidate limit: at the last
+            # resolution a full run confirms it (a stick-slip point, past which the
+            # object slips and is caught again within ESCAPE_M, is not the limit).
+            confirm = step_n < 2.0 * tol_n
+            if self._pull_to(target, stall=not confirm):
                 force = target
+                step_n = min(PULL_STEP_N, 2.0 * step_n)
                 continue
-            self.q, self._contacts, self.prob.pull = saved[0], saved[1], saved[2]
-            self.mem = saved[3]
             step_n /= 2.0
         return None if force >= max_pull_n else force + step_n
+
+    def _pull_to(self, target_n: float, stall: bool) -> bool:
+        """Try the equilibrium under a pull of ``target_n`` (N) along -y; on failure
+        put everything back as it was."""
+        saved = (self.q.copy(), self._contacts, self.prob.pull.copy(), self._memory())
+        self.prob.pull = np.array([self.prob.pull[0], -target_n])
+        if self._try(stall=stall):
+            return True
+        self.q, self._contacts, self.prob.pull, self.mem = saved
+        return False
 
     def _memory(self) -> Memory:
         m = self.mem

@@ -44,8 +44,11 @@ TOL_FORCE_N = 1e-6
 MAX_ITERATIONS = 30
 #: A Newton run whose residual has not fallen below STALL_RATIO of what it was
 #: STALL_ITERATIONS iterations before gives up (the caller splits the load step).
-STALL_ITERATIONS = 10
+STALL_ITERATIONS = 5
 STALL_RATIO = 0.9
+#: With ``stall``, a Newton step that would move the object further than this (m) means
+#: the tangent has (nearly) no stiffness against the load left: past a limit point.
+RUNAWAY_M = 0.05
 #: Largest Newton move per iteration: joint (rad), object (m), object turn (rad).
 MAX_JOINT_STEP_RAD = 0.05
 MAX_OBJECT_STEP_M = 1e-3
@@ -124,7 +127,7 @@ def _geometry(prob: Problem, phi: FloatArray, pose: FloatArray) -> dict[str, Flo
     poses = [f.poses(phi[i]) for i, f in enumerate(prob.fingers)]
     polys = np.concatenate(
         [f.corners(p) for f, p in zip(prob.fingers, poses, strict=True)]
-        + [np.stack([f.mount_corners() for f in prob.fingers])]
+        + [np.stack([f.mount_box for f in prob.fingers])]
     )
     centre = pose[:2]
     gap, normal, point = circle_polygons(centre, prob.radius, polys)
@@ -222,12 +225,11 @@ def assemble(
     res = np.zeros(prob.n_dof)
     tan = np.zeros((prob.n_dof, prob.n_dof))
     # Fold law at every free joint: a joint takes 1/k of its fold's angle.
-    for f in range(2):
-        fold = prob.k * phi[f, prob.locked :]
-        res[f * nf : (f + 1) * nf] += prob.law.moment(prob.pressure_pa, fold)
-        tan[np.arange(f * nf, (f + 1) * nf), np.arange(f * nf, (f + 1) * nf)] += (
-            prob.k * prob.law.stiffness(fold)
-        )
+    fold = prob.k * phi[:, prob.locked :].ravel()
+    r_eq = prob.law.wall_moment(prob.law.equilibrium_angle(prob.pressure_pa))
+    res[: 2 * nf] = r_eq - prob.law.wall_moment(fold)  # the model's M(P, phi)
+    diag = np.arange(2 * nf)
+    tan[diag, diag] = prob.k * prob.law.stiffness(fold)
     _gravity(prob, poses, res)
     if prob.released:
         res[2 * nf : 2 * nf + 2] += prob.pull + np.array([0.0, -prob.mass * prob.gravity])
@@ -326,11 +328,14 @@ def solve(prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False) -> So
         if stall and it >= STALL_ITERATIONS and norm > STALL_RATIO * history[it - STALL_ITERATIONS]:
             return Solution(q, False, it, evals, contacts, geo)  # stalled: give the step up
         try:
-            dq = _limit(prob, np.asarray(np.linalg.solve(tan, res), dtype=float))
+            full = np.asarray(np.linalg.solve(tan, res), dtype=float)
         except np.linalg.LinAlgError:
             return Solution(q, False, it, evals, contacts, geo)
+        if stall and prob.released and np.linalg.norm(full[2 * prob.n_free :][:2]) > RUNAWAY_M:
+            return Solution(q, False, it, evals, contacts, geo)  # no stiffness left: runs away
+        dq = _limit(prob, full)
         alpha = 1.0
-        for _ in range(5):
+        for _ in range(2 if stall else 5):
             trial = q + alpha * dq
             r_new, t_new, contacts, geo = assemble(prob, trial, mem)
             n_new, evals = _scaled_norm(prob, r_new), evals + 1
