@@ -29,7 +29,7 @@ from vel_gripper_common.spin import SpinThread
 from vel_gripper_driver import protocol as p
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.mock import MockConfig
-from vel_gripper_driver.node import VENT_TIMEOUT_S
+from vel_gripper_driver.node_base import VENT_TIMEOUT_S
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetPressure
 
