@@ -305,22 +305,42 @@ def pull_outs(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
 
 
 def chart(out: dict[str, Any], path: Path) -> None:
-    """Force error and speed per contact scene (declined scenes marked), with goals."""
-    rows = [r for r in out["contact_scenes"] if "finger_force_error_pct" in r]
+    """The pull-out ramp: the quasi-static force error against the pymunk reference, the
+    MuJoCo reference and (friction 0) pymunk; speed of each; the goals; declined scenes."""
+    ramp = next(r for r in out["contact_scenes"] if r["scene"] == PULL_RAMP)
+    fs = out["friction_study"]
+    qs = float(np.mean(ramp["quasi_static"]["finger_normal_force_n"]))
+    errors = {"vs pymunk fine ref": max(ramp["finger_force_error_pct"])}
+    mj = fs["mujoco_ramp"].get("reference") or fs["mujoco_ramp"]["fastest"]
+    errors["vs MuJoCo ref"] = 100.0 * abs(qs / mj["normal_force_n"] - 1.0)
+    f0 = fs["frictionless"]
+    errors["friction 0, vs pymunk"] = max(
+        100.0 * abs(a / b - 1.0)
+        for a, b in zip(
+            f0["quasi_static"]["finger_normal_force_n"],
+            f0["dynamic"]["finger_normal_force_n"],
+            strict=True,
+        )
+    )
+    speeds = {
+        "quasi-static": ramp["quasi_static"]["speedup_vs_real_time"],
+        "pymunk fine ref": ramp["reference"]["speedup_vs_real_time"],
+        "MuJoCo fastest": fs["mujoco_ramp"]["fastest"]["speedup_vs_real_time"],
+    }
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
-    names = [r["scene"] for r in rows]
-    ax1.bar(names, [max(r["finger_force_error_pct"]) for r in rows], color="tab:blue")
+    ax1.bar(list(errors), list(errors.values()), color="tab:blue")
     ax1.axhline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls="--", label="goal 1 %")
-    ax1.set_ylabel("worst finger normal-force error vs dynamic fine reference (%)")
+    ax1.set_ylabel("pull-out ramp: quasi-static finger force error (%)")
     ax1.legend()
-    ax2.bar(names, [r["quasi_static"]["speedup_vs_real_time"] for r in rows], color="tab:green")
+    ax2.bar(list(speeds), list(speeds.values()), color="tab:green")
     ax2.axhline(GOAL_SPEEDUP, color="k", ls="--", label="goal 100x")
     ax2.set_yscale("log")
-    ax2.set_ylabel("quasi-static x real time")
+    ax2.set_ylabel("pull-out ramp: x real time (this run)")
     ax2.legend()
     declined = [r["scene"] for r in out["contact_scenes"] if "finger_force_error_pct" not in r]
     fig.suptitle(
-        "quasi-static fidelity; declined (fall back to dynamic): " + ", ".join(declined), fontsize=8
+        "quasi-static fidelity; declined (fall back to dynamic): " + ", ".join(declined),
+        fontsize=8,
     )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
