@@ -78,6 +78,9 @@ class Memory:
     force: FloatArray
     finger_local: FloatArray
     object_local: FloatArray
+    #: The candidate an idle one inherited its stick state from (-1: none): a contact
+    #: that passes to the next segment of the finger keeps its friction.
+    donor: NDArray[np.int_] = field(default_factory=lambda: np.zeros(0, dtype=int))
 
 
 @dataclass
@@ -203,9 +206,11 @@ def _contact_forces(
     lam = -NORMAL_STIFFNESS_N_M * (geo["gap"][cand] + SLOP_M)
     tangent = perp(normal)
     slip = _material_points(prob, geo["poses"], pose, cand, mem)
-    trial = np.sum(mem.force[cand] * tangent, axis=1) - STICK_STIFFNESS_N_M * np.sum(
-        slip * tangent, axis=1
-    )
+    base = mem.force[cand]
+    if len(mem.donor):
+        # An inherited stick force counts only while its donor is out of contact.
+        base = np.where(np.isin(mem.donor[cand], cand)[:, None], 0.0, base)
+    trial = np.sum(base * tangent, axis=1) - STICK_STIFFNESS_N_M * np.sum(slip * tangent, axis=1)
     cap = friction_of(cand, prob) * lam
     sliding = np.abs(trial) > cap
     ft = np.where(sliding, np.sign(trial) * cap, trial)
@@ -247,8 +252,34 @@ def assemble(
         mu = friction_of(contacts.candidate, prob)[contacts.sliding]
         coupling = (mu * sign[contacts.sliding])[:, None] * jt[contacts.sliding]
         tan += NORMAL_STIFFNESS_N_M * coupling.T @ jn[contacts.sliding]
+        _geometric_stiffness(prob, poses, contacts, tangent, tan)
     tan[np.diag_indices_from(tan)] += REGULARISATION
     return res, tan, contacts, geo
+
+
+def _geometric_stiffness(
+    prob: Problem, poses: FloatArray, contacts: Contacts, tangent: FloatArray, tan: FloatArray
+) -> None:
+    """Add the contact forces' geometric stiffness on the joints: a force ``f`` at ``x``
+    on segment ``i`` has moment ``sign (x - p_j) x f`` about joint ``j``; turning joint
+    ``m`` moves ``x - p_j`` by ``sign perp(x - p_max(j, m))``, so ``-dQ_j/dphi_m =
+    (x - p_max(j, m)) . f`` for ``j, m <= i`` (``f`` held in the world frame)."""
+    n, nf, lk = prob.fingers[0].n, prob.n_free, prob.locked
+    force = (
+        contacts.normal_force[:, None] * contacts.normal
+        + contacts.friction_force[:, None] * tangent
+    )
+    later = np.maximum.outer(np.arange(nf), np.arange(nf))
+    for f in range(2):
+        mine = np.flatnonzero((contacts.candidate >= f * n) & (contacts.candidate < (f + 1) * n))
+        if not len(mine):
+            continue
+        seg = contacts.candidate[mine] - f * n - lk  # free-joint index of the segment
+        lever = contacts.point[mine][:, None, :] - poses[f, lk:, :2][None]  # (m, nf, 2)
+        dots = np.einsum("mki,mi->mk", lever, force[mine])
+        dots = np.where(np.arange(nf)[None, :] <= seg[:, None], dots, 0.0)
+        block = dots.sum(axis=0)[later] if len(seg) == 1 else np.sum(dots[:, later], axis=0)
+        tan[f * nf : (f + 1) * nf, f * nf : (f + 1) * nf] += block
 
 
 def _gravity(prob: Problem, poses: FloatArray, res: FloatArray) -> None:
@@ -367,7 +398,33 @@ def commit(prob: Problem, sol: Solution, mem: Memory) -> Contacts:
     d = pts - pose[:2]
     mem.finger_local[:] = finger_local
     mem.object_local[:] = np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
+    _hand_over(prob, contacts, geo, mem)
     return contacts
+
+
+def _hand_over(prob: Problem, contacts: Contacts, geo: dict[str, FloatArray], mem: Memory) -> None:
+    """Give each idle finger segment next to a contact that contact's stick state (its
+    force and material points, the finger's in the idle segment's frame): when the
+    contact passes over the hinge to that segment, it keeps its friction."""
+    n = prob.fingers[0].n
+    mem.donor = np.full(len(mem.force), -1, dtype=int)
+    active = set(contacts.candidate.tolist())
+    order = np.argsort(-contacts.normal_force)  # the stronger contact wins a shared idle one
+    for a in contacts.candidate[order]:
+        if a >= 2 * n:
+            continue
+        f, seg = divmod(int(a), n)
+        for nb in (seg - 1, seg + 1):
+            idle = f * n + nb
+            if not 0 <= nb < n or idle in active or mem.donor[idle] >= 0:
+                continue
+            mem.donor[idle] = a
+            mem.force[idle] = mem.force[a]
+            mem.object_local[idle] = mem.object_local[a]
+            world_pt = geo["point"][a][None, :]
+            mem.finger_local[idle] = prob.fingers[f].to_local(
+                geo["poses"][f], np.array([nb]), world_pt
+            )[0]
 
 
 def fingers_overlap(prob: Problem, poses: FloatArray) -> bool:
