@@ -26,10 +26,10 @@ from vel_gripper_common.names import (
 )
 from vel_gripper_common.qos import DIAGNOSTICS, LATCHED_STATE, SENSOR_STREAM
 from vel_gripper_common.spin import SpinThread
-from vel_gripper_driver.controller import Snapshot
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.mock import MockDevice
 from vel_gripper_driver.node import DriverNode
+from vel_gripper_driver.state import Snapshot
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure
 

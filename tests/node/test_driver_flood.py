@@ -16,7 +16,7 @@ from driver_helpers import Harness
 from harness import WAIT_S
 from std_msgs.msg import Float64
 
-from vel_gripper_driver.controller import Result, SetpointSource
+from vel_gripper_driver.state import Result, SetpointSource
 
 pytestmark = pytest.mark.node
 

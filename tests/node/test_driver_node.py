@@ -14,10 +14,10 @@ from std_msgs.msg import Float64, String
 from std_srvs.srv import SetBool
 
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_driver.controller import SetpointSource
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.node import DriverNode, DriverStartupError
+from vel_gripper_driver.state import SetpointSource
 
 pytestmark = pytest.mark.node
 

@@ -15,8 +15,8 @@ from driver_helpers import LATCHED, NS, Harness
 from harness import WAIT_S
 
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_driver.controller import Activity, FaultCode, SetpointSource
 from vel_gripper_driver.settle import MAX_SETTLE_TIMEOUT_S
+from vel_gripper_driver.state import Activity, FaultCode, SetpointSource
 from vel_gripper_interfaces.msg import GripperStatus
 
 pytestmark = pytest.mark.node

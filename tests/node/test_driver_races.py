@@ -22,7 +22,7 @@ from rcl_interfaces.srv import SetParameters
 from rclpy.parameter import Parameter
 from std_srvs.srv import SetBool
 
-from vel_gripper_driver.controller import Activity, Result
+from vel_gripper_driver.state import Activity, Result
 from vel_gripper_interfaces.srv import SetPressure
 
 pytestmark = [pytest.mark.node, pytest.mark.timeout(300)]

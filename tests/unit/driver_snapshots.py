@@ -7,7 +7,7 @@ import dataclasses
 from typing import Any
 
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_driver.controller import Activity, ControllerConfig, SetpointSource, Snapshot
+from vel_gripper_driver.state import Activity, ControllerConfig, SetpointSource, Snapshot
 
 #: A full-mode driver holding 40 kPa from its parameter, no faults, no lock status.
 HEALTHY = Snapshot(

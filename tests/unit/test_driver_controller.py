@@ -6,13 +6,9 @@ import pytest
 from harness import FakeClock
 
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_driver.controller import (
-    Activity,
-    Controller,
-    ControllerConfig,
-    FaultCode,
-)
+from vel_gripper_driver.controller import Controller
 from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault
+from vel_gripper_driver.state import Activity, ControllerConfig, FaultCode
 
 DT_S = 0.01
 

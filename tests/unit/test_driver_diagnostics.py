@@ -7,17 +7,13 @@ import dataclasses
 from diagnostic_msgs.msg import DiagnosticStatus
 from driver_snapshots import HEALTHY
 
-from vel_gripper_driver.controller import (
-    Fault,
-    FaultCode,
-    SetpointSource,
-)
 from vel_gripper_driver.diagnostics import (
     WORKER_STALE_S,
     BackendInfo,
     Consumers,
     build_statuses,
 )
+from vel_gripper_driver.state import Fault, FaultCode, SetpointSource
 
 T_S = HEALTHY.stamp_s
 OK, WARN, ERROR = DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR

@@ -6,8 +6,9 @@ from harness import FakeClock
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from vel_gripper_driver.controller import Controller, ControllerConfig
+from vel_gripper_driver.controller import Controller
 from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault
+from vel_gripper_driver.state import ControllerConfig
 
 CAP_KPA = 130.0
 

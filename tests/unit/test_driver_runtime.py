@@ -9,8 +9,8 @@ import time
 import pytest
 from harness import WAIT_S, wait_until
 
-from vel_gripper_driver.controller import Result
 from vel_gripper_driver.runtime import HardwareWorker, StreamCoalescer
+from vel_gripper_driver.state import Result
 
 PERIOD_S = 0.005
 #: A wait that must not be reached: far shorter than any timeout the worker could wait out.

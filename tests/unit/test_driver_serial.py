@@ -22,12 +22,13 @@ from harness import WAIT_S, wait_until
 
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver import protocol as p
-from vel_gripper_driver.controller import Controller, ControllerConfig, FaultCode
+from vel_gripper_driver.controller import Controller
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.hal import CommError, LimitError, SensorError
 from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
 from vel_gripper_driver.simboard import SimBoard, firmware_dir
+from vel_gripper_driver.state import ControllerConfig, FaultCode
 
 FAST_MOCK = MockConfig(
     tau_s=0.02, speed_mm_per_s=400.0, homing_speed_mm_per_s=400.0, engage_time_s=0.02, seed=1

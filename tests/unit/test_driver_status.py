@@ -9,7 +9,8 @@ from builtin_interfaces.msg import Time
 from driver_snapshots import snapshot
 
 from vel_gripper_common.modes import GripperMode
-from vel_gripper_driver.controller import (
+from vel_gripper_driver.hal import LockStatus
+from vel_gripper_driver.state import (
     ControllerConfig,
     Fault,
     FaultCode,
@@ -17,7 +18,6 @@ from vel_gripper_driver.controller import (
     tracking_band_kpa,
     within_band,
 )
-from vel_gripper_driver.hal import LockStatus
 from vel_gripper_driver.status import build_status, status_key
 
 STAMP = Time(sec=12, nanosec=345)

@@ -24,17 +24,12 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import enum
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 from vel_gripper_common.modes import (
-    DEFAULT_N_FOLDS,
-    DEFAULT_TIP_FREE_FOLDS,
     GripperMode,
-    check_tip_free_folds,
 )
 from vel_gripper_driver.hal import (
     Backend,
@@ -44,208 +39,24 @@ from vel_gripper_driver.hal import (
     LockStatus,
     SensorError,
 )
+from vel_gripper_driver.state import (
+    LOCK_FAULTS,
+    Activity,
+    ControllerConfig,
+    Fault,
+    FaultCode,
+    Phase,
+    Result,
+    SetpointSource,
+    Snapshot,
+    already_in_mode,
+    busy_text,
+    check_config,
+    check_setpoint,
+    tracking_band_kpa,
+)
 
 LOCK_POLL_PERIOD_S = 0.5  # how often an idle lock is polled for diagnostics
-
-
-class Activity(enum.Enum):
-    IDLE = "idle"
-    SWITCHING = "switching"
-    HOMING = "homing"
-
-
-class Phase(enum.Enum):
-    """The step of a lock motion in progress."""
-
-    MOVE = "move"  # carry the clamp to the constrained-fold position
-    ENGAGE = "engage"  # close it on the tendon
-    RELEASE = "release"  # open it (full mode)
-    HOME = "home"  # run to the home switch
-
-
-class SetpointSource(enum.StrEnum):
-    """Who set the current pressure setpoint (a StrEnum: it is published as text)."""
-
-    NONE = "none"
-    PARAM = "param"  # the pressure_kpa parameter
-    SERVICE = "service"  # the set_pressure service
-    STREAM = "stream"  # the pressure_setpoint topic (watchdogged)
-    VENT = "vent"
-    FAULT = "fault"
-
-
-class FaultCode(enum.Enum):
-    COMM_LOSS = "comm_loss"
-    SENSOR = "pressure_sensor"
-    TRACKING = "pressure_tracking"
-    OVERPRESSURE = "overpressure"
-    STEPPER_STALL = "stepper_stall"
-    MISSED_STEPS = "missed_steps"
-    LOCK_FAILURE = "lock_failure"
-    WATCHDOG = "setpoint_watchdog"
-
-
-REGULATOR_FAULTS = frozenset(
-    {FaultCode.COMM_LOSS, FaultCode.SENSOR, FaultCode.TRACKING, FaultCode.OVERPRESSURE}
-)
-LOCK_FAULTS = frozenset({FaultCode.STEPPER_STALL, FaultCode.MISSED_STEPS, FaultCode.LOCK_FAILURE})
-
-
-@dataclass(frozen=True)
-class Fault:
-    code: FaultCode
-    cause: str
-    stamp_s: float  # controller clock (monotonic) when it latched
-
-
-@dataclass(frozen=True)
-class Result:
-    ok: bool
-    message: str
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Limits and timing. Pressures in kPa, times in s, lengths in mm."""
-
-    max_pressure_kpa: float = 130.0
-    n_folds: int = DEFAULT_N_FOLDS
-    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
-    setpoint_timeout_s: float = 0.5  # 0 disables the stream watchdog
-    mode_switch_max_kpa: float = 3.0  # "vented" for mode switches, homing and recover
-    tracking_tolerance_kpa: float = 5.0
-    # The tracking band is the larger of tracking_tolerance_kpa and this share of the setpoint.
-    tracking_tolerance_fraction: float = 0.05
-    tracking_timeout_s: float = 1.5
-    overpressure_margin_kpa: float = 10.0
-    position_tolerance_mm: float = 0.5
-    motion_timeout_s: float = 5.0  # per phase (move, clamp, homing)
-    sensor_fail_limit: int = 3  # consecutive failed reads before a sensor fault
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.max_pressure_kpa) and self.max_pressure_kpa > 0):
-            raise ValueError(f"max_pressure_kpa must be > 0, got {self.max_pressure_kpa!r}")
-        if self.n_folds < 2:
-            raise ValueError(f"n_folds must be >= 2, got {self.n_folds!r}")
-        reason = check_tip_free_folds(self.tip_free_folds, self.n_folds)
-        if reason:
-            raise ValueError(reason)
-        if not 0.0 <= self.tracking_tolerance_fraction < 1.0:
-            raise ValueError(
-                f"tracking_tolerance_fraction must be in [0, 1), "
-                f"got {self.tracking_tolerance_fraction!r}"
-            )
-        if not (math.isfinite(self.setpoint_timeout_s) and self.setpoint_timeout_s >= 0):
-            raise ValueError(f"setpoint_timeout_s must be >= 0, got {self.setpoint_timeout_s!r}")
-
-    @property
-    def constrained_folds(self) -> int:
-        """Proximal folds the lock constrains in tip mode."""
-        return self.n_folds - self.tip_free_folds
-
-
-@dataclass(frozen=True)
-class Snapshot:
-    """Everything the node publishes, copied out of the controller after each call."""
-
-    stamp_s: float
-    mode: GripperMode
-    activity: Activity
-    target_mode: GripperMode | None
-    free_folds: int
-    setpoint_kpa: float
-    setpoint_source: SetpointSource
-    pressure_kpa: float  # last measurement; NaN when unavailable
-    faults: tuple[Fault, ...]
-    lock: LockStatus | None
-    watchdog_armed: bool
-    stream_age_s: float | None
-    last_rejection: str
-    forced_vent_s: float  # clock time of the last vent or fault that forced the setpoint to 0
-    config: ControllerConfig
-    disabled_reason: str = ""  # why commands are refused (the lifecycle state); "" enabled
-
-
-def tracking_band_kpa(config: ControllerConfig, setpoint_kpa: float) -> float:
-    """Half-width of the band around ``setpoint_kpa`` that counts as tracking [kPa].
-
-    The larger of ``tracking_tolerance_kpa`` and ``tracking_tolerance_fraction`` of the
-    setpoint: the tracking fault and the ``set_pressure`` settle wait use the same band.
-    """
-    return max(config.tracking_tolerance_kpa, config.tracking_tolerance_fraction * setpoint_kpa)
-
-
-def within_band(state: Snapshot, setpoint_kpa: float) -> bool:
-    """The measured pressure in ``state`` is within the tracking band of ``setpoint_kpa``
-    (False while the reading is NaN)."""
-    error = state.pressure_kpa - setpoint_kpa
-    return abs(error) <= tracking_band_kpa(state.config, setpoint_kpa)
-
-
-def _busy_text(activity: Activity, target_mode: GripperMode | None) -> str:
-    if activity is Activity.SWITCHING and target_mode:
-        return f"switching to {target_mode.value} mode"
-    return activity.value
-
-
-def check_setpoint(pressure_kpa: object, state: Snapshot) -> str | None:
-    """Why ``pressure_kpa`` would be refused in ``state``, or None (no side effects)."""
-    if isinstance(pressure_kpa, bool) or not isinstance(pressure_kpa, int | float):
-        return (
-            f"pressure setpoint {pressure_kpa!r} is a {type(pressure_kpa).__name__}, "
-            "not a number in kPa"
-        )
-    value = float(pressure_kpa)
-    cap = state.config.max_pressure_kpa
-    if not math.isfinite(value):
-        return f"pressure setpoint {value!r} kPa is not finite (range [0, {cap}] kPa)"
-    if value < 0.0:
-        return f"pressure setpoint {value!r} kPa is negative (range [0, {cap}] kPa)"
-    if value > cap:
-        return f"pressure setpoint {value!r} kPa is above max_pressure_kpa {cap} kPa"
-    if value > 0.0 and state.disabled_reason:
-        return f"pressure setpoint {value!r} kPa refused: {state.disabled_reason}"
-    if value > 0.0 and state.faults:
-        names = ", ".join(f.code.value for f in state.faults)
-        return f"pressure setpoint {value!r} kPa refused: latched fault(s) {names}; recover first"
-    if value > 0.0 and state.activity is not Activity.IDLE:
-        busy = _busy_text(state.activity, state.target_mode)
-        return f"pressure setpoint {value!r} kPa refused: busy {busy}"
-    return None
-
-
-def check_config(state: Snapshot, **changes: object) -> str | None:
-    """Why a run-time change of ``tip_free_folds``/``setpoint_timeout_s`` would be refused."""
-    try:
-        new = dataclasses.replace(state.config, **changes)  # type: ignore[arg-type]
-    except (TypeError, ValueError) as exc:
-        return str(exc)
-    if new.tip_free_folds != state.config.tip_free_folds and (
-        state.mode is GripperMode.TIP or state.activity is not Activity.IDLE
-    ):
-        return (
-            f"tip_free_folds {new.tip_free_folds} refused: the lock is in use "
-            f"({state.mode.value} mode, {state.activity.value}); switch to full mode first"
-        )
-    return None
-
-
-def already_in_mode(tip: bool, state: Snapshot) -> Result | None:
-    """The answer to a mode request that needs no motion in ``state``, else None.
-
-    Idle, enabled, no latched faults and already in the requested mode: nothing moves, so
-    the request succeeds whatever the pressure. The node answers such requests from a snapshot.
-    """
-    target = GripperMode.TIP if tip else GripperMode.FULL
-    if (
-        state.faults
-        or state.disabled_reason
-        or state.activity is not Activity.IDLE
-        or target is not state.mode
-    ):
-        return None
-    folds = state.config.tip_free_folds if target is GripperMode.TIP else state.config.n_folds
-    return Result(True, f"already in {target.value} mode ({folds} free folds)")
 
 
 class Controller:
@@ -589,7 +400,7 @@ class Controller:
         return ", ".join(f.value for f in self._faults) or "none"
 
     def _busy_text(self) -> str:
-        return _busy_text(self._activity, self._target_mode)
+        return busy_text(self._activity, self._target_mode)
 
     def _mode_text(self, prefix: str, mode: GripperMode | None = None) -> str:
         mode = mode or self._mode

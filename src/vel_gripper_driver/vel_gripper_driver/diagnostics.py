@@ -1,6 +1,6 @@
 """The driver's ``/diagnostics`` content: a pure function of a snapshot (no rclpy node).
 
-:func:`build_statuses` turns one controller :class:`~.controller.Snapshot`, what the
+:func:`build_statuses` turns one controller :class:`~.state.Snapshot`, what the
 backend reports and who consumes ``pressure`` into the status list, so it is unit-tested
 without ROS graph or threads.
 """
@@ -13,7 +13,7 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-from vel_gripper_driver.controller import LOCK_FAULTS, REGULATOR_FAULTS, FaultCode, Snapshot
+from vel_gripper_driver.state import LOCK_FAULTS, REGULATOR_FAULTS, FaultCode, Snapshot
 
 #: A snapshot older than this means the hardware loop hangs (> worst-case step: a few serial
 #: calls x (1 + retries) x reply timeout).

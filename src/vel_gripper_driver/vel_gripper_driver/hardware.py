@@ -13,12 +13,7 @@ from vel_gripper_common.process import stop_requested
 from vel_gripper_common.waits import wait_until
 from vel_gripper_driver import params
 from vel_gripper_driver.backends import make_backend
-from vel_gripper_driver.controller import (
-    Controller,
-    ControllerConfig,
-    Result,
-    SetpointSource,
-)
+from vel_gripper_driver.controller import Controller
 from vel_gripper_driver.hal import HalError
 from vel_gripper_driver.node_base import (
     COMMAND_TIMEOUT_S,
@@ -29,6 +24,7 @@ from vel_gripper_driver.node_base import (
     DriverStartupError,
 )
 from vel_gripper_driver.runtime import SHUTTING_DOWN, HardwareWorker, StreamCoalescer
+from vel_gripper_driver.state import ControllerConfig, Result, SetpointSource
 
 
 class DriverHardware(DriverParts):

@@ -52,14 +52,6 @@ from vel_gripper_common.parameters import (
 )
 from vel_gripper_common.process import run_node
 from vel_gripper_driver import params
-from vel_gripper_driver.controller import (
-    Fault,
-    Result,
-    SetpointSource,
-    Snapshot,
-    already_in_mode,
-    check_setpoint,
-)
 from vel_gripper_driver.executor import DriverExecutor
 from vel_gripper_driver.hal import Backend
 from vel_gripper_driver.hardware import DriverHardware
@@ -88,6 +80,14 @@ from vel_gripper_driver.settle import (
     check_settle_timeout,
     settle_ended,
     settle_result,
+)
+from vel_gripper_driver.state import (
+    Fault,
+    Result,
+    SetpointSource,
+    Snapshot,
+    already_in_mode,
+    check_setpoint,
 )
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetEffectiveLength, SetPressure

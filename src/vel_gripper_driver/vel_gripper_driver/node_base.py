@@ -9,16 +9,16 @@ from typing import TYPE_CHECKING, Any
 
 from rclpy.lifecycle import TransitionCallbackReturn
 
-from vel_gripper_driver.controller import Result, SetpointSource, Snapshot
 from vel_gripper_driver.runtime import Command
+from vel_gripper_driver.state import Result, SetpointSource, Snapshot
 
 if TYPE_CHECKING:
     from rclpy.parameter import Parameter
 
     from vel_gripper_common.callbacks import GuardedNode
-    from vel_gripper_driver.controller import Fault
     from vel_gripper_driver.hal import Backend
     from vel_gripper_driver.runtime import HardwareWorker, StreamCoalescer, Ticket
+    from vel_gripper_driver.state import Fault
 
 COMMAND_TIMEOUT_S = 3.0  # recover, set_pressure (self-tests: a few serial round trips)
 #: vent replies within this bound whatever the device does: a dead device

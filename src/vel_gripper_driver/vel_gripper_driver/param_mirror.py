@@ -16,17 +16,13 @@ from vel_gripper_common.modes import check_tip_free_folds
 from vel_gripper_common.text import excerpt
 from vel_gripper_driver import params
 from vel_gripper_driver.backends import BACKENDS, check_option
-from vel_gripper_driver.controller import (
-    SetpointSource,
-    check_config,
-    check_setpoint,
-)
 from vel_gripper_driver.node_base import (
     RUNTIME_CONFIG,
     DriverParts,
     reconfigure_command,
     setpoint_command,
 )
+from vel_gripper_driver.state import SetpointSource, check_config, check_setpoint
 
 
 class DriverParameters(DriverParts):

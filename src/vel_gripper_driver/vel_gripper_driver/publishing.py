@@ -12,14 +12,12 @@ from sensor_msgs.msg import FluidPressure
 from std_msgs.msg import String
 
 from vel_gripper_common.units import PA_PER_KPA
-from vel_gripper_driver.controller import (
-    Snapshot,
-)
 from vel_gripper_driver.diagnostics import BackendInfo, Consumers, build_statuses, lifecycle_status
 from vel_gripper_driver.node_base import (
     DIAGNOSTICS_PERIOD_S,
     DriverParts,
 )
+from vel_gripper_driver.state import Snapshot
 from vel_gripper_driver.status import build_status, status_key
 
 

@@ -3,7 +3,7 @@
 ROS callbacks never touch the backend. They submit a command (a function of the
 controller) and, if they need the outcome, wait on its :class:`Ticket` with a timeout.
 Between commands the worker calls :meth:`Controller.step` every ``period_s``. Each command
-and step publishes a fresh immutable :class:`~.controller.Snapshot` for the node to read;
+and step publishes a fresh immutable :class:`~.state.Snapshot` for the node to read;
 a ticket resolves only after the snapshot that shows its command's effect is published, and
 :meth:`HardwareWorker.wait_for` waits on that snapshot stream (a Condition, no polling).
 
@@ -27,7 +27,8 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 
-from vel_gripper_driver.controller import Controller, Result, Snapshot
+from vel_gripper_driver.controller import Controller
+from vel_gripper_driver.state import Result, Snapshot
 
 STOP_TIMEOUT_S = 5.0
 SHUTTING_DOWN = "driver is shutting down"

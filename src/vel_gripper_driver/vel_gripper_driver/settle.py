@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
-from vel_gripper_driver.controller import Result, Snapshot, tracking_band_kpa, within_band
+from vel_gripper_driver.state import Result, Snapshot, tracking_band_kpa, within_band
 
 #: Longest settle wait set_pressure accepts (it holds one of the service pool's threads).
 MAX_SETTLE_TIMEOUT_S = 60.0

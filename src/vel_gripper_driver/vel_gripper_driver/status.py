@@ -1,6 +1,6 @@
 """The driver's ``status`` message: a pure function of a snapshot (no rclpy node).
 
-:func:`build_status` turns one controller :class:`~.controller.Snapshot` into a
+:func:`build_status` turns one controller :class:`~.state.Snapshot` into a
 ``vel_gripper_interfaces/msg/GripperStatus``, so it is unit-tested without a ROS graph.
 :func:`status_key` is what "changed" means for the on-change publication: every field except
 the header and the measured pressure (a noisy reading would otherwise make "on change" mean
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from vel_gripper_driver.controller import Snapshot
+from vel_gripper_driver.state import Snapshot
 from vel_gripper_interfaces.msg import GripperStatus
 
 #: GripperStatus.msg: "frame_id: empty" (the status is not a spatial quantity).
