@@ -47,11 +47,13 @@ from _scenes import (
     CONTACT_REFERENCE,
     GOAL_CONTACT_FORCE_ERROR_PCT,
     GOAL_CONTACT_POSITION_ERROR_MM,
+    HOLD_CHUNKS,
     PULL_RAMP,
     QUICK_CONTACT_REFERENCE,
     RAMP_CHUNK_S,
     ContactScene,
     contact_scene,
+    ramp_scene,
     scene_world,
 )
 
@@ -79,6 +81,8 @@ GOAL_PULL_OUT_PCT = 2.0
 GOAL_PULL_OUT_MS = 50.0
 #: A rising pull is solved every STRIDE-th chunk (the forces between interpolated).
 STRIDE = 10
+#: The extra round-object holds' cylinder mass (kg): 2.9 N of weight on the ramp's grasp.
+ROUND_HOLD_KG = 0.3
 #: The pull-out cases: (diameter m, pressure Pa, mode), from the findings' sweep.
 PULL_CASES = ((0.03, 100e3, "tip"), (0.03, 100e3, "full"), (0.02, 100e3, "tip"))
 QUICK_PULL_CASES = ((0.03, 100e3, "tip"),)
@@ -164,19 +168,42 @@ def scored(run: dict[str, Any], ref: dict[str, Any]) -> dict[str, Any]:
     return {"finger_force_error_pct": force, "object_position_error_mm": pos}
 
 
+ROUND_HOLD = "hold cylinder_30mm 0.3 kg "
+
+
+def round_hold_scene(model: Any, name: str, res: Resolution | None) -> ContactScene:
+    """Beyond ``_scenes``' list, a round-object hold under gravity: the ramp's grasp (30 mm
+    cylinder at the table top, D + 1 mm, 100 kPa) at ROUND_HOLD_KG, let go under gravity
+    and held CONTACT_HOLD_S, in the mode the name ends with."""
+    ramp = ramp_scene(model, res)
+    assert ramp.config.obj is not None
+    obj = replace(ramp.config.obj, mass_kg=ROUND_HOLD_KG)
+    cfg = replace(ramp.config, gravity_m_s2=9.81, obj=obj)
+    return ContactScene(name, cfg, name.removeprefix(ROUND_HOLD), ramp.pressure_pa, HOLD_CHUNKS)
+
+
+def any_scene(model: Any, name: str, res: Resolution | None) -> ContactScene:
+    """``_scenes.contact_scene`` or a ROUND_HOLD scene."""
+    if name.startswith(ROUND_HOLD):
+        return round_hold_scene(model, name, res)
+    return contact_scene(model, name, res)
+
+
 def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
     """Every contact scene: the dynamic fine reference and the quasi-static answer."""
     names = [PULL_RAMP] if quick else [PULL_RAMP] + [f"hold {p.obj}" for p in GRASP_PLANS]
+    if not quick:
+        names += [ROUND_HOLD + "full", ROUND_HOLD + "tip"]
     divisor, iterations = QUICK_CONTACT_REFERENCE if quick else CONTACT_REFERENCE
     rows = []
     for name in names:
-        fixed = scene_world(model, law, contact_scene(model, name, None)).resolution
+        fixed = scene_world(model, law, any_scene(model, name, None)).resolution
         res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
-        ref = dynamic_run(model, law, contact_scene(model, name, res))
-        qs = quasi_static_run(model, law, contact_scene(model, name, res), STRIDE)
+        ref = dynamic_run(model, law, any_scene(model, name, res))
+        qs = quasi_static_run(model, law, any_scene(model, name, res), STRIDE)
         row: dict[str, Any] = {"scene": name, "reference": ref, "quasi_static": qs}
         if name == PULL_RAMP and "declined" not in qs:
-            every = quasi_static_run(model, law, contact_scene(model, name, res), 1)
+            every = quasi_static_run(model, law, any_scene(model, name, res), 1)
             row["quasi_static_every_chunk"] = every
             row["stride_effect_pct"] = scored(qs, every)["finger_force_error_pct"]
         if "declined" not in qs:
