@@ -1,0 +1,87 @@
+"""Which fidelity a scene needs (issue 29 item 4, a first criterion): quasi-static where
+the inputs are slow against the chain's first mode and the scene is one the quasi-static
+fidelity models, dynamic otherwise; with the error the choice expects.
+
+The criterion (package README, "Quasi-static fidelity"): the chain follows an input
+quasi-statically when its first bending mode, at physical inertia and the scene's
+segments per fold, is at least ``QS_MODE_RATIO`` (10) times faster than the input's
+corner ``1/tau`` (the regulator lag, ``resolution.INPUT_TAU_S``, 0.15 s; a pull ramp is
+slower still). The default finger has ``omega_1 tau`` = 15. Declined outright: objects
+that are not round, the ``tension_only`` lock. Fingers touching each other are found
+only while solving (``UnsupportedSceneError``): the caller falls back then.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vel_gripper_common.modes import GripperMode
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.objects import ROUND_SHAPES
+from vel_gripper_sim.resolution import (
+    INPUT_TAU_S,
+    QS_MODE_RATIO,
+    first_mode_rad_s,
+    segments_for_curvature,
+)
+from vel_gripper_sim.world_types import SceneConfig
+
+QUASI_STATIC = "quasi_static"
+DYNAMIC = "dynamic"
+#: Expected errors against the dynamic fine reference, measured (benchmarks/quasi_static.py,
+#: 2026-12-25): a full-mode or frictionless grasp agrees within 0.39 % and 0.23 mm; a
+#: friction-held tip-mode grasp reads 2.5 % below pymunk (0.32 % from MuJoCo's reference).
+EXPECTED_ERROR_FULL = (0.4, 0.25)
+EXPECTED_ERROR_TIP_FRICTION = (2.5, 0.01)
+
+
+@dataclass(frozen=True)
+class FidelityChoice:
+    """The fidelity chosen, why, and the errors it expects (%, mm; None for dynamic:
+    the adaptive rule's own claims apply)."""
+
+    fidelity: str
+    reason: str
+    expected_force_error_pct: float | None = None
+    expected_position_error_mm: float | None = None
+
+
+def choose_fidelity(
+    model: FingerModel,
+    config: SceneConfig,
+    mode: GripperMode | str,
+    law: FoldLaw | None = None,
+    input_tau_s: float = INPUT_TAU_S,
+) -> FidelityChoice:
+    """Quasi-static or dynamic for ``config`` in ``mode`` (module doc)."""
+    spec = config.obj
+    if spec is None or spec.shape not in ROUND_SHAPES:
+        shape = None if spec is None else spec.shape
+        return FidelityChoice(DYNAMIC, f"object {shape!r}: only round objects are modelled")
+    if config.lock_law != "rigid":
+        return FidelityChoice(DYNAMIC, f"lock_law {config.lock_law!r}: only the rigid lock")
+    law = law or FoldLaw(model)
+    dims = finger_dims(model)
+    k = (
+        config.resolution.segments_per_fold
+        if config.resolution is not None
+        else segments_for_curvature(dims, spec.extent_m[0] / 2.0)
+    )
+    omega_1 = first_mode_rad_s(law, dims, k, 1.0)
+    ratio = omega_1 * input_tau_s
+    if ratio < QS_MODE_RATIO:
+        return FidelityChoice(
+            DYNAMIC,
+            f"inputs too fast: first mode {omega_1:.0f} rad/s x tau {input_tau_s:.3g} s = "
+            f"{ratio:.1f} < {QS_MODE_RATIO:g}",
+        )
+    tip = GripperMode(mode) == GripperMode.TIP and spec.friction > 0.0
+    force, position = EXPECTED_ERROR_TIP_FRICTION if tip else EXPECTED_ERROR_FULL
+    return FidelityChoice(
+        QUASI_STATIC,
+        f"first mode {omega_1:.0f} rad/s x tau {input_tau_s:.3g} s = {ratio:.1f} >= "
+        f"{QS_MODE_RATIO:g}: the chain follows its inputs quasi-statically",
+        force,
+        position,
+    )
