@@ -11,7 +11,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- felupe, tensortrax, distributed (dask) and tqdm have no rosdep keys: pip only
-       (requirements.txt pins them). -->
+       (requirements.txt pins them). pypardiso is optional (setup.py extra "pardiso"). -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -29,6 +29,9 @@ setup(
         "tqdm",
         "vel_gripper_model",
     ],
+    # MKL PARDISO through pypardiso: 5-10x faster at 50k+ DOFs, but about 900 MB of Intel
+    # runtime wheels, so optional (SolverOptions.linear_solver="auto" uses it when present).
+    extras_require={"pardiso": ["pypardiso==0.4.7"]},
     zip_safe=True,
     entry_points={"console_scripts": ["vel-gripper-fe-calibrate = vel_gripper_fe.calibrate:main"]},
     description="Finite-element twin of the fold finger (felupe; no ROS).",

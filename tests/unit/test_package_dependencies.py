@@ -27,9 +27,10 @@ THIRD_PARTY = {
     "tensortrax": (None, "tensortrax==0.29.0"),
     "distributed": (None, "distributed"),
     "tqdm": (None, "tqdm"),
+    "pypardiso": (None, "pypardiso==0.4.7"),  # optional (extra "pardiso"): a faster solver
 }
 #: Optional imports (imported lazily, a setup.py extra; package.xml says so in a comment).
-OPTIONAL = {("vel_gripper_model", "matplotlib")}
+OPTIONAL = {("vel_gripper_model", "matplotlib"), ("vel_gripper_fe", "pypardiso")}
 #: ROS packages: declared in package.xml; pip gets them from the ros-jazzy-* wheels or ROS.
 ROS = {
     "rclpy", "rcl_interfaces", "std_msgs", "std_srvs", "sensor_msgs", "geometry_msgs",
