@@ -232,6 +232,7 @@ def run_node(
     import rclpy  # noqa: PLC0415 - keep this module importable without a ROS context
     from rclpy.executors import ExternalShutdownException  # noqa: PLC0415
     from rclpy.impl.implementation_singleton import rclpy_implementation  # noqa: PLC0415
+    from rclpy.node import Node as RclpyNode  # noqa: PLC0415
     from rclpy.signals import SignalHandlerOptions  # noqa: PLC0415
 
     from vel_gripper_common.executors import OffloadExecutor  # noqa: PLC0415 - rclpy
@@ -253,7 +254,8 @@ def run_node(
     code = 0
     try:
         node, executor = build()
-        refuse_unknown_overrides(node)
+        if isinstance(node, RclpyNode):  # a test's stand-in has no parameters
+            refuse_unknown_overrides(node)
         if on_ready is not None:
             on_ready()
 
