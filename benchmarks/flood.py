@@ -100,7 +100,7 @@ def _gaps_ms(stamps: list[float]) -> dict[str, float]:
     }
 
 
-def run(phases: int, phase_s: float) -> dict[str, Any]:
+def run(phases: int, phase_s: float) -> dict[str, Any]:  # noqa: PLR0915
     namespace = f"/flood_{os.getpid()}"
     driver = subprocess.Popen(
         [sys.executable, "-m", "vel_gripper_driver", "--ros-args", "-r", f"__ns:={namespace}",

@@ -521,7 +521,7 @@ def mujoco_run(
     }
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None) -> int:  # noqa: PLR0912, PLR0915
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="a short run of the same code")
     parser.add_argument("--out", type=Path, help=f"output directory (default {RESULTS})")

@@ -48,7 +48,7 @@ def _stamp_ns(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def test_a_recorded_bag_reads_back_complete(gripper, tmp_path):
+def test_a_recorded_bag_reads_back_complete(gripper, tmp_path):  # noqa: PLR0915
     bag = tmp_path / "bag"
     t0_ns = time.time_ns()
     cmd = [sys.executable, "-m", "vel_gripper_bringup", "--namespace", NS, "record", str(bag)]

@@ -41,7 +41,7 @@ def _stamp(stamp) -> int:
     return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def test_tf_carries_world_to_palm_and_the_object_frame_with_the_sims_pose(context):
+def test_tf_carries_world_to_palm_and_the_object_frame_with_the_sims_pose(context):  # noqa: PLR0915
     node = SimNode(
         context=context,
         namespace=NS,

@@ -452,7 +452,7 @@ class Controller:
         self._lock_polled_t = now
         return status
 
-    def _advance_motion(self, now: float, status: LockStatus) -> None:
+    def _advance_motion(self, now: float, status: LockStatus) -> None:  # noqa: PLR0912
         cfg = self.config
         phase = self._phase.value if self._phase else "motion"
         if status.stalled:
