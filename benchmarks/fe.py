@@ -18,7 +18,7 @@ For each mesh level and each lock count (default geometry, the model's placehold
 4. mesh convergence: the tip angle's largest relative change between consecutive levels
    (the issue's criterion is under 2 %), and FE time against FE error.
 
-``--reference`` instead writes ``tests/unit/data/fe_two_fold_reference.json``, the stored
+``--reference`` instead writes ``tests/physics/data/fe_two_fold_reference.json``, the stored
 answer the CI-sized test checks (the 2-fold finger at 20 kPa on the CI mesh and a fine one).
 """
 
@@ -51,8 +51,8 @@ QUICK_LOCKED = (0, 1)
 QUICK_LEVELS = ("h4w1", "h3w1")
 CONVERGED_PCT = 2.0
 CACHE = ROOT / "out" / "fe-cache"
-REFERENCE = ROOT / "tests" / "unit" / "data" / "fe_two_fold_reference.json"
-#: The CI-sized case and its fine answer (tests/unit/test_fe_solve.py).
+REFERENCE = ROOT / "tests" / "physics" / "data" / "fe_two_fold_reference.json"
+#: The CI-sized case and its fine answer (tests/physics/test_fe_solve.py).
 CI_MESH, FINE_MESH, CI_PRESSURE_PA = "h3w2", "h1w3", 20e3
 
 
