@@ -143,6 +143,14 @@ def cmd_state(c: GripperClient, a: argparse.Namespace) -> int:
     c.wait_stream(lambda s: s.pressure_kpa is not None, a.timeout, "driver topic pressure")
     c.wait_stream(lambda s: s.mode is not None, a.timeout, "driver topic mode")
     _optional(c, lambda s: s.status is not None, "driver topic status", a.timeout)
+    # Its health too: a latched fault's ERROR, which DDS may deliver after the sim's.
+    driver = f"/{names.DRIVER_NODE}: "
+    _optional(
+        c,
+        lambda s: any(driver in n for n in s.diagnostics),
+        "the driver's /diagnostics",
+        a.timeout,
+    )
     # Without the sim's joint states its physics diagnostic will not come either.
     if _optional(c, lambda s: s.joint_state_count > 0, "sim topic joint_states", a.timeout):
         _optional(
