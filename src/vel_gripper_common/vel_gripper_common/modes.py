@@ -2,12 +2,16 @@
 
 In **full** mode the tendon is free and every fold bends. In **tip** mode the tendon
 is locked so that only the last ``tip_free_folds`` folds bend; the paper locks at the
-third-last fold, hence :data:`DEFAULT_TIP_FREE_FOLDS`.
+third-last fold, hence :data:`DEFAULT_TIP_FREE_FOLDS`. The lock itself, and every sum
+between free and locked folds, is :class:`vel_gripper_common.lock.Lock`.
 """
 
 from __future__ import annotations
 
+import importlib
+import warnings
 from enum import StrEnum
+from typing import Any
 
 #: Folds left free in tip mode by default: the paper locks at the third-last fold.
 DEFAULT_TIP_FREE_FOLDS = 3
@@ -26,21 +30,38 @@ class GripperMode(StrEnum):
     TIP = "tip"
 
 
-def tip_free_folds_range(n_folds: int) -> tuple[int, int]:
-    """Valid ``tip_free_folds`` for a finger of ``n_folds`` folds: tip mode locks at least one."""
-    return 1, n_folds - 1
+# Deprecated spellings: the lock is :class:`vel_gripper_common.lock.Lock` now. They are
+# looked up lazily (PEP 562) because ``lock`` imports this module; see docs/ros-api.md.
+_DEPRECATED = {
+    "tip_free_folds_range": 'vel_gripper_common.lock.fold_range(n_folds, "tip_free_folds")',
+    "check_tip_free_folds": 'vel_gripper_common.lock.Lock.check(n_folds, value, "tip_free_folds")',
+    "locked_folds": "vel_gripper_common.lock.Lock.for_mode(n_folds, mode, tip_free_folds)"
+    ".locked_folds",
+}
 
 
-def check_tip_free_folds(tip_free_folds: int, n_folds: int) -> str | None:
-    """None if valid, else the reason naming the value and the range."""
-    low, high = tip_free_folds_range(n_folds)
-    if isinstance(tip_free_folds, bool) or not isinstance(tip_free_folds, int):
-        return f"tip_free_folds {tip_free_folds!r} must be an integer"
-    if not low <= tip_free_folds <= high:
-        return f"tip_free_folds {tip_free_folds} must be in [{low}, {high}] for {n_folds} folds"
-    return None
+def _tip_free_folds_range(n_folds: int) -> tuple[int, int]:
+    return _lock().fold_range(n_folds, "tip_free_folds")  # type: ignore[no-any-return]
 
 
-def locked_folds(n_folds: int, tip_free_folds: int, mode: GripperMode | str) -> int:
-    """Proximal folds held straight by the tendon in ``mode`` (0 in full mode)."""
-    return n_folds - tip_free_folds if GripperMode(mode) is GripperMode.TIP else 0
+def _check_tip_free_folds(tip_free_folds: int, n_folds: int) -> str | None:
+    return _lock().Lock.check(n_folds, tip_free_folds, "tip_free_folds")  # type: ignore[no-any-return]
+
+
+def _locked_folds(n_folds: int, tip_free_folds: int, mode: GripperMode | str) -> int:
+    return _lock().Lock.for_mode(n_folds, mode, tip_free_folds).locked_folds  # type: ignore[no-any-return]
+
+
+def _lock() -> Any:
+    return importlib.import_module("vel_gripper_common.lock")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _DEPRECATED:
+        warnings.warn(
+            f"vel_gripper_common.modes.{name} is deprecated; use {_DEPRECATED[name]}",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return globals()[f"_{name}"]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
