@@ -18,10 +18,7 @@ MODULE_MAX_LINES = 600
 NODE_MAX_LINES = 450
 FUNCTION_MAX_LINES = 80
 #: Over a limit when the guard landed: path (relative to src) or "path:function" -> lines.
-RATCHET: dict[str, int] = {
-    # The goal arbiter and the tick still live in the node (to be made pure: issue 28).
-    "vel_gripper_controller/vel_gripper_controller/node.py": 700,
-}
+RATCHET: dict[str, int] = {}
 
 
 def _sources() -> list[Path]:

@@ -11,28 +11,8 @@ ROS API (names relative to the gripper namespace, ``/vel_gripper`` by default):
 - out: ``estimated_joint_states`` (JointState from the model at the measured pressure),
   and the driver calls of :class:`~vel_gripper_controller.driver_adapter.DriverAdapter`.
 
-One pressure feeds both fingers, so one goal of any of the three actions is active at a
-time: a new goal preempts the active one (ABORTED, "preempted by ..."), whichever action
-it came from. Cancel holds where it is.
-
-**Bad goals.** rclpy's goal callback can only ACCEPT or REJECT, without a reason. A bad
-GripperCommand or ParallelGripperCommand goal is REJECTED, and the core's reason (naming
-the value and the limit) is logged at WARN on the controller's logger (``/rosout``, the
-launch output). Their results have no text field, so accept-then-abort could carry no
-reason either; what it would do is make a bad goal look like a failed motion. A
-rejection is what MoveIt and ros2_controllers users expect for an invalid goal (MoveIt
-reports the goal as rejected and moves nothing), it is immediate, and it leaves the
-active goal alone. A bad Grasp goal is accepted and ABORTED at once with the reason in
-``result.message`` (the Grasp result has that field; the active goal is not touched), so
-``vel-gripper grasp`` and ``grasp()`` can print it.
-
-**Executor.** ``ControllerExecutor``: every callback of the node (subscriptions, the
-control tick, the action servers' goal, cancel and result handling, the service
-clients) runs inline on the spinning thread, one at a time, and none waits for another.
-The action execute callbacks are rclpy tasks of no entity: each runs on a pool thread
-and only waits (in bounded steps) for its goal's result, which the control tick hands
-over. The tick is the only place where the cores are stepped and where the driver is
-commanded.
+One goal owns the pressure at a time (:mod:`.arbiter`). Why bad goals are rejected, and
+which callbacks run on which thread: the package README.
 """
 
 from __future__ import annotations
@@ -42,8 +22,7 @@ import sys
 import threading
 import time
 import uuid
-from dataclasses import dataclass, field, replace
-from enum import StrEnum
+from functools import partial
 from typing import Any
 
 from control_msgs.action import GripperCommand, ParallelGripperCommand
@@ -53,9 +32,8 @@ from rclpy.action.server import ServerGoalHandle
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import FluidPressure, JointState
 
-from vel_gripper_common import names, qos
+from vel_gripper_common import faults, names, qos
 from vel_gripper_common.callbacks import GuardedNode, guarded_callback
-from vel_gripper_common.executors import OffloadExecutor
 from vel_gripper_common.fields import param_fields
 from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters, spec_of
 from vel_gripper_common.process import run_node
@@ -65,18 +43,13 @@ from vel_gripper_interfaces.action import Grasp
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_model import FingerModel
 
-from .command import (
-    CommandFeedback,
-    CommandParams,
-    CommandResult,
-    GripperCommandCore,
-    Outcome,
-    PositionGoal,
-)
+from . import messages
+from .arbiter import GoalArbiter, Kind, Slot, TickOut
+from .command import CommandParams, GripperCommandCore, Outcome, PositionGoal
 from .driver_adapter import DriverAdapter
-from .grasp import GraspCore, GraspFeedback, GraspGoal, GraspParams, GraspResult
+from .executor import ControllerExecutor
+from .grasp import GraspCore, GraspParams
 from .measurement import Measurement
-from .parallel import JointStateData, parallel_goal, parallel_state
 from .params import GRASP_PREFIX, RUNTIME_COMMAND_PARAMS, rows
 from .statics import Rejection, estimate_joint_positions
 
@@ -90,9 +63,6 @@ ACTIONS = (GRIPPER_CMD_ACTION, PARALLEL_GRIPPER_CMD_ACTION, GRASP_ACTION)
 EXECUTE_POLL_S = 0.1
 #: Throttle of the warnings for ignored input messages.
 STATUS_LOG_THROTTLE_S = 1.0
-#: Pool threads for the execute callbacks (one per goal waiting at once: a preempted one
-#: returns within a tick) and their results' done callbacks.
-EXECUTOR_THREADS = 6
 #: At shutdown: how long the aborted goals' execute callbacks get to return.
 DRAIN_TIMEOUT_S = 0.5
 #: Why the controller refuses use_sim_time (vel_gripper_common.parameters.serve_parameters).
@@ -107,34 +77,8 @@ def controller_parameters(n_folds: int) -> list[ParamSpec]:
     return [spec_of(p, name.removesuffix(p.name), span) for name, p, span in rows(n_folds)]
 
 
-class Kind(StrEnum):
-    """Which action a goal came from."""
-
-    COMMAND = GRIPPER_CMD_ACTION
-    PARALLEL = PARALLEL_GRIPPER_CMD_ACTION
-    GRASP = GRASP_ACTION
-
-
-@dataclass
-class _Slot:
-    """One accepted goal: its handle, and its outcome once the tick has decided it."""
-
-    kind: Kind
-    key: str
-    handle: Any
-    position_goal: PositionGoal | None = None
-    done: threading.Event = field(default_factory=threading.Event)
-    outcome: Outcome | None = None
-    result: Any = None
-    feedback_due: bool = False
-
-
 def _short(handle: Any) -> str:
     return uuid.UUID(bytes=bytes(handle.goal_id.uuid)).hex[:8]
-
-
-def _nan(value: float | None) -> float:
-    return math.nan if value is None else float(value)
 
 
 class ControllerNode(GuardedNode):
@@ -170,12 +114,7 @@ class ControllerNode(GuardedNode):
         self._joints: tuple[tuple[str, ...], tuple[float, ...], float] | None = None
         self._joints_t: float | None = None
         self._fault: str | None = None
-        # Goals.
-        self._slots: dict[str, _Slot] = {}
-        self._owner: Kind | None = None  # whose core sets the pressure now
-        self._handover_kpa: float | None = None  # streamed until set_pressure replies
-        self._command_slot: _Slot | None = None
-        self._grasp_slot: _Slot | None = None
+        self.arbiter = GoalArbiter(self.command, self.grasp, self._log_outcome)
         self._ticks = 0
         rate = float(p("control_rate_hz"))
         self._feedback_every = max(1, round(rate / float(p("feedback_rate_hz"))))
@@ -193,8 +132,10 @@ class ControllerNode(GuardedNode):
             JointState, ESTIMATED_JOINT_STATES_TOPIC, qos.SENSOR_STREAM
         )
         self._servers = [
-            self._server(GripperCommand, Kind.COMMAND, self._check_command),
-            self._server(ParallelGripperCommand, Kind.PARALLEL, self._check_parallel),
+            self._server(GripperCommand, Kind.COMMAND, partial(self._check_position, Kind.COMMAND)),
+            self._server(
+                ParallelGripperCommand, Kind.PARALLEL, partial(self._check_position, Kind.PARALLEL)
+            ),
             self._server(Grasp, Kind.GRASP, lambda _goal: None),
         ]
         self.create_timer(1.0 / rate, self._tick)
@@ -245,7 +186,8 @@ class ControllerNode(GuardedNode):
             return
         with self._lock:
             self._locked_folds = locked
-            self._fault = ", ".join(msg.faults) if msg.faults else None
+            # A warning (device_reset: restored after a reset) does not end a goal.
+            self._fault = ", ".join(faults.blocking(msg.faults)) or None
 
     def _on_joints(self, msg: JointState) -> None:
         with self._lock:
@@ -292,25 +234,14 @@ class ControllerNode(GuardedNode):
         )
 
     def _position_goal(self, kind: Kind, goal: Any, goal_id: str) -> PositionGoal | Rejection:
-        if kind is Kind.COMMAND:
-            c = goal.command
-            return PositionGoal(float(c.position), float(c.max_effort), goal_id)
-        js = goal.command
-        data = JointStateData(
-            tuple(js.name), tuple(js.position), tuple(js.velocity), tuple(js.effort)
+        return messages.position_goal_of(
+            kind, goal, self.command.params.goal_tolerance_rad, goal_id
         )
-        return parallel_goal(data, self.command.params.goal_tolerance_rad, goal_id)
 
     def _check_position(self, kind: Kind, goal: Any) -> Rejection | None:
         self.command.locked_folds = self.locked_folds()
         target = self._position_goal(kind, goal, "")
         return target if isinstance(target, Rejection) else self.command.check(target)
-
-    def _check_command(self, goal: Any) -> Rejection | None:
-        return self._check_position(Kind.COMMAND, goal)
-
-    def _check_parallel(self, goal: Any) -> Rejection | None:
-        return self._check_position(Kind.PARALLEL, goal)
 
     def _accepted_or_abort(self, kind: Kind, handle: ServerGoalHandle) -> None:
         """:meth:`_accepted`; if it raises, the goal is aborted (its execute callback finds
@@ -320,38 +251,31 @@ class ControllerNode(GuardedNode):
         except Exception as exc:  # the net of vel_gripper_common.callbacks
             self._callback_failed(f"{kind} goal accepted", exc)
             with self._lock:
-                for key in [k for k, s in self._slots.items() if s.handle is handle]:
-                    del self._slots[key]
+                slot = self.arbiter.slot_of(handle)
+                if slot is not None:
+                    self.arbiter.forget(slot)
             try:
                 handle.execute()
             except Exception as again:  # already executing: rclpy refuses the transition
                 self._callback_failed(f"{kind} goal execute", again)
 
     def _accepted(self, kind: Kind, handle: ServerGoalHandle) -> None:
-        key = f"{kind.value}/{_short(handle)}"
-        slot = _Slot(kind, key, handle)
         with self._lock:
-            self._slots[key] = slot
+            slot = self.arbiter.register(kind, f"{kind.value}/{_short(handle)}", handle)
             if self._closing.is_set():
-                self._finish(slot, Outcome.ABORTED, self._empty_result(slot, "shutting down"))
+                self.arbiter.abort(slot, "shutting down")
             elif kind is Kind.GRASP:
                 self._start_grasp(slot)
             else:
                 self._start_command(slot)
         handle.execute()
 
-    def _start_command(self, slot: _Slot) -> None:
+    def _start_command(self, slot: Slot) -> None:
         target = self._position_goal(slot.kind, slot.handle.request, slot.key)
         self.command.locked_folds = self.locked_folds()
-        rejection = target if isinstance(target, Rejection) else self.command.accept(target)
-        if rejection is not None:  # the state changed since the goal callback
-            self._finish(slot, Outcome.ABORTED, self._empty_result(slot, str(rejection)))
+        if not self.arbiter.start_command(slot, target):
             return
         assert isinstance(target, PositionGoal)
-        self._preempt_grasp(f"preempted by goal {slot.key}")
-        slot.position_goal = target
-        # A previous command goal's ABORTED ("preempted by") result comes out of the next step.
-        self._command_slot, self._owner = slot, Kind.COMMAND
         if not self.joint_states_fresh(time.monotonic()):
             self.get_logger().info(
                 f"{slot.key}: no joint_states (estimated mode): position from the model at "
@@ -362,89 +286,15 @@ class ControllerNode(GuardedNode):
             f"{target.max_effort_nm:g} N*m -> {self.command.setpoint_kpa:.1f} kPa"
         )
 
-    def _start_grasp(self, slot: _Slot) -> None:
-        r = slot.handle.request
-        goal = GraspGoal(
-            str(r.mode),
-            float(r.object_width_m),
-            float(r.max_pressure_kpa),
-            float(r.hold_margin_kpa),
-            slot.key,
-        )
-        rejection = self.grasp.accept(goal)
-        if rejection is not None:
-            self.get_logger().warning(f"{slot.key} refused: {rejection}")
-            result = Grasp.Result(held=False, message=f"refused: {rejection}")
-            self._finish(slot, Outcome.ABORTED, result)
-            return
-        if self.grasp.preempted is not None and self._grasp_slot is not None:
-            self._finish_grasp(self._grasp_slot, self.grasp.preempted, Outcome.ABORTED)
-        self._preempt_command(f"preempted by goal {slot.key}")
-        self._grasp_slot, self._owner = slot, Kind.GRASP
-        self.get_logger().info(
-            f"{slot.key}: mode {goal.mode} -> {self.grasp.mode}, max "
-            f"{self.grasp.max_kpa:g} kPa, hold margin {goal.hold_margin_kpa:g} kPa"
-        )
-
-    def _preempt_command(self, why: str) -> None:
-        slot = self._command_slot
-        if slot is None:
-            return
-        result = self.command.cancel(slot.key)
-        self._command_slot = None
-        if result is not None:
-            self._finish_command(slot, replace(result, outcome=Outcome.ABORTED, reason=why))
-
-    def _preempt_grasp(self, why: str) -> None:
-        slot = self._grasp_slot
-        if slot is None:
-            return
-        result = self.grasp.cancel()
-        self._grasp_slot = None
-        if result is not None:
-            self._finish_grasp(slot, replace(result, message=why), Outcome.ABORTED)
+    def _start_grasp(self, slot: Slot) -> None:
+        goal = messages.grasp_goal_of(slot.handle.request, slot.key)
+        if self.arbiter.start_grasp(slot, goal):
+            self.get_logger().info(
+                f"{slot.key}: mode {goal.mode} -> {self.grasp.mode}, max "
+                f"{self.grasp.max_kpa:g} kPa, hold margin {goal.hold_margin_kpa:g} kPa"
+            )
 
     # -- results ---------------------------------------------------------------------
-    def _finish(self, slot: _Slot, outcome: Outcome, result: Any) -> None:
-        if slot.done.is_set():
-            return
-        slot.outcome, slot.result = outcome, result
-        slot.done.set()
-
-    def _empty_result(self, slot: _Slot, reason: str) -> Any:
-        self.get_logger().warning(f"{slot.key}: aborted: {reason}")
-        if slot.kind is Kind.COMMAND:
-            return GripperCommand.Result()
-        if slot.kind is Kind.PARALLEL:
-            return ParallelGripperCommand.Result()
-        return Grasp.Result(held=False, message=reason)
-
-    def _finish_command(self, slot: _Slot, r: CommandResult) -> None:
-        self._log_outcome(r.outcome is Outcome.SUCCEEDED, f"{slot.key}: {r.outcome}: {r.reason}")
-        if slot.kind is Kind.COMMAND:
-            msg: Any = GripperCommand.Result(**_command_fields(r))
-        else:
-            assert slot.position_goal is not None
-            state, stalled, reached = parallel_state(r, slot.position_goal)
-            msg = ParallelGripperCommand.Result(
-                state=_joint_state(state), stalled=stalled, reached_goal=reached
-            )
-        self._finish(slot, r.outcome, msg)
-
-    def _finish_grasp(self, slot: _Slot, r: GraspResult, outcome: Outcome | None = None) -> None:
-        if outcome is None:
-            outcome = Outcome.SUCCEEDED if r.held else Outcome.ABORTED
-        self._log_outcome(r.held, f"{slot.key}: {outcome}: {r.message}")
-        msg = Grasp.Result(
-            held=r.held,
-            message=r.message,
-            contact_pressure_kpa=r.contact_pressure_kpa or 0.0,
-            hold_pressure_kpa=r.hold_pressure_kpa or 0.0,
-            free_folds=r.free_folds or 0,
-            mode=r.mode.value if r.mode is not None else "",
-        )
-        self._finish(slot, outcome, msg)
-
     def _log_outcome(self, ok: bool, text: str) -> None:
         # One severity per call site: rclpy refuses a call site whose severity changes.
         if ok:
@@ -455,43 +305,35 @@ class ControllerNode(GuardedNode):
     def _execute(self, handle: ServerGoalHandle) -> Any:
         """Runs on a pool thread: wait (bounded steps) for the tick to decide the goal."""
         with self._lock:
-            slot = next((s for s in self._slots.values() if s.handle is handle), None)
+            slot = self.arbiter.slot_of(handle)
         if slot is None:  # cannot happen: _accepted registers it before execute()
             handle.abort()
             return handle._action_server.action_type.Result()
         while not slot.done.wait(EXECUTE_POLL_S):
             if self._closing.is_set():
                 with self._lock:
-                    self._abort_all("the controller is shutting down")
+                    self.arbiter.abort_all("the controller is shutting down")
         with self._lock:
-            self._slots.pop(slot.key, None)
+            self.arbiter.forget(slot)
         if slot.outcome is Outcome.SUCCEEDED:
             handle.succeed()
         elif slot.outcome is Outcome.CANCELED and handle.is_cancel_requested:
             handle.canceled()
         else:
             handle.abort()
-        return slot.result
-
-    def _abort_all(self, why: str) -> None:
-        self._preempt_command(why)
-        self._preempt_grasp(why)
-        for slot in list(self._slots.values()):
-            if not slot.done.is_set():
-                self._finish(slot, Outcome.ABORTED, self._empty_result(slot, why))
-        self._owner = None
+        return messages.result_of(slot)
 
     def goals_in_flight(self) -> bool:
         """An accepted goal's execute callback has not returned yet."""
         with self._lock:
-            return bool(self._slots)
+            return bool(self.arbiter.slots)
 
     def shutdown_goals(self) -> None:
         """Abort every goal (the execute callbacks return at once); the driver keeps what
         it has: a hold set by a finished goal, or a stream that stops (its watchdog vents)."""
         self._closing.set()
         with self._lock:
-            self._abort_all("the controller is shutting down")
+            self.arbiter.abort_all("the controller is shutting down")
 
     def destroy_node(self) -> None:
         for server in self._servers:
@@ -507,111 +349,50 @@ class ControllerNode(GuardedNode):
             self._publish_estimate(m)
             self._ticks += 1
             feedback_due = self._ticks % self._feedback_every == 0
-            if self._owner is not None and self._pressure_stale(now):
+            if self.arbiter.owner is not None and self._pressure_stale(now):
                 age = "never" if self._pressure_t is None else f"{now - self._pressure_t:.2f} s ago"
-                self._abort_all(
+                self.arbiter.abort_all(
                     f"no pressure reading from the driver (last {age}; pressure_timeout_s "
                     f"{self._param('pressure_timeout_s'):g} s)"
                 )
                 return
-            if self._owner is Kind.GRASP:
-                self._tick_grasp(m, now, feedback_due)
-            elif self._owner is not None or self.command.active_goal is not None:
-                self._tick_command(m, now, feedback_due)
-            if self._owner is None and self._handover_kpa is not None:
-                self.adapter.stream(self._handover_kpa)
+            self._send(self.arbiter.tick(m, now, feedback_due))
 
     def _pressure_stale(self, now: float) -> bool:
         timeout = float(self._param("pressure_timeout_s"))
         return self._pressure_t is None or now - self._pressure_t > timeout
 
-    def _tick_command(self, m: Measurement, now: float, feedback_due: bool) -> None:
-        slot = self._command_slot
-        if slot is not None and slot.handle.is_cancel_requested:
-            result = self.command.cancel(slot.key)
-            self._command_slot = None
-            if result is not None:
-                self._finish_command(slot, result)
-        elif slot is not None and m.fault:
-            self._preempt_command(f"driver fault: {m.fault}")
-        out = self.command.step(m, now)
-        for r in out.results:
-            done = self._slots.get(r.goal_id)
-            if done is not None:
-                self._finish_command(done, r)
-            if self._command_slot is not None and self._command_slot.key == r.goal_id:
-                self._command_slot = None
-        if self.command.active_goal is not None:
-            self.adapter.stream(out.setpoint_kpa)
-            if feedback_due and out.feedback is not None and self._command_slot is not None:
-                self._publish_command_feedback(self._command_slot, out.feedback)
-        else:
-            self._owner = None
-            self._hand_over(out.setpoint_kpa)
-
-    def _tick_grasp(self, m: Measurement, now: float, feedback_due: bool) -> None:
-        slot = self._grasp_slot
-        if slot is not None and slot.handle.is_cancel_requested:
-            result = self.grasp.cancel(now)
-            if result is not None:
-                self._finish_grasp(slot, result, Outcome.CANCELED)
-            self._grasp_slot = None
-        step = self.grasp.step(m, now)
-        c = step.commands
-        if c.vent:
+    def _send(self, out: TickOut) -> None:
+        """Send the driver what the arbiter decided, then the goals' feedback."""
+        if out.vent:
             self.adapter.vent(self._on_vent_reply)
-        if c.free_folds is not None and self.grasp.goal is not None:
-            asked_by = self.grasp.goal.goal_id
+        if out.lock is not None:
+            asked_by = out.lock.asked_by
 
             def on_lock_reply(ok: bool, message: str) -> None:
-                # A reply that comes after its grasp was preempted is not the new one's.
-                goal = self.grasp.goal
-                if not ok and goal is not None and goal.goal_id == asked_by:
-                    self.grasp.refused(message)
+                if not ok:
+                    self.arbiter.lock_refused(asked_by, message)
 
-            self.adapter.set_free_folds(c.free_folds, on_lock_reply)
-        terminal = step.result is not None or self._grasp_slot is None
-        if step.result is not None and self._grasp_slot is not None:
-            self._finish_grasp(self._grasp_slot, step.result)
-            self._grasp_slot = None
-        if terminal:
-            self._owner = None
-            hold = c.setpoint_kpa or 0.0
-            if hold > 0.0:
-                self._hand_over(hold)
-            return
-        if c.setpoint_kpa is not None:
-            self.adapter.stream(c.setpoint_kpa)
-        if feedback_due and self._grasp_slot is not None:
-            self._grasp_slot.handle.publish_feedback(_grasp_feedback(step.feedback))
-
-    def _hand_over(self, pressure_kpa: float) -> None:
-        """Give the setpoint to the driver (set_pressure) and keep streaming it until the
-        reply: stopping the stream first left a gap as long as the call, and under load
-        that outlasted the driver's watchdog (setpoint_watchdog latched after a goal)."""
-        self._handover_kpa = pressure_kpa
-        self.adapter.hold(pressure_kpa, self._on_hold_reply)
+            self.adapter.set_free_folds(out.lock.free_folds, on_lock_reply)
+        if out.hold_kpa is not None:
+            self.adapter.hold(out.hold_kpa, self._on_hold_reply)
+        if out.stream_kpa is not None:
+            self.adapter.stream(out.stream_kpa)
+        if out.command_feedback is not None:
+            slot, fb = out.command_feedback
+            slot.handle.publish_feedback(messages.command_feedback(slot, fb))
+        if out.grasp_feedback is not None:
+            slot, gfb = out.grasp_feedback
+            slot.handle.publish_feedback(messages.grasp_feedback(gfb))
 
     def _on_hold_reply(self, ok: bool, message: str) -> None:
-        self._handover_kpa = None
+        self.arbiter.hold_replied()  # replies come in adapter.poll, under the lock
         if not ok:
-            self._warn(f"hold refused by the driver: {message}")
+            self.get_logger().warning(f"hold refused by the driver: {message}")
 
     def _on_vent_reply(self, ok: bool, message: str) -> None:
         if not ok:
-            self._warn(f"vent: {message}")
-
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(text)
-
-    def _publish_command_feedback(self, slot: _Slot, fb: CommandFeedback) -> None:
-        if slot.kind is Kind.COMMAND:
-            msg: Any = GripperCommand.Feedback(**_command_fields(fb))
-        else:
-            assert slot.position_goal is not None
-            state, _stalled, _reached = parallel_state(fb, slot.position_goal)
-            msg = ParallelGripperCommand.Feedback(state=_joint_state(state))
-        slot.handle.publish_feedback(msg)
+            self.get_logger().warning(f"vent: {message}")
 
     def _publish_estimate(self, m: Measurement) -> None:
         if m.pressure_kpa is None:
@@ -620,49 +401,6 @@ class ControllerNode(GuardedNode):
         msg = JointState(name=list(est), position=list(est.values()))
         msg.header.stamp = self.get_clock().now().to_msg()
         self._estimate_pub.publish(msg)
-
-
-def _command_fields(r: CommandResult | CommandFeedback) -> dict[str, Any]:
-    """The fields control_msgs' GripperCommand result and feedback share."""
-    return {
-        "position": r.position_rad,
-        "effort": r.effort_nm,
-        "stalled": r.stalled,
-        "reached_goal": r.reached_goal,
-    }
-
-
-def _joint_state(data: JointStateData) -> JointState:
-    return JointState(name=list(data.name), position=list(data.position), effort=list(data.effort))
-
-
-def _grasp_feedback(fb: GraspFeedback) -> Any:
-    return Grasp.Feedback(
-        pressure_kpa=_nan(fb.pressure_kpa),
-        left_tip_angle_rad=_nan(fb.left_tip_rad),
-        right_tip_angle_rad=_nan(fb.right_tip_rad),
-        left_contact=fb.left_contact,
-        right_contact=fb.right_contact,
-        phase=fb.phase.value,
-    )
-
-
-class ControllerExecutor(OffloadExecutor):
-    """Callbacks inline; tasks of no entity on a small pool
-    (:mod:`vel_gripper_common.executors` says why not a stock executor).
-
-    The tasks of no entity are the ones rclpy makes with ``create_task``: the action
-    servers' execute callbacks (here each waits for its goal's result, so it must not run
-    on the executor's thread) and the done callbacks of their result futures. Everything
-    else (subscriptions, the tick, the action servers' goal/cancel/result handling, the
-    service clients) runs on the spinning thread, one at a time.
-    """
-
-    def __init__(self, threads: int = EXECUTOR_THREADS, **kwargs: Any) -> None:
-        super().__init__(threads, "controller_goal", **kwargs)
-
-    def offloaded(self, handler: Any, entity: Any) -> bool:
-        return entity is None
 
 
 def main(args: list[str] | None = None) -> int:

@@ -10,12 +10,8 @@ import enum
 import math
 from dataclasses import dataclass
 
-from vel_gripper_common.modes import (
-    DEFAULT_N_FOLDS,
-    DEFAULT_TIP_FREE_FOLDS,
-    GripperMode,
-    check_tip_free_folds,
-)
+from vel_gripper_common.lock import Lock
+from vel_gripper_common.modes import DEFAULT_N_FOLDS, DEFAULT_TIP_FREE_FOLDS, GripperMode
 from vel_gripper_driver.hal import LockStatus
 
 
@@ -28,7 +24,7 @@ class Activity(enum.Enum):
 class Phase(enum.Enum):
     """The step of a lock motion in progress."""
 
-    MOVE = "move"  # carry the clamp to the constrained-fold position
+    MOVE = "move"  # carry the clamp to the locked-fold position
     ENGAGE = "engage"  # close it on the tendon
     RELEASE = "release"  # open it (full mode)
     HOME = "home"  # run to the home switch
@@ -87,6 +83,7 @@ class ControllerConfig:
     tracking_tolerance_kpa: float = 5.0
     # The tracking band is the larger of tracking_tolerance_kpa and this share of the setpoint.
     tracking_tolerance_fraction: float = 0.05
+    # The tip preset: the lock set_tip_mode(true) takes. The lock in force is the core's.
     tracking_timeout_s: float = 1.5
     overpressure_margin_kpa: float = 10.0
     position_tolerance_mm: float = 0.5
@@ -98,7 +95,7 @@ class ControllerConfig:
             raise ValueError(f"max_pressure_kpa must be > 0, got {self.max_pressure_kpa!r}")
         if self.n_folds < 2:
             raise ValueError(f"n_folds must be >= 2, got {self.n_folds!r}")
-        reason = check_tip_free_folds(self.tip_free_folds, self.n_folds)
+        reason = Lock.check(self.n_folds, self.tip_free_folds, "tip_free_folds")
         if reason:
             raise ValueError(reason)
         if not 0.0 <= self.tracking_tolerance_fraction < 1.0:
@@ -110,9 +107,14 @@ class ControllerConfig:
             raise ValueError(f"setpoint_timeout_s must be >= 0, got {self.setpoint_timeout_s!r}")
 
     @property
-    def constrained_folds(self) -> int:
-        """Proximal folds the lock constrains in tip mode."""
-        return self.n_folds - self.tip_free_folds
+    def tip_lock(self) -> Lock:
+        """The configured tip lock (the preset ``tip_free_folds``)."""
+        return Lock.tip(self.n_folds, self.tip_free_folds)
+
+    @property
+    def full_lock(self) -> Lock:
+        """No lock: every fold free."""
+        return Lock.full(self.n_folds)
 
 
 @dataclass(frozen=True)
@@ -120,15 +122,14 @@ class Snapshot:
     """Everything the node publishes, copied out of the controller after each call."""
 
     stamp_s: float
-    mode: GripperMode
+    lock: Lock  # the tendon lock in force
     activity: Activity
-    target_mode: GripperMode | None
-    free_folds: int
+    target: Lock | None  # the lock a motion in progress goes to
     setpoint_kpa: float
     setpoint_source: SetpointSource
     pressure_kpa: float  # last measurement; NaN when unavailable
     faults: tuple[Fault, ...]
-    lock: LockStatus | None
+    lock_status: LockStatus | None  # the stepper and clamp, as last polled
     watchdog_armed: bool
     stream_age_s: float | None
     last_rejection: str
@@ -144,6 +145,18 @@ def tracking_band_kpa(config: ControllerConfig, setpoint_kpa: float) -> float:
     setpoint: the tracking fault and the ``set_pressure`` settle wait use the same band.
     """
     return max(config.tracking_tolerance_kpa, config.tracking_tolerance_fraction * setpoint_kpa)
+
+    @property
+    def mode(self) -> GripperMode:
+        return self.lock.mode
+
+    @property
+    def free_folds(self) -> int:
+        return self.lock.free_folds
+
+    @property
+    def target_mode(self) -> GripperMode | None:
+        return None if self.target is None else self.target.mode
 
 
 def within_band(state: Snapshot, setpoint_kpa: float) -> bool:
@@ -201,19 +214,34 @@ def check_config(state: Snapshot, **changes: object) -> str | None:
     return None
 
 
-def already_in_mode(tip: bool, state: Snapshot) -> Result | None:
-    """The answer to a mode request that needs no motion in ``state``, else None.
+def lock_text(word: str, lock: Lock, config: ControllerConfig) -> str:
+    """``word`` ("now", "already") and ``lock`` stated as free and locked folds; "tip
+    mode" names the configured tip lock only, another lock is an effective length."""
+    if lock.mode is GripperMode.FULL:
+        name = "in full mode"
+    elif lock.is_tip_preset(config.tip_free_folds):
+        name = "in tip mode"
+    else:
+        name = "at an effective length"
+    return f"{word} {name} ({lock.describe()})"
 
-    Idle, enabled, no latched faults and already in the requested mode: nothing moves, so
+
+def already_locked(target: Lock, state: Snapshot) -> Result | None:
+    """The answer to a lock request that needs no motion in ``state``, else None.
+
+    Idle, enabled, no latched faults and ``target`` already in force: nothing moves, so
     the request succeeds whatever the pressure. The node answers such requests from a snapshot.
     """
-    target = GripperMode.TIP if tip else GripperMode.FULL
     if (
         state.faults
         or state.disabled_reason
         or state.activity is not Activity.IDLE
-        or target is not state.mode
+        or target != state.lock
     ):
         return None
-    folds = state.config.tip_free_folds if target is GripperMode.TIP else state.config.n_folds
-    return Result(True, f"already in {target.value} mode ({folds} free folds)")
+    return Result(True, lock_text("already", target, state.config))
+
+
+def already_in_mode(tip: bool, state: Snapshot) -> Result | None:
+    """:func:`already_locked` for the tip preset (``tip``) or full mode."""
+    return already_locked(state.config.tip_lock if tip else state.config.full_lock, state)
