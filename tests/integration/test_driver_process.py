@@ -81,7 +81,7 @@ def test_driver_process_over_serial_to_the_emulator_process(tmp_path, context):
             READY_TIMEOUT_S,
         )
         assert reply.success, reply.message
-        assert reply.message == "now in tip mode (3 free folds)"
+        assert reply.message == "now in tip mode (3 free, 7 locked of 10)"
     finally:
         spin.close()
         code = driver.finish(signal.SIGTERM)

@@ -85,13 +85,13 @@ def test_parameter_descriptors(h):
 
 def test_tip_mode_round_trip(h):
     reply = h.set_tip_mode(True)
-    assert reply.success and reply.message == "now in tip mode (3 free folds)"
+    assert reply.success and reply.message == "now in tip mode (3 free, 7 locked of 10)"
     h.wait_for(lambda: h.modes[-1:] == ["tip"], "mode tip")
     assert h.device.lock_status().engaged
     reply = h.set_tip_mode(True)
     assert reply.success and "already in tip mode" in reply.message
     reply = h.set_tip_mode(False)
-    assert reply.success and reply.message == "now in full mode (10 free folds)"
+    assert reply.success and reply.message == "now in full mode (10 free, 0 locked of 10)"
     h.wait_for(lambda: h.modes[-1:] == ["full"], "mode full")
 
 
@@ -142,7 +142,7 @@ def test_tip_free_folds_and_other_runtime_parameters(h):
     assert not result.successful and "tip_free_folds" in result.reason
     assert "Max: 9, value: 10" in result.reason
     assert h.set_param("tip_free_folds", 4).successful
-    assert h.set_tip_mode(True).message == "now in tip mode (4 free folds)"
+    assert h.set_tip_mode(True).message == "now in tip mode (4 free, 6 locked of 10)"
     result = h.set_param("tip_free_folds", 2)
     assert not result.successful and "switch to full mode first" in result.reason
     assert h.get_param("tip_free_folds") == 4
@@ -339,7 +339,10 @@ def test_driver_executor_supports_spin_until_future_complete(context):
         assert client.wait_for_service(timeout_sec=10.0)
         future = client.call_async(SetBool.Request(data=False))  # offloaded to the pool
         executor.spin_until_future_complete(future, timeout_sec=10.0)
-        assert future.done() and future.result().message == "already in full mode (10 free folds)"
+        assert (
+            future.done()
+            and future.result().message == "already in full mode (10 free, 0 locked of 10)"
+        )
     finally:
         executor.shutdown()
         client_node.destroy_node()

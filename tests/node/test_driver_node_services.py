@@ -43,7 +43,8 @@ def assert_pressure_state(h: Harness, setpoint_kpa: float) -> None:
     assert h.get_param("pressure_kpa") == setpoint_kpa
 
 
-def assert_lock_state(h: Harness, free_folds: int, tip_free_folds: int) -> None:
+def assert_lock_state(h: Harness, free_folds: int, tip_free_folds: int = 3) -> None:
+    """The lock in force is ``free_folds``; the tip preset stays ``tip_free_folds``."""
     mode = "tip" if free_folds < N_FOLDS else "full"
     assert h.snapshot.free_folds == free_folds and h.snapshot.mode.value == mode
     status = h.wait_status(lambda s: s.free_folds == free_folds, f"{free_folds} free folds")
@@ -212,15 +213,16 @@ def test_set_effective_length_at_every_valid_fold_count(h):
         assert reply.success, (free, reply.message)
         assert (reply.free_folds, reply.locked_folds) == (free, N_FOLDS - free)
         mode = "tip" if free < N_FOLDS else "full"
-        assert f"{mode} mode ({free} free folds)" in reply.message
+        word = {3: "in tip mode", N_FOLDS: "in full mode"}.get(free, "at an effective length")
+        assert f"now {word} ({free} free, {N_FOLDS - free} locked of {N_FOLDS})" in reply.message
         h.wait_for(lambda m=mode: h.modes[-1:] == [m], f"mode {mode}")
-        # tip_free_folds keeps the last lock position (full mode leaves it alone).
-        assert_lock_state(h, free, free if free < N_FOLDS else N_FOLDS - 1)
+        # The tip preset stays 3 whatever lock is in force (issue 31: no 6-fold "tip mode").
+        assert_lock_state(h, free)
     status = h.status()
     assert status is not None and status.tendon_engaged and not status.tendon_moving
     # The same fold again needs no motion.
     reply = h.set_effective_length(3)
-    assert reply.success and "already in tip mode (3 free folds)" in reply.message
+    assert reply.success and "already in tip mode (3 free, 7 locked of 10)" in reply.message
 
 
 @pytest.mark.parametrize("free", [0, N_FOLDS + 1, 255])
@@ -228,9 +230,9 @@ def test_out_of_range_fold_counts_are_refused(h, free):
     assert h.set_effective_length(5).success
     reply = h.set_effective_length(free)
     assert not reply.success
-    assert f"free_folds {free} must be an integer in [1, {N_FOLDS}]" in reply.message
+    assert f"free_folds {free} must be in [1, {N_FOLDS}] for {N_FOLDS} folds" in reply.message
     assert (reply.free_folds, reply.locked_folds) == (5, 5)
-    assert_lock_state(h, 5, 5)
+    assert_lock_state(h, 5)
 
 
 def test_set_effective_length_is_refused_while_pressurised(h):
@@ -238,10 +240,10 @@ def test_set_effective_length_is_refused_while_pressurised(h):
     assert h.set_pressure(50.0, SETTLE_S).success
     reply = h.set_effective_length(6)
     assert not reply.success
-    assert "lock at 4 of 10 folds refused: pressurised" in reply.message
+    assert "lock at 6 free, 4 locked of 10 refused: pressurised" in reply.message
     assert "setpoint 50.0 kPa, limit 3.0 kPa" in reply.message
     assert (reply.free_folds, reply.locked_folds) == (4, 6)
-    assert_lock_state(h, 4, 4)
+    assert_lock_state(h, 4)
     assert_pressure_state(h, 50.0)
 
 
@@ -269,16 +271,19 @@ def test_set_effective_length_is_refused_while_another_motion_runs():
         assert not reply.success and "busy switching to tip mode" in reply.message
         motion.join(WAIT_S)
         assert first and first[0].success, first
-        assert_lock_state(h, 2, 2)  # the first request's lock, not the refused one
+        assert_lock_state(h, 2)  # the first request's lock, not the refused one
     finally:
         h.close()
 
 
-def test_set_tip_mode_uses_the_lock_set_effective_length_chose(h):
-    assert h.set_effective_length(6).success
+def test_set_tip_mode_locks_at_the_preset_not_at_the_last_effective_length(h):
+    # Issue 31 item 8: a 6-free-fold lock is not "tip mode" and leaves the preset alone.
+    reply = h.set_effective_length(6)
+    assert reply.message == "now at an effective length (6 free, 4 locked of 10)"
+    assert h.get_param("tip_free_folds") == 3
+    assert h.set_tip_mode(True).message == "now in tip mode (3 free, 7 locked of 10)"
+    assert_lock_state(h, 3)
     assert h.set_tip_mode(False).success
-    assert h.get_param("tip_free_folds") == 6
-    assert h.set_tip_mode(True).message == "now in tip mode (6 free folds)"
 
 
 # -- status ------------------------------------------------------------------------------

@@ -6,21 +6,20 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from vel_gripper_common.modes import GripperMode
+from vel_gripper_common.lock import Lock
 from vel_gripper_driver.state import Activity, ControllerConfig, SetpointSource, Snapshot
 
 #: A full-mode driver holding 40 kPa from its parameter, no faults, no lock status.
 HEALTHY = Snapshot(
     stamp_s=50.0,
-    mode=GripperMode.FULL,
+    lock=Lock.full(10),
     activity=Activity.IDLE,
-    target_mode=None,
-    free_folds=10,
+    target=None,
     setpoint_kpa=40.0,
     setpoint_source=SetpointSource.PARAM,
     pressure_kpa=39.5,
     faults=(),
-    lock=None,
+    lock_status=None,
     watchdog_armed=False,
     stream_age_s=None,
     last_rejection="",

@@ -5,6 +5,7 @@ import math
 import pytest
 from harness import FakeClock
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.controller import Controller
 from vel_gripper_driver.mock import MockBackend, MockConfig, MockFault
@@ -64,12 +65,12 @@ def test_home_then_tip_and_full_take_simulated_time():
     assert ctrl.mode is GripperMode.FULL
     t0 = clock.t
     result = run_motion(ctrl, clock, ctrl.request_mode(True))
-    assert result.ok and "tip mode (3 free folds)" in result.message
+    assert result.ok and "tip mode (3 free, 7 locked of 10)" in result.message
     # 7 folds x 6 mm at 60 mm/s = 0.7 s, plus 0.15 s to engage.
     assert 0.8 <= clock.t - t0 <= 1.0
     assert ctrl.mode is GripperMode.TIP and backend.device.lock_status().engaged
     result = run_motion(ctrl, clock, ctrl.request_mode(False))
-    assert result.ok and "full mode (10 free folds)" in result.message
+    assert result.ok and "full mode (10 free, 0 locked of 10)" in result.message
     assert not backend.device.lock_status().engaged
 
 
@@ -268,7 +269,7 @@ def test_tip_free_folds_change_refused_in_tip_mode():
     ctrl, _, clock = homed()
     assert ctrl.reconfigure(tip_free_folds=4).ok
     assert run_motion(ctrl, clock, ctrl.request_mode(True)).ok
-    assert ctrl.free_folds() == 4
+    assert ctrl.lock.free_folds == 4
     result = ctrl.reconfigure(tip_free_folds=2)
     assert not result.ok and "full mode first" in result.message
     assert ctrl.config.tip_free_folds == 4
@@ -311,14 +312,16 @@ def test_effective_length_locks_at_every_valid_fold_count():
     for free in range(1, n):  # from full mode, and then from every other lock position
         result = run_motion(ctrl, clock, ctrl.request_effective_length(free))
         assert result.ok, result.message
-        assert f"tip mode ({free} free folds)" in result.message
+        # "tip mode" names the configured tip lock (3 free) only; the rest are lengths.
+        word = "in tip mode" if free == 3 else "at an effective length"
+        assert f"now {word} ({free} free, {n - free} locked of {n})" in result.message
         status = backend.device.lock_status()
         assert status.engaged and status.encoder_mm == pytest.approx((n - free) * travel)
         snap = ctrl.snapshot()
         assert (snap.mode, snap.free_folds) == (GripperMode.TIP, free)
     # n free folds is full mode: the clamp opens.
     result = run_motion(ctrl, clock, ctrl.request_effective_length(n))
-    assert result.ok and "full mode (10 free folds)" in result.message
+    assert result.ok and "full mode (10 free, 0 locked of 10)" in result.message
     assert not backend.device.lock_status().engaged
 
 
@@ -326,10 +329,22 @@ def test_effective_length_already_there_is_answered_without_motion():
     ctrl, _, clock = homed()
     assert run_motion(ctrl, clock, ctrl.request_effective_length(4)).ok
     result = ctrl.request_effective_length(4)
-    assert (
-        result is not None and result.ok and "already in tip mode (4 free folds)" in result.message
-    )
+    assert result is not None and result.ok
+    assert result.message == "already at an effective length (4 free, 6 locked of 10)"
     assert ctrl.activity is Activity.IDLE
+
+
+def test_effective_length_leaves_the_tip_preset_and_tip_mode_goes_back_to_it():
+    # Issue 31: a 6-free-fold lock is not "tip mode", and it does not rewrite the preset.
+    ctrl, backend, clock = homed()
+    result = run_motion(ctrl, clock, ctrl.request_effective_length(6))
+    assert result.message == "now at an effective length (6 free, 4 locked of 10)"
+    assert ctrl.config.tip_free_folds == 3
+    assert ctrl.snapshot().lock == Lock(10, 4)
+    result = run_motion(ctrl, clock, ctrl.request_mode(True))  # relocks at the preset
+    assert result.message == "now in tip mode (3 free, 7 locked of 10)"
+    travel = MockConfig().travel_per_fold_mm
+    assert backend.device.lock_status().encoder_mm == pytest.approx(7 * travel)
 
 
 @pytest.mark.parametrize("free", [0, 11, -1, True, 2.5, "3", None])

@@ -8,7 +8,7 @@ import math
 from builtin_interfaces.msg import Time
 from driver_snapshots import snapshot
 
-from vel_gripper_common.modes import GripperMode
+from vel_gripper_common.lock import Lock
 from vel_gripper_driver.hal import LockStatus
 from vel_gripper_driver.state import (
     ControllerConfig,
@@ -31,12 +31,11 @@ LOCK = LockStatus(
     target_mm=42.0,
 )
 TIP = snapshot(
-    mode=GripperMode.TIP,
-    free_folds=4,
+    lock=Lock.tip(10, 4),
     setpoint_kpa=60.0,
     setpoint_source=SetpointSource.SERVICE,
     pressure_kpa=58.5,
-    lock=LOCK,
+    lock_status=LOCK,
     forced_vent_s=-math.inf,
     config=ControllerConfig(tip_free_folds=4),
 )
@@ -53,7 +52,7 @@ def test_every_field_comes_from_the_snapshot():
 
 
 def test_full_mode_locks_nothing_and_an_unpolled_lock_reads_false():
-    full = dataclasses.replace(TIP, mode=GripperMode.FULL, free_folds=10, lock=None)
+    full = dataclasses.replace(TIP, lock=Lock.full(10), lock_status=None)
     msg = build_status(full, STAMP, frame_id="x")
     assert (msg.mode, msg.free_folds, msg.locked_folds) == ("full", 10, 0)
     assert not (msg.tendon_homed or msg.tendon_engaged or msg.tendon_moving)
@@ -74,10 +73,10 @@ def test_the_change_key_ignores_the_stamp_and_the_measured_pressure_only():
     base = status_key(build_status(TIP, STAMP))
     noisy = dataclasses.replace(TIP, pressure_kpa=59.1, stamp_s=51.0)
     assert status_key(build_status(noisy, Time(sec=13))) == base
-    moving = dataclasses.replace(TIP, lock=dataclasses.replace(LOCK, moving=True))
+    moving = dataclasses.replace(TIP, lock_status=dataclasses.replace(LOCK, moving=True))
     for changed in (
         dataclasses.replace(TIP, setpoint_kpa=61.0),
-        dataclasses.replace(TIP, mode=GripperMode.FULL, free_folds=10),
+        dataclasses.replace(TIP, lock=Lock.full(10)),
         dataclasses.replace(TIP, faults=(Fault(FaultCode.WATCHDOG, "quiet", 49.0),)),
         moving,
     ):

@@ -28,9 +28,8 @@ import math
 import time
 from collections.abc import Callable
 
-from vel_gripper_common.modes import (
-    GripperMode,
-)
+from vel_gripper_common.lock import Lock
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.hal import (
     Backend,
     CommError,
@@ -49,10 +48,11 @@ from vel_gripper_driver.state import (
     Result,
     SetpointSource,
     Snapshot,
-    already_in_mode,
+    already_locked,
     busy_text,
     check_config,
     check_setpoint,
+    lock_text,
     tracking_band_kpa,
 )
 
@@ -75,9 +75,9 @@ class Controller:
         self._tendon = backend.tendon_lock
         self.config = config
         self._clock = clock or time.monotonic
-        self._mode = GripperMode.FULL
+        self._lock = config.full_lock  # the lock in force
         self._activity = Activity.IDLE
-        self._target_mode: GripperMode | None = None
+        self._target: Lock | None = None  # the lock a motion in progress goes to
         self._phase: Phase | None = None
         self._phase_t = 0.0
         self._motion_result: Result | None = None
@@ -103,7 +103,11 @@ class Controller:
 
     @property
     def mode(self) -> GripperMode:
-        return self._mode
+        return self._lock.mode
+
+    @property
+    def lock(self) -> Lock:
+        return self._lock
 
     @property
     def activity(self) -> Activity:
@@ -113,23 +117,18 @@ class Controller:
     def setpoint_kpa(self) -> float:
         return self._setpoint_kpa
 
-    def free_folds(self, mode: GripperMode | None = None) -> int:
-        mode = mode or self._mode
-        return self.config.tip_free_folds if mode is GripperMode.TIP else self.config.n_folds
-
     def snapshot(self) -> Snapshot:
         now = self._clock()
         return Snapshot(
             stamp_s=now,
-            mode=self._mode,
+            lock=self._lock,
             activity=self._activity,
-            target_mode=self._target_mode,
-            free_folds=self.free_folds(),
+            target=self._target,
             setpoint_kpa=self._setpoint_kpa,
             setpoint_source=self._source,
             pressure_kpa=self._pressure_kpa,
             faults=self.faults,
-            lock=self._lock_status,
+            lock_status=self._lock_status,
             watchdog_armed=self._watchdog_armed(),
             stream_age_s=None if self._stream_t is None else now - self._stream_t,
             last_rejection=self._last_rejection,
@@ -216,64 +215,49 @@ class Controller:
         return Result(True, "enabled: accepting setpoints and commands")
 
     def request_mode(self, tip: bool) -> Result | None:
-        """Start a switch to tip (True) or full (False) mode.
+        """Start a switch to the tip preset (True) or full mode (False).
 
         Returns a Result at once if the request is refused or already satisfied, else None;
         the outcome then comes from :meth:`take_motion_result`.
         """
-        target = GripperMode.TIP if tip else GripperMode.FULL
-        same = already_in_mode(tip, self.snapshot())
-        if same:
-            return same
-        refusal = self._motion_refusal(f"switch to {target.value} mode")
-        if refusal:
-            return refusal
-        self._activity = Activity.SWITCHING
-        self._target_mode = target
-        if target is GripperMode.TIP:
-            self._start_phase(Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds))
-        else:
-            self._start_phase(Phase.RELEASE, self._tendon.release)
-        return None
+        target = self.config.tip_lock if tip else self.config.full_lock
+        return self._request_lock(target, f"switch to {target.mode.value} mode")
 
     def request_effective_length(self, free_folds: object) -> Result | None:
         """Start locking the tendon so that the last ``free_folds`` folds bend.
 
-        ``n_folds`` free is full mode; fewer lock the tendon at fold ``n - free_folds``
-        (the tip mode of that length). From another lock position the clamp opens, the
-        stepper moves and the clamp closes again. Returns a Result at once if refused or
-        already there, else None (the outcome comes from :meth:`take_motion_result`).
+        ``n_folds`` free is full mode; fewer lock the rest (:class:`Lock`). From another
+        lock position the clamp opens, the stepper moves and the clamp closes again. The
+        tip preset ``tip_free_folds`` is not changed. Returns a Result at once if refused
+        or already there, else None (the outcome comes from :meth:`take_motion_result`).
         """
         n = self.config.n_folds
-        if (
-            isinstance(free_folds, bool)
-            or not isinstance(free_folds, int)
-            or not 1 <= free_folds <= n
-        ):
+        reason = Lock.check(n, free_folds, "free_folds")
+        if reason:
             return Result(
-                False,
-                f"free_folds {free_folds!r} must be an integer in [1, {n}] "
-                f"({n}: full mode; fewer: the tendon holds the rest straight)",
+                False, f"{reason} ({n}: full mode; fewer: the tendon holds the rest straight)"
             )
-        if free_folds == n:
+        target = Lock.from_free(n, free_folds)  # type: ignore[arg-type]  # checked above
+        if target.mode is GripperMode.FULL:
             return self.request_mode(False)
-        if (
-            self._mode is GripperMode.TIP
-            and self.config.tip_free_folds == free_folds
-            and not self._disabled_reason
-        ):
-            return Result(True, self._mode_text("already in"))
-        refusal = self._motion_refusal(f"lock at {n - free_folds} of {n} folds")
+        return self._request_lock(target, f"lock at {target.describe()}")
+
+    def _request_lock(self, target: Lock, what: str) -> Result | None:
+        same = already_locked(target, self.snapshot())
+        if same:
+            return same
+        refusal = self._motion_refusal(what)
         if refusal:
             return refusal
-        self.config = dataclasses.replace(self.config, tip_free_folds=free_folds)
         self._activity = Activity.SWITCHING
-        self._target_mode = GripperMode.TIP
-        if self._mode is GripperMode.TIP:
+        self._target = target
+        if target.mode is GripperMode.FULL:
+            self._start_phase(Phase.RELEASE, self._tendon.release)
+        elif self._lock.mode is GripperMode.TIP:  # from one lock position to another
             self._relock = True
             self._start_phase(Phase.RELEASE, self._tendon.release)
         else:
-            self._start_phase(Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds))
+            self._start_phase(Phase.MOVE, lambda: self._tendon.lock(target.locked_folds))
         return None
 
     def home(self, allow_disabled: bool = False) -> Result | None:
@@ -285,7 +269,7 @@ class Controller:
         if refusal:
             return refusal
         self._activity = Activity.HOMING
-        self._target_mode = GripperMode.FULL
+        self._target = self.config.full_lock
         self._start_phase(Phase.HOME, self._tendon.home)
         return None
 
@@ -344,7 +328,7 @@ class Controller:
             status = self._poll_lock(now)
             if status is not None and self._activity is not Activity.IDLE:
                 self._advance_motion(now, status)
-            elif status is not None and self._mode is GripperMode.TIP and not status.engaged:
+            elif status is not None and self._lock.locked_folds and not status.engaged:
                 # The clamp once opened by itself while idle in tip mode, and the
                 # driver kept reporting tip at OK. The lock's safe state is open: latch it.
                 self._latch(
@@ -381,7 +365,7 @@ class Controller:
             # The lock's safe state is open (full mode): never leave a half-done clamp.
             with contextlib.suppress(HalError):
                 self._tendon.release()
-                self._mode = GripperMode.FULL
+                self._lock = self.config.full_lock
         if self._activity is not Activity.IDLE:
             self._finish_motion(Result(False, f"aborted by fault {code.value}: {cause}"))
         self._setpoint_kpa = 0.0
@@ -400,11 +384,10 @@ class Controller:
         return ", ".join(f.value for f in self._faults) or "none"
 
     def _busy_text(self) -> str:
-        return busy_text(self._activity, self._target_mode)
+        return busy_text(self._activity, None if self._target is None else self._target.mode)
 
-    def _mode_text(self, prefix: str, mode: GripperMode | None = None) -> str:
-        mode = mode or self._mode
-        return f"{prefix} {mode.value} mode ({self.free_folds(mode)} free folds)"
+    def _lock_text(self, word: str) -> str:
+        return lock_text(word, self._lock, self.config)
 
     def _motion_refusal(
         self, what: str, allow_faults: bool = False, allow_disabled: bool = False
@@ -438,7 +421,7 @@ class Controller:
     def _finish_motion(self, result: Result) -> None:
         self._relock = False
         self._activity = Activity.IDLE
-        self._target_mode = None
+        self._target = None
         self._phase = None
         self._motion_result = result
 
@@ -484,23 +467,22 @@ class Controller:
             if not status.engaged:
                 self._latch(FaultCode.LOCK_FAILURE, "clamp did not close on the tendon")
                 return
-            self._mode = GripperMode.TIP
-            self._finish_motion(Result(True, self._mode_text("now in")))
+            self._lock = self._target or self.config.tip_lock
+            self._finish_motion(Result(True, self._lock_text("now")))
         elif self._phase is Phase.RELEASE:
             if status.engaged:
                 self._latch(FaultCode.LOCK_FAILURE, "clamp did not open")
                 return
-            self._mode = GripperMode.FULL
-            if self._relock:  # on to the new lock position
+            self._lock = self.config.full_lock
+            if self._relock and self._target is not None:  # on to the new lock position
                 self._relock = False
-                self._start_phase(
-                    Phase.MOVE, lambda: self._tendon.lock(self.config.constrained_folds)
-                )
+                locked = self._target.locked_folds
+                self._start_phase(Phase.MOVE, lambda: self._tendon.lock(locked))
                 return
-            self._finish_motion(Result(True, self._mode_text("now in")))
+            self._finish_motion(Result(True, self._lock_text("now")))
         elif self._phase is Phase.HOME:
-            self._mode = GripperMode.FULL
-            self._finish_motion(Result(True, self._mode_text("homed; now in")))
+            self._lock = self.config.full_lock
+            self._finish_motion(Result(True, self._lock_text("homed; now")))
 
     def _read_pressure(self) -> bool:
         """Read the pressure; True if the device answered (even with a NaN reading)."""

@@ -129,12 +129,13 @@ def _tendon_status(snap: Snapshot, name: str, hw: str) -> DiagnosticStatus:
         "activity": snap.activity.value,
         "free_folds": snap.free_folds,
     }
-    if snap.lock:
+    status = snap.lock_status
+    if status:
         lock_values.update(
-            homed=snap.lock.homed,
-            engaged=snap.lock.engaged,
-            position_mm=f"{snap.lock.position_mm:.3f}",
-            encoder_mm=f"{snap.lock.encoder_mm:.3f}",
+            homed=status.homed,
+            engaged=status.engaged,
+            position_mm=f"{status.position_mm:.3f}",
+            encoder_mm=f"{status.encoder_mm:.3f}",
         )
     ok = f"{snap.mode.value} mode, {snap.activity.value}"
     return _fault_status(snap, LOCK_FAULTS, name, ok, hw, lock_values)

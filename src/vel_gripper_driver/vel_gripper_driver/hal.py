@@ -102,8 +102,9 @@ class TendonLock(ABC):
     travel_per_fold_mm: float  # tendon travel that constrains one more fold
 
     @abstractmethod
-    def lock(self, constrained_folds: int) -> None:
-        """Start moving the clamp so that ``constrained_folds`` proximal folds are constrained."""
+    def lock(self, locked_folds: int) -> None:
+        """Start moving the clamp so that ``locked_folds`` proximal folds are held
+        (:attr:`vel_gripper_common.lock.Lock.locked_folds`)."""
 
     @abstractmethod
     def engage(self) -> None:

@@ -398,8 +398,8 @@ class MockTendonLock(TendonLock):
         self._device = device
         self.travel_per_fold_mm = device.config.travel_per_fold_mm
 
-    def lock(self, constrained_folds: int) -> None:
-        self._device.move_to_mm(constrained_folds * self.travel_per_fold_mm)
+    def lock(self, locked_folds: int) -> None:
+        self._device.move_to_mm(locked_folds * self.travel_per_fold_mm)
 
     def engage(self) -> None:
         self._device.set_clamp(True)

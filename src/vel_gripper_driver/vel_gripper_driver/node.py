@@ -6,10 +6,11 @@ parameter ``pressure_kpa`` (the setpoint) and configuration parameters (:mod:`.p
 ``pressure_setpoint`` (Float64, kPa) in; ``pressure`` (FluidPressure, Pa), ``mode`` (String,
 transient local), ``status`` (GripperStatus, transient local) and ``/diagnostics`` out.
 
-``pressure_kpa`` and ``tip_free_folds`` mirror the controller: whatever changed the setpoint
-(``set_pressure``, the stream, ``vent``, a fault) or the lock (``set_effective_length``), the
-node writes the new value into the parameter itself (:meth:`DriverNode._sync_parameters`),
-marked as a mirror so that it is neither validated nor applied again.
+``pressure_kpa`` mirrors the controller: whatever changed the setpoint (``set_pressure``,
+the stream, ``vent``, a fault), the node writes the new value into the parameter itself
+(:meth:`DriverNode._sync_parameters`), marked as a mirror so that it is neither validated
+nor applied again. ``tip_free_folds`` is the tip preset only: ``set_effective_length``
+moves the lock in force (a :class:`~vel_gripper_common.lock.Lock`), not the preset.
 
 A managed (lifecycle) node, as ros2_control's hardware components and vendor drivers
 are: ``configure`` opens the backend, self-tests, vents and homes the lock; ``activate``
@@ -335,8 +336,8 @@ class DriverNode(
         worker = self._worker
         if worker is not None:
             snap = worker.snapshot
-            resp.free_folds = snap.free_folds
-            resp.locked_folds = snap.config.n_folds - snap.free_folds
+            resp.free_folds = snap.lock.free_folds
+            resp.locked_folds = snap.lock.locked_folds
         resp.success, resp.message = result.ok, result.message
         return resp
 

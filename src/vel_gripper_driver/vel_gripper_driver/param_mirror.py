@@ -12,7 +12,7 @@ from typing import Any
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 
-from vel_gripper_common.modes import check_tip_free_folds
+from vel_gripper_common.lock import Lock
 from vel_gripper_common.text import excerpt
 from vel_gripper_driver import params
 from vel_gripper_driver.backends import BACKENDS, check_option
@@ -71,7 +71,7 @@ class DriverParameters(DriverParts):
         if name in RUNTIME_CONFIG and snap:
             return check_config(snap, **{name: value})
         if name == "tip_free_folds":
-            return check_tip_free_folds(value, self._param("n_folds"))
+            return Lock.check(self._param("n_folds"), value, "tip_free_folds")
         if name == "backend" and value not in BACKENDS:
             return f"backend {excerpt(value)} is not one of {', '.join(BACKENDS)}"
         if name == "mock_faults" and self._backend is not None:
@@ -113,7 +113,8 @@ class DriverParameters(DriverParts):
         return bool(getattr(self._mirror, "active", False))
 
     def _sync_parameters(self) -> None:
-        """Write the controller's setpoint and tip_free_folds into their parameters.
+        """Write the controller's setpoint into its parameter (the tip preset
+        ``tip_free_folds`` changes only through its own parameter, so it needs no mirror).
 
         Skipped while a parameter set is still on its way to the worker (its ticket resolves
         only once the snapshot shows it; the queue is FIFO), so a fresh set is never
@@ -124,15 +125,9 @@ class DriverParameters(DriverParts):
         if worker is None or (pending is not None and pending.wait(0.0) is None):
             return
         snap = worker.snapshot  # read after the ticket check: it shows that set
-        changes = [
-            Parameter(name, value=value)
-            for name, value in (
-                ("pressure_kpa", float(snap.setpoint_kpa)),
-                ("tip_free_folds", snap.config.tip_free_folds),
-            )
-            if self._param(name) != value
-        ]
-        self._write_mirrored(changes)
+        setpoint = float(snap.setpoint_kpa)
+        if self._param("pressure_kpa") != setpoint:
+            self._write_mirrored([Parameter("pressure_kpa", value=setpoint)])
 
     def _write_mirrored(self, changes: list[Parameter]) -> None:
         """Set parameters to the state in force, without validating or applying them."""

@@ -14,12 +14,12 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
+from vel_gripper_common.lock import fold_range
 from vel_gripper_common.modes import (
     DEFAULT_N_FOLDS,
     DEFAULT_TIP_FREE_FOLDS,
     MAX_N_FOLDS,
     MIN_N_FOLDS,
-    tip_free_folds_range,
 )
 from vel_gripper_common.parameters import ParamSpec
 from vel_gripper_driver.backends import (
@@ -84,8 +84,9 @@ def _node_rows(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
         ParamSpec(
             "tip_free_folds",
             DEFAULT_TIP_FREE_FOLDS,
-            "folds left free in tip mode (the paper locks at the third-last)",
-            int_range=tip_free_folds_range(n_folds),
+            "the tip preset: folds left free by set_tip_mode(true) (the paper locks at the "
+            "third-last); set_effective_length does not change it",
+            int_range=fold_range(n_folds, "tip_free_folds"),
         ),
         ParamSpec(
             "pressure_kpa",

@@ -76,7 +76,7 @@ class DriverPublishing(DriverParts):
             if snap.mode.value != self._published_mode:
                 self._mode_pub.publish(String(data=snap.mode.value))
                 self._published_mode = snap.mode.value
-                self.get_logger().info(f"mode: {snap.mode.value} ({snap.free_folds} free folds)")
+                self.get_logger().info(f"mode: {snap.mode.value} ({snap.lock.describe()})")
             for fault in snap.faults:
                 if fault not in self._logged_faults:
                     self.get_logger().error(f"fault {fault.code.value}: {fault.cause}")

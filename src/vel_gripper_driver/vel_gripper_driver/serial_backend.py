@@ -391,8 +391,8 @@ class SerialTendonLock(TendonLock):
         self.travel_per_fold_mm = link.config.travel_per_fold_mm
         self._spm = link.config.steps_per_mm
 
-    def lock(self, constrained_folds: int) -> None:
-        steps = round(constrained_folds * self.travel_per_fold_mm * self._spm)
+    def lock(self, locked_folds: int) -> None:
+        steps = round(locked_folds * self.travel_per_fold_mm * self._spm)
         _call(self._link, "MOVE", str(steps))
 
     def engage(self) -> None:

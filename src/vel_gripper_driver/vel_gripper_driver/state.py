@@ -77,13 +77,13 @@ class ControllerConfig:
 
     max_pressure_kpa: float = 130.0
     n_folds: int = DEFAULT_N_FOLDS
+    # The tip preset: the lock set_tip_mode(true) takes. The lock in force is the core's.
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
     setpoint_timeout_s: float = 0.5  # 0 disables the stream watchdog
     mode_switch_max_kpa: float = 3.0  # "vented" for mode switches, homing and recover
     tracking_tolerance_kpa: float = 5.0
     # The tracking band is the larger of tracking_tolerance_kpa and this share of the setpoint.
     tracking_tolerance_fraction: float = 0.05
-    # The tip preset: the lock set_tip_mode(true) takes. The lock in force is the core's.
     tracking_timeout_s: float = 1.5
     overpressure_margin_kpa: float = 10.0
     position_tolerance_mm: float = 0.5
@@ -137,15 +137,6 @@ class Snapshot:
     config: ControllerConfig
     disabled_reason: str = ""  # why commands are refused (the lifecycle state); "" enabled
 
-
-def tracking_band_kpa(config: ControllerConfig, setpoint_kpa: float) -> float:
-    """Half-width of the band around ``setpoint_kpa`` that counts as tracking [kPa].
-
-    The larger of ``tracking_tolerance_kpa`` and ``tracking_tolerance_fraction`` of the
-    setpoint: the tracking fault and the ``set_pressure`` settle wait use the same band.
-    """
-    return max(config.tracking_tolerance_kpa, config.tracking_tolerance_fraction * setpoint_kpa)
-
     @property
     def mode(self) -> GripperMode:
         return self.lock.mode
@@ -157,6 +148,15 @@ def tracking_band_kpa(config: ControllerConfig, setpoint_kpa: float) -> float:
     @property
     def target_mode(self) -> GripperMode | None:
         return None if self.target is None else self.target.mode
+
+
+def tracking_band_kpa(config: ControllerConfig, setpoint_kpa: float) -> float:
+    """Half-width of the band around ``setpoint_kpa`` that counts as tracking [kPa].
+
+    The larger of ``tracking_tolerance_kpa`` and ``tracking_tolerance_fraction`` of the
+    setpoint: the tracking fault and the ``set_pressure`` settle wait use the same band.
+    """
+    return max(config.tracking_tolerance_kpa, config.tracking_tolerance_fraction * setpoint_kpa)
 
 
 def within_band(state: Snapshot, setpoint_kpa: float) -> bool:
