@@ -163,10 +163,87 @@ def circle_polygons(
 def circle_capsule(
     centre: FloatArray, radius: float, a: FloatArray, b: FloatArray, capsule_r: float
 ) -> tuple[float, FloatArray, FloatArray]:
-    """Gap, normal from the circle toward the capsule and the capsule's closest point."""
-    e = b - a
-    t = min(max(float(np.dot(centre - a, e) / np.dot(e, e)), 0.0), 1.0)
-    axis_pt = a + t * e
-    d = float(np.linalg.norm(axis_pt - centre))
-    normal = (axis_pt - centre) / max(d, 1e-15)
-    return d - capsule_r - radius, normal, axis_pt - capsule_r * normal
+    """Gap, normal from the circle toward the capsule and the capsule's closest point
+    (scalar arithmetic: one capsule, called every evaluation)."""
+    cx, cy = float(centre[0]), float(centre[1])
+    ax, ay, ex, ey = float(a[0]), float(a[1]), float(b[0] - a[0]), float(b[1] - a[1])
+    t = min(max(((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+    px, py = ax + t * ex, ay + t * ey
+    d = math.hypot(px - cx, py - cy)
+    nx, ny = (px - cx) / max(d, 1e-15), (py - cy) / max(d, 1e-15)
+    normal = np.array([nx, ny])
+    return d - capsule_r - radius, normal, np.array([px - capsule_r * nx, py - capsule_r * ny])
+
+
+@dataclass(frozen=True)
+class HandGeometry:
+    """Both fingers stacked (finger 0 left, 1 right) for one vectorised evaluation: the
+    same poses and corners as :class:`FingerGeometry`, in (2, n, ...) arrays."""
+
+    fingers: tuple[FingerGeometry, FingerGeometry]
+
+    @cached_property
+    def sign(self) -> FloatArray:
+        """+1 left, -1 right, shape (2,)."""
+        return np.array([float(f.sign) for f in self.fingers])
+
+    @cached_property
+    def base_xy(self) -> FloatArray:
+        """Each finger's base point (2, 2)."""
+        return np.stack([f.base_xy for f in self.fingers])
+
+    @cached_property
+    def anchor_x(self) -> FloatArray:
+        """Each joint's anchor along its parent (2, n)."""
+        return np.stack([f.anchor_x for f in self.fingers])
+
+    @cached_property
+    def corner_local(self) -> FloatArray:
+        """Body-frame box corners (2, n, 4, 2), in the world's vertex order."""
+        return np.stack([np.swapaxes(f._local_corners, 0, 1) for f in self.fingers])
+
+    @cached_property
+    def mounts(self) -> FloatArray:
+        """The static mount boxes' world corners (2, 4, 2)."""
+        return np.stack([f.mount_box for f in self.fingers])
+
+    @cached_property
+    def cog_x_local(self) -> tuple[FloatArray, FloatArray]:
+        """Body-frame centre of mass (x, y) of every segment, each (2, n)."""
+        cog = np.stack([f.cog_local for f in self.fingers])
+        return cog[..., 0], cog[..., 1]
+
+    @cached_property
+    def mass_suffix(self) -> FloatArray:
+        """Mass (kg) of each segment and all beyond it (2, n)."""
+        m = np.stack([f.masses for f in self.fingers])
+        return np.cumsum(m[:, ::-1], axis=1)[:, ::-1]
+
+    @cached_property
+    def masses(self) -> FloatArray:
+        """Segment masses (2, n)."""
+        return np.stack([f.masses for f in self.fingers])
+
+    def poses(self, phi: FloatArray) -> FloatArray:
+        """Segment origins (x, y, angle), (2, n, 3), for joint angles ``phi`` (2, n)."""
+        base = self.fingers[0].base_angle
+        angles = base + self.sign[:, None] * np.cumsum(phi, axis=1)
+        parent = np.empty_like(angles)
+        parent[:, 0] = base
+        parent[:, 1:] = angles[:, :-1]
+        out = np.empty((*angles.shape, 3))
+        out[..., 0] = self.base_xy[:, 0, None] + np.cumsum(self.anchor_x * np.cos(parent), axis=1)
+        out[..., 1] = self.base_xy[:, 1, None] + np.cumsum(self.anchor_x * np.sin(parent), axis=1)
+        out[..., 2] = angles
+        return out
+
+    def polygons(self, poses: FloatArray) -> FloatArray:
+        """World corners of every finger box, then the two mounts: (2 n + 2, 4, 2)."""
+        c, s = np.cos(poses[..., 2])[..., None], np.sin(poses[..., 2])[..., None]
+        lx, ly = self.corner_local[..., 0], self.corner_local[..., 1]
+        n = poses.shape[1]
+        out = np.empty((2 * n + 2, 4, 2))
+        out[: 2 * n, :, 0] = (poses[..., 0, None] + c * lx - s * ly).reshape(2 * n, 4)
+        out[: 2 * n, :, 1] = (poses[..., 1, None] + s * lx + c * ly).reshape(2 * n, 4)
+        out[2 * n :] = self.mounts
+        return out

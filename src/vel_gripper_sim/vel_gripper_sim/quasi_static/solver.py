@@ -15,6 +15,7 @@ numpy only.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.quasi_static.geometry import (
     FingerGeometry,
+    HandGeometry,
     circle_capsule,
     circle_polygons,
     cross,
@@ -67,6 +69,7 @@ class Contacts:
     normal_force: FloatArray
     friction_force: FloatArray  # along perp(normal)
     sliding: NDArray[np.bool_]
+    mu: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass
@@ -104,6 +107,21 @@ class Problem:
     hold: FloatArray = field(default_factory=lambda: np.zeros(3))
     palm: tuple[FloatArray, FloatArray, float] | None = None
 
+    @cached_property
+    def hand(self) -> HandGeometry:
+        """Both fingers stacked, for the vectorised evaluation."""
+        return HandGeometry(self.fingers)
+
+    def rest_moment(self) -> float:
+        """The wall moment at the free fold angle of the pressure now set (N m), cached
+        per pressure (one fold-law lookup per load step, not per evaluation)."""
+        cache = self.__dict__.get("_rest")
+        if cache is None or cache[0] != self.pressure_pa:
+            value = float(self.law.wall_moment(self.law.equilibrium_angle(self.pressure_pa)))
+            cache = (self.pressure_pa, value)
+            self.__dict__["_rest"] = cache
+        return float(cache[1])
+
     @property
     def n_free(self) -> int:
         """Free joints a finger."""
@@ -125,44 +143,70 @@ class Problem:
 
 
 def _geometry(prob: Problem, phi: FloatArray, pose: FloatArray) -> dict[str, FloatArray]:
-    """Segment poses, every candidate's gap, normal and finger-side point: the segments
-    of both fingers, then the two mounts, then the palm."""
-    poses = [f.poses(phi[i]) for i, f in enumerate(prob.fingers)]
-    polys = np.concatenate(
-        [f.corners(p) for f, p in zip(prob.fingers, poses, strict=True)]
-        + [np.stack([f.mount_box for f in prob.fingers])]
-    )
+    """Segment poses (2, n, 3), every candidate's gap, normal and finger-side point: the
+    segments of both fingers, then the two mounts, then the palm."""
+    poses = prob.hand.poses(phi)
     centre = pose[:2]
-    gap, normal, point = circle_polygons(centre, prob.radius, polys)
+    gap, normal, point = circle_polygons(centre, prob.radius, prob.hand.polygons(poses))
     if prob.palm is not None:
         g, n, pt = circle_capsule(centre, prob.radius, *prob.palm)
         gap, normal = np.append(gap, g), np.vstack((normal, n))
         point = np.vstack((point, pt))
-    return {"poses": np.stack(poses), "gap": gap, "normal": normal, "point": point}
+    return {"poses": poses, "gap": gap, "normal": normal, "point": point}
 
 
-def _point_jacobians(
-    prob: Problem, poses: FloatArray, cand: NDArray[np.int_], pts: FloatArray, pose: FloatArray
-) -> FloatArray:
-    """d(finger point - object point)/dq (m, 2, n_dof) of world points ``pts`` on
-    candidates ``cand`` (mounts and palm do not move)."""
-    n, nf = prob.fingers[0].n, prob.n_free
-    jac = np.zeros((len(cand), 2, prob.n_dof))
-    for f, geom in enumerate(prob.fingers):
-        mine = (cand >= f * n) & (cand < (f + 1) * n)
-        if not np.any(mine):
-            continue
-        seg = cand[mine] - f * n
-        pivots = poses[f, prob.locked :, :2]  # (nf, 2)
-        lever = pts[mine][:, None, :] - pivots[None, :, :]  # (m, nf, 2)
-        cols = geom.sign * perp(lever)
-        cols *= (np.arange(prob.locked, n)[None, :] <= seg[:, None])[..., None]
-        jac[np.flatnonzero(mine), :, f * nf : (f + 1) * nf] = np.swapaxes(cols, 1, 2)
+@dataclass
+class _Levers:
+    """Where the active contacts sit: finger (0, 1; -1 static), free-joint index of the
+    segment (-1 static), and each contact point's lever from every free joint (m, nf, 2),
+    zero for the joints beyond its segment."""
+
+    finger: NDArray[np.int_]
+    seg: NDArray[np.int_]
+    lever: FloatArray
+
+
+def _levers(prob: Problem, poses: FloatArray, cand: NDArray[np.int_], pts: FloatArray) -> _Levers:
+    n, nf, lk = prob.fingers[0].n, prob.n_free, prob.locked
+    on_finger = cand < 2 * n
+    finger = np.where(on_finger, cand // n, -1)
+    seg = np.where(on_finger, cand % n - lk, -1)
+    pivots = poses[np.maximum(finger, 0), lk:, :2]  # (m, nf, 2)
+    lever = pts[:, None, :] - pivots
+    lever *= (np.arange(nf)[None, :] <= seg[:, None])[..., None]
+    return _Levers(finger, seg, lever)
+
+
+def _projected_jacobians(
+    prob: Problem, lv: _Levers, normal: FloatArray, pts: FloatArray, pose: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Normal and tangential rows (m, n_dof) of d(finger point - object point)/dq:
+    turning free joint ``j`` moves a point of segment ``i >= j`` by ``sign perp(x - p_j)``
+    (mounts and palm do not move); the object's pose moves its own point."""
+    nf, m = prob.n_free, len(lv.finger)
+    tangent = perp(normal)
+    jn = np.zeros((m, prob.n_dof))
+    jt = np.zeros((m, prob.n_dof))
+    mine = np.flatnonzero(lv.finger >= 0)
+    if len(mine):
+        sgn = prob.hand.sign[lv.finger[mine]][:, None]
+        lev = lv.lever[mine]
+        cols = lv.finger[mine][:, None] * nf + np.arange(nf)[None, :]
+        rows = mine[:, None]
+        jn[rows, cols] = sgn * cross(lev, normal[mine][:, None, :])
+        jt[rows, cols] = sgn * cross(lev, tangent[mine][:, None, :])
     if prob.released:
-        jac[:, 0, 2 * nf] -= 1.0
-        jac[:, 1, 2 * nf + 1] -= 1.0
-        jac[:, :, 2 * nf + 2] -= perp(pts - pose[:2])
-    return jac
+        arm = pts - pose[:2]
+        jn[:, 2 * nf : 2 * nf + 2] = -normal
+        jt[:, 2 * nf : 2 * nf + 2] = -tangent
+        jn[:, 2 * nf + 2] = -cross(arm, normal)
+        jt[:, 2 * nf + 2] = -cross(arm, tangent)
+    return jn, jt
+
+
+def _rotate(angle: FloatArray, local: FloatArray) -> FloatArray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.column_stack((c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]))
 
 
 def _material_points(
@@ -171,21 +215,13 @@ def _material_points(
     """Finger material point minus object material point (m, 2) of the remembered
     contacts ``cand``: the slip since the last converged step."""
     n = prob.fingers[0].n
-    finger_pts = mem.finger_local[cand].copy()
-    for f in range(2):
-        mine = (cand >= f * n) & (cand < (f + 1) * n)
-        if np.any(mine):
-            seg = cand[mine] - f * n
-            local = mem.finger_local[cand[mine]]
-            c, s = np.cos(poses[f, seg, 2]), np.sin(poses[f, seg, 2])
-            finger_pts[mine] = poses[f, seg, :2] + np.column_stack(
-                (c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1])
-            )
-    c, s = np.cos(pose[2]), np.sin(pose[2])
+    finger_pts = mem.finger_local[cand].copy()  # mounts and palm: the world frame
+    mine = cand < 2 * n
+    if np.any(mine):
+        seg_pose = poses.reshape(-1, 3)[cand[mine]]
+        finger_pts[mine] = seg_pose[:, :2] + _rotate(seg_pose[:, 2], finger_pts[mine])
     ol = mem.object_local[cand]
-    object_pts = pose[:2] + np.column_stack(
-        (c * ol[:, 0] - s * ol[:, 1], s * ol[:, 0] + c * ol[:, 1])
-    )
+    object_pts = pose[:2] + _rotate(np.full(len(cand), pose[2]), ol)
     return finger_pts - object_pts
 
 
@@ -199,8 +235,8 @@ def friction_of(cand: NDArray[np.int_], prob: Problem) -> FloatArray:
 def _contact_forces(
     prob: Problem, geo: dict[str, FloatArray], pose: FloatArray, mem: Memory
 ) -> tuple[Contacts, FloatArray]:
-    """The active contacts' forces and the matrix ``d f_t / d gap`` couplings: returns
-    the contacts and, per contact, the slip tangent's stiffness (0 when sliding)."""
+    """The active contacts' forces and, per contact, the sign of its trial stick force
+    (the direction a sliding contact's friction takes)."""
     cand = np.flatnonzero(geo["gap"] + SLOP_M < 0.0)
     normal = geo["normal"][cand]
     lam = -NORMAL_STIFFNESS_N_M * (geo["gap"][cand] + SLOP_M)
@@ -208,13 +244,16 @@ def _contact_forces(
     slip = _material_points(prob, geo["poses"], pose, cand, mem)
     base = mem.force[cand]
     if len(mem.donor):
-        # An inherited stick force counts only while its donor is out of contact.
-        base = np.where(np.isin(mem.donor[cand], cand)[:, None], 0.0, base)
-    trial = np.sum(base * tangent, axis=1) - STICK_STIFFNESS_N_M * np.sum(slip * tangent, axis=1)
-    cap = friction_of(cand, prob) * lam
+        donor = mem.donor[cand]
+        if np.any(donor >= 0):
+            # An inherited stick force counts only while its donor is out of contact.
+            base = np.where(np.isin(donor, cand)[:, None], 0.0, base)
+    trial = np.sum((base - STICK_STIFFNESS_N_M * slip) * tangent, axis=1)
+    mu = friction_of(cand, prob)
+    cap = mu * lam
     sliding = np.abs(trial) > cap
     ft = np.where(sliding, np.sign(trial) * cap, trial)
-    contacts = Contacts(cand, geo["point"][cand], normal, lam, ft, sliding)
+    contacts = Contacts(cand, geo["point"][cand], normal, lam, ft, sliding, mu)
     return contacts, np.sign(trial)
 
 
@@ -231,71 +270,65 @@ def assemble(
     tan = np.zeros((prob.n_dof, prob.n_dof))
     # Fold law at every free joint: a joint takes 1/k of its fold's angle.
     fold = prob.k * phi[:, prob.locked :].ravel()
-    r_eq = prob.law.wall_moment(prob.law.equilibrium_angle(prob.pressure_pa))
-    res[: 2 * nf] = r_eq - prob.law.wall_moment(fold)  # the model's M(P, phi)
+    res[: 2 * nf] = prob.rest_moment() - prob.law.wall_moment(fold)  # the model's M(P, phi)
     diag = np.arange(2 * nf)
     tan[diag, diag] = prob.k * prob.law.stiffness(fold)
     _gravity(prob, poses, res)
     if prob.released:
-        res[2 * nf : 2 * nf + 2] += prob.pull + np.array([0.0, -prob.mass * prob.gravity])
+        res[2 * nf : 2 * nf + 2] += prob.pull
+        res[2 * nf + 1] -= prob.mass * prob.gravity
         res[2 * nf :] += prob.hold
     contacts, sign = _contact_forces(prob, geo, pose, mem)
     if len(contacts.candidate):
-        jac = _point_jacobians(prob, poses, contacts.candidate, contacts.point, pose)
-        tangent = perp(contacts.normal)
-        jn = np.einsum("mi,mid->md", contacts.normal, jac)
-        jt = np.einsum("mi,mid->md", tangent, jac)
+        lv = _levers(prob, poses, contacts.candidate, contacts.point)
+        jn, jt = _projected_jacobians(prob, lv, contacts.normal, contacts.point, pose)
         res += jn.T @ contacts.normal_force + jt.T @ contacts.friction_force
         stick = ~contacts.sliding
         tan += NORMAL_STIFFNESS_N_M * jn.T @ jn
-        tan += STICK_STIFFNESS_N_M * jt[stick].T @ jt[stick]
-        mu = friction_of(contacts.candidate, prob)[contacts.sliding]
-        coupling = (mu * sign[contacts.sliding])[:, None] * jt[contacts.sliding]
-        tan += NORMAL_STIFFNESS_N_M * coupling.T @ jn[contacts.sliding]
-        _geometric_stiffness(prob, poses, contacts, tangent, tan)
+        if np.any(stick):
+            tan += STICK_STIFFNESS_N_M * jt[stick].T @ jt[stick]
+        if np.any(contacts.sliding):
+            mu = contacts.mu[contacts.sliding]
+            coupling = (mu * sign[contacts.sliding])[:, None] * jt[contacts.sliding]
+            tan += NORMAL_STIFFNESS_N_M * coupling.T @ jn[contacts.sliding]
+        _geometric_stiffness(prob, lv, contacts, tan)
     tan[np.diag_indices_from(tan)] += REGULARISATION
     return res, tan, contacts, geo
 
 
-def _geometric_stiffness(
-    prob: Problem, poses: FloatArray, contacts: Contacts, tangent: FloatArray, tan: FloatArray
-) -> None:
+def _geometric_stiffness(prob: Problem, lv: _Levers, contacts: Contacts, tan: FloatArray) -> None:
     """Add the contact forces' geometric stiffness on the joints: a force ``f`` at ``x``
     on segment ``i`` has moment ``sign (x - p_j) x f`` about joint ``j``; turning joint
     ``m`` moves ``x - p_j`` by ``sign perp(x - p_max(j, m))``, so ``-dQ_j/dphi_m =
     (x - p_max(j, m)) . f`` for ``j, m <= i`` (``f`` held in the world frame)."""
-    n, nf, lk = prob.fingers[0].n, prob.n_free, prob.locked
-    force = (
-        contacts.normal_force[:, None] * contacts.normal
-        + contacts.friction_force[:, None] * tangent
-    )
+    nf = prob.n_free
+    mine = lv.finger >= 0
+    if not np.any(mine):
+        return
+    lam, ft = contacts.normal_force[:, None], contacts.friction_force[:, None]
+    force = lam * contacts.normal + ft * perp(contacts.normal)
+    dots = np.einsum("mki,mi->mk", lv.lever[mine], force[mine])  # 0 beyond the segment
+    per_finger = np.zeros((2, nf))
+    np.add.at(per_finger, lv.finger[mine], dots)
     later = np.maximum.outer(np.arange(nf), np.arange(nf))
     for f in range(2):
-        mine = np.flatnonzero((contacts.candidate >= f * n) & (contacts.candidate < (f + 1) * n))
-        if not len(mine):
-            continue
-        seg = contacts.candidate[mine] - f * n - lk  # free-joint index of the segment
-        lever = contacts.point[mine][:, None, :] - poses[f, lk:, :2][None]  # (m, nf, 2)
-        dots = np.einsum("mki,mi->mk", lever, force[mine])
-        dots = np.where(np.arange(nf)[None, :] <= seg[:, None], dots, 0.0)
-        block = dots.sum(axis=0)[later] if len(seg) == 1 else np.sum(dots[:, later], axis=0)
-        tan[f * nf : (f + 1) * nf, f * nf : (f + 1) * nf] += block
+        tan[f * nf : (f + 1) * nf, f * nf : (f + 1) * nf] += per_finger[f][later]
 
 
 def _gravity(prob: Problem, poses: FloatArray, res: FloatArray) -> None:
-    """Add the segments' weights' moments about each free joint to ``res``."""
+    """Add the segments' weights' moments about each free joint to ``res``: the weight
+    of segment ``i`` at its centre of mass ``c_i`` has moment ``sign (c_i - p_j) x w``
+    about joint ``j <= i``, with ``w = (0, -m_i g)``."""
     if prob.gravity == 0.0:
         return
-    nf = prob.n_free
-    for f, geom in enumerate(prob.fingers):
-        cog = geom.to_world(poses[f], geom.cog_local)  # (n, 2)
-        weight = np.column_stack((np.zeros(geom.n), -geom.masses * prob.gravity))
-        moment_o = cross(cog, weight)  # about the world origin
-        f_suffix = np.cumsum(weight[::-1], axis=0)[::-1]
-        m_suffix = np.cumsum(moment_o[::-1])[::-1]
-        pivots = poses[f, :, :2]
-        q_j = geom.sign * (m_suffix - cross(pivots, f_suffix))
-        res[f * nf : (f + 1) * nf] += q_j[prob.locked :]
+    hand, nf = prob.hand, prob.n_free
+    lx, ly = hand.cog_x_local
+    c, s = np.cos(poses[..., 2]), np.sin(poses[..., 2])
+    cog_x = poses[..., 0] + c * lx - s * ly  # (2, n)
+    g = prob.gravity
+    moment_suffix = np.cumsum((-g * hand.masses * cog_x)[:, ::-1], axis=1)[:, ::-1]
+    q_j = hand.sign[:, None] * (moment_suffix + g * poses[..., 0] * hand.mass_suffix)
+    res[: 2 * nf] += q_j[:, prob.locked :].ravel()
 
 
 def _converged(prob: Problem, res: FloatArray) -> bool:
