@@ -278,7 +278,8 @@ def test_an_auto_row_ranks_the_choice_among_every_lock_count(monkeypatch, tmp_pa
         auto.run_auto_case(replace(case, offsets_m=(-1e-3, 1e-3)))
 
 
-#: block_207g's cells as the sim measured them (sim README), N by (offset mm, lock count):
+#: block_207g's cells as the sim measured them (docs/sim-experiments.md), N by (offset mm,
+#: lock count):
 #: tip interlocks at the nominal placement only, full a millimetre higher.
 BLOCK_CELLS = {
     -1.0: {0: 72.2, 7: 55.2, 8: 71.8},

@@ -38,7 +38,7 @@ AUTO_DIAMETERS_M = (0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08)
 #: Auto's rule is judged over this band of placements (centre-depth offsets, m; 0 is the
 #: nominal one), not at one: the model's placement error, the band its choice is rated
 #: over. One cell alone can sit on a contact coincidence (a block's corner on a hinge,
-#: sim README). The choice is made once, at the nominal placement, as a user's is.
+#: docs/sim-experiments.md). The choice is made once, at the nominal placement, as a user's is.
 AUTO_PLACEMENT_OFFSETS_M = (-PLACEMENT_ERROR_M, 0.0, PLACEMENT_ERROR_M)
 #: The paper's five objects (sizes are placeholders, masses the paper's).
 PAPER_OBJECTS = tuple(plan.obj for plan in GRASP_PLANS)
