@@ -5,9 +5,10 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 IFACE_STAMP := $(VENV)/.interfaces
+BROWSER_STAMP := $(VENV)/.browser
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim \
 	src/vel_gripper_controller src/vel_gripper_description src/vel_gripper_bringup \
-	src/vel_gripper_fe
+	src/vel_gripper_fe src/vel_gripper_live
 # rosidl (ament_cmake) packages compiled into the venv by tools/build_interfaces.sh; the
 # control_msgs and tf2_msgs subsets are venv-only (colcon and Docker use the distribution's).
 IFACE_PACKAGES := src/vel_gripper_interfaces interfaces/venv_only/control_msgs \
@@ -23,7 +24,7 @@ IFACE_INPUTS := tools/build_interfaces.sh tools/cmake/wheel_include_fix.cmake \
 
 .PHONY: install constraints check test lint typecheck colcon pytest demo bench bench-quick clean
 
-install: $(STAMP) $(IFACE_STAMP) $(FIRMWARE_STAMP)
+install: $(STAMP) $(IFACE_STAMP) $(FIRMWARE_STAMP) $(BROWSER_STAMP)
 
 # Reinstall only when a requirement or package manifest changes.
 $(STAMP): requirements.txt constraints.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
@@ -39,6 +40,12 @@ $(IFACE_STAMP): $(IFACE_INPUTS) requirements.txt constraints.txt | $(STAMP)
 	@echo "install [2/2]: compiling the interface types into $(VENV), one package at a time (2-3.5 min on 2 cores)"
 	bash tools/build_interfaces.sh $(VENV)
 	@touch $(IFACE_STAMP)
+
+# Headless Chromium for the live view's browser test (apt, when missing and root; else a
+# clear error: tools/browser.sh; about 30 s measured here).
+$(BROWSER_STAMP): tools/browser.sh | $(STAMP)
+	bash tools/browser.sh
+	@touch $(BROWSER_STAMP)
 
 # The AVR toolchain (apt, when missing and root; else a clear error: tools/avr_toolchain.sh),
 # then the firmware ELF/hex and the simulated board (about 3 s).
@@ -62,6 +69,7 @@ typecheck: install
 	$(VENV)/bin/mypy --strict src/vel_gripper_controller/vel_gripper_controller
 	$(VENV)/bin/mypy --strict src/vel_gripper_description/vel_gripper_description
 	$(VENV)/bin/mypy --strict src/vel_gripper_fe/vel_gripper_fe
+	$(VENV)/bin/mypy --strict src/vel_gripper_live/vel_gripper_live
 	# Non-strict (relaxations in pyproject.toml).
 	$(VENV)/bin/mypy src/vel_gripper_common/vel_gripper_common src/vel_gripper_driver/vel_gripper_driver
 	$(VENV)/bin/mypy src/vel_gripper_sim/vel_gripper_sim

@@ -12,6 +12,8 @@ ENV DEBIAN_FRONTEND=noninteractive \
 # src/vel_gripper_interfaces; xacro renders the URDF that robot_state_publisher serves.
 # RViz (rviz:=true) is not installed: it needs a display. The AVR toolchain and simavr
 # build firmware/ (the VELG firmware and its simulated board, which the serial tests use).
+# The live view (vel_gripper_live): foxglove-sdk from pip, websockets and Chromium (its
+# browser test) from Debian.
 # hadolint ignore=DL3008
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
@@ -22,9 +24,10 @@ RUN apt-get update \
         ros-jazzy-rosidl-default-generators ros-jazzy-rosidl-default-runtime \
         ros-jazzy-tf2-msgs ros-jazzy-xacro ros-jazzy-robot-state-publisher \
         make gcc-avr avr-libc libsimavr-dev libelf-dev pkg-config \
+        python3-websockets chromium \
     && rm -rf /var/lib/apt/lists/* \
     && pip3 install --no-cache-dir --break-system-packages pymunk==7.4.0 pytest-timeout==2.4.0 \
-        yourdfpy==0.0.60
+        yourdfpy==0.0.60 foxglove-sdk==0.30.3
 
 WORKDIR /ws
 COPY src/ src/

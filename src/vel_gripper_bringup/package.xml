@@ -12,6 +12,7 @@
   <exec_depend>vel_gripper_sim</exec_depend>
   <exec_depend>vel_gripper_controller</exec_depend>
   <exec_depend>vel_gripper_description</exec_depend>
+  <exec_depend>vel_gripper_live</exec_depend>
   <exec_depend>vel_gripper_interfaces</exec_depend>
   <exec_depend>control_msgs</exec_depend>
   <exec_depend>action_msgs</exec_depend>

@@ -29,6 +29,7 @@ setup(
         "vel_gripper_sim",
         "vel_gripper_controller",
         "vel_gripper_description",
+        "vel_gripper_live",
         "PyYAML",
         "matplotlib",
         "rosbags",

@@ -40,6 +40,7 @@ PACKAGES = (
     "vel_gripper_controller",
     "vel_gripper_description",
     "vel_gripper_bringup",
+    "vel_gripper_live",
     "vel_gripper_interfaces",
 )
 LAUNCH_FILE = REPO / "src" / "vel_gripper_bringup" / "launch" / "gripper.launch.py"

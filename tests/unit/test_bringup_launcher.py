@@ -1,5 +1,6 @@
 """The launcher's config half (no ROS): one loader and one argument table for both front ends."""
 
+import argparse
 from pathlib import Path
 
 import pytest
@@ -11,6 +12,8 @@ from vel_gripper_bringup.launcher import (
     Expectation,
     LaunchConfig,
     LaunchError,
+    add_arguments,
+    config_from_args,
     config_from_options,
     expectations,
     package_share,
@@ -31,7 +34,35 @@ def test_the_shipped_config_loads_with_the_drivers_own_params_file():
     config = LaunchConfig.load(DEFAULT_CONFIG)
     driver = config.node("driver")
     assert driver.params_file == REPO / "src" / "vel_gripper_driver" / "config" / "driver.yaml"
-    assert {n.name for n in config.nodes} == {"driver", "sim", "controller"}
+    assert {n.name for n in config.nodes} == {"driver", "sim", "controller", "live"}
+    assert [n.name for n in config.nodes if n.enabled] == ["driver", "sim", "controller"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "enabled"), [([], False), (["--live"], True)], ids=["default", "--live"]
+)
+def test_the_live_view_starts_with_live_only(argv, enabled):
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    config = config_from_args(parser.parse_args(argv))
+    live = config.node("live")
+    assert live.enabled is enabled
+    assert live.module == "vel_gripper_live" and live.executable == "live"
+    assert live.parameters["host"] == "127.0.0.1"  # this machine only, unless set
+    # The launch file's live:= takes the same words (and false turns it off).
+    assert config_from_options({"live": "true"}).node("live").enabled
+    assert not config_from_options({"live": "false"}).node("live").enabled
+    with pytest.raises(LaunchError, match="live 'yes' is not one of true, false"):
+        config_from_options({"live": "yes"})
+
+
+def test_beside_several_grippers_each_live_view_has_ports_of_its_own():
+    config = LaunchConfig.load(DEFAULT_CONFIG, grippers=["left_hand", "right_hand"])
+    ports = [
+        (c.node("live").parameters["port"], c.node("live").parameters["ws_port"])
+        for _, c in config.gripper_configs()
+    ]
+    assert ports == [(8780, 8765), (8781, 8766)]
 
 
 def test_the_controller_is_ready_once_its_three_action_servers_are():

@@ -28,6 +28,9 @@ THIRD_PARTY = {
     "distributed": (None, "distributed"),
     "tqdm": (None, "tqdm"),
     "pypardiso": (None, "pypardiso==0.4.7"),  # optional (extra "pardiso"): a faster solver
+    # vel_gripper_live: foxglove-sdk is pip only (no rosdep key; see its package.xml comment).
+    "foxglove": (None, "foxglove-sdk==0.30.3"),
+    "websockets": ("python3-websockets", "websockets"),
 }
 #: Optional imports (imported lazily, a setup.py extra; package.xml says so in a comment).
 OPTIONAL = {("vel_gripper_model", "matplotlib"), ("vel_gripper_fe", "pypardiso")}
@@ -49,10 +52,12 @@ MAY_IMPORT = {
     "vel_gripper_description": {"vel_gripper_common", "vel_gripper_model"},
     "vel_gripper_bringup": {
         "vel_gripper_common", "vel_gripper_model", "vel_gripper_driver", "vel_gripper_sim",
-        "vel_gripper_controller", "vel_gripper_description",
+        "vel_gripper_controller", "vel_gripper_description", "vel_gripper_live",
     },
     # The FE twin: the model only; nothing but benchmarks, tests and the bring-up CLI use it.
     "vel_gripper_fe": {"vel_gripper_model"},
+    # The live view: the topics' names and QoS only; it reads the messages, not the sim.
+    "vel_gripper_live": {"vel_gripper_common"},
 }  # fmt: skip
 
 

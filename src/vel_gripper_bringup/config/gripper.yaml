@@ -59,3 +59,12 @@ nodes:
     ready:
       actions: [gripper_cmd, parallel_gripper_cmd, grasp]
       topics: [estimated_joint_states]
+  live:                      # the live view (vel_gripper_live): `vel-gripper launch --live`
+    module: vel_gripper_live
+    executable: live
+    enabled: false           # --live (ros2 launch: live:=true) starts it
+    parameters:
+      host: 127.0.0.1        # this machine only; another host exposes it, unauthenticated
+      port: 8780             # the page: http://localhost:8780/
+      ws_port: 8765          # the Foxglove WebSocket (the Foxglove app's default port)
+      frame_rate_hz: 50.0    # frames to the page at most; 100 Hz joint states coalesced

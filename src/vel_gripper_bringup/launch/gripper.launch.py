@@ -3,15 +3,16 @@ and the robot description.
 
     ros2 launch vel_gripper_bringup gripper.launch.py backend:=mock object:=plate_22g mode:=tip
     ros2 launch vel_gripper_bringup gripper.launch.py rviz:=true
+    ros2 launch vel_gripper_bringup gripper.launch.py live:=true   # the live view on :8780
 
     ros2 launch vel_gripper_bringup gripper.launch.py gripper:="left_hand right_hand"
 
 The arguments are the launcher's (``vel_gripper_bringup.launcher.ARGUMENTS``: config,
-namespace, gripper, domain_id, backend, object, mode, autostart, disable, set), and the YAML is read
-by the launcher's own loader, so a misspelt key or a bad value is refused by both front
-ends alike. With several grippers (``gripper:=`` or the YAML's ``grippers:``) each gets
-its nodes, its mode request and its robot_state_publisher in its own namespace, with its
-frame prefix and on its own sim's clock (``<namespace>/clock``). Readiness is the
+namespace, gripper, domain_id, backend, object, mode, autostart, disable, live, set), and
+the YAML is read by the launcher's own loader, so a misspelt key or a bad value is refused
+by both front ends alike. With several grippers (``gripper:=`` or the YAML's ``grippers:``)
+each gets its nodes, its mode request and its robot_state_publisher in its own namespace,
+with its frame prefix and on its own sim's clock (``<namespace>/clock``). Readiness is the
 launcher's job; here ``ros2 service call`` waits for the driver's service itself, so the
 mode request needs no fixed delay.
 

@@ -443,6 +443,36 @@ def _add_record(sub: Subparsers) -> None:
     )
 
 
+def _add_live(sub: Subparsers) -> None:
+    p = sub.add_parser(
+        "live",
+        help="the gripper live in a browser (http://localhost:8780/) and in the Foxglove app",
+        description="Serve the live view of the running gripper: a page of its own and a "
+        "Foxglove WebSocket (the Foxglove app: Open connection, ws://localhost:8765). Both "
+        "bind to 127.0.0.1; --host 0.0.0.0 shows the gripper's state, without any "
+        "authentication, to everyone who reaches the ports.",
+    )
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default: this machine)")
+    p.add_argument("--port", type=int, default=8780, help="the page's port (0: any free one)")
+    p.add_argument("--ws-port", type=int, default=8765, help="the Foxglove WebSocket's port")
+    p.add_argument("--frame-rate", type=float, default=50.0, metavar="HZ", help="frames at most")
+    p.add_argument(
+        "--record", type=Path, default=None, metavar="FILE.mcap", help="also record the frames"
+    )
+
+
+def cmd_live(a: argparse.Namespace) -> int:
+    from vel_gripper_live.node import main as live_main  # noqa: PLC0415 - foxglove on demand
+
+    params = {"host": a.host, "port": a.port, "ws_port": a.ws_port, "frame_rate_hz": a.frame_rate}
+    if a.record is not None:
+        params["record"] = str(a.record)
+    args = ["vel-gripper-live", "--ros-args", "-r", f"__ns:={a.namespace}"]
+    for key, value in params.items():
+        args += ["-p", f"{key}:={value}"]
+    return live_main(args)
+
+
 def _add_bench(sub: Subparsers) -> None:
     p = sub.add_parser("bench", help="latency of parameter sets against the running driver")
     p.add_argument("--calls", type=count, default=BENCH_CALLS, help="parameter sets to time")
@@ -463,6 +493,7 @@ VERB_PARSERS: tuple[Callable[[Subparsers], None], ...] = (
     _add_command,
     _add_map,
     _add_record,
+    _add_live,
     _add_bench,
 )
 
@@ -493,6 +524,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return cmd_map(args)
     if args.command == "record":
         return cmd_record(args, signals)
+    if args.command == "live":
+        return cmd_live(args)
     if not (math.isfinite(args.timeout) and args.timeout > 0):
         print(f"--timeout {args.timeout!r} must be a positive number of seconds", file=sys.stderr)
         return EXIT_UNAVAILABLE

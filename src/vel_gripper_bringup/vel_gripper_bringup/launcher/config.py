@@ -72,6 +72,12 @@ _GRIPPER_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 GRIPPER_CLOCK_TOPIC = "clock"
 
 
+#: The live view's node (vel_gripper_live; off unless ``--live``). Beside several grippers
+#: each gripper's gets its own ports: the config's, plus the gripper's index.
+LIVE = "live"
+LIVE_PORTS = ("port", "ws_port")
+
+
 class LaunchError(RuntimeError):
     """The config is invalid, a node failed to start, or it never became ready."""
 
@@ -235,13 +241,15 @@ class LaunchConfig:
         if not self.grippers:
             return (("", self),)
         out = []
-        for gripper in self.grippers:
-            defaults = {
+        live = next((spec.parameters for spec in self.nodes if spec.name == LIVE), {})
+        for index, gripper in enumerate(self.grippers):
+            defaults: dict[str, dict[str, Any]] = {
                 SIM_NODE: {
                     "frame_prefix": gripper.resolved_frame_prefix(),
                     "clock_topic": GRIPPER_CLOCK_TOPIC,
                 },
                 DRIVER_NODE: {"frame_prefix": gripper.resolved_frame_prefix()},
+                LIVE: {k: int(live[k]) + index for k in LIVE_PORTS if int(live.get(k, 0))},
             }
             own = _merge(defaults, gripper.parameters)
             nodes = tuple(

@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from vel_gripper_bringup.launcher.board import add_board_argument, board_for
-from vel_gripper_bringup.launcher.config import DEFAULT_CONFIG, LaunchConfig, LaunchError
+from vel_gripper_bringup.launcher.config import DEFAULT_CONFIG, LIVE, LaunchConfig, LaunchError
 from vel_gripper_bringup.launcher.supervisor import run
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_common.process import catch_stop_signals
@@ -59,6 +59,12 @@ ARGUMENTS = (
     ),
     Argument("disable", "comma-separated nodes not to start, e.g. sim or left_hand:sim"),
     Argument(
+        "live",
+        "true: start the live view too (vel_gripper_live: the page on http://localhost:8780/, "
+        "the Foxglove WebSocket on 8765; --set live.host=0.0.0.0 exposes both, unauthenticated)",
+        choices=("true", "false"),
+    ),
+    Argument(
         "set",
         "NODE.PARAM=VALUE overrides, GRIPPER:NODE.PARAM=VALUE for one gripper "
         "(repeat --set; space-separated as set:=)",
@@ -66,6 +72,8 @@ ARGUMENTS = (
 )
 #: Shorthand options: each sets one node parameter.
 _SHORTHANDS = {"backend": "driver.backend", "object": "sim.object", "autostart": "driver.autostart"}
+#: Options that are a plain flag here (``--live``) and ``name:=true`` in the launch file.
+_FLAGS = {"live"}
 #: Options given once per value (``--set A --set B``; ``set:="A B"`` in the launch file).
 _REPEATED = {"set": "NODE.PARAM=VALUE", "gripper": "NAME"}
 
@@ -83,6 +91,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             parser.add_argument(
                 flag, action="append", default=[], metavar=_REPEATED[arg.name], help=arg.help
             )
+        elif arg.name in _FLAGS:
+            parser.add_argument(flag, action="store_const", const="true", default="", help=arg.help)
         else:
             parser.add_argument(flag, default="", choices=arg.choices, help=arg.help)
     parser.add_argument("--no-sim", action="store_true", help="shorthand for --disable sim")
@@ -104,6 +114,12 @@ def config_from_options(options: dict[str, Any]) -> LaunchConfig:
             overrides.append(f"{target}={options[name]}")
     grippers = _words(options.get("gripper")) or None
     config = LaunchConfig.load(options.get("config") or DEFAULT_CONFIG, overrides, grippers)
+    if options.get("live"):
+        live = options["live"] == "true"
+        config = replace(
+            config,
+            nodes=tuple(replace(s, enabled=live) if s.name == LIVE else s for s in config.nodes),
+        )
     disabled = {n.strip() for n in str(options.get("disable") or "").split(",") if n.strip()}
     everywhere = set()
     per_gripper: dict[str, set[str]] = {}
