@@ -98,6 +98,9 @@ class EmulatorDevice:
     def reboot(self) -> None:
         self.emulator.reboot()
 
+    def reset_mid_reply(self, sent_bytes: int) -> None:
+        self.emulator.reset_mid_reply(sent_bytes)
+
     def cap_counts(self) -> int:
         return self.emulator.logic.cap_counts
 
@@ -135,6 +138,9 @@ class FirmwareDevice:
 
     def reboot(self) -> None:
         self.board.reset(brownout=True)
+
+    def reset_mid_reply(self, sent_bytes: int) -> None:
+        self.board.command(f"reset-mid-reply {sent_bytes}", "sim ok reset-mid-reply")
 
     def cap_counts(self) -> int:
         return self.board.cap_counts()

@@ -80,11 +80,15 @@ class Peer:
         rclpy.try_shutdown(context=self.context)
 
 
-def start_driver(link: str, ns: str) -> tuple[subprocess.Popen[str], Output]:
+def start_driver(
+    link: str, ns: str, params: tuple[str, ...] = ()
+) -> tuple[subprocess.Popen[str], Output]:
+    """The driver on ``link``; ``params``: more ``name:=value`` overrides."""
+    extra = [arg for param in params for arg in ("-p", param)]
     proc = subprocess.Popen(
         [sys.executable, "-m", "vel_gripper_driver", "--ros-args", "-r", f"__ns:={ns}",
          "-p", "backend:=serial", "-p", f"serial_port:={link}",
-         "-p", "duplicate_check_s:=0.5"],
+         "-p", "duplicate_check_s:=0.5", *extra],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -104,10 +108,11 @@ def stop_driver(proc: subprocess.Popen[str], out: Output) -> str:
 
 
 @pytest.fixture
-def rig(tmp_path):
+def rig(tmp_path, request):
+    """The emulator and a driver on it (``request.param``: its extra parameters)."""
     ns = f"/serial_chaos_{os.getpid()}"
     with Emulator(FAST_DEVICE, link=str(tmp_path / "velg")) as emulator:
-        proc, out = start_driver(emulator.port, ns)
+        proc, out = start_driver(emulator.port, ns, getattr(request, "param", ()))
         peer = Peer(ns)
         try:
             yield emulator, peer, proc, out
@@ -236,9 +241,17 @@ def test_a_device_that_stops_reading_costs_the_driver_no_cpu_and_vent_still_runs
     assert proc.poll() is None
 
 
-def test_a_set_pressure_after_a_reset_in_place_is_never_answered_successful(rig):
+@pytest.mark.parametrize(
+    ("rig", "restore"),
+    [((), True), (("restore_after_device_reset:=false",), False)],
+    ids=["restore", "conservative"],
+    indirect=["rig"],
+)
+def test_a_set_pressure_after_a_reset_in_place_is_never_answered_successful(rig, restore):
     """Issue 30: after a reset in place (cap back to 0) a 40 kPa set_pressure replied
-    successful; the device then refused SETP and the driver latched overpressure."""
+    successful; the device then refused SETP and the driver latched overpressure. Now it
+    is answered "not applied"; by default the driver restores the 30 kPa it held (the
+    warning device_reset, which blocks nothing), else it latches comm_loss."""
     emulator, peer, proc, _out = rig
     pressurise(peer, 30.0)
     emulator.reboot()
@@ -246,11 +259,21 @@ def test_a_set_pressure_after_a_reset_in_place_is_never_answered_successful(rig)
     reply = peer.call(SetPressure, "set_pressure", request)
     print(f"after a reset in place: set_pressure {reply.success} {reply.message!r}")
     assert not reply.success, reply.message
-    # Whether the lock poll or the SETP saw the reset first, it is comm_loss naming it.
-    status = wait_fault(peer, "comm_loss")
+    # Whether the lock poll or the SETP saw the reset first, the status names it.
+    status = wait_fault(peer, "device_reset" if restore else "comm_loss")
     assert "overpressure" not in status.faults, status.faults
     assert emulator.logic.cap_counts == p.kpa_to_counts(CAP_KPA)  # the cap was re-sent
     assert emulator.device.true_pressure_kpa() < 31.0  # 40 kPa was never applied
+    if restore:
+        restored = wait_until(
+            lambda: (s := peer.status()) is not None and s.setpoint_kpa == 30.0 and s,
+            LATCH_WAIT_S,
+            "30 kPa restored",
+        )
+        assert restored.faults == ["device_reset"] and restored.tendon_homed, restored
+        pressurise(peer, 40.0)  # the warning blocks nothing
+    else:
+        assert peer.status().setpoint_kpa == 0.0
     assert proc.poll() is None
 
 

@@ -28,7 +28,7 @@ from vel_gripper_driver.hal import CommError, LimitError, SensorError
 from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.serial_backend import SerialBackend, SerialConfig
 from vel_gripper_driver.simboard import SimBoard, firmware_dir
-from vel_gripper_driver.state import ControllerConfig, FaultCode
+from vel_gripper_driver.state import Activity, ControllerConfig, FaultCode, SetpointSource
 
 FAST_MOCK = MockConfig(
     tau_s=0.02, speed_mm_per_s=400.0, homing_speed_mm_per_s=400.0, engage_time_s=0.02, seed=1
@@ -331,7 +331,13 @@ def test_controller_over_serial_tip_mode_and_a_leak(device, dev_backend):
     assert ctrl.recover().ok
 
 
-def _reset_detected(ctrl, backend, device):
+# -- a device reset in place: both policies (restore_after_device_reset) ----------------
+CONSERVATIVE = ControllerConfig(restore_after_device_reset=False)
+#: Homing from the tip position and re-locking on the board: its speeds are physical.
+RESTORE_WAIT_S = 15.0
+
+
+def _reset_latched_comm_loss(ctrl, backend, device):
     faults = wait_until(lambda: ctrl.step().faults, what="the reset latched")
     assert [f.code for f in faults] == [FaultCode.COMM_LOSS]
     assert "the device reset" in faults[0].cause and "cap re-sent" in faults[0].cause
@@ -339,15 +345,88 @@ def _reset_detected(ctrl, backend, device):
     assert backend.link.stats["device_resets"] == 1
 
 
-def test_a_device_reset_in_place_is_detected_and_the_cap_re_sent(device, dev_backend):
-    """D9: after a brown-out (cap back to 0, no re-enumeration) the driver never re-sent
-    CAP: the reset read as a leak, then every setpoint latched a bogus overpressure."""
+def _restored(ctrl):
+    """Step ``ctrl`` until its restore is done; the device_reset warning's cause."""
+
+    def done():
+        snap = ctrl.step()
+        reset = [f for f in snap.faults if f.code is FaultCode.DEVICE_RESET]
+        return snap.activity is Activity.IDLE and reset and "restored" in reset[0].cause and reset
+
+    return wait_until(done, RESTORE_WAIT_S, "the restore after the reset")[0].cause
+
+
+class Calls:
+    """The backend commands that change the device's state, in order, from now on."""
+
+    def __init__(self, backend):
+        self.names: list[str] = []
+        for part, names in (
+            (backend.regulator, ("set_target_kpa", "vent")),
+            (backend.tendon_lock, ("home", "lock", "engage", "release")),
+        ):
+            for name in names:
+                setattr(part, name, self._spy(name, getattr(part, name)))
+
+    def _spy(self, name, method):
+        def call(*args):
+            self.names.append(f"{name}{args}" if args else name)
+            return method(*args)
+
+        return call
+
+
+def _tip_at_40_kpa(ctrl, device):
+    ctrl.step()
+    assert finish(ctrl, ctrl.home()).ok
+    assert finish(ctrl, ctrl.request_mode(True)).ok and ctrl.mode is GripperMode.TIP
+    assert ctrl.set_setpoint(40.0, SetpointSource.SERVICE).ok
+    wait_until(lambda: device.true_pressure_kpa() > 35.0, what="40 kPa")
+
+
+def test_a_brownout_while_holding_pressure_restores_lock_then_setpoint(device, dev_backend):
+    """Issue 30: after a reset in place the host re-sends its cap and its state, in a safe
+    order (cap, homing, the lock it had, then the setpoint), and says so at WARN level."""
     ctrl = Controller(dev_backend, ControllerConfig())
+    _tip_at_40_kpa(ctrl, device)
+    lock = ctrl.lock
+    calls = Calls(dev_backend)
+    device.reboot()  # the board: a brown-out; the emulator: a reset in place
+    wait_until(lambda: ctrl.step().activity is Activity.RESTORING, what="the restore started")
+    assert device.cap_counts() == p.kpa_to_counts(130.0)  # the cap came first
+    busy = ctrl.set_setpoint(60.0)  # truthful while restoring: refused, nothing sent
+    assert not busy.ok and "restoring the lock and setpoint" in busy.message, busy.message
+    cause = _restored(ctrl)
+    assert "the device reset once" in cause and "restored: homing, lock 3 free" in cause, cause
+    assert "40 kPa (service)" in cause, cause
+    assert calls.names == [
+        "vent",
+        "home",
+        f"lock({lock.locked_folds},)",
+        "engage",
+        "set_target_kpa(40.0,)",
+    ]
+    assert ctrl.lock == lock and ctrl.setpoint_kpa == 40.0
+    wait_until(lambda: device.true_pressure_kpa() > 35.0, what="40 kPa again")
+    snap = ctrl.step()
+    assert snap.lock_status.homed and snap.lock_status.engaged
+    assert [f.code for f in snap.faults] == [FaultCode.DEVICE_RESET]
+    assert not snap.blocking_faults and dev_backend.link.stats["device_resets"] == 1
+    assert ctrl.set_setpoint(50.0).ok  # the warning blocks nothing
+    assert ctrl.recover().ok and not ctrl.faults  # and recover clears it
+    assert ctrl.setpoint_kpa == 50.0
+
+
+def test_with_restore_off_a_reset_re_sends_the_cap_and_latches_comm_loss(device, dev_backend):
+    """The conservative policy: cap only, comm_loss latched, home and recover by hand (D9:
+    before, the driver never re-sent CAP and every setpoint latched a bogus overpressure)."""
+    ctrl = Controller(dev_backend, CONSERVATIVE)
     ctrl.step()
     assert finish(ctrl, ctrl.home()).ok
     assert ctrl.set_setpoint(40.0).ok
     device.reboot()
-    _reset_detected(ctrl, dev_backend, device)
+    _reset_latched_comm_loss(ctrl, dev_backend, device)
+    assert ctrl.activity is Activity.IDLE and ctrl.setpoint_kpa == 0.0  # nothing restored
     refused = ctrl.recover()  # the reset lost the homing too
     assert not refused.ok and "call home_tendon" in refused.message, refused.message
     assert finish(ctrl, ctrl.home()).ok
@@ -410,22 +489,62 @@ def test_a_brownout_leaves_the_board_safe(tmp_path):
         device.close()
 
 
-def test_a_setpoint_right_after_a_reset_is_never_reported_taken(device, dev_backend):
+@pytest.mark.parametrize("restore", [True, False], ids=["restore", "conservative"])
+def test_a_setpoint_that_meets_a_reset_is_never_reported_taken(device, dev_backend, restore):
     """Issue 30: after a reset in place a set_pressure replied successful, then the device
     refused SETP (cap 0) and the driver latched overpressure. The device now refuses with
-    ERR NOCAP, the host re-sends CAP and the setpoint is reported not applied."""
-    ctrl = Controller(dev_backend, ControllerConfig())
+    ERR NOCAP, the host re-sends CAP, and the setpoint is reported not applied; with the
+    restore the setpoint before it (20 kPa, which the device had taken) comes back, never
+    the refused 40."""
+    ctrl = Controller(dev_backend, ControllerConfig(restore_after_device_reset=restore))
     ctrl.step()
+    assert finish(ctrl, ctrl.home()).ok
+    assert ctrl.set_setpoint(20.0).ok
     device.reboot()
     result = ctrl.set_setpoint(40.0)  # before any STAT poll saw the reset
-    assert not result.ok and "not applied: comm_loss" in result.message, result.message
-    assert "the device reset (SETP refused with ERR NOCAP" in ctrl.faults[0].cause
-    assert [f.code for f in ctrl.faults] == [FaultCode.COMM_LOSS]
+    assert not result.ok and "setpoint 40.0 kPa not applied" in result.message, result.message
+    evidence = "SETP refused with ERR NOCAP"
+    assert evidence in (result.message if restore else ctrl.faults[0].cause), result.message
     assert device.cap_counts() == p.kpa_to_counts(130.0)
-    assert device.true_pressure_kpa() < 1.0  # nothing was applied
-    assert finish(ctrl, ctrl.home()).ok
-    assert ctrl.recover().ok, ctrl.faults
+    assert device.true_pressure_kpa() < 20.0  # venting from 20 kPa: nothing was applied
+    if restore:
+        assert "restoring: homing, full mode, 20 kPa (param)" in result.message, result.message
+        peak = [0.0]
+
+        def restored_and_settled():
+            peak[0] = max(peak[0], device.true_pressure_kpa())
+            return ctrl.step().activity is Activity.IDLE and abs(peak[0] - 20.0) < 2.0
+
+        wait_until(restored_and_settled, RESTORE_WAIT_S, "20 kPa again")
+        assert "restored" in _restored(ctrl) and ctrl.setpoint_kpa == 20.0
+        assert peak[0] < 25.0, peak  # never the refused 40
+    else:
+        assert "not applied: comm_loss" in result.message, result.message
+        assert [f.code for f in ctrl.faults] == [FaultCode.COMM_LOSS]
+        assert finish(ctrl, ctrl.home()).ok
+        assert ctrl.recover().ok, ctrl.faults
     assert ctrl.set_setpoint(40.0).ok
+
+
+@pytest.mark.parametrize("restore", [True, False], ids=["restore", "conservative"])
+def test_a_reset_in_the_middle_of_a_reply_is_restored_or_latched(device, dev_backend, restore):
+    """A brown-out cuts the next reply (a poll's) in tip mode at 40 kPa: the cut line is
+    rejected, the retry reaches the rebooted device, and the reset is seen (cap re-sent),
+    then restored or latched as comm_loss."""
+    ctrl = Controller(dev_backend, ControllerConfig(restore_after_device_reset=restore))
+    _tip_at_40_kpa(ctrl, device)
+    rejected = dev_backend.link.stats["rejected_frame"]
+    device.reset_mid_reply(6)
+    if restore:
+        cause = _restored(ctrl)
+        assert "restored: homing, lock 3 free" in cause and "40 kPa (service)" in cause, cause
+        assert ctrl.mode is GripperMode.TIP and ctrl.setpoint_kpa == 40.0
+        wait_until(lambda: device.true_pressure_kpa() > 35.0, what="40 kPa again")
+    else:
+        _reset_latched_comm_loss(ctrl, dev_backend, device)
+        assert ctrl.mode is GripperMode.FULL and ctrl.setpoint_kpa == 0.0
+    assert dev_backend.link.stats["rejected_frame"] > rejected, dev_backend.link.stats
+    assert dev_backend.link.stats["device_resets"] == 1
 
 
 def test_a_misspelt_transport_mode_is_refused(emulator):

@@ -33,11 +33,13 @@ from vel_gripper_common.modes import GripperMode
 from vel_gripper_driver.hal import (
     Backend,
     CommError,
+    DeviceResetError,
     HalError,
     LimitError,
     LockStatus,
     SensorError,
 )
+from vel_gripper_driver.reset import ResetHandling, RestorePlan
 from vel_gripper_driver.state import (
     LOCK_FAULTS,
     Activity,
@@ -49,6 +51,7 @@ from vel_gripper_driver.state import (
     SetpointSource,
     Snapshot,
     already_locked,
+    blocking,
     busy_text,
     check_config,
     check_setpoint,
@@ -59,7 +62,7 @@ from vel_gripper_driver.state import (
 LOCK_POLL_PERIOD_S = 0.5  # how often an idle lock is polled for diagnostics
 
 
-class Controller:
+class Controller(ResetHandling):
     """The gripper's logic over one backend: its regulator and its tendon lock."""
 
     def __init__(
@@ -95,6 +98,8 @@ class Controller:
         self._relock = False  # a RELEASE phase that continues to MOVE (a new lock position)
         self._vent_pending = False  # a vent the device did not take: resent once it answers
         self._disabled_reason = disabled_reason  # why commands are refused; "" when enabled
+        self._restore: RestorePlan | None = None  # after a device reset, until restored
+        self._resets = 0  # device resets seen
 
     # -- read-only views -------------------------------------------------------------
     @property
@@ -171,13 +176,17 @@ class Controller:
             # set_pressure while it still streams the same value (no gap for the watchdog
             # to trip in), and a copy that arrives after the call must not re-arm it.
             return Result(True, f"setpoint {value} kPa (kept from {self._source.value})")
+        # The state changes once the device took the setpoint: a reset that met it
+        # restores the setpoint before it (reset.py), never the refused one.
+        if not self._io(lambda: self._reg.set_target_kpa(value), FaultCode.OVERPRESSURE):
+            return Result(False, f"setpoint {value} kPa not applied: {self._why_not()}")
         self._stream_t = now if source is SetpointSource.STREAM else None
         if value != self._setpoint_kpa:
             self._track_since = None
         self._setpoint_kpa = value
         self._source = source
-        if not self._io(lambda: self._reg.set_target_kpa(value), FaultCode.OVERPRESSURE):
-            return Result(False, f"setpoint {value} kPa not applied: {self._fault_names()}")
+        if self._restore:  # a zero during a restore (it refuses others): none re-sent
+            self._restore.setpoint_kpa = value
         self._vent_pending = False  # the device took a newer target
         return Result(True, f"setpoint {value} kPa")
 
@@ -189,6 +198,8 @@ class Controller:
         self._forced_vent_s = self._clock()
         self._stream_t = None
         self._track_since = None
+        if self._restore:  # a vent wins over the setpoint a restore would re-send
+            self._restore.setpoint_kpa = 0.0
         try:
             self._reg.vent()
             self._vent_pending = False
@@ -285,10 +296,16 @@ class Controller:
         if self._activity is not Activity.IDLE:
             return Result(False, f"recover refused: busy {self._busy_text()}")
         names = self._fault_names()
+        if not blocking(self.faults):  # warnings only: nothing to check
+            self._faults.clear()
+            return Result(True, f"cleared {names}")
         try:
             problems = list(self._backend.self_test().problems)  # one TEST on serial
             pressure = self._reg.read_pressure_kpa()
             status = self._tendon.status()
+        except DeviceResetError as exc:
+            self._device_reset(exc)
+            return Result(False, f"recover refused ({names}): {exc}")
         except HalError as exc:
             return Result(False, f"recover refused ({names}): device check failed: {exc}")
         if not math.isfinite(pressure):
@@ -347,6 +364,9 @@ class Controller:
         """
         try:
             action()
+        except DeviceResetError as exc:
+            self._device_reset(exc)
+            return False
         except CommError as exc:
             self._latch(FaultCode.COMM_LOSS, str(exc))
             return False
@@ -394,7 +414,7 @@ class Controller:
     ) -> Result | None:
         if self._disabled_reason and not allow_disabled:
             return Result(False, f"{what} refused: {self._disabled_reason}")
-        if self._faults and not allow_faults:
+        if blocking(self.faults) and not allow_faults:
             return Result(
                 False, f"{what} refused: latched fault(s) {self._fault_names()}; recover first"
             )
@@ -419,15 +439,22 @@ class Controller:
         self._io(action)
 
     def _finish_motion(self, result: Result) -> None:
+        restoring = self._activity is Activity.RESTORING
         self._relock = False
         self._activity = Activity.IDLE
         self._target = None
         self._phase = None
-        self._motion_result = result
+        if restoring:  # no client waits on a restore's motions
+            self._restore_next(result)
+        else:
+            self._motion_result = result
 
     def _poll_lock(self, now: float) -> LockStatus | None:
         try:
             status = self._tendon.status()
+        except DeviceResetError as exc:
+            self._device_reset(exc)
+            return None
         except HalError as exc:
             self._latch(FaultCode.COMM_LOSS, f"lock status failed: {exc}")
             return None
@@ -534,7 +561,7 @@ class Controller:
                 FaultCode.OVERPRESSURE, f"pressure {pressure:.1f} kPa above {limit:.1f} kPa"
             )
             return
-        if self._faults:
+        if blocking(self.faults):
             return
         error = pressure - self._setpoint_kpa
         if abs(error) <= tracking_band_kpa(cfg, self._setpoint_kpa):

@@ -13,7 +13,13 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 
-from vel_gripper_driver.state import LOCK_FAULTS, REGULATOR_FAULTS, FaultCode, Snapshot
+from vel_gripper_driver.state import (
+    LOCK_FAULTS,
+    REGULATOR_FAULTS,
+    WARNING_FAULTS,
+    FaultCode,
+    Snapshot,
+)
 
 #: A snapshot older than this means the hardware loop hangs (> worst-case step: a few serial
 #: calls x (1 + retries) x reply timeout).
@@ -63,7 +69,10 @@ def _fault_status(
 ) -> DiagnosticStatus:
     hit = [f for f in snap.faults if f.code in relevant]
     message = "; ".join(f"{f.code.value}: {f.cause}" for f in hit) or ok
-    level = DiagnosticStatus.ERROR if hit else DiagnosticStatus.OK
+    level = DiagnosticStatus.OK
+    if hit:  # a warning alone (device_reset) blocks nothing: WARN, not ERROR
+        warn_only = all(f.code in WARNING_FAULTS for f in hit)
+        level = DiagnosticStatus.WARN if warn_only else DiagnosticStatus.ERROR
     return _status(level, name, message, hardware_id, values)
 
 

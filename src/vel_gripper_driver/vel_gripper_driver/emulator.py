@@ -271,6 +271,7 @@ class Emulator:
         self.frames_executed = 0
         self.frames_ignored = 0  # received while hung
         self.reading = False  # the serving thread reads its pty (not stopped, not unplugged)
+        self._cut_reply_at: int | None = None  # reset_mid_reply: bytes of the next reply
         self._fds: tuple[int, int] | None = None
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -327,6 +328,11 @@ class Emulator:
         regulator vents, the clamp opens and the lock is no longer homed; the link stays."""
         self.logic = DeviceLogic(self.device)
         self.logic.origin_mm = self.device.reboot()
+
+    def reset_mid_reply(self, sent_bytes: int) -> None:
+        """Brown out once the next reply's first ``sent_bytes`` bytes are out (the simulated
+        board's ``reset-mid-reply``): the host reads a cut line, then a rebooted device."""
+        self._cut_reply_at = sent_bytes
 
     def start(self) -> Emulator:
         self._thread = threading.Thread(target=self._serve, name="velg_emulator", daemon=True)
@@ -421,6 +427,9 @@ class Emulator:
             line = line[: len(line) // 2]
         elif self.mode == "oversized":
             line = line[:-1] + b"X" * p.MAX_LINE_BYTES + b"\n"
+        if self._cut_reply_at is not None:
+            line, self._cut_reply_at = line[: self._cut_reply_at], None
+            self.reboot()
         with self._io_lock:
             if self._fds:
                 with contextlib.suppress(OSError):

@@ -6,7 +6,8 @@ Two devices make up the gripper's actuation:
 * a ``TendonLock`` (a stepper that carries a clamp along the tendon and engages it, so that
   the proximal folds are constrained).
 
-Backends raise :class:`CommError` when the device cannot be reached, :class:`SensorError`
+Backends raise :class:`CommError` when the device cannot be reached (:class:`DeviceResetError`
+when it reset in place), :class:`SensorError`
 when the pressure reading is missing, and :class:`LimitError` for a command outside the
 device's limits. The pressure cap is checked here too (``check_target_kpa``), so a bug above
 the HAL can never command more than ``max_pressure_kpa``.
@@ -26,6 +27,16 @@ class HalError(Exception):
 
 class CommError(HalError):
     """The device did not answer (unplugged, silent, or replies kept failing their checks)."""
+
+
+class DeviceResetError(CommError):
+    """The device reset in place (a brown-out, its watchdog) and the backend re-sent its
+    cap: the device is vented, its clamp open, its homing and setpoint lost, and the call
+    that saw it was not applied. A CommError, so code that does not know it stays safe."""
+
+    def __init__(self, message: str, evidence: str) -> None:
+        super().__init__(message)
+        self.evidence = evidence  # how the reset was seen
 
 
 class SensorError(HalError):

@@ -46,6 +46,7 @@ class DriverHardware(DriverParts):
             setpoint_timeout_s=self._param("setpoint_timeout_s"),
             tracking_timeout_s=self._param("tracking_timeout_s"),
             motion_timeout_s=self._param("motion_timeout_s"),
+            restore_after_device_reset=self._param("restore_after_device_reset"),
         )
         controller = Controller(backend, config, disabled_reason=INACTIVE_REASON)
         self._worker = HardwareWorker(controller, 1.0 / self._param("control_rate_hz"))

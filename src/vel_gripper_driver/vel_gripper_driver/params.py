@@ -148,6 +148,14 @@ def _timing_rows() -> list[ParamSpec]:
             read_only=True,
         ),
         ParamSpec(
+            "restore_after_device_reset",
+            True,
+            "after a device reset in place (a brown-out): re-send the cap, then restore the "
+            "lock (homing first) and the setpoint the device had taken, and latch the warning "
+            "device_reset; false: re-send the cap only and latch comm_loss until recover",
+            read_only=True,
+        ),
+        ParamSpec(
             "duplicate_check_s",
             DUPLICATE_CHECK_S,
             "start-up: how long to look on the graph for a running driver of the same name "

@@ -17,7 +17,7 @@ from vel_gripper_driver.node_base import (
     DIAGNOSTICS_PERIOD_S,
     DriverParts,
 )
-from vel_gripper_driver.state import Snapshot
+from vel_gripper_driver.state import WARNING_FAULTS, Snapshot
 from vel_gripper_driver.status import build_status, status_key
 
 
@@ -79,7 +79,10 @@ class DriverPublishing(DriverParts):
                 self.get_logger().info(f"mode: {snap.mode.value} ({snap.lock.describe()})")
             for fault in snap.faults:
                 if fault not in self._logged_faults:
-                    self.get_logger().error(f"fault {fault.code.value}: {fault.cause}")
+                    log = self.get_logger()
+                    (log.warning if fault.code in WARNING_FAULTS else log.error)(
+                        f"fault {fault.code.value}: {fault.cause}"
+                    )
             self._logged_faults = set(snap.faults)
             key = (
                 snap.faults,

@@ -8,8 +8,8 @@ sequence checks are counted and dropped, never acted on. A vanished port is clos
 reopened (at most every ``reconnect_interval_s``); after a reconnect the pressure cap is
 sent again before anything else, because the device may have rebooted. A device that
 resets without re-enumerating (a brown-out) clears STAT's ``FLAG_CAPPED``: the lock poll
-sees it, re-sends CAP and reports the reset as a CommError (latched as ``comm_loss``,
-because the device's setpoint and homing went with it; ``recover`` clears it).
+sees it, re-sends CAP and raises :class:`~.hal.DeviceResetError` (a CommError), so the core
+restores its lock and setpoint (:mod:`.reset`) or latches ``comm_loss``.
 
 A device that stops answering is not waited out on every request: after one
 request has used up its attempts, the link is *unanswered* and each later request fails at
@@ -27,7 +27,9 @@ forever in ``select`` or, when the buffer is exactly full, retries ``EAGAIN`` in
 Opening the port resets an Uno-type board (DTR), and its bootloader waits about 1 s before
 the firmware runs: the first ``PING`` is repeated for up to ``boot_wait_s``. A device that
 reset in place (a brown-out) refuses ``SETP`` with ``ERR NOCAP`` (no cap since boot): the
-setpoint was not taken, so CAP is re-sent and the call fails with a CommError saying so.
+setpoint was not taken, so CAP is re-sent and the call fails with DeviceResetError saying so.
+A ``MOVE`` refused (``ERR STATE``: not homed) is checked against ``STAT`` too: a reset
+that lost the homing is a DeviceResetError, not a refusal of the move.
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from vel_gripper_driver import protocol as p
 from vel_gripper_driver.hal import (
     Backend,
     CommError,
+    DeviceResetError,
     HalError,
     LimitError,
     LockStatus,
@@ -393,7 +396,11 @@ class SerialTendonLock(TendonLock):
 
     def lock(self, locked_folds: int) -> None:
         steps = round(locked_folds * self.travel_per_fold_mm * self._spm)
-        _call(self._link, "MOVE", str(steps))
+        try:
+            _call(self._link, "MOVE", str(steps))
+        except LimitError:
+            self.status()  # ERR STATE after a reset (not homed): DeviceResetError, not a refusal
+            raise
 
     def engage(self) -> None:
         _call(self._link, "CLAMP", "1")
@@ -423,13 +430,14 @@ class SerialTendonLock(TendonLock):
 
 
 def _device_reset(link: SerialLink, evidence: str) -> None:
-    """The device reset in place: re-send the cap, then fail the call (CommError, latched
-    as comm_loss): its setpoint and homing went with the reset."""
+    """The device reset in place: re-send the cap, then fail the call with DeviceResetError:
+    its setpoint, clamp and homing went with the reset, and the call was not applied."""
     link.handshake()
     link.stats["device_resets"] += 1
-    raise CommError(
-        f"{link.config.port}: the device reset ({evidence}): cap re-sent; its setpoint "
-        "and homing were lost (nothing was applied), call recover"
+    raise DeviceResetError(
+        f"{link.config.port}: the device reset ({evidence}): cap re-sent; its setpoint, "
+        "clamp and homing were lost (nothing was applied)",
+        evidence,
     )
 
 

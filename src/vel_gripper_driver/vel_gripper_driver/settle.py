@@ -35,7 +35,7 @@ def settle_ended(target_kpa: float) -> Callable[[Snapshot], bool]:
     fault latches or another source changes the setpoint."""
 
     def ended(s: Snapshot) -> bool:
-        return bool(s.faults) or s.setpoint_kpa != target_kpa or within_band(s, target_kpa)
+        return bool(s.blocking_faults) or s.setpoint_kpa != target_kpa or within_band(s, target_kpa)
 
     return ended
 
@@ -47,8 +47,8 @@ def settle_result(
     :func:`settle_ended` held before the timeout)."""
     band = tracking_band_kpa(snap.config, target_kpa)
     reading = f"measured {snap.pressure_kpa:.1f} kPa"
-    if snap.faults:
-        names = ", ".join(f.code.value for f in snap.faults)
+    if snap.blocking_faults:
+        names = ", ".join(f.code.value for f in snap.blocking_faults)
         return Result(
             False,
             f"setpoint {target_kpa} kPa not reached: fault(s) {names} latched after "

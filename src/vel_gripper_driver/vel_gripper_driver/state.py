@@ -10,6 +10,7 @@ import enum
 import math
 from dataclasses import dataclass
 
+from vel_gripper_common import faults
 from vel_gripper_common.lock import Lock
 from vel_gripper_common.modes import DEFAULT_N_FOLDS, DEFAULT_TIP_FREE_FOLDS, GripperMode
 from vel_gripper_driver.hal import LockStatus
@@ -19,6 +20,7 @@ class Activity(enum.Enum):
     IDLE = "idle"
     SWITCHING = "switching"
     HOMING = "homing"
+    RESTORING = "restoring"  # bringing the lock and setpoint back after a device reset
 
 
 class Phase(enum.Enum):
@@ -39,6 +41,7 @@ class SetpointSource(enum.StrEnum):
     STREAM = "stream"  # the pressure_setpoint topic (watchdogged)
     VENT = "vent"
     FAULT = "fault"
+    RESET = "device_reset"  # the device reset in place: vented until the restore is done
 
 
 class FaultCode(enum.Enum):
@@ -50,12 +53,15 @@ class FaultCode(enum.Enum):
     MISSED_STEPS = "missed_steps"
     LOCK_FAILURE = "lock_failure"
     WATCHDOG = "setpoint_watchdog"
+    DEVICE_RESET = "device_reset"  # a warning: latched for the record, blocks nothing
 
 
 REGULATOR_FAULTS = frozenset(
     {FaultCode.COMM_LOSS, FaultCode.SENSOR, FaultCode.TRACKING, FaultCode.OVERPRESSURE}
 )
 LOCK_FAULTS = frozenset({FaultCode.STEPPER_STALL, FaultCode.MISSED_STEPS, FaultCode.LOCK_FAILURE})
+#: Latched and reported (at WARN), cleared by recover, but never blocking a command.
+WARNING_FAULTS = frozenset(c for c in FaultCode if c.value in faults.WARNING_FAULTS)
 
 
 @dataclass(frozen=True)
@@ -89,6 +95,9 @@ class ControllerConfig:
     position_tolerance_mm: float = 0.5
     motion_timeout_s: float = 5.0  # per phase (move, clamp, homing)
     sensor_fail_limit: int = 3  # consecutive failed reads before a sensor fault
+    # After a device reset in place: restore cap, lock and setpoint (False: cap only, and
+    # latch comm_loss until recover).
+    restore_after_device_reset: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_pressure_kpa) and self.max_pressure_kpa > 0):
@@ -138,6 +147,11 @@ class Snapshot:
     disabled_reason: str = ""  # why commands are refused (the lifecycle state); "" enabled
 
     @property
+    def blocking_faults(self) -> tuple[Fault, ...]:
+        """The latched faults that refuse commands (all but the warnings)."""
+        return blocking(self.faults)
+
+    @property
     def mode(self) -> GripperMode:
         return self.lock.mode
 
@@ -166,10 +180,17 @@ def within_band(state: Snapshot, setpoint_kpa: float) -> bool:
     return abs(error) <= tracking_band_kpa(state.config, setpoint_kpa)
 
 
+def blocking(latched: tuple[Fault, ...]) -> tuple[Fault, ...]:
+    """The faults in ``latched`` that refuse commands: all but :data:`WARNING_FAULTS`."""
+    return tuple(f for f in latched if f.code not in WARNING_FAULTS)
+
+
 def busy_text(activity: Activity, target_mode: GripperMode | None) -> str:
     if activity is Activity.SWITCHING and target_mode:
         return f"switching to {target_mode.value} mode"
-    return activity.value
+    if activity is Activity.RESTORING:
+        return "restoring the lock and setpoint after a device reset"
+    return str(activity.value)
 
 
 def check_setpoint(pressure_kpa: object, state: Snapshot) -> str | None:
@@ -189,8 +210,8 @@ def check_setpoint(pressure_kpa: object, state: Snapshot) -> str | None:
         return f"pressure setpoint {value!r} kPa is above max_pressure_kpa {cap} kPa"
     if value > 0.0 and state.disabled_reason:
         return f"pressure setpoint {value!r} kPa refused: {state.disabled_reason}"
-    if value > 0.0 and state.faults:
-        names = ", ".join(f.code.value for f in state.faults)
+    if value > 0.0 and state.blocking_faults:
+        names = ", ".join(f.code.value for f in state.blocking_faults)
         return f"pressure setpoint {value!r} kPa refused: latched fault(s) {names}; recover first"
     if value > 0.0 and state.activity is not Activity.IDLE:
         busy = busy_text(state.activity, state.target_mode)
@@ -233,7 +254,7 @@ def already_locked(target: Lock, state: Snapshot) -> Result | None:
     the request succeeds whatever the pressure. The node answers such requests from a snapshot.
     """
     if (
-        state.faults
+        state.blocking_faults
         or state.disabled_reason
         or state.activity is not Activity.IDLE
         or target != state.lock
