@@ -3,7 +3,7 @@
 A warning is latched for the record and cleared by ``recover`` like any fault, but it does
 not stop the gripper: the driver takes setpoints and motions while it is latched, and a
 client (the controller's goals, a grasp) must not end on it. ``device_reset``: the device
-reset in place and the driver restored its cap, lock and setpoint (the driver README,
+reset in place and the driver restored its cap, lock and setpoint (docs/velg-protocol.md,
 "Reset on open, and in place").
 """
 
