@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim import scenes
@@ -242,27 +243,27 @@ def test_the_lock_point_moves_to_any_fold_at_run_time():
     world.set_mode("tip")
     world.set_pressure(80e3)
     for free in (N_FOLDS - 1, 1, 5, 2, 8):  # lock more and fewer folds, both ways
-        world.set_tip_free_folds(free)
+        world.set_lock(Lock.from_free(N_FOLDS, free))
         world.settle()
         locked = N_FOLDS - free
-        assert world.locked_folds == locked and world.tip_free_folds == free
+        assert world.locked_folds == locked and world.lock.free_folds == free
         for f in world.state().fingers:
             assert np.all(f.fold_angle_rad[:locked] == 0.0)
             assert f.bend_angle_rad == pytest.approx(float(MODEL.angle(80e3, locked)), rel=0.01)
-    with pytest.raises(ValueError, match=r"tip_free_folds 0 must be in \[1, 9\]"):
-        world.set_tip_free_folds(0)
-    assert world.tip_free_folds == 8
+    with pytest.raises(ValueError, match=r"does not fit a finger of 10 folds"):
+        world.set_lock(Lock(N_FOLDS + 1, 2))
+    assert world.lock == Lock(N_FOLDS, 2)
+    assert world.tip_free_folds == 3  # the tip preset stays the scene's
 
 
 def test_recovery_keeps_the_lock_and_the_lock_point():
     """A blow-up while relocking from a bent pose: the fresh space gets the lock back."""
     cfg = replace(FREE, resolution=Resolution(1, 1.5e-3, 10))
     world = GripperWorld(MODEL, cfg, LAW)
-    world.set_tip_free_folds(4)
     world.set_pressure(130e3)
     world.step(0.1)
     assert world.instability_events >= 1
-    world.set_mode("tip")
+    world.set_lock(Lock.from_free(N_FOLDS, 4))
     world.step(2.5)
     locked = N_FOLDS - 4
     assert world.locked_folds == locked and not world.relocking

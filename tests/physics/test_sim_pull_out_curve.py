@@ -17,7 +17,7 @@ MODEL = default_model()
     ("obj", "locked", "pressures", "words"),
     [
         ("none", 0, (40.0,), "a pull-out needs an object"),
-        ("block_202g", 10, (40.0,), "locked 10 folds must be in [0, 9]"),
+        ("block_202g", 10, (40.0,), "locked_folds 10 must be in [0, 9] for 10 folds"),
         ("block_202g", 0, (200.0,), "must be in (0, 130] kPa"),
         ("block_202g", 0, (), "must be in (0, 130] kPa"),
     ],

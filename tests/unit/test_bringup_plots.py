@@ -91,3 +91,11 @@ def test_a_sample_takes_the_setpoint_and_the_contact_forces_when_reported():
     assert s is not None
     assert (s.setpoint_kpa, s.object_force_n, s.finger_force_n) == (50.0, 5.0, 0.8)
     assert math.isclose(s.left_rad, 0.3) and Sample.of(2.0, GripperState()) is None
+
+
+def test_the_caption_of_a_state_takes_the_lock_from_the_driver_status():
+    """One caption for the demo's pose picture and the CLI's grasp picture."""
+    assert plots.caption_of(GripperState()) == "- kPa, - mode, lock -"
+    status = DriverStatus("tip", 3, 7, 60.0, 59.4, True, True, False, (), 1.0)
+    state = GripperState(pressure_kpa=59.4, mode="tip", status=status)
+    assert plots.caption_of(state) == "59.4 kPa, tip mode, 3 free / 7 locked folds"

@@ -76,9 +76,10 @@ def test_the_old_modes_spellings_still_work_and_warn_naming_the_new(old, args, e
 
 # The sum between free and locked folds, written on a fold count: ``n_folds - x``,
 # ``n - free``, ``x.n_folds - locked`` and the like. A fold count less one (``n_folds - 1``,
-# the last fold's index or a pitch count) is not a lock and is not matched.
+# the last fold's index or a pitch count) is not a lock and is not matched, nor is a
+# chain's segment count (``finger.n - self.locked``: welded segments, not folds).
 LOCK_SUM = re.compile(
-    r"(?i)\bn(?:_folds)?\s*-\s*(?!1\b)\(?\s*[\w.]*(?:free|lock|tip|constrained)\w*"
+    r"(?i)(?:\bn_folds|(?<![.\w])n)\s*-\s*(?!1\b)\(?\s*[\w.]*(?:free|lock|tip|constrained)\w*"
     r"|\b(?:free|locked)\w*\s*=\s*[\w.]*\bn(?:_folds)?\s*-\s*\w"
 )
 #: The packages that depend on vel_gripper_common and so can use the Lock. The model and
@@ -125,16 +126,6 @@ def _lock_sums() -> list[str]:
 
 #: Files still to move to the Lock (a ratchet: it may only shrink, and must go empty).
 PENDING = {
-    "vel_gripper_driver/vel_gripper_driver/node.py",
-    "vel_gripper_driver/vel_gripper_driver/state.py",
-    "vel_gripper_driver/vel_gripper_driver/status.py",
-    "vel_gripper_sim/vel_gripper_sim/lab/auto.py",
-    "vel_gripper_sim/vel_gripper_sim/lab/findings.py",
-    "vel_gripper_sim/vel_gripper_sim/lab/pull_out.py",
-    "vel_gripper_sim/vel_gripper_sim/lab/pull_out_curve.py",
-    "vel_gripper_sim/vel_gripper_sim/quasi_static/solver.py",
-    "vel_gripper_sim/vel_gripper_sim/scenes.py",
-    "vel_gripper_sim/vel_gripper_sim/session.py",
     "vel_gripper_controller/vel_gripper_controller/grasp.py",
     "vel_gripper_bringup/vel_gripper_bringup/client.py",
 }
@@ -164,7 +155,13 @@ def test_the_guard_catches_the_sum_in_its_spellings(line):
 
 @pytest.mark.parametrize(
     "line",
-    ["return (self.n_folds - 1) * pitch", "range(n_folds - 1)", "x = n - 1", "n_free = n_total"],
+    [
+        "return (self.n_folds - 1) * pitch",
+        "range(n_folds - 1)",
+        "x = n - 1",
+        "n_free = n_total",
+        "return self.fingers[0].n - self.locked",
+    ],
 )
 def test_the_guard_leaves_a_fold_count_less_one_alone(line):
     assert not LOCK_SUM.search(line)

@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import pytest
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.resolution import Resolution
@@ -94,15 +95,35 @@ def test_a_stale_pressure_stream_relaxes_the_fingers():
 def test_the_lock_at_any_fold_survives_a_rebuild():
     s = SimSession(MODEL, FREE)
     n = s.world.dims.n_folds
-    s.set_locked_folds(4)
+    s.set_lock(Lock(n, 4))
     assert (s.world.mode, s.world.locked_folds) == ("tip", 4)
     s.reconfigure(s.with_changes(opening_m=0.2))
-    assert s.world.locked_folds == 4
-    s.set_locked_folds(0)
+    assert s.world.lock == Lock(n, 4)
+    s.set_lock(Lock.full(n))
     assert (s.world.mode, s.world.locked_folds) == ("full", 0)
-    with pytest.raises(ValueError, match=rf"locked_folds {n} is outside \[0, {n - 1}\]"):
-        s.set_locked_folds(n)
+    with pytest.raises(ValueError, match=r"lock of 12 folds \(2 free, 10 locked of 12\)"):
+        s.set_lock(Lock(12, 10))
     assert s.world.locked_folds == 0
+
+
+def test_a_mode_follows_the_tip_preset_across_a_rebuild():
+    s = SimSession(MODEL, FREE)
+    s.set_mode("tip")
+    assert s.world.locked_folds == 7  # the scene's preset: 3 free
+    s.reconfigure(s.with_changes(tip_free_folds=4))
+    assert s.world.lock == Lock(10, 6)
+
+
+def test_the_old_set_locked_folds_warns_and_still_locks():
+    s = SimSession(MODEL, FREE)
+    with pytest.warns(DeprecationWarning, match=r"set_locked_folds is deprecated; use .*set_lock"):
+        s.set_locked_folds(4)
+    assert s.world.lock == Lock(10, 4)
+    with (
+        pytest.warns(DeprecationWarning),
+        pytest.raises(ValueError, match=r"locked_folds 10 must be in \[0, 9\] for 10 folds"),
+    ):
+        s.set_locked_folds(10)
 
 
 def test_blow_up_latches_a_fault_until_reset():

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.health import SimulationUnstableError
@@ -19,7 +20,7 @@ from vel_gripper_sim.resolution import (
     segments_for_curvature,
     stable_dt_s,
 )
-from vel_gripper_sim.scenes import FREE_OPENING_M, close_on
+from vel_gripper_sim.scenes import FREE_OPENING_M, close_on, lock_setting
 from vel_gripper_sim.world import GripperWorld
 from vel_gripper_sim.world_types import SceneConfig
 
@@ -120,6 +121,25 @@ def test_tip_free_folds_out_of_range_rejected(free):
     """The driver's range, [1, n_folds - 1]: tip mode must lock at least one fold."""
     with pytest.raises(ValueError, match=rf"tip_free_folds {free} must be in \[1, 9\]"):
         GripperWorld(MODEL, SceneConfig(tip_free_folds=free), LAW)
+
+
+def test_the_old_set_tip_free_folds_warns_and_moves_the_preset():
+    world = GripperWorld(MODEL, SceneConfig(), LAW)
+    with pytest.warns(DeprecationWarning, match=r"set_tip_free_folds is deprecated; .*set_lock"):
+        world.set_tip_free_folds(4)
+    assert (world.tip_free_folds, world.locked_folds) == (4, 0)  # full mode: only the preset
+    world.set_mode("tip")
+    assert world.lock == Lock(10, 6)
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match=r"\[1, 9\]"):
+        world.set_tip_free_folds(0)
+    assert world.lock == Lock(10, 6)
+
+
+def test_the_old_lock_setting_warns_and_gives_mode_and_free_folds():
+    with pytest.warns(DeprecationWarning, match="lock_setting is deprecated"):
+        assert lock_setting(MODEL, 4) == ("tip", 6)
+    with pytest.warns(DeprecationWarning):
+        assert lock_setting(MODEL, 0) == ("full", 3)
 
 
 def test_all_but_one_fold_free_is_accepted_and_locks_one():

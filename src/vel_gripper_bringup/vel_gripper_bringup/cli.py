@@ -216,17 +216,10 @@ def _recorder(c: GripperClient) -> Any:
 
 def _plot_grasp(c: GripperClient, recorder: Any, a: argparse.Namespace, held: bool) -> None:
     """The grasp's final pose beside its pressure and force against time, to ``--plot``."""
-    from vel_gripper_bringup.plots import chart_grasp, lock_caption  # noqa: PLC0415 - matplotlib
+    from vel_gripper_bringup.plots import caption_of, chart_grasp  # noqa: PLC0415 - matplotlib
 
     recorder.stop()
-    state = c.snapshot()
-    status = state.status
-    caption = lock_caption(
-        state.pressure_kpa,
-        state.mode,
-        None if status is None else status.free_folds,
-        None if status is None else status.locked_folds,
-    )
+    caption = caption_of(c.snapshot())
     title = f"grasp {a.object or ''} ({a.mode}): {'held' if held else 'failed'}".replace("  ", " ")
     chart_grasp(recorder.markers, recorder.samples, title, caption, a.plot)
     print(f"picture: {a.plot}")

@@ -38,7 +38,7 @@ from vel_gripper_bringup.launcher import (
     LaunchConfig,
     board_overrides,
 )
-from vel_gripper_bringup.plots import chart_pose, chart_timeline, lock_caption
+from vel_gripper_bringup.plots import caption_of, chart_pose, chart_timeline
 from vel_gripper_bringup.recorder import SAMPLE_PERIOD_S, Recorder
 from vel_gripper_common import names
 from vel_gripper_common.modes import GripperMode
@@ -241,17 +241,6 @@ def write_results(rows: list[Row], rec: Recorder, path: Path) -> None:
     path.write_text(json.dumps(doc, indent=2, allow_nan=True))
 
 
-def _caption(state: GripperState) -> str:
-    """Pressure, mode and lock now, for a pose picture."""
-    status = state.status
-    return lock_caption(
-        state.pressure_kpa,
-        state.mode,
-        None if status is None else status.free_folds,
-        None if status is None else status.locked_folds,
-    )
-
-
 def _bag(client: GripperClient, path: Path | None) -> AbstractContextManager[Any]:
     """A bag recorder on the client's node, or nothing."""
     if path is None:
@@ -294,7 +283,7 @@ def _run(args: argparse.Namespace, config: LaunchConfig) -> int:
             chart_pose(
                 rec.markers,
                 f"{step.title}: {step.object_spec}",
-                _caption(client.snapshot()),
+                caption_of(client.snapshot()),
                 args.out / f"demo_pose_{i - 1}.png",
             )
             r = rows[-1]

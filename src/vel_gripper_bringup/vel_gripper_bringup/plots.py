@@ -20,6 +20,7 @@ from matplotlib.patches import Circle, FancyArrow, Polygon
 from visualization_msgs.msg import Marker
 
 from vel_gripper_bringup.recorder import Sample
+from vel_gripper_bringup.state import GripperState
 
 #: Marker namespaces the sim publishes (vel_gripper_sim.markers) and their colours here.
 FINGER_COLOUR, OBJECT_COLOUR, PALM_COLOUR = "tab:blue", "tab:brown", "0.4"
@@ -193,6 +194,18 @@ def chart_grasp(
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
+
+
+def caption_of(state: GripperState) -> str:
+    """The caption of a pose picture: the pressure, mode and lock of ``state`` now
+    (:func:`lock_caption`; the lock from the driver's status, '-' before the first)."""
+    status = state.status
+    return lock_caption(
+        state.pressure_kpa,
+        state.mode,
+        None if status is None else status.free_folds,
+        None if status is None else status.locked_folds,
+    )
 
 
 def lock_caption(

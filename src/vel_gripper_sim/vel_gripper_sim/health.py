@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vel_gripper_common.modes import GripperMode
+from vel_gripper_common.lock import Lock
 from vel_gripper_sim.chain import write_body as _write_body
 from vel_gripper_sim.contacts import FINGER_NAMES
 
@@ -49,8 +49,8 @@ class WorldCheckpoint:
     health_checks: int
     instability_events: int
     pressure_pa: float
-    mode: GripperMode
-    tip_free_folds: int
+    lock: Lock
+    tip_free_folds: int  # the tip preset
     object_force: tuple[float, float]
     object_supported: bool
     object_shear_n: float
@@ -74,7 +74,7 @@ class WorldHealth:
     _healthy_steps: int
     _snapshot: dict[str, np.ndarray]
     _pressure_pa: float
-    _mode: GripperMode
+    _lock: Lock
     _tip_free_folds: int
     _support: list[pymunk.Constraint]
     _object_force: tuple[float, float]
@@ -89,7 +89,7 @@ class WorldHealth:
         def _update_springs(
             self, all_joints: bool, state: dict[str, np.ndarray] | None = None
         ) -> None: ...
-        def set_mode(self, mode: GripperMode | str) -> None: ...
+        def set_lock(self, lock: Lock) -> None: ...
         def release_object(self) -> None: ...
         def set_object_shear(self, max_force_n: float) -> None: ...
         def _moving_phase(self) -> Phase: ...
@@ -185,7 +185,7 @@ class WorldHealth:
             health_checks=self._checks,
             instability_events=self.instability_events,
             pressure_pa=self._pressure_pa,
-            mode=self._mode,
+            lock=self._lock,
             tip_free_folds=self._tip_free_folds,
             object_force=self._object_force,
             object_supported=bool(self._support),
@@ -207,7 +207,7 @@ class WorldHealth:
         if cp.object_shear_n:
             self.set_object_shear(cp.object_shear_n)
         self._tip_free_folds = cp.tip_free_folds
-        self.set_mode(cp.mode)  # relocks from the snapshot's pose, as the drive left it
+        self.set_lock(cp.lock)  # relocks from the snapshot's pose, as the drive left it
         self._pressure_pa = cp.pressure_pa
         self._snapshot = cp.snapshot
         self._update_springs(all_joints=True)

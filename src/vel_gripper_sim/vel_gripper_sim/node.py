@@ -65,6 +65,7 @@ from visualization_msgs.msg import MarkerArray
 
 from vel_gripper_common import names, qos
 from vel_gripper_common.callbacks import GuardedNode, guarded_callback
+from vel_gripper_common.lock import Lock
 from vel_gripper_common.parameters import declare_all, serve_parameters
 from vel_gripper_common.process import run_node
 from vel_gripper_interfaces.msg import GripperStatus
@@ -264,7 +265,7 @@ class SimNode(GuardedNode):
     def _on_status(self, msg: GripperStatus) -> None:
         self._status_heard = True
         try:
-            self.session.set_locked_folds(int(msg.locked_folds))
+            self.session.set_lock(Lock(self.session.n_folds, int(msg.locked_folds)))
         except ValueError as exc:
             self.get_logger().warning(
                 f"ignored status: {exc}", throttle_duration_sec=LOG_THROTTLE_S

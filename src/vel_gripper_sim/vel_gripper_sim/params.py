@@ -4,7 +4,8 @@ and read-only flag (declared in this order by :class:`~vel_gripper_sim.node.SimN
 from __future__ import annotations
 
 from vel_gripper_common import names
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
+from vel_gripper_common.lock import fold_range
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS
 from vel_gripper_common.parameters import ParamSpec
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, PRESSURE_TIMEOUT_S
 from vel_gripper_sim.world_types import (
@@ -53,7 +54,7 @@ def _scene_parameters(n_folds: int) -> list[ParamSpec]:
             "tip_free_folds",
             DEFAULT_TIP_FREE_FOLDS,
             "folds left free in tip mode (match the driver's)",
-            int_range=tip_free_folds_range(n_folds),
+            int_range=fold_range(n_folds, "tip_free_folds"),
         ),
         ParamSpec(
             "lock_law",

@@ -9,11 +9,13 @@ are :mod:`vel_gripper_sim.lab`'s. This module imports no ROS and no plotting.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked_folds
+from vel_gripper_common.lock import Lock
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_model.effective_length import TABLE_TOP_INSET_M
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
@@ -78,7 +80,7 @@ def pinch_opening_m(
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
 ) -> float:
     """Opening at which free fingertips would squeeze PINCH_SQUEEZE_M into the object."""
-    locked = locked_folds(model.geometry.n_folds, tip_free_folds, mode)
+    locked = Lock.for_mode(model.geometry.n_folds, mode, tip_free_folds).locked_folds
     reach = float(np.max(model.centerline(pressure_pa, locked)[:, 1]))
     return spec.extent_m[0] + 2.0 * max(reach - PINCH_SQUEEZE_M, 0.001)
 
@@ -117,18 +119,33 @@ def table_top_depth_m(model: FingerModel, height_m: float) -> float:
 
 
 def lock_setting(model: FingerModel, locked: int) -> tuple[GripperMode, int]:
-    """(mode, tip_free_folds) that lock ``locked`` proximal folds (0: full mode)."""
-    n = model.geometry.n_folds
-    if locked == 0:
-        return GripperMode.FULL, DEFAULT_TIP_FREE_FOLDS
-    return GripperMode.TIP, n - locked
+    """Deprecated: pass ``Lock(n_folds, locked)`` to the scene (:func:`pull_out_grasp`).
+
+    (mode, tip_free_folds) that lock ``locked`` proximal folds (0: full mode)."""
+    warnings.warn(
+        "scenes.lock_setting is deprecated; pass Lock(n_folds, locked_folds) as the scene's lock",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    lock = Lock(model.geometry.n_folds, locked)
+    free = lock.free_folds if lock.locked_folds else DEFAULT_TIP_FREE_FOLDS
+    return lock.mode, free
+
+
+def as_lock(
+    model: FingerModel, lock: Lock | GripperMode | str, tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
+) -> Lock:
+    """``lock`` itself, or the lock of a mode (full, or tip at ``tip_free_folds``)."""
+    if isinstance(lock, Lock):
+        return lock
+    return Lock.for_mode(model.geometry.n_folds, lock, tip_free_folds)
 
 
 def pull_out_grasp(
     model: FingerModel,
     spec: ObjectSpec,
     pressure_pa: float,
-    mode: GripperMode | str,
+    lock: Lock | GripperMode | str,
     *,
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
     depth_m: float | None = None,
@@ -138,6 +155,7 @@ def pull_out_grasp(
 ) -> GripperWorld:
     """An object closed on at ``pressure_pa``, still on its support, gravity off.
 
+    ``lock``: a :class:`Lock`, or a mode (tip at the preset ``tip_free_folds``).
     ``depth_m`` None: the table-top placement; ``opening_m`` None: the object's width
     plus PULL_CLEARANCE_M a side.
     """
@@ -152,7 +170,7 @@ def pull_out_grasp(
         tip_free_folds=tip_free_folds,
     )
     world = GripperWorld(model, config, law)
-    world.set_mode(mode)
+    world.set_lock(as_lock(model, lock, tip_free_folds))
     close_on(world, pressure_pa)
     return world
 

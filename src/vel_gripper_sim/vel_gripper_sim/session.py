@@ -1,7 +1,8 @@
 """A running simulation as the node sees it: inputs, pacing, faults. No ROS.
 
 :class:`SimSession` owns a :class:`~vel_gripper_sim.world.GripperWorld`, keeps
-the latest pressure and mode across scene changes and resets, paces sim time
+the latest pressure and lock (a :class:`~vel_gripper_common.lock.Lock`) across
+scene changes and resets, paces sim time
 against a wall clock at a real-time factor, and latches a fault when the world
 blows up beyond recovery (cleared by :meth:`reset`). Once the driver has been
 heard, a pressure stream that stops for ``pressure_timeout_s`` relaxes the
@@ -12,9 +13,11 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, replace
 from typing import Any
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
@@ -69,7 +72,7 @@ class SimSession:
         self.pacing = pacing or Pacing()
         self._pressure_pa = 0.0
         self._mode = GripperMode.FULL
-        self._tip_free_folds: int | None = None  # the lock point set at run time, if any
+        self._lock: Lock | None = None  # the lock set_lock gave (the driver's); None: the mode's
         self.fault = ""
         self._time_offset_s = 0.0
         self._anchor: tuple[float, float] | None = None  # (wall_s, sim_s)
@@ -83,9 +86,10 @@ class SimSession:
     # -- configuration ---------------------------------------------------------
     def _make_world(self, config: SceneConfig) -> GripperWorld:
         world = GripperWorld(self.model, config, self.law)
-        if self._tip_free_folds is not None:
-            world.set_tip_free_folds(self._tip_free_folds)
-        world.set_mode(self._mode)
+        if self._lock is not None:
+            world.set_lock(self._lock)
+        else:  # a mode: tip is the scene's preset, which a rebuild may have moved
+            world.set_mode(self._mode)
         world.set_pressure(self._pressure_pa)
         return world
 
@@ -132,24 +136,33 @@ class SimSession:
             self.set_pressure(0.0)
             self.pressure_stale = True
 
+    @property
+    def n_folds(self) -> int:
+        """Folds per finger of the model: the fold count a :class:`Lock` must have."""
+        return self.world.dims.n_folds
+
     def set_mode(self, mode: GripperMode | str) -> None:
-        """ValueError for an unknown mode; the previous mode then stays."""
+        """Full mode or the scene's tip preset (a peer without a status); ValueError for an
+        unknown mode, the previous lock then stays."""
         self.world.set_mode(mode)
         self._mode = self.world.mode
+        self._lock = None
+
+    def set_lock(self, lock: Lock) -> None:
+        """The lock in force (the driver's status): kept across rebuilds and resets.
+        ValueError for a lock of another fold count; the previous lock then stays."""
+        self.world.set_lock(lock)
+        self._lock = lock
 
     def set_locked_folds(self, locked_folds: int) -> None:
-        """The lock at any fold (the driver's ``status.locked_folds``): 0 is full mode,
-        1..n-1 tip mode with that many proximal folds locked. ValueError outside that
-        range; the previous lock then stays."""
-        n = self.world.dims.n_folds
-        if not 0 <= locked_folds < n:
-            raise ValueError(f"locked_folds {locked_folds} is outside [0, {n - 1}]")
-        if locked_folds == 0:
-            self.set_mode(GripperMode.FULL)
-            return
-        self.world.set_tip_free_folds(n - locked_folds)
-        self._tip_free_folds = n - locked_folds
-        self.set_mode(GripperMode.TIP)
+        """Deprecated: use :meth:`set_lock` (``Lock(n_folds, locked_folds)``)."""
+        warnings.warn(
+            "SimSession.set_locked_folds is deprecated; use "
+            "SimSession.set_lock(Lock(n_folds, locked_folds))",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        self.set_lock(Lock(self.n_folds, locked_folds))
 
     def release_object(self) -> bool:
         """Take away the object's support; False if the scene has no object."""

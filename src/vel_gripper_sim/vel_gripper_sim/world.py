@@ -18,14 +18,14 @@ equilibrium, secant stiffness). The springs carry no damping: pymunk applies a
 rotary spring's damping to the relative spin about the bodies' centres of
 gravity, which fights the pivots and tears the chain apart (measured). The
 fingers are damped mass-proportionally through ``Space.damping`` instead,
-with the object exempt. The tendon lock
-of tip mode welds the segments of the ``n_folds - tip_free_folds`` proximal
-folds to the mount (kinematic bodies, their joints out of the space): the
-locked section is one rigid body with the palm, exact under any load, not an
-iterative constraint that gives. Locking while bent first drives the section
-straight at :data:`RELOCK_RATE_RAD_S` (as the tendon pulls it straight), in
-legs of :data:`RELOCK_LEG_S`; unlocking gives the segments back their mass,
-pose and velocity and fresh joints.
+with the object exempt. The tendon lock (a
+:class:`~vel_gripper_common.lock.Lock`, :meth:`GripperWorld.set_lock`) welds the
+segments of its locked proximal folds to the mount (kinematic bodies, their
+joints out of the space): the locked section is one rigid body with the palm,
+exact under any load, not an iterative constraint that gives. Locking while bent
+first drives the section straight at :data:`RELOCK_RATE_RAD_S` (as the tendon
+pulls it straight), in legs of :data:`RELOCK_LEG_S`; unlocking gives the
+segments back their mass, pose and velocity and fresh joints.
 
 The chain itself is :mod:`vel_gripper_sim.chain`, contact measurement
 :mod:`vel_gripper_sim.contacts`, plot and marker geometry
@@ -41,13 +41,15 @@ class built from parts in modules of their own: the object and the loads on it
 from __future__ import annotations
 
 import math
+import warnings
 from collections import deque
 
 import numpy as np
 import pymunk
 
 from vel_gripper_common import layout
-from vel_gripper_common.modes import GripperMode, check_tip_free_folds, locked_folds
+from vel_gripper_common.lock import Lock
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim import outlines
 from vel_gripper_sim._chipmunk import read_bodies, step_many
@@ -109,7 +111,7 @@ class GripperWorld(HeldObject, AdaptiveFidelity, WorldHealth):
         self.law = law or FoldLaw(model)
         self.dims = finger_dims(model)
         cfg = self.config
-        problem = check_tip_free_folds(cfg.tip_free_folds, self.dims.n_folds)
+        problem = Lock.check(self.dims.n_folds, cfg.tip_free_folds, "tip_free_folds")
         if problem is not None:
             raise ValueError(problem)
         if cfg.obj is not None and cfg.obj.extent_m[0] >= cfg.opening_m:
@@ -215,8 +217,8 @@ class GripperWorld(HeldObject, AdaptiveFidelity, WorldHealth):
         self._stiff = np.zeros((2, n))  # what the pymunk springs hold now
         self._rest = np.zeros((2, n))
         self._pressure_pa = 0.0
-        self._mode = GripperMode.FULL
-        self._tip_free_folds = cfg.tip_free_folds
+        self._lock = Lock.full(self.dims.n_folds)  # the lock in force
+        self._tip_free_folds = cfg.tip_free_folds  # the preset set_mode("tip") takes
         #: Joint angles (2, locked joints) the relock drive reaches at the end of
         #: its current leg, in ``_leg_left`` steps; None when welded at rest.
         self._relock: np.ndarray | None = None
@@ -247,16 +249,22 @@ class GripperWorld(HeldObject, AdaptiveFidelity, WorldHealth):
 
     @property
     def mode(self) -> GripperMode:
-        return self._mode
+        return self._lock.mode
+
+    @property
+    def lock(self) -> Lock:
+        """The tendon lock in force (:meth:`set_lock`)."""
+        return self._lock
 
     @property
     def locked_folds(self) -> int:
         """Proximal folds the tendon holds straight now."""
-        return locked_folds(self.dims.n_folds, self._tip_free_folds, self._mode)
+        return self._lock.locked_folds
 
     @property
     def tip_free_folds(self) -> int:
-        """Folds left free in tip mode now (:meth:`set_tip_free_folds`)."""
+        """The tip preset: the free folds ``set_mode("tip")`` locks at (the scene's
+        ``tip_free_folds``); :meth:`set_lock` does not change it."""
         return self._tip_free_folds
 
     @property
@@ -286,27 +294,43 @@ class GripperWorld(HeldObject, AdaptiveFidelity, WorldHealth):
             self._wake()
             self._update_springs(all_joints=True)
 
+    def set_lock(self, lock: Lock) -> None:
+        """Lock ``lock.locked_folds`` proximal folds straight (0: full mode, every fold
+        free). ValueError for a lock of another fold count, state unchanged."""
+        if lock.n_folds != self.dims.n_folds:
+            raise ValueError(
+                f"lock of {lock.n_folds} folds ({lock.describe()}) does not fit a finger "
+                f"of {self.dims.n_folds} folds"
+            )
+        if lock == self._lock:
+            return
+        self._lock = lock
+        self._apply_lock()
+
     def set_mode(self, mode: GripperMode | str) -> None:
-        """``full`` frees every fold; ``tip`` locks the proximal ones straight."""
+        """``full`` frees every fold; ``tip`` is the tip preset (:attr:`tip_free_folds`)."""
         try:
             new = GripperMode(mode)
         except ValueError:
             names = tuple(m.value for m in GripperMode)
             raise ValueError(f"mode {mode!r} must be one of {names}") from None
-        if new is self._mode:
-            return
-        self._mode = new
-        self._apply_lock()
+        self.set_lock(Lock.for_mode(self.dims.n_folds, new, self._tip_free_folds))
 
     def set_tip_free_folds(self, tip_free_folds: int) -> None:
-        """Move the lock point: ``tip_free_folds`` distal folds bend in tip mode, the
-        rest are locked (at once if tip mode is on). ValueError outside
-        ``tip_free_folds_range``, state unchanged."""
-        problem = check_tip_free_folds(tip_free_folds, self.dims.n_folds)
-        if problem is not None:
-            raise ValueError(problem)
+        """Deprecated: use :meth:`set_lock` (``Lock.from_free(n_folds, free_folds)``).
+
+        Moves the tip preset, and the lock at once if tip mode is on, as it always did."""
+        warnings.warn(
+            "GripperWorld.set_tip_free_folds is deprecated; use "
+            "GripperWorld.set_lock(Lock.from_free(n_folds, free_folds))",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        lock = Lock.tip(self.dims.n_folds, tip_free_folds)  # ValueError: state unchanged
         if tip_free_folds != self._tip_free_folds:
             self._tip_free_folds = tip_free_folds
+            if self._lock.locked_folds:
+                self._lock = lock
             self._apply_lock()
 
     def _apply_lock(self) -> None:

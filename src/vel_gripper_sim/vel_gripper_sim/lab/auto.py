@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS
+from vel_gripper_common.lock import Lock
 from vel_gripper_model import Choice, FingerModel, choose_effective_length
 from vel_gripper_model.effective_length import PLACEMENT_ERROR_M
 from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
@@ -23,7 +23,6 @@ from vel_gripper_sim.objects import BOX_SHAPES, PRESETS, ObjectSpec
 from vel_gripper_sim.scenes import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
-    lock_setting,
     pull_cylinder,
     table_top_depth_m,
 )
@@ -100,17 +99,15 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
     opening = width + 2.0 * PULL_CLEARANCE_M
     choice = _model_choice(case, opening)
     n = model.geometry.n_folds
-    tip = n - DEFAULT_TIP_FREE_FOLDS
+    tip = Lock.tip(n).locked_folds
     compared = {0: case.pressure_pa, tip: case.pressure_pa, choice.locked_folds: choice.pressure_pa}
 
     def pull(locked: int, pressure_pa: float, offset_m: float) -> tuple[float, bool]:
-        mode, free = lock_setting(model, locked)
         row = pull_out_object(
             model,
             spec,
             pressure_pa,
-            mode,
-            tip_free_folds=free,
+            Lock(n, locked),
             depth_m=case.depth_m + offset_m,
             opening_m=opening,
             law=cached_law(model),

@@ -10,13 +10,14 @@ from typing import Any
 
 import numpy as np
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import finger_dims
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.outlines import centroid
-from vel_gripper_sim.scenes import close_on, lock_setting
+from vel_gripper_sim.scenes import close_on
 from vel_gripper_sim.world import GripperWorld
 from vel_gripper_sim.world_types import SceneConfig
 
@@ -119,15 +120,13 @@ def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
     """Close on the fixed sample in steps up to each pressure; the face length within
     CONFORMITY_TOLERANCE_M of it, the two fingers' mean, at each."""
     width, _ = case.sample.spec.extent_m
-    mode, free = lock_setting(case.model, case.locked)
     config = SceneConfig(
         opening_m=width + 2.0 * CONFORMITY_CLEARANCE_M,
         gravity_m_s2=0.0,
         obj=replace(case.sample.spec, depth_m=case.depth_m),
-        tip_free_folds=free,
     )
     world = GripperWorld(case.model, config, cached_law(case.model))
-    world.set_mode(mode)
+    world.set_lock(Lock(case.model.geometry.n_folds, case.locked))
     rows = []
     for p in case.pressures_pa:
         close_on(world, p)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS
+from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.lab.conformity import (
     CONFORMITY_DEPTHS_FRAC,
@@ -96,7 +96,7 @@ def paper(model: FingerModel, jobs: int = 1, scope: PaperScope = FULL_SCOPE) -> 
     grasp = grasp_all(model, pressures_pa=scope.grasp_pressures_pa, jobs=jobs)
     for row in grasp["rows"]:
         row.pop("outline")  # the grasp experiment's chart needs them; the table does not
-    tip = model.geometry.n_folds - DEFAULT_TIP_FREE_FOLDS
+    tip = Lock.tip(model.geometry.n_folds).locked_folds
     return {
         "experiment": "paper",
         "note": "sim results of the placeholder finger; 'paper' quotes the paper's text",

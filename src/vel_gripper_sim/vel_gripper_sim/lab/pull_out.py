@@ -11,7 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, locked_folds
+from vel_gripper_common.lock import Lock
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
@@ -21,7 +22,7 @@ from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
     PULL_CLEARANCE_M,
-    lock_setting,
+    as_lock,
     pull_cylinder,
     pull_out_grasp,
     table_top_depth_m,
@@ -80,7 +81,7 @@ def pull_out_object(
     model: FingerModel,
     spec: ObjectSpec,
     pressure_pa: float,
-    mode: GripperMode | str,
+    lock: Lock | GripperMode | str,
     *,
     tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
     depth_m: float | None = None,
@@ -96,14 +97,15 @@ def pull_out_object(
     The force is 0 if the fingers did not touch it (time-averaged, :func:`mean_grasp`),
     None if it held up to ``max_pull_n``. ``shear_pa`` > 0 adds the area friction of a
     soft skin: ``shear_pa`` times the finger depth times the face length within
-    SKIN_DEPTH_M of the object, re-measured every PULL_CHUNK_S.
+    SKIN_DEPTH_M of the object, re-measured every PULL_CHUNK_S. ``lock``: a
+    :class:`Lock`, or a mode (tip at ``tip_free_folds``).
     """
+    lock = as_lock(model, lock, tip_free_folds)
     world = pull_out_grasp(
         model,
         spec,
         pressure_pa,
-        mode,
-        tip_free_folds=tip_free_folds,
+        lock,
         depth_m=depth_m,
         opening_m=opening_m,
         law=law,
@@ -136,8 +138,8 @@ def pull_out_object(
     return {
         "object": spec.name or spec.shape,
         "pressure_kpa": pressure_pa / KPA,
-        "mode": GripperMode(mode),
-        "locked_folds": locked_folds(model.geometry.n_folds, tip_free_folds, mode),
+        "mode": lock.mode,
+        "locked_folds": lock.locked_folds,
         "lock_law": lock_law,
         "opening_mm": config.opening_m * 1e3,
         "depth_mm": config.obj.depth_m * 1e3,
@@ -166,7 +168,7 @@ def pull_out_force(
     model: FingerModel,
     diameter_m: float,
     pressure_pa: float,
-    mode: GripperMode | str,
+    lock: Lock | GripperMode | str,
     friction: float = 0.8,
     law: FoldLaw | None = None,
     lock_law: str = SceneConfig.lock_law,
@@ -182,7 +184,7 @@ def pull_out_force(
         model,
         pull_cylinder(diameter_m, friction),
         pressure_pa,
-        mode,
+        lock,
         tip_free_folds=tip_free_folds,
         depth_m=depth_m,
         opening_m=opening_m,
@@ -215,14 +217,12 @@ class PullCase:
 
 
 def run_pull_case(case: PullCase) -> dict[str, Any]:
-    mode, free = lock_setting(case.model, case.locked)
     row = pull_out_force(
         case.model,
         case.diameter_m,
         case.pressure_pa,
-        mode,
+        Lock(case.model.geometry.n_folds, case.locked),
         law=cached_law(case.model),
-        tip_free_folds=free,
         depth_m=case.depth_m,
         opening_m=case.opening_m,
         shear_pa=case.shear_pa,
@@ -282,7 +282,7 @@ def pull_out(
     D + 1 mm opening every lock count in ``locks`` (default 0..n-1); full and tip also
     at their best depth and at the fixed opening FIXED_OPENING_M."""
     n = model.geometry.n_folds
-    tip = n - DEFAULT_TIP_FREE_FOLDS
+    tip = Lock.tip(n).locked_folds
     locks = list(range(n)) if locks is None else list(locks)
     modes = [x for x in (0, tip) if x in locks]
     grid = list(itertools.product(diameters_m, pressures_pa))

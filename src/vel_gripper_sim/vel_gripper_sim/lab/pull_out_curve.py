@@ -9,12 +9,12 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.lab.pull_out import PULL_MAX_N, pull_out_object
 from vel_gripper_sim.objects import parse_object_spec
-from vel_gripper_sim.scenes import lock_setting
 
 #: The paper's test pressures above the first contact (kPa).
 DEFAULT_PRESSURES_KPA = (40.0, 70.0, 100.0, 130.0)
@@ -24,13 +24,11 @@ def _point(case: tuple[FingerModel, str, int, float]) -> dict[str, Any]:
     model, obj, locked, pressure_kpa = case
     spec = parse_object_spec(obj)
     assert spec is not None  # checked by pull_out_curve
-    mode, tip_free_folds = lock_setting(model, locked)
     row = pull_out_object(
         model,
         spec,
         pressure_kpa * KPA,
-        mode,
-        tip_free_folds=tip_free_folds,
+        Lock(model.geometry.n_folds, locked),
         law=cached_law(model),
     )
     return {"pressure_kpa": pressure_kpa, "pull_out_n": row["pull_out_force_n"]}
@@ -47,9 +45,7 @@ def pull_out_curve(
     folds locked, at each pressure; ValueError naming a bad object, lock or pressure."""
     if parse_object_spec(obj) is None:
         raise ValueError(f"object {obj!r}: a pull-out needs an object")
-    n = model.geometry.n_folds
-    if not 0 <= locked <= n - 1:
-        raise ValueError(f"locked {locked!r} folds must be in [0, {n - 1}]")
+    lock = Lock(model.geometry.n_folds, locked)  # ValueError naming the lock and its range
     cap = PAPER_TESTED_MAX_PRESSURE_PA / KPA
     bad = [p for p in pressures_kpa if not 0.0 < p <= cap]
     if bad or not pressures_kpa:
@@ -58,8 +54,8 @@ def pull_out_curve(
     rows = parallel_map(_point, cases, jobs)
     return {
         "object": obj,
-        "locked_folds": locked,
-        "free_folds": n - locked,
+        "locked_folds": lock.locked_folds,
+        "free_folds": lock.free_folds,
         "max_pull_n": PULL_MAX_N,
         "rows": rows,
     }

@@ -20,7 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from vel_gripper_common.modes import GripperMode, locked_folds
+from vel_gripper_common.lock import Lock
+from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FingerDims, FoldLaw, finger_dims
 from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
@@ -127,7 +128,8 @@ class QuasiStaticGrasp:
         """Full or tip (the rigid lock at ``config.tip_free_folds``); only while the
         fingers are straight (the quasi-static scene locks before it closes)."""
         self.mode = GripperMode(mode)
-        n_locked = locked_folds(self.model.geometry.n_folds, self.config.tip_free_folds, mode)
+        n_folds = self.model.geometry.n_folds
+        n_locked = Lock.for_mode(n_folds, mode, self.config.tip_free_folds).locked_folds
         phi, pose = self.prob.split(self.q)
         if np.any(phi[:, : n_locked * self.prob.k] != 0.0):
             raise UnsupportedSceneError("relocking a bent finger is not modelled quasi-statically")
