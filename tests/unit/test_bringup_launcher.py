@@ -19,6 +19,7 @@ from vel_gripper_bringup.launcher import (
     package_share,
     resolve_path,
 )
+from vel_gripper_bringup.launcher.config import GRIPPER_KEYS, GRIPPER_PARAMETERS
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -295,3 +296,79 @@ def test_one_readiness_per_gripper_in_its_own_namespace(tmp_path: Path):
         sim = expectations(config.node("sim"), config.namespace, {"driver", "sim"})
         assert Expectation(HEARD_FROM, f"{config.namespace}/sim", "pressure_readings") in sim
         assert all(e.name.startswith(f"{config.namespace}/") for e in sim)
+
+
+# -- the gripper block -------------------------------------------------------------------
+def _declared(module: str) -> set[str]:
+    """The parameter names a node module declares, from its own parameter table."""
+    if module == "vel_gripper_driver":
+        from vel_gripper_driver import params as driver  # noqa: PLC0415
+
+        return {s.name for s in (*driver.LIMITS, *driver.table(130.0, 10))}
+    if module == "vel_gripper_sim":
+        from vel_gripper_sim.params import sim_parameters  # noqa: PLC0415
+
+        return {s.name for s in sim_parameters(10)}
+    from vel_gripper_controller.params import rows  # noqa: PLC0415
+
+    return {name for name, _, _ in rows(10)}
+
+
+@pytest.mark.parametrize("module", sorted(GRIPPER_PARAMETERS))
+def test_the_gripper_block_goes_to_exactly_the_nodes_that_declare_its_parameters(module):
+    declared = _declared(module)
+    assert set(GRIPPER_PARAMETERS[module]) == declared & set(GRIPPER_KEYS)
+
+
+def test_the_default_config_states_the_gripper_once_and_every_node_gets_it():
+    config = LaunchConfig.load(DEFAULT_CONFIG)
+    got = {spec.name: spec.parameters for spec in config.nodes}
+    assert {k: got["driver"][k] for k in GRIPPER_KEYS} == {
+        "n_folds": 10,
+        "tip_free_folds": 3,
+        "max_pressure_kpa": 130.0,
+    }
+    assert got["sim"]["tip_free_folds"] == 3 and "max_pressure_kpa" not in got["sim"]
+    assert (got["controller"]["tip_free_folds"], got["controller"]["max_pressure_kpa"]) == (
+        3,
+        130.0,
+    )
+    assert not set(got["live"]) & set(GRIPPER_KEYS)
+    assert "must match" not in DEFAULT_CONFIG.read_text()
+
+
+def test_set_gripper_changes_every_node_and_a_node_set_still_wins():
+    config = LaunchConfig.load(
+        DEFAULT_CONFIG, ["gripper.tip_free_folds=4", "controller.max_pressure_kpa=100.0"]
+    )
+    assert {s.name: s.parameters.get("tip_free_folds") for s in config.nodes} == {
+        "driver": 4,
+        "sim": 4,
+        "controller": 4,
+        "live": None,
+    }
+    assert config.node("driver").parameters["max_pressure_kpa"] == 130.0
+    assert config.node("controller").parameters["max_pressure_kpa"] == 100.0
+
+
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [
+        ("gripper: {n_folds: 10, tip_free_folds: 10}", "tip_free_folds 10 must be in [1, 9]"),
+        ("gripper: {n_folds: 1}", "n_folds 1 must be >= 2"),
+        ("gripper: {max_pressure_kpa: 0}", "max_pressure_kpa 0 must be a number > 0"),
+        ("gripper: {n_fold: 10}", "unknown keys ['n_fold']"),
+        ("gripper: 10", "'gripper' must map n_folds, tip_free_folds, max_pressure_kpa"),
+        (
+            "nodes:\n  sim:\n    module: m\n    parameters: {tip_free_folds: 4}",
+            "tip_free_folds belong to the gripper: set them in the config's 'gripper:' block",
+        ),
+    ],
+)
+def test_a_bad_gripper_block_or_a_node_restating_it_is_refused(tmp_path: Path, text, reason):
+    cfg = tmp_path / "launch.yaml"
+    nodes = "" if text.startswith("nodes") else "\nnodes:\n  sim: {module: m}\n"
+    cfg.write_text(text + nodes)
+    with pytest.raises(LaunchError) as err:
+        LaunchConfig.load(cfg)
+    assert reason in str(err.value)

@@ -5,6 +5,14 @@
 namespace: /vel_gripper
 ros_domain_id: null      # null: inherit ROS_DOMAIN_ID from the environment
 ready_timeout_s: 30.0
+# The gripper itself, stated once: every node that declares one of these parameters gets
+# it (driver: all three; sim: tip_free_folds; controller: tip_free_folds and
+# max_pressure_kpa). --set gripper.tip_free_folds=4 changes it for all of them. The sim and
+# the controller take the fold count from the finger model (10 folds).
+gripper:
+  n_folds: 10               # folds per finger
+  tip_free_folds: 3         # the tip preset (set_tip_mode true); the paper's: 3 free
+  max_pressure_kpa: 130.0   # the cap: the paper's tested range
 # Several grippers on one domain: `vel-gripper launch --gripper left_hand --gripper
 # right_hand` (ros2 launch: gripper:="left_hand right_hand"), or a `grippers:` list. Each
 # runs the nodes below in its own namespace (default /<name><namespace>, e.g.
@@ -38,7 +46,6 @@ nodes:
       object: none           # a preset (plate_22g, block_202g, spray_bottle_435g, ...) or YAML
       opening_m: 0.06        # gap between the finger faces
       gravity_m_s2: 9.81     # 0 for the paper's horizontal bending test
-      tip_free_folds: 3      # must match the driver's
       real_time_factor: 1.0
     ready:
       services: [reset]
@@ -52,8 +59,6 @@ nodes:
       goal_tolerance_rad: 0.02           # reached_goal within this tip angle
       stall_velocity_threshold_rad_s: 0.02
       stall_timeout_s: 1.0               # not moving this long short of the goal: stalled
-      max_pressure_kpa: 130.0            # the controller's cap (<= the driver's)
-      tip_free_folds: 3                  # must match the driver's and the sim's
       control_rate_hz: 50.0
       feedback_rate_hz: 10.0
     ready:

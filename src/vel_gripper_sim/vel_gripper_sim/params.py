@@ -53,7 +53,7 @@ def _scene_parameters(n_folds: int) -> list[ParamSpec]:
         ParamSpec(
             "tip_free_folds",
             DEFAULT_TIP_FREE_FOLDS,
-            "folds left free in tip mode (match the driver's)",
+            "the tip preset: folds left free by a mode input of tip (the gripper block's)",
             int_range=fold_range(n_folds, "tip_free_folds"),
         ),
         ParamSpec(

@@ -12,6 +12,8 @@ from typing import Any
 
 import yaml
 
+from vel_gripper_common.lock import Lock, check_n_folds
+from vel_gripper_common.modes import DEFAULT_N_FOLDS
 from vel_gripper_common.names import DRIVER_NODE, SIM_NODE
 
 #: Default readiness timeout; the config may override it.
@@ -62,7 +64,19 @@ _READY_KEYS = {"services", "topics", "actions", "first_message", "heard_from", "
 #: The services an rclpy/rclcpp action server offers (hidden, under ``<action>/_action/``);
 #: ActionClient.wait_for_server waits for these too.
 ACTION_SERVICES = ("send_goal", "cancel_goal", "get_result")
-_TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes", "grippers"}
+_TOP_KEYS = {"namespace", "ros_domain_id", "ready_timeout_s", "nodes", "grippers", "gripper"}
+#: The config's ``gripper:`` block and ``--set gripper.NAME=value``: the gripper itself,
+#: stated once. Each value goes to every node whose module declares that parameter (below),
+#: so that no two nodes can disagree on the fold count, the tip preset or the cap.
+GRIPPER_BLOCK = "gripper"
+#: Which of the block's parameters each node module declares
+#: (tests/unit/test_bringup_launcher.py checks this against the nodes' parameter tables).
+GRIPPER_PARAMETERS: dict[str, tuple[str, ...]] = {
+    "vel_gripper_driver": ("n_folds", "tip_free_folds", "max_pressure_kpa"),
+    "vel_gripper_sim": ("tip_free_folds",),
+    "vel_gripper_controller": ("tip_free_folds", "max_pressure_kpa"),
+}
+GRIPPER_KEYS = ("n_folds", "tip_free_folds", "max_pressure_kpa")
 _GRIPPER_KEYS = {"name", "namespace", "frame_prefix", "parameters", "disable"}
 #: A gripper's name: one ROS name token (it becomes a namespace level and a frame prefix).
 _GRIPPER_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
@@ -191,6 +205,7 @@ class LaunchConfig:
             selected.append(known.get(name, GripperSpec(name)))
         extra: dict[str, dict[str, Any]] = {}
         per_gripper: dict[str, dict[str, dict[str, Any]]] = {}
+        block = dict(_gripper_block(doc.get(GRIPPER_BLOCK), str(path)))
         for item in overrides:
             key, sep, raw = item.partition("=")
             gripper, colon, key = key.rpartition(":")
@@ -200,6 +215,9 @@ class LaunchConfig:
                     f"override {item!r} is not of the form node.param=value "
                     "(or gripper:node.param=value)"
                 )
+            if node == GRIPPER_BLOCK and not colon:  # the gripper itself: every node
+                block[param] = yaml.safe_load(raw)
+                continue
             if node not in nodes_doc:
                 raise LaunchError(f"override {item!r} names unknown node {node!r}")
             if colon and gripper not in {g.name for g in selected}:
@@ -213,8 +231,9 @@ class LaunchConfig:
             replace(g, parameters=_merge(g.parameters, per_gripper.get(g.name, {})))
             for g in selected
         ]
+        block = _gripper_block(block, "the gripper block with its --set")
         nodes = tuple(
-            _node_spec(name, spec, path.parent, extra.get(name, {}))
+            _node_spec(name, spec, path.parent, extra.get(name, {}), block)
             for name, spec in nodes_doc.items()
         )
         domain = doc.get("ros_domain_id")
@@ -354,11 +373,42 @@ def _check_keys(doc: dict[str, Any], allowed: set[str], where: str) -> None:
         raise LaunchError(f"{where}: unknown keys {sorted(unknown)}; allowed: {sorted(allowed)}")
 
 
-def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeSpec:
+def _gripper_block(doc: Any, where: str) -> dict[str, Any]:
+    """The ``gripper:`` block, checked: known keys, and a tip preset the fold count allows."""
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise LaunchError(f"{where}: 'gripper' must map {', '.join(GRIPPER_KEYS)} to values")
+    _check_keys(doc, set(GRIPPER_KEYS), f"{where} gripper")
+    n_folds = doc.get("n_folds", DEFAULT_N_FOLDS)
+    reason = check_n_folds(n_folds)
+    if reason is None and "tip_free_folds" in doc:
+        reason = Lock.check(n_folds, doc["tip_free_folds"], "tip_free_folds")
+    cap = doc.get("max_pressure_kpa", 1.0)
+    if reason is None and (isinstance(cap, bool) or not isinstance(cap, int | float) or cap <= 0):
+        reason = f"max_pressure_kpa {cap!r} must be a number > 0 (kPa)"
+    if reason:
+        raise LaunchError(f"{where} gripper: {reason}")
+    return dict(doc)
+
+
+def _node_spec(
+    name: str, spec: Any, base: Path, extra: dict[str, Any], gripper: dict[str, Any]
+) -> NodeSpec:
+    """``gripper``: the gripper block, given to the node where its module declares the
+    parameter; the node's own ``parameters`` may not restate it (no copy to disagree);
+    ``extra`` (``--set node.param=value``) is applied last."""
     where = f"node {name!r}"
     if not isinstance(spec, dict) or "module" not in spec:
         raise LaunchError(f"{where}: needs at least 'module'")
     _check_keys(spec, _NODE_KEYS, where)
+    restated = sorted(set(spec.get("parameters") or {}) & set(GRIPPER_KEYS))
+    if restated:
+        raise LaunchError(
+            f"{where} parameters: {', '.join(restated)} belong to the gripper: set them in "
+            f"the config's 'gripper:' block (or --set gripper.NAME=value), which every node "
+            "that declares them gets"
+        )
     params_file = None
     if spec.get("params_file"):
         params_file = resolve_path(str(spec["params_file"]), base)
@@ -379,7 +429,9 @@ def _node_spec(name: str, spec: Any, base: Path, extra: dict[str, Any]) -> NodeS
         raise LaunchError(
             f"{where} ready.lifecycle: {lifecycle!r} is not one of {', '.join(LIFECYCLE_READY)}"
         )
-    parameters = {**(spec.get("parameters") or {}), **extra}
+    declared = GRIPPER_PARAMETERS.get(str(spec["module"]), ())
+    shared = {key: value for key, value in gripper.items() if key in declared}
+    parameters = {**shared, **(spec.get("parameters") or {}), **extra}
     if lifecycle and parameters.get(AUTOSTART) is False:
         lifecycle = UNCONFIGURED  # left for the user to configure (--autostart false)
     ready = Readiness(
