@@ -18,8 +18,11 @@ fields into the node's descriptors.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import MISSING, Field, dataclass, field, fields
-from typing import Any
+from typing import Any, TypeVar
+
+T = TypeVar("T")
 
 #: The key of a field's metadata that holds its :class:`ParamMeta`.
 PARAM_KEY = "vel_gripper_param"
@@ -69,6 +72,13 @@ def param_fields(cls: type) -> list[ParamField]:
     return out
 
 
+def config_from(cls: type[T], value: Callable[[str], Any], prefix: str = "", **given: Any) -> T:
+    """A ``cls`` whose parameter fields are read with ``value(prefix + name)``; ``given``
+    replaces some of them (a checked value, a change under validation)."""
+    read = {p.name: value(prefix + p.name) for p in param_fields(cls) if p.name not in given}
+    return cls(**read, **given)
+
+
 def _default(f: Field[Any]) -> Any:
     if f.default is not MISSING:
         return f.default
@@ -98,13 +108,28 @@ def check_fields(obj: Any) -> None:
 
 def markdown_table(rows: list[tuple[str, ParamField]]) -> str:
     """The docs' parameter table from ``(ROS name, field)`` rows."""
-    lines = ["| name | default | range | read-only | what |", "|---|---|---|---|---|"]
+    lines = list(MARKDOWN_HEADER)
     for name, p in rows:
         m = p.meta
         unit = f" {m.unit}" if m.unit else ""
         span = "" if m.low is None or m.high is None else f"[{m.low:g}, {m.high:g}]{unit}"
-        default = str(p.default).lower() if isinstance(p.default, bool) else f"{p.default:g}"
-        lines.append(
-            f"| `{name}` | {default} | {span} | {'yes' if m.read_only else 'no'} | {m.doc} |"
-        )
+        lines.append(markdown_row(name, p.default, span, m.read_only, m.doc))
     return "\n".join(lines) + "\n"
+
+
+#: The docs' parameter tables' header (both table makers use it).
+MARKDOWN_HEADER = ("| name | default | range | read-only | what |", "|---|---|---|---|---|")
+
+
+def markdown_row(name: str, default: Any, span: str, read_only: bool, doc: str) -> str:
+    """One row of a docs' parameter table."""
+    if isinstance(default, bool):
+        shown = str(default).lower()
+    elif isinstance(default, int | float):
+        shown = f"{default:g}"
+    elif isinstance(default, str):
+        shown = f"`{default}`" if default else '`""`'
+    else:
+        shown = f"`{default}`"
+    cell = doc.replace("|", "\\|")  # a literal bar would end the cell
+    return f"| `{name}` | {shown} | {span} | {'yes' if read_only else 'no'} | {cell} |"

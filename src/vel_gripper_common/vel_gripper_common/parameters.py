@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.parameter_service import ParameterService
 
-from vel_gripper_common.fields import ParamField, param_fields
+from vel_gripper_common.fields import MARKDOWN_HEADER, ParamField, markdown_row, param_fields
 
 
 def descriptor(
@@ -90,6 +90,16 @@ def specs_from(
 ) -> list[ParamSpec]:
     """The parameter table of a config class: one row per ``param`` field, in order."""
     return [spec_of(p, prefix, (spans or {}).get(p.name)) for p in param_fields(cls)]
+
+
+def markdown_of(specs: Iterable[ParamSpec]) -> str:
+    """The docs' parameter table of a node's rows, in declaration order."""
+    lines = list(MARKDOWN_HEADER)
+    for spec in specs:
+        low_high = spec.float_range or spec.int_range
+        span = "" if low_high is None else f"[{low_high[0]:g}, {low_high[1]:g}]"
+        lines.append(markdown_row(spec.name, spec.default, span, spec.read_only, spec.description))
+    return "\n".join(lines) + "\n"
 
 
 def declare_all(node: Node, specs: Iterable[ParamSpec]) -> None:

@@ -34,7 +34,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 
 from vel_gripper_common import faults, names, qos
 from vel_gripper_common.callbacks import GuardedNode, guarded_callback
-from vel_gripper_common.fields import param_fields
+from vel_gripper_common.fields import config_from, param_fields
 from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters, spec_of
 from vel_gripper_common.process import run_node
 from vel_gripper_common.units import PA_PER_KPA
@@ -149,8 +149,7 @@ class ControllerNode(GuardedNode):
         return self.get_parameter(name).value
 
     def _command_params(self, **changes: Any) -> CommandParams:
-        values = {f.name: self._param(f.name) for f in param_fields(CommandParams)}
-        return CommandParams(**{**values, **changes})
+        return config_from(CommandParams, self._param, **changes)
 
     def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
         """Validate only (rclpy's rule: no side effects here); applied once all are set."""

@@ -9,6 +9,7 @@ import time
 from rclpy.parameter import Parameter
 
 from vel_gripper_common import graph
+from vel_gripper_common.fields import config_from
 from vel_gripper_common.process import stop_requested
 from vel_gripper_common.waits import wait_until
 from vel_gripper_driver import params
@@ -39,15 +40,7 @@ class DriverHardware(DriverParts):
             backend.set_faults(self._param("mock_faults"))
         except (HalError, ValueError, TypeError) as exc:
             raise DriverStartupError(f"backend {kind!r} failed to start: {exc}") from None
-        config = ControllerConfig(
-            max_pressure_kpa=cap,
-            n_folds=self._param("n_folds"),
-            tip_free_folds=self._param("tip_free_folds"),
-            setpoint_timeout_s=self._param("setpoint_timeout_s"),
-            tracking_timeout_s=self._param("tracking_timeout_s"),
-            motion_timeout_s=self._param("motion_timeout_s"),
-            restore_after_device_reset=self._param("restore_after_device_reset"),
-        )
+        config = config_from(ControllerConfig, self._param, max_pressure_kpa=cap)
         controller = Controller(backend, config, disabled_reason=INACTIVE_REASON)
         self._worker = HardwareWorker(controller, 1.0 / self._param("control_rate_hz"))
         self._worker.start()

@@ -3,7 +3,9 @@
 Declare :data:`LIMITS` first: the ranges of the other rows derive from their values
 (``pressure_kpa`` from ``max_pressure_kpa``, ``tip_free_folds`` from ``n_folds``).
 The backend options are the fields of each backend's config (``lock.*``, ``mock.*``,
-``serial.*``), read-only, with the config dataclass's defaults.
+``serial.*``), read-only, with the config dataclass's defaults; the limits, the tip preset
+and the timeouts are :class:`~vel_gripper_driver.state.ControllerConfig`'s fields. The
+README's table is :func:`markdown` (``python -m vel_gripper_driver.params``).
 """
 
 from __future__ import annotations
@@ -14,14 +16,10 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
+from vel_gripper_common.fields import param_fields
 from vel_gripper_common.lock import fold_range
-from vel_gripper_common.modes import (
-    DEFAULT_N_FOLDS,
-    DEFAULT_TIP_FREE_FOLDS,
-    MAX_N_FOLDS,
-    MIN_N_FOLDS,
-)
-from vel_gripper_common.parameters import ParamSpec
+from vel_gripper_common.modes import DEFAULT_N_FOLDS
+from vel_gripper_common.parameters import ParamSpec, markdown_of, spec_of
 from vel_gripper_driver.backends import (
     BACKENDS,
     MOCK,
@@ -30,34 +28,25 @@ from vel_gripper_driver.backends import (
     option_fields,
 )
 from vel_gripper_driver.mock import RENAMED_FIELDS, MockFault
+from vel_gripper_driver.state import RATED_PRESSURE_KPA, ControllerConfig
 
-#: The finger's rated pressure: the paper's operating range, 0-130 kPa. The cap may be
-#: lowered below it, never raised above it (the regulator itself spans 500 kPa).
-RATED_PRESSURE_KPA = 130.0
 DEFAULT_MAX_PRESSURE_KPA = RATED_PRESSURE_KPA
 FAULT_NAMES = ", ".join(f.value for f in MockFault)
 
-#: Declared first: the other rows' limits derive from these.
 #: Discovery on this loaded 2-core machine took up to 2.5 s (a node seen by a new one).
 DUPLICATE_CHECK_S = 3.0
 
-LIMITS = (
-    ParamSpec(
-        "max_pressure_kpa",
-        DEFAULT_MAX_PRESSURE_KPA,
-        "hard pressure cap in kPa, enforced in the node, the controller, the HAL and the "
-        "device; at most the finger's rated 130 kPa (lower it, never raise it)",
-        float_range=(1.0, RATED_PRESSURE_KPA),
-        read_only=True,
-    ),
-    ParamSpec(
-        "n_folds",
-        DEFAULT_N_FOLDS,
-        "folds per finger (the model's default geometry)",
-        int_range=(MIN_N_FOLDS, MAX_N_FOLDS),
-        read_only=True,
-    ),
-)
+
+def config_spec(name: str, n_folds: int | None = None) -> ParamSpec:
+    """The row of :class:`ControllerConfig`'s field ``name`` (its range from ``n_folds``
+    for ``tip_free_folds``)."""
+    field = next(f for f in param_fields(ControllerConfig) if f.name == name)
+    span = fold_range(n_folds, "tip_free_folds") if n_folds and name == "tip_free_folds" else None
+    return spec_of(field, span=span)
+
+
+#: Declared first: the other rows' limits derive from these.
+LIMITS = (config_spec("max_pressure_kpa"), config_spec("n_folds"))
 
 
 def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
@@ -81,13 +70,7 @@ def table(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
 def _node_rows(max_pressure_kpa: float, n_folds: int) -> list[ParamSpec]:
     """The setpoint, the lock preset, the backend and the topics' rates."""
     return [
-        ParamSpec(
-            "tip_free_folds",
-            DEFAULT_TIP_FREE_FOLDS,
-            "the tip preset: folds left free by set_tip_mode(true) (the paper locks at the "
-            "third-last); set_effective_length does not change it",
-            int_range=fold_range(n_folds, "tip_free_folds"),
-        ),
+        config_spec("tip_free_folds", n_folds),
         ParamSpec(
             "pressure_kpa",
             0.0,
@@ -127,34 +110,10 @@ def _timing_rows() -> list[ParamSpec]:
             float_range=(1.0, 1000.0),
             read_only=True,
         ),
-        ParamSpec(
-            "setpoint_timeout_s",
-            0.5,
-            "pressure_setpoint stream watchdog in s (0 disables)",
-            float_range=(0.0, 60.0),
-        ),
-        ParamSpec(
-            "tracking_timeout_s",
-            1.5,
-            "how long pressure may miss its setpoint before a tracking fault, s",
-            float_range=(0.05, 60.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "motion_timeout_s",
-            5.0,
-            "time limit for each lock motion phase in s",
-            float_range=(0.1, 120.0),
-            read_only=True,
-        ),
-        ParamSpec(
-            "restore_after_device_reset",
-            True,
-            "after a device reset in place (a brown-out): re-send the cap, then restore the "
-            "lock (homing first) and the setpoint the device had taken, and latch the warning "
-            "device_reset; false: re-send the cap only and latch comm_loss until recover",
-            read_only=True,
-        ),
+        config_spec("setpoint_timeout_s"),
+        config_spec("tracking_timeout_s"),
+        config_spec("motion_timeout_s"),
+        config_spec("restore_after_device_reset"),
         ParamSpec(
             "duplicate_check_s",
             DUPLICATE_CHECK_S,
@@ -176,6 +135,11 @@ def _timing_rows() -> list[ParamSpec]:
             read_only=True,
         ),
     ]
+
+
+def markdown() -> str:
+    """The README's parameter table: every row, at the default limits."""
+    return markdown_of([*LIMITS, *table(DEFAULT_MAX_PRESSURE_KPA, DEFAULT_N_FOLDS)])
 
 
 def backend_options(kind: str, value: Callable[[str], Any]) -> dict[str, Any]:
@@ -236,3 +200,7 @@ def migrate_overrides(overrides: Mapping[str, Parameter]) -> Migrated:
             out[name] = Parameter(name, value=new_value)
             warnings.append(f"{name} {old_value!r} is deprecated: use {name} {new_value!r}")
     return Migrated(out, warnings)
+
+
+if __name__ == "__main__":
+    print(markdown(), end="")

@@ -11,8 +11,15 @@ import math
 from dataclasses import dataclass
 
 from vel_gripper_common import faults
+from vel_gripper_common.fields import param
 from vel_gripper_common.lock import Lock
-from vel_gripper_common.modes import DEFAULT_N_FOLDS, DEFAULT_TIP_FREE_FOLDS, GripperMode
+from vel_gripper_common.modes import (
+    DEFAULT_N_FOLDS,
+    DEFAULT_TIP_FREE_FOLDS,
+    MAX_N_FOLDS,
+    MIN_N_FOLDS,
+    GripperMode,
+)
 from vel_gripper_driver.hal import LockStatus
 
 
@@ -77,27 +84,73 @@ class Result:
     message: str
 
 
+#: The finger's rated pressure: the paper's operating range, 0-130 kPa. The cap may be
+#: lowered below it, never raised above it (the regulator itself spans 500 kPa).
+RATED_PRESSURE_KPA = 130.0
+
+
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Limits and timing. Pressures in kPa, times in s, lengths in mm."""
+    """Limits and timing. Pressures in kPa, times in s, lengths in mm.
 
-    max_pressure_kpa: float = 130.0
-    n_folds: int = DEFAULT_N_FOLDS
+    A :func:`~vel_gripper_common.fields.param` field is also the node's ROS parameter: its
+    default, doc, range and read-only flag live here, once (``params.py`` declares them).
+    """
+
+    max_pressure_kpa: float = param(
+        RATED_PRESSURE_KPA,
+        "hard pressure cap, enforced in the node, the controller, the HAL and the device; "
+        "at most the finger's rated 130 kPa (lower it, never raise it)",
+        "kPa",
+        1.0,
+        RATED_PRESSURE_KPA,
+        read_only=True,
+    )
+    n_folds: int = param(
+        DEFAULT_N_FOLDS,
+        "folds per finger (the model's default geometry)",
+        "",
+        MIN_N_FOLDS,
+        MAX_N_FOLDS,
+        read_only=True,
+    )
     # The tip preset: the lock set_tip_mode(true) takes. The lock in force is the core's.
-    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
-    setpoint_timeout_s: float = 0.5  # 0 disables the stream watchdog
+    tip_free_folds: int = param(
+        DEFAULT_TIP_FREE_FOLDS,
+        "the tip preset: folds left free by set_tip_mode(true) (the paper locks at the "
+        "third-last); set_effective_length does not change it",
+        "",
+        1,
+        DEFAULT_N_FOLDS - 1,  # the node's range comes from n_folds
+    )
+    setpoint_timeout_s: float = param(
+        0.5, "pressure_setpoint stream watchdog (0 disables)", "s", 0.0, 60.0
+    )
     mode_switch_max_kpa: float = 3.0  # "vented" for mode switches, homing and recover
     tracking_tolerance_kpa: float = 5.0
     # The tracking band is the larger of tracking_tolerance_kpa and this share of the setpoint.
     tracking_tolerance_fraction: float = 0.05
-    tracking_timeout_s: float = 1.5
+    tracking_timeout_s: float = param(
+        1.5,
+        "how long pressure may miss its setpoint before a tracking fault",
+        "s",
+        0.05,
+        60.0,
+        read_only=True,
+    )
     overpressure_margin_kpa: float = 10.0
     position_tolerance_mm: float = 0.5
-    motion_timeout_s: float = 5.0  # per phase (move, clamp, homing)
+    motion_timeout_s: float = param(
+        5.0, "time limit for each lock motion phase", "s", 0.1, 120.0, read_only=True
+    )
     sensor_fail_limit: int = 3  # consecutive failed reads before a sensor fault
-    # After a device reset in place: restore cap, lock and setpoint (False: cap only, and
-    # latch comm_loss until recover).
-    restore_after_device_reset: bool = True
+    restore_after_device_reset: bool = param(
+        True,
+        "after a device reset in place (a brown-out): re-send the cap, then restore the "
+        "lock (homing first) and the setpoint the device had taken, and latch the warning "
+        "device_reset; false: re-send the cap only and latch comm_loss until recover",
+        read_only=True,
+    )
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_pressure_kpa) and self.max_pressure_kpa > 0):
