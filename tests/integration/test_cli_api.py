@@ -71,8 +71,8 @@ def test_length_by_free_and_by_locked_folds_prints_the_lock(client):
 @pytest.mark.parametrize(
     ("args", "words"),
     [
-        (("0",), "free_folds 0 must be an integer in [1, 10] (10: full mode;"),
-        (("11",), "free_folds 11 must be an integer in [1, 10]"),
+        (("0",), "free_folds 0 must be in [1, 10] for 10 folds (10: full mode;"),
+        (("11",), "free_folds 11 must be in [1, 10] for 10 folds"),
         (("--locked", "10"), "locked_folds 10 must be in [0, 9] for 10 folds"),
     ],
 )
@@ -88,7 +88,7 @@ def test_a_lock_move_under_pressure_is_refused_with_the_limit(client):
     client.wait_for(pressure_above(20.0), 10.0, "pressure above 20 kPa")
     out = cli("length", "5")
     assert out.returncode == 1
-    assert "lock at 5 of 10 folds refused: pressurised" in out.stdout, out.stdout
+    assert "lock at 5 free, 5 locked of 10 refused: pressurised" in out.stdout, out.stdout
     assert "limit 3.0 kPa" in out.stdout and "call vent first" in out.stdout
     assert out.stdout.rstrip().endswith("the lock stays at 10 free, 0 locked folds (full mode)")
     vented(client)

@@ -51,13 +51,13 @@ def test_a_lock_is_free_and_locked_folds():
 
 
 def test_length_reply_states_the_lock_or_the_refusal_and_the_lock_that_stays():
-    done = LengthReply(True, "now in tip mode (6 free folds)", 6, 4)
+    done = LengthReply(True, "now at an effective length (6 free, 4 locked of 10)", 6, 4)
     assert length_reply_text(done) == "now 6 free, 4 locked folds"
-    same = LengthReply(True, "already in tip mode (6 free folds)", 6, 4)
+    same = LengthReply(True, "already at an effective length (6 free, 4 locked of 10)", 6, 4)
     assert length_reply_text(same) == "already 6 free, 4 locked folds"
-    bad = LengthReply(False, "free_folds 0 must be an integer in [1, 10] (...)", 10, 0)
+    bad = LengthReply(False, "free_folds 0 must be in [1, 10] for 10 folds (...)", 10, 0)
     assert length_reply_text(bad) == (
-        "refused: free_folds 0 must be an integer in [1, 10] (...); "
+        "refused: free_folds 0 must be in [1, 10] for 10 folds (...); "
         "the lock stays at 10 free, 0 locked folds (full mode)"
     )
     # The driver's own "refused" is not said twice.

@@ -127,7 +127,6 @@ def _lock_sums() -> list[str]:
 #: Files still to move to the Lock (a ratchet: it may only shrink, and must go empty).
 PENDING = {
     "vel_gripper_controller/vel_gripper_controller/grasp.py",
-    "vel_gripper_bringup/vel_gripper_bringup/client.py",
 }
 
 

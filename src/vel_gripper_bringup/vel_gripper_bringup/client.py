@@ -33,6 +33,7 @@ from std_srvs.srv import SetBool, Trigger
 
 from vel_gripper_common import graph, names, qos
 from vel_gripper_common.action_client import LockedActionClient
+from vel_gripper_common.lock import Lock
 from vel_gripper_common.names import DEFAULT_NAMESPACE
 from vel_gripper_common.spin import SpinThread, action_ready
 from vel_gripper_common.units import PA_PER_KPA
@@ -507,12 +508,10 @@ class GripperClient:
                 raise ValueError(f"{label} {value!r} must be an integer")
         if locked_folds is not None:
             n = self.status(min(timeout_s, TOPIC_TIMEOUT_S)).n_folds
-            if not 0 <= locked_folds <= n - 1:
-                raise ValueError(
-                    f"locked_folds {locked_folds} must be in [0, {n - 1}] for {n} folds "
-                    "(0: full mode; at least one fold stays free)"
-                )
-            free_folds = n - locked_folds
+            reason = Lock.check(n, locked_folds)
+            if reason:
+                raise ValueError(f"{reason} (0: full mode; at least one fold stays free)")
+            free_folds = Lock(n, locked_folds).free_folds
         assert free_folds is not None
         if not 0 <= free_folds <= _UINT8_MAX:
             raise ValueError(self._fold_range(free_folds, timeout_s))
@@ -528,7 +527,7 @@ class GripperClient:
             n = self.status(min(timeout_s, TOPIC_TIMEOUT_S)).n_folds
         except GripperUnavailableError:
             return f"free_folds {free_folds} must be in [0, {_UINT8_MAX}] (uint8)"
-        return f"free_folds {free_folds} must be an integer in [1, {n}] ({n}: full mode)"
+        return f"{Lock.check(n, free_folds, 'free_folds')} ({n}: full mode)"
 
     # -- the managed driver's lifecycle ----------------------------------------------
     def lifecycle_state(self, timeout_s: float = SERVICE_TIMEOUT_S) -> str:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from vel_gripper_common import names
+from vel_gripper_common.lock import Lock
 from vel_gripper_common.names import FINGERS, parse_joint_name
 
 #: The sim's physics diagnostic, ``<namespace>/sim: physics``: its name after the namespace.
@@ -81,6 +82,11 @@ class DriverStatus:
     def n_folds(self) -> int:
         """Folds per finger: free plus locked."""
         return self.free_folds + self.locked_folds
+
+    @property
+    def lock(self) -> Lock:
+        """The lock in force, as one value (``locked_folds`` is its canonical field)."""
+        return Lock(self.n_folds, self.locked_folds)
 
 
 @dataclass(frozen=True)
