@@ -11,6 +11,7 @@ import pytest
 from vel_gripper_common.fields import config_from, param_fields
 from vel_gripper_driver import params as driver_params
 from vel_gripper_driver.state import ControllerConfig
+from vel_gripper_sim import params as sim_params
 
 SRC = Path(__file__).resolve().parents[2] / "src"
 
@@ -22,8 +23,14 @@ def _readme_table(package: str) -> str:
     return found.group(1)
 
 
-def test_the_driver_readme_table_is_the_generated_one():
-    assert _readme_table("vel_gripper_driver") == driver_params.markdown()
+@pytest.mark.parametrize(
+    ("package", "make"),
+    [("vel_gripper_driver", driver_params.markdown), ("vel_gripper_sim", sim_params.markdown)],
+)
+def test_the_readme_table_is_the_generated_one(package, make):
+    assert _readme_table(package) == make(), (
+        f"regenerate src/{package}/README.md's table: python -m {package}.params"
+    )
 
 
 def test_every_declared_driver_parameter_is_in_the_table_once():
@@ -63,6 +70,8 @@ def test_a_bar_in_a_doc_is_escaped_so_the_table_keeps_its_columns():
     assert len(re.split(r"(?<!\\)\|", row)) == 7
 
 
-@pytest.mark.parametrize("package", ["vel_gripper_controller", "vel_gripper_driver"])
+@pytest.mark.parametrize(
+    "package", ["vel_gripper_controller", "vel_gripper_driver", "vel_gripper_sim"]
+)
 def test_a_generated_table_has_the_shared_header(package):
     assert _readme_table(package).startswith("| name | default | range | read-only | what |")

@@ -1,12 +1,13 @@
 """The sim node's parameter table: one row per parameter, with its default, range, doc
-and read-only flag (declared in this order by :class:`~vel_gripper_sim.node.SimNode`)."""
+and read-only flag (declared in this order by :class:`~vel_gripper_sim.node.SimNode`).
+The README's table is :func:`markdown` (``python -m vel_gripper_sim.params``)."""
 
 from __future__ import annotations
 
 from vel_gripper_common import names
 from vel_gripper_common.lock import fold_range
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS
-from vel_gripper_common.parameters import ParamSpec
+from vel_gripper_common.modes import DEFAULT_N_FOLDS, DEFAULT_TIP_FREE_FOLDS
+from vel_gripper_common.parameters import ParamSpec, markdown_of
 from vel_gripper_sim.session import MAX_REAL_TIME_FACTOR, PRESSURE_TIMEOUT_S
 from vel_gripper_sim.world_types import (
     LOCK_LAWS,
@@ -26,6 +27,11 @@ MARKER_RATE_RANGE_HZ = (0.1, 100.0)
 def sim_parameters(n_folds: int) -> list[ParamSpec]:
     """The node's parameter table for a finger of ``n_folds`` folds (declared in this order)."""
     return [*_scene_parameters(n_folds), *_node_parameters()]
+
+
+def markdown() -> str:
+    """The README's parameter table, for the default finger."""
+    return markdown_of(sim_parameters(DEFAULT_N_FOLDS))
 
 
 def _scene_parameters(n_folds: int) -> list[ParamSpec]:
@@ -140,3 +146,7 @@ def _node_parameters() -> list[ParamSpec]:
             read_only=True,
         ),
     ]
+
+
+if __name__ == "__main__":
+    print(markdown(), end="")
