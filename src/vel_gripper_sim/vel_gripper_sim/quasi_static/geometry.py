@@ -140,6 +140,16 @@ def circle_polygons(
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Gap (m, < 0 overlapping), unit normal from the circle toward each polygon and the
     polygon's closest boundary point, for convex polygons ``polys`` (m, v, 2)."""
+    gap, normal, point, _ = circle_polygon_features(centre, radius, polys)
+    return gap, normal, point
+
+
+def circle_polygon_features(
+    centre: FloatArray, radius: float, polys: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`circle_polygons` and, per polygon, the radius (m) the normal turns about:
+    the centre's distance to the closest point when that is a corner (the normal
+    follows the corner round the centre), 0 on an edge (it turns with the edge)."""
     a = polys
     b = np.roll(polys, -1, axis=1)
     e = b - a
@@ -157,7 +167,9 @@ def circle_polygons(
     normal = (point - centre) / safe
     normal = np.where(inside[:, None], -normal, normal)
     signed = np.where(inside, -d, d)
-    return signed - radius, normal, point
+    t_best = t[rows, best]
+    corner = ((t_best <= 0.0) | (t_best >= 1.0)) & ~inside
+    return signed - radius, normal, point, np.where(corner, d, 0.0)
 
 
 def circle_capsule(
@@ -223,6 +235,27 @@ class HandGeometry:
     def masses(self) -> FloatArray:
         """Segment masses (2, n)."""
         return np.stack([f.masses for f in self.fingers])
+
+    @cached_property
+    def box_radius(self) -> FloatArray:
+        """Half-diagonal of every finger box, then of the two mounts: (2 n + 2,)."""
+        half = [np.hypot(f.lengths / 2.0, f.outer_y / 2.0) for f in self.fingers]
+        mounts = [math.hypot(f.mount_length / 2.0, f.outer_y / 2.0) for f in self.fingers]
+        return np.concatenate([*half, mounts])
+
+    def near(self, poses: FloatArray, centre: FloatArray, reach_m: float) -> NDArray[np.int_]:
+        """Boxes (finger boxes, then mounts, indexed as :meth:`polygons`) whose bounding
+        circle comes within ``reach_m`` of ``centre``: the only ones a circle of that
+        radius can touch (the broad phase before :func:`circle_polygons`)."""
+        lx = np.stack([f.lengths / 2.0 for f in self.fingers])
+        ly = np.stack([np.full(f.n, f.outer_y / 2.0) for f in self.fingers])
+        c, s = np.cos(poses[..., 2]), np.sin(poses[..., 2])
+        bx = (poses[..., 0] + c * lx - s * ly).ravel()
+        by = (poses[..., 1] + s * lx + c * ly).ravel()
+        mc = self.mounts.mean(axis=1)
+        bx, by = np.concatenate((bx, mc[:, 0])), np.concatenate((by, mc[:, 1]))
+        dist = np.hypot(bx - centre[0], by - centre[1])
+        return np.flatnonzero(dist <= reach_m + self.box_radius)
 
     def poses(self, phi: FloatArray) -> FloatArray:
         """Segment origins (x, y, angle), (2, n, 3), for joint angles ``phi`` (2, n)."""

@@ -26,16 +26,9 @@ from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FingerDims, FoldLaw, finger_dims
 from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
+from vel_gripper_sim.quasi_static.commit import commit, empty_memory, fingers_overlap
 from vel_gripper_sim.quasi_static.geometry import finger_geometry
-from vel_gripper_sim.quasi_static.solver import (
-    Memory,
-    Problem,
-    assemble,
-    commit,
-    empty_memory,
-    fingers_overlap,
-    solve,
-)
+from vel_gripper_sim.quasi_static.solver import Memory, Problem, assemble, solve
 from vel_gripper_sim.resolution import segments_for_curvature
 from vel_gripper_sim.scenes import RAMP_STEP_PA
 from vel_gripper_sim.world import PALM_RADIUS_M
@@ -121,6 +114,8 @@ class QuasiStaticGrasp:
         self.iterations = 0
         self.steps = 0
         self.evaluations = 0
+        #: The last committed load step: (kind, size, change of q), for the predictor.
+        self._trend: tuple[str, float, FloatArray] | None = None
         self._contacts = commit(self.prob, solve(self.prob, self.q, self.mem), self.mem)
 
     # -- inputs ---------------------------------------------------------------
@@ -146,7 +141,11 @@ class QuasiStaticGrasp:
         """Equilibrium at ``p_pa`` from the current one (the load step split if need be)."""
         start = self.prob.pressure_pa
         target = self.law.check_pressure(p_pa)
-        self._load(lambda a: setattr(self.prob, "pressure_pa", start + a * (target - start)))
+        self._load(
+            lambda a: setattr(self.prob, "pressure_pa", start + a * (target - start)),
+            "pressure",
+            target - start,
+        )
 
     def close_on(self, pressure_pa: float) -> None:
         """The scenes' closing ramp (``scenes.close_on``): RAMP_STEP_PA steps, each an
@@ -168,24 +167,29 @@ class QuasiStaticGrasp:
         self.q = self._pack(phi, self.prob.support.copy())
         res, _, _, _ = assemble(self.prob, self.q, self.mem)
         reaction = -res[2 * self.prob.n_free :]
-        self._load(lambda a: setattr(self.prob, "hold", (1.0 - a) * reaction))
+        self._load(lambda a: setattr(self.prob, "hold", (1.0 - a) * reaction), "release", 1.0)
 
     def set_object_force(self, fx_n: float, fy_n: float) -> None:
         """Equilibrium under the pull (fx, fy) (N) on the object's centre."""
         if not (math.isfinite(fx_n) and math.isfinite(fy_n)):
             raise ValueError(f"object force ({fx_n!r}, {fy_n!r}) N must be finite")
         start, target = self.prob.pull.copy(), np.array([fx_n, fy_n], dtype=float)
-        self._load(lambda a: setattr(self.prob, "pull", start + a * (target - start)))
+        self._load(
+            lambda a: setattr(self.prob, "pull", start + a * (target - start)),
+            "pull",
+            float(np.linalg.norm(target - start)),
+        )
 
     # -- the load stepping ----------------------------------------------------
-    def _load(self, apply: Callable[[float], None]) -> None:
-        """Go from load fraction 0 to 1 (``apply(a)`` sets fraction ``a``), halving a
-        step that fails, committing each converged one."""
+    def _load(self, apply: Callable[[float], None], kind: str, size: float) -> None:
+        """Go from load fraction 0 to 1 (``apply(a)`` sets fraction ``a``) of a load
+        change ``size`` of ``kind``, halving a step that fails, committing each
+        converged one."""
         done, step = 0.0, 1.0
         while done < 1.0:
             a = min(1.0, done + step)
             apply(a)
-            if self._try():
+            if self._try(load=(kind, (a - done) * size)):
                 done = a
                 step = min(1.0, 2.0 * step)
                 continue
@@ -197,10 +201,22 @@ class QuasiStaticGrasp:
                     f"(pressure {self.prob.pressure_pa:.0f} Pa, pull {self.prob.pull} N)"
                 )
 
-    def _try(self, stall: bool = False) -> bool:
-        """Solve at the load now set; commit and return True if it converged, held the
-        object and left the fingers apart."""
-        sol = solve(self.prob, self.q, self.mem, stall)
+    def _guess(self, load: tuple[str, float] | None) -> FloatArray:
+        """Where Newton starts for a load step ``(kind, size)``: the secant predictor,
+        the last committed step of that kind scaled to this one's size (the ramps'
+        steps are alike, so it starts near the answer), else the current state."""
+        trend = self._trend
+        if load is None or trend is None or trend[0] != load[0] or trend[1] == 0.0:
+            return self.q
+        if len(trend[2]) != len(self.q):
+            return self.q
+        return self.q + trend[2] * (load[1] / trend[1])
+
+    def _try(self, stall: bool = False, load: tuple[str, float] | None = None) -> bool:
+        """Solve at the load now set (a step ``load`` = (kind, size) of the load, for
+        the predictor); commit and return True if it converged, held the object and
+        left the fingers apart."""
+        sol = solve(self.prob, self._guess(load), self.mem, stall)
         self.iterations += sol.iterations
         self.evaluations += sol.evaluations
         if not (sol.converged and self._held(sol.q)):
@@ -210,6 +226,12 @@ class QuasiStaticGrasp:
                 f"the fingers touch each other at {self.prob.pressure_pa:.0f} Pa: "
                 "finger-finger contact is not modelled quasi-statically; use the dynamic world"
             )
+        same = np.array_equal(sol.contacts.candidate, self._contacts.candidate) and np.array_equal(
+            sol.contacts.sliding, self._contacts.sliding
+        )
+        # The secant predicts only across a smooth stretch: the same contacts, each
+        # sticking or sliding as before.
+        self._trend = (load[0], load[1], sol.q - self.q) if load is not None and same else None
         self.q = sol.q
         self._contacts = commit(self.prob, sol, self.mem)
         self.steps += 1

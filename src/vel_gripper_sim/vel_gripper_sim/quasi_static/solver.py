@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -25,12 +26,15 @@ from vel_gripper_sim.quasi_static.geometry import (
     FingerGeometry,
     HandGeometry,
     circle_capsule,
-    circle_polygons,
+    circle_polygon_features,
     cross,
     perp,
 )
 
 FloatArray = NDArray[np.float64]
+#: One evaluation's geometry: segment poses, and the candidates' index, gap, normal,
+#: finger-side point and normal turn radius.
+Geometry = dict[str, NDArray[Any]]
 
 #: Normal penalty (N/m): 20 N closes a contact 2 um beyond the slop, 1/500 of the
 #: compliance of the stiffest grasp here (the locked tip, ~1 mm/N... see README).
@@ -40,10 +44,14 @@ STICK_STIFFNESS_N_M = 1e7
 #: Gap at which a contact closes (m): 0, where the dynamic reference rests (measured: its
 #: contacts overlap under 1 um, well inside pymunk's 0.1 mm collision slop).
 SLOP_M = 0.0
-#: Convergence: joint moments (N m), object forces (N) and torque (N m).
-TOL_MOMENT_NM = 1e-7
-TOL_FORCE_N = 1e-6
-MAX_ITERATIONS = 30
+#: Convergence: joint moments (N m), object forces (N) and torque (N m); 1e-5 N against
+#: the 3-16 N contact forces of the scenes (the answers move by under 1e-5 N from the
+#: 10x tighter tolerances, measured).
+TOL_MOMENT_NM = 1e-6
+TOL_FORCE_N = 1e-5
+#: A load step not converged in this many iterations is split by the caller (fewer
+#: iterations on a step that will fail cost less than the split's smaller steps).
+MAX_ITERATIONS = 12
 #: A Newton run whose residual has not fallen below STALL_RATIO of what it was
 #: STALL_ITERATIONS iterations before gives up (the caller splits the load step).
 STALL_ITERATIONS = 5
@@ -54,6 +62,13 @@ RUNAWAY_M = 0.05
 #: Largest Newton move per iteration: joint (rad), object (m), object turn (rad).
 MAX_JOINT_STEP_RAD = 0.05
 MAX_OBJECT_STEP_M = 1e-3
+#: The broad phase keeps boxes whose bounding circle comes this close to the object (m).
+NEAR_MARGIN_M = 1e-3
+#: A committed sliding contact's friction is stored this fraction inside the cone.
+CONE_INSET = 1e-9
+#: Damping: a step is halved at most MAX_HALVINGS times, down to MIN_DAMPING of it.
+MAX_HALVINGS = 5
+MIN_DAMPING = 0.1
 #: Levenberg shift on the tangent's diagonal (units of the matching residual per unit q).
 REGULARISATION = 1e-9
 
@@ -70,6 +85,8 @@ class Contacts:
     friction_force: FloatArray  # along perp(normal)
     sliding: NDArray[np.bool_]
     mu: FloatArray = field(default_factory=lambda: np.zeros(0))
+    #: The radius (m) each normal turns about: 0 on an edge, else corner to centre.
+    turn_radius: FloatArray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass
@@ -142,17 +159,34 @@ class Problem:
         return phi, np.asarray(pose, dtype=float)
 
 
-def _geometry(prob: Problem, phi: FloatArray, pose: FloatArray) -> dict[str, FloatArray]:
-    """Segment poses (2, n, 3), every candidate's gap, normal and finger-side point: the
-    segments of both fingers, then the two mounts, then the palm."""
+def geometry_of(prob: Problem, phi: FloatArray, pose: FloatArray, every: bool = False) -> Geometry:
+    """Segment poses (2, n, 3) and, for the candidates ``index`` (the segments of both
+    fingers, then the two mounts, then the palm), each one's gap, normal and
+    finger-side point: only the boxes the object can reach (``HandGeometry.near``)
+    unless ``every`` (the committed step's references need them all)."""
     poses = prob.hand.poses(phi)
     centre = pose[:2]
-    gap, normal, point = circle_polygons(centre, prob.radius, prob.hand.polygons(poses))
+    polys = prob.hand.polygons(poses)
+    index = (
+        np.arange(len(polys))
+        if every
+        else prob.hand.near(poses, centre, prob.radius + NEAR_MARGIN_M)
+    )
+    gap, normal, point, turn = circle_polygon_features(centre, prob.radius, polys[index])
     if prob.palm is not None:
         g, n, pt = circle_capsule(centre, prob.radius, *prob.palm)
         gap, normal = np.append(gap, g), np.vstack((normal, n))
         point = np.vstack((point, pt))
-    return {"poses": poses, "gap": gap, "normal": normal, "point": point}
+        index = np.append(index, len(polys))
+        turn = np.append(turn, 0.0)  # the palm's flat face: its normal is fixed
+    return {
+        "poses": poses,
+        "index": index,
+        "gap": gap,
+        "normal": normal,
+        "point": point,
+        "turn": turn,
+    }
 
 
 @dataclass
@@ -233,13 +267,14 @@ def friction_of(cand: NDArray[np.int_], prob: Problem) -> FloatArray:
 
 
 def _contact_forces(
-    prob: Problem, geo: dict[str, FloatArray], pose: FloatArray, mem: Memory
+    prob: Problem, geo: Geometry, pose: FloatArray, mem: Memory
 ) -> tuple[Contacts, FloatArray]:
     """The active contacts' forces and, per contact, the sign of its trial stick force
     (the direction a sliding contact's friction takes)."""
-    cand = np.flatnonzero(geo["gap"] + SLOP_M < 0.0)
-    normal = geo["normal"][cand]
-    lam = -NORMAL_STIFFNESS_N_M * (geo["gap"][cand] + SLOP_M)
+    touching = np.flatnonzero(geo["gap"] + SLOP_M < 0.0)
+    cand = geo["index"][touching]
+    normal = geo["normal"][touching]
+    lam = -NORMAL_STIFFNESS_N_M * (geo["gap"][touching] + SLOP_M)
     tangent = perp(normal)
     slip = _material_points(prob, geo["poses"], pose, cand, mem)
     base = mem.force[cand]
@@ -253,17 +288,19 @@ def _contact_forces(
     cap = mu * lam
     sliding = np.abs(trial) > cap
     ft = np.where(sliding, np.sign(trial) * cap, trial)
-    contacts = Contacts(cand, geo["point"][cand], normal, lam, ft, sliding, mu)
+    contacts = Contacts(
+        cand, geo["point"][touching], normal, lam, ft, sliding, mu, geo["turn"][touching]
+    )
     return contacts, np.sign(trial)
 
 
 def assemble(
     prob: Problem, q: FloatArray, mem: Memory
-) -> tuple[FloatArray, FloatArray, Contacts, dict[str, FloatArray]]:
+) -> tuple[FloatArray, FloatArray, Contacts, Geometry]:
     """Residual (generalised forces, zero at equilibrium), tangent ``-dR/dq`` and the
     active contacts at ``q``."""
     phi, pose = prob.split(q)
-    geo = _geometry(prob, phi, pose)
+    geo = geometry_of(prob, phi, pose)
     poses = geo["poses"]
     nf = prob.n_free
     res = np.zeros(prob.n_dof)
@@ -292,6 +329,7 @@ def assemble(
             coupling = (mu * sign[contacts.sliding])[:, None] * jt[contacts.sliding]
             tan += NORMAL_STIFFNESS_N_M * coupling.T @ jn[contacts.sliding]
         _geometric_stiffness(prob, lv, contacts, tan)
+        _normal_turn(prob, lv, contacts, jn, jt, tan)
     tan[np.diag_indices_from(tan)] += REGULARISATION
     return res, tan, contacts, geo
 
@@ -313,6 +351,31 @@ def _geometric_stiffness(prob: Problem, lv: _Levers, contacts: Contacts, tan: Fl
     later = np.maximum.outer(np.arange(nf), np.arange(nf))
     for f in range(2):
         tan[f * nf : (f + 1) * nf, f * nf : (f + 1) * nf] += per_finger[f][later]
+
+
+def _normal_turn(
+    prob: Problem, lv: _Levers, contacts: Contacts, jn: FloatArray, jt: FloatArray, tan: FloatArray
+) -> None:
+    """Add the stiffness of the contact forces turning with their normal: with ``n``
+    turned by ``w``, ``f = lam n + f_t perp(n)`` turns to ``f + w (lam t - f_t n)``, so
+    the generalised force gains ``(lam jt - f_t jn) w``. On a finger box's edge ``w`` is
+    the segment's turn (``sign`` per free joint up to it); at a corner, the corner's
+    move across the normal over its distance to the centre (the object's turn does not
+    move the centre); a static edge does not turn."""
+    nf = prob.n_free
+    omega = np.zeros_like(jt)
+    corner = contacts.turn_radius > 0.0
+    if np.any(corner):
+        omega[corner] = jt[corner] / contacts.turn_radius[corner, None]
+        if prob.released:
+            omega[corner, 2 * nf + 2] = 0.0
+    edge = np.flatnonzero(~corner & (lv.finger >= 0))
+    if len(edge):
+        upto = np.arange(nf)[None, :] <= lv.seg[edge, None]
+        cols = lv.finger[edge, None] * nf + np.arange(nf)[None, :]
+        omega[edge[:, None], cols] = prob.hand.sign[lv.finger[edge], None] * upto
+    lam, ft = contacts.normal_force[:, None], contacts.friction_force[:, None]
+    tan -= (lam * jt - ft * jn).T @ omega
 
 
 def _gravity(prob: Problem, poses: FloatArray, res: FloatArray) -> None:
@@ -375,22 +438,25 @@ class Solution:
     iterations: int
     evaluations: int
     contacts: Contacts
-    geo: dict[str, FloatArray]
+    geo: Geometry
 
 
 def solve(prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False) -> Solution:
-    """Damped Newton from ``q0`` with a backtracking line search on the scaled residual;
-    ``stall``: give up early once the residual stops falling (the pull-out search, where
-    a failed step is the expected answer)."""
+    """Damped Newton from ``q0``. A damped step is kept if the scaled residual falls or,
+    failing that, by Deuflhard's natural monotonicity test (the old tangent's correction
+    at the trial point smaller than the step itself): with stiff penalty contacts a good
+    step in ``q`` can raise the force residual a hundredfold (a contact sliding 1 mm
+    round a 15 mm cylinder overlaps it 33 um: 330 N), and a residual test alone takes
+    dozens of tiny steps there (full-mode closing: 28 iterations a load step, now 5-9).
+    ``stall``: give up once the steps stop shrinking (the pull-out search, where a
+    failed step is the expected answer)."""
     q = q0.copy()
     res, tan, contacts, geo = assemble(prob, q, mem)
-    norm, evals = _scaled_norm(prob, res), 1
-    history = [norm]
+    evals = 1
+    history: list[float] = []
     for it in range(MAX_ITERATIONS):
         if _converged(prob, res):
             return Solution(q, True, it, evals, contacts, geo)
-        if stall and it >= STALL_ITERATIONS and norm > STALL_RATIO * history[it - STALL_ITERATIONS]:
-            return Solution(q, False, it, evals, contacts, geo)  # stalled: give the step up
         try:
             full = np.asarray(np.linalg.solve(tan, res), dtype=float)
         except np.linalg.LinAlgError:
@@ -398,84 +464,52 @@ def solve(prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False) -> So
         if stall and prob.released and np.linalg.norm(full[2 * prob.n_free :][:2]) > RUNAWAY_M:
             return Solution(q, False, it, evals, contacts, geo)  # no stiffness left: runs away
         dq = _limit(prob, full)
+        size = _step_norm(prob, dq)
+        history.append(size)
+        if stall and it >= STALL_ITERATIONS and size > STALL_RATIO * history[it - STALL_ITERATIONS]:
+            return Solution(q, False, it, evals, contacts, geo)  # stalled: give the step up
         alpha = 1.0
-        for _ in range(2 if stall else 5):
+        for _ in range(MAX_HALVINGS):
             trial = q + alpha * dq
-            r_new, t_new, contacts, geo = assemble(prob, trial, mem)
-            n_new, evals = _scaled_norm(prob, r_new), evals + 1
-            if n_new < norm or alpha < 0.1:
+            r_new, t_new, c_new, g_new = assemble(prob, trial, mem)
+            evals += 1
+            if alpha <= MIN_DAMPING or _acceptable(
+                prob, tan, size, alpha, res, r_new, contacts, c_new
+            ):
                 break
             alpha *= 0.5
-        q, res, tan, norm = trial, r_new, t_new, n_new
-        history.append(norm)
+        q, res, tan, contacts, geo = trial, r_new, t_new, c_new, g_new
     return Solution(q, _converged(prob, res), MAX_ITERATIONS, evals, contacts, geo)
 
 
-def commit(prob: Problem, sol: Solution, mem: Memory) -> Contacts:
-    """Store the converged step's friction forces and contact material points in
-    ``mem`` (the next step's stick reference); return the contacts."""
-    contacts, geo = sol.contacts, sol.geo
-    _, pose = prob.split(sol.q)
-    tangent = perp(contacts.normal)
-    mem.force[:] = 0.0
-    mem.force[contacts.candidate] = contacts.friction_force[:, None] * tangent
-    n = prob.fingers[0].n
-    pts = geo["point"]
-    finger_local = pts.copy()  # mounts and palm: the world frame
-    for f, geom in enumerate(prob.fingers):
-        idx = np.arange(n)
-        finger_local[f * n : (f + 1) * n] = geom.to_local(
-            geo["poses"][f], idx, pts[f * n : (f + 1) * n]
-        )
-    c, s = np.cos(pose[2]), np.sin(pose[2])
-    d = pts - pose[:2]
-    mem.finger_local[:] = finger_local
-    mem.object_local[:] = np.column_stack((c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]))
-    _hand_over(prob, contacts, geo, mem)
-    return contacts
-
-
-def _hand_over(prob: Problem, contacts: Contacts, geo: dict[str, FloatArray], mem: Memory) -> None:
-    """Give each idle finger segment next to a contact that contact's stick state (its
-    force and material points, the finger's in the idle segment's frame): when the
-    contact passes over the hinge to that segment, it keeps its friction."""
-    n = prob.fingers[0].n
-    mem.donor = np.full(len(mem.force), -1, dtype=int)
-    active = set(contacts.candidate.tolist())
-    order = np.argsort(-contacts.normal_force)  # the stronger contact wins a shared idle one
-    for a in contacts.candidate[order]:
-        if a >= 2 * n:
-            continue
-        f, seg = divmod(int(a), n)
-        for nb in (seg - 1, seg + 1):
-            idle = f * n + nb
-            if not 0 <= nb < n or idle in active or mem.donor[idle] >= 0:
-                continue
-            mem.donor[idle] = a
-            mem.force[idle] = mem.force[a]
-            mem.object_local[idle] = mem.object_local[a]
-            world_pt = geo["point"][a][None, :]
-            mem.finger_local[idle] = prob.fingers[f].to_local(
-                geo["poses"][f], np.array([nb]), world_pt
-            )[0]
-
-
-def fingers_overlap(prob: Problem, poses: FloatArray) -> bool:
-    """Whether a corner of one finger's boxes lies inside a box of the other (the
-    fingers touch each other: finger-finger contact is not modelled here)."""
-    boxes = [f.corners(poses[i]) for i, f in enumerate(prob.fingers)]
-    for mine, other in ((0, 1), (1, 0)):
-        pts = boxes[mine].reshape(-1, 2)  # (4n, 2)
-        a = boxes[other]  # (n, 4, 2)
-        e = np.roll(a, -1, axis=1) - a
-        rel = pts[:, None, None, :] - a[None]  # (4n, n, 4, 2)
-        side = cross(np.broadcast_to(e, rel.shape), rel)
-        if np.any(np.all(side > 0.0, axis=2) | np.all(side < 0.0, axis=2)):
-            return True
+def _acceptable(
+    prob: Problem,
+    tan: FloatArray,
+    size: float,
+    alpha: float,
+    res: FloatArray,
+    r_new: FloatArray,
+    before: Contacts,
+    after: Contacts,
+) -> bool:
+    """Keep a damped step (see :func:`solve`); the monotonicity test only while the
+    trial keeps every contact it had (the old tangent's stiffness from a lost contact no
+    longer exists), and never a trial that lets a held object float free."""
+    if prob.released and len(before.candidate) and not len(after.candidate):
+        return False  # a free-floating object has no stiffness: never a useful iterate
+    if _scaled_norm(prob, r_new) < _scaled_norm(prob, res):
+        return True
+    if np.all(np.isin(before.candidate, after.candidate)):
+        correction = np.asarray(np.linalg.solve(tan, r_new), dtype=float)
+        return _step_norm(prob, correction) <= (1.0 - 0.5 * alpha) * size
     return False
 
 
-def empty_memory(prob: Problem) -> Memory:
-    """No friction carried: every candidate's stick force zero."""
-    m = 2 * prob.fingers[0].n + 2 + (1 if prob.palm is not None else 0)
-    return Memory(np.zeros((m, 2)), np.zeros((m, 2)), np.zeros((m, 2)))
+def _step_norm(prob: Problem, dq: FloatArray) -> float:
+    """A Newton step's size, the object's moves in units of MAX_OBJECT_STEP_M against
+    the joints' in MAX_JOINT_STEP_RAD."""
+    nf = prob.n_free
+    scale = np.full(len(dq), 1.0 / MAX_JOINT_STEP_RAD)
+    if prob.released:
+        scale[2 * nf : 2 * nf + 2] = 1.0 / MAX_OBJECT_STEP_M
+    return float(np.linalg.norm(dq * scale))
