@@ -124,16 +124,8 @@ def _lock_sums() -> list[str]:
     return hits
 
 
-#: Files still to move to the Lock (a ratchet: it may only shrink, and must go empty).
-PENDING = {
-    "vel_gripper_controller/vel_gripper_controller/grasp.py",
-}
-
-
 def test_the_free_and_locked_sum_lives_only_in_lock_py():
-    hits = _lock_sums()
-    new = [hit for hit in hits if hit.split(":", 1)[0] not in PENDING]
-    assert new == [], "use vel_gripper_common.lock.Lock, not the sum by hand"
+    assert _lock_sums() == [], "use vel_gripper_common.lock.Lock, not the sum by hand"
 
 
 @pytest.mark.parametrize(

@@ -410,7 +410,8 @@ def test_grasp_auto_locks_as_the_model_chose_and_says_why(grasp, fake_clock):
     grasp.accept(GraspGoal("auto", object_width_m=0.02))
     result, _ = run_grasp(grasp, plant, fake_clock)
     assert result.held, result.message
-    assert result.mode is GripperMode.TIP and plant.locked == result.locked_folds == grasp.locked
+    assert result.mode is GripperMode.TIP and plant.locked == result.locked_folds
+    assert grasp.lock is not None and grasp.lock.locked_folds == plant.locked
     assert "; auto: " in result.message and f"{plant.locked} locked" in result.message
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from vel_gripper_common.lock import Lock
 from vel_gripper_controller import GraspCore, GraspGoal, GraspParams, Measurement
 from vel_gripper_controller.grasp import lock_words
 from vel_gripper_model import FingerModel
@@ -22,7 +23,7 @@ MODEL = FingerModel()
     ],
 )
 def test_a_lock_is_named_a_mode_only_when_it_is_one(free, locked, words):
-    assert lock_words(free, locked, tip_free_folds=3) == words
+    assert lock_words(Lock(free + locked, locked), tip_free_folds=3) == words
 
 
 def test_a_refused_lock_is_stated_as_free_and_locked_folds(fake_clock):

@@ -22,6 +22,7 @@ from enum import StrEnum
 from typing import Any
 
 from vel_gripper_common import names
+from vel_gripper_common.lock import Lock
 
 from .command import CommandFeedback, CommandResult, GripperCommandCore, Outcome, PositionGoal
 from .grasp import GraspCore, GraspFeedback, GraspGoal, GraspResult
@@ -59,8 +60,13 @@ class Slot:
 class LockRequest:
     """Ask the driver for this effective length on behalf of grasp ``asked_by``."""
 
-    free_folds: int
+    lock: Lock
     asked_by: str
+
+    @property
+    def free_folds(self) -> int:
+        """What ``set_effective_length`` takes (its request's field)."""
+        return self.lock.free_folds
 
 
 @dataclass
@@ -195,8 +201,8 @@ class GoalArbiter:
         step = self.grasp.step(m, now)
         c = step.commands
         out.vent = c.vent
-        if c.free_folds is not None and self.grasp.goal is not None:
-            out.lock = LockRequest(c.free_folds, self.grasp.goal.goal_id)
+        if c.lock is not None and self.grasp.goal is not None:
+            out.lock = LockRequest(c.lock, self.grasp.goal.goal_id)
         terminal = step.result is not None or self._grasp_slot is None
         if step.result is not None and self._grasp_slot is not None:
             self._finish_grasp(self._grasp_slot, step.result)

@@ -52,8 +52,8 @@ from dataclasses import dataclass
 from enum import StrEnum
 
 from vel_gripper_common.fields import param
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode, check_tip_free_folds
-from vel_gripper_common.modes import locked_folds as locked_for_mode
+from vel_gripper_common.lock import Lock
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode
 from vel_gripper_common.units import PA_PER_KPA
 from vel_gripper_model import (
     PAPER_TESTED_MAX_PRESSURE_PA,
@@ -86,14 +86,14 @@ class GraspPhase(StrEnum):
 TERMINAL = frozenset({GraspPhase.HOLD, GraspPhase.FAILED, GraspPhase.CANCELED})
 
 
-def lock_words(free_folds: int, locked_folds: int, tip_free_folds: int) -> str:
+def lock_words(lock: Lock, tip_free_folds: int) -> str:
     """A lock in the effective length's words, ``6 free, 4 locked folds``; named a mode only
     when it is one: ``(full mode)`` with no fold locked, ``(tip mode)`` for the configured
     tip lock (``tip_free_folds``) and for no other."""
-    text = f"{free_folds} free, {locked_folds} locked folds"
-    if locked_folds == 0:
+    text = f"{lock.free_folds} free, {lock.locked_folds} locked folds"
+    if lock.mode is GripperMode.FULL:
         return f"{text} (full mode)"
-    return f"{text} (tip mode)" if free_folds == tip_free_folds else text
+    return f"{text} (tip mode)" if lock.is_tip_preset(tip_free_folds) else text
 
 
 @dataclass(frozen=True)
@@ -177,21 +177,33 @@ class GraspParams:
 
 @dataclass(frozen=True)
 class LockChoice:
-    """The lock a goal runs with: its mode, locked folds and, for auto, why."""
+    """The lock a goal runs with and, for auto, why."""
 
-    mode: GripperMode
-    locked_folds: int
+    lock: Lock
     why: str = ""
+
+    @property
+    def mode(self) -> GripperMode:
+        return self.lock.mode
+
+    @property
+    def locked_folds(self) -> int:
+        return self.lock.locked_folds
 
 
 @dataclass(frozen=True)
 class GraspCommands:
-    """What the caller does this step: vent (once), ask for ``free_folds`` (once), and
+    """What the caller does this step: vent (once), ask for ``lock`` (once), and
     command ``setpoint_kpa`` (None: leave the driver's setpoint alone)."""
 
     vent: bool = False
-    free_folds: int | None = None
+    lock: Lock | None = None
     setpoint_kpa: float | None = None
+
+    @property
+    def free_folds(self) -> int | None:
+        """The free folds ``set_effective_length`` takes for :attr:`lock` (None: no ask)."""
+        return None if self.lock is None else self.lock.free_folds
 
 
 @dataclass(frozen=True)
@@ -234,7 +246,7 @@ class GraspCore:
         self.model = model
         self.params = params or GraspParams()
         n = model.geometry.n_folds
-        why = check_tip_free_folds(self.params.tip_free_folds, n)
+        why = Lock.check(n, self.params.tip_free_folds, "tip_free_folds")
         if why:
             raise ValueError(why)
         top = model.domain.max_pressure_pa / PA_PER_KPA
@@ -247,8 +259,7 @@ class GraspCore:
         self.clock = clock
         self.phase = GraspPhase.IDLE
         self.goal: GraspGoal | None = None
-        self.mode: GripperMode | None = None
-        self.locked: int | None = None
+        self.lock: Lock | None = None  # the goal's lock (LockChoice), once accepted
         self.why = ""  # the auto rule's reason for the lock
         self.max_kpa = self.params.max_pressure_kpa
         #: The result of the grasp the last accept() preempted, or None.
@@ -276,10 +287,9 @@ class GraspCore:
         """The lock a goal runs with; ``auto`` by the model (module doc)."""
         n = self.model.geometry.n_folds
         if goal.mode != AUTO:
-            mode = GripperMode(goal.mode)
-            return LockChoice(mode, locked_for_mode(n, self.params.tip_free_folds, mode))
+            return LockChoice(Lock.for_mode(n, goal.mode, self.params.tip_free_folds))
         if goal.object_width_m == 0.0:
-            return LockChoice(GripperMode.FULL, 0, "auto: width unknown, full mode")
+            return LockChoice(Lock.full(n), "auto: width unknown, full mode")
         cap_kpa = goal.max_pressure_kpa or self.params.max_pressure_kpa
         try:
             choice = choose_effective_length(
@@ -290,9 +300,8 @@ class GraspCore:
                 placement_error_m=self.params.placement_error_m,
             )
         except ValueError as exc:
-            return LockChoice(GripperMode.FULL, 0, f"auto: full mode ({exc})")
-        mode = GripperMode.TIP if choice.locked_folds else GripperMode.FULL
-        return LockChoice(mode, choice.locked_folds, f"auto: {choice.why}")
+            return LockChoice(Lock.full(n), f"auto: full mode ({exc})")
+        return LockChoice(Lock(n, choice.locked_folds), f"auto: {choice.why}")
 
     def check(self, goal: GraspGoal) -> Rejection | None:
         if goal.mode not in GRASP_MODES:
@@ -328,7 +337,7 @@ class GraspCore:
         self._reset(t)
         self.goal = goal
         lock = self.resolve(goal)
-        self.mode, self.locked, self.why = lock.mode, lock.locked_folds, lock.why
+        self.lock, self.why = lock.lock, lock.why
         self.max_kpa = goal.max_pressure_kpa or self.params.max_pressure_kpa
         self.phase = GraspPhase.VENT
         return None
@@ -391,11 +400,9 @@ class GraspCore:
             return f"{self.phase}: no {what} within {p.mode_timeout_s:g} s"
         return None
 
-    def _free(self) -> int:
-        return self.model.geometry.n_folds - (self.locked or 0)
-
     def _lock_text(self) -> str:
-        return lock_words(self._free(), self.locked or 0, self.params.tip_free_folds)
+        lock = self.lock or Lock.full(self.model.geometry.n_folds)
+        return lock_words(lock, self.params.tip_free_folds)
 
     def _enter(self, phase: GraspPhase, t: float) -> None:
         self.phase, self.phase_s, self._asked = phase, t, False
@@ -413,11 +420,11 @@ class GraspCore:
         if self.phase == GraspPhase.MODE:
             first = not self._asked
             self._asked = True
-            if not first and m.locked_folds == self.locked:
+            if not first and self.lock is not None and m.locked_folds == self.lock.locked_folds:
                 self._enter(GraspPhase.RAMP, t)
                 self.command_kpa = 0.0
             else:
-                return GraspCommands(free_folds=self._free() if first else None), (False, False)
+                return GraspCommands(lock=self.lock if first else None), (False, False)
         if self.phase == GraspPhase.RAMP:
             return self._ramp(m, t)
         if self.phase == GraspPhase.CONFIRM:
@@ -545,9 +552,9 @@ class GraspCore:
             self.goal.goal_id if self.goal else "",
             held,
             message,
-            self.mode,
-            None if self.locked is None else self._free(),
-            self.locked,
+            None if self.lock is None else self.lock.mode,
+            None if self.lock is None else self.lock.free_folds,
+            None if self.lock is None else self.lock.locked_folds,
             self.contact_kpa,
             self.hold_kpa,
             t - self.start_s,

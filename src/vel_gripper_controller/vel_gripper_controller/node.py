@@ -288,8 +288,9 @@ class ControllerNode(GuardedNode):
     def _start_grasp(self, slot: Slot) -> None:
         goal = messages.grasp_goal_of(slot.handle.request, slot.key)
         if self.arbiter.start_grasp(slot, goal):
+            lock = self.grasp.lock.describe() if self.grasp.lock else "-"
             self.get_logger().info(
-                f"{slot.key}: mode {goal.mode} -> {self.grasp.mode}, max "
+                f"{slot.key}: mode {goal.mode} -> {lock}, max "
                 f"{self.grasp.max_kpa:g} kPa, hold margin {goal.hold_margin_kpa:g} kPa"
             )
 

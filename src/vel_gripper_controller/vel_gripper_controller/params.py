@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from vel_gripper_common.fields import ParamField, markdown_table, param, param_fields
-from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, tip_free_folds_range
+from vel_gripper_common.lock import fold_range
+from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS
 
 from .command import CommandParams
 from .grasp import GraspParams
@@ -27,7 +28,8 @@ class NodeConfig:
     #: Its range, [1, n_folds - 1], comes from the model's fold count (:func:`table`).
     tip_free_folds: int = param(
         DEFAULT_TIP_FREE_FOLDS,
-        "folds left free in tip mode (match the driver's and the sim's)",
+        "the tip preset: folds left free in tip mode (the launcher's gripper block gives "
+        "the driver, the sim and the controller the same)",
         read_only=True,
     )
     control_rate_hz: float = param(
@@ -64,7 +66,7 @@ def rows(n_folds: int) -> list[tuple[str, ParamField, tuple[float, float] | None
         (p.name, p, None) for p in param_fields(CommandParams)
     ]
     for p in param_fields(NodeConfig):
-        span = tip_free_folds_range(n_folds) if p.name == "tip_free_folds" else None
+        span = fold_range(n_folds, "tip_free_folds") if p.name == "tip_free_folds" else None
         out.append((p.name, p, span))
     out += [(GRASP_PREFIX + p.name, p, None) for p in param_fields(GraspParams)]
     return out
