@@ -195,8 +195,10 @@ class LiveNode(Node):
             self._emit()
 
     def _on_timer(self) -> None:
-        stale = self.scene.stale(time.monotonic())
-        if self._dirty or stale != self._was_stale:
+        """The trailing frame of a burst (within the rate), and the turn to stale."""
+        now = time.monotonic()
+        due = self._dirty and now - self._last_frame_s >= self._period_s
+        if due or self.scene.stale(now) != self._was_stale:
             self._emit()
 
     def _emit(self) -> None:

@@ -1,10 +1,11 @@
 """A small Foxglove WebSocket client (the app's protocol), for the tests and the benchmark.
 
-The protocol (foxglove/ws-protocol ``docs/spec.md``, subprotocol ``foxglove.websocket.v1``;
-foxglove-sdk's servers also speak ``foxglove.sdk.v1``): JSON text messages with an ``op``
+The protocol (foxglove/ws-protocol ``docs/spec.md``): JSON text messages with an ``op``
 (the server's ``serverInfo`` and ``advertise``, the client's ``subscribe``), and binary
 Message Data frames: opcode 1 (u8), the subscription id (u32 LE), the log time (u64 LE, ns),
-then the payload from byte 13.
+then the payload from byte 13. Its subprotocol is named ``foxglove.websocket.v1`` there;
+foxglove-sdk 0.30.3 accepts only the new name ``foxglove.sdk.v1`` for the same protocol
+(``foxglove.websocket.v1`` gets HTTP 400, measured), which the Foxglove app offers.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ from typing import Any
 
 from websockets.asyncio.client import ClientConnection, connect
 
-#: The Foxglove app's subprotocol, and the newer one of foxglove-sdk.
-SUBPROTOCOLS = ("foxglove.websocket.v1", "foxglove.sdk.v1")
+#: foxglove-sdk's subprotocol name (the one its servers accept), and the spec's older one.
+SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 MESSAGE_DATA = 1
 #: opcode, subscription id, log time: the Message Data header (13 bytes).
 HEADER = struct.Struct("<BIQ")
@@ -112,3 +113,42 @@ class FoxgloveClient:
             else:
                 return parse_message(data, time.time_ns())
         raise ProtocolError(f"no message within {timeout_s} s")
+
+
+async def _count(url: str, topic: str, seconds: float) -> float:
+    """Frames a second one client receives on ``topic`` over ``seconds``."""
+    async with FoxgloveClient(url) as c:
+        await c.subscribe(topic)
+        await c.next_message(ADVERTISE_TIMEOUT_S)
+        count, t0 = 0, time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            await c.next_message(ADVERTISE_TIMEOUT_S)
+            count += 1
+        return count / (time.monotonic() - t0)
+
+
+async def count_frames(url: str, topic: str, clients: int, seconds: float) -> list[float]:
+    """Frames a second each of ``clients`` connections at once receives."""
+    return list(await asyncio.gather(*(_count(url, topic, seconds) for _ in range(clients))))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m vel_gripper_live.protocol URL TOPIC [--clients N] [--seconds S]``: print
+    the frames a second of each client as JSON (a load of its own process, for tests)."""
+    import argparse  # noqa: PLC0415 - the command line only
+
+    parser = argparse.ArgumentParser(description=main.__doc__)
+    parser.add_argument("url")
+    parser.add_argument("topic")
+    parser.add_argument("--clients", type=int, default=1)
+    parser.add_argument("--seconds", type=float, default=3.0)
+    a = parser.parse_args(argv)
+    if a.clients < 1 or not a.seconds > 0:
+        parser.error(f"--clients {a.clients} must be >= 1 and --seconds {a.seconds} > 0")
+    rates = asyncio.run(count_frames(a.url, a.topic, a.clients, a.seconds))
+    print(json.dumps({"frames_per_s": rates}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,5 +1,5 @@
-// The live view: a Foxglove WebSocket client (subprotocol foxglove.websocket.v1, as the
-// Foxglove app) that subscribes to the node's scene channel and draws each frame on a
+// The live view: a Foxglove WebSocket client (subprotocol foxglove.sdk.v1, which
+// foxglove-sdk's server accepts; the spec's older name too, for other servers) that subscribes to the node's scene channel and draws each frame on a
 // 2D canvas. Plain browser JavaScript: no build step, no library, nothing fetched but
 // config.json from this page's server and the frames from the node's WebSocket.
 "use strict";
@@ -18,6 +18,7 @@ const trace = [];  // [t_s, pressure_kpa, setpoint_kpa]
 let pending = null;
 let drawnAt = [];
 
+
 function el(id) { return document.getElementById(id); }
 
 async function start() {
@@ -27,7 +28,7 @@ async function start() {
 }
 
 function connect(url, topic) {
-  const ws = new WebSocket(url, ["foxglove.websocket.v1", "foxglove.sdk.v1"]);
+  const ws = new WebSocket(url, ["foxglove.sdk.v1", "foxglove.websocket.v1"]);
   ws.binaryType = "arraybuffer";
   const decoder = new TextDecoder();
   ws.onopen = () => { live.connected = true; el("connection").textContent = "connected"; };
@@ -58,10 +59,13 @@ function connect(url, topic) {
     }
     live.framesIn += 1;
     live.lastAt = performance.now();
-    requestAnimationFrame(draw);
+    draw();
   };
 }
 
+// Each frame is drawn as it arrives: the node already sends at most frame_rate_hz (50)
+// of them. Not on requestAnimationFrame, whose rate a busy compositor sets (headless
+// Chromium on this loaded 2-core machine: about 20 a second, measured).
 function draw() {
   if (pending === null) return;
   const f = pending;
