@@ -1,4 +1,5 @@
-"""The one set of test helpers: a fake clock, a bounded wait, and a service call."""
+"""The one set of test helpers: a fake clock, a bounded wait, a service call, a child
+process, and the launched stack with its client (module fixtures for integration tests)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,11 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from dataclasses import replace
 from typing import Any
+
+import pytest
 
 #: Default bound of every wait in the tests.
 WAIT_S = 10.0
@@ -27,6 +31,8 @@ EMULATOR_SERIAL_ARGS = ("-p", "serial.reply_timeout_s:=0.5")
 #: past 0.5 s and the driver latched setpoint_watchdog between two goals (as a real driver
 #: must); the watchdog itself is tested at 0.3 s in tests/node (a process of its own here).
 LOADED_WATCHDOG = "driver.setpoint_timeout_s=2.0"
+#: The sim's first joint_states after the launcher reported the stack ready.
+JOINT_STATES_WAIT_S = 10.0
 
 
 class FakeClock:
@@ -154,3 +160,28 @@ class Proc:
     @property
     def output(self) -> str:
         return "".join(self.lines)
+
+
+def launch_fixtures(namespace: str, overrides: list[str]) -> tuple[Any, Any]:
+    """Module-scoped ``launch`` and ``client`` fixtures: the default config with
+    ``overrides`` launched in ``namespace`` (the launcher), and a GripperClient on it once
+    the sim publishes joint states. In a test module: ``launch, client =
+    launch_fixtures(NAMESPACE, OVERRIDES)``."""
+    # Imported here, not at the top: conftest imports this module before it isolates the
+    # ROS domain, and rclpy (which the client loads) must come after that.
+    from vel_gripper_bringup.client import GripperClient  # noqa: PLC0415
+    from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig  # noqa: PLC0415
+
+    @pytest.fixture(scope="module")
+    def launch() -> Iterator[Launch]:
+        config = replace(LaunchConfig.load(DEFAULT_CONFIG, overrides), namespace=namespace)
+        with Launch(config) as running:
+            yield running
+
+    @pytest.fixture(scope="module")
+    def client(launch: Launch) -> Iterator[GripperClient]:
+        with GripperClient(namespace) as c:
+            c.wait_for(lambda s: s.joint_state_count > 0, JOINT_STATES_WAIT_S, "joint_states")
+            yield c
+
+    return launch, client

@@ -5,14 +5,11 @@ rejected GripperCommand goal's reason with its value and limit (``command``)."""
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import pytest
 from cli_helpers import run_cli
-from harness import LOADED_WATCHDOG, Proc, pressure_above, pressure_below
+from harness import LOADED_WATCHDOG, Proc, launch_fixtures, pressure_above, pressure_below
 
 from vel_gripper_bringup.client import GripperClient
-from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_common.names import joint_names
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
@@ -32,18 +29,7 @@ OVERRIDES = [
 ]
 
 
-@pytest.fixture(scope="module")
-def launch():
-    config = replace(LaunchConfig.load(DEFAULT_CONFIG, OVERRIDES), namespace=NAMESPACE)
-    with Launch(config) as running:
-        yield running
-
-
-@pytest.fixture(scope="module")
-def client(launch):
-    with GripperClient(NAMESPACE) as c:
-        c.wait_for(lambda s: s.joint_state_count > 0, 10.0, "joint_states")
-        yield c
+launch, client = launch_fixtures(NAMESPACE, OVERRIDES)
 
 
 def cli(*args: str):

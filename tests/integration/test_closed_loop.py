@@ -10,16 +10,14 @@ import json
 import signal
 import subprocess
 import sys
-from dataclasses import replace
 
 import pytest
 from cli_helpers import run_cli
-from harness import LOADED_WATCHDOG, pressure_below
+from harness import LOADED_WATCHDOG, launch_fixtures, pressure_below
 
 from vel_gripper_bringup.client import GripperClient, GripperState
 from vel_gripper_bringup.demo import MAX_SAG_M
 from vel_gripper_bringup.grasp import GraspSettings, grasp
-from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
 from vel_gripper_model import FingerModel, choose_effective_length
 from vel_gripper_model.effective_length import TABLE_TOP_INSET_M
 from vel_gripper_sim.objects import PRESETS
@@ -52,18 +50,7 @@ FREE_SPACE = [
 ]
 
 
-@pytest.fixture(scope="module")
-def launch():
-    config = replace(LaunchConfig.load(DEFAULT_CONFIG, FREE_SPACE), namespace=NAMESPACE)
-    with Launch(config) as running:
-        yield running
-
-
-@pytest.fixture(scope="module")
-def client(launch):
-    with GripperClient(NAMESPACE) as c:
-        c.wait_for(lambda s: s.joint_state_count > 0, 10.0, "joint_states")
-        yield c
+launch, client = launch_fixtures(NAMESPACE, FREE_SPACE)
 
 
 def model_match(locked: int, kpa: float):
