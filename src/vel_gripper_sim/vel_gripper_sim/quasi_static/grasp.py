@@ -46,6 +46,12 @@ PULL_TOL_N = 0.05
 ESCAPE_M = 0.01
 
 
+#: The loads whose steps the secant predictor starts (the ramps: measured, it halves
+#: their Newton iterations; across the release, where contacts change from sliding to
+#: sticking, it doubled the full-mode hold's evaluations).
+PREDICTED = ("pressure", "pull")
+
+
 class NoEquilibriumError(RuntimeError):
     """No equilibrium near the last one for the load asked: a limit point was passed."""
 
@@ -185,15 +191,19 @@ class QuasiStaticGrasp:
         """Go from load fraction 0 to 1 (``apply(a)`` sets fraction ``a``) of a load
         change ``size`` of ``kind``, halving a step that fails, committing each
         converged one."""
-        done, step = 0.0, 1.0
+        done, step, grow = 0.0, 1.0, True
         while done < 1.0:
             a = min(1.0, done + step)
             apply(a)
             if self._try(load=(kind, (a - done) * size)):
                 done = a
-                step = min(1.0, 2.0 * step)
+                # A step that had to be split grows again only after two in a row hold
+                # (a failed attempt costs MAX_ITERATIONS; a good one a few).
+                step = min(1.0, 2.0 * step) if grow else step
+                grow = True
                 continue
             step /= 2.0
+            grow = False
             if step < MIN_LOAD_FRACTION:
                 apply(done)
                 raise NoEquilibriumError(
@@ -206,9 +216,9 @@ class QuasiStaticGrasp:
         the last committed step of that kind scaled to this one's size (the ramps'
         steps are alike, so it starts near the answer), else the current state."""
         trend = self._trend
-        if load is None or trend is None or trend[0] != load[0] or trend[1] == 0.0:
+        if load is None or load[0] not in PREDICTED or trend is None or trend[0] != load[0]:
             return self.q
-        if len(trend[2]) != len(self.q):
+        if trend[1] == 0.0 or len(trend[2]) != len(self.q):
             return self.q
         return self.q + trend[2] * (load[1] / trend[1])
 
@@ -271,7 +281,7 @@ class QuasiStaticGrasp:
 
     def _memory(self) -> Memory:
         m = self.mem
-        return Memory(m.force.copy(), m.finger_local.copy(), m.object_local.copy())
+        return Memory(m.force.copy(), m.finger_local.copy(), m.object_local.copy(), m.donor.copy())
 
     def _held(self, q: FloatArray) -> bool:
         """The object has not moved ESCAPE_M down or sideways from its support pose (the

@@ -68,6 +68,8 @@ NEAR_MARGIN_M = 1e-3
 CONE_INSET = 1e-9
 #: Damping: a step is halved at most MAX_HALVINGS times, down to MIN_DAMPING of it.
 MAX_HALVINGS = 5
+#: In the pull-out search, where a failing step is expected, fewer.
+STALL_HALVINGS = 2
 MIN_DAMPING = 0.1
 #: Levenberg shift on the tangent's diagonal (units of the matching residual per unit q).
 REGULARISATION = 1e-9
@@ -469,7 +471,7 @@ def solve(prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False) -> So
         if stall and it >= STALL_ITERATIONS and size > STALL_RATIO * history[it - STALL_ITERATIONS]:
             return Solution(q, False, it, evals, contacts, geo)  # stalled: give the step up
         alpha = 1.0
-        for _ in range(MAX_HALVINGS):
+        for _ in range(STALL_HALVINGS if stall else MAX_HALVINGS):
             trial = q + alpha * dq
             r_new, t_new, c_new, g_new = assemble(prob, trial, mem)
             evals += 1
