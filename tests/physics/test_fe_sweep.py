@@ -27,6 +27,7 @@ def test_key_changes_with_every_input():
         replace(base, geometry=replace(ONE_FOLD, t_w=1.1e-3)),
         replace(base, pressures_pa=(11e3,)),
         replace(base, mesh=MeshOptions(3e-3, 1)),
+        replace(base, mesh=replace(TINY, grading=0.5)),
         replace(base, options=SolverOptions(max_step_pa=5e3)),
         replace(base, geometry=replace(ONE_FOLD, n_folds=2), locked_folds=1),
     ]

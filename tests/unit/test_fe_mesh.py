@@ -172,3 +172,29 @@ def test_the_unloaded_finger_is_straight_with_open_gaps():
     assert r.ok and r.status == "complete"
     assert r.tip_angle_rad[0] == pytest.approx(0.0, abs=1e-12)
     assert np.allclose(r.min_gap_m, TWO_FOLDS.l_c)
+
+
+def test_graded_mesh_is_fine_beside_the_walls_and_coarse_between():
+    # grading 1.0: the size starts at the wall elements' (t_w / 2 = 0.6 mm) beside a wall
+    # and grows 1 mm per mm of distance, up to the 3 mm element size.
+    g = FingerGeometry()
+    o = MeshOptions(3e-3, 2, grading=1.0)
+    assert o.label == "h3.0w2g1" and MeshOptions(3e-3, 2).label == "h3.0w2"
+    m = finger_mesh(TWO_FOLDS, o)
+    uniform = finger_mesh(TWO_FOLDS, MeshOptions(3e-3, 2))
+    assert m.dofs > uniform.dofs
+    # the tall chamber of a block, y from h_1 to H_1 - t_c: graded from both walls
+    y0, y1 = g.h_1 * 1e3, (g.H_1 - g.t_c) * 1e3
+    ys = np.unique(np.round(m.points_mm[:, 1], 6))
+    corners = ys[(ys >= y0 - 1e-9) & (ys <= y1 + 1e-9)][::2]  # hex20: every other is a midpoint
+    sizes = np.diff(corners)
+    assert sizes[0] == pytest.approx(sizes[-1], rel=1e-6)
+    assert sizes[0] < 0.6 * 1.6 and sizes.max() <= 3.0 + 1e-9
+    assert sizes.max() > 2.0 * sizes[0]
+    assert corners[0] == pytest.approx(y0) and corners[-1] == pytest.approx(y1)
+
+
+@pytest.mark.parametrize("grading", [-0.1, 2.5, math.nan, True, "1"])
+def test_bad_grading_is_refused_with_the_value(grading):
+    with pytest.raises(ValueError, match="grading"):
+        MeshOptions(3e-3, 2, grading=grading)

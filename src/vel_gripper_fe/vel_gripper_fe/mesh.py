@@ -44,14 +44,28 @@ DEFAULT_WALL_ELEMENTS = 2
 ELEMENT_SIZE_RANGE_M = (0.2e-3, 10e-3)
 #: Elements through each wall: 1 is 15-35 % too flexible (feasibility study), 6 is plenty.
 WALL_ELEMENTS_RANGE = (1, 6)
+#: Graded meshes: away from a wall, the element size grows from the wall elements' size by
+#: at most this much per mm of distance (0 is a uniform mesh, the default). The walls meet
+#: at re-entrant edges whose stress singularity makes a uniform mesh converge slowly
+#: (README: 3 % per halving at 100k DOFs on 2 folds); grading puts the elements there.
+GRADING_RANGE = (0.0, 2.0)
+#: Samples per interval for inverting the graded mesh's size function (exact enough: the
+#: node positions move by under 1e-4 of an element from 400 on).
+_GRADING_SAMPLES = 2000
 
 
 @dataclass(frozen=True)
 class MeshOptions:
-    """Mesh density: in-plane element size (m) and elements through each wall."""
+    """Mesh density: in-plane element size (m), elements through each wall, grading.
+
+    ``grading`` > 0 grades every interval between walls: the element size starts at the
+    size of the wall elements beside it and grows by ``grading`` per unit of distance
+    (mm per mm) up to ``element_size_m``; 0 (the default) spaces it uniformly.
+    """
 
     element_size_m: float = DEFAULT_ELEMENT_SIZE_M
     wall_elements: int = DEFAULT_WALL_ELEMENTS
+    grading: float = 0.0
 
     def __post_init__(self) -> None:
         h = self.element_size_m
@@ -65,11 +79,17 @@ class MeshOptions:
             raise ValueError(f"wall_elements = {w!r} must be an int")
         if not WALL_ELEMENTS_RANGE[0] <= w <= WALL_ELEMENTS_RANGE[1]:
             raise ValueError(f"wall_elements = {w} is outside {list(WALL_ELEMENTS_RANGE)}")
+        g = self.grading
+        if isinstance(g, bool) or not isinstance(g, int | float) or not math.isfinite(g):
+            raise ValueError(f"grading = {g!r} must be a finite number")
+        if not GRADING_RANGE[0] <= g <= GRADING_RANGE[1]:
+            raise ValueError(f"grading = {g!r} is outside {list(GRADING_RANGE)}")
 
     @property
     def label(self) -> str:
-        """Short name, e.g. ``h2.0w2`` (element size in mm, elements through the wall)."""
-        return f"h{self.element_size_m * MM_PER_M:.1f}w{self.wall_elements}"
+        """Short name, e.g. ``h2.0w2`` or, graded, ``h2.0w2g0.5``."""
+        base = f"h{self.element_size_m * MM_PER_M:.1f}w{self.wall_elements}"
+        return f"{base}g{self.grading:g}" if self.grading > 0 else base
 
 
 @dataclass(frozen=True)
@@ -148,9 +168,45 @@ def _axis(
         is_wall = any(
             abs(x0 - w0) < COORD_TOL_MM and abs(x1 - w1) < COORD_TOL_MM for w0, w1 in walls
         )
-        n = o.wall_elements if is_wall else max(1, math.ceil((x1 - x0) / h - 1e-9))
-        out.append(np.linspace(x0, x1, n + 1)[1:])
+        if is_wall:
+            out.append(np.linspace(x0, x1, o.wall_elements + 1)[1:])
+        elif o.grading > 0:
+            out.append(_graded(x0, x1, _end_sizes(x0, x1, walls, o), h, o.grading)[1:])
+        else:
+            n = max(1, math.ceil((x1 - x0) / h - 1e-9))
+            out.append(np.linspace(x0, x1, n + 1)[1:])
     return np.concatenate(out)
+
+
+def _end_sizes(
+    x0: float, x1: float, walls: tuple[tuple[float, float], ...], o: MeshOptions
+) -> tuple[float, float]:
+    """The wall element size at each end of [x0, x1] (the element size where no wall is)."""
+    h = o.element_size_m * MM_PER_M
+
+    def at(x: float) -> float:
+        sizes = [
+            (w1 - w0) / o.wall_elements
+            for w0, w1 in walls
+            if abs(w0 - x) < COORD_TOL_MM or abs(w1 - x) < COORD_TOL_MM
+        ]
+        return min(sizes, default=h)
+
+    return at(x0), at(x1)
+
+
+def _graded(x0: float, x1: float, ends: tuple[float, float], h: float, rate: float) -> FloatArray:
+    """Nodes on [x0, x1] for the size s(d) = min(end + rate d, h) from each end."""
+    x = np.linspace(x0, x1, _GRADING_SAMPLES + 1)
+    size = np.minimum.reduce(
+        [np.full_like(x, h), ends[0] + rate * (x - x0), ends[1] + rate * (x1 - x)]
+    )
+    inv = 1.0 / size
+    xi = np.concatenate([[0.0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * np.diff(x))])
+    n = max(1, math.ceil(xi[-1] - 1e-9))
+    nodes = np.interp(np.linspace(0.0, xi[-1], n + 1), xi, x)
+    nodes[0], nodes[-1] = x0, x1
+    return nodes
 
 
 def _inside(c: FloatArray, box: tuple[tuple[float, float], ...]) -> BoolArray:

@@ -76,6 +76,15 @@ def _material_doc(m: MooneyRivlin) -> dict[str, Any]:
     return {"name": m.name, "constants_pa": {f"C{p}{q}": c for (p, q), c in m.constants_pa.items()}}
 
 
+def _mesh_doc(mesh: MeshOptions) -> dict[str, Any]:
+    """The mesh's fields, without ``grading`` when it is off: a uniform mesh keeps the key
+    it had before grading existed, so its cached results stay valid."""
+    doc = asdict(mesh)
+    if doc["grading"] == 0.0:
+        del doc["grading"]
+    return doc
+
+
 def case_key(case: SweepCase) -> str:
     """SHA-256 of the case's inputs and of the versions that can change its answer."""
     doc = {
@@ -84,7 +93,7 @@ def case_key(case: SweepCase) -> str:
         "geometry": asdict(case.geometry),
         "pressures_pa": [float(p) for p in case.pressures_pa],
         "locked_folds": int(case.locked_folds),
-        "mesh": asdict(case.mesh),
+        "mesh": _mesh_doc(case.mesh),
         "options": asdict(case.options),
         "material": _material_doc(case.material),
     }
