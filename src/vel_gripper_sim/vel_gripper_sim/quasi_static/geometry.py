@@ -237,25 +237,26 @@ class HandGeometry:
         return np.stack([f.masses for f in self.fingers])
 
     @cached_property
-    def box_radius(self) -> FloatArray:
-        """Half-diagonal of every finger box, then of the two mounts: (2 n + 2,)."""
-        half = [np.hypot(f.lengths / 2.0, f.outer_y / 2.0) for f in self.fingers]
-        mounts = [math.hypot(f.mount_length / 2.0, f.outer_y / 2.0) for f in self.fingers]
-        return np.concatenate([*half, mounts])
+    def _reach(self) -> tuple[FloatArray, FloatArray]:
+        """Each box's diagonal (its farthest point from its origin corner), finger
+        boxes then mounts, and the mounts' origin corners (2, 2)."""
+        diag = [np.hypot(f.lengths, f.outer_y) for f in self.fingers]
+        mounts = [math.hypot(f.mount_length, f.outer_y) for f in self.fingers]
+        return np.concatenate([*diag, mounts]), self.mounts[:, 0, :]
 
     def near(self, poses: FloatArray, centre: FloatArray, reach_m: float) -> NDArray[np.int_]:
-        """Boxes (finger boxes, then mounts, indexed as :meth:`polygons`) whose bounding
-        circle comes within ``reach_m`` of ``centre``: the only ones a circle of that
-        radius can touch (the broad phase before :func:`circle_polygons`)."""
-        lx = np.stack([f.lengths / 2.0 for f in self.fingers])
-        ly = np.stack([np.full(f.n, f.outer_y / 2.0) for f in self.fingers])
-        c, s = np.cos(poses[..., 2]), np.sin(poses[..., 2])
-        bx = (poses[..., 0] + c * lx - s * ly).ravel()
-        by = (poses[..., 1] + s * lx + c * ly).ravel()
-        mc = self.mounts.mean(axis=1)
-        bx, by = np.concatenate((bx, mc[:, 0])), np.concatenate((by, mc[:, 1]))
-        dist = np.hypot(bx - centre[0], by - centre[1])
-        return np.flatnonzero(dist <= reach_m + self.box_radius)
+        """Boxes (finger boxes, then mounts, indexed as :meth:`polygons`) with a point
+        within ``reach_m`` of ``centre`` possible: the origin corner closer than
+        ``reach_m`` plus the box's diagonal (the broad phase before the circle tests)."""
+        diag, mount_origin = self._reach
+        n2 = 2 * poses.shape[1]
+        dx = np.empty(n2 + 2)
+        dy = np.empty(n2 + 2)
+        dx[:n2] = poses[..., 0].ravel() - centre[0]
+        dy[:n2] = poses[..., 1].ravel() - centre[1]
+        dx[n2:] = mount_origin[:, 0] - centre[0]
+        dy[n2:] = mount_origin[:, 1] - centre[1]
+        return np.flatnonzero(dx * dx + dy * dy <= (reach_m + diag) ** 2)
 
     def poses(self, phi: FloatArray) -> FloatArray:
         """Segment origins (x, y, angle), (2, n, 3), for joint angles ``phi`` (2, n)."""
