@@ -116,6 +116,7 @@ bench: install
 	$(PY) benchmarks/actions.py
 	$(PY) benchmarks/serial_latency.py
 	$(PY) benchmarks/fe.py
+	$(PY) benchmarks/live.py
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
 # silently; writes to out/bench-quick/, never to benchmarks/results/.
@@ -132,6 +133,7 @@ bench-quick: install
 	$(PY) benchmarks/actions.py --quick
 	$(PY) benchmarks/serial_latency.py --quick
 	$(PY) benchmarks/fe.py --quick --quiet
+	$(PY) benchmarks/live.py --quick >/dev/null
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache

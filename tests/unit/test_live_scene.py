@@ -188,6 +188,22 @@ def test_fingers_pressing_on_each_other_are_a_contact_of_their_own():
     contacts = scene.frame(0.0)["contacts"]
     between = [c for c in contacts if c[4]]
     assert between and not [c for c in contacts if not c[4]]
-    x, y, tip_x, tip_y, _ = between[0]
+    x, _y, tip_x, _tip_y, _ = between[0]
     assert abs(x) < 2e-3  # on the mid-plane
     assert tip_x > x  # the left finger's push on the right one
+
+
+def test_the_readme_names_every_parameter_with_its_default():
+    from pathlib import Path  # noqa: PLC0415
+
+    from vel_gripper_live.node import DEFAULTS  # noqa: PLC0415
+
+    readme = Path(__file__).resolve().parents[2] / "src" / "vel_gripper_live" / "README.md"
+    rows = {}
+    for line in readme.read_text().splitlines():
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        if len(cells) == 3 and cells[0].startswith("`") and cells[0].endswith("`"):
+            rows[cells[0].strip("`")] = cells[1].strip("`")
+    assert set(rows) >= set(DEFAULTS), sorted(set(DEFAULTS) - set(rows))
+    for name, default in DEFAULTS.items():
+        assert rows[name] == (str(default) if default != "" else '""'), name

@@ -48,6 +48,17 @@ STALE_RANGE_S = (0.05, 60.0)
 CLIENT_BACKLOG = 64
 
 
+#: The node's parameters and their defaults (the README's table is checked against these).
+DEFAULTS: dict[str, str | int | float] = {
+    "host": "127.0.0.1",
+    "port": 8780,
+    "ws_port": 8765,
+    "frame_rate_hz": 50.0,
+    "stale_after_s": 1.0,
+    "record": "",
+}
+
+
 class LiveStartupError(RuntimeError):
     """A parameter out of range, or a port that cannot be bound."""
 
@@ -67,14 +78,16 @@ def _check_range(name: str, value: float, limits: tuple[float, float]) -> float:
 class LiveNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
-        host = str(self.declare_parameter("host", "127.0.0.1").value)
-        port = _check_port("port", int(self.declare_parameter("port", 8780).value))
-        ws_port = _check_port("ws_port", int(self.declare_parameter("ws_port", 8765).value))
-        rate = float(self.declare_parameter("frame_rate_hz", 50.0).value)
+        host = str(self.declare_parameter("host", DEFAULTS["host"]).value)
+        port = _check_port("port", int(self.declare_parameter("port", DEFAULTS["port"]).value))
+        ws_port = _check_port(
+            "ws_port", int(self.declare_parameter("ws_port", DEFAULTS["ws_port"]).value)
+        )
+        rate = float(self.declare_parameter("frame_rate_hz", DEFAULTS["frame_rate_hz"]).value)
         self._period_s = 1.0 / _check_range("frame_rate_hz", rate, FRAME_RATE_RANGE_HZ)
-        stale = float(self.declare_parameter("stale_after_s", 1.0).value)
+        stale = float(self.declare_parameter("stale_after_s", DEFAULTS["stale_after_s"]).value)
         self.scene = LiveScene(stale_after_s=_check_range("stale_after_s", stale, STALE_RANGE_S))
-        record = str(self.declare_parameter("record", "").value)
+        record = str(self.declare_parameter("record", DEFAULTS["record"]).value)
         self._fox = foxglove.Context()
         topic = f"{self.get_namespace().rstrip('/')}/{SCENE_CHANNEL}"
         self._channel = foxglove.Channel(topic, message_encoding="json", context=self._fox)

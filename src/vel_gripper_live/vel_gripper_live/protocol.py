@@ -115,21 +115,27 @@ class FoxgloveClient:
         raise ProtocolError(f"no message within {timeout_s} s")
 
 
-async def _count(url: str, topic: str, seconds: float) -> float:
-    """Frames a second one client receives on ``topic`` over ``seconds``."""
+async def _count(url: str, topic: str, seconds: float, stamp_key: str | None) -> dict[str, Any]:
+    """One client's frames a second on ``topic`` over ``seconds``; with ``stamp_key``, each
+    frame's age on arrival (ms): the wall clock then minus that field of its JSON (ns)."""
     async with FoxgloveClient(url) as c:
         await c.subscribe(topic)
         await c.next_message(ADVERTISE_TIMEOUT_S)
-        count, t0 = 0, time.monotonic()
+        count, t0, ages_ms = 0, time.monotonic(), []
         while time.monotonic() - t0 < seconds:
-            await c.next_message(ADVERTISE_TIMEOUT_S)
+            msg = await c.next_message(ADVERTISE_TIMEOUT_S)
             count += 1
-        return count / (time.monotonic() - t0)
+            if stamp_key is not None:
+                ages_ms.append((msg.received_ns - int(msg.json()[stamp_key])) / 1e6)
+        return {"frames_per_s": count / (time.monotonic() - t0), "age_ms": ages_ms}
 
 
-async def count_frames(url: str, topic: str, clients: int, seconds: float) -> list[float]:
-    """Frames a second each of ``clients`` connections at once receives."""
-    return list(await asyncio.gather(*(_count(url, topic, seconds) for _ in range(clients))))
+async def count_frames(
+    url: str, topic: str, clients: int, seconds: float, stamp_key: str | None = None
+) -> list[dict[str, Any]]:
+    """:func:`_count` for each of ``clients`` connections at once."""
+    runs = (_count(url, topic, seconds, stamp_key if i == 0 else None) for i in range(clients))
+    return list(await asyncio.gather(*runs))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -142,11 +148,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("topic")
     parser.add_argument("--clients", type=int, default=1)
     parser.add_argument("--seconds", type=float, default=3.0)
+    parser.add_argument(
+        "--age-of", default=None, metavar="KEY", help="first client: arrival - frame[KEY] (ns)"
+    )
     a = parser.parse_args(argv)
     if a.clients < 1 or not a.seconds > 0:
         parser.error(f"--clients {a.clients} must be >= 1 and --seconds {a.seconds} > 0")
-    rates = asyncio.run(count_frames(a.url, a.topic, a.clients, a.seconds))
-    print(json.dumps({"frames_per_s": rates}), flush=True)
+    runs = asyncio.run(count_frames(a.url, a.topic, a.clients, a.seconds, a.age_of))
+    out = {"frames_per_s": [r["frames_per_s"] for r in runs], "age_ms": runs[0]["age_ms"]}
+    print(json.dumps(out), flush=True)
     return 0
 
 
