@@ -79,8 +79,10 @@ RESULTS = Path(__file__).resolve().parent / "results"
 GOAL_SPEEDUP = 100.0
 GOAL_PULL_OUT_PCT = 2.0
 GOAL_PULL_OUT_MS = 50.0
-#: A rising pull is solved every STRIDE-th chunk (the forces between interpolated).
-STRIDE = 10
+GOAL_VS_MUJOCO = 10.0
+#: A rising pull is solved every STRIDE-th chunk (the forces between interpolated; the
+#: ramp's answer every chunk, in the same run, measures what that costs).
+STRIDE = 25
 #: The extra round-object holds' cylinder mass (kg): 2.9 N of weight on the ramp's grasp.
 ROUND_HOLD_KG = 0.3
 #: The pull-out cases: (diameter m, pressure Pa, mode), from the findings' sweep.
@@ -123,7 +125,7 @@ def quasi_static_run(
     """``scene`` as a sequence of equilibria, timed; a declined scene gives its reason.
     ``stride`` > 1 solves every ``stride``-th chunk's load (and the last) and takes the
     forces between linearly (a rising pull: the protocol measures what that costs)."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     try:
         grasp = QuasiStaticGrasp(model, scene.config, law)
         grasp.set_mode(scene.mode)
@@ -141,6 +143,7 @@ def quasi_static_run(
     except UnsupportedSceneError as exc:
         return {"declined": str(exc), "fallback": "dynamic"}
     wall = time.perf_counter() - start
+    cpu = time.process_time() - cpu
     at = np.array(sorted(solved))
     forces = np.array([solved[i] for i in at])
     chunks = np.arange(scene.chunks)
@@ -149,6 +152,7 @@ def quasi_static_run(
     return {
         "chunk_stride": stride,
         "wall_s": wall,
+        "cpu_s": cpu,
         "load_steps": grasp.steps,
         "newton_iterations": grasp.iterations,
         "residual_evaluations": grasp.evaluations,
@@ -209,6 +213,7 @@ def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]
         if "declined" not in qs:
             err = scored(qs, ref)
             qs["speedup_vs_real_time"] = ref["sim_s"] / qs["wall_s"]
+            qs["speedup_vs_real_time_cpu"] = ref["sim_s"] / qs["cpu_s"]
             row |= err
             row["meets"] = {
                 "force": max(err["finger_force_error_pct"]) <= GOAL_CONTACT_FORCE_ERROR_PCT,
@@ -309,6 +314,7 @@ def pull_outs(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
         grasp.set_mode(mode)
         grasp.close_on(p)
         grasp.release_object()
+        closed = time.perf_counter()
         qs_force = grasp.pull_out_force(PULL_MAX_N)
         qs_wall = time.perf_counter() - start
         row: dict[str, Any] = {
@@ -317,6 +323,7 @@ def pull_outs(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
             "mode": mode,
             "quasi_static_n": qs_force,
             "quasi_static_wall_ms": 1e3 * qs_wall,
+            "quasi_static_search_wall_ms": 1e3 * (qs_wall - (closed - start)),
             "quasi_static_evaluations": grasp.evaluations,
         }
         if not quick:
@@ -329,6 +336,24 @@ def pull_outs(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
         rows.append(row)
         print(f"pull-out: {json.dumps(row)}")
     return rows
+
+
+def against_mujoco(out: dict[str, Any]) -> dict[str, Any]:
+    """The pull-out ramp, side by side in this run: the quasi-static fidelity's speed
+    over MuJoCo's fastest within-bound setting's (goal >= GOAL_VS_MUJOCO)."""
+    ramp = next(r for r in out["contact_scenes"] if r["scene"] == PULL_RAMP)
+    qs = ramp["quasi_static"]
+    if "declined" in qs:
+        return {"declined": qs["declined"]}
+    mj = out["friction_study"]["mujoco_ramp"]["fastest"]["speedup_vs_real_time"]
+    ratio = qs["speedup_vs_real_time"] / mj
+    return {
+        "scene": PULL_RAMP,
+        "quasi_static_speedup": qs["speedup_vs_real_time"],
+        "mujoco_fastest_speedup": mj,
+        "ratio": ratio,
+        "meets": ratio >= GOAL_VS_MUJOCO,
+    }
 
 
 def chart(out: dict[str, Any], path: Path) -> None:
@@ -392,6 +417,7 @@ def main(argv: list[str] | None = None) -> int:
         "friction_study": friction_study(model, law, args.quick),
         "pull_out": pull_outs(model, law, args.quick),
     }
+    out["against_mujoco"] = against_mujoco(out)
     out["load_average_at_end"] = os.getloadavg()
     out["wall_s"] = time.perf_counter() - start
     (out_dir / "quasi_static.json").write_text(json.dumps(out, indent=1, default=str))
