@@ -179,7 +179,9 @@ def test_every_transition_from_another_process(context):
         assert peer.change_state(Transition.TRANSITION_CONFIGURE)
         assert peer.change_state(Transition.TRANSITION_ACTIVATE)
         reply = peer.call(SetBool, "set_tip_mode", SetBool.Request(data=True))
-        assert reply.success and reply.message == "now in tip mode (3 free, 7 locked of 10)", reply.message
+        assert reply.success and reply.message == "now in tip mode (3 free, 7 locked of 10)", (
+            reply.message
+        )
 
         # shutdown from active: vented, closed, finalized; the process stays up.
         assert peer.set_pressure(50.0, settle_s=5.0).success
