@@ -11,7 +11,13 @@ Pure numpy/scipy, no ROS. SI units (Pa, m, rad). Quick start::
 
 from importlib.metadata import version as _version
 
-from .bending import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel, ModelDomain
+from .bending import (
+    PAPER_TESTED_MAX_PRESSURE_PA,
+    UNIFORM_FOLDS,
+    FingerModel,
+    FoldWeights,
+    ModelDomain,
+)
 from .effective_length import (
     BEST_DEPTH,
     CONTACT_LENGTH,
@@ -35,10 +41,12 @@ __all__ = [
     "NINJAFLEX",
     "PAPER_TESTED_MAX_PRESSURE_PA",
     "TABLE_TOP",
+    "UNIFORM_FOLDS",
     "Candidate",
     "Choice",
     "FingerGeometry",
     "FingerModel",
+    "FoldWeights",
     "LoadCase",
     "ModelDomain",
     "MooneyRivlin",

@@ -18,6 +18,12 @@ with ``k = x_e/h_ee``. Each free fold then bends by phi(P) = k (l - 1) and
 the finger by theta = n_free phi (eq 19): the tendon lock constrains the
 proximal folds, so ``n_free = n_folds - locked_folds``.
 
+Variant (not the paper's): :class:`FoldWeights` lets the folds at the ends of
+the free segment bend by a multiple of phi, theta = n_eff phi, where the
+finite-element twin (``vel_gripper_fe``) shows the fold beside the short tip
+block bending about 5x an interior fold and the first fold after the lock
+about 2x. The default, :data:`UNIFORM_FOLDS`, is the paper's eq 19.
+
 Units: Pa, m, rad throughout.
 """
 
@@ -43,6 +49,50 @@ MAX_FOLD_ANGLE_RAD = math.pi / 2
 PAPER_TESTED_MAX_PRESSURE_PA = 130e3
 #: Upper end of the search for a material instability (stretch).
 _STABILITY_SEARCH_MAX_STRETCH = 10.0
+
+
+#: Fold weights above this are refused: a fold bending 20x its neighbours is not a fold law.
+MAX_FOLD_WEIGHT = 20.0
+
+
+@dataclass(frozen=True)
+class FoldWeights:
+    """Each free fold's bend as a multiple of an interior fold's phi (1: the paper's).
+
+    ``end``: the fold beside the tip block (fold n); ``after_lock``: the first free
+    fold beyond a locked segment (fold k + 1 with k >= 1 locked), unless it is the end
+    fold. The boundary effect: these folds border a block that is short (the tip block
+    is a/2 long) or held (the lock holds the locked blocks' tops), not another fold.
+    """
+
+    end: float = 1.0
+    after_lock: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("end", "after_lock"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise ValueError(f"FoldWeights.{name} = {v!r} must be a finite number")
+            if not 0.0 < v <= MAX_FOLD_WEIGHT:
+                raise ValueError(f"FoldWeights.{name} = {v!r} is outside (0, {MAX_FOLD_WEIGHT}]")
+
+    def per_fold(self, n_folds: int, locked_folds: int) -> FloatArray:
+        """Weights of folds 1..n (base to tip): 0 for the locked ones."""
+        w = np.zeros(n_folds)
+        w[locked_folds:] = 1.0
+        if locked_folds >= 1 and locked_folds < n_folds - 1:
+            w[locked_folds] = self.after_lock
+        if locked_folds < n_folds:
+            w[-1] = self.end
+        return w
+
+    @property
+    def uniform(self) -> bool:
+        return self.end == 1.0 and self.after_lock == 1.0
+
+
+#: The paper's eq 19: every free fold bends by the same phi.
+UNIFORM_FOLDS = FoldWeights()
 
 
 @dataclass(frozen=True)
@@ -77,9 +127,13 @@ class FingerModel:
         geometry: FingerGeometry | None = None,
         material: MooneyRivlin = NINJAFLEX,
         max_fold_angle_rad: float = MAX_FOLD_ANGLE_RAD,
+        fold_weights: FoldWeights = UNIFORM_FOLDS,
     ) -> None:
         if not (math.isfinite(max_fold_angle_rad) and max_fold_angle_rad > 0.0):
             raise ValueError(f"max_fold_angle_rad = {max_fold_angle_rad!r} must be > 0")
+        if not isinstance(fold_weights, FoldWeights):
+            raise ValueError(f"fold_weights = {fold_weights!r} must be a FoldWeights")
+        self.fold_weights = fold_weights
         self.geometry = geometry if geometry is not None else FingerGeometry()
         self.material = material
         self.energy = PlanarEnergy(material.planar_coefficients())
@@ -138,6 +192,13 @@ class FingerModel:
             raise ValueError(f"locked_folds = {locked_folds} must be in [0, n_folds = {n}]")
         return n - int(locked_folds)
 
+    def effective_folds(self, locked_folds: int) -> float:
+        """n_eff with theta = n_eff phi: n_free under the paper's uniform folds (eq 19)."""
+        n_free = self.free_folds(locked_folds)
+        if self.fold_weights.uniform:
+            return float(n_free)
+        return float(self.fold_weights.per_fold(self.geometry.n_folds, int(locked_folds)).sum())
+
     # -- forward map ----------------------------------------------------------------
     def load(self, pressure_pa: ArrayLike) -> FloatArray:
         """q(P) = P A d (x_e/h_ee) / V_tt in Pa: the right-hand side of eqs 16-18."""
@@ -166,10 +227,10 @@ class FingerModel:
     @overload
     def angle(self, pressure_pa: ArrayLike, locked_folds: int = 0) -> float | FloatArray: ...
     def angle(self, pressure_pa: ArrayLike, locked_folds: int = 0) -> float | FloatArray:
-        """theta(P) = n_free phi(P), rad, the whole finger (eq 19)."""
-        n_free = self.free_folds(locked_folds)
+        """theta(P) = n_free phi(P), rad, the whole finger (eq 19; n_eff with fold weights)."""
+        n_eff = self.effective_folds(locked_folds)
         phi = np.asarray(self.fold_angle(pressure_pa))
-        return _out(pressure_pa, n_free * phi)
+        return _out(pressure_pa, n_eff * phi)
 
     def angle_map(
         self, pressures_pa: ArrayLike, locked_folds: ArrayLike | None = None
@@ -182,7 +243,7 @@ class FingerModel:
         """
         n = self.geometry.n_folds
         locked = np.arange(n + 1) if locked_folds is None else np.atleast_1d(locked_folds)
-        n_free = np.array([self.free_folds(int(k)) for k in locked], dtype=float)
+        n_free = np.array([self.effective_folds(int(k)) for k in locked], dtype=float)
         phi = np.atleast_1d(np.asarray(self.fold_angle(pressures_pa), dtype=float))
         return np.outer(n_free, phi)
 
@@ -199,7 +260,7 @@ class FingerModel:
         ValueError if the angle is negative, not finite, or beyond what the
         domain's top pressure reaches with ``n_free`` folds.
         """
-        n_free = self.free_folds(locked_folds)
+        n_free = self.effective_folds(locked_folds)
         theta = np.asarray(angle_rad, dtype=float)
         theta_max = n_free * self.kinematic_ratio * (self.domain.max_stretch - 1.0)
         ok = np.isfinite(theta) & (theta >= 0.0) & (theta <= theta_max)
@@ -207,7 +268,7 @@ class FingerModel:
             bad = float(theta[~ok].ravel()[0])
             raise ValueError(
                 f"angle {bad!r} rad is outside [0, {theta_max:.6g}] rad, the range "
-                f"{n_free} free folds reach within the model's domain"
+                f"{n_free:g} free folds reach within the model's domain"
             )
         if n_free == 0:
             return _out(angle_rad, np.zeros_like(theta))
@@ -258,7 +319,7 @@ class FingerModel:
         n_free = self.free_folds(locked_folds)
         phi = float(self.fold_angle(float(pressure_pa)))
         turns = np.zeros(g.n_folds + 1)  # turn at each fold joint (index 0: none at the base)
-        turns[g.n_folds - n_free + 1 :] = phi
+        turns[1:] = phi * self.fold_weights.per_fold(g.n_folds, g.n_folds - n_free)
         heading = np.cumsum(turns)  # segment j runs from joint j (0: the base) to joint j + 1
         lengths = np.full(g.n_folds + 1, g.fold_pitch)
         lengths[0], lengths[-1] = g.base_length, g.tip_length

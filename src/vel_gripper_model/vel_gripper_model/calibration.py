@@ -23,7 +23,7 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 from scipy.optimize import least_squares
 
-from .bending import FingerModel
+from .bending import UNIFORM_FOLDS, FingerModel, FoldWeights
 from .geometry import FingerGeometry
 from .material import MooneyRivlin
 
@@ -57,10 +57,12 @@ class CalibrationResult:
     max_error_pct: float
     rms_error_pct: float
     n_points: int
+    #: The fold weights the fit was made with (the paper's uniform folds by default).
+    fold_weights: FoldWeights = UNIFORM_FOLDS
 
     def model(self) -> FingerModel:
         """The calibrated FingerModel."""
-        return FingerModel(self.geometry, self.material)
+        return FingerModel(self.geometry, self.material, fold_weights=self.fold_weights)
 
 
 def angle_errors_pct(
@@ -83,15 +85,21 @@ def calibrate(
     geometry: FingerGeometry | None = None,
     material: MooneyRivlin | None = None,
     fit: str | tuple[str, ...] = "auto",
+    fold_weights: FoldWeights = UNIFORM_FOLDS,
 ) -> CalibrationResult:
     """Fit the model to measured bending angles.
 
     ``locked_folds`` is one count for all points or one per point, so full-
     and tip-mode data fit together. ``fit`` is ``("alpha",)``,
     ``("alpha", "stiffness_scale")`` or ``"auto"`` (alpha, plus the scale
-    only if the AIC says the data justify it).
+    only if the AIC says the data justify it). ``fold_weights`` (fixed, not fitted)
+    selects the model variant whose end folds bend more (:class:`FoldWeights`).
     """
-    base = FingerModel(geometry, material) if material else FingerModel(geometry)
+    base = (
+        FingerModel(geometry, material, fold_weights=fold_weights)
+        if material
+        else FingerModel(geometry, fold_weights=fold_weights)
+    )
     p, theta, locked = _data(pressure_pa, angle_rad, locked_folds)
     for k in np.unique(locked):
         base.free_folds(int(k))
@@ -119,7 +127,9 @@ def calibrate(
         raise ValueError(f"the data cannot identify {candidates[0]}: the fit is degenerate")
     _, model, values = best
     max_pct, rms_pct = angle_errors_pct(model, p, theta, locked)
-    return CalibrationResult(model.geometry, model.material, values, max_pct, rms_pct, p.size)
+    return CalibrationResult(
+        model.geometry, model.material, values, max_pct, rms_pct, p.size, fold_weights
+    )
 
 
 def _fit(
@@ -140,7 +150,9 @@ def _fit(
         try:
             scale = math.exp(x[1]) if x.size > 1 else 1.0
             model = FingerModel(
-                replace(base.geometry, alpha=float(x[0])), _scaled(base.material, scale)
+                replace(base.geometry, alpha=float(x[0])),
+                _scaled(base.material, scale),
+                fold_weights=base.fold_weights,
             )
             model.check_pressure(p)
         except ValueError:
@@ -194,7 +206,7 @@ def _scaled(material: MooneyRivlin, scale: float) -> MooneyRivlin:
 
 
 def _predict(model: FingerModel, p: FloatArray, locked: IntArray) -> FloatArray:
-    n_free = (model.geometry.n_folds - locked).astype(float)
+    n_free = np.array([model.effective_folds(int(k)) for k in locked], dtype=float)
     phi = np.asarray(model.fold_angle(p), dtype=float)
     out: FloatArray = n_free * phi
     return out
@@ -230,6 +242,7 @@ def save_calibration(result: CalibrationResult, path: str | Path) -> None:
             "constants_pa": {_pq_key(pq): c for pq, c in result.material.constants_pa.items()},
         },
         "fitted": dict(result.fitted),
+        **({} if result.fold_weights.uniform else {"fold_weights": asdict(result.fold_weights)}),
         "errors": {
             "max_pct": result.max_error_pct,
             "rms_pct": result.rms_error_pct,
@@ -259,6 +272,7 @@ def load_calibration(path: str | Path) -> CalibrationResult:
             constants[(int(key[1]), int(key[2]))] = float(value)
         material = MooneyRivlin(constants, name=str(mat["name"]))
         err = doc["errors"]
+        weights = FoldWeights(**doc.get("fold_weights", {}))
         return CalibrationResult(
             geometry,
             material,
@@ -266,6 +280,7 @@ def load_calibration(path: str | Path) -> CalibrationResult:
             float(err["max_pct"]),
             float(err["rms_pct"]),
             int(err["n_points"]),
+            weights,
         )
     except (KeyError, TypeError, AttributeError) as exc:
         raise ValueError(f"{path}: malformed calibration file ({exc!r})") from exc
