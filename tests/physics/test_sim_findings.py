@@ -32,7 +32,13 @@ from vel_gripper_sim.lab.pull_out import (
     pull_out_force,
 )
 from vel_gripper_sim.objects import ObjectSpec
-from vel_gripper_sim.scenes import FIXED_OPENING_M, pull_cylinder, pull_out_grasp, table_top_depth_m
+from vel_gripper_sim.scenes import (
+    FIXED_OPENING_M,
+    PullSetup,
+    pull_cylinder,
+    pull_out_grasp,
+    table_top_depth_m,
+)
 from vel_gripper_sim.world import GripperWorld
 from vel_gripper_sim.world_types import SceneConfig
 
@@ -42,7 +48,7 @@ TIP = 7
 
 
 def test_touching_is_the_time_average_of_both_fingers():
-    world = pull_out_grasp(MODEL, pull_cylinder(0.03), 40e3, "full", law=LAW)
+    world = pull_out_grasp(MODEL, pull_cylinder(0.03), 40e3, "full", PullSetup(law=LAW))
     forces, contact_m = mean_grasp(world)
     # Measured: 1.55 / 1.55 N at 40 kPa, full mode, 30 mm (1.77 / 1.77 N under the fixed
     # rule); sim_paper.json has the same case.
@@ -241,9 +247,9 @@ def _fake_pulls(monkeypatch, case, force_n):
     pulls made, as (locked, pressure_pa, offset_mm)."""
     pulled: list[tuple[int, float, float]] = []
 
-    def fake_pull(model, spec, pressure, mode, *, tip_free_folds, depth_m, **kw):
-        locked = 0 if mode == "full" else model.geometry.n_folds - tip_free_folds
-        offset_mm = round((depth_m - case.depth_m) * 1e3, 6)
+    def fake_pull(model, spec, pressure, lock, setup, **kw):
+        locked = lock.locked_folds
+        offset_mm = round((setup.depth_m - case.depth_m) * 1e3, 6)
         pulled.append((locked, pressure, offset_mm))
         return {"pull_out_force_n": force_n(locked, offset_mm), "max_pull_n": kw["max_pull_n"]}
 

@@ -141,36 +141,49 @@ def as_lock(
     return Lock.for_mode(model.geometry.n_folds, lock, tip_free_folds)
 
 
+@dataclass(frozen=True)
+class PullSetup:
+    """How a pull-out grasp is set up around its object, whatever pulls on it afterwards:
+    where the object sits, how wide the hand opens, and how the fingers are modelled.
+
+    ``depth_m`` None: the table-top placement (:func:`table_top_depth_m`); ``opening_m``
+    None: the object's width plus PULL_CLEARANCE_M a side; ``tip_free_folds``: the tip of a
+    lock given as a mode (``"tip"``); ``law`` None: the fold law fitted to the model.
+    """
+
+    depth_m: float | None = None
+    opening_m: float | None = None
+    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS
+    law: FoldLaw | None = None
+    lock_law: str = SceneConfig.lock_law
+
+
+#: The table-top placement, the object's width plus clearance, the model's fold law.
+TABLE_TOP_SETUP = PullSetup()
+
+
 def pull_out_grasp(
     model: FingerModel,
     spec: ObjectSpec,
     pressure_pa: float,
     lock: Lock | GripperMode | str,
-    *,
-    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
-    depth_m: float | None = None,
-    opening_m: float | None = None,
-    law: FoldLaw | None = None,
-    lock_law: str = SceneConfig.lock_law,
+    setup: PullSetup = TABLE_TOP_SETUP,
 ) -> GripperWorld:
-    """An object closed on at ``pressure_pa``, still on its support, gravity off.
-
-    ``lock``: a :class:`Lock`, or a mode (tip at the preset ``tip_free_folds``).
-    ``depth_m`` None: the table-top placement; ``opening_m`` None: the object's width
-    plus PULL_CLEARANCE_M a side.
-    """
+    """An object closed on at ``pressure_pa``, still on its support, gravity off, set up
+    as ``setup`` says. ``lock``: a :class:`Lock`, or a mode (tip at the setup's
+    ``tip_free_folds``)."""
     width, height = spec.extent_m
-    depth = table_top_depth_m(model, height) if depth_m is None else depth_m
-    opening = width + 2.0 * PULL_CLEARANCE_M if opening_m is None else opening_m
+    depth = table_top_depth_m(model, height) if setup.depth_m is None else setup.depth_m
+    opening = width + 2.0 * PULL_CLEARANCE_M if setup.opening_m is None else setup.opening_m
     config = SceneConfig(
         opening_m=opening,
         gravity_m_s2=0.0,
         obj=replace(spec, depth_m=depth),
-        lock_law=lock_law,
-        tip_free_folds=tip_free_folds,
+        lock_law=setup.lock_law,
+        tip_free_folds=setup.tip_free_folds,
     )
-    world = GripperWorld(model, config, law)
-    world.set_lock(as_lock(model, lock, tip_free_folds))
+    world = GripperWorld(model, config, setup.law)
+    world.set_lock(as_lock(model, lock, setup.tip_free_folds))
     close_on(world, pressure_pa)
     return world
 
@@ -185,6 +198,5 @@ def pull_out_scene(
     lock_law: str = SceneConfig.lock_law,
 ) -> GripperWorld:
     """The pull-out grasp of a cylinder at the table-top placement and D + 1 mm opening."""
-    return pull_out_grasp(
-        model, pull_cylinder(diameter_m, friction), pressure_pa, mode, law=law, lock_law=lock_law
-    )
+    setup = PullSetup(law=law, lock_law=lock_law)
+    return pull_out_grasp(model, pull_cylinder(diameter_m, friction), pressure_pa, mode, setup)

@@ -23,6 +23,7 @@ from vel_gripper_sim.objects import BOX_SHAPES, PRESETS, ObjectSpec
 from vel_gripper_sim.scenes import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
+    PullSetup,
     pull_cylinder,
     table_top_depth_m,
 )
@@ -108,9 +109,7 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
             spec,
             pressure_pa,
             Lock(n, locked),
-            depth_m=case.depth_m + offset_m,
-            opening_m=opening,
-            law=cached_law(model),
+            PullSetup(depth_m=case.depth_m + offset_m, opening_m=opening, law=cached_law(model)),
             max_pull_n=AUTO_MAX_PULL_N,
         )
         return capped_force_n(row), row["pull_out_force_n"] is None

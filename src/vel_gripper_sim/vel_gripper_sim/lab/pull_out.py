@@ -22,6 +22,8 @@ from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
     PULL_CLEARANCE_M,
+    TABLE_TOP_SETUP,
+    PullSetup,
     as_lock,
     pull_cylinder,
     pull_out_grasp,
@@ -82,12 +84,8 @@ def pull_out_object(
     spec: ObjectSpec,
     pressure_pa: float,
     lock: Lock | GripperMode | str,
+    setup: PullSetup = TABLE_TOP_SETUP,
     *,
-    tip_free_folds: int = DEFAULT_TIP_FREE_FOLDS,
-    depth_m: float | None = None,
-    opening_m: float | None = None,
-    law: FoldLaw | None = None,
-    lock_law: str = SceneConfig.lock_law,
     shear_pa: float = 0.0,
     max_pull_n: float = PULL_MAX_N,
 ) -> dict[str, Any]:
@@ -98,19 +96,10 @@ def pull_out_object(
     None if it held up to ``max_pull_n``. ``shear_pa`` > 0 adds the area friction of a
     soft skin: ``shear_pa`` times the finger depth times the face length within
     SKIN_DEPTH_M of the object, re-measured every PULL_CHUNK_S. ``lock``: a
-    :class:`Lock`, or a mode (tip at ``tip_free_folds``).
+    :class:`Lock`, or a mode (tip at the setup's ``tip_free_folds``).
     """
-    lock = as_lock(model, lock, tip_free_folds)
-    world = pull_out_grasp(
-        model,
-        spec,
-        pressure_pa,
-        lock,
-        depth_m=depth_m,
-        opening_m=opening_m,
-        law=law,
-        lock_law=lock_law,
-    )
+    lock = as_lock(model, lock, setup.tip_free_folds)
+    world = pull_out_grasp(model, spec, pressure_pa, lock, setup)
     forces, contact = mean_grasp(world)  # still on its support: the grasp before any load
     touching = min(forces) > TOUCH_MIN_N
     start = world.state(with_contacts=False).object_pose
@@ -140,7 +129,7 @@ def pull_out_object(
         "pressure_kpa": pressure_pa / KPA,
         "mode": lock.mode,
         "locked_folds": lock.locked_folds,
-        "lock_law": lock_law,
+        "lock_law": setup.lock_law,
         "opening_mm": config.opening_m * 1e3,
         "depth_mm": config.obj.depth_m * 1e3,
         "touching": touching,
@@ -179,17 +168,15 @@ def pull_out_force(
     shear_pa: float = 0.0,
     max_pull_n: float = PULL_MAX_N,
 ) -> dict[str, Any]:
-    """:func:`pull_out_object` on a cylinder of ``diameter_m``."""
+    """:func:`pull_out_object` on a cylinder of ``diameter_m`` (the keywords are
+    :class:`~vel_gripper_sim.scenes.PullSetup`'s)."""
+    setup = PullSetup(depth_m, opening_m, tip_free_folds, law, lock_law)
     row = pull_out_object(
         model,
         pull_cylinder(diameter_m, friction),
         pressure_pa,
         lock,
-        tip_free_folds=tip_free_folds,
-        depth_m=depth_m,
-        opening_m=opening_m,
-        law=law,
-        lock_law=lock_law,
+        setup,
         shear_pa=shear_pa,
         max_pull_n=max_pull_n,
     )

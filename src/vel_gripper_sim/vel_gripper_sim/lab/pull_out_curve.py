@@ -15,6 +15,7 @@ from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.lab.pull_out import PULL_MAX_N, pull_out_object
 from vel_gripper_sim.objects import parse_object_spec
+from vel_gripper_sim.scenes import PullSetup
 
 #: The paper's test pressures above the first contact (kPa).
 DEFAULT_PRESSURES_KPA = (40.0, 70.0, 100.0, 130.0)
@@ -29,7 +30,7 @@ def _point(case: tuple[FingerModel, str, int, float]) -> dict[str, Any]:
         spec,
         pressure_kpa * KPA,
         Lock(model.geometry.n_folds, locked),
-        law=cached_law(model),
+        PullSetup(law=cached_law(model)),
     )
     return {"pressure_kpa": pressure_kpa, "pull_out_n": row["pull_out_force_n"]}
 
