@@ -25,7 +25,7 @@ import pytest
 from browser import Browser
 from harness import LOADED_WATCHDOG, Proc
 from websockets.asyncio.client import connect
-from websockets.exceptions import InvalidStatus
+from websockets.exceptions import ConnectionClosed
 
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
@@ -146,49 +146,53 @@ def test_the_foxglove_protocol_advertise_subscribe_and_binary_message_frames(lau
     assert not frame["stale"]
 
 
-def test_the_older_subprotocol_name_is_refused_by_this_server(launch, ports):
-    """foxglove-sdk 0.30.3 speaks only ``foxglove.sdk.v1`` (the same protocol renamed);
-    the Foxglove app and Lichtblick >= 1.x offer it. Pinned here: if an upgrade changes
-    it, the docs must too."""
+def test_the_specs_older_subprotocol_name_is_accepted_too(launch, ports):
+    """foxglove-sdk 0.30.3 itself takes only ``foxglove.sdk.v1``; the guard in front of it
+    takes the spec's ``foxglove.websocket.v1`` as well (older Foxglove and Lichtblick)."""
 
-    async def old() -> None:
-        async with connect(ws_url(ports), subprotocols=["foxglove.websocket.v1"]):  # type: ignore[list-item]
-            pass
+    async def old() -> dict:
+        async with FoxgloveClient(ws_url(ports), "foxglove.websocket.v1") as c:
+            await c.subscribe(SCENE_TOPIC)
+            assert c.ws.subprotocol == "foxglove.websocket.v1"
+            return (await c.next_message(10.0)).json()
 
-    with pytest.raises(InvalidStatus, match="400"):
-        asyncio.run(old())
+    assert len(asyncio.run(old())["fingers"]) == 2
 
 
-async def _garbage(url: str) -> tuple[int, list[dict]]:
+async def _garbage(url: str, junk: str | bytes) -> tuple[int, int | None, str]:
     async with FoxgloveClient(url) as good:
         await good.subscribe(SCENE_TOPIC)
         await good.next_message(10.0)
-        errors: list[dict] = []
         async with connect(url, subprotocols=["foxglove.sdk.v1"]) as bad:  # type: ignore[list-item]
-            for junk in GARBAGE:
-                await bad.send(junk)
-            deadline = time.monotonic() + 10.0
-            while len(errors) < len(GARBAGE) and time.monotonic() < deadline:
-                msg = await asyncio.wait_for(bad.recv(), 10.0)
-                if isinstance(msg, str) and json.loads(msg)["op"] == "status":
-                    errors.append(json.loads(msg))
+            await bad.send(junk)
+            try:
+                while True:  # serverInfo, advertise, maybe frames: then the close
+                    await asyncio.wait_for(bad.recv(), 10.0)
+            except ConnectionClosed:
+                pass
+            code = bad.close_code
+            reason = bad.close_reason or ""
         frames = 0
         t0 = time.monotonic()
         while time.monotonic() - t0 < 1.0:
             await good.next_message(5.0)
             frames += 1
-        return frames, errors
+        return frames, code, reason
 
 
-GARBAGE = ("{not json", b"\x07\x00garbage", json.dumps({"op": "subscribe", "subscriptions": 1}))
-
-
-def test_garbage_from_a_client_is_refused_to_that_client_only(launch, ports):
-    """foxglove-sdk answers each invalid message with an error status to its sender and
-    drops it (it has no call to disconnect a client); the other clients' frames go on."""
-    frames, errors = asyncio.run(_garbage(ws_url(ports)))
-    assert [e["level"] for e in errors] == [2] * len(GARBAGE), errors
-    assert all(e["message"].startswith("Invalid message") for e in errors), errors
+@pytest.mark.parametrize(
+    ("junk", "why"),
+    [
+        ("{not json", "not JSON"),
+        (b"\x07\x00garbage", "binary messages are not accepted"),
+        (json.dumps({"op": "subscribe", "subscriptions": "all"}), "must be a list"),
+        (json.dumps({"op": "getParameters", "parameterNames": []}), "is not one of"),
+    ],
+    ids=["text", "binary", "bad-subscribe", "unknown-op"],
+)
+def test_garbage_from_a_client_closes_that_client_only(launch, ports, junk, why):
+    frames, code, reason = asyncio.run(_garbage(ws_url(ports), junk))
+    assert code == 1008 and why in reason, (code, reason)
     assert frames >= MIN_FPS * 0.5, f"the other client got {frames} frames in 1 s after it"
 
 

@@ -3,10 +3,12 @@
 It subscribes to the sim's and the driver's topics (joint states, markers, object pose,
 grasp wrench, finger contact, ``/tf``, pressure, mode, status, ``/diagnostics``), keeps
 them in a :class:`~vel_gripper_live.scene.LiveScene`, and sends a frame of it as JSON on
-the Foxglove channel ``<namespace>/live/scene``: at most ``frame_rate_hz`` frames a
-second (the 100 Hz joint states are coalesced: a message that comes within a frame
-period of the last frame waits for the next one, the newest state wins), and one more
-when the data goes stale. The same process serves the page (:mod:`vel_gripper_live.web`).
+the Foxglove channel ``<namespace>/live/scene``: at most ``frame_rate_hz`` frames a second
+(the 100 Hz joint states are coalesced: a message that comes within a frame period of the
+last frame waits for the next one, the newest state wins), and one more when the data goes
+stale. The same process serves the page (:mod:`vel_gripper_live.web`). The clients reach
+the Foxglove server (loopback only) through :mod:`vel_gripper_live.guard`, which closes a
+client that sends garbage.
 
 Both servers bind to ``host`` (default 127.0.0.1: this machine only). Neither has any
 authentication: another host (``host:=0.0.0.0``) lets everyone who reaches the port
@@ -33,6 +35,7 @@ from vel_gripper_common import names, qos
 from vel_gripper_common.process import run_node
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_live import inputs
+from vel_gripper_live.guard import Guard
 from vel_gripper_live.scene import LiveScene
 from vel_gripper_live.web import PageServer
 
@@ -95,21 +98,25 @@ class LiveNode(Node):
             self._mcap = foxglove.open_mcap(record, context=self._fox) if record else None
         except Exception as exc:  # foxglove raises its own (FoxgloveError) for a file that exists
             raise LiveStartupError(f"cannot record to {record!r}: {exc}") from None
+        # The SDK's server on loopback only; clients reach it through the guard.
+        self._server = foxglove.start_server(
+            name=f"vel_gripper live ({self.get_namespace()})",
+            host="127.0.0.1",
+            port=0,
+            context=self._fox,
+            message_backlog_size=CLIENT_BACKLOG,
+        )
         try:
-            self._server = foxglove.start_server(
-                name=f"vel_gripper live ({self.get_namespace()})",
-                host=host,
-                port=ws_port,
-                context=self._fox,
-                message_backlog_size=CLIENT_BACKLOG,
-            )
-        except RuntimeError as exc:
+            self._guard = Guard(host, ws_port, self._server.port)
+        except OSError as exc:
+            self._server.stop()
             raise LiveStartupError(
                 f"cannot serve the Foxglove WebSocket on {host}:{ws_port}: {exc}"
             ) from None
         try:
-            self._page = PageServer(host, port, self._server.port, topic)
+            self._page = PageServer(host, port, self._guard.port, topic)
         except OSError as exc:
+            self._guard.stop()
             self._server.stop()
             raise LiveStartupError(f"cannot serve the page on {host}:{port}: {exc}") from None
         self.frames_sent = 0
@@ -125,7 +132,7 @@ class LiveNode(Node):
             )
         self.get_logger().info(
             f"live view: http://{_url_host(host)}:{self._page.port}/ (Foxglove WebSocket "
-            f"ws://{_url_host(host)}:{self._server.port}, channel {topic})"
+            f"ws://{_url_host(host)}:{self._guard.port}, channel {topic})"
         )
 
     def _subscribe(self) -> None:
@@ -226,6 +233,7 @@ class LiveNode(Node):
     def close(self) -> None:
         """Stop both servers and finish the recording."""
         self._page.stop()
+        self._guard.stop()
         self._server.stop()
         if self._mcap is not None:
             self._mcap.close()
