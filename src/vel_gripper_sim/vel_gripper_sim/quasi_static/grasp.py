@@ -222,11 +222,13 @@ class QuasiStaticGrasp:
             return self.q
         return self.q + trend[2] * (load[1] / trend[1])
 
-    def _try(self, stall: bool = False, load: tuple[str, float] | None = None) -> bool:
+    def _try(
+        self, stall: bool = False, load: tuple[str, float] | None = None, patient: bool = False
+    ) -> bool:
         """Solve at the load now set (a step ``load`` = (kind, size) of the load, for
         the predictor); commit and return True if it converged, held the object and
         left the fingers apart."""
-        sol = solve(self.prob, self._guess(load), self.mem, stall)
+        sol = solve(self.prob, self._guess(load), self.mem, stall, patient)
         self.iterations += sol.iterations
         self.evaluations += sol.evaluations
         if not (sol.converged and self._held(sol.q)):
@@ -274,7 +276,7 @@ class QuasiStaticGrasp:
         put everything back as it was."""
         saved = (self.q.copy(), self._contacts, self.prob.pull.copy(), self._memory())
         self.prob.pull = np.array([self.prob.pull[0], -target_n])
-        if self._try(stall=stall):
+        if self._try(stall=stall, patient=not stall):
             return True
         self.q, self._contacts, self.prob.pull, self.mem = saved
         return False

@@ -56,6 +56,11 @@ MAX_ITERATIONS = 12
 #: STALL_ITERATIONS iterations before gives up (the caller splits the load step).
 STALL_ITERATIONS = 5
 STALL_RATIO = 0.9
+#: A load step whose Newton step has not halved in SLOW_ITERATIONS iterations is given
+#: up for the caller to split (measured: full-mode hold 276 -> 207 evaluations), unless
+#: the run is ``patient`` (the pull-out search's confirming run).
+SLOW_ITERATIONS = 6
+SLOW_RATIO = 0.5
 #: With ``stall``, a Newton step that would move the object further than this (m) means
 #: the tangent has (nearly) no stiffness against the load left: past a limit point.
 RUNAWAY_M = 0.05
@@ -443,7 +448,9 @@ class Solution:
     geo: Geometry
 
 
-def solve(prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False) -> Solution:
+def solve(
+    prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False, patient: bool = False
+) -> Solution:
     """Damped Newton from ``q0``. A damped step is kept if the scaled residual falls or,
     failing that, by Deuflhard's natural monotonicity test (the old tangent's correction
     at the trial point smaller than the step itself): with stiff penalty contacts a good
@@ -451,7 +458,8 @@ def solve(prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False) -> So
     round a 15 mm cylinder overlaps it 33 um: 330 N), and a residual test alone takes
     dozens of tiny steps there (full-mode closing: 28 iterations a load step, now 5-9).
     ``stall``: give up once the steps stop shrinking (the pull-out search, where a
-    failed step is the expected answer)."""
+    failed step is the expected answer); otherwise a run whose steps stop halving is
+    given up for the caller to split, unless ``patient``."""
     q = q0.copy()
     res, tan, contacts, geo = assemble(prob, q, mem)
     evals = 1
@@ -470,6 +478,9 @@ def solve(prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False) -> So
         history.append(size)
         if stall and it >= STALL_ITERATIONS and size > STALL_RATIO * history[it - STALL_ITERATIONS]:
             return Solution(q, False, it, evals, contacts, geo)  # stalled: give the step up
+        slow = it >= SLOW_ITERATIONS and size > SLOW_RATIO * history[it - SLOW_ITERATIONS]
+        if slow and not (stall or patient):
+            return Solution(q, False, it, evals, contacts, geo)  # not converging: split
         alpha = 1.0
         for _ in range(STALL_HALVINGS if stall else MAX_HALVINGS):
             trial = q + alpha * dq
