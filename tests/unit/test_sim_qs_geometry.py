@@ -10,7 +10,13 @@ import pytest
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import ObjectSpec
-from vel_gripper_sim.quasi_static.geometry import circle_polygons, finger_geometry
+from vel_gripper_sim.quasi_static.geometry import (
+    HandGeometry,
+    circle_boxes,
+    circle_polygon_features,
+    circle_polygons,
+    finger_geometry,
+)
 from vel_gripper_sim.resolution import Resolution
 from vel_gripper_sim.world import GripperWorld
 from vel_gripper_sim.world_types import SceneConfig
@@ -66,3 +72,27 @@ def test_circle_to_box_gap_is_pymunks(model: FingerModel) -> None:
             assert gap[i] == pytest.approx(q.distance - 0.015, abs=1e-9)
             np.testing.assert_allclose(point[i], tuple(q.point), atol=1e-9)
         np.testing.assert_allclose(np.linalg.norm(normal, axis=1), 1.0, atol=1e-12)
+
+
+def test_circle_to_box_in_the_box_frame_is_the_polygon_answer(model: FingerModel) -> None:
+    """The evaluation's rectangle routine (``circle_boxes``, the centre clamped in each
+    box's frame) gives the generic polygon routine's gap, normal, point and turn radius,
+    corners and centres inside a box included."""
+    dims = finger_dims(model)
+    rng = np.random.default_rng(1)
+    corners = inside = 0
+    for k in (1, 2):
+        hand = HandGeometry(
+            (finger_geometry(dims, k, 1, 0.031), finger_geometry(dims, k, -1, 0.031))
+        )
+        for _ in range(100):
+            poses = hand.poses(rng.uniform(-0.05, 0.3, (2, hand.fingers[0].n)))
+            centre = rng.uniform([-0.03, -0.12], [0.03, 0.0])
+            radius = float(rng.uniform(0.002, 0.03))
+            want = circle_polygon_features(centre, radius, hand.polygons(poses))
+            got = circle_boxes(centre, radius, hand.frames(poses), hand.extents)
+            for a, b in zip(want, got, strict=True):
+                np.testing.assert_allclose(b, a, atol=1e-12)
+            corners += int(np.sum(want[3] > 0.0))
+            inside += int(np.sum(want[0] < -radius))
+    assert corners > 0 and inside > 0  # both special cases were exercised

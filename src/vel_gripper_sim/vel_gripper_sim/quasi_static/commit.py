@@ -23,7 +23,7 @@ def commit(prob: Problem, sol: Solution, mem: Memory) -> Contacts:
     ``mem`` (the next step's stick reference); return the contacts."""
     contacts = sol.contacts
     phi, pose = prob.split(sol.q)
-    geo = geometry_of(prob, phi, pose, every=True)
+    geo = geometry_of(prob, phi, pose)
     tangent = perp(contacts.normal)
     mem.force[:] = 0.0
     # A sliding contact starts the next step just inside the cone, so whether it

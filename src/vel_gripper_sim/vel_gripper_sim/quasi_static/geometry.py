@@ -172,6 +172,42 @@ def circle_polygon_features(
     return signed - radius, normal, point, np.where(corner, d, 0.0)
 
 
+def circle_boxes(
+    centre: FloatArray, radius: float, frames: FloatArray, extent: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """:func:`circle_polygon_features` for rectangles given by their frames (m, 3: the
+    origin corner and angle) and local extents (m, 3: length, lowest and highest local
+    y), in the rectangles' own frames: the centre clamped to each box is its closest
+    point (the same answers, a third of the array operations)."""
+    c, s = np.cos(frames[:, 2]), np.sin(frames[:, 2])
+    dx, dy = centre[0] - frames[:, 0], centre[1] - frames[:, 1]
+    u, v = c * dx + s * dy, c * dy - s * dx
+    uc = np.minimum(np.maximum(u, 0.0), extent[:, 0])
+    vc = np.minimum(np.maximum(v, extent[:, 1]), extent[:, 2])
+    ru, rv = uc - u, vc - v  # centre to the closest point, box frame
+    d = np.hypot(ru, rv)
+    inside = d == 0.0
+    sign = np.ones_like(d)
+    if np.any(inside):
+        # The centre inside a box: its nearest face, the normal pointing out of it.
+        faces = np.stack((u, extent[:, 0] - u, v - extent[:, 1], extent[:, 2] - v))
+        face = np.argmin(faces, axis=0)
+        depth = faces[face, np.arange(len(u))]
+        iu = inside & (face < 2)
+        iv = inside & (face >= 2)
+        uc = np.where(iu, np.where(face == 0, 0.0, extent[:, 0]), uc)
+        vc = np.where(iv, np.where(face == 2, extent[:, 1], extent[:, 2]), vc)
+        ru, rv = uc - u, vc - v
+        d = np.where(inside, depth, d)
+        sign = np.where(inside, -1.0, 1.0)
+    safe = np.maximum(d, 1e-15)
+    nu, nv = sign * ru / safe, sign * rv / safe
+    normal = np.column_stack((c * nu - s * nv, s * nu + c * nv))
+    point = np.column_stack((frames[:, 0] + c * uc - s * vc, frames[:, 1] + s * uc + c * vc))
+    corner = (uc != u) & (vc != v) & ~inside
+    return sign * d - radius, normal, point, np.where(corner, d, 0.0)
+
+
 def circle_capsule(
     centre: FloatArray, radius: float, a: FloatArray, b: FloatArray, capsule_r: float
 ) -> tuple[float, FloatArray, FloatArray]:
@@ -237,26 +273,28 @@ class HandGeometry:
         return np.stack([f.masses for f in self.fingers])
 
     @cached_property
-    def _reach(self) -> tuple[FloatArray, FloatArray]:
-        """Each box's diagonal (its farthest point from its origin corner), finger
-        boxes then mounts, and the mounts' origin corners (2, 2)."""
-        diag = [np.hypot(f.lengths, f.outer_y) for f in self.fingers]
-        mounts = [math.hypot(f.mount_length, f.outer_y) for f in self.fingers]
-        return np.concatenate([*diag, mounts]), self.mounts[:, 0, :]
+    def extents(self) -> FloatArray:
+        """Every finger box's, then each mount's, local extent (2 n + 2, 3): length,
+        lowest and highest local y (the boxes run from their inner edge, y = 0, to the
+        outer one)."""
+        rows = []
+        for lengths, oy in [(f.lengths, f.outer_y) for f in self.fingers] + [
+            (np.array([f.mount_length]), f.outer_y) for f in self.fingers
+        ]:
+            lo, hi = min(0.0, oy), max(0.0, oy)
+            rows.append(
+                np.column_stack((lengths, np.full(len(lengths), lo), np.full(len(lengths), hi)))
+            )
+        return np.concatenate(rows)
 
-    def near(self, poses: FloatArray, centre: FloatArray, reach_m: float) -> NDArray[np.int_]:
-        """Boxes (finger boxes, then mounts, indexed as :meth:`polygons`) with a point
-        within ``reach_m`` of ``centre`` possible: the origin corner closer than
-        ``reach_m`` plus the box's diagonal (the broad phase before the circle tests)."""
-        diag, mount_origin = self._reach
-        n2 = 2 * poses.shape[1]
-        dx = np.empty(n2 + 2)
-        dy = np.empty(n2 + 2)
-        dx[:n2] = poses[..., 0].ravel() - centre[0]
-        dy[:n2] = poses[..., 1].ravel() - centre[1]
-        dx[n2:] = mount_origin[:, 0] - centre[0]
-        dy[n2:] = mount_origin[:, 1] - centre[1]
-        return np.flatnonzero(dx * dx + dy * dy <= (reach_m + diag) ** 2)
+    @cached_property
+    def mount_frames(self) -> FloatArray:
+        """The mounts' frames (2, 3): origin corner and angle."""
+        return np.array([[*f.base_xy, f.base_angle] for f in self.fingers])
+
+    def frames(self, poses: FloatArray) -> FloatArray:
+        """Every finger box's frame, then the mounts' (2 n + 2, 3)."""
+        return np.concatenate((poses.reshape(-1, 3), self.mount_frames))
 
     def poses(self, phi: FloatArray) -> FloatArray:
         """Segment origins (x, y, angle), (2, n, 3), for joint angles ``phi`` (2, n)."""

@@ -25,8 +25,8 @@ from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.quasi_static.geometry import (
     FingerGeometry,
     HandGeometry,
+    circle_boxes,
     circle_capsule,
-    circle_polygon_features,
     cross,
     perp,
 )
@@ -67,8 +67,6 @@ RUNAWAY_M = 0.05
 #: Largest Newton move per iteration: joint (rad), object (m), object turn (rad).
 MAX_JOINT_STEP_RAD = 0.05
 MAX_OBJECT_STEP_M = 1e-3
-#: The broad phase keeps boxes whose bounding circle comes this close to the object (m).
-NEAR_MARGIN_M = 1e-3
 #: A committed sliding contact's friction is stored this fraction inside the cone.
 CONE_INSET = 1e-9
 #: Damping: a step is halved at most MAX_HALVINGS times, down to MIN_DAMPING of it.
@@ -166,25 +164,20 @@ class Problem:
         return phi, np.asarray(pose, dtype=float)
 
 
-def geometry_of(prob: Problem, phi: FloatArray, pose: FloatArray, every: bool = False) -> Geometry:
-    """Segment poses (2, n, 3) and, for the candidates ``index`` (the segments of both
-    fingers, then the two mounts, then the palm), each one's gap, normal and
-    finger-side point: only the boxes the object can reach (``HandGeometry.near``)
-    unless ``every`` (the committed step's references need them all)."""
+def geometry_of(prob: Problem, phi: FloatArray, pose: FloatArray) -> Geometry:
+    """Segment poses (2, n, 3) and, for every candidate ``index`` (the segments of both
+    fingers, then the two mounts, then the palm), its gap, normal, finger-side point and
+    the radius its normal turns about."""
     poses = prob.hand.poses(phi)
     centre = pose[:2]
-    polys = prob.hand.polygons(poses)
-    index = (
-        np.arange(len(polys))
-        if every
-        else prob.hand.near(poses, centre, prob.radius + NEAR_MARGIN_M)
+    gap, normal, point, turn = circle_boxes(
+        centre, prob.radius, prob.hand.frames(poses), prob.hand.extents
     )
-    gap, normal, point, turn = circle_polygon_features(centre, prob.radius, polys[index])
+    index = np.arange(len(gap) + (prob.palm is not None))
     if prob.palm is not None:
         g, n, pt = circle_capsule(centre, prob.radius, *prob.palm)
         gap, normal = np.append(gap, g), np.vstack((normal, n))
         point = np.vstack((point, pt))
-        index = np.append(index, len(polys))
         turn = np.append(turn, 0.0)  # the palm's flat face: its normal is fixed
     return {
         "poses": poses,
