@@ -144,6 +144,25 @@ def test_gripper_launch_with_every_switch(gripper_launch):
     )
 
 
+def test_gripper_launch_gives_every_node_the_gripper_block(gripper_launch):
+    """One ``gripper:`` block, the same value in each node that declares it (issue 28)."""
+    nodes = _nodes(up.run(gripper_launch, {"set": "gripper.tip_free_folds=4"}))
+
+    def given(node: str) -> dict:
+        return {k: v for d in nodes["/vel_gripper", node].parameter_dicts for k, v in d.items()}
+
+    assert {k: given("driver")[k] for k in ("n_folds", "tip_free_folds", "max_pressure_kpa")} == {
+        "n_folds": 10,
+        "tip_free_folds": 4,
+        "max_pressure_kpa": 130.0,
+    }
+    assert given("sim")["tip_free_folds"] == 4
+    assert (given("controller")["tip_free_folds"], given("controller")["max_pressure_kpa"]) == (
+        4,
+        130.0,
+    )
+
+
 def test_gripper_launch_with_two_grippers(gripper_launch):
     nodes = _nodes(up.run(gripper_launch, {"gripper": "left_hand right_hand"}))
     for name in ("left_hand", "right_hand"):
