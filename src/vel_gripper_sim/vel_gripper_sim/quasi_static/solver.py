@@ -27,7 +27,6 @@ from vel_gripper_sim.quasi_static.geometry import (
     HandGeometry,
     circle_boxes,
     circle_capsule,
-    cross,
     perp,
 )
 
@@ -134,6 +133,24 @@ class Problem:
         """Both fingers stacked, for the vectorised evaluation."""
         return HandGeometry(self.fingers)
 
+    @property
+    def joint_index(self) -> NDArray[np.int_]:
+        """0 .. n_free - 1, cached per lock."""
+        cache = self.__dict__.get("_joint_index")
+        if cache is None or len(cache) != self.n_free:
+            cache = np.arange(self.n_free)
+            self.__dict__["_joint_index"] = cache
+        return np.asarray(cache)
+
+    @property
+    def later_index(self) -> NDArray[np.int_]:
+        """``max(j, m)`` for free joints ``j, m`` (the geometric stiffness's pivot)."""
+        cache = self.__dict__.get("_later")
+        if cache is None or len(cache) != self.n_free:
+            cache = np.maximum.outer(self.joint_index, self.joint_index)
+            self.__dict__["_later"] = cache
+        return np.asarray(cache)
+
     def rest_moment(self) -> float:
         """The wall moment at the free fold angle of the pressure now set (N m), cached
         per pressure (one fold-law lookup per load step, not per evaluation)."""
@@ -187,55 +204,6 @@ def geometry_of(prob: Problem, phi: FloatArray, pose: FloatArray) -> Geometry:
         "point": point,
         "turn": turn,
     }
-
-
-@dataclass
-class _Levers:
-    """Where the active contacts sit: finger (0, 1; -1 static), free-joint index of the
-    segment (-1 static), and each contact point's lever from every free joint (m, nf, 2),
-    zero for the joints beyond its segment."""
-
-    finger: NDArray[np.int_]
-    seg: NDArray[np.int_]
-    lever: FloatArray
-
-
-def _levers(prob: Problem, poses: FloatArray, cand: NDArray[np.int_], pts: FloatArray) -> _Levers:
-    n, nf, lk = prob.fingers[0].n, prob.n_free, prob.locked
-    on_finger = cand < 2 * n
-    finger = np.where(on_finger, cand // n, -1)
-    seg = np.where(on_finger, cand % n - lk, -1)
-    pivots = poses[np.maximum(finger, 0), lk:, :2]  # (m, nf, 2)
-    lever = pts[:, None, :] - pivots
-    lever *= (np.arange(nf)[None, :] <= seg[:, None])[..., None]
-    return _Levers(finger, seg, lever)
-
-
-def _projected_jacobians(
-    prob: Problem, lv: _Levers, normal: FloatArray, pts: FloatArray, pose: FloatArray
-) -> tuple[FloatArray, FloatArray]:
-    """Normal and tangential rows (m, n_dof) of d(finger point - object point)/dq:
-    turning free joint ``j`` moves a point of segment ``i >= j`` by ``sign perp(x - p_j)``
-    (mounts and palm do not move); the object's pose moves its own point."""
-    nf, m = prob.n_free, len(lv.finger)
-    tangent = perp(normal)
-    jn = np.zeros((m, prob.n_dof))
-    jt = np.zeros((m, prob.n_dof))
-    mine = np.flatnonzero(lv.finger >= 0)
-    if len(mine):
-        sgn = prob.hand.sign[lv.finger[mine]][:, None]
-        lev = lv.lever[mine]
-        cols = lv.finger[mine][:, None] * nf + np.arange(nf)[None, :]
-        rows = mine[:, None]
-        jn[rows, cols] = sgn * cross(lev, normal[mine][:, None, :])
-        jt[rows, cols] = sgn * cross(lev, tangent[mine][:, None, :])
-    if prob.released:
-        arm = pts - pose[:2]
-        jn[:, 2 * nf : 2 * nf + 2] = -normal
-        jt[:, 2 * nf : 2 * nf + 2] = -tangent
-        jn[:, 2 * nf + 2] = -cross(arm, normal)
-        jt[:, 2 * nf + 2] = -cross(arm, tangent)
-    return jn, jt
 
 
 def _rotate(angle: FloatArray, local: FloatArray) -> FloatArray:
@@ -317,65 +285,77 @@ def assemble(
         res[2 * nf :] += prob.hold
     contacts, sign = _contact_forces(prob, geo, pose, mem)
     if len(contacts.candidate):
-        lv = _levers(prob, poses, contacts.candidate, contacts.point)
-        jn, jt = _projected_jacobians(prob, lv, contacts.normal, contacts.point, pose)
-        res += jn.T @ contacts.normal_force + jt.T @ contacts.friction_force
-        stick = ~contacts.sliding
-        tan += NORMAL_STIFFNESS_N_M * jn.T @ jn
-        if np.any(stick):
-            tan += STICK_STIFFNESS_N_M * jt[stick].T @ jt[stick]
-        if np.any(contacts.sliding):
-            mu = contacts.mu[contacts.sliding]
-            coupling = (mu * sign[contacts.sliding])[:, None] * jt[contacts.sliding]
-            tan += NORMAL_STIFFNESS_N_M * coupling.T @ jn[contacts.sliding]
-        _geometric_stiffness(prob, lv, contacts, tan)
-        _normal_turn(prob, lv, contacts, jn, jt, tan)
+        _contact_terms(prob, poses, pose, contacts, sign, res, tan)
     tan[np.diag_indices_from(tan)] += REGULARISATION
     return res, tan, contacts, geo
 
 
-def _geometric_stiffness(prob: Problem, lv: _Levers, contacts: Contacts, tan: FloatArray) -> None:
-    """Add the contact forces' geometric stiffness on the joints: a force ``f`` at ``x``
-    on segment ``i`` has moment ``sign (x - p_j) x f`` about joint ``j``; turning joint
-    ``m`` moves ``x - p_j`` by ``sign perp(x - p_max(j, m))``, so ``-dQ_j/dphi_m =
-    (x - p_max(j, m)) . f`` for ``j, m <= i`` (``f`` held in the world frame)."""
-    nf = prob.n_free
-    mine = lv.finger >= 0
-    if not np.any(mine):
-        return
-    lam, ft = contacts.normal_force[:, None], contacts.friction_force[:, None]
-    force = lam * contacts.normal + ft * perp(contacts.normal)
-    dots = np.einsum("mki,mi->mk", lv.lever[mine], force[mine])  # 0 beyond the segment
-    per_finger = np.zeros((2, nf))
-    np.add.at(per_finger, lv.finger[mine], dots)
-    later = np.maximum.outer(np.arange(nf), np.arange(nf))
-    for f in range(2):
-        tan[f * nf : (f + 1) * nf, f * nf : (f + 1) * nf] += per_finger[f][later]
-
-
-def _normal_turn(
-    prob: Problem, lv: _Levers, contacts: Contacts, jn: FloatArray, jt: FloatArray, tan: FloatArray
+def _contact_terms(
+    prob: Problem,
+    poses: FloatArray,
+    pose: FloatArray,
+    c: Contacts,
+    sign: FloatArray,
+    res: FloatArray,
+    tan: FloatArray,
 ) -> None:
-    """Add the stiffness of the contact forces turning with their normal: with ``n``
-    turned by ``w``, ``f = lam n + f_t perp(n)`` turns to ``f + w (lam t - f_t n)``, so
-    the generalised force gains ``(lam jt - f_t jn) w``. On a finger box's edge ``w`` is
-    the segment's turn (``sign`` per free joint up to it); at a corner, the corner's
-    move across the normal over its distance to the centre (the object's turn does not
-    move the centre); a static edge does not turn."""
-    nf = prob.n_free
-    omega = np.zeros_like(jt)
-    corner = contacts.turn_radius > 0.0
+    """Add the contacts' generalised forces to ``res`` and their stiffness to ``tan``.
+
+    Rows ``jn``, ``jt`` (m, n_dof) of d(finger point - object point)/dq projected on the
+    normal and the tangent: turning free joint ``j`` moves a point ``x`` of segment
+    ``i >= j`` by ``sign perp(x - p_j)`` (mounts and palm do not move); the object's pose
+    moves its own point. Stiffness: the penalty ``kappa_n jn^T jn``, the stick spring
+    ``kappa_t jt^T jt`` or the sliding coupling ``kappa_n mu s jt^T jn``; the geometric
+    stiffness on the joints (``-dQ_j/dphi_m = (x - p_max(j, m)) . f`` for ``j, m <= i``,
+    ``f`` held in the world frame); and the forces turning with their normal (``n``
+    turned by ``w``: ``f`` gains ``w (lam t - f_t n)``; on a box edge ``w`` is the
+    segment's turn, ``sign`` per free joint up to it; at a corner the corner's move
+    across the normal over its distance to the centre, which the object's own turn does
+    not move; a static edge does not turn)."""
+    n, nf, lk, m = prob.fingers[0].n, prob.n_free, prob.locked, len(c.candidate)
+    nx, ny = c.normal[:, 0], c.normal[:, 1]  # the tangent is (-ny, nx)
+    on_finger = c.candidate < 2 * n
+    finger = np.where(on_finger, c.candidate // n, 0)
+    upto = (prob.joint_index[None, :] <= (c.candidate % n - lk)[:, None]) & on_finger[:, None]
+    pivots = poses[finger, lk:, :2]  # (m, nf, 2)
+    lx = np.where(upto, c.point[:, 0, None] - pivots[..., 0], 0.0)
+    ly = np.where(upto, c.point[:, 1, None] - pivots[..., 1], 0.0)
+    sgn = prob.hand.sign[finger][:, None]
+    jn = np.zeros((m, prob.n_dof))
+    jt = np.zeros((m, prob.n_dof))
+    omega = np.zeros((m, prob.n_dof))
+    rows = np.arange(m)
+    corner = c.turn_radius > 0.0
+    for out, rows_of in (
+        (jn, sgn * (lx * ny[:, None] - ly * nx[:, None])),
+        (jt, sgn * (lx * nx[:, None] + ly * ny[:, None])),
+        (omega, np.where(corner[:, None], 0.0, sgn * upto)),
+    ):
+        block = np.zeros((m, 2, nf))
+        block[rows, finger] = rows_of  # each contact's finger's columns
+        out[:, : 2 * nf] = block.reshape(m, 2 * nf)
+    if prob.released:
+        ax, ay = c.point[:, 0] - pose[0], c.point[:, 1] - pose[1]
+        jn[:, 2 * nf], jn[:, 2 * nf + 1], jn[:, 2 * nf + 2] = -nx, -ny, nx * ay - ny * ax
+        jt[:, 2 * nf], jt[:, 2 * nf + 1], jt[:, 2 * nf + 2] = ny, -nx, -(ax * nx + ay * ny)
     if np.any(corner):
-        omega[corner] = jt[corner] / contacts.turn_radius[corner, None]
+        omega[corner] = jt[corner] / c.turn_radius[corner, None]
         if prob.released:
             omega[corner, 2 * nf + 2] = 0.0
-    edge = np.flatnonzero(~corner & (lv.finger >= 0))
-    if len(edge):
-        upto = np.arange(nf)[None, :] <= lv.seg[edge, None]
-        cols = lv.finger[edge, None] * nf + np.arange(nf)[None, :]
-        omega[edge[:, None], cols] = prob.hand.sign[lv.finger[edge], None] * upto
-    lam, ft = contacts.normal_force[:, None], contacts.friction_force[:, None]
-    tan -= (lam * jt - ft * jn).T @ omega
+    lam, ft = c.normal_force, c.friction_force
+    res += jn.T @ lam + jt.T @ ft
+    # The stick spring where sticking, the sliding coupling where sliding, in one product.
+    kt = np.where(c.sliding, 0.0, STICK_STIFFNESS_N_M)
+    slide = np.where(c.sliding, NORMAL_STIFFNESS_N_M * c.mu * sign, 0.0)
+    tan += jn.T @ (NORMAL_STIFFNESS_N_M * jn + ft[:, None] * omega)
+    tan += jt.T @ (kt[:, None] * jt + slide[:, None] * jn - lam[:, None] * omega)
+    fx, fy = lam * nx - ft * ny, lam * ny + ft * nx  # the force on the finger
+    dots = lx * fx[:, None] + ly * fy[:, None]  # (m, nf); 0 beyond each segment
+    later = prob.later_index
+    for f in range(2):
+        mine = on_finger & (finger == f)
+        if np.any(mine):
+            tan[f * nf : (f + 1) * nf, f * nf : (f + 1) * nf] += dots[mine].sum(axis=0)[later]
 
 
 def _gravity(prob: Problem, poses: FloatArray, res: FloatArray) -> None:
