@@ -14,6 +14,7 @@ numpy only.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -206,25 +207,27 @@ def geometry_of(prob: Problem, phi: FloatArray, pose: FloatArray) -> Geometry:
     }
 
 
-def _rotate(angle: FloatArray, local: FloatArray) -> FloatArray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.column_stack((c * local[:, 0] - s * local[:, 1], s * local[:, 0] + c * local[:, 1]))
-
-
 def _material_points(
     prob: Problem, poses: FloatArray, pose: FloatArray, cand: NDArray[np.int_], mem: Memory
 ) -> FloatArray:
     """Finger material point minus object material point (m, 2) of the remembered
     contacts ``cand``: the slip since the last converged step."""
     n = prob.fingers[0].n
-    finger_pts = mem.finger_local[cand].copy()  # mounts and palm: the world frame
+    local = mem.finger_local[cand]
+    fx, fy = local[:, 0].copy(), local[:, 1].copy()  # mounts and palm: the world frame
     mine = cand < 2 * n
     if np.any(mine):
-        seg_pose = poses.reshape(-1, 3)[cand[mine]]
-        finger_pts[mine] = seg_pose[:, :2] + _rotate(seg_pose[:, 2], finger_pts[mine])
+        seg = poses.reshape(-1, 3)[cand[mine]]
+        c, s = np.cos(seg[:, 2]), np.sin(seg[:, 2])
+        lx, ly = local[mine, 0], local[mine, 1]
+        fx[mine] = seg[:, 0] + c * lx - s * ly
+        fy[mine] = seg[:, 1] + s * lx + c * ly
+    c0, s0 = math.cos(pose[2]), math.sin(pose[2])
     ol = mem.object_local[cand]
-    object_pts = pose[:2] + _rotate(np.full(len(cand), pose[2]), ol)
-    return finger_pts - object_pts
+    out = np.empty((len(cand), 2))
+    out[:, 0] = fx - (pose[0] + c0 * ol[:, 0] - s0 * ol[:, 1])
+    out[:, 1] = fy - (pose[1] + s0 * ol[:, 0] + c0 * ol[:, 1])
+    return out
 
 
 def friction_of(cand: NDArray[np.int_], prob: Problem) -> FloatArray:
