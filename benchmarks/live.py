@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -121,11 +122,21 @@ def start(cmd: list[str], ready: str, *, stdin: bool = False) -> subprocess.Pope
     assert proc.stdout is not None
     for line in proc.stdout:
         if ready in line:
+            READY_LINES[proc.pid] = line
             return proc
         if time.monotonic() > deadline:
             break
     proc.kill()
     raise RuntimeError(f"{cmd[:4]}... printed no {ready!r} within {START_TIMEOUT_S} s")
+
+
+READY_LINES: dict[int, str] = {}
+#: The node's start-up line names the SDK's own server behind the guard.
+LOG_SDK_PORT = re.compile(r"server behind it: ws://127\.0\.0\.1:(\d+)")
+
+
+def _last_line(proc: subprocess.Popen[str]) -> str:
+    return READY_LINES[proc.pid]
 
 
 def bare() -> dict[str, Any]:
@@ -138,38 +149,46 @@ def bare() -> dict[str, Any]:
     return {"cpu_percent": 100.0 * cpu, "age_ms": ages}
 
 
+def _clients(url: str, n: int, node_pid: int) -> dict[str, Any]:
+    """``n`` Foxglove clients at once on ``url`` for the window, and the node's CPU then."""
+    client = subprocess.Popen(
+        [sys.executable, "-m", "vel_gripper_live.protocol", url, f"{NAMESPACE}/live/scene",
+         "--clients", str(n), "--seconds", str(WINDOW_S + CONNECT_S),
+         "--age-of", "joint_stamp_ns"],
+        stdout=subprocess.PIPE,
+        text=True,
+    )  # fmt: skip
+    time.sleep(CONNECT_S)
+    c0, t0 = cpu_s(node_pid), time.monotonic()
+    time.sleep(WINDOW_S * 0.9)  # inside the clients' run
+    cpu = (cpu_s(node_pid) - c0) / (time.monotonic() - t0)
+    text, _ = client.communicate(timeout=START_TIMEOUT_S + WINDOW_S)
+    result = json.loads(text.strip().splitlines()[-1])
+    return {"cpu_percent": 100.0 * cpu, **result}
+
+
 def live(clients_list: tuple[int, ...]) -> dict[str, Any]:
+    """The node with 0 clients, then ``clients_list`` clients through its guard (what
+    clients reach) and straight to the SDK's server behind it (the guard's cost)."""
     port, ws_port = free_port(), free_port()
     node = start(
         [sys.executable, "-m", "vel_gripper_live", "--ros-args", "-r", f"__ns:={NAMESPACE}",
          "-p", f"port:={port}", "-p", f"ws_port:={ws_port}"],
         "live view:",
     )  # fmt: skip
+    found = LOG_SDK_PORT.search(_last_line(node))
+    if found is None:
+        raise RuntimeError(f"no SDK port in the node's line {_last_line(node)!r}")
+    sdk_port = int(found.group(1))
     threading.Thread(target=lambda: node.stdout and node.stdout.read(), daemon=True).start()
     try:
         time.sleep(CONNECT_S)  # the node hears the publisher
-        c0, t0 = cpu_s(node.pid), time.monotonic()
+        c0 = cpu_s(node.pid)
         time.sleep(WINDOW_S)  # no clients: the subscriptions and the frames alone
         out: dict[str, Any] = {"cpu_percent_0_clients": 100 * (cpu_s(node.pid) - c0) / WINDOW_S}
         for n in clients_list:
-            client = subprocess.Popen(
-                [sys.executable, "-m", "vel_gripper_live.protocol", f"ws://127.0.0.1:{ws_port}/",
-                 f"{NAMESPACE}/live/scene", "--clients", str(n),
-                 "--seconds", str(WINDOW_S + CONNECT_S), "--age-of", "joint_stamp_ns"],
-                stdout=subprocess.PIPE,
-                text=True,
-            )  # fmt: skip
-            time.sleep(CONNECT_S)
-            c0, t0 = cpu_s(node.pid), time.monotonic()
-            time.sleep(WINDOW_S * 0.9)  # inside the clients' run
-            cpu = (cpu_s(node.pid) - c0) / (time.monotonic() - t0)
-            text, _ = client.communicate(timeout=START_TIMEOUT_S + WINDOW_S)
-            result = json.loads(text.strip().splitlines()[-1])
-            out[f"{n}_clients"] = {
-                "cpu_percent": 100.0 * cpu,
-                "frames_per_s": result["frames_per_s"],
-                "age_ms": result["age_ms"],
-            }
+            out[f"{n}_clients"] = _clients(f"ws://127.0.0.1:{ws_port}/", n, node.pid)
+            out[f"{n}_clients_direct"] = _clients(f"ws://127.0.0.1:{sdk_port}/", n, node.pid)
         return out
     finally:
         node.terminate()
@@ -182,10 +201,11 @@ def summary(ages_ms: list[float]) -> dict[str, float]:
 
 
 def figure(report: dict[str, Any]) -> Any:
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(12, 4.5))
     rows = [("bare subscriber\n(joint_states)", report["bare"]["latency"])]
-    rows += [(f"page, {n} client(s)\n(frame)", report["live"][f"{n}_clients"]["latency"])
-             for n in CLIENT_COUNTS]  # fmt: skip
+    for n in CLIENT_COUNTS:
+        rows.append((f"page, {n}\n(guard)", report["live"][f"{n}_clients"]["latency"]))
+        rows.append((f"page, {n}\n(SDK direct)", report["live"][f"{n}_clients_direct"]["latency"]))
     for i, q in enumerate(QS):
         ax1.bar([j + 0.4 * i for j in range(len(rows))], [r[f"p{q}_ms"] for _, r in rows],
                 0.4, label=f"p{q}")  # fmt: skip
@@ -195,10 +215,13 @@ def figure(report: dict[str, Any]) -> Any:
     ax1.legend()
     cpu = [("bare", report["bare"]["cpu_percent"]),
            ("live, 0", report["live"]["cpu_percent_0_clients"])]  # fmt: skip
-    cpu += [(f"live, {n}", report["live"][f"{n}_clients"]["cpu_percent"]) for n in CLIENT_COUNTS]
+    for n in CLIENT_COUNTS:
+        cpu.append((f"live, {n}", report["live"][f"{n}_clients"]["cpu_percent"]))
+        cpu.append((f"{n} direct", report["live"][f"{n}_clients_direct"]["cpu_percent"]))
     ax2.bar([c for c, _ in cpu], [v for _, v in cpu], color="tab:orange")
     ax2.set_ylabel("CPU (% of one core)")
-    ax2.set_title("at 100 Hz joint states (clients)")
+    ax2.set_title("the node at 100 Hz joint states (clients)")
+    ax2.tick_params(axis="x", labelsize=8)
     fig.suptitle(f"live view, measured ({report['machine_load']})", fontsize=9)
     fig.tight_layout()
     return fig
@@ -226,13 +249,14 @@ def main() -> int:
         "live": {"cpu_percent_0_clients": node["cpu_percent_0_clients"]},
     }
     for n in CLIENT_COUNTS:
-        run = node[f"{n}_clients"]
-        report["live"][f"{n}_clients"] = {
-            "cpu_percent": run["cpu_percent"],
-            "frames_per_s_min": min(run["frames_per_s"]),
-            "frames_per_s_mean": sum(run["frames_per_s"]) / n,
-            "latency": summary(run["age_ms"]),
-        }
+        for key in (f"{n}_clients", f"{n}_clients_direct"):
+            run = node[key]
+            report["live"][key] = {
+                "cpu_percent": run["cpu_percent"],
+                "frames_per_s_min": min(run["frames_per_s"]),
+                "frames_per_s_mean": sum(run["frames_per_s"]) / n,
+                "latency": summary(run["age_ms"]),
+            }
     report["goals"] = {
         "frames_per_s_min >= 30 (each client, 10 at once)": min(
             report["live"][f"{n}_clients"]["frames_per_s_min"] for n in CLIENT_COUNTS

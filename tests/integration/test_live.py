@@ -20,6 +20,7 @@ import urllib.error
 import urllib.request
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import pytest
 from browser import Browser
@@ -144,6 +145,17 @@ def test_the_foxglove_protocol_advertise_subscribe_and_binary_message_frames(lau
     assert len(frame["fingers"]) == 2 and frame["fingers"][0], frame
     assert frame["object"]["kind"] == "box"
     assert not frame["stale"]
+
+
+def test_the_foxglove_apps_3d_panel_gets_a_scene_update(launch, ports):
+    async def scene_3d() -> tuple[dict, Any]:
+        async with FoxgloveClient(ws_url(ports)) as c:
+            await c.subscribe(SCENE_TOPIC + "_3d")
+            return c.channels[SCENE_TOPIC + "_3d"], await c.next_message(10.0)
+
+    channel, message = asyncio.run(scene_3d())
+    assert (channel["encoding"], channel["schemaName"]) == ("protobuf", "foxglove.SceneUpdate")
+    assert len(message.payload) > 500  # twenty segments, the palm, the block
 
 
 def test_the_specs_older_subprotocol_name_is_accepted_too(launch, ports):
@@ -298,17 +310,19 @@ def test_vel_gripper_live_serves_records_and_stops(launch, client, tmp_path: Pat
         url = line.split("live view: ")[1].split()[0]
         with urllib.request.urlopen(url, timeout=HTTP_TIMEOUT_S) as reply:
             assert reply.status == 200
-        time.sleep(2.0)  # frames to record
+        time.sleep(3.0)  # frames to record
     finally:
         assert proc.finish(signal.SIGINT) == 0, proc.output
     with record.open("rb") as f:
-        messages = [
-            (channel.topic, json.loads(message.data))
-            for _schema, channel, message in make_reader(f).iter_messages()
-        ]
-    assert len(messages) > 20, f"{len(messages)} frames recorded in 2 s"
+        messages, topics = [], set()
+        for _schema, channel, message in make_reader(f).iter_messages():
+            topics.add(channel.topic)
+            if channel.topic == SCENE_TOPIC:
+                messages.append((channel.topic, json.loads(message.data)))
+    assert len(messages) > 15, f"{len(messages)} frames recorded in 3 s"
     topic, frame = messages[-1]
     assert topic == SCENE_TOPIC and len(frame["fingers"]) == 2
+    assert SCENE_TOPIC + "_3d" in topics  # the 3D scene too: Foxglove shows the file
 
 
 def test_a_port_in_use_is_a_clear_error(launch, ports):

@@ -207,3 +207,25 @@ def test_the_readme_names_every_parameter_with_its_default():
     assert set(rows) >= set(DEFAULTS), sorted(set(DEFAULTS) - set(rows))
     for name, default in DEFAULTS.items():
         assert rows[name] == (str(default) if default != "" else '""'), name
+
+
+def test_the_foxglove_3d_scene_has_every_segment_the_object_and_the_contacts():
+    from vel_gripper_live.foxglove_scene import primitives, scene_update  # noqa: PLC0415
+
+    world = GripperWorld(MODEL, SceneConfig(obj=parse_object_spec("block_202g")))
+    settle(world, "full", 90e3)
+    scene = LiveScene()
+    feed(scene, world, 1, 0.0)
+    frame = scene.frame(0.0)
+    assert scene.markers is not None and scene.markers.frame_id == "palm"
+    parts = primitives(frame)
+    assert set(parts) == {"fingers", "palm", "object", "contacts"}
+    assert len(parts["fingers"]["cubes"]) == 2 * N
+    assert len(parts["palm"]["cubes"]) == len(parts["object"]["cubes"]) == 1
+    n_contacts = len(frame["contacts"])
+    assert n_contacts >= 2
+    assert len(parts["contacts"]["spheres"]) == len(parts["contacts"]["arrows"]) == n_contacts
+    # It encodes (protobuf), and grows with what it holds.
+    full = scene_update(frame, "palm", 1_000_000_000).encode()
+    bare = scene_update({**frame, "contacts": [], "object": None}, "palm", 0).encode()
+    assert len(full) > len(bare) > 100

@@ -68,6 +68,7 @@ def _object_shape(m: Any) -> tuple[ObjectShape, tuple[float, float, float] | Non
 def marker_scene(msg: Any) -> MarkerScene:
     """A MarkerArray as a :class:`MarkerScene`; markers of other namespaces are ignored."""
     stamp = 0
+    frame_id = ""
     palm: tuple[float, float] | None = None
     boxes: tuple[dict[int, Box], dict[int, Box]] = ({}, {})
     obj: ObjectShape | None = None
@@ -76,6 +77,7 @@ def marker_scene(msg: Any) -> MarkerScene:
     arrows: dict[tuple[str, int], tuple[float, float]] = {}
     for m in msg.markers:
         stamp = max(stamp, stamp_ns(m.header.stamp))
+        frame_id = frame_id or str(m.header.frame_id)
         if m.action == DELETEALL:
             continue
         if m.ns == "palm":
@@ -106,4 +108,5 @@ def marker_scene(msg: Any) -> MarkerScene:
         obj,
         object_pose,
         contacts,
+        frame_id,
     )

@@ -23,6 +23,7 @@ from typing import Any
 
 import foxglove
 from diagnostic_msgs.msg import DiagnosticArray
+from foxglove.channels import SceneUpdateChannel
 from geometry_msgs.msg import PoseStamped, WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -35,6 +36,7 @@ from vel_gripper_common import names, qos
 from vel_gripper_common.process import run_node
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_live import inputs
+from vel_gripper_live.foxglove_scene import scene_update
 from vel_gripper_live.guard import Guard
 from vel_gripper_live.scene import LiveScene
 from vel_gripper_live.web import PageServer
@@ -94,6 +96,8 @@ class LiveNode(Node):
         self._fox = foxglove.Context()
         topic = f"{self.get_namespace().rstrip('/')}/{SCENE_CHANNEL}"
         self._channel = foxglove.Channel(topic, message_encoding="json", context=self._fox)
+        # The same frame for the Foxglove app's 3D panel, built only while someone listens.
+        self._scene3d = SceneUpdateChannel(f"{topic}_3d", context=self._fox)
         try:
             self._mcap = foxglove.open_mcap(record, context=self._fox) if record else None
         except Exception as exc:  # foxglove raises its own (FoxgloveError) for a file that exists
@@ -132,7 +136,8 @@ class LiveNode(Node):
             )
         self.get_logger().info(
             f"live view: http://{_url_host(host)}:{self._page.port}/ (Foxglove WebSocket "
-            f"ws://{_url_host(host)}:{self._guard.port}, channel {topic})"
+            f"ws://{_url_host(host)}:{self._guard.port}, channel {topic}; the SDK's own "
+            f"server behind it: ws://127.0.0.1:{self._server.port})"
         )
 
     def _subscribe(self) -> None:
@@ -227,7 +232,12 @@ class LiveNode(Node):
         self._was_stale = frame["stale"]
         self._dirty = False
         self._last_frame_s = now
-        self._channel.log(frame, log_time=time.time_ns())
+        now_ns = time.time_ns()
+        self._channel.log(frame, log_time=now_ns)
+        if self._scene3d.has_sinks():
+            m = self.scene.markers
+            frame_id = m.frame_id if m is not None and m.frame_id else names.PALM_FRAME
+            self._scene3d.log(scene_update(frame, frame_id, now_ns), log_time=now_ns)
         self.frames_sent += 1
 
     def close(self) -> None:

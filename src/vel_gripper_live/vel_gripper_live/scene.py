@@ -117,6 +117,7 @@ class MarkerScene:
     obj: ObjectShape | None
     object_pose: tuple[float, float, float] | None
     contacts: tuple[Contact, ...]
+    frame_id: str = ""
 
 
 @dataclass
