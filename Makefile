@@ -103,8 +103,16 @@ test: lint typecheck pytest bench-quick
 demo: install
 	$(PY) -m vel_gripper_bringup.demo --out out
 
+# The FE benchmark's optional linear solver, MKL PARDISO (pypardiso, the 'pardiso' extra of
+# src/vel_gripper_fe; about 900 MB of Intel wheels): make bench only, never make install or
+# make test (benchmarks/results/fe.json times it against SuperLU in the same run).
+PARDISO_STAMP := $(VENV)/.pardiso
+$(PARDISO_STAMP): src/vel_gripper_fe/setup.py | $(STAMP)
+	$(PY) -m pip install --quiet --disable-pip-version-check 'pypardiso==0.4.7'
+	@touch $(PARDISO_STAMP)
+
 # The full benchmarks: rewrite benchmarks/results/*.json and *.png (minutes).
-bench: install
+bench: install $(PARDISO_STAMP)
 	$(PY) benchmarks/model.py
 	$(PY) benchmarks/model_failures.py
 	$(PY) benchmarks/effective_length.py
