@@ -61,9 +61,10 @@ def test_the_timeline_has_setpoint_and_contact_force_and_labels_on_two_rows(tmp_
 
 
 def test_the_pose_draws_palm_contacts_and_arrows_with_the_caption(tmp_path):
-    caption = plots.lock_caption(60.0, "tip", 3, 7)
-    assert caption == "60.0 kPa, tip mode, 3 free / 7 locked folds"
-    assert plots.lock_caption(None, None, None, None) == "- kPa, - mode, lock -"
+    caption = plots.lock_caption(60.0, 3, 7)
+    assert caption == "60.0 kPa, 3 free, 7 locked folds"
+    assert plots.lock_caption(40.0, 10, 0) == "40.0 kPa, 10 free, 0 locked folds (full mode)"
+    assert plots.lock_caption(None, None, None) == "- kPa, lock -"
     fig_path = tmp_path / "pose.png"
     plots.chart_pose(_markers(), "pinch", caption, fig_path)
     _written(fig_path)
@@ -95,7 +96,8 @@ def test_a_sample_takes_the_setpoint_and_the_contact_forces_when_reported():
 
 def test_the_caption_of_a_state_takes_the_lock_from_the_driver_status():
     """One caption for the demo's pose picture and the CLI's grasp picture."""
-    assert plots.caption_of(GripperState()) == "- kPa, - mode, lock -"
-    status = DriverStatus("tip", 3, 7, 60.0, 59.4, True, True, False, (), 1.0)
+    assert plots.caption_of(GripperState()) == "- kPa, lock -"
+    status = DriverStatus("tip", 6, 4, 60.0, 59.4, True, True, False, (), 1.0)
     state = GripperState(pressure_kpa=59.4, mode="tip", status=status)
-    assert plots.caption_of(state) == "59.4 kPa, tip mode, 3 free / 7 locked folds"
+    # An effective length is not called tip mode (the mode topic says "tip" for any lock).
+    assert plots.caption_of(state) == "59.4 kPa, 6 free, 4 locked folds"

@@ -19,6 +19,7 @@ from matplotlib.axes import Axes
 from matplotlib.patches import Circle, FancyArrow, Polygon
 from visualization_msgs.msg import Marker
 
+from vel_gripper_bringup.readout import lock_text
 from vel_gripper_bringup.recorder import Sample
 from vel_gripper_bringup.state import GripperState
 
@@ -197,21 +198,20 @@ def chart_grasp(
 
 
 def caption_of(state: GripperState) -> str:
-    """The caption of a pose picture: the pressure, mode and lock of ``state`` now
+    """The caption of a pose picture: the pressure and lock of ``state`` now
     (:func:`lock_caption`; the lock from the driver's status, '-' before the first)."""
     status = state.status
     return lock_caption(
         state.pressure_kpa,
-        state.mode,
         None if status is None else status.free_folds,
         None if status is None else status.locked_folds,
     )
 
 
-def lock_caption(
-    pressure_kpa: float | None, mode: str | None, free: int | None, locked: int | None
-) -> str:
-    """``60.0 kPa, tip mode, 3 free / 7 locked folds`` (a '-' for what is unknown)."""
+def lock_caption(pressure_kpa: float | None, free: int | None, locked: int | None) -> str:
+    """``60.0 kPa, 3 free, 7 locked folds`` (a '-' for what is unknown). The lock is said
+    in folds, as every reply says it: the mode topic reads "tip" for any lock, and tip mode
+    means the configured tip lock only."""
     p = "-" if pressure_kpa is None else f"{pressure_kpa:.1f}"
-    lock = "lock -" if free is None or locked is None else f"{free} free / {locked} locked folds"
-    return f"{p} kPa, {mode or '-'} mode, {lock}"
+    lock = "lock -" if free is None or locked is None else lock_text(free, locked)
+    return f"{p} kPa, {lock}"
