@@ -65,6 +65,7 @@ from vel_gripper_sim.resolution import Resolution
 from vel_gripper_sim.scenes import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
+    RAMP_STEP_PA,
     close_on,
     pull_cylinder,
     table_top_depth_m,
@@ -83,6 +84,9 @@ GOAL_VS_MUJOCO = 10.0
 #: A rising pull is solved every STRIDE-th chunk (the forces between interpolated; the
 #: ramp's answer every chunk, in the same run, measures what that costs).
 STRIDE = 25
+#: The converged closing path: 1 kPa steps (0.5 kPa gives the same forces, measured),
+#: run beside the scenes' 10 kPa protocol on these scenes.
+FINE_STEP_PA = 1e3
 #: The extra round-object holds' cylinder mass (kg): 2.9 N of weight on the ramp's grasp.
 ROUND_HOLD_KG = 0.3
 #: The pull-out cases: (diameter m, pressure Pa, mode), from the findings' sweep.
@@ -120,16 +124,17 @@ def dynamic_run(model: Any, law: FoldLaw, scene: ContactScene) -> dict[str, Any]
 
 
 def quasi_static_run(
-    model: Any, law: FoldLaw, scene: ContactScene, stride: int = 1
+    model: Any, law: FoldLaw, scene: ContactScene, stride: int = 1, step_pa: float = RAMP_STEP_PA
 ) -> dict[str, Any]:
     """``scene`` as a sequence of equilibria, timed; a declined scene gives its reason.
     ``stride`` > 1 solves every ``stride``-th chunk's load (and the last) and takes the
-    forces between linearly (a rising pull: the protocol measures what that costs)."""
+    forces between linearly (a rising pull: the protocol measures what that costs);
+    ``step_pa``: the closing ramp's step (the scenes' RAMP_STEP_PA)."""
     start, cpu = time.perf_counter(), time.process_time()
     try:
         grasp = QuasiStaticGrasp(model, scene.config, law)
         grasp.set_mode(scene.mode)
-        grasp.close_on(scene.pressure_pa)
+        grasp.close_on(scene.pressure_pa, step_pa)
         grasp.release_object()
         solved = {-1: grasp.state().normal_force_n}
         for i in range(scene.chunks):
@@ -173,6 +178,8 @@ def scored(run: dict[str, Any], ref: dict[str, Any]) -> dict[str, Any]:
 
 
 ROUND_HOLD = "hold cylinder_30mm 0.3 kg "
+#: The scenes also run on the converged closing path.
+FINE_PATH_SCENES = (PULL_RAMP, ROUND_HOLD + "tip")
 
 
 def round_hold_scene(model: Any, name: str, res: Resolution | None) -> ContactScene:
@@ -210,6 +217,11 @@ def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]
             every = quasi_static_run(model, law, any_scene(model, name, res), 1)
             row["quasi_static_every_chunk"] = every
             row["stride_effect_pct"] = scored(qs, every)["finger_force_error_pct"]
+        if name in FINE_PATH_SCENES and "declined" not in qs:
+            # The closing path converged (1 kPa steps): a friction-held grasp's force
+            # depends on it (docs/quasi-static.md), the scenes' 10 kPa is the protocol.
+            fine = quasi_static_run(model, law, any_scene(model, name, res), STRIDE, FINE_STEP_PA)
+            row["quasi_static_fine_path"] = fine | scored(fine, ref)
         if "declined" not in qs:
             err = scored(qs, ref)
             qs["speedup_vs_real_time"] = ref["sim_s"] / qs["wall_s"]
@@ -255,10 +267,12 @@ def closed_grasp(
     }
 
 
-def qs_closed(model: Any, law: FoldLaw, cfg: SceneConfig) -> dict[str, Any]:
+def qs_closed(
+    model: Any, law: FoldLaw, cfg: SceneConfig, step_pa: float = RAMP_STEP_PA
+) -> dict[str, Any]:
     grasp = QuasiStaticGrasp(model, cfg, law)
     grasp.set_mode("tip")
-    grasp.close_on(100e3)
+    grasp.close_on(100e3, step_pa)
     st = grasp.state()
     return {
         "finger_normal_force_n": list(st.normal_force_n),
@@ -282,6 +296,11 @@ def friction_study(model: Any, law: FoldLaw, quick: bool) -> dict[str, Any]:
         model, law, cfg0, Resolution(k, dt, 40), (10e3, 0.05)
     )
     out["friction"]["quasi_static"] = qs_closed(model, law, cfg)
+    # The closing path converged in the step (1 and 0.5 kPa agree): beside pymunk's slow
+    # 1 kPa / 20 ms ramp below, the same path both ways.
+    out["friction"]["quasi_static_fine_path"] = {
+        f"{s:g}": qs_closed(model, law, cfg, s) for s in (FINE_STEP_PA, FINE_STEP_PA / 2.0)
+    }
     variants = (
         [(40, (10e3, 0.05))]
         if quick

@@ -119,3 +119,23 @@ def test_released_object_balances_the_pull(model: FingerModel, law: FoldLaw) -> 
     assert abs(st.object_pose[0]) < 1e-9  # symmetric: no sideways drift
     for folds in st.fold_angle_rad:  # the rigid lock
         assert np.all(folds[: model.geometry.n_folds - 3] == 0.0)
+
+
+def test_friction_held_grasp_depends_on_the_closing_path(model: FingerModel, law: FoldLaw) -> None:
+    """Statically indeterminate: the closed tip grasp's force depends on the closing
+    ramp's step (where each contact first touches sets the friction it carries) and
+    converges as the step shrinks (measured: 17.229 N at 10 kPa, 16.683 N at 1 and
+    0.5 kPa); without friction the step does not matter."""
+
+    def closed_force(step_pa: float, friction: float = 0.8) -> float:
+        g = QuasiStaticGrasp(model, pull_config(model, friction), law)
+        g.set_mode("tip")
+        g.close_on(P, step_pa)
+        return float(np.mean(g.state().normal_force_n))
+
+    coarse, fine, finer = closed_force(10e3), closed_force(1e3), closed_force(0.5e3)
+    assert fine == pytest.approx(finer, rel=1e-4)
+    assert coarse > fine * 1.02
+    assert closed_force(10e3, 0.0) == pytest.approx(closed_force(1e3, 0.0), rel=1e-6)
+    with pytest.raises(ValueError, match="closing step"):
+        QuasiStaticGrasp(model, pull_config(model), law).close_on(P, 0.0)

@@ -153,12 +153,16 @@ class QuasiStaticGrasp:
             target - start,
         )
 
-    def close_on(self, pressure_pa: float) -> None:
-        """The scenes' closing ramp (``scenes.close_on``): RAMP_STEP_PA steps, each an
-        equilibrium (the settling after it is the equilibrium itself)."""
+    def close_on(self, pressure_pa: float, step_pa: float = RAMP_STEP_PA) -> None:
+        """The scenes' closing ramp (``scenes.close_on``): ``step_pa`` steps (the scenes'
+        RAMP_STEP_PA), each an equilibrium (the settling after it is the equilibrium
+        itself). A friction-held grasp depends on the step (docs/quasi-static.md):
+        1 kPa steps give the converged path."""
+        if not (math.isfinite(step_pa) and step_pa > 0.0):
+            raise ValueError(f"closing step {step_pa!r} Pa must be finite and > 0")
         p = self.prob.pressure_pa
         while p < pressure_pa:
-            p = min(pressure_pa, p + RAMP_STEP_PA)
+            p = min(pressure_pa, p + step_pa)
             self.set_pressure(p)
 
     def release_object(self) -> None:
