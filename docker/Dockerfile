@@ -12,8 +12,9 @@ ENV DEBIAN_FRONTEND=noninteractive \
 # src/vel_gripper_interfaces; xacro renders the URDF that robot_state_publisher serves.
 # RViz (rviz:=true) is not installed: it needs a display. The AVR toolchain and simavr
 # build firmware/ (the VELG firmware and its simulated board, which the serial tests use).
-# The live view (vel_gripper_live): foxglove-sdk from pip, websockets and Chromium (its
-# browser test) from Debian.
+# The live view (vel_gripper_live): foxglove-sdk and websockets (>= 13 for its asyncio
+# API; noble's python3-websockets is 10.4) from pip. Its browser test needs Debian's
+# Chromium, which Ubuntu ships only as a snap: the compose test service leaves it out.
 # hadolint ignore=DL3008
 RUN apt-get update \
     && apt-get install -y --no-install-recommends \
@@ -24,10 +25,9 @@ RUN apt-get update \
         ros-jazzy-rosidl-default-generators ros-jazzy-rosidl-default-runtime \
         ros-jazzy-tf2-msgs ros-jazzy-xacro ros-jazzy-robot-state-publisher \
         make gcc-avr avr-libc libsimavr-dev libelf-dev pkg-config \
-        python3-websockets chromium \
     && rm -rf /var/lib/apt/lists/* \
     && pip3 install --no-cache-dir --break-system-packages pymunk==7.4.0 pytest-timeout==2.4.0 \
-        yourdfpy==0.0.60 foxglove-sdk==0.30.3
+        yourdfpy==0.0.60 foxglove-sdk==0.30.3 websockets==17.4
 
 WORKDIR /ws
 COPY src/ src/

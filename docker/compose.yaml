@@ -31,7 +31,11 @@ services:
     environment:
       ROS_DOMAIN_ID: "43"
       ROS_AUTOMATIC_DISCOVERY_RANGE: LOCALHOST
-    command: python3 -m pytest -q tests/integration
+    # Not the live view's browser test: Ubuntu (the ROS image) has no Chromium deb, only a
+    # snap; it runs in `make test` on Debian, where tools/browser.sh installs Chromium.
+    command: >-
+      python3 -m pytest -q tests/integration
+      --deselect tests/integration/test_live.py::test_in_a_real_browser_the_page_draws_the_gripper_live
     profiles: [test]
 
 networks:

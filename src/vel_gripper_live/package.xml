@@ -15,6 +15,8 @@
   <exec_depend>tf2_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>vel_gripper_interfaces</exec_depend>
+  <!-- websockets >= 13 (its asyncio API): Ubuntu 24.04's python3-websockets is 10.4, so
+       pip install websockets==17.4 there (pinned in requirements.txt) -->
   <exec_depend>python3-websockets</exec_depend>
   <!-- foxglove-sdk has no rosdep key: pip install foxglove-sdk (pinned in requirements.txt) -->
 
