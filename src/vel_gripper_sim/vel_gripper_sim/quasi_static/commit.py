@@ -14,16 +14,14 @@ from vel_gripper_sim.quasi_static.solver import (
     Memory,
     Problem,
     Solution,
-    geometry_of,
 )
 
 
 def commit(prob: Problem, sol: Solution, mem: Memory) -> Contacts:
     """Store the converged step's friction forces and contact material points in
     ``mem`` (the next step's stick reference); return the contacts."""
-    contacts = sol.contacts
-    phi, pose = prob.split(sol.q)
-    geo = geometry_of(prob, phi, pose)
+    contacts, geo = sol.contacts, sol.geo  # every candidate's, at sol.q
+    _, pose = prob.split(sol.q)
     tangent = perp(contacts.normal)
     mem.force[:] = 0.0
     # A sliding contact starts the next step just inside the cone, so whether it
@@ -34,11 +32,11 @@ def commit(prob: Problem, sol: Solution, mem: Memory) -> Contacts:
     n = prob.fingers[0].n
     pts = geo["point"]
     finger_local = pts.copy()  # mounts and palm: the world frame
-    for f, geom in enumerate(prob.fingers):
-        idx = np.arange(n)
-        finger_local[f * n : (f + 1) * n] = geom.to_local(
-            geo["poses"][f], idx, pts[f * n : (f + 1) * n]
-        )
+    seg = geo["poses"].reshape(-1, 3)  # the 2 n finger segments' frames
+    cs, sn = np.cos(seg[:, 2]), np.sin(seg[:, 2])
+    dx, dy = pts[: 2 * n, 0] - seg[:, 0], pts[: 2 * n, 1] - seg[:, 1]
+    finger_local[: 2 * n, 0] = cs * dx + sn * dy
+    finger_local[: 2 * n, 1] = cs * dy - sn * dx
     c, s = np.cos(pose[2]), np.sin(pose[2])
     d = pts - pose[:2]
     mem.finger_local[:] = finger_local

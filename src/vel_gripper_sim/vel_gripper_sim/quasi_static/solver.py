@@ -279,8 +279,8 @@ def assemble(
     # Fold law at every free joint: a joint takes 1/k of its fold's angle.
     fold = prob.k * phi[:, prob.locked :].ravel()
     res[: 2 * nf] = prob.rest_moment() - prob.law.wall_moment(fold)  # the model's M(P, phi)
-    diag = np.arange(2 * nf)
-    tan[diag, diag] = prob.k * prob.law.stiffness(fold)
+    step = prob.n_dof + 1  # along the flattened diagonal
+    tan.flat[: 2 * nf * step : step] = prob.k * prob.law.stiffness(fold)
     _gravity(prob, poses, res)
     if prob.released:
         res[2 * nf : 2 * nf + 2] += prob.pull
@@ -289,7 +289,7 @@ def assemble(
     contacts, sign = _contact_forces(prob, geo, pose, mem)
     if len(contacts.candidate):
         _contact_terms(prob, poses, pose, contacts, sign, res, tan)
-    tan[np.diag_indices_from(tan)] += REGULARISATION
+    tan.flat[:: prob.n_dof + 1] += REGULARISATION
     return res, tan, contacts, geo
 
 
