@@ -125,6 +125,7 @@ bench: install $(PARDISO_STAMP)
 	$(PY) benchmarks/serial_latency.py
 	$(PY) benchmarks/fe.py
 	$(PY) benchmarks/live.py
+	$(PY) benchmarks/ladder.py
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
 # silently; writes to out/bench-quick/, never to benchmarks/results/.
@@ -142,6 +143,7 @@ bench-quick: install
 	$(PY) benchmarks/serial_latency.py --quick
 	$(PY) benchmarks/fe.py --quick --quiet
 	$(PY) benchmarks/live.py --quick >/dev/null
+	$(PY) benchmarks/ladder.py --quick
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache
