@@ -50,7 +50,7 @@ class FingerGeometry:
     cog_local: FloatArray
     mount_length: float
 
-    @property
+    @cached_property
     def n(self) -> int:
         """Segments (= joints) of the chain."""
         return len(self.lengths)
