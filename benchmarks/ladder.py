@@ -375,27 +375,38 @@ def _hold_points(docs: dict[str, Any]) -> tuple[list[dict[str, Any]], list[tuple
     return out, notes
 
 
+def _read_guarded(
+    docs: dict[str, Any], source: str, read: Any
+) -> tuple[list[dict[str, Any]], list[str]]:
+    """``read(docs[source])``; a missing file or a figure the file lacks becomes a reason."""
+    if source not in docs:
+        return [], [f"no {source}.json"]
+    try:
+        pts, notes = read(docs[source])
+    except (KeyError, TypeError, ValueError, StopIteration) as exc:
+        return [], [f"{source}.json lacks a figure this chart reads ({exc!r})"]
+    return pts, list(notes)
+
+
 def build(docs: dict[str, Any], angle_130_rad: float, per_answer_s: float) -> dict[str, Any]:
     """Every point of both panels from the loaded result files; what is missing, and why."""
     missing: list[dict[str, str]] = []
     free: list[dict[str, Any]] = []
-    if "model" in docs:
-        free += _model_points(docs["model"], angle_130_rad)
-    else:
-        missing.append(
-            {"panel": "free_bending", "fidelity": "energy model", "why": "no model.json"}
-        )
-    if "sim" in docs:
-        free += _sim_free_points(docs["sim"], per_answer_s)
-    else:
-        for f in ("dynamic adaptive", "dynamic fine", "MuJoCo"):
-            missing.append({"panel": "free_bending", "fidelity": f, "why": "no sim.json"})
-    if "fe" in docs:
-        pts, notes = _fe_points(docs["fe"], model_in_fe=True)
+    readers: list[tuple[str, tuple[str, ...], Any]] = [
+        ("model", ("energy model",), lambda d: (_model_points(d, angle_130_rad), [])),
+        (
+            "sim",
+            ("dynamic adaptive", "dynamic fine", "MuJoCo"),
+            lambda d: (_sim_free_points(d, per_answer_s), []),
+        ),
+        ("fe", ("FE",), lambda d: _fe_points(d, model_in_fe=True)),
+    ]
+    for source, fidelities, read in readers:
+        pts, whys = _read_guarded(docs, source, read)
         free += pts
-        missing += [{"panel": "free_bending", "fidelity": "FE", "why": n} for n in notes]
-    else:
-        missing.append({"panel": "free_bending", "fidelity": "FE", "why": "no fe.json"})
+        missing += [
+            {"panel": "free_bending", "fidelity": f, "why": why} for why in whys for f in fidelities
+        ]
     missing.append(
         {
             "panel": "free_bending",
@@ -416,7 +427,10 @@ def build(docs: dict[str, Any], angle_130_rad: float, per_answer_s: float) -> di
         if p["fidelity"] == "energy model" and p["source"] == "fe" and model_cost is not None:
             p["cost_s"] = model_cost
             p["cost_from"] = "model.json (the default solver's row)"
-    hold, notes = _hold_points(docs)
+    try:
+        hold, notes = _hold_points(docs)
+    except (KeyError, TypeError, ValueError, StopIteration) as exc:
+        hold, notes = [], [("every contact fidelity", f"a result file lacks {exc!r}")]
     missing += [{"panel": "hold", "fidelity": f, "why": why} for f, why in notes]
     missing.append({"panel": "hold", "fidelity": "energy model", "why": "the model has no contact"})
     missing.append({"panel": "hold", "fidelity": "FE", "why": "fe.json has free bending only"})

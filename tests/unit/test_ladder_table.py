@@ -74,3 +74,12 @@ def test_the_table_follows_the_json(ladder):
     table = ladder.table_markdown(edited)
     assert table != ladder.table_markdown(report)
     assert "| 0.12 %," in table
+
+
+def test_a_result_file_without_a_figure_gives_missing_entries(ladder, docs):
+    broken = copy.deepcopy(docs)
+    del broken["sim"]["default_scene"]
+    built = ladder.build(broken, ANGLE_130_RAD, SIM_S_PER_ANSWER)
+    assert not [p for p in built["free_bending"] if p["source"] == "sim"]
+    whys = [m["why"] for m in built["missing"] if m["fidelity"] == "dynamic adaptive"]
+    assert any("default_scene" in why for why in whys), whys
