@@ -126,6 +126,7 @@ bench: install $(PARDISO_STAMP)
 	$(PY) benchmarks/fe.py
 	$(PY) benchmarks/live.py
 	$(PY) benchmarks/ladder.py
+	$(PY) benchmarks/ladder.py --update-doc >/dev/null
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
 # silently; writes to out/bench-quick/, never to benchmarks/results/.

@@ -13,6 +13,9 @@ It reads the result files the other benchmarks wrote (``model.json``, ``sim.json
   and fine, MuJoCo): real-time factor against the worst per-finger normal-force error
   against the dynamic fine run of ``quasi_static.json``.
 
+The table adds one pull-out answer per case of ``quasi_static.json`` (quasi-static against
+the lab's dynamic search: wall time and force difference; goal <= 50 ms, 2 %).
+
 Every point records the result file and run it came from (the file's machine, its quick
 flag, the commit that last wrote it and whether the working copy differs): the chart mixes
 runs and says so. A figure a result file lacks is listed as missing, never invented.
@@ -375,6 +378,39 @@ def _hold_points(docs: dict[str, Any]) -> tuple[list[dict[str, Any]], list[tuple
     return out, notes
 
 
+GOAL_PULL_OUT_MS = 50.0
+GOAL_PULL_OUT_ERROR_PCT = 2.0
+
+
+def _pull_out_points(qs_doc: dict[str, Any]) -> list[dict[str, Any]]:
+    """One pull-out answer (the force at which the object leaves), quasi-static and dynamic."""
+    out = []
+    for r in qs_doc["pull_out"]:
+        case = f"{r['diameter_mm']:g} mm, {r['pressure_kpa']:g} kPa, {r['mode']}"
+        out.append(
+            _point(
+                "quasi-static",
+                case,
+                "quasi_static",
+                cost_s=1e-3 * r["quasi_static_wall_ms"],
+                error_pct=abs(r["error_pct"]),
+                error_vs="the lab's dynamic pull-out (quasi_static.json)",
+            )
+        )
+        out.append(
+            _point(
+                "dynamic (the lab's)",
+                case,
+                "quasi_static",
+                cost_s=1e-3 * r["dynamic_wall_ms"],
+                error_pct=None,
+                error_vs="none: it is the comparison",
+                reference=True,
+            )
+        )
+    return out
+
+
 def _read_guarded(
     docs: dict[str, Any], source: str, read: Any
 ) -> tuple[list[dict[str, Any]], list[str]]:
@@ -434,7 +470,9 @@ def build(docs: dict[str, Any], angle_130_rad: float, per_answer_s: float) -> di
     missing += [{"panel": "hold", "fidelity": f, "why": why} for f, why in notes]
     missing.append({"panel": "hold", "fidelity": "energy model", "why": "the model has no contact"})
     missing.append({"panel": "hold", "fidelity": "FE", "why": "fe.json has free bending only"})
-    ladder = {"free_bending": free, "hold": hold, "missing": missing}
+    pull_out, whys = _read_guarded(docs, "quasi_static", lambda d: (_pull_out_points(d), []))
+    missing += [{"panel": "pull_out", "fidelity": "quasi-static", "why": w} for w in whys]
+    ladder = {"free_bending": free, "hold": hold, "pull_out": pull_out, "missing": missing}
     ladder["cheapest_within_goals"] = cheapest_within_goals(ladder)
     return ladder
 
@@ -494,8 +532,16 @@ def table_markdown(ladder: dict[str, Any]) -> str:
         "| panel | fidelity | setting | cost per answer | real-time factor | error | against |",
         "|---|---|---|---|---|---|---|",
     ]
-    for panel, title in (("free_bending", "free bending"), ("hold", f"hold ({HOLD_SCENE})")):
-        for p in ladder[panel]:
+    panels = (
+        ("free_bending", "free bending"),
+        ("hold", f"hold ({HOLD_SCENE})"),
+        (
+            "pull_out",
+            f"pull-out answer (goal <= {GOAL_PULL_OUT_MS:g} ms, {GOAL_PULL_OUT_ERROR_PCT:g} %)",
+        ),
+    )
+    for panel, title in panels:
+        for p in ladder.get(panel, []):
             if not p["main"] or (p.get("cost_s") is None and p.get("speedup_vs_real_time") is None):
                 continue
             rtf = p.get("speedup_vs_real_time")
@@ -772,6 +818,8 @@ def main(argv: list[str] | None = None) -> int:
             "speedup": GOAL_SPEEDUP,
             "aim_speedup": AIM_SPEEDUP,
             "over_mujoco": GOAL_OVER_MUJOCO,
+            "pull_out_ms": GOAL_PULL_OUT_MS,
+            "pull_out_error_pct": GOAL_PULL_OUT_ERROR_PCT,
         },
         "free_bending_sim_s_per_answer": sim_seconds_per_answer(),
         "sources": prov,
