@@ -28,7 +28,6 @@ from vel_gripper_sim.quasi_static.geometry import (
     HandGeometry,
     circle_boxes,
     circle_capsule,
-    perp,
 )
 
 FloatArray = NDArray[np.float64]
@@ -246,15 +245,15 @@ def _contact_forces(
     cand = geo["index"][touching]
     normal = geo["normal"][touching]
     lam = -NORMAL_STIFFNESS_N_M * (geo["gap"][touching] + SLOP_M)
-    tangent = perp(normal)
     slip = _material_points(prob, geo["poses"], pose, cand, mem)
     base = mem.force[cand]
     if len(mem.donor):
         donor = mem.donor[cand]
-        if np.any(donor >= 0):
-            # An inherited stick force counts only while its donor is out of contact.
-            base = np.where(np.isin(donor, cand)[:, None], 0.0, base)
-    trial = np.sum((base - STICK_STIFFNESS_N_M * slip) * tangent, axis=1)
+        # An inherited stick force counts only while its donor is out of contact.
+        donor_touching = (donor[:, None] == cand[None, :]).any(axis=1)
+        base = np.where(donor_touching[:, None], 0.0, base)
+    stick = base - STICK_STIFFNESS_N_M * slip
+    trial = stick[:, 1] * normal[:, 0] - stick[:, 0] * normal[:, 1]  # along (-ny, nx)
     mu = friction_of(cand, prob)
     cap = mu * lam
     sliding = np.abs(trial) > cap
