@@ -55,6 +55,9 @@ LEVELS = ("h3w1", "h3w2", "h2w2")
 #: an hour of CPU).
 CONVERGENCE_LOCKED = (0, 7)
 TABLE_LEVEL = "h3w2"
+#: A cheap partial check, read from the cache only (never solved here): a finer level at the
+#: lowest pressures, against the same pressures of the levels' curves.
+LOW_PRESSURE_CHECK = ("h2w2", (10e3, 20e3))
 #: Linear-solver timing: (n_folds, mesh) of the tangent factorised by SuperLU and PARDISO.
 SOLVER_TIMING_CASES = ((2, "h3w2"), (10, "h3w1"))
 QUICK_SOLVER_TIMING_CASES = ((1, "h4w1"),)
@@ -247,6 +250,40 @@ def convergence(
                 }
             )
     return out
+
+
+def low_pressure_check(
+    g: FingerGeometry, opts: SolverOptions, by_level: dict[str, dict[int, FEResult]]
+) -> list[dict[str, Any]]:
+    """LOW_PRESSURE_CHECK's cached curves against every level at the same pressures."""
+    label, pressures = LOW_PRESSURE_CHECK
+    cache = ResultCache(CACHE)
+    rows = []
+    for k in CONVERGENCE_LOCKED:
+        fine = cache.get(case_key(SweepCase(g, pressures, k, mesh_of(label), opts)))
+        if fine is None or not fine.ok:
+            continue
+        for curves in by_level.values():
+            r = curves.get(k)
+            if r is None or not all(np.isclose(r.pressures_pa, q).any() for q in pressures):
+                continue
+            idx = [int(np.flatnonzero(np.isclose(r.pressures_pa, q))[0]) for q in pressures]
+            coarse = r.tip_angle_rad[idx]
+            rows.append(
+                {
+                    "locked_folds": k,
+                    "coarse": r.mesh.label,
+                    "fine": fine.mesh.label,
+                    "fine_dofs": fine.dofs,
+                    "fine_cpu_s": fine.cpu_s,
+                    "pressure_kpa": [q / 1e3 for q in pressures],
+                    "fine_tip_deg": np.degrees(fine.tip_angle_rad).tolist(),
+                    "change_pct": (100 * (coarse - fine.tip_angle_rad) / fine.tip_angle_rad)
+                    .round(3)
+                    .tolist(),
+                }
+            )
+    return rows
 
 
 def solver_timing(cases: tuple[tuple[int, str], ...]) -> list[dict[str, Any]]:
@@ -457,7 +494,7 @@ def _cases(args: argparse.Namespace, g: FingerGeometry) -> tuple[list[SweepCase]
         pressures = tuple(float(p) * 1e3 for p in args.pressures_kpa.split(","))
     opts = SolverOptions(MAX_STEP_PA if args.max_step_kpa is None else args.max_step_kpa * 1e3)
     every_level = set(locked) if args.quick else set(CONVERGENCE_LOCKED)
-    table = TABLE_LEVEL if TABLE_LEVEL in levels else levels[-1]
+    table = args.table_level or (TABLE_LEVEL if TABLE_LEVEL in levels else levels[-1])
     cases = [
         SweepCase(g, pressures, k, mesh_of(m), opts)
         for m in levels
@@ -473,6 +510,7 @@ def main() -> None:
     ap.add_argument("--locked", default=None, help="comma-separated lock counts")
     ap.add_argument("--pressures-kpa", default=None, help="comma-separated kPa")
     ap.add_argument("--max-step-kpa", type=float, default=None, help="largest load increment")
+    ap.add_argument("--table-level", default=None, help=f"level of the other locks ({TABLE_LEVEL})")
     ap.add_argument("--workers", type=int, default=1, help="LocalCluster workers (one core each)")
     ap.add_argument("--reference", action="store_true", help="write the CI test's stored answer")
     ap.add_argument("--only-cached", action="store_true", help="report only the cached solves")
@@ -514,6 +552,9 @@ def main() -> None:
         "model": compare(g, finest),
         "distribution": [distribution(r) for r in finest],
         "convergence": convergence(by_level, levels),
+        "low_pressure_check": []
+        if args.quick or not cases
+        else low_pressure_check(g, cases[0].options, by_level),
         "linear_solvers": solver_timing(
             QUICK_SOLVER_TIMING_CASES if args.quick else SOLVER_TIMING_CASES
         ),
