@@ -22,7 +22,7 @@ IFACE_INPUTS := tools/build_interfaces.sh tools/cmake/wheel_include_fix.cmake \
 	$(foreach p,$(IFACE_PACKAGES),$(p)/CMakeLists.txt $(p)/package.xml \
 	  $(wildcard $(p)/msg/*.msg $(p)/srv/*.srv $(p)/action/*.action))
 
-.PHONY: install constraints check test lint typecheck colcon pytest demo bench bench-quick clean
+.PHONY: install constraints static check test lint typecheck colcon pytest demo bench bench-quick clean
 
 install: $(STAMP) $(IFACE_STAMP) $(FIRMWARE_STAMP) $(BROWSER_STAMP)
 
@@ -93,12 +93,18 @@ pytest: install
 	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile
 
 # The fast tier, for the inner loop: lint, types and the unit tests (no ROS processes).
-check: lint typecheck
+# Lint and the type checks run side by side (neither writes what the other reads).
+static: install
+	$(MAKE) --no-print-directory -j2 lint typecheck
+
+check: static
 	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile tests/unit
 
 # No `colcon` here: tests/integration/test_ros_native.py builds the same tree and checks
 # a superset of what `make colcon` checks, so `make test` builds it once.
-test: lint typecheck pytest bench-quick
+test: static
+	$(MAKE) --no-print-directory pytest
+	$(MAKE) --no-print-directory bench-quick
 
 demo: install
 	$(PY) -m vel_gripper_bringup.demo --out out
@@ -129,22 +135,22 @@ bench: install $(PARDISO_STAMP)
 	$(PY) benchmarks/ladder.py --update-doc >/dev/null
 
 # Every benchmark's code paths at tiny sizes (seconds), so a refactor cannot break one
-# silently; writes to out/bench-quick/, never to benchmarks/results/.
+# silently; writes to out/bench-quick/, never to benchmarks/results/. Two at a time: each
+# ROS one reserves a domain of its own (benchmarks/_common.ros_isolation), and at tiny
+# sizes nothing here is a measurement. The ladder reads the others' results, so it is last.
+BENCH_QUICK := load effective_length sim live actions flood driver quasi_static model \
+	model_failures fe serial_latency
+QUICK_ARGS_fe := --quiet
+QUICK_ARGS_driver := --out out/bench-quick
+QUICK_ARGS_live := >/dev/null
+.PHONY: $(addprefix bench-quick-,$(BENCH_QUICK))
 bench-quick: install
 	rm -rf out/bench-quick
-	$(PY) benchmarks/model.py --quick
-	$(PY) benchmarks/model_failures.py --quick
-	$(PY) benchmarks/effective_length.py --quick
-	$(PY) benchmarks/driver.py --quick --out out/bench-quick
-	$(PY) benchmarks/sim.py --quick --out out/bench-quick
-	$(PY) benchmarks/quasi_static.py --quick --out out/bench-quick
-	$(PY) benchmarks/load.py --quick
-	$(PY) benchmarks/flood.py --quick
-	$(PY) benchmarks/actions.py --quick
-	$(PY) benchmarks/serial_latency.py --quick
-	$(PY) benchmarks/fe.py --quick --quiet
-	$(PY) benchmarks/live.py --quick >/dev/null
+	$(MAKE) --no-print-directory -j2 $(addprefix bench-quick-,$(BENCH_QUICK))
 	$(PY) benchmarks/ladder.py --quick
+
+$(addprefix bench-quick-,$(BENCH_QUICK)): bench-quick-%:
+	$(PY) benchmarks/$*.py --quick $(QUICK_ARGS_$*)
 
 clean:
 	rm -rf $(VENV) out build install log .pytest_cache .mypy_cache .ruff_cache
