@@ -14,7 +14,7 @@ setup(
     version=VERSION,
     packages=find_packages(),
     # The page (HTML and JS, no build step) ships inside the Python package.
-    package_data={PACKAGE: ["web/*.html", "web/*.js"]},
+    package_data={PACKAGE: ["web/*.html", "web/*.js", "web/*.css"]},
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),

@@ -252,6 +252,7 @@ MOVED = (
 PIXELS = "document.getElementById('scene').toDataURL()"
 OBJECT_CONTACTS = "live.last.contacts.filter((c) => !c[4]).length"
 STALE = "document.body.classList.contains('stale')"
+BANNER = "getComputedStyle(document.getElementById('stale')).display"
 
 
 def test_in_a_real_browser_the_page_draws_the_gripper_live(launch, ports, client, tmp_path):
@@ -289,9 +290,12 @@ def test_in_a_real_browser_the_page_draws_the_gripper_live(launch, ports, client
         # The sim stops (SIGSTOP: frozen, no joint states): the page marks the data stale.
         sim = launch.processes["sim"].pid
         assert not b.evaluate(STALE)
+        # The style sheet applies (the page's CSP refuses inline styles): the mark is hidden.
+        assert b.evaluate(BANNER) == "none"
         os.kill(sim, signal.SIGSTOP)
         try:
             b.wait(STALE, STALE_WAIT_S, "the stale mark")
+            assert b.evaluate(BANNER) == "block"
         finally:
             os.kill(sim, signal.SIGCONT)
         b.wait(f"!{STALE}", STALE_WAIT_S, "the stale mark to go")

@@ -20,6 +20,7 @@ PAGE_FILES = {
     "/": ("index.html", "text/html; charset=utf-8"),
     "/index.html": ("index.html", "text/html; charset=utf-8"),
     "/live.js": ("live.js", "text/javascript; charset=utf-8"),
+    "/live.css": ("live.css", "text/css; charset=utf-8"),
 }
 #: A request not complete within this (s) is dropped: a stalled client keeps no thread.
 REQUEST_TIMEOUT_S = 5.0

@@ -187,7 +187,9 @@ function drawText(f) {
   el("contacts").textContent = `${f.contacts.filter((c) => !c[4]).length} on the object, ` +
     `${f.contacts.filter((c) => c[4]).length} between the fingers`;
   el("faults").textContent = f.faults.length ? f.faults.join(", ") : "none";
+  el("faults").classList.toggle("active", f.faults.length > 0);
   el("warnings").textContent = f.warnings.length ? f.warnings.join("; ") : "none";
+  el("warnings").classList.toggle("active", f.warnings.length > 0);
   markStale();
 }
 
