@@ -9,6 +9,7 @@ from dataclasses import replace
 
 import pytest
 from devices import build_firmware
+from harness import wait_until
 
 from vel_gripper_bringup.client import GripperClient
 from vel_gripper_bringup.launcher import DEFAULT_CONFIG, Launch, LaunchConfig
@@ -71,7 +72,14 @@ def test_a_fault_on_the_plant_is_latched_and_recovered(on_board):
     refused = client.trigger("recover")
     assert not refused.success and "pressure sensor" in refused.message, refused.message
     board.clear()
-    reply = client.trigger("recover")
-    assert reply.success, reply.message
+    # recover checks the sensor's readings, and the first valid one after the clear takes
+    # an ADC cycle and a poll (under load, more than the first call's wait): ask until one
+    # has come, within FAULT_S.
+    replies = []
+    wait_until(
+        lambda: replies.append(client.trigger("recover")) or replies[-1].success,
+        FAULT_S,
+        "recover to succeed once the sensor reads again",
+    )
     client.wait_for(lambda s: s.status is not None and not s.status.faults, FAULT_S, "no fault")
     assert launch.dead() == []
