@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import os
 import queue
+import re
 import subprocess
 import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -185,3 +187,12 @@ def launch_fixtures(namespace: str, overrides: list[str]) -> tuple[Any, Any]:
             yield c
 
     return launch, client
+
+
+def readme_table(package: str) -> str:
+    """The generated parameter table in ``src/<package>/README.md`` (between its
+    ``parameters:begin``/``end`` markers)."""
+    text = (Path(__file__).resolve().parents[1] / "src" / package / "README.md").read_text()
+    found = re.search(r"<!-- parameters:begin -->\n(.*?)<!-- parameters:end -->", text, re.S)
+    assert found is not None, f"{package}/README.md has no generated parameter table"
+    return found.group(1)

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import re
-from pathlib import Path
-
 import pytest
+from harness import readme_table
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.parameter import Parameter
 
@@ -15,8 +13,6 @@ from vel_gripper_controller.node import ControllerNode
 from vel_gripper_controller.params import GRASP_PREFIX, NodeConfig, markdown
 
 pytestmark = pytest.mark.node
-
-README = Path(__file__).resolve().parents[2] / "src" / "vel_gripper_controller" / "README.md"
 
 
 @pytest.fixture
@@ -30,11 +26,8 @@ def _set(node: ControllerNode, name: str, value: object) -> SetParametersResult:
     return node.set_parameters([Parameter(name, value=value)])[0]
 
 
-def test_the_readme_table_is_the_generated_one(node):
-    text = README.read_text()
-    found = re.search(r"<!-- parameters:begin -->\n(.*?)<!-- parameters:end -->", text, re.S)
-    assert found is not None
-    assert found.group(1) == markdown(node.n_folds)
+def test_the_readme_table_is_the_generated_one_for_the_node(node):
+    assert readme_table("vel_gripper_controller") == markdown(node.n_folds)
 
 
 def test_every_field_is_declared_with_its_default_range_and_flag(node):

@@ -4,23 +4,14 @@ driver's config fields are declared once: on ControllerConfig, read back by the 
 from __future__ import annotations
 
 import re
-from pathlib import Path
 
 import pytest
+from harness import readme_table
 
 from vel_gripper_common.fields import config_from, param_fields
 from vel_gripper_driver import params as driver_params
 from vel_gripper_driver.state import ControllerConfig
 from vel_gripper_sim import params as sim_params
-
-SRC = Path(__file__).resolve().parents[2] / "src"
-
-
-def _readme_table(package: str) -> str:
-    text = (SRC / package / "README.md").read_text()
-    found = re.search(r"<!-- parameters:begin -->\n(.*?)<!-- parameters:end -->", text, re.S)
-    assert found is not None, f"{package}/README.md has no generated parameter table"
-    return found.group(1)
 
 
 @pytest.mark.parametrize(
@@ -28,7 +19,7 @@ def _readme_table(package: str) -> str:
     [("vel_gripper_driver", driver_params.markdown), ("vel_gripper_sim", sim_params.markdown)],
 )
 def test_the_readme_table_is_the_generated_one(package, make):
-    assert _readme_table(package) == make(), (
+    assert readme_table(package) == make(), (
         f"regenerate src/{package}/README.md's table: python -m {package}.params"
     )
 
@@ -74,4 +65,4 @@ def test_a_bar_in_a_doc_is_escaped_so_the_table_keeps_its_columns():
     "package", ["vel_gripper_controller", "vel_gripper_driver", "vel_gripper_sim"]
 )
 def test_a_generated_table_has_the_shared_header(package):
-    assert _readme_table(package).startswith("| name | default | range | read-only | what |")
+    assert readme_table(package).startswith("| name | default | range | read-only | what |")

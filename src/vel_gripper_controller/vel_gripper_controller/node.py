@@ -34,7 +34,7 @@ from sensor_msgs.msg import FluidPressure, JointState
 
 from vel_gripper_common import faults, names, qos
 from vel_gripper_common.callbacks import GuardedNode, guarded_callback
-from vel_gripper_common.fields import config_from, param_fields
+from vel_gripper_common.fields import config_from
 from vel_gripper_common.parameters import ParamSpec, declare_all, serve_parameters, spec_of
 from vel_gripper_common.process import run_node
 from vel_gripper_common.units import PA_PER_KPA
@@ -97,10 +97,12 @@ class ControllerNode(GuardedNode):
         self.tip_free_folds = int(p("tip_free_folds"))
         self.grasp = GraspCore(
             self.model,
-            GraspParams(
+            config_from(
+                GraspParams,
+                p,
+                GRASP_PREFIX,
                 tip_free_folds=self.tip_free_folds,
                 max_pressure_kpa=float(p("max_pressure_kpa")),
-                **{f.name: p(GRASP_PREFIX + f.name) for f in param_fields(GraspParams)},
             ),
         )
         self.adapter = DriverAdapter(self, float(p("driver_reply_timeout_s")))
