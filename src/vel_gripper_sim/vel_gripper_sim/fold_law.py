@@ -152,6 +152,12 @@ class FoldLaw:
         r = np.where(phi < lo, self._r_grid[0] + self._k_grid[0] * (phi - lo), r)
         return np.where(phi > hi, self._r_grid[-1] + self._k_grid[-1] * (phi - hi), r)
 
+    @property
+    def wall_table(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The tables :meth:`wall_moment` and :meth:`stiffness` interpolate: angle
+        grid (rad), R (N m), K (N m/rad), for a compiled evaluation of the same law."""
+        return self._phi_grid, self._r_grid, self._k_grid
+
     def stiffness(self, phi_rad: FloatArray | float) -> FloatArray:
         """Wall stiffness K(phi) = dR/dphi (N m/rad), clamped to the table ends."""
         return np.interp(np.asarray(phi_rad, dtype=float), self._phi_grid, self._k_grid)
