@@ -1,5 +1,6 @@
 """The quasi-static fidelity: holds and pull-outs as sequences of equilibria (package
-README, "Quasi-static fidelity"). Runtime code: numpy only, no pymunk stepping, no lab."""
+README, "Quasi-static fidelity"). Runtime code: numpy and a numba kernel, no pymunk
+stepping, no lab."""
 
 from vel_gripper_sim.quasi_static.choice import FidelityChoice, choose_fidelity
 from vel_gripper_sim.quasi_static.grasp import (

@@ -1,0 +1,284 @@
+"""The quasi-static evaluation compiled: geometry, contact detection, friction return map,
+residual and tangent of one state in one call (:func:`evaluate`).
+
+The same formulation as the numpy oracle (:mod:`.reference`, which
+``tests/unit/test_sim_qs_kernel.py`` holds it equal to on random states), written as
+loops over the 12-43 unknowns and 2 n + 3 candidates: the numpy form spent ~0.65 ms an
+evaluation in ~150 calls on arrays of 2-42 rows (call overhead, not arithmetic).
+``cache=True``: the first call in a fresh clone compiles (seconds), later processes load
+the cached machine code.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba
+import numpy as np
+
+#: Kernel outputs, in order: residual, tangent, segment poses (2, n, 3), and per
+#: candidate gap, normal, finger-side point, turn radius, touching, normal force,
+#: friction force, sliding, friction coefficient, sign of the trial stick force.
+N_OUTPUTS = 13
+
+
+@numba.njit(cache=True)
+def _wall_moment(phi: float, grid: Any, r_grid: Any, k_grid: Any) -> float:
+    """:meth:`FoldLaw.wall_moment`: the table, linear beyond it with its end slopes."""
+    if phi < grid[0]:
+        return float(r_grid[0] + k_grid[0] * (phi - grid[0]))
+    if phi > grid[-1]:
+        return float(r_grid[-1] + k_grid[-1] * (phi - grid[-1]))
+    return float(np.interp(phi, grid, r_grid))
+
+
+@numba.njit(cache=True)
+def _poses(phi: Any, sign: Any, base_xy: Any, base_angle: float, anchor_x: Any) -> Any:
+    """Segment origins (x, y, angle), (2, n, 3): :meth:`HandGeometry.poses`."""
+    n = phi.shape[1]
+    out = np.empty((2, n, 3))
+    for f in range(2):
+        turn, parent = 0.0, base_angle
+        x, y = 0.0, 0.0  # summed apart from the base, in the oracle's order
+        for i in range(n):
+            turn += phi[f, i]
+            x += anchor_x[f, i] * math.cos(parent)
+            y += anchor_x[f, i] * math.sin(parent)
+            out[f, i, 0], out[f, i, 1] = base_xy[f, 0] + x, base_xy[f, 1] + y
+            out[f, i, 2] = parent = base_angle + sign[f] * turn
+    return out
+
+
+@numba.njit(cache=True)
+def _circle_box(cx: float, cy: float, radius: float, frame: Any, ext: Any) -> Any:
+    """:func:`geometry.circle_boxes` for one box: gap, normal, point, turn radius."""
+    c, s = math.cos(frame[2]), math.sin(frame[2])
+    dx, dy = cx - frame[0], cy - frame[1]
+    u, v = c * dx + s * dy, c * dy - s * dx
+    uc = min(max(u, 0.0), ext[0])
+    vc = min(max(v, ext[1]), ext[2])
+    d = math.hypot(uc - u, vc - v)
+    inside = d == 0.0
+    sign = 1.0
+    if inside:
+        # The centre inside the box: its nearest face, the normal pointing out of it.
+        faces = (u, ext[0] - u, v - ext[1], ext[2] - v)
+        face, d = 0, faces[0]
+        for i in range(1, 4):
+            if faces[i] < d:
+                face, d = i, faces[i]
+        if face < 2:
+            uc = 0.0 if face == 0 else ext[0]
+        else:
+            vc = ext[1] if face == 2 else ext[2]
+        sign = -1.0
+    safe = max(d, 1e-15)
+    nu, nv = sign * (uc - u) / safe, sign * (vc - v) / safe
+    corner = uc != u and vc != v and not inside
+    return (
+        sign * d - radius,
+        c * nu - s * nv,
+        s * nu + c * nv,
+        frame[0] + c * uc - s * vc,
+        frame[1] + s * uc + c * vc,
+        d if corner else 0.0,
+    )
+
+
+@numba.njit(cache=True)
+def _circle_capsule(cx: float, cy: float, radius: float, palm: Any) -> Any:
+    """:func:`geometry.circle_capsule`: palm = (ax, ay, bx, by, capsule radius)."""
+    ax, ay, ex, ey = palm[0], palm[1], palm[2] - palm[0], palm[3] - palm[1]
+    t = min(max(((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+    px, py = ax + t * ex, ay + t * ey
+    d = math.hypot(px - cx, py - cy)
+    nx, ny = (px - cx) / max(d, 1e-15), (py - cy) / max(d, 1e-15)
+    return d - palm[4] - radius, nx, ny, px - palm[4] * nx, py - palm[4] * ny
+
+
+@numba.njit(cache=True)
+def _geometry(poses: Any, pose: Any, radius: float, hand: Any, palm: Any, m: int) -> Any:
+    """Gap, normal, finger-side point and turn radius of every candidate: the finger
+    boxes, the two mounts (``hand[3]``: their frames), the palm (if ``m`` counts it)."""
+    n = poses.shape[1]
+    gap, turn = np.zeros(m), np.zeros(m)
+    normal, point = np.zeros((m, 2)), np.zeros((m, 2))
+    extents, mount_frames = hand[4], hand[3]
+    for b in range(2 * n + 2):
+        frame = poses[b // n, b % n] if b < 2 * n else mount_frames[b - 2 * n]
+        g, nx, ny, px, py, r = _circle_box(pose[0], pose[1], radius, frame, extents[b])
+        gap[b], normal[b, 0], normal[b, 1], point[b, 0], point[b, 1], turn[b] = g, nx, ny, px, py, r
+    if m > 2 * n + 2:
+        g, nx, ny, px, py = _circle_capsule(pose[0], pose[1], radius, palm)
+        gap[m - 1], normal[m - 1, 0], normal[m - 1, 1] = g, nx, ny
+        point[m - 1, 0], point[m - 1, 1] = px, py
+    return gap, normal, point, turn
+
+
+@numba.njit(cache=True)
+def _friction(poses: Any, pose: Any, geo: Any, mem: Any, mu: float, stiff: Any, slop: float) -> Any:
+    """Touching candidates, their normal force, friction force (along perp(normal)),
+    sliding, friction coefficient and trial sign: the elastic stick's return map."""
+    gap, normal = geo[0], geo[1]
+    force, finger_local, object_local, donor = mem
+    n, m = poses.shape[1], len(gap)
+    touching = gap + slop < 0.0
+    lam, ft, mu_c, sgn = np.zeros(m), np.zeros(m), np.zeros(m), np.zeros(m)
+    sliding = np.zeros(m, dtype=np.bool_)
+    c0, s0 = math.cos(pose[2]), math.sin(pose[2])
+    for a in range(m):
+        if not touching[a]:
+            continue
+        lam[a] = -stiff[0] * (gap[a] + slop)
+        lx, ly = finger_local[a, 0], finger_local[a, 1]  # mounts and palm: world frame
+        if a < 2 * n:
+            seg = poses[a // n, a % n]
+            c, s = math.cos(seg[2]), math.sin(seg[2])
+            lx, ly = seg[0] + c * lx - s * ly, seg[1] + s * lx + c * ly
+        ox, oy = object_local[a, 0], object_local[a, 1]
+        slip_x = lx - (pose[0] + c0 * ox - s0 * oy)
+        slip_y = ly - (pose[1] + s0 * ox + c0 * oy)
+        bx, by = force[a, 0], force[a, 1]
+        # An inherited stick force counts only while its donor is out of contact.
+        if donor[a] >= 0 and touching[donor[a]]:
+            bx, by = 0.0, 0.0
+        trial = (by - stiff[1] * slip_y) * normal[a, 0] - (bx - stiff[1] * slip_x) * normal[a, 1]
+        mu_c[a] = mu if a < 2 * n + 2 else 0.0
+        cap = mu_c[a] * lam[a]
+        sgn[a] = np.sign(trial)
+        sliding[a] = abs(trial) > cap
+        ft[a] = sgn[a] * cap if sliding[a] else trial
+    return touching, lam, ft, sliding, mu_c, sgn
+
+
+@numba.njit(cache=True)
+def _gravity(poses: Any, hand: Any, g: float, nf: int, res: Any) -> None:
+    """The segments' weights' moments about each free joint (oracle's ``_gravity``)."""
+    sign, cog_x, cog_y, masses, mass_suffix = hand[0], hand[5], hand[6], hand[7], hand[8]
+    n = poses.shape[1]
+    lk = n - nf
+    for f in range(2):
+        acc = 0.0
+        for i in range(n - 1, -1, -1):
+            c, s = math.cos(poses[f, i, 2]), math.sin(poses[f, i, 2])
+            acc += -g * masses[f, i] * (poses[f, i, 0] + c * cog_x[f, i] - s * cog_y[f, i])
+            if i >= lk:
+                q_j = sign[f] * (acc + g * poses[f, i, 0] * mass_suffix[f, i])
+                res[f * nf + i - lk] += q_j
+
+
+@numba.njit(cache=True)
+def _rows(a: int, poses: Any, pose: Any, geo: Any, sign: Any, nf: int, nd: int) -> Any:
+    """Candidate ``a``'s rows of d(finger point - object point)/dq on the normal (jn)
+    and the tangent (jt), its normal's turn rate (omega) and its arms to the pivots."""
+    normal, point, turn = geo[1], geo[2], geo[3]
+    n = poses.shape[1]
+    lk = n - nf
+    nx, ny, px, py = normal[a, 0], normal[a, 1], point[a, 0], point[a, 1]
+    jn, jt, om = np.zeros(nd), np.zeros(nd), np.zeros(nd)
+    arm = np.zeros((nf, 2))
+    corner = turn[a] > 0.0
+    if a < 2 * n:
+        f, seg = a // n, a % n
+        for j in range(min(seg - lk + 1, nf)):
+            lx, ly = px - poses[f, lk + j, 0], py - poses[f, lk + j, 1]
+            arm[j, 0], arm[j, 1] = lx, ly
+            col = f * nf + j
+            jn[col] = sign[f] * (lx * ny - ly * nx)
+            jt[col] = sign[f] * (lx * nx + ly * ny)
+            om[col] = 0.0 if corner else sign[f]
+    if nd > 2 * nf:
+        ax, ay = px - pose[0], py - pose[1]
+        jn[2 * nf], jn[2 * nf + 1], jn[2 * nf + 2] = -nx, -ny, nx * ay - ny * ax
+        jt[2 * nf], jt[2 * nf + 1], jt[2 * nf + 2] = ny, -nx, -(ax * nx + ay * ny)
+    if corner:
+        om[:] = jt / turn[a]
+        if nd > 2 * nf:
+            om[2 * nf + 2] = 0.0
+    return jn, jt, om, arm
+
+
+@numba.njit(cache=True)
+def _contact_terms(
+    poses: Any, pose: Any, geo: Any, fr: Any, sign: Any, nf: int, stiff: Any, res: Any, tan: Any
+) -> None:
+    """Add the contacts' generalised forces and stiffness (oracle's ``_contact_terms``:
+    penalty, stick spring or sliding coupling, the forces' turn with their normal, and
+    the geometric stiffness ``(x - p_max(j, m)) . f`` on the joints)."""
+    touching, lam, ft, sliding, mu_c, sgn = fr
+    normal, nd, n = geo[1], len(res), poses.shape[1]
+    for a in range(len(touching)):
+        if not touching[a]:
+            continue
+        jn, jt, om, arm = _rows(a, poses, pose, geo, sign, nf, nd)
+        kt = 0.0 if sliding[a] else stiff[1]
+        slide = stiff[0] * mu_c[a] * sgn[a] if sliding[a] else 0.0
+        for r in range(nd):
+            res[r] += jn[r] * lam[a] + jt[r] * ft[a]
+            for col in range(nd):
+                tan[r, col] += jn[r] * (stiff[0] * jn[col] + ft[a] * om[col]) + jt[r] * (
+                    kt * jt[col] + slide * jn[col] - lam[a] * om[col]
+                )
+        if a >= 2 * n:
+            continue
+        fx = lam[a] * normal[a, 0] - ft[a] * normal[a, 1]  # the force on the finger
+        fy = lam[a] * normal[a, 1] + ft[a] * normal[a, 0]
+        off = (a // n) * nf
+        for j in range(nf):
+            for k in range(nf):
+                later = max(j, k)
+                tan[off + j, off + k] += arm[later, 0] * fx + arm[later, 1] * fy
+
+
+@numba.njit(cache=True)
+def evaluate(
+    q: Any, scal: Any, hand: Any, law: Any, palm: Any, mem: Any, stiff: Any, m: int
+) -> Any:
+    """Residual, tangent ``-dR/dq`` and the geometry and contacts of state ``q``.
+
+    ``scal``: n, free joints a finger, released (0/1), k, radius, mu, object mass,
+    gravity, rest moment, Levenberg shift, slop; then the support pose (3), pull (2)
+    and hold (3). ``hand``: sign, base_xy, anchor_x, mount frames, extents, centre of
+    mass x and y, masses, mass suffix (:class:`HandGeometry`), base angle. ``law``:
+    angle grid, wall moments, stiffnesses. ``mem``: the friction memory (stick force,
+    finger and object material points, donor). ``stiff``: normal and stick stiffness.
+    ``m``: candidates (2 n + 2, + 1 with the palm). Returns the N_OUTPUTS arrays."""
+    n, nf, released, k = int(scal[0]), int(scal[1]), scal[2] > 0.0, scal[3]
+    radius, mu, mass, g, rest, reg, slop = (
+        scal[4],
+        scal[5],
+        scal[6],
+        scal[7],
+        scal[8],
+        scal[9],
+        scal[10],
+    )
+    nd = 2 * nf + (3 if released else 0)
+    lk = n - nf
+    phi = np.zeros((2, n))
+    phi[0, lk:] = q[:nf]
+    phi[1, lk:] = q[nf : 2 * nf]
+    pose = q[2 * nf : 2 * nf + 3] if released else scal[11:14]
+    poses = _poses(phi, hand[0], hand[1], hand[9][0], hand[2])
+    geo = _geometry(poses, pose, radius, hand, palm, m)
+    res, tan = np.zeros(nd), np.zeros((nd, nd))
+    grid, r_grid, k_grid = law
+    for f in range(2):
+        for j in range(nf):
+            fold = k * phi[f, lk + j]  # a joint takes 1/k of its fold's angle
+            res[f * nf + j] = rest - _wall_moment(fold, grid, r_grid, k_grid)
+            tan[f * nf + j, f * nf + j] = k * np.interp(fold, grid, k_grid)
+    if g != 0.0:
+        _gravity(poses, hand, g, nf, res)
+    if released:
+        res[2 * nf] += scal[14]
+        res[2 * nf + 1] += scal[15]
+        res[2 * nf + 1] -= mass * g
+        for i in range(3):
+            res[2 * nf + i] += scal[16 + i]
+    fr = _friction(poses, pose, geo, mem, mu, stiff, slop)
+    _contact_terms(poses, pose, geo, fr, hand[0], nf, stiff, res, tan)
+    for i in range(nd):
+        tan[i, i] += reg
+    return res, tan, poses, geo[0], geo[1], geo[2], geo[3], fr[0], fr[1], fr[2], fr[3], fr[4], fr[5]
