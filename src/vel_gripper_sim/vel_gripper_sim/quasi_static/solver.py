@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vel_gripper_sim.fold_law import FoldLaw
-from vel_gripper_sim.quasi_static import kernel
+from vel_gripper_sim.quasi_static import kernel, newton
 from vel_gripper_sim.quasi_static.geometry import FingerGeometry, HandGeometry
 
 FloatArray = NDArray[np.float64]
@@ -38,36 +38,8 @@ STICK_STIFFNESS_N_M = 1e7
 #: Gap at which a contact closes (m): 0, where the dynamic reference rests (measured: its
 #: contacts overlap under 1 um, well inside pymunk's 0.1 mm collision slop).
 SLOP_M = 0.0
-#: Convergence: joint moments (N m), object forces (N) and torque (N m); 1e-5 N against
-#: the 3-16 N contact forces of the scenes (the answers move by under 1e-5 N from the
-#: 10x tighter tolerances, measured).
-TOL_MOMENT_NM = 1e-6
-TOL_FORCE_N = 1e-5
-#: A load step not converged in this many iterations is split by the caller (fewer
-#: iterations on a step that will fail cost less than the split's smaller steps).
-MAX_ITERATIONS = 12
-#: A Newton run whose residual has not fallen below STALL_RATIO of what it was
-#: STALL_ITERATIONS iterations before gives up (the caller splits the load step).
-STALL_ITERATIONS = 5
-STALL_RATIO = 0.9
-#: A load step whose Newton step has not halved in SLOW_ITERATIONS iterations is given
-#: up for the caller to split (measured: full-mode hold 276 -> 207 evaluations), unless
-#: the run is ``patient`` (the pull-out search's confirming run).
-SLOW_ITERATIONS = 6
-SLOW_RATIO = 0.5
-#: With ``stall``, a Newton step that would move the object further than this (m) means
-#: the tangent has (nearly) no stiffness against the load left: past a limit point.
-RUNAWAY_M = 0.05
-#: Largest Newton move per iteration: joint (rad), object (m), object turn (rad).
-MAX_JOINT_STEP_RAD = 0.05
-MAX_OBJECT_STEP_M = 1e-3
 #: A committed sliding contact's friction is stored this fraction inside the cone.
 CONE_INSET = 1e-9
-#: Damping: a step is halved at most MAX_HALVINGS times, down to MIN_DAMPING of it.
-MAX_HALVINGS = 5
-#: In the pull-out search, where a failing step is expected, fewer.
-STALL_HALVINGS = 2
-MIN_DAMPING = 0.1
 #: Levenberg shift on the tangent's diagonal (units of the matching residual per unit q).
 REGULARISATION = 1e-9
 
@@ -253,40 +225,6 @@ def assemble(
     return ev[0], ev[1], contacts_of(ev), geometry_of(ev)
 
 
-def _converged(prob: Problem, res: FloatArray) -> bool:
-    nf = prob.n_free
-    if np.max(np.abs(res[: 2 * nf]), initial=0.0) > TOL_MOMENT_NM:
-        return False
-    if prob.released:
-        return bool(
-            np.max(np.abs(res[2 * nf : 2 * nf + 2])) <= TOL_FORCE_N
-            and abs(res[2 * nf + 2]) <= TOL_MOMENT_NM
-        )
-    return True
-
-
-def _scaled_norm(prob: Problem, res: FloatArray) -> float:
-    nf = prob.n_free
-    scale = np.full(len(res), 1.0 / TOL_MOMENT_NM)
-    if prob.released:
-        scale[2 * nf : 2 * nf + 2] = 1.0 / TOL_FORCE_N
-    return float(np.linalg.norm(res * scale))
-
-
-def _limit(prob: Problem, dq: FloatArray) -> FloatArray:
-    """``dq`` shrunk so no joint turns, and the object neither moves nor turns, more
-    than the per-iteration limits."""
-    nf = prob.n_free
-    worst = np.max(np.abs(dq[: 2 * nf]), initial=0.0) / MAX_JOINT_STEP_RAD
-    if prob.released:
-        worst = max(
-            worst,
-            float(np.max(np.abs(dq[2 * nf : 2 * nf + 2]))) / MAX_OBJECT_STEP_M,
-            abs(float(dq[2 * nf + 2])) / MAX_JOINT_STEP_RAD,
-        )
-    return dq / max(1.0, worst)
-
-
 @dataclass
 class Solution:
     """A Newton run's end: ``q``, whether it converged, its iterations and residual
@@ -303,78 +241,17 @@ class Solution:
 def solve(
     prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False, patient: bool = False
 ) -> Solution:
-    """Damped Newton from ``q0``. A damped step is kept if the scaled residual falls or,
-    failing that, by Deuflhard's natural monotonicity test (the old tangent's correction
-    at the trial point smaller than the step itself): with stiff penalty contacts a good
-    step in ``q`` can raise the force residual a hundredfold (a contact sliding 1 mm
-    round a 15 mm cylinder overlaps it 33 um: 330 N), and a residual test alone takes
-    dozens of tiny steps there (full-mode closing: 28 iterations a load step, now 5-9).
-    ``stall``: give up once the steps stop shrinking (the pull-out search, where a
-    failed step is the expected answer); otherwise a run whose steps stop halving is
-    given up for the caller to split, unless ``patient``."""
-    q = q0.copy()
-    res, tan, contacts, geo = assemble(prob, q, mem)
-    evals = 1
-    history: list[float] = []
-    for it in range(MAX_ITERATIONS):
-        if _converged(prob, res):
-            return Solution(q, True, it, evals, contacts, geo)
-        try:
-            full = np.asarray(np.linalg.solve(tan, res), dtype=float)
-        except np.linalg.LinAlgError:
-            return Solution(q, False, it, evals, contacts, geo)
-        if stall and prob.released and np.linalg.norm(full[2 * prob.n_free :][:2]) > RUNAWAY_M:
-            return Solution(q, False, it, evals, contacts, geo)  # no stiffness left: runs away
-        dq = _limit(prob, full)
-        size = _step_norm(prob, dq)
-        history.append(size)
-        if stall and it >= STALL_ITERATIONS and size > STALL_RATIO * history[it - STALL_ITERATIONS]:
-            return Solution(q, False, it, evals, contacts, geo)  # stalled: give the step up
-        slow = it >= SLOW_ITERATIONS and size > SLOW_RATIO * history[it - SLOW_ITERATIONS]
-        if slow and not (stall or patient):
-            return Solution(q, False, it, evals, contacts, geo)  # not converging: split
-        alpha = 1.0
-        for _ in range(STALL_HALVINGS if stall else MAX_HALVINGS):
-            trial = q + alpha * dq
-            r_new, t_new, c_new, g_new = assemble(prob, trial, mem)
-            evals += 1
-            if alpha <= MIN_DAMPING or _acceptable(
-                prob, tan, size, alpha, res, r_new, contacts, c_new
-            ):
-                break
-            alpha *= 0.5
-        q, res, tan, contacts, geo = trial, r_new, t_new, c_new, g_new
-    return Solution(q, _converged(prob, res), MAX_ITERATIONS, evals, contacts, geo)
-
-
-def _acceptable(
-    prob: Problem,
-    tan: FloatArray,
-    size: float,
-    alpha: float,
-    res: FloatArray,
-    r_new: FloatArray,
-    before: Contacts,
-    after: Contacts,
-) -> bool:
-    """Keep a damped step (see :func:`solve`); the monotonicity test only while the
-    trial keeps every contact it had (the old tangent's stiffness from a lost contact no
-    longer exists), and never a trial that lets a held object float free."""
-    if prob.released and len(before.candidate) and not len(after.candidate):
-        return False  # a free-floating object has no stiffness: never a useful iterate
-    if _scaled_norm(prob, r_new) < _scaled_norm(prob, res):
-        return True
-    if np.all(np.isin(before.candidate, after.candidate)):
-        correction = np.asarray(np.linalg.solve(tan, r_new), dtype=float)
-        return _step_norm(prob, correction) <= (1.0 - 0.5 * alpha) * size
-    return False
-
-
-def _step_norm(prob: Problem, dq: FloatArray) -> float:
-    """A Newton step's size, the object's moves in units of MAX_OBJECT_STEP_M against
-    the joints' in MAX_JOINT_STEP_RAD."""
-    nf = prob.n_free
-    scale = np.full(len(dq), 1.0 / MAX_JOINT_STEP_RAD)
-    if prob.released:
-        scale[2 * nf : 2 * nf + 2] = 1.0 / MAX_OBJECT_STEP_M
-    return float(np.linalg.norm(dq * scale))
+    """Damped Newton from ``q0`` (compiled: :func:`.newton.newton`). A damped step is
+    kept if the scaled residual falls or, failing that, by Deuflhard's natural
+    monotonicity test (the old tangent's correction at the trial point smaller than the
+    step itself): with stiff penalty contacts a good step in ``q`` can raise the force
+    residual a hundredfold (a contact sliding 1 mm round a 15 mm cylinder overlaps it
+    33 um: 330 N), and a residual test alone takes dozens of tiny steps there
+    (full-mode closing: 28 iterations a load step, now 5-9). ``stall``: give up once the
+    steps stop shrinking (the pull-out search, where a failed step is the expected
+    answer); otherwise a run whose steps stop halving is given up for the caller to
+    split, unless ``patient``."""
+    q, ok, iterations, evals, ev = newton.newton(
+        np.array(q0, dtype=float), kernel_inputs(prob, mem), stall, patient
+    )
+    return Solution(q, bool(ok), int(iterations), int(evals), contacts_of(ev), geometry_of(ev))
