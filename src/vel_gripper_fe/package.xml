@@ -10,7 +10,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- felupe, tensortrax, distributed (dask) and tqdm have no rosdep keys: pip only
+  <!-- felupe, tensortrax, gmsh, distributed (dask) and tqdm have no rosdep keys: pip only
        (requirements.txt pins them). pypardiso is optional (setup.py extra "pardiso"). -->
 
   <export>

@@ -25,6 +25,7 @@ setup(
         "PyYAML",
         "felupe==11.3.0",
         "tensortrax==0.29.0",
+        "gmsh==4.15.2",
         "distributed",
         "tqdm",
         "vel_gripper_model",

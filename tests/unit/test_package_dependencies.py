@@ -25,6 +25,7 @@ THIRD_PARTY = {
     # vel_gripper_fe: pip only (no rosdep keys; see its package.xml comment).
     "felupe": (None, "felupe==11.3.0"),
     "tensortrax": (None, "tensortrax==0.29.0"),
+    "gmsh": (None, "gmsh==4.15.2"),
     "distributed": (None, "distributed"),
     "tqdm": (None, "tqdm"),
     "pypardiso": (None, "pypardiso==0.4.7"),  # optional (extra "pardiso"): a faster solver

@@ -94,7 +94,7 @@ class MeshOptions:
 
 @dataclass(frozen=True)
 class FingerMesh:
-    """The hex20 mesh (mm) and the point sets the solver and the measurements need.
+    """The mesh (mm) and the point sets the solver and the measurements need.
 
     ``blocks[i]`` holds the points of block i, the band beneath it included (0 is the base
     block, n the tip block); ``block_tops[i]`` the points on its top face y = H_1;
@@ -110,6 +110,8 @@ class FingerMesh:
     blocks: tuple[IntArray, ...]
     block_tops: tuple[IntArray, ...]
     gap_faces: tuple[tuple[IntArray, IntArray], ...]
+    #: felupe's cell type: "hexahedron20" here, "tetra10" from ``tetmesh.finger_tet_mesh``.
+    cell_type: str = "hexahedron20"
 
     @property
     def dofs(self) -> int:

@@ -29,6 +29,8 @@ from .material import (
 )
 from .measure import block_rotations_rad, fold_angles_rad, gaps_m
 from .mesh import FingerMesh, MeshOptions, finger_mesh
+from .pressure import TetCavityPressure, cavity_faces
+from .tetmesh import TetMeshOptions, finger_tet_mesh
 
 FloatArray = NDArray[np.float64]
 
@@ -106,7 +108,7 @@ class FEResult:
     """
 
     geometry: FingerGeometry
-    mesh: MeshOptions
+    mesh: MeshOptions | TetMeshOptions
     locked_folds: int
     pressures_pa: FloatArray
     tip_angle_rad: FloatArray
@@ -175,7 +177,7 @@ def linear_solver(name: str) -> tuple[str, Any]:
     """(name used, spsolve-like callable) for ``name`` in LINEAR_SOLVERS."""
     if name in {"auto", "pardiso"}:
         try:
-            import pypardiso  # type: ignore[import-not-found]  # noqa: PLC0415 - optional
+            import pypardiso  # type: ignore[import-not-found,import-untyped,unused-ignore]  # noqa: PLC0415 - optional
         except ImportError:
             if name == "pardiso":
                 raise ValueError(
@@ -198,8 +200,10 @@ class _Problem:
 
         self.fem = fem
         self.opts = opts
-        m = fem.Mesh(mesh.points_mm, mesh.cells, "hexahedron20")
-        self.field = fem.FieldContainer([fem.Field(fem.RegionQuadraticHexahedron(m), dim=3)])
+        m = fem.Mesh(mesh.points_mm, mesh.cells, mesh.cell_type)
+        tet = mesh.cell_type == "tetra10"
+        region = fem.RegionQuadraticTetra(m) if tet else fem.RegionQuadraticHexahedron(m)
+        self.field = fem.FieldContainer([fem.Field(region, dim=3)])
         bounds = lock_boundaries(self.field, mesh, locked_folds, opts.lock)
         self.dof0, self.dof1 = fem.dof.partition(self.field, bounds)
         self.ext0 = fem.dof.apply(self.field, bounds, self.dof0)
@@ -207,9 +211,14 @@ class _Problem:
         self.solid = fem.SolidBodyNearlyIncompressible(
             felupe_material(material), self.field, bulk=bulk_mpa
         )
-        region = fem.RegionQuadraticHexahedronBoundary(m, mask=mesh.cavity)
-        self.cavity_region = region
-        self.pressure = fem.SolidBodyPressure(fem.FieldContainer([fem.Field(region, dim=3)]))
+        self.pressure: Any
+        if tet:
+            faces = cavity_faces(mesh)
+            self.pressure = TetCavityPressure(self.field, mesh.points_mm, faces)
+        else:
+            boundary = fem.RegionQuadraticHexahedronBoundary(m, mask=mesh.cavity)
+            self.cavity_region = boundary
+            self.pressure = fem.SolidBodyPressure(fem.FieldContainer([fem.Field(boundary, dim=3)]))
         self.solver_name, self._solver = linear_solver(opts.linear_solver)
         self.last_error = ""
         self.iterations = 0
@@ -223,6 +232,8 @@ class _Problem:
 
     def cavity_area_vector_mm2(self) -> FloatArray:
         """Sum of the cavity faces' undeformed area vectors (mm^2): (0, 0, section) if closed."""
+        if isinstance(self.pressure, TetCavityPressure):
+            return np.asarray(self.pressure.area_vectors_mm2().sum(axis=0), dtype=float)
         return np.asarray(self.cavity_region.dA.sum(axis=(1, 2)), dtype=float)
 
     def solve_at(self, pressure_pa: float) -> None:
@@ -364,7 +375,7 @@ def solve_bending(
     pressures_pa: Sequence[float] | FloatArray,
     locked_folds: int = 0,
     *,
-    mesh: MeshOptions | None = None,
+    mesh: MeshOptions | TetMeshOptions | None = None,
     material: MooneyRivlin = NINJAFLEX,
     options: SolverOptions | None = None,
 ) -> FEResult:
@@ -381,11 +392,14 @@ def solve_bending(
     p = check_pressures(pressures_pa)
     locked = check_locked_folds(geometry, locked_folds)
     mesh_opts = mesh if mesh is not None else MeshOptions()
-    if not isinstance(mesh_opts, MeshOptions):
-        raise TypeError(f"mesh = {mesh!r} must be a MeshOptions")
+    if not isinstance(mesh_opts, MeshOptions | TetMeshOptions):
+        raise TypeError(f"mesh = {mesh!r} must be a MeshOptions or a TetMeshOptions")
     opts = options if options is not None else SolverOptions()
     t0, c0 = time.perf_counter(), time.process_time()
-    fm = finger_mesh(geometry, mesh_opts)
+    if isinstance(mesh_opts, TetMeshOptions):
+        fm = finger_tet_mesh(geometry, mesh_opts)
+    else:
+        fm = finger_mesh(geometry, mesh_opts)
     prob = _Problem(fm, locked, material, opts)
     curve = _Curve(p, geometry.n_folds)
     last, stop = _march(prob, fm, curve, opts)
