@@ -24,13 +24,26 @@ N_OUTPUTS = 13
 
 
 @numba.njit(cache=True)
+def _interp(x: float, xp: Any, fp: Any) -> float:
+    """``np.interp`` at one point, numpy's formula (numba's own costs 0.7 us a call on
+    the 3143-point table: 56 us of a full-mode evaluation's 80, measured)."""
+    if x < xp[0]:
+        return float(fp[0])
+    if x >= xp[-1]:
+        return float(fp[-1])
+    j = np.searchsorted(xp, x, side="right") - 1
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    return float(slope * (x - xp[j]) + fp[j])
+
+
+@numba.njit(cache=True)
 def _wall_moment(phi: float, grid: Any, r_grid: Any, k_grid: Any) -> float:
     """:meth:`FoldLaw.wall_moment`: the table, linear beyond it with its end slopes."""
     if phi < grid[0]:
         return float(r_grid[0] + k_grid[0] * (phi - grid[0]))
     if phi > grid[-1]:
         return float(r_grid[-1] + k_grid[-1] * (phi - grid[-1]))
-    return float(np.interp(phi, grid, r_grid))
+    return _interp(phi, grid, r_grid)
 
 
 @numba.njit(cache=True)
@@ -268,7 +281,7 @@ def evaluate(
         for j in range(nf):
             fold = k * phi[f, lk + j]  # a joint takes 1/k of its fold's angle
             res[f * nf + j] = rest - _wall_moment(fold, grid, r_grid, k_grid)
-            tan[f * nf + j, f * nf + j] = k * np.interp(fold, grid, k_grid)
+            tan[f * nf + j, f * nf + j] = k * _interp(fold, grid, k_grid)
     if g != 0.0:
         _gravity(poses, hand, g, nf, res)
     if released:

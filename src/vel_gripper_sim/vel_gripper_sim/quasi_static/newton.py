@@ -115,6 +115,15 @@ def _acceptable(
 
 
 @numba.njit(cache=True)
+def evaluate_at(q: Any, inputs: Any) -> Any:
+    """:func:`.kernel.evaluate` at ``q`` (``inputs``: :func:`.solver.kernel_inputs`).
+    Python calls this, not the kernel itself: with both loaded from numba's cache, the
+    kernel called from Python after :func:`newton` had run failed to box its result
+    (numba 0.68: "NRT_adapt_ndarray_to_python: descr is NULL", seen here)."""
+    return evaluate(q, *inputs)
+
+
+@numba.njit(cache=True)
 def newton(q0: Any, inputs: Any, stall: bool, patient: bool) -> Any:
     """Damped Newton from ``q0`` (``inputs``: :func:`.solver.kernel_inputs`): the end
     state, whether it converged, its iterations and evaluations, and its evaluation."""

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vel_gripper_sim.fold_law import FoldLaw
-from vel_gripper_sim.quasi_static import kernel, newton
+from vel_gripper_sim.quasi_static import newton
 from vel_gripper_sim.quasi_static.geometry import FingerGeometry, HandGeometry
 
 FloatArray = NDArray[np.float64]
@@ -221,7 +221,7 @@ def assemble(
 ) -> tuple[FloatArray, FloatArray, Contacts, Geometry]:
     """Residual (generalised forces, zero at equilibrium), tangent ``-dR/dq``, the
     active contacts and the geometry at ``q`` (the compiled :func:`kernel.evaluate`)."""
-    ev = kernel.evaluate(np.asarray(q, dtype=float), *kernel_inputs(prob, mem))
+    ev = newton.evaluate_at(np.asarray(q, dtype=float), kernel_inputs(prob, mem))
     return ev[0], ev[1], contacts_of(ev), geometry_of(ev)
 
 
