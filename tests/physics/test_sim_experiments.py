@@ -70,7 +70,7 @@ def test_the_three_pull_out_setups_share_one_row_builder_and_keep_their_rows(mon
     every lock at the table-top placement; full and tip at their best depth and at the fixed
     opening (the run itself is faked: only the cases are compared)."""
     ran: list[po.PullCase] = []
-    monkeypatch.setattr(po, "best_depth_search", lambda m, ds, locks, jobs: {
+    monkeypatch.setattr(po, "best_depth_search", lambda m, ds, locks, jobs, fidelity: {
         (d, x): 0.05 + d + x * 1e-3 for d in ds for x in locks
     })  # fmt: skip
     monkeypatch.setattr(po, "parallel_map", lambda f, cases, jobs: ran.extend(cases) or [])

@@ -251,7 +251,12 @@ def _fake_pulls(monkeypatch, case, force_n):
         locked = lock.locked_folds
         offset_mm = round((setup.depth_m - case.depth_m) * 1e3, 6)
         pulled.append((locked, pressure, offset_mm))
-        return {"pull_out_force_n": force_n(locked, offset_mm), "max_pull_n": kw["max_pull_n"]}
+        return {
+            "pull_out_force_n": force_n(locked, offset_mm),
+            "max_pull_n": kw["max_pull_n"],
+            "fidelity": "dynamic",
+            "fidelity_reason": "faked",
+        }
 
     monkeypatch.setattr(auto, "pull_out_object", fake_pull)
     return pulled

@@ -86,7 +86,7 @@ def test_lock_exact_under_the_pull_out_loads(recording):
 
 
 def test_lock_exact_under_the_conformity_loads(recording):
-    conformity(MODEL, locks=(7,), pressures_pa=(100e3,), depths_frac=(0.75,))
+    conformity(MODEL, locks=(7,), pressures_pa=(100e3,), depths_frac=(0.75,), fidelity="dynamic")
     _assert_exact_under_load(recording, 5.0)
 
 

@@ -170,22 +170,30 @@ def pull_out_grasp(
     setup: PullSetup = TABLE_TOP_SETUP,
 ) -> GripperWorld:
     """An object closed on at ``pressure_pa``, still on its support, gravity off, set up
-    as ``setup`` says. ``lock``: a :class:`Lock`, or a mode (tip at the setup's
-    ``tip_free_folds``)."""
+    as ``setup`` says (:func:`pull_out_config`). ``lock``: a :class:`Lock`, or a mode
+    (tip at the setup's ``tip_free_folds``)."""
+    world = GripperWorld(model, pull_out_config(model, spec, setup), setup.law)
+    world.set_lock(as_lock(model, lock, setup.tip_free_folds))
+    close_on(world, pressure_pa)
+    return world
+
+
+def pull_out_config(
+    model: FingerModel, spec: ObjectSpec, setup: PullSetup = TABLE_TOP_SETUP
+) -> SceneConfig:
+    """The scene of a pull-out grasp of ``spec`` set up as ``setup`` says: gravity off, the
+    object at the setup's depth (table-top if None), the setup's opening (the object's
+    width plus PULL_CLEARANCE_M a side if None). Both fidelities take it."""
     width, height = spec.extent_m
     depth = table_top_depth_m(model, height) if setup.depth_m is None else setup.depth_m
     opening = width + 2.0 * PULL_CLEARANCE_M if setup.opening_m is None else setup.opening_m
-    config = SceneConfig(
+    return SceneConfig(
         opening_m=opening,
         gravity_m_s2=0.0,
         obj=replace(spec, depth_m=depth),
         lock_law=setup.lock_law,
         tip_free_folds=setup.tip_free_folds,
     )
-    world = GripperWorld(model, config, setup.law)
-    world.set_lock(as_lock(model, lock, setup.tip_free_folds))
-    close_on(world, pressure_pa)
-    return world
 
 
 def pull_out_scene(

@@ -6,7 +6,7 @@ measurement of a printed one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ from vel_gripper_model import Choice, FingerModel, choose_effective_length
 from vel_gripper_model.effective_length import PLACEMENT_ERROR_M
 from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
+from vel_gripper_sim.lab.fidelity import AUTO, check_fidelity
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.lab.pull_out import capped_force_n, pull_out_object
 from vel_gripper_sim.objects import BOX_SHAPES, PRESETS, ObjectSpec
@@ -55,6 +56,7 @@ class AutoCase:
     pressure_pa: float
     every_lock: bool = True  # also pull with every other lock count, to rank the choice
     offsets_m: tuple[float, ...] = AUTO_PLACEMENT_OFFSETS_M
+    fidelity: str = AUTO  # the pull-outs' (lab.fidelity.FIDELITIES)
 
 
 def placement_depth_m(model: FingerModel, spec: ObjectSpec) -> float:
@@ -102,6 +104,7 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
     n = model.geometry.n_folds
     tip = Lock.tip(n).locked_folds
     compared = {0: case.pressure_pa, tip: case.pressure_pa, choice.locked_folds: choice.pressure_pa}
+    answered: list[str] = []  # each pull-out's fidelity and reason
 
     def pull(locked: int, pressure_pa: float, offset_m: float) -> tuple[float, bool]:
         row = pull_out_object(
@@ -111,7 +114,9 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
             Lock(n, locked),
             PullSetup(depth_m=case.depth_m + offset_m, opening_m=opening, law=cached_law(model)),
             max_pull_n=AUTO_MAX_PULL_N,
+            fidelity=case.fidelity,
         )
+        answered.append(f"{row['fidelity']}: {row['fidelity_reason']}")
         return capped_force_n(row), row["pull_out_force_n"] is None
 
     nominal = dict.fromkeys(range(n) if case.every_lock else (), case.pressure_pa) | compared
@@ -165,6 +170,7 @@ def run_auto_case(case: AutoCase) -> dict[str, Any]:
         "sim_by_lock_n": by_lock,
         "model_hold_by_lock_n": [c.hold_n for c in choice.candidates],
         "sim_best_locked_folds": int(np.argmax(by_lock)) if by_lock else None,
+        "fidelity": {why: answered.count(why) for why in dict.fromkeys(answered)},  # and why
     }
 
 
@@ -202,14 +208,19 @@ def auto_cases(
 
 
 def auto_validation(
-    model: FingerModel, jobs: int = 1, cases: list[AutoCase] | None = None
+    model: FingerModel,
+    jobs: int = 1,
+    cases: list[AutoCase] | None = None,
+    fidelity: str = AUTO,
 ) -> dict[str, Any]:
     """Auto (the model's lock count and pressure) against full and tip, by the sim's
     pull-out force over the placement band, and the rule: auto's mean hold >=
     (1 - AUTO_TOLERANCE) x the better of full's and tip's. Each case with ``every_lock``
     (the default) also pulls with every other lock count at the nominal placement, so
     each row says where the sim's best lies."""
+    check_fidelity(fidelity)
     cases = auto_cases(model) if cases is None else cases
+    cases = [replace(c, fidelity=fidelity) for c in cases]
     rows = parallel_map(run_auto_case, cases, jobs)
     cells = [
         {"object": r["object"], "offset_mm": o, "auto_over_best": ratio_to_better(a, f, t)}
@@ -221,6 +232,7 @@ def auto_validation(
     ]
     return {
         "experiment": "auto",
+        "fidelity": fidelity,
         "pressure_cap_kpa": AUTO_PRESSURE_PA / KPA,
         "max_pull_n": AUTO_MAX_PULL_N,
         "tolerance": AUTO_TOLERANCE,

@@ -15,6 +15,7 @@ from vel_gripper_sim.lab import auto, findings
 from vel_gripper_sim.lab.bending import bending_sweep, plot_bending
 from vel_gripper_sim.lab.common import default_model
 from vel_gripper_sim.lab.conformity import conformity, plot_conformity
+from vel_gripper_sim.lab.fidelity import AUTO, FIDELITIES, check_fidelity
 from vel_gripper_sim.lab.grasp import grasp_all, plot_grasp
 from vel_gripper_sim.lab.pull_out import (
     diameter_trend,
@@ -40,26 +41,36 @@ Plot = Callable[[dict[str, Any], Path], None]
 
 def experiments(curve: argparse.Namespace | None = None) -> dict[str, tuple[Experiment, Plot]]:
     """The CLI's experiments: each takes the model and the worker count (``curve``: the
-    object, lock and pressures of ``pullout-curve``)."""
+    object, lock and pressures of ``pullout-curve``, and the pull-outs' ``fidelity``)."""
     obj, locked, pressures = (
         ("block_202g", 0, DEFAULT_PRESSURES_KPA)
         if curve is None
         else (curve.object, curve.locked, curve.pressures)
     )
+    fid = AUTO if curve is None else check_fidelity(curve.fidelity)
     return {
         "pullout-curve": (
-            lambda m, jobs: pull_out_curve(m, obj, locked, pressures, jobs),
+            lambda m, jobs: pull_out_curve(m, obj, locked, pressures, jobs, fid),
             plot_pull_out_curve,
         ),
         "bending": (lambda m, _jobs: bending_sweep(m), plot_bending),
-        "conformity": (lambda m, jobs: conformity(m, jobs=jobs), plot_conformity),
+        "conformity": (lambda m, jobs: conformity(m, jobs=jobs, fidelity=fid), plot_conformity),
         "grasp": (lambda m, jobs: grasp_all(m, jobs=jobs), plot_grasp),
-        "pullout": (lambda m, jobs: pull_out(m, jobs=jobs), plot_pull_out),
-        "trend": (lambda m, jobs: diameter_trend(m, jobs=jobs), plot_diameter_trend),
+        "pullout": (lambda m, jobs: pull_out(m, jobs=jobs, fidelity=fid), plot_pull_out),
+        "trend": (
+            lambda m, jobs: diameter_trend(m, jobs=jobs, fidelity=fid),
+            plot_diameter_trend,
+        ),
         "stability": (lambda m, _jobs: stability_map(m), plot_stability),
         "contact_stability": (lambda m, _jobs: contact_stability_map(m), plot_contact_stability),
-        "paper": (lambda m, jobs: findings.paper(m, jobs=jobs), findings.plot_paper),
-        "auto": (lambda m, jobs: auto.auto_validation(m, jobs=jobs), auto.plot_auto),
+        "paper": (
+            lambda m, jobs: findings.paper(m, jobs=jobs, fidelity=fid),
+            findings.plot_paper,
+        ),
+        "auto": (
+            lambda m, jobs: auto.auto_validation(m, jobs=jobs, fidelity=fid),
+            auto.plot_auto,
+        ),
     }
 
 
@@ -107,6 +118,13 @@ def main(argv: list[str] | None = None) -> int:
     curve = parser.add_argument_group("pullout-curve: pull-out force against pressure")
     curve.add_argument("--object", default="block_202g", help="a preset name or a YAML spec")
     curve.add_argument("--locked", type=int, default=0, help="proximal folds locked (0: full)")
+    parser.add_argument(
+        "--fidelity",
+        choices=FIDELITIES,
+        default=AUTO,
+        help="the pull-outs' fidelity: auto (the resolution rule's choice per scene, "
+        "falling back to dynamic where quasi-static declines), quasi_static or dynamic",
+    )
     curve.add_argument(
         "--pressures",
         type=lambda text: tuple(float(v) for v in text.split(",")),

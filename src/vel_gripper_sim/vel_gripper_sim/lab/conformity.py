@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -14,6 +15,7 @@ from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import finger_dims
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
+from vel_gripper_sim.lab.fidelity import AUTO, closed_grasp, face_length_near_m, pick, routed
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.outlines import centroid
@@ -114,36 +116,68 @@ class ConformityCase:
     locked: int
     depth_m: float
     pressures_pa: tuple[float, ...]
+    fidelity: str = AUTO  # the lab's option (lab.fidelity.FIDELITIES)
 
 
 def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
     """Close on the fixed sample in steps up to each pressure; the face length within
     CONFORMITY_TOLERANCE_M of it, the two fingers' mean, at each."""
+    start = time.perf_counter()
     width, _ = case.sample.spec.extent_m
     config = SceneConfig(
         opening_m=width + 2.0 * CONFORMITY_CLEARANCE_M,
         gravity_m_s2=0.0,
         obj=replace(case.sample.spec, depth_m=case.depth_m),
     )
+    lock = Lock(case.model.geometry.n_folds, case.locked)
+    law = cached_law(case.model)
+    choice = pick(case.model, config, lock, case.fidelity, law)
+    measured, answered = routed(
+        choice,
+        lambda: _quasi_static_conformity(case, config, lock),
+        lambda: _dynamic_conformity(case, config, lock),
+    )
+    wall_s = time.perf_counter() - start
+    return [
+        {
+            "object": case.name,
+            "kind": case.sample.kind,
+            "locked_folds": case.locked,
+            "pressure_kpa": p / KPA,
+            "depth_mm": case.depth_m * 1e3,
+            "contact_length_mm": float(np.mean(near)) * 1e3,
+            "normal_force_n": pressing,
+            **answered,
+            "case_wall_s": wall_s,
+        }
+        for p, (near, pressing) in zip(case.pressures_pa, measured, strict=True)
+    ]
+
+
+#: Per pressure: each finger's face length near the sample (m) and normal force (N).
+Measured = list[tuple[tuple[float, float], list[float]]]
+
+
+def _dynamic_conformity(case: ConformityCase, config: SceneConfig, lock: Lock) -> Measured:
     world = GripperWorld(case.model, config, cached_law(case.model))
-    world.set_lock(Lock(case.model.geometry.n_folds, case.locked))
-    rows = []
+    world.set_lock(lock)
+    out: Measured = []
     for p in case.pressures_pa:
         close_on(world, p)
         near = world.face_length_near_object_m(CONFORMITY_TOLERANCE_M)
-        pressing = [f.normal_force_n for f in world.state().fingers]
-        rows.append(
-            {
-                "object": case.name,
-                "kind": case.sample.kind,
-                "locked_folds": case.locked,
-                "pressure_kpa": p / KPA,
-                "depth_mm": case.depth_m * 1e3,
-                "contact_length_mm": float(np.mean(near)) * 1e3,
-                "normal_force_n": pressing,
-            }
-        )
-    return rows
+        out.append((near, [f.normal_force_n for f in world.state().fingers]))
+    return out
+
+
+def _quasi_static_conformity(case: ConformityCase, config: SceneConfig, lock: Lock) -> Measured:
+    """The same closing as a sequence of equilibria, the sample on its support."""
+    grasp = closed_grasp(case.model, config, lock, 0.0, cached_law(case.model))
+    out: Measured = []
+    for p in case.pressures_pa:
+        grasp.close_on(p)
+        near = face_length_near_m(grasp, CONFORMITY_TOLERANCE_M)
+        out.append((near, list(grasp.state().normal_force_n)))
+    return out
 
 
 def conformity(
@@ -153,6 +187,7 @@ def conformity(
     pressures_pa: Sequence[float] = CONFORMITY_PRESSURES_PA,
     depths_frac: Sequence[float] = CONFORMITY_DEPTHS_FRAC,
     jobs: int = 1,
+    fidelity: str = AUTO,
 ) -> dict[str, Any]:
     """Contact length on fixed samples for every lock count, pressure and depth.
 
@@ -173,7 +208,7 @@ def conformity(
             else [max(f * length, height / 2.0 + 0.01) for f in depths_frac]
         )
         cases += [
-            ConformityCase(model, name, sample, n, z, tuple(pressures_pa))
+            ConformityCase(model, name, sample, n, z, tuple(pressures_pa), fidelity)
             for n in locks
             for z in depths
         ]

@@ -25,6 +25,7 @@ from vel_gripper_sim.lab.conformity import (
     conformity,
     conformity_samples,
 )
+from vel_gripper_sim.lab.fidelity import AUTO, check_fidelity, fidelity_count
 from vel_gripper_sim.lab.grasp import GRASP_PRESSURES_PA, grasp_all
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.lab.pull_out import (
@@ -76,11 +77,15 @@ class PaperScope:
 FULL_SCOPE = PaperScope()
 
 
-def paper(model: FingerModel, jobs: int = 1, scope: PaperScope = FULL_SCOPE) -> dict[str, Any]:
-    """Every fair setup, then the findings table."""
-    pull = pull_out(model, scope.diameters_m, scope.pressures_pa, scope.locks, jobs)
+def paper(
+    model: FingerModel, jobs: int = 1, scope: PaperScope = FULL_SCOPE, fidelity: str = AUTO
+) -> dict[str, Any]:
+    """Every fair setup, then the findings table. ``fidelity``: the pull-outs' (``auto``:
+    each scene the resolution rule's choice, :mod:`~vel_gripper_sim.lab.fidelity`)."""
+    check_fidelity(fidelity)
+    pull = pull_out(model, scope.diameters_m, scope.pressures_pa, scope.locks, jobs, fidelity)
     trend = diameter_trend(
-        model, scope.diameters_m, scope.trend_pressures_pa, scope.shears_pa, jobs
+        model, scope.diameters_m, scope.trend_pressures_pa, scope.shears_pa, jobs, fidelity
     )
     samples = conformity_samples(model)
     if scope.samples is not None:
@@ -92,6 +97,7 @@ def paper(model: FingerModel, jobs: int = 1, scope: PaperScope = FULL_SCOPE) -> 
         scope.conformity_pressures_pa,
         scope.conformity_depths_frac,
         jobs,
+        fidelity,
     )
     grasp = grasp_all(model, pressures_pa=scope.grasp_pressures_pa, jobs=jobs)
     for row in grasp["rows"]:
@@ -100,6 +106,11 @@ def paper(model: FingerModel, jobs: int = 1, scope: PaperScope = FULL_SCOPE) -> 
     return {
         "experiment": "paper",
         "note": "sim results of the placeholder finger; 'paper' quotes the paper's text",
+        "fidelity": fidelity,
+        "fidelity_count": {
+            "pull-outs": fidelity_count([*pull["rows"], *trend["rows"]]),
+            "conformity": fidelity_count(conf["rows"]),
+        },
         "findings": findings_table(pull, trend, conf, grasp, tip),
         "pullout": pull,
         "trend": trend,

@@ -4,6 +4,7 @@ objects at one opening (:func:`grasp_all`)."""
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -123,7 +124,9 @@ def grasp_all(
 
 def _run_grasp_case(case: tuple[FingerModel, GraspPlan]) -> dict[str, Any]:
     model, plan = case
-    return grasp_experiment(model, plan, law=cached_law(model))
+    start = time.perf_counter()
+    row = grasp_experiment(model, plan, law=cached_law(model))
+    return {**row, "wall_s": time.perf_counter() - start}
 
 
 def plot_grasp(result: dict[str, Any], path: Path) -> None:

@@ -4,6 +4,7 @@ count, the best depth, one fixed opening) and the diameter trend with area frict
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,11 +15,20 @@ import numpy as np
 from vel_gripper_common.lock import Lock
 from vel_gripper_common.modes import DEFAULT_TIP_FREE_FOLDS, GripperMode
 from vel_gripper_model import FingerModel
+from vel_gripper_sim.contacts import CONTACT_GAP_M
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
+from vel_gripper_sim.lab.fidelity import (
+    AUTO,
+    closed_grasp,
+    face_length_near_m,
+    pick,
+    routed,
+)
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.quasi_static.choice import DYNAMIC
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
     PULL_CLEARANCE_M,
@@ -26,6 +36,7 @@ from vel_gripper_sim.scenes import (
     PullSetup,
     as_lock,
     pull_cylinder,
+    pull_out_config,
     pull_out_grasp,
     table_top_depth_m,
 )
@@ -88,17 +99,110 @@ def pull_out_object(
     *,
     shear_pa: float = 0.0,
     max_pull_n: float = PULL_MAX_N,
+    fidelity: str = DYNAMIC,
+) -> dict[str, Any]:
+    """The pull-out of ``spec`` (the row's keys below), answered by ``fidelity``: the
+    dynamic world (:func:`dynamic_pull_out`, the default here), the quasi-static one
+    (:func:`quasi_static_pull_out`), or ``auto``, the resolution rule's choice; the row
+    says which answered and why (:func:`~vel_gripper_sim.lab.fidelity.routed`: a scene
+    the quasi-static fidelity declines falls back to the dynamic world).
+
+    The force is 0 if the fingers did not touch it, None if it held up to
+    ``max_pull_n``. ``shear_pa`` > 0 adds the area friction of a soft skin: ``shear_pa``
+    times the finger depth times the face length within SKIN_DEPTH_M of the object.
+    ``lock``: a :class:`Lock`, or a mode (tip at the setup's ``tip_free_folds``).
+    """
+    lock = as_lock(model, lock, setup.tip_free_folds)
+    config = pull_out_config(model, spec, setup)
+    choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
+    args = (model, spec, pressure_pa, lock, setup)
+    start = time.perf_counter()
+    row, answered = routed(
+        choice,
+        lambda: quasi_static_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n),
+        lambda: dynamic_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n),
+    )
+    return {**row, **answered, "wall_s": time.perf_counter() - start}
+
+
+def _row(
+    spec: ObjectSpec, pressure_pa: float, lock: Lock, setup: PullSetup, config: SceneConfig
+) -> dict[str, Any]:
+    """A pull-out row's description of its scene."""
+    assert config.obj is not None and config.obj.depth_m is not None
+    return {
+        "object": spec.name or spec.shape,
+        "pressure_kpa": pressure_pa / KPA,
+        "mode": lock.mode,
+        "locked_folds": lock.locked_folds,
+        "lock_law": setup.lock_law,
+        "opening_mm": config.opening_m * 1e3,
+        "depth_mm": config.obj.depth_m * 1e3,
+    }
+
+
+def quasi_static_pull_out(
+    model: FingerModel,
+    spec: ObjectSpec,
+    pressure_pa: float,
+    lock: Lock,
+    setup: PullSetup,
+    *,
+    shear_pa: float,
+    max_pull_n: float,
+) -> dict[str, Any]:
+    """The pull-out as a sequence of equilibria: closed on its support in the scenes'
+    steps, touching if both fingers press above TOUCH_MIN_N, released, then the limit
+    load of the pull (``QuasiStaticGrasp.pull_out_force``, to 0.05 N).
+
+    Area friction: the dynamic world's is a velocity-only joint of up to S = shear x
+    finger depth x face length near the object, so while the object creeps out it
+    carries S and the fingers the rest of the pull. The equilibria depend on the
+    fingers' share alone, so the limit is the fingers' limit plus S at the last held
+    equilibrium. UnsupportedSceneError / NoEquilibriumError pass to the caller."""
+    config = pull_out_config(model, spec, setup)
+    grasp = closed_grasp(model, config, lock, pressure_pa, setup.law)
+    forces = list(grasp.state().normal_force_n)
+    touching = min(forces) > TOUCH_MIN_N
+    contact = float(np.mean(face_length_near_m(grasp, CONTACT_GAP_M)))
+    critical: float | None = 0.0
+    shear_n = 0.0
+    if touching:
+        grasp.release_object()
+        fingers_n = grasp.pull_out_force(max_pull_n)
+        if shear_pa:
+            near = sum(face_length_near_m(grasp, SKIN_DEPTH_M))
+            shear_n = shear_pa * finger_dims(model).width_m * near
+        total_n = None if fingers_n is None else fingers_n + shear_n
+        critical = None if total_n is None or total_n >= max_pull_n else total_n
+    return {
+        **_row(spec, pressure_pa, lock, setup, config),
+        "touching": touching,
+        "normal_force_n": forces,
+        "contact_length_mm": contact * 1e3,
+        "shear_pa": shear_pa,
+        "area_friction_n": shear_n,
+        "max_pull_n": max_pull_n,
+        "pull_out_force_n": critical,
+        "escape": None if critical is None or not touching else "limit load",
+        "evaluations": grasp.evaluations,
+    }
+
+
+def dynamic_pull_out(
+    model: FingerModel,
+    spec: ObjectSpec,
+    pressure_pa: float,
+    lock: Lock,
+    setup: PullSetup,
+    *,
+    shear_pa: float,
+    max_pull_n: float,
 ) -> dict[str, Any]:
     """Ramp a pull along -y (out of the hand) on :func:`pull_out_grasp` until the object
     escapes: PULL_SLIP_M down *or* sideways (a sideways escape is a pull-out too).
-
-    The force is 0 if the fingers did not touch it (time-averaged, :func:`mean_grasp`),
-    None if it held up to ``max_pull_n``. ``shear_pa`` > 0 adds the area friction of a
-    soft skin: ``shear_pa`` times the finger depth times the face length within
-    SKIN_DEPTH_M of the object, re-measured every PULL_CHUNK_S. ``lock``: a
-    :class:`Lock`, or a mode (tip at the setup's ``tip_free_folds``).
-    """
-    lock = as_lock(model, lock, setup.tip_free_folds)
+    "Touching" is on the forces time-averaged on the support (:func:`mean_grasp`); the
+    area friction is re-measured every PULL_CHUNK_S."""
     world = pull_out_grasp(model, spec, pressure_pa, lock, setup)
     forces, contact = mean_grasp(world)  # still on its support: the grasp before any load
     touching = min(forces) > TOUCH_MIN_N
@@ -122,16 +226,8 @@ def pull_out_object(
         if escape is not None:
             critical = force
             break
-    config = world.config
-    assert config.obj is not None and config.obj.depth_m is not None
     return {
-        "object": spec.name or spec.shape,
-        "pressure_kpa": pressure_pa / KPA,
-        "mode": lock.mode,
-        "locked_folds": lock.locked_folds,
-        "lock_law": setup.lock_law,
-        "opening_mm": config.opening_m * 1e3,
-        "depth_mm": config.obj.depth_m * 1e3,
+        **_row(spec, pressure_pa, lock, setup, world.config),
         "touching": touching,
         "normal_force_n": forces,
         "contact_length_mm": contact * 1e3,
@@ -167,6 +263,7 @@ def pull_out_force(
     opening_m: float | None = None,
     shear_pa: float = 0.0,
     max_pull_n: float = PULL_MAX_N,
+    fidelity: str = DYNAMIC,
 ) -> dict[str, Any]:
     """:func:`pull_out_object` on a cylinder of ``diameter_m`` (the keywords are
     :class:`~vel_gripper_sim.scenes.PullSetup`'s)."""
@@ -179,6 +276,7 @@ def pull_out_force(
         setup,
         shear_pa=shear_pa,
         max_pull_n=max_pull_n,
+        fidelity=fidelity,
     )
     return {"diameter_mm": diameter_m * 1e3, **row}
 
@@ -201,6 +299,7 @@ class PullCase:
     depth_m: float | None = None
     opening_m: float | None = None
     shear_pa: float = 0.0
+    fidelity: str = AUTO  # the lab's option (lab.fidelity.FIDELITIES)
 
 
 def run_pull_case(case: PullCase) -> dict[str, Any]:
@@ -213,12 +312,17 @@ def run_pull_case(case: PullCase) -> dict[str, Any]:
         depth_m=case.depth_m,
         opening_m=case.opening_m,
         shear_pa=case.shear_pa,
+        fidelity=case.fidelity,
     )
     return {"setup": case.setup, **row}
 
 
 def best_depth_search(
-    model: FingerModel, diameters_m: Sequence[float], locks: Sequence[int], jobs: int = 1
+    model: FingerModel,
+    diameters_m: Sequence[float],
+    locks: Sequence[int],
+    jobs: int = 1,
+    fidelity: str = AUTO,
 ) -> dict[tuple[float, int], float]:
     """Each (diameter, lock count)'s best centre depth (m): the highest pull-out at
     BEST_DEPTH_REF_PA over depths from just under the palm to the table-top one, in
@@ -229,7 +333,9 @@ def best_depth_search(
         highest = d / 2.0 + OBJECT_CLEARANCE_M
         for z in np.arange(top, highest - 1e-9, -BEST_DEPTH_STEP_M):
             cases += [
-                PullCase(model, BEST_DEPTH, d, BEST_DEPTH_REF_PA, n, depth_m=float(z))
+                PullCase(
+                    model, BEST_DEPTH, d, BEST_DEPTH_REF_PA, n, depth_m=float(z), fidelity=fidelity
+                )
                 for n in locks
             ]
     rows = parallel_map(run_pull_case, cases, jobs)
@@ -252,10 +358,15 @@ def pull_cases(
     locks: Sequence[int],
     grid: Sequence[tuple[float, float]],
     placement: Placement = lambda d, x: {},
+    fidelity: str = AUTO,
 ) -> list[PullCase]:
     """The rows of one pull-out setup: every lock count in ``locks`` x every (diameter,
     pressure) of ``grid``, placed by ``placement`` (default: table-top, D + 1 mm)."""
-    return [PullCase(model, setup, d, p, x, **placement(d, x)) for x in locks for d, p in grid]
+    return [
+        PullCase(model, setup, d, p, x, **placement(d, x), fidelity=fidelity)
+        for x in locks
+        for d, p in grid
+    ]
 
 
 def pull_out(
@@ -264,20 +375,24 @@ def pull_out(
     pressures_pa: Sequence[float] = PULL_PRESSURES_PA,
     locks: Sequence[int] | None = None,
     jobs: int = 1,
+    fidelity: str = AUTO,
 ) -> dict[str, Any]:
     """The fair pull-out sweep (README, "Pull-out"): at the table-top placement and the
     D + 1 mm opening every lock count in ``locks`` (default 0..n-1); full and tip also
-    at their best depth and at the fixed opening FIXED_OPENING_M."""
+    at their best depth and at the fixed opening FIXED_OPENING_M. ``fidelity``: see
+    :func:`pull_out_object` (``auto``: each row the rule's choice)."""
     n = model.geometry.n_folds
     tip = Lock.tip(n).locked_folds
     locks = list(range(n)) if locks is None else list(locks)
     modes = [x for x in (0, tip) if x in locks]
     grid = list(itertools.product(diameters_m, pressures_pa))
-    depth = best_depth_search(model, diameters_m, modes, jobs)
-    cases = pull_cases(model, TABLE_TOP, locks, grid)
-    cases += pull_cases(model, BEST_DEPTH, modes, grid, lambda d, x: {"depth_m": depth[d, x]})
+    depth = best_depth_search(model, diameters_m, modes, jobs, fidelity)
+    cases = pull_cases(model, TABLE_TOP, locks, grid, fidelity=fidelity)
     cases += pull_cases(
-        model, FIXED_OPENING, modes, grid, lambda d, x: {"opening_m": FIXED_OPENING_M}
+        model, BEST_DEPTH, modes, grid, lambda d, x: {"depth_m": depth[d, x]}, fidelity
+    )
+    cases += pull_cases(
+        model, FIXED_OPENING, modes, grid, lambda d, x: {"opening_m": FIXED_OPENING_M}, fidelity
     )
     rows = parallel_map(run_pull_case, cases, jobs)
     base = [r for r in rows if r["setup"] == TABLE_TOP and r["locked_folds"] in (0, tip)]
@@ -306,11 +421,21 @@ def diameter_trend(
     pressures_pa: Sequence[float] = TREND_PRESSURES_PA,
     shears_pa: Sequence[float] = AREA_SHEAR_SWEEP_PA,
     jobs: int = 1,
+    fidelity: str = AUTO,
 ) -> dict[str, Any]:
     """Full mode's pull-out against diameter at the fixed opening, with the area
     friction of a soft skin at each ``shears_pa`` (0: rigid Coulomb contact only)."""
     cases = [
-        PullCase(model, FIXED_OPENING, d, p, 0, opening_m=FIXED_OPENING_M, shear_pa=tau)
+        PullCase(
+            model,
+            FIXED_OPENING,
+            d,
+            p,
+            0,
+            opening_m=FIXED_OPENING_M,
+            shear_pa=tau,
+            fidelity=fidelity,
+        )
         for tau in shears_pa
         for p in pressures_pa
         for d in diameters_m

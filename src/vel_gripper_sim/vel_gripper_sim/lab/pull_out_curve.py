@@ -12,6 +12,7 @@ from typing import Any
 from vel_gripper_common.lock import Lock
 from vel_gripper_model import PAPER_TESTED_MAX_PRESSURE_PA, FingerModel
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
+from vel_gripper_sim.lab.fidelity import AUTO, check_fidelity
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.lab.pull_out import PULL_MAX_N, pull_out_object
 from vel_gripper_sim.objects import parse_object_spec
@@ -21,8 +22,8 @@ from vel_gripper_sim.scenes import PullSetup
 DEFAULT_PRESSURES_KPA = (40.0, 70.0, 100.0, 130.0)
 
 
-def _point(case: tuple[FingerModel, str, int, float]) -> dict[str, Any]:
-    model, obj, locked, pressure_kpa = case
+def _point(case: tuple[FingerModel, str, int, float, str]) -> dict[str, Any]:
+    model, obj, locked, pressure_kpa, fidelity = case
     spec = parse_object_spec(obj)
     assert spec is not None  # checked by pull_out_curve
     row = pull_out_object(
@@ -31,8 +32,13 @@ def _point(case: tuple[FingerModel, str, int, float]) -> dict[str, Any]:
         pressure_kpa * KPA,
         Lock(model.geometry.n_folds, locked),
         PullSetup(law=cached_law(model)),
+        fidelity=fidelity,
     )
-    return {"pressure_kpa": pressure_kpa, "pull_out_n": row["pull_out_force_n"]}
+    return {
+        "pressure_kpa": pressure_kpa,
+        "pull_out_n": row["pull_out_force_n"],
+        **{k: row[k] for k in ("fidelity", "fidelity_reason", "expected_force_error_pct")},
+    }
 
 
 def pull_out_curve(
@@ -41,6 +47,7 @@ def pull_out_curve(
     locked: int,
     pressures_kpa: Sequence[float] = DEFAULT_PRESSURES_KPA,
     jobs: int = 1,
+    fidelity: str = AUTO,
 ) -> dict[str, Any]:
     """The pull-out force of ``obj`` (a preset name or a YAML spec) with ``locked`` proximal
     folds locked, at each pressure; ValueError naming a bad object, lock or pressure."""
@@ -51,7 +58,8 @@ def pull_out_curve(
     bad = [p for p in pressures_kpa if not 0.0 < p <= cap]
     if bad or not pressures_kpa:
         raise ValueError(f"pressures {list(pressures_kpa)!r} kPa must be in (0, {cap:g}] kPa")
-    cases = [(model, obj, locked, float(p)) for p in pressures_kpa]
+    check_fidelity(fidelity)
+    cases = [(model, obj, locked, float(p), fidelity) for p in pressures_kpa]
     rows = parallel_map(_point, cases, jobs)
     return {
         "object": obj,

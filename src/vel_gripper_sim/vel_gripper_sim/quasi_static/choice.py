@@ -6,9 +6,11 @@ The criterion (package README, "Quasi-static fidelity"): the chain follows an in
 quasi-statically when its first bending mode, at physical inertia and the scene's
 segments per fold, is at least ``QS_MODE_RATIO`` (10) times faster than the input's
 corner ``1/tau`` (the regulator lag, ``resolution.INPUT_TAU_S``, 0.15 s; a pull ramp is
-slower still). The default finger has ``omega_1 tau`` = 15. Declined outright: objects
-that are not round, the ``tension_only`` lock. Fingers touching each other are found
-only while solving (``UnsupportedSceneError``): the caller falls back then.
+slower still: the lab's 5 N/s adds 1 N in 0.2 s). The default finger has ``omega_1 tau``
+= 15. Declined outright: objects that are not round, the ``tension_only`` lock. Fingers
+touching each other are found only while solving (``UnsupportedSceneError``), and so is
+a load path past a limit point (``NoEquilibriumError``): the caller falls back then (the
+lab: ``vel_gripper_sim.lab.fidelity``).
 """
 
 from __future__ import annotations
@@ -34,6 +36,10 @@ DYNAMIC = "dynamic"
 #: friction-held tip-mode grasp reads 2.5 % below pymunk (0.32 % from MuJoCo's reference).
 EXPECTED_ERROR_FULL = (0.4, 0.25)
 EXPECTED_ERROR_TIP_FRICTION = (2.5, 0.01)
+#: A pull-out's limit load against the lab's dynamic pull (5 N/s, escape at 10 mm),
+#: measured on the same benchmark: -3.4 to +3.8 % (tip 20/30 mm, full 30 mm, 100 kPa);
+#: the escape is a limit load, so no position error applies.
+EXPECTED_ERROR_PULL_OUT_PCT = 4.0
 
 
 @dataclass(frozen=True)
@@ -53,8 +59,12 @@ def choose_fidelity(
     mode: GripperMode | str,
     law: FoldLaw | None = None,
     input_tau_s: float = INPUT_TAU_S,
+    *,
+    pull_out: bool = False,
 ) -> FidelityChoice:
-    """Quasi-static or dynamic for ``config`` in ``mode`` (module doc)."""
+    """Quasi-static or dynamic for ``config`` in ``mode`` (module doc); ``pull_out``: the
+    scene is a pull-out (the lab's 5 N/s pull, slower than the regulator lag it is
+    judged against), so the error expected is the limit load's."""
     spec = config.obj
     if spec is None or spec.shape not in ROUND_SHAPES:
         shape = None if spec is None else spec.shape
@@ -77,7 +87,10 @@ def choose_fidelity(
             f"{ratio:.1f} < {QS_MODE_RATIO:g}",
         )
     tip = GripperMode(mode) == GripperMode.TIP and spec.friction > 0.0
-    force, position = EXPECTED_ERROR_TIP_FRICTION if tip else EXPECTED_ERROR_FULL
+    force, position_mm = EXPECTED_ERROR_TIP_FRICTION if tip else EXPECTED_ERROR_FULL
+    position: float | None = position_mm
+    if pull_out:
+        force, position = EXPECTED_ERROR_PULL_OUT_PCT, None
     return FidelityChoice(
         QUASI_STATIC,
         f"first mode {omega_1:.0f} rad/s x tau {input_tau_s:.3g} s = {ratio:.1f} >= "

@@ -1,0 +1,133 @@
+"""Which fidelity answers a lab scene (issue 29 item 4): the resolution rule's choice
+(:func:`~vel_gripper_sim.quasi_static.choose_fidelity`) by default, or the one asked for
+(``--fidelity``). A scene the quasi-static fidelity declines (``UnsupportedSceneError``)
+or cannot solve (``NoEquilibriumError``) falls back to the dynamic world; every row
+records which fidelity answered, why, and the error the choice expects."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from typing import Any, TypeVar
+
+import numpy as np
+
+from vel_gripper_common.lock import Lock
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.chain import CONTACT_SAMPLE_M
+from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.quasi_static import (
+    FidelityChoice,
+    NoEquilibriumError,
+    QuasiStaticGrasp,
+    UnsupportedSceneError,
+    choose_fidelity,
+)
+from vel_gripper_sim.quasi_static.choice import DYNAMIC, QUASI_STATIC
+from vel_gripper_sim.world_types import SceneConfig
+
+#: The lab's fidelity option: the rule's choice, or one fidelity for every scene.
+AUTO = "auto"
+FIDELITIES = (AUTO, QUASI_STATIC, DYNAMIC)
+
+T = TypeVar("T")
+
+
+def check_fidelity(fidelity: str) -> str:
+    """``fidelity`` itself, or ValueError naming it and the choices."""
+    if fidelity not in FIDELITIES:
+        raise ValueError(f"fidelity {fidelity!r} is not one of {', '.join(FIDELITIES)}")
+    return fidelity
+
+
+def pick(
+    model: FingerModel,
+    config: SceneConfig,
+    lock: Lock,
+    fidelity: str,
+    law: FoldLaw | None = None,
+    *,
+    pull_out: bool = False,
+) -> FidelityChoice:
+    """The fidelity for one scene: the rule's choice under ``auto``, else the one asked
+    for (a forced quasi-static scene still falls back if the fidelity declines it)."""
+    check_fidelity(fidelity)
+    if fidelity == DYNAMIC:
+        return FidelityChoice(DYNAMIC, "asked for (fidelity dynamic)")
+    choice = choose_fidelity(model, config, lock.mode, law, pull_out=pull_out)
+    if fidelity == QUASI_STATIC and choice.fidelity == DYNAMIC:
+        return FidelityChoice(QUASI_STATIC, f"asked for; the rule would not: {choice.reason}")
+    return choice
+
+
+def record(choice: FidelityChoice, answered: str, why: str | None = None) -> dict[str, Any]:
+    """The row's fidelity fields: which answered, the choice and its reason, and the
+    error expected (None where the dynamic world answered: its own claims apply)."""
+    qs = answered == QUASI_STATIC
+    return {
+        "fidelity": answered,
+        "fidelity_chosen": choice.fidelity,
+        "fidelity_reason": choice.reason if why is None else why,
+        "expected_force_error_pct": choice.expected_force_error_pct if qs else None,
+        "expected_position_error_mm": choice.expected_position_error_mm if qs else None,
+    }
+
+
+def routed(
+    choice: FidelityChoice, quasi_static: Callable[[], T], dynamic: Callable[[], T]
+) -> tuple[T, dict[str, Any]]:
+    """The answer of the chosen fidelity and its :func:`record`; the dynamic one if the
+    quasi-static fidelity declines the scene or finds no equilibrium on the way."""
+    if choice.fidelity == DYNAMIC:
+        return dynamic(), record(choice, DYNAMIC)
+    try:
+        return quasi_static(), record(choice, QUASI_STATIC)
+    except (UnsupportedSceneError, NoEquilibriumError) as exc:
+        why = f"fell back to dynamic: {type(exc).__name__}: {exc}"
+        return dynamic(), record(choice, DYNAMIC, why)
+
+
+def fidelity_count(rows: list[dict[str, Any]]) -> dict[str, int]:
+    """How many rows each fidelity answered, and how many fell back to dynamic."""
+    out = {QUASI_STATIC: 0, DYNAMIC: 0, "fell_back": 0}
+    for r in rows:
+        out[r["fidelity"]] += 1
+        out["fell_back"] += r["fidelity_chosen"] == QUASI_STATIC and r["fidelity"] == DYNAMIC
+    return out
+
+
+def face_length_near_m(grasp: QuasiStaticGrasp, gap_m: float) -> tuple[float, float]:
+    """Each finger's inner-face length within ``gap_m`` of the round object (m), touching
+    or not, sampled as the world's ``face_length_near_object_m`` samples it: points every
+    CONTACT_SAMPLE_M along each segment's inner edge (its body frame's y = 0)."""
+    prob = grasp.prob
+    phi, pose = prob.split(grasp.q)
+    lengths = []
+    for f, finger in enumerate(prob.fingers):
+        poses = finger.poses(phi[f])
+        hits = 0
+        for (x, y, angle), ln in zip(poses, finger.lengths, strict=True):
+            s = np.arange(CONTACT_SAMPLE_M / 2.0, float(ln), CONTACT_SAMPLE_M)
+            px, py = x + s * np.cos(angle), y + s * np.sin(angle)
+            gap = np.hypot(px - pose[0], py - pose[1]) - prob.radius
+            hits += int(np.count_nonzero(gap < gap_m))
+        lengths.append(hits * CONTACT_SAMPLE_M)
+    return lengths[0], lengths[1]
+
+
+def closed_grasp(
+    model: FingerModel,
+    config: SceneConfig,
+    lock: Lock,
+    pressure_pa: float,
+    law: FoldLaw | None = None,
+) -> QuasiStaticGrasp:
+    """The quasi-static grasp of ``config`` with ``lock`` set (the rigid lock at its
+    free folds), closed on in the scenes' steps up to ``pressure_pa``, still on its
+    support."""
+    if lock.locked_folds:
+        config = replace(config, tip_free_folds=lock.free_folds)
+    grasp = QuasiStaticGrasp(model, config, law)
+    grasp.set_mode(lock.mode)
+    grasp.close_on(pressure_pa)
+    return grasp

@@ -1,0 +1,152 @@
+"""The lab's fidelity routing (issue 29 item 4, ``lab/fidelity.py``): a scene the rule
+sends to the quasi-static fidelity is answered there, one it declines or cannot solve
+falls back to the dynamic world (faked here: the routing is what is tested), every row
+says which answered and why, and the quasi-static proximity measure is the world's."""
+
+import pytest
+
+from vel_gripper_common.lock import Lock
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.fold_law import FoldLaw, finger_dims
+from vel_gripper_sim.lab import conformity as conformity_module
+from vel_gripper_sim.lab import pull_out as po
+from vel_gripper_sim.lab.cli import main
+from vel_gripper_sim.lab.conformity import ConformityCase, conformity_samples, run_conformity_case
+from vel_gripper_sim.lab.fidelity import (
+    check_fidelity,
+    face_length_near_m,
+    fidelity_count,
+    pick,
+    routed,
+)
+from vel_gripper_sim.objects import PRESETS
+from vel_gripper_sim.quasi_static import QuasiStaticGrasp, UnsupportedSceneError
+from vel_gripper_sim.quasi_static.choice import DYNAMIC, EXPECTED_ERROR_PULL_OUT_PCT, QUASI_STATIC
+from vel_gripper_sim.scenes import PullSetup, pull_cylinder, pull_out_config
+from vel_gripper_sim.world import GripperWorld
+
+MODEL = FingerModel()
+LAW = FoldLaw(MODEL)
+FAKE_DYNAMIC_N = 12.5
+
+
+@pytest.fixture
+def fake_dynamic(monkeypatch):
+    """The dynamic pull-out faked: the calls it got."""
+    calls: list[tuple[float, int]] = []
+
+    def fake(model, spec, pressure_pa, lock, setup, **kw):
+        calls.append((pressure_pa, lock.locked_folds))
+        return {"pull_out_force_n": FAKE_DYNAMIC_N, "touching": True}
+
+    monkeypatch.setattr(po, "dynamic_pull_out", fake)
+    return calls
+
+
+def test_a_pull_out_the_rule_sends_to_quasi_static_is_answered_there(fake_dynamic):
+    """The 30 mm cylinder in tip mode at 100 kPa: the dynamic pull reads 33.20 N
+    (docs/quasi-static.md), the quasi-static limit 32.41 N."""
+    row = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, fidelity="auto")
+    assert not fake_dynamic
+    assert row["fidelity"] == row["fidelity_chosen"] == QUASI_STATIC
+    assert "first mode" in row["fidelity_reason"]
+    assert row["expected_force_error_pct"] == EXPECTED_ERROR_PULL_OUT_PCT
+    assert row["pull_out_force_n"] == pytest.approx(33.20, rel=EXPECTED_ERROR_PULL_OUT_PCT / 100)
+    assert row["touching"] and row["wall_s"] > 0.0
+
+
+def test_fingers_touching_each_other_fall_back_to_dynamic(fake_dynamic):
+    """20 mm in full mode at 100 kPa, 35 mm deep: the fingertips curl under the cylinder
+    and meet, which the quasi-static fidelity declines while solving."""
+    row = po.pull_out_force(MODEL, 0.02, 100e3, "full", law=LAW, depth_m=0.035, fidelity="auto")
+    assert fake_dynamic == [(100e3, 0)]
+    assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
+    assert row["fidelity_reason"].startswith("fell back to dynamic: UnsupportedSceneError")
+    assert row["expected_force_error_pct"] is None
+    assert row["pull_out_force_n"] == FAKE_DYNAMIC_N
+    assert fidelity_count([row]) == {QUASI_STATIC: 0, DYNAMIC: 1, "fell_back": 1}
+
+
+def test_a_box_goes_to_dynamic_by_the_rule_and_dynamic_when_asked(fake_dynamic):
+    block = PRESETS["block_202g"]
+    row = po.pull_out_object(MODEL, block, 100e3, "full", PullSetup(law=LAW), fidelity="auto")
+    assert row["fidelity"] == row["fidelity_chosen"] == DYNAMIC
+    assert "round objects" in row["fidelity_reason"]
+    # Forced quasi-static still falls back where the fidelity declines the scene.
+    forced = po.pull_out_object(
+        MODEL, block, 100e3, "full", PullSetup(law=LAW), fidelity="quasi_static"
+    )
+    assert forced["fidelity"] == DYNAMIC
+    assert forced["fidelity_reason"].startswith("fell back to dynamic: UnsupportedSceneError")
+    asked = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, fidelity="dynamic")
+    assert asked["fidelity"] == DYNAMIC and asked["fidelity_reason"].startswith("asked for")
+    assert len(fake_dynamic) == 3
+
+
+def test_routed_falls_back_only_on_the_quasi_static_refusals():
+    config = pull_out_config(MODEL, pull_cylinder(0.03), PullSetup(law=LAW))
+    choice = pick(MODEL, config, Lock.tip(10), "auto", LAW, pull_out=True)
+    assert choice.fidelity == QUASI_STATIC
+
+    def declines() -> str:
+        raise UnsupportedSceneError("not modelled")
+
+    answer, record = routed(choice, declines, lambda: "dynamic answer")
+    assert answer == "dynamic answer" and record["fidelity"] == DYNAMIC
+    assert record["fidelity_reason"] == "fell back to dynamic: UnsupportedSceneError: not modelled"
+
+    def breaks() -> str:
+        raise ZeroDivisionError
+
+    with pytest.raises(ZeroDivisionError):  # a bug is not a fallback
+        routed(choice, breaks, lambda: "dynamic answer")
+
+
+def test_a_bad_fidelity_is_refused_naming_it(capsys):
+    with pytest.raises(ValueError, match=r"fidelity 'fast' is not one of auto, quasi_static"):
+        check_fidelity("fast")
+    with pytest.raises(ValueError, match="fidelity 'fast'"):
+        po.pull_out_force(MODEL, 0.03, 100e3, "tip", fidelity="fast")
+    with pytest.raises(SystemExit):
+        main(["paper", "--fidelity", "fast"])
+    assert "invalid choice: 'fast'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("gap_m", [0.4e-3, 1e-3, 5e-3])
+def test_the_quasi_static_face_length_is_the_worlds(gap_m):
+    """On the straight start, 0.5 mm clear of the 30 mm cylinder: both fidelities
+    sample the same faces the same way (none within 0.4 mm)."""
+    config = pull_out_config(MODEL, pull_cylinder(0.03), PullSetup(law=LAW))
+    world = GripperWorld(MODEL, config, LAW)
+    grasp = QuasiStaticGrasp(MODEL, config, LAW)
+    assert face_length_near_m(grasp, gap_m) == pytest.approx(
+        world.face_length_near_object_m(gap_m), abs=1e-12
+    )
+    assert (face_length_near_m(grasp, gap_m)[0] > 0.0) == (gap_m > 0.5e-3)
+
+
+def test_area_friction_adds_its_share_to_the_quasi_static_limit(fake_dynamic):
+    """The fingers' limit plus shear x finger depth x face length within the skin depth
+    at the last held equilibrium (the dynamic world's velocity-only joint, saturated)."""
+    bare = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, fidelity="auto")
+    skin = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, shear_pa=3e3, fidelity="auto")
+    assert skin["fidelity"] == QUASI_STATIC and not fake_dynamic
+    width_m = finger_dims(MODEL).width_m
+    assert 0.0 < skin["area_friction_n"] < 3e3 * width_m * 2 * finger_dims(MODEL).length_m
+    assert skin["pull_out_force_n"] == pytest.approx(
+        bare["pull_out_force_n"] + skin["area_friction_n"]
+    )
+
+
+def test_a_round_conformity_sample_is_pressed_quasi_statically(monkeypatch):
+    def no_world(*args, **kwargs):
+        raise AssertionError("the dynamic world was built")
+
+    monkeypatch.setattr(conformity_module, "GripperWorld", no_world)
+    sample = conformity_samples(MODEL)["cylinder_30mm"]
+    rows = run_conformity_case(
+        ConformityCase(MODEL, "cylinder_30mm", sample, 0, 0.075, (50e3, 100e3))
+    )
+    assert [r["fidelity"] for r in rows] == [QUASI_STATIC] * 2
+    assert 0.0 < rows[0]["contact_length_mm"] <= rows[1]["contact_length_mm"]
+    assert min(rows[1]["normal_force_n"]) > 0.0
