@@ -213,6 +213,19 @@ def _rows(a: int, poses: Any, pose: Any, geo: Any, sign: Any, nf: int, nd: int) 
 
 
 @numba.njit(cache=True)
+def _columns(a: int, n: int, nf: int, nd: int) -> Any:
+    """The unknowns candidate ``a``'s point moves with: the free joints up to its
+    segment, and the object's pose once released (mounts and palm: the object only)."""
+    cols = []
+    if a < 2 * n:
+        for j in range(min(a % n - (n - nf) + 1, nf)):
+            cols.append((a // n) * nf + j)
+    for i in range(2 * nf, nd):
+        cols.append(i)
+    return np.array(cols, dtype=np.int64)
+
+
+@numba.njit(cache=True)
 def _contact_terms(
     poses: Any, pose: Any, geo: Any, fr: Any, sign: Any, nf: int, stiff: Any, res: Any, tan: Any
 ) -> None:
@@ -227,9 +240,10 @@ def _contact_terms(
         jn, jt, om, arm = _rows(a, poses, pose, geo, sign, nf, nd)
         kt = 0.0 if sliding[a] else stiff[1]
         slide = stiff[0] * mu_c[a] * sgn[a] if sliding[a] else 0.0
-        for r in range(nd):
+        cols = _columns(a, n, nf, nd)  # the rest of the rows are zero
+        for r in cols:
             res[r] += jn[r] * lam[a] + jt[r] * ft[a]
-            for col in range(nd):
+            for col in cols:
                 tan[r, col] += jn[r] * (stiff[0] * jn[col] + ft[a] * om[col]) + jt[r] * (
                     kt * jt[col] + slide * jn[col] - lam[a] * om[col]
                 )
