@@ -9,6 +9,7 @@ from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.lab import conformity as conformity_module
+from vel_gripper_sim.lab import grasp as grasp_module
 from vel_gripper_sim.lab import pull_out as po
 from vel_gripper_sim.lab.cli import main
 from vel_gripper_sim.lab.conformity import ConformityCase, conformity_samples, run_conformity_case
@@ -22,7 +23,7 @@ from vel_gripper_sim.lab.fidelity import (
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.quasi_static import QuasiStaticGrasp, UnsupportedSceneError
 from vel_gripper_sim.quasi_static.choice import DYNAMIC, EXPECTED_ERROR_PULL_OUT_PCT, QUASI_STATIC
-from vel_gripper_sim.scenes import PullSetup, pull_cylinder, pull_out_config
+from vel_gripper_sim.scenes import GRASP_PLANS, PullSetup, pull_cylinder, pull_out_config
 from vel_gripper_sim.world import GripperWorld
 
 MODEL = FingerModel()
@@ -150,3 +151,12 @@ def test_a_round_conformity_sample_is_pressed_quasi_statically(monkeypatch):
     assert [r["fidelity"] for r in rows] == [QUASI_STATIC] * 2
     assert 0.0 < rows[0]["contact_length_mm"] <= rows[1]["contact_length_mm"]
     assert min(rows[1]["normal_force_n"]) > 0.0
+
+
+def test_every_hold_is_dynamic_and_says_what_the_rule_chose():
+    rows = {plan.obj: grasp_module._fidelity(MODEL, plan) for plan in GRASP_PLANS}
+    assert {r["fidelity"] for r in rows.values()} == {DYNAMIC}
+    assert rows["block_202g"]["fidelity_chosen"] == DYNAMIC
+    assert rows["spray_bottle_435g"]["fidelity_chosen"] == QUASI_STATIC
+    assert all(r["fidelity_reason"].startswith("holds are dynamic") for r in rows.values())
+    assert fidelity_count(list(rows.values()))["fell_back"] == 0

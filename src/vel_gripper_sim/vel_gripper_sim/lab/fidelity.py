@@ -29,6 +29,8 @@ from vel_gripper_sim.world_types import SceneConfig
 #: The lab's fidelity option: the rule's choice, or one fidelity for every scene.
 AUTO = "auto"
 FIDELITIES = (AUTO, QUASI_STATIC, DYNAMIC)
+#: How a row that the quasi-static fidelity declined or could not solve says so.
+FELL_BACK = "fell back to dynamic"
 
 T = TypeVar("T")
 
@@ -83,7 +85,7 @@ def routed(
     try:
         return quasi_static(), record(choice, QUASI_STATIC)
     except (UnsupportedSceneError, NoEquilibriumError) as exc:
-        why = f"fell back to dynamic: {type(exc).__name__}: {exc}"
+        why = f"{FELL_BACK}: {type(exc).__name__}: {exc}"
         return dynamic(), record(choice, DYNAMIC, why)
 
 
@@ -92,7 +94,7 @@ def fidelity_count(rows: list[dict[str, Any]]) -> dict[str, int]:
     out = {QUASI_STATIC: 0, DYNAMIC: 0, "fell_back": 0}
     for r in rows:
         out[r["fidelity"]] += 1
-        out["fell_back"] += r["fidelity_chosen"] == QUASI_STATIC and r["fidelity"] == DYNAMIC
+        out["fell_back"] += r["fidelity_reason"].startswith(FELL_BACK)
     return out
 
 

@@ -110,6 +110,7 @@ def paper(
         "fidelity_count": {
             "pull-outs": fidelity_count([*pull["rows"], *trend["rows"]]),
             "conformity": fidelity_count(conf["rows"]),
+            "grasps": fidelity_count(grasp["rows"]),
         },
         "findings": findings_table(pull, trend, conf, grasp, tip),
         "pullout": pull,

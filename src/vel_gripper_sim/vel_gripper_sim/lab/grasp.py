@@ -16,8 +16,11 @@ from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
+from vel_gripper_sim.lab.fidelity import record
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.quasi_static import choose_fidelity
+from vel_gripper_sim.quasi_static.choice import DYNAMIC
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
     GRASP_PLANS,
@@ -126,7 +129,19 @@ def _run_grasp_case(case: tuple[FingerModel, GraspPlan]) -> dict[str, Any]:
     model, plan = case
     start = time.perf_counter()
     row = grasp_experiment(model, plan, law=cached_law(model))
-    return {**row, "wall_s": time.perf_counter() - start}
+    return {**row, **_fidelity(model, plan), "wall_s": time.perf_counter() - start}
+
+
+def _fidelity(model: FingerModel, plan: GraspPlan) -> dict[str, Any]:
+    """The rule's choice for a hold, recorded; the dynamic world answers every hold: the
+    quasi-static fidelity declines the boxes, and on the bottle at this opening it finds
+    no equilibrium (measured, docs/sim-experiments.md), so a quasi-static hold is not
+    wired in here."""
+    spec, opening = plan_scene(model, plan, None)
+    config = SceneConfig(opening_m=opening, obj=spec)
+    choice = choose_fidelity(model, config, plan.mode, cached_law(model))
+    why = f"holds are dynamic in the lab; the rule's choice: {choice.fidelity} ({choice.reason})"
+    return record(choice, DYNAMIC, why)
 
 
 def plot_grasp(result: dict[str, Any], path: Path) -> None:
