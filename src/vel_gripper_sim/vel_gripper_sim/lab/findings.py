@@ -9,6 +9,7 @@ simulation of the placeholder finger, not a measurement of a printed one.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -83,10 +84,18 @@ def paper(
     """Every fair setup, then the findings table. ``fidelity``: the pull-outs' (``auto``:
     each scene the resolution rule's choice, :mod:`~vel_gripper_sim.lab.fidelity`)."""
     check_fidelity(fidelity)
+    clock = [time.perf_counter()]
+
+    def lap() -> float:
+        clock.append(time.perf_counter())
+        return clock[-1] - clock[-2]
+
     pull = pull_out(model, scope.diameters_m, scope.pressures_pa, scope.locks, jobs, fidelity)
+    phase_s = {"pullout": lap()}
     trend = diameter_trend(
         model, scope.diameters_m, scope.trend_pressures_pa, scope.shears_pa, jobs, fidelity
     )
+    phase_s["trend"] = lap()
     samples = conformity_samples(model)
     if scope.samples is not None:
         samples = {k: samples[k] for k in scope.samples}
@@ -99,7 +108,9 @@ def paper(
         jobs,
         fidelity,
     )
+    phase_s["conformity"] = lap()
     grasp = grasp_all(model, pressures_pa=scope.grasp_pressures_pa, jobs=jobs)
+    phase_s["grasp"] = lap()
     for row in grasp["rows"]:
         row.pop("outline")  # the grasp experiment's chart needs them; the table does not
     tip = Lock.tip(model.geometry.n_folds).locked_folds
@@ -107,6 +118,7 @@ def paper(
         "experiment": "paper",
         "note": "sim results of the placeholder finger; 'paper' quotes the paper's text",
         "fidelity": fidelity,
+        "phase_wall_s": phase_s,
         "fidelity_count": {
             "pull-outs": fidelity_count([*pull["rows"], *trend["rows"]]),
             "conformity": fidelity_count(conf["rows"]),

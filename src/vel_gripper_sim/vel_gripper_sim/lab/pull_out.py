@@ -386,7 +386,9 @@ def pull_out(
     locks = list(range(n)) if locks is None else list(locks)
     modes = [x for x in (0, tip) if x in locks]
     grid = list(itertools.product(diameters_m, pressures_pa))
+    start = time.perf_counter()
     depth = best_depth_search(model, diameters_m, modes, jobs, fidelity)
+    search_s = time.perf_counter() - start
     cases = pull_cases(model, TABLE_TOP, locks, grid, fidelity=fidelity)
     cases += pull_cases(
         model, BEST_DEPTH, modes, grid, lambda d, x: {"depth_m": depth[d, x]}, fidelity
@@ -410,6 +412,7 @@ def pull_out(
         "slip_mm": PULL_SLIP_M * 1e3,
         "pull_rate_n_per_s": PULL_RATE_N_PER_S,
         "max_pull_n": PULL_MAX_N,
+        "best_depth_search_wall_s": search_s,
         "rows": rows,
         "trends": pull_out_trends(base),
     }
