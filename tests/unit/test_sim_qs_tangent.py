@@ -15,7 +15,7 @@ import pytest
 
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
-from vel_gripper_sim.quasi_static import QuasiStaticGrasp, newton, solver
+from vel_gripper_sim.quasi_static import QuasiStaticGrasp, kernel, solver
 from vel_gripper_sim.scenes import PULL_CLEARANCE_M, pull_cylinder, table_top_depth_m
 from vel_gripper_sim.world_types import SceneConfig
 
@@ -46,7 +46,7 @@ def worst_column_error(g: QuasiStaticGrasp) -> tuple[float, int]:
     prob, mem, q = g.prob, g.mem, g.q.copy()
     for _ in range(2):
         r, t, _, _ = solver.assemble(prob, q, mem)
-        q = q + 0.5 * newton.limit(np.linalg.solve(t, r), prob.n_free, prob.released)
+        q = q + 0.5 * kernel.limit(np.linalg.solve(t, r), prob.n_free, prob.released)
     _, tan, contacts, _ = solver.assemble(prob, q, mem)
     tan = tan - solver.REGULARISATION * np.eye(len(q))
     num = np.zeros_like(tan)

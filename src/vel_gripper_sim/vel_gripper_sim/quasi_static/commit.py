@@ -38,6 +38,7 @@ def commit(prob: Problem, sol: Solution, mem: Memory) -> Contacts:
         contacts.sliding,
         contacts.normal_force,
         (mem.force, mem.finger_local, mem.object_local, mem.donor),
+        CONE_INSET,
     )
     return contacts
 
@@ -45,7 +46,7 @@ def commit(prob: Problem, sol: Solution, mem: Memory) -> Contacts:
 @numba.njit(cache=True)
 def _store(
     poses: Any, pose: Any, pts: Any, cand: Any, normal: Any, ft: Any, sliding: Any, lam: Any,
-    mem: Any,
+    mem: Any, inset: float,
 ) -> None:  # fmt: skip
     """:func:`commit` in place on ``mem`` = (force, finger_local, object_local, donor)."""
     force, finger_local, object_local = mem[0], mem[1], mem[2]
@@ -54,7 +55,7 @@ def _store(
     for i in range(len(cand)):
         # A sliding contact starts the next step just inside the cone, so whether it
         # still slides is decided by the load, not by round-off at the cone's edge.
-        f = (1.0 - CONE_INSET) * ft[i] if sliding[i] else ft[i]
+        f = (1.0 - inset) * ft[i] if sliding[i] else ft[i]
         force[cand[i], 0], force[cand[i], 1] = -f * normal[i, 1], f * normal[i, 0]
     c0, s0 = math.cos(pose[2]), math.sin(pose[2])
     for a in range(len(pts)):

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vel_gripper_sim.fold_law import FoldLaw
-from vel_gripper_sim.quasi_static import newton
+from vel_gripper_sim.quasi_static import kernel
 from vel_gripper_sim.quasi_static.geometry import FingerGeometry, HandGeometry
 
 FloatArray = NDArray[np.float64]
@@ -221,7 +221,7 @@ def assemble(
 ) -> tuple[FloatArray, FloatArray, Contacts, Geometry]:
     """Residual (generalised forces, zero at equilibrium), tangent ``-dR/dq``, the
     active contacts and the geometry at ``q`` (the compiled :func:`kernel.evaluate`)."""
-    ev = newton.evaluate_at(np.asarray(q, dtype=float), kernel_inputs(prob, mem))
+    ev = kernel.evaluate_at(np.asarray(q, dtype=float), kernel_inputs(prob, mem))
     return ev[0], ev[1], contacts_of(ev), geometry_of(ev)
 
 
@@ -241,7 +241,7 @@ class Solution:
 def solve(
     prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False, patient: bool = False
 ) -> Solution:
-    """Damped Newton from ``q0`` (compiled: :func:`.newton.newton`). A damped step is
+    """Damped Newton from ``q0`` (compiled: :func:`.kernel.newton`). A damped step is
     kept if the scaled residual falls or, failing that, by Deuflhard's natural
     monotonicity test (the old tangent's correction at the trial point smaller than the
     step itself): with stiff penalty contacts a good step in ``q`` can raise the force
@@ -251,7 +251,7 @@ def solve(
     steps stop shrinking (the pull-out search, where a failed step is the expected
     answer); otherwise a run whose steps stop halving is given up for the caller to
     split, unless ``patient``."""
-    q, ok, iterations, evals, ev = newton.newton(
+    q, ok, iterations, evals, ev = kernel.newton(
         np.array(q0, dtype=float), kernel_inputs(prob, mem), stall, patient
     )
     return Solution(q, bool(ok), int(iterations), int(evals), contacts_of(ev), geometry_of(ev))
