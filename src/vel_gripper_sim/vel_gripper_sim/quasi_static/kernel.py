@@ -401,8 +401,52 @@ def limit(dq: Any, nf: int, released: bool) -> Any:
 
 
 @numba.njit(cache=True)
+def lu_factor(a: Any) -> Any:
+    """LU factors of ``a`` with partial pivoting (rows swapped as ``piv`` lists) and
+    whether every pivot is nonzero: factored once an iteration for the step and the
+    damping's correction (numba's solve factors anew each call)."""
+    lu = a.copy()
+    nd = len(a)
+    piv = np.arange(nd)
+    for c in range(nd):
+        p = c
+        for r in range(c + 1, nd):
+            if abs(lu[r, c]) > abs(lu[p, c]):
+                p = r
+        if lu[p, c] == 0.0:
+            return lu, piv, False
+        if p != c:
+            for j in range(nd):
+                lu[c, j], lu[p, j] = lu[p, j], lu[c, j]
+            piv[c], piv[p] = piv[p], piv[c]
+        for r in range(c + 1, nd):
+            f = lu[r, c] / lu[c, c]
+            lu[r, c] = f
+            if f != 0.0:  # the tangent's two finger blocks do not couple
+                for j in range(c + 1, nd):
+                    lu[r, j] -= f * lu[c, j]
+    return lu, piv, True
+
+
+@numba.njit(cache=True)
+def lu_solve(factors: Any, b: Any) -> Any:
+    """``x`` with ``a x = b`` from :func:`lu_factor`'s factors of ``a``."""
+    lu, piv = factors[0], factors[1]
+    nd = len(b)
+    x = b[piv].copy()
+    for r in range(nd):
+        for j in range(r):
+            x[r] -= lu[r, j] * x[j]
+    for r in range(nd - 1, -1, -1):
+        for j in range(r + 1, nd):
+            x[r] -= lu[r, j] * x[j]
+        x[r] /= lu[r, r]
+    return x
+
+
+@numba.njit(cache=True)
 def _acceptable(
-    tan: Any, size: float, alpha: float, res: Any, new: Any, before: Any, nf: int, rel: bool
+    factors: Any, size: float, alpha: float, res: Any, new: Any, before: Any, nf: int, rel: bool
 ) -> bool:
     """Keep a damped step: its scaled residual falls, or the old tangent's correction
     at the trial is below ``(1 - alpha / 2)`` of the step (only while the trial keeps
@@ -414,7 +458,7 @@ def _acceptable(
         return True
     if np.any(before & ~after):
         return False  # the old tangent's stiffness from a lost contact no longer exists
-    correction = np.linalg.solve(tan, new[0])
+    correction = lu_solve(factors, new[0])  # the old tangent's
     return step_norm(correction, nf, rel) <= (1.0 - 0.5 * alpha) * size
 
 
@@ -437,13 +481,13 @@ def newton(q0: Any, inputs: Any, stall: bool, patient: bool) -> Any:
     evals = 1
     history = np.zeros(MAX_ITERATIONS)
     for it in range(MAX_ITERATIONS):
-        res, tan, before = ev[0], ev[1], ev[7]
+        res, before = ev[0], ev[7]
         if converged(res, nf, rel):
             return q, True, it, evals, ev
-        try:
-            full = np.linalg.solve(tan, res)
-        except Exception:  # a singular tangent: the caller splits the step
+        factors = lu_factor(ev[1])
+        if not factors[2]:  # a singular tangent: the caller splits the step
             return q, False, it, evals, ev
+        full = lu_solve(factors, res)
         if stall and rel and math.sqrt(full[2 * nf] ** 2 + full[2 * nf + 1] ** 2) > RUNAWAY_M:
             return q, False, it, evals, ev  # no stiffness left: runs away
         dq = limit(full, nf, rel)
@@ -459,7 +503,7 @@ def newton(q0: Any, inputs: Any, stall: bool, patient: bool) -> Any:
             trial = q + alpha * dq
             new = evaluate(trial, *inputs)
             evals += 1
-            if alpha <= MIN_DAMPING or _acceptable(tan, size, alpha, res, new, before, nf, rel):
+            if alpha <= MIN_DAMPING or _acceptable(factors, size, alpha, res, new, before, nf, rel):
                 break
             alpha *= 0.5
         q, ev = trial, new
