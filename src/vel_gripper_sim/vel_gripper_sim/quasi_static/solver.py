@@ -181,15 +181,22 @@ def _static_inputs(prob: Problem) -> tuple[Any, Any, FloatArray, int]:
 
 
 def kernel_inputs(prob: Problem, mem: Memory) -> tuple[Any, ...]:
-    """Everything :func:`kernel.evaluate` takes besides ``q``, for the load now set."""
+    """Everything :func:`kernel.evaluate` takes besides ``q``, for the load now set
+    (built with as few numpy calls as it takes: once a load step)."""
     hand, law, palm, m = _static_inputs(prob)
-    head = [prob.fingers[0].n, prob.n_free, float(prob.released), prob.k, prob.radius]
-    head += [prob.mu, prob.mass, prob.gravity, prob.rest_moment(), REGULARISATION, SLOP_M]
-    scal = np.concatenate((head, prob.support, prob.pull, prob.hold)).astype(float)
-    donor = mem.donor if len(mem.donor) else np.full(m, -1, dtype=np.int64)
-    memory = (mem.force, mem.finger_local, mem.object_local, donor.astype(np.int64))
-    stiff = np.array([NORMAL_STIFFNESS_N_M, STICK_STIFFNESS_N_M])
-    return scal, hand, law, palm, memory, stiff, m
+    n, nf = prob.fingers[0].n, prob.n_free
+    scal = np.empty(19)
+    scal[:11] = (n, nf, prob.released, prob.k, prob.radius, prob.mu, prob.mass, prob.gravity,
+                 prob.rest_moment(), REGULARISATION, SLOP_M)  # fmt: skip
+    scal[11:14], scal[14:16], scal[16:19] = prob.support, prob.pull, prob.hold
+    if len(mem.donor) != m:
+        mem.donor = np.full(m, -1, dtype=np.int64)
+    memory = (mem.force, mem.finger_local, mem.object_local, mem.donor)
+    return scal, hand, law, palm, memory, _STIFFNESS, m
+
+
+#: The kernel's normal and stick stiffness (N/m).
+_STIFFNESS = np.array([NORMAL_STIFFNESS_N_M, STICK_STIFFNESS_N_M])
 
 
 def contacts_of(ev: Evaluation) -> Contacts:
