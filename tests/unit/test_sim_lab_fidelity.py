@@ -73,15 +73,14 @@ def test_a_box_goes_to_dynamic_by_the_rule_and_dynamic_when_asked(fake_dynamic):
     row = po.pull_out_object(MODEL, block, 100e3, "full", PullSetup(law=LAW), fidelity="auto")
     assert row["fidelity"] == row["fidelity_chosen"] == DYNAMIC
     assert "round objects" in row["fidelity_reason"]
-    # Forced quasi-static still falls back where the fidelity declines the scene.
+    # Forced quasi-static answers it: the quasi-static fidelity models box objects.
     forced = po.pull_out_object(
         MODEL, block, 100e3, "full", PullSetup(law=LAW), fidelity="quasi_static"
     )
-    assert forced["fidelity"] == DYNAMIC
-    assert forced["fidelity_reason"].startswith("fell back to dynamic: UnsupportedSceneError")
+    assert forced["fidelity"] == QUASI_STATIC
     asked = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, fidelity="dynamic")
     assert asked["fidelity"] == DYNAMIC and asked["fidelity_reason"].startswith("asked for")
-    assert len(fake_dynamic) == 3
+    assert len(fake_dynamic) == 2
 
 
 def test_routed_falls_back_only_on_the_quasi_static_refusals():

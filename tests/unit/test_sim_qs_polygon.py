@@ -1,5 +1,5 @@
 """The polygon contact of the quasi-static fidelity (:mod:`.pairs`, the compiled
-:mod:`.kernel_polygon` / :mod:`.kernel_pair_terms` and their numpy oracle
+:mod:`.kernel_polygon` and its numpy oracle
 :mod:`.polygon` / :mod:`.polygon_terms`): the object's parts are pymunk's; the gap
 agrees with pymunk's collision depth; the kernel equals the oracle to 1e-12 of each
 quantity's scale on random states (box and two-part polygon objects, the fingers
@@ -17,11 +17,19 @@ import pytest
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.objects import PRESETS, ObjectSpec
-from vel_gripper_sim.quasi_static import kernel_pair_terms, pairs, polygon_terms, solver
+from vel_gripper_sim.quasi_static import (
+    QuasiStaticGrasp,
+    kernel_polygon,
+    pairs,
+    polygon_terms,
+    solver,
+)
 from vel_gripper_sim.quasi_static.geometry import finger_geometry
 from vel_gripper_sim.quasi_static.kernel_polygon import slot_geometry, to_body
 from vel_gripper_sim.quasi_static.solver import Memory, Problem
+from vel_gripper_sim.scenes import GRASP_PLANS, plan_scene
 from vel_gripper_sim.world import PALM_RADIUS_M
+from vel_gripper_sim.world_types import SceneConfig
 
 RTOL = 1e-12
 STATES = 40
@@ -171,7 +179,7 @@ def test_kernel_equals_the_numpy_oracle(
     for i in range(STATES):
         q, mem = random_state(prob, rng, i, slots)
         scal[14:16] = rng.normal(0.0, 5.0, 2)
-        got = kernel_pair_terms.evaluate(q, scal, hand, law_in, shapes, slots, mem, stiff)
+        got = kernel_polygon.evaluate(q, scal, hand, law_in, shapes, slots, mem, stiff)
         res, tan, geo, fr = polygon_terms.assemble(
             q, scal, hand, (law.wall_moment, law.stiffness), shapes, slots, mem, stiff, prob.hand
         )
@@ -228,13 +236,13 @@ def test_tangent_is_the_residuals_derivative(
     for i in range(12):
         q0, _ = random_state(prob, rng, i, slots)
         empty = pairs.empty_pair_memory(len(slots))
-        got = kernel_pair_terms.evaluate(q0, scal, hand, law_in, shapes, slots, empty, stiff)
+        got = kernel_polygon.evaluate(q0, scal, hand, law_in, shapes, slots, empty, stiff)
         got = (*got, q0[2 * prob.n_free :])
         mem = committed_memory(got, slots, rng)
         q = q0 + rng.normal(0.0, 1e-8, len(q0))
 
         def run(x: np.ndarray, mem: tuple[np.ndarray, ...] = mem) -> tuple[np.ndarray, ...]:
-            return kernel_pair_terms.evaluate(x, scal, hand, law_in, shapes, slots, mem, stiff)
+            return kernel_polygon.evaluate(x, scal, hand, law_in, shapes, slots, mem, stiff)
 
         base = run(q)
         tan = base[1] - solver.REGULARISATION * np.eye(len(q))
@@ -259,3 +267,31 @@ def test_tangent_is_the_residuals_derivative(
         kinds["sticking"] += int(np.sum(base[7] & ~base[10]))
         kinds["fingers"] += int(np.sum(base[7] & (slots[:, 7] == pairs.KIND_FINGERS)))
     assert tested >= 6 and all(v > 0 for v in kinds.values()), (tested, kinds)
+
+
+#: The dynamic fine reference's mean finger force (N) and the object's final height (m)
+#: in the block and plate holds (benchmarks/results/quasi_static.json, 2026-12-25).
+DYNAMIC_HOLD = {"block_202g": (4.1219, -0.036765), "plate_22g": (3.2590, -0.067004)}
+
+
+@pytest.mark.parametrize("obj", sorted(DYNAMIC_HOLD))
+def test_box_holds_agree_with_the_dynamic_reference(
+    model: FingerModel, law: FoldLaw, obj: str
+) -> None:
+    """The grasp plan closed on, let go and held quasi-statically: both fingers press
+    alike, within 1.5 % of the dynamic reference (measured: block +0.73 %, plate +1.30 %),
+    the object where the reference left it (within the goal's 0.5 mm; measured 0.03 and
+    0.01 mm)."""
+    plan = next(p for p in GRASP_PLANS if p.obj == obj)
+    spec, opening = plan_scene(model, plan)
+    g = QuasiStaticGrasp(model, SceneConfig(opening_m=opening, obj=spec), law)
+    g.set_mode(plan.mode)
+    g.close_on(plan.pressure_pa)
+    g.release_object()
+    st = g.state()
+    left, right = st.normal_force_n
+    assert left == pytest.approx(right, rel=1e-6)
+    force_n, height_m = DYNAMIC_HOLD[obj]
+    assert left == pytest.approx(force_n, rel=0.015)
+    assert abs(st.object_pose[1] - height_m) < 5e-4 and abs(st.object_pose[0]) < 1e-9
+    assert {c["body"] for c in st.contacts} == {"left", "right"}

@@ -89,9 +89,9 @@ def test_pull_out_matches_the_dynamic_pull_out(model: FingerModel, law: FoldLaw)
     assert force == pytest.approx(PULL_OUT_N, rel=PULL_OUT_RTOL)
 
 
-def test_box_objects_are_declined(model: FingerModel, law: FoldLaw) -> None:
-    cfg = SceneConfig(obj=PRESETS["block_202g"])
-    with pytest.raises(UnsupportedSceneError, match="round objects only"):
+def test_the_tension_only_lock_is_declined(model: FingerModel, law: FoldLaw) -> None:
+    cfg = SceneConfig(obj=PRESETS["block_202g"], lock_law="tension_only")
+    with pytest.raises(UnsupportedSceneError, match="only the rigid tendon lock"):
         QuasiStaticGrasp(model, cfg, law)
 
 

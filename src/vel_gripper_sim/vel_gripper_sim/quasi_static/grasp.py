@@ -28,7 +28,15 @@ from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.commit import commit, empty_memory, fingers_overlap
 from vel_gripper_sim.quasi_static.geometry import finger_geometry
-from vel_gripper_sim.quasi_static.solver import Memory, Problem, assemble, solve
+from vel_gripper_sim.quasi_static.polygon_solver import PolygonContact
+from vel_gripper_sim.quasi_static.solver import (
+    Contacts,
+    Memory,
+    Problem,
+    Solution,
+    assemble,
+    solve,
+)
 from vel_gripper_sim.resolution import segments_for_curvature
 from vel_gripper_sim.scenes import RAMP_STEP_PA
 from vel_gripper_sim.world import PALM_RADIUS_M
@@ -78,11 +86,8 @@ class QuasiStaticGrasp:
 
     def __init__(self, model: FingerModel, config: SceneConfig, law: FoldLaw | None = None) -> None:
         spec = config.obj
-        if spec is None or spec.shape not in ROUND_SHAPES:
-            raise UnsupportedSceneError(
-                f"object {spec and spec.shape!r}: the quasi-static fidelity models round "
-                "objects only (cylinder, ball); use the dynamic world"
-            )
+        if spec is None:
+            raise UnsupportedSceneError("no object: the quasi-static fidelity needs one")
         if config.lock_law != "rigid":
             raise UnsupportedSceneError(
                 f"lock_law {config.lock_law!r}: only the rigid tendon lock is modelled"
@@ -90,11 +95,12 @@ class QuasiStaticGrasp:
         self.model, self.config = model, config
         self.law = law or FoldLaw(model)
         dims = finger_dims(model)
-        radius = spec.extent_m[0] / 2.0
+        round_object = spec.shape in ROUND_SHAPES
+        radius = spec.extent_m[0] / 2.0 if round_object else 0.0
         k = (
             config.resolution.segments_per_fold
             if config.resolution is not None
-            else segments_for_curvature(dims, radius)
+            else segments_for_curvature(dims, spec.min_radius_m)
         )
         fingers = (
             finger_geometry(dims, k, 1, config.opening_m),
@@ -114,7 +120,10 @@ class QuasiStaticGrasp:
             support=np.array([0.0, -depth, 0.0]),
             palm=(np.array([-half, 0.0]), np.array([half, 0.0]), PALM_RADIUS_M),
         )
-        self.mem = empty_memory(self.prob)
+        #: A box or polygon object's contact (the fingers' with each other included);
+        #: None: the round object's (:mod:`.solver`, :mod:`.commit`).
+        self.polygon = None if round_object else PolygonContact(self.prob, spec)
+        self.mem = self.polygon.empty_memory(self.prob) if self.polygon else empty_memory(self.prob)
         self.q = np.zeros(self.prob.n_dof)
         self.mode = GripperMode.FULL
         self.iterations = 0
@@ -122,7 +131,7 @@ class QuasiStaticGrasp:
         self.evaluations = 0
         #: The last committed load step: (kind, size, change of q), for the predictor.
         self._trend: tuple[str, float, FloatArray] | None = None
-        self._contacts = commit(self.prob, solve(self.prob, self.q, self.mem), self.mem)
+        self._contacts = self._commit(self._solve(self.q))
 
     # -- inputs ---------------------------------------------------------------
     def set_mode(self, mode: GripperMode | str) -> None:
@@ -175,7 +184,8 @@ class QuasiStaticGrasp:
         self.prob.released = True
         self.prob.gravity = self.config.gravity_m_s2
         self.q = self._pack(phi, self.prob.support.copy())
-        res, _, _, _ = assemble(self.prob, self.q, self.mem)
+        assemble_at = self.polygon.assemble if self.polygon else assemble
+        res, _, _, _ = assemble_at(self.prob, self.q, self.mem)
         reaction = -res[2 * self.prob.n_free :]
         self._load(lambda a: setattr(self.prob, "hold", (1.0 - a) * reaction), "release", 1.0)
 
@@ -232,12 +242,12 @@ class QuasiStaticGrasp:
         """Solve at the load now set (a step ``load`` = (kind, size) of the load, for
         the predictor); commit and return True if it converged, held the object and
         left the fingers apart."""
-        sol = solve(self.prob, self._guess(load), self.mem, stall, patient)
+        sol = self._solve(self._guess(load), stall, patient)
         self.iterations += sol.iterations
         self.evaluations += sol.evaluations
         if not (sol.converged and self._held(sol.q)):
             return False
-        if fingers_overlap(self.prob, sol.geo["poses"]):
+        if self.polygon is None and fingers_overlap(self.prob, sol.geo["poses"]):
             raise UnsupportedSceneError(
                 f"the fingers touch each other at {self.prob.pressure_pa:.0f} Pa: "
                 "finger-finger contact is not modelled quasi-statically; use the dynamic world"
@@ -249,9 +259,19 @@ class QuasiStaticGrasp:
         # sticking or sliding as before.
         self._trend = (load[0], load[1], sol.q - self.q) if load is not None and same else None
         self.q = sol.q
-        self._contacts = commit(self.prob, sol, self.mem)
+        self._contacts = self._commit(sol)
         self.steps += 1
         return True
+
+    def _solve(self, q0: FloatArray, stall: bool = False, patient: bool = False) -> Solution:
+        """Damped Newton from ``q0`` with the object's contact model."""
+        run = self.polygon.solve if self.polygon else solve
+        return run(self.prob, q0, self.mem, stall, patient)
+
+    def _commit(self, sol: Solution) -> Contacts:
+        """Store a converged step's stick state; its contacts."""
+        store = self.polygon.commit if self.polygon else commit
+        return store(self.prob, sol, self.mem)
 
     def pull_out_force(
         self, max_pull_n: float, step_n: float = PULL_STEP_N, tol_n: float = PULL_TOL_N

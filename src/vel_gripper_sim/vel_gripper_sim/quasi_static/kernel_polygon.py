@@ -1,7 +1,10 @@
 """The quasi-static evaluation of a polygon object (and of the fingers touching each
 other), compiled: geometry of every slot of :mod:`.pairs` (a vertex against a convex
 outline), the friction return map, residual and tangent in one call (:func:`evaluate`,
-the same outputs as :func:`.kernel.evaluate`). Its numpy oracle is :mod:`.polygon`.
+the same outputs as :func:`.kernel.evaluate`). Its numpy oracles are :mod:`.polygon`
+and :mod:`.polygon_terms`. One file, with its own copies of the kernel's fold-law,
+pose and gravity helpers: numba's cache tracks a compiled function's own file only, so
+a cached caller in another file keeps an edited helper's old code.
 
 A slot's gap is the vertex's signed distance to the outline (inside: the deepest
 edge's, its normal the edge's), ``lambda = kappa_n max(0, -gap)`` as for the circle.
@@ -22,6 +25,62 @@ import numba
 import numpy as np
 
 from vel_gripper_sim.quasi_static.pairs import FAR_M
+
+
+@numba.njit(cache=True)
+def _interp(x: float, xp: Any, fp: Any) -> float:
+    """``np.interp`` at one point, numpy's formula (numba's own costs 0.7 us a call on
+    the 3143-point table: 56 us of a full-mode evaluation's 80, measured)."""
+    if x < xp[0]:
+        return float(fp[0])
+    if x >= xp[-1]:
+        return float(fp[-1])
+    j = np.searchsorted(xp, x, side="right") - 1
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    return float(slope * (x - xp[j]) + fp[j])
+
+
+@numba.njit(cache=True)
+def _wall_moment(phi: float, grid: Any, r_grid: Any, k_grid: Any) -> float:
+    """:meth:`FoldLaw.wall_moment`: the table, linear beyond it with its end slopes."""
+    if phi < grid[0]:
+        return float(r_grid[0] + k_grid[0] * (phi - grid[0]))
+    if phi > grid[-1]:
+        return float(r_grid[-1] + k_grid[-1] * (phi - grid[-1]))
+    return _interp(phi, grid, r_grid)
+
+
+@numba.njit(cache=True)
+def _poses(phi: Any, sign: Any, base_xy: Any, base_angle: float, anchor_x: Any) -> Any:
+    """Segment origins (x, y, angle), (2, n, 3): :meth:`HandGeometry.poses`."""
+    n = phi.shape[1]
+    out = np.empty((2, n, 3))
+    for f in range(2):
+        turn, parent = 0.0, base_angle
+        x, y = 0.0, 0.0  # summed apart from the base, in the oracle's order
+        for i in range(n):
+            turn += phi[f, i]
+            x += anchor_x[f, i] * math.cos(parent)
+            y += anchor_x[f, i] * math.sin(parent)
+            out[f, i, 0], out[f, i, 1] = base_xy[f, 0] + x, base_xy[f, 1] + y
+            out[f, i, 2] = parent = base_angle + sign[f] * turn
+    return out
+
+
+@numba.njit(cache=True)
+def _gravity(poses: Any, hand: Any, g: float, nf: int, res: Any) -> None:
+    """The segments' weights' moments about each free joint (:mod:`.kernel`'s copy)."""
+    sign, cog_x, cog_y, masses, mass_suffix = hand[0], hand[5], hand[6], hand[7], hand[8]
+    n = poses.shape[1]
+    lk = n - nf
+    for f in range(2):
+        acc = 0.0
+        for i in range(n - 1, -1, -1):
+            c, s = math.cos(poses[f, i, 2]), math.sin(poses[f, i, 2])
+            acc += -g * masses[f, i] * (poses[f, i, 0] + c * cog_x[f, i] - s * cog_y[f, i])
+            if i >= lk:
+                q_j = sign[f] * (acc + g * poses[f, i, 0] * mass_suffix[f, i])
+                res[f * nf + i - lk] += q_j
 
 
 @numba.njit(cache=True)
@@ -204,3 +263,167 @@ def pair_friction(
         sliding[a] = abs(trial) > cap
         ft[a] = sgn[a] * cap if sliding[a] else trial
     return touching, lam, ft, sliding, mu_c, sgn
+
+
+@numba.njit(cache=True)
+def _field(
+    code: int, x: float, y: float, poses: Any, pose: Any, sign: Any, nf: int, nd: int, out: Any
+) -> None:
+    """Add body ``code``'s velocity field at (x, y) to ``out`` (nd, 2): d(its material
+    point there)/dq; static bodies (mounts, palm, the object on its support) none."""
+    n = poses.shape[1]
+    lk = n - nf
+    if code < 2 * n:
+        f, seg = code // n, code % n
+        for j in range(min(seg - lk + 1, nf)):
+            px, py = poses[f, lk + j, 0], poses[f, lk + j, 1]
+            out[f * nf + j, 0] += -sign[f] * (y - py)
+            out[f * nf + j, 1] += sign[f] * (x - px)
+    elif code == 2 * n + 3 and nd > 2 * nf:
+        out[2 * nf, 0] += 1.0
+        out[2 * nf + 1, 1] += 1.0
+        out[2 * nf + 2, 0] += -(y - pose[1])
+        out[2 * nf + 2, 1] += x - pose[0]
+
+
+@numba.njit(cache=True)
+def _turn(code: int, n: int, nf: int, nd: int, sign: Any, out: Any) -> None:
+    """d(angle of body ``code``)/dq into ``out`` (nd,)."""
+    lk = n - nf
+    if code < 2 * n:
+        f, seg = code // n, code % n
+        for j in range(min(seg - lk + 1, nf)):
+            out[f * nf + j] = sign[f]
+    elif code == 2 * n + 3 and nd > 2 * nf:
+        out[2 * nf + 2] = 1.0
+
+
+@numba.njit(cache=True)
+def _geometric(
+    code: int,
+    sigma: float,
+    x: Any,
+    f: Any,
+    vv: Any,
+    poses: Any,
+    pose: Any,
+    sign: Any,
+    nf: int,
+    tan: Any,
+) -> None:
+    """Add ``-sigma d(V_r(x) . f)/dq_s`` of body ``code``'s fields ``V_r`` to ``tan``,
+    ``x`` moving as ``vv`` (the vertex body's field), ``f`` fixed in the world."""
+    n, nd = poses.shape[1], tan.shape[0]
+    lk = n - nf
+    if code < 2 * n:
+        fi, seg = code // n, code % n
+        for j in range(min(seg - lk + 1, nf)):
+            r = fi * nf + j
+            for s in range(nd):
+                wx, wy = vv[s, 0], vv[s, 1]
+                if fi * nf <= s < r:  # the pivot moves with the joints before it
+                    k = s - fi * nf
+                    dx = poses[fi, lk + j, 0] - poses[fi, lk + k, 0]
+                    dy = poses[fi, lk + j, 1] - poses[fi, lk + k, 1]
+                    wx, wy = wx + sign[fi] * dy, wy - sign[fi] * dx
+                tan[r, s] += -sigma * sign[fi] * (wx * f[1] - wy * f[0])
+    elif code == 2 * n + 3 and nd > 2 * nf:
+        r = 2 * nf + 2
+        for s in range(nd):
+            wx, wy = vv[s, 0], vv[s, 1]
+            if s == 2 * nf:
+                wx -= 1.0
+            elif s == 2 * nf + 1:
+                wy -= 1.0
+            tan[r, s] += -sigma * (wx * f[1] - wy * f[0])
+
+
+@numba.njit(cache=True)
+def _slot_terms(
+    a: int,
+    slots: Any,
+    poses: Any,
+    pose: Any,
+    geo: Any,
+    fr: Any,
+    sign: Any,
+    nf: int,
+    stiff: Any,
+    res: Any,
+    tan: Any,
+) -> None:
+    """Add one touching slot's generalised force and stiffness."""
+    _, lam, ft, sliding, mu_c, sgn = fr
+    normal, point = geo[1], geo[2]
+    nd, n = len(res), poses.shape[1]
+    nx, ny, x, y = normal[a, 0], normal[a, 1], point[a, 0], point[a, 1]
+    va, vb = np.zeros((nd, 2)), np.zeros((nd, 2))
+    _field(slots[a, 0], x, y, poses, pose, sign, nf, nd, va)
+    _field(slots[a, 1], x, y, poses, pose, sign, nf, nd, vb)
+    jn = (va[:, 0] - vb[:, 0]) * nx + (va[:, 1] - vb[:, 1]) * ny
+    jt = -(va[:, 0] - vb[:, 0]) * ny + (va[:, 1] - vb[:, 1]) * nx
+    om = np.zeros(nd)
+    edge_body = slots[a, 1] if slots[a, 2] == 1 else slots[a, 0]
+    _turn(edge_body, n, nf, nd, sign, om)
+    kt = 0.0 if sliding[a] else stiff[1]
+    slide = stiff[0] * mu_c[a] * sgn[a] if sliding[a] else 0.0
+    for r in range(nd):
+        if jn[r] == 0.0 and jt[r] == 0.0:
+            continue
+        res[r] += jn[r] * lam[a] + jt[r] * ft[a]
+        for col in range(nd):
+            tan[r, col] += jn[r] * (stiff[0] * jn[col] + ft[a] * om[col]) + jt[r] * (
+                kt * jt[col] + slide * jn[col] - lam[a] * om[col]
+            )
+    f = np.array([lam[a] * nx - ft[a] * ny, lam[a] * ny + ft[a] * nx])  # on a
+    vv = va if slots[a, 2] == 1 else vb
+    xy = np.array([x, y])
+    _geometric(slots[a, 0], 1.0, xy, f, vv, poses, pose, sign, nf, tan)
+    _geometric(slots[a, 1], -1.0, xy, f, vv, poses, pose, sign, nf, tan)
+
+
+@numba.njit(cache=True)
+def evaluate(
+    q: Any, scal: Any, hand: Any, law: Any, shapes: Any, slots: Any, mem: Any, stiff: Any
+) -> Any:
+    """Residual, tangent ``-dR/dq`` and every slot's geometry and contact at ``q``.
+
+    ``scal``, ``hand``, ``law``, ``stiff``: as :func:`.kernel.evaluate`'s (the radius
+    unused). ``shapes``: the boxes' body-frame corners (2 n, 4, 2), the mounts' world
+    corners (2, 4, 2), the object's parts (P, V, 2) and their vertex counts, the palm
+    (ax, ay, bx, by, radius), the friction per slot kind. ``slots``: :mod:`.pairs`'s
+    table. ``mem``: per slot stick force, a's and b's material points, donor."""
+    n, nf, released, k = int(scal[0]), int(scal[1]), scal[2] > 0.0, scal[3]
+    mass, g, rest, reg, slop = scal[6], scal[7], scal[8], scal[9], scal[10]
+    nd = 2 * nf + (3 if released else 0)
+    lk = n - nf
+    phi = np.zeros((2, n))
+    phi[0, lk:] = q[:nf]
+    phi[1, lk:] = q[nf : 2 * nf]
+    pose = q[2 * nf : 2 * nf + 3] if released else scal[11:14]
+    poses = _poses(phi, hand[0], hand[1], hand[9][0], hand[2])
+    boxes = _box_corners(poses, shapes[0], shapes[1])
+    obj = _object_world(shapes[2], pose)
+    geo = slot_geometry(boxes, obj, shapes[3], shapes[4], slots, n)
+    res, tan = np.zeros(nd), np.zeros((nd, nd))
+    grid, r_grid, k_grid = law
+    for f in range(2):
+        for j in range(nf):
+            fold = k * phi[f, lk + j]  # a joint takes 1/k of its fold's angle
+            res[f * nf + j] = rest - _wall_moment(fold, grid, r_grid, k_grid)
+            tan[f * nf + j, f * nf + j] = k * _interp(fold, grid, k_grid)
+    if g != 0.0:
+        _gravity(poses, hand, g, nf, res)
+    if released:
+        res[2 * nf] += scal[14]
+        res[2 * nf + 1] += scal[15] - mass * g
+        for i in range(3):
+            res[2 * nf + i] += scal[16 + i]
+    fr = pair_friction(poses, pose, geo, mem, shapes[5], slots, stiff, slop)
+    for a in range(len(slots)):
+        if fr[0][a]:
+            _slot_terms(a, slots, poses, pose, geo, fr, hand[0], nf, stiff, res, tan)
+    for i in range(nd):
+        tan[i, i] += reg
+    edge = np.zeros(len(slots))
+    return res, tan, poses, geo[0], geo[1], geo[2], edge, fr[0], fr[1], fr[2], fr[3], fr[4], fr[5]

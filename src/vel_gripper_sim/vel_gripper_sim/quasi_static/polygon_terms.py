@@ -1,5 +1,5 @@
 """The numpy oracle of the polygon evaluation's residual and tangent
-(:func:`.kernel_pair_terms.evaluate`): the same formulation (:mod:`.kernel_polygon`'s
+(:func:`.kernel_polygon.evaluate`): the same formulation (its
 module doc) as matrix products over the touching slots. Used by the tests only."""
 
 from __future__ import annotations

@@ -1,0 +1,188 @@
+"""One equilibrium with a polygon object (:mod:`.pairs`' slots, the fingers touching each
+other included): the compiled :func:`.kernel_polygon.evaluate` under the same damped
+Newton as the round object's (:func:`.kernel.newton`'s steps, limits, damping and
+tests, the compiled helpers called from a Python loop), and the commit of a converged
+step's stick state with its hand-over across a hinge.
+
+:class:`PolygonContact` gives :class:`.grasp.QuasiStaticGrasp` the calls the round
+object's modules give it (``solve``, ``commit``, ``assemble``, ``empty_memory``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.quasi_static import kernel, kernel_polygon, pairs
+from vel_gripper_sim.quasi_static.geometry import FloatArray
+from vel_gripper_sim.quasi_static.solver import (
+    CONE_INSET,
+    Contacts,
+    Geometry,
+    Memory,
+    Problem,
+    Solution,
+    kernel_inputs,
+)
+
+
+class PolygonContact:
+    """The slots of one problem's object and fingers, and their evaluation."""
+
+    def __init__(self, prob: Problem, spec: ObjectSpec) -> None:
+        n = prob.fingers[0].n
+        parts, counts = pairs.object_parts(spec)
+        assert prob.palm is not None
+        self.n = n
+        self.slots = pairs.slot_table(n, counts, parts.shape[1], fingers=True)
+        self.shapes = pairs.kernel_shapes(prob.hand, parts, counts, prob.palm, spec.friction)
+        self.neighbours = _neighbours(self.slots, n)
+        #: Slots whose force counts as the finger's on the object (not finger on finger).
+        self.on_object = self.slots[:, pairs.KIND] != pairs.KIND_FINGERS
+
+    def empty_memory(self, prob: Problem) -> Memory:
+        """No friction carried on any slot."""
+        force, a_local, b_local, donor = pairs.empty_pair_memory(len(self.slots))
+        return Memory(force, a_local, b_local, donor)
+
+    def evaluate(self, prob: Problem, q: FloatArray, mem: Memory) -> tuple[Any, ...]:
+        """The kernel's outputs at ``q``."""
+        scal, hand, law, _, _, stiff, _ = kernel_inputs(prob, _circle_memory(prob))
+        memory = (mem.force, mem.finger_local, mem.object_local, mem.donor)
+        args = (scal, hand, law, self.shapes, self.slots, memory, stiff)
+        return tuple(kernel_polygon.evaluate(np.asarray(q, dtype=float), *args))
+
+    def assemble(
+        self, prob: Problem, q: FloatArray, mem: Memory
+    ) -> tuple[FloatArray, FloatArray, Contacts, Geometry]:
+        """Residual, tangent, the contacts on the object and the geometry at ``q``."""
+        ev = self.evaluate(prob, q, mem)
+        return ev[0], ev[1], self.contacts_of(ev), self.geometry_of(ev)
+
+    def contacts_of(self, ev: tuple[Any, ...]) -> Contacts:
+        """The touching slots on the object, each named by its finger-side body (a)."""
+        idx = np.flatnonzero(ev[7] & self.on_object)
+        return Contacts(
+            self.slots[idx, pairs.A],
+            ev[5][idx],
+            ev[4][idx],
+            ev[8][idx],
+            ev[9][idx],
+            ev[10][idx],
+            ev[11][idx],
+            np.zeros(len(idx)),
+        )
+
+    def geometry_of(self, ev: tuple[Any, ...]) -> Geometry:
+        """Segment poses and every slot's gap, normal, vertex, touching and forces."""
+        keys = ("poses", "gap", "normal", "point", "touching", "lam", "ft", "sliding")
+        return dict(
+            zip(keys, (ev[2], ev[3], ev[4], ev[5], ev[7], ev[8], ev[9], ev[10]), strict=True)
+        )
+
+    def solve(
+        self, prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False, patient: bool = False
+    ) -> Solution:
+        """Damped Newton from ``q0``, as :func:`.kernel.newton` (its docstring)."""
+        q, ok, iterations, evals, ev = _newton(
+            lambda x: self.evaluate(prob, x, mem), np.array(q0, dtype=float), prob, stall, patient
+        )
+        return Solution(q, ok, iterations, evals, self.contacts_of(ev), self.geometry_of(ev))
+
+    def commit(self, prob: Problem, sol: Solution, mem: Memory) -> Contacts:
+        """Store the converged step's stick forces and every slot's material points in
+        ``mem``; an idle slot next to a touching one (the same object vertex on the
+        neighbouring segment) inherits its stick state."""
+        geo = sol.geo
+        _, pose = prob.split(sol.q)
+        poses, normal, point = geo["poses"], geo["normal"], geo["point"]
+        ft = np.where(geo["sliding"], (1.0 - CONE_INSET) * geo["ft"], geo["ft"])
+        ft = np.where(geo["touching"], ft, 0.0)
+        mem.force[:] = ft[:, None] * np.column_stack((-normal[:, 1], normal[:, 0]))
+        for col, side in ((mem.finger_local, pairs.A), (mem.object_local, pairs.B)):
+            for i, code in enumerate(self.slots[:, side]):
+                col[i] = kernel_polygon.to_body(int(code), poses, pose, *point[i])
+        mem.donor[:] = -1
+        touching = geo["touching"]
+        for a in np.argsort(-geo["lam"], kind="stable"):
+            if not touching[a]:
+                break
+            for idle in self.neighbours[a]:
+                if idle < 0 or touching[idle] or mem.donor[idle] >= 0:
+                    continue
+                mem.donor[idle] = a
+                mem.force[idle] = mem.force[a]
+                mem.object_local[idle] = mem.object_local[a]
+                code = int(self.slots[idle, pairs.A])
+                mem.finger_local[idle] = kernel_polygon.to_body(code, poses, pose, *point[a])
+        return sol.contacts
+
+
+def _circle_memory(prob: Problem) -> Memory:
+    """A placeholder memory for :func:`.solver.kernel_inputs` (its memory is not used)."""
+    cache = prob.__dict__.get("_placeholder_memory")
+    if cache is None:
+        m = 2 * prob.fingers[0].n + 3
+        cache = Memory(np.zeros((m, 2)), np.zeros((m, 2)), np.zeros((m, 2)))
+        prob.__dict__["_placeholder_memory"] = cache
+    return cache  # type: ignore[no-any-return]
+
+
+def _neighbours(slots: Any, n: int) -> Any:
+    """Per slot, the slots of the same object vertex against the neighbouring segments
+    of the same finger (-1: none): where a contact passing over a hinge goes."""
+    out = np.full((len(slots), 2), -1, dtype=np.int64)
+    index = {
+        (int(s[pairs.OUTLINE_BODY]), int(s[pairs.VERTEX_INDEX])): i
+        for i, s in enumerate(slots)
+        if s[pairs.VERTEX_BODY] == 2 * n + 3 and s[pairs.OUTLINE_BODY] < 2 * n
+    }
+    for (box, vertex), i in index.items():
+        f, seg = divmod(box, n)
+        for j, nb in enumerate((seg - 1, seg + 1)):
+            if 0 <= nb < n:
+                out[i, j] = index.get((f * n + nb, vertex), -1)
+    return out
+
+
+def _newton(
+    evaluate: Any, q: FloatArray, prob: Problem, stall: bool, patient: bool
+) -> tuple[FloatArray, bool, int, int, tuple[Any, ...]]:
+    """:func:`.kernel.newton`'s loop, the evaluation passed in."""
+    nf, rel = prob.n_free, prob.released
+    ev, evals = evaluate(q), 1
+    history = np.zeros(kernel.MAX_ITERATIONS)
+    for it in range(kernel.MAX_ITERATIONS):
+        res, before = ev[0], ev[7]
+        if kernel.converged(res, nf, rel):
+            return q, True, it, evals, ev
+        tan = kernel.lu_factor(ev[1])
+        if not tan[2]:
+            return q, False, it, evals, ev
+        full = kernel.lu_solve(tan, res)
+        if stall and rel and math.hypot(full[2 * nf], full[2 * nf + 1]) > kernel.RUNAWAY_M:
+            return q, False, it, evals, ev
+        dq = kernel.limit(full, nf, rel)
+        size = kernel.step_norm(dq, nf, rel)
+        history[it] = size
+        back = it - kernel.STALL_ITERATIONS
+        if stall and back >= 0 and size > kernel.STALL_RATIO * history[back]:
+            return q, False, it, evals, ev
+        back = it - kernel.SLOW_ITERATIONS
+        if back >= 0 and size > kernel.SLOW_RATIO * history[back] and not (stall or patient):
+            return q, False, it, evals, ev
+        alpha, trial, new = 1.0, q, ev
+        for _ in range(kernel.STALL_HALVINGS if stall else kernel.MAX_HALVINGS):
+            trial = q + alpha * dq
+            new = evaluate(trial)
+            evals += 1
+            if alpha <= kernel.MIN_DAMPING or kernel._acceptable(
+                tan, size, alpha, res, new, before, nf, rel
+            ):
+                break
+            alpha *= 0.5
+        q, ev = trial, new
+    return q, bool(kernel.converged(ev[0], nf, rel)), kernel.MAX_ITERATIONS, evals, ev
