@@ -33,7 +33,9 @@ import argparse
 import json
 import math
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -328,20 +330,21 @@ def pull_outs(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
     for d, p, mode in QUICK_PULL_CASES if quick else PULL_CASES:
         cfg = replace(ramp_grasp_config(model, 0.8), opening_m=d + 2 * PULL_CLEARANCE_M)
         cfg = replace(cfg, obj=replace(pull_cylinder(d), depth_m=table_top_depth_m(model, d)))
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         grasp = QuasiStaticGrasp(model, cfg, law)
         grasp.set_mode(mode)
         grasp.close_on(p)
         grasp.release_object()
         closed = time.perf_counter()
         qs_force = grasp.pull_out_force(PULL_MAX_N)
-        qs_wall = time.perf_counter() - start
+        qs_wall, qs_cpu = time.perf_counter() - start, time.process_time() - cpu
         row: dict[str, Any] = {
             "diameter_mm": d * 1e3,
             "pressure_kpa": p / 1e3,
             "mode": mode,
             "quasi_static_n": qs_force,
             "quasi_static_wall_ms": 1e3 * qs_wall,
+            "quasi_static_cpu_ms": 1e3 * qs_cpu,
             "quasi_static_search_wall_ms": 1e3 * (qs_wall - (closed - start)),
             "quasi_static_evaluations": grasp.evaluations,
         }
@@ -418,6 +421,44 @@ def chart(out: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+def first_use(model: Any, law: FoldLaw) -> dict[str, float]:
+    """Wall and CPU time (s) of the quasi-static fidelity's first use in a process: a
+    closing step, the release and a pull, which call every compiled function (numba
+    compiles them, or loads them from its cache)."""
+    start, cpu = time.perf_counter(), time.process_time()
+    grasp = QuasiStaticGrasp(model, ramp_grasp_config(model, 0.8), law)
+    grasp.close_on(RAMP_STEP_PA)
+    grasp.release_object()
+    grasp.set_object_force(0.0, -0.1)
+    return {"wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu}
+
+
+def start_up(quick: bool) -> dict[str, Any]:
+    """The compiled kernel's start-up, each in a fresh process: cold (an empty numba
+    cache, as in a fresh clone: it compiles; not in --quick, ~50 s wall here) and warm
+    (the cache filled). Every timing after this is taken after this process's own
+    first use."""
+    out: dict[str, Any] = {}
+    code = (
+        "import json, quasi_static as b; from vel_gripper_model import FingerModel; "
+        "from vel_gripper_sim.fold_law import FoldLaw; m = FingerModel(); "
+        "print(json.dumps(b.first_use(m, FoldLaw(m))))"
+    )
+    labels = ("warm_cache",) if quick else ("cold_compile", "warm_cache")
+    with tempfile.TemporaryDirectory() as cache:
+        for label in labels:
+            run = subprocess.run(
+                [sys.executable, "-c", code],
+                cwd=Path(__file__).resolve().parent,
+                env=os.environ | ({"NUMBA_CACHE_DIR": cache} if not quick else {}),
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+            out[label] = json.loads(run.stdout.splitlines()[-1])
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
@@ -432,6 +473,7 @@ def main(argv: list[str] | None = None) -> int:
         "machine": machine_info(),
         "load_average_at_start": os.getloadavg(),
         "quick": args.quick,
+        "quasi_static_start_up": start_up(args.quick) | {"this_process": first_use(model, law)},
         "contact_scenes": contact_scenes(model, law, args.quick),
         "friction_study": friction_study(model, law, args.quick),
         "pull_out": pull_outs(model, law, args.quick),
