@@ -427,3 +427,33 @@ def evaluate(
         tan[i, i] += reg
     edge = np.zeros(len(slots))
     return res, tan, poses, geo[0], geo[1], geo[2], edge, fr[0], fr[1], fr[2], fr[3], fr[4], fr[5]
+
+
+@numba.njit(cache=True)
+def commit_slots(
+    poses: Any, pose: Any, ev: Any, slots: Any, neighbours: Any, inset: float, mem: Any
+) -> None:
+    """Store a converged state's (``ev``: normal, vertex, touching, normal force,
+    friction force and sliding of every slot, from :func:`evaluate`) stick forces, a
+    sliding one ``inset`` inside the cone, and every slot's vertex in a's and b's frames
+    in ``mem``; an idle slot next to a touching one (``neighbours``: the same object
+    vertex on the neighbouring segments) inherits its stick state, the stronger first."""
+    force, a_local, b_local, donor = mem
+    normal, point, touching, lam, ft, sliding = ev
+    for i in range(len(slots)):
+        f = ft[i] * (1.0 - inset) if sliding[i] else ft[i]
+        f = f if touching[i] else 0.0
+        force[i, 0], force[i, 1] = -f * normal[i, 1], f * normal[i, 0]
+        a_local[i] = to_body(slots[i, 0], poses, pose, point[i, 0], point[i, 1])
+        b_local[i] = to_body(slots[i, 1], poses, pose, point[i, 0], point[i, 1])
+    donor[:] = -1
+    for a in np.argsort(-lam, kind="mergesort"):
+        if not touching[a]:
+            break
+        for idle in neighbours[a]:
+            if idle < 0 or touching[idle] or donor[idle] >= 0:
+                continue
+            donor[idle] = a
+            force[idle] = force[a]
+            b_local[idle] = b_local[a]
+            a_local[idle] = to_body(slots[idle, 0], poses, pose, point[a, 0], point[a, 1])

@@ -94,30 +94,15 @@ class PolygonContact:
 
     def commit(self, prob: Problem, sol: Solution, mem: Memory) -> Contacts:
         """Store the converged step's stick forces and every slot's material points in
-        ``mem``; an idle slot next to a touching one (the same object vertex on the
-        neighbouring segment) inherits its stick state."""
-        geo = sol.geo
+        ``mem`` (:func:`.kernel_polygon.commit_slots`, with the hand-over)."""
         _, pose = prob.split(sol.q)
-        poses, normal, point = geo["poses"], geo["normal"], geo["point"]
-        ft = np.where(geo["sliding"], (1.0 - CONE_INSET) * geo["ft"], geo["ft"])
-        ft = np.where(geo["touching"], ft, 0.0)
-        mem.force[:] = ft[:, None] * np.column_stack((-normal[:, 1], normal[:, 0]))
-        for col, side in ((mem.finger_local, pairs.A), (mem.object_local, pairs.B)):
-            for i, code in enumerate(self.slots[:, side]):
-                col[i] = kernel_polygon.to_body(int(code), poses, pose, *point[i])
-        mem.donor[:] = -1
-        touching = geo["touching"]
-        for a in np.argsort(-geo["lam"], kind="stable"):
-            if not touching[a]:
-                break
-            for idle in self.neighbours[a]:
-                if idle < 0 or touching[idle] or mem.donor[idle] >= 0:
-                    continue
-                mem.donor[idle] = a
-                mem.force[idle] = mem.force[a]
-                mem.object_local[idle] = mem.object_local[a]
-                code = int(self.slots[idle, pairs.A])
-                mem.finger_local[idle] = kernel_polygon.to_body(code, poses, pose, *point[a])
+        memory = (mem.force, mem.finger_local, mem.object_local, mem.donor)
+        geo = sol.geo
+        ev = tuple(geo[k] for k in ("normal", "point", "touching", "lam", "ft", "sliding"))
+        kernel_polygon.commit_slots(
+            geo["poses"], np.ascontiguousarray(pose, dtype=float), ev, self.slots, self.neighbours,
+            CONE_INSET, memory,
+        )  # fmt: skip
         return sol.contacts
 
 
