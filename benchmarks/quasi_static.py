@@ -62,7 +62,11 @@ from _scenes import (
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.lab.pull_out import PULL_MAX_N, pull_out_force
-from vel_gripper_sim.quasi_static import QuasiStaticGrasp, UnsupportedSceneError
+from vel_gripper_sim.quasi_static import (
+    NoEquilibriumError,
+    QuasiStaticGrasp,
+    UnsupportedSceneError,
+)
 from vel_gripper_sim.resolution import Resolution
 from vel_gripper_sim.scenes import (
     GRASP_PLANS,
@@ -149,6 +153,8 @@ def quasi_static_run(
                 solved[i] = solved[-1]
     except UnsupportedSceneError as exc:
         return {"declined": str(exc), "fallback": "dynamic"}
+    except NoEquilibriumError as exc:  # the lab falls back to dynamic on it too
+        return {"declined": f"no equilibrium: {exc}", "fallback": "dynamic"}
     wall = time.perf_counter() - start
     cpu = time.process_time() - cpu
     at = np.array(sorted(solved))
@@ -430,6 +436,11 @@ def first_use(model: Any, law: FoldLaw) -> dict[str, float]:
     grasp.close_on(RAMP_STEP_PA)
     grasp.release_object()
     grasp.set_object_force(0.0, -0.1)
+    # A box object runs the polygon contact's compiled code.
+    box = contact_scene(model, f"hold {GRASP_PLANS[0].obj}", None)
+    grasp = QuasiStaticGrasp(model, box.config, law)
+    grasp.set_mode(box.mode)
+    grasp.close_on(RAMP_STEP_PA)
     return {"wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu}
 
 
