@@ -133,6 +133,24 @@ def _neighbours(slots: Any, n: int) -> Any:
     return out
 
 
+#: A Newton step that would close a slot deeper than this (m; 10 N at the penalty) is cut
+#: to close it this deep. Without it a fingertip corner first touching the knife's flat
+#: face went from 88 N of overlap to out of contact and back every iteration (the
+#: closing failed at 72.9 kPa): the step from 88 N, 0.45 mrad, misses the contact by
+#: its second-order term, 5 nm, more than the light contact's whole overlap.
+NEW_CONTACT_DEPTH_M = 1e-6
+
+
+def _to_contact(gap: FloatArray, trial_gap: FloatArray) -> float:
+    """The fraction of a step that closes every slot open before it at most
+    NEW_CONTACT_DEPTH_M deep (the gaps taken linear along the step); 1: none deeper."""
+    closing = (gap >= 0.0) & (trial_gap < -NEW_CONTACT_DEPTH_M)
+    if not np.any(closing):
+        return 1.0
+    g0, g1 = gap[closing], trial_gap[closing]
+    return float(np.min((g0 + NEW_CONTACT_DEPTH_M) / (g0 - g1)))
+
+
 def _newton(
     evaluate: Any, q: FloatArray, prob: Problem, stall: bool, patient: bool
 ) -> tuple[FloatArray, bool, int, int, tuple[Any, ...]]:
@@ -164,6 +182,12 @@ def _newton(
             trial = q + alpha * dq
             new = evaluate(trial)
             evals += 1
+            reach = _to_contact(ev[3], new[3]) if alpha == 1.0 else 1.0
+            if reach < 1.0:  # stop where a new contact closes: its stiffness is unknown
+                trial = q + reach * dq
+                new = evaluate(trial)
+                evals += 1
+                break
             if alpha <= kernel.MIN_DAMPING or kernel._acceptable(
                 tan, size, alpha, res, new, before, nf, rel
             ):
