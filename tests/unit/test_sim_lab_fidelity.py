@@ -155,7 +155,7 @@ def test_a_round_conformity_sample_is_pressed_quasi_statically(monkeypatch):
 def test_every_hold_is_dynamic_and_says_what_the_rule_chose():
     rows = {plan.obj: grasp_module._fidelity(MODEL, plan) for plan in GRASP_PLANS}
     assert {r["fidelity"] for r in rows.values()} == {DYNAMIC}
-    assert rows["block_202g"]["fidelity_chosen"] == DYNAMIC
+    assert rows["block_202g"]["fidelity_chosen"] == QUASI_STATIC  # boxes are modelled
     assert rows["spray_bottle_435g"]["fidelity_chosen"] == QUASI_STATIC
     assert all(r["fidelity_reason"].startswith("holds are dynamic") for r in rows.values())
     assert fidelity_count(list(rows.values()))["fell_back"] == 0

@@ -48,8 +48,7 @@ def test_fast_inputs_go_dynamic(model: FingerModel, law: FoldLaw) -> None:
 @pytest.mark.parametrize(
     ("config", "why"),
     [
-        (SceneConfig(obj=PRESETS["block_202g"]), "only round objects"),
-        (SceneConfig(), "only round objects"),
+        (SceneConfig(), "no object"),
         (SceneConfig(obj=CYLINDER, lock_law="tension_only"), "only the rigid lock"),
     ],
 )
@@ -59,3 +58,14 @@ def test_what_it_does_not_model_goes_dynamic(
     choice = choose_fidelity(model, config, "tip", law)
     assert choice.fidelity == DYNAMIC
     assert why in choice.reason
+
+
+def test_box_holds_are_quasi_static_and_their_pull_outs_dynamic(
+    model: FingerModel, law: FoldLaw
+) -> None:
+    config = SceneConfig(obj=PRESETS["block_202g"])
+    hold = choose_fidelity(model, config, "full", law)
+    assert hold.fidelity == QUASI_STATIC
+    assert (hold.expected_force_error_pct, hold.expected_position_error_mm) == (1.3, 0.65)
+    pull = choose_fidelity(model, config, "full", law, pull_out=True)
+    assert pull.fidelity == DYNAMIC and "round objects only" in pull.reason

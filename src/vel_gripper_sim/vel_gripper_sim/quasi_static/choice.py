@@ -7,10 +7,12 @@ quasi-statically when its first bending mode, at physical inertia and the scene'
 segments per fold, is at least ``QS_MODE_RATIO`` (10) times faster than the input's
 corner ``1/tau`` (the regulator lag, ``resolution.INPUT_TAU_S``, 0.15 s; a pull ramp is
 slower still: the lab's 5 N/s adds 1 N in 0.2 s). The default finger has ``omega_1 tau``
-= 15. Declined outright: objects that are not round, the ``tension_only`` lock. Fingers
-touching each other are found only while solving (``UnsupportedSceneError``), and so is
-a load path past a limit point (``NoEquilibriumError``): the caller falls back then (the
-lab: ``vel_gripper_sim.lab.fidelity``).
+= 15. Declined outright: no object, the ``tension_only`` lock, and the pull-out of an
+object that is not round (not yet validated against the dynamic pull). Fingers touching
+each other beside a round object are found only while solving
+(``UnsupportedSceneError``), and so is a load path past a limit point
+(``NoEquilibriumError``): the caller falls back then (the lab:
+``vel_gripper_sim.lab.fidelity``).
 """
 
 from __future__ import annotations
@@ -36,6 +38,9 @@ DYNAMIC = "dynamic"
 #: friction-held tip-mode grasp reads 2.5 % below pymunk (0.32 % from MuJoCo's reference).
 EXPECTED_ERROR_FULL = (0.4, 0.25)
 EXPECTED_ERROR_TIP_FRICTION = (2.5, 0.01)
+#: A box or polygon object's hold, measured on the same benchmark (block, plate and knife
+#: holds: +0.7 to +1.3 % a finger, 0.01-0.62 mm).
+EXPECTED_ERROR_BOX = (1.3, 0.65)
 #: A pull-out's limit load against the lab's dynamic pull (5 N/s, escape at 10 mm),
 #: measured on the same benchmark: -3.4 to +3.8 % (tip 20/30 mm, full 30 mm, 100 kPa);
 #: the escape is a limit load, so no position error applies.
@@ -66,9 +71,14 @@ def choose_fidelity(
     scene is a pull-out (the lab's 5 N/s pull, slower than the regulator lag it is
     judged against), so the error expected is the limit load's."""
     spec = config.obj
-    if spec is None or spec.shape not in ROUND_SHAPES:
-        shape = None if spec is None else spec.shape
-        return FidelityChoice(DYNAMIC, f"object {shape!r}: only round objects are modelled")
+    if spec is None:
+        return FidelityChoice(DYNAMIC, "no object: only a held object is modelled")
+    round_object = spec.shape in ROUND_SHAPES
+    if pull_out and not round_object:
+        return FidelityChoice(
+            DYNAMIC,
+            f"object {spec.shape!r}: pull-outs are validated for round objects only",
+        )
     if config.lock_law != "rigid":
         return FidelityChoice(DYNAMIC, f"lock_law {config.lock_law!r}: only the rigid lock")
     law = law or FoldLaw(model)
@@ -76,7 +86,7 @@ def choose_fidelity(
     k = (
         config.resolution.segments_per_fold
         if config.resolution is not None
-        else segments_for_curvature(dims, spec.extent_m[0] / 2.0)
+        else segments_for_curvature(dims, spec.min_radius_m)
     )
     omega_1 = first_mode_rad_s(law, dims, k, 1.0)
     ratio = omega_1 * input_tau_s
@@ -88,6 +98,8 @@ def choose_fidelity(
         )
     tip = GripperMode(mode) == GripperMode.TIP and spec.friction > 0.0
     force, position_mm = EXPECTED_ERROR_TIP_FRICTION if tip else EXPECTED_ERROR_FULL
+    if not round_object:
+        force, position_mm = EXPECTED_ERROR_BOX
     position: float | None = position_mm
     if pull_out:
         force, position = EXPECTED_ERROR_PULL_OUT_PCT, None
