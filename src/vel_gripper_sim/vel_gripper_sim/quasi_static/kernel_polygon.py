@@ -24,7 +24,10 @@ from typing import Any
 import numba
 import numpy as np
 
-from vel_gripper_sim.quasi_static.pairs import FAR_M
+#: A vertex farther than this (m) outside an outline's bounding box is not measured: its
+#: gap reads FAR_M (never touching; the fingers' boxes make ~1,000 such slots). Defined
+#: here, beside the compiled code that freezes it (numba's cache tracks this file only).
+FAR_M = 1e-3
 
 
 @numba.njit(cache=True)

@@ -34,9 +34,6 @@ IntArray = NDArray[np.int64]
 A, B, VERTEX_ON_A, VERTEX_BODY, VERTEX_INDEX, OUTLINE_BODY, OUTLINE_INDEX, KIND = range(8)
 #: Friction kinds: the object's on a finger or mount, none (the palm), finger on finger.
 KIND_OBJECT, KIND_NONE, KIND_FINGERS = 0, 1, 2
-#: A vertex farther than this (m) outside an outline's bounding box is not measured: its
-#: gap reads FAR_M (never touching; the fingers' 2 n + 2 boxes make ~2,000 such pairs).
-FAR_M = 1e-3
 
 
 def object_parts(spec: ObjectSpec) -> tuple[FloatArray, IntArray]:

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vel_gripper_sim.quasi_static.geometry import FloatArray, perp
-from vel_gripper_sim.quasi_static.pairs import FAR_M
+from vel_gripper_sim.quasi_static.kernel_polygon import FAR_M
 
 IntArray = NDArray[np.int64]
 
