@@ -446,8 +446,8 @@ def first_use(model: Any, law: FoldLaw) -> dict[str, float]:
 
 def start_up(quick: bool) -> dict[str, Any]:
     """The compiled kernel's start-up, each in a fresh process: cold (an empty numba
-    cache, as in a fresh clone: it compiles; not in --quick, ~50 s wall here) and warm
-    (the cache filled). Every timing after this is taken after this process's own
+    cache, as in a fresh clone: it compiles, ~80 s wall here) and warm (that cache
+    filled); not in --quick. Every timing after this is taken after this process's own
     first use."""
     out: dict[str, Any] = {}
     code = (
@@ -455,13 +455,13 @@ def start_up(quick: bool) -> dict[str, Any]:
         "from vel_gripper_sim.fold_law import FoldLaw; m = FingerModel(); "
         "print(json.dumps(b.first_use(m, FoldLaw(m))))"
     )
-    labels = ("warm_cache",) if quick else ("cold_compile", "warm_cache")
+    labels = () if quick else ("cold_compile", "warm_cache")
     with tempfile.TemporaryDirectory() as cache:
         for label in labels:
             run = subprocess.run(
                 [sys.executable, "-c", code],
                 cwd=Path(__file__).resolve().parent,
-                env=os.environ | ({"NUMBA_CACHE_DIR": cache} if not quick else {}),
+                env=os.environ | {"NUMBA_CACHE_DIR": cache},
                 capture_output=True,
                 text=True,
                 check=True,
