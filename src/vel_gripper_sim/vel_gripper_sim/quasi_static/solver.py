@@ -22,8 +22,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from vel_gripper_sim.fold_law import FoldLaw
-from vel_gripper_sim.quasi_static import kernel
 from vel_gripper_sim.quasi_static.geometry import FingerGeometry, HandGeometry
+from vel_gripper_sim.quasi_static.kernel import evaluate_at, newton
 
 FloatArray = NDArray[np.float64]
 #: One evaluation's geometry: segment poses, and the candidates' index, gap, normal,
@@ -228,7 +228,7 @@ def assemble(
 ) -> tuple[FloatArray, FloatArray, Contacts, Geometry]:
     """Residual (generalised forces, zero at equilibrium), tangent ``-dR/dq``, the
     active contacts and the geometry at ``q`` (the compiled :func:`kernel.evaluate`)."""
-    ev = kernel.evaluate_at(np.asarray(q, dtype=float), kernel_inputs(prob, mem))
+    ev = evaluate_at(np.asarray(q, dtype=float), kernel_inputs(prob, mem))
     return ev[0], ev[1], contacts_of(ev), geometry_of(ev)
 
 
@@ -258,7 +258,7 @@ def solve(
     steps stop shrinking (the pull-out search, where a failed step is the expected
     answer); otherwise a run whose steps stop halving is given up for the caller to
     split, unless ``patient``."""
-    q, ok, iterations, evals, ev = kernel.newton(
+    q, ok, iterations, evals, ev = newton(
         np.array(q0, dtype=float), kernel_inputs(prob, mem), stall, patient
     )
     return Solution(q, bool(ok), int(iterations), int(evals), contacts_of(ev), geometry_of(ev))
