@@ -460,3 +460,112 @@ def commit_slots(
             force[idle] = force[a]
             b_local[idle] = b_local[a]
             a_local[idle] = to_body(slots[idle, 0], poses, pose, point[a, 0], point[a, 1])
+
+
+# -- the damped Newton run, compiled with its evaluations (one call a load step: a call
+# from Python costs ~80 us of argument checks, as much as an evaluation). The steps,
+# limits, damping and tests are :func:`.kernel.newton`'s; its constants come in ``c``
+# (:data:`.polygon_solver.NEWTON_CONSTANTS`): tolerances (moment, force), iterations,
+# stall (iterations, ratio), slow (iterations, ratio), runaway, step limits (joint,
+# object), halvings (plain, stalled), least damping, new contact depth.
+
+
+@numba.njit(cache=True)
+def _norm(v: Any, nf: int, rel: bool, joint: float, obj: float) -> float:
+    """Euclidean norm, joints and torque over ``joint``, object forces or moves over ``obj``."""
+    acc = 0.0
+    for i in range(len(v)):
+        scale = obj if rel and 2 * nf <= i < 2 * nf + 2 else joint
+        acc += (v[i] * (1.0 / scale)) ** 2
+    return math.sqrt(acc)
+
+
+@numba.njit(cache=True)
+def _converged(res: Any, nf: int, rel: bool, c: Any) -> bool:
+    """Every joint moment and object force within its tolerance."""
+    for i in range(len(res)):
+        tol = c[1] if rel and 2 * nf <= i < 2 * nf + 2 else c[0]
+        if abs(res[i]) > tol:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _limit(dq: Any, nf: int, rel: bool, c: Any) -> Any:
+    """``dq`` shrunk to the per-iteration step limits."""
+    worst = 0.0
+    for i in range(2 * nf):
+        worst = max(worst, abs(dq[i]) / c[8])
+    if rel:
+        moved = max(abs(dq[2 * nf]), abs(dq[2 * nf + 1])) / c[9]
+        worst = max(worst, moved, abs(dq[2 * nf + 2]) / c[8])
+    return dq / max(1.0, worst)
+
+
+@numba.njit(cache=True)
+def _accept(
+    tan: Any, size: float, alpha: float, res: Any, new: Any, before: Any, nf: int, rel: bool, c: Any
+) -> bool:
+    """:func:`.kernel._acceptable`: the residual falls, or the natural monotonicity test
+    while every contact is kept; never a held object let float free."""
+    after = new[7]
+    if rel and before.any() and not after.any():
+        return False
+    if _norm(new[0], nf, rel, c[0], c[1]) < _norm(res, nf, rel, c[0], c[1]):
+        return True
+    if np.any(before & ~after):
+        return False
+    correction = np.linalg.solve(tan, new[0])
+    return _norm(correction, nf, rel, c[8], c[9]) <= (1.0 - 0.5 * alpha) * size
+
+
+@numba.njit(cache=True)
+def _to_contact(gap: Any, trial_gap: Any, depth: float) -> float:
+    """The fraction of a step that closes every slot open before it at most ``depth``
+    deep (the gaps linear along the step); 1: none deeper."""
+    reach = 1.0
+    for i in range(len(gap)):
+        if gap[i] >= 0.0 and trial_gap[i] < -depth:
+            reach = min(reach, (gap[i] + depth) / (gap[i] - trial_gap[i]))
+    return reach
+
+
+@numba.njit(cache=True)
+def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
+    """Damped Newton from ``q0`` (``args``: :func:`evaluate`'s after ``q``): the end
+    state, converged, iterations, evaluations and its evaluation. A step that would
+    close a new contact deeper than ``c[13]`` is cut to close it that deep."""
+    nf, rel = int(args[0][1]), args[0][2] > 0.0
+    q = q0.copy()
+    ev = evaluate(q, *args)
+    evals, history = 1, np.zeros(int(c[2]))
+    for it in range(int(c[2])):
+        res, before = ev[0], ev[7]
+        if _converged(res, nf, rel, c):
+            return q, True, it, evals, ev
+        full = np.linalg.solve(ev[1], res)
+        if stall and rel and math.sqrt(full[2 * nf] ** 2 + full[2 * nf + 1] ** 2) > c[7]:
+            return q, False, it, evals, ev
+        dq = _limit(full, nf, rel, c)
+        size = _norm(dq, nf, rel, c[8], c[9])
+        history[it] = size
+        if stall and it >= c[3] and size > c[4] * history[it - int(c[3])]:
+            return q, False, it, evals, ev
+        if it >= c[5] and size > c[6] * history[it - int(c[5])] and not (stall or patient):
+            return q, False, it, evals, ev
+        alpha, trial, new = 1.0, q, ev
+        for _ in range(int(c[11] if stall else c[10])):
+            trial = q + alpha * dq
+            new = evaluate(trial, *args)
+            evals += 1
+            reach = _to_contact(ev[3], new[3], c[13]) if alpha == 1.0 else 1.0
+            if reach < 1.0:  # stop where a new contact closes: its stiffness is unknown
+                trial = q + reach * dq
+                new = evaluate(trial, *args)
+                evals += 1
+                break
+            if alpha <= c[12] or _accept(ev[1], size, alpha, res, new, before, nf, rel, c):
+                break
+            alpha *= 0.5
+        q, ev = trial, new
+    return q, _converged(ev[0], nf, rel, c), int(c[2]), evals, ev

@@ -1,8 +1,8 @@
 """One equilibrium with a polygon object (:mod:`.pairs`' slots, the fingers touching each
 other included): the compiled :func:`.kernel_polygon.evaluate` under the same damped
 Newton as the round object's (:func:`.kernel.newton`'s steps, limits, damping and
-tests, the compiled helpers called from a Python loop), and the commit of a converged
-step's stick state with its hand-over across a hinge.
+tests, compiled with the evaluation: :func:`.kernel_polygon.newton`), and the commit of
+a converged step's stick state with its hand-over across a hinge.
 
 :class:`PolygonContact` gives :class:`.grasp.QuasiStaticGrasp` the calls the round
 object's modules give it (``solve``, ``commit``, ``assemble``, ``empty_memory``).
@@ -10,7 +10,6 @@ object's modules give it (``solve``, ``commit``, ``assemble``, ``empty_memory``)
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -50,10 +49,13 @@ class PolygonContact:
 
     def evaluate(self, prob: Problem, q: FloatArray, mem: Memory) -> tuple[Any, ...]:
         """The kernel's outputs at ``q``."""
+        return tuple(kernel_polygon.evaluate(np.asarray(q, dtype=float), *self._args(prob, mem)))
+
+    def _args(self, prob: Problem, mem: Memory) -> tuple[Any, ...]:
+        """:func:`.kernel_polygon.evaluate`'s inputs after ``q``, for the load now set."""
         scal, hand, law, _, _, stiff, _ = kernel_inputs(prob, _circle_memory(prob))
         memory = (mem.force, mem.finger_local, mem.object_local, mem.donor)
-        args = (scal, hand, law, self.shapes, self.slots, memory, stiff)
-        return tuple(kernel_polygon.evaluate(np.asarray(q, dtype=float), *args))
+        return scal, hand, law, self.shapes, self.slots, memory, stiff
 
     def assemble(
         self, prob: Problem, q: FloatArray, mem: Memory
@@ -87,10 +89,12 @@ class PolygonContact:
         self, prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False, patient: bool = False
     ) -> Solution:
         """Damped Newton from ``q0``, as :func:`.kernel.newton` (its docstring)."""
-        q, ok, iterations, evals, ev = _newton(
-            lambda x: self.evaluate(prob, x, mem), np.array(q0, dtype=float), prob, stall, patient
+        q, ok, iterations, evals, ev = kernel_polygon.newton(
+            np.array(q0, dtype=float), self._args(prob, mem), stall, patient, NEWTON_CONSTANTS
         )
-        return Solution(q, ok, iterations, evals, self.contacts_of(ev), self.geometry_of(ev))
+        return Solution(
+            q, bool(ok), int(iterations), int(evals), self.contacts_of(ev), self.geometry_of(ev)
+        )
 
     def commit(self, prob: Problem, sol: Solution, mem: Memory) -> Contacts:
         """Store the converged step's stick forces and every slot's material points in
@@ -139,59 +143,23 @@ def _neighbours(slots: Any, n: int) -> Any:
 #: closing failed at 72.9 kPa): the step from 88 N, 0.45 mrad, misses the contact by
 #: its second-order term, 5 nm, more than the light contact's whole overlap.
 NEW_CONTACT_DEPTH_M = 1e-6
-
-
-def _to_contact(gap: FloatArray, trial_gap: FloatArray) -> float:
-    """The fraction of a step that closes every slot open before it at most
-    NEW_CONTACT_DEPTH_M deep (the gaps taken linear along the step); 1: none deeper."""
-    closing = (gap >= 0.0) & (trial_gap < -NEW_CONTACT_DEPTH_M)
-    if not np.any(closing):
-        return 1.0
-    g0, g1 = gap[closing], trial_gap[closing]
-    return float(np.min((g0 + NEW_CONTACT_DEPTH_M) / (g0 - g1)))
-
-
-def _newton(
-    evaluate: Any, q: FloatArray, prob: Problem, stall: bool, patient: bool
-) -> tuple[FloatArray, bool, int, int, tuple[Any, ...]]:
-    """:func:`.kernel.newton`'s loop, the evaluation passed in."""
-    nf, rel = prob.n_free, prob.released
-    ev, evals = evaluate(q), 1
-    history = np.zeros(kernel.MAX_ITERATIONS)
-    for it in range(kernel.MAX_ITERATIONS):
-        res, before = ev[0], ev[7]
-        if kernel.converged(res, nf, rel):
-            return q, True, it, evals, ev
-        tan = kernel.lu_factor(ev[1])
-        if not tan[2]:
-            return q, False, it, evals, ev
-        full = kernel.lu_solve(tan, res)
-        if stall and rel and math.hypot(full[2 * nf], full[2 * nf + 1]) > kernel.RUNAWAY_M:
-            return q, False, it, evals, ev
-        dq = kernel.limit(full, nf, rel)
-        size = kernel.step_norm(dq, nf, rel)
-        history[it] = size
-        back = it - kernel.STALL_ITERATIONS
-        if stall and back >= 0 and size > kernel.STALL_RATIO * history[back]:
-            return q, False, it, evals, ev
-        back = it - kernel.SLOW_ITERATIONS
-        if back >= 0 and size > kernel.SLOW_RATIO * history[back] and not (stall or patient):
-            return q, False, it, evals, ev
-        alpha, trial, new = 1.0, q, ev
-        for _ in range(kernel.STALL_HALVINGS if stall else kernel.MAX_HALVINGS):
-            trial = q + alpha * dq
-            new = evaluate(trial)
-            evals += 1
-            reach = _to_contact(ev[3], new[3]) if alpha == 1.0 else 1.0
-            if reach < 1.0:  # stop where a new contact closes: its stiffness is unknown
-                trial = q + reach * dq
-                new = evaluate(trial)
-                evals += 1
-                break
-            if alpha <= kernel.MIN_DAMPING or kernel._acceptable(
-                tan, size, alpha, res, new, before, nf, rel
-            ):
-                break
-            alpha *= 0.5
-        q, ev = trial, new
-    return q, bool(kernel.converged(ev[0], nf, rel)), kernel.MAX_ITERATIONS, evals, ev
+#: :func:`.kernel_polygon.newton`'s constants, the round object's Newton's (kernel.py).
+NEWTON_CONSTANTS = np.array(
+    [
+        kernel.TOL_MOMENT_NM,
+        kernel.TOL_FORCE_N,
+        kernel.MAX_ITERATIONS,
+        kernel.STALL_ITERATIONS,
+        kernel.STALL_RATIO,
+        kernel.SLOW_ITERATIONS,
+        kernel.SLOW_RATIO,
+        kernel.RUNAWAY_M,
+        kernel.MAX_JOINT_STEP_RAD,
+        kernel.MAX_OBJECT_STEP_M,
+        kernel.MAX_HALVINGS,
+        kernel.STALL_HALVINGS,
+        kernel.MIN_DAMPING,
+        NEW_CONTACT_DEPTH_M,
+    ],
+    dtype=float,
+)
