@@ -166,13 +166,25 @@ def _point_capsule(px: float, py: float, palm: Any) -> Any:
 
 
 @numba.njit(cache=True)
-def _far(px: float, py: float, poly: Any, count: int) -> bool:
-    """The point lies more than FAR_M outside the polygon's bounding box."""
-    lo_x, hi_x, lo_y, hi_y = poly[0, 0], poly[0, 0], poly[0, 1], poly[0, 1]
-    for i in range(1, count):
-        lo_x, hi_x = min(lo_x, poly[i, 0]), max(hi_x, poly[i, 0])
-        lo_y, hi_y = min(lo_y, poly[i, 1]), max(hi_y, poly[i, 1])
-    return px < lo_x - FAR_M or px > hi_x + FAR_M or py < lo_y - FAR_M or py > hi_y + FAR_M
+def _bounds(boxes: Any, obj: Any, counts: Any) -> Any:
+    """Each outline's bounding box grown by FAR_M (lo x, hi x, lo y, hi y): the boxes,
+    then the object's parts (computed once an evaluation, not once a slot)."""
+    nb = len(boxes)
+    out = np.empty((nb + len(obj), 4))
+    for i in range(len(out)):
+        poly = boxes[i] if i < nb else obj[i - nb]
+        count = 4 if i < nb else counts[i - nb]
+        lo_x, hi_x, lo_y, hi_y = poly[0, 0], poly[0, 0], poly[0, 1], poly[0, 1]
+        for k in range(1, count):
+            lo_x, hi_x = min(lo_x, poly[k, 0]), max(hi_x, poly[k, 0])
+            lo_y, hi_y = min(lo_y, poly[k, 1]), max(hi_y, poly[k, 1])
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = (
+            lo_x - FAR_M,
+            hi_x + FAR_M,
+            lo_y - FAR_M,
+            hi_y + FAR_M,
+        )
+    return out
 
 
 @numba.njit(cache=True)
@@ -181,6 +193,7 @@ def slot_geometry(boxes: Any, obj: Any, counts: Any, palm: Any, slots: Any, n: i
     m = len(slots)
     gap, normal, point = np.empty(m), np.zeros((m, 2)), np.empty((m, 2))
     size = obj.shape[1]
+    bounds = _bounds(boxes, obj, counts)
     for a in range(m):
         vb, vi, ob, oi = slots[a, 3], slots[a, 4], slots[a, 5], slots[a, 6]
         if vb == 2 * n + 3:
@@ -191,11 +204,13 @@ def slot_geometry(boxes: Any, obj: Any, counts: Any, palm: Any, slots: Any, n: i
         if ob == 2 * n + 2:
             g, nx, ny, _, _ = _point_capsule(px, py, palm)
         else:
+            box = len(boxes) + oi if ob == 2 * n + 3 else ob
+            lo_x, hi_x, lo_y, hi_y = bounds[box, 0], bounds[box, 1], bounds[box, 2], bounds[box, 3]
+            if px < lo_x or px > hi_x or py < lo_y or py > hi_y:
+                gap[a] = FAR_M  # more than FAR_M outside the outline's bounding box
+                continue
             poly = obj[oi] if ob == 2 * n + 3 else boxes[ob]
             count = counts[oi] if ob == 2 * n + 3 else 4
-            if _far(px, py, poly, count):
-                gap[a] = FAR_M
-                continue
             g, nx, ny, _, _ = _point_polygon(px, py, poly, count)
         # The outline pushes its vertex out along its outward normal.
         flip = 1.0 if slots[a, 2] == 1 else -1.0
