@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,7 @@ from vel_gripper_sim.quasi_static.solver import (
     assemble,
     solve,
 )
+from vel_gripper_sim.quasi_static.stability import StepRecord, pull_limit_type, step_record
 from vel_gripper_sim.resolution import segments_for_curvature
 from vel_gripper_sim.scenes import RAMP_STEP_PA
 from vel_gripper_sim.world import PALM_RADIUS_M
@@ -131,6 +132,14 @@ class QuasiStaticGrasp:
         self.evaluations = 0
         #: The last committed load step: (kind, size, change of q), for the predictor.
         self._trend: tuple[str, float, FloatArray] | None = None
+        #: Every committed load step's record (:mod:`.stability`) and the failed
+        #: attempts since the last one.
+        self.history: list[StepRecord] = []
+        self._halvings = 0
+        #: The last pull-out limit's type and why (:func:`.stability.pull_limit_type`).
+        self.pull_limit: tuple[str, str] | None = None
+        #: The last failed attempt's contacts at its end (touching, sliding).
+        self._failed = (0, 0)
         self._contacts = self._commit(self._solve(self.q))
 
     # -- inputs ---------------------------------------------------------------
@@ -246,6 +255,8 @@ class QuasiStaticGrasp:
         self.iterations += sol.iterations
         self.evaluations += sol.evaluations
         if not (sol.converged and self._held(sol.q)):
+            self._halvings += 1
+            self._failed = (len(sol.contacts.sliding), int(np.sum(sol.contacts.sliding)))
             return False
         if self.polygon is None and fingers_overlap(self.prob, sol.geo["poses"]):
             raise UnsupportedSceneError(
@@ -258,10 +269,24 @@ class QuasiStaticGrasp:
         # The secant predicts only across a smooth stretch: the same contacts, each
         # sticking or sliding as before.
         self._trend = (load[0], load[1], sol.q - self.q) if load is not None and same else None
+        self._record(sol, load)
         self.q = sol.q
         self._contacts = self._commit(sol)
         self.steps += 1
         return True
+
+    def _record(self, sol: Solution, load: tuple[str, float] | None) -> None:
+        """Append the converged step's :class:`StepRecord` (its tangent with the stick
+        state it converged under, before the commit stores the new one)."""
+        assemble_at = self.polygon.assemble if self.polygon else assemble
+        _, tangent, _, _ = assemble_at(self.prob, sol.q, self.mem)
+        (phi0, pose0), (phi1, pose1) = self.prob.split(self.q), self.prob.split(sol.q)
+        jumps = (float(np.hypot(*(pose1[:2] - pose0[:2]))), float(np.max(np.abs(phi1 - phi0))))
+        kind, size = load if load is not None else ("start", 0.0)
+        self.history.append(
+            step_record(kind, abs(size), self._halvings, tangent, jumps, sol.contacts.sliding)
+        )
+        self._halvings = 0
 
     def _solve(self, q0: FloatArray, stall: bool = False, patient: bool = False) -> Solution:
         """Damped Newton from ``q0`` with the object's contact model."""
@@ -282,6 +307,7 @@ class QuasiStaticGrasp:
         if not self.prob.released:
             raise ValueError("release the object before pulling it out")
         force = -float(self.prob.pull[1])
+        start = len(self.history) - 1
         while force < max_pull_n and step_n >= tol_n:
             target = min(max_pull_n, force + step_n)
             # A stalled short Newton run is only a candidate limit: at the last
@@ -293,7 +319,11 @@ class QuasiStaticGrasp:
                 step_n = min(PULL_STEP_N, 2.0 * step_n)
                 continue
             step_n /= 2.0
-        return None if force >= max_pull_n else force + step_n
+        if force >= max_pull_n:
+            self.pull_limit = None
+            return None
+        self.pull_limit = pull_limit_type(self.history[max(start, 0) :], self._failed)
+        return force + step_n
 
     def _pull_to(self, target_n: float, stall: bool) -> bool:
         """Try the equilibrium under a pull of ``target_n`` (N) along -y; on failure
@@ -301,6 +331,8 @@ class QuasiStaticGrasp:
         saved = (self.q.copy(), self._contacts, self.prob.pull.copy(), self._memory())
         self.prob.pull = np.array([self.prob.pull[0], -target_n])
         if self._try(stall=stall, patient=not stall):
+            step_n = target_n + float(saved[2][1])
+            self.history[-1] = replace(self.history[-1], kind="pull search", load=step_n)
             return True
         self.q, self._contacts, self.prob.pull, self.mem = saved
         return False

@@ -1,0 +1,169 @@
+"""The stability screen (issue 29 item 5): a scene solved quasi-statically twice, in its
+closing steps and in steps FINER_STEP_DIVISOR times finer, with every detector of
+:mod:`.stability` run on the way; :func:`screened_choice` sends a flagged scene to the
+dynamic world with the flags in its reason.
+
+A few ms of CPU a scene (two closings, releases and, for a pull-out, two searches).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vel_gripper_common.modes import GripperMode
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.objects import ROUND_SHAPES
+from vel_gripper_sim.quasi_static.choice import (
+    DYNAMIC,
+    QUASI_STATIC,
+    FidelityChoice,
+    choose_fidelity,
+)
+from vel_gripper_sim.quasi_static.grasp import (
+    NoEquilibriumError,
+    QuasiStaticGrasp,
+    UnsupportedSceneError,
+)
+from vel_gripper_sim.quasi_static.stability import (
+    Flag,
+    interlocking,
+    no_equilibrium,
+    path_dependent,
+    snap_through,
+)
+from vel_gripper_sim.scenes import RAMP_STEP_PA
+from vel_gripper_sim.world_types import SceneConfig
+
+#: The finer closing the scene's answer is compared with: its step / 4.
+FINER_STEP_DIVISOR = 4.0
+#: The pull-out search's ceiling (N), the lab's PULL_MAX_N.
+MAX_PULL_N = 40.0
+
+
+@dataclass
+class Run:
+    """One quasi-static answer of a scene: the fingers' mean normal force (N) at the end
+    of the closing and release, the pull-out limit (N, None: held to the ceiling) and
+    its type, the flags, the halvings its load steps took."""
+
+    force_n: float | None = None
+    pull_out_n: float | None = None
+    pull_limit: tuple[str, str] | None = None
+    flags: list[Flag] = field(default_factory=list)
+    halvings: int = 0
+    declined: str | None = None
+
+
+@dataclass
+class Assessment:
+    """A scene's screen: the run in its steps, the run in finer ones, and every flag."""
+
+    scene_step: Run
+    finer_step: Run
+    flags: list[Flag]
+
+    @property
+    def unique(self) -> bool:
+        """No flag and not declined."""
+        return not self.flags and self.scene_step.declined is None
+
+
+def run_once(
+    model: FingerModel,
+    config: SceneConfig,
+    mode: GripperMode | str,
+    pressure_pa: float,
+    law: FoldLaw | None,
+    step_pa: float,
+    pull_out: bool,
+) -> Run:
+    """Close in ``step_pa`` steps, release, pull out if ``pull_out``; the flags on the
+    way (snap-through over the closing and release, interlocking at the end of them)."""
+    out = Run()
+    try:
+        grasp = QuasiStaticGrasp(model, config, law)
+        grasp.set_mode(mode)
+        grasp.close_on(pressure_pa, step_pa)
+        grasp.release_object()
+    except UnsupportedSceneError as exc:
+        out.declined = str(exc)
+        return out
+    except NoEquilibriumError as exc:
+        out.flags.append(no_equilibrium(exc))
+        return out
+    out.force_n = float(np.mean(grasp.state().normal_force_n))
+    snap = snap_through(grasp.history)
+    out.flags += [snap] if snap is not None else []
+    out.halvings = sum(r.halvings for r in grasp.history)
+    assert config.obj is not None
+    if config.obj.shape not in ROUND_SHAPES:
+        lock = interlocking(*contact_points_and_pivots(grasp))
+        out.flags += [lock] if lock is not None else []
+    if pull_out:
+        out.pull_out_n = grasp.pull_out_force(MAX_PULL_N)
+        out.pull_limit = grasp.pull_limit
+    return out
+
+
+def contact_points_and_pivots(grasp: QuasiStaticGrasp) -> tuple[np.ndarray, np.ndarray]:
+    """The finger-object contact points (m) and every hinge pivot of both fingers (m)."""
+    points = [c["point_m"] for c in grasp.state().contacts if c["body"] in ("left", "right")]
+    phi, _ = grasp.prob.split(grasp.q)
+    pivots = [f.poses(phi[i])[:, :2] for i, f in enumerate(grasp.prob.fingers)]
+    return np.array(points, dtype=float).reshape(-1, 2), np.vstack(pivots)
+
+
+def assess(
+    model: FingerModel,
+    config: SceneConfig,
+    mode: GripperMode | str,
+    pressure_pa: float,
+    law: FoldLaw | None = None,
+    *,
+    threshold_pct: float,
+    step_pa: float = RAMP_STEP_PA,
+    pull_out: bool = False,
+) -> Assessment:
+    """Both runs and the flags: each run's own, and path dependence when their forces
+    (and pull-out limits) differ by more than ``threshold_pct``."""
+    law = law or FoldLaw(model)
+    coarse = run_once(model, config, mode, pressure_pa, law, step_pa, pull_out)
+    fine = run_once(model, config, mode, pressure_pa, law, step_pa / FINER_STEP_DIVISOR, pull_out)
+    flags = list(coarse.flags) + [f for f in fine.flags if f.kind not in _kinds(coarse.flags)]
+    pairs = [(coarse.force_n, fine.force_n), (coarse.pull_out_n, fine.pull_out_n)]
+    spreads = [path_dependent(a, b, threshold_pct) for a, b in pairs if a and b]
+    worst = max((f for f in spreads if f is not None), key=lambda f: f.value, default=None)
+    flags += [worst] if worst is not None else []
+    return Assessment(coarse, fine, flags)
+
+
+def _kinds(flags: list[Flag]) -> set[str]:
+    return {f.kind for f in flags}
+
+
+def screened_choice(
+    model: FingerModel,
+    config: SceneConfig,
+    mode: GripperMode | str,
+    pressure_pa: float,
+    law: FoldLaw | None = None,
+    *,
+    pull_out: bool = False,
+) -> tuple[FidelityChoice, Assessment | None]:
+    """:func:`.choice.choose_fidelity`, then the screen where it chose quasi-static: a
+    flagged scene goes to the dynamic world, its reason naming every flag (the threshold
+    for path dependence: the choice's expected force error)."""
+    choice = choose_fidelity(model, config, mode, law, pull_out=pull_out)
+    if choice.fidelity != QUASI_STATIC:
+        return choice, None
+    threshold = choice.expected_force_error_pct or 0.0
+    found = assess(
+        model, config, mode, pressure_pa, law, threshold_pct=threshold, pull_out=pull_out
+    )
+    if not found.flags:
+        return choice, found
+    reasons = "; ".join(f"{f.kind}: {f.reason}" for f in found.flags)
+    return FidelityChoice(DYNAMIC, f"quasi-static answer flagged ({reasons})"), found
