@@ -6,6 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 IFACE_STAMP := $(VENV)/.interfaces
 BROWSER_STAMP := $(VENV)/.browser
+NUMBA_STAMP := $(VENV)/.numba
 PACKAGES := src/vel_gripper_common src/vel_gripper_model src/vel_gripper_driver src/vel_gripper_sim \
 	src/vel_gripper_controller src/vel_gripper_description src/vel_gripper_bringup \
 	src/vel_gripper_fe src/vel_gripper_live
@@ -24,7 +25,7 @@ IFACE_INPUTS := tools/build_interfaces.sh tools/cmake/wheel_include_fix.cmake \
 
 .PHONY: install constraints static check test lint typecheck colcon pytest demo bench bench-quick clean
 
-install: $(STAMP) $(IFACE_STAMP) $(FIRMWARE_STAMP) $(BROWSER_STAMP)
+install: $(STAMP) $(IFACE_STAMP) $(FIRMWARE_STAMP) $(BROWSER_STAMP) $(NUMBA_STAMP)
 
 # Reinstall only when a requirement or package manifest changes.
 $(STAMP): requirements.txt constraints.txt $(foreach p,$(PACKAGES),$(p)/setup.py $(p)/package.xml)
@@ -46,6 +47,12 @@ $(IFACE_STAMP): $(IFACE_INPUTS) requirements.txt constraints.txt | $(STAMP)
 $(BROWSER_STAMP): tools/browser.sh | $(STAMP)
 	bash tools/browser.sh
 	@touch $(BROWSER_STAMP)
+
+# The quasi-static fidelity's numba kernels, compiled once into their on-disk cache (about
+# 45 s of CPU, measured) so that tests and benchmarks load them instead of each compiling.
+$(NUMBA_STAMP): tools/warm_numba.py $(wildcard src/vel_gripper_sim/vel_gripper_sim/quasi_static/*.py) | $(STAMP) $(IFACE_STAMP)
+	$(PY) tools/warm_numba.py
+	@touch $(NUMBA_STAMP)
 
 # The AVR toolchain (apt, when missing and root; else a clear error: tools/avr_toolchain.sh),
 # then the firmware ELF/hex and the simulated board (about 3 s).
