@@ -30,6 +30,7 @@ from vel_gripper_sim.quasi_static.grasp import (
 from vel_gripper_sim.quasi_static.stability import (
     Flag,
     interlocking,
+    nearest_pivot_m,
     no_equilibrium,
     path_dependent,
     snap_through,
@@ -55,6 +56,10 @@ class Run:
     flags: list[Flag] = field(default_factory=list)
     halvings: int = 0
     declined: str | None = None
+    #: The lower finger's normal force (N) at the end of the closing (the lab's touch
+    #: test) and a box object's nearest contact to a hinge pivot (m; inf: no contact).
+    lowest_finger_n: float | None = None
+    nearest_pivot_m: float | None = None
 
 
 @dataclass
@@ -83,16 +88,24 @@ def run_once(
     """Close in ``step_pa`` steps, release, pull out if ``pull_out``; the flags on the
     way (snap-through over the closing and release, interlocking at the end of them)."""
     out = Run()
+    phase = "pressure"
     try:
         grasp = QuasiStaticGrasp(model, config, law)
         grasp.set_mode(mode)
+    except UnsupportedSceneError as exc:
+        out.declined = str(exc)
+        return out
+    try:
         grasp.close_on(pressure_pa, step_pa)
+        out.lowest_finger_n = float(min(grasp.state().normal_force_n))
+        phase = "release"
         grasp.release_object()
     except UnsupportedSceneError as exc:
         out.declined = str(exc)
         return out
     except NoEquilibriumError as exc:
-        out.flags.append(no_equilibrium(exc))
+        out.flags.append(no_equilibrium(exc, phase, grasp.history))
+        out.halvings = sum(r.halvings for r in grasp.history)
         return out
     out.force_n = float(np.mean(grasp.state().normal_force_n))
     snap = snap_through(grasp.history)
@@ -100,7 +113,9 @@ def run_once(
     out.halvings = sum(r.halvings for r in grasp.history)
     assert config.obj is not None
     if config.obj.shape not in ROUND_SHAPES:
-        lock = interlocking(*contact_points_and_pivots(grasp))
+        points, pivots = contact_points_and_pivots(grasp)
+        out.nearest_pivot_m = nearest_pivot_m(points, pivots)
+        lock = interlocking(points, pivots)
         out.flags += [lock] if lock is not None else []
     if pull_out:
         out.pull_out_n = grasp.pull_out_force(MAX_PULL_N)
@@ -124,17 +139,23 @@ def assess(
     law: FoldLaw | None = None,
     *,
     threshold_pct: float,
+    pull_threshold_pct: float | None = None,
     step_pa: float = RAMP_STEP_PA,
     pull_out: bool = False,
 ) -> Assessment:
     """Both runs and the flags: each run's own, and path dependence when their forces
-    (and pull-out limits) differ by more than ``threshold_pct``."""
+    differ by more than ``threshold_pct`` or their pull-out limits by more than
+    ``pull_threshold_pct`` (default: ``threshold_pct``)."""
     law = law or FoldLaw(model)
     coarse = run_once(model, config, mode, pressure_pa, law, step_pa, pull_out)
     fine = run_once(model, config, mode, pressure_pa, law, step_pa / FINER_STEP_DIVISOR, pull_out)
     flags = list(coarse.flags) + [f for f in fine.flags if f.kind not in _kinds(coarse.flags)]
-    pairs = [(coarse.force_n, fine.force_n), (coarse.pull_out_n, fine.pull_out_n)]
-    spreads = [path_dependent(a, b, threshold_pct) for a, b in pairs if a and b]
+    pull_pct = threshold_pct if pull_threshold_pct is None else pull_threshold_pct
+    pairs = [
+        (coarse.force_n, fine.force_n, threshold_pct),
+        (coarse.pull_out_n, fine.pull_out_n, pull_pct),
+    ]
+    spreads = [path_dependent(a, b, pct) for a, b, pct in pairs if a and b]
     worst = max((f for f in spreads if f is not None), key=lambda f: f.value, default=None)
     flags += [worst] if worst is not None else []
     return Assessment(coarse, fine, flags)
@@ -154,14 +175,21 @@ def screened_choice(
     pull_out: bool = False,
 ) -> tuple[FidelityChoice, Assessment | None]:
     """:func:`.choice.choose_fidelity`, then the screen where it chose quasi-static: a
-    flagged scene goes to the dynamic world, its reason naming every flag (the threshold
-    for path dependence: the choice's expected force error)."""
+    flagged scene goes to the dynamic world, its reason naming every flag (the thresholds
+    for path dependence: the hold's and the pull-out's expected force errors)."""
     choice = choose_fidelity(model, config, mode, law, pull_out=pull_out)
     if choice.fidelity != QUASI_STATIC:
         return choice, None
-    threshold = choice.expected_force_error_pct or 0.0
+    hold = choose_fidelity(model, config, mode, law).expected_force_error_pct or 0.0
     found = assess(
-        model, config, mode, pressure_pa, law, threshold_pct=threshold, pull_out=pull_out
+        model,
+        config,
+        mode,
+        pressure_pa,
+        law,
+        threshold_pct=hold,
+        pull_threshold_pct=choice.expected_force_error_pct,
+        pull_out=pull_out,
     )
     if not found.flags:
         return choice, found

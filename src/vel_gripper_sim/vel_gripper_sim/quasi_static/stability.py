@@ -140,9 +140,22 @@ def snap_through(history: Sequence[StepRecord]) -> Flag | None:
     return None
 
 
-def no_equilibrium(error: Exception) -> Flag:
-    """The flag of a NoEquilibriumError (the lab falls back already; the reason kept)."""
-    return Flag(NO_EQUILIBRIUM, f"NoEquilibriumError: {error}", float("nan"), float("nan"))
+def no_equilibrium(error: Exception, phase: str, history: Sequence[StepRecord]) -> Flag:
+    """The flag of a NoEquilibriumError met in ``phase`` (the lab falls back already; the
+    reason kept), with the phase's lowest eigenvalue at its last step held over its
+    first (below FOLD_FRACTION: the load passed a fold)."""
+    steps = [r for r in history if r.kind == phase]
+    ratio = float("nan")
+    if len(steps) > 1 and steps[0].lowest_eigenvalue:
+        ratio = steps[-1].lowest_eigenvalue / steps[0].lowest_eigenvalue
+    fold = "a fold" if ratio < FOLD_FRACTION else "not a fold"
+    return Flag(
+        NO_EQUILIBRIUM,
+        f"in the {phase}: NoEquilibriumError: {error}; the lowest eigenvalue at the last "
+        f"step held {ratio:.3g} of the {phase}'s first ({fold}: below {FOLD_FRACTION:g})",
+        ratio,
+        FOLD_FRACTION,
+    )
 
 
 def pull_limit_type(
@@ -187,14 +200,19 @@ def path_dependent(force_n: float, finer_force_n: float, threshold_pct: float) -
     )
 
 
+def nearest_pivot_m(contact_points_m: FloatArray, pivots_m: FloatArray) -> float:
+    """The distance (m) from the nearest contact to its nearest hinge pivot (inf: none)."""
+    if len(contact_points_m) == 0 or len(pivots_m) == 0:
+        return float("inf")
+    dist = np.linalg.norm(contact_points_m[:, None, :] - pivots_m[None, :, :], axis=2)
+    return float(np.min(dist))
+
+
 def interlocking(
     contact_points_m: FloatArray, pivots_m: FloatArray, radius_m: float = INTERLOCK_M
 ) -> Flag | None:
     """Flag when a contact on a box object lies within ``radius_m`` of a hinge pivot."""
-    if len(contact_points_m) == 0 or len(pivots_m) == 0:
-        return None
-    dist = np.linalg.norm(contact_points_m[:, None, :] - pivots_m[None, :, :], axis=2)
-    nearest = float(np.min(dist))
+    nearest = nearest_pivot_m(contact_points_m, pivots_m)
     if nearest > radius_m:
         return None
     return Flag(

@@ -1,0 +1,265 @@
+"""Where the quasi-static answer is not unique or does not exist (issue 29 item 5): the map.
+
+Run with ``.venv/bin/python benchmarks/qs_stability.py``. Writes
+``benchmarks/results/qs_stability.json`` and ``qs_stability.png``; ``--quick`` runs two
+cells and one box and writes to ``out/bench-quick`` (or ``--out``).
+
+Every cell (cylinders 20-80 mm x 40-130 kPa x full / tip, the lab's pull-out scene:
+``scenes.pull_out_config``, table-top depth, gravity off) is screened
+(``quasi_static.screen.assess``: closed in the scenes' 10 kPa steps and in 2.5 kPa ones,
+released, pulled out) and marked: unique / path-dependent (spread %) / snap-through / no
+equilibrium, with the pull-out limit's type; the box objects of the contact scenes (their
+grasp plans' holds under gravity) likewise, with interlocking. The criteria are in
+docs/quasi-static.md ("Where the quasi-static answer fails"), fixed before this map was
+run. Speed: the screen's CPU time against one plain quasi-static answer of the same
+cell, in the same run.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+from _common import parse_args, write_results
+from _scenes import contact_scene
+
+from vel_gripper_model import FingerModel
+from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.lab.pull_out import TOUCH_MIN_N
+from vel_gripper_sim.quasi_static import choose_fidelity
+from vel_gripper_sim.quasi_static.choice import EXPECTED_ERROR_PULL_OUT_PCT
+from vel_gripper_sim.quasi_static.screen import Assessment, assess, run_once
+from vel_gripper_sim.scenes import (
+    GRASP_PLANS,
+    RAMP_STEP_PA,
+    plan_scene,
+    pull_cylinder,
+    pull_out_config,
+)
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+DIAMETERS_MM = (20, 30, 40, 50, 60, 70, 80)
+PRESSURES_KPA = (40, 50, 60, 70, 80, 90, 100, 110, 120, 130)
+MODES = ("full", "tip")
+QUICK_CELLS = ((30, 100, "tip"), (30, 130, "full"))
+#: The map's marks, in the order a cell takes the first that applies.
+MARKS = ("no equilibrium", "snap-through", "interlocking", "path-dependent", "unique")
+#: Not a mark of the answer's failure: the fingers do not touch the object (the lab's
+#: TOUCH_MIN_N on either finger), so there is no grasp to pull out.
+NO_GRASP = "no grasp"
+COLOURS = {
+    "no equilibrium": "#d62728",
+    "snap-through": "#9467bd",
+    "interlocking": "#ff7f0e",
+    "path-dependent": "#e7ba52",
+    "unique": "#2ca02c",
+    "declined": "#7f7f7f",
+    NO_GRASP: "#d9d9d9",
+}
+
+
+def mark(found: Assessment) -> str:
+    """The cell's mark: its first flag kind in MARKS' order, declined, or unique."""
+    if found.scene_step.declined is not None:
+        return "declined"
+    kinds = {f.kind for f in found.flags}
+    first = next((m for m in MARKS if m in kinds), "unique")
+    low = found.scene_step.lowest_finger_n
+    return NO_GRASP if first == "unique" and low is not None and low <= TOUCH_MIN_N else first
+
+
+def spread_pct(a: float | None, b: float | None) -> float | None:
+    return None if not a or not b else 100.0 * abs(a - b) / abs(b)
+
+
+def row_of(found: Assessment, cpu_s: float, plain_cpu_s: float) -> dict[str, Any]:
+    """One cell's JSON row."""
+    coarse, fine = found.scene_step, found.finer_step
+    return {
+        "mark": mark(found),
+        "flags": [{"kind": f.kind, "reason": f.reason} for f in found.flags],
+        "declined": coarse.declined,
+        "force_n": coarse.force_n,
+        "force_finer_n": fine.force_n,
+        "force_spread_pct": spread_pct(coarse.force_n, fine.force_n),
+        "pull_out_n": coarse.pull_out_n,
+        "pull_out_finer_n": fine.pull_out_n,
+        "pull_out_spread_pct": spread_pct(coarse.pull_out_n, fine.pull_out_n),
+        "pull_limit_type": coarse.pull_limit[0] if coarse.pull_limit else None,
+        "pull_limit_why": coarse.pull_limit[1] if coarse.pull_limit else None,
+        "halvings": coarse.halvings,
+        "nearest_pivot_mm": None
+        if coarse.nearest_pivot_m is None
+        else 1e3 * coarse.nearest_pivot_m,
+        "screen_cpu_ms": 1e3 * cpu_s,
+        "plain_answer_cpu_ms": 1e3 * plain_cpu_s,
+    }
+
+
+def cylinder_cell(model: Any, law: FoldLaw, d_mm: int, p_kpa: int, mode: str) -> dict[str, Any]:
+    """One cylinder cell: the screen, and one plain answer for its cost."""
+    cfg = pull_out_config(model, pull_cylinder(d_mm * 1e-3))
+    hold = choose_fidelity(model, cfg, mode, law).expected_force_error_pct or 0.0
+    pull = choose_fidelity(model, cfg, mode, law, pull_out=True).expected_force_error_pct
+    cpu = time.process_time()
+    run_once(model, cfg, mode, p_kpa * 1e3, law, RAMP_STEP_PA, True)
+    plain = time.process_time() - cpu
+    cpu = time.process_time()
+    found = assess(
+        model,
+        cfg,
+        mode,
+        p_kpa * 1e3,
+        law,
+        threshold_pct=hold,
+        pull_threshold_pct=pull,
+        pull_out=True,
+    )
+    row = {"diameter_mm": d_mm, "pressure_kpa": p_kpa, "mode": mode}
+    row |= {"threshold_hold_pct": hold, "threshold_pull_out_pct": pull}
+    return row | row_of(found, time.process_time() - cpu, plain)
+
+
+def box_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
+    """The contact scenes' box objects, held under gravity (their grasp plans)."""
+    rows = []
+    plans = [p for p in GRASP_PLANS if "bottle" not in p.obj]
+    for plan in plans[:1] if quick else plans:
+        scene = contact_scene(model, "hold " + plan.obj, None)
+        hold = choose_fidelity(model, scene.config, scene.mode, law).expected_force_error_pct
+        cpu = time.process_time()
+        run_once(model, scene.config, scene.mode, scene.pressure_pa, law, RAMP_STEP_PA, False)
+        plain = time.process_time() - cpu
+        cpu = time.process_time()
+        found = assess(
+            model, scene.config, scene.mode, scene.pressure_pa, law, threshold_pct=hold or 0.0
+        )
+        row = {"object": plan.obj, "mode": scene.mode, "pressure_kpa": scene.pressure_pa / 1e3}
+        row |= {"scene": "hold", "threshold_hold_pct": hold}
+        rows.append(row | row_of(found, time.process_time() - cpu, plain))
+        print(f"box: {json.dumps(rows[-1])}")
+    return rows
+
+
+def box_pull_out_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
+    """The box objects in the lab's pull-out scene (``scenes.pull_out_config``), both
+    modes at their plans' pressure: the rule sends these to dynamic (box pull-outs are not
+    validated), mapped here all the same, interlocking included."""
+    rows = []
+    plans = [p for p in GRASP_PLANS if "bottle" not in p.obj]
+    for plan in plans[:1] if quick else plans:
+        spec, _ = plan_scene(model, plan)
+        cfg = pull_out_config(model, spec)
+        for mode in MODES[1:] if quick else MODES:
+            hold = choose_fidelity(model, cfg, mode, law).expected_force_error_pct or 0.0
+            cpu = time.process_time()
+            run_once(model, cfg, mode, plan.pressure_pa, law, RAMP_STEP_PA, True)
+            plain = time.process_time() - cpu
+            cpu = time.process_time()
+            found = assess(
+                model,
+                cfg,
+                mode,
+                plan.pressure_pa,
+                law,
+                threshold_pct=hold,
+                pull_threshold_pct=EXPECTED_ERROR_PULL_OUT_PCT,
+                pull_out=True,
+            )
+            row = {"object": plan.obj, "mode": mode, "pressure_kpa": plan.pressure_pa / 1e3}
+            row |= {"scene": "pull-out", "threshold_hold_pct": hold}
+            rows.append(row | row_of(found, time.process_time() - cpu, plain))
+            print(f"box pull-out: {json.dumps(rows[-1])}")
+    return rows
+
+
+def chart(cells: list[dict[str, Any]], boxes: list[dict[str, Any]], path: Path) -> Any:
+    """Per mode, the cells' marks over diameter x pressure, each with its pull-out limit
+    type (F friction, S stiffness, ? stall) and spread; the boxes below as text."""
+    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6), sharey=True)
+    limit_letter = {"friction": "F", "stiffness": "S", "search": "?"}
+    for ax, mode in zip(axes, MODES, strict=True):
+        for c in (c for c in cells if c["mode"] == mode):
+            x, y = DIAMETERS_MM.index(c["diameter_mm"]), PRESSURES_KPA.index(c["pressure_kpa"])
+            ax.add_patch(plt.Rectangle((x - 0.5, y - 0.5), 1, 1, color=COLOURS[c["mark"]]))
+            letter = limit_letter.get((c["pull_limit_type"] or "").split(" ")[0], "-")
+            spread = max(c["force_spread_pct"] or 0.0, c["pull_out_spread_pct"] or 0.0)
+            ax.text(x, y, f"{letter}\n{spread:.1f}%", ha="center", va="center", fontsize=7)
+        ax.set_xticks(range(len(DIAMETERS_MM)), [str(d) for d in DIAMETERS_MM])
+        ax.set_yticks(range(len(PRESSURES_KPA)), [str(p) for p in PRESSURES_KPA])
+        ax.set_xlim(-0.5, len(DIAMETERS_MM) - 0.5)
+        ax.set_ylim(-0.5, len(PRESSURES_KPA) - 0.5)
+        ax.set_xlabel("cylinder diameter (mm)")
+        ax.set_title(f"{mode} mode: pull-out scene (limit type; closing-path spread)")
+    axes[0].set_ylabel("pressure (kPa)")
+    handles = [
+        plt.Rectangle((0, 0), 1, 1, color=COLOURS[m]) for m in (*MARKS, NO_GRASP, "declined")
+    ]
+    fig.legend(handles, [*MARKS, NO_GRASP, "declined"], loc="lower center", ncol=6, fontsize=8)
+    text = "; ".join(f"{b['object']} {b['scene']} {b['mode']}: {b['mark']}" for b in boxes)
+    fig.text(0.5, 0.075, f"box holds: {text}", ha="center", fontsize=8)
+    fig.tight_layout(rect=(0, 0.11, 1, 1))
+    return fig
+
+
+def summary(cells: list[dict[str, Any]], boxes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Counts of each mark and limit type, and the screen's cost against a plain answer."""
+    rows = cells + boxes
+    marks = {m: sum(r["mark"] == m for r in rows) for m in (*MARKS, NO_GRASP, "declined")}
+    limits: dict[str, int] = {}
+    for c in cells:
+        limits[str(c["pull_limit_type"])] = limits.get(str(c["pull_limit_type"]), 0) + 1
+    screen = np.array([r["screen_cpu_ms"] for r in rows])
+    plain = np.array([r["plain_answer_cpu_ms"] for r in rows])
+    return {
+        "marks": marks,
+        "pull_limit_types": limits,
+        "screen_cpu_ms_median": float(np.median(screen)),
+        "plain_answer_cpu_ms_median": float(np.median(plain)),
+        "screen_over_plain_median": float(np.median(screen / np.maximum(plain, 1e-9))),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(__doc__, argv)
+    model = FingerModel()
+    law = FoldLaw(model)
+    start_wall, start_cpu = time.perf_counter(), time.process_time()
+    run_once(model, pull_out_config(model, pull_cylinder(0.03)), "tip", 20e3, law, 10e3, True)
+    first_use = {
+        "wall_s": time.perf_counter() - start_wall,
+        "cpu_s": time.process_time() - start_cpu,
+    }
+    grid = (
+        QUICK_CELLS
+        if args.quick
+        else [(d, p, m) for m in MODES for d in DIAMETERS_MM for p in PRESSURES_KPA]
+    )
+    cells = []
+    for d, p, m in grid:
+        cells.append(cylinder_cell(model, law, d, p, m))
+        print(f"cell: {json.dumps(cells[-1])}")
+    boxes = box_cells(model, law, args.quick) + box_pull_out_cells(model, law, args.quick)
+    report = {
+        "load_average": os.getloadavg(),
+        "first_use": first_use,
+        "wall_s": time.perf_counter() - start_wall,
+        "cpu_s": time.process_time() - start_cpu,
+        "summary": summary(cells, boxes),
+        "cells": cells,
+        "boxes": boxes,
+    }
+    print(f"summary: {json.dumps(report['summary'])}")
+    write_results("qs_stability", report, chart(cells, boxes, args.out), args.out, quick=args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
