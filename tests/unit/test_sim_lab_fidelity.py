@@ -159,3 +159,18 @@ def test_every_hold_is_dynamic_and_says_what_the_rule_chose():
     assert rows["spray_bottle_435g"]["fidelity_chosen"] == QUASI_STATIC
     assert all(r["fidelity_reason"].startswith("holds are dynamic") for r in rows.values())
     assert fidelity_count(list(rows.values()))["fell_back"] == 0
+
+
+def test_a_polygon_sample_falls_back_for_its_face_length(monkeypatch):
+    """The rule models polygon holds, but the lab's conformity measures the face length
+    near a circle only: the case says so and the dynamic world answers (faked here)."""
+    monkeypatch.setattr(
+        conformity_module,
+        "_dynamic_conformity",
+        lambda case, config, lock: [((1e-3, 2e-3), [1.0, 1.0])],
+    )
+    sample = conformity_samples(MODEL)["block_40mm"]
+    (row,) = run_conformity_case(ConformityCase(MODEL, "block_40mm", sample, 0, 0.06, (50e3,)))
+    assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
+    assert "round objects only" in row["fidelity_reason"]
+    assert row["contact_length_mm"] == pytest.approx(1.5)

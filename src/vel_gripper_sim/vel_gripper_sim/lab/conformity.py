@@ -15,7 +15,14 @@ from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import finger_dims
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
-from vel_gripper_sim.lab.fidelity import AUTO, closed_grasp, face_length_near_m, pick, routed
+from vel_gripper_sim.lab.fidelity import (
+    AUTO,
+    closed_grasp,
+    face_length_near_m,
+    pick,
+    require_round,
+    routed,
+)
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.outlines import centroid
@@ -171,6 +178,7 @@ def _dynamic_conformity(case: ConformityCase, config: SceneConfig, lock: Lock) -
 
 def _quasi_static_conformity(case: ConformityCase, config: SceneConfig, lock: Lock) -> Measured:
     """The same closing as a sequence of equilibria, the sample on its support."""
+    require_round(config)
     grasp = closed_grasp(case.model, config, lock, 0.0, cached_law(case.model))
     out: Measured = []
     for p in case.pressures_pa:

@@ -16,6 +16,7 @@ from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.chain import CONTACT_SAMPLE_M
 from vel_gripper_sim.fold_law import FoldLaw
+from vel_gripper_sim.objects import ROUND_SHAPES
 from vel_gripper_sim.quasi_static import (
     FidelityChoice,
     NoEquilibriumError,
@@ -98,10 +99,22 @@ def fidelity_count(rows: list[dict[str, Any]]) -> dict[str, int]:
     return out
 
 
+def require_round(config: SceneConfig) -> None:
+    """UnsupportedSceneError unless the object is round: :func:`face_length_near_m`
+    measures against a circle only."""
+    spec = config.obj
+    if spec is None or spec.shape not in ROUND_SHAPES:
+        raise UnsupportedSceneError(
+            f"object {spec and spec.shape!r}: the lab measures the face length near round "
+            "objects only quasi-statically"
+        )
+
+
 def face_length_near_m(grasp: QuasiStaticGrasp, gap_m: float) -> tuple[float, float]:
     """Each finger's inner-face length within ``gap_m`` of the round object (m), touching
     or not, sampled as the world's ``face_length_near_object_m`` samples it: points every
     CONTACT_SAMPLE_M along each segment's inner edge (its body frame's y = 0)."""
+    require_round(grasp.config)
     prob = grasp.prob
     phi, pose = prob.split(grasp.q)
     lengths = []

@@ -27,7 +27,7 @@ from vel_gripper_sim.lab.fidelity import (
     routed,
 )
 from vel_gripper_sim.lab.plots import figure, save
-from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.choice import DYNAMIC
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
@@ -164,7 +164,8 @@ def quasi_static_pull_out(
     grasp = closed_grasp(model, config, lock, pressure_pa, setup.law)
     forces = list(grasp.state().normal_force_n)
     touching = min(forces) > TOUCH_MIN_N
-    contact = float(np.mean(face_length_near_m(grasp, CONTACT_GAP_M)))
+    round_object = spec.shape in ROUND_SHAPES  # the face length is measured for these
+    contact = float(np.mean(face_length_near_m(grasp, CONTACT_GAP_M))) if round_object else None
     critical: float | None = 0.0
     shear_n = 0.0
     if touching:
@@ -179,7 +180,7 @@ def quasi_static_pull_out(
         **_row(spec, pressure_pa, lock, setup, config),
         "touching": touching,
         "normal_force_n": forces,
-        "contact_length_mm": contact * 1e3,
+        "contact_length_mm": None if contact is None else contact * 1e3,
         "shear_pa": shear_pa,
         "area_friction_n": shear_n,
         "max_pull_n": max_pull_n,
