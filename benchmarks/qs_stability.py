@@ -156,7 +156,11 @@ def box_pull_out_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, 
     plans = [p for p in GRASP_PLANS if "bottle" not in p.obj]
     for plan in plans[:1] if quick else plans:
         spec, _ = plan_scene(model, plan)
-        cfg = pull_out_config(model, spec)
+        try:
+            cfg = pull_out_config(model, spec)
+        except ValueError as exc:  # taller than the table-top depth allows
+            print(f"box pull-out: {plan.obj} skipped: {exc}")
+            continue
         for mode in MODES[1:] if quick else MODES:
             hold = choose_fidelity(model, cfg, mode, law).expected_force_error_pct or 0.0
             cpu = time.process_time()
