@@ -132,6 +132,7 @@ bench: install $(PARDISO_STAMP)
 	$(PY) benchmarks/driver.py
 	$(PY) benchmarks/sim.py
 	$(PY) benchmarks/quasi_static.py
+	$(PY) benchmarks/qs_stability.py
 	$(PY) benchmarks/load.py
 	$(PY) benchmarks/flood.py
 	$(PY) benchmarks/actions.py
