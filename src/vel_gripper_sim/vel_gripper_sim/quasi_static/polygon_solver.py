@@ -15,8 +15,35 @@ from typing import Any
 import numpy as np
 
 from vel_gripper_sim.objects import ObjectSpec
-from vel_gripper_sim.quasi_static import kernel, kernel_polygon, pairs
 from vel_gripper_sim.quasi_static.geometry import FloatArray
+from vel_gripper_sim.quasi_static.kernel import (
+    MAX_HALVINGS,
+    MAX_ITERATIONS,
+    MAX_JOINT_STEP_RAD,
+    MAX_OBJECT_STEP_M,
+    MIN_DAMPING,
+    RUNAWAY_M,
+    SLOW_ITERATIONS,
+    SLOW_RATIO,
+    STALL_HALVINGS,
+    STALL_ITERATIONS,
+    STALL_RATIO,
+    TOL_FORCE_N,
+    TOL_MOMENT_NM,
+)
+from vel_gripper_sim.quasi_static.kernel_polygon import commit_slots, evaluate, newton
+from vel_gripper_sim.quasi_static.pairs import (
+    KIND,
+    KIND_FINGERS,
+    OUTLINE_BODY,
+    VERTEX_BODY,
+    VERTEX_INDEX,
+    A,
+    empty_pair_memory,
+    kernel_shapes,
+    object_parts,
+    slot_table,
+)
 from vel_gripper_sim.quasi_static.solver import (
     CONE_INSET,
     Contacts,
@@ -33,23 +60,23 @@ class PolygonContact:
 
     def __init__(self, prob: Problem, spec: ObjectSpec) -> None:
         n = prob.fingers[0].n
-        parts, counts = pairs.object_parts(spec)
+        parts, counts = object_parts(spec)
         assert prob.palm is not None
         self.n = n
-        self.slots = pairs.slot_table(n, counts, parts.shape[1], fingers=True)
-        self.shapes = pairs.kernel_shapes(prob.hand, parts, counts, prob.palm, spec.friction)
+        self.slots = slot_table(n, counts, parts.shape[1], fingers=True)
+        self.shapes = kernel_shapes(prob.hand, parts, counts, prob.palm, spec.friction)
         self.neighbours = _neighbours(self.slots, n)
         #: Slots whose force counts as the finger's on the object (not finger on finger).
-        self.on_object = self.slots[:, pairs.KIND] != pairs.KIND_FINGERS
+        self.on_object = self.slots[:, KIND] != KIND_FINGERS
 
     def empty_memory(self, prob: Problem) -> Memory:
         """No friction carried on any slot."""
-        force, a_local, b_local, donor = pairs.empty_pair_memory(len(self.slots))
+        force, a_local, b_local, donor = empty_pair_memory(len(self.slots))
         return Memory(force, a_local, b_local, donor)
 
     def evaluate(self, prob: Problem, q: FloatArray, mem: Memory) -> tuple[Any, ...]:
         """The kernel's outputs at ``q``."""
-        return tuple(kernel_polygon.evaluate(np.asarray(q, dtype=float), *self._args(prob, mem)))
+        return tuple(evaluate(np.asarray(q, dtype=float), *self._args(prob, mem)))
 
     def _args(self, prob: Problem, mem: Memory) -> tuple[Any, ...]:
         """:func:`.kernel_polygon.evaluate`'s inputs after ``q``, for the load now set."""
@@ -68,7 +95,7 @@ class PolygonContact:
         """The touching slots on the object, each named by its finger-side body (a)."""
         idx = np.flatnonzero(ev[7] & self.on_object)
         return Contacts(
-            self.slots[idx, pairs.A],
+            self.slots[idx, A],
             ev[5][idx],
             ev[4][idx],
             ev[8][idx],
@@ -89,7 +116,7 @@ class PolygonContact:
         self, prob: Problem, q0: FloatArray, mem: Memory, stall: bool = False, patient: bool = False
     ) -> Solution:
         """Damped Newton from ``q0``, as :func:`.kernel.newton` (its docstring)."""
-        q, ok, iterations, evals, ev = kernel_polygon.newton(
+        q, ok, iterations, evals, ev = newton(
             np.array(q0, dtype=float), self._args(prob, mem), stall, patient, NEWTON_CONSTANTS
         )
         return Solution(
@@ -103,7 +130,7 @@ class PolygonContact:
         memory = (mem.force, mem.finger_local, mem.object_local, mem.donor)
         geo = sol.geo
         ev = tuple(geo[k] for k in ("normal", "point", "touching", "lam", "ft", "sliding"))
-        kernel_polygon.commit_slots(
+        commit_slots(
             geo["poses"], np.ascontiguousarray(pose, dtype=float), ev, self.slots, self.neighbours,
             CONE_INSET, memory,
         )  # fmt: skip
@@ -125,9 +152,9 @@ def _neighbours(slots: Any, n: int) -> Any:
     of the same finger (-1: none): where a contact passing over a hinge goes."""
     out = np.full((len(slots), 2), -1, dtype=np.int64)
     index = {
-        (int(s[pairs.OUTLINE_BODY]), int(s[pairs.VERTEX_INDEX])): i
+        (int(s[OUTLINE_BODY]), int(s[VERTEX_INDEX])): i
         for i, s in enumerate(slots)
-        if s[pairs.VERTEX_BODY] == 2 * n + 3 and s[pairs.OUTLINE_BODY] < 2 * n
+        if s[VERTEX_BODY] == 2 * n + 3 and s[OUTLINE_BODY] < 2 * n
     }
     for (box, vertex), i in index.items():
         f, seg = divmod(box, n)
@@ -146,19 +173,19 @@ NEW_CONTACT_DEPTH_M = 1e-6
 #: :func:`.kernel_polygon.newton`'s constants, the round object's Newton's (kernel.py).
 NEWTON_CONSTANTS = np.array(
     [
-        kernel.TOL_MOMENT_NM,
-        kernel.TOL_FORCE_N,
-        kernel.MAX_ITERATIONS,
-        kernel.STALL_ITERATIONS,
-        kernel.STALL_RATIO,
-        kernel.SLOW_ITERATIONS,
-        kernel.SLOW_RATIO,
-        kernel.RUNAWAY_M,
-        kernel.MAX_JOINT_STEP_RAD,
-        kernel.MAX_OBJECT_STEP_M,
-        kernel.MAX_HALVINGS,
-        kernel.STALL_HALVINGS,
-        kernel.MIN_DAMPING,
+        TOL_MOMENT_NM,
+        TOL_FORCE_N,
+        MAX_ITERATIONS,
+        STALL_ITERATIONS,
+        STALL_RATIO,
+        SLOW_ITERATIONS,
+        SLOW_RATIO,
+        RUNAWAY_M,
+        MAX_JOINT_STEP_RAD,
+        MAX_OBJECT_STEP_M,
+        MAX_HALVINGS,
+        STALL_HALVINGS,
+        MIN_DAMPING,
         NEW_CONTACT_DEPTH_M,
     ],
     dtype=float,
