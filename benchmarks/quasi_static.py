@@ -62,6 +62,7 @@ from _scenes import (
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.lab.pull_out import PULL_MAX_N, pull_out_force
+from vel_gripper_sim.objects import ROUND_SHAPES
 from vel_gripper_sim.quasi_static import (
     NoEquilibriumError,
     QuasiStaticGrasp,
@@ -185,6 +186,25 @@ def scored(run: dict[str, Any], ref: dict[str, Any]) -> dict[str, Any]:
     return {"finger_force_error_pct": force, "object_position_error_mm": pos}
 
 
+#: A box or polygon hold that misses the force goal also runs in pymunk at a finer step
+#: and at more iterations (which answer is right: docs/quasi-static.md), as (the
+#: physical automatic dt divided by, iterations).
+FINER_REFERENCES = ((8.0, 100), (4.0, 200))
+
+
+def finer_references(
+    model: Any, law: FoldLaw, name: str, fixed: Resolution, qs: dict[str, Any]
+) -> dict[str, Any]:
+    """``name`` in pymunk at each FINER_REFERENCES resolution, ``qs`` scored against it."""
+    out = {}
+    for divisor, iterations in FINER_REFERENCES:
+        res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
+        ref = dynamic_run(model, law, any_scene(model, name, res))
+        keep = {k: ref[k] for k in ("resolution", "finger_normal_force_n", "object_xy_m")}
+        out[f"dt/{divisor:g}, {iterations} iterations"] = keep | scored(qs, ref)
+    return out
+
+
 ROUND_HOLD = "hold cylinder_30mm 0.3 kg "
 #: The scenes also run on the converged closing path.
 FINE_PATH_SCENES = (PULL_RAMP, ROUND_HOLD + "tip")
@@ -240,6 +260,10 @@ def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]
                 "position": err["object_position_error_mm"] <= GOAL_CONTACT_POSITION_ERROR_MM,
                 "speed": qs["speedup_vs_real_time"] >= GOAL_SPEEDUP,
             }
+            obj = any_scene(model, name, res).config.obj
+            boxy = obj is not None and obj.shape not in ROUND_SHAPES
+            if boxy and not row["meets"]["force"]:
+                row["finer_references"] = finer_references(model, law, name, fixed, qs)
         rows.append(row)
         print(f"{name}: {json.dumps({k: v for k, v in row.items() if k != 'reference'})}")
     return rows
