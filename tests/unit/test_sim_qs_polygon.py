@@ -295,3 +295,19 @@ def test_box_holds_agree_with_the_dynamic_reference(
     assert left == pytest.approx(force_n, rel=0.015)
     assert abs(st.object_pose[1] - height_m) < 5e-4 and abs(st.object_pose[0]) < 1e-9
     assert {c["body"] for c in st.contacts} == {"left", "right"}
+
+
+def test_the_knife_pinch_closes_and_holds(model: FingerModel, law: FoldLaw) -> None:
+    """The knife's fingertip corners first touch its flat faces at ~73 kPa: without the
+    new-contact step cut the closing found no equilibrium there. Held within 1.5 % of the
+    dynamic reference's 0.790 N a finger (measured +1.24 %; +0.25 % against pymunk at half
+    its step, docs/quasi-static.md) and 1 mm of its position (0.62 mm)."""
+    plan = next(p for p in GRASP_PLANS if p.obj == "knife_78g")
+    spec, opening = plan_scene(model, plan)
+    g = QuasiStaticGrasp(model, SceneConfig(opening_m=opening, obj=spec), law)
+    g.set_mode(plan.mode)
+    g.close_on(plan.pressure_pa)
+    g.release_object()
+    st = g.state()
+    assert st.normal_force_n[0] == pytest.approx(0.790, rel=0.015)
+    assert abs(st.object_pose[1] - (-0.110449)) < 1e-3
