@@ -31,9 +31,9 @@ from _scenes import contact_scene
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.lab.pull_out import TOUCH_MIN_N
-from vel_gripper_sim.quasi_static import choose_fidelity
+from vel_gripper_sim.quasi_static import QuasiStaticGrasp, choose_fidelity
 from vel_gripper_sim.quasi_static.choice import EXPECTED_ERROR_PULL_OUT_PCT
-from vel_gripper_sim.quasi_static.screen import Assessment, assess, run_once
+from vel_gripper_sim.quasi_static.screen import MAX_PULL_N, Assessment, assess, run_once
 from vel_gripper_sim.scenes import (
     GRASP_PLANS,
     RAMP_STEP_PA,
@@ -194,6 +194,8 @@ def chart(cells: list[dict[str, Any]], boxes: list[dict[str, Any]], path: Path) 
             x, y = DIAMETERS_MM.index(c["diameter_mm"]), PRESSURES_KPA.index(c["pressure_kpa"])
             ax.add_patch(plt.Rectangle((x - 0.5, y - 0.5), 1, 1, color=COLOURS[c["mark"]]))
             letter = limit_letter.get((c["pull_limit_type"] or "").split(" ")[0], "-")
+            if c["mark"] == NO_GRASP or (c["pull_out_n"] is None and c["force_n"]):
+                letter = "" if c["mark"] == NO_GRASP else f">{MAX_PULL_N:g} N"
             spread = max(c["force_spread_pct"] or 0.0, c["pull_out_spread_pct"] or 0.0)
             ax.text(x, y, f"{letter}\n{spread:.1f}%", ha="center", va="center", fontsize=7)
         ax.set_xticks(range(len(DIAMETERS_MM)), [str(d) for d in DIAMETERS_MM])
@@ -207,10 +209,48 @@ def chart(cells: list[dict[str, Any]], boxes: list[dict[str, Any]], path: Path) 
         plt.Rectangle((0, 0), 1, 1, color=COLOURS[m]) for m in (*MARKS, NO_GRASP, "declined")
     ]
     fig.legend(handles, [*MARKS, NO_GRASP, "declined"], loc="lower center", ncol=6, fontsize=8)
-    text = "; ".join(f"{b['object']} {b['scene']} {b['mode']}: {b['mark']}" for b in boxes)
-    fig.text(0.5, 0.075, f"box holds: {text}", ha="center", fontsize=8)
-    fig.tight_layout(rect=(0, 0.11, 1, 1))
+    for i, scene in enumerate(("hold", "pull-out")):
+        rows = [b for b in boxes if b["scene"] == scene]
+        text = "; ".join(f"{b['object']} {b['mode']}: {b['mark']}" for b in rows)
+        fig.text(0.5, 0.105 - 0.03 * i, f"box {scene}s: {text}", ha="center", fontsize=8)
+    fig.text(
+        0.5,
+        0.135,
+        "F friction limit, S stiffness limit (fold), ? search stall, - no limit found",
+        ha="center",
+        fontsize=8,
+    )
+    fig.tight_layout(rect=(0, 0.16, 1, 1))
     return fig
+
+
+def _blank_record(grasp: QuasiStaticGrasp) -> Any:
+    """A stand-in for ``grasp._record``: a constant record appended, nothing computed."""
+    blank = ("blank", 0.0, 0, np.ones((1, 1)), (0.0, 0.0), np.zeros(0, dtype=bool))
+    return lambda *_: grasp._steps.append(blank)
+
+
+def record_overhead(model: Any, law: FoldLaw, repeats: int) -> dict[str, Any]:
+    """The per-step records' cost (one evaluation and one eigen-decomposition a committed
+    step) on the 30 mm pull-outs at 100 kPa: median CPU with them and with the record
+    made a no-op, alternating, in this run."""
+    cfg = pull_out_config(model, pull_cylinder(0.03))
+    out: dict[str, Any] = {}
+    for mode in MODES:
+        times: dict[str, list[float]] = {"recorded": [], "not_recorded": []}
+        for _ in range(repeats):
+            for label, samples in times.items():
+                grasp = QuasiStaticGrasp(model, cfg, law)
+                if label == "not_recorded":  # a constant record: no evaluation, no eigen
+                    grasp._record = _blank_record(grasp)  # type: ignore[method-assign]
+                cpu = time.process_time()
+                grasp.set_mode(mode)
+                grasp.close_on(100e3)
+                grasp.release_object()
+                grasp.pull_out_force(MAX_PULL_N)
+                samples.append(1e3 * (time.process_time() - cpu))
+        out[mode] = {f"{k}_cpu_ms_median": float(np.median(v)) for k, v in times.items()}
+    return out
 
 
 def summary(cells: list[dict[str, Any]], boxes: list[dict[str, Any]]) -> dict[str, Any]:
@@ -251,8 +291,11 @@ def main(argv: list[str] | None = None) -> int:
         cells.append(cylinder_cell(model, law, d, p, m))
         print(f"cell: {json.dumps(cells[-1])}")
     boxes = box_cells(model, law, args.quick) + box_pull_out_cells(model, law, args.quick)
+    overhead = record_overhead(model, law, 2 if args.quick else 7)
+    print(f"record overhead: {json.dumps(overhead)}")
     report = {
         "load_average": os.getloadavg(),
+        "record_overhead": overhead,
         "first_use": first_use,
         "wall_s": time.perf_counter() - start_wall,
         "cpu_s": time.process_time() - start_cpu,

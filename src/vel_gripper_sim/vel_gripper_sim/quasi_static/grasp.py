@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -132,10 +132,13 @@ class QuasiStaticGrasp:
         self.evaluations = 0
         #: The last committed load step: (kind, size, change of q), for the predictor.
         self._trend: tuple[str, float, FloatArray] | None = None
-        #: Every committed load step's record (:mod:`.stability`) and the failed
-        #: attempts since the last one.
-        self.history: list[StepRecord] = []
+        #: Every committed load step as it came (its tangent kept: :attr:`history`
+        #: computes the eigenvalues only when asked), the records made of them so far,
+        #: the failed attempts since the last step, the pull search's step (N) or None.
+        self._steps: list[tuple[Any, ...]] = []
+        self._records: list[StepRecord] = []
         self._halvings = 0
+        self._search_n: float | None = None
         #: The last pull-out limit's type and why (:func:`.stability.pull_limit_type`).
         self.pull_limit: tuple[str, str] | None = None
         #: The last failed attempt's contacts at its end (touching, sliding).
@@ -276,17 +279,27 @@ class QuasiStaticGrasp:
         return True
 
     def _record(self, sol: Solution, load: tuple[str, float] | None) -> None:
-        """Append the converged step's :class:`StepRecord` (its tangent with the stick
-        state it converged under, before the commit stores the new one)."""
-        assemble_at = self.polygon.assemble if self.polygon else assemble
-        _, tangent, _, _ = assemble_at(self.prob, sol.q, self.mem)
+        """Keep the converged step for its :class:`StepRecord`: its tangent with the stick
+        state it converged under (the Newton run's last; re-evaluated if it has none),
+        the state's jump, its contacts' sliding."""
+        tangent = sol.tangent
+        if tangent is None:
+            assemble_at = self.polygon.assemble if self.polygon else assemble
+            _, tangent, _, _ = assemble_at(self.prob, sol.q, self.mem)
         (phi0, pose0), (phi1, pose1) = self.prob.split(self.q), self.prob.split(sol.q)
         jumps = (float(np.hypot(*(pose1[:2] - pose0[:2]))), float(np.max(np.abs(phi1 - phi0))))
         kind, size = load if load is not None else ("start", 0.0)
-        self.history.append(
-            step_record(kind, abs(size), self._halvings, tangent, jumps, sol.contacts.sliding)
-        )
+        if self._search_n is not None:
+            kind, size = "pull search", self._search_n
+        self._steps.append((kind, abs(size), self._halvings, tangent, jumps, sol.contacts.sliding))
         self._halvings = 0
+
+    @property
+    def history(self) -> list[StepRecord]:
+        """Every committed load step's :class:`StepRecord` (:mod:`.stability`)."""
+        for raw in self._steps[len(self._records) :]:
+            self._records.append(step_record(*raw))
+        return self._records
 
     def _solve(self, q0: FloatArray, stall: bool = False, patient: bool = False) -> Solution:
         """Damped Newton from ``q0`` with the object's contact model."""
@@ -307,7 +320,7 @@ class QuasiStaticGrasp:
         if not self.prob.released:
             raise ValueError("release the object before pulling it out")
         force = -float(self.prob.pull[1])
-        start = len(self.history) - 1
+        start = max(len(self._steps) - 1, 0)
         while force < max_pull_n and step_n >= tol_n:
             target = min(max_pull_n, force + step_n)
             # A stalled short Newton run is only a candidate limit: at the last
@@ -322,7 +335,8 @@ class QuasiStaticGrasp:
         if force >= max_pull_n:
             self.pull_limit = None
             return None
-        self.pull_limit = pull_limit_type(self.history[max(start, 0) :], self._failed)
+        ends = [step_record(*self._steps[i]) for i in (start, -1)]  # all the type needs
+        self.pull_limit = pull_limit_type(ends, self._failed)
         return force + step_n
 
     def _pull_to(self, target_n: float, stall: bool) -> bool:
@@ -330,9 +344,10 @@ class QuasiStaticGrasp:
         put everything back as it was."""
         saved = (self.q.copy(), self._contacts, self.prob.pull.copy(), self._memory())
         self.prob.pull = np.array([self.prob.pull[0], -target_n])
-        if self._try(stall=stall, patient=not stall):
-            step_n = target_n + float(saved[2][1])
-            self.history[-1] = replace(self.history[-1], kind="pull search", load=step_n)
+        self._search_n = target_n + float(saved[2][1])
+        held = self._try(stall=stall, patient=not stall)
+        self._search_n = None
+        if held:
             return True
         self.q, self._contacts, self.prob.pull, self.mem = saved
         return False

@@ -119,9 +119,8 @@ class PolygonContact:
         q, ok, iterations, evals, ev = newton(
             np.array(q0, dtype=float), self._args(prob, mem), stall, patient, NEWTON_CONSTANTS
         )
-        return Solution(
-            q, bool(ok), int(iterations), int(evals), self.contacts_of(ev), self.geometry_of(ev)
-        )
+        contacts, geo = self.contacts_of(ev), self.geometry_of(ev)
+        return Solution(q, bool(ok), int(iterations), int(evals), contacts, geo, ev[1])
 
     def commit(self, prob: Problem, sol: Solution, mem: Memory) -> Contacts:
         """Store the converged step's stick forces and every slot's material points in

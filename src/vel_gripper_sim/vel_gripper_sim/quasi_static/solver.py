@@ -243,6 +243,8 @@ class Solution:
     evaluations: int
     contacts: Contacts
     geo: Geometry
+    #: The tangent at ``q`` (the stability records' eigenvalue; None: not kept).
+    tangent: FloatArray | None = None
 
 
 def solve(
@@ -261,4 +263,6 @@ def solve(
     q, ok, iterations, evals, ev = newton(
         np.array(q0, dtype=float), kernel_inputs(prob, mem), stall, patient
     )
-    return Solution(q, bool(ok), int(iterations), int(evals), contacts_of(ev), geometry_of(ev))
+    return Solution(
+        q, bool(ok), int(iterations), int(evals), contacts_of(ev), geometry_of(ev), ev[1]
+    )

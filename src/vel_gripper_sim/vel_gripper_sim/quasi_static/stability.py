@@ -114,15 +114,17 @@ def snap_through(history: Sequence[StepRecord]) -> Flag | None:
         if before is not None and np.sign(before.lowest_eigenvalue) != np.sign(r.lowest_eigenvalue):
             return Flag(
                 SNAP_THROUGH,
-                f"{r.kind} step {i}: the tangent's lowest eigenvalue went "
-                f"{before.lowest_eigenvalue:.3g} -> {r.lowest_eigenvalue:.3g} (sign change)",
+                f"{r.kind} step (record {i}): the tangent's lowest eigenvalue went "
+                f"{before.lowest_eigenvalue:.3g} -> {r.lowest_eigenvalue:.3g} (sign change; "
+                f"determinant sign {before.det_sign:+.0f} -> {r.det_sign:+.0f}; "
+                f"{r.sliding} of {r.contacts} contacts sliding)",
                 r.lowest_eigenvalue,
                 0.0,
             )
         if r.object_jump_m > OBJECT_JUMP_M:
             return Flag(
                 SNAP_THROUGH,
-                f"{r.kind} step {i}: the object jumped {1e3 * r.object_jump_m:.2f} mm "
+                f"{r.kind} step (record {i}): the object jumped {1e3 * r.object_jump_m:.2f} mm "
                 f"> {1e3 * OBJECT_JUMP_M:g} mm",
                 r.object_jump_m,
                 OBJECT_JUMP_M,
@@ -131,7 +133,7 @@ def snap_through(history: Sequence[StepRecord]) -> Flag | None:
         if r.joint_jump_rad > max(JOINT_JUMP_MIN_RAD, JOINT_JUMP_RATIO * rate):
             return Flag(
                 SNAP_THROUGH,
-                f"{r.kind} step {i}: a joint jumped {r.joint_jump_rad:.3f} rad > "
+                f"{r.kind} step (record {i}): a joint jumped {r.joint_jump_rad:.3f} rad > "
                 f"{JOINT_JUMP_RATIO:g} x the path's median {rate:.3g} rad for that load "
                 f"(and > {JOINT_JUMP_MIN_RAD} rad)",
                 r.joint_jump_rad,
