@@ -280,18 +280,15 @@ class QuasiStaticGrasp:
 
     def _record(self, sol: Solution, load: tuple[str, float] | None) -> None:
         """Keep the converged step for its :class:`StepRecord`: its tangent with the stick
-        state it converged under (the Newton run's last; re-evaluated if it has none),
-        the state's jump, its contacts' sliding."""
-        tangent = sol.tangent
-        if tangent is None:
-            assemble_at = self.polygon.assemble if self.polygon else assemble
-            _, tangent, _, _ = assemble_at(self.prob, sol.q, self.mem)
+        state it converged under (the Newton run's last), the state's jump, its
+        contacts' sliding."""
         (phi0, pose0), (phi1, pose1) = self.prob.split(self.q), self.prob.split(sol.q)
         jumps = (float(np.hypot(*(pose1[:2] - pose0[:2]))), float(np.max(np.abs(phi1 - phi0))))
         kind, size = load if load is not None else ("start", 0.0)
         if self._search_n is not None:
             kind, size = "pull search", self._search_n
-        self._steps.append((kind, abs(size), self._halvings, tangent, jumps, sol.contacts.sliding))
+        raw = (kind, abs(size), self._halvings, sol.tangent, jumps, sol.contacts.sliding)
+        self._steps.append(raw)
         self._halvings = 0
 
     @property

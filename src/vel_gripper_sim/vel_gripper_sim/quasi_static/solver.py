@@ -235,7 +235,8 @@ def assemble(
 @dataclass
 class Solution:
     """A Newton run's end: ``q``, whether it converged, its iterations and residual
-    evaluations, and the contacts and geometry at ``q`` (what :func:`commit` stores)."""
+    evaluations, and the contacts, geometry and tangent at ``q`` (what :func:`commit`
+    stores)."""
 
     q: FloatArray
     converged: bool
@@ -243,8 +244,8 @@ class Solution:
     evaluations: int
     contacts: Contacts
     geo: Geometry
-    #: The tangent at ``q`` (the stability records' eigenvalue; None: not kept).
-    tangent: FloatArray | None = None
+    #: The tangent at ``q`` (the stability records' eigenvalue, :mod:`.stability`).
+    tangent: FloatArray
 
 
 def solve(
