@@ -32,7 +32,9 @@ from vel_gripper_sim.quasi_static.stability import (
     snap_through,
 )
 from vel_gripper_sim.scenes import (
+    GRASP_PLANS,
     PULL_CLEARANCE_M,
+    plan_scene,
     pull_cylinder,
     pull_out_config,
     table_top_depth_m,
@@ -139,3 +141,19 @@ def test_no_equilibrium_in_the_full_mode_release_falls_back(
     assert choice.fidelity == DYNAMIC and "no equilibrium" in choice.reason
     choice, found = screened_choice(model, cfg, "full", 100e3, law)
     assert choice.fidelity == QUASI_STATIC and found is not None and found.unique
+
+
+def test_interlocking_on_the_block_in_the_pull_out_scene_not_in_its_hold(
+    model: FingerModel, law: FoldLaw
+) -> None:
+    """The 202 g block in the lab's pull-out scene, tip mode: the fingertip's box corner
+    at its hinge presses on the block's face (0.03 mm from the pivot, measured); in its
+    grasp plan's hold the nearest contact is 2.9 mm from a pivot."""
+    plan = next(p for p in GRASP_PLANS if p.obj == "block_202g")
+    spec, opening = plan_scene(model, plan)
+    caught = run_once(model, pull_out_config(model, spec), "tip", 100e3, law, 10e3, False)
+    assert [f.kind for f in caught.flags] == [INTERLOCKING]
+    hold = SceneConfig(opening_m=opening, obj=spec)
+    held = run_once(model, hold, plan.mode, plan.pressure_pa, law, 10e3, False)
+    assert held.flags == [] and held.nearest_pivot_m is not None
+    assert held.nearest_pivot_m > INTERLOCK_M
