@@ -9,7 +9,8 @@ Every cell (cylinders 20-80 mm x 40-130 kPa x full / tip, the lab's pull-out sce
 (``quasi_static.screen.assess``: closed in the scenes' 10 kPa steps and in 2.5 kPa ones,
 released, pulled out) and marked: unique / path-dependent (spread %) / snap-through / no
 equilibrium, with the pull-out limit's type; the box objects of the contact scenes (their
-grasp plans' holds under gravity) likewise, with interlocking. The criteria are in
+grasp plans' holds under gravity; and in the pull-out scene, both modes, at their plans'
+pressure and at 130 kPa) likewise, with interlocking. The criteria are in
 docs/quasi-static.md ("Where the quasi-static answer fails"), fixed before this map was
 run. Speed: the screen's CPU time against one plain quasi-static answer of the same
 cell, in the same run.
@@ -20,6 +21,7 @@ from __future__ import annotations
 import json
 import os
 import time
+from itertools import product
 from pathlib import Path
 from typing import Any
 
@@ -48,6 +50,9 @@ import matplotlib.pyplot as plt
 DIAMETERS_MM = (20, 30, 40, 50, 60, 70, 80)
 PRESSURES_KPA = (40, 50, 60, 70, 80, 90, 100, 110, 120, 130)
 MODES = ("full", "tip")
+#: The boxes' pull-outs also at the lab's auto pressure (docs/sim-experiments.md: the
+#: blocks' hinge-corner lottery was measured at 130 kPa).
+BOX_PULL_PA = 130e3
 QUICK_CELLS = ((30, 100, "tip"), (30, 130, "full"))
 #: The map's marks, in the order a cell takes the first that applies.
 MARKS = ("no equilibrium", "snap-through", "interlocking", "path-dependent", "unique")
@@ -161,23 +166,24 @@ def box_pull_out_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, 
         except ValueError as exc:  # taller than the table-top depth allows
             print(f"box pull-out: {plan.obj} skipped: {exc}")
             continue
-        for mode in MODES[1:] if quick else MODES:
+        modes = MODES[1:] if quick else MODES
+        for mode, pressure_pa in product(modes, sorted({plan.pressure_pa, BOX_PULL_PA})):
             hold = choose_fidelity(model, cfg, mode, law).expected_force_error_pct or 0.0
             cpu = time.process_time()
-            run_once(model, cfg, mode, plan.pressure_pa, law, RAMP_STEP_PA, True)
+            run_once(model, cfg, mode, pressure_pa, law, RAMP_STEP_PA, True)
             plain = time.process_time() - cpu
             cpu = time.process_time()
             found = assess(
                 model,
                 cfg,
                 mode,
-                plan.pressure_pa,
+                pressure_pa,
                 law,
                 threshold_pct=hold,
                 pull_threshold_pct=EXPECTED_ERROR_PULL_OUT_PCT,
                 pull_out=True,
             )
-            row = {"object": plan.obj, "mode": mode, "pressure_kpa": plan.pressure_pa / 1e3}
+            row = {"object": plan.obj, "mode": mode, "pressure_kpa": pressure_pa / 1e3}
             row |= {"scene": "pull-out", "threshold_hold_pct": hold}
             rows.append(row | row_of(found, time.process_time() - cpu, plain))
             print(f"box pull-out: {json.dumps(rows[-1])}")
@@ -187,7 +193,7 @@ def box_pull_out_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, 
 def chart(cells: list[dict[str, Any]], boxes: list[dict[str, Any]], path: Path) -> Any:
     """Per mode, the cells' marks over diameter x pressure, each with its pull-out limit
     type (F friction, S stiffness, ? stall) and spread; the boxes below as text."""
-    fig, axes = plt.subplots(1, 2, figsize=(13, 5.6), sharey=True)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 6.4), sharey=True)
     limit_letter = {"friction": "F", "stiffness": "S", "search": "?"}
     for ax, mode in zip(axes, MODES, strict=True):
         for c in (c for c in cells if c["mode"] == mode):
@@ -205,22 +211,27 @@ def chart(cells: list[dict[str, Any]], boxes: list[dict[str, Any]], path: Path) 
         ax.set_xlabel("cylinder diameter (mm)")
         ax.set_title(f"{mode} mode: pull-out scene (limit type; closing-path spread)")
     axes[0].set_ylabel("pressure (kPa)")
-    handles = [
-        plt.Rectangle((0, 0), 1, 1, color=COLOURS[m]) for m in (*MARKS, NO_GRASP, "declined")
+    labels = [*MARKS, NO_GRASP, "declined"]
+    handles = [plt.Rectangle((0, 0), 1, 1, color=COLOURS[m]) for m in labels]
+    fig.legend(
+        handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.2), ncol=len(labels), fontsize=8
+    )
+    groups = [("holds", [b for b in boxes if b["scene"] == "hold"])]
+    groups += [
+        (f"pull-outs, {m}", [b for b in boxes if b["scene"] == "pull-out" and b["mode"] == m])
+        for m in MODES
     ]
-    fig.legend(handles, [*MARKS, NO_GRASP, "declined"], loc="lower center", ncol=6, fontsize=8)
-    for i, scene in enumerate(("hold", "pull-out")):
-        rows = [b for b in boxes if b["scene"] == scene]
-        text = "; ".join(f"{b['object']} {b['mode']}: {b['mark']}" for b in rows)
-        fig.text(0.5, 0.105 - 0.03 * i, f"box {scene}s: {text}", ha="center", fontsize=8)
+    for i, (label, rows) in enumerate(groups):
+        text = "; ".join(f"{b['object']} {b['pressure_kpa']:g} kPa: {b['mark']}" for b in rows)
+        fig.text(0.5, 0.1 - 0.027 * i, f"box {label}: {text}", ha="center", fontsize=7)
     fig.text(
         0.5,
-        0.135,
+        0.125,
         "F friction limit, S stiffness limit (fold), ? search stall, - no limit found",
         ha="center",
         fontsize=8,
     )
-    fig.tight_layout(rect=(0, 0.16, 1, 1))
+    fig.tight_layout(rect=(0, 0.2, 1, 1))
     return fig
 
 
