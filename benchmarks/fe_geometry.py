@@ -1,0 +1,262 @@
+"""Choosing the placeholder geometry with FE (issue 27, item 4).
+
+Run with ``OMP_NUM_THREADS=1 nice -n 10 .venv/bin/python benchmarks/fe_geometry.py``.
+Writes ``fe_candidates.json`` and ``fe_candidates.png`` to ``benchmarks/results/``. Every
+solve goes through ``vel_gripper_fe.sweep.run_sweep`` with ``benchmarks/fe.py``'s cache
+(``out/fe-cache/``), so a rerun solves nothing. The criterion (``vel_gripper_fe.wrap``,
+FE README "Choosing the placeholder geometry"): the free finger's last R + 5 mm turns by at
+least (R + 5 mm) / R for the 40 and 80 mm objects, at <= 130 kPa, before any wall contact.
+
+1. screen: every candidate as a 4-fold finger on SCREEN_LEVEL, its fold angles extended to
+   10 folds (``wrap.extend_folds``), the pressure at which it meets the criterion;
+2. final: the CHOSEN candidate, full length, free, in tip mode (n - 3 locked) and 3 locked
+   on FINAL_LEVELS, the model calibrated to those curves (``fe.compare``: uniform and
+   fold-weights), the fold shares, and what a convergence study on it would cost (DOFs from
+   the meshes, CPU from the runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import asdict, replace
+from typing import Any
+
+import matplotlib.pyplot as plt
+import numpy as np
+from _common import argument_parser, parse_args, write_results
+from fe import CACHE, MAX_STEP_PA, PRESSURES_PA, _curve, compare, distribution, mesh_of
+
+from vel_gripper_fe.mesh import finger_mesh
+from vel_gripper_fe.solve import FEResult, SolverOptions
+from vel_gripper_fe.sweep import ResultCache, SweepCase, case_key, run_sweep
+from vel_gripper_fe.wrap import (
+    PAPER_OBJECT_DIAMETERS_M,
+    distal_bend_rad,
+    extend_folds,
+    pressure_reaching,
+    required_wrap_rad,
+    wrap_arc_m,
+)
+from vel_gripper_model import FingerGeometry
+from vel_gripper_model.geometry import PAPER_TIP_FREE_FOLDS
+
+MAX_PRESSURE_PA = 130e3
+SCREEN_FOLDS = 4
+SCREEN_LEVEL = "h3w1"
+#: The chosen candidate's mesh levels (h3w1 only: on this session's shared machine a free
+#: h3w2 curve of the placeholder took 25 CPU-min, README) and lock counts: free, the tip
+#: mode (n - 3 locked: the paper's three free folds), and 3 locked.
+FINAL_LEVELS = ("h3w1",)
+#: Mesh levels whose DOFs are reported for a later convergence study on the chosen one.
+STUDY_LEVELS = ("h3w2", "h2w2", "h2w3")
+#: Candidates: FingerGeometry fields changed from the placeholder, in mm (n_folds a count).
+#: Walls >= 0.8 mm, t_b >= 1.0 mm, length about 100 mm (README: printable limits).
+CANDIDATES: dict[str, dict[str, float]] = {
+    "placeholder": {},
+    "walls 0.9": {"t_w": 0.9, "t_c": 0.9},
+    "h_1 6": {"h_1": 6.0},
+    "gap 5": {"a": 5.0, "l_c": 5.0},
+    "t_b 1.0": {"t_b": 1.0},
+    "gap 5, h_1 6": {"a": 5.0, "l_c": 5.0, "h_1": 6.0},
+    "gap 5, h_1 6, t_b 1.0": {"a": 5.0, "l_c": 5.0, "h_1": 6.0, "t_b": 1.0},
+    "H_1 25": {"H_1": 25.0},
+    # second round, after the first: the gap and the band are what moved the bend
+    "gap 5, h_1 5, t_b 1.0": {"a": 5.0, "l_c": 5.0, "h_1": 5.0, "t_b": 1.0},
+    "9 folds, gap 6, h_1 6": {"n_folds": 9, "a": 5.0, "l_c": 6.0, "h_1": 6.0},
+    "9 folds, gap 6, h_1 6, walls 1.0": {
+        "n_folds": 9,
+        "a": 5.0,
+        "l_c": 6.0,
+        "h_1": 6.0,
+        "t_w": 1.0,
+        "t_c": 1.0,
+    },
+}
+#: The screen's choice (README: the best 40 mm wrap without contact up to 130 kPa).
+CHOSEN: str | None = "9 folds, gap 6, h_1 6, walls 1.0"
+
+
+def geometry_of(name: str, n_folds: int | None = None) -> FingerGeometry:
+    changes: dict[str, Any] = {
+        k: int(v) if k == "n_folds" else v * 1e-3 for k, v in CANDIDATES[name].items()
+    }
+    g = replace(FingerGeometry(), **changes)
+    return replace(g, n_folds=n_folds) if n_folds is not None else g
+
+
+def _case(name: str, n_folds: int | None, level: str, locked: int = 0) -> SweepCase:
+    g = geometry_of(name, n_folds)
+    return SweepCase(g, PRESSURES_PA, locked, mesh_of(level), SolverOptions(MAX_STEP_PA))
+
+
+def assess(r: FEResult, g10: FingerGeometry) -> dict[str, Any]:
+    """The criterion on one free curve (its folds extended to g10's count if fewer)."""
+    folds = extend_folds(r.fold_angles_rad, g10.n_folds)
+    out: dict[str, Any] = {"objects": []}
+    needed = []
+    for d in PAPER_OBJECT_DIAMETERS_M:
+        bend = distal_bend_rad(folds, g10, wrap_arc_m(d))
+        req = required_wrap_rad(d)
+        p = pressure_reaching(r.pressures_pa, bend, req)
+        needed.append(p)
+        out["objects"].append(
+            {
+                "diameter_mm": d * 1e3,
+                "arc_mm": wrap_arc_m(d) * 1e3,
+                "required_deg": math.degrees(req),
+                "bend_deg": np.degrees(bend).tolist(),
+                "pressure_needed_kpa": None if p is None else p / 1e3,
+            }
+        )
+    both = None if None in needed else max(p for p in needed if p is not None)
+    contact = r.contact_pressure_pa
+    out["pressure_needed_kpa"] = None if both is None else both / 1e3
+    out["contact_kpa"] = None if contact is None else contact / 1e3
+    out["contact_fold"] = r.contact_fold
+    out["meets"] = bool(
+        both is not None and both <= MAX_PRESSURE_PA and (contact is None or contact > both)
+    )
+    return out
+
+
+def _solve(cases: list[SweepCase], args: argparse.Namespace) -> list[FEResult | None]:
+    if args.only_cached:
+        cache = ResultCache(CACHE)
+        return [cache.get(case_key(c)) for c in cases]
+    return list(run_sweep(cases, cache_dir=CACHE, progress=not args.quiet).results)
+
+
+def _row(name: str, r: FEResult | None, g10: FingerGeometry) -> dict[str, Any]:
+    if r is None:
+        return {"name": name, "not_run": True}
+    return {"name": name, "changes_mm": CANDIDATES[name], **_curve(r), **assess(r, g10)}
+
+
+def study_cost(g: FingerGeometry, final: list[FEResult]) -> dict[str, Any]:
+    """DOFs of the convergence study's meshes; CPU per curve scaled from the final runs as
+    DOFs^1.5 (the README's scaling of PARDISO's cost per iteration)."""
+    free = next((r for r in final if r.locked_folds == 0), None)
+    rows = []
+    for level in STUDY_LEVELS:
+        dofs = finger_mesh(g, mesh_of(level)).dofs
+        row: dict[str, Any] = {"mesh": mesh_of(level).label, "dofs": dofs}
+        if free is not None:
+            row["free_curve_cpu_min_est"] = free.cpu_s / 60 * (dofs / free.dofs) ** 1.5
+        rows.append(row)
+    return {"levels": rows, "scaled_from": None if free is None else _curve(free)["mesh"]}
+
+
+def final_level(level: str, locked: tuple[int, ...], args: argparse.Namespace) -> dict[str, Any]:
+    """The chosen candidate on one mesh level: curves, criterion, model fits, fold shares."""
+    assert CHOSEN is not None
+    g = geometry_of(CHOSEN)
+    got = _solve([_case(CHOSEN, None, level, k) for k in locked], args)
+    final = [r for r in got if r is not None]
+    free = next((r for r in final if r.locked_folds == 0), None)
+    return {
+        "name": CHOSEN,
+        "geometry": asdict(g),
+        "mesh": mesh_of(level).label,
+        "not_run_locked": [k for k, r in zip(locked, got, strict=True) if r is None],
+        "fe": [_curve(r) for r in final],
+        "free": None if free is None else {**_row(CHOSEN, free, g), "n_folds": g.n_folds},
+        "model": compare(g, final) if final else None,
+        "distribution": [distribution(r) for r in final],
+        "study_cost": study_cost(g, final),
+    }
+
+
+def figure(report: dict[str, Any]) -> Any:
+    fig, ax = plt.subplots(1, 3, figsize=(17, 5.5))
+    for i, d in enumerate(PAPER_OBJECT_DIAMETERS_M):
+        req = math.degrees(required_wrap_rad(d))
+        finals = [f["free"] for f in report.get("final", []) if f["free"]]
+        for j, c in enumerate(report["screen"] + report["placeholder_full"] + finals):
+            if c.get("not_run"):
+                continue
+            full = c["n_folds"] != SCREEN_FOLDS
+            ax[i].plot(
+                c["pressure_kpa"],
+                c["objects"][i]["bend_deg"],
+                "-o" if full else ":",
+                ms=3,
+                color=plt.get_cmap("tab20")(j % 20),
+                label=f"{c['name']} ({c['n_folds']} folds, {c['mesh']})",
+            )
+        ax[i].axhline(req, color="k", lw=1.5)
+        ax[i].axvline(MAX_PRESSURE_PA / 1e3, color="0.5", lw=1)
+        ax[i].set(
+            xlabel="pressure (kPa)",
+            ylabel=f"turn of the last {wrap_arc_m(d) * 1e3:.0f} mm (deg)",
+            title=f"{d * 1e3:.0f} mm object: needs {req:.1f} deg (black)",
+        )
+    ax[0].legend(fontsize=6)
+    for final in report.get("final", []):
+        if not final["fe"]:
+            continue
+        for c, row in zip(final["fe"], final["model"]["curves"], strict=True):
+            (line,) = ax[2].plot(
+                c["pressure_kpa"],
+                c["tip_deg"],
+                "-o" if c["mesh"] == "h3.0w2" else "-s",
+                ms=3,
+                label=f"FE {c['mesh']} {c['locked_folds']} locked",
+            )
+            for key, style in (("model_fit_deg", "-."), ("model_weighted_fit_deg", "--")):
+                if key in row and final is report["final"][-1]:
+                    ax[2].plot(c["pressure_kpa"], row[key], style, color=line.get_color())
+        ax[2].set(
+            xlabel="pressure (kPa)",
+            ylabel="tip angle (deg)",
+            title=f"chosen: {final['name']}; fits to the finest: -. uniform, -- fold weights",
+        )
+        ax[2].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def main() -> None:
+    ap = argument_parser(__doc__)
+    ap.add_argument("--only-cached", action="store_true", help="report only the cached solves")
+    ap.add_argument("--stage", choices=("screen", "final"), default="final",
+                    help="solve up to this stage")  # fmt: skip
+    ap.add_argument("--quiet", action="store_true")
+    args = parse_args(ap)
+    if args.quick:
+        ap.error("no quick mode: the screen is the cheap stage (--stage screen)")
+    names = list(CANDIDATES)
+    cache = ResultCache(CACHE)
+    # the screen's check: the placeholder's full-length curves from fe.py (cache only)
+    checks = [cache.get(case_key(_case("placeholder", None, lv))) for lv in ("h3w1", "h3w2")]
+    screen = _solve([_case(n, SCREEN_FOLDS, SCREEN_LEVEL) for n in names], args)
+    report: dict[str, Any] = {
+        "criterion": "the free finger's last R + inset turns by >= (R + inset) / R for each "
+        "object, at <= 130 kPa, before any fold-wall contact (FE README)",
+        "max_pressure_kpa": MAX_PRESSURE_PA / 1e3,
+        "placeholder": asdict(FingerGeometry()),
+        "placeholder_full": [
+            {**_row("placeholder", r, FingerGeometry()), "n_folds": r.geometry.n_folds}
+            for r in checks
+            if r is not None
+        ],
+        "screen": [
+            {**_row(n, r, geometry_of(n)), "n_folds": SCREEN_FOLDS}
+            for n, r in zip(names, screen, strict=True)
+        ],
+    }
+    if args.stage == "final" and CHOSEN is not None:
+        n = geometry_of(CHOSEN).n_folds
+        locked = (0, n - PAPER_TIP_FREE_FOLDS, 3)
+        report["final"] = [final_level(level, locked, args) for level in FINAL_LEVELS]
+    path = write_results("fe_candidates", report, figure(report), args.out, quick=False)
+    print(f"wrote {path}")
+    for c in report["screen"] + [f["free"] for f in report.get("final", []) if f["free"]]:
+        if not c.get("not_run"):
+            need = [o["pressure_needed_kpa"] for o in c["objects"]]
+            print(c["name"], c["n_folds"], "needed kPa", need, "contact", c["contact_kpa"],
+                  "meets", c["meets"])  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,75 @@
+"""benchmarks/fe_geometry.py: the criterion's verdict on one FE curve (no solve)."""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vel_gripper_fe.mesh import MeshOptions
+from vel_gripper_fe.solve import FEResult
+from vel_gripper_model import FingerGeometry
+
+BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
+# benchmarks/ is a directory of scripts that import each other by name
+sys.path.insert(0, str(BENCHMARKS))
+import fe_geometry  # noqa: E402
+
+PRESSURES_PA = np.array([50e3, 100e3, 130e3])
+
+
+def _result(fold_deg_at_100: list[float], contact_pa: float | None = None) -> FEResult:
+    """A 4-fold curve, fold angles linear in pressure; NaN past ``contact_pa``."""
+    g = replace(FingerGeometry(), n_folds=4)
+    folds = np.radians(np.outer(PRESSURES_PA / 100e3, fold_deg_at_100))
+    ok = np.ones(len(PRESSURES_PA), bool) if contact_pa is None else contact_pa > PRESSURES_PA
+    folds[~ok] = np.nan
+    n = len(PRESSURES_PA)
+    return FEResult(
+        geometry=g,
+        mesh=MeshOptions(),
+        locked_folds=0,
+        pressures_pa=PRESSURES_PA,
+        tip_angle_rad=folds.sum(axis=1),
+        fold_angles_rad=folds,
+        min_gap_m=np.full((n, 4), 1e-3),
+        converged=ok,
+        newton_iterations=np.full(n, 5),
+        dofs=100,
+        wall_s=1.0,
+        last_converged_pressure_pa=float(PRESSURES_PA[ok][-1]),
+        status="complete" if contact_pa is None else "contact",
+        message="",
+        contact_pressure_pa=contact_pa,
+        contact_fold=None if contact_pa is None else 3,
+    )
+
+
+def test_assess_extends_the_folds_and_finds_the_pressure_needed() -> None:
+    # at 100 kPa: interior 10 deg, end 50: 40 mm arc turns 50 + 10 + 5 = 65 deg (needs 71.6)
+    out = fe_geometry.assess(_result([12.0, 11.0, 10.0, 50.0]), FingerGeometry())
+    forty, eighty = out["objects"]
+    assert forty["bend_deg"][1] == pytest.approx(65.0)
+    assert eighty["bend_deg"][1] == pytest.approx(50.0 + 3.5 * 10.0)
+    # linear in pressure from (0, 0): 71.62 / 65 * 100 kPa
+    assert forty["pressure_needed_kpa"] == pytest.approx(100 * 71.62 / 65.0, rel=1e-3)
+    assert out["pressure_needed_kpa"] == forty["pressure_needed_kpa"]
+    assert out["meets"]
+
+
+def test_a_contact_before_the_pressure_needed_fails() -> None:
+    out = fe_geometry.assess(_result([12.0, 11.0, 10.0, 50.0], contact_pa=105e3), FingerGeometry())
+    assert out["contact_kpa"] == pytest.approx(105.0)
+    assert out["pressure_needed_kpa"] is None  # the curve ends at 100 kPa, short of 71.6 deg
+    assert not out["meets"]
+
+
+def test_never_reaching_the_need_fails() -> None:
+    out = fe_geometry.assess(_result([2.0, 2.0, 2.0, 10.0]), FingerGeometry())
+    assert out["pressure_needed_kpa"] is None
+    assert not out["meets"]
+    assert math.isclose(out["objects"][0]["required_deg"], 71.62, abs_tol=0.01)
