@@ -157,3 +157,14 @@ def test_interlocking_on_the_block_in_the_pull_out_scene_not_in_its_hold(
     held = run_once(model, hold, plan.mode, plan.pressure_pa, law, 10e3, False)
     assert held.flags == [] and held.nearest_pivot_m is not None
     assert held.nearest_pivot_m > INTERLOCK_M
+
+
+def test_the_tip_pull_out_is_a_friction_limit(model: FingerModel, law: FoldLaw) -> None:
+    """The 30 mm tip pull-out at 100 kPa (32.41 N): every contact slides at the last load
+    held (the search's stick-slip point); a grasp held to the ceiling has no limit type."""
+    cfg = pull_out_config(model, pull_cylinder(0.03))
+    out = run_once(model, cfg, "tip", 100e3, law, 10e3, True)
+    assert out.pull_out_n == pytest.approx(32.41, abs=0.05)
+    assert out.pull_limit is not None and out.pull_limit[0] == FRICTION_LIMIT
+    held = run_once(model, cfg, "tip", 130e3, law, 10e3, True)
+    assert held.pull_out_n is None and held.pull_limit is None
