@@ -147,7 +147,7 @@ bench: install $(PARDISO_STAMP)
 # ROS one reserves a domain of its own (benchmarks/_common.ros_isolation), and at tiny
 # sizes nothing here is a measurement. The ladder reads the others' results, so it is last.
 BENCH_QUICK := load effective_length sim live actions flood driver quasi_static model \
-	model_failures fe serial_latency
+	model_failures fe serial_latency qs_stability
 QUICK_ARGS_fe := --quiet
 QUICK_ARGS_driver := --out out/bench-quick
 QUICK_ARGS_live := >/dev/null
