@@ -168,3 +168,14 @@ def test_the_tip_pull_out_is_a_friction_limit(model: FingerModel, law: FoldLaw) 
     assert out.pull_limit is not None and out.pull_limit[0] == FRICTION_LIMIT
     held = run_once(model, cfg, "tip", 130e3, law, 10e3, True)
     assert held.pull_out_n is None and held.pull_limit is None
+
+
+def test_a_declined_scene_is_sent_to_dynamic(model: FingerModel, law: FoldLaw) -> None:
+    """The bottle's power grasp: its fingertips meet under it (finger-finger contact
+    beside a round object is declined), so the screen sends it to dynamic, saying why."""
+    plan = next(p for p in GRASP_PLANS if "bottle" in p.obj)
+    spec, opening = plan_scene(model, plan)
+    cfg = SceneConfig(opening_m=opening, obj=spec)
+    choice, found = screened_choice(model, cfg, plan.mode, plan.pressure_pa, law)
+    assert found is not None and found.scene_step.declined is not None
+    assert choice.fidelity == DYNAMIC and "declined" in choice.reason

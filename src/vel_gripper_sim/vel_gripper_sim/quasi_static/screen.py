@@ -175,8 +175,9 @@ def screened_choice(
     pull_out: bool = False,
 ) -> tuple[FidelityChoice, Assessment | None]:
     """:func:`.choice.choose_fidelity`, then the screen where it chose quasi-static: a
-    flagged scene goes to the dynamic world, its reason naming every flag (the thresholds
-    for path dependence: the hold's and the pull-out's expected force errors)."""
+    flagged or declined scene goes to the dynamic world, its reason naming every flag
+    (the thresholds for path dependence: the hold's and the pull-out's expected force
+    errors)."""
     choice = choose_fidelity(model, config, mode, law, pull_out=pull_out)
     if choice.fidelity != QUASI_STATIC:
         return choice, None
@@ -191,6 +192,9 @@ def screened_choice(
         pull_threshold_pct=choice.expected_force_error_pct,
         pull_out=pull_out,
     )
+    if found.scene_step.declined is not None:
+        why = f"declined by the quasi-static fidelity: {found.scene_step.declined}"
+        return FidelityChoice(DYNAMIC, why), found
     if not found.flags:
         return choice, found
     reasons = "; ".join(f"{f.kind}: {f.reason}" for f in found.flags)
