@@ -236,7 +236,8 @@ def _figure(results: dict[str, dict[str, Any]]) -> Any:
         ax.set_ylabel("tip angle at 20 kPa (deg)")
         ax.set_title(f"2 folds, {locked} locked")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:  # the quick case has no 2-fold series
+            ax.legend(fontsize=8)
     fig.tight_layout()
     return fig
 
