@@ -102,11 +102,20 @@ def _curve(r: FEResult) -> dict[str, Any]:
 
 
 def _errors(model: FingerModel, r: FEResult) -> dict[str, float] | None:
-    ok = r.converged & (r.pressures_pa > 0)
+    """Max and RMS error over the FE's converged points inside the model's domain."""
+    ok = r.converged & (r.pressures_pa > 0) & (r.pressures_pa <= model.domain.max_pressure_pa)
     if not ok.any():
         return None
     mx, rms = angle_errors_pct(model, r.pressures_pa[ok], r.tip_angle_rad[ok], r.locked_folds)
     return {"max_pct": mx, "rms_pct": rms, "n_points": int(ok.sum())}
+
+
+def _model_deg(model: FingerModel, r: FEResult) -> list[float]:
+    """The model's tip angle at the FE's pressures; NaN beyond the model's domain (a
+    candidate geometry at the paper's alpha can end below 130 kPa)."""
+    top = model.domain.max_pressure_pa
+    return [math.degrees(model.angle(q, r.locked_folds)) if q <= top else math.nan
+            for q in r.pressures_pa]  # fmt: skip
 
 
 def fold_weights_from_fe(finest: list[FEResult]) -> dict[str, Any] | None:
@@ -177,21 +186,15 @@ def compare(geometry: FingerGeometry, finest: list[FEResult]) -> dict[str, Any]:
     rows = []
     for r in finest:
         row: dict[str, Any] = {"locked_folds": r.locked_folds}
-        row["model_paper_deg"] = [
-            math.degrees(paper.angle(q, r.locked_folds)) for q in r.pressures_pa
-        ]
+        row["model_paper_deg"] = _model_deg(paper, r)
         row["errors_paper"] = _errors(paper, r)
         if fit is not None:
             m = fit.model()
-            row["model_fit_deg"] = [
-                math.degrees(m.angle(q, r.locked_folds)) for q in r.pressures_pa
-            ]
+            row["model_fit_deg"] = _model_deg(m, r)
             row["errors_fit"] = _errors(m, r)
         if wfit is not None:
             m = wfit.model()
-            row["model_weighted_fit_deg"] = [
-                math.degrees(m.angle(q, r.locked_folds)) for q in r.pressures_pa
-            ]
+            row["model_weighted_fit_deg"] = _model_deg(m, r)
             row["errors_weighted_fit"] = _errors(m, r)
         rows.append(row)
     out["curves"] = rows
