@@ -134,9 +134,9 @@ def _run_grasp_case(case: tuple[FingerModel, GraspPlan]) -> dict[str, Any]:
 
 def _fidelity(model: FingerModel, plan: GraspPlan) -> dict[str, Any]:
     """The rule's choice for a hold, recorded; the dynamic world answers every hold: the
-    quasi-static fidelity declines the boxes, and on the bottle at this opening it finds
-    no equilibrium (measured, docs/sim-experiments.md), so a quasi-static hold is not
-    wired in here."""
+    row measures what the quasi-static fidelity does not report (the speed over the hold,
+    the outlines), and on the bottle at this opening it answers none of the six grasps
+    (fingers touching, no equilibrium at the release: docs/sim-experiments.md)."""
     spec, opening = plan_scene(model, plan, None)
     config = SceneConfig(opening_m=opening, obj=spec)
     choice = choose_fidelity(model, config, plan.mode, cached_law(model))
