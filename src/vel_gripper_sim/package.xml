@@ -24,7 +24,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- pymunk has no rosdep key: pip install pymunk (pinned in requirements.txt) -->
+  <!-- pymunk has no rosdep key: pip install pymunk (pinned in requirements.txt); numba (the
+       quasi-static kernels) is pip-installed the same way, at the pinned version -->
 
   <export>
     <build_type>ament_python</build_type>

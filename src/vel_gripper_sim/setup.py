@@ -21,6 +21,7 @@ setup(
         "vel_gripper_common",
         "vel_gripper_model",
         "pymunk",
+        "numba",
         "numpy",
         "scipy",
         "PyYAML",

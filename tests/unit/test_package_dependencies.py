@@ -21,6 +21,7 @@ THIRD_PARTY = {
     "serial": ("python3-serial", "pyserial"),
     "pymunk": (None, "pymunk"),  # no rosdep key: pip only (see package.xml comment)
     "rosbags": (None, "rosbags"),  # the same
+    "numba": (None, "numba"),  # the quasi-static kernels; pip only, pinned in requirements.txt
     "xacro": ("xacro", "xacro"),  # a ROS package on a full install, a PyPI one here
     # vel_gripper_fe: pip only (no rosdep keys; see its package.xml comment).
     "felupe": (None, "felupe==11.3.0"),
