@@ -205,11 +205,13 @@ def figure(report: dict[str, Any]) -> Any:
             )
             for key, style in (("model_fit_deg", "-."), ("model_weighted_fit_deg", "--")):
                 if key in row and final is report["final"][-1]:
-                    ax[2].plot(c["pressure_kpa"], row[key], style, color=line.get_color())
+                    fe = np.array(c["tip_deg"], dtype=float)  # the fit only where FE is
+                    fit = np.where(np.isfinite(fe), np.array(row[key], dtype=float), np.nan)
+                    ax[2].plot(c["pressure_kpa"], fit, style, color=line.get_color())
         ax[2].set(
             xlabel="pressure (kPa)",
             ylabel="tip angle (deg)",
-            title=f"chosen: {final['name']}; fits to the finest: -. uniform, -- fold weights",
+            title=f"{final['name']}\nmodel fits: -. uniform, -- fold weights",
         )
         ax[2].legend(fontsize=7)
     fig.tight_layout()
