@@ -15,16 +15,6 @@ from vel_gripper_sim.world_types import SceneConfig
 CYLINDER = ObjectSpec("cylinder", 0.1, diameter_m=0.03)
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def test_round_object_under_the_regulator_is_quasi_static(model: FingerModel, law: FoldLaw) -> None:
     full = choose_fidelity(model, SceneConfig(obj=CYLINDER), "full", law)
     tip = choose_fidelity(model, SceneConfig(obj=CYLINDER), "tip", law)

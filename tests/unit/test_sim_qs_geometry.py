@@ -22,11 +22,6 @@ from vel_gripper_sim.world import GripperWorld
 from vel_gripper_sim.world_types import SceneConfig
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
 @pytest.mark.parametrize("k", [1, 2])
 def test_poses_and_corners_are_the_worlds(model: FingerModel, k: int) -> None:
     cfg = SceneConfig(opening_m=0.05, gravity_m_s2=0.0, resolution=Resolution(k, 1e-4, 10))

@@ -24,16 +24,6 @@ RTOL = 1e-12
 STATES = 60
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def closed(model: FingerModel, law: FoldLaw, mode: str, gravity: float) -> QuasiStaticGrasp:
     spec = replace(pull_cylinder(D, 0.8), depth_m=table_top_depth_m(model, D), mass_kg=0.3)
     cfg = SceneConfig(opening_m=D + 2 * PULL_CLEARANCE_M, gravity_m_s2=gravity, obj=spec)

@@ -51,16 +51,6 @@ L_SHAPE = ObjectSpec(
 )
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def problem(model: FingerModel, law: FoldLaw, spec: ObjectSpec, released: bool) -> Problem:
     dims = finger_dims(model)
     fingers = (

@@ -21,16 +21,6 @@ PULL_OUT_FULL_N = 14.6
 PULL_OUT_RTOL = 0.05
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def test_full_mode_pull_out_passes_the_hinge(model: FingerModel, law: FoldLaw) -> None:
     """In full mode the contact passes from one segment to the next under the pull; it
     keeps its stick force there (without that the search stopped at a spurious 10.5 N

@@ -44,16 +44,6 @@ ANGLE_ATOL_RAD = 1e-3
 PULL_OUT_RTOL = 0.05
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def ramp_grasp(model: FingerModel, law: FoldLaw, friction: float) -> QuasiStaticGrasp:
     spec = replace(pull_cylinder(D, friction), depth_m=table_top_depth_m(model, D))
     cfg = SceneConfig(opening_m=D + 2 * PULL_CLEARANCE_M, gravity_m_s2=0.0, obj=spec)

@@ -47,16 +47,6 @@ def record(low: float, obj_m: float = 0.0, joint: float = 0.01, **kw: object) ->
     return replace(base, **kw)  # type: ignore[arg-type]
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def test_lowest_eigenvalue_is_unit_free_and_signs_the_determinant() -> None:
     k = np.array([[4e6, 1e3], [1e3, 2.0]])  # N/m beside N m/rad: scaled to one unit
     low, sign = lowest_eigenvalue(k)

@@ -21,16 +21,6 @@ D = 0.03
 P = 100e3
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def pull_config(model: FingerModel, friction: float = 0.8) -> SceneConfig:
     """The contact scenes' pull-out ramp: 30 mm cylinder at the table top, D + 1 mm."""
     spec = replace(pull_cylinder(D, friction), depth_m=table_top_depth_m(model, D))

@@ -29,16 +29,6 @@ STEP = 1e-9
 COLUMN_RTOL = 5e-4
 
 
-@pytest.fixture(scope="module")
-def model() -> FingerModel:
-    return FingerModel()
-
-
-@pytest.fixture(scope="module")
-def law(model: FingerModel) -> FoldLaw:
-    return FoldLaw(model)
-
-
 def worst_column_error(g: QuasiStaticGrasp) -> tuple[float, int]:
     """Two half Newton steps from the grasp's state at its load, then the worst column's
     relative error of the tangent (without its Levenberg shift) and how many contacts
