@@ -108,28 +108,44 @@ def row_of(found: Assessment, cpu_s: float, plain_cpu_s: float) -> dict[str, Any
     }
 
 
-def cylinder_cell(model: Any, law: FoldLaw, d_mm: int, p_kpa: int, mode: str) -> dict[str, Any]:
-    """One cylinder cell: the screen, and one plain answer for its cost."""
-    cfg = pull_out_config(model, pull_cylinder(d_mm * 1e-3))
-    hold = choose_fidelity(model, cfg, mode, law).expected_force_error_pct or 0.0
-    pull = choose_fidelity(model, cfg, mode, law, pull_out=True).expected_force_error_pct
+def screened_row(
+    model: Any,
+    law: FoldLaw,
+    cfg: Any,
+    mode: str,
+    pressure_pa: float,
+    hold_pct: float,
+    pull_pct: float | None = None,
+    *,
+    pull_out: bool = False,
+) -> dict[str, Any]:
+    """The screen of one scene (``assess``) and, for its cost, one plain answer
+    (``run_once``), each timed on CPU: the cell's row."""
     cpu = time.process_time()
-    run_once(model, cfg, mode, p_kpa * 1e3, law, RAMP_STEP_PA, True)
+    run_once(model, cfg, mode, pressure_pa, law, RAMP_STEP_PA, pull_out)
     plain = time.process_time() - cpu
     cpu = time.process_time()
     found = assess(
         model,
         cfg,
         mode,
-        p_kpa * 1e3,
+        pressure_pa,
         law,
-        threshold_pct=hold,
-        pull_threshold_pct=pull,
-        pull_out=True,
+        threshold_pct=hold_pct,
+        pull_threshold_pct=pull_pct,
+        pull_out=pull_out,
     )
+    return row_of(found, time.process_time() - cpu, plain)
+
+
+def cylinder_cell(model: Any, law: FoldLaw, d_mm: int, p_kpa: int, mode: str) -> dict[str, Any]:
+    """One cylinder cell: the screen, and one plain answer for its cost."""
+    cfg = pull_out_config(model, pull_cylinder(d_mm * 1e-3))
+    hold = choose_fidelity(model, cfg, mode, law).expected_force_error_pct or 0.0
+    pull = choose_fidelity(model, cfg, mode, law, pull_out=True).expected_force_error_pct
     row = {"diameter_mm": d_mm, "pressure_kpa": p_kpa, "mode": mode}
     row |= {"threshold_hold_pct": hold, "threshold_pull_out_pct": pull}
-    return row | row_of(found, time.process_time() - cpu, plain)
+    return row | screened_row(model, law, cfg, mode, p_kpa * 1e3, hold, pull, pull_out=True)
 
 
 def box_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
@@ -139,16 +155,10 @@ def box_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
     for plan in plans[:1] if quick else plans:
         scene = contact_scene(model, "hold " + plan.obj, None)
         hold = choose_fidelity(model, scene.config, scene.mode, law).expected_force_error_pct
-        cpu = time.process_time()
-        run_once(model, scene.config, scene.mode, scene.pressure_pa, law, RAMP_STEP_PA, False)
-        plain = time.process_time() - cpu
-        cpu = time.process_time()
-        found = assess(
-            model, scene.config, scene.mode, scene.pressure_pa, law, threshold_pct=hold or 0.0
-        )
         row = {"object": plan.obj, "mode": scene.mode, "pressure_kpa": scene.pressure_pa / 1e3}
         row |= {"scene": "hold", "threshold_hold_pct": hold}
-        rows.append(row | row_of(found, time.process_time() - cpu, plain))
+        screen = screened_row(model, law, scene.config, scene.mode, scene.pressure_pa, hold or 0.0)
+        rows.append(row | screen)
         print(f"box: {json.dumps(rows[-1])}")
     return rows
 
@@ -169,23 +179,11 @@ def box_pull_out_cells(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, 
         modes = MODES[1:] if quick else MODES
         for mode, pressure_pa in product(modes, sorted({plan.pressure_pa, BOX_PULL_PA})):
             hold = choose_fidelity(model, cfg, mode, law).expected_force_error_pct or 0.0
-            cpu = time.process_time()
-            run_once(model, cfg, mode, pressure_pa, law, RAMP_STEP_PA, True)
-            plain = time.process_time() - cpu
-            cpu = time.process_time()
-            found = assess(
-                model,
-                cfg,
-                mode,
-                pressure_pa,
-                law,
-                threshold_pct=hold,
-                pull_threshold_pct=EXPECTED_ERROR_PULL_OUT_PCT,
-                pull_out=True,
-            )
             row = {"object": plan.obj, "mode": mode, "pressure_kpa": pressure_pa / 1e3}
             row |= {"scene": "pull-out", "threshold_hold_pct": hold}
-            rows.append(row | row_of(found, time.process_time() - cpu, plain))
+            pull = EXPECTED_ERROR_PULL_OUT_PCT
+            screen = screened_row(model, law, cfg, mode, pressure_pa, hold, pull, pull_out=True)
+            rows.append(row | screen)
             print(f"box pull-out: {json.dumps(rows[-1])}")
     return rows
 
