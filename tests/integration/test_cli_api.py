@@ -164,7 +164,17 @@ def test_a_rejected_command_names_the_value_and_the_reachable_range(client):
 
 def test_a_second_driver_is_told_the_launcher_s_namespace_option(launch):
     """The refusal gives ``vel-gripper launch --namespace``, not only ros2-run syntax."""
-    twin = Proc("-m", "vel_gripper_driver", "--ros-args", "-r", f"__ns:={NAMESPACE}")
+    # The refusal's wording is under test, not discovery's speed: a longer look than the
+    # 3 s default, so a loaded CI machine cannot let the twin start (it did once).
+    twin = Proc(
+        "-m",
+        "vel_gripper_driver",
+        "--ros-args",
+        "-r",
+        f"__ns:={NAMESPACE}",
+        "-p",
+        "duplicate_check_s:=15.0",
+    )
     assert twin.finish() == 1, twin.output
     line = next(x for x in twin.lines if "already running" in x)
     assert f"another {NAMESPACE}/driver is already running" in line
