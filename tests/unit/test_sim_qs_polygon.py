@@ -25,7 +25,8 @@ from vel_gripper_sim.quasi_static import (
     solver,
 )
 from vel_gripper_sim.quasi_static.geometry import finger_geometry
-from vel_gripper_sim.quasi_static.kernel_polygon import slot_geometry, to_body
+from vel_gripper_sim.quasi_static.kernel_polygon import slot_geometry
+from vel_gripper_sim.quasi_static.polygon_commit import to_body
 from vel_gripper_sim.quasi_static.solver import Memory, Problem
 from vel_gripper_sim.scenes import GRASP_PLANS, plan_scene
 from vel_gripper_sim.world import PALM_RADIUS_M

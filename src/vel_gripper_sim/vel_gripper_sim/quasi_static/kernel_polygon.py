@@ -3,7 +3,7 @@ other), compiled: geometry of every slot of :mod:`.pairs` (a vertex against a co
 outline), the friction return map, residual and tangent in one call (:func:`evaluate`,
 the same outputs as :func:`.kernel.evaluate`). Its numpy oracles are :mod:`.polygon`
 and :mod:`.polygon_terms`. One file, with its own copies of the kernel's fold-law,
-pose and gravity helpers: numba's cache tracks a compiled function's own file only, so
+pose, gravity and LU helpers: numba's cache tracks a compiled function's own file only, so
 a cached caller in another file keeps an edited helper's old code.
 
 A slot's gap is the vertex's signed distance to the outline (inside: the deepest
@@ -242,15 +242,6 @@ def to_world(code: int, poses: Any, pose: Any, lx: float, ly: float) -> Any:
 
 
 @numba.njit(cache=True)
-def to_body(code: int, poses: Any, pose: Any, px: float, py: float) -> Any:
-    """A world point in body ``code``'s frame."""
-    ox, oy, th = _frame(code, poses, pose)
-    c, s = math.cos(th), math.sin(th)
-    dx, dy = px - ox, py - oy
-    return c * dx + s * dy, -s * dx + c * dy
-
-
-@numba.njit(cache=True)
 def pair_friction(
     poses: Any, pose: Any, geo: Any, mem: Any, mu_of: Any, slots: Any, stiff: Any, slop: float
 ) -> Any:
@@ -447,42 +438,10 @@ def evaluate(
     return res, tan, poses, geo[0], geo[1], geo[2], edge, fr[0], fr[1], fr[2], fr[3], fr[4], fr[5]
 
 
-@numba.njit(cache=True)
-def commit_slots(
-    poses: Any, pose: Any, ev: Any, slots: Any, neighbours: Any, inset: float, mem: Any
-) -> None:
-    """Store a converged state's (``ev``: normal, vertex, touching, normal force,
-    friction force and sliding of every slot, from :func:`evaluate`) stick forces, a
-    sliding one ``inset`` inside the cone, and every slot's vertex in a's and b's frames
-    in ``mem``; an idle slot next to a touching one (``neighbours``: the same object
-    vertex on the neighbouring segments) inherits its stick state, the stronger first."""
-    force, a_local, b_local, donor = mem
-    normal, point, touching, lam, ft, sliding = ev
-    for i in range(len(slots)):
-        f = ft[i] * (1.0 - inset) if sliding[i] else ft[i]
-        f = f if touching[i] else 0.0
-        force[i, 0], force[i, 1] = -f * normal[i, 1], f * normal[i, 0]
-        a_local[i] = to_body(slots[i, 0], poses, pose, point[i, 0], point[i, 1])
-        b_local[i] = to_body(slots[i, 1], poses, pose, point[i, 0], point[i, 1])
-    donor[:] = -1
-    for a in np.argsort(-lam, kind="mergesort"):
-        if not touching[a]:
-            break
-        for idle in neighbours[a]:
-            if idle < 0 or touching[idle] or donor[idle] >= 0:
-                continue
-            donor[idle] = a
-            force[idle] = force[a]
-            b_local[idle] = b_local[a]
-            a_local[idle] = to_body(slots[idle, 0], poses, pose, point[a, 0], point[a, 1])
-
-
-# -- the damped Newton run, compiled with its evaluations (one call a load step: a call
-# from Python costs ~80 us of argument checks, as much as an evaluation). The steps,
-# limits, damping and tests are :func:`.kernel.newton`'s; its constants come in ``c``
-# (:data:`.polygon_solver.NEWTON_CONSTANTS`): tolerances (moment, force), iterations,
-# stall (iterations, ratio), slow (iterations, ratio), runaway, step limits (joint,
-# object), halvings (plain, stalled), least damping, new contact depth.
+# -- the damped Newton run with its evaluations, one call a load step (a call from Python
+# costs ~35-80 us of argument checks): :func:`.kernel.newton`'s, with ``c``
+# (:data:`.polygon_solver.NEWTON_CONSTANTS`): tolerances, iterations, stall, slow,
+# runaway, step limits (joint, object), halvings (plain, stalled), damping, new contact.
 
 
 @numba.njit(cache=True)
@@ -518,8 +477,59 @@ def _limit(dq: Any, nf: int, rel: bool, c: Any) -> Any:
 
 
 @numba.njit(cache=True)
+def _lu_factor(a: Any) -> Any:
+    """:func:`.kernel.lu_factor`'s copy (numba's cache tracks this file only): factored
+    once an iteration (numba's solve factored anew each call: ~12 us at 23 x 23)."""
+    lu = a.copy()
+    nd = len(a)
+    piv = np.arange(nd)
+    for c in range(nd):
+        p = c
+        for r in range(c + 1, nd):
+            if abs(lu[r, c]) > abs(lu[p, c]):
+                p = r
+        if lu[p, c] == 0.0:
+            return lu, piv, False
+        if p != c:
+            for j in range(nd):
+                lu[c, j], lu[p, j] = lu[p, j], lu[c, j]
+            piv[c], piv[p] = piv[p], piv[c]
+        for r in range(c + 1, nd):
+            f = lu[r, c] / lu[c, c]
+            lu[r, c] = f
+            if f != 0.0:  # the tangent's two finger blocks do not couple
+                for j in range(c + 1, nd):
+                    lu[r, j] -= f * lu[c, j]
+    return lu, piv, True
+
+
+@numba.njit(cache=True)
+def _lu_solve(factors: Any, b: Any) -> Any:
+    """``x`` with ``a x = b`` from :func:`_lu_factor`'s factors of ``a``."""
+    lu, piv = factors[0], factors[1]
+    nd = len(b)
+    x = b[piv].copy()
+    for r in range(nd):
+        for j in range(r):
+            x[r] -= lu[r, j] * x[j]
+    for r in range(nd - 1, -1, -1):
+        for j in range(r + 1, nd):
+            x[r] -= lu[r, j] * x[j]
+        x[r] /= lu[r, r]
+    return x
+
+
+@numba.njit(cache=True)
 def _accept(
-    tan: Any, size: float, alpha: float, res: Any, new: Any, before: Any, nf: int, rel: bool, c: Any
+    factors: Any,
+    size: float,
+    alpha: float,
+    res: Any,
+    new: Any,
+    before: Any,
+    nf: int,
+    rel: bool,
+    c: Any,
 ) -> bool:
     """:func:`.kernel._acceptable`: the residual falls, or the natural monotonicity test
     while every contact is kept; never a held object let float free."""
@@ -530,7 +540,7 @@ def _accept(
         return True
     if np.any(before & ~after):
         return False
-    correction = np.linalg.solve(tan, new[0])
+    correction = _lu_solve(factors, new[0])  # the old tangent's
     return _norm(correction, nf, rel, c[8], c[9]) <= (1.0 - 0.5 * alpha) * size
 
 
@@ -558,9 +568,13 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
         res, before = ev[0], ev[7]
         if _converged(res, nf, rel, c):
             return q, True, it, evals, ev
-        full = np.linalg.solve(ev[1], res)
-        if stall and rel and math.sqrt(full[2 * nf] ** 2 + full[2 * nf + 1] ** 2) > c[7]:
+        factors = _lu_factor(ev[1])
+        if not factors[2]:  # a singular tangent: the caller splits the step
             return q, False, it, evals, ev
+        full = _lu_solve(factors, res)
+        # A released object's step runs away (no stiffness left): in any run, not only
+        if rel and math.sqrt(full[2 * nf] ** 2 + full[2 * nf + 1] ** 2) > c[7]:
+            return q, False, it, evals, ev  # the pull search's (the box holds' releases)
         dq = _limit(full, nf, rel, c)
         size = _norm(dq, nf, rel, c[8], c[9])
         history[it] = size
@@ -579,7 +593,7 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
                 new = evaluate(trial, *args)
                 evals += 1
                 break
-            if alpha <= c[12] or _accept(ev[1], size, alpha, res, new, before, nf, rel, c):
+            if alpha <= c[12] or _accept(factors, size, alpha, res, new, before, nf, rel, c):
                 break
             alpha *= 0.5
         q, ev = trial, new

@@ -31,7 +31,7 @@ from vel_gripper_sim.quasi_static.kernel import (
     TOL_FORCE_N,
     TOL_MOMENT_NM,
 )
-from vel_gripper_sim.quasi_static.kernel_polygon import commit_slots, evaluate, newton
+from vel_gripper_sim.quasi_static.kernel_polygon import evaluate, newton
 from vel_gripper_sim.quasi_static.pairs import (
     KIND,
     KIND_FINGERS,
@@ -44,6 +44,7 @@ from vel_gripper_sim.quasi_static.pairs import (
     object_parts,
     slot_table,
 )
+from vel_gripper_sim.quasi_static.polygon_commit import commit_slots
 from vel_gripper_sim.quasi_static.solver import (
     CONE_INSET,
     Contacts,
@@ -124,7 +125,7 @@ class PolygonContact:
 
     def commit(self, prob: Problem, sol: Solution, mem: Memory) -> Contacts:
         """Store the converged step's stick forces and every slot's material points in
-        ``mem`` (:func:`.kernel_polygon.commit_slots`, with the hand-over)."""
+        ``mem`` (:func:`.polygon_commit.commit_slots`, with the hand-over)."""
         _, pose = prob.split(sol.q)
         memory = (mem.force, mem.finger_local, mem.object_local, mem.donor)
         geo = sol.geo
