@@ -58,14 +58,42 @@ def test_a_pull_out_the_rule_sends_to_quasi_static_is_answered_there(fake_dynami
 
 def test_fingers_touching_each_other_fall_back_to_dynamic(fake_dynamic):
     """20 mm in full mode at 100 kPa, 35 mm deep: the fingertips curl under the cylinder
-    and meet, which the quasi-static fidelity declines while solving."""
+    and meet, which the quasi-static fidelity declines while solving: the screen finds
+    it before the lab's own answer is tried."""
     row = po.pull_out_force(MODEL, 0.02, 100e3, "full", law=LAW, depth_m=0.035, fidelity="auto")
     assert fake_dynamic == [(100e3, 0)]
-    assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
-    assert row["fidelity_reason"].startswith("fell back to dynamic: UnsupportedSceneError")
+    assert row["fidelity"] == row["fidelity_chosen"] == DYNAMIC
+    assert row["fidelity_reason"].startswith(
+        "fell back to dynamic (the stability screen): declined by the quasi-static fidelity: "
+        "the fingers touch each other"
+    )
     assert row["expected_force_error_pct"] is None
     assert row["pull_out_force_n"] == FAKE_DYNAMIC_N
     assert fidelity_count([row]) == {QUASI_STATIC: 0, DYNAMIC: 1, "fell_back": 1}
+    # Forced quasi-static skips the screen and falls back on the same refusal.
+    forced = po.pull_out_force(
+        MODEL, 0.02, 100e3, "full", law=LAW, depth_m=0.035, fidelity="quasi_static"
+    )
+    assert forced["fidelity_reason"].startswith("fell back to dynamic: UnsupportedSceneError")
+
+
+def test_the_lab_routes_through_the_stability_screen(fake_dynamic):
+    """The 30 mm cylinder in full mode at 130 kPa: the rule says quasi-static, the screen
+    finds no equilibrium in the release (above the pressures an ejection is followed
+    at), so the row is the dynamic world's and says so; at 100 kPa it is unflagged and
+    answered quasi-statically. Without a pressure, ``pick`` is the rule alone."""
+    config = pull_out_config(MODEL, pull_cylinder(0.03), PullSetup(law=LAW))
+    full = Lock(MODEL.geometry.n_folds, 0)
+    assert pick(MODEL, config, full, "auto", LAW, pull_out=True).fidelity == QUASI_STATIC
+    choice = pick(MODEL, config, full, "auto", LAW, pull_out=True, pressure_pa=130e3)
+    assert choice.fidelity == DYNAMIC and "no equilibrium: in the release" in choice.reason
+    row = po.pull_out_force(MODEL, 0.03, 130e3, "full", law=LAW, fidelity="auto")
+    assert fake_dynamic == [(130e3, 0)] and row["fidelity"] == DYNAMIC
+    assert row["fidelity_reason"].startswith("fell back to dynamic (the stability screen)")
+    assert fidelity_count([row])["fell_back"] == 1
+    held = po.pull_out_force(MODEL, 0.03, 100e3, "full", law=LAW, fidelity="auto")
+    assert held["fidelity"] == QUASI_STATIC and held["release"] == "held"
+    assert len(fake_dynamic) == 1
 
 
 def test_a_box_goes_to_dynamic_by_the_rule_and_dynamic_when_asked(fake_dynamic):
@@ -143,13 +171,31 @@ def test_a_round_conformity_sample_is_pressed_quasi_statically(monkeypatch):
         raise AssertionError("the dynamic world was built")
 
     monkeypatch.setattr(conformity_module, "GripperWorld", no_world)
-    sample = conformity_samples(MODEL)["cylinder_30mm"]
+    sample = conformity_samples(MODEL)["cylinder_50mm"]
     rows = run_conformity_case(
-        ConformityCase(MODEL, "cylinder_30mm", sample, 0, 0.075, (50e3, 100e3))
+        ConformityCase(MODEL, "cylinder_50mm", sample, 0, 0.075, (50e3, 100e3))
     )
     assert [r["fidelity"] for r in rows] == [QUASI_STATIC] * 2
     assert 0.0 < rows[0]["contact_length_mm"] <= rows[1]["contact_length_mm"]
     assert min(rows[1]["normal_force_n"]) > 0.0
+
+
+def test_a_conformity_case_the_screen_flags_is_pressed_dynamically(monkeypatch):
+    """The 30 mm sample in full mode 75 mm deep: its hold force closing in the scenes'
+    steps and in steps 4 times finer differs by 3.35 % (measured), above the full mode's
+    expected 0.4 %: path-dependent, so the (faked) dynamic world answers it."""
+    monkeypatch.setattr(
+        conformity_module,
+        "_dynamic_conformity",
+        lambda case, config, lock: [((1e-3, 2e-3), [1.0, 1.0])] * len(case.pressures_pa),
+    )
+    sample = conformity_samples(MODEL)["cylinder_30mm"]
+    rows = run_conformity_case(
+        ConformityCase(MODEL, "cylinder_30mm", sample, 0, 0.075, (50e3, 100e3))
+    )
+    assert [r["fidelity"] for r in rows] == [DYNAMIC] * 2
+    assert "path-dependent: closing-path spread" in rows[0]["fidelity_reason"]
+    assert fidelity_count(rows)["fell_back"] == 2
 
 
 def test_every_hold_is_dynamic_and_says_what_the_rule_chose():

@@ -138,7 +138,8 @@ def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
     )
     lock = Lock(case.model.geometry.n_folds, case.locked)
     law = cached_law(case.model)
-    choice = pick(case.model, config, lock, case.fidelity, law)
+    top = max(case.pressures_pa)  # the screen closes to the highest, on the support
+    choice = pick(case.model, config, lock, case.fidelity, law, pressure_pa=top, release=False)
     measured, answered = routed(
         choice,
         lambda: _quasi_static_conformity(case, config, lock),

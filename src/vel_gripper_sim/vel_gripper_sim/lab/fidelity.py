@@ -1,8 +1,10 @@
 """Which fidelity answers a lab scene (issue 29 item 4): the resolution rule's choice
-(:func:`~vel_gripper_sim.quasi_static.choose_fidelity`) by default, or the one asked for
-(``--fidelity``). A scene the quasi-static fidelity declines (``UnsupportedSceneError``)
-or cannot solve (``NoEquilibriumError``) falls back to the dynamic world; every row
-records which fidelity answered, why, and the error the choice expects."""
+(:func:`~vel_gripper_sim.quasi_static.choose_fidelity`) screened for where the
+quasi-static answer fails (:func:`~vel_gripper_sim.quasi_static.screen.screened_choice`)
+by default, or the one asked for (``--fidelity``). A scene the screen flags, or the
+quasi-static fidelity declines (``UnsupportedSceneError``) or cannot solve
+(``NoEquilibriumError``), falls back to the dynamic world; every row records which
+fidelity answered, why, and the error the choice expects."""
 
 from __future__ import annotations
 
@@ -25,6 +27,7 @@ from vel_gripper_sim.quasi_static import (
     choose_fidelity,
 )
 from vel_gripper_sim.quasi_static.choice import DYNAMIC, QUASI_STATIC
+from vel_gripper_sim.quasi_static.screen import screened_choice
 from vel_gripper_sim.world_types import SceneConfig
 
 #: The lab's fidelity option: the rule's choice, or one fidelity for every scene.
@@ -51,16 +54,30 @@ def pick(
     law: FoldLaw | None = None,
     *,
     pull_out: bool = False,
+    pressure_pa: float | None = None,
+    release: bool = True,
 ) -> FidelityChoice:
     """The fidelity for one scene: the rule's choice under ``auto``, else the one asked
-    for (a forced quasi-static scene still falls back if the fidelity declines it)."""
+    for (a forced quasi-static scene still falls back if the fidelity declines it).
+    With ``pressure_pa``, an ``auto`` scene the rule gives the quasi-static fidelity is
+    screened (:func:`~vel_gripper_sim.quasi_static.screen.screened_choice`, closed to
+    that pressure, released if ``release``): a flagged or declined one falls back."""
     check_fidelity(fidelity)
     if fidelity == DYNAMIC:
         return FidelityChoice(DYNAMIC, "asked for (fidelity dynamic)")
     choice = choose_fidelity(model, config, lock.mode, law, pull_out=pull_out)
     if fidelity == QUASI_STATIC and choice.fidelity == DYNAMIC:
         return FidelityChoice(QUASI_STATIC, f"asked for; the rule would not: {choice.reason}")
-    return choice
+    if fidelity != AUTO or choice.fidelity == DYNAMIC or pressure_pa is None:
+        return choice
+    if lock.locked_folds:
+        config = replace(config, tip_free_folds=lock.free_folds)
+    screened, _ = screened_choice(
+        model, config, lock.mode, pressure_pa, law, pull_out=pull_out, release=release
+    )
+    if screened.fidelity == DYNAMIC:
+        return FidelityChoice(DYNAMIC, f"{FELL_BACK} (the stability screen): {screened.reason}")
+    return screened
 
 
 def record(choice: FidelityChoice, answered: str, why: str | None = None) -> dict[str, Any]:
@@ -110,12 +127,18 @@ def require_round(config: SceneConfig) -> None:
         )
 
 
-def face_length_near_m(grasp: QuasiStaticGrasp, gap_m: float) -> tuple[float, float]:
+def face_length_near_m(
+    grasp: QuasiStaticGrasp, gap_m: float, radius_m: float | None = None
+) -> tuple[float, float]:
     """Each finger's inner-face length within ``gap_m`` of the round object (m), touching
     or not, sampled as the world's ``face_length_near_object_m`` samples it: points every
-    CONTACT_SAMPLE_M along each segment's inner edge (its body frame's y = 0)."""
-    require_round(grasp.config)
+    CONTACT_SAMPLE_M along each segment's inner edge (its body frame's y = 0).
+    ``radius_m``: measured against that circle about the object's centre instead (an
+    ejected round object, solved as its inscribed polygon)."""
+    if radius_m is None:
+        require_round(grasp.config)
     prob = grasp.prob
+    radius = prob.radius if radius_m is None else radius_m
     phi, pose = prob.split(grasp.q)
     lengths = []
     for f, finger in enumerate(prob.fingers):
@@ -124,7 +147,7 @@ def face_length_near_m(grasp: QuasiStaticGrasp, gap_m: float) -> tuple[float, fl
         for (x, y, angle), ln in zip(poses, finger.lengths, strict=True):
             s = np.arange(CONTACT_SAMPLE_M / 2.0, float(ln), CONTACT_SAMPLE_M)
             px, py = x + s * np.cos(angle), y + s * np.sin(angle)
-            gap = np.hypot(px - pose[0], py - pose[1]) - prob.radius
+            gap = np.hypot(px - pose[0], py - pose[1]) - radius
             hits += int(np.count_nonzero(gap < gap_m))
         lengths.append(hits * CONTACT_SAMPLE_M)
     return lengths[0], lengths[1]

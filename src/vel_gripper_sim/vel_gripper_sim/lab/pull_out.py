@@ -29,6 +29,8 @@ from vel_gripper_sim.lab.fidelity import (
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.choice import DYNAMIC
+from vel_gripper_sim.quasi_static.ejection import ejected_pull_out
+from vel_gripper_sim.quasi_static.grasp import NoEquilibriumError
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
     PULL_CLEARANCE_M,
@@ -114,7 +116,7 @@ def pull_out_object(
     """
     lock = as_lock(model, lock, setup.tip_free_folds)
     config = pull_out_config(model, spec, setup)
-    choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
+    choice = pick(model, config, lock, fidelity, setup.law, pull_out=True, pressure_pa=pressure_pa)
     args = (model, spec, pressure_pa, lock, setup)
     start = time.perf_counter()
     row, answered = routed(
@@ -159,7 +161,9 @@ def quasi_static_pull_out(
     finger depth x face length near the object, so while the object creeps out it
     carries S and the fingers the rest of the pull. The equilibria depend on the
     fingers' share alone, so the limit is the fingers' limit plus S at the last held
-    equilibrium. UnsupportedSceneError / NoEquilibriumError pass to the caller."""
+    equilibrium. A release that ejects the object into the palm is followed without
+    area friction (:mod:`~vel_gripper_sim.quasi_static.ejection`: the pull-out is its
+    descent's). UnsupportedSceneError / NoEquilibriumError pass to the caller."""
     config = pull_out_config(model, spec, setup)
     grasp = closed_grasp(model, config, lock, pressure_pa, setup.law)
     forces = list(grasp.state().normal_force_n)
@@ -168,11 +172,18 @@ def quasi_static_pull_out(
     contact = float(np.mean(face_length_near_m(grasp, CONTACT_GAP_M))) if round_object else None
     critical: float | None = 0.0
     shear_n = 0.0
+    ejected: float | None = None  # the ejected object's radius (m)
     if touching:
-        grasp.release_object()
-        fingers_n = grasp.pull_out_force(max_pull_n)
+        try:
+            grasp.release_object()
+            fingers_n = grasp.pull_out_force(max_pull_n)
+        except NoEquilibriumError as exc:  # a snap: an ejection is followed, else raised
+            if shear_pa:  # the descent with area friction was not within tolerance
+                raise NoEquilibriumError(f"{exc}; an ejection with area friction") from exc
+            grasp, descent = ejected_pull_out(grasp, exc, max_pull_n)
+            fingers_n, ejected = descent.pull_out_n, spec.extent_m[0] / 2.0
         if shear_pa:
-            near = sum(face_length_near_m(grasp, SKIN_DEPTH_M))
+            near = sum(face_length_near_m(grasp, SKIN_DEPTH_M, ejected))
             shear_n = shear_pa * finger_dims(model).width_m * near
         total_n = None if fingers_n is None else fingers_n + shear_n
         critical = None if total_n is None or total_n >= max_pull_n else total_n
@@ -186,6 +197,7 @@ def quasi_static_pull_out(
         "max_pull_n": max_pull_n,
         "pull_out_force_n": critical,
         "escape": None if critical is None or not touching else "limit load",
+        "release": "ejected into the palm" if ejected else "held",
         "evaluations": grasp.evaluations,
     }
 

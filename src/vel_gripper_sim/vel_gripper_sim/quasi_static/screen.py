@@ -22,12 +22,14 @@ from vel_gripper_sim.quasi_static.choice import (
     FidelityChoice,
     choose_fidelity,
 )
+from vel_gripper_sim.quasi_static.ejection import ejected_pull_out, ejection_followed
 from vel_gripper_sim.quasi_static.grasp import (
     NoEquilibriumError,
     QuasiStaticGrasp,
     UnsupportedSceneError,
 )
 from vel_gripper_sim.quasi_static.stability import (
+    PATH_DEPENDENT,
     Flag,
     interlocking,
     nearest_pivot_m,
@@ -60,6 +62,8 @@ class Run:
     #: test) and a box object's nearest contact to a hinge pivot (m; inf: no contact).
     lowest_finger_n: float | None = None
     nearest_pivot_m: float | None = None
+    #: The release ejected the object into the palm (:mod:`.ejection`).
+    ejected: bool = False
 
 
 @dataclass
@@ -84,9 +88,16 @@ def run_once(
     law: FoldLaw | None,
     step_pa: float,
     pull_out: bool,
+    *,
+    release: bool = True,
+    descend: bool = True,
 ) -> Run:
-    """Close in ``step_pa`` steps, release, pull out if ``pull_out``; the flags on the
-    way (snap-through over the closing and release, interlocking at the end of them)."""
+    """Close in ``step_pa`` steps, release (unless not ``release``: a scene that keeps
+    its object on the support), pull out if ``pull_out``; the flags on the way
+    (snap-through over the closing and release, interlocking at the end of them). A
+    pull-out's release that ejects the object (:mod:`.ejection`) is followed, its
+    descent found only if ``descend`` (it starts afresh at the palm: the closing's step
+    does not enter it)."""
     out = Run()
     phase = "pressure"
     try:
@@ -99,13 +110,16 @@ def run_once(
         grasp.close_on(pressure_pa, step_pa)
         out.lowest_finger_n = float(min(grasp.state().normal_force_n))
         phase = "release"
-        grasp.release_object()
+        if release:
+            grasp.release_object()
     except UnsupportedSceneError as exc:
         out.declined = str(exc)
         return out
     except NoEquilibriumError as exc:
-        out.flags.append(no_equilibrium(exc, phase, grasp.history))
         out.halvings = sum(r.halvings for r in grasp.history)
+        if pull_out and phase == "release" and ejection_followed(grasp):
+            return _ejected(out, grasp, exc, descend)
+        out.flags.append(no_equilibrium(exc, phase, grasp.history))
         return out
     out.force_n = float(np.mean(grasp.state().normal_force_n))
     snap = snap_through(grasp.history)
@@ -117,9 +131,24 @@ def run_once(
         out.nearest_pivot_m = nearest_pivot_m(points, pivots)
         lock = interlocking(points, pivots)
         out.flags += [lock] if lock is not None else []
-    if pull_out:
+    if pull_out and release:
         out.pull_out_n = grasp.pull_out_force(MAX_PULL_N)
         out.pull_limit = grasp.pull_limit
+    return out
+
+
+def _ejected(out: Run, grasp: QuasiStaticGrasp, error: NoEquilibriumError, descend: bool) -> Run:
+    """``out`` for a release that ejects the object: its descent's pull-out if
+    ``descend``; a descent that fails is the no-equilibrium flag."""
+    out.ejected = True
+    if not descend:
+        return out
+    try:
+        _, found = ejected_pull_out(grasp, error, MAX_PULL_N)
+    except NoEquilibriumError as exc:
+        out.flags.append(no_equilibrium(exc, "release", grasp.history))
+        return out
+    out.pull_out_n = found.pull_out_n
     return out
 
 
@@ -142,14 +171,25 @@ def assess(
     pull_threshold_pct: float | None = None,
     step_pa: float = RAMP_STEP_PA,
     pull_out: bool = False,
+    release: bool = True,
 ) -> Assessment:
     """Both runs and the flags: each run's own, and path dependence when their forces
     differ by more than ``threshold_pct`` or their pull-out limits by more than
-    ``pull_threshold_pct`` (default: ``threshold_pct``)."""
+    ``pull_threshold_pct`` (default: ``threshold_pct``), or one release ejects the
+    object and the other not. ``release``: :func:`run_once`'s."""
     law = law or FoldLaw(model)
-    coarse = run_once(model, config, mode, pressure_pa, law, step_pa, pull_out)
-    fine = run_once(model, config, mode, pressure_pa, law, step_pa / FINER_STEP_DIVISOR, pull_out)
+    coarse = run_once(model, config, mode, pressure_pa, law, step_pa, pull_out, release=release)
+    finer = step_pa / FINER_STEP_DIVISOR
+    fine = run_once(
+        model, config, mode, pressure_pa, law, finer, pull_out, release=release, descend=False
+    )
+    if coarse.ejected:
+        fine.pull_out_n = coarse.pull_out_n  # the descent starts afresh: the same
     flags = list(coarse.flags) + [f for f in fine.flags if f.kind not in _kinds(coarse.flags)]
+    if coarse.ejected != fine.ejected:
+        flags.append(
+            Flag(PATH_DEPENDENT, "the release ejects the object after one closing only", 1.0, 0.0)
+        )
     pull_pct = threshold_pct if pull_threshold_pct is None else pull_threshold_pct
     pairs = [
         (coarse.force_n, fine.force_n, threshold_pct),
@@ -173,6 +213,7 @@ def screened_choice(
     law: FoldLaw | None = None,
     *,
     pull_out: bool = False,
+    release: bool = True,
 ) -> tuple[FidelityChoice, Assessment | None]:
     """:func:`.choice.choose_fidelity`, then the screen where it chose quasi-static: a
     flagged or declined scene goes to the dynamic world, its reason naming every flag
@@ -191,6 +232,7 @@ def screened_choice(
         threshold_pct=hold,
         pull_threshold_pct=choice.expected_force_error_pct,
         pull_out=pull_out,
+        release=release,
     )
     if found.scene_step.declined is not None:
         why = f"declined by the quasi-static fidelity: {found.scene_step.declined}"
