@@ -32,8 +32,7 @@ FAR_M = 1e-3
 
 @numba.njit(cache=True)
 def _interp(x: float, xp: Any, fp: Any) -> float:
-    """``np.interp`` at one point, numpy's formula (numba's own costs 0.7 us a call on
-    the 3143-point table: 56 us of a full-mode evaluation's 80, measured)."""
+    """``np.interp`` at one point, numpy's formula (numba's: 0.7 us a call, measured)."""
     if x < xp[0]:
         return float(fp[0])
     if x >= xp[-1]:
@@ -117,9 +116,8 @@ def _object_world(parts: Any, pose: Any) -> Any:
 
 @numba.njit(cache=True)
 def _point_polygon(px: float, py: float, poly: Any, count: int) -> Any:
-    """Signed distance of a point to a convex polygon (< 0 inside), the outward unit
-    normal of the closest feature and its closest boundary point. Inside: the deepest
-    edge (the first of equals); outside: the nearest edge point (the first of equals)."""
+    """Signed distance of a point to a convex polygon (< 0 inside: the deepest edge's;
+    outside: the nearest edge point's, the first of equals), outward normal, the point."""
     area = 0.0
     for i in range(count):
         j = (i + 1) % count
@@ -167,8 +165,8 @@ def _point_capsule(px: float, py: float, palm: Any) -> Any:
 
 @numba.njit(cache=True)
 def _bounds(boxes: Any, obj: Any, counts: Any) -> Any:
-    """Each outline's bounding box grown by FAR_M (lo x, hi x, lo y, hi y): the boxes,
-    then the object's parts (computed once an evaluation, not once a slot)."""
+    """Each outline's bounding box grown by FAR_M (lo x, hi x, lo y, hi y), once an
+    evaluation: the boxes, then the object's parts."""
     nb = len(boxes)
     out = np.empty((nb + len(obj), 4))
     for i in range(len(out)):
@@ -320,8 +318,8 @@ def _geometric(
     nf: int,
     tan: Any,
 ) -> None:
-    """Add ``-sigma d(V_r(x) . f)/dq_s`` of body ``code``'s fields ``V_r`` to ``tan``,
-    ``x`` moving as ``vv`` (the vertex body's field), ``f`` fixed in the world."""
+    """Add ``-sigma d(V_r(x) . f)/dq_s`` of body ``code``'s fields to ``tan``, ``x``
+    moving as ``vv`` (the vertex body's field), ``f`` fixed in the world."""
     n, nd = poses.shape[1], tan.shape[0]
     lk = n - nf
     if code < 2 * n:
@@ -441,7 +439,7 @@ def evaluate(
 # -- the damped Newton run with its evaluations, one call a load step (a call from Python
 # costs ~35-80 us of argument checks): :func:`.kernel.newton`'s, with ``c``
 # (:data:`.polygon_solver.NEWTON_CONSTANTS`): tolerances, iterations, stall, slow,
-# runaway, step limits (joint, object), halvings (plain, stalled), damping, new contact.
+# runaway, step limits, halvings (plain, stalled), damping, new contact, diverging.
 
 
 @numba.njit(cache=True)
@@ -531,8 +529,7 @@ def _accept(
     rel: bool,
     c: Any,
 ) -> bool:
-    """:func:`.kernel._acceptable`: the residual falls, or the natural monotonicity test
-    while every contact is kept; never a held object let float free."""
+    """:func:`.kernel._acceptable` (the residual falls, or the natural monotonicity test)."""
     after = new[7]
     if rel and before.any() and not after.any():
         return False
@@ -563,7 +560,7 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
     nf, rel = int(args[0][1]), args[0][2] > 0.0
     q = q0.copy()
     ev = evaluate(q, *args)
-    evals, history = 1, np.zeros(int(c[2]))
+    evals, history, fulls = 1, np.zeros(int(c[2])), np.zeros(int(c[2]))
     for it in range(int(c[2])):
         res, before = ev[0], ev[7]
         if _converged(res, nf, rel, c):
@@ -577,10 +574,13 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
             return q, False, it, evals, ev  # the pull search's (the box holds' releases)
         dq = _limit(full, nf, rel, c)
         size = _norm(dq, nf, rel, c[8], c[9])
-        history[it] = size
+        history[it], fulls[it] = size, _norm(full, nf, rel, c[8], c[9])
         if stall and it >= c[3] and size > c[4] * history[it - int(c[3])]:
             return q, False, it, evals, ev
         if it >= c[5] and size > c[6] * history[it - int(c[5])] and not (stall or patient):
+            return q, False, it, evals, ev
+        grew = it >= 2 and fulls[it] > c[14] * fulls[it - 1] > c[14] ** 2 * fulls[it - 2]
+        if grew and not (stall or patient):  # diverging: split now, not at the slow test
             return q, False, it, evals, ev
         alpha, trial, new = 1.0, q, ev
         for _ in range(int(c[11] if stall else c[10])):

@@ -10,6 +10,7 @@ object's modules give it (``solve``, ``commit``, ``assemble``, ``empty_memory``)
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -64,9 +65,9 @@ class PolygonContact:
         parts, counts = object_parts(spec)
         assert prob.palm is not None
         self.n = n
-        self.slots = slot_table(n, counts, parts.shape[1], fingers=True)
+        slots, neighbours = _tables(n, tuple(int(c) for c in counts), parts.shape[1])
+        self.slots, self.neighbours = slots.copy(), neighbours.copy()
         self.shapes = kernel_shapes(prob.hand, parts, counts, prob.palm, spec.friction)
-        self.neighbours = _neighbours(self.slots, n)
         #: Slots whose force counts as the finger's on the object (not finger on finger).
         self.on_object = self.slots[:, KIND] != KIND_FINGERS
 
@@ -147,6 +148,15 @@ def _circle_memory(prob: Problem) -> Memory:
     return cache  # type: ignore[no-any-return]
 
 
+@functools.lru_cache(maxsize=64)
+def _tables(n: int, counts: tuple[int, ...], size: int) -> tuple[Any, Any]:
+    """The slot table and its neighbours for ``n`` segments a finger and an object of
+    parts with ``counts`` vertices (padded to ``size``): built once a process, as they
+    depend on nothing else (building them cost ~1.6 ms of a box hold's ~10 ms)."""
+    slots = slot_table(n, np.array(counts, dtype=np.int64), size, fingers=True)
+    return slots, _neighbours(slots, n)
+
+
 def _neighbours(slots: Any, n: int) -> Any:
     """Per slot, the slots of the same object vertex against the neighbouring segments
     of the same finger (-1: none): where a contact passing over a hinge goes."""
@@ -170,6 +180,12 @@ def _neighbours(slots: Any, n: int) -> Any:
 #: closing failed at 72.9 kPa): the step from 88 N, 0.45 mrad, misses the contact by
 #: its second-order term, 5 nm, more than the light contact's whole overlap.
 NEW_CONTACT_DEPTH_M = 1e-6
+#: A run whose full Newton step has grown more than this factor in each of two
+#: iterations in a row is given up (the load step split) before the slow test would:
+#: the box holds' failing release steps (block_202g 296 -> 243 evaluations, 207g 364
+#: -> 300); on the four box holds it fired on no run that would have converged
+#: (measured), so their answers are unchanged.
+DIVERGING_RATIO = 2.0
 #: :func:`.kernel_polygon.newton`'s constants, the round object's Newton's (kernel.py).
 NEWTON_CONSTANTS = np.array(
     [
@@ -187,6 +203,7 @@ NEWTON_CONSTANTS = np.array(
         STALL_HALVINGS,
         MIN_DAMPING,
         NEW_CONTACT_DEPTH_M,
+        DIVERGING_RATIO,
     ],
     dtype=float,
 )
