@@ -21,12 +21,13 @@ from vel_gripper_sim.quasi_static import (
     QuasiStaticGrasp,
     kernel_polygon,
     pairs,
+    polygon,
     polygon_terms,
     solver,
 )
 from vel_gripper_sim.quasi_static.geometry import finger_geometry
 from vel_gripper_sim.quasi_static.kernel_polygon import slot_geometry
-from vel_gripper_sim.quasi_static.polygon_commit import to_body
+from vel_gripper_sim.quasi_static.polygon_commit import commit_slots, to_body
 from vel_gripper_sim.quasi_static.solver import Memory, Problem
 from vel_gripper_sim.scenes import GRASP_PLANS, plan_scene
 from vel_gripper_sim.world import PALM_RADIUS_M
@@ -288,6 +289,35 @@ def test_box_holds_agree_with_the_dynamic_reference(
     assert {c["body"] for c in st.contacts} == {"left", "right"}
 
 
+def test_commit_stores_each_slots_material_points_and_stick_force(
+    model: FingerModel, law: FoldLaw
+) -> None:
+    """The compiled commit (each body's frame once, :mod:`.polygon_commit`): every slot's
+    stored points map back to its vertex through the oracle's frames, a sticking
+    slot keeps its friction, a sliding one CONE_INSET inside the cone, an idle one none."""
+    spec = PRESETS["block_202g"]
+    prob = problem(model, law, spec, released=True)
+    scal, hand, law_in, shapes, slots, stiff = inputs(prob, spec)
+    rng = np.random.default_rng(7)
+    touched = 0
+    for i in range(8):
+        q, mem = random_state(prob, rng, i, slots)
+        ev = kernel_polygon.evaluate(q, scal, hand, law_in, shapes, slots, mem, stiff)
+        poses, pose = ev[2], q[2 * prob.n_free :]
+        store = pairs.empty_pair_memory(len(slots))
+        neighbours = np.full((len(slots), 2), -1, dtype=np.int64)  # no hand-over here
+        commit_slots(poses, pose, (ev[4], ev[5], ev[7], ev[8], ev[9], ev[10]), slots,
+                     neighbours, solver.CONE_INSET, store)  # fmt: skip
+        for col, local in ((0, store[1]), (1, store[2])):
+            back = polygon.to_world(slots[:, col], poses, pose, local)
+            assert np.max(np.abs(back - ev[5])) <= 1e-15
+        tangent = np.column_stack((-ev[4][:, 1], ev[4][:, 0]))
+        want = np.where(ev[10], 1.0 - solver.CONE_INSET, 1.0) * np.where(ev[7], ev[9], 0.0)
+        assert_close(store[0], want[:, None] * tangent, "stick force")
+        touched += int(np.sum(ev[7]))
+    assert touched > 0
+
+
 def test_the_knife_pinch_closes_and_holds(model: FingerModel, law: FoldLaw) -> None:
     """The knife's fingertip corners first touch its flat faces at ~73 kPa: without the
     new-contact step cut the closing found no equilibrium there. Held within 1.5 % of the
@@ -302,3 +332,6 @@ def test_the_knife_pinch_closes_and_holds(model: FingerModel, law: FoldLaw) -> N
     st = g.state()
     assert st.normal_force_n[0] == pytest.approx(0.790, rel=0.015)
     assert abs(st.object_pose[1] - (-0.110449)) < 1e-3
+    # The second-order correction on the support: 185 evaluations (626 without it, the
+    # fingertips' light sliding contacts opening and closing from one step to the next).
+    assert g.evaluations <= 250

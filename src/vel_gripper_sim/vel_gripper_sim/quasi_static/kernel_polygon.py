@@ -3,7 +3,7 @@ other), compiled: geometry of every slot of :mod:`.pairs` (a vertex against a co
 outline), the friction return map, residual and tangent in one call (:func:`evaluate`,
 the same outputs as :func:`.kernel.evaluate`). Its numpy oracles are :mod:`.polygon`
 and :mod:`.polygon_terms`. One file, with its own copies of the kernel's fold-law,
-pose, gravity and LU helpers: numba's cache tracks a compiled function's own file only, so
+pose and gravity helpers: numba's cache tracks a compiled function's own file only, so
 a cached caller in another file keeps an edited helper's old code.
 
 A slot's gap is the vertex's signed distance to the outline (inside: the deepest
@@ -439,7 +439,7 @@ def evaluate(
 # -- the damped Newton run with its evaluations, one call a load step (a call from Python
 # costs ~35-80 us of argument checks): :func:`.kernel.newton`'s, with ``c``
 # (:data:`.polygon_solver.NEWTON_CONSTANTS`): tolerances, iterations, stall, slow,
-# runaway, step limits, halvings (plain, stalled), damping, new contact, diverging.
+# runaway, step limits, halvings, damping, new contact, diverging and crawling.
 
 
 @numba.njit(cache=True)
@@ -475,51 +475,8 @@ def _limit(dq: Any, nf: int, rel: bool, c: Any) -> Any:
 
 
 @numba.njit(cache=True)
-def _lu_factor(a: Any) -> Any:
-    """:func:`.kernel.lu_factor`'s copy (numba's cache tracks this file only): factored
-    once an iteration (numba's solve factored anew each call: ~12 us at 23 x 23)."""
-    lu = a.copy()
-    nd = len(a)
-    piv = np.arange(nd)
-    for c in range(nd):
-        p = c
-        for r in range(c + 1, nd):
-            if abs(lu[r, c]) > abs(lu[p, c]):
-                p = r
-        if lu[p, c] == 0.0:
-            return lu, piv, False
-        if p != c:
-            for j in range(nd):
-                lu[c, j], lu[p, j] = lu[p, j], lu[c, j]
-            piv[c], piv[p] = piv[p], piv[c]
-        for r in range(c + 1, nd):
-            f = lu[r, c] / lu[c, c]
-            lu[r, c] = f
-            if f != 0.0:  # the tangent's two finger blocks do not couple
-                for j in range(c + 1, nd):
-                    lu[r, j] -= f * lu[c, j]
-    return lu, piv, True
-
-
-@numba.njit(cache=True)
-def _lu_solve(factors: Any, b: Any) -> Any:
-    """``x`` with ``a x = b`` from :func:`_lu_factor`'s factors of ``a``."""
-    lu, piv = factors[0], factors[1]
-    nd = len(b)
-    x = b[piv].copy()
-    for r in range(nd):
-        for j in range(r):
-            x[r] -= lu[r, j] * x[j]
-    for r in range(nd - 1, -1, -1):
-        for j in range(r + 1, nd):
-            x[r] -= lu[r, j] * x[j]
-        x[r] /= lu[r, r]
-    return x
-
-
-@numba.njit(cache=True)
 def _accept(
-    factors: Any,
+    tan: Any,
     size: float,
     alpha: float,
     res: Any,
@@ -537,7 +494,7 @@ def _accept(
         return True
     if np.any(before & ~after):
         return False
-    correction = _lu_solve(factors, new[0])  # the old tangent's
+    correction = np.linalg.solve(tan, new[0])  # the old tangent's
     return _norm(correction, nf, rel, c[8], c[9]) <= (1.0 - 0.5 * alpha) * size
 
 
@@ -553,6 +510,39 @@ def _to_contact(gap: Any, trial_gap: Any, depth: float) -> float:
 
 
 @numba.njit(cache=True)
+def _gap_rows(idx: Any, slots: Any, ev: Any, pose: Any, sign: Any, nf: int, nd: int) -> Any:
+    """d(gap)/dq (len(idx), nd) of slots ``idx`` at the state ``ev`` evaluates."""
+    out = np.zeros((len(idx), nd))
+    for i, a in enumerate(idx):
+        va, vb = np.zeros((nd, 2)), np.zeros((nd, 2))
+        x, y = ev[5][a, 0], ev[5][a, 1]
+        _field(slots[a, 0], x, y, ev[2], pose, sign, nf, nd, va)
+        _field(slots[a, 1], x, y, ev[2], pose, sign, nf, nd, vb)
+        out[i] = (va[:, 0] - vb[:, 0]) * ev[4][a, 0] + (va[:, 1] - vb[:, 1]) * ev[4][a, 1]
+    return out
+
+
+@numba.njit(cache=True)
+def _restore(trial: Any, new: Any, touch: Any, kept: Any, args: Any) -> Any:
+    """A second-order correction: the slots ``touch`` that the step's linear model keeps
+    closed (``kept``: their linear gaps) but the trial opened are moved, least squares
+    along their gap's gradient, back to those gaps; the corrected trial if it closes
+    them all, else ``trial`` (and the evaluations it took)."""
+    lost = touch[~new[7][touch] & (kept < 0.0)]
+    if len(lost) == 0:
+        return trial, new, 0
+    nf, pose = int(args[0][1]), args[0][11:14]
+    rows = _gap_rows(lost, args[4], new, pose, args[1][0], nf, len(trial))
+    gram = rows @ rows.T
+    gram += 1e-9 * np.max(np.diag(gram)) * np.eye(len(lost))  # two rows of one finger
+    fixed = trial + rows.T @ np.linalg.solve(
+        gram, kept[~new[7][touch] & (kept < 0.0)] - new[3][lost]
+    )
+    again = evaluate(fixed, *args)
+    return (fixed, again, 1) if np.all(again[7][lost]) else (trial, new, 1)
+
+
+@numba.njit(cache=True)
 def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
     """Damped Newton from ``q0`` (``args``: :func:`evaluate`'s after ``q``): the end
     state, converged, iterations, evaluations and its evaluation. A step that would
@@ -560,15 +550,12 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
     nf, rel = int(args[0][1]), args[0][2] > 0.0
     q = q0.copy()
     ev = evaluate(q, *args)
-    evals, history, fulls = 1, np.zeros(int(c[2])), np.zeros(int(c[2]))
+    evals, history, fulls, damped = 1, np.zeros(int(c[2])), np.zeros(int(c[2])), np.ones(int(c[2]))
     for it in range(int(c[2])):
         res, before = ev[0], ev[7]
         if _converged(res, nf, rel, c):
             return q, True, it, evals, ev
-        factors = _lu_factor(ev[1])
-        if not factors[2]:  # a singular tangent: the caller splits the step
-            return q, False, it, evals, ev
-        full = _lu_solve(factors, res)
+        full = np.linalg.solve(ev[1], res)
         # A released object's step runs away (no stiffness left): in any run, not only
         if rel and math.sqrt(full[2 * nf] ** 2 + full[2 * nf + 1] ** 2) > c[7]:
             return q, False, it, evals, ev  # the pull search's (the box holds' releases)
@@ -580,8 +567,15 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
         if it >= c[5] and size > c[6] * history[it - int(c[5])] and not (stall or patient):
             return q, False, it, evals, ev
         grew = it >= 2 and fulls[it] > c[14] * fulls[it - 1] > c[14] ** 2 * fulls[it - 2]
-        if grew and not (stall or patient):  # diverging: split now, not at the slow test
+        crawl = it >= 3 and np.max(damped[it - 3 : it]) <= c[15] and fulls[it] > fulls[it - 3]
+        if (grew or crawl) and not (stall or patient):  # split now, not at the slow test
             return q, False, it, evals, ev
+        touch = np.flatnonzero(before)
+        if not rel:  # the touching slots' gaps after the step, linearised
+            kept = (
+                ev[3][touch]
+                + _gap_rows(touch, args[4], ev, args[0][11:14], args[1][0], nf, len(q)) @ dq
+            )
         alpha, trial, new = 1.0, q, ev
         for _ in range(int(c[11] if stall else c[10])):
             trial = q + alpha * dq
@@ -593,8 +587,11 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
                 new = evaluate(trial, *args)
                 evals += 1
                 break
-            if alpha <= c[12] or _accept(factors, size, alpha, res, new, before, nf, rel, c):
+            if alpha == 1.0 and not rel:  # on the support: keep what the step keeps
+                trial, new, more = _restore(trial, new, touch, kept, args)
+                evals += more
+            if alpha <= c[12] or _accept(ev[1], size, alpha, res, new, before, nf, rel, c):
                 break
             alpha *= 0.5
-        q, ev = trial, new
+        q, ev, damped[it] = trial, new, alpha
     return q, _converged(ev[0], nf, rel, c), int(c[2]), evals, ev

@@ -186,6 +186,9 @@ NEW_CONTACT_DEPTH_M = 1e-6
 #: -> 300); on the four box holds it fired on no run that would have converged
 #: (measured), so their answers are unchanged.
 DIVERGING_RATIO = 2.0
+#: Likewise a run damped to this fraction of its step or less in three iterations in a
+#: row while its full step grew (the blocks' failing releases crawl at 1/16 of theirs).
+CRAWL_DAMPING = 0.125
 #: :func:`.kernel_polygon.newton`'s constants, the round object's Newton's (kernel.py).
 NEWTON_CONSTANTS = np.array(
     [
@@ -204,6 +207,7 @@ NEWTON_CONSTANTS = np.array(
         MIN_DAMPING,
         NEW_CONTACT_DEPTH_M,
         DIVERGING_RATIO,
+        CRAWL_DAMPING,
     ],
     dtype=float,
 )
