@@ -73,6 +73,7 @@ from vel_gripper_sim.scenes import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
     RAMP_STEP_PA,
+    SETTLE_TIMEOUT_S,
     close_on,
     pull_cylinder,
     table_top_depth_m,
@@ -105,11 +106,23 @@ MUJOCO_RAMP_FASTEST = mujoco_contact.Setting(1e-4, 3, cone="pyramidal")
 MUJOCO_RAMP_REFERENCE = mujoco_contact.Setting(2.5e-5, 100, cone="pyramidal", tolerance=1e-12)
 
 
-def dynamic_run(model: Any, law: FoldLaw, scene: ContactScene) -> dict[str, Any]:
-    """``scene`` in the pymunk world, timed, with each finger's force at every chunk."""
+def dynamic_run(
+    model: Any, law: FoldLaw, scene: ContactScene, ramp: tuple[float, float] | None = None
+) -> dict[str, Any]:
+    """``scene`` in the pymunk world, timed, with each finger's force at every chunk;
+    ``ramp`` (Pa, s): close raising the pressure that much every that long, then settle,
+    instead of the scenes' ``close_on``."""
     world = scene_world(model, law, scene)
     start = time.perf_counter()
-    close_on(world, scene.pressure_pa)
+    if ramp is None:
+        close_on(world, scene.pressure_pa)
+    else:
+        p = 0.0
+        while p < scene.pressure_pa:
+            p = min(scene.pressure_pa, p + ramp[0])
+            world.set_pressure(p)
+            world.step(ramp[1])
+        world.settle(SETTLE_TIMEOUT_S)
     world.release_object()
     per = []
     for i in range(scene.chunks):
@@ -186,22 +199,33 @@ def scored(run: dict[str, Any], ref: dict[str, Any]) -> dict[str, Any]:
     return {"finger_force_error_pct": force, "object_position_error_mm": pos}
 
 
-#: A box or polygon hold that misses the force goal also runs in pymunk at a finer step
-#: and at more iterations (which answer is right: docs/quasi-static.md), as (the
-#: physical automatic dt divided by, iterations).
+#: A box or polygon hold that misses the force or the position goal also runs in pymunk
+#: at a finer step and at more iterations (which answer is right: docs/quasi-static.md),
+#: as (the physical automatic dt divided by, iterations); one that misses the position
+#: goal also closed slowly (SLOW_CLOSING: the pressure raised that much (Pa) every that
+#: long (s), 10x slower than the scenes' 10 kPa / 50 ms) at the first two of them: a
+#: friction-held grasp depends on its closing path.
 FINER_REFERENCES = ((8.0, 100), (4.0, 200))
+SLOW_CLOSING = (1e3, 0.02)
+SLOW_REFERENCES = ((4.0, 40), (8.0, 100))
 
 
 def finer_references(
-    model: Any, law: FoldLaw, name: str, fixed: Resolution, qs: dict[str, Any]
+    model: Any, law: FoldLaw, name: str, fixed: Resolution, qs: dict[str, Any], slow: bool
 ) -> dict[str, Any]:
-    """``name`` in pymunk at each FINER_REFERENCES resolution, ``qs`` scored against it."""
+    """``name`` in pymunk at each FINER_REFERENCES resolution (and, with ``slow``, closed
+    slowly at each SLOW_REFERENCES one), ``qs`` scored against it."""
+    runs = [(d, i, None) for d, i in FINER_REFERENCES]
+    runs += [(d, i, SLOW_CLOSING) for d, i in SLOW_REFERENCES] if slow else []
     out = {}
-    for divisor, iterations in FINER_REFERENCES:
+    for divisor, iterations, ramp in runs:
         res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
-        ref = dynamic_run(model, law, any_scene(model, name, res))
+        ref = dynamic_run(model, law, any_scene(model, name, res), ramp)
         keep = {k: ref[k] for k in ("resolution", "finger_normal_force_n", "object_xy_m")}
-        out[f"dt/{divisor:g}, {iterations} iterations"] = keep | scored(qs, ref)
+        label = f"dt/{divisor:g}, {iterations} iterations"
+        if ramp is not None:
+            label = f"closed {ramp[0] / 1e3:g} kPa every {ramp[1] * 1e3:g} ms, " + label
+        out[label] = keep | scored(qs, ref)
     return out
 
 
@@ -262,11 +286,33 @@ def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]
             }
             obj = any_scene(model, name, res).config.obj
             boxy = obj is not None and obj.shape not in ROUND_SHAPES
-            if boxy and not row["meets"]["force"]:
-                row["finer_references"] = finer_references(model, law, name, fixed, qs)
+            if boxy and not (row["meets"]["force"] and row["meets"]["position"]):
+                slow = not row["meets"]["position"]
+                row["finer_references"] = finer_references(model, law, name, fixed, qs, slow)
+            if not name.startswith(ROUND_HOLD):
+                row["mujoco_side_by_side"] = mujoco_side_by_side(model, law, name, qs)
         rows.append(row)
         print(f"{name}: {json.dumps({k: v for k, v in row.items() if k != 'reference'})}")
     return rows
+
+
+def mujoco_side_by_side(model: Any, law: FoldLaw, name: str, qs: dict[str, Any]) -> dict[str, Any]:
+    """``name`` in MuJoCo at the ramp's fastest within-bound setting (MUJOCO_RAMP_FASTEST:
+    its bound was found on the ramp, not on this scene), timed in this run beside the
+    quasi-static answer: the speed ratio, whether it held the object, and its answer
+    scored against the quasi-static one."""
+    run = MUJOCO_RAMP_FASTEST.run(model, law, name)
+    out = {"setting": vars(MUJOCO_RAMP_FASTEST), "stable": run["stable"]}
+    if run["stable"]:
+        out |= {
+            "held": run["held"],  # not held: its speed is no like-for-like figure
+            "speedup_vs_real_time": run["speedup_vs_real_time"],
+            "finger_normal_force_n": run["finger_normal_force_n"],
+            "object_xy_m": run["object_xy_m"],
+            "quasi_static_faster_x": qs["speedup_vs_real_time"] / run["speedup_vs_real_time"],
+            "quasi_static_against_it": scored(qs, run),
+        }
+    return out
 
 
 def ramp_grasp_config(model: Any, friction: float) -> SceneConfig:
@@ -431,7 +477,8 @@ def chart(out: dict[str, Any], path: Path) -> None:
         "pymunk fine ref": ramp["reference"]["speedup_vs_real_time"],
         "MuJoCo fastest": fs["mujoco_ramp"]["fastest"]["speedup_vs_real_time"],
     }
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    fig, ((ax1, ax2), (ax3, ax4)) = plt.subplots(2, 2, figsize=(11, 8))
+    scenes_chart(out["contact_scenes"], ax3, ax4)
     ax1.bar(list(errors), list(errors.values()), color="tab:blue")
     ax1.axhline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls="--", label="goal 1 %")
     ax1.set_ylabel("pull-out ramp: quasi-static finger force error (%)")
@@ -449,6 +496,35 @@ def chart(out: dict[str, Any], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def scenes_chart(rows: list[dict[str, Any]], ax_err: Any, ax_speed: Any) -> None:
+    """Every answered contact scene: its force error against the fine reference (and the
+    finer references' where run) and its speed, with MuJoCo's side by side."""
+    rows = [r for r in rows if "finger_force_error_pct" in r]
+    names = [r["scene"].removeprefix("hold ") for r in rows]
+    x = np.arange(len(rows))
+    ax_err.bar(x, [max(r["finger_force_error_pct"]) for r in rows], color="tab:blue",
+               label="vs fine reference (dt/4)")  # fmt: skip
+    for i, r in enumerate(rows):
+        for label, ref in r.get("finer_references", {}).items():
+            slow = label.startswith("closed")
+            ax_err.plot(i, max(ref["finger_force_error_pct"]), "v" if slow else "o",
+                        color="tab:orange" if slow else "k", ms=4)  # fmt: skip
+    ax_err.plot([], [], "ok", ms=4, label="vs finer (dt/8 or 200 it.)")
+    ax_err.plot([], [], "v", color="tab:orange", ms=4, label="vs closed slowly")
+    ax_err.axhline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls="--")
+    ax_err.set_ylabel("finger force error (%)")
+    ax_speed.bar(x - 0.2, [r["quasi_static"]["speedup_vs_real_time"] for r in rows], 0.4,
+                 color="tab:green", label="quasi-static (wall)")  # fmt: skip
+    mj = [r.get("mujoco_side_by_side", {}).get("speedup_vs_real_time", 0.0) for r in rows]
+    ax_speed.bar(x + 0.2, mj, 0.4, color="tab:purple", label="MuJoCo, the ramp's fastest")
+    ax_speed.axhline(GOAL_SPEEDUP, color="k", ls="--")
+    ax_speed.set_yscale("log")
+    ax_speed.set_ylabel("x real time (this run)")
+    for ax in (ax_err, ax_speed):
+        ax.set_xticks(x, names, rotation=30, ha="right", fontsize=7)
+        ax.legend(fontsize=7)
 
 
 def first_use(model: Any, law: FoldLaw) -> dict[str, float]:
