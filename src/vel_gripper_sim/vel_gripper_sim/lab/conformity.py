@@ -24,7 +24,7 @@ from vel_gripper_sim.lab.fidelity import (
     routed,
 )
 from vel_gripper_sim.lab.plots import figure, save
-from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.outlines import centroid
 from vel_gripper_sim.scenes import close_on
 from vel_gripper_sim.world import GripperWorld
@@ -138,7 +138,10 @@ def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
     )
     lock = Lock(case.model.geometry.n_folds, case.locked)
     law = cached_law(case.model)
-    top = max(case.pressures_pa)  # the screen closes to the highest, on the support
+    # The screen closes to the highest pressure, on the support; a sample that is not
+    # round is not screened (the lab measures its face length dynamically anyway).
+    round_sample = case.sample.spec.shape in ROUND_SHAPES
+    top = max(case.pressures_pa) if round_sample else None
     choice = pick(case.model, config, lock, case.fidelity, law, pressure_pa=top, release=False)
     measured, answered = routed(
         choice,

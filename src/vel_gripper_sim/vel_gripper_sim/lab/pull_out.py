@@ -116,9 +116,9 @@ def pull_out_object(
     """
     lock = as_lock(model, lock, setup.tip_free_folds)
     config = pull_out_config(model, spec, setup)
+    start = time.perf_counter()  # the screen's cost is the row's too
     choice = pick(model, config, lock, fidelity, setup.law, pull_out=True, pressure_pa=pressure_pa)
     args = (model, spec, pressure_pa, lock, setup)
-    start = time.perf_counter()
     row, answered = routed(
         choice,
         lambda: quasi_static_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n),
