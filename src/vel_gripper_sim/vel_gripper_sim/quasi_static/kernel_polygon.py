@@ -439,7 +439,7 @@ def evaluate(
 # -- the damped Newton run with its evaluations, one call a load step (a call from Python
 # costs ~35-80 us of argument checks): :func:`.kernel.newton`'s, with ``c``
 # (:data:`.polygon_solver.NEWTON_CONSTANTS`): tolerances, iterations, stall, slow,
-# runaway, step limits, halvings, damping, new contact, diverging and crawling.
+# runaway, step limits, halvings, damping, new contact, diverging, crawling, correct.
 
 
 @numba.njit(cache=True)
@@ -587,7 +587,7 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
                 new = evaluate(trial, *args)
                 evals += 1
                 break
-            if alpha == 1.0 and not rel:  # on the support: keep what the step keeps
+            if alpha == 1.0 and not rel and c[16] > 0.0:  # on the support: keep it closed
                 trial, new, more = _restore(trial, new, touch, kept, args)
                 evals += more
             if alpha <= c[12] or _accept(ev[1], size, alpha, res, new, before, nf, rel, c):

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from vel_gripper_sim.objects import ObjectSpec
+from vel_gripper_sim.objects import BOX_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.geometry import FloatArray
 from vel_gripper_sim.quasi_static.kernel import (
     MAX_HALVINGS,
@@ -70,6 +70,9 @@ class PolygonContact:
         self.shapes = kernel_shapes(prob.hand, parts, counts, prob.palm, spec.friction)
         #: Slots whose force counts as the finger's on the object (not finger on finger).
         self.on_object = self.slots[:, KIND] != KIND_FINGERS
+        #: The Newton run's constants, the second-order correction on for box objects only.
+        self.constants = NEWTON_CONSTANTS.copy()
+        self.constants[-1] = 1.0 if spec.shape in BOX_SHAPES else 0.0
 
     def empty_memory(self, prob: Problem) -> Memory:
         """No friction carried on any slot."""
@@ -119,7 +122,7 @@ class PolygonContact:
     ) -> Solution:
         """Damped Newton from ``q0``, as :func:`.kernel.newton` (its docstring)."""
         q, ok, iterations, evals, ev = newton(
-            np.array(q0, dtype=float), self._args(prob, mem), stall, patient, NEWTON_CONSTANTS
+            np.array(q0, dtype=float), self._args(prob, mem), stall, patient, self.constants
         )
         contacts, geo = self.contacts_of(ev), self.geometry_of(ev)
         return Solution(q, bool(ok), int(iterations), int(evals), contacts, geo, ev[1])
@@ -189,6 +192,11 @@ DIVERGING_RATIO = 2.0
 #: Likewise a run damped to this fraction of its step or less in three iterations in a
 #: row while its full step grew (the blocks' failing releases crawl at 1/16 of theirs).
 CRAWL_DAMPING = 0.125
+#: The second-order correction on the support (kernel_polygon.newton), for box objects
+#: (BOX_SHAPES) only: on the four box holds it changed no answer beyond 2e-10 relative;
+#: on the ejection's 48-gon closed against the palm (ejection.at_palm) it changed the
+#: closing's end state and that scene's descent then failed (measured 2026-12-25).
+SECOND_ORDER_CORRECTION = 1.0
 #: :func:`.kernel_polygon.newton`'s constants, the round object's Newton's (kernel.py).
 NEWTON_CONSTANTS = np.array(
     [
@@ -208,6 +216,7 @@ NEWTON_CONSTANTS = np.array(
         NEW_CONTACT_DEPTH_M,
         DIVERGING_RATIO,
         CRAWL_DAMPING,
+        SECOND_ORDER_CORRECTION,
     ],
     dtype=float,
 )
