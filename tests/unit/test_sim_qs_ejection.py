@@ -20,6 +20,7 @@ from vel_gripper_sim.quasi_static.ejection import (
     is_ejection,
 )
 from vel_gripper_sim.quasi_static.grasp import ESCAPE_M, PULL_TOL_N, QuasiStaticGrasp
+from vel_gripper_sim.quasi_static.screen import assess
 from vel_gripper_sim.quasi_static.stability import lowest_eigenvalue
 from vel_gripper_sim.scenes import FIXED_OPENING_M, PullSetup, pull_cylinder, pull_out_config
 from vel_gripper_sim.world import PALM_RADIUS_M
@@ -90,3 +91,16 @@ def test_without_a_jump_the_descent_gives_the_load_controlled_limit(
     assert limit is not None and found.pull_out_n is not None
     assert found.pull_out_n == pytest.approx(limit, abs=2.0 * PULL_TOL_N)
     assert np.isfinite(found.peak_y_m) and found.peak_y_m < float(pose[1])
+
+
+def test_the_screen_follows_an_ejection_without_a_flag(model: FingerModel, law: FoldLaw) -> None:
+    """The same scene through the stability screen: the release ejects the cylinder in
+    both closings (10 and 2.5 kPa steps), the descent is the answer, nothing is flagged,
+    so the lab keeps it quasi-static."""
+    config = pull_out_config(model, pull_cylinder(0.02), PullSetup(opening_m=FIXED_OPENING_M))
+    found = assess(model, config, "full", 70e3, law, threshold_pct=0.4, pull_out=True)
+    assert found.scene_step.ejected and found.finer_step.ejected
+    assert found.flags == [] and found.unique
+    assert found.scene_step.pull_out_n == pytest.approx(
+        DYNAMIC_PULL_OUT_N, rel=EXPECTED_ERROR_PULL_OUT_PCT / 100
+    )
