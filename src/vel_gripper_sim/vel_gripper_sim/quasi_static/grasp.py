@@ -217,19 +217,21 @@ class QuasiStaticGrasp:
         """Go from load fraction 0 to 1 (``apply(a)`` sets fraction ``a``) of a load
         change ``size`` of ``kind``, halving a step that fails, committing each
         converged one."""
-        done, step, grow = 0.0, 1.0, True
+        done, step, held = 0.0, 1.0, -1
+        failed: dict[float, int] = {}  # step fraction: its failures in this load
         while done < 1.0:
             a = min(1.0, done + step)
             apply(a)
             if self._try(load=(kind, (a - done) * size)):
-                done = a
-                # A step that had to be split grows again only after two in a row hold
-                # (a failed attempt costs MAX_ITERATIONS; a good one a few).
-                step = min(1.0, 2.0 * step) if grow else step
-                grow = True
+                done, held = a, held + 1 if held >= 0 else -1
+                # After a split the step grows again only after two in a row hold, and
+                # to a size that failed f times only after 2**f (a retry that fails costs 6-17
+                # evaluations, a held step 3-5: the box holds' releases).
+                if held < 0 or held >= 2 ** max(1, failed.get(2.0 * step, 0)):
+                    step = min(1.0, 2.0 * step)
                 continue
-            step /= 2.0
-            grow = False
+            failed[step] = failed.get(step, 0) + 1
+            step, held = step / 2.0, 0
             if step < MIN_LOAD_FRACTION:
                 apply(done)
                 raise NoEquilibriumError(
