@@ -567,7 +567,7 @@ def newton(q0: Any, args: Any, stall: bool, patient: bool, c: Any) -> Any:
         if it >= c[5] and size > c[6] * history[it - int(c[5])] and not (stall or patient):
             return q, False, it, evals, ev
         grew = it >= 2 and fulls[it] > c[14] * fulls[it - 1] > c[14] ** 2 * fulls[it - 2]
-        crawl = it >= 3 and np.max(damped[it - 3 : it]) <= c[15] and fulls[it] > fulls[it - 3]
+        crawl = it >= 2 and np.max(damped[it - 2 : it]) <= c[15] and fulls[it] > fulls[it - 2]
         if (grew or crawl) and not (stall or patient):  # split now, not at the slow test
             return q, False, it, evals, ev
         touch = np.flatnonzero(before)

@@ -189,8 +189,10 @@ NEW_CONTACT_DEPTH_M = 1e-6
 #: -> 300); on the four box holds it fired on no run that would have converged
 #: (measured), so their answers are unchanged.
 DIVERGING_RATIO = 2.0
-#: Likewise a run damped to this fraction of its step or less in three iterations in a
-#: row while its full step grew (the blocks' failing releases crawl at 1/16 of theirs).
+#: Likewise a run damped to this fraction of its step or less in two iterations in a
+#: row while its full step grew (the blocks' failing releases crawl at 1/16 of theirs;
+#: two, not three: block_202g 180 -> 161 evaluations, 207g 231 -> 208, the answers bit
+#: for bit on the four box holds, measured).
 CRAWL_DAMPING = 0.125
 #: The second-order correction on the support (kernel_polygon.newton), for box objects
 #: (BOX_SHAPES) only: on the four box holds it changed no answer beyond 2e-10 relative;
