@@ -346,6 +346,16 @@ MAX_HALVINGS = 5
 #: In the pull-out search, where a failing step is expected, fewer.
 STALL_HALVINGS = 2
 MIN_DAMPING = 0.1
+#: A run whose full Newton step has grown more than this factor in each of two
+#: iterations in a row is given up (the load step split) before the slow test would;
+#: likewise one damped to CRAWL_DAMPING of its step or less in two iterations in a row
+#: while its full step grew. Both end the polygon object's runs (kernel_polygon), the
+#: round object's only once it is released (its first closing step converges through
+#: such a start). Measured: on the box holds, the released round holds and the ramp they
+#: fired on no run that would have converged (the answers unchanged bit for bit; the
+#: full-mode cylinder hold 207 -> 171 evaluations, block_202g 180 -> 161, 207g 231 -> 208).
+DIVERGING_RATIO = 2.0
+CRAWL_DAMPING = 0.125
 
 
 @numba.njit(cache=True)
@@ -479,7 +489,8 @@ def newton(q0: Any, inputs: Any, stall: bool, patient: bool) -> Any:
     q = q0.copy()
     ev = evaluate(q, *inputs)
     evals = 1
-    history = np.zeros(MAX_ITERATIONS)
+    history, fulls = np.zeros(MAX_ITERATIONS), np.zeros(MAX_ITERATIONS)
+    damped = np.ones(MAX_ITERATIONS)
     for it in range(MAX_ITERATIONS):
         res, before = ev[0], ev[7]
         if converged(res, nf, rel):
@@ -492,7 +503,12 @@ def newton(q0: Any, inputs: Any, stall: bool, patient: bool) -> Any:
             return q, False, it, evals, ev  # no stiffness left: runs away
         dq = limit(full, nf, rel)
         size = step_norm(dq, nf, rel)
-        history[it] = size
+        history[it], fulls[it] = size, step_norm(full, nf, rel)
+        ratio, last = DIVERGING_RATIO, fulls[it - 2 : it]
+        grew = it >= 2 and fulls[it] > ratio * last[1] > ratio**2 * last[0]
+        crawl = it >= 2 and np.max(damped[it - 2 : it]) <= CRAWL_DAMPING and fulls[it] > last[0]
+        if rel and (grew or crawl) and not (stall or patient):
+            return q, False, it, evals, ev  # released: split now, not at the slow test
         if stall and it >= STALL_ITERATIONS and size > STALL_RATIO * history[it - STALL_ITERATIONS]:
             return q, False, it, evals, ev  # stalled: give the step up
         slow = it >= SLOW_ITERATIONS and size > SLOW_RATIO * history[it - SLOW_ITERATIONS]
@@ -506,5 +522,5 @@ def newton(q0: Any, inputs: Any, stall: bool, patient: bool) -> Any:
             if alpha <= MIN_DAMPING or _acceptable(factors, size, alpha, res, new, before, nf, rel):
                 break
             alpha *= 0.5
-        q, ev = trial, new
+        q, ev, damped[it] = trial, new, alpha
     return q, converged(ev[0], nf, rel), MAX_ITERATIONS, evals, ev

@@ -18,6 +18,8 @@ import numpy as np
 from vel_gripper_sim.objects import BOX_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.geometry import FloatArray
 from vel_gripper_sim.quasi_static.kernel import (
+    CRAWL_DAMPING,
+    DIVERGING_RATIO,
     MAX_HALVINGS,
     MAX_ITERATIONS,
     MAX_JOINT_STEP_RAD,
@@ -183,17 +185,6 @@ def _neighbours(slots: Any, n: int) -> Any:
 #: closing failed at 72.9 kPa): the step from 88 N, 0.45 mrad, misses the contact by
 #: its second-order term, 5 nm, more than the light contact's whole overlap.
 NEW_CONTACT_DEPTH_M = 1e-6
-#: A run whose full Newton step has grown more than this factor in each of two
-#: iterations in a row is given up (the load step split) before the slow test would:
-#: the box holds' failing release steps (block_202g 296 -> 243 evaluations, 207g 364
-#: -> 300); on the four box holds it fired on no run that would have converged
-#: (measured), so their answers are unchanged.
-DIVERGING_RATIO = 2.0
-#: Likewise a run damped to this fraction of its step or less in two iterations in a
-#: row while its full step grew (the blocks' failing releases crawl at 1/16 of theirs;
-#: two, not three: block_202g 180 -> 161 evaluations, 207g 231 -> 208, the answers bit
-#: for bit on the four box holds, measured).
-CRAWL_DAMPING = 0.125
 #: The second-order correction on the support (kernel_polygon.newton), for box objects
 #: (BOX_SHAPES) only: on the four box holds it changed no answer beyond 2e-10 relative;
 #: on the ejection's 48-gon closed against the palm (ejection.at_palm) it changed the
