@@ -268,11 +268,11 @@ class QuasiStaticGrasp:
                 f"the fingers touch each other at {self.prob.pressure_pa:.0f} Pa: "
                 "finger-finger contact is not modelled quasi-statically; use the dynamic world"
             )
-        same = np.array_equal(sol.contacts.candidate, self._contacts.candidate) and np.array_equal(
-            sol.contacts.sliding, self._contacts.sliding
-        )
         # The secant predicts only across a smooth stretch: the same contacts, each
-        # sticking or sliding as before.
+        # sticking or sliding as before (looked at only for the loads it predicts).
+        same = load is not None and load[0] in PREDICTED
+        same = same and np.array_equal(sol.contacts.candidate, self._contacts.candidate)
+        same = same and np.array_equal(sol.contacts.sliding, self._contacts.sliding)
         self._trend = (load[0], load[1], sol.q - self.q) if load is not None and same else None
         self._record(sol, load)
         self.q = sol.q
@@ -284,8 +284,11 @@ class QuasiStaticGrasp:
         """Keep the converged step for its :class:`StepRecord`: its tangent with the stick
         state it converged under (the Newton run's last), the state's jump, its
         contacts' sliding."""
-        (phi0, pose0), (phi1, pose1) = self.prob.split(self.q), self.prob.split(sol.q)
-        jumps = (float(np.hypot(*(pose1[:2] - pose0[:2]))), float(np.max(np.abs(phi1 - phi0))))
+        # From q itself (same layout: the release repacks q before its load steps): the
+        # locked joints' zeros and an unreleased pose add nothing to either jump.
+        dq, joints = sol.q - self.q, 2 * self.prob.n_free
+        move = float(np.hypot(dq[joints], dq[joints + 1])) if self.prob.released else 0.0
+        jumps = (move, float(np.max(np.abs(dq[:joints]))))
         kind, size = load if load is not None else ("start", 0.0)
         if self._search_n is not None:
             kind, size = "pull search", self._search_n
