@@ -9,15 +9,19 @@ least (R + 5 mm) / R for the 40 and 80 mm objects, at <= 130 kPa, before any wal
 
 1. screen: every candidate as a 4-fold finger on SCREEN_LEVEL, its fold angles extended to
    10 folds (``wrap.extend_folds``), the pressure at which it meets the criterion;
-2. final: the CHOSEN candidate, full length, free, in tip mode (n - 3 locked) and 3 locked
-   on FINAL_LEVELS, the model calibrated to those curves (``fe.compare``: uniform and
-   fold-weights), the fold shares, and what a convergence study on it would cost (DOFs from
-   the meshes, CPU from the runs).
+2. final: the FULL_LENGTH runners-up at full length (free); the CHOSEN candidate, full
+   length, free, in tip mode (n - 3 locked) and 3 locked on FINAL_LEVELS, the model
+   calibrated to those curves (``fe.compare``: uniform and fold-weights), the fold shares,
+   and what a convergence study on it would cost (DOFs from the meshes, CPU from the runs).
+3. diagnose (``--stage diagnose``, not cached, about 20 CPU-min): why DIAGNOSED stops
+   converging, from the tangent's lowest modes along its path (``vel_gripper_fe.stability``);
+   writes ``fe_instability.json`` and ``.png``.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 from dataclasses import asdict, replace
 from typing import Any
@@ -29,6 +33,7 @@ from fe import CACHE, MAX_STEP_PA, PRESSURES_PA, _curve, compare, distribution, 
 
 from vel_gripper_fe.mesh import finger_mesh
 from vel_gripper_fe.solve import FEResult, SolverOptions
+from vel_gripper_fe.stability import PathProbe, probe_path
 from vel_gripper_fe.sweep import ResultCache, SweepCase, case_key, run_sweep
 from vel_gripper_fe.wrap import (
     PAPER_OBJECT_DIAMETERS_M,
@@ -72,7 +77,17 @@ CANDIDATES: dict[str, dict[str, float]] = {
         "t_w": 1.0,
         "t_c": 1.0,
     },
+    # third round (README "Third round"): the hinge's extensible flange is t_c, the walls
+    # that bulge across the gap are t_w, so thin t_c alone and keep t_w at 1.2
+    "9 folds, gap 6, h_1 6, t_c 0.8": {"n_folds": 9, "a": 5.0, "l_c": 6.0, "h_1": 6.0, "t_c": 0.8},
 }
+#: Where the screen's best stopped (README: Newton failed above 64.1 kPa at full length),
+#: probed on the 4-fold screen finger (which passed) and at full length: the pressures of
+#: the probe (kPa), finer across the 50-70 kPa kink.
+DIAGNOSED = "9 folds, gap 6, h_1 6, walls 1.0"
+PROBE_KPA = (10, 20, 30, 40, 50, 55, 60, 62, 64, 66, 70, 80, 100)
+#: The screen's smooth runners-up, checked at full length (free, SCREEN_LEVEL).
+FULL_LENGTH = ("9 folds, gap 6, h_1 6", "gap 5, h_1 6")
 #: The screen's choice (README: the best 40 mm wrap without contact up to 130 kPa).
 CHOSEN: str | None = "9 folds, gap 6, h_1 6, walls 1.0"
 
@@ -167,12 +182,77 @@ def final_level(level: str, locked: tuple[int, ...], args: argparse.Namespace) -
     }
 
 
+def _probe_doc(name: str, n_folds: int | None, probe: PathProbe) -> dict[str, Any]:
+    rest, stop = probe.rest_eigenvalues, probe.stopped_above_pa
+    return {
+        "name": name,
+        "n_folds": geometry_of(name, n_folds).n_folds,
+        "mesh": SCREEN_LEVEL,
+        "dofs": probe.dofs,
+        "rest_eigenvalues_n_per_mm": rest,
+        "stopped_above_kpa": None if stop is None else stop / 1e3,
+        "failed_relative_residuals": probe.failed_residuals,
+        "states": [
+            {
+                "pressure_kpa": s.pressure_pa / 1e3,
+                "newton_iterations": s.newton_iterations,
+                "step_cuts": s.step_cuts,
+                "fold_deg": np.degrees(s.fold_angles_rad),
+                "min_gap_mm": s.min_gap_m * 1e3,
+                "min_volume_ratio": s.min_volume_ratio,
+                "eigenvalues_n_per_mm": s.eigenvalues,
+                "lowest_over_rest": s.eigenvalues[0] / rest[0],
+                "mode_share_blocks_then_hinges": s.mode_share,
+                "mode_peak_rest_mm": s.mode_peak_mm,
+                "cpu_s": s.cpu_s,
+            }
+            for s in probe.states
+        ],
+    }
+
+
+def diagnose(args: argparse.Namespace) -> None:
+    """Probe DIAGNOSED's path (4 folds, then full length) and write fe_instability.json;
+    with --only-cached, redraw the figure from the committed JSON."""
+    path = args.out / "fe_instability.json"
+    if args.only_cached:
+        cases = json.loads(path.read_text())["probes"]
+    else:
+        cases = []
+        for n_folds in (SCREEN_FOLDS, None):
+            g = geometry_of(DIAGNOSED, n_folds)
+            probe = probe_path(
+                g, [p * 1e3 for p in PROBE_KPA], mesh=mesh_of(SCREEN_LEVEL),
+                options=SolverOptions(MAX_STEP_PA),
+            )  # fmt: skip
+            cases.append(_probe_doc(DIAGNOSED, n_folds, probe))
+            print(cases[-1]["n_folds"], "folds stopped above", cases[-1]["stopped_above_kpa"])
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for c in cases:
+        p = [s["pressure_kpa"] for s in c["states"]]
+        eig = np.array([s["eigenvalues_n_per_mm"] for s in c["states"]]) * 1e6
+        # mode 0 is the finger's global bending (it stiffens); the local modes follow
+        (line,) = ax[0].plot(p, eig[:, 1], "-o", ms=3, label=f"{c['n_folds']} folds")
+        ax[0].plot(p, eig[:, 2], "--", color=line.get_color())
+        ax[1].plot(p, [min(s["min_gap_mm"]) for s in c["states"]], "-o", ms=3,
+                   label=f"{c['n_folds']} folds")  # fmt: skip
+    ax[0].set(xlabel="pressure (kPa)", ylabel="tangent eigenvalues 2 (-o) and 3 (--), 1e-6 N/mm",
+              title=f"{DIAGNOSED}, {SCREEN_LEVEL}")  # fmt: skip
+    ax[1].set(xlabel="pressure (kPa)", ylabel="smallest fold-wall gap (mm)")
+    for a in ax:
+        a.legend()
+    path = write_results("fe_instability", {"probes": cases}, fig, args.out, quick=False)
+    print(f"wrote {path}")
+
+
 def figure(report: dict[str, Any]) -> Any:
     fig, ax = plt.subplots(1, 3, figsize=(17, 5.5))
     for i, d in enumerate(PAPER_OBJECT_DIAMETERS_M):
         req = math.degrees(required_wrap_rad(d))
         finals = [f["free"] for f in report.get("final", []) if f["free"]]
-        for j, c in enumerate(report["screen"] + report["placeholder_full"] + finals):
+        rows = report["screen"] + report["placeholder_full"] + report.get("full_length", [])
+        rows += finals
+        for j, c in enumerate(rows):
             if c.get("not_run"):
                 continue
             full = c["n_folds"] != SCREEN_FOLDS
@@ -221,12 +301,15 @@ def figure(report: dict[str, Any]) -> Any:
 def main() -> None:
     ap = argument_parser(__doc__)
     ap.add_argument("--only-cached", action="store_true", help="report only the cached solves")
-    ap.add_argument("--stage", choices=("screen", "final"), default="final",
+    ap.add_argument("--stage", choices=("screen", "final", "diagnose"), default="final",
                     help="solve up to this stage")  # fmt: skip
     ap.add_argument("--quiet", action="store_true")
     args = parse_args(ap)
     if args.quick:
         ap.error("no quick mode: the screen is the cheap stage (--stage screen)")
+    if args.stage == "diagnose":
+        diagnose(args)
+        return
     names = list(CANDIDATES)
     cache = ResultCache(CACHE)
     # the screen's check: the placeholder's full-length curves from fe.py (cache only)
@@ -247,13 +330,20 @@ def main() -> None:
             for n, r in zip(names, screen, strict=True)
         ],
     }
+    if args.stage == "final":
+        full = _solve([_case(n, None, SCREEN_LEVEL) for n in FULL_LENGTH], args)
+        report["full_length"] = [
+            {**_row(n, r, geometry_of(n)), "n_folds": geometry_of(n).n_folds}
+            for n, r in zip(FULL_LENGTH, full, strict=True)
+        ]
     if args.stage == "final" and CHOSEN is not None:
         n = geometry_of(CHOSEN).n_folds
         locked = (0, n - PAPER_TIP_FREE_FOLDS, 3)
         report["final"] = [final_level(level, locked, args) for level in FINAL_LEVELS]
     path = write_results("fe_candidates", report, figure(report), args.out, quick=False)
     print(f"wrote {path}")
-    for c in report["screen"] + [f["free"] for f in report.get("final", []) if f["free"]]:
+    finals = [f["free"] for f in report.get("final", []) if f["free"]]
+    for c in report["screen"] + report.get("full_length", []) + finals:
         if not c.get("not_run"):
             need = [o["pressure_needed_kpa"] for o in c["objects"]]
             print(c["name"], c["n_folds"], "needed kPa", need, "contact", c["contact_kpa"],
