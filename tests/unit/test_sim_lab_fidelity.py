@@ -9,6 +9,7 @@ from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import FoldLaw, finger_dims
 from vel_gripper_sim.lab import conformity as conformity_module
+from vel_gripper_sim.lab import fidelity as fidelity_module
 from vel_gripper_sim.lab import grasp as grasp_module
 from vel_gripper_sim.lab import pull_out as po
 from vel_gripper_sim.lab.cli import main
@@ -21,9 +22,15 @@ from vel_gripper_sim.lab.fidelity import (
     routed,
 )
 from vel_gripper_sim.objects import PRESETS
-from vel_gripper_sim.quasi_static import QuasiStaticGrasp, UnsupportedSceneError
+from vel_gripper_sim.quasi_static import FidelityChoice, QuasiStaticGrasp, UnsupportedSceneError
 from vel_gripper_sim.quasi_static.choice import DYNAMIC, EXPECTED_ERROR_PULL_OUT_PCT, QUASI_STATIC
-from vel_gripper_sim.scenes import GRASP_PLANS, PullSetup, pull_cylinder, pull_out_config
+from vel_gripper_sim.scenes import (
+    FIXED_OPENING_M,
+    GRASP_PLANS,
+    PullSetup,
+    pull_cylinder,
+    pull_out_config,
+)
 from vel_gripper_sim.world import GripperWorld
 
 MODEL = FingerModel()
@@ -220,3 +227,51 @@ def test_a_polygon_sample_falls_back_for_its_face_length(monkeypatch):
     assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
     assert "round objects only" in row["fidelity_reason"]
     assert row["contact_length_mm"] == pytest.approx(1.5)
+
+
+def test_an_ejection_with_area_friction_is_refused_before_the_screen(monkeypatch, fake_dynamic):
+    """20 mm in full mode at 100 kPa, the trend's fixed opening: the release ejects the
+    cylinder, an ejection the screen follows, but not with area friction. The lab's
+    answer refuses it at its release, so the screen (its descent) never runs."""
+
+    def no_screen(*args, **kwargs):
+        raise AssertionError("the stability screen ran")
+
+    monkeypatch.setattr(fidelity_module, "screened_choice", no_screen)
+    row = po.pull_out_force(
+        MODEL,
+        0.02,
+        100e3,
+        "full",
+        law=LAW,
+        opening_m=FIXED_OPENING_M,
+        shear_pa=3e3,
+        fidelity="auto",
+    )
+    assert fake_dynamic == [(100e3, 0)] and row["pull_out_force_n"] == FAKE_DYNAMIC_N
+    assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
+    assert row["fidelity_reason"].startswith("fell back to dynamic: NoEquilibriumError")
+    assert row["fidelity_reason"].endswith("; an ejection with area friction")
+
+
+def test_an_answer_found_first_is_the_rows_only_if_the_screen_passes(monkeypatch, fake_dynamic):
+    """A held area-friction row (faked answer) the screen flags is the dynamic world's,
+    with the screen's reason; one it passes keeps the answer found before it."""
+    flagged = FidelityChoice(DYNAMIC, "quasi-static answer flagged (faked)")
+    monkeypatch.setattr(fidelity_module, "screened_choice", lambda *a, **k: (flagged, None))
+    monkeypatch.setattr(po, "quasi_static_pull_out", lambda *a, **k: {"pull_out_force_n": 1.0})
+    row = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, shear_pa=3e3, fidelity="auto")
+    assert row["fidelity"] == DYNAMIC and row["pull_out_force_n"] == FAKE_DYNAMIC_N
+    assert row["fidelity_reason"].endswith("(the stability screen): " + flagged.reason)
+    rule = pick(
+        MODEL,
+        pull_out_config(MODEL, pull_cylinder(0.03), PullSetup(law=LAW)),
+        Lock.tip(10),
+        "auto",
+        LAW,
+        pull_out=True,
+    )
+    monkeypatch.setattr(fidelity_module, "screened_choice", lambda *a, **k: (rule, None))
+    row = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, shear_pa=3e3, fidelity="auto")
+    assert row["fidelity"] == QUASI_STATIC and row["pull_out_force_n"] == 1.0
+    assert len(fake_dynamic) == 1

@@ -4,7 +4,9 @@ quasi-static answer fails (:func:`~vel_gripper_sim.quasi_static.screen.screened_
 by default, or the one asked for (``--fidelity``). A scene the screen flags, or the
 quasi-static fidelity declines (``UnsupportedSceneError``) or cannot solve
 (``NoEquilibriumError``), falls back to the dynamic world; every row records which
-fidelity answered, why, and the error the choice expects."""
+fidelity answered, why, and the error the choice expects. A scene the quasi-static
+answer may refuse after the screen passed it is answered first and screened after
+(:func:`answered_then_screened`): its refusal costs no screen."""
 
 from __future__ import annotations
 
@@ -103,8 +105,43 @@ def routed(
     try:
         return quasi_static(), record(choice, QUASI_STATIC)
     except (UnsupportedSceneError, NoEquilibriumError) as exc:
-        why = f"{FELL_BACK}: {type(exc).__name__}: {exc}"
-        return dynamic(), record(choice, DYNAMIC, why)
+        return dynamic(), record(choice, DYNAMIC, _fell_back(exc))
+
+
+def _fell_back(error: Exception) -> str:
+    return f"{FELL_BACK}: {type(error).__name__}: {error}"
+
+
+def answered_then_screened(
+    model: FingerModel,
+    config: SceneConfig,
+    lock: Lock,
+    law: FoldLaw | None,
+    quasi_static: Callable[[], T],
+    dynamic: Callable[[], T],
+    *,
+    pressure_pa: float,
+    pull_out: bool = False,
+    release: bool = True,
+) -> tuple[T, dict[str, Any]]:
+    """:func:`routed` under ``auto`` for a scene whose quasi-static answer refuses some
+    scenes the screen passes (a pull-out with area friction: an ejection is followed
+    only without it). Where the rule chooses quasi-static, the answer is tried first: a
+    refusal is the row's (dynamic, the refusal its reason) and the screen never runs;
+    an answer found is the row's if the screen (:func:`pick`) then passes the scene."""
+    rule = pick(model, config, lock, AUTO, law, pull_out=pull_out)
+    if rule.fidelity == DYNAMIC:
+        return dynamic(), record(rule, DYNAMIC)
+    try:
+        answer = quasi_static()
+    except (UnsupportedSceneError, NoEquilibriumError) as exc:
+        return dynamic(), record(rule, DYNAMIC, _fell_back(exc))
+    screened = pick(
+        model, config, lock, AUTO, law, pull_out=pull_out, pressure_pa=pressure_pa, release=release
+    )
+    if screened.fidelity == DYNAMIC:
+        return dynamic(), record(screened, DYNAMIC)
+    return answer, record(screened, QUASI_STATIC)
 
 
 def fidelity_count(rows: list[dict[str, Any]]) -> dict[str, int]:

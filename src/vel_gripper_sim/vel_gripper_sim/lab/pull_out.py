@@ -21,6 +21,7 @@ from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.fidelity import (
     AUTO,
+    answered_then_screened,
     closed_grasp,
     face_length_near_m,
     pick,
@@ -29,7 +30,7 @@ from vel_gripper_sim.lab.fidelity import (
 from vel_gripper_sim.lab.plots import figure, save
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.choice import DYNAMIC
-from vel_gripper_sim.quasi_static.ejection import ejected_pull_out
+from vel_gripper_sim.quasi_static.ejection import ejected_pull_out, ejection_followed
 from vel_gripper_sim.quasi_static.grasp import NoEquilibriumError
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
@@ -117,13 +118,30 @@ def pull_out_object(
     lock = as_lock(model, lock, setup.tip_free_folds)
     config = pull_out_config(model, spec, setup)
     start = time.perf_counter()  # the screen's cost is the row's too
-    choice = pick(model, config, lock, fidelity, setup.law, pull_out=True, pressure_pa=pressure_pa)
     args = (model, spec, pressure_pa, lock, setup)
-    row, answered = routed(
-        choice,
-        lambda: quasi_static_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n),
-        lambda: dynamic_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n),
-    )
+
+    def quasi_static() -> dict[str, Any]:
+        return quasi_static_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n)
+
+    def dynamic() -> dict[str, Any]:
+        return dynamic_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n)
+
+    if shear_pa and fidelity == AUTO:  # an ejection with area friction: refused unscreened
+        row, answered = answered_then_screened(
+            model,
+            config,
+            lock,
+            setup.law,
+            quasi_static,
+            dynamic,
+            pressure_pa=pressure_pa,
+            pull_out=True,
+        )
+    else:
+        choice = pick(
+            model, config, lock, fidelity, setup.law, pull_out=True, pressure_pa=pressure_pa
+        )
+        row, answered = routed(choice, quasi_static, dynamic)
     return {**row, **answered, "wall_s": time.perf_counter() - start}
 
 
@@ -178,7 +196,7 @@ def quasi_static_pull_out(
             grasp.release_object()
             fingers_n = grasp.pull_out_force(max_pull_n)
         except NoEquilibriumError as exc:  # a snap: an ejection is followed, else raised
-            if shear_pa:  # the descent with area friction was not within tolerance
+            if shear_pa and ejection_followed(grasp):  # not within tolerance with it
                 raise NoEquilibriumError(f"{exc}; an ejection with area friction") from exc
             grasp, descent = ejected_pull_out(grasp, exc, max_pull_n)
             fingers_n, ejected = descent.pull_out_n, spec.extent_m[0] / 2.0
