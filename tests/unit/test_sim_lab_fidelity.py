@@ -65,12 +65,25 @@ def test_a_pull_out_the_rule_sends_to_quasi_static_is_answered_there(fake_dynami
 
 def test_fingers_touching_each_other_fall_back_to_dynamic(fake_dynamic):
     """20 mm in full mode at 100 kPa, 35 mm deep: the fingertips curl under the cylinder
-    and meet, which the quasi-static fidelity declines while solving: the screen finds
-    it before the lab's own answer is tried."""
+    and meet, which the quasi-static fidelity declines while solving: the lab's answer,
+    tried before the screen, finds it (the screen finds it too)."""
     row = po.pull_out_force(MODEL, 0.02, 100e3, "full", law=LAW, depth_m=0.035, fidelity="auto")
     assert fake_dynamic == [(100e3, 0)]
-    assert row["fidelity"] == row["fidelity_chosen"] == DYNAMIC
+    assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
     assert row["fidelity_reason"].startswith(
+        "fell back to dynamic: UnsupportedSceneError: the fingers touch each other"
+    )
+    config = pull_out_config(MODEL, pull_cylinder(0.02), PullSetup(0.035, law=LAW))
+    screened = pick(
+        MODEL,
+        config,
+        Lock(MODEL.geometry.n_folds, 0),
+        "auto",
+        LAW,
+        pull_out=True,
+        pressure_pa=100e3,
+    )
+    assert screened.reason.startswith(
         "fell back to dynamic (the stability screen): declined by the quasi-static fidelity: "
         "the fingers touch each other"
     )
@@ -87,8 +100,9 @@ def test_fingers_touching_each_other_fall_back_to_dynamic(fake_dynamic):
 def test_the_lab_routes_through_the_stability_screen(fake_dynamic):
     """The 30 mm cylinder in full mode at 130 kPa: the rule says quasi-static, the screen
     finds no equilibrium in the release (above the pressures an ejection is followed
-    at), so the row is the dynamic world's and says so; at 100 kPa it is unflagged and
-    answered quasi-statically. Without a pressure, ``pick`` is the rule alone."""
+    at), and so does the lab's answer, tried first: the row is the dynamic world's and
+    says so; at 100 kPa it is unflagged and answered quasi-statically. Without a
+    pressure, ``pick`` is the rule alone."""
     config = pull_out_config(MODEL, pull_cylinder(0.03), PullSetup(law=LAW))
     full = Lock(MODEL.geometry.n_folds, 0)
     assert pick(MODEL, config, full, "auto", LAW, pull_out=True).fidelity == QUASI_STATIC
@@ -96,7 +110,7 @@ def test_the_lab_routes_through_the_stability_screen(fake_dynamic):
     assert choice.fidelity == DYNAMIC and "no equilibrium: in the release" in choice.reason
     row = po.pull_out_force(MODEL, 0.03, 130e3, "full", law=LAW, fidelity="auto")
     assert fake_dynamic == [(130e3, 0)] and row["fidelity"] == DYNAMIC
-    assert row["fidelity_reason"].startswith("fell back to dynamic (the stability screen)")
+    assert row["fidelity_reason"].startswith("fell back to dynamic: NoEquilibriumError")
     assert fidelity_count([row])["fell_back"] == 1
     held = po.pull_out_force(MODEL, 0.03, 100e3, "full", law=LAW, fidelity="auto")
     assert held["fidelity"] == QUASI_STATIC and held["release"] == "held"
@@ -275,3 +289,27 @@ def test_an_answer_found_first_is_the_rows_only_if_the_screen_passes(monkeypatch
     row = po.pull_out_force(MODEL, 0.03, 100e3, "tip", law=LAW, shear_pa=3e3, fidelity="auto")
     assert row["fidelity"] == QUASI_STATIC and row["pull_out_force_n"] == 1.0
     assert len(fake_dynamic) == 1
+
+
+def test_a_conformity_case_the_answer_declines_costs_no_screen(monkeypatch):
+    """The 30 mm sample in full mode 30 mm deep: the fingers touch each other at 30 kPa
+    (the 10:11 run's screen declined it there); the answer, tried first, declines it
+    and the (faked) dynamic world answers, the screen never run."""
+
+    def no_screen(*args, **kwargs):
+        raise AssertionError("the stability screen ran")
+
+    monkeypatch.setattr(fidelity_module, "screened_choice", no_screen)
+    monkeypatch.setattr(
+        conformity_module,
+        "_dynamic_conformity",
+        lambda case, config, lock: [((1e-3, 2e-3), [1.0, 1.0])] * len(case.pressures_pa),
+    )
+    sample = conformity_samples(MODEL)["cylinder_30mm"]
+    rows = run_conformity_case(
+        ConformityCase(MODEL, "cylinder_30mm", sample, 0, 0.03, (50e3, 130e3))
+    )
+    assert [r["fidelity"] for r in rows] == [DYNAMIC] * 2
+    assert rows[0]["fidelity_reason"].startswith(
+        "fell back to dynamic: UnsupportedSceneError: the fingers touch each other at 30000 Pa"
+    )

@@ -17,6 +17,7 @@ from vel_gripper_sim.fold_law import finger_dims
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.fidelity import (
     AUTO,
+    answered_then_screened,
     closed_grasp,
     face_length_near_m,
     pick,
@@ -24,7 +25,7 @@ from vel_gripper_sim.lab.fidelity import (
     routed,
 )
 from vel_gripper_sim.lab.plots import figure, save
-from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
+from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.outlines import centroid
 from vel_gripper_sim.scenes import close_on
 from vel_gripper_sim.world import GripperWorld
@@ -138,16 +139,25 @@ def run_conformity_case(case: ConformityCase) -> list[dict[str, Any]]:
     )
     lock = Lock(case.model.geometry.n_folds, case.locked)
     law = cached_law(case.model)
-    # The screen closes to the highest pressure, on the support; a sample that is not
-    # round is not screened (the lab measures its face length dynamically anyway).
-    round_sample = case.sample.spec.shape in ROUND_SHAPES
-    top = max(case.pressures_pa) if round_sample else None
-    choice = pick(case.model, config, lock, case.fidelity, law, pressure_pa=top, release=False)
-    measured, answered = routed(
-        choice,
-        lambda: _quasi_static_conformity(case, config, lock),
-        lambda: _dynamic_conformity(case, config, lock),
-    )
+
+    def quasi_static() -> Measured:
+        return _quasi_static_conformity(case, config, lock)
+
+    def dynamic() -> Measured:
+        return _dynamic_conformity(case, config, lock)
+
+    # Under auto the answer comes first: one it refuses (a sample not round, fingers
+    # touching, no equilibrium) costs no screen; the screen closes to the highest
+    # pressure on the support.
+    if case.fidelity == AUTO:
+        top = max(case.pressures_pa)
+        measured, answered = answered_then_screened(
+            case.model, config, lock, law, quasi_static, dynamic, pressure_pa=top, release=False
+        )
+    else:
+        measured, answered = routed(
+            pick(case.model, config, lock, case.fidelity, law), quasi_static, dynamic
+        )
     wall_s = time.perf_counter() - start
     return [
         {

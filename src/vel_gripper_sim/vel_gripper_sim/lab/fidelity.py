@@ -4,9 +4,9 @@ quasi-static answer fails (:func:`~vel_gripper_sim.quasi_static.screen.screened_
 by default, or the one asked for (``--fidelity``). A scene the screen flags, or the
 quasi-static fidelity declines (``UnsupportedSceneError``) or cannot solve
 (``NoEquilibriumError``), falls back to the dynamic world; every row records which
-fidelity answered, why, and the error the choice expects. A scene the quasi-static
-answer may refuse after the screen passed it is answered first and screened after
-(:func:`answered_then_screened`): its refusal costs no screen."""
+fidelity answered, why, and the error the choice expects. Under ``auto`` the
+quasi-static answer comes before the screen (:func:`answered_then_screened`): a scene
+it refuses costs no screen."""
 
 from __future__ import annotations
 
@@ -124,11 +124,15 @@ def answered_then_screened(
     pull_out: bool = False,
     release: bool = True,
 ) -> tuple[T, dict[str, Any]]:
-    """:func:`routed` under ``auto`` for a scene whose quasi-static answer refuses some
-    scenes the screen passes (a pull-out with area friction: an ejection is followed
-    only without it). Where the rule chooses quasi-static, the answer is tried first: a
-    refusal is the row's (dynamic, the refusal its reason) and the screen never runs;
-    an answer found is the row's if the screen (:func:`pick`) then passes the scene."""
+    """The lab's routing under ``auto``: where the rule chooses quasi-static, the
+    quasi-static answer is tried first and a refusal (``UnsupportedSceneError``,
+    ``NoEquilibriumError``) is the row's, dynamic with the refusal as its reason,
+    before the screen runs; an answer found is the row's only if the screen
+    (:func:`pick` at ``pressure_pa``) then passes the scene, else the dynamic world's
+    with the screen's reason. The rows answered are those of the screen first (an
+    answer needs both), at less cost where the answer refuses: a pull-out with area
+    friction whose release ejects the object (followed without it only), fingers
+    touching, a release with no equilibrium, a sample not round."""
     rule = pick(model, config, lock, AUTO, law, pull_out=pull_out)
     if rule.fidelity == DYNAMIC:
         return dynamic(), record(rule, DYNAMIC)

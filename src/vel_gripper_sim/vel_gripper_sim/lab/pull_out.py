@@ -107,7 +107,7 @@ def pull_out_object(
     """The pull-out of ``spec`` (the row's keys below), answered by ``fidelity``: the
     dynamic world (:func:`dynamic_pull_out`, the default here), the quasi-static one
     (:func:`quasi_static_pull_out`), or ``auto``, the resolution rule's choice; the row
-    says which answered and why (:func:`~vel_gripper_sim.lab.fidelity.routed`: a scene
+    says which answered and why (:mod:`~vel_gripper_sim.lab.fidelity`: a scene
     the quasi-static fidelity declines falls back to the dynamic world).
 
     The force is 0 if the fingers did not touch it, None if it held up to
@@ -126,7 +126,7 @@ def pull_out_object(
     def dynamic() -> dict[str, Any]:
         return dynamic_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n)
 
-    if shear_pa and fidelity == AUTO:  # an ejection with area friction: refused unscreened
+    if fidelity == AUTO:  # the answer first: a refusal costs no screen
         row, answered = answered_then_screened(
             model,
             config,
@@ -138,9 +138,7 @@ def pull_out_object(
             pull_out=True,
         )
     else:
-        choice = pick(
-            model, config, lock, fidelity, setup.law, pull_out=True, pressure_pa=pressure_pa
-        )
+        choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
         row, answered = routed(choice, quasi_static, dynamic)
     return {**row, **answered, "wall_s": time.perf_counter() - start}
 
