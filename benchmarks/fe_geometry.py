@@ -80,6 +80,18 @@ CANDIDATES: dict[str, dict[str, float]] = {
     # third round (README "Third round"): the hinge's extensible flange is t_c, the walls
     # that bulge across the gap are t_w, so thin t_c alone and keep t_w at 1.2
     "9 folds, gap 6, h_1 6, t_c 0.8": {"n_folds": 9, "a": 5.0, "l_c": 6.0, "h_1": 6.0, "t_c": 0.8},
+    # fourth round: the low band of "gap 5, h_1 5, t_b 1.0" (most bend at 100 kPa) with the
+    # 6 mm gap's room for the bulge; walls kept at 1.2 (1.0 bifurcates, README)
+    "9 folds, gap 6, h_1 5, t_b 1.0": {"n_folds": 9, "a": 5.0, "l_c": 6.0, "h_1": 5.0, "t_b": 1.0},
+    # it stops above 93 kPa (fold 3 stalls while the end fold levels off), h_1 6 is smooth
+    # to 130: the band between them (t_w 1.4 does not fit: a/2 > 2 t_w at a 5)
+    "9 folds, gap 6, h_1 5.5, t_b 1.0": {
+        "n_folds": 9,
+        "a": 5.0,
+        "l_c": 6.0,
+        "h_1": 5.5,
+        "t_b": 1.0,
+    },
 }
 #: Where the screen's best stopped (README: Newton failed above 64.1 kPa at full length),
 #: probed on the 4-fold screen finger (which passed) and at full length: the pressures of
