@@ -92,6 +92,14 @@ CANDIDATES: dict[str, dict[str, float]] = {
         "h_1": 5.5,
         "t_b": 1.0,
     },
+    # h_1 5.5 is smooth to 130 kPa at 94 % of the 40 mm row: does 5.25 reach it first?
+    "9 folds, gap 6, h_1 5.25, t_b 1.0": {
+        "n_folds": 9,
+        "a": 5.0,
+        "l_c": 6.0,
+        "h_1": 5.25,
+        "t_b": 1.0,
+    },
 }
 #: Where the screen's best stopped (README: Newton failed above 64.1 kPa at full length),
 #: probed on the 4-fold screen finger (which passed) and at full length: the pressures of
