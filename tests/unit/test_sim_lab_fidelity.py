@@ -51,6 +51,26 @@ def fake_dynamic(monkeypatch):
     return calls
 
 
+@pytest.fixture
+def fake_dynamic_conformity(monkeypatch):
+    """The dynamic conformity press faked: one contact of 1.5 mm and 1 N a finger."""
+    monkeypatch.setattr(
+        conformity_module,
+        "_dynamic_conformity",
+        lambda case, config, lock: [((1e-3, 2e-3), [1.0, 1.0])] * len(case.pressures_pa),
+    )
+
+
+@pytest.fixture
+def no_screen(monkeypatch):
+    """The stability screen made to fail the test if it runs."""
+
+    def screen(*args, **kwargs):
+        raise AssertionError("the stability screen ran")
+
+    monkeypatch.setattr(fidelity_module, "screened_choice", screen)
+
+
 def test_a_pull_out_the_rule_sends_to_quasi_static_is_answered_there(fake_dynamic):
     """The 30 mm cylinder in tip mode at 100 kPa: the dynamic pull reads 33.20 N
     (docs/quasi-static.md), the quasi-static limit 32.41 N."""
@@ -201,15 +221,10 @@ def test_a_round_conformity_sample_is_pressed_quasi_statically(monkeypatch):
     assert min(rows[1]["normal_force_n"]) > 0.0
 
 
-def test_a_conformity_case_the_screen_flags_is_pressed_dynamically(monkeypatch):
+def test_a_conformity_case_the_screen_flags_is_pressed_dynamically(fake_dynamic_conformity):
     """The 30 mm sample in full mode 75 mm deep: its hold force closing in the scenes'
     steps and in steps 4 times finer differs by 3.35 % (measured), above the full mode's
     expected 0.4 %: path-dependent, so the (faked) dynamic world answers it."""
-    monkeypatch.setattr(
-        conformity_module,
-        "_dynamic_conformity",
-        lambda case, config, lock: [((1e-3, 2e-3), [1.0, 1.0])] * len(case.pressures_pa),
-    )
     sample = conformity_samples(MODEL)["cylinder_30mm"]
     rows = run_conformity_case(
         ConformityCase(MODEL, "cylinder_30mm", sample, 0, 0.075, (50e3, 100e3))
@@ -228,14 +243,9 @@ def test_every_hold_is_dynamic_and_says_what_the_rule_chose():
     assert fidelity_count(list(rows.values()))["fell_back"] == 0
 
 
-def test_a_polygon_sample_falls_back_for_its_face_length(monkeypatch):
+def test_a_polygon_sample_falls_back_for_its_face_length(fake_dynamic_conformity):
     """The rule models polygon holds, but the lab's conformity measures the face length
     near a circle only: the case says so and the dynamic world answers (faked here)."""
-    monkeypatch.setattr(
-        conformity_module,
-        "_dynamic_conformity",
-        lambda case, config, lock: [((1e-3, 2e-3), [1.0, 1.0])],
-    )
     sample = conformity_samples(MODEL)["block_40mm"]
     (row,) = run_conformity_case(ConformityCase(MODEL, "block_40mm", sample, 0, 0.06, (50e3,)))
     assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
@@ -243,15 +253,10 @@ def test_a_polygon_sample_falls_back_for_its_face_length(monkeypatch):
     assert row["contact_length_mm"] == pytest.approx(1.5)
 
 
-def test_an_ejection_with_area_friction_is_refused_before_the_screen(monkeypatch, fake_dynamic):
+def test_an_ejection_with_area_friction_is_refused_before_the_screen(no_screen, fake_dynamic):
     """20 mm in full mode at 100 kPa, the trend's fixed opening: the release ejects the
     cylinder, an ejection the screen follows, but not with area friction. The lab's
     answer refuses it at its release, so the screen (its descent) never runs."""
-
-    def no_screen(*args, **kwargs):
-        raise AssertionError("the stability screen ran")
-
-    monkeypatch.setattr(fidelity_module, "screened_choice", no_screen)
     row = po.pull_out_force(
         MODEL,
         0.02,
@@ -291,20 +296,10 @@ def test_an_answer_found_first_is_the_rows_only_if_the_screen_passes(monkeypatch
     assert len(fake_dynamic) == 1
 
 
-def test_a_conformity_case_the_answer_declines_costs_no_screen(monkeypatch):
+def test_a_conformity_case_the_answer_declines_costs_no_screen(no_screen, fake_dynamic_conformity):
     """The 30 mm sample in full mode 30 mm deep: the fingers touch each other at 30 kPa
     (the 10:11 run's screen declined it there); the answer, tried first, declines it
     and the (faked) dynamic world answers, the screen never run."""
-
-    def no_screen(*args, **kwargs):
-        raise AssertionError("the stability screen ran")
-
-    monkeypatch.setattr(fidelity_module, "screened_choice", no_screen)
-    monkeypatch.setattr(
-        conformity_module,
-        "_dynamic_conformity",
-        lambda case, config, lock: [((1e-3, 2e-3), [1.0, 1.0])] * len(case.pressures_pa),
-    )
     sample = conformity_samples(MODEL)["cylinder_30mm"]
     rows = run_conformity_case(
         ConformityCase(MODEL, "cylinder_30mm", sample, 0, 0.03, (50e3, 130e3))
