@@ -119,6 +119,17 @@ def assert_close(got: np.ndarray, want: np.ndarray, what: str) -> None:
     assert err <= RTOL * scale, f"{what}: {err:.3g} against scale {scale:.3g}"
 
 
+def held(model: FingerModel, law: FoldLaw, obj: str) -> tuple[QuasiStaticGrasp, Any]:
+    """The grasp plan of ``obj`` closed on and let go quasi-statically, and its state."""
+    plan = next(p for p in GRASP_PLANS if p.obj == obj)
+    spec, opening = plan_scene(model, plan)
+    g = QuasiStaticGrasp(model, SceneConfig(opening_m=opening, obj=spec), law)
+    g.set_mode(plan.mode)
+    g.close_on(plan.pressure_pa)
+    g.release_object()
+    return g, g.state()
+
+
 def test_object_parts_are_pymunks() -> None:
     parts, counts = pairs.object_parts(PRESETS["block_202g"])
     assert counts.tolist() == [4]
@@ -282,13 +293,7 @@ def test_box_holds_agree_with_the_dynamic_reference(
     alike, within the goal's 1 % of the dynamic reference (measured: block +0.73 %, plate
     +0.82 %), the object where the reference left it (within the goal's 0.5 mm; measured
     0.03 and 0.02 mm)."""
-    plan = next(p for p in GRASP_PLANS if p.obj == obj)
-    spec, opening = plan_scene(model, plan)
-    g = QuasiStaticGrasp(model, SceneConfig(opening_m=opening, obj=spec), law)
-    g.set_mode(plan.mode)
-    g.close_on(plan.pressure_pa)
-    g.release_object()
-    st = g.state()
+    _, st = held(model, law, obj)
     left, right = st.normal_force_n
     assert left == pytest.approx(right, rel=1e-6)
     force_n, height_m = DYNAMIC_HOLD[obj]
@@ -333,13 +338,7 @@ def test_the_knife_pinch_closes_and_holds(model: FingerModel, law: FoldLaw) -> N
     against the dt/4 reference) and its 0.5 mm of where pymunk closed slowly (1 kPa every
     20 ms, dt/8) leaves it (measured 0.054 mm; 0.61 mm from the scenes' 10 kPa closing at
     dt/4 and dt/8: a friction-held grasp's closing path, docs/quasi-static.md)."""
-    plan = next(p for p in GRASP_PLANS if p.obj == "knife_78g")
-    spec, opening = plan_scene(model, plan)
-    g = QuasiStaticGrasp(model, SceneConfig(opening_m=opening, obj=spec), law)
-    g.set_mode(plan.mode)
-    g.close_on(plan.pressure_pa)
-    g.release_object()
-    st = g.state()
+    g, st = held(model, law, "knife_78g")
     assert st.normal_force_n[0] == pytest.approx(0.7979, rel=GOAL_FORCE_REL)
     assert abs(st.object_pose[1] - (-0.109886)) < GOAL_POSITION_M
     # The second-order correction on the support: 185 evaluations (626 without it, the
