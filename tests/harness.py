@@ -27,7 +27,8 @@ PROCESS_EXIT_S = 10.0
 #: shared 2-core machine, and under load (a test run beside the CI runs and `make bench`)
 #: its reply came later than the default 3 x 0.1 s, so the driver latched comm_loss
 #: ("partial line"); a real device answers in milliseconds.
-EMULATOR_SERIAL_ARGS = ("-p", "serial.reply_timeout_s:=0.5")
+EMULATOR_REPLY_TIMEOUT = "serial.reply_timeout_s:=0.5"
+EMULATOR_SERIAL_ARGS = ("-p", EMULATOR_REPLY_TIMEOUT)
 #: Launcher override for tests whose controller streams setpoints: a watchdog of 2 s
 #: instead of 0.5 s. Beside the CI runs and a benchmark the controller process was starved
 #: past 0.5 s and the driver latched setpoint_watchdog between two goals (as a real driver

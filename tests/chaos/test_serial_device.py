@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 import rclpy
 from devices import fill_until_full
-from harness import call_client, wait_until
+from harness import EMULATOR_REPLY_TIMEOUT, call_client, wait_until
 from std_srvs.srv import SetBool, Trigger
 from storm import READY_LINE, READY_TIMEOUT_S, Output
 
@@ -30,6 +30,7 @@ from vel_gripper_driver import protocol as p
 from vel_gripper_driver.emulator import Emulator
 from vel_gripper_driver.mock import MockConfig
 from vel_gripper_driver.node_base import VENT_TIMEOUT_S
+from vel_gripper_driver.serial_backend import SerialConfig
 from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_interfaces.srv import SetPressure
 
@@ -46,6 +47,11 @@ DEVICE_VENTED_KPA = 5.0
 DEVICE_VENT_WAIT_S = 10.0
 FAULT_WAIT_S = 10.0
 FAST_DEVICE = MockConfig(speed_mm_per_s=600.0, homing_speed_mm_per_s=600.0, tau_s=0.05)
+#: The driver's own reply timeout (3 x 0.1 s), for the tests whose bound depends on it: a
+#: vent against a dead device. The others take the harness's loaded-machine one, since the
+#: emulator shares this process's GIL with the peer: a CI run latched comm_loss before the
+#: reset test's first setpoint.
+DRIVER_REPLY_TIMEOUT = f"serial.reply_timeout_s:={SerialConfig.reply_timeout_s}"
 
 
 class Peer:
@@ -112,7 +118,10 @@ def rig(tmp_path, request):
     """The emulator and a driver on it (``request.param``: its extra parameters)."""
     ns = f"/serial_chaos_{os.getpid()}"
     with Emulator(FAST_DEVICE, link=str(tmp_path / "velg")) as emulator:
-        proc, out = start_driver(emulator.port, ns, getattr(request, "param", ()))
+        params = getattr(request, "param", ())
+        if not any(param.startswith("serial.reply_timeout_s:=") for param in params):
+            params = (EMULATOR_REPLY_TIMEOUT, *params)
+        proc, out = start_driver(emulator.port, ns, params)
         peer = Peer(ns)
         try:
             yield emulator, peer, proc, out
@@ -134,6 +143,7 @@ def timed(peer: Peer, srv_type: Any, name: str, request: Any) -> tuple[str, floa
     return name, time.monotonic() - t0, reply
 
 
+@pytest.mark.parametrize("rig", [(DRIVER_REPLY_TIMEOUT,)], ids=["default_reply"], indirect=True)
 def test_vent_on_a_hung_device_is_answered_within_the_bound_and_the_device_vents(rig):
     emulator, peer, proc, _out = rig
     pressurise(peer)
@@ -215,6 +225,7 @@ def _process_cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+@pytest.mark.parametrize("rig", [(DRIVER_REPLY_TIMEOUT,)], ids=["default_reply"], indirect=True)
 def test_a_device_that_stops_reading_costs_the_driver_no_cpu_and_vent_still_runs(rig):
     """Issue 30: "a hung device costs a whole core". pyserial's write, with no write
     timeout, spun on EAGAIN once the device's input was full, holding the link: the
