@@ -15,6 +15,7 @@ from vel_gripper_sim.lab import pull_out as po
 from vel_gripper_sim.lab.cli import main
 from vel_gripper_sim.lab.conformity import ConformityCase, conformity_samples, run_conformity_case
 from vel_gripper_sim.lab.fidelity import (
+    HANDED_OFF,
     check_fidelity,
     face_length_near_m,
     fidelity_count,
@@ -256,7 +257,8 @@ def test_a_polygon_sample_falls_back_for_its_face_length(fake_dynamic_conformity
 def test_an_ejection_with_area_friction_is_refused_before_the_screen(no_screen, fake_dynamic):
     """20 mm in full mode at 100 kPa, the trend's fixed opening: the release ejects the
     cylinder, an ejection the screen follows, but not with area friction. The lab's
-    answer refuses it at its release, so the screen (its descent) never runs."""
+    answer refuses it at its release, so the screen (its descent) never runs; the
+    dynamic world starts from the closed grasp (handed off)."""
     row = po.pull_out_force(
         MODEL,
         0.02,
@@ -270,7 +272,7 @@ def test_an_ejection_with_area_friction_is_refused_before_the_screen(no_screen, 
     assert fake_dynamic == [(100e3, 0)] and row["pull_out_force_n"] == FAKE_DYNAMIC_N
     assert row["fidelity"] == DYNAMIC and row["fidelity_chosen"] == QUASI_STATIC
     assert row["fidelity_reason"].startswith("fell back to dynamic: NoEquilibriumError")
-    assert row["fidelity_reason"].endswith("; an ejection with area friction")
+    assert row["fidelity_reason"].endswith(f"; an ejection with area friction; {HANDED_OFF}")
 
 
 def test_an_answer_found_first_is_the_rows_only_if_the_screen_passes(monkeypatch, fake_dynamic):

@@ -53,7 +53,7 @@ from vel_gripper_common.modes import GripperMode
 from vel_gripper_model import FingerModel
 from vel_gripper_sim import outlines
 from vel_gripper_sim._chipmunk import read_bodies, step_many
-from vel_gripper_sim.chain import CAT_OBJECT, CAT_PALM, FingerChain
+from vel_gripper_sim.chain import CAT_OBJECT, CAT_PALM, FingerChain, write_body
 from vel_gripper_sim.contacts import (
     FINGER_NAMES,
     ContactReport,
@@ -374,6 +374,20 @@ class GripperWorld(HeldObject, AdaptiveFidelity, WorldHealth):
         for finger, q0, q1 in zip(self.fingers, start_rad, end, strict=True):
             finger.drive(q0, q1, leg_s)
         self._relock = end
+
+    def place_at_rest(self, joint_angles_rad: np.ndarray, object_pose: np.ndarray) -> None:
+        """Put every segment at ``joint_angles_rad`` (2, joints; model sign) on the chain's
+        own kinematics and the object at ``object_pose`` (x, y, angle), all at rest, and
+        set the springs there: a state handed over (``quasi_static.handoff``)."""
+        for finger, q in zip(self.fingers, joint_angles_rad, strict=True):
+            for body, pose in zip(finger.bodies, finger.chain_poses(q), strict=True):
+                write_body(body, np.concatenate((pose, np.zeros(3))))
+        if self.object_body is not None:
+            write_body(self.object_body, np.concatenate((object_pose, np.zeros(3))))
+        self._snapshot = self._read_all()
+        self._update_springs(all_joints=True)
+        if self._adaptive:  # the phase its contacts call for, at once
+            self._enter(self._moving_phase())
 
     def reset(self) -> None:
         """Straight fingers at rest, zero pressure, full mode, the config's lock point,

@@ -29,14 +29,17 @@ from vel_gripper_sim.quasi_static import (
     choose_fidelity,
 )
 from vel_gripper_sim.quasi_static.choice import DYNAMIC, QUASI_STATIC
+from vel_gripper_sim.quasi_static.handoff import HandedOffError, HandOff
 from vel_gripper_sim.quasi_static.screen import screened_choice
 from vel_gripper_sim.world_types import SceneConfig
 
 #: The lab's fidelity option: the rule's choice, or one fidelity for every scene.
 AUTO = "auto"
 FIDELITIES = (AUTO, QUASI_STATIC, DYNAMIC)
-#: How a row that the quasi-static fidelity declined or could not solve says so.
+#: How a row that the quasi-static fidelity declined or could not solve says so, and
+#: one whose dynamic world started from the quasi-static equilibrium.
 FELL_BACK = "fell back to dynamic"
+HANDED_OFF = "handed off: the dynamic world started from the closed quasi-static grasp"
 
 T = TypeVar("T")
 
@@ -109,6 +112,8 @@ def routed(
 
 
 def _fell_back(error: Exception) -> str:
+    if isinstance(error, HandedOffError):  # its own error, not the wrapper
+        error = error.error
     return f"{FELL_BACK}: {type(error).__name__}: {error}"
 
 
@@ -123,6 +128,7 @@ def answered_then_screened(
     pressure_pa: float,
     pull_out: bool = False,
     release: bool = True,
+    handed: Callable[[HandOff], T] | None = None,
 ) -> tuple[T, dict[str, Any]]:
     """The lab's routing under ``auto``: where the rule chooses quasi-static, the
     quasi-static answer is tried first and a refusal (``UnsupportedSceneError``,
@@ -132,12 +138,18 @@ def answered_then_screened(
     with the screen's reason. The rows answered are those of the screen first (an
     answer needs both), at less cost where the answer refuses: a pull-out with area
     friction whose release ejects the object (followed without it only), fingers
-    touching, a release with no equilibrium, a sample not round."""
+    touching, a release with no equilibrium, a sample not round. A refusal that carries
+    its last equilibrium (:class:`~vel_gripper_sim.quasi_static.handoff.HandedOffError`) is
+    answered by ``handed`` from that state, if given, not by ``dynamic`` from scratch."""
     rule = pick(model, config, lock, AUTO, law, pull_out=pull_out)
     if rule.fidelity == DYNAMIC:
         return dynamic(), record(rule, DYNAMIC)
     try:
         answer = quasi_static()
+    except HandedOffError as exc:
+        if handed is None:
+            return dynamic(), record(rule, DYNAMIC, _fell_back(exc))
+        return handed(exc.state), record(rule, DYNAMIC, f"{_fell_back(exc)}; {HANDED_OFF}")
     except (UnsupportedSceneError, NoEquilibriumError) as exc:
         return dynamic(), record(rule, DYNAMIC, _fell_back(exc))
     screened = pick(

@@ -28,10 +28,27 @@ from vel_gripper_sim.lab.fidelity import (
     routed,
 )
 from vel_gripper_sim.lab.plots import figure, save
+from vel_gripper_sim.lab.pull_dynamic import (  # noqa: F401 (the protocol's names, as before)
+    CLOSED,
+    PULL_CHUNK_S,
+    PULL_MAX_N,
+    PULL_RATE_N_PER_S,
+    PULL_SLIP_M,
+    SKIN_DEPTH_M,
+    TOUCH_MIN_N,
+    TOUCH_SAMPLE_S,
+    TOUCH_WINDOW_S,
+    dynamic_pull_out,
+    escape_direction,
+    mean_grasp,
+    no_hand_off,
+    scene_row,
+)
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.choice import DYNAMIC
 from vel_gripper_sim.quasi_static.ejection import ejected_pull_out, ejection_followed
-from vel_gripper_sim.quasi_static.grasp import NoEquilibriumError
+from vel_gripper_sim.quasi_static.grasp import NoEquilibriumError, QuasiStaticGrasp
+from vel_gripper_sim.quasi_static.handoff import HandedOffError, HandOff, hand_off
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
     PULL_CLEARANCE_M,
@@ -40,23 +57,10 @@ from vel_gripper_sim.scenes import (
     as_lock,
     pull_cylinder,
     pull_out_config,
-    pull_out_grasp,
     table_top_depth_m,
 )
-from vel_gripper_sim.world import GripperWorld
 from vel_gripper_sim.world_types import SceneConfig
 
-#: Pull-out: ramp rate (N/s), give-up force (N), escape distance down or sideways (m)
-#: and how often the load (and the area friction) is updated (s).
-PULL_RATE_N_PER_S = 5.0
-PULL_MAX_N = 40.0
-PULL_SLIP_M = 0.01
-PULL_CHUNK_S = 0.01
-#: "Touching" is decided on the normal forces averaged over TOUCH_WINDOW_S (sampled
-#: every TOUCH_SAMPLE_S) before the release: both fingers above TOUCH_MIN_N.
-TOUCH_WINDOW_S = 0.1
-TOUCH_SAMPLE_S = 0.005
-TOUCH_MIN_N = 0.05
 #: The issue's sweep: diameters 20-60 mm, pressures 40-130 kPa.
 PULL_DIAMETERS_M = (0.02, 0.03, 0.04, 0.05, 0.06)
 PULL_PRESSURES_PA = (40e3, 70e3, 100e3, 130e3)
@@ -72,25 +76,12 @@ BEST_DEPTH_STEP_M = 0.01
 BEST_DEPTH_REF_PA = 100e3
 #: The diameter trend needs a contact-area effect at 100-130 kPa (README): the area
 #: friction of a soft skin, tau times the finger depth times the face length within
-#: SKIN_DEPTH_M of the object. The paper gives neither: the skin depth is about how far
-#: an inflated NinjaFlex wall gives (physics-review.md §4), and tau is swept, 3 kPa being
-#: the review's estimate of the least that would give a 10 % rise.
-SKIN_DEPTH_M = 1e-3
+#: SKIN_DEPTH_M (lab.pull_dynamic) of the object. The paper gives neither: the skin depth
+#: is about how far an inflated NinjaFlex wall gives (physics-review.md §4), and tau is
+#: swept, 3 kPa being the review's estimate of the least that would give a 10 % rise.
 AREA_SHEAR_SWEEP_PA = (0.0, 1e3, 3e3, 10e3)
 NOMINAL_SHEAR_PA = 3e3
 TREND_PRESSURES_PA = (100e3, 130e3)
-
-
-def mean_grasp(world: GripperWorld) -> tuple[list[float], float]:
-    """Each finger's normal force (N) and the mean contact length (m), averaged over
-    TOUCH_WINDOW_S: one step's impulses chatter, so one snapshot can read 0."""
-    forces, lengths = [], []
-    for _ in range(round(TOUCH_WINDOW_S / TOUCH_SAMPLE_S)):
-        world.step(TOUCH_SAMPLE_S)
-        st = world.state()
-        forces.append([f.normal_force_n for f in st.fingers])
-        lengths.append(np.mean([f.contact_length_m for f in st.fingers]))
-    return [float(f) for f in np.mean(forces, axis=0)], float(np.mean(lengths))
 
 
 def pull_out_object(
@@ -123,8 +114,8 @@ def pull_out_object(
     def quasi_static() -> dict[str, Any]:
         return quasi_static_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n)
 
-    def dynamic() -> dict[str, Any]:
-        return dynamic_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n)
+    def dynamic(start: HandOff | None = None) -> dict[str, Any]:
+        return dynamic_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n, start=start)
 
     if fidelity == AUTO:  # the answer first: a refusal costs no screen
         row, answered = answered_then_screened(
@@ -136,27 +127,12 @@ def pull_out_object(
             dynamic,
             pressure_pa=pressure_pa,
             pull_out=True,
+            handed=dynamic,
         )
     else:
         choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
         row, answered = routed(choice, quasi_static, dynamic)
     return {**row, **answered, "wall_s": time.perf_counter() - start}
-
-
-def _row(
-    spec: ObjectSpec, pressure_pa: float, lock: Lock, setup: PullSetup, config: SceneConfig
-) -> dict[str, Any]:
-    """A pull-out row's description of its scene."""
-    assert config.obj is not None and config.obj.depth_m is not None
-    return {
-        "object": spec.name or spec.shape,
-        "pressure_kpa": pressure_pa / KPA,
-        "mode": lock.mode,
-        "locked_folds": lock.locked_folds,
-        "lock_law": setup.lock_law,
-        "opening_mm": config.opening_m * 1e3,
-        "depth_mm": config.obj.depth_m * 1e3,
-    }
 
 
 def quasi_static_pull_out(
@@ -190,21 +166,21 @@ def quasi_static_pull_out(
     shear_n = 0.0
     ejected: float | None = None  # the ejected object's radius (m)
     if touching:
+        closed = hand_off(grasp, lock, CLOSED)  # the state the dynamic world's release acts on
         try:
-            grasp.release_object()
-            fingers_n = grasp.pull_out_force(max_pull_n)
-        except NoEquilibriumError as exc:  # a snap: an ejection is followed, else raised
-            if shear_pa and ejection_followed(grasp):  # not within tolerance with it
-                raise NoEquilibriumError(f"{exc}; an ejection with area friction") from exc
-            grasp, descent = ejected_pull_out(grasp, exc, max_pull_n)
-            fingers_n, ejected = descent.pull_out_n, spec.extent_m[0] / 2.0
+            grasp, fingers_n, ejected = _released(grasp, spec, shear_pa, max_pull_n)
+        except NoEquilibriumError as exc:
+            why = no_hand_off(lock)
+            if why is None:
+                raise HandedOffError(exc, closed) from exc
+            raise NoEquilibriumError(f"{exc}; {why}") from exc
         if shear_pa:
             near = sum(face_length_near_m(grasp, SKIN_DEPTH_M, ejected))
             shear_n = shear_pa * finger_dims(model).width_m * near
         total_n = None if fingers_n is None else fingers_n + shear_n
         critical = None if total_n is None or total_n >= max_pull_n else total_n
     return {
-        **_row(spec, pressure_pa, lock, setup, config),
+        **scene_row(spec, pressure_pa, lock, setup, config),
         "touching": touching,
         "normal_force_n": forces,
         "contact_length_mm": None if contact is None else contact * 1e3,
@@ -218,64 +194,20 @@ def quasi_static_pull_out(
     }
 
 
-def dynamic_pull_out(
-    model: FingerModel,
-    spec: ObjectSpec,
-    pressure_pa: float,
-    lock: Lock,
-    setup: PullSetup,
-    *,
-    shear_pa: float,
-    max_pull_n: float,
-) -> dict[str, Any]:
-    """Ramp a pull along -y (out of the hand) on :func:`pull_out_grasp` until the object
-    escapes: PULL_SLIP_M down *or* sideways (a sideways escape is a pull-out too).
-    "Touching" is on the forces time-averaged on the support (:func:`mean_grasp`); the
-    area friction is re-measured every PULL_CHUNK_S."""
-    world = pull_out_grasp(model, spec, pressure_pa, lock, setup)
-    forces, contact = mean_grasp(world)  # still on its support: the grasp before any load
-    touching = min(forces) > TOUCH_MIN_N
-    start = world.state(with_contacts=False).object_pose
-    assert start is not None
-    world.release_object()
-    depth_of_finger_m = finger_dims(model).width_m
-    force = 0.0
-    critical: float | None = None if touching else 0.0
-    escape: str | None = None
-    while touching and force < max_pull_n:
-        force += PULL_RATE_N_PER_S * PULL_CHUNK_S
-        world.set_object_force(0.0, -force)
-        if shear_pa:
-            near = sum(world.face_length_near_object_m(SKIN_DEPTH_M))
-            world.set_object_shear(shear_pa * depth_of_finger_m * near)
-        world.step(PULL_CHUNK_S)
-        pose = world.state(with_contacts=False).object_pose
-        assert pose is not None
-        escape = escape_direction(start, pose)
-        if escape is not None:
-            critical = force
-            break
-    return {
-        **_row(spec, pressure_pa, lock, setup, world.config),
-        "touching": touching,
-        "normal_force_n": forces,
-        "contact_length_mm": contact * 1e3,
-        "shear_pa": shear_pa,
-        "max_pull_n": max_pull_n,
-        "pull_out_force_n": critical,
-        "escape": escape,
-    }
-
-
-def escape_direction(
-    start: tuple[float, float, float], pose: tuple[float, float, float]
-) -> str | None:
-    """``down`` or ``sideways`` once the object has moved PULL_SLIP_M either way from
-    ``start`` (x, y, angle), else None; settling up into the hand is no escape."""
-    down, sideways = start[1] - pose[1], abs(pose[0] - start[0])
-    if max(down, sideways) <= PULL_SLIP_M:
-        return None
-    return "down" if down >= sideways else "sideways"
+def _released(
+    grasp: QuasiStaticGrasp, spec: ObjectSpec, shear_pa: float, max_pull_n: float
+) -> tuple[QuasiStaticGrasp, float | None, float | None]:
+    """Release ``grasp`` and pull it out: the grasp the answer is read on, the fingers'
+    limit load (N; None: held) and the ejected object's radius (m; None: not ejected).
+    NoEquilibriumError where the release snaps and the ejection is not followed."""
+    try:
+        grasp.release_object()
+        return grasp, grasp.pull_out_force(max_pull_n), None
+    except NoEquilibriumError as exc:  # a snap: an ejection is followed, else raised
+        if shear_pa and ejection_followed(grasp):  # not within tolerance with it
+            raise NoEquilibriumError(f"{exc}; an ejection with area friction") from exc
+        grasp, descent = ejected_pull_out(grasp, exc, max_pull_n)
+        return grasp, descent.pull_out_n, spec.extent_m[0] / 2.0
 
 
 def pull_out_force(
