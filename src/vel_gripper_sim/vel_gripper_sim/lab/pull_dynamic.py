@@ -41,8 +41,8 @@ CLOSED = "closed on its support"
 def no_hand_off(lock: Lock) -> str | None:
     """Why a release past a limit point is not handed off (its dynamic world runs from
     scratch), or None: it is. Drawn from a sample against the dynamic rows from scratch
-    (docs/quasi-static.md, "The hand-off"): full mode within -1.6 to +0.3 % (14 rows);
-    with folds locked the closed grasps' forces were 1-20 % apart and one row +4.0 %."""
+    (docs/quasi-static.md, "The hand-off"): full mode within -1.6 to +0.3 % (15 rows);
+    with folds locked the closed grasps' forces were up to 20 % apart, one row +4.0 %."""
     if lock.locked_folds:
         return (
             "the dynamic world from scratch: with folds locked the quasi-static closing is "
