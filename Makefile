@@ -1,5 +1,9 @@
 # vel_gripper: every target installs what it needs into .venv (idempotent).
 SHELL := /bin/bash
+# Child processes write the tree's bytecode: with PYTHONDONTWRITEBYTECODE set (this
+# sandbox sets it) each of the tests' and benchmarks' Python processes compiled every
+# module of src/ again (0.14 s CPU a process, measured; __pycache__ is git-ignored).
+unexport PYTHONDONTWRITEBYTECODE
 PYTHON_BOOT ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -43,22 +47,25 @@ $(IFACE_STAMP): $(IFACE_INPUTS) requirements.txt constraints.txt | $(STAMP)
 	@touch $(IFACE_STAMP)
 
 # Headless Chromium for the live view's browser test (apt, when missing and root; else a
-# clear error: tools/browser.sh; about 30 s measured here).
-$(BROWSER_STAMP): tools/browser.sh | $(STAMP)
+# clear error: tools/browser.sh; about 30 s measured here). After the firmware's step, whose
+# apt would otherwise hold the dpkg lock beside it under `make -j`.
+$(BROWSER_STAMP): tools/browser.sh | $(STAMP) $(FIRMWARE_STAMP)
 	bash tools/browser.sh
 	@touch $(BROWSER_STAMP)
 
 # The quasi-static fidelity's numba kernels, compiled once into their on-disk cache (about
 # 45 s of CPU, measured) so that tests and benchmarks load them instead of each compiling.
-$(NUMBA_STAMP): tools/warm_numba.py $(wildcard src/vel_gripper_sim/vel_gripper_sim/quasi_static/*.py) | $(STAMP) $(IFACE_STAMP)
+# One core, and no interface types needed: under `make -j2` (static) beside their build.
+$(NUMBA_STAMP): tools/warm_numba.py $(wildcard src/vel_gripper_sim/vel_gripper_sim/quasi_static/*.py) | $(STAMP)
 	$(PY) tools/warm_numba.py
 	@touch $(NUMBA_STAMP)
 
 # The AVR toolchain (apt, when missing and root; else a clear error: tools/avr_toolchain.sh),
-# then the firmware ELF/hex and the simulated board (about 3 s).
+# then the firmware ELF/hex and the simulated board (about 3 s), serially: only one of its
+# rules makes build/.
 $(FIRMWARE_STAMP): $(FIRMWARE_INPUTS)
 	bash tools/avr_toolchain.sh
-	$(MAKE) --no-print-directory -C firmware PYTHON=$(PYTHON_BOOT)
+	$(MAKE) --no-print-directory -j1 -C firmware PYTHON=$(PYTHON_BOOT)
 	@touch $(FIRMWARE_STAMP)
 
 # Rewrite constraints.txt from this (known-good) venv: every installed version, pinned.
@@ -94,18 +101,24 @@ colcon: install
 	  done; grep "^Finished <<<" "$$d/colcon.out"
 
 # Two workers, each a whole test file at a time (its module fixtures built once) in a ROS
-# domain of its own: most tests wait on processes, so two overlap well on 2 cores.
+# domain of its own: most tests wait on processes, so two overlap well on 2 cores. Files go
+# out in collection order (chaos, integration, node, physics, unit: the long ones first);
+# xdist's default, most tests first, left the few-test integration files (the colcon build,
+# the signal storm) for last, one worker idle while they ran. The 25 slowest are listed.
 PYTEST_WORKERS ?= 2
+PYTEST_XDIST := -n $(PYTEST_WORKERS) --dist loadfile --no-loadscope-reorder
 pytest: install
-	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile
+	$(PY) -m pytest $(PYTEST_XDIST) --durations=25
 
 # The fast tier, for the inner loop: lint, types and the unit tests (no ROS processes).
-# Lint and the type checks run side by side (neither writes what the other reads).
-static: install
+# Lint and the type checks run side by side (neither writes what the other reads), after
+# the install steps, which the same -j2 runs side by side too (the numba warm-up beside
+# the interface build).
+static:
 	$(MAKE) --no-print-directory -j2 lint typecheck
 
 check: static
-	$(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile tests/unit
+	$(PY) -m pytest $(PYTEST_XDIST) tests/unit
 
 # No `colcon` here: tests/integration/test_ros_native.py builds the same tree and checks
 # a superset of what `make colcon` checks, so `make test` builds it once.
@@ -146,8 +159,10 @@ bench: install $(PARDISO_STAMP)
 # silently; writes to out/bench-quick/, never to benchmarks/results/. Two at a time: each
 # ROS one reserves a domain of its own (benchmarks/_common.ros_isolation), and at tiny
 # sizes nothing here is a measurement. The ladder reads the others' results, so it is last.
-BENCH_QUICK := load effective_length sim live actions flood driver quasi_static model \
-	model_failures fe serial_latency qs_stability
+# Longest first (fe about 55 s, effective_length 48, sim 35, load 30, live 22, measured at
+# load 3-4), so that neither of the two ends alone on a long one.
+BENCH_QUICK := fe effective_length sim load live actions quasi_static flood qs_stability \
+	driver model model_failures serial_latency
 QUICK_ARGS_fe := --quiet
 QUICK_ARGS_driver := --out out/bench-quick
 QUICK_ARGS_live := >/dev/null
