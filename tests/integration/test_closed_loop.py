@@ -13,10 +13,10 @@ import sys
 
 import pytest
 from cli_helpers import run_cli
+from demo_checks import check_demo, venv_installed
 from harness import LOADED_WATCHDOG, launch_fixtures, pressure_below
 
 from vel_gripper_bringup.client import GripperClient, GripperState
-from vel_gripper_bringup.demo import MAX_SAG_M
 from vel_gripper_bringup.grasp import GraspSettings, grasp
 from vel_gripper_model import FingerModel, choose_effective_length
 from vel_gripper_model.effective_length import TABLE_TOP_INSET_M
@@ -196,6 +196,7 @@ def test_kill_the_driver_the_sim_relaxes_like_the_device(launch, client):
     assert launch.dead() == []
 
 
+@pytest.mark.skipif(venv_installed(), reason="run by test_quick_start's make demo, same checks")
 def test_demo_runs_end_to_end(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "vel_gripper_bringup.demo", "--out", str(tmp_path)],
@@ -205,27 +206,7 @@ def test_demo_runs_end_to_end(tmp_path):
         check=False,
     )
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
-    printed = [line for line in out.stdout.splitlines() if line.endswith(("HELD", "DROPPED"))]
-    results = json.loads((tmp_path / "demo_results.json").read_text())
-    rows = {r["step"]: r for r in results["rows"]}
-    assert len(printed) == len(rows) == 3, out.stdout
-    power, pinch, closed_loop = (
-        rows[t]
-        for t in ("power grasp, full mode", "pinch, tip mode", "closed-loop grasp, full mode")
-    )
-    nodes_log = (tmp_path / "demo_nodes.log").read_text()[-3000:]
-    assert power["held"] and closed_loop["held"], "\n".join([*printed, nodes_log])
-    assert power["mode"] == closed_loop["mode"] == "full" and pinch["mode"] == "tip"
-    # The tip pinch of the 4 mm plate chatters at the fingertips (a sim limit, see the sim
-    # README), so its creep can cross the held threshold; it must still be in the hand,
-    # pinched by bent tips.
-    assert pinch["drop_mm"] is not None and pinch["drop_mm"] < MAX_SAG_M * 1e3, pinch
-    assert min(pinch["left_deg"], pinch["right_deg"]) > 10.0, pinch
-    assert power["pressure_kpa"] > closed_loop["pressure_kpa"] > 5.0
-    # One sampler thread: at most one sample per period over the run.
-    assert 0 < results["samples"] <= results["duration_s"] / results["sample_period_s"] + 1
-    for name in ("demo_timeline.png", "demo_pose_1.png", "demo_pose_3.png"):
-        assert (tmp_path / name).stat().st_size > 10_000
+    check_demo(tmp_path, out.stdout)
 
 
 def test_cli_grasp_reports_refusal_and_failure(launch):

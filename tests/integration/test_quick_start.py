@@ -25,6 +25,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from demo_checks import DEMO_STEPS, STAMPS, check_demo, venv_installed
 
 pytestmark = [pytest.mark.integration, pytest.mark.timeout(300)]
 
@@ -32,16 +33,12 @@ REPO = Path(__file__).resolve().parents[2]
 README = REPO / "README.md"
 SECTION = "## Install and first run"
 VENV = Path(sys.prefix)
-#: The venv's install stamps (the Makefile's STAMP and IFACE_STAMP).
-STAMPS = (".installed", ".interfaces")
 #: Longest the whole block may take: the demo is about 25 s on an idle machine.
 BLOCK_TIMEOUT_S = 240.0
 #: Marks each command's output in the shell's.
 MARK = "@@@quick-start@@@"
 #: The shell's exit when the venv would be rebuilt (the test refuses to run make then).
 REFUSED_EXIT = 97
-#: The demo's steps, as the README's sample table names them.
-DEMO_STEPS = ("power grasp, full mode", "pinch, tip mode", "closed-loop grasp, full mode")
 
 
 def quick_start_commands(text: str) -> list[str]:
@@ -99,9 +96,7 @@ def test_the_readme_names_the_first_run_commands_a_user_types():
     assert commands.index("source .venv/bin/activate") < commands.index("vel-gripper --help")
 
 
-@pytest.mark.skipif(
-    not all((VENV / s).exists() for s in STAMPS), reason="needs the venv of `make install`"
-)
+@pytest.mark.skipif(not venv_installed(), reason="needs the venv of `make install`")
 def test_the_quick_start_runs_as_written_in_a_fresh_clone(tmp_path):
     commands = quick_start_commands(README.read_text())
     # Never a clone from elsewhere: the placeholder is what the test substitutes.
@@ -133,8 +128,7 @@ def test_the_quick_start_runs_as_written_in_a_fresh_clone(tmp_path):
     for step in DEMO_STEPS:
         row = next((x for x in demo.splitlines() if x.startswith(step)), None)
         assert row is not None and row.endswith(("HELD", "DROPPED")), demo[-3000:]
-    for picture in ("demo_timeline.png", "demo_pose_1.png"):
-        assert (clone / "out" / picture).stat().st_size > 10_000
+    check_demo(clone / "out", demo)  # the demo's own checks (its one run in this venv)
     helps = out["vel-gripper --help"]
     assert helps.startswith("usage: vel-gripper"), helps
     for verb in ("launch", "length", "joints", "state", "command", "grasp"):
