@@ -27,10 +27,10 @@ HELD_PULL_N = 16.0
 #: The object's motion allowed in the first ms (m): 10 um, against the 80 um an
 #: unbalanced 16 N would move the 0.1 kg cylinder in that time (measured: 1.5 um).
 FIRST_MS_MOVE_M = 1e-5
-#: A release past a limit point the lab hands off: the 50 mm cylinder in full mode at
-#: 130 kPa (table-top; the dynamic row from scratch: 25.50 N); one it does not, with 3
+#: A release past a limit point the lab hands off: the 60 mm cylinder in full mode at
+#: 130 kPa (table-top; the dynamic row from scratch: 24.85 N); one it does not, with 3
 #: folds locked: the 60 mm cylinder at 100 kPa.
-SNAP = (0.05, 130e3, 0)
+SNAP = (0.06, 130e3, 0)
 SNAP_LOCKED = (0.06, 100e3, 3)
 
 
