@@ -19,6 +19,10 @@ from vel_gripper_driver.mock import MockConfig, MockFault
 from vel_gripper_driver.node import DriverNode, DriverStartupError
 from vel_gripper_driver.state import SetpointSource
 
+#: For the drivers built here without the Harness: each is alone in its private context, so
+#: the 3 s start-up look for a running twin (driver_helpers.FAST sets the same) is skipped.
+ALONE = Parameter("duplicate_check_s", value=0.0)
+
 pytestmark = pytest.mark.node
 
 OK = DiagnosticStatus.OK[0]
@@ -296,6 +300,7 @@ def test_startup_failure_is_a_clear_error(context):
             parameter_overrides=[
                 Parameter("backend", value="serial"),
                 Parameter("serial_port", value="/nonexistent/tty"),
+                ALONE,
             ],
         )
 
@@ -328,7 +333,7 @@ def test_driver_executor_supports_spin_until_future_complete(context):
 
     node = DriverNode(
         context=context,
-        parameter_overrides=[Parameter("mock.homing_speed_mm_per_s", value=500.0)],
+        parameter_overrides=[Parameter("mock.homing_speed_mm_per_s", value=500.0), ALONE],
     )
     client_node = rclpy.create_node("executor_test_client", context=context)
     executor = DriverExecutor(node.service_group, context=context)
@@ -385,7 +390,7 @@ OLD_NAMES = {  # deprecated override -> (current name, expected value)
 @pytest.mark.parametrize("old", list(OLD_NAMES))
 def test_deprecated_parameter_names_still_work_with_a_warning(old, context, capfd):
     new, value = OLD_NAMES[old]
-    overrides = [Parameter("backend", value="sim"), Parameter(old, value=value)]
+    overrides = [Parameter("backend", value="sim"), Parameter(old, value=value), ALONE]
     node = DriverNode(context=context, parameter_overrides=overrides)
     try:
         assert node.get_parameter("backend").value == "mock"
@@ -430,6 +435,7 @@ def test_an_old_name_on_top_of_the_params_file_still_takes_effect(context, capfd
     overrides = [
         Parameter("mock.speed_mm_per_s", value=60.0),
         Parameter("sim.speed_mm_s", value=600.0),
+        ALONE,
     ]
     node = DriverNode(context=context, parameter_overrides=overrides)
     try:
