@@ -129,6 +129,7 @@ def answered_then_screened(
     pull_out: bool = False,
     release: bool = True,
     handed: Callable[[HandOff], T] | None = None,
+    fallback: Callable[[], T] | None = None,
 ) -> tuple[T, dict[str, Any]]:
     """The lab's routing under ``auto``: where the rule chooses quasi-static, the
     quasi-static answer is tried first and a refusal (``UnsupportedSceneError``,
@@ -140,7 +141,10 @@ def answered_then_screened(
     friction whose release ejects the object (followed without it only), fingers
     touching, a release with no equilibrium, a sample not round. A refusal that carries
     its last equilibrium (:class:`~vel_gripper_sim.quasi_static.handoff.HandedOffError`) is
-    answered by ``handed`` from that state, if given, not by ``dynamic`` from scratch."""
+    answered by ``handed`` from that state, if given, not by ``dynamic`` from scratch.
+    ``fallback``: how a row that falls back is answered from scratch (``dynamic`` if None;
+    the lab's pull-outs ramp the pull cheaply there, docs/quasi-static.md)."""
+    fallback = fallback or dynamic
     rule = pick(model, config, lock, AUTO, law, pull_out=pull_out)
     if rule.fidelity == DYNAMIC:
         return dynamic(), record(rule, DYNAMIC)
@@ -148,15 +152,15 @@ def answered_then_screened(
         answer = quasi_static()
     except HandedOffError as exc:
         if handed is None:
-            return dynamic(), record(rule, DYNAMIC, _fell_back(exc))
+            return fallback(), record(rule, DYNAMIC, _fell_back(exc))
         return handed(exc.state), record(rule, DYNAMIC, f"{_fell_back(exc)}; {HANDED_OFF}")
     except (UnsupportedSceneError, NoEquilibriumError) as exc:
-        return dynamic(), record(rule, DYNAMIC, _fell_back(exc))
+        return fallback(), record(rule, DYNAMIC, _fell_back(exc))
     screened = pick(
         model, config, lock, AUTO, law, pull_out=pull_out, pressure_pa=pressure_pa, release=release
     )
     if screened.fidelity == DYNAMIC:
-        return dynamic(), record(screened, DYNAMIC)
+        return fallback(), record(screened, DYNAMIC)
     return answer, record(screened, QUASI_STATIC)
 
 

@@ -13,26 +13,30 @@ from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import finger_dims
 from vel_gripper_sim.lab.common import KPA
+from vel_gripper_sim.lab.pull_ramp import (  # noqa: F401 (the protocol's names, as before)
+    FINE,
+    PULL_CHUNK_S,
+    PULL_RATE_N_PER_S,
+    PULL_SLIP_M,
+    SKIN_DEPTH_M,
+    Pull,
+    coarse_then_fine,
+    escape_direction,
+    fine_ramp,
+)
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.quasi_static.handoff import HandOff, handed_world
 from vel_gripper_sim.scenes import SETTLE_TIMEOUT_S, PullSetup, pull_out_config, pull_out_grasp
 from vel_gripper_sim.world import GripperWorld
 from vel_gripper_sim.world_types import SceneConfig
 
-#: Pull-out: ramp rate (N/s), give-up force (N), escape distance down or sideways (m)
-#: and how often the load (and the area friction) is updated (s).
-PULL_RATE_N_PER_S = 5.0
+#: Pull-out: give-up force (N); the ramp's rate, chunk and escape are lab.pull_ramp's.
 PULL_MAX_N = 40.0
-PULL_SLIP_M = 0.01
-PULL_CHUNK_S = 0.01
 #: "Touching" is decided on the normal forces averaged over TOUCH_WINDOW_S (sampled
 #: every TOUCH_SAMPLE_S) before the release: both fingers above TOUCH_MIN_N.
 TOUCH_WINDOW_S = 0.1
 TOUCH_SAMPLE_S = 0.005
 TOUCH_MIN_N = 0.05
-#: The area friction's skin depth (m): pull_out.py's AREA_SHEAR_SWEEP_PA says why.
-SKIN_DEPTH_M = 1e-3
-
 
 #: The stage of the protocol the quasi-static fidelity hands over at (:func:`handed_grasp`).
 CLOSED = "closed on its support"
@@ -101,12 +105,15 @@ def dynamic_pull_out(
     shear_pa: float,
     max_pull_n: float,
     start: HandOff | None = None,
+    ramp: str = FINE,
 ) -> dict[str, Any]:
     """Ramp a pull along -y (out of the hand) on :func:`pull_out_grasp` until the object
     escapes: PULL_SLIP_M down *or* sideways (a sideways escape is a pull-out too).
     "Touching" is on the forces time-averaged on the support (:func:`mean_grasp`); the
     area friction is re-measured every PULL_CHUNK_S. ``start``: the closed grasp handed
-    over by the quasi-static fidelity (:func:`handed_grasp`) instead of the closing."""
+    over by the quasi-static fidelity (:func:`handed_grasp`) instead of the closing.
+    ``ramp``: FINE, the reference at PULL_RATE_N_PER_S, or COARSE_THEN_FINE, the
+    fallback's cheap ramp (:func:`~vel_gripper_sim.lab.pull_ramp.coarse_then_fine`)."""
     if start is None:
         world = pull_out_grasp(model, spec, pressure_pa, lock, setup)
     else:
@@ -116,25 +123,16 @@ def dynamic_pull_out(
     origin = world.state(with_contacts=False).object_pose
     assert origin is not None
     world.release_object()
-    depth_of_finger_m = finger_dims(model).width_m
-    force = 0.0
-    critical: float | None = None if touching else 0.0
+    pull = Pull(world, origin, shear_pa, finger_dims(model).width_m)
+    critical: float | None = 0.0
     escape: str | None = None
-    while touching and force < max_pull_n:
-        force += PULL_RATE_N_PER_S * PULL_CHUNK_S
-        world.set_object_force(0.0, -force)
-        if shear_pa:
-            near = sum(world.face_length_near_object_m(SKIN_DEPTH_M))
-            world.set_object_shear(shear_pa * depth_of_finger_m * near)
-        world.step(PULL_CHUNK_S)
-        pose = world.state(with_contacts=False).object_pose
-        assert pose is not None
-        escape = escape_direction(origin, pose)
-        if escape is not None:
-            critical = force
-            break
+    info: dict[str, Any] = {"ramp": FINE}
+    if touching and ramp == FINE:
+        critical, escape = fine_ramp(pull, max_pull_n)
+    elif touching:
+        pull, critical, escape, info = coarse_then_fine(pull, max_pull_n)
     return {
-        **scene_row(spec, pressure_pa, lock, setup, world.config),
+        **scene_row(spec, pressure_pa, lock, setup, pull.world.config),
         "touching": touching,
         "normal_force_n": forces,
         "contact_length_mm": contact * 1e3,
@@ -143,15 +141,5 @@ def dynamic_pull_out(
         "pull_out_force_n": critical,
         "escape": escape,
         "handed_off": None if start is None else start.describe(),
+        "pull_ramp": info,
     }
-
-
-def escape_direction(
-    start: tuple[float, float, float], pose: tuple[float, float, float]
-) -> str | None:
-    """``down`` or ``sideways`` once the object has moved PULL_SLIP_M either way from
-    ``start`` (x, y, angle), else None; settling up into the hand is no escape."""
-    down, sideways = start[1] - pose[1], abs(pose[0] - start[0])
-    if max(down, sideways) <= PULL_SLIP_M:
-        return None
-    return "down" if down >= sideways else "sideways"

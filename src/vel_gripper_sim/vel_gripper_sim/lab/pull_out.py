@@ -44,6 +44,7 @@ from vel_gripper_sim.lab.pull_dynamic import (  # noqa: F401 (the protocol's nam
     no_hand_off,
     scene_row,
 )
+from vel_gripper_sim.lab.pull_ramp import COARSE_RATE_N_PER_S, COARSE_THEN_FINE, FINE
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.choice import DYNAMIC
 from vel_gripper_sim.quasi_static.ejection import ejected_pull_out, ejection_followed
@@ -81,6 +82,11 @@ BEST_DEPTH_REF_PA = 100e3
 #: swept, 3 kPa being the review's estimate of the least that would give a 10 % rise.
 AREA_SHEAR_SWEEP_PA = (0.0, 1e3, 3e3, 10e3)
 NOMINAL_SHEAR_PA = 3e3
+#: A fallback row ramped cheaply says so in its reason (docs/quasi-static.md).
+CHEAP_RAMP = (
+    f"the pull ramped at {COARSE_RATE_N_PER_S:g} N/s, then at 5 N/s from a copy of the world "
+    "below that escape (lab.pull_ramp)"
+)
 TREND_PRESSURES_PA = (100e3, 130e3)
 
 
@@ -94,6 +100,7 @@ def pull_out_object(
     shear_pa: float = 0.0,
     max_pull_n: float = PULL_MAX_N,
     fidelity: str = DYNAMIC,
+    fallback_ramp: str = COARSE_THEN_FINE,
 ) -> dict[str, Any]:
     """The pull-out of ``spec`` (the row's keys below), answered by ``fidelity``: the
     dynamic world (:func:`dynamic_pull_out`, the default here), the quasi-static one
@@ -105,6 +112,8 @@ def pull_out_object(
     ``max_pull_n``. ``shear_pa`` > 0 adds the area friction of a soft skin: ``shear_pa``
     times the finger depth times the face length within SKIN_DEPTH_M of the object.
     ``lock``: a :class:`Lock`, or a mode (tip at the setup's ``tip_free_folds``).
+    ``fallback_ramp``: the pull ramp of a row that falls back under ``auto``
+    (:mod:`~vel_gripper_sim.lab.pull_ramp`; ``--fidelity dynamic`` ramps at 5 N/s).
     """
     lock = as_lock(model, lock, setup.tip_free_folds)
     config = pull_out_config(model, spec, setup)
@@ -114,8 +123,9 @@ def pull_out_object(
     def quasi_static() -> dict[str, Any]:
         return quasi_static_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n)
 
-    def dynamic(start: HandOff | None = None) -> dict[str, Any]:
-        return dynamic_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n, start=start)
+    def dynamic(start: HandOff | None = None, ramp: str = FINE) -> dict[str, Any]:
+        kw = {"shear_pa": shear_pa, "max_pull_n": max_pull_n, "start": start, "ramp": ramp}
+        return dynamic_pull_out(*args, **kw)
 
     if fidelity == AUTO:  # the answer first: a refusal costs no screen
         row, answered = answered_then_screened(
@@ -127,8 +137,11 @@ def pull_out_object(
             dynamic,
             pressure_pa=pressure_pa,
             pull_out=True,
-            handed=dynamic,
+            handed=lambda state: dynamic(state, fallback_ramp),
+            fallback=lambda: dynamic(None, fallback_ramp),
         )
+        if row.get("pull_ramp", {}).get("ramp") == COARSE_THEN_FINE:
+            answered["fidelity_reason"] += f"; {CHEAP_RAMP}"
     else:
         choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
         row, answered = routed(choice, quasi_static, dynamic)
@@ -225,6 +238,7 @@ def pull_out_force(
     shear_pa: float = 0.0,
     max_pull_n: float = PULL_MAX_N,
     fidelity: str = DYNAMIC,
+    fallback_ramp: str = COARSE_THEN_FINE,
 ) -> dict[str, Any]:
     """:func:`pull_out_object` on a cylinder of ``diameter_m`` (the keywords are
     :class:`~vel_gripper_sim.scenes.PullSetup`'s)."""
@@ -238,6 +252,7 @@ def pull_out_force(
         shear_pa=shear_pa,
         max_pull_n=max_pull_n,
         fidelity=fidelity,
+        fallback_ramp=fallback_ramp,
     )
     return {"diameter_mm": diameter_m * 1e3, **row}
 
