@@ -53,9 +53,10 @@ $(BROWSER_STAMP): tools/browser.sh | $(STAMP) $(FIRMWARE_STAMP)
 	bash tools/browser.sh
 	@touch $(BROWSER_STAMP)
 
-# The quasi-static fidelity's numba kernels, compiled once into their on-disk cache (about
-# 45 s of CPU, measured) so that tests and benchmarks load them instead of each compiling.
-# One core, and no interface types needed: under `make -j2` (static) beside their build.
+# The quasi-static fidelity's numba kernels, compiled once into their on-disk cache (62 s of
+# CPU cold, 74 s wall at load 3, measured 2026-12-25: 45 s before the polygon kernel's own
+# Newton and LU) so that tests and benchmarks load them instead of each compiling. One core,
+# no interface types needed: under `make -j2` (static) beside the interface build.
 $(NUMBA_STAMP): tools/warm_numba.py $(wildcard src/vel_gripper_sim/vel_gripper_sim/quasi_static/*.py) | $(STAMP)
 	$(PY) tools/warm_numba.py
 	@touch $(NUMBA_STAMP)
