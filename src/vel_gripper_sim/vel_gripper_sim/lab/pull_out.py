@@ -21,6 +21,7 @@ from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.fidelity import (
     AUTO,
+    FELL_BACK,
     answered_then_screened,
     closed_grasp,
     face_length_near_m,
@@ -44,7 +45,7 @@ from vel_gripper_sim.lab.pull_dynamic import (  # noqa: F401 (the protocol's nam
     no_hand_off,
     scene_row,
 )
-from vel_gripper_sim.lab.pull_ramp import COARSE_RATE_N_PER_S, COARSE_THEN_FINE, FINE
+from vel_gripper_sim.lab.pull_ramp import COARSE_THEN_FINE, FINE, fallback_ramp_for
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.choice import DYNAMIC
 from vel_gripper_sim.quasi_static.ejection import ejected_pull_out, ejection_followed
@@ -82,11 +83,6 @@ BEST_DEPTH_REF_PA = 100e3
 #: swept, 3 kPa being the review's estimate of the least that would give a 10 % rise.
 AREA_SHEAR_SWEEP_PA = (0.0, 1e3, 3e3, 10e3)
 NOMINAL_SHEAR_PA = 3e3
-#: A fallback row ramped cheaply says so in its reason (docs/quasi-static.md).
-CHEAP_RAMP = (
-    f"the pull ramped at {COARSE_RATE_N_PER_S:g} N/s, then at 5 N/s from a copy of the world "
-    "below that escape (lab.pull_ramp)"
-)
 TREND_PRESSURES_PA = (100e3, 130e3)
 
 
@@ -124,10 +120,12 @@ def pull_out_object(
         return quasi_static_pull_out(*args, shear_pa=shear_pa, max_pull_n=max_pull_n)
 
     def dynamic(start: HandOff | None = None, ramp: str = FINE) -> dict[str, Any]:
-        kw = {"shear_pa": shear_pa, "max_pull_n": max_pull_n, "start": start, "ramp": ramp}
-        return dynamic_pull_out(*args, **kw)
+        return dynamic_pull_out(
+            *args, shear_pa=shear_pa, max_pull_n=max_pull_n, start=start, ramp=ramp
+        )
 
     if fidelity == AUTO:  # the answer first: a refusal costs no screen
+        ramp, note = fallback_ramp_for(fallback_ramp, shear_pa)
         row, answered = answered_then_screened(
             model,
             config,
@@ -137,11 +135,11 @@ def pull_out_object(
             dynamic,
             pressure_pa=pressure_pa,
             pull_out=True,
-            handed=lambda state: dynamic(state, fallback_ramp),
-            fallback=lambda: dynamic(None, fallback_ramp),
+            handed=lambda state: dynamic(state, ramp),
+            fallback=lambda: dynamic(None, ramp),
         )
-        if row.get("pull_ramp", {}).get("ramp") == COARSE_THEN_FINE:
-            answered["fidelity_reason"] += f"; {CHEAP_RAMP}"
+        if note and "pull_ramp" in row and answered["fidelity_reason"].startswith(FELL_BACK):
+            answered["fidelity_reason"] += f"; {note}"
     else:
         choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
         row, answered = routed(choice, quasi_static, dynamic)

@@ -32,6 +32,26 @@ MIN_FINE_N = 1.0
 #: How a row names its ramp.
 FINE = "fine"
 COARSE_THEN_FINE = "coarse then fine"
+#: What a fallback row's reason adds for its ramp (docs/quasi-static.md, "The cheap pull
+#: ramp": the sample kept the area-friction rows at 5 N/s, 1-10 kPa rows 4-6 % off).
+CHEAP_RAMP = (
+    f"the pull ramped at {COARSE_RATE_N_PER_S:g} N/s, then at 5 N/s from a copy of the world "
+    "below that escape (lab.pull_ramp)"
+)
+FINE_WITH_AREA_FRICTION = (
+    "the pull at 5 N/s: with area friction the cheap ramp missed the pull-out's bound "
+    "(lab.pull_ramp)"
+)
+
+
+def fallback_ramp_for(asked: str, shear_pa: float) -> tuple[str, str]:
+    """The ramp a fallback row runs (``asked``, but FINE with area friction) and what its
+    reason adds."""
+    if asked == FINE:
+        return FINE, ""
+    if shear_pa:
+        return FINE, FINE_WITH_AREA_FRICTION
+    return asked, CHEAP_RAMP
 
 
 @dataclass
