@@ -8,7 +8,8 @@ FE README "Choosing the placeholder geometry"): the free finger's last R + 5 mm 
 least (R + 5 mm) / R for the 40 and 80 mm objects, at <= 130 kPa, before any wall contact.
 
 1. screen: every candidate as a 4-fold finger on SCREEN_LEVEL, its fold angles extended to
-   10 folds (``wrap.extend_folds``), the pressure at which it meets the criterion;
+   10 folds (``wrap.extend_folds``), the pressure at which it meets the criterion; the
+   FINER ones again on FINER_LEVEL;
 2. final: the FULL_LENGTH runners-up at full length (free); the CHOSEN candidate, full
    length, free, in tip mode (n - 3 locked) and 3 locked on FINAL_LEVELS, the model
    calibrated to those curves (``fe.compare``: uniform and fold-weights), the fold shares,
@@ -106,8 +107,13 @@ CANDIDATES: dict[str, dict[str, float]] = {
 #: the probe (kPa), finer across the 50-70 kPa kink.
 DIAGNOSED = "9 folds, gap 6, h_1 6, walls 1.0"
 PROBE_KPA = (10, 20, 30, 40, 50, 55, 60, 62, 64, 66, 70, 80, 100)
-#: The screen's smooth runners-up, checked at full length (free, SCREEN_LEVEL).
-FULL_LENGTH = ("9 folds, gap 6, h_1 6", "gap 5, h_1 6")
+#: The screen's smooth runners-up, checked at full length (free, SCREEN_LEVEL); the fifth
+#: round adds the fourth's best.
+FULL_LENGTH = ("9 folds, gap 6, h_1 6", "gap 5, h_1 6", "9 folds, gap 6, h_1 5.25, t_b 1.0")
+#: The screen's best, screened again on a finer mesh (h3w1 is 6-12 % too flexible, README):
+#: does its share of the 40 mm row survive the refinement?
+FINER_LEVEL = "h3w2"
+FINER = ("9 folds, gap 6, h_1 5.25, t_b 1.0",)
 #: The screen's choice (README: the best 40 mm wrap without contact up to 130 kPa).
 CHOSEN: str | None = "9 folds, gap 6, h_1 6, walls 1.0"
 
@@ -270,7 +276,8 @@ def figure(report: dict[str, Any]) -> Any:
     for i, d in enumerate(PAPER_OBJECT_DIAMETERS_M):
         req = math.degrees(required_wrap_rad(d))
         finals = [f["free"] for f in report.get("final", []) if f["free"]]
-        rows = report["screen"] + report["placeholder_full"] + report.get("full_length", [])
+        rows = report["screen"] + report.get("screen_finer", []) + report["placeholder_full"]
+        rows += report.get("full_length", [])
         rows += finals
         for j, c in enumerate(rows):
             if c.get("not_run"):
@@ -350,6 +357,11 @@ def main() -> None:
             for n, r in zip(names, screen, strict=True)
         ],
     }
+    finer = _solve([_case(n, SCREEN_FOLDS, FINER_LEVEL) for n in FINER], args)
+    report["screen_finer"] = [
+        {**_row(n, r, geometry_of(n)), "n_folds": SCREEN_FOLDS}
+        for n, r in zip(FINER, finer, strict=True)
+    ]
     if args.stage == "final":
         full = _solve([_case(n, None, SCREEN_LEVEL) for n in FULL_LENGTH], args)
         report["full_length"] = [
@@ -363,7 +375,8 @@ def main() -> None:
     path = write_results("fe_candidates", report, figure(report), args.out, quick=False)
     print(f"wrote {path}")
     finals = [f["free"] for f in report.get("final", []) if f["free"]]
-    for c in report["screen"] + report.get("full_length", []) + finals:
+    rows = report["screen"] + report["screen_finer"] + report.get("full_length", []) + finals
+    for c in rows:
         if not c.get("not_run"):
             need = [o["pressure_needed_kpa"] for o in c["objects"]]
             print(c["name"], c["n_folds"], "needed kPa", need, "contact", c["contact_kpa"],
