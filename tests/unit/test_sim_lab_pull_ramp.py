@@ -17,6 +17,7 @@ from vel_gripper_sim.lab.pull_ramp import (
     COARSE_THEN_FINE,
     FINE,
     FINE_WITH_AREA_FRICTION,
+    FINE_WITH_FOLDS_LOCKED,
     MIN_FINE_N,
 )
 from vel_gripper_sim.quasi_static import NoEquilibriumError
@@ -70,29 +71,29 @@ def test_fidelity_dynamic_ramps_at_5_n_per_s(ramps):
     assert ramps == [FINE]
 
 
+def refuse(*args, **kwargs):
+    raise NoEquilibriumError("no equilibrium (faked)")
+
+
 def test_a_fallback_under_auto_ramps_cheaply_and_says_so(ramps, monkeypatch):
-    """A row whose quasi-static answer finds no equilibrium falls back with the cheap ramp
-    (with folds locked: from scratch, no hand-off), and its reason ends saying so."""
-
-    def refuse(*args, **kwargs):
-        raise NoEquilibriumError("no equilibrium (faked)")
-
+    """A full-mode row whose quasi-static answer finds no equilibrium falls back with the
+    cheap ramp, and its reason ends saying so."""
     monkeypatch.setattr(po, "quasi_static_pull_out", refuse)
-    row = po.pull_out_force(MODEL, 0.03, 100e3, Lock(N_FOLDS, 3), law=LAW, fidelity="auto")
+    row = po.pull_out_force(MODEL, 0.03, 100e3, "full", law=LAW, fidelity="auto")
     assert ramps == [COARSE_THEN_FINE] and row["fidelity"] == DYNAMIC
     assert row["fidelity_reason"].endswith(CHEAP_RAMP)
 
 
+def test_a_fallback_with_folds_locked_keeps_the_5_n_per_s_ramp_and_says_so(ramps, monkeypatch):
+    """The run's locked rows missed the bound (2 of 9 by 4.4 %): they keep the reference."""
+    monkeypatch.setattr(po, "quasi_static_pull_out", refuse)
+    row = po.pull_out_force(MODEL, 0.03, 100e3, Lock(N_FOLDS, 3), law=LAW, fidelity="auto")
+    assert ramps == [FINE] and row["fidelity_reason"].endswith(FINE_WITH_FOLDS_LOCKED)
+
+
 def test_a_fallback_with_area_friction_keeps_the_5_n_per_s_ramp_and_says_so(ramps, monkeypatch):
     """The sample's area-friction rows missed the bound (up to 5.8 % off): they keep the
-    reference ramp under auto, and their reason says why; a row the rule itself sends to
-    the dynamic world is no fallback and adds nothing."""
-
-    def refuse(*args, **kwargs):
-        raise NoEquilibriumError("no equilibrium (faked)")
-
+    reference ramp under auto, and their reason says why."""
     monkeypatch.setattr(po, "quasi_static_pull_out", refuse)
-    row = po.pull_out_force(
-        MODEL, 0.03, 100e3, Lock(N_FOLDS, 3), law=LAW, fidelity="auto", shear_pa=3e3
-    )
+    row = po.pull_out_force(MODEL, 0.03, 100e3, "full", law=LAW, fidelity="auto", shear_pa=3e3)
     assert ramps == [FINE] and row["fidelity_reason"].endswith(FINE_WITH_AREA_FRICTION)

@@ -125,7 +125,7 @@ def pull_out_object(
         )
 
     if fidelity == AUTO:  # the answer first: a refusal costs no screen
-        ramp, note = fallback_ramp_for(fallback_ramp, shear_pa)
+        ramp, note = fallback_ramp_for(fallback_ramp, shear_pa, lock.locked_folds)
         row, answered = answered_then_screened(
             model,
             config,

@@ -33,7 +33,8 @@ MIN_FINE_N = 1.0
 FINE = "fine"
 COARSE_THEN_FINE = "coarse then fine"
 #: What a fallback row's reason adds for its ramp (docs/quasi-static.md, "The cheap pull
-#: ramp": the sample kept the area-friction rows at 5 N/s, 1-10 kPa rows 4-6 % off).
+#: ramp": the sample and the run kept the area-friction rows at 5 N/s, 3 of 18 off by 4-6 %,
+#: and the rows with folds locked, 2 of 9 off by 4.4 %).
 CHEAP_RAMP = (
     f"the pull ramped at {COARSE_RATE_N_PER_S:g} N/s, then at 5 N/s from a copy of the world "
     "below that escape (lab.pull_ramp)"
@@ -42,15 +43,21 @@ FINE_WITH_AREA_FRICTION = (
     "the pull at 5 N/s: with area friction the cheap ramp missed the pull-out's bound "
     "(lab.pull_ramp)"
 )
+FINE_WITH_FOLDS_LOCKED = (
+    "the pull at 5 N/s: with folds locked the cheap ramp missed the pull-out's bound "
+    "(lab.pull_ramp)"
+)
 
 
-def fallback_ramp_for(asked: str, shear_pa: float) -> tuple[str, str]:
-    """The ramp a fallback row runs (``asked``, but FINE with area friction) and what its
-    reason adds."""
+def fallback_ramp_for(asked: str, shear_pa: float, locked_folds: int) -> tuple[str, str]:
+    """The ramp a fallback row runs (``asked``, but FINE with area friction or folds
+    locked) and what its reason adds."""
     if asked == FINE:
         return FINE, ""
     if shear_pa:
         return FINE, FINE_WITH_AREA_FRICTION
+    if locked_folds:
+        return FINE, FINE_WITH_FOLDS_LOCKED
     return asked, CHEAP_RAMP
 
 
