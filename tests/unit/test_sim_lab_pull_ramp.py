@@ -84,6 +84,18 @@ def test_a_fallback_under_auto_ramps_cheaply_and_says_so(ramps, monkeypatch):
     assert row["fidelity_reason"].endswith(CHEAP_RAMP)
 
 
+def test_a_fallback_not_touching_says_nothing_of_a_ramp(monkeypatch):
+    """No touch, no pull: the row records no ramp and its reason names none."""
+
+    def untouched(model, spec, pressure_pa, lock, setup, **kw):
+        return {"pull_out_force_n": 0.0, "touching": False, "pull_ramp": {"ramp": None}}
+
+    monkeypatch.setattr(po, "dynamic_pull_out", untouched)
+    monkeypatch.setattr(po, "quasi_static_pull_out", refuse)
+    row = po.pull_out_force(MODEL, 0.03, 100e3, "full", law=LAW, fidelity="auto")
+    assert row["fidelity"] == DYNAMIC and "ramp" not in row["fidelity_reason"]
+
+
 def test_a_fallback_with_folds_locked_keeps_the_5_n_per_s_ramp_and_says_so(ramps, monkeypatch):
     """The run's locked rows missed the bound (2 of 9 by 4.4 %): they keep the reference."""
     monkeypatch.setattr(po, "quasi_static_pull_out", refuse)

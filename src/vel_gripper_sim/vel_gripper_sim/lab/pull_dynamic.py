@@ -126,7 +126,7 @@ def dynamic_pull_out(
     pull = Pull(world, origin, shear_pa, finger_dims(model).width_m)
     critical: float | None = 0.0
     escape: str | None = None
-    info: dict[str, Any] = {"ramp": FINE}
+    info: dict[str, Any] = {"ramp": FINE if touching else None}
     if touching and ramp == FINE:
         critical, escape = fine_ramp(pull, max_pull_n)
     elif touching:

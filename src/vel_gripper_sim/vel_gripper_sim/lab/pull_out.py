@@ -138,7 +138,8 @@ def pull_out_object(
             handed=lambda state: dynamic(state, ramp),
             fallback=lambda: dynamic(None, ramp),
         )
-        if note and "pull_ramp" in row and answered["fidelity_reason"].startswith(FELL_BACK):
+        ran = row.get("pull_ramp", {}).get("ramp")  # None: not touching, no pull
+        if note and ran == ramp and answered["fidelity_reason"].startswith(FELL_BACK):
             answered["fidelity_reason"] += f"; {note}"
     else:
         choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
