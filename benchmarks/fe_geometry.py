@@ -101,6 +101,25 @@ CANDIDATES: dict[str, dict[str, float]] = {
         "h_1": 5.25,
         "t_b": 1.0,
     },
+    # sixth round: its end fold's plateau holds the 40 mm row; the end cap (t_w 1.2 until
+    # now) thinned to the printable 0.8 mm (README "Sixth round")
+    "9 folds, gap 6, h_1 5.25, t_b 1.0, cap 0.8": {
+        "n_folds": 9,
+        "a": 5.0,
+        "l_c": 6.0,
+        "h_1": 5.25,
+        "t_b": 1.0,
+        "tip_cap_thickness_m": 0.8,
+    },
+    # 0.8 mm moved the end fold up at 10-50 kPa, not at 130: the value between
+    "9 folds, gap 6, h_1 5.25, t_b 1.0, cap 1.0": {
+        "n_folds": 9,
+        "a": 5.0,
+        "l_c": 6.0,
+        "h_1": 5.25,
+        "t_b": 1.0,
+        "tip_cap_thickness_m": 1.0,
+    },
 }
 #: Where the screen's best stopped (README: Newton failed above 64.1 kPa at full length),
 #: probed on the 4-fold screen finger (which passed) and at full length: the pressures of

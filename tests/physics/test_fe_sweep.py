@@ -9,7 +9,14 @@ import pytest
 
 from vel_gripper_fe.mesh import MeshOptions
 from vel_gripper_fe.solve import SolverOptions
-from vel_gripper_fe.sweep import SweepCase, case_key, result_from_json, result_to_json, run_sweep
+from vel_gripper_fe.sweep import (
+    SweepCase,
+    case_key,
+    geometry_doc,
+    result_from_json,
+    result_to_json,
+    run_sweep,
+)
 from vel_gripper_model import FingerGeometry
 
 #: One fold, 4 mm elements, one through the wall: about 3k DOFs, a few seconds a solve.
@@ -30,10 +37,13 @@ def test_key_changes_with_every_input():
         replace(base, mesh=replace(TINY, grading=0.5)),
         replace(base, options=SolverOptions(max_step_pa=5e3)),
         replace(base, geometry=replace(ONE_FOLD, n_folds=2), locked_folds=1),
+        replace(base, geometry=replace(ONE_FOLD, tip_cap_thickness_m=0.8e-3)),
     ]
     keys = {case_key(c) for c in variants}
     assert case_key(base) not in keys and len(keys) == len(variants)
     assert case_key(base) == case_key(SweepCase(ONE_FOLD, (10e3,), 0, TINY))
+    # no cap of its own: the key of a result cached before the field existed
+    assert "tip_cap_thickness_m" not in geometry_doc(ONE_FOLD)
 
 
 @pytest.mark.timeout(FE_TIMEOUT_S)

@@ -62,6 +62,35 @@ def test_cavity_is_closed_but_for_the_symmetry_plane():
     assert area[2] == pytest.approx(-(channel + chambers) * s * s, rel=1e-9)
 
 
+def test_the_default_end_cap_is_the_mesh_before_the_field():
+    # every point's x (mm) on this mesh before tip_cap_thickness_m existed (its commit's
+    # parent, 4955001); the default (None: the cap is t_w) keeps the mesh bit for bit
+    before_x_mm = [0.0, 0.6, 1.2, 1.5, 1.8, 2.4, 3.0, 5.0, 7.0, 7.6, 8.2, 10.0, 11.8, 12.4]
+    before_x_mm += [13.0, 15.0, 17.0, 17.6, 18.2, 18.5, 18.8, 19.4, 20.0]
+    m = finger_mesh(TWO_FOLDS, COARSE)
+    assert TWO_FOLDS.tip_cap_thickness_m is None and m.dofs == 5244
+    assert np.unique(np.round(m.points_mm[:, 0], 9)).tolist() == before_x_mm
+    same = finger_mesh(replace(TWO_FOLDS, tip_cap_thickness_m=TWO_FOLDS.t_w), COARSE)
+    assert np.array_equal(same.points_mm, m.points_mm) and np.array_equal(same.cells, m.cells)
+
+
+def test_a_thinner_end_cap_moves_only_the_cavity_end():
+    g = replace(TWO_FOLDS, tip_cap_thickness_m=0.8e-3)
+    thin, ref = finger_mesh(g, COARSE), finger_mesh(TWO_FOLDS, COARSE)
+
+    def area_mm2(m):
+        return _Problem(m, 0, NINJAFLEX, SolverOptions()).cavity_area_vector_mm2()[2]
+
+    # the channel and the tip chamber each run 0.4 mm further, over their joint height
+    grown_m2 = (g.t_w - 0.8e-3) * (g.H_1 - g.t_c - g.t_b)
+    assert area_mm2(thin) - area_mm2(ref) == pytest.approx(-grown_m2 * 1e6, rel=1e-9)
+    assert thin.dofs == ref.dofs
+    # up to the tip block's inner wall the points stay; the chamber's midpoints move
+    before_cap = ref.points_mm[:, 0] < (g.length - g.a / 2 + g.t_w) * 1e3 + 1e-6
+    assert np.array_equal(thin.points_mm[before_cap], ref.points_mm[before_cap])
+    assert not np.array_equal(thin.points_mm, ref.points_mm)
+
+
 def test_block_sets_and_gap_faces():
     m = finger_mesh(FingerGeometry(), COARSE)
     assert len(m.blocks) == len(m.block_tops) == 11 and len(m.gap_faces) == 10

@@ -36,6 +36,10 @@ def test_h_e_follows_eq_2_in_millimetres():
         ("t_w", 0.011, "thinner than the width"),
         ("t_c", 9e-3, "thinner than the connector"),
         ("H_1", 4e-3, "H_1"),
+        ("tip_cap_thickness_m", -1e-3, "tip_cap_thickness_m = -0.001 must be > 0"),
+        ("tip_cap_thickness_m", math.inf, "tip_cap_thickness_m = inf must be a finite"),
+        # a/2 = 3 mm holds t_w 1.2, a chamber and a cap thinner than 1.8 mm
+        ("tip_cap_thickness_m", 1.8e-3, r"tip_cap_thickness_m = 0.0018 m.*t_w \+ cap < a/2"),
     ],
 )
 def test_invalid_geometry_names_the_field(field, value, match):

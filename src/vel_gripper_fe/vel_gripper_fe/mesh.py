@@ -13,8 +13,9 @@ Layout (the feasibility study's reading of the paper; its cross-section figure i
   the connector's top wall t_c, side walls t_w;
 - n + 1 blocks up to y = H_1 between the fold joints: interior blocks are a long, the base
   and tip blocks a/2; joint j is at x = pitch/2 + (j - 1) pitch with a gap l_c;
-- one connected cavity: the channel t_b < y < h_1 - t_c from x = t_w to L - t_w plus each
-  block's chamber, inset by t_w and closed by a top wall t_c.
+- one connected cavity: the channel t_b < y < h_1 - t_c from x = t_w to L - t_cap plus each
+  block's chamber, inset by t_w and closed by a top wall t_c; the end cap t_cap at the
+  fingertip is ``tip_cap_thickness_m``, t_w when that is None (the model and sim ignore it).
 """
 
 from __future__ import annotations
@@ -148,10 +149,17 @@ def _layout(g: FingerGeometry) -> _Layout:
     joints = [pitch / 2.0 + j * pitch for j in range(n)]
     edges = [0.0] + [x for j in joints for x in (j - lc / 2.0, j + lc / 2.0)] + [length]
     blocks = tuple((edges[2 * i], edges[2 * i + 1]) for i in range(n + 1))
+    # the end cap closes the cavity at the fingertip: t_w unless it has its own thickness
+    cap = tw if g.tip_cap_thickness_m is None else g.tip_cap_thickness_m * s
+    ends = [tw] * n + [cap]  # the wall at each block's far end
     zc = b / 2.0 - tw
-    cavity = [((tw, length - tw), (tb, h1 - tc), (0.0, zc))]
-    cavity += [((x0 + tw, x1 - tw), (tb, big_h - tc), (0.0, zc)) for x0, x1 in blocks]
-    walls = [(x0, x0 + tw) for x0, _ in blocks] + [(x1 - tw, x1) for _, x1 in blocks]
+    cavity = [((tw, length - cap), (tb, h1 - tc), (0.0, zc))]
+    cavity += [
+        ((x0 + tw, x1 - e), (tb, big_h - tc), (0.0, zc))
+        for (x0, x1), e in zip(blocks, ends, strict=True)
+    ]
+    walls = [(x0, x0 + tw) for x0, _ in blocks]
+    walls += [(x1 - e, x1) for (_, x1), e in zip(blocks, ends, strict=True)]
     walls += [(0.0, tb), (h1 - tc, h1), (big_h - tc, big_h), (zc, b / 2.0)]
     return _Layout(
         blocks, length, (0.0, tb, h1 - tc, h1, big_h - tc, big_h), (0.0, zc, b / 2.0),

@@ -85,12 +85,21 @@ def _mesh_doc(mesh: MeshOptions) -> dict[str, Any]:
     return doc
 
 
+def geometry_doc(g: FingerGeometry) -> dict[str, Any]:
+    """The geometry's fields, without ``tip_cap_thickness_m`` when it is None (the cap is
+    t_w): a finger without its own cap keeps the key it had before the field existed."""
+    doc = asdict(g)
+    if doc["tip_cap_thickness_m"] is None:
+        del doc["tip_cap_thickness_m"]
+    return doc
+
+
 def case_key(case: SweepCase) -> str:
     """SHA-256 of the case's inputs and of the versions that can change its answer."""
     doc = {
         "format": CACHE_FORMAT,
         "versions": _versions(),
-        "geometry": asdict(case.geometry),
+        "geometry": geometry_doc(case.geometry),
         "pressures_pa": [float(p) for p in case.pressures_pa],
         "locked_folds": int(case.locked_folds),
         "mesh": _mesh_doc(case.mesh),
@@ -110,7 +119,7 @@ def result_to_json(r: FEResult) -> dict[str, Any]:
         ]
 
     return {
-        "geometry": asdict(r.geometry),
+        "geometry": geometry_doc(r.geometry),
         "mesh": asdict(r.mesh),
         "options": asdict(r.options),
         "locked_folds": r.locked_folds,

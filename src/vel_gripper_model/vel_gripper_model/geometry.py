@@ -14,7 +14,8 @@ Symbols (all lengths in m):
 - ``l_c``: connector length; ``h_1``: connector height;
 - ``t_w``: side-wall thickness; ``t_c``: connector-wall thickness;
 - ``t_b``: bottom (strain-limiting) layer thickness;
-- ``H_1``: fold height; ``alpha``: plate-deflection exponent (fitted).
+- ``H_1``: fold height; ``alpha``: plate-deflection exponent (fitted);
+- ``tip_cap_thickness_m``: the end wall closing the cavity at the fingertip, None for t_w.
 """
 
 from __future__ import annotations
@@ -43,6 +44,10 @@ class FingerGeometry:
     t_b: float = 1.5e-3
     H_1: float = 20.0e-3
     alpha: float = 1.75
+    #: The end cap's thickness (m), the wall that closes the cavity at the fingertip; None
+    #: is t_w, the mesh every earlier result used. Only the FE mesh reads it: the energy
+    #: model (eqs 1-19), the sim and the URDF do not resolve the tip block's walls.
+    tip_cap_thickness_m: float | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.n_folds, bool) or not isinstance(self.n_folds, int):
@@ -50,13 +55,20 @@ class FingerGeometry:
         if self.n_folds < 1:
             raise ValueError(f"n_folds = {self.n_folds} must be at least 1")
         for f in fields(self):
-            if f.name == "n_folds":
-                continue
             v = getattr(self, f.name)
+            if f.name == "n_folds" or (f.name == "tip_cap_thickness_m" and v is None):
+                continue
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
                 raise ValueError(f"{f.name} = {v!r} must be a finite number")
             if v <= 0.0:
                 raise ValueError(f"{f.name} = {v!r} must be > 0")
+        cap = self.tip_cap_thickness_m
+        if cap is not None and self.t_w + cap >= self.a / 2.0:
+            raise ValueError(
+                f"tip_cap_thickness_m = {cap!r} m: the tip block (a/2 = {self.a / 2.0:.4g} m) "
+                f"must hold its wall t_w = {self.t_w!r} m, a chamber and the cap "
+                f"(t_w + cap < a/2)"
+            )
         if 2 * self.t_w >= self.b:
             raise ValueError(
                 f"t_w = {self.t_w!r} m: two side walls must be thinner than "
