@@ -52,6 +52,8 @@ MIN_TIP_MOVE_M = 5e-3
 #: The page's stale mark: the node's 1 s without joint states, plus a loaded machine.
 STALE_WAIT_S = 8.0
 HTTP_TIMEOUT_S = 5.0
+#: The sim's markers reach the live node after its joint states (their own topic).
+MARKERS_WAIT_S = 10.0
 
 
 def free_port() -> int:
@@ -127,10 +129,14 @@ async def _protocol_round(url: str) -> tuple[dict, dict, bytes, int]:
         channel = next(c for c in advertise["channels"] if c["topic"] == SCENE_TOPIC)
         request = {"op": "subscribe", "subscriptions": [{"id": 7, "channelId": channel["id"]}]}
         await ws.send(json.dumps(request))
-        while True:
+        # The first frame that has heard the markers (10 Hz, their own discovery): a frame
+        # built from the joint states alone has no boxes yet (a CI run subscribed before).
+        deadline = time.monotonic() + MARKERS_WAIT_S
+        while time.monotonic() < deadline:
             data = await asyncio.wait_for(ws.recv(), 10.0)
-            if isinstance(data, bytes):
+            if isinstance(data, bytes) and "markers" in json.loads(data[13:])["age_s"]:
                 return info, channel, data, time.time_ns()
+        raise AssertionError(f"no scene frame had heard the markers within {MARKERS_WAIT_S} s")
 
 
 def test_the_foxglove_protocol_advertise_subscribe_and_binary_message_frames(launch, ports):
