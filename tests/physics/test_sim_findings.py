@@ -21,16 +21,16 @@ from vel_gripper_sim.lab.conformity import (
     run_conformity_case,
 )
 from vel_gripper_sim.lab.findings import findings_table, plot_paper
+from vel_gripper_sim.lab.pull_dynamic import mean_grasp
 from vel_gripper_sim.lab.pull_out import (
     BEST_DEPTH,
     FIXED_OPENING,
     TABLE_TOP,
     PullCase,
     best_depth_search,
-    escape_direction,
-    mean_grasp,
     pull_out_force,
 )
+from vel_gripper_sim.lab.pull_ramp import escape_direction
 from vel_gripper_sim.objects import ObjectSpec
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,

@@ -13,15 +13,10 @@ from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
 from vel_gripper_sim.fold_law import finger_dims
 from vel_gripper_sim.lab.common import KPA
-from vel_gripper_sim.lab.pull_ramp import (  # noqa: F401 (the protocol's names, as before)
+from vel_gripper_sim.lab.pull_ramp import (
     FINE,
-    PULL_CHUNK_S,
-    PULL_RATE_N_PER_S,
-    PULL_SLIP_M,
-    SKIN_DEPTH_M,
     Pull,
     coarse_then_fine,
-    escape_direction,
     fine_ramp,
 )
 from vel_gripper_sim.objects import ObjectSpec

@@ -29,23 +29,23 @@ from vel_gripper_sim.lab.fidelity import (
     routed,
 )
 from vel_gripper_sim.lab.plots import figure, save
-from vel_gripper_sim.lab.pull_dynamic import (  # noqa: F401 (the protocol's names, as before)
+from vel_gripper_sim.lab.pull_dynamic import (
     CLOSED,
-    PULL_CHUNK_S,
     PULL_MAX_N,
-    PULL_RATE_N_PER_S,
-    PULL_SLIP_M,
-    SKIN_DEPTH_M,
     TOUCH_MIN_N,
-    TOUCH_SAMPLE_S,
     TOUCH_WINDOW_S,
     dynamic_pull_out,
-    escape_direction,
-    mean_grasp,
     no_hand_off,
     scene_row,
 )
-from vel_gripper_sim.lab.pull_ramp import COARSE_THEN_FINE, FINE, fallback_ramp_for
+from vel_gripper_sim.lab.pull_ramp import (
+    COARSE_THEN_FINE,
+    FINE,
+    PULL_RATE_N_PER_S,
+    PULL_SLIP_M,
+    SKIN_DEPTH_M,
+    fallback_ramp_for,
+)
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
 from vel_gripper_sim.quasi_static.choice import DYNAMIC
 from vel_gripper_sim.quasi_static.ejection import ejected_pull_out, ejection_followed
@@ -78,7 +78,7 @@ BEST_DEPTH_STEP_M = 0.01
 BEST_DEPTH_REF_PA = 100e3
 #: The diameter trend needs a contact-area effect at 100-130 kPa (README): the area
 #: friction of a soft skin, tau times the finger depth times the face length within
-#: SKIN_DEPTH_M (lab.pull_dynamic) of the object. The paper gives neither: the skin depth
+#: SKIN_DEPTH_M (lab.pull_ramp) of the object. The paper gives neither: the skin depth
 #: is about how far an inflated NinjaFlex wall gives (physics-review.md §4), and tau is
 #: swept, 3 kPa being the review's estimate of the least that would give a 10 % rise.
 AREA_SHEAR_SWEEP_PA = (0.0, 1e3, 3e3, 10e3)
