@@ -246,7 +246,10 @@ def test_ten_clients_do_not_slow_the_sims_stream_and_each_gets_30_frames_a_secon
     assert len(rates) == CLIENTS
     baseline = max(alone, after)  # the machine's load moves the sim's rate, too
     assert during >= (1.0 - MAX_STREAM_SLOWDOWN) * baseline, (alone, during, after)
-    assert min(rates) >= MIN_FPS, f"frames/s per client: {[round(r, 1) for r in rates]}"
+    joint_hz = [round(r, 1) for r in (alone, during, after)]
+    assert min(rates) >= MIN_FPS, (
+        f"frames/s per client: {[round(r, 1) for r in rates]}; joint states/s {joint_hz}"
+    )
 
 
 #: The drawn fingertips (palm frame, m), and how far they moved since ``TIPS`` was kept.

@@ -4,9 +4,9 @@ It subscribes to the sim's and the driver's topics (joint states, markers, objec
 grasp wrench, finger contact, ``/tf``, pressure, mode, status, ``/diagnostics``), keeps
 them in a :class:`~vel_gripper_live.scene.LiveScene`, and sends a frame of it as JSON on
 the Foxglove channel ``<namespace>/live/scene``: at most ``frame_rate_hz`` frames a second
-(the 100 Hz joint states are coalesced: a message that comes within a frame period of the
-last frame waits for the next one, the newest state wins), and one more when the data goes
-stale. The same process serves the page (:mod:`vel_gripper_live.web`). The clients reach
+(the 100 Hz joint states are coalesced: one frame per slot of a fixed grid of frame
+periods, :mod:`~vel_gripper_live.pacing`; the newest state wins), and one more when the
+data goes stale. The same process serves the page (:mod:`vel_gripper_live.web`). The clients reach
 the Foxglove server (loopback only) through :mod:`vel_gripper_live.guard`, which closes a
 client that sends garbage.
 
@@ -38,6 +38,7 @@ from vel_gripper_interfaces.msg import GripperStatus
 from vel_gripper_live import inputs
 from vel_gripper_live.foxglove_scene import scene_update
 from vel_gripper_live.guard import Guard
+from vel_gripper_live.pacing import FramePacer
 from vel_gripper_live.scene import LiveScene
 from vel_gripper_live.web import PageServer
 
@@ -89,7 +90,7 @@ class LiveNode(Node):
             "ws_port", int(self.declare_parameter("ws_port", DEFAULTS["ws_port"]).value)
         )
         rate = float(self.declare_parameter("frame_rate_hz", DEFAULTS["frame_rate_hz"]).value)
-        self._period_s = 1.0 / _check_range("frame_rate_hz", rate, FRAME_RATE_RANGE_HZ)
+        self._pacer = FramePacer(1.0 / _check_range("frame_rate_hz", rate, FRAME_RATE_RANGE_HZ))
         stale = float(self.declare_parameter("stale_after_s", DEFAULTS["stale_after_s"]).value)
         self.scene = LiveScene(stale_after_s=_check_range("stale_after_s", stale, STALE_RANGE_S))
         record = str(self.declare_parameter("record", DEFAULTS["record"]).value)
@@ -124,11 +125,9 @@ class LiveNode(Node):
             self._server.stop()
             raise LiveStartupError(f"cannot serve the page on {host}:{port}: {exc}") from None
         self.frames_sent = 0
-        self._last_frame_s = 0.0
-        self._dirty = False
         self._was_stale = True
         self._subscribe()
-        self.create_timer(self._period_s, self._on_timer)
+        self.create_timer(self._pacer.period_s, self._on_timer)
         if host not in LOOPBACK_HOSTS:
             self.get_logger().warning(
                 f"serving on {host}: not only this machine. The live view has no "
@@ -214,24 +213,21 @@ class LiveNode(Node):
 
     # -- output ---------------------------------------------------------------------
     def _changed(self) -> None:
-        """Send a frame now if the last is a frame period old; else the timer sends it."""
-        self._dirty = True
-        if time.monotonic() - self._last_frame_s >= self._period_s:
+        """Send a frame now if this frame slot has none yet; else the timer sends it."""
+        if self._pacer.changed(time.monotonic()):
             self._emit()
 
     def _on_timer(self) -> None:
         """The trailing frame of a burst (within the rate), and the turn to stale."""
         now = time.monotonic()
-        due = self._dirty and now - self._last_frame_s >= self._period_s
-        if due or self.scene.stale(now) != self._was_stale:
+        if self._pacer.tick(now) or self.scene.stale(now) != self._was_stale:
             self._emit()
 
     def _emit(self) -> None:
         now = time.monotonic()
         frame = self.scene.frame(now)
         self._was_stale = frame["stale"]
-        self._dirty = False
-        self._last_frame_s = now
+        self._pacer.sent(now)
         now_ns = time.time_ns()
         self._channel.log(frame, log_time=now_ns)
         if self._scene3d.has_sinks():
