@@ -25,13 +25,17 @@ The accuracy protocol, fixed before the first comparison was run:
 4. **Pull-out** (the lab's ``pull_out_force``: 5 N/s, escape at 10 mm) against the
    quasi-static limit load, on the findings' cylinders; goal 2 %; speed per answer
    (goal 50 ms).
+
+Added 2026-12-25, fixed before its run (docs/quasi-static.md, "The reference converged in
+its loading path"): 5. every answered hold and the ramp also against the fine reference
+closed ever more slowly (``_qs_references.PATH_LEVELS``) until its answer stops moving;
+``--quick`` runs its first level alone (the code path, no measurement).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import subprocess
 import sys
@@ -45,17 +49,23 @@ import matplotlib
 import mujoco_contact
 import numpy as np
 from _common import QUICK_OUT, machine_info
+from _qs_references import (
+    PATH_LEVELS,
+    ROUND_HOLD,
+    any_scene,
+    dynamic_run,
+    finer_references,
+    meets,
+    path_converged_reference,
+    scored,
+)
 from _scenes import (
     CONTACT_REFERENCE,
     GOAL_CONTACT_FORCE_ERROR_PCT,
-    GOAL_CONTACT_POSITION_ERROR_MM,
-    HOLD_CHUNKS,
     PULL_RAMP,
     QUICK_CONTACT_REFERENCE,
-    RAMP_CHUNK_S,
     ContactScene,
     contact_scene,
-    ramp_scene,
     scene_world,
 )
 
@@ -73,8 +83,6 @@ from vel_gripper_sim.scenes import (
     GRASP_PLANS,
     PULL_CLEARANCE_M,
     RAMP_STEP_PA,
-    SETTLE_TIMEOUT_S,
-    close_on,
     pull_cylinder,
     table_top_depth_m,
 )
@@ -95,8 +103,6 @@ STRIDE = 25
 #: The converged closing path: 1 kPa steps (0.5 kPa gives the same forces, measured),
 #: run beside the scenes' 10 kPa protocol on these scenes.
 FINE_STEP_PA = 1e3
-#: The extra round-object holds' cylinder mass (kg): 2.9 N of weight on the ramp's grasp.
-ROUND_HOLD_KG = 0.3
 #: The pull-out cases: (diameter m, pressure Pa, mode), from the findings' sweep.
 PULL_CASES = ((0.03, 100e3, "tip"), (0.03, 100e3, "full"), (0.02, 100e3, "tip"))
 QUICK_PULL_CASES = ((0.03, 100e3, "tip"),)
@@ -104,43 +110,6 @@ QUICK_PULL_CASES = ((0.03, 100e3, "tip"),)
 #: (benchmarks/results/sim.json, contact_peer).
 MUJOCO_RAMP_FASTEST = mujoco_contact.Setting(1e-4, 3, cone="pyramidal")
 MUJOCO_RAMP_REFERENCE = mujoco_contact.Setting(2.5e-5, 100, cone="pyramidal", tolerance=1e-12)
-
-
-def dynamic_run(
-    model: Any, law: FoldLaw, scene: ContactScene, ramp: tuple[float, float] | None = None
-) -> dict[str, Any]:
-    """``scene`` in the pymunk world, timed, with each finger's force at every chunk;
-    ``ramp`` (Pa, s): close raising the pressure that much every that long, then settle,
-    instead of the scenes' ``close_on``."""
-    world = scene_world(model, law, scene)
-    start = time.perf_counter()
-    if ramp is None:
-        close_on(world, scene.pressure_pa)
-    else:
-        p = 0.0
-        while p < scene.pressure_pa:
-            p = min(scene.pressure_pa, p + ramp[0])
-            world.set_pressure(p)
-            world.step(ramp[1])
-        world.settle(SETTLE_TIMEOUT_S)
-    world.release_object()
-    per = []
-    for i in range(scene.chunks):
-        if scene.object_force_n is not None:
-            world.set_object_force(*scene.object_force_n(i))
-        world.step(RAMP_CHUNK_S)
-        per.append([f.normal_force_n for f in world.state().fingers])
-    wall = time.perf_counter() - start
-    st = world.state()
-    assert st.object_pose is not None
-    return {
-        "resolution": vars(world.resolution),
-        "sim_s": world.time_s,
-        "wall_s": wall,
-        "speedup_vs_real_time": world.time_s / wall,
-        "finger_normal_force_n": np.mean(per, axis=0).tolist(),
-        "object_xy_m": list(st.object_pose[:2]),
-    }
 
 
 def quasi_static_run(
@@ -189,67 +158,8 @@ def quasi_static_run(
     }
 
 
-def scored(run: dict[str, Any], ref: dict[str, Any]) -> dict[str, Any]:
-    """Per-finger force error (%) and position error (mm) of ``run`` against ``ref``."""
-    force = [
-        100.0 * abs(a / b - 1.0)
-        for a, b in zip(run["finger_normal_force_n"], ref["finger_normal_force_n"], strict=True)
-    ]
-    pos = 1e3 * math.dist(run["object_xy_m"], ref["object_xy_m"])
-    return {"finger_force_error_pct": force, "object_position_error_mm": pos}
-
-
-#: A box or polygon hold that misses the force or the position goal also runs in pymunk
-#: at a finer step and at more iterations (which answer is right: docs/quasi-static.md),
-#: as (the physical automatic dt divided by, iterations); one that misses the position
-#: goal also closed slowly (SLOW_CLOSING: the pressure raised that much (Pa) every that
-#: long (s), 10x slower than the scenes' 10 kPa / 50 ms) at the first two of them: a
-#: friction-held grasp depends on its closing path.
-FINER_REFERENCES = ((8.0, 100), (4.0, 200))
-SLOW_CLOSING = (1e3, 0.02)
-SLOW_REFERENCES = ((4.0, 40), (8.0, 100))
-
-
-def finer_references(
-    model: Any, law: FoldLaw, name: str, fixed: Resolution, qs: dict[str, Any], slow: bool
-) -> dict[str, Any]:
-    """``name`` in pymunk at each FINER_REFERENCES resolution (and, with ``slow``, closed
-    slowly at each SLOW_REFERENCES one), ``qs`` scored against it."""
-    runs = [(d, i, None) for d, i in FINER_REFERENCES]
-    runs += [(d, i, SLOW_CLOSING) for d, i in SLOW_REFERENCES] if slow else []
-    out = {}
-    for divisor, iterations, ramp in runs:
-        res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
-        ref = dynamic_run(model, law, any_scene(model, name, res), ramp)
-        keep = {k: ref[k] for k in ("resolution", "finger_normal_force_n", "object_xy_m")}
-        label = f"dt/{divisor:g}, {iterations} iterations"
-        if ramp is not None:
-            label = f"closed {ramp[0] / 1e3:g} kPa every {ramp[1] * 1e3:g} ms, " + label
-        out[label] = keep | scored(qs, ref)
-    return out
-
-
-ROUND_HOLD = "hold cylinder_30mm 0.3 kg "
 #: The scenes also run on the converged closing path.
 FINE_PATH_SCENES = (PULL_RAMP, ROUND_HOLD + "tip")
-
-
-def round_hold_scene(model: Any, name: str, res: Resolution | None) -> ContactScene:
-    """Beyond ``_scenes``' list, a round-object hold under gravity: the ramp's grasp (30 mm
-    cylinder at the table top, D + 1 mm, 100 kPa) at ROUND_HOLD_KG, let go under gravity
-    and held CONTACT_HOLD_S, in the mode the name ends with."""
-    ramp = ramp_scene(model, res)
-    assert ramp.config.obj is not None
-    obj = replace(ramp.config.obj, mass_kg=ROUND_HOLD_KG)
-    cfg = replace(ramp.config, gravity_m_s2=9.81, obj=obj)
-    return ContactScene(name, cfg, name.removeprefix(ROUND_HOLD), ramp.pressure_pa, HOLD_CHUNKS)
-
-
-def any_scene(model: Any, name: str, res: Resolution | None) -> ContactScene:
-    """``_scenes.contact_scene`` or a ROUND_HOLD scene."""
-    if name.startswith(ROUND_HOLD):
-        return round_hold_scene(model, name, res)
-    return contact_scene(model, name, res)
 
 
 def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]]:
@@ -279,11 +189,15 @@ def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]
             qs["speedup_vs_real_time"] = ref["sim_s"] / qs["wall_s"]
             qs["speedup_vs_real_time_cpu"] = ref["sim_s"] / qs["cpu_s"]
             row |= err
-            row["meets"] = {
-                "force": max(err["finger_force_error_pct"]) <= GOAL_CONTACT_FORCE_ERROR_PCT,
-                "position": err["object_position_error_mm"] <= GOAL_CONTACT_POSITION_ERROR_MM,
-                "speed": qs["speedup_vs_real_time"] >= GOAL_SPEEDUP,
-            }
+            row["meets"] = meets(err) | {"speed": qs["speedup_vs_real_time"] >= GOAL_SPEEDUP}
+            # The reference converged in its loading path (item 5); --quick runs its
+            # first level alone, the code path and no measurement.
+            answers = {"quasi_static": qs}
+            if "quasi_static_fine_path" in row:
+                answers["quasi_static_fine_path"] = row["quasi_static_fine_path"]
+            row["path_converged_reference"] = path_converged_reference(
+                model, law, name, res, ref, answers, PATH_LEVELS[:1] if quick else PATH_LEVELS
+            )
             obj = any_scene(model, name, res).config.obj
             boxy = obj is not None and obj.shape not in ROUND_SHAPES
             if boxy and not (row["meets"]["force"] and row["meets"]["position"]):
@@ -505,13 +419,17 @@ def scenes_chart(rows: list[dict[str, Any]], ax_err: Any, ax_speed: Any) -> None
     names = [r["scene"].removeprefix("hold ") for r in rows]
     x = np.arange(len(rows))
     ax_err.bar(x, [max(r["finger_force_error_pct"]) for r in rows], color="tab:blue",
-               label="vs fine reference (dt/4)")  # fmt: skip
+               label="vs fine reference (dt/4, 10 kPa steps)")  # fmt: skip
     for i, r in enumerate(rows):
         for label, ref in r.get("finer_references", {}).items():
             slow = label.startswith("closed")
             ax_err.plot(i, max(ref["finger_force_error_pct"]), "v" if slow else "o",
                         color="tab:orange" if slow else "k", ms=4)  # fmt: skip
+        conv = r.get("path_converged_reference", {}).get("quasi_static")
+        if conv is not None:
+            ax_err.plot(i, max(conv["finger_force_error_pct"]), "s", color="tab:red", ms=5)
     ax_err.plot([], [], "ok", ms=4, label="vs finer (dt/8 or 200 it.)")
+    ax_err.plot([], [], "s", color="tab:red", ms=5, label="vs converged in its closing path")
     ax_err.plot([], [], "v", color="tab:orange", ms=4, label="vs closed slowly")
     ax_err.axhline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls="--")
     ax_err.set_ylabel("finger force error (%)")
