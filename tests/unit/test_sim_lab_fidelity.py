@@ -310,3 +310,37 @@ def test_a_conformity_case_the_answer_declines_costs_no_screen(no_screen, fake_d
     assert rows[0]["fidelity_reason"].startswith(
         "fell back to dynamic: UnsupportedSceneError: the fingers touch each other at 30000 Pa"
     )
+
+
+def test_the_note_is_added_to_the_rows_that_fall_back_only(monkeypatch):
+    """``answered_then_screened``'s note (the pull ramp's, in the lab) is added to a row
+    answered by its fallback (a refusal, or the screen flagging the answer), not to one
+    the rule sends to dynamic or the quasi-static answer keeps, nor where it is ''."""
+    qs = FidelityChoice(QUASI_STATIC, "rule: quasi-static")
+    choices: dict[int, FidelityChoice] = {}
+    monkeypatch.setattr(fidelity_module, "pick", lambda *a, **k: choices[k.get("pressure_pa", 0)])
+
+    def refuse():
+        raise fidelity_module.NoEquilibriumError("faked")
+
+    def run(answer, screened=qs, rule=qs, note="the note"):
+        choices.update({0: rule, 1: screened})
+        _, row = fidelity_module.answered_then_screened(
+            MODEL,
+            None,
+            Lock.full(10),
+            LAW,
+            answer,
+            lambda: "dyn",
+            pressure_pa=1,
+            fallback=lambda: "fallback",
+            note=lambda a: note if a else "",
+        )
+        return row["fidelity_reason"]
+
+    assert run(refuse) == "fell back to dynamic: NoEquilibriumError: faked; the note"
+    assert run(refuse, note="") == "fell back to dynamic: NoEquilibriumError: faked"
+    flagged = FidelityChoice(DYNAMIC, "flagged")
+    assert run(lambda: "qs", screened=flagged) == "flagged; the note"
+    assert run(lambda: "qs") == "rule: quasi-static"
+    assert run(refuse, rule=FidelityChoice(DYNAMIC, "rule: dynamic")) == "rule: dynamic"

@@ -130,6 +130,7 @@ def answered_then_screened(
     release: bool = True,
     handed: Callable[[HandOff], T] | None = None,
     fallback: Callable[[], T] | None = None,
+    note: Callable[[T], str] | None = None,
 ) -> tuple[T, dict[str, Any]]:
     """The lab's routing under ``auto``: where the rule chooses quasi-static, the
     quasi-static answer is tried first and a refusal (``UnsupportedSceneError``,
@@ -143,7 +144,18 @@ def answered_then_screened(
     its last equilibrium (:class:`~vel_gripper_sim.quasi_static.handoff.HandedOffError`) is
     answered by ``handed`` from that state, if given, not by ``dynamic`` from scratch.
     ``fallback``: how a row that falls back is answered from scratch (``dynamic`` if None;
-    the lab's pull-outs ramp the pull cheaply there, docs/quasi-static.md)."""
+    the lab's pull-outs ramp the pull cheaply there, docs/quasi-static.md). ``note``: what
+    a row answered by ``handed`` or ``fallback`` adds to its reason ('': nothing)."""
+
+    def fell_back(
+        answer: T, choice: FidelityChoice, why: str | None = None
+    ) -> tuple[T, dict[str, Any]]:
+        row = record(choice, DYNAMIC, why)
+        extra = note(answer) if note else ""
+        if extra:
+            row["fidelity_reason"] += f"; {extra}"
+        return answer, row
+
     fallback = fallback or dynamic
     rule = pick(model, config, lock, AUTO, law, pull_out=pull_out)
     if rule.fidelity == DYNAMIC:
@@ -152,15 +164,15 @@ def answered_then_screened(
         answer = quasi_static()
     except HandedOffError as exc:
         if handed is None:
-            return fallback(), record(rule, DYNAMIC, _fell_back(exc))
-        return handed(exc.state), record(rule, DYNAMIC, f"{_fell_back(exc)}; {HANDED_OFF}")
+            return fell_back(fallback(), rule, _fell_back(exc))
+        return fell_back(handed(exc.state), rule, f"{_fell_back(exc)}; {HANDED_OFF}")
     except (UnsupportedSceneError, NoEquilibriumError) as exc:
-        return fallback(), record(rule, DYNAMIC, _fell_back(exc))
+        return fell_back(fallback(), rule, _fell_back(exc))
     screened = pick(
         model, config, lock, AUTO, law, pull_out=pull_out, pressure_pa=pressure_pa, release=release
     )
     if screened.fidelity == DYNAMIC:
-        return fallback(), record(screened, DYNAMIC)
+        return fell_back(fallback(), screened)
     return answer, record(screened, QUASI_STATIC)
 
 

@@ -21,7 +21,6 @@ from vel_gripper_sim.held_object import OBJECT_CLEARANCE_M
 from vel_gripper_sim.lab.common import KPA, cached_law, parallel_map
 from vel_gripper_sim.lab.fidelity import (
     AUTO,
-    FELL_BACK,
     answered_then_screened,
     closed_grasp,
     face_length_near_m,
@@ -137,10 +136,9 @@ def pull_out_object(
             pull_out=True,
             handed=lambda state: dynamic(state, ramp),
             fallback=lambda: dynamic(None, ramp),
+            # The ramp's note where a pull ran (its ramp None: not touching, no pull).
+            note=lambda fell: note if fell.get("pull_ramp", {}).get("ramp") == ramp else "",
         )
-        ran = row.get("pull_ramp", {}).get("ramp")  # None: not touching, no pull
-        if note and ran == ramp and answered["fidelity_reason"].startswith(FELL_BACK):
-            answered["fidelity_reason"] += f"; {note}"
     else:
         choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
         row, answered = routed(choice, quasi_static, dynamic)
