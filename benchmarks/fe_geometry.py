@@ -56,7 +56,8 @@ SCREEN_LEVEL = "h3w1"
 FINAL_LEVELS = ("h3w1",)
 #: Mesh levels whose DOFs are reported for a later convergence study on the chosen one.
 STUDY_LEVELS = ("h3w2", "h2w2", "h2w3")
-#: Candidates: FingerGeometry fields changed from the placeholder, in mm (n_folds a count).
+#: Candidates: FingerGeometry fields changed from the placeholder, in mm (n_folds a count,
+#: alpha unitless).
 #: Walls >= 0.8 mm, t_b >= 1.0 mm, length about 100 mm (README: printable limits).
 CANDIDATES: dict[str, dict[str, float]] = {
     "placeholder": {},
@@ -120,7 +121,39 @@ CANDIDATES: dict[str, dict[str, float]] = {
         "t_b": 1.0,
         "tip_cap_thickness_m": 1.0,
     },
+    # seventh round: shorter blocks put more hinges in the last 25 mm; a/2 > 2 t_w forces a
+    # thinner t_w (t_c, the hinge's flange, stays 1.2); alpha (unitless, read only by the
+    # energy model's eq. 2, not the mesh) is raised so FingerGeometry accepts a < 5 (README)
+    "10 folds, a 4, gap 6, h_1 5.25, t_b 1.0, t_w 0.9": {
+        "n_folds": 10,
+        "a": 4.0,
+        "l_c": 6.0,
+        "h_1": 5.25,
+        "t_b": 1.0,
+        "t_w": 0.9,
+        "alpha": 2.68,
+    },
+    "10 folds, a 3.5, gap 6, h_1 5.25, t_b 1.0, t_w 0.8": {
+        "n_folds": 10,
+        "a": 3.5,
+        "l_c": 6.0,
+        "h_1": 5.25,
+        "t_b": 1.0,
+        "t_w": 0.8,
+        "alpha": 3.3,
+    },
+    # the control: t_w 0.9 alone, at the fourth round's a 5
+    "9 folds, gap 6, h_1 5.25, t_b 1.0, t_w 0.9": {
+        "n_folds": 9,
+        "a": 5.0,
+        "l_c": 6.0,
+        "h_1": 5.25,
+        "t_b": 1.0,
+        "t_w": 0.9,
+    },
 }
+#: CANDIDATES fields that are not lengths in mm.
+UNSCALED = {"n_folds": int, "alpha": float}
 #: Where the screen's best stopped (README: Newton failed above 64.1 kPa at full length),
 #: probed on the 4-fold screen finger (which passed) and at full length: the pressures of
 #: the probe (kPa), finer across the 50-70 kPa kink.
@@ -139,7 +172,7 @@ CHOSEN: str | None = "9 folds, gap 6, h_1 6, walls 1.0"
 
 def geometry_of(name: str, n_folds: int | None = None) -> FingerGeometry:
     changes: dict[str, Any] = {
-        k: int(v) if k == "n_folds" else v * 1e-3 for k, v in CANDIDATES[name].items()
+        k: UNSCALED[k](v) if k in UNSCALED else v * 1e-3 for k, v in CANDIDATES[name].items()
     }
     g = replace(FingerGeometry(), **changes)
     return replace(g, n_folds=n_folds) if n_folds is not None else g

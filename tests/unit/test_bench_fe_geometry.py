@@ -73,3 +73,14 @@ def test_never_reaching_the_need_fails() -> None:
     assert out["pressure_needed_kpa"] is None
     assert not out["meets"]
     assert math.isclose(out["objects"][0]["required_deg"], 71.62, abs_tol=0.01)
+
+
+def test_every_candidate_builds_with_alpha_unscaled_and_lengths_in_mm() -> None:
+    for name in fe_geometry.CANDIDATES:
+        g = fe_geometry.geometry_of(name)  # FingerGeometry validates it
+        assert 0.09 <= g.length <= 0.105, name  # printable limits: about 100 mm long
+    g = fe_geometry.geometry_of("10 folds, a 4, gap 6, h_1 5.25, t_b 1.0, t_w 0.9")
+    assert g.alpha == pytest.approx(2.68)
+    assert g.a == pytest.approx(4e-3)
+    assert g.t_w == pytest.approx(0.9e-3)
+    assert g.t_c == FingerGeometry().t_c
