@@ -28,14 +28,20 @@ from _scenes import (
 from vel_gripper_sim.fold_law import FoldLaw
 from vel_gripper_sim.resolution import Resolution
 from vel_gripper_sim.scenes import SETTLE_TIMEOUT_S, close_on
+from vel_gripper_sim.world import GripperWorld
 
 
 def dynamic_run(
-    model: Any, law: FoldLaw, scene: ContactScene, ramp: tuple[float, float] | None = None
+    model: Any,
+    law: FoldLaw,
+    scene: ContactScene,
+    ramp: tuple[float, float] | None = None,
+    release_s: float = 0.0,
 ) -> dict[str, Any]:
     """``scene`` in the pymunk world, timed, with each finger's force at every chunk;
     ``ramp`` (Pa, s): close raising the pressure that much every that long, then settle,
-    instead of the scenes' ``close_on``."""
+    instead of the scenes' ``close_on``; ``release_s`` > 0: the support gives way over
+    that long (``slow_release``) instead of at once."""
     world = scene_world(model, law, scene)
     start = time.perf_counter()
     if ramp is None:
@@ -47,6 +53,8 @@ def dynamic_run(
             world.set_pressure(p)
             world.step(ramp[1])
         world.settle(SETTLE_TIMEOUT_S)
+    if release_s > 0.0:
+        slow_release(world, release_s)
     world.release_object()
     per = []
     for i in range(scene.chunks):
@@ -65,6 +73,23 @@ def dynamic_run(
         "finger_normal_force_n": np.mean(per, axis=0).tolist(),
         "object_xy_m": list(st.object_pose[:2]),
     }
+
+
+def slow_release(world: GripperWorld, duration_s: float) -> None:
+    """The support gives way over ``duration_s``: its pivot's and gear's max force fall
+    linearly to 0 in RAMP_CHUNK_S chunks from twice what each carries (at least 1 N and
+    1 mN m), as the quasi-static release ramps the support's reaction off. The world has
+    no public hook for it (its private ``_support`` joints); no physics changes."""
+    dt = world.resolution.dt_s
+    floors = (1.0, 1e-3)
+    joints = list(world._support)
+    start = [max(2.0 * j.impulse / dt, f) for j, f in zip(joints, floors, strict=True)]
+    n = max(1, round(duration_s / RAMP_CHUNK_S))
+    for i in range(n):
+        for joint, f in zip(joints, start, strict=True):
+            joint.max_force = f * (1.0 - (i + 1) / n)
+        world._wake()  # a sleeping world would not see the support weaken
+        world.step(RAMP_CHUNK_S)
 
 
 def scored(run: dict[str, Any], ref: dict[str, Any]) -> dict[str, Any]:
@@ -193,4 +218,79 @@ def path_converged_reference(
     for label, run in answers.items():
         err = scored(run, prev)
         out[label] = err | {"meets": meets(err), "against_level_0": scored(run, level0)}
+    return out
+
+
+#: Added after the path-converged run had been seen (docs/quasi-static.md): the release
+#: refined at the converged closing, the support giving way over each of these (s) after
+#: the scenes' instant release (level 0), converged by the same tolerances; and, for a
+#: box hold that still misses a goal against it, pymunk at dt/8, 100 iterations on that
+#: closing and release.
+RELEASE_LEVELS_S = (1.0, 2.0)
+FINER_CONVERGED = (8.0, 100)
+
+
+def release_refined(
+    model: Any,
+    law: FoldLaw,
+    name: str,
+    path: dict[str, Any],
+    answers: dict[str, dict[str, Any]],
+    release_levels_s: tuple[float, ...] = RELEASE_LEVELS_S,
+) -> dict[str, Any]:
+    """``name`` in pymunk at ``path``'s resolution and reference closing (its
+    ``path_converged_reference``), released over each of ``release_levels_s`` in turn until
+    one moves less than the tolerances from the one before; ``answers`` scored against
+    the last run."""
+    res = Resolution(**path["resolution"])
+    chosen = path["levels"][-1]
+    closing = PATH_LEVELS[chosen["level"] - 1] if chosen["level"] > 0 else None
+    keys = ("finger_normal_force_n", "object_xy_m", "sim_s", "wall_s")
+    levels = [{"release_s": 0.0} | {k: chosen[k] for k in keys}]
+    prev, converged = chosen, None
+    for release_s in release_levels_s:
+        ref = dynamic_run(model, law, any_scene(model, name, res), closing, release_s)
+        moved = scored(ref, prev)
+        ok = (
+            max(moved["finger_force_error_pct"]) < PATH_FORCE_TOL_PCT
+            and moved["object_position_error_mm"] < PATH_POSITION_TOL_MM
+        )
+        levels.append(
+            {"release_s": release_s} | {k: ref[k] for k in keys}
+            | {"moved_from_previous": moved, "converged": ok}
+        )  # fmt: skip
+        prev = ref
+        if ok:
+            converged = release_s
+            break
+    out: dict[str, Any] = {
+        "closing_level": chosen["level"],
+        "levels": levels,
+        "converged_release_s": converged,  # None: none converged, the slowest is used
+        "wall_s": sum(lv["wall_s"] for lv in levels[1:]),
+    }
+    for label, run in answers.items():
+        err = scored(run, prev)
+        out[label] = err | {"meets": meets(err)}
+    return out
+
+
+def finer_converged(
+    model: Any, law: FoldLaw, name: str, fixed: Resolution, rel: dict[str, Any],
+    answers: dict[str, dict[str, Any]],
+) -> dict[str, Any]:  # fmt: skip
+    """``name`` in pymunk at FINER_CONVERGED (dt divisor, iterations) of ``fixed`` on
+    ``rel``'s (``release_refined``) closing and slowest release run; ``answers`` scored."""
+    divisor, iterations = FINER_CONVERGED
+    res = Resolution(fixed.segments_per_fold, fixed.dt_s / divisor, iterations)
+    level = rel["closing_level"]
+    closing = PATH_LEVELS[level - 1] if level > 0 else None
+    release_s = rel["levels"][-1]["release_s"]
+    ref = dynamic_run(model, law, any_scene(model, name, res), closing, release_s)
+    out = {"closing_level": level, "release_s": release_s} | {
+        k: ref[k] for k in ("resolution", "finger_normal_force_n", "object_xy_m", "wall_s")
+    }
+    for label, run in answers.items():
+        err = scored(run, ref)
+        out[label] = err | {"meets": meets(err)}
     return out

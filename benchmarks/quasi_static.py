@@ -28,8 +28,12 @@ The accuracy protocol, fixed before the first comparison was run:
 
 Added 2026-12-25, fixed before its run (docs/quasi-static.md, "The reference converged in
 its loading path"): 5. every answered hold and the ramp also against the fine reference
-closed ever more slowly (``_qs_references.PATH_LEVELS``) until its answer stops moving;
-``--quick`` runs its first level alone (the code path, no measurement).
+closed ever more slowly (``_qs_references.PATH_LEVELS``) until its answer stops moving.
+Added after that run had been seen: at the converged closing, the release refined too
+(the support giving way over ``RELEASE_LEVELS_S``), and a box hold that still misses a
+goal against it run at dt/8, 100 iterations on that path (``FINER_CONVERGED``).
+``--quick`` runs the first level of each alone on the ramp (the code path, no
+measurement).
 """
 
 from __future__ import annotations
@@ -51,12 +55,15 @@ import numpy as np
 from _common import QUICK_OUT, machine_info
 from _qs_references import (
     PATH_LEVELS,
+    RELEASE_LEVELS_S,
     ROUND_HOLD,
     any_scene,
     dynamic_run,
+    finer_converged,
     finer_references,
     meets,
     path_converged_reference,
+    release_refined,
     scored,
 )
 from _scenes import (
@@ -190,24 +197,43 @@ def contact_scenes(model: Any, law: FoldLaw, quick: bool) -> list[dict[str, Any]
             qs["speedup_vs_real_time_cpu"] = ref["sim_s"] / qs["cpu_s"]
             row |= err
             row["meets"] = meets(err) | {"speed": qs["speedup_vs_real_time"] >= GOAL_SPEEDUP}
-            # The reference converged in its loading path (item 5); --quick runs its
-            # first level alone, the code path and no measurement.
-            answers = {"quasi_static": qs}
-            if "quasi_static_fine_path" in row:
-                answers["quasi_static_fine_path"] = row["quasi_static_fine_path"]
-            row["path_converged_reference"] = path_converged_reference(
-                model, law, name, res, ref, answers, PATH_LEVELS[:1] if quick else PATH_LEVELS
-            )
             obj = any_scene(model, name, res).config.obj
             boxy = obj is not None and obj.shape not in ROUND_SHAPES
             if boxy and not (row["meets"]["force"] and row["meets"]["position"]):
                 slow = not row["meets"]["position"]
                 row["finer_references"] = finer_references(model, law, name, fixed, qs, slow)
+            converged_references(model, law, name, (res, fixed), row, quick, boxy)
             if not name.startswith(ROUND_HOLD):
                 row["mujoco_side_by_side"] = mujoco_side_by_side(model, law, name, qs)
         rows.append(row)
         print(f"{name}: {json.dumps({k: v for k, v in row.items() if k != 'reference'})}")
     return rows
+
+
+def converged_references(
+    model: Any,
+    law: FoldLaw,
+    name: str,
+    resolutions: tuple[Resolution, Resolution],
+    row: dict[str, Any],
+    quick: bool,
+    boxy: bool,
+) -> None:
+    """Item 5 into ``row``: the reference converged in its closing path; added after
+    seeing it, its release refined too and, for a box hold that still misses a goal, a
+    finer step (docs/quasi-static.md). ``resolutions``: the reference's and the fixed
+    rule's. --quick runs one level of each: the code path, no measurement."""
+    res, fixed = resolutions
+    answers = {"quasi_static": row["quasi_static"]}
+    if "quasi_static_fine_path" in row:
+        answers["quasi_static_fine_path"] = row["quasi_static_fine_path"]
+    levels = PATH_LEVELS[:1] if quick else PATH_LEVELS
+    path = path_converged_reference(model, law, name, res, row["reference"], answers, levels)
+    releases = RELEASE_LEVELS_S[:1] if quick else RELEASE_LEVELS_S
+    rel = release_refined(model, law, name, path, answers, releases)
+    row["path_converged_reference"], row["release_refined"] = path, rel
+    if boxy and not quick and not all(rel["quasi_static"]["meets"].values()):
+        row["finer_converged"] = finer_converged(model, law, name, fixed, rel, answers)
 
 
 def mujoco_side_by_side(model: Any, law: FoldLaw, name: str, qs: dict[str, Any]) -> dict[str, Any]:
@@ -412,6 +438,19 @@ def chart(out: dict[str, Any], path: Path) -> None:
     plt.close(fig)
 
 
+#: The converged references' markers and labels (item 5).
+CONVERGED_MARKERS = {
+    "path_converged_reference": "s",
+    "release_refined": "D",
+    "finer_converged": "*",
+}
+CONVERGED_LABELS = {
+    "path_converged_reference": "vs converged in its closing",
+    "release_refined": "vs converged in closing and release",
+    "finer_converged": "the same at dt/8, 100 it.",
+}
+
+
 def scenes_chart(rows: list[dict[str, Any]], ax_err: Any, ax_speed: Any) -> None:
     """Every answered contact scene: its force error against the fine reference (and the
     finer references' where run) and its speed, with MuJoCo's side by side."""
@@ -425,11 +464,13 @@ def scenes_chart(rows: list[dict[str, Any]], ax_err: Any, ax_speed: Any) -> None
             slow = label.startswith("closed")
             ax_err.plot(i, max(ref["finger_force_error_pct"]), "v" if slow else "o",
                         color="tab:orange" if slow else "k", ms=4)  # fmt: skip
-        conv = r.get("path_converged_reference", {}).get("quasi_static")
-        if conv is not None:
-            ax_err.plot(i, max(conv["finger_force_error_pct"]), "s", color="tab:red", ms=5)
+        for key, marker in CONVERGED_MARKERS.items():
+            conv = r.get(key, {}).get("quasi_static")
+            if conv is not None:
+                ax_err.plot(i, max(conv["finger_force_error_pct"]), marker, color="tab:red")
     ax_err.plot([], [], "ok", ms=4, label="vs finer (dt/8 or 200 it.)")
-    ax_err.plot([], [], "s", color="tab:red", ms=5, label="vs converged in its closing path")
+    for key, marker in CONVERGED_MARKERS.items():
+        ax_err.plot([], [], marker, color="tab:red", label=CONVERGED_LABELS[key])
     ax_err.plot([], [], "v", color="tab:orange", ms=4, label="vs closed slowly")
     ax_err.axhline(GOAL_CONTACT_FORCE_ERROR_PCT, color="k", ls="--")
     ax_err.set_ylabel("finger force error (%)")
