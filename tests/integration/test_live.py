@@ -44,6 +44,8 @@ MIN_PAGE_FPS = 10.0
 MAX_STREAM_SLOWDOWN = 0.15
 WINDOW_S = 3.0
 CLIENTS = 10
+#: Measurements of the ten clients, at most, until the load holds still around one.
+LOAD_ATTEMPTS = 3
 #: The block is held at this pressure (contacts on both fingers), and the scene is compared
 #: between 0 kPa and this.
 GRASP_KPA = 90.0
@@ -220,12 +222,8 @@ def joint_rate_hz(client: GripperClient, window_s: float) -> float:
     return (client.state.joint_state_count - start) / (time.monotonic() - t0)
 
 
-def test_ten_clients_do_not_slow_the_sims_stream_and_each_gets_30_frames_a_second(
-    launch, ports, client
-):
-    """The clients run in a process of their own (in this one they would hold the GIL from
-    the subscriber that counts the joint states), niced: on 2 shared cores their own
-    decoding is CPU the sim would lose, which is the test's cost, not the live node's."""
+def _ten_clients_once(client: GripperClient, ports: dict[str, int]) -> dict[str, Any]:
+    """The sim's joint-state rate alone, with the ten clients, and after; their frame rates."""
     alone = joint_rate_hz(client, WINDOW_S)
     clients = subprocess.Popen(
         ["nice", "-n", "19", sys.executable, "-m", "vel_gripper_live.protocol", ws_url(ports),
@@ -244,9 +242,28 @@ def test_ten_clients_do_not_slow_the_sims_stream_and_each_gets_30_frames_a_secon
     after = joint_rate_hz(client, WINDOW_S)
     rates = json.loads(out.splitlines()[-1])["frames_per_s"]
     assert len(rates) == CLIENTS
-    baseline = max(alone, after)  # the machine's load moves the sim's rate, too
-    assert during >= (1.0 - MAX_STREAM_SLOWDOWN) * baseline, (alone, during, after)
-    joint_hz = [round(r, 1) for r in (alone, during, after)]
+    return {"joint_hz": (alone, during, after), "frames_per_s": rates}
+
+
+def test_ten_clients_do_not_slow_the_sims_stream_and_each_gets_30_frames_a_second(
+    launch, ports, client
+):
+    """The clients run in a process of their own (in this one they would hold the GIL from
+    the subscriber that counts the joint states), niced: on 2 shared cores their own
+    decoding is CPU the sim would lose, which is the test's cost, not the live node's.
+
+    The sim's rate alone and after bracket the one with the clients. When they differ by
+    more than the slowdown allowed, the machine's load moved during the measurement (seen:
+    59.5 alone, 100.2 after), which says nothing of the clients: it is measured again, at
+    most ``LOAD_ATTEMPTS`` times, and the last measurement is judged whatever it is."""
+    for _ in range(LOAD_ATTEMPTS):
+        run = _ten_clients_once(client, ports)
+        alone, during, after = run["joint_hz"]
+        if abs(alone - after) <= MAX_STREAM_SLOWDOWN * max(alone, after):
+            break
+    joint_hz = [round(r, 1) for r in run["joint_hz"]]
+    assert during >= (1.0 - MAX_STREAM_SLOWDOWN) * max(alone, after), joint_hz
+    rates = run["frames_per_s"]
     assert min(rates) >= MIN_FPS, (
         f"frames/s per client: {[round(r, 1) for r in rates]}; joint states/s {joint_hz}"
     )
