@@ -495,11 +495,13 @@ def first_use(model: Any, law: FoldLaw) -> dict[str, float]:
     grasp.close_on(RAMP_STEP_PA)
     grasp.release_object()
     grasp.set_object_force(0.0, -0.1)
-    # A box object runs the polygon contact's compiled code.
+    # A box object runs the polygon contact's compiled code; its release too (without it
+    # the plate's first hold in a process loaded that code, 30 ms of its 35, measured).
     box = contact_scene(model, f"hold {GRASP_PLANS[0].obj}", None)
     grasp = QuasiStaticGrasp(model, box.config, law)
     grasp.set_mode(box.mode)
-    grasp.close_on(RAMP_STEP_PA)
+    grasp.close_on(box.pressure_pa)
+    grasp.release_object()
     return {"wall_s": time.perf_counter() - start, "cpu_s": time.process_time() - cpu}
 
 
