@@ -24,7 +24,12 @@ from vel_gripper_sim.lab.fidelity import (
 )
 from vel_gripper_sim.objects import PRESETS
 from vel_gripper_sim.quasi_static import FidelityChoice, QuasiStaticGrasp, UnsupportedSceneError
-from vel_gripper_sim.quasi_static.choice import DYNAMIC, EXPECTED_ERROR_PULL_OUT_PCT, QUASI_STATIC
+from vel_gripper_sim.quasi_static.choice import (
+    DYNAMIC,
+    EXPECTED_ERROR_PULL_OUT_PCT,
+    QUASI_STATIC,
+    pull_out_error_pct,
+)
 from vel_gripper_sim.scenes import (
     FIXED_OPENING_M,
     GRASP_PLANS,
@@ -79,9 +84,35 @@ def test_a_pull_out_the_rule_sends_to_quasi_static_is_answered_there(fake_dynami
     assert not fake_dynamic
     assert row["fidelity"] == row["fidelity_chosen"] == QUASI_STATIC
     assert "first mode" in row["fidelity_reason"]
-    assert row["expected_force_error_pct"] == EXPECTED_ERROR_PULL_OUT_PCT
+    assert row["expected_force_error_pct"] == pull_out_error_pct(row["pull_out_force_n"], 7, 40.0)
+    assert row["expected_force_error_pct"] > EXPECTED_ERROR_PULL_OUT_PCT
     assert row["pull_out_force_n"] == pytest.approx(33.20, rel=EXPECTED_ERROR_PULL_OUT_PCT / 100)
     assert row["touching"] and row["wall_s"] > 0.0
+
+
+@pytest.mark.parametrize(
+    ("diameter_m", "pressure_pa", "locked", "dynamic_n"),
+    [(0.03, 40e3, 0, 4.05), (0.05, 40e3, 6, 8.55), (0.02, 100e3, 0, 15.50)],
+)
+def test_a_quasi_static_pull_out_expects_the_error_it_has(
+    diameter_m, pressure_pa, locked, dynamic_n
+):
+    """Low-force rows of the audit (docs/quasi-static.md, "Every quasi-static answer
+    against its dynamic row"): the dynamic row's load (sim_paper_dynamic.json, 5 N/s) is
+    within the error the quasi-static row reports; the old flat 4 % missed all three
+    (-12.8, -39.7, -13.1 %)."""
+    lock = Lock(MODEL.geometry.n_folds, locked)
+    row = po.pull_out_force(MODEL, diameter_m, pressure_pa, lock, law=LAW, fidelity="quasi_static")
+    assert row["fidelity"] == QUASI_STATIC
+    error_pct = 100.0 * abs(row["pull_out_force_n"] / dynamic_n - 1.0)
+    assert EXPECTED_ERROR_PULL_OUT_PCT < error_pct <= row["expected_force_error_pct"]
+
+
+def test_the_pull_out_error_adds_its_class_force_to_the_answer():
+    assert pull_out_error_pct(10.0, 0, 40.0) == pytest.approx(4.0 + 15.0)
+    assert pull_out_error_pct(10.0, 7, 40.0) == pytest.approx(4.0 + 31.0)
+    assert pull_out_error_pct(None, 0, 40.0) == pytest.approx(4.0 + 3.75)  # held: the cap
+    assert pull_out_error_pct(0.0, 3, 40.0) == EXPECTED_ERROR_PULL_OUT_PCT  # no pull ran
 
 
 def test_fingers_touching_each_other_fall_back_to_dynamic(fake_dynamic):

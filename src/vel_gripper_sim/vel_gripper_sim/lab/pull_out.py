@@ -46,7 +46,7 @@ from vel_gripper_sim.lab.pull_ramp import (
     fallback_ramp_for,
 )
 from vel_gripper_sim.objects import ROUND_SHAPES, ObjectSpec
-from vel_gripper_sim.quasi_static.choice import DYNAMIC
+from vel_gripper_sim.quasi_static.choice import DYNAMIC, QUASI_STATIC, pull_out_error_pct
 from vel_gripper_sim.quasi_static.ejection import ejected_pull_out, ejection_followed
 from vel_gripper_sim.quasi_static.grasp import NoEquilibriumError, QuasiStaticGrasp
 from vel_gripper_sim.quasi_static.handoff import HandedOffError, HandOff, hand_off
@@ -142,6 +142,11 @@ def pull_out_object(
     else:
         choice = pick(model, config, lock, fidelity, setup.law, pull_out=True)
         row, answered = routed(choice, quasi_static, dynamic)
+    if answered["fidelity"] == QUASI_STATIC:  # the force part needs the answer
+        force = row["pull_out_force_n"]
+        answered["expected_force_error_pct"] = pull_out_error_pct(
+            force, lock.locked_folds, max_pull_n
+        )
     return {**row, **answered, "wall_s": time.perf_counter() - start}
 
 

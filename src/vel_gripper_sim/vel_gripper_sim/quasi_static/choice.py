@@ -45,6 +45,15 @@ EXPECTED_ERROR_BOX = (1.3, 0.65)
 #: measured on the same benchmark: -3.4 to +3.8 % (tip 20/30 mm, full 30 mm, 100 kPa);
 #: the escape is a limit load, so no position error applies.
 EXPECTED_ERROR_PULL_OUT_PCT = 4.0
+#: ... plus a force (N) a row, as its answer is known (:func:`pull_out_error_pct`): the
+#: envelope of the 174 pulling quasi-static rows of the paper run against their dynamic
+#: rows (docs/quasi-static.md, "Every quasi-static answer against its dynamic row"; every
+#: miss low): the dynamic reading adds the 10 mm escape's travel (0.45 N measured at
+#: 4 N) and some friction-held grasps hold past the quasi-static limit (up to 1.45 N
+#: beyond 4 % with the folds free, 3.05 N with folds locked). In sample, not validated
+#: on other scenes.
+EXPECTED_ERROR_PULL_OUT_N = 1.5
+EXPECTED_ERROR_PULL_OUT_LOCKED_N = 3.1
 
 
 @dataclass(frozen=True)
@@ -110,3 +119,15 @@ def choose_fidelity(
         force,
         position,
     )
+
+
+def pull_out_error_pct(force_n: float | None, locked_folds: int, max_pull_n: float) -> float:
+    """The error (%) a quasi-static pull-out of ``force_n`` expects against the lab's
+    dynamic pull: EXPECTED_ERROR_PULL_OUT_PCT plus its class's force over the answer
+    (held to ``max_pull_n``: None counts as that; 0, not touching: no pull ran, the
+    relative part alone)."""
+    if force_n == 0.0:
+        return EXPECTED_ERROR_PULL_OUT_PCT
+    extra_n = EXPECTED_ERROR_PULL_OUT_LOCKED_N if locked_folds else EXPECTED_ERROR_PULL_OUT_N
+    force = max_pull_n if force_n is None else force_n
+    return EXPECTED_ERROR_PULL_OUT_PCT + 100.0 * extra_n / force
