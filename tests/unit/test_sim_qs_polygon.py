@@ -272,31 +272,39 @@ def test_tangent_is_the_residuals_derivative(
     assert tested >= 6 and all(v > 0 for v in kinds.values()), (tested, kinds)
 
 
-#: The finest dynamic reference the benchmark ran for each hold: its mean finger force
-#: (N) and the object's final height (m) (benchmarks/results/quasi_static.json,
-#: 2026-12-25 09:45 run): block_202g's fine reference (dt/4, 40 iterations; it meets the
-#: goals, so nothing finer is run), the plate's at dt/8, 100 iterations.
-DYNAMIC_HOLD = {"block_202g": (4.1219, -0.036765), "plate_22g": (3.2747, -0.067010)}
+#: The dynamic reference converged in its loading path, for each hold: its mean finger
+#: force (N) and the object's final height (m) (benchmarks/results/quasi_static.json,
+#: path_converged_reference, the 2026-12-25 15:40 UTC run): pymunk at the fine
+#: reference's dt/4, 40 iterations, closed 0.5 kPa every 20 ms (level 2, the first to
+#: move < 0.2 % and < 0.05 mm from the level before; that criterion was fixed before the
+#: run, docs/quasi-static.md "The reference converged in its loading path"). The
+#: quasi-static answer meets both goals against it on these three holds, so by that
+#: protocol the tests take it (before: references chosen after seeing the results).
+CONVERGED_HOLD = {
+    "block_202g": (4.1115, -0.036661),
+    "plate_22g": (3.2943, -0.066992),
+    "knife_78g": (0.79406, -0.109851),
+}
 #: The issue's goals, fixed before the first comparison: 1 % a finger, 0.5 mm. The 1.5 %
 #: these tests allowed before was chosen after seeing +0.73 / +1.30 / +1.24 % against
-#: the dt/4 reference; which reference each test takes was chosen after seeing the
-#: results too (docs/quasi-static.md, "Accuracy protocol").
+#: the dt/4 reference closed in 10 kPa steps.
 GOAL_FORCE_REL = 0.01
 GOAL_POSITION_M = 5e-4
 
 
-@pytest.mark.parametrize("obj", sorted(DYNAMIC_HOLD))
-def test_box_holds_agree_with_the_dynamic_reference(
+@pytest.mark.parametrize("obj", sorted(CONVERGED_HOLD))
+def test_box_holds_agree_with_the_converged_reference(
     model: FingerModel, law: FoldLaw, obj: str
 ) -> None:
     """The grasp plan closed on, let go and held quasi-statically: both fingers press
-    alike, within the goal's 1 % of the dynamic reference (measured: block +0.73 %, plate
-    +0.82 %), the object where the reference left it (within the goal's 0.5 mm; measured
-    0.03 and 0.02 mm)."""
+    alike, within the goal's 1 % of the dynamic reference converged in its loading path
+    (CONVERGED_HOLD; measured: block_202g +0.98 %, plate +0.22 %, knife +0.72 %), the
+    object where that reference left it (within the goal's 0.5 mm; measured 0.078, 0.002
+    and 0.019 mm)."""
     _, st = held(model, law, obj)
     left, right = st.normal_force_n
     assert left == pytest.approx(right, rel=1e-6)
-    force_n, height_m = DYNAMIC_HOLD[obj]
+    force_n, height_m = CONVERGED_HOLD[obj]
     assert left == pytest.approx(force_n, rel=GOAL_FORCE_REL)
     assert abs(st.object_pose[1] - height_m) < GOAL_POSITION_M and abs(st.object_pose[0]) < 1e-9
     assert {c["body"] for c in st.contacts} == {"left", "right"}
@@ -333,14 +341,11 @@ def test_commit_stores_each_slots_material_points_and_stick_force(
 
 def test_the_knife_pinch_closes_and_holds(model: FingerModel, law: FoldLaw) -> None:
     """The knife's fingertip corners first touch its flat faces at ~73 kPa: without the
-    new-contact step cut the closing found no equilibrium there. Held within the goal's
-    1 % of pymunk's 0.7979 N a finger at dt/8, 100 iterations (measured +0.25 %; +1.24 %
-    against the dt/4 reference) and its 0.5 mm of where pymunk closed slowly (1 kPa every
-    20 ms, dt/8) leaves it (measured 0.054 mm; 0.61 mm from the scenes' 10 kPa closing at
-    dt/4 and dt/8: a friction-held grasp's closing path, docs/quasi-static.md)."""
+    new-contact step cut the closing found no equilibrium there. (Its goals against the
+    converged reference: test_box_holds_agree_with_the_converged_reference; 0.62 mm from
+    the scenes' 10 kPa closing: a friction-held grasp's closing path.)"""
     g, st = held(model, law, "knife_78g")
-    assert st.normal_force_n[0] == pytest.approx(0.7979, rel=GOAL_FORCE_REL)
-    assert abs(st.object_pose[1] - (-0.109886)) < GOAL_POSITION_M
+    assert {c["body"] for c in st.contacts} == {"left", "right"}
     # The second-order correction on the support: 185 evaluations (626 without it, the
     # fingertips' light sliding contacts opening and closing from one step to the next).
     assert g.evaluations <= 250
