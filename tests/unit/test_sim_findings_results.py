@@ -10,7 +10,9 @@ import pytest
 
 from vel_gripper_common.lock import Lock
 from vel_gripper_model import FingerModel
+from vel_gripper_sim.lab.compare import _pull_key
 from vel_gripper_sim.lab.findings import findings_table
+from vel_gripper_sim.lab.pull_out import capped_force_n
 
 RESULTS = Path(__file__).resolve().parents[2] / "benchmarks" / "results"
 RUNS = {"auto": "sim_paper.json", "dynamic": "sim_paper_dynamic.json"}
@@ -35,3 +37,22 @@ def test_the_default_and_the_dynamic_run_give_the_same_verdicts():
     verdicts = {f: [r["verdict"] for r in _run(f)["findings"]] for f in RUNS}
     assert verdicts["auto"] == verdicts["dynamic"]
     assert len(verdicts["auto"]) == 7
+
+
+def test_every_quasi_static_pull_out_is_within_its_expected_error_of_its_dynamic_row():
+    """The resolution rule's promise checked on the committed run (docs/quasi-static.md,
+    "Every quasi-static answer against its dynamic row"): each pull-out the quasi-static
+    fidelity answered against the dynamic run's row of the same scene."""
+    base = _run("dynamic")
+    dynamic = {_pull_key(r): r for r in [*base["pullout"]["rows"], *base["trend"]["rows"]]}
+    auto = _run("auto")
+    rows = [*auto["pullout"]["rows"], *auto["trend"]["rows"]]
+    answered = [r for r in rows if r["fidelity"] == "quasi_static"]
+    assert len(answered) >= 200
+    misses = []
+    for r in answered:
+        ref = capped_force_n(dynamic[_pull_key(r)])
+        error_pct = 100.0 * abs(capped_force_n(r) - ref) / max(ref, 1e-9)
+        if error_pct > r["expected_force_error_pct"] + 1e-9:
+            misses.append((_pull_key(r), round(error_pct, 1), r["expected_force_error_pct"]))
+    assert misses == []
