@@ -76,19 +76,12 @@ def dynamic_run(
 
 
 def slow_release(world: GripperWorld, duration_s: float) -> None:
-    """The support gives way over ``duration_s``: its pivot's and gear's max force fall
-    linearly to 0 in RAMP_CHUNK_S chunks from twice what each carries (at least 1 N and
-    1 mN m), as the quasi-static release ramps the support's reaction off. The world has
-    no public hook for it (its private ``_support`` joints); no physics changes."""
-    dt = world.resolution.dt_s
-    floors = (1.0, 1e-3)
-    joints = list(world._support)
-    start = [max(2.0 * j.impulse / dt, f) for j, f in zip(joints, floors, strict=True)]
+    """The support gives way over ``duration_s``: its strength (the world's
+    ``set_support_strength``) falls linearly to 0 in RAMP_CHUNK_S chunks, as the
+    quasi-static release ramps the support's reaction off; no physics changes."""
     n = max(1, round(duration_s / RAMP_CHUNK_S))
     for i in range(n):
-        for joint, f in zip(joints, start, strict=True):
-            joint.max_force = f * (1.0 - (i + 1) / n)
-        world._wake()  # a sleeping world would not see the support weaken
+        world.set_support_strength(1.0 - (i + 1) / n)
         world.step(RAMP_CHUNK_S)
 
 

@@ -19,10 +19,15 @@ if TYPE_CHECKING:
     from vel_gripper_sim.chain import FingerChain
     from vel_gripper_sim.fidelity import Phase
     from vel_gripper_sim.fold_law import FingerDims
+    from vel_gripper_sim.resolution import Resolution
 
 #: Clearance between the palm and the top of a default-placed object (m): the model's
 #: least gap under the palm, one value for both.
 OBJECT_CLEARANCE_M = PALM_CLEARANCE_M
+#: The support's full strength (set_support_strength) is twice what its pivot (N) and
+#: gear (N m) carry when it first weakens, at least these: it still holds the object.
+SUPPORT_FLOOR_N = 1.0
+SUPPORT_FLOOR_N_M = 1e-3
 
 
 class HeldObject:
@@ -35,7 +40,11 @@ class HeldObject:
     fingers: tuple[FingerChain, ...]
     object_body: pymunk.Body | None
     object_shapes: list[pymunk.Shape]
+    resolution: Resolution
+    _adaptive: bool
+    _last_h: float
     _support: list[pymunk.Constraint]
+    _support_full: list[float] | None
     _object_force: tuple[float, float]
     _object_m_inv: float
     _object_home: tuple[float, float]
@@ -86,6 +95,7 @@ class HeldObject:
             pymunk.GearJoint(self.space.static_body, body, 0.0, 1.0),
         ]
         self.space.add(*self._support)
+        self._support_full = None  # its full strength, fixed when it first weakens
 
     def _object_velocity(
         self, body: pymunk.Body, gravity: tuple[float, float], _damping: float, dt: float
@@ -112,6 +122,33 @@ class HeldObject:
             self._support = []
             self._wake()
             self._enter(self._moving_phase())  # it may fall: resolve the catch from the start
+
+    def set_support_strength(self, fraction: float) -> None:
+        """Weaken the object's support to ``fraction`` (0 to 1) of its full strength:
+        stepping between calls with a falling fraction lets it give way gradually, its
+        reaction ramping off as in the quasi-static release (``release_object`` then
+        removes it). Full strength caps its pivot's force and its gear's torque at twice
+        what each carries at the first call (its impulse over the time step), at least
+        SUPPORT_FLOOR_N and SUPPORT_FLOOR_N_M.
+        """
+        if not self._support:
+            why = "has no object" if self.object_body is None else "has released its object"
+            raise ValueError(f"the scene {why}: there is no support to weaken")
+        if self._adaptive:
+            # Its rule takes the object as held until release_object(): it would rest
+            # the world while a weakened support lets the object fall.
+            raise ValueError("set_support_strength needs SceneConfig(adaptive=False)")
+        if not (math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
+            raise ValueError(f"support strength fraction = {fraction!r} must be in [0, 1]")
+        if self._support_full is None:
+            floors = (SUPPORT_FLOOR_N, SUPPORT_FLOOR_N_M)
+            self._support_full = [
+                max(2.0 * joint.impulse / self.resolution.dt_s, floor)
+                for joint, floor in zip(self._support, floors, strict=True)
+            ]
+        for joint, full in zip(self._support, self._support_full, strict=True):
+            joint.max_force = full * fraction
+        self._wake()  # a resting world would not see the support weaken
 
     def set_object_force(self, fx_n: float, fy_n: float) -> None:
         """Constant external force on the object's centre (N), e.g. a pull-out load."""
