@@ -42,7 +42,6 @@ class HeldObject:
     object_shapes: list[pymunk.Shape]
     resolution: Resolution
     _adaptive: bool
-    _last_h: float
     _support: list[pymunk.Constraint]
     _support_full: list[float] | None
     _object_force: tuple[float, float]
@@ -148,7 +147,6 @@ class HeldObject:
             ]
         for joint, full in zip(self._support, self._support_full, strict=True):
             joint.max_force = full * fraction
-        self._wake()  # a resting world would not see the support weaken
 
     def set_object_force(self, fx_n: float, fy_n: float) -> None:
         """Constant external force on the object's centre (N), e.g. a pull-out load."""
