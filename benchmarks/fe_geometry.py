@@ -160,12 +160,18 @@ UNSCALED = {"n_folds": int, "alpha": float}
 DIAGNOSED = "9 folds, gap 6, h_1 6, walls 1.0"
 PROBE_KPA = (10, 20, 30, 40, 50, 55, 60, 62, 64, 66, 70, 80, 100)
 #: The screen's smooth runners-up, checked at full length (free, SCREEN_LEVEL); the fifth
-#: round adds the fourth's best.
-FULL_LENGTH = ("9 folds, gap 6, h_1 6", "gap 5, h_1 6", "9 folds, gap 6, h_1 5.25, t_b 1.0")
+#: round adds the fourth's best, the seventh its a 4 (the first to meet both rows).
+SHORT_BLOCKS = "10 folds, a 4, gap 6, h_1 5.25, t_b 1.0, t_w 0.9"
+FULL_LENGTH = (
+    "9 folds, gap 6, h_1 6",
+    "gap 5, h_1 6",
+    "9 folds, gap 6, h_1 5.25, t_b 1.0",
+    SHORT_BLOCKS,
+)
 #: The screen's best, screened again on a finer mesh (h3w1 is 6-12 % too flexible, README):
 #: does its share of the 40 mm row survive the refinement?
 FINER_LEVEL = "h3w2"
-FINER = ("9 folds, gap 6, h_1 5.25, t_b 1.0",)
+FINER = ("9 folds, gap 6, h_1 5.25, t_b 1.0", SHORT_BLOCKS)
 #: The screen's choice (README: the best 40 mm wrap without contact up to 130 kPa).
 CHOSEN: str | None = "9 folds, gap 6, h_1 6, walls 1.0"
 
@@ -185,7 +191,9 @@ def _case(name: str, n_folds: int | None, level: str, locked: int = 0) -> SweepC
 
 def assess(r: FEResult, g10: FingerGeometry) -> dict[str, Any]:
     """The criterion on one free curve (its folds extended to g10's count if fewer)."""
-    folds = extend_folds(r.fold_angles_rad, g10.n_folds)
+    # measure.py's block rotations are atan2's, in (-pi, pi]: past a 180 deg tip the last
+    # fold reads 2 pi low; a fold's own angle is within (-pi, pi], so wrap it back
+    folds = extend_folds(np.angle(np.exp(1j * r.fold_angles_rad)), g10.n_folds)
     out: dict[str, Any] = {"objects": []}
     needed = []
     for d in PAPER_OBJECT_DIAMETERS_M:

@@ -84,3 +84,16 @@ def test_every_candidate_builds_with_alpha_unscaled_and_lengths_in_mm() -> None:
     assert g.a == pytest.approx(4e-3)
     assert g.t_w == pytest.approx(0.9e-3)
     assert g.t_c == FingerGeometry().t_c
+
+
+def test_a_fold_wrapped_past_a_180_deg_tip_counts_its_own_angle() -> None:
+    # block rotations wrap at 180 deg: an end fold of 50 deg beyond a 150 deg finger reads -310
+    r = _result([12.0, 11.0, 10.0, 50.0])
+    folds = r.fold_angles_rad.copy()
+    folds[-1, -1] -= 2 * math.pi
+    wrapped = fe_geometry.assess(replace(r, fold_angles_rad=folds), FingerGeometry())
+    plain = fe_geometry.assess(r, FingerGeometry())
+    for got, want in zip(wrapped["objects"], plain["objects"], strict=True):
+        assert got["bend_deg"] == pytest.approx(want["bend_deg"])
+    assert wrapped["pressure_needed_kpa"] == pytest.approx(plain["pressure_needed_kpa"])
+    assert wrapped["meets"]
