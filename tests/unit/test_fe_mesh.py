@@ -10,6 +10,7 @@ import pytest
 
 from vel_gripper_fe.lock import locked_top_points
 from vel_gripper_fe.material import bulk_modulus_pa, isochoric_energy
+from vel_gripper_fe.measure import block_rotations_rad, fold_angles_rad
 from vel_gripper_fe.mesh import MeshOptions, finger_mesh
 from vel_gripper_fe.solve import (
     MAX_PRESSURE_PA,
@@ -227,3 +228,19 @@ def test_graded_mesh_is_fine_beside_the_walls_and_coarse_between():
 def test_bad_grading_is_refused_with_the_value(grading):
     with pytest.raises(ValueError, match="grading"):
         MeshOptions(3e-3, 2, grading=grading)
+
+
+def test_a_finger_curled_past_180_deg_reads_its_whole_turn():
+    """Each block of a chain turned by 70 deg more than the last: the tip's 280 deg is read
+    whole, not as atan2's -80, and every fold reads 70 (the wrap found at full length)."""
+    mesh = finger_mesh(replace(FingerGeometry(), n_folds=4), COARSE)
+    turn_rad = math.radians(70.0)
+    displacement = np.zeros_like(mesh.points_mm)
+    for i, block in enumerate(mesh.blocks):
+        a = -i * turn_rad  # model sense is a rotation about -z
+        c, s = math.cos(a), math.sin(a)
+        xy = mesh.points_mm[block, :2]
+        displacement[block, :2] = xy @ np.array([[c, s], [-s, c]]) - xy
+    rotations = block_rotations_rad(mesh, displacement)
+    assert math.degrees(rotations[-1]) == pytest.approx(70.0 * mesh.n_folds)
+    assert np.degrees(fold_angles_rad(rotations)) == pytest.approx(70.0)

@@ -6,7 +6,10 @@ about -z). A block's rotation is the best-fit rigid rotation (2-D Kabsch, in the
 plane) of all its points, the band beneath it included (a block is not rigid: the short
 tip block's upper part turns about 25 % more than its whole; the whole is the feasibility
 study's measure and is kept); fold j's angle is block j's rotation minus block
-j-1's, and the tip angle is the tip block's rotation.
+j-1's, and the tip angle is the tip block's rotation. Each rotation alone is an atan2's,
+in (-180, 180] deg; neighbouring blocks turn by one fold (far less than 180 deg), so the
+rotations are unwrapped from the base along the finger, and a finger curled past 180 deg
+reads its whole turn (a 100 mm finger read -167.8 deg for 191.8 at 130 kPa before).
 """
 
 from __future__ import annotations
@@ -29,9 +32,10 @@ def _rotation_rad(ref: FloatArray, cur: FloatArray) -> float:
 
 
 def block_rotations_rad(mesh: FingerMesh, displacement_mm: FloatArray) -> FloatArray:
-    """Each block's rotation (model sense, rad), base block first."""
+    """Each block's rotation (model sense, rad), base block first, unwrapped along the finger."""
     cur = mesh.points_mm + displacement_mm
-    return np.array([-_rotation_rad(mesh.points_mm[i], cur[i]) for i in mesh.blocks])
+    raw = np.array([-_rotation_rad(mesh.points_mm[i], cur[i]) for i in mesh.blocks])
+    return np.asarray(np.unwrap(raw), dtype=np.float64)
 
 
 def fold_angles_rad(rotations_rad: FloatArray) -> FloatArray:
