@@ -13,7 +13,9 @@ least (R + 5 mm) / R for the 40 and 80 mm objects, at <= 130 kPa, before any wal
 2. final: the FULL_LENGTH runners-up at full length (free); the CHOSEN candidate, full
    length, free, in tip mode (n - 3 locked) and 3 locked on FINAL_LEVELS, the model
    calibrated to those curves (``fe.compare``: uniform and fold-weights), the fold shares,
-   and what a convergence study on it would cost (DOFs from the meshes, CPU from the runs).
+   and what a convergence study on it would cost (DOFs from the meshes, CPU from the runs);
+   SHORT_BLOCKS at full length in tip mode and 3 locked (``locked``: each locked fold's
+   largest angle against LOCK_BOUND_DEG).
 3. diagnose (``--stage diagnose``, not cached, about 20 CPU-min): why DIAGNOSED stops
    converging, from the tangent's lowest modes along its path (``vel_gripper_fe.stability``);
    writes ``fe_instability.json`` and ``.png``.
@@ -168,6 +170,8 @@ FULL_LENGTH = (
     "9 folds, gap 6, h_1 5.25, t_b 1.0",
     SHORT_BLOCKS,
 )
+#: A locked fold stays below this (README "The tendon lock"; test_fe_solve.py's bound).
+LOCK_BOUND_DEG = 0.5
 #: The screen's best, screened again on a finer mesh (h3w1 is 6-12 % too flexible, README):
 #: does its share of the 40 mm row survive the refinement?
 FINER_LEVEL = "h3w2"
@@ -232,6 +236,36 @@ def _row(name: str, r: FEResult | None, g10: FingerGeometry) -> dict[str, Any]:
     if r is None:
         return {"name": name, "not_run": True}
     return {"name": name, "changes_mm": CANDIDATES[name], **_curve(r), **assess(r, g10)}
+
+
+def lock_row(name: str, locked: int, r: FEResult | None) -> dict[str, Any]:
+    """One locked curve (full length): its largest locked-fold angle against LOCK_BOUND_DEG,
+    its free folds at the last converged pressure, its smallest gap and Newton total."""
+    if r is None:
+        return {"name": name, "locked_folds": locked, "not_run": True}
+    folds = np.degrees(r.fold_angles_rad)
+    ok = np.isfinite(folds).all(axis=1)
+    if not ok.any():
+        return {"name": name, **_curve(r), "no_converged_pressure": True}
+    locked_max = float(np.abs(folds[ok, :locked]).max())
+    return {
+        "name": name,
+        **_curve(r),
+        "locked_fold_max_deg": locked_max,
+        "locked_below_bound": locked_max < LOCK_BOUND_DEG,
+        "lock_bound_deg": LOCK_BOUND_DEG,
+        "free_fold_deg_at_last_converged": folds[ok][-1, locked:].tolist(),
+        "smallest_gap_mm": float(np.nanmin(r.min_gap_m)) * 1e3,
+        "newton_iterations_total": int(r.newton_iterations.sum()),
+    }
+
+
+def locked_curves(args: argparse.Namespace) -> list[dict[str, Any]]:
+    """SHORT_BLOCKS at full length on SCREEN_LEVEL in tip mode (n - 3 locked) and 3 locked:
+    the curves a switch of the default geometry to it needs (issue 27)."""
+    locks = (geometry_of(SHORT_BLOCKS).n_folds - PAPER_TIP_FREE_FOLDS, 3)
+    got = _solve([_case(SHORT_BLOCKS, None, SCREEN_LEVEL, k) for k in locks], args)
+    return [lock_row(SHORT_BLOCKS, k, r) for k, r in zip(locks, got, strict=True)]
 
 
 def study_cost(g: FingerGeometry, final: list[FEResult]) -> dict[str, Any]:
@@ -381,6 +415,11 @@ def figure(report: dict[str, Any]) -> Any:
             title=f"{final['name']}\nmodel fits: -. uniform, -- fold weights",
         )
         ax[2].legend(fontsize=7)
+    for row in report.get("locked", []):
+        if not row.get("not_run"):
+            label = f"{row['name']}, {row['locked_folds']} locked, {row['mesh']}"
+            ax[2].plot(row["pressure_kpa"], row["tip_deg"], "-^", ms=3, label=label)
+            ax[2].legend(fontsize=7)
     fig.tight_layout()
     return fig
 
@@ -428,6 +467,7 @@ def main() -> None:
             {**_row(n, r, geometry_of(n)), "n_folds": geometry_of(n).n_folds}
             for n, r in zip(FULL_LENGTH, full, strict=True)
         ]
+        report["locked"] = locked_curves(args)
     if args.stage == "final" and CHOSEN is not None:
         n = geometry_of(CHOSEN).n_folds
         locked = (0, n - PAPER_TIP_FREE_FOLDS, 3)

@@ -97,3 +97,17 @@ def test_a_fold_wrapped_past_a_180_deg_tip_counts_its_own_angle() -> None:
         assert got["bend_deg"] == pytest.approx(want["bend_deg"])
     assert wrapped["pressure_needed_kpa"] == pytest.approx(plain["pressure_needed_kpa"])
     assert wrapped["meets"]
+
+
+def test_lock_row_reads_the_locked_folds_against_the_bound() -> None:
+    # 4 folds, 2 locked: the locked ones turn 0.1 / -0.3 deg at 100 kPa, the free 20 / 40
+    r = replace(_result([0.1, -0.3, 20.0, 40.0], contact_pa=120e3), locked_folds=2)
+    row = fe_geometry.lock_row("x", 2, r)
+    assert row["locked_fold_max_deg"] == pytest.approx(0.3)  # largest |angle| over converged
+    assert row["locked_below_bound"]
+    assert row["free_fold_deg_at_last_converged"] == pytest.approx([20.0, 40.0])
+    assert row["smallest_gap_mm"] == pytest.approx(1.0)
+    assert row["newton_iterations_total"] == 15
+    loose = fe_geometry.lock_row("x", 2, replace(r, fold_angles_rad=r.fold_angles_rad * 2))
+    assert not loose["locked_below_bound"]  # 0.6 deg at 100 kPa is past the 0.5 bound
+    assert fe_geometry.lock_row("x", 2, None)["not_run"]
