@@ -354,7 +354,7 @@ def test_contact_length_criterion_picks_the_longest_contact():
 
 def test_a_lock_count_is_rated_at_its_worst_placement():
     """8 locked reaches a 20 mm cylinder at the table-top placement (and holds it best)
-    but misses it 1 mm higher, as the sim does (sim_auto.json: 52 N there, 0 N 1 mm
+    but misses it 1 mm higher, as the sim does (sim_auto_dynamic.json: 52 N there, 0 N 1 mm
     higher); within the default 1 mm placement error the choice is tip. Each candidate is
     the lowest of the three placements, each an exact choice of its own."""
     d = 0.02
