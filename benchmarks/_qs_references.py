@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
@@ -167,6 +168,34 @@ def meets(err: dict[str, Any]) -> dict[str, bool]:
     }
 
 
+def _refine_until_settled(
+    first: dict[str, Any],
+    steps: list[tuple[dict[str, Any], Any]],
+    run: Callable[[Any], dict[str, Any]],
+    keys: tuple[str, ...],
+) -> tuple[list[dict[str, Any]], dict[str, Any] | None, dict[str, Any]]:
+    """Run ``steps`` (a level's label, the argument ``run`` takes) in turn until one moves
+    less than the path tolerances from the one before (``first``: run already): their
+    levels, the settled step's label (None: none settled) and the last run."""
+    levels: list[dict[str, Any]] = []
+    prev, settled = first, None
+    for label, arg in steps:
+        ref = run(arg)
+        moved = scored(ref, prev)
+        ok = (
+            max(moved["finger_force_error_pct"]) < PATH_FORCE_TOL_PCT
+            and moved["object_position_error_mm"] < PATH_POSITION_TOL_MM
+        )
+        levels.append(
+            label | {k: ref[k] for k in keys} | {"moved_from_previous": moved, "converged": ok}
+        )
+        prev = ref
+        if ok:
+            settled = label
+            break
+    return levels, settled, prev
+
+
 def path_converged_reference(
     model: Any,
     law: FoldLaw,
@@ -184,27 +213,19 @@ def path_converged_reference(
     levels = [
         {"level": 0, "closing": "close_on: 10 kPa every 50 ms"} | {k: level0[k] for k in keys}
     ]
-    prev, converged = level0, None
-    for i, (pa, s) in enumerate(path_levels, start=1):
-        ref = dynamic_run(model, law, any_scene(model, name, res), (pa, s))
-        moved = scored(ref, prev)
-        ok = (
-            max(moved["finger_force_error_pct"]) < PATH_FORCE_TOL_PCT
-            and moved["object_position_error_mm"] < PATH_POSITION_TOL_MM
-        )
-        closing = f"{pa / 1e3:g} kPa every {s * 1e3:g} ms"
-        levels.append(
-            {"level": i, "closing": closing} | {k: ref[k] for k in keys}
-            | {"moved_from_previous": moved, "converged": ok}
-        )  # fmt: skip
-        prev = ref
-        if ok:
-            converged = i
-            break
+    steps = [
+        ({"level": i, "closing": f"{pa / 1e3:g} kPa every {s * 1e3:g} ms"}, (pa, s))
+        for i, (pa, s) in enumerate(path_levels, start=1)
+    ]
+    refined, settled, prev = _refine_until_settled(
+        level0, steps, lambda c: dynamic_run(model, law, any_scene(model, name, res), c), keys
+    )
+    levels += refined
     out: dict[str, Any] = {
         "resolution": level0["resolution"],
         "levels": levels,
-        "converged_level": converged,  # None: no level converged, the finest is used
+        # None: no level converged, the finest is used
+        "converged_level": None if settled is None else settled["level"],
         "reference_level": levels[-1]["level"],
         "wall_s": sum(lv["wall_s"] for lv in levels[1:]),
     }
@@ -240,26 +261,18 @@ def release_refined(
     closing = PATH_LEVELS[chosen["level"] - 1] if chosen["level"] > 0 else None
     keys = ("finger_normal_force_n", "object_xy_m", "sim_s", "wall_s")
     levels = [{"release_s": 0.0} | {k: chosen[k] for k in keys}]
-    prev, converged = chosen, None
-    for release_s in release_levels_s:
-        ref = dynamic_run(model, law, any_scene(model, name, res), closing, release_s)
-        moved = scored(ref, prev)
-        ok = (
-            max(moved["finger_force_error_pct"]) < PATH_FORCE_TOL_PCT
-            and moved["object_position_error_mm"] < PATH_POSITION_TOL_MM
-        )
-        levels.append(
-            {"release_s": release_s} | {k: ref[k] for k in keys}
-            | {"moved_from_previous": moved, "converged": ok}
-        )  # fmt: skip
-        prev = ref
-        if ok:
-            converged = release_s
-            break
+    refined, settled, prev = _refine_until_settled(
+        chosen,
+        [({"release_s": r}, r) for r in release_levels_s],
+        lambda r: dynamic_run(model, law, any_scene(model, name, res), closing, r),
+        keys,
+    )
+    levels += refined
     out: dict[str, Any] = {
         "closing_level": chosen["level"],
         "levels": levels,
-        "converged_release_s": converged,  # None: none converged, the slowest is used
+        # None: none converged, the slowest is used
+        "converged_release_s": None if settled is None else settled["release_s"],
         "wall_s": sum(lv["wall_s"] for lv in levels[1:]),
     }
     for label, run in answers.items():
